@@ -1,0 +1,134 @@
+/* Processor-in-the-loop harness for an ftcgen controller (SPEC Sec. 7).
+ *
+ * Build with, e.g.
+ *   -DPIL_HEADER='"sea.h"' -DPIL_PREFIX=sea -DPIL_N=SEA_N
+ * and a host-written "pil_data.h" on the include path, which defines
+ *   PIL_TICKS, PIL_DATA_N, PIL_REAL_SIZE and
+ *   static const pil_real pil_x[PIL_TICKS][PIL_DATA_N];
+ * and optionally
+ *   PIL_HAVE_REF    with  static const pil_real pil_r[PIL_TICKS][PIL_DATA_N + 1];  (use _step_ref)
+ *   PIL_START_TICK  (calls _set_tick before the first step)
+ *
+ * Output, one line each:
+ *   PIL BEGIN
+ *   T <tick index> <return code> <hex bits of u>      (once per tick)
+ *   PIL END
+ * pil_mark_begin()/pil_mark_end() bracket every step call so an instruction
+ * trace (qemu -d exec) can isolate exactly one step and its callees.
+ */
+#include <stdint.h>
+#include <string.h>
+
+#include "semihost.h"
+#include PIL_HEADER
+
+#define PIL_CAT_(a, b) a##b
+#define PIL_CAT(a, b) PIL_CAT_(a, b)
+#define PIL_FN(suffix) PIL_CAT(PIL_PREFIX, suffix)
+
+typedef PIL_FN(_real) pil_real;
+typedef PIL_FN(_ctrl) pil_ctrl;
+
+#include "pil_data.h"
+
+/* Compile-time checks (C99 has no _Static_assert). */
+typedef char pil_check_n[(PIL_DATA_N == PIL_N) ? 1 : -1];
+typedef char pil_check_real[(PIL_REAL_SIZE == sizeof(pil_real)) ? 1 : -1];
+
+void pil_mark_begin(void);
+void pil_mark_end(void);
+int main(void);
+
+/* noinline + an asm barrier keep these as real, distinct call targets in the trace. */
+__attribute__((noinline)) void pil_mark_begin(void)
+{
+    __asm__ volatile("" ::: "memory");
+}
+
+__attribute__((noinline)) void pil_mark_end(void)
+{
+    __asm__ volatile("" ::: "memory");
+}
+
+static char *put_dec(char *p, unsigned long v)
+{
+    char tmp[24];
+    int n = 0;
+
+    do {
+        tmp[n++] = (char)('0' + (int)(v % 10u));
+        v /= 10u;
+    } while (v != 0u);
+    while (n > 0) {
+        *p++ = tmp[--n];
+    }
+    return p;
+}
+
+static char *put_int(char *p, int v)
+{
+    if (v < 0) {
+        *p++ = '-';
+        return put_dec(p, 0ul - (unsigned long)v);
+    }
+    return put_dec(p, (unsigned long)v);
+}
+
+/* Bits of v, most significant nibble first (the target is little-endian). */
+static char *put_bits(char *p, pil_real v)
+{
+    static const char hex[] = "0123456789abcdef";
+    unsigned char b[sizeof(pil_real)];
+    size_t i = sizeof(pil_real);
+
+    memcpy(b, &v, sizeof b);
+    while (i-- > 0u) {
+        *p++ = hex[b[i] >> 4];
+        *p++ = hex[b[i] & 0x0Fu];
+    }
+    return p;
+}
+
+static void print_tick(unsigned long k, int rc, pil_real u)
+{
+    char line[64];
+    char *p = line;
+
+    *p++ = 'T';
+    *p++ = ' ';
+    p = put_dec(p, k);
+    *p++ = ' ';
+    p = put_int(p, rc);
+    *p++ = ' ';
+    p = put_bits(p, u);
+    *p++ = '\n';
+    *p = '\0';
+    sh_write0(line);
+}
+
+int main(void)
+{
+    static pil_ctrl ctrl;
+    unsigned long k;
+
+    PIL_FN(_init)(&ctrl);
+#ifdef PIL_START_TICK
+    PIL_FN(_set_tick)(&ctrl, (uint64_t)PIL_START_TICK);
+#endif
+    sh_write0("PIL BEGIN\n");
+    for (k = 0; k < (unsigned long)PIL_TICKS; ++k) {
+        pil_real u = 0;
+        int rc;
+
+        pil_mark_begin();
+#ifdef PIL_HAVE_REF
+        rc = PIL_FN(_step_ref)(&ctrl, pil_x[k], pil_r[k], &u);
+#else
+        rc = PIL_FN(_step)(&ctrl, pil_x[k], &u);
+#endif
+        pil_mark_end();
+        print_tick(k, rc, u);
+    }
+    sh_write0("PIL END\n");
+    return 0;
+}

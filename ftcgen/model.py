@@ -1,0 +1,113 @@
+"""The validated, frozen description of one controller: what the YAML means.
+
+Everything here has been checked once, at the edge (``ftcgen.parse``); later
+stages rely on it without re-validating.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+from typing import Mapping
+
+import sympy as sp
+
+
+class Coordinates(enum.Enum):
+    """Where the tracking error is measured (SPEC Sec. 3)."""
+
+    PHYSICAL = "physical"  # the paper's eq. 15 as printed: c_i = 1, G = 1
+    CHAIN = "chain"  # chain-of-integrators coordinates of form (1)
+
+
+class Scalar(enum.Enum):
+    """The C type of ``<name>_real``."""
+
+    DOUBLE = "double"
+    FLOAT = "float"
+
+
+class ReferenceKind(enum.Enum):
+    CONSTANT = "constant"
+    EXPRESSION = "expression"
+    EXTERNAL = "external"
+
+
+T = sp.Symbol("t", real=True)
+"""Time, the only free symbol a reference expression may use besides parameters."""
+
+
+@dataclass(frozen=True)
+class Reference:
+    kind: ReferenceKind
+    expr: sp.Expr  # y_r(t); 0 for an external reference
+
+
+@dataclass(frozen=True)
+class Controller:
+    coordinates: Coordinates
+    K: tuple[float, ...]  # k1 (constant term) .. kn
+    tau: float
+    ell: float
+    rate_hz: int
+    scalar: Scalar
+    u_limits: tuple[float, float] | None
+
+
+@dataclass(frozen=True)
+class VelocityEstimate:
+    of: str  # the measured position state differentiated
+    cutoff_hz: float  # first-order low-pass corner; 0 disables it
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """The true plant and its sensors, for the bench only (SPEC Sec. 6)."""
+
+    duration: float = 4.0
+    x0: tuple[float, ...] | None = None
+    substeps: int = 10
+    parameters: Mapping[str, float] = field(default_factory=dict)
+    disturbance: Mapping[str, sp.Expr] = field(default_factory=dict)
+    input_bias: float = 0.0
+    quantize: Mapping[str, float] = field(default_factory=dict)
+    estimate_velocity: Mapping[str, VelocityEstimate] = field(default_factory=dict)
+    noise: Mapping[str, float] = field(default_factory=dict)
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class Model:
+    """A plant in the class of SPEC Sec. 1 plus its reference and controller.
+
+    ``gains[i]`` and ``phis[i]`` split ``dynamics[i]`` as
+    ``g_i * x_{i+1} + phi_i(x_1..x_i)`` (x_{n+1} is the input).
+    """
+
+    name: str
+    description: str
+    parameters: Mapping[str, float]
+    states: tuple[str, ...]
+    input: str
+    dynamics: tuple[sp.Expr, ...]
+    gains: tuple[sp.Expr, ...]
+    phis: tuple[sp.Expr, ...]
+    reference: Reference
+    controller: Controller
+    simulation: Simulation
+
+    @property
+    def n(self) -> int:
+        return len(self.states)
+
+    @property
+    def state_symbols(self) -> tuple[sp.Symbol, ...]:
+        return tuple(sp.Symbol(s, real=True) for s in self.states)
+
+    @property
+    def input_symbol(self) -> sp.Symbol:
+        return sp.Symbol(self.input, real=True)
+
+    @property
+    def parameter_values(self) -> dict[sp.Symbol, sp.Float]:
+        return {sp.Symbol(k, real=True): sp.Float(v) for k, v in self.parameters.items()}

@@ -1,0 +1,26 @@
+# Series elastic actuator of Zhang et al. (IEEE TIE 2018, Sec. IV), link position
+# tracking, in chain coordinates with a design that is stable at 1 kHz.
+name: sea
+description: Series elastic actuator, link position tracking (chain coordinates)
+parameters: {m_m: 2.2e-6, m_l: 4.0e-6, k: 0.14, b_m: 1.0e-3, b_l: 1.0e-3}
+states: [q_l, dq_l, q_m, dq_m]
+input: F_m
+dynamics:
+  q_l: dq_l
+  dq_l: k/m_l*(q_m - q_l) - b_l/m_l*dq_l
+  q_m: dq_m
+  dq_m: (F_m - k*(q_m - q_l) - b_m*dq_m)/m_m
+reference: 0.5*sin(5*t)
+controller:
+  coordinates: chain
+  poles: [-1, -1, -1, -1]
+  tau: -0.1
+  ell: 200
+  rate_hz: 1000
+  scalar: double
+  u_limits: [-1.0, 1.0]
+simulation:
+  duration: 4.0
+  substeps: 10
+  disturbance:
+    dq_m: -0.005*tanh(dq_m/0.001)/m_m

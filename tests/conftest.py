@@ -1,0 +1,53 @@
+"""Shared fixtures: models, and compiled controllers cached per test session."""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+import pytest
+
+from ftcgen.bench.cbuild import CompiledModule, compile_unit
+from ftcgen.model import Model
+from ftcgen.parse import load_model
+from ftcgen.pipeline import generate_sources
+
+ROOT = Path(__file__).resolve().parent.parent
+EXAMPLES = [ROOT / "sea.yaml", *sorted((ROOT / "examples").glob("*.yaml"))]
+
+
+def within(actual: np.ndarray, expected: np.ndarray, rtol: float, scale: np.ndarray | None = None) -> tuple[bool, float]:
+    """Relative agreement with an absolute floor of 10% of the run's peak.
+
+    The error is taken relative to max(|expected|, scale, 0.1 max|expected|): ``scale``
+    is the magnitude of the terms a value is summed from (the error scale of
+    any floating-point sum), the floor keeps zero crossings meaningful.
+    """
+    expected = np.asarray(expected, dtype=np.float64)
+    peak = np.max(np.abs(expected), axis=0) if expected.size else 0.0
+    denom = np.maximum(np.abs(expected), 0.1 * peak)
+    if scale is not None:
+        denom = np.maximum(denom, scale)
+    denom = np.where(denom == 0, 1.0, denom)
+    worst = float(np.max(np.abs(np.asarray(actual) - expected) / denom))
+    return worst <= rtol, worst
+
+
+@pytest.fixture(scope="session")
+def build(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., tuple[Model, CompiledModule]]:
+    """build(path, overrides=()) -> (model, compiled module), compiled once per session."""
+    cache: dict[tuple[str, tuple[str, ...], str], tuple[Model, CompiledModule]] = {}
+
+    def _build(path: Path | str, overrides: Sequence[str] = (), opt: str = "-O2") -> tuple[Model, CompiledModule]:
+        key = (str(path), tuple(overrides), opt)
+        if key not in cache:
+            model = load_model(path, overrides)
+            _, unit, files = generate_sources(model)
+            tag = hashlib.sha256(repr(key).encode()).hexdigest()[:10]
+            workdir = tmp_path_factory.mktemp(f"{model.name}_{tag}")
+            cache[key] = (model, compile_unit(unit, files, workdir, opt))
+        return cache[key]
+
+    return _build
