@@ -41,6 +41,7 @@ class CUnit:
     zero: str
     fabs: str
     pow: str
+    support: tuple[str, ...]  # helper functions the reference needs (may be empty)
     reference_body: tuple[str, ...]  # statements filling r[0..n] at c->tick
     generator_body: tuple[str, ...]  # statements filling xs[0..n] from r[0..n]
     admissible_body: tuple[str, ...]  # statements filling poly[0..n-1], which must be Hurwitz
@@ -80,6 +81,7 @@ def lower(system: SymbolicSystem, cse: bool = True) -> CUnit:
         zero=lit(0.0),
         fabs=printer.func("fabs"),
         pow=printer.func("pow"),
+        support=MULHI64 if system.phases and model.reference.kind is ReferenceKind.EXPRESSION else (),
         reference_body=ref_body,
         generator_body=gen_body,
         admissible_body=_admissible_body(model, printer),
@@ -159,29 +161,45 @@ def _reference_body(
     return tuple(lines), sched.operation_count()
 
 
+MULHI64 = (
+    "/* High 64 bits of the 128-bit product a * b, in portable C99. */",
+    "static uint64_t mulhi64(uint64_t a, uint64_t b)",
+    "{",
+    "    const uint64_t a_lo = a & 0xffffffffu, a_hi = a >> 32;",
+    "    const uint64_t b_lo = b & 0xffffffffu, b_hi = b >> 32;",
+    "    const uint64_t lo_lo = a_lo * b_lo, hi_lo = a_hi * b_lo;",
+    "    const uint64_t lo_hi = a_lo * b_hi, hi_hi = a_hi * b_hi;",
+    "    const uint64_t cross = (lo_lo >> 32) + (hi_lo & 0xffffffffu) + lo_hi; /* < 2^64 */",
+    "    return hi_hi + (hi_lo >> 32) + (cross >> 32);",
+    "}",
+)
+
 PHASE_BITS = {Scalar.DOUBLE: 53, Scalar.FLOAT: 24}
 
 
 def _phase_lines(
     k: int, ph: Phase, values: dict[sp.Symbol, sp.Float], rate: int, scalar: Scalar, printer: ScalarCPrinter
 ) -> list[str]:
-    """theta = omega t + b with the phase in turns kept as an exact 64-bit fraction.
+    """theta = omega t + b with the phase in turns as an exact 64-bit fraction.
 
-    tick * round(omega / (2 pi rate) 2^64) wraps modulo 2^64 exactly, so the
-    phase error stays below 2 pi rate 2^-65 t (4e-10 rad after 30 days at 1 kHz),
-    whatever the scalar type; only its top bits are converted to floating point.
+    The increment per tick is round(omega / (2 pi rate) 2^128), split in two
+    64-bit words; tick * increment / 2^64 modulo 2^64 is then exact integer
+    arithmetic but for the truncated low word (< 2^-64 turn, not accumulating), so
+    the phase is exact to 1e-18 rad after any uptime, whatever the scalar type;
+    only its top bits are converted to floating point.
     """
     omega = float(ph.omega.xreplace(values))
     offset = ph.offset.xreplace(values)
-    with mpmath.workdps(60):
+    with mpmath.workdps(80):
         turns = mpmath.mpf(omega) / (2 * mpmath.pi * rate)
-        increment = int(mpmath.nint(turns * mpmath.mpf(2) ** 64)) % 2**64
+        increment = int(mpmath.nint(turns * mpmath.mpf(2) ** 128)) % 2**128
+    hi, lo = increment >> 64, increment & (2**64 - 1)
     bits = PHASE_BITS[scalar]
     scale = printer.literal(2 * math.pi / 2**bits)  # power-of-two scaling: exact
     text = f"(real_t)(ph{k} >> {64 - bits}) * {scale}"
     if not offset.is_zero:
         text += f" + {printer.doprint(offset)}"
     return [
-        f"const uint64_t ph{k} = tick * UINT64_C(0x{increment:016x});",
+        f"const uint64_t ph{k} = tick * UINT64_C(0x{hi:016x}) + mulhi64(tick, UINT64_C(0x{lo:016x}));",
         f"const real_t th{k} = {text};",
     ]

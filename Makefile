@@ -1,0 +1,30 @@
+# ftcgen: `make demo` generates and compiles the SEA controller, `make test` runs every test.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed-stamp
+CFLAGS_STRICT := -std=c99 -pedantic -Wall -Wextra -Werror -Wconversion -Wdouble-promotion \
+                 -Wshadow -Wstrict-prototypes -Wmissing-prototypes -O2
+
+.PHONY: demo test regen clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[test,plot]'
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/ftcgen sea.yaml -o generated
+	gcc $(CFLAGS_STRICT) -c generated/sea.c -o $(VENV)/sea.o
+	@echo "compiled generated/sea.c -> $(VENV)/sea.o; link with -lm and call sea_step() at 1 kHz"
+
+test: $(STAMP)
+	$(BIN)/python -m pytest
+
+# Refresh the checked-in output for sea.yaml (a test fails while it is stale).
+regen: $(STAMP)
+	$(BIN)/ftcgen sea.yaml -o generated
+
+clean:
+	rm -rf $(VENV) build dist *.egg-info .pytest_cache

@@ -1,0 +1,139 @@
+"""The C API of SPEC Sec. 7 on the compiled sea.yaml controller, double and float."""
+
+from __future__ import annotations
+
+import math
+from typing import Callable
+
+import numpy as np
+import pytest
+
+from conftest import EXAMPLES, within
+from ftcgen.bench.reference import Gains, ReferenceLaw
+
+OK, EPARAM, EINPUT = 0, 1, 2
+SCALARS = ["double", "float"]
+GOOD = dict(K=[1.0, 4.0, 6.0, 4.0], tau=-0.1, ell=200.0, u_min=-1.0, u_max=1.0)
+
+
+@pytest.fixture(params=SCALARS)
+def sea(request: pytest.FixtureRequest, build: Callable):
+    return build(EXAMPLES[0], [f"controller.scalar={request.param}"])
+
+
+def test_init_uses_yaml_defaults_and_tick_zero(sea) -> None:
+    model, module = sea
+    ctrl = module.new()
+    assert ctrl.tick == 0
+    c = ctrl.c.p
+    assert list(c.k) == pytest.approx(model.controller.K)
+    assert (c.tau, c.ell, c.u_min, c.u_max) == pytest.approx((-0.1, 200.0, -1.0, 1.0))
+
+
+def test_set_params_accepts_and_applies(sea) -> None:
+    model, module = sea
+    ctrl = module.new()
+    x = [0.01, 0.0, 0.0, 0.0]
+    _, u_before = ctrl.step(x)
+    ctrl.set_tick(0)
+    assert ctrl.set_params(**{**GOOD, "tau": 0.0, "ell": 150.0}) == OK
+    rc, u_after = ctrl.step(x)
+    assert rc == OK and u_after != u_before
+    law = ReferenceLaw(model)
+    xs = law.generators(law.reference_jet(0, exact_time=True))
+    u_ref, scale = law.control(np.array(x, dtype=module.dtype), xs, Gains((1.0, 4.0, 6.0, 4.0), 0.0, 150.0, -1.0, 1.0))
+    ok, worst = within(np.array([u_after]), np.array([u_ref]), 1e-12 if module.unit.real == "double" else 1e-4, np.array([scale]))
+    assert ok, worst
+
+
+@pytest.mark.parametrize(
+    "change",
+    [
+        {"tau": -0.25}, {"tau": -0.3}, {"tau": 0.01}, {"tau": math.nan}, {"tau": math.inf},
+        {"ell": 0.99}, {"ell": math.nan}, {"ell": math.inf}, {"ell": 1e200},
+        {"K": [1.0, 4.0, 6.0, -1.0]}, {"K": [1.0, 1.0, 1.0, 1.0]}, {"K": [math.nan, 4.0, 6.0, 4.0]},
+        {"K": [1.0, 4.0, math.inf, 4.0]}, {"K": [0.0, 4.0, 6.0, 4.0]},
+        {"u_min": 1.0, "u_max": -1.0}, {"u_min": math.nan}, {"u_max": math.nan},
+    ],
+    ids=lambda d: ",".join(f"{k}={v}" for k, v in d.items()),
+)
+def test_set_params_rejects_and_changes_nothing(sea, change: dict) -> None:
+    _, module = sea
+    ctrl = module.new()
+    before = bytes(module.ffi.buffer(ctrl.c))
+    assert ctrl.set_params(**{**GOOD, **change}) == EPARAM
+    assert bytes(module.ffi.buffer(ctrl.c)) == before
+
+
+def test_infinite_limits_mean_no_saturation(sea) -> None:
+    _, module = sea
+    ctrl = module.new()
+    assert ctrl.set_params(**{**GOOD, "u_min": -math.inf, "u_max": math.inf}) == OK
+    rc, u = ctrl.step([1000.0, 0.0, 0.0, 0.0])  # a large error: far beyond +-1
+    assert rc == OK and abs(u) > 1.0
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_einput_on_non_finite_state(sea, bad: float) -> None:
+    _, module = sea
+    ctrl = module.new()
+    assert ctrl.set_params(**{**GOOD, "u_min": 0.25, "u_max": 1.0}) == OK
+    for i in range(4):
+        x = [0.0] * 4
+        x[i] = bad
+        tick = ctrl.tick
+        rc, u = ctrl.step(x)
+        assert rc == EINPUT and u == 0.25  # 0 clamped into [u_min, u_max]
+        assert ctrl.tick == tick + 1
+        rc, u = ctrl.step_ref(x, [0.0] * 5)
+        assert rc == EINPUT and u == 0.25
+    rc, u = ctrl.step_ref([0.0] * 4, [0.0, bad, 0.0, 0.0, 0.0])
+    assert rc == EINPUT and u == 0.25
+
+
+def test_saturation(sea) -> None:
+    _, module = sea
+    ctrl = module.new()
+    rc, u = ctrl.step([-1000.0, 0.0, 0.0, 0.0])
+    assert rc == OK and u == 1.0
+    rc, u = ctrl.step([1000.0, 0.0, 0.0, 0.0])
+    assert rc == OK and u == -1.0
+
+
+def test_tick_advances_and_set_tick(sea) -> None:
+    _, module = sea
+    ctrl = module.new()
+    for k in range(3):
+        assert ctrl.tick == k
+        ctrl.step([0.0] * 4)
+    ctrl.step_ref([0.0] * 4, [0.0] * 5)
+    assert ctrl.tick == 4
+    ctrl.set_tick(2**64 - 1)
+    ctrl.step([0.0] * 4)
+    assert ctrl.tick == 0  # wraps like the uint64_t it is
+
+
+THIRTY_DAYS = 30 * 24 * 3600 * 1000
+
+
+@pytest.mark.parametrize("start", [2**32 - 3, THIRTY_DAYS, THIRTY_DAYS + 2**32 + 17, 10 * THIRTY_DAYS])
+def test_reference_stays_exact_over_long_runs(sea, start: int) -> None:
+    """SPEC Sec. 4: 30 days at 1 kHz in float, no jump at tick 2^32."""
+    model, module = sea
+    ctrl = module.new()
+    law = ReferenceLaw(model)
+    rtol = 1e-12 if module.unit.real == "double" else 1e-5
+    got, want = [], []
+    for k in range(start, start + 6):
+        ctrl.set_tick(k)
+        got.append(ctrl.reference())
+        want.append(law.generators(law.reference_jet(k, exact_time=True)))
+    ok, worst = within(np.array(got), np.array(want), rtol)
+    assert ok, f"reference at tick {start} off by {worst:.3g}"
+
+
+def test_plain_float_time_would_fail() -> None:
+    """The reason for the integer phase: (float)tick * dt loses the millisecond."""
+    t = np.float32(THIRTY_DAYS) * np.float32(1e-3)
+    t_next = np.float32(THIRTY_DAYS + 1) * np.float32(1e-3)
+    assert t == t_next

@@ -1,0 +1,34 @@
+"""The command line: `ftcgen FILE`, `ftcgen generate FILE -o DIR`."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+from conftest import ROOT
+from ftcgen.cli import main
+
+
+def test_shorthand_and_generate_write_the_same_files(tmp_path: Path, capsys) -> None:
+    assert main([str(ROOT / "sea.yaml"), "-o", str(tmp_path / "a")]) == 0
+    assert main(["generate", str(ROOT / "sea.yaml"), "-o", str(tmp_path / "b")]) == 0
+    printed = capsys.readouterr().out.split()
+    assert str(tmp_path / "a" / "sea.c") in printed
+    a = {p.name: p.read_bytes() for p in (tmp_path / "a").iterdir()}
+    b = {p.name: p.read_bytes() for p in (tmp_path / "b").iterdir()}
+    assert a == b and {"sea.h", "sea.c"} <= set(a)
+    assert not [p for p in (tmp_path / "a").iterdir() if p.name.endswith(".tmp")]
+
+
+def test_default_output_dir_is_generated(tmp_path: Path) -> None:
+    done = subprocess.run([sys.executable, "-m", "ftcgen", str(ROOT / "sea.yaml")], cwd=tmp_path,
+                          capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "generated" / "sea.c").is_file() and (tmp_path / "generated" / "sea.h").is_file()
+
+
+def test_set_overrides_a_value(tmp_path: Path) -> None:
+    assert main(["generate", str(ROOT / "sea.yaml"), "-o", str(tmp_path), "--set", "controller.scalar=float"]) == 0
+    assert "typedef float sea_real;" in (tmp_path / "sea.h").read_text()
+    assert main(["generate", str(ROOT / "sea.yaml"), "-o", str(tmp_path), "--set", "controller.tau=-0.3"]) == 2
