@@ -19,10 +19,10 @@ def write_files(directory: Path, files: Mapping[str, str]) -> list[Path]:
     staged: list[tuple[str, Path]] = []
     try:
         for name, text in files.items():
-            fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".tmp", dir=directory)
+            fd, tmp_name = tempfile.mkstemp(prefix=f".{name}.", suffix=".tmp", dir=directory)
             with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as handle:
                 handle.write(text)
-            staged.append((name, Path(tmp)))
+            staged.append((name, Path(tmp_name)))
         for name, tmp in staged:
             os.replace(tmp, directory / name)
     except OSError as exc:

@@ -12,6 +12,7 @@ from typing import Any, Mapping, Sequence
 
 import cffi
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..lower import CUnit
 from ..render import render_template
@@ -91,9 +92,9 @@ class Controller:
     def call(self, fn: str, *args: Any) -> Any:
         return getattr(self.lib, f"{self.name}_{fn}")(*args)
 
-    def set_params(self, K: Sequence[float], tau: float, ell: float, u_min: float, u_max: float) -> int:
+    def set_params(self, K: ArrayLike, tau: float, ell: float, u_min: float, u_max: float) -> int:
         p = self.ffi.new(f"{self.name}_params *")
-        for i, k in enumerate(K):
+        for i, k in enumerate(np.asarray(K, dtype=np.float64)):
             p.k[i] = k
         p.tau, p.ell, p.u_min, p.u_max = tau, ell, u_min, u_max
         return int(self.call("set_params", self.c, p))
@@ -110,16 +111,16 @@ class Controller:
         self.call("reference", self.c, out)
         return np.array(list(out), dtype=np.float64)
 
-    def step(self, x: Sequence[float]) -> tuple[int, float]:
-        for i, v in enumerate(x):
+    def step(self, x: ArrayLike) -> tuple[int, float]:
+        for i, v in enumerate(np.asarray(x, dtype=np.float64)):
             self._x[i] = float(v)
         rc = self.call("step", self.c, self._x, self._u)
         return int(rc), float(self._u[0])
 
-    def step_ref(self, x: Sequence[float], r: Sequence[float]) -> tuple[int, float]:
-        for i, v in enumerate(x):
+    def step_ref(self, x: ArrayLike, r: ArrayLike) -> tuple[int, float]:
+        for i, v in enumerate(np.asarray(x, dtype=np.float64)):
             self._x[i] = float(v)
-        for i, v in enumerate(r):
+        for i, v in enumerate(np.asarray(r, dtype=np.float64)):
             self._r[i] = float(v)
         rc = self.call("step_ref", self.c, self._x, self._r, self._u)
         return int(rc), float(self._u[0])

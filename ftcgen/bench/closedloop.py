@@ -7,6 +7,7 @@ to the C scalar type), so the two can be compared exactly where they should agre
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -55,7 +56,7 @@ def run(
     if use_step_ref and law is None:
         raise ValueError("step_ref needs the reference law for r")
     x = np.array(sim.x0 if sim.x0 is not None else np.zeros(n), dtype=np.float64)
-    out = {k: [] for k in ("x", "measured", "u", "rc", "xstar", "u_ref", "u_scale", "xstar_ref")}
+    out: dict[str, list[object]] = {k: [] for k in ("x", "measured", "u", "rc", "xstar", "u_ref", "u_scale", "xstar_ref")}
     start = ctrl.tick
     for k in range(count):
         measured = sensors.measure(x).astype(dtype).astype(np.float64)
@@ -72,5 +73,5 @@ def run(
                            ("u_ref", u_ref), ("u_scale", scale), ("xstar_ref", xs_ref)):
             out[key].append(value)
         x = rk4_hold(rhs, x, u + sim.input_bias, dt, sim.substeps)
-    arrays = {k: np.array(v) for k, v in out.items()}
+    arrays: dict[str, Any] = {k: np.array(v) for k, v in out.items()}
     return Trace(t=(start + np.arange(count)) * dt, **arrays)

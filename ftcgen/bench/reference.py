@@ -8,10 +8,11 @@ derivatives by ``sympy.diff`` in t, and the law is evaluated in float64.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import Any, Callable
 
 import mpmath
 import numpy as np
+from numpy.typing import ArrayLike
 import sympy as sp
 
 from ..model import T, Coordinates, Model, ReferenceKind
@@ -86,37 +87,36 @@ class ReferenceLaw:
         self._generators: Callable[..., list[float]] = sp.lambdify([r], xs, modules="numpy")
         self.weights, self.G = chain_weights(model)
         self.rate = model.controller.rate_hz
-        if model.reference.kind is ReferenceKind.EXTERNAL:
-            self._ref_np = None
-            self._ref_mp = None
-        else:
+        self._ref_np: Callable[..., list[Any]] | None = None
+        self._ref_mp: Callable[..., list[Any]] | None = None
+        if model.reference.kind is not ReferenceKind.EXTERNAL:
             derivs = reference_derivatives(model)
             self._ref_np = sp.lambdify(T, derivs, modules="numpy")
             self._ref_mp = sp.lambdify(T, derivs, modules="mpmath")
 
     def reference_jet(self, tick: int, exact_time: bool = False) -> np.ndarray:
         """r_0..r_n at t = tick / rate; ``exact_time`` evaluates with 40-digit mpmath."""
-        assert self._ref_np is not None, "external reference has no jet of its own"
+        assert self._ref_np is not None and self._ref_mp is not None, "external reference has no jet of its own"
         if exact_time:
             with mpmath.workdps(40):
                 t = mpmath.mpf(tick) / self.rate
                 return np.array([float(v) for v in self._ref_mp(t)], dtype=np.float64)
         return np.array(self._ref_np(tick / self.rate), dtype=np.float64)
 
-    def generators(self, r: Sequence[float]) -> np.ndarray:
+    def generators(self, r: ArrayLike) -> np.ndarray:
         return np.array(self._generators(np.asarray(r, dtype=np.float64)), dtype=np.float64)
 
-    def control(self, x: Sequence[float], xstar: np.ndarray, gains: Gains) -> tuple[float, float]:
+    def control(self, x: ArrayLike, xstar: np.ndarray, gains: Gains) -> tuple[float, float]:
         """(u, scale): the law's output and the sum of the magnitudes it adds up.
 
         ``scale`` = |ell^n v / G| terms + |u*| bounds the rounding error of any
         evaluation order, so comparisons are relative to it.
         """
         n = self.n
-        x = np.asarray(x, dtype=np.float64)
+        xv = np.asarray(x, dtype=np.float64)
         i = np.arange(n)
         p = (1 + n * gains.tau) / (1 + i * gains.tau)
-        z = self.weights * (x - xstar[:n]) / gains.ell**i
+        z = self.weights * (xv - xstar[:n]) / gains.ell**i
         terms = np.asarray(gains.K) * np.sign(z) * np.abs(z) ** p
         gain = gains.ell**n / self.G
         u = -gain * terms.sum() + xstar[n]
