@@ -27,6 +27,14 @@ class Scalar(enum.Enum):
     FLOAT = "float"
 
 
+class Law(enum.Enum):
+    """Which controller the bench runs; the emitted C is always the FTC (SPEC Sec. 5)."""
+
+    FTC = "ftc"
+    PD = "pd"  # u = kp (y_r - x1) + kd (y_r' - x2), the paper's PD
+    PREDICTIVE = "predictive"  # Chen, Ballance, Gawthrop (2003), r = 0
+
+
 class ReferenceKind(enum.Enum):
     CONSTANT = "constant"
     EXPRESSION = "expression"
@@ -52,6 +60,10 @@ class Controller:
     rate_hz: int
     scalar: Scalar
     u_limits: tuple[float, float] | None
+    law: Law = Law.FTC
+    kp: float | None = None  # PD gains (law: pd)
+    kd: float | None = None
+    horizon: float | None = None  # predictive horizon T in s (law: predictive)
 
 
 @dataclass(frozen=True)

@@ -22,6 +22,7 @@ from .model import (
     T,
     Controller,
     Coordinates,
+    Law,
     Model,
     Reference,
     ReferenceKind,
@@ -44,7 +45,10 @@ MAX_RATE_HZ = 10_000_000
 
 TOP_REQUIRED = ("name", "states", "input", "dynamics", "reference", "controller")
 TOP_OPTIONAL = ("description", "parameters", "simulation")
-CONTROLLER_KEYS = ("coordinates", "K", "poles", "tau", "ell", "rate_hz", "scalar", "u_limits")
+CONTROLLER_KEYS = (
+    "coordinates", "K", "poles", "tau", "ell", "rate_hz", "scalar", "u_limits", "law", "kp", "kd", "horizon",
+)
+MAX_PREDICTIVE_ORDER = 4  # SPEC Sec. 5: the r = 0 predictive law is stable only up to rho = 4
 SIMULATION_KEYS = (
     "duration", "x0", "substeps", "parameters", "disturbance", "input_bias",
     "quantize", "estimate_velocity", "noise", "seed",
@@ -68,7 +72,7 @@ def load_model(path: str | Path, overrides: Sequence[str] = ()) -> Model:
 
 
 def apply_override(raw: Any, item: str) -> Any:
-    """Set ``key.path=value`` in the raw YAML tree; ``value`` is read as YAML."""
+    """Set ``key.path=value`` in the raw YAML tree; ``value`` is read as YAML, ``null`` removes the key."""
     key, sep, value = item.partition("=")
     if not sep or not key:
         raise InputError("--set", f"expected key.path=value, got {item!r}")
@@ -80,7 +84,11 @@ def apply_override(raw: Any, item: str) -> Any:
         node = node.setdefault(part, {})
     if not isinstance(node, dict):
         raise InputError(".".join(parts[:-1]), "is not a mapping; cannot --set inside it")
-    node[parts[-1]] = load_yaml(value, f"--set {key}")
+    parsed = load_yaml(value, f"--set {key}")
+    if parsed is None:
+        node.pop(parts[-1], None)  # key=null removes the key, e.g. poles when giving K
+    else:
+        node[parts[-1]] = parsed
     return raw
 
 
@@ -333,6 +341,7 @@ def _controller(value: Any, n: int) -> Controller:
         if lo > hi:
             raise InputError("controller.u_limits", f"lower limit {lo:g} is above upper limit {hi:g}")
         limits = (lo, hi)
+    law = _enum(c.get("law", "ftc"), Law, "controller.law")
     return Controller(
         coordinates=_enum(c.get("coordinates", "chain"), Coordinates, "controller.coordinates"),
         K=K,
@@ -341,7 +350,26 @@ def _controller(value: Any, n: int) -> Controller:
         rate_hz=int(rate),
         scalar=_enum(c.get("scalar", "double"), Scalar, "controller.scalar"),
         u_limits=limits,
+        law=law,
+        **_baseline_gains(c, law, n),
     )
+
+
+def _baseline_gains(c: Mapping[str, Any], law: Law, n: int) -> dict[str, float | None]:
+    """kp, kd (pd) and horizon (predictive): required by their law, optional otherwise."""
+    needed = {Law.PD: ("kp", "kd"), Law.PREDICTIVE: ("horizon",), Law.FTC: ()}[law]
+    for key in needed:
+        if key not in c:
+            raise InputError(f"controller.{key}", f"missing (needed by law: {law.value})")
+    gains: dict[str, float | None] = {}
+    for key in ("kp", "kd", "horizon"):
+        value = real_number(c[key], f"controller.{key}") if key in c else None
+        if value is not None and (value < 0 or (key != "kd" and value == 0)):
+            raise InputError(f"controller.{key}", f"must be {'>= 0' if key == 'kd' else '> 0'}, got {value:g}")
+        gains[key] = value
+    if law is Law.PREDICTIVE and n > MAX_PREDICTIVE_ORDER:
+        raise InputError("controller.law", f"predictive is stable only up to relative degree {MAX_PREDICTIVE_ORDER}; this model has n = {n}")
+    return gains
 
 
 def _gains(value: Any, n: int) -> tuple[float, ...]:

@@ -83,6 +83,7 @@ class Controller:
         self.ffi, self.lib = module.ffi, module.lib
         self.name = module.unit.name
         self.n = module.unit.n
+        self.dtype = module.dtype
         self.c = self.ffi.new(f"{self.name}_ctrl *")
         self._x = self.ffi.new(f"{self.name}_real[{self.n}]")
         self._r = self.ffi.new(f"{self.name}_real[{self.n + 1}]")

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from ..model import Model
-from .cbuild import Controller
+from .baselines import StepController
 from .plant import Sensors, rk4_hold, true_rhs
 from .reference import Gains, ReferenceLaw
 
@@ -38,7 +38,7 @@ class Trace:
 
 def run(
     model: Model,
-    ctrl: Controller,
+    ctrl: StepController,
     law: ReferenceLaw | None = None,
     ticks: int | None = None,
     use_step_ref: bool = False,
@@ -51,7 +51,7 @@ def run(
     count = ticks if ticks is not None else int(round(sim.duration * rate))
     rhs = true_rhs(model)
     sensors = Sensors(model)
-    dtype = ctrl.module.dtype
+    dtype = ctrl.dtype
     gains = Gains.of(model)
     if use_step_ref and law is None:
         raise ValueError("step_ref needs the reference law for r")
