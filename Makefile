@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed-stamp
 CFLAGS_STRICT := -std=c99 -pedantic -Wall -Wextra -Werror -Wconversion -Wdouble-promotion \
                  -Wshadow -Wstrict-prototypes -Wmissing-prototypes -O2
 
-.PHONY: demo test regen clean
+.PHONY: demo test firmware-check regen clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -19,12 +19,18 @@ demo: $(STAMP)
 	gcc $(CFLAGS_STRICT) -c generated/sea.c -o $(VENV)/sea.o
 	@echo "compiled generated/sea.c -> $(VENV)/sea.o; link with -lm and call sea_step() at 1 kHz"
 
-test: $(STAMP)
-	$(BIN)/python -m pytest
+# The firmware tests first (they install the Cortex-M4F toolchain, QEMU and cppcheck
+# when run as root), then everything else.
+test: firmware-check
+	$(BIN)/python -m pytest --ignore-glob='tests/test_firmware_*.py'
+
+firmware-check: $(STAMP)
+	$(BIN)/python tools/firmware_check.py
 
 # Refresh the checked-in output for sea.yaml (a test fails while it is stale).
 regen: $(STAMP)
 	$(BIN)/ftcgen sea.yaml -o generated
+	$(BIN)/python tools/regen_report.py
 
 clean:
 	rm -rf $(VENV) build dist *.egg-info .pytest_cache

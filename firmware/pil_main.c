@@ -8,6 +8,8 @@
  * and optionally
  *   PIL_HAVE_REF    with  static const pil_real pil_r[PIL_TICKS][PIL_DATA_N + 1];  (use _step_ref)
  *   PIL_START_TICK  (calls _set_tick before the first step)
+ *   PIL_STACK_PROBE (target only: paint the stack below main's frame before each
+ *                    step and print "STACK <peak bytes>" after PIL END)
  *
  * Output, one line each:
  *   PIL BEGIN
@@ -49,6 +51,19 @@ __attribute__((noinline)) void pil_mark_end(void)
 {
     __asm__ volatile("" ::: "memory");
 }
+
+#if defined(PIL_STACK_PROBE) && !defined(PIL_HOST)
+#define PIL_PROBE_WORDS 2048u /* 8 KiB: far above any step's need, far below the RAM size */
+#define PIL_PAINT 0xC5A5C5A5u
+
+/* Stack pointer of the caller: its frame ends here, the step's frames start below. */
+static inline __attribute__((always_inline)) volatile uint32_t *probe_base(void)
+{
+    uintptr_t sp;
+    __asm__ volatile("mov %0, sp" : "=r"(sp));
+    return (volatile uint32_t *)(sp & ~(uintptr_t)3u) - PIL_PROBE_WORDS;
+}
+#endif
 
 static char *put_dec(char *p, unsigned long v)
 {
@@ -110,6 +125,12 @@ int main(void)
 {
     static pil_ctrl ctrl;
     unsigned long k;
+#if defined(PIL_STACK_PROBE) && !defined(PIL_HOST)
+    /* Painted and scanned inline in main: a helper call would use the region itself. */
+    volatile uint32_t *const base = probe_base();
+    long peak = 0;
+    char line[32];
+#endif
 
     PIL_FN(_init)(&ctrl);
 #ifdef PIL_START_TICK
@@ -120,6 +141,14 @@ int main(void)
         pil_real u = 0;
         int rc;
 
+#if defined(PIL_STACK_PROBE) && !defined(PIL_HOST)
+        {
+            unsigned int w;
+            for (w = 0; w < PIL_PROBE_WORDS; ++w) {
+                base[w] = PIL_PAINT;
+            }
+        }
+#endif
         pil_mark_begin();
 #ifdef PIL_HAVE_REF
         rc = PIL_FN(_step_ref)(&ctrl, pil_x[k], pil_r[k], &u);
@@ -127,8 +156,32 @@ int main(void)
         rc = PIL_FN(_step)(&ctrl, pil_x[k], &u);
 #endif
         pil_mark_end();
+#if defined(PIL_STACK_PROBE) && !defined(PIL_HOST)
+        {
+            unsigned int w = 0;
+            while (w < PIL_PROBE_WORDS && base[w] == PIL_PAINT) {
+                ++w;
+            }
+            /* All words overwritten: the step may have gone deeper still (reported as -1). */
+            if (w == 0u) {
+                peak = -1;
+            } else if (peak >= 0 && (long)(4u * (PIL_PROBE_WORDS - w)) > peak) {
+                peak = (long)(4u * (PIL_PROBE_WORDS - w));
+            }
+        }
+#endif
         print_tick(k, rc, u);
     }
     sh_write0("PIL END\n");
+#if defined(PIL_STACK_PROBE) && !defined(PIL_HOST)
+    {
+        char *p = line + 6;
+        memcpy(line, "STACK ", 6u);
+        p = put_int(p, (int)peak);
+        *p++ = '\n';
+        *p = '\0';
+        sh_write0(line);
+    }
+#endif
     return 0;
 }

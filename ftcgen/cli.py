@@ -28,6 +28,17 @@ def build_parser() -> argparse.ArgumentParser:
     gen.add_argument("file", type=Path)
     gen.add_argument("-o", "--output", type=Path, default=Path("generated"), help="output directory (default: generated)")
     gen.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE", help="override a YAML value")
+    chk = sub.add_parser("check", help="validate and analyse the design (exit 1 if a check fails)")
+    chk.add_argument("file", type=Path)
+    chk.add_argument("--json", action="store_true", help="print the analysis as JSON")
+    chk.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE")
+    sim = sub.add_parser("simulate", help="closed loop with the true plant of the simulation: section")
+    sim.add_argument("file", type=Path)
+    sim.add_argument("--json", type=Path, metavar="OUT", help="write config, metrics and signals")
+    sim.add_argument("--plot", type=Path, metavar="OUT.png")
+    sim.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE")
+    rep = sub.add_parser("report", help="Cortex-M4F flash, RAM, stack and instructions per step")
+    rep.add_argument("file", type=Path)
     return parser
 
 
@@ -41,7 +52,51 @@ def _generate(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-HANDLERS = {"generate": _generate}
+def _check(args: argparse.Namespace) -> int:
+    import json
+
+    from .check import check_design
+    from .parse import load_model
+
+    report = check_design(load_model(args.file, args.set))
+    print(json.dumps(report.as_dict(), indent=2) if args.json else report.text())
+    return EXIT_OK if report.ok else EXIT_CHECK_FAILED
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    from .parse import load_model
+    from .simulate import json_text, result_json, simulate_model
+    from .writer import write_files
+
+    model = load_model(args.file, args.set)
+    trace = simulate_model(model)
+    data = result_json(model, trace, args.set)
+    if args.json:
+        write_files(args.json.parent, {args.json.name: json_text(data)})
+    if args.plot:
+        from .plots import plot_runs
+
+        plot_runs([(f"{model.controller.law.value} tau={model.controller.tau:g} ell={model.controller.ell:g}", trace)],
+                  args.plot, title=model.name)
+    for key, value in data["metrics"].items():
+        print(f"{key}: {value}")
+    return EXIT_OK
+
+
+def _report(args: argparse.Namespace) -> int:
+    from .firmware import FirmwareError
+    from .parse import load_model
+    from .report import report_text
+
+    load_model(args.file)  # bad input is reported as such before any tool runs
+    try:
+        print(report_text(str(args.file)))
+    except FirmwareError as exc:
+        raise InputError("report", str(exc).splitlines()[0]) from None
+    return EXIT_OK
+
+
+HANDLERS = {"generate": _generate, "check": _check, "simulate": _simulate, "report": _report}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

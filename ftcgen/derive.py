@@ -95,7 +95,7 @@ def _reference_jet(model: Model, namer: Namer) -> tuple[tuple[sp.Expr, ...], tup
         return (), ()
     if kind is ReferenceKind.CONSTANT:
         return constant(model.reference.expr, n), ()
-    expr, phases = _extract_phases(model.reference.expr)
+    expr, phases = extract_phases(model.reference.expr)
     env: dict[sp.Symbol, Jet] = {T: (T, sp.Integer(1)) + (sp.Integer(0),) * (n - 1)}
     for ph in phases:
         env[ph.symbol] = (ph.symbol, ph.omega) + (sp.Integer(0),) * (n - 1)
@@ -106,7 +106,7 @@ def _reference_jet(model: Model, namer: Namer) -> tuple[tuple[sp.Expr, ...], tup
     return jet, phases
 
 
-def _extract_phases(expr: sp.Expr) -> tuple[sp.Expr, tuple[Phase, ...]]:
+def extract_phases(expr: sp.Expr) -> tuple[sp.Expr, tuple[Phase, ...]]:
     """Replace each sin/cos(omega t + b) argument by a phase symbol (exact phase in C)."""
     phases: dict[tuple[sp.Expr, sp.Expr], Phase] = {}
     replacements = {}

@@ -33,6 +33,9 @@ TOOL_PACKAGES: dict[str, str] = {
 }
 NEWLIB_PACKAGE = "libnewlib-arm-none-eabi"
 APT_PACKAGES = ("gcc-arm-none-eabi", NEWLIB_PACKAGE, "qemu-system-arm", "cppcheck")
+# Host tools the firmware tests also use (fuzzing, CMake/Make integration); package = tool name.
+HOST_TOOLS = ("gcc", "make", "cmake")
+CHECK_TOOLS = (*TOOL_PACKAGES, *HOST_TOOLS)
 
 CPU_FLAGS = ("-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard")
 WARN_FLAGS = (
@@ -43,6 +46,9 @@ STRICT_FLAGS = CPU_FLAGS + ("-O2",) + WARN_FLAGS + ("-fstack-usage",)
 LINK_FLAGS = ("-nostartfiles", "--specs=nano.specs", "-Wl,--gc-sections")
 QEMU_MACHINE = ("-M", "mps2-an386", "-nographic", "-semihosting")
 HARNESS_SOURCES = ("startup.c", "semihost.c", "pil_main.c")
+FOOTPRINT_SOURCES = ("startup.c", "semihost.c", "footprint_main.c")
+SANITIZE_FLAGS = ("-fsanitize=address,undefined", "-fsanitize=float-cast-overflow",
+                  "-fno-sanitize-recover=all", "-fno-omit-frame-pointer")
 LINKER_SCRIPT = "mps2_an386.ld"
 
 _apt_updated = False
@@ -318,6 +324,7 @@ class PilResult:
 
     codes: np.ndarray  # int, shape (ticks,)
     u: np.ndarray      # float32 or float64, shape (ticks,)
+    stack_peak: int | None = None  # bytes below main's SP used by one step (PIL_STACK_PROBE)
 
 
 def _harness_defines(name: str) -> list[str]:
@@ -325,7 +332,7 @@ def _harness_defines(name: str) -> list[str]:
 
 
 def build_pil(controller_c: Path, name: str, data_header: Path, out_dir: Path, *,
-              firmware_dir: Path = FIRMWARE_DIR) -> Path:
+              firmware_dir: Path = FIRMWARE_DIR, defines: Sequence[str] = ()) -> Path:
     """Link harness + controller + ``data_header`` into ``out_dir/<name>_pil.elf``.
 
     The controller is compiled by ``compile_object`` (strict flags, ``.su``); its
@@ -338,7 +345,7 @@ def build_pil(controller_c: Path, name: str, data_header: Path, out_dir: Path, *
     obj = compile_object(controller_c, out_dir)
     elf = out_dir / f"{name}_pil.elf"
     _run(["arm-none-eabi-gcc", *CPU_FLAGS, "-O2", *WARN_FLAGS,
-          *(f"-D{d}" for d in _harness_defines(name)),
+          *(f"-D{d}" for d in (*_harness_defines(name), *defines)),
           f"-I{data_header.parent}", f"-I{controller_c.parent}", f"-I{firmware_dir}",
           *(firmware_dir / s for s in HARNESS_SOURCES), obj,
           "-T", firmware_dir / LINKER_SCRIPT, *LINK_FLAGS, "-lm", "-o", elf])
@@ -380,7 +387,13 @@ def parse_pil_output(text: str, dtype: np.dtype | type) -> PilResult:
         codes.append(int(rc))
         bits.append(int(hexbits, 16))
     uint = np.uint32 if dtype.itemsize == 4 else np.uint64
-    return PilResult(np.array(codes, dtype=int), np.array(bits, dtype=uint).view(dtype))
+    peak = None
+    for line in lines[end + 1:]:
+        if line.startswith("STACK "):
+            peak = int(line.split()[1])
+            if peak < 0:
+                raise FirmwareError("stack probe region exhausted: the step used all of it")
+    return PilResult(np.array(codes, dtype=int), np.array(bits, dtype=uint).view(dtype), peak)
 
 
 def run_pil(elf: Path, dtype: np.dtype | type, *, timeout: float = 60.0) -> PilResult:
@@ -397,15 +410,19 @@ def run_host(exe: Path, dtype: np.dtype | type, *, timeout: float = 60.0) -> Pil
 
 def pil(controller_c: Path, name: str, x: np.ndarray, workdir: Path,
         r: np.ndarray | None = None, start_tick: int | None = None, *,
-        host: bool = False, timeout: float = 60.0) -> PilResult:
-    """One call: write data, build, run in qemu (or natively with ``host=True``)."""
+        host: bool = False, timeout: float = 60.0, defines: Sequence[str] = ()) -> PilResult:
+    """One call: write data, build, run in qemu (or natively with ``host=True``).
+
+    ``defines`` go to the target harness build only (e.g. ``PIL_STACK_PROBE``).
+    """
     workdir = Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
     x = np.asarray(x)
     data = write_pil_data(workdir / "pil_data.h", x, r, start_tick)
     if host:
         return run_host(build_host(controller_c, name, data, workdir), x.dtype, timeout=timeout)
-    return run_pil(build_pil(controller_c, name, data, workdir), x.dtype, timeout=timeout)
+    return run_pil(build_pil(controller_c, name, data, workdir, defines=defines), x.dtype,
+                   timeout=timeout)
 
 
 # ------------------------------------------------------------ instruction counts
@@ -454,3 +471,157 @@ def trace_steps(elf: Path, log: Path, *, timeout: float = 300.0) -> list[Counter
 def count_instructions(elf: Path, log: Path, *, timeout: float = 300.0) -> list[int]:
     """Instructions executed inside the step function (and its callees), per tick."""
     return [sum(c.values()) for c in trace_steps(elf, log, timeout=timeout)]
+
+
+# ------------------------------------------------------------- stack call graph
+
+def call_graph_stack(ci_file: Path) -> tuple[dict[str, int], dict[str, list[str]]]:
+    """Worst static stack of every function of a gcc ``-fcallgraph-info=su`` (.ci) file.
+
+    Returns (function -> own frame plus the deepest chain of callees defined in the
+    same file, function -> external functions reachable from it). External frames
+    (libm, libgcc) are not known to gcc and count as zero here.
+    """
+    frames: dict[str, int | None] = {}
+    names: dict[str, str] = {}
+    edges: dict[str, list[str]] = {}
+    text = Path(ci_file).read_text()
+    for title, label in re.findall(r'node: \{ title: "([^"]+)" label: "([^"]+)"', text):
+        names[title] = label.split("\\n", 1)[0]
+        m = re.search(r"\\n(\d+) bytes", label)
+        frames[title] = int(m.group(1)) if m else None
+    for src, dst in re.findall(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"', text):
+        edges.setdefault(src, []).append(dst)
+    worst: dict[str, int] = {}
+    ext: dict[str, set[str]] = {}
+
+    def visit(node: str, path: tuple[str, ...]) -> None:
+        if node in worst:
+            return
+        if node in path:
+            raise FirmwareError(f"recursion through {names[node]} in {ci_file}")
+        own, deepest, reach = frames.get(node) or 0, 0, set()
+        for callee in edges.get(node, []):
+            if frames.get(callee) is None:
+                reach.add(names.get(callee, callee))
+                continue
+            visit(callee, path + (node,))
+            deepest = max(deepest, worst[callee])
+            reach |= ext[callee]
+        worst[node], ext[node] = own + deepest, reach
+
+    for node in frames:
+        if frames[node] is not None:
+            visit(node, ())
+    return ({names[k]: v for k, v in worst.items()},
+            {names[k]: sorted(v) for k, v in ext.items()})
+
+
+# ----------------------------------------------------------- linked footprint
+
+def target_sizeof(header: Path, types: Sequence[str]) -> dict[str, int]:
+    """``sizeof`` of C types on the target, read from a compiled object's symbol sizes."""
+    header = Path(header)
+    src = "".join(f"const unsigned char sizeof_{i}[sizeof({t})] = {{0u}};\n"
+                  for i, t in enumerate(types))
+    work = header.parent / "sizeof_probe.c"
+    work.write_text(f'#include "{header.name}"\n' + src)
+    obj = work.with_suffix(".o")
+    _run(["arm-none-eabi-gcc", *CPU_FLAGS, "-O2", "-std=c99", f"-I{header.parent}",
+          "-c", work, "-o", obj])
+    sizes = {}
+    for line in _run(["arm-none-eabi-nm", "-S", "--format=posix", obj]).stdout.splitlines():
+        parts = line.split()
+        if len(parts) == 4 and parts[0].startswith("sizeof_"):
+            sizes[types[int(parts[0][7:])]] = int(parts[3], 16)
+    return sizes
+
+
+def map_sizes(map_file: Path) -> Counter[str]:
+    """Bytes of flash (.text, .rodata, .data image) per input file of a GNU ld map.
+
+    Archive members are grouped by archive (``libm.a``, ``libgcc.a``, ``libc.a``),
+    objects by file name. Discarded sections (--gc-sections) are not counted.
+    """
+    text = Path(map_file).read_text()
+    text = text[text.find("Linker script and memory map"):]
+    sizes: Counter[str] = Counter()
+    pattern = re.compile(r"^ (\.(?:text|rodata|data)\S*)\s+0x[0-9a-f]+\s+0x([0-9a-f]+)\s+(\S+)$",
+                         re.MULTILINE)
+    # ld puts long section names on a line of their own: join them with the next line.
+    for _, size, origin in pattern.findall(re.sub(r"^( \.\S+)\n\s+", r"\1 ", text,
+                                                  flags=re.MULTILINE)):
+        m = re.search(r"([^/]+\.a)\(", origin)
+        sizes[m.group(1) if m else Path(origin).name] += int(size, 16)
+    return sizes
+
+
+def link_footprint(controller_obj: Path, header_dir: Path, name: str, out_dir: Path, *,
+                   firmware_dir: Path = FIRMWARE_DIR) -> Counter[str]:
+    """Link ``firmware/footprint_main.c`` (calls every entry point once) with the controller.
+
+    ``header_dir`` holds ``<name>.h``.
+    Returns flash bytes per input (see ``map_sizes``); the controller object is under
+    its own file name, the harness under ``startup.o`` etc.
+    """
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    elf, mapf = out_dir / f"{name}_footprint.elf", out_dir / f"{name}_footprint.map"
+    objs = []
+    for src in FOOTPRINT_SOURCES:
+        obj = out_dir / (Path(src).stem + ".o")
+        _run(["arm-none-eabi-gcc", *CPU_FLAGS, "-O2", *WARN_FLAGS,
+              *(f"-D{d}" for d in _harness_defines(name)), f"-I{firmware_dir}",
+              f"-I{header_dir}", "-c", firmware_dir / src, "-o", obj])
+        objs.append(obj)
+    _run(["arm-none-eabi-gcc", *CPU_FLAGS, *objs, controller_obj, "-T", firmware_dir / LINKER_SCRIPT,
+          *LINK_FLAGS, f"-Wl,-Map={mapf}", "-lm", "-o", elf])
+    return map_sizes(mapf)
+
+
+# ------------------------------------------------------------ sanitised fuzzing
+
+@dataclass
+class FuzzResult:
+    """Outcome of one ``firmware/fuzz_main.c`` run."""
+
+    returncode: int
+    counts: dict[str, int]  # calls, ok, eparam, einput, accepted
+    failed: dict[str, int]  # contract check -> number of violations
+    output: str             # stdout + stderr (sanitiser reports land on stderr)
+
+    @property
+    def clean(self) -> bool:
+        return self.returncode == 0 and not self.failed and "runtime error" not in self.output \
+            and "Sanitizer" not in self.output
+
+
+def build_fuzz(controller_c: Path, name: str, real: str, out_dir: Path, *,
+               firmware_dir: Path = FIRMWARE_DIR, cc: str | None = None) -> Path:
+    """Build the fuzz driver with the controller under ASan + UBSan (host compiler)."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    exe = out_dir / f"{name}_fuzz"
+    _run([cc or os.environ.get("CC", "gcc"), "-std=c99", "-O1", "-g", "-Wall", "-Wextra", "-Werror",
+          *SANITIZE_FLAGS, f'-DFUZZ_HEADER="{name}.h"', f"-DFUZZ_PREFIX={name}",
+          f"-DFUZZ_NAME={name.upper()}", *(["-DFUZZ_FLOAT"] if real == "float" else []),
+          f"-I{Path(controller_c).parent}", firmware_dir / "fuzz_main.c", controller_c,
+          "-lm", "-o", exe])
+    return exe
+
+
+def run_fuzz(exe: Path, seed: int, iterations: int, *, timeout: float = 120.0) -> FuzzResult:
+    """Run a ``build_fuzz`` executable; sanitiser findings abort it with a nonzero status."""
+    env = dict(os.environ, ASAN_OPTIONS="detect_leaks=1:abort_on_error=0",
+               UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1")
+    proc = _run([exe, str(seed), str(iterations)], timeout=timeout, env=env, check=False)
+    out = proc.stdout + proc.stderr
+    counts: dict[str, int] = {}
+    failed: dict[str, int] = {}
+    for line in proc.stdout.splitlines():
+        if line.startswith("FUZZ "):
+            counts = {k: int(v) for k, v in (kv.split("=") for kv in line.split()[1:])}
+        elif line.startswith("FAILED "):
+            _, check, count = line.split()
+            failed[check] = int(count)
+    return FuzzResult(proc.returncode, counts, failed, out)

@@ -15,12 +15,13 @@ import sympy as sp
 from .model import Coordinates, Model
 
 
-def linearize(model: Model, parameters: dict[str, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """A = df/dx, B = df/du at x = 0, u = 0 with the nominal (or given) parameter values."""
-    values = {sp.Symbol(k, real=True): sp.Float(v) for k, v in (parameters or model.parameters).items()}
+def linearize(model: Model, point: Sequence[float] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """A = df/dx, B = df/du at ``point`` = (x_1..x_n, u), the origin by default, nominal parameters."""
+    values = {sp.Symbol(k, real=True): sp.Float(v) for k, v in model.parameters.items()}
     xs = model.state_symbols
     u = model.input_symbol
-    at_origin = {**{s: 0 for s in xs}, u: 0}
+    where = [0.0] * (model.n + 1) if point is None else list(point)
+    at_origin = {s: sp.Float(v) for s, v in zip([*xs, u], where)}
     f = sp.Matrix(model.dynamics).xreplace(values)
     A = f.jacobian(xs).xreplace(at_origin)
     B = f.jacobian([u]).xreplace(at_origin)

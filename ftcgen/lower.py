@@ -81,7 +81,7 @@ def lower(system: SymbolicSystem, cse: bool = True) -> CUnit:
         zero=lit(0.0),
         fabs=printer.func("fabs"),
         pow=printer.func("pow"),
-        support=MULHI64 if system.phases and model.reference.kind is ReferenceKind.EXPRESSION else (),
+        support=_mulhi64(model.name) if system.phases and model.reference.kind is ReferenceKind.EXPRESSION else (),
         reference_body=ref_body,
         generator_body=gen_body,
         admissible_body=_admissible_body(model, printer),
@@ -115,11 +115,11 @@ def _banner(model: Model) -> tuple[str, ...]:
     return tuple(lines)
 
 
-def _statements(sched: Schedule, printer: ScalarCPrinter, targets: list[str]) -> list[str]:
+def _statements(sched: Schedule, printer: ScalarCPrinter, targets: list[str], ctype: str) -> list[str]:
     lines = []
     for i, (sym, expr) in enumerate(sched.assignments):
         printer.names[sym] = f"t{i}"
-        lines.append(f"const real_t t{i} = {printer.doprint(expr)};")
+        lines.append(f"const {ctype} t{i} = {printer.doprint(expr)};")
     for target, expr in zip(targets, sched.outputs):
         lines.append(f"{target} = {printer.doprint(expr)};")
     return lines
@@ -128,7 +128,8 @@ def _statements(sched: Schedule, printer: ScalarCPrinter, targets: list[str]) ->
 def _generator_body(system: SymbolicSystem, gen: Schedule, scalar: Scalar) -> tuple[str, ...]:
     names = {r: f"r[{j}]" for j, r in enumerate(system.r)}
     printer = ScalarCPrinter(scalar, names)
-    return tuple(_statements(gen, printer, [f"xs[{i}]" for i in range(system.model.n + 1)]))
+    targets = [f"xs[{i}]" for i in range(system.model.n + 1)]
+    return tuple(_statements(gen, printer, targets, f"{system.model.name}_real"))
 
 
 def _reference_body(
@@ -142,6 +143,7 @@ def _reference_body(
     sched = schedule(system.reference_defs, system.reference, values, cse)
     used = set().union(*(e.free_symbols for _, e in sched.assignments), *(e.free_symbols for e in sched.outputs))
     printer = ScalarCPrinter(scalar, {T: "t"})
+    ctype = f"{model.name}_real"
     lines: list[str] = []
     if not used:
         lines.append("(void)c;  /* constant reference */")
@@ -149,36 +151,40 @@ def _reference_body(
         lines.append("const uint64_t tick = c->tick;")
     if T in used:
         rate = model.controller.rate_hz
-        lines.append(
-            f"const real_t t = (real_t)(tick / {rate}u) + "
-            f"(real_t)(tick % {rate}u) * {printer.literal(1.0 / rate)};"
-        )
+        # Whole seconds and the tick within the second, each exact, then converted (MISRA 10.8).
+        lines += [
+            f"const uint64_t seconds = tick / {rate}u;",
+            f"const uint64_t within = tick % {rate}u;",
+            f"const {ctype} t = ({ctype})seconds + ({ctype})within * {printer.literal(1.0 / rate)};",
+        ]
     for k, ph in enumerate(system.phases):
         if ph.symbol in used:
             printer.names[ph.symbol] = f"th{k}"
-            lines.extend(_phase_lines(k, ph, values, model.controller.rate_hz, scalar, printer))
-    lines.extend(_statements(sched, printer, targets))
+            lines.extend(_phase_lines(k, ph, values, model.controller.rate_hz, scalar, printer, model.name))
+    lines.extend(_statements(sched, printer, targets, ctype))
     return tuple(lines), sched.operation_count()
 
 
-MULHI64 = (
-    "/* High 64 bits of the 128-bit product a * b, in portable C99. */",
-    "static uint64_t mulhi64(uint64_t a, uint64_t b)",
-    "{",
-    "    const uint64_t a_lo = a & 0xffffffffu, a_hi = a >> 32;",
-    "    const uint64_t b_lo = b & 0xffffffffu, b_hi = b >> 32;",
-    "    const uint64_t lo_lo = a_lo * b_lo, hi_lo = a_hi * b_lo;",
-    "    const uint64_t lo_hi = a_lo * b_hi, hi_hi = a_hi * b_hi;",
-    "    const uint64_t cross = (lo_lo >> 32) + (hi_lo & 0xffffffffu) + lo_hi; /* < 2^64 */",
-    "    return hi_hi + (hi_lo >> 32) + (cross >> 32);",
-    "}",
-)
+def _mulhi64(prefix: str) -> tuple[str, ...]:
+    return (
+        "/* High 64 bits of the 128-bit product a * b, in portable C99. */",
+        f"static uint64_t {prefix}_mulhi64(uint64_t a, uint64_t b)",
+        "{",
+        "    const uint64_t a_lo = a & 0xffffffffu, a_hi = a >> 32;",
+        "    const uint64_t b_lo = b & 0xffffffffu, b_hi = b >> 32;",
+        "    const uint64_t lo_lo = a_lo * b_lo, hi_lo = a_hi * b_lo;",
+        "    const uint64_t lo_hi = a_lo * b_hi, hi_hi = a_hi * b_hi;",
+        "    const uint64_t cross = (lo_lo >> 32) + (hi_lo & 0xffffffffu) + lo_hi; /* < 2^64 */",
+        "    return hi_hi + (hi_lo >> 32) + (cross >> 32);",
+        "}",
+    )
 
 PHASE_BITS = {Scalar.DOUBLE: 53, Scalar.FLOAT: 24}
 
 
 def _phase_lines(
-    k: int, ph: Phase, values: dict[sp.Symbol, sp.Float], rate: int, scalar: Scalar, printer: ScalarCPrinter
+    k: int, ph: Phase, values: dict[sp.Symbol, sp.Float], rate: int, scalar: Scalar, printer: ScalarCPrinter,
+    prefix: str,
 ) -> list[str]:
     """theta = omega t + b with the phase in turns as an exact 64-bit fraction.
 
@@ -196,10 +202,11 @@ def _phase_lines(
     hi, lo = increment >> 64, increment & (2**64 - 1)
     bits = PHASE_BITS[scalar]
     scale = printer.literal(2 * math.pi / 2**bits)  # power-of-two scaling: exact
-    text = f"(real_t)(ph{k} >> {64 - bits}) * {scale}"
+    text = f"({prefix}_real)top{k} * {scale}"
     if not offset.is_zero:
         text += f" + {printer.doprint(offset)}"
     return [
-        f"const uint64_t ph{k} = tick * UINT64_C(0x{hi:016x}) + mulhi64(tick, UINT64_C(0x{lo:016x}));",
-        f"const real_t th{k} = {text};",
+        f"const uint64_t ph{k} = tick * UINT64_C(0x{hi:016x}) + {prefix}_mulhi64(tick, UINT64_C(0x{lo:016x}));",
+        f"const uint64_t top{k} = ph{k} >> {64 - bits};",
+        f"const {prefix}_real th{k} = {text};",
     ]

@@ -10,7 +10,12 @@ from .lower import CUnit
 
 # Installed wheels carry the templates inside the package; a checkout has them at the top.
 _CANDIDATES = (Path(__file__).parent / "templates", Path(__file__).parent.parent / "templates")
-OUTPUTS = {"controller.h.jinja": "{name}.h", "controller.c.jinja": "{name}.c"}
+OUTPUTS = {
+    "controller.h.jinja": "{name}.h",
+    "controller.c.jinja": "{name}.c",
+    "controller.cmake.jinja": "{name}.cmake",  # static library target <name>_ctrl
+    "controller.mk.jinja": "{name}.mk",        # Make fragment: <NAME>_SRCS, _INC, _LDLIBS ...
+}
 
 
 def template_dir() -> Path:

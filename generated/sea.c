@@ -6,18 +6,16 @@
 
 #include <math.h>
 
-typedef sea_real real_t;
-
-static const real_t weight[SEA_N] = {
+static const sea_real sea_weight[SEA_N] = {
     1.0,
     1.0,
     35000.0,
     35000.0,
 };
-static const real_t inv_G = 6.285714285714286e-11;
+static const sea_real sea_inv_G = 6.285714285714286e-11;
 
 /* sig(a)^p = sign(a) |a|^p, sig(0)^p = 0; p == 1 (tau = 0) is exactly linear. */
-static real_t spow(real_t a, real_t p)
+static sea_real sea_spow(sea_real a, sea_real p)
 {
     if (p == 1.0) {
         return a;
@@ -33,16 +31,16 @@ static real_t spow(real_t a, real_t p)
 
 /* Routh: s^n + k[n-1] s^(n-1) + ... + k[0] is Hurwitz iff every reduction step
  * keeps a positive leading pair of coefficients. */
-static int is_hurwitz(const real_t k[SEA_N])
+static int sea_is_hurwitz(const sea_real k[SEA_N])
 {
-    real_t a[SEA_N + 1];
+    sea_real a[SEA_N + 1];
     int i, m;
     a[0] = 1.0;
     for (i = 1; i <= SEA_N; ++i) {
         a[i] = k[SEA_N - i];
     }
     for (m = SEA_N; m > 0; --m) {
-        real_t mu;
+        sea_real mu;
         if (!(a[1] > 0.0)) {
             return 0;
         }
@@ -54,7 +52,7 @@ static int is_hurwitz(const real_t k[SEA_N])
     return 1;
 }
 
-static real_t clamp(const sea_ctrl *c, real_t u)
+static sea_real sea_clamp(const sea_ctrl *c, sea_real u)
 {
     if (u < c->p.u_min) {
         return c->p.u_min;
@@ -66,7 +64,7 @@ static real_t clamp(const sea_ctrl *c, real_t u)
 }
 
 /* High 64 bits of the 128-bit product a * b, in portable C99. */
-static uint64_t mulhi64(uint64_t a, uint64_t b)
+static uint64_t sea_mulhi64(uint64_t a, uint64_t b)
 {
     const uint64_t a_lo = a & 0xffffffffu, a_hi = a >> 32;
     const uint64_t b_lo = b & 0xffffffffu, b_hi = b >> 32;
@@ -77,13 +75,14 @@ static uint64_t mulhi64(uint64_t a, uint64_t b)
 }
 
 /* r[j] = d^j y_r / dt^j at c->tick. */
-static void reference_jet(const sea_ctrl *c, real_t r[SEA_N + 1])
+static void sea_reference_jet(const sea_ctrl *c, sea_real r[SEA_N + 1])
 {
     const uint64_t tick = c->tick;
-    const uint64_t ph0 = tick * UINT64_C(0x003426e260bce296) + mulhi64(tick, UINT64_C(0x21ea4a079f58b4c2));
-    const real_t th0 = (real_t)(ph0 >> 11) * 6.975736996017264e-16;
-    const real_t t0 = sin(th0);
-    const real_t t1 = cos(th0);
+    const uint64_t ph0 = tick * UINT64_C(0x003426e260bce296) + sea_mulhi64(tick, UINT64_C(0x21ea4a079f58b4c2));
+    const uint64_t top0 = ph0 >> 11;
+    const sea_real th0 = (sea_real)top0 * 6.975736996017264e-16;
+    const sea_real t0 = sin(th0);
+    const sea_real t1 = cos(th0);
     r[0] = 0.5*t0;
     r[1] = 2.5*t1;
     r[2] = -12.5*t0;
@@ -92,15 +91,15 @@ static void reference_jet(const sea_ctrl *c, real_t r[SEA_N + 1])
 }
 
 /* Steady-state generators: xs[0..n-1] = x*_1..x*_n, xs[n] = u*. */
-static void generators(const real_t r[SEA_N + 1], real_t xs[SEA_N + 1])
+static void sea_generators(const sea_real r[SEA_N + 1], sea_real xs[SEA_N + 1])
 {
-    const real_t t0 = 0.9999999999999999*r[0] + 0.007142857142857142*r[1] + 2.8571428571428567e-05*r[2];
-    const real_t t1 = 0.9999999999999999*r[1] + 0.007142857142857142*r[2] + 2.8571428571428567e-05*r[3];
-    const real_t t2 = 0.14*t0;
-    const real_t t3 = 0.14*r[0];
-    const real_t t4 = -t3;
-    const real_t t5 = 0.001*t1;
-    const real_t t6 = t2 + t4 + t5 + 2.1999999999999997e-06*r[2] + 1.571428571428571e-08*r[3] + 6.285714285714285e-11*r[4];
+    const sea_real t0 = 0.9999999999999999*r[0] + 0.007142857142857142*r[1] + 2.8571428571428567e-05*r[2];
+    const sea_real t1 = 0.9999999999999999*r[1] + 0.007142857142857142*r[2] + 2.8571428571428567e-05*r[3];
+    const sea_real t2 = 0.14*t0;
+    const sea_real t3 = 0.14*r[0];
+    const sea_real t4 = -t3;
+    const sea_real t5 = 0.001*t1;
+    const sea_real t6 = t2 + t4 + t5 + 2.1999999999999997e-06*r[2] + 1.571428571428571e-08*r[3] + 6.285714285714285e-11*r[4];
     xs[0] = r[0];
     xs[1] = r[1];
     xs[2] = t0;
@@ -108,27 +107,27 @@ static void generators(const real_t r[SEA_N + 1], real_t xs[SEA_N + 1])
     xs[4] = t6;
 }
 
-static int law(const sea_ctrl *c, const real_t x[SEA_N],
-               const real_t xs[SEA_N + 1], real_t *u)
+static int sea_law(const sea_ctrl *c, const sea_real x[SEA_N],
+               const sea_real xs[SEA_N + 1], sea_real *u)
 {
-    real_t v = 0.0;
-    real_t out;
+    sea_real v = 0.0;
+    sea_real out;
     int i;
     for (i = 0; i < SEA_N; ++i) {
         if (!isfinite(x[i])) {
-            *u = clamp(c, 0.0);
+            *u = sea_clamp(c, 0.0);
             return SEA_EINPUT;
         }
     }
     for (i = 0; i < SEA_N; ++i) {
-        v -= c->p.k[i] * spow(c->scale[i] * (x[i] - xs[i]), c->expo[i]);
+        v -= c->p.k[i] * sea_spow(c->scale[i] * (x[i] - xs[i]), c->expo[i]);
     }
     out = c->gain * v + xs[SEA_N];
     if (!isfinite(out)) {
-        *u = clamp(c, 0.0);
+        *u = sea_clamp(c, 0.0);
         return SEA_EINPUT;
     }
-    *u = clamp(c, out);
+    *u = sea_clamp(c, out);
     return SEA_OK;
 }
 
@@ -148,10 +147,10 @@ void sea_init(sea_ctrl *c)
 
 int sea_set_params(sea_ctrl *c, const sea_params *p)
 {
-    real_t expo[SEA_N], scale[SEA_N], poly[SEA_N];
-    real_t ell_pow = 1.0;
-    real_t gain;
-    const real_t deg = 1.0 + (double)SEA_N * p->tau; /* 1 + n tau */
+    sea_real expo[SEA_N], scale[SEA_N], poly[SEA_N];
+    sea_real ell_pow = 1.0;
+    sea_real gain;
+    const sea_real deg = 1.0 + (double)SEA_N * p->tau; /* 1 + n tau */
     int i;
     if (!(isfinite(p->tau) && p->tau <= 0.0 && deg > 0.0)) {
         return SEA_EPARAM;
@@ -159,7 +158,9 @@ int sea_set_params(sea_ctrl *c, const sea_params *p)
     if (!(isfinite(p->ell) && p->ell >= 1.0)) {
         return SEA_EPARAM;
     }
-    if (isnan(p->u_min) || isnan(p->u_max) || p->u_min > p->u_max) {
+    /* NaN fails the comparison; -inf / +inf mean "no limit" and only on their own side. */
+    if (!(p->u_min <= p->u_max) || (isinf(p->u_min) && p->u_min > 0.0)
+        || (isinf(p->u_max) && p->u_max < 0.0)) {
         return SEA_EPARAM;
     }
     for (i = 0; i < SEA_N; ++i) {
@@ -169,10 +170,10 @@ int sea_set_params(sea_ctrl *c, const sea_params *p)
     }
     for (i = 0; i < SEA_N; ++i) {
         expo[i] = deg / (1.0 + (double)i * p->tau);
-        scale[i] = weight[i] / ell_pow;
+        scale[i] = sea_weight[i] / ell_pow;
         ell_pow *= p->ell;
     }
-    gain = ell_pow * inv_G;
+    gain = ell_pow * sea_inv_G;
     if (!(isfinite(gain) && gain > 0.0 && scale[SEA_N - 1] > 0.0)) {
         return SEA_EPARAM; /* ell^n overflows the scalar type */
     }
@@ -180,7 +181,7 @@ int sea_set_params(sea_ctrl *c, const sea_params *p)
     poly[1] = p->k[1];
     poly[2] = p->k[2];
     poly[3] = p->k[3];
-    if (!is_hurwitz(poly)) {
+    if (!sea_is_hurwitz(poly)) {
         return SEA_EPARAM;
     }
     c->p = *p;
@@ -202,27 +203,26 @@ uint64_t sea_tick(const sea_ctrl *c)
     return c->tick;
 }
 
-void sea_reference(const sea_ctrl *c, real_t xstar[SEA_N + 1])
+void sea_reference(const sea_ctrl *c, sea_real xstar[SEA_N + 1])
 {
-    real_t r[SEA_N + 1];
-    reference_jet(c, r);
-    generators(r, xstar);
+    sea_real r[SEA_N + 1];
+    sea_reference_jet(c, r);
+    sea_generators(r, xstar);
 }
 
-int sea_step(sea_ctrl *c, const real_t x[SEA_N], real_t *u)
+int sea_step(sea_ctrl *c, const sea_real x[SEA_N], sea_real *u)
 {
-    real_t xs[SEA_N + 1];
+    sea_real xs[SEA_N + 1];
     int rc;
     sea_reference(c, xs);
-    rc = law(c, x, xs, u);
+    rc = sea_law(c, x, xs, u);
     c->tick += 1u;
     return rc;
 }
 
-int sea_step_ref(sea_ctrl *c, const real_t x[SEA_N],
-                 const real_t r[SEA_N + 1], real_t *u)
+int sea_step_ref(sea_ctrl *c, const sea_real x[SEA_N],
+                 const sea_real r[SEA_N + 1], sea_real *u)
 {
-    real_t xs[SEA_N + 1];
     int rc = SEA_OK;
     int i;
     for (i = 0; i <= SEA_N; ++i) {
@@ -231,13 +231,14 @@ int sea_step_ref(sea_ctrl *c, const real_t x[SEA_N],
         }
     }
     if (rc == SEA_OK) {
+        sea_real xs[SEA_N + 1];
         for (i = 0; i <= SEA_N; ++i) {
             c->r[i] = r[i];
         }
-        generators(r, xs);
-        rc = law(c, x, xs, u);
+        sea_generators(r, xs);
+        rc = sea_law(c, x, xs, u);
     } else {
-        *u = clamp(c, 0.0);
+        *u = sea_clamp(c, 0.0);
     }
     c->tick += 1u;
     return rc;

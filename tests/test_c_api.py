@@ -137,3 +137,10 @@ def test_plain_float_time_would_fail() -> None:
     t = np.float32(THIRTY_DAYS) * np.float32(1e-3)
     t_next = np.float32(THIRTY_DAYS + 1) * np.float32(1e-3)
     assert t == t_next
+
+
+@pytest.mark.parametrize("limits", [(math.inf, math.inf), (-math.inf, -math.inf), (math.inf, 1.0)])
+def test_set_params_rejects_limits_that_leave_no_finite_u(sea, limits: tuple[float, float]) -> None:
+    _, module = sea
+    ctrl = module.new()
+    assert ctrl.set_params(**{**GOOD, "u_min": limits[0], "u_max": limits[1]}) == EPARAM

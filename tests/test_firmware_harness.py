@@ -16,23 +16,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import fwutil
+
 try:
     from ftcgen import firmware as fw
 except ImportError:  # run from a checkout without the package installed
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
     from ftcgen import firmware as fw
 
-CROSS = ("arm-none-eabi-gcc", "arm-none-eabi-size", "arm-none-eabi-nm")
-QEMU = CROSS + ("qemu-system-arm",)
+CROSS, QEMU = fwutil.CROSS, fwutil.QEMU
 
 
 def _need(tools: tuple[str, ...], newlib: bool = True) -> None:
-    missing = fw.missing_packages(tools, newlib)
-    if missing:
-        message = "missing Debian package(s): " + " ".join(missing)
-        if os.environ.get("CI") == "true":
-            pytest.fail(message)
-        pytest.skip(message)
+    fwutil.need(tools, newlib)
 
 
 HEADER = """\

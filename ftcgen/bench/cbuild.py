@@ -8,7 +8,7 @@ import subprocess
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Mapping
 
 import cffi
 import numpy as np
