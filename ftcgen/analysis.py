@@ -309,18 +309,22 @@ def _settle_time(
     p = (1.0 + n * tau) / r  # controller exponents p_i (r_i p_i = 1 + n tau)
     half = (p - 1.0) / 2.0
     two_r = 2.0 / r  # rho(w)^2 = sum |w_i|^(2/r_i)
+    inv_r = 1.0 / r
+    eps2 = _EPS * _EPS
+    f = np.empty(n)
+    dy = np.empty(n + 2)
 
+    # Called a few thousand times per trajectory: plain ufuncs and dot products
+    # only (np.sum's dispatch alone would cost a third of the time).
     def rhs(_theta: float, y: FloatArray) -> FloatArray:
         w = y[:n]
-        f = np.empty(n)
         f[:-1] = w[1:]
         # sig(w)^p ~ w (w^2 + eps^2)^((p-1)/2): equal to it for |w| >> eps, smooth at 0.
-        f[-1] = -float(k @ (w * (w * w + _EPS * _EPS) ** half))
+        f[-1] = -(k @ (w * (w * w + eps2) ** half))
         a = np.abs(w)
-        big_p = float(np.sum(a**two_r))
+        big_p = (a**two_r).sum()
         # g = <grad(rho^2)/2, f> / rho^2, the rate of ln(rho).
-        g = float(np.sum(np.sign(w) * a ** (two_r - 1.0) * f / r)) / big_p
-        dy = np.empty(n + 2)
+        g = ((np.sign(w) * a ** (two_r - 1.0)) @ (f * inv_r)) / big_p
         # The extra (P - 1) term makes the sphere P = 1 attracting; without it
         # rounding drift off the sphere grows whenever g < 0.
         dy[:n] = f - r * w * (g + big_p - 1.0)
@@ -452,22 +456,26 @@ def finite_time_converges(
     ``max |z_i| < tol`` before ``horizon``. For tau = 0 the loop is linear and
     convergence is exponential, not finite-time; it passes for any Hurwitz K.
 
-    A Hurwitz K is not enough for tau < 0 (SPEC Sec. 5), and the answer for
-    the pair depends on how long one is prepared to wait. For K = [1, 4, 6, 4]
+    A Hurwitz K is not enough for tau < 0 (SPEC Sec. 5), and for some K the
+    answer depends on how long one is prepared to wait. For K = [1, 4, 6, 4]
     ((s+1)^4) the worst settling time from the unit sphere (tol = 1e-6) is
 
-        tau     0     -0.10  -0.15  -0.18  -0.20  -0.21   -0.22
-        time    22.9  34.3   65.0   175    709    2494    ~2.1e4
+        tau     0     -0.10  -0.15  -0.18  -0.20  -0.205  -0.21  -0.22
+        time    22.9  34.3   65.0   175    709    1236    2494   2.1e4
 
     The slow part is an invariant homogeneous ray next to e_1 along which
-    ``z_1' = g z_1^(1 + tau)``, with g the negative root closest to 0 of
-    ``c_(n+1) g^n + sum_i k_i sig(c_i g^(i-1))^p_i = 0``, c_i = r_1 ... r_(i-1).
-    That root tends to 0 roughly like ``(k1/k2)^((1+tau)/(1+n tau))`` as tau
-    approaches -1/n (g = -0.0094 at tau = -0.2, -0.0028 at -0.21, -4e-4 at
-    -0.22), so the loop still converges in finite time in theory but in a time
-    that grows without bound. With the default horizon (1000 for this K)
-    tau = -0.2 barely passes and the check fails from tau = -0.205 (bisected)
-    downward.
+    ``z_1' = g z_1^(1 + tau)``, g being the negative root closest to 0 of
+    ``c_(n+1) g^n + sum_i k_i sig(c_i g^(i-1))^p_i = 0`` with
+    c_i = r_1 ... r_(i-1) (g = -0.0094 at tau = -0.2, -0.0028 at -0.21,
+    -4e-4 at -0.22). That root shrinks roughly like (k1/k2)^(1/p_2) as tau
+    approaches -1/n, so this loop still converges in finite time in theory,
+    but in a time that grows without bound. With the default horizon (1000
+    for this K) tau = -0.2 barely passes and the check fails for
+    tau <= -0.2033 (bisected). Other K fail by divergence instead: with
+    poles at -1, -2, -3, -4 trajectories from the sphere blow up from about
+    tau = -0.18, and with four poles at -10 already at tau = -0.1 (the
+    exponents p_i do not commute with scaling the poles, whereas ell is an
+    exact time scaling; hence poles near -1 and speed from ell).
 
     Parameters
     ----------

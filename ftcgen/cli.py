@@ -69,6 +69,9 @@ def _simulate(args: argparse.Namespace) -> int:
     from .writer import write_files
 
     model = load_model(args.file, args.set)
+    for flag, target in (("--json", args.json), ("--plot", args.plot)):
+        if target is not None and not target.parent.is_dir():
+            raise InputError(flag, f"directory {target.parent} does not exist")
     trace = simulate_model(model)
     data = result_json(model, trace, args.set)
     if args.json:
