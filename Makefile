@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed-stamp
 CFLAGS_STRICT := -std=c99 -pedantic -Wall -Wextra -Werror -Wconversion -Wdouble-promotion \
                  -Wshadow -Wstrict-prototypes -Wmissing-prototypes -O2
 
-.PHONY: demo test firmware-check regen clean
+.PHONY: demo test firmware-check regen paper clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -31,6 +31,10 @@ firmware-check: $(STAMP)
 regen: $(STAMP)
 	$(BIN)/ftcgen sea.yaml -o generated
 	$(BIN)/python tools/regen_report.py
+
+# The paper's Sec. IV-D/E experiments in simulation: paper/README.md and figures.
+paper: $(STAMP)
+	$(BIN)/python paper/reproduce.py
 
 clean:
 	rm -rf $(VENV) build dist *.egg-info .pytest_cache

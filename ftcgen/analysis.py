@@ -167,9 +167,15 @@ def zoh_spectral_radius(
     Returns
     -------
     radius : float
-        ``max |eig(Phi - Gamma F)|``.
+        ``max |eig(Phi - Gamma F)|``; ``inf`` when ``expm`` overflows, which
+        happens only for intervals far too long for an unstable plant.
     """
-    m = zoh_closed_loop_matrix(A, B, F, rate_hz)
+    # min_stable_rate_hz probes rates down to 1e-3 Hz, where exp(A h) of an
+    # unstable plant exceeds float64: that loop is unstable, not an error.
+    with np.errstate(over="ignore", invalid="ignore"):
+        m = zoh_closed_loop_matrix(A, B, F, rate_hz)
+    if not np.all(np.isfinite(m)):
+        return math.inf
     return float(np.max(np.abs(np.linalg.eigvals(m))))
 
 
@@ -191,9 +197,8 @@ def min_stable_rate_hz(
     stable at every higher rate. That holds near the continuous limit (for
     ``h -> 0`` the loop matrix tends to ``I + h (A - B F)``), but sampled
     loops with lightly damped modes can have stability windows at low rates
-    ("pathological sampling"); the result is then the upper edge of the
-    highest unstable band below ``hi_hz`` that bisection happens to bracket,
-    not necessarily the true infimum.
+    ("pathological sampling"); bisection then returns one of the edges
+    between stable and unstable rates, not necessarily the lowest.
 
     Parameters
     ----------
@@ -299,7 +304,8 @@ def _settle_time(
 
         dw/dtheta = f(w) - (r * w) g(w),   ds/dtheta = g(w),   dt/dtheta = exp(-tau s),
 
-    where g is the radial rate. w stays of order one all the way down, so
+    where g is the radial rate (plus a term that holds w on the sphere against
+    rounding). w stays of order one all the way down, so
     rtol/atol mean the same thing at every scale and the stop test
     max_i exp(r_i s)|w_i| < tol is exact arithmetic on s. Returns nan when the
     solver reports failure.
@@ -454,7 +460,9 @@ def finite_time_converges(
     True iff :func:`finite_time_settling` (same arguments) is finite: every
     sampled trajectory from the unit homogeneous sphere reaches
     ``max |z_i| < tol`` before ``horizon``. For tau = 0 the loop is linear and
-    convergence is exponential, not finite-time; it passes for any Hurwitz K.
+    convergence is exponential, not finite-time; it passes for any Hurwitz K
+    without an extreme transient (the default horizon is about 50 times the
+    linear settling time).
 
     A Hurwitz K is not enough for tau < 0 (SPEC Sec. 5), and for some K the
     answer depends on how long one is prepared to wait. For K = [1, 4, 6, 4]

@@ -76,7 +76,10 @@ def check_design(model: Model) -> DesignReport:
             f"unstable at {c.rate_hz} Hz (ZOH spectral radius {radius:.3g} >= 1): the fastest pole is "
             f"{np.min(np.real(poles)):.4g} rad/s; run at >= {min_rate:.4g} Hz, or lower ell / the gains"
         )
-    if not finite:
+    if not finite and not analysis.is_hurwitz(c.K):
+        messages.append(f"K = {list(c.K)} is not Hurwitz as the chain polynomial s^n + k_n s^(n-1) + ... + k1, "
+                        "so the nominal chain cannot converge for any tau: choose K from poles")
+    elif not finite:
         messages.append(f"(K, tau = {c.tau:g}) does not converge in finite time from the unit sphere: move tau towards 0")
     return DesignReport(
         ok=continuous_ok and radius < 1.0 and finite,

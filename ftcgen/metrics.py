@@ -1,7 +1,15 @@
-"""Closed-loop performance indexes from ZOH-sampled signals (SPEC Sec. 5, 8).
+"""Closed-loop performance indexes from sampled signals (SPEC Sec. 5 and 8).
 
-All signals are sampled once per tick at a fixed step dt and held in between,
-so integrals are rectangle sums over the samples (exact for the held signal).
+The signals are what ``ftcgen simulate`` records, one sample per control tick
+``t_k = t_0 + k dt``: the output y, the reference r and the control u. The
+error is ``e = r - y`` throughout. Integrals use the rectangle rule
+``sum(e_k^2) dt``: the controller sees one sample per tick and holds its
+output over the tick (zero-order hold), so each sample stands for one interval
+of length dt; the samples are not interpolated.
+
+The indexes are those of the paper's Tables II-III (overshoot and offset for a
+set-point, ISE over one steady-state period for a trajectory) plus the 2 %
+settling time and the peak control effort.
 """
 
 from __future__ import annotations
@@ -10,83 +18,245 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = [
+    "Metrics",
+    "compute",
+    "ise",
+    "offset",
+    "offset_pct",
+    "overshoot_pct",
+    "settling_time",
+    "u_peak",
+]
+
+FloatArray = NDArray[np.float64]
+
+
+def _signals(t: ArrayLike, *signals: ArrayLike) -> tuple[float, list[FloatArray]]:
+    """Check that t is a uniform time grid and the signals match it; return (dt, arrays)."""
+    tt = np.asarray(t, dtype=float)
+    if tt.ndim != 1 or tt.size < 2:
+        raise ValueError("t must be a 1-D array of at least 2 samples")
+    out = [tt]
+    for s in signals:
+        a = np.asarray(s, dtype=float)
+        if a.shape != tt.shape:
+            raise ValueError(f"signal of shape {a.shape} does not match t of shape {tt.shape}")
+        out.append(a)
+    dt = float(tt[-1] - tt[0]) / (tt.size - 1)
+    # Ticks are k / rate in floating point: allow rounding, not a different grid.
+    if not dt > 0 or np.max(np.abs(np.diff(tt) - dt)) > 1e-6 * dt:
+        raise ValueError("t must be increasing with a fixed step")
+    return dt, out
+
+
+def overshoot_pct(t: ArrayLike, y: ArrayLike, r_final: float, y0: float) -> float:
+    """Peak overshoot of a step response, in % of the step size.
+
+    Parameters
+    ----------
+    t : (N,) array_like
+        Sample times (uniform step).
+    y : (N,) array_like
+        Output samples.
+    r_final : float
+        Final value of the reference (the set-point).
+    y0 : float
+        Output before the step.
+
+    Returns
+    -------
+    overshoot : float
+        ``100 * max(0, max_k s (y_k - r_final)) / |r_final - y0|`` with
+        ``s = sign(r_final - y0)``, so a negative step overshoots downwards.
+        0 if y never passes r_final; nan if the step is zero.
+    """
+    _, (_, yy) = _signals(t, y)
+    step = r_final - y0
+    if step == 0:
+        return math.nan
+    beyond = float(np.max(math.copysign(1.0, step) * (yy - r_final)))
+    return 100.0 * max(0.0, beyond) / abs(step)
+
+
+def _tail(n: int) -> int:
+    """Number of samples in the last 10 % of an n-sample run (at least one)."""
+    return max(1, math.ceil(0.1 * n))
+
+
+def offset(t: ArrayLike, y: ArrayLike, r: ArrayLike) -> float:
+    """Steady-state error: the mean of ``r - y`` over the last 10 % of the run.
+
+    Parameters
+    ----------
+    t, y, r : (N,) array_like
+        Sample times (uniform step), output and reference.
+
+    Returns
+    -------
+    offset : float
+        Mean of ``r_k - y_k`` over the last ``ceil(N / 10)`` samples; positive
+        when the output stays below the reference.
+    """
+    _, (_, yy, rr) = _signals(t, y, r)
+    m = _tail(yy.size)
+    return float(np.mean(rr[-m:] - yy[-m:]))
+
+
+def offset_pct(t: ArrayLike, y: ArrayLike, r: ArrayLike, r_final: float) -> float:
+    """:func:`offset` in % of the set-point: ``100 * offset / r_final``.
+
+    Positive when the output falls short of the set-point (lies between 0 and
+    r_final), for negative set-points too; nan if ``r_final`` is 0.
+    """
+    if r_final == 0:
+        return math.nan
+    return 100.0 * offset(t, y, r) / r_final
+
+
+def ise(t: ArrayLike, y: ArrayLike, r: ArrayLike, period: float | None = None) -> float:
+    """Integral of the squared error over the last period (or the last second).
+
+    Parameters
+    ----------
+    t, y, r : (N,) array_like
+        Sample times (uniform step dt), output and reference.
+    period : float, optional
+        Period of a periodic reference in seconds. None: use the last second,
+        e.g. for a set-point.
+
+    Returns
+    -------
+    ise : float
+        ``dt * sum(e_k^2)`` over the last ``M = round(window / dt)`` samples
+        (rectangle rule, one held tick per sample; window = period or 1 s).
+        A run shorter than the window is integrated whole, so short runs
+        (quick checks) still get a number; it then includes the transient.
+    """
+    dt, (_, yy, rr) = _signals(t, y, r)
+    window = 1.0 if period is None else float(period)
+    if not window > 0:
+        raise ValueError(f"period must be positive, got {period}")
+    m = min(max(1, round(window / dt)), yy.size)
+    e = rr[-m:] - yy[-m:]
+    return float(dt * np.dot(e, e))
+
+
+def settling_time(
+    t: ArrayLike, y: ArrayLike, r_final: float, y0: float, band: float = 0.02
+) -> float:
+    """Time after which the output stays within ``band`` of the step size.
+
+    Parameters
+    ----------
+    t, y : (N,) array_like
+        Sample times (uniform step) and output.
+    r_final : float
+        Final value of the reference (the set-point).
+    y0 : float
+        Output before the step.
+    band : float, optional
+        Half-width of the band as a fraction of ``|r_final - y0|`` (default
+        0.02, the 2 % settling time).
+
+    Returns
+    -------
+    t_s : float
+        ``t_j - t_0`` for the first sample j from which every later sample has
+        ``|y - r_final| <= band |r_final - y0|``; 0.0 if the output starts and
+        stays in the band. ``inf`` if the last sample is outside the band (the
+        run never settles: inf compares as later than any time); nan if the
+        step is zero.
+    """
+    _, (tt, yy) = _signals(t, y)
+    step = r_final - y0
+    if step == 0:
+        return math.nan
+    outside = np.nonzero(np.abs(yy - r_final) > band * abs(step))[0]
+    if outside.size == 0:
+        return 0.0
+    last = int(outside[-1])
+    if last == yy.size - 1:
+        return math.inf
+    return float(tt[last + 1] - tt[0])
+
+
+def u_peak(u: ArrayLike) -> float:
+    """Peak control effort ``max |u_k|``."""
+    uu = np.asarray(u, dtype=float)
+    if uu.size == 0:
+        raise ValueError("u is empty")
+    return float(np.max(np.abs(uu)))
 
 
 @dataclass(frozen=True)
 class Metrics:
-    """Indexes of one run; ``None`` where an index does not apply (JSON friendly)."""
+    """The indexes of one run; every field is a finite float or None.
 
-    overshoot_pct: float | None  # set-point only
-    offset: float  # mean of r - y over the last 10% of the run
-    offset_pct: float | None  # offset in % of the set-point
-    ise: float  # integral of e^2 over the last period (or the last second)
-    settling_time: float | None  # 2% band, set-point only; None if it never settles
-    u_peak: float
+    None means "no number to report": the index does not apply (overshoot,
+    settling time and offset_pct on a trajectory reference, or a zero step /
+    zero set-point), the output never settled within the run
+    (settling_time), or the signals were not finite (a diverged simulation). This keeps :meth:`as_dict`
+    valid JSON (no NaN or Infinity).
+    """
+
+    overshoot_pct: float | None
+    offset: float | None
+    offset_pct: float | None
+    ise: float | None
+    settling_time: float | None
+    u_peak: float | None
 
     def as_dict(self) -> dict[str, float | None]:
+        """The fields by name, in declaration order (for ``simulate --json``)."""
         return asdict(self)
 
 
-def _step(t: ArrayLike) -> float:
-    tt = np.asarray(t, dtype=np.float64)
-    return float(tt[1] - tt[0]) if tt.size > 1 else 0.0
+def _finite(x: float | None) -> float | None:
+    return float(x) if x is not None and math.isfinite(x) else None
 
 
-def overshoot_pct(y: ArrayLike, r_final: float, y0: float) -> float:
-    """Largest excursion beyond the set-point, in % of the step r_final - y0 (0 if none)."""
-    step = r_final - y0
-    if step == 0:
-        return 0.0
-    beyond = (np.asarray(y, dtype=np.float64) - r_final) * math.copysign(1.0, step)
-    return float(max(0.0, np.max(beyond)) / abs(step) * 100.0)
+def compute(
+    t: ArrayLike,
+    y: ArrayLike,
+    r: ArrayLike,
+    u: ArrayLike,
+    *,
+    setpoint: float | None,
+    period: float | None,
+) -> Metrics:
+    """All indexes of a run.
 
+    Parameters
+    ----------
+    t, y, r, u : (N,) array_like
+        Tick times (uniform step), output, reference and control samples.
+    setpoint : float or None
+        The constant reference of a set-point run, or None for a trajectory.
+        The step is taken from ``y[0]`` to ``setpoint``.
+    period : float or None
+        Period of a periodic reference (ISE over the last period), or None
+        (ISE over the last second).
 
-def offset(y: ArrayLike, r: ArrayLike) -> float:
-    """Mean error r - y over the last 10% of the samples (the steady-state error)."""
-    e = np.asarray(r, dtype=np.float64) - np.asarray(y, dtype=np.float64)
-    tail = max(1, len(e) // 10)
-    return float(np.mean(e[-tail:]))
-
-
-def ise(t: ArrayLike, y: ArrayLike, r: ArrayLike, period: float | None) -> float:
-    """sum(e^2) dt over the last full period (or the last second when period is None)."""
-    dt = _step(t)
-    e = np.asarray(r, dtype=np.float64) - np.asarray(y, dtype=np.float64)
-    window = period if period is not None else 1.0
-    count = min(len(e), max(1, int(round(window / dt)))) if dt > 0 else len(e)
-    return float(np.sum(e[-count:] ** 2) * dt)
-
-
-def settling_time(t: ArrayLike, y: ArrayLike, r_final: float, y0: float, band: float = 0.02) -> float | None:
-    """First time after which |y - r_final| stays within band * |step|; None if never."""
-    tt = np.asarray(t, dtype=np.float64)
-    outside = np.abs(np.asarray(y, dtype=np.float64) - r_final) > band * abs(r_final - y0)
-    if not outside.any():
-        return float(tt[0])
-    last = int(np.nonzero(outside)[0][-1])
-    if last == len(tt) - 1:
-        return None
-    return float(tt[last + 1])
-
-
-def compute(t: ArrayLike, y: ArrayLike, r: ArrayLike, u: ArrayLike, *,
-            setpoint: float | None, period: float | None) -> Metrics:
-    """All indexes of SPEC Sec. 8; set-point indexes only when ``setpoint`` is given."""
-    yy = np.asarray(y, dtype=np.float64)
-    off = offset(yy, r)
+    Returns
+    -------
+    metrics : Metrics
+        See :class:`Metrics` for when a field is None.
+    """
+    _, (tt, yy, rr, uu) = _signals(t, y, r, u)
+    overshoot = settle = off_pct = None
     if setpoint is not None:
         y0 = float(yy[0])
-        over: float | None = overshoot_pct(yy, setpoint, y0)
-        settle = settling_time(t, yy, setpoint, y0)
-        off_pct = off / setpoint * 100.0 if setpoint != 0 else None
-    else:
-        over, settle, off_pct = None, None, None
+        overshoot = overshoot_pct(tt, yy, setpoint, y0)
+        settle = settling_time(tt, yy, setpoint, y0)
+        off_pct = offset_pct(tt, yy, rr, setpoint)
     return Metrics(
-        overshoot_pct=over,
-        offset=off,
-        offset_pct=off_pct,
-        ise=ise(t, yy, r, period),
-        settling_time=settle,
-        u_peak=float(np.max(np.abs(np.asarray(u, dtype=np.float64)))),
+        overshoot_pct=_finite(overshoot),
+        offset=_finite(offset(tt, yy, rr)),
+        offset_pct=_finite(off_pct),
+        ise=_finite(ise(tt, yy, rr, period)),
+        settling_time=_finite(settle),
+        u_peak=_finite(u_peak(uu)),
     )

@@ -144,3 +144,19 @@ def test_set_params_rejects_limits_that_leave_no_finite_u(sea, limits: tuple[flo
     _, module = sea
     ctrl = module.new()
     assert ctrl.set_params(**{**GOOD, "u_min": limits[0], "u_max": limits[1]}) == EPARAM
+
+
+def test_c_hurwitz_test_agrees_with_python(build: Callable) -> None:
+    """The C Routh reduction in _set_params accepts exactly the Hurwitz K (chain coordinates)."""
+    from ftcgen.analysis import is_hurwitz
+
+    _, module = build(EXAMPLES[0])
+    ctrl = module.new()
+    rng = np.random.default_rng(11)
+    accepted = 0
+    for _ in range(3000):
+        K = list(np.round(rng.uniform(-1, 8, 4), 3))
+        rc = ctrl.set_params(**{**GOOD, "K": K})
+        assert (rc == OK) == is_hurwitz(K), K
+        accepted += rc == OK
+    assert 300 < accepted < 2700  # both branches exercised
