@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed-stamp
 CFLAGS_STRICT := -std=c99 -pedantic -Wall -Wextra -Werror -Wconversion -Wdouble-promotion \
                  -Wshadow -Wstrict-prototypes -Wmissing-prototypes -O2
 
-.PHONY: demo test firmware-check regen paper clean
+.PHONY: demo test firmware-check regen paper bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -35,6 +35,11 @@ regen: $(STAMP)
 # The paper's Sec. IV-D/E experiments in simulation: paper/README.md and figures.
 paper: $(STAMP)
 	$(BIN)/python paper/reproduce.py
+
+# Benchmarks (instruction counts, ratios) -> BENCHMARKS.md; casadi is a bench-only extra.
+bench: $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[bench]'
+	$(BIN)/python bench/run_all.py
 
 clean:
 	rm -rf $(VENV) build dist *.egg-info .pytest_cache

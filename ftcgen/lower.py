@@ -15,7 +15,8 @@ from . import __version__
 from .cprinter import ScalarCPrinter
 from .derive import Phase, SymbolicSystem
 from .linearize import charpoly_affine, linearize
-from .model import T, Coordinates, Model, ReferenceKind, Scalar
+from .model import T, Coordinates, Model, ReferenceKind, Scalar, Spow
+from .resources import template_dir
 from .schedule import Schedule, schedule
 
 
@@ -41,10 +42,12 @@ class CUnit:
     zero: str
     fabs: str
     pow: str
-    support: tuple[str, ...]  # helper functions the reference needs (may be empty)
+    includes: tuple[str, ...]  # extra system headers, e.g. "<string.h>"
+    support: tuple[str, ...]  # static helper functions (fast power, 128-bit phase), may be empty
     reference_body: tuple[str, ...]  # statements filling r[0..n] at c->tick
     generator_body: tuple[str, ...]  # statements filling xs[0..n] from r[0..n]
     admissible_body: tuple[str, ...]  # statements filling poly[0..n-1], which must be Hurwitz
+    law_body: tuple[str, ...]  # v -= k_i sig(z_i)^p_i, unrolled over i
     external: bool
     operation_count: int
 
@@ -62,6 +65,7 @@ def lower(system: SymbolicSystem, cse: bool = True) -> CUnit:
     c = model.controller
     lo, hi = c.u_limits if c.u_limits is not None else (-math.inf, math.inf)
     huge = "HUGE_VALF" if scalar is Scalar.FLOAT else "HUGE_VAL"
+    fast = _fast_power(model) if c.spow is Spow.FAST else _FastPower((), (), "")
     return CUnit(
         name=model.name,
         NAME=model.name.upper(),
@@ -80,14 +84,36 @@ def lower(system: SymbolicSystem, cse: bool = True) -> CUnit:
         one=lit(1.0),
         zero=lit(0.0),
         fabs=printer.func("fabs"),
-        pow=printer.func("pow"),
-        support=_mulhi64(model.name) if system.phases and model.reference.kind is ReferenceKind.EXPRESSION else (),
+        pow=fast.function or printer.func("pow"),
+        includes=fast.includes,
+        support=fast.lines + (_mulhi64(model.name) if system.phases else ()),
         reference_body=ref_body,
         generator_body=gen_body,
         admissible_body=_admissible_body(model, printer),
+        law_body=tuple(
+            f"v -= c->p.k[{i}] * {model.name}_spow(c->scale[{i}] * (x[{i}] - xs[{i}]), c->expo[{i}]);"
+            for i in range(model.n)
+        ),
         external=model.reference.kind is ReferenceKind.EXTERNAL,
         operation_count=gen.operation_count() + ref_ops,
     )
+
+
+@dataclass(frozen=True)
+class _FastPower:
+    includes: tuple[str, ...]
+    lines: tuple[str, ...]
+    function: str
+
+
+def _fast_power(model: Model) -> _FastPower:
+    """The fast |a|^p fragment for the scalar type, its function renamed after the model."""
+    text = (template_dir() / f"fastpow_{model.controller.scalar.value}.c.inc").read_text(encoding="utf-8")
+    function = f"{model.name}_fast_spow"
+    lines = text.replace("ftc_fast_spow", function).splitlines()
+    includes = tuple(line.split(None, 1)[1] for line in lines if line.startswith("#include"))
+    body = tuple(line for line in lines if not line.startswith("#include"))
+    return _FastPower(includes, body, function)
 
 
 def _admissible_body(model: Model, printer: ScalarCPrinter) -> tuple[str, ...]:

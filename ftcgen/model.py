@@ -35,6 +35,13 @@ class Law(enum.Enum):
     PREDICTIVE = "predictive"  # Chen, Ballance, Gawthrop (2003), r = 0
 
 
+class Spow(enum.Enum):
+    """How the signed power |a|^p is evaluated in the C."""
+
+    LIBM = "libm"  # pow / powf
+    FAST = "fast"  # our exponent-bits log2/exp2 with minimax polynomials (templates/fastpow_*.c.inc)
+
+
 class ReferenceKind(enum.Enum):
     CONSTANT = "constant"
     EXPRESSION = "expression"
@@ -61,6 +68,7 @@ class Controller:
     scalar: Scalar
     u_limits: tuple[float, float] | None
     law: Law = Law.FTC
+    spow: Spow = Spow.LIBM
     kp: float | None = None  # PD gains (law: pd)
     kd: float | None = None
     horizon: float | None = None  # predictive horizon T in s (law: predictive)

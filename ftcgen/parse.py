@@ -28,6 +28,7 @@ from .model import (
     ReferenceKind,
     Scalar,
     Simulation,
+    Spow,
     VelocityEstimate,
 )
 from .yamlload import load_yaml
@@ -46,7 +47,7 @@ MAX_RATE_HZ = 10_000_000
 TOP_REQUIRED = ("name", "states", "input", "dynamics", "reference", "controller")
 TOP_OPTIONAL = ("description", "parameters", "simulation")
 CONTROLLER_KEYS = (
-    "coordinates", "K", "poles", "tau", "ell", "rate_hz", "scalar", "u_limits", "law", "kp", "kd", "horizon",
+    "coordinates", "K", "poles", "tau", "ell", "rate_hz", "scalar", "u_limits", "law", "kp", "kd", "horizon", "spow",
 )
 MAX_PREDICTIVE_ORDER = 4  # SPEC Sec. 5: the r = 0 predictive law is stable only up to rho = 4
 SIMULATION_KEYS = (
@@ -351,6 +352,7 @@ def _controller(value: Any, n: int) -> Controller:
         scalar=_enum(c.get("scalar", "double"), Scalar, "controller.scalar"),
         u_limits=limits,
         law=law,
+        spow=_enum(c.get("spow", "libm"), Spow, "controller.spow"),
         **_baseline_gains(c, law, n),
     )
 

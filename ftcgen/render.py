@@ -2,27 +2,16 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import jinja2
 
 from .lower import CUnit
-
-# Installed wheels carry the templates inside the package; a checkout has them at the top.
-_CANDIDATES = (Path(__file__).parent / "templates", Path(__file__).parent.parent / "templates")
+from .resources import template_dir
 OUTPUTS = {
     "controller.h.jinja": "{name}.h",
     "controller.c.jinja": "{name}.c",
     "controller.cmake.jinja": "{name}.cmake",  # static library target <name>_ctrl
     "controller.mk.jinja": "{name}.mk",        # Make fragment: <NAME>_SRCS, _INC, _LDLIBS ...
 }
-
-
-def template_dir() -> Path:
-    for candidate in _CANDIDATES:
-        if (candidate / "controller.c.jinja").is_file():
-            return candidate
-    raise FileNotFoundError("ftcgen templates not found (broken installation)")
 
 
 def environment() -> jinja2.Environment:

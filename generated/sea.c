@@ -14,8 +14,19 @@ static const sea_real sea_weight[SEA_N] = {
 };
 static const sea_real sea_inv_G = 6.285714285714286e-11;
 
+/* High 64 bits of the 128-bit product a * b, in portable C99. */
+static uint64_t sea_mulhi64(uint64_t a, uint64_t b)
+{
+    const uint64_t a_lo = a & 0xffffffffu, a_hi = a >> 32;
+    const uint64_t b_lo = b & 0xffffffffu, b_hi = b >> 32;
+    const uint64_t lo_lo = a_lo * b_lo, hi_lo = a_hi * b_lo;
+    const uint64_t lo_hi = a_lo * b_hi, hi_hi = a_hi * b_hi;
+    const uint64_t cross = (lo_lo >> 32) + (hi_lo & 0xffffffffu) + lo_hi; /* < 2^64 */
+    return hi_hi + (hi_lo >> 32) + (cross >> 32);
+}
+
 /* sig(a)^p = sign(a) |a|^p, sig(0)^p = 0; p == 1 (tau = 0) is exactly linear. */
-static sea_real sea_spow(sea_real a, sea_real p)
+static inline sea_real sea_spow(sea_real a, sea_real p)
 {
     if (p == 1.0) {
         return a;
@@ -52,7 +63,7 @@ static int sea_is_hurwitz(const sea_real k[SEA_N])
     return 1;
 }
 
-static sea_real sea_clamp(const sea_ctrl *c, sea_real u)
+static inline sea_real sea_clamp(const sea_ctrl *c, sea_real u)
 {
     if (u < c->p.u_min) {
         return c->p.u_min;
@@ -63,19 +74,8 @@ static sea_real sea_clamp(const sea_ctrl *c, sea_real u)
     return u;
 }
 
-/* High 64 bits of the 128-bit product a * b, in portable C99. */
-static uint64_t sea_mulhi64(uint64_t a, uint64_t b)
-{
-    const uint64_t a_lo = a & 0xffffffffu, a_hi = a >> 32;
-    const uint64_t b_lo = b & 0xffffffffu, b_hi = b >> 32;
-    const uint64_t lo_lo = a_lo * b_lo, hi_lo = a_hi * b_lo;
-    const uint64_t lo_hi = a_lo * b_hi, hi_hi = a_hi * b_hi;
-    const uint64_t cross = (lo_lo >> 32) + (hi_lo & 0xffffffffu) + lo_hi; /* < 2^64 */
-    return hi_hi + (hi_lo >> 32) + (cross >> 32);
-}
-
 /* r[j] = d^j y_r / dt^j at c->tick. */
-static void sea_reference_jet(const sea_ctrl *c, sea_real r[SEA_N + 1])
+static inline void sea_reference_jet(const sea_ctrl *c, sea_real r[SEA_N + 1])
 {
     const uint64_t tick = c->tick;
     const uint64_t ph0 = tick * UINT64_C(0x003426e260bce296) + sea_mulhi64(tick, UINT64_C(0x21ea4a079f58b4c2));
@@ -91,7 +91,7 @@ static void sea_reference_jet(const sea_ctrl *c, sea_real r[SEA_N + 1])
 }
 
 /* Steady-state generators: xs[0..n-1] = x*_1..x*_n, xs[n] = u*. */
-static void sea_generators(const sea_real r[SEA_N + 1], sea_real xs[SEA_N + 1])
+static inline void sea_generators(const sea_real r[SEA_N + 1], sea_real xs[SEA_N + 1])
 {
     const sea_real t0 = 0.9999999999999999*r[0] + 0.007142857142857142*r[1] + 2.8571428571428567e-05*r[2];
     const sea_real t1 = 0.9999999999999999*r[1] + 0.007142857142857142*r[2] + 2.8571428571428567e-05*r[3];
@@ -107,21 +107,17 @@ static void sea_generators(const sea_real r[SEA_N + 1], sea_real xs[SEA_N + 1])
     xs[4] = t6;
 }
 
-static int sea_law(const sea_ctrl *c, const sea_real x[SEA_N],
+/* A non-finite x (or x*) always makes the output non-finite (NaN propagates, an
+ * infinite error meets k_i > 0), so one test of the result covers the inputs. */
+static inline int sea_law(const sea_ctrl *c, const sea_real x[SEA_N],
                const sea_real xs[SEA_N + 1], sea_real *u)
 {
     sea_real v = 0.0;
     sea_real out;
-    int i;
-    for (i = 0; i < SEA_N; ++i) {
-        if (!isfinite(x[i])) {
-            *u = sea_clamp(c, 0.0);
-            return SEA_EINPUT;
-        }
-    }
-    for (i = 0; i < SEA_N; ++i) {
-        v -= c->p.k[i] * sea_spow(c->scale[i] * (x[i] - xs[i]), c->expo[i]);
-    }
+    v -= c->p.k[0] * sea_spow(c->scale[0] * (x[0] - xs[0]), c->expo[0]);
+    v -= c->p.k[1] * sea_spow(c->scale[1] * (x[1] - xs[1]), c->expo[1]);
+    v -= c->p.k[2] * sea_spow(c->scale[2] * (x[2] - xs[2]), c->expo[2]);
+    v -= c->p.k[3] * sea_spow(c->scale[3] * (x[3] - xs[3]), c->expo[3]);
     out = c->gain * v + xs[SEA_N];
     if (!isfinite(out)) {
         *u = sea_clamp(c, 0.0);
@@ -212,9 +208,10 @@ void sea_reference(const sea_ctrl *c, sea_real xstar[SEA_N + 1])
 
 int sea_step(sea_ctrl *c, const sea_real x[SEA_N], sea_real *u)
 {
-    sea_real xs[SEA_N + 1];
+    sea_real r[SEA_N + 1], xs[SEA_N + 1];
     int rc;
-    sea_reference(c, xs);
+    sea_reference_jet(c, r);
+    sea_generators(r, xs);
     rc = sea_law(c, x, xs, u);
     c->tick += 1u;
     return rc;

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -22,8 +23,9 @@ def test_shorthand_and_generate_write_the_same_files(tmp_path: Path, capsys) -> 
 
 
 def test_default_output_dir_is_generated(tmp_path: Path) -> None:
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}  # also without an installed ftcgen
     done = subprocess.run([sys.executable, "-m", "ftcgen", str(ROOT / "sea.yaml")], cwd=tmp_path,
-                          capture_output=True, text=True)
+                          capture_output=True, text=True, env=env)
     assert done.returncode == 0, done.stderr
     assert (tmp_path / "generated" / "sea.c").is_file() and (tmp_path / "generated" / "sea.h").is_file()
 

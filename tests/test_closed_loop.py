@@ -84,3 +84,15 @@ def test_six_state_nonlinear_chain(scalar: str, build: Callable) -> None:
     assert ok, worst
     ok, worst = within(trace.xstar, trace.xstar_ref, RTOL[scalar])
     assert ok, worst
+
+
+@pytest.mark.parametrize("scalar", ["double", "float"])
+@pytest.mark.parametrize("path", [EXAMPLES[0], Path(__file__).parent / "models" / "chain6.yaml"], ids=["sea", "chain6"])
+def test_fast_signed_power_stays_within_tolerance(path: Path, scalar: str, build: Callable) -> None:
+    """controller.spow: fast keeps the closed loop within the core bench tolerance."""
+    model, module = build(path, [f"controller.scalar={scalar}", "controller.spow=fast"])
+    assert "fast_spow" in module.unit.pow
+    trace = run(model, module.new(), ReferenceLaw(model), ticks=TICKS)
+    assert np.all(trace.rc == 0)
+    ok, worst = within(trace.u, trace.u_ref, RTOL[scalar], trace.u_scale)
+    assert ok, worst

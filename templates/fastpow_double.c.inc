@@ -1,0 +1,169 @@
+/* ftc_fast_spow, double variant: signed power sig(a)^p = sign(a) * |a|^p.
+ *
+ * Measured (tests/test_fastpow.py, x86-64 gcc 12 -std=c99 -O2, bit-identical at -O0):
+ *   max relative error 2.73e-14 (vs numpy longdouble; 2.53e-14 vs 120-bit mpmath on a
+ *   sample) on 2.2e6 random doubles over the whole range incl. subnormal a (|a| =
+ *   m 2^e, e uniform in [-1074, 1024)), p in {1, .9, .8, .75, .6, .5, .4, .3, .25, .1}
+ *   and random in (0, 1]; the same with FMA contraction.  p == 1 is exact.
+ * Cost: x86-64 ~111 instructions per call (callgrind; glibc pow + copysign: ~140).
+ *
+ * Method: |a|^p = 2^(p * log2|a|), as in the float variant with more terms.
+ *   log2|a| = e + log2(m), m in [sqrt(1/2), sqrt(2)), from the exponent bits
+ *             (memcpy, no type punning); t = m - 1 is exact and
+ *             log2(1 + t) ~= t + t*R(t), R of degree 15 (minimax, absolute error).
+ *   y = p*e + p*log2(m) is kept as y1 + q: p is split into 26/27-bit halves so
+ *             that p*e = ph*e + pl*e exactly; the integer part n = round(y) comes
+ *             from the 1.5*2^52 trick and f = (y1 - n) + q in [-1/2, 1/2].
+ *   2^f ~= 1 + f*G(f), G of degree 8 (minimax, relative error), and n is added
+ *             straight into the exponent bits.
+ * Coefficients: bench/derive_fastpow.py double.  No libm, no division, no tables,
+ * no global state.  Products that must be exact are exact in any case, so the
+ * accuracy does not depend on FMA contraction (-ffp-contract; the last bit may
+ * differ).  Needs IEEE-754 binary64 with round-to-nearest and FLT_EVAL_METHOD 0
+ * (x86-64, AArch64, ...); not valid under -ffast-math (it would fold the rounding
+ * trick).
+ *
+ * Domain and special values (p is meant to be in (0, 1]):
+ *   p == 1             -> a, exactly (also -0, inf, NaN)
+ *   a or p NaN         -> NaN
+ *   a == +-0           -> a (sig(0)^p = 0, the sign of zero is kept)
+ *   a == +-inf         -> +-inf for p > 0, +-1 for p == 0, +-0 for p < 0
+ *   p == 0, a finite   -> +-1
+ *   subnormal a        -> handled (scaled by 2^54); subnormal results are rounded once
+ *   p < 0 or p > 1     -> sign(a)*|a|^p with overflow to +-inf and underflow to +-0
+ * The result is odd in a bit for bit: spow(-a, p) == -spow(a, p).
+ */
+#include <float.h>
+#include <stdint.h>
+#include <string.h>
+
+#if FLT_RADIX != 2 || DBL_MANT_DIG != 53 || DBL_MAX_EXP != 1024
+#error "ftc_fast_spow (double) needs IEEE-754 binary64 double"
+#endif
+
+static double ftc_fast_spow(double a, double p)
+{
+    uint64_t ua, ax, sgn, k, mb, pb, wb, rb;
+    int32_t e;
+    int slow = 0;
+    double m, t, r, l, fe, ph, pl, y1, q, s, nf, f;
+
+    memcpy(&ua, &a, sizeof ua);
+    memcpy(&pb, &p, sizeof pb);
+    ax = ua & 0x7fffffffffffffffu;
+    sgn = ua ^ ax;
+
+    /* Rare cases: a zero, subnormal, inf or NaN; or p outside (0, 1) (incl. NaN):
+     * 0 < p < 1 exactly when the bits of p are in [1, 0x3fefffffffffffff]. */
+    if ((ax - 0x0010000000000000u >= 0x7fe0000000000000u) || (pb - 1u >= 0x3fefffffffffffffu)) {
+        if (a != a || p != p)
+            return a + p;                     /* NaN in, NaN out */
+        if (p == 1.0 || ax == 0u)
+            return a;                         /* identity; sig(0)^p = 0 */
+        if (p == 0.0 || ax == 0x3ff0000000000000u || ax == 0x7ff0000000000000u) {
+            /* p = 0 or |a| = 1: +-1 (also for p = +-inf);  |a| = inf: +-inf or +-0 */
+            rb = (p == 0.0 || ax == 0x3ff0000000000000u) ? 0x3ff0000000000000u
+                 : p > 0.0 ? 0x7ff0000000000000u : 0u;
+            rb |= sgn;
+            memcpy(&r, &rb, sizeof r);
+            return r;
+        }
+        if (ax < 0x0010000000000000u) {
+            /* subnormal: the bits of |a| * 2^54 less 54 in the exponent field
+             * (mod 2^64), which the offset below turns back into the right e */
+            m = a * 0x1p54;
+            memcpy(&ax, &m, sizeof ax);
+            ax = (ax & 0x7fffffffffffffffu) - 0x0360000000000000u;
+        }
+        slow = 1;
+    }
+
+    /* |a| = 2^e * m, m in [sqrt(1/2), sqrt(2)): offset the bits by those of sqrt(1/2)
+     * (0x3fe6a09e667f3bcd) plus 2^63, the field from bit 52 up then holds e + 2048. */
+    k = ax + 0x40195f619980c433u;             /* = ax - 0x3fe6a09e667f3bcd + 2^63, no wrap */
+    e = (int32_t)(k >> 52) - 2048;
+    mb = (k & 0x000fffffffffffffu) + 0x3fe6a09e667f3bcdu;
+    memcpy(&m, &mb, sizeof m);
+    t = m - 1.0;                              /* exact (Sterbenz) */
+
+    /* log2(1 + t) = t + t*R(t), |error| <= 1.8e-14 on [sqrt(1/2)-1, sqrt(2)-1] */
+    r = -0x1.d5f0a539f6115p-5;
+    r = r * t + 0x1.df26c2a731eeep-4;
+    r = r * t - 0x1.ec8ba1fc0200ap-4;
+    r = r * t + 0x1.c5185321b5ee4p-4;
+    r = r * t - 0x1.e1a28e99d78d6p-4;
+    r = r * t + 0x1.0c0ec308b85a9p-3;
+    r = r * t - 0x1.27de8cb9c1848p-3;
+    r = r * t + 0x1.485a7e98028f4p-3;
+    r = r * t - 0x1.715039c7400b1p-3;
+    r = r * t + 0x1.a616b03f6d65p-3;
+    r = r * t - 0x1.ec70b5cac77f4p-3;
+    r = r * t + 0x1.2776c6f11954bp-2;
+    r = r * t - 0x1.7154763124164p-2;
+    r = r * t + 0x1.ec709dbf688d2p-2;
+    r = r * t - 0x1.71547652c9264p-1;
+    r = r * t + 0x1.c551d94ae3394p-2;
+    l = t + t * r;
+
+    /* y = p*(e + l) = y1 + q with y1 = ph*e exact and q = p*l + pl*e (pl*e exact). */
+    pb &= 0xfffffffff8000000u;                /* ph: the top 26 significant bits */
+    memcpy(&ph, &pb, sizeof ph);
+    pl = p - ph;                              /* exact, <= 27 significant bits */
+    fe = (double)e;
+    y1 = ph * fe;                             /* exact: 26 bits * 11 bits */
+    q = p * l + pl * fe;
+
+    /* n = round(y) by the 1.5*2^52 trick: the low bits of s then hold n. */
+    s = (y1 + q) + 0x1.8p52;
+    memcpy(&wb, &s, sizeof wb);
+    nf = s - 0x1.8p52;
+    f = (y1 - nf) + q;                        /* y1 - nf exact; |f| <= 1/2 + tiny */
+
+    /* 2^f = 1 + f*G(f), relative error <= 1.5e-14 on [-1/2, 1/2] */
+    r = 0x1.b3de1a417b71ep-24;
+    r = r * f + 0x1.63e6a8ac9af6fp-20;
+    r = r * f + 0x1.ffce30083b21bp-17;
+    r = r * f + 0x1.430897e3effd9p-13;
+    r = r * f + 0x1.5d87fd935d3acp-10;
+    r = r * f + 0x1.3b2ab72419a67p-7;
+    r = r * f + 0x1.c6b08d70c8a0bp-5;
+    r = r * f + 0x1.ebfbdff81bdc4p-3;
+    r = r * f + 0x1.62e42fefa37d1p-1;
+    r = 1.0 + f * r;
+
+    if (!slow) {
+        /* 2^f * 2^n: add n to the exponent field.  For a normal and 0 < p < 1,
+         * y is in (-1022, 1024) and the field stays in [1, 2046]; wb << 52 is
+         * n << 52 (mod 2^64) because 0x4338000000000000 << 52 == 0 (mod 2^64). */
+        memcpy(&rb, &r, sizeof rb);
+        rb = (rb + (wb << 52)) | sgn;
+    } else {
+        /* p outside (0, 1) or subnormal a: saturate on a rough y (only here is n
+         * converted to int, so a huge y above was harmless), then scale in two
+         * exact-range steps so that a subnormal result is rounded once. */
+        int32_t n, n1;
+        double s1, s2;
+        s = p * (fe + l);
+        if (s > 1100.0) {
+            rb = sgn | 0x7ff0000000000000u;
+        } else if (s < -1100.0) {
+            rb = sgn;
+        } else {
+            n = (int32_t)nf;                  /* |nf| <= 1101: exact, defined */
+            if (n > 1030)
+                n = 1030;
+            if (n < -1080)
+                n = -1080;
+            n1 = n / 2;
+            rb = (uint64_t)(n1 + 1023) << 52;
+            memcpy(&s1, &rb, sizeof s1);
+            rb = (uint64_t)(n - n1 + 1023) << 52;
+            memcpy(&s2, &rb, sizeof s2);
+            r = (r * s1) * s2;
+            memcpy(&rb, &r, sizeof rb);
+            rb |= sgn;
+        }
+    }
+    memcpy(&r, &rb, sizeof r);
+    return r;
+}
