@@ -31,13 +31,14 @@ BENCH = Path(__file__).resolve().parent
 ROOT = BENCH.parent
 PY = "python"  # how commands are shown; they run with sys.executable
 
-VARIANT_ORDER = ("generated", "hand", "sympy_plain", "casadi", "generated_fast")
+VARIANT_ORDER = ("generated", "hand", "sympy_plain", "casadi", "generated_fast", "generated_lean")
 VARIANT_LABEL = {
     "generated": "generated (`ftcgen sea.yaml`)",
     "hand": "hand-written (`bench/hand_sea.c`)",
     "sympy_plain": "plain SymPy `ccode`, no CSE",
     "casadi": "CasADi SX `CodeGenerator`",
     "generated_fast": "generated, `controller.spow: fast`",
+    "generated_lean": "generated, `spow: fast` + `trig: recurrence`",
     "hand_finite": "hand-written + non-finite checks",
     "hand_finite_params": "hand-written + non-finite checks + run-time parameters",
 }
@@ -155,14 +156,28 @@ def goal_step(sc: dict[str, Any]) -> tuple[str, str]:
 def goal_fast(sc: dict[str, Any]) -> list[str]:
     """Status and text of the fast-spow instruction goal (Cortex-M4F float, <= 400 per step)."""
     cell = sc.get("m4f", {}).get("float", {})
-    fast, libm = cell.get("generated_fast", {}).get("per_step"), cell.get("generated", {}).get("per_step")
-    if fast is None or libm is None:
+    steps = {k: cell.get(k, {}).get("per_step") for k in ("generated", "generated_fast", "generated_lean")}
+    if None in steps.values():
         return ["not measured", "needs the Cortex-M4F toolchain and QEMU"]
-    status = "**met**" if fast <= 400 else f"**missed** by {fast - 400:,.0f} ({fast / 400 - 1:.0%})"
-    return [status, f"{fast:,.0f} instructions per step with `fast` against {libm:,.0f} with newlib `powf` "
-            f"({fast / libm:.2f}x); the four signed powers now cost about 4 x 88, what remains is sin/cos "
-            "(item 4 would remove it) and the controller's own code (64-bit tick and phase arithmetic "
-            "on a 32-bit core, the non-finite checks, run-time parameters)"]
+    libm, fast, lean = steps["generated"], steps["generated_fast"], steps["generated_lean"]
+    best = min(fast, lean)
+    status = "**met**" if best <= 400 else f"**missed** by {best - 400:,.0f} ({best / 400 - 1:.0%})"
+    return [status, f"{fast:,.0f} instructions per step with `spow: fast` ({fast / libm:.2f}x of newlib `powf`'s "
+            f"{libm:,.0f}), {lean:,.0f} with `trig: recurrence` too; the four signed powers cost about "
+            "4 x 88 on their own, the rest is the controller's own code (64-bit tick arithmetic on a 32-bit "
+            "core, non-finite checks, run-time parameters read from the instance)"]
+
+
+def goal_recurrence(sc: dict[str, Any]) -> list[str]:
+    cell = sc.get("x86", {}).get("double", {})
+    gen, lean = cell.get("generated_fast", {}).get("per_step"), cell.get("generated_lean", {}).get("per_step")
+    cost = f"; x86-64 double step {gen:,.0f} -> {lean:,.0f} instructions (both with `spow: fast`)" \
+        if gen is not None and lean is not None else ""
+    return ["**met**", "`controller.trig: recurrence`: sin/cos only at anchor ticks (every 64, from the exact "
+            "integer phase), in between angle addition with a 64-entry cos/sin table (a few roundings that do "
+            "not accumulate); tested bound 1e-12 (double) and 2e-5 (float) relative to "
+            "the exact reference at ticks 0, 2^32 and 30 days (measured 1.7e-14 / 6.7e-6, no worse than the "
+            "exact mode's 1.7e-14 / 8.7e-6): `tests/test_c_api.py::test_rotation_recurrence_error_bound`" + cost]
 
 
 def polynomial_fit(rows: list[dict[str, Any]], key: str, n_min: int = 4) -> tuple[float, float, float]:
@@ -213,8 +228,7 @@ def render(sc: dict[str, Any], sc_cmd: str, rows: list[dict[str, Any]], sl_cmd: 
         ["3", "`fast` spow: closed loop within the float tolerance of the core bench",
          "**met**", "`tests/test_closed_loop.py::test_fast_signed_power_stays_within_tolerance` "
          "(sea and the n = 6 chain, float 1e-4, double 1e-12, every tick)"],
-        ["4", "periodic reference without trigonometry per tick, error bound over 30 days",
-         "not yet measured", ""],
+        ["4", "periodic reference without trigonometry per tick, error bound over 30 days", *goal_recurrence(sc)],
         ["5", ">= 300 four-second SEA runs per second per core (C plant, batch runner)",
          "not yet measured", ""],
         ["5", ">= 200x the `solve_ivp` loop, side by side in one run", "not yet measured", ""],
@@ -354,8 +368,6 @@ def render(sc: dict[str, Any], sc_cmd: str, rows: list[dict[str, Any]], sl_cmd: 
     # ---- not yet measured
     L += ["## Not yet measured", ""]
     L += table(["issue 5 item", "what", "status"], [
-        ["4", "periodic reference by rotation recurrence: instructions per step, error over 30 days",
-         "not yet measured"],
         ["5", "C plant + batch runner: four-second SEA runs per second per core, ratio to the "
               "`solve_ivp` loop", "not yet measured"],
     ], "lll")

@@ -57,12 +57,12 @@ sys.path.insert(0, str(ROOT))
 from ftcgen import firmware as fw  # noqa: E402
 from ftcgen import report as fw_report  # noqa: E402
 from ftcgen.bench.reference import Gains, chain_weights, naive_generators, reference_derivatives  # noqa: E402
-from ftcgen.model import Model, ReferenceKind, Spow  # noqa: E402
+from ftcgen.model import Model, ReferenceKind, Spow, Trig  # noqa: E402
 from ftcgen.pipeline import generate_sources  # noqa: E402
 
 BENCH = Path(__file__).resolve().parent
 FIRMWARE = ROOT / "firmware"
-VARIANTS = ("generated", "generated_fast", "hand", "sympy_plain", "casadi", "hand_finite", "hand_finite_params")
+VARIANTS = ("generated", "generated_fast", "generated_lean", "hand", "sympy_plain", "casadi", "hand_finite", "hand_finite_params")
 SCALARS = ("double", "float")
 TARGETS = ("x86", "m4f")
 TICKS = 1000            # closed loop recorded on the host (1 s of the SEA run)
@@ -75,6 +75,7 @@ M4F_FLAGS = (*fw.CPU_FLAGS, "-O2", "-std=c99")
 DESCRIPTIONS = {
     "generated": "ftcgen output (`sea.c`)",
     "generated_fast": "ftcgen output with `controller.spow: fast` (our log2/exp2 signed power)",
+    "generated_lean": "ftcgen output with `spow: fast` and `trig: recurrence` (no libm per tick)",
     "hand": "hand-written C from the SPEC formulas (`bench/hand_sea.c`)",
     "sympy_plain": "closed-form x*, u* by `sympy.ccode`, no CSE, in the same law",
     "casadi": "whole law in CasADi SX, `casadi.CodeGenerator`",
@@ -481,18 +482,21 @@ def record(model_path: Path, scalar: str, work: Path) -> tuple[Variant, Model, n
     return gen, model, rec.x, [f"ftcgen.report.record_loop({model_path}, {scalar}, ticks={TICKS})"]
 
 
-def prepare_generated_fast(model: Model, scalar: str, work: Path) -> Variant:
-    fast = dataclasses.replace(model, controller=dataclasses.replace(model.controller, spow=Spow.FAST))
-    _, unit, files = generate_sources(fast)
-    out = work / "generated_fast"
+def prepare_generated_with(model: Model, work: Path, key: str, **options: Any) -> Variant:
+    """The generated controller with controller options changed (e.g. spow=Spow.FAST)."""
+    variant = dataclasses.replace(model, controller=dataclasses.replace(model.controller, **options))
+    _, unit, files = generate_sources(variant)
+    out = work / key
     out.mkdir(parents=True, exist_ok=True)
     for name, text in files.items():
         (out / name).write_text(text, encoding="utf-8")
-    return Variant("generated_fast", unit.name, out, [out / f"{unit.name}.c"])
+    return Variant(key, unit.name, out, [out / f"{unit.name}.c"])
 
 
 PREPARE: dict[str, Callable[[Model, str, Path], Variant]] = {
-    "generated_fast": prepare_generated_fast,
+    "generated_fast": lambda m, s, w: prepare_generated_with(m, w, "generated_fast", spow=Spow.FAST),
+    "generated_lean": lambda m, s, w: prepare_generated_with(m, w, "generated_lean", spow=Spow.FAST,
+                                                             trig=Trig.RECURRENCE),
     "hand": prepare_hand, "sympy_plain": prepare_sympy_plain, "casadi": prepare_casadi,
     "hand_finite": lambda m, s, w: prepare_hand(m, s, w, "hand_finite", ["HAND_SEA_CHECK_FINITE"]),
     "hand_finite_params": lambda m, s, w: prepare_hand(

@@ -42,6 +42,13 @@ class Spow(enum.Enum):
     FAST = "fast"  # our exponent-bits log2/exp2 with minimax polynomials (templates/fastpow_*.c.inc)
 
 
+class Trig(enum.Enum):
+    """How sin/cos of a periodic reference are evaluated per tick."""
+
+    EXACT = "exact"  # sin/cos of the exact integer phase every tick
+    RECURRENCE = "recurrence"  # rotate the stored pair each tick, re-anchor every reanchor_ticks
+
+
 class ReferenceKind(enum.Enum):
     CONSTANT = "constant"
     EXPRESSION = "expression"
@@ -69,6 +76,8 @@ class Controller:
     u_limits: tuple[float, float] | None
     law: Law = Law.FTC
     spow: Spow = Spow.LIBM
+    trig: Trig = Trig.EXACT
+    reanchor_ticks: int = 64  # a power of two (recurrence only)
     kp: float | None = None  # PD gains (law: pd)
     kd: float | None = None
     horizon: float | None = None  # predictive horizon T in s (law: predictive)

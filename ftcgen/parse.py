@@ -29,6 +29,7 @@ from .model import (
     Scalar,
     Simulation,
     Spow,
+    Trig,
     VelocityEstimate,
 )
 from .yamlload import load_yaml
@@ -47,7 +48,7 @@ MAX_RATE_HZ = 10_000_000
 TOP_REQUIRED = ("name", "states", "input", "dynamics", "reference", "controller")
 TOP_OPTIONAL = ("description", "parameters", "simulation")
 CONTROLLER_KEYS = (
-    "coordinates", "K", "poles", "tau", "ell", "rate_hz", "scalar", "u_limits", "law", "kp", "kd", "horizon", "spow",
+    "coordinates", "K", "poles", "tau", "ell", "rate_hz", "scalar", "u_limits", "law", "kp", "kd", "horizon", "spow", "trig", "reanchor_ticks",
 )
 MAX_PREDICTIVE_ORDER = 4  # SPEC Sec. 5: the r = 0 predictive law is stable only up to rho = 4
 SIMULATION_KEYS = (
@@ -353,8 +354,16 @@ def _controller(value: Any, n: int) -> Controller:
         u_limits=limits,
         law=law,
         spow=_enum(c.get("spow", "libm"), Spow, "controller.spow"),
+        trig=_enum(c.get("trig", "exact"), Trig, "controller.trig"),
+        reanchor_ticks=_reanchor(c.get("reanchor_ticks", 64)),
         **_baseline_gains(c, law, n),
     )
+
+
+def _reanchor(value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1 or value > 2**20 or value & (value - 1):
+        raise InputError("controller.reanchor_ticks", f"must be a power of two in 1..2^20, got {value!r}")
+    return value
 
 
 def _baseline_gains(c: Mapping[str, Any], law: Law, n: int) -> dict[str, float | None]:

@@ -74,6 +74,18 @@ static inline sea_real sea_clamp(const sea_ctrl *c, sea_real u)
     return u;
 }
 
+/* Reference state at c->tick from the tick alone (after _init and _set_tick). */
+static void sea_anchor(sea_ctrl *c)
+{
+    (void)c;
+}
+
+/* Reference state one tick on (after each step). */
+static inline void sea_advance(sea_ctrl *c)
+{
+    (void)c;
+}
+
 /* r[j] = d^j y_r / dt^j at c->tick. */
 static inline void sea_reference_jet(const sea_ctrl *c, sea_real r[SEA_N + 1])
 {
@@ -138,6 +150,7 @@ void sea_init(sea_ctrl *c)
         c->r[i] = 0.0;
     }
     c->tick = 0u;
+    sea_anchor(c);
     (void)sea_set_params(c, &defaults);
 }
 
@@ -192,6 +205,7 @@ int sea_set_params(sea_ctrl *c, const sea_params *p)
 void sea_set_tick(sea_ctrl *c, uint64_t tick)
 {
     c->tick = tick;
+    sea_anchor(c);
 }
 
 uint64_t sea_tick(const sea_ctrl *c)
@@ -214,6 +228,7 @@ int sea_step(sea_ctrl *c, const sea_real x[SEA_N], sea_real *u)
     sea_generators(r, xs);
     rc = sea_law(c, x, xs, u);
     c->tick += 1u;
+    sea_advance(c);
     return rc;
 }
 
@@ -238,5 +253,6 @@ int sea_step_ref(sea_ctrl *c, const sea_real x[SEA_N],
         *u = sea_clamp(c, 0.0);
     }
     c->tick += 1u;
+    sea_advance(c);
     return rc;
 }

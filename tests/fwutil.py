@@ -22,14 +22,16 @@ QEMU = (*CROSS, "qemu-system-arm")
 # Template branches the examples do not reach: an external reference, a reference in t.
 VARIANTS = [(ROOT / "examples" / "flexible_joint.yaml", ("reference=external",)),
             (ROOT / "examples" / "flexible_joint.yaml", ("reference=0.1*t**2 + sin(3*t)",)),
-            (ROOT / "sea.yaml", ("controller.spow=fast",))]
+            (ROOT / "sea.yaml", ("controller.spow=fast",)),
+            (ROOT / "sea.yaml", ("controller.trig=recurrence",))]
 
 CONFIGS = [(path, scalar, ()) for path in EXAMPLES for scalar in SCALARS] + \
           [(path, scalar, ov) for path, ov in VARIANTS for scalar in SCALARS]
 
 
 def config_id(path: Path, scalar: str, overrides: Sequence[str] = ()) -> str:
-    tags = {"reference=external": "-external", "controller.spow=fast": "-fastpow"}
+    tags = {"reference=external": "-external", "controller.spow=fast": "-fastpow",
+            "controller.trig=recurrence": "-recurrence"}
     tag = "".join(tags.get(o, "-ref_t") for o in overrides)
     return f"{path.stem}{tag}-{scalar}"
 

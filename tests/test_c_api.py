@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
@@ -114,6 +115,8 @@ def test_tick_advances_and_set_tick(sea) -> None:
 
 
 THIRTY_DAYS = 30 * 24 * 3600 * 1000
+RECURRENCE_BOUND = {"double": 1e-12, "float": 2e-5}
+CHAIN6 = Path(__file__).parent / "models" / "chain6.yaml"
 
 
 @pytest.mark.parametrize("start", [2**32 - 3, THIRTY_DAYS, THIRTY_DAYS + 2**32 + 17, 10 * THIRTY_DAYS])
@@ -160,3 +163,30 @@ def test_c_hurwitz_test_agrees_with_python(build: Callable) -> None:
         assert (rc == OK) == is_hurwitz(K), K
         accepted += rc == OK
     assert 300 < accepted < 2700  # both branches exercised
+
+
+@pytest.mark.parametrize("start", [0, 2**32 - 70, THIRTY_DAYS, THIRTY_DAYS + 2**32 + 17])
+@pytest.mark.parametrize("scalar", SCALARS)
+@pytest.mark.parametrize("path", [EXAMPLES[0], CHAIN6], ids=["sea", "chain6-two-phases"])
+def test_rotation_recurrence_error_bound(path: Path, scalar: str, start: int, build: Callable) -> None:
+    """controller.trig: recurrence: no sin/cos per tick, error bounded for any uptime.
+
+    sin/cos run only at anchor ticks (multiples of reanchor_ticks = 64, exact integer
+    phase); in between, angle addition with a table adds a few roundings that do not
+    accumulate, so the bound holds at 30 days as at tick 0 (checked across anchors).
+    """
+    model, module = build(path, [f"controller.scalar={scalar}", "controller.trig=recurrence"])
+    law = ReferenceLaw(model)
+    ctrl = module.new()
+    ctrl.set_tick(start)
+    got, want = [], []
+    for k in range(start, start + 3 * 64 + 5):
+        got.append(ctrl.reference())
+        want.append(law.generators(law.reference_jet(k, exact_time=True)))
+        ctrl.step([0.0] * model.n)
+    bound = RECURRENCE_BOUND[scalar]
+    ok, worst = within(np.array(got), np.array(want), bound)
+    assert ok, f"recurrence error {worst:.3g} above {bound:g} at tick {start}"
+
+
+

@@ -88,10 +88,14 @@ def test_six_state_nonlinear_chain(scalar: str, build: Callable) -> None:
 
 @pytest.mark.parametrize("scalar", ["double", "float"])
 @pytest.mark.parametrize("path", [EXAMPLES[0], Path(__file__).parent / "models" / "chain6.yaml"], ids=["sea", "chain6"])
-def test_fast_signed_power_stays_within_tolerance(path: Path, scalar: str, build: Callable) -> None:
-    """controller.spow: fast keeps the closed loop within the core bench tolerance."""
-    model, module = build(path, [f"controller.scalar={scalar}", "controller.spow=fast"])
-    assert "fast_spow" in module.unit.pow
+@pytest.mark.parametrize("options", [["controller.spow=fast"], ["controller.trig=recurrence"],
+                                     ["controller.spow=fast", "controller.trig=recurrence"]],
+                         ids=["fast", "recurrence", "fast+recurrence"])
+def test_lean_options_stay_within_tolerance(path: Path, scalar: str, options: list[str], build: Callable) -> None:
+    """spow: fast and trig: recurrence keep the closed loop within the core bench tolerance."""
+    model, module = build(path, [f"controller.scalar={scalar}", *options])
+    assert ("fast_spow" in module.unit.pow) == ("controller.spow=fast" in options)
+    assert bool(module.unit.state_fields) == ("controller.trig=recurrence" in options)
     trace = run(model, module.new(), ReferenceLaw(model), ticks=TICKS)
     assert np.all(trace.rc == 0)
     ok, worst = within(trace.u, trace.u_ref, RTOL[scalar], trace.u_scale)

@@ -18,11 +18,17 @@ from ftcgen.pipeline import generate_file, generate_sources
 MODELS = [*EXAMPLES, ROOT / "tests" / "models" / "chain6.yaml", ROOT / "tests" / "models" / "pure_chain3.yaml"]
 
 
+# Template branches the examples do not reach on their own.
+OPTIONS = [(), ("reference=external",), ("reference=0.1*t**2 + sin(3*t) - cos(t)",), ("controller.spow=fast",),
+           ("controller.trig=recurrence",), ("controller.trig=recurrence", "reference=0.2*sin(t) + 0.1*cos(7*t + 1)")]
+CASES = [(p, ()) for p in MODELS] + [(ROOT / "examples/flexible_joint.yaml", o) for o in OPTIONS[1:]]
+
+
 @pytest.mark.parametrize("opt", ["-O0", "-O2"])
 @pytest.mark.parametrize("scalar", ["double", "float"])
-@pytest.mark.parametrize("path", MODELS, ids=[p.stem for p in MODELS])
-def test_compiles_warning_free(path: Path, scalar: str, opt: str, tmp_path: Path) -> None:
-    files = generate_file(path, [f"controller.scalar={scalar}"])
+@pytest.mark.parametrize("path, options", CASES, ids=[p.stem + "".join(f"[{o}]" for o in opts) for p, opts in CASES])
+def test_compiles_warning_free(path: Path, options: tuple[str, ...], scalar: str, opt: str, tmp_path: Path) -> None:
+    files = generate_file(path, [f"controller.scalar={scalar}", *options])
     for name, text in files.items():
         (tmp_path / name).write_text(text)
     c_file = next(n for n in files if n.endswith(".c"))
