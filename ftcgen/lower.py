@@ -14,7 +14,7 @@ from . import __version__
 from .cprinter import ScalarCPrinter
 from .derive import SymbolicSystem
 from .linearize import charpoly_affine, linearize
-from .model import Coordinates, Model, ReferenceKind, Scalar, Spow
+from .model import Coordinates, Model, Scalar, Spow
 from .resources import template_dir
 from .lower_reference import lower_reference, statements
 from .schedule import Schedule, schedule
@@ -40,7 +40,6 @@ class CUnit:
     inv_G: str
     one: str
     zero: str
-    fabs: str
     pow: str
     includes: tuple[str, ...]  # extra system headers, e.g. "<string.h>"
     support: tuple[str, ...]  # static helper functions (fast power, 128-bit phase), may be empty
@@ -51,7 +50,6 @@ class CUnit:
     generator_body: tuple[str, ...]  # statements filling xs[0..n] from r[0..n]
     admissible_body: tuple[str, ...]  # statements filling poly[0..n-1], which must be Hurwitz
     law_body: tuple[str, ...]  # v -= k_i sig(z_i)^p_i, unrolled over i
-    external: bool
     operation_count: int
 
 
@@ -86,7 +84,6 @@ def lower(system: SymbolicSystem, cse: bool = True) -> CUnit:
         inv_G=lit(float(1 / system.G.xreplace(values))),
         one=lit(1.0),
         zero=lit(0.0),
-        fabs=printer.func("fabs"),
         pow=fast.function or printer.func("pow"),
         includes=fast.includes,
         support=fast.lines + ref.support,
@@ -100,7 +97,6 @@ def lower(system: SymbolicSystem, cse: bool = True) -> CUnit:
             f"v -= c->p.k[{i}] * {model.name}_spow(c->scale[{i}] * (x[{i}] - xs[{i}]), c->expo[{i}]);"
             for i in range(model.n)
         ),
-        external=model.reference.kind is ReferenceKind.EXTERNAL,
         operation_count=gen.operation_count() + ref.operation_count,
     )
 
