@@ -87,6 +87,13 @@ def scaling(json_dir: Path, max_n: int, plot: Path) -> tuple[list[dict[str, Any]
     return json.loads(out.read_text()), " ".join(cmd)
 
 
+def sweep_speed(json_dir: Path) -> tuple[dict[str, Any], str]:
+    out = json_dir / "sweep_speed.json"
+    cmd = [PY, "bench/sweep_speed.py", "--json", rel(out)]
+    run(cmd)
+    return json.loads(out.read_text()), " ".join(cmd)
+
+
 def _ftcgen_cmd() -> list[str]:
     exe = Path(sys.executable).with_name("ftcgen")
     return [str(exe)] if exe.exists() else [PY, "-m", "ftcgen"]
@@ -198,8 +205,40 @@ def polynomial_fit(rows: list[dict[str, Any]], key: str, n_min: int = 4) -> tupl
     return k, res_pow, res_exp
 
 
+def goal_sim(sim: dict[str, Any], key: str, text: str) -> list[str]:
+    goal = sim["goals"][key]
+    return ["**met**" if goal["met"] else "**missed**", text.format(goal["value"]) + " (simulation-speed section)"]
+
+
+def simulation_section(sim: dict[str, Any], cmd: str) -> str:
+    """Item 5: C plant + batch runner against the NumPy bench and a plain solve_ivp loop."""
+    goals = sim["goals"]
+    runs, ratio = goals["runs_per_s_per_core"], goals["ratio_vs_solve_ivp"]
+
+    def status(goal: dict[str, Any]) -> str:
+        return "**met**" if goal["met"] else "**missed**"
+
+    c_batch, ivp = sim["c_batch"], sim["solve_ivp_loop"]
+    L = ["", "## Simulation speed (item 5): C plant + batch runner", "",
+         f"Reproduce: `{cmd}`. Four-second SEA closed loops at 1 kHz, 10 RK4 substeps per tick; the C batch "
+         "(`ftcgen/bench/batch.py`, the plant emitted by `ftcgen/lower_plant.py`) on one core, the NumPy bench "
+         "(`ftcgen.bench.closedloop.run`) and a plain Python loop calling `scipy.integrate.solve_ivp` once per "
+         "1 ms tick with the same compiled controller, measured side by side in one run. The C trace is "
+         f"bit-identical to the NumPy bench: {sim.get('c_identical_to_numpy_bench')}.", ""]
+    L += table(["goal", "status", "measured"], [
+        [">= 300 runs per second per core", status(runs), f"{runs['value']:,.0f} runs/s"],
+        [">= 200x the solve_ivp loop", status(ratio), f"{ratio['value']:,.0f}x (the smaller of the with- and "
+         "without-friction ratios)"],
+    ], "lll")
+    L += ["", *table(["", "C batch runs/s", "solve_ivp loop s/run", "ratio"], [
+        [plant, f"{c_batch[plant]['runs_per_s']:,.0f}", f"{ivp[plant]['seconds_per_run']:.3g}",
+         f"{sim['ratio_c_vs_solve_ivp'][plant]:,.0f}x"] for plant in ("friction", "no_friction")
+    ], "lrrr"), "", f"NumPy bench: {sim['numpy_bench']['seconds_per_run']:.3g} s per run.", ""]
+    return "\n".join(L)
+
+
 def render(sc: dict[str, Any], sc_cmd: str, rows: list[dict[str, Any]], sl_cmd: str,
-           cli: dict[str, Any], plot: Path, max_n: int) -> str:
+           cli: dict[str, Any], plot: Path, max_n: int, sim: dict[str, Any]) -> str:
     L: list[str] = []
     tools = sc.get("tools", {})
     L += ["# Benchmarks (issue 5)", "",
@@ -226,12 +265,13 @@ def render(sc: dict[str, Any], sc_cmd: str, rows: list[dict[str, Any]], sl_cmd: 
          "**met**", "1.89 ulp (exhaustive sweeps in `tests/test_fastpow.py`; all 13 p values with "
          "`FTCGEN_FASTPOW_FULL=1`); double 2.7e-14 relative on random doubles"],
         ["3", "`fast` spow: closed loop within the float tolerance of the core bench",
-         "**met**", "`tests/test_closed_loop.py::test_fast_signed_power_stays_within_tolerance` "
+         "**met**", "`tests/test_closed_loop.py::test_lean_options_stay_within_tolerance` "
          "(sea and the n = 6 chain, float 1e-4, double 1e-12, every tick)"],
         ["4", "periodic reference without trigonometry per tick, error bound over 30 days", *goal_recurrence(sc)],
         ["5", ">= 300 four-second SEA runs per second per core (C plant, batch runner)",
-         "not yet measured", ""],
-        ["5", ">= 200x the `solve_ivp` loop, side by side in one run", "not yet measured", ""],
+         *goal_sim(sim, "runs_per_s_per_core", "{:,.0f} runs/s on one core")],
+        ["5", ">= 200x the `solve_ivp` loop, side by side in one run",
+         *goal_sim(sim, "ratio_vs_solve_ivp", "{:,.0f}x (the smaller of the with- and without-friction ratios)")],
         ["6", f"n = {max_n} chain generates in under 10 s",
          "**met**" if t_ok else "**missed**",
          f"{last['seconds']:.2f} s (pipeline, in process)" if last else "not measured"],
@@ -366,12 +406,6 @@ def render(sc: dict[str, Any], sc_cmd: str, rows: list[dict[str, Any]], sl_cmd: 
           "(exponential), which is why the generator keeps the jets as intermediate symbols.", ""]
 
     # ---- not yet measured
-    L += ["## Not yet measured", ""]
-    L += table(["issue 5 item", "what", "status"], [
-        ["5", "C plant + batch runner: four-second SEA runs per second per core, ratio to the "
-              "`solve_ivp` loop", "not yet measured"],
-    ], "lll")
-    L.append("")
     return "\n".join(L)
 
 
@@ -466,11 +500,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         sc, sc_cmd = step_cost(json_dir, args.skip_m4f)
         rows, sl_cmd = scaling(json_dir, args.max_n, args.plot)
         cli = cli_time(args.runs, Path(tmp))
+        sim, sim_cmd = sweep_speed(json_dir)
         if args.json_dir is not None:
             (json_dir / "cli_time.json").write_text(json.dumps(cli, indent=1))
     sc_cmd = sc_cmd.replace(f" --json {rel(json_dir / 'step_cost.json')}", " --json step_cost.json")
     sl_cmd = sl_cmd.replace(f"--json {rel(json_dir / 'scaling.json')}", "--json scaling.json")
-    text = render(sc, sc_cmd, rows, sl_cmd, cli, args.plot, args.max_n)
+    sim_cmd = sim_cmd.replace(f"--json {rel(json_dir / 'sweep_speed.json')}", "--json sweep_speed.json")
+    text = render(sc, sc_cmd, rows, sl_cmd, cli, args.plot, args.max_n, sim) + simulation_section(sim, sim_cmd)
     args.out.write_text(text, encoding="utf-8")
     print(f"wrote {rel(args.out)} and {rel(args.plot)}")
     return 0

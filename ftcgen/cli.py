@@ -1,4 +1,4 @@
-"""Command line: ``ftcgen FILE`` (= ``ftcgen generate FILE``), ``check``, ``simulate``.
+"""Command line: ``ftcgen FILE`` (= ``ftcgen generate FILE``), ``check``, ``simulate``, ``sweep``.
 
 Exit codes: 0 success, 1 a design check failed, 2 bad input (one line on stderr).
 """
@@ -13,7 +13,7 @@ from typing import NoReturn, Sequence
 from .errors import InputError
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
-COMMANDS = ("generate", "check", "simulate", "report")
+COMMANDS = ("generate", "check", "simulate", "report", "sweep")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -39,6 +39,16 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE")
     rep = sub.add_parser("report", help="Cortex-M4F flash, RAM, stack and instructions per step")
     rep.add_argument("file", type=Path)
+    swp = sub.add_parser("sweep", help="closed-loop runs in C over a grid of gains and plant mismatch")
+    swp.add_argument("file", type=Path)
+    swp.add_argument("--grid", action="append", default=[], required=True, metavar="KEY=VALUES",
+                     help="start:stop:step or a comma list; keys controller.K, K[i], poles, tau, ell, u_limits, "
+                          "u_limits[i], simulation.parameters.<name>")
+    swp.add_argument("--jobs", type=int, default=1, metavar="N", help="worker processes (default 1)")
+    swp.add_argument("--out", type=Path, metavar="results.csv", help="write the CSV here (default: stdout)")
+    swp.add_argument("--plot", type=Path, metavar="heatmap.png", help="heatmap of --metric over a 2-D grid")
+    swp.add_argument("--metric", default="ise", help="metric of the heatmap and the summary (default ise)")
+    swp.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE")
     return parser
 
 
@@ -99,7 +109,14 @@ def _report(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-HANDLERS = {"generate": _generate, "check": _check, "simulate": _simulate, "report": _report}
+def _sweep(args: argparse.Namespace) -> int:
+    from .sweep import sweep_main
+
+    sweep_main(args.file, args.grid, args.set, args.jobs, args.out, args.plot, args.metric)
+    return EXIT_OK
+
+
+HANDLERS = {"generate": _generate, "check": _check, "simulate": _simulate, "report": _report, "sweep": _sweep}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

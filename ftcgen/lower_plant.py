@@ -1,26 +1,40 @@
 """Lower the ``simulation:`` section to a :class:`PlantUnit`: the true plant, sensors and batch runner in C.
 
-The C mirrors the NumPy bench (``ftcgen.bench.plant`` and ``closedloop.run``)
-operation by operation wherever that is possible: the same RK4 update
-expressions in the same evaluation order, the same sensor arithmetic
-(``q * rint(x / q)`` is NumPy's round-half-even, ``f += alpha * (d - f)`` even
-for alpha = 1). The one unavoidable difference is the right-hand side: NumPy
-folds the true parameter values into SymPy Floats before printing, while here
-the parameters stay run-time values (plant mismatch per run), with every
-parameter-only subexpression hoisted into a per-run constant. Both are correctly
-rounded double expressions of the same function, so they differ by a few ulp.
+The C repeats the NumPy bench (``ftcgen.bench.plant``, ``closedloop.run``)
+operation by operation: the same RK4 update expressions in the same evaluation
+order, the same sensor arithmetic (``q * rint(x / q)`` is NumPy's
+round-half-even, ``f += alpha * (d - f)`` even for alpha = 1). Bit-for-bit
+agreement matters: the SEA's tanh friction is stiff for RK4 at 10 kHz, so its
+stick phases amplify a one-ulp difference to a different trajectory.
+
+The right-hand side comes in two variants:
+
+* ``exact``: the expression NumPy evaluates. ``true_rhs`` folds the true values
+  into SymPy Floats and ``lambdify`` prints them with 15 digits; this variant is
+  printed from the same folded tree (the C and Python printers share SymPy's
+  Add and Mul printing, so operands come in the same order), with every Float
+  replaced by a slot ``s[j]`` and powers as ``pow`` (Python's ``**``). A run's
+  slots are the literals of the lambdified text for its true parameters, so a
+  mismatch run is as exact as the nominal one.
+* ``generic``: run-time parameters ``p[j]``, parameter-only subexpressions hoisted
+  into per-run constants, CSE. Used for the rare rows whose folded text has a
+  different shape (a term cancels, e.g. a zero damping); agrees to rounding.
 
 Every C string is produced here; ``templates/plant.*.jinja`` only loop over them.
 """
 
 from __future__ import annotations
 
-import math
+import inspect
+import io
+import tokenize
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Any, Mapping, Sequence
 
 import sympy as sp
+from sympy.printing.precedence import precedence
 
+from .bench.plant import _lowpass_alpha  # the bench's own coefficient: the same bits by construction
 from .cprinter import ScalarCPrinter
 from .errors import InputError
 from .lower import CUnit
@@ -61,8 +75,12 @@ class PlantUnit:
     param_names: tuple[str, ...]  # order of p[] (Python side only; names never reach the C)
     default_params: tuple[float, ...]  # the true values: model parameters with simulation overrides
     x0: tuple[str, ...]
-    constants_body: tuple[str, ...]  # c[j] = f(p)
-    rhs_body: tuple[str, ...]  # dx[i] = f(p, c, x, u)
+    constants_body: tuple[str, ...]  # generic: c[j] = f(p)
+    rhs_body: tuple[str, ...]  # generic: dx[i] = f(p, c, x, u)
+    exact_body: tuple[str, ...]  # exact: dx[i] = f(s, x, u)
+    n_slots_alloc: int
+    exact_template: str | None  # lambdify's text with '#' for each Float; None: exact variant unusable
+    nominal_slots: tuple[float, ...]  # the slots of the model's own true parameters
     substeps: int
     h: str  # RK4 substep dt / substeps
     half_h: str  # 0.5 * h, as NumPy forms it before scaling k1, k2
@@ -87,6 +105,7 @@ def lower_plant(model: Model, unit: CUnit, cse: bool = True) -> PlantUnit:
     names = list(model.parameters)
     params = {sp.Symbol(p, real=True): f"p[{j}]" for j, p in enumerate(names)}
     states = {s: f"x[{i}]" for i, s in enumerate(model.state_symbols)}
+    true_values = {**model.parameters, **sim.parameters}
     exprs = []
     for name, f in zip(model.states, model.dynamics):
         total = f + sim.disturbance.get(name, sp.Integer(0))
@@ -99,15 +118,22 @@ def lower_plant(model: Model, unit: CUnit, cse: bool = True) -> PlantUnit:
     const_syms = {sym: f"c[{j}]" for j, sym in enumerate(consts.values())}
     printer = ScalarCPrinter(Scalar.DOUBLE, params)
     const_sched = schedule((), list(consts), {}, cse)
-    constants_body = _statements(const_sched, printer, list(const_syms.values()))
+    constants_body = _statements(const_sched, printer, list(const_syms.values())) or ("c[0] = 0.0; /* none */",)
     printer = ScalarCPrinter(Scalar.DOUBLE, {**params, **const_syms, **states, model.input_symbol: "u"})
     rhs_sched = schedule((), hoisted, {}, cse)
     rhs_body = _statements(rhs_sched, printer, [f"dx[{i}]" for i in range(n)])
+    # No CSE on the exact variant: CSE regroups sums, which would round differently from NumPy.
+    exact = _ExactPrinter({**states, model.input_symbol: "u"})
+    folded, text = numpy_rhs(model, true_values)
+    exact_body = tuple(f"dx[{i}] = {exact.doprint(e)};" for i, e in enumerate(folded))
+    shape, slots = float_literals(text)
+    template: str | None = shape
+    if len(slots) != len(exact.slots) or any(abs(a - b) > 1e-14 * abs(b) for a, b in zip(exact.slots, slots)):
+        template = None  # the printers disagree on the order of literals: use the generic variant only
     lit = printer.literal
     dt = 1.0 / model.controller.rate_hz  # exactly as the NumPy bench forms dt, h, 0.5 h, h / 6
     h = dt / sim.substeps
     index = {s: i for i, s in enumerate(model.states)}
-    true_values = {**model.parameters, **sim.parameters}
     return PlantUnit(
         name=model.name,
         NAME=model.name.upper(),
@@ -124,6 +150,10 @@ def lower_plant(model: Model, unit: CUnit, cse: bool = True) -> PlantUnit:
         x0=tuple(lit(v) for v in (sim.x0 if sim.x0 is not None else (0.0,) * n)),
         constants_body=constants_body,
         rhs_body=rhs_body,
+        exact_body=exact_body,
+        n_slots_alloc=max(1, len(slots)),
+        exact_template=template,
+        nominal_slots=slots,
         substeps=sim.substeps,
         h=lit(h),
         half_h=lit(0.5 * h),
@@ -159,13 +189,6 @@ def lower_plant(model: Model, unit: CUnit, cse: bool = True) -> PlantUnit:
     )
 
 
-def _lowpass_alpha(cutoff_hz: float, dt: float) -> float:
-    """The NumPy bench's coefficient (``plant._lowpass_alpha``), recomputed so the bits agree."""
-    if cutoff_hz <= 0:
-        return 1.0
-    return 1.0 - math.exp(-2.0 * math.pi * cutoff_hz * dt)
-
-
 def _hoist(e: sp.Expr, params: set[sp.Symbol], consts: dict[sp.Expr, sp.Symbol]) -> sp.Expr:
     """Replace every maximal parameter-only subexpression by a per-run constant.
 
@@ -196,3 +219,72 @@ def _statements(sched: Schedule, printer: ScalarCPrinter, targets: Sequence[str]
     lines += [f"{target} = {printer.doprint(expr)};" for target, expr in zip(targets, sched.outputs)]
     return tuple(lines)
 
+
+
+def numpy_rhs(model: Model, values: Mapping[str, float]) -> tuple[list[sp.Expr], str]:
+    """The folded expressions ``bench.plant.true_rhs`` builds for these true values, and lambdify's text of them.
+
+    The same calls as ``true_rhs``, so the text is what NumPy evaluates.
+    """
+    sim = model.simulation
+    subs = {sp.Symbol(k, real=True): sp.Float(v) for k, v in values.items()}
+    exprs = [(f + sim.disturbance.get(name, sp.Integer(0))).xreplace(subs) for name, f in zip(model.states, model.dynamics)]
+    fn = sp.lambdify([model.state_symbols, model.input_symbol], exprs, modules="math")
+    lines = [line.strip() for line in inspect.getsource(fn).splitlines()]
+    returns = [line for line in lines if line.startswith("return ")]
+    return exprs, returns[-1]
+
+
+def float_literals(text: str) -> tuple[str, tuple[float, ...]]:
+    """``text`` with each float literal replaced by ``#``, and the literals' values (as Python parses them)."""
+    parts, values, last = [], [], 0
+    for tok in tokenize.generate_tokens(io.StringIO(text).readline):
+        if tok.type == tokenize.NUMBER and not tok.string.isdigit():
+            start, end = tok.start[1], tok.end[1]  # one line
+            parts += [text[last:start], "#"]
+            values.append(float(tok.string))
+            last = end
+    parts.append(text[last:])
+    return "".join(parts), tuple(values)
+
+
+def exact_slots(model: Model, template: str, values: Mapping[str, float]) -> tuple[float, ...] | None:
+    """The slots of one run's true parameter values, or None if its folded text has another shape."""
+    shape, slots = float_literals(numpy_rhs(model, values)[1])
+    return slots if shape == template else None
+
+
+class _ExactPrinter(ScalarCPrinter):
+    """Print a folded tree as lambdify's Python evaluates it: Floats as slots s[j], powers as ``pow``.
+
+    Mirrors ``PythonCodePrinter`` where it differs from the C printer (powers,
+    sign); Add and Mul printing is SymPy's shared code, so the operands, and the
+    Float literals, come in the same order as in lambdify's text.
+    """
+
+    def __init__(self, names: Mapping[sp.Symbol, str]) -> None:
+        super().__init__(Scalar.DOUBLE, names)
+        self.slots: list[float] = []
+
+    def _slot(self, value: float) -> str:
+        self.slots.append(value)
+        return f"s[{len(self.slots) - 1}]"
+
+    def _print_Float(self, expr: sp.Float) -> str:
+        return self._slot(float(expr))
+
+    def _print_Pow(self, expr: sp.Pow) -> str:  # PythonCodePrinter._hprint_Pow, rational=False
+        prec = precedence(expr)
+        if expr.exp == sp.S.Half:
+            return f"sqrt({self._print(expr.base)})"
+        if expr.is_commutative:
+            if -expr.exp is sp.S.Half:
+                return f"1.0/sqrt({self._print(expr.base)})"
+            if expr.exp is sp.S.NegativeOne:
+                return f"1.0/{self.parenthesize(expr.base, prec, strict=False)}"
+        return f"pow({self._print(expr.base)}, {self._print(expr.exp)})"  # Python's ** on floats is libm pow
+
+    def _print_sign(self, expr: Any) -> str:  # Python: (0.0 if e == 0 else copysign(1, e)), e printed twice
+        zero = self._slot(0.0)
+        first, second = self._print(expr.args[0]), self._print(expr.args[0])
+        return f"(({first}) == 0.0 ? {zero} : copysign(1.0, {second}))"

@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import InputError
-from ..lower_plant import SIM_METRICS, SIM_STATUS, PlantUnit, lower_plant
+from ..lower_plant import SIM_METRICS, SIM_STATUS, PlantUnit, exact_slots, lower_plant
 from ..model import Law, Model, ReferenceKind
 from ..pipeline import generate_sources
 from ..render import render_template
@@ -71,8 +71,11 @@ class BatchSpec:
     name: str
     n: int
     p_stride: int
+    s_stride: int
     param_names: tuple[str, ...]
     default_params: tuple[float, ...]
+    exact_template: str | None
+    nominal_slots: tuple[float, ...]
 
     @property
     def n_gains(self) -> int:
@@ -81,6 +84,46 @@ class BatchSpec:
     @property
     def n_trace(self) -> int:
         return 2 * self.n + 3
+
+
+@dataclass(frozen=True)
+class Cases:
+    """Rows of runs: gains (k1..kn, tau, ell, u_min, u_max), true parameters, exact-variant slots."""
+
+    gains: NDArray[np.float64]  # (runs, n + 4)
+    plant: NDArray[np.float64]  # (runs, p_stride)
+    slots: NDArray[np.float64]  # (runs, s_stride)
+    exact: NDArray[np.int32]  # (runs,): 1 = NumPy's folded right-hand side, 0 = generic
+    seeds: NDArray[np.uint64]  # (runs,)
+
+    def __len__(self) -> int:
+        return len(self.gains)
+
+    def part(self, start: int, stop: int) -> "Cases":
+        return Cases(self.gains[start:stop], self.plant[start:stop], self.slots[start:stop],
+                     self.exact[start:stop], self.seeds[start:stop])
+
+
+def make_cases(model: Model, spec: BatchSpec, gains: NDArray[np.float64], plant: NDArray[np.float64],
+               seeds: NDArray[np.uint64]) -> Cases:
+    """Attach to each row the slots of its true parameters (one lambdify per distinct row)."""
+    count = len(gains)
+    names = spec.param_names
+    p = np.zeros((count, spec.p_stride))
+    p[:, : len(names)] = np.asarray(plant, dtype=np.float64).reshape(count, len(names))
+    slots = np.zeros((count, spec.s_stride))
+    exact = np.zeros(count, dtype=np.int32)
+    known: dict[tuple[float, ...], tuple[float, ...] | None] = {spec.default_params: spec.nominal_slots}
+    for j in range(count):
+        key = tuple(float(v) for v in p[j, : len(names)])
+        if key not in known:
+            known[key] = exact_slots(model, spec.exact_template, dict(zip(names, key))) if spec.exact_template else None
+        row = known[key] if spec.exact_template is not None else None
+        if row is not None:
+            slots[j, : len(row)] = row
+            exact[j] = 1
+    g = np.ascontiguousarray(gains, dtype=np.float64).reshape(count, spec.n_gains)
+    return Cases(g, p, slots, exact, np.ascontiguousarray(seeds, dtype=np.uint64).reshape(count))
 
 
 @dataclass(frozen=True)
@@ -102,21 +145,10 @@ class Batch:
         self.lib: Any = module.lib
         self._batch = getattr(self.lib, f"{spec.name}_sim_batch")
 
-    def run(
-        self,
-        config: SimConfig,
-        gains: NDArray[np.float64],
-        plant: NDArray[np.float64],
-        seeds: NDArray[np.uint64],
-        record: bool = False,
-    ) -> BatchResult:
-        """One closed-loop run per row; ``gains`` rows are k1..kn, tau, ell, u_min, u_max."""
+    def run(self, config: SimConfig, cases: Cases, record: bool = False) -> BatchResult:
+        """One closed-loop run per row of ``cases``, entirely in C."""
         s = self.spec
-        count = len(gains)
-        g = np.ascontiguousarray(gains, dtype=np.float64).reshape(count, s.n_gains)
-        p = np.zeros((count, s.p_stride))
-        p[:, : len(s.param_names)] = np.asarray(plant, dtype=np.float64).reshape(count, len(s.param_names))
-        sd = np.ascontiguousarray(seeds, dtype=np.uint64).reshape(count)
+        count = len(cases)
         metrics = np.full((count, len(SIM_METRICS)), np.nan)
         trace = np.full((count, config.ticks, s.n_trace), np.nan) if record else None
         cfg = self.ffi.new(f"{s.name}_sim_config *")
@@ -124,20 +156,26 @@ class Batch:
             config.ticks, config.r_from, config.ise_ticks, config.tail_ticks, config.band)
         if count:
             buf = self.ffi.from_buffer
-            self._batch(cfg, count, buf("double[]", g), buf("double[]", p), buf("uint64_t[]", sd),
+            self._batch(cfg, count, buf("double[]", cases.gains), buf("double[]", cases.plant),
+                        buf("double[]", cases.slots), buf("int[]", cases.exact), buf("uint64_t[]", cases.seeds),
                         buf("double[]", metrics, require_writable=True),
                         buf("double[]", trace, require_writable=True) if trace is not None else self.ffi.NULL)
         return BatchResult(metrics, trace)
 
-    def rhs(self, p: NDArray[np.float64], x: NDArray[np.float64], u: float) -> NDArray[np.float64]:
-        """The C right-hand side f(x, u) at true parameters p (for tests)."""
+    def rhs(self, p: NDArray[np.float64], slots: NDArray[np.float64] | None, x: NDArray[np.float64],
+            u: float) -> NDArray[np.float64]:
+        """The C right-hand side f(x, u): exact variant with ``slots``, generic with ``p`` if None."""
         s = self.spec
         pp = np.zeros(s.p_stride)
         pp[: len(s.param_names)] = p
-        xx = np.ascontiguousarray(x, dtype=np.float64)
+        ss = self.ffi.NULL
+        if slots is not None:
+            ss = self.ffi.from_buffer("double[]", np.ascontiguousarray(slots, dtype=np.float64))
         dx = np.zeros(s.n)
-        getattr(self.lib, f"{s.name}_sim_rhs")(self.ffi.from_buffer("double[]", pp), self.ffi.from_buffer("double[]", xx),
-                                               float(u), self.ffi.from_buffer("double[]", dx, require_writable=True))
+        getattr(self.lib, f"{s.name}_sim_rhs")(
+            self.ffi.from_buffer("double[]", pp), ss,
+            self.ffi.from_buffer("double[]", np.ascontiguousarray(x, dtype=np.float64)), float(u),
+            self.ffi.from_buffer("double[]", dx, require_writable=True))
         return dx
 
 
@@ -184,8 +222,8 @@ def build_batch(model: Model, workdir: Path, opt: str = "-O2") -> Batch:
     ffi.set_source(modname, f'#include "{plant.sim_header}"', sources=sources, include_dirs=[str(workdir)],
                    extra_compile_args=[opt, *COMPILE_FLAGS], libraries=["m"])
     so_path = ffi.compile(tmpdir=str(workdir), verbose=False)
-    return Batch(BatchSpec(so_path, modname, plant.name, plant.n, plant.p_stride, plant.param_names,
-                           plant.default_params))
+    return Batch(BatchSpec(so_path, modname, plant.name, plant.n, plant.p_stride, plant.n_slots_alloc,
+                           plant.param_names, plant.default_params, plant.exact_template, plant.nominal_slots))
 
 
 def summarize(model: Model, config: SimConfig, row: NDArray[np.float64]) -> dict[str, float | str | None]:

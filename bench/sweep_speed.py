@@ -1,0 +1,185 @@
+#!/usr/bin/env python3
+"""Closed-loop simulation speed (issue 5, item 5): the C batch against the Python loops, in one run.
+
+Three ways to run the 4-second SEA closed loop of ``sea.yaml`` (1 kHz, 10 RK4 substeps
+per tick, tanh friction on the motor), each with the same generated C controller:
+
+* ``c_batch``: ``ftcgen.bench.batch`` -- the generated true plant and batch runner in C
+  (what ``ftcgen sweep`` runs), a tau x ell grid of runs in one process: runs/s per core.
+* ``numpy_bench``: ``ftcgen.bench.closedloop.run``, the NumPy RK4 plant the C batch is
+  tested against (bit-identical traces, checked here too).
+* ``solve_ivp_loop``: the baseline of the issue, written plainly: a Python loop over the
+  4000 ticks, the controller called once per tick, ``scipy.integrate.solve_ivp`` (default
+  RK45 and tolerances) over each 1 ms with u held, the SEA equations written by hand.
+  Timed twice: with the file's friction (stiff, so RK45 takes many small steps) and
+  without it (the issue's "about 0.9 s" baseline). The C batch is timed on both plants
+  too, and the goal ratio is the smaller of the two same-plant ratios.
+
+Wall times are noisy, so the ratios are what counts: all three are measured in the same
+process, one after the other, and the C batch takes the median of ``--repeat`` passes.
+
+    python bench/sweep_speed.py [--model sea.yaml] [--runs 400] [--repeat 3] [--json OUT]
+
+``--model`` must be the SEA (the solve_ivp baseline writes its equations by hand).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from ftcgen.bench.batch import build_batch, default_rows, make_cases, sim_config, summarize  # noqa: E402
+from ftcgen.bench.cbuild import Controller, compile_unit  # noqa: E402
+from ftcgen.bench.closedloop import run  # noqa: E402
+from ftcgen.model import Model  # noqa: E402
+from ftcgen.parse import load_model  # noqa: E402
+from ftcgen.pipeline import generate_sources  # noqa: E402
+from ftcgen.simulate import trace_metrics  # noqa: E402
+
+GOAL_RUNS_PER_S = 300.0
+GOAL_RATIO = 200.0
+
+
+def c_batch(model: Model, workdir: Path, runs: int, repeat: int) -> dict[str, Any]:
+    """Runs/s of the C batch on one core over a tau x ell grid (sweep-like work)."""
+    batch = build_batch(model, workdir)
+    g, p, seed = default_rows(model)
+    side = max(1, round(math.sqrt(runs)))
+    taus, ells = np.linspace(-0.15, 0.0, side), np.linspace(100.0, 300.0, math.ceil(runs / side))
+    gains = np.array([[*g[: model.n], tau, ell, *g[model.n + 2:]] for tau in taus for ell in ells])[:runs]
+    cases = make_cases(model, batch.spec, gains, np.tile(p, (len(gains), 1)), np.full(len(gains), seed, dtype=np.uint64))
+    config = sim_config(model)
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        batch.run(config, cases)
+        times.append(time.perf_counter() - start)
+    own = make_cases(model, batch.spec, g[None], p[None], np.array([seed], dtype=np.uint64))
+    result = batch.run(config, own, record=True)
+    seconds = statistics.median(times)
+    return {"runs": len(gains), "seconds": seconds, "times": times, "runs_per_s": len(gains) / seconds,
+            "ise": summarize(model, config, result.metrics[0])["ise"], "trace": result.trace[0] if result.trace is not None else None}
+
+
+def numpy_bench(model: Model, ctrl_factory: Any, runs: int) -> dict[str, Any]:
+    times, trace = [], None
+    for _ in range(runs):
+        start = time.perf_counter()
+        trace = run(model, ctrl_factory())
+        times.append(time.perf_counter() - start)
+    assert trace is not None
+    seconds = statistics.median(times)
+    return {"runs": runs, "seconds_per_run": seconds, "times": times, "runs_per_s": 1.0 / seconds,
+            "ise": trace_metrics(model, trace)["ise"], "trace": trace}
+
+
+def solve_ivp_loop(model: Model, ctrl: Controller, friction_nm: float = 0.005) -> dict[str, Any]:
+    """The plain baseline: one solve_ivp per 1 ms tick, u held, for one 4 s SEA run."""
+    from scipy.integrate import solve_ivp
+
+    prm = {**model.parameters, **model.simulation.parameters}
+    m_m, m_l, k, b_m, b_l = (prm[name] for name in ("m_m", "m_l", "k", "b_m", "b_l"))
+
+    def sea(t: float, x: np.ndarray, u: float) -> list[float]:
+        q_l, dq_l, q_m, dq_m = x
+        friction = -friction_nm * math.tanh(dq_m / 0.001)  # sea.yaml's Coulomb friction on the motor
+        return [dq_l, k / m_l * (q_m - q_l) - b_l / m_l * dq_l,
+                dq_m, (u - k * (q_m - q_l) - b_m * dq_m + friction) / m_m]
+
+    dt = 1.0 / model.controller.rate_hz
+    ticks = int(round(model.simulation.duration * model.controller.rate_hz))
+    x = np.zeros(4)
+    y, r = np.zeros(ticks), np.zeros(ticks)
+    start = time.perf_counter()
+    for tick in range(ticks):
+        y[tick], r[tick] = x[0], ctrl.reference()[0]
+        _, u = ctrl.step(x)
+        x = solve_ivp(sea, (tick * dt, (tick + 1) * dt), x, args=(u,)).y[:, -1]
+    seconds = time.perf_counter() - start
+    window = int(round(2 * math.pi / 5 * model.controller.rate_hz))  # the last period of 0.5 sin(5 t)
+    e = r[-window:] - y[-window:]
+    return {"runs": 1, "seconds_per_run": seconds, "runs_per_s": 1.0 / seconds, "ise": float(dt * e @ e)}
+
+
+def _times(ratio: float) -> str:
+    return f"{ratio:,.0f}x" if ratio >= 10 else f"{ratio:.2g}x"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--model", type=Path, default=ROOT / "sea.yaml")
+    ap.add_argument("--runs", type=int, default=400, help="C batch runs per pass")
+    ap.add_argument("--repeat", type=int, default=3, help="C batch passes (median)")
+    ap.add_argument("--numpy-runs", type=int, default=2)
+    ap.add_argument("--json", type=Path, metavar="OUT")
+    args = ap.parse_args(argv)
+    model = load_model(args.model)
+    # The same comparison on the plant without friction: the issue's 0.9 s baseline, and
+    # the C batch on that same plant, so each ratio compares equal work.
+    smooth = load_model(args.model, ["simulation.disturbance=null"])
+    with tempfile.TemporaryDirectory(prefix="ftcgen-sweep-speed-") as tmp:
+        _, unit, files = generate_sources(model)
+        module = compile_unit(unit, files, Path(tmp) / "ctrl")
+        ivp = {"friction": solve_ivp_loop(model, module.new()),
+               "no_friction": solve_ivp_loop(model, module.new(), friction_nm=0.0)}
+        c = {"friction": c_batch(model, Path(tmp) / "batch", args.runs, args.repeat),
+             "no_friction": c_batch(smooth, Path(tmp) / "batch_smooth", args.runs, args.repeat)}
+        npb = numpy_bench(model, module.new, args.numpy_runs)
+    n = model.n
+    ref = npb.pop("trace")
+    traces = {k: v.pop("trace") for k, v in c.items()}
+    identical = bool(np.array_equal(traces["friction"][:, :n], ref.x) and np.array_equal(traces["friction"][:, 2 * n], ref.u))
+    ratios = {k: c[k]["runs_per_s"] / ivp[k]["runs_per_s"] for k in c}
+    ratio = min(ratios.values())
+    rate = c["friction"]["runs_per_s"]
+    report = {
+        "model": str(args.model), "duration_s": model.simulation.duration, "rate_hz": model.controller.rate_hz,
+        "substeps": model.simulation.substeps, "machine": platform.machine(),
+        "c_batch": c, "numpy_bench": npb, "solve_ivp_loop": ivp,
+        "ratio_c_vs_solve_ivp": ratios, "ratio_c_vs_numpy_bench": rate / npb["runs_per_s"],
+        "c_identical_to_numpy_bench": identical,
+        "goals": {"runs_per_s_per_core": {"goal": GOAL_RUNS_PER_S, "value": rate, "met": rate >= GOAL_RUNS_PER_S},
+                  "ratio_vs_solve_ivp": {"goal": GOAL_RATIO, "value": ratio, "met": ratio >= GOAL_RATIO}},
+        "command": "python bench/sweep_speed.py" + (f" --json {args.json}" if args.json else ""),
+    }
+    rows = [
+        ("C batch (`ftcgen.bench.batch`), 1 core", "friction", c["friction"]),
+        ("C batch (`ftcgen.bench.batch`), 1 core", "no friction", c["no_friction"]),
+        ("NumPy bench (`closedloop.run`)", "friction", npb),
+        ("Python loop, `solve_ivp` per 1 ms tick", "friction", ivp["friction"]),
+        ("Python loop, `solve_ivp` per 1 ms tick", "no friction", ivp["no_friction"]),
+    ]
+    print(f"{model.simulation.duration:g} s {model.name} closed loop at {model.controller.rate_hz} Hz, "
+          f"{model.simulation.substeps} RK4 substeps per tick, the generated C controller in every row\n")
+    print("| path | plant | runs timed | s per run | runs/s | vs solve_ivp loop, same plant | ISE |")
+    print("|---|---|---:|---:|---:|---:|---:|")
+    for label, plant, d in rows:
+        key = plant.replace(" ", "_")
+        per_run = d.get("seconds_per_run", d.get("seconds", 0.0) / d["runs"])
+        print(f"| {label} | {plant} | {d['runs']} | {per_run:.3g} | {d['runs_per_s']:,.1f} | "
+              f"{_times(d['runs_per_s'] / ivp[key]['runs_per_s'])} | {d['ise']:.3g} |")
+    print(f"\nC batch vs solve_ivp loop: {ratios['friction']:,.0f}x with friction, {ratios['no_friction']:,.0f}x without "
+          f"(goal >= {GOAL_RATIO:.0f}x: {'met' if ratio >= GOAL_RATIO else 'missed'}); {rate:,.0f} runs/s per core "
+          f"(goal >= {GOAL_RUNS_PER_S:.0f}: {'met' if rate >= GOAL_RUNS_PER_S else 'missed'}); "
+          f"C trace bit-identical to the NumPy bench: {identical}")
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
