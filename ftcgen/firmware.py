@@ -19,9 +19,14 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-FIRMWARE_DIR = Path(
-    os.environ.get("FTCGEN_FIRMWARE_DIR", Path(__file__).resolve().parent.parent / "firmware")
-)
+def _default_firmware_dir() -> Path:
+    """A wheel ships the harness inside the package (firmware_harness/), a checkout at the top."""
+    here = Path(__file__).resolve().parent
+    packaged = here / "firmware_harness"
+    return packaged if (packaged / "startup.c").is_file() else here.parent / "firmware"
+
+
+FIRMWARE_DIR = Path(os.environ.get("FTCGEN_FIRMWARE_DIR", _default_firmware_dir()))
 
 # Tool -> Debian package that provides it.
 TOOL_PACKAGES: dict[str, str] = {

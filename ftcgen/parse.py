@@ -14,7 +14,7 @@ from typing import Any, Mapping, Sequence
 
 import sympy as sp
 
-from .analysis import K_from_poles, is_hurwitz
+from .poly import K_from_poles, is_hurwitz
 from .errors import InputError
 from .linearize import admissibility_polynomial
 from .expr import FUNCTIONS, parse_expression

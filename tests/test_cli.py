@@ -34,3 +34,14 @@ def test_set_overrides_a_value(tmp_path: Path) -> None:
     assert main(["generate", str(ROOT / "sea.yaml"), "-o", str(tmp_path), "--set", "controller.scalar=float"]) == 0
     assert "typedef float sea_real;" in (tmp_path / "sea.h").read_text()
     assert main(["generate", str(ROOT / "sea.yaml"), "-o", str(tmp_path), "--set", "controller.tau=-0.3"]) == 2
+
+
+def test_generation_needs_no_scipy(tmp_path: Path) -> None:
+    """Only `check` needs SciPy; parsing and generating must not import it."""
+    code = ("import sys; sys.modules['scipy'] = None\n"
+            "from ftcgen.cli import main\n"
+            f"sys.exit(main(['generate', {str(ROOT / 'sea.yaml')!r}, '-o', {str(tmp_path)!r}]))\n")
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "sea.c").is_file()
