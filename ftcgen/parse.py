@@ -1,60 +1,29 @@
 """Parse and validate a user's YAML into a frozen :class:`~ftcgen.model.Model`.
 
-Every check that can fail on user input lives here, so that a bad file is
-rejected with one line naming the key path before any derivation starts.
+Every check that can fail on user input lives in this stage (here, in
+``parse_controller``, ``parse_simulation`` and ``readers``), so that a bad file
+is rejected with one line naming the key path before any derivation starts.
 """
 
 from __future__ import annotations
 
-import keyword
-import math
-import re
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import sympy as sp
 
-from .poly import K_from_poles, is_hurwitz
 from .errors import InputError
+from .expr import parse_expression
 from .linearize import admissibility_polynomial
-from .expr import FUNCTIONS, parse_expression
-from .model import (
-    T,
-    Controller,
-    Coordinates,
-    Law,
-    Model,
-    Reference,
-    ReferenceKind,
-    Scalar,
-    Simulation,
-    Spow,
-    Trig,
-    VelocityEstimate,
-)
+from .model import T, Coordinates, Model, Reference, ReferenceKind
+from .parse_controller import parse_controller
+from .parse_simulation import parse_simulation
+from .poly import is_hurwitz
+from .readers import identifier, kind, mapping, real_number
 from .yamlload import load_yaml
-
-C_KEYWORDS = frozenset(
-    "auto break case char const continue default do double else enum extern float for goto if "
-    "inline int long register restrict return short signed sizeof static struct switch typedef "
-    "union unsigned void volatile while _Bool _Complex _Imaginary".split()
-)
-# Names the emitted C or its headers already use; a model name equal to one would collide.
-C_RESERVED = frozenset("NULL EOF errno math stdint uint64_t int64_t main".split())
-_IDENT = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
-MAX_NAME = 40
-MAX_RATE_HZ = 10_000_000
 
 TOP_REQUIRED = ("name", "states", "input", "dynamics", "reference", "controller")
 TOP_OPTIONAL = ("description", "parameters", "simulation")
-CONTROLLER_KEYS = (
-    "coordinates", "K", "poles", "tau", "ell", "rate_hz", "scalar", "u_limits", "law", "kp", "kd", "horizon", "spow", "trig", "reanchor_ticks",
-)
-MAX_PREDICTIVE_ORDER = 4  # SPEC Sec. 5: the r = 0 predictive law is stable only up to rho = 4
-SIMULATION_KEYS = (
-    "duration", "x0", "substeps", "parameters", "disturbance", "input_bias",
-    "quantize", "estimate_velocity", "noise", "seed",
-)
 
 
 def load_model(path: str | Path, overrides: Sequence[str] = ()) -> Model:
@@ -96,14 +65,14 @@ def apply_override(raw: Any, item: str) -> Any:
 
 def parse_model(raw: Any) -> Model:
     """Validate the raw YAML tree of one model."""
-    top = _mapping(raw, "", TOP_REQUIRED, TOP_OPTIONAL)
-    name = _identifier(top["name"], "name")
+    top = mapping(raw, "", TOP_REQUIRED, TOP_OPTIONAL)
+    name = identifier(top["name"], "name")
     description = top.get("description", "")
     if not isinstance(description, str):
         raise InputError("description", f"expected a string, got {type(description).__name__}")
     parameters = _parameters(top.get("parameters", {}), "parameters")
     states = _states(top["states"])
-    input_name = _identifier(top["input"], "input")
+    input_name = identifier(top["input"], "input")
     _check_distinct(parameters, states, input_name)
 
     params = {p: sp.Symbol(p, real=True) for p in parameters}
@@ -111,9 +80,9 @@ def parse_model(raw: Any) -> Model:
     u = sp.Symbol(input_name, real=True)
     dynamics = _dynamics(top["dynamics"], states, {**params, **xs, input_name: u, "t": T})
     gains, phis = _split_triangular(dynamics, states, input_name, parameters)
-    controller = _controller(top["controller"], len(states))
+    controller = parse_controller(top["controller"], len(states))
     reference = _reference(top["reference"], params, parameters, len(states))
-    simulation = _simulation(top.get("simulation", {}), parameters, states, {**params, **xs, input_name: u, "t": T})
+    simulation = parse_simulation(top.get("simulation", {}), parameters, states, {**params, **xs, input_name: u, "t": T})
     model = Model(
         name=name,
         description=description,
@@ -142,68 +111,6 @@ def _check_admissible(model: Model) -> None:
     raise InputError(key, f"K = {list(c.K)} with ell = {c.ell:g} gives an unstable linearised closed loop (tau = 0, physical coordinates)")
 
 
-# --- generic readers -------------------------------------------------------------
-
-
-def _mapping(value: Any, path: str, required: Sequence[str], optional: Sequence[str]) -> dict[str, Any]:
-    where = path or "(top level)"
-    if not isinstance(value, dict):
-        raise InputError(where, f"expected a mapping, got {_kind(value)}")
-    for key in value:
-        if not isinstance(key, str) or (key not in required and key not in optional):
-            raise InputError(_join(path, str(key)), "unknown key")
-    for key in required:
-        if key not in value:
-            raise InputError(_join(path, key), "missing")
-    return value
-
-
-def _join(path: str, key: str) -> str:
-    return f"{path}.{key}" if path else key
-
-
-def _kind(value: Any) -> str:
-    if value is None:
-        return "nothing (null)"
-    return {bool: "a boolean", int: "an integer", float: "a number", str: "a string",
-            list: "a list", dict: "a mapping"}.get(type(value), type(value).__name__)
-
-
-def _identifier(value: Any, path: str) -> str:
-    if not isinstance(value, str):
-        raise InputError(path, f"expected a name, got {_kind(value)}")
-    if not _IDENT.match(value):
-        raise InputError(path, f"{value!r} is not a C identifier (letters, digits, _; starting with a letter)")
-    if len(value) > MAX_NAME:
-        raise InputError(path, f"{value!r} is longer than {MAX_NAME} characters")
-    if value in C_KEYWORDS or value in C_RESERVED:
-        raise InputError(path, f"{value!r} is a C keyword or reserved name")
-    if keyword.iskeyword(value) or value in FUNCTIONS or value == "t":
-        raise InputError(path, f"{value!r} is reserved (a keyword, a function name or the time t)")
-    return value
-
-
-def real_number(value: Any, path: str) -> float:
-    """A finite real: a YAML number or a numeric expression string such as ``1e-3``."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, str)):
-        raise InputError(path, f"expected a number, got {_kind(value)}")
-    expr = parse_expression(value, {}, path)
-    if not expr.is_Number:
-        raise InputError(path, f"expected a number, got {value!r}")
-    number = float(expr)
-    if not math.isfinite(number):
-        raise InputError(path, f"non-finite number {value!r}")
-    return number
-
-
-def _number_list(value: Any, path: str, length: int | None = None) -> tuple[float, ...]:
-    if not isinstance(value, list):
-        raise InputError(path, f"expected a list of numbers, got {_kind(value)}")
-    if length is not None and len(value) != length:
-        raise InputError(path, f"expected {length} values (one per state), got {len(value)}")
-    return tuple(real_number(v, f"{path}[{i}]") for i, v in enumerate(value))
-
-
 # --- model -----------------------------------------------------------------------
 
 
@@ -211,14 +118,14 @@ def _parameters(value: Any, path: str) -> dict[str, float]:
     if value is None:
         return {}
     if not isinstance(value, dict):
-        raise InputError(path, f"expected a mapping of name: number, got {_kind(value)}")
-    return {_identifier(k, f"{path}.{k}"): real_number(v, f"{path}.{k}") for k, v in value.items()}
+        raise InputError(path, f"expected a mapping of name: number, got {kind(value)}")
+    return {identifier(k, f"{path}.{k}"): real_number(v, f"{path}.{k}") for k, v in value.items()}
 
 
 def _states(value: Any) -> tuple[str, ...]:
     if not isinstance(value, list) or not value:
-        raise InputError("states", f"expected a non-empty list of names, got {_kind(value)}")
-    states = tuple(_identifier(s, f"states[{i}]") for i, s in enumerate(value))
+        raise InputError("states", f"expected a non-empty list of names, got {kind(value)}")
+    states = tuple(identifier(s, f"states[{i}]") for i, s in enumerate(value))
     for i, s in enumerate(states):
         if s in states[:i]:
             raise InputError(f"states[{i}]", f"duplicate name {s!r}")
@@ -236,7 +143,7 @@ def _check_distinct(parameters: Mapping[str, float], states: Sequence[str], inpu
 
 
 def _dynamics(value: Any, states: Sequence[str], names: Mapping[str, sp.Expr]) -> tuple[sp.Expr, ...]:
-    eqs = _mapping(value, "dynamics", states, ())
+    eqs = mapping(value, "dynamics", states, ())
     result = []
     for s in states:
         expr = parse_expression(eqs[s], names, f"dynamics.{s}")
@@ -310,173 +217,3 @@ def _check_differentiable(expr: sp.Expr, values: Mapping[sp.Symbol, float], n: i
         if not (at_zero.is_finite and at_zero.is_real):
             raise InputError(path, f"not {n} times differentiable: derivative {order} is not finite at t = 0")
         derivative = sp.diff(derivative, T)
-
-
-# --- controller ------------------------------------------------------------------
-
-
-def _enum(value: Any, kind: type, path: str) -> Any:
-    options = [m.value for m in kind]  # type: ignore[attr-defined]
-    if value not in options:
-        raise InputError(path, f"must be one of {' | '.join(options)}, got {value!r}")
-    return kind(value)
-
-
-def _controller(value: Any, n: int) -> Controller:
-    path = "controller"
-    c = _mapping(value, path, ("tau", "ell"), CONTROLLER_KEYS)
-    if ("K" in c) == ("poles" in c):
-        raise InputError(path, "give exactly one of K or poles")
-    K = _gains(c["K"], n) if "K" in c else _poles(c["poles"], n)
-    tau = real_number(c["tau"], "controller.tau")
-    if not (-1.0 / n < tau <= 0.0):
-        raise InputError("controller.tau", f"must be in ({-1.0 / n:g}, 0], got {tau:g}")
-    ell = real_number(c["ell"], "controller.ell")
-    if ell < 1.0:
-        raise InputError("controller.ell", f"must be >= 1, got {ell:g}")
-    rate = c.get("rate_hz", 1000)
-    if isinstance(rate, bool) or not isinstance(rate, (int, float)) or rate <= 0 or rate != int(rate) or rate > MAX_RATE_HZ:
-        raise InputError("controller.rate_hz", f"must be a positive whole number of Hz up to {MAX_RATE_HZ}, got {rate!r}")
-    limits = c.get("u_limits")
-    if limits is not None:
-        lo, hi = _number_list(limits, "controller.u_limits", 2)
-        if lo > hi:
-            raise InputError("controller.u_limits", f"lower limit {lo:g} is above upper limit {hi:g}")
-        limits = (lo, hi)
-    law = _enum(c.get("law", "ftc"), Law, "controller.law")
-    return Controller(
-        coordinates=_enum(c.get("coordinates", "chain"), Coordinates, "controller.coordinates"),
-        K=K,
-        tau=tau,
-        ell=ell,
-        rate_hz=int(rate),
-        scalar=_enum(c.get("scalar", "double"), Scalar, "controller.scalar"),
-        u_limits=limits,
-        law=law,
-        spow=_enum(c.get("spow", "libm"), Spow, "controller.spow"),
-        trig=_enum(c.get("trig", "exact"), Trig, "controller.trig"),
-        reanchor_ticks=_reanchor(c.get("reanchor_ticks", 64)),
-        **_baseline_gains(c, law, n),
-    )
-
-
-def _reanchor(value: Any) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1 or value > 2**20 or value & (value - 1):
-        raise InputError("controller.reanchor_ticks", f"must be a power of two in 1..2^20, got {value!r}")
-    return value
-
-
-def _baseline_gains(c: Mapping[str, Any], law: Law, n: int) -> dict[str, float | None]:
-    """kp, kd (pd) and horizon (predictive): required by their law, optional otherwise."""
-    needed = {Law.PD: ("kp", "kd"), Law.PREDICTIVE: ("horizon",), Law.FTC: ()}[law]
-    for key in needed:
-        if key not in c:
-            raise InputError(f"controller.{key}", f"missing (needed by law: {law.value})")
-    gains: dict[str, float | None] = {}
-    for key in ("kp", "kd", "horizon"):
-        value = real_number(c[key], f"controller.{key}") if key in c else None
-        if value is not None and (value < 0 or (key != "kd" and value == 0)):
-            raise InputError(f"controller.{key}", f"must be {'>= 0' if key == 'kd' else '> 0'}, got {value:g}")
-        gains[key] = value
-    if law is Law.PREDICTIVE and n > MAX_PREDICTIVE_ORDER:
-        raise InputError("controller.law", f"predictive is stable only up to relative degree {MAX_PREDICTIVE_ORDER}; this model has n = {n}")
-    return gains
-
-
-def _gains(value: Any, n: int) -> tuple[float, ...]:
-    return _number_list(value, "controller.K", n)
-
-
-def _poles(value: Any, n: int) -> tuple[float, ...]:
-    path = "controller.poles"
-    if not isinstance(value, list):
-        raise InputError(path, f"expected a list of {n} poles, got {_kind(value)}")
-    if len(value) != n:
-        raise InputError(path, f"expected {n} poles (one per state), got {len(value)}")
-    poles = []
-    for i, p in enumerate(value):
-        if isinstance(p, list):
-            re_, im = _number_list(p, f"{path}[{i}]", 2)
-            poles.append(complex(re_, im))
-        else:
-            poles.append(complex(real_number(p, f"{path}[{i}]")))
-    for i, p in enumerate(poles):
-        if p.real >= 0:
-            raise InputError(f"{path}[{i}]", f"pole {p} is not in the open left half-plane")
-    if sorted((p.real, p.imag) for p in poles) != sorted((p.real, -p.imag) for p in poles):
-        raise InputError(path, "complex poles must come in conjugate pairs ([re, im] and [re, -im])")
-    K = K_from_poles(poles)
-    return tuple(float(k) for k in K)
-
-
-# --- simulation ------------------------------------------------------------------
-
-
-def _simulation(value: Any, parameters: Mapping[str, float], states: Sequence[str], names: Mapping[str, sp.Expr]) -> Simulation:
-    path = "simulation"
-    if value is None:
-        value = {}
-    s = _mapping(value, path, (), SIMULATION_KEYS)
-    duration = real_number(s.get("duration", 4.0), "simulation.duration")
-    if duration <= 0:
-        raise InputError("simulation.duration", f"must be > 0, got {duration:g}")
-    x0 = _number_list(s["x0"], "simulation.x0", len(states)) if "x0" in s else None
-    substeps = s.get("substeps", 10)
-    if isinstance(substeps, bool) or not isinstance(substeps, int) or not 1 <= substeps <= 10_000:
-        raise InputError("simulation.substeps", f"must be a whole number in 1..10000, got {substeps!r}")
-    seed = s.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise InputError("simulation.seed", f"must be a non-negative whole number, got {seed!r}")
-    overrides = _state_map(s.get("parameters"), "simulation.parameters", parameters, "parameter")
-    disturbance = {
-        k: parse_expression(v, names, f"simulation.disturbance.{k}")
-        for k, v in _state_map(s.get("disturbance"), "simulation.disturbance", states, "state", raw=True).items()
-    }
-    return Simulation(
-        duration=duration,
-        x0=x0,
-        substeps=substeps,
-        parameters={k: real_number(v, f"simulation.parameters.{k}") for k, v in overrides.items()},
-        disturbance=disturbance,
-        input_bias=real_number(s.get("input_bias", 0.0), "simulation.input_bias"),
-        quantize=_positive_map(s.get("quantize"), "simulation.quantize", states, strict=True),
-        estimate_velocity=_velocity(s.get("estimate_velocity"), states),
-        noise=_positive_map(s.get("noise"), "simulation.noise", states, strict=False),
-        seed=seed,
-    )
-
-
-def _state_map(value: Any, path: str, allowed: Sequence[str] | Mapping[str, float], what: str, raw: bool = True) -> dict[str, Any]:
-    if value is None:
-        return {}
-    if not isinstance(value, dict):
-        raise InputError(path, f"expected a mapping, got {_kind(value)}")
-    for key in value:
-        if key not in allowed:
-            raise InputError(f"{path}.{key}", f"unknown {what}")
-    return dict(value)
-
-
-def _positive_map(value: Any, path: str, states: Sequence[str], strict: bool) -> dict[str, float]:
-    result = {}
-    for key, v in _state_map(value, path, states, "state").items():
-        number = real_number(v, f"{path}.{key}")
-        if number < 0 or (strict and number == 0):
-            raise InputError(f"{path}.{key}", f"must be {'>' if strict else '>='} 0, got {number:g}")
-        result[key] = number
-    return result
-
-
-def _velocity(value: Any, states: Sequence[str]) -> dict[str, VelocityEstimate]:
-    path = "simulation.estimate_velocity"
-    result = {}
-    for key, spec in _state_map(value, path, states, "state").items():
-        entry = _mapping(spec, f"{path}.{key}", ("of",), ("cutoff_hz",))
-        of = entry["of"]
-        if of not in states or of == key:
-            raise InputError(f"{path}.{key}.of", f"must name another state, got {of!r}")
-        cutoff = real_number(entry.get("cutoff_hz", 0), f"{path}.{key}.cutoff_hz")
-        if cutoff < 0:
-            raise InputError(f"{path}.{key}.cutoff_hz", f"must be >= 0, got {cutoff:g}")
-        result[key] = VelocityEstimate(of=of, cutoff_hz=cutoff)
-    return result
