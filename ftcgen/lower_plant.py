@@ -37,7 +37,7 @@ from sympy.printing.precedence import precedence
 from .bench.plant import _lowpass_alpha  # the bench's own coefficient: the same bits by construction
 from .cprinter import ScalarCPrinter
 from .errors import InputError
-from .lower import CUnit
+from .cunit import CUnit
 from .model import T, Model, Scalar
 from .schedule import Schedule, schedule
 

@@ -6,7 +6,8 @@ from pathlib import Path
 from typing import Sequence
 
 from .derive import SymbolicSystem, derive
-from .lower import CUnit, lower
+from .cunit import CUnit
+from .lower import lower
 from .model import Model
 from .parse import load_model
 from .render import render

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import jinja2
 
-from .lower import CUnit
+from .cunit import CUnit
 from .resources import template_dir
 OUTPUTS = {
     "controller.h.jinja": "{name}.h",

@@ -25,7 +25,7 @@ import numpy as np
 
 from . import __version__
 from . import firmware as fw
-from .lower import CUnit
+from .cunit import CUnit
 from .model import Model
 from .parse import load_model
 from .pipeline import generate_sources

@@ -10,7 +10,7 @@ from typing import Sequence
 import pytest
 
 from ftcgen import firmware as fw
-from ftcgen.lower import CUnit
+from ftcgen.cunit import CUnit
 from ftcgen.model import Model
 from ftcgen.report import generate_c
 

@@ -104,3 +104,14 @@ def test_cse_computes_each_subexpression_once() -> None:
     rhs = re.findall(r"= (.*);", body)
     calls = [c for line in rhs for c in re.findall(r"\b(?:sin|cos|exp|tanh)\([^()]*\)", line)]
     assert len(calls) == len(set(calls)), "a function call is evaluated twice"
+
+
+def test_stage_boundaries() -> None:
+    """The renderer imports no SymPy; the math stages import no Jinja."""
+    probe = "import sys; import ftcgen.render; assert 'sympy' not in sys.modules, 'render pulls in sympy'"
+    subprocess.run([sys.executable, "-c", probe], check=True, cwd=ROOT,
+                   env={**os.environ, "PYTHONPATH": str(ROOT)})
+    probe_math = ("import sys; import ftcgen.derive, ftcgen.jets, ftcgen.lower, ftcgen.schedule, ftcgen.cprinter\n"
+                  "assert 'jinja2' not in sys.modules, 'a math stage pulls in jinja2'")
+    subprocess.run([sys.executable, "-c", probe_math], check=True, cwd=ROOT,
+                   env={**os.environ, "PYTHONPATH": str(ROOT)})

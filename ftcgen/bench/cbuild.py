@@ -14,7 +14,7 @@ import cffi
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..lower import CUnit
+from ..cunit import CUnit
 from ..render import render_template
 
 STRICT_FLAGS = (
