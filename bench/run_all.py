@@ -45,8 +45,8 @@ VARIANT_LABEL = {
 ABLATION_ORDER = ("hand", "hand_finite", "hand_finite_params", "generated")
 ABLATION_FLAGS = {"hand": "", "hand_finite": "`-DHAND_SEA_CHECK_FINITE`",
                   "hand_finite_params": "`-DHAND_SEA_CHECK_FINITE -DHAND_SEA_RUNTIME_PARAMS`",
-                  "generated": "the rest: exact 64-bit phase, x* through an array, the law as a loop "
-                               "with the `p == 1` test, three calls"}
+                  "generated": "the rest: the exact 64-bit reference phase against the hand code's "
+                               "`tick * dt`, the `p == 1` test of `sea_spow`, x* through arrays"}
 COLUMNS = (("x86", "double", "x86-64 double"), ("x86", "float", "x86-64 float"),
            ("m4f", "float", "Cortex-M4F float"), ("m4f", "double", "Cortex-M4F double"))
 
@@ -155,8 +155,8 @@ def goal_step(sc: dict[str, Any]) -> tuple[str, str]:
     why = ablation_steps(sc, "x86", "double")
     if worst > 0 and why:
         parts.append(f"why (x86-64 double, ablation in the step-cost section): non-finite checks "
-                     f"{why[0]:+,.0f}, run-time parameters {why[1]:+,.0f}, exact phase, array "
-                     f"passing and the law loop {why[2]:+,.0f}; libm work is identical")
+                     f"{why[0]:+,.0f}, run-time parameters {why[1]:+,.0f}, the rest (exact phase, `p == 1` "
+                     f"test, x* through arrays) {why[2]:+,.0f}; libm work is identical")
     return status, "; ".join(parts)
 
 
@@ -443,10 +443,10 @@ def step_notes(sc: dict[str, Any]) -> list[str]:
                        f"`sea_set_params`) {parts[1]:+,.0f}, and the remaining {parts[2]:+,.0f} is the "
                        "code's shape: the exact reference phase in 64-bit integer arithmetic "
                        "(`sea_mulhi64`, SPEC Sec. 4; the hand-written `tick * 0.001` drifts in float "
-                       "after hours), x* passed through an array between `sea_reference`, "
-                       "`sea_generators` and `sea_law`, and the law as a loop over `scale[i]`, "
-                       "`expo[i]`, `k[i]` with the `p == 1` test of `sea_spow`, which gcc -O2 neither "
-                       "unrolls nor keeps in registers across the `pow` calls.")
+                       "after hours), the `p == 1` test that keeps tau = 0 bit-exact linear, and x* "
+                       "passed through arrays between the (inlined) reference, generator and law "
+                       "functions; the generated law is unrolled and tests only its output for "
+                       "non-finite values, which is where it gains back on the hand-written checks.")
     s = cell(sc, "x86", "double", "sympy_plain")
     if s:
         out.append("- Plain SymPy without CSE is no worse here: for the SEA (linear phi) the closed "

@@ -16,7 +16,7 @@ class CUnit:
     real: str
     n: int
     rate_hz: int
-    default_k: tuple[str, ...]
+    default_k: str  # initializer of k[]: "k1, k2, ..."
     default_tau: str
     default_ell: str
     default_u_min: str
