@@ -1,0 +1,20 @@
+# The golden records: one folder per variant below, holding every file the
+# pipeline emits for it (the controller, and the true plant where the model has a
+# closed-loop run). `make regen` rewrites the folders; tests/codegen/test_golden.py
+# fails while any of them is stale. Paths are relative to the repository root.
+sea:                {model: sea.yaml, set: []}
+sea_float:          {model: sea.yaml, set: [controller.scalar=float]}
+sea_fast:           {model: sea.yaml, set: [controller.spow=fast]}
+sea_float_fast:     {model: sea.yaml, set: [controller.scalar=float, controller.spow=fast]}
+sea_recurrence:     {model: sea.yaml, set: [controller.trig=recurrence]}
+sea_float_fast_recurrence: {model: sea.yaml, set: [controller.scalar=float, controller.spow=fast, controller.trig=recurrence]}
+sea_external:       {model: sea.yaml, set: [reference=external]}
+sea_float_external: {model: sea.yaml, set: [reference=external, controller.scalar=float]}
+sea_setpoint:       {model: sea.yaml, set: [reference=0.5, controller.tau=0]}
+sea_paper_physical: {model: examples/sea_paper.yaml, set: []}
+sea_paper_physical_float: {model: examples/sea_paper.yaml, set: [controller.scalar=float]}
+flexible_joint:     {model: examples/flexible_joint.yaml, set: []}
+double_integrator:  {model: examples/double_integrator.yaml, set: []}
+chain6:             {model: tests/models/chain6.yaml, set: []}
+chain6_float_fast_recurrence: {model: tests/models/chain6.yaml, set: [controller.scalar=float, controller.spow=fast, controller.trig=recurrence]}
+pure_chain3:        {model: tests/models/pure_chain3.yaml, set: []}
