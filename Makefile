@@ -22,15 +22,17 @@ demo: $(STAMP)
 # The firmware tests first (they install the Cortex-M4F toolchain, QEMU and cppcheck
 # when run as root), then everything else.
 test: firmware-check
-	$(BIN)/python -m pytest --ignore-glob='tests/test_firmware_*.py'
+	$(BIN)/python -m pytest --ignore=tests/firmware
 
 firmware-check: $(STAMP)
 	$(BIN)/python tools/firmware_check.py
 
-# Refresh the checked-in output for sea.yaml (a test fails while it is stale).
+# Refresh the checked-in output: generated/ for sea.yaml and the golden records of every
+# variant under tests/golden/ (tests fail while any of them is stale).
 regen: $(STAMP)
 	$(BIN)/ftcgen sea.yaml -o generated
-	$(BIN)/python tools/regen_report.py
+	$(BIN)/python -m pytest -q tests/codegen/test_golden.py --update-golden
+	$(BIN)/python -m ftcgen.firmware.report sea.yaml -o generated/REPORT.md
 
 # The paper's Sec. IV-D/E experiments in simulation: paper/README.md and figures.
 paper: $(STAMP)

@@ -18,15 +18,16 @@ import time
 from pathlib import Path
 
 import sympy as sp
+from dataclasses import replace
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from ftcgen.bench.reference import naive_generators  # noqa: E402
-from ftcgen.derive import derive  # noqa: E402
-from ftcgen.lower import lower  # noqa: E402
-from ftcgen.parse import parse_model  # noqa: E402
-from ftcgen.render import render  # noqa: E402
+from ftcgen.sim.reference import naive_generators  # noqa: E402
+from ftcgen.symbolic.derive import derive  # noqa: E402
+from ftcgen.codegen.lower_controller import lower  # noqa: E402
+from ftcgen.pipeline import model_from_tree  # noqa: E402
+from ftcgen.codegen.render import render  # noqa: E402
 
 
 def chain_model(n: int) -> dict[str, object]:
@@ -45,13 +46,13 @@ def chain_model(n: int) -> dict[str, object]:
 
 
 def measure(n: int, expanded_up_to: int) -> dict[str, float | int | None]:
-    model = parse_model(chain_model(n))
+    model = model_from_tree(chain_model(n))
     start = time.perf_counter()
     system = derive(model)
-    unit = lower(system, cse=True)
+    unit = lower(system)
     render(unit)
     seconds = time.perf_counter() - start
-    plain = lower(system, cse=False)
+    plain = lower(derive(replace(model, codegen=replace(model.codegen, cse=False))))
     expanded = None
     if n <= expanded_up_to:
         _, xs = naive_generators(model)

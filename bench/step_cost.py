@@ -18,13 +18,13 @@ and ``<name>_step`` so that one harness (``firmware/pil_main.c``) drives them al
 Targets:
 
 * ``x86``: gcc -O2 -std=c99, glibc libm. The harness replays a recorded closed loop
-  (``ftcgen.report.record_loop``, the generated controller on the host bench) and
+  (``ftcgen.firmware.report.record_loop``, the generated controller on the host bench) and
   ``valgrind --tool=callgrind --toggle-collect=<name>_step`` counts the instructions
   executed inside the step and its callees. Per step = (Ir(T2 ticks) - Ir(T1 ticks)) /
   (T2 - T1): one-time costs (lazy PLT binding of libm) cancel.
 * ``m4f``: arm-none-eabi-gcc -O2 for Cortex-M4F (hard float, newlib), QEMU one instruction
   per block, instructions between ``pil_mark_begin``/``pil_mark_end`` (``ftcgen.firmware
-  .trace_steps``, the count of ``ftcgen.report``) over the ticks ``ftcgen.report`` traces.
+  .trace_steps``, the count of ``ftcgen.firmware.report``) over the ticks ``ftcgen.firmware.report`` traces.
 
 Every variant's u is also compared with the generated controller's on the same states
 (``max_du``), so the table cannot compare different laws.
@@ -54,9 +54,9 @@ import sympy as sp
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from ftcgen import firmware as fw  # noqa: E402
-from ftcgen import report as fw_report  # noqa: E402
-from ftcgen.bench.reference import Gains, chain_weights, naive_generators, reference_derivatives  # noqa: E402
+from ftcgen.firmware import toolchain as fw
+from ftcgen.firmware import report as fw_report
+from ftcgen.sim.reference import Gains, chain_weights, naive_generators, reference_derivatives  # noqa: E402
 from ftcgen.model import Model, ReferenceKind, Spow, Trig  # noqa: E402
 from ftcgen.pipeline import generate_sources  # noqa: E402
 
@@ -479,7 +479,7 @@ def measure_m4f(v: Variant, x: np.ndarray, work: Path) -> dict[str, Any]:
 def record(model_path: Path, scalar: str, work: Path) -> tuple[Variant, Model, np.ndarray, list[str]]:
     gen, model, unit, c_file = prepare_generated(model_path, scalar, work)
     rec = fw_report.record_loop(model, unit, c_file, work / "record", ticks=TICKS)
-    return gen, model, rec.x, [f"ftcgen.report.record_loop({model_path}, {scalar}, ticks={TICKS})"]
+    return gen, model, rec.x, [f"ftcgen.firmware.report.record_loop({model_path}, {scalar}, ticks={TICKS})"]
 
 
 def prepare_generated_with(model: Model, work: Path, key: str, **options: Any) -> Variant:

@@ -41,13 +41,13 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from ftcgen.bench.batch import build_batch, default_rows, make_cases, sim_config, summarize  # noqa: E402
-from ftcgen.bench.cbuild import Controller, compile_unit  # noqa: E402
-from ftcgen.bench.closedloop import run  # noqa: E402
+from ftcgen.sim.batch import build_batch, default_rows, make_cases, sim_config, summarize  # noqa: E402
+from ftcgen.sim.cbuild import Controller, compile_unit  # noqa: E402
+from ftcgen.sim.closedloop import run  # noqa: E402
 from ftcgen.model import Model  # noqa: E402
-from ftcgen.parse import load_model  # noqa: E402
+from ftcgen.pipeline import load_model  # noqa: E402
 from ftcgen.pipeline import generate_sources  # noqa: E402
-from ftcgen.simulate import trace_metrics  # noqa: E402
+from ftcgen.sim.simulate import trace_metrics  # noqa: E402
 
 GOAL_RUNS_PER_S = 300.0
 GOAL_RATIO = 200.0

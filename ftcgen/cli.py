@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 from typing import NoReturn, Sequence
 
-from .errors import InputError
+from ftcgen.errors import InputError
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 COMMANDS = ("generate", "check", "simulate", "report", "sweep")
@@ -53,8 +53,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _generate(args: argparse.Namespace) -> int:
-    from .pipeline import generate_file
-    from .writer import write_files
+    from ftcgen.pipeline import generate_file
+    from ftcgen.codegen.writer import write_files
 
     files = generate_file(args.file, args.set)
     for path in write_files(args.output, files):
@@ -65,8 +65,8 @@ def _generate(args: argparse.Namespace) -> int:
 def _check(args: argparse.Namespace) -> int:
     import json
 
-    from .check import check_design
-    from .parse import load_model
+    from ftcgen.design.check import check_design
+    from ftcgen.pipeline import load_model
 
     report = check_design(load_model(args.file, args.set))
     print(json.dumps(report.as_dict(), indent=2) if args.json else report.text())
@@ -74,9 +74,9 @@ def _check(args: argparse.Namespace) -> int:
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    from .parse import load_model
-    from .simulate import json_text, result_json, simulate_model
-    from .writer import write_files
+    from ftcgen.pipeline import load_model
+    from ftcgen.sim.simulate import json_text, result_json, simulate_model
+    from ftcgen.codegen.writer import write_files
 
     model = load_model(args.file, args.set)
     for flag, target in (("--json", args.json), ("--plot", args.plot)):
@@ -87,9 +87,9 @@ def _simulate(args: argparse.Namespace) -> int:
     if args.json:
         write_files(args.json.parent, {args.json.name: json_text(data)})
     if args.plot:
-        from .plots import plot_runs
+        from ftcgen.sim.plots import plot_runs
 
-        plot_runs([(f"{model.controller.law.value} tau={model.controller.tau:g} ell={model.controller.ell:g}", trace)],
+        plot_runs([(f"{model.baseline.law.value} tau={model.controller.tau:g} ell={model.controller.ell:g}", trace)],
                   args.plot, title=model.name)
     for key, value in data["metrics"].items():
         print(f"{key}: {value}")
@@ -97,9 +97,9 @@ def _simulate(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from .firmware import FirmwareError
-    from .parse import load_model
-    from .report import report_text
+    from ftcgen.firmware.toolchain import FirmwareError
+    from ftcgen.pipeline import load_model
+    from ftcgen.firmware.report import report_text
 
     load_model(args.file)  # bad input is reported as such before any tool runs
     try:
@@ -110,7 +110,7 @@ def _report(args: argparse.Namespace) -> int:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from .sweep import sweep_main
+    from ftcgen.sim.sweep import sweep_main
 
     sweep_main(args.file, args.grid, args.set, args.jobs, args.out, args.plot, args.metric)
     return EXIT_OK

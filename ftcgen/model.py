@@ -1,12 +1,14 @@
 """The validated, frozen description of one controller: what the YAML means.
 
-Everything here has been checked once, at the edge (``ftcgen.parse``); later
-stages rely on it without re-validating.
+Everything here has been checked once, at the edge (``ftcgen.frontend``, then the
+Hurwitz rule in ``ftcgen.symbolic.admission``; ``ftcgen.pipeline.load_model`` runs
+both); later stages rely on it without re-validating.
 """
 
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass, field
 from typing import Mapping
 
@@ -49,6 +51,13 @@ class Trig(enum.Enum):
     RECURRENCE = "recurrence"  # rotate the stored pair each tick, re-anchor every reanchor_ticks
 
 
+class GainSource(enum.Enum):
+    """Which key of ``controller:`` gave K (SPEC Sec. 3)."""
+
+    K = "K"  # the coefficients themselves
+    POLES = "poles"  # the roots of the K polynomial
+
+
 class ReferenceKind(enum.Enum):
     CONSTANT = "constant"
     EXPRESSION = "expression"
@@ -67,17 +76,34 @@ class Reference:
 
 @dataclass(frozen=True)
 class Controller:
+    """The law's own settings: what the C's ``<name>_params`` and tick rate hold (SPEC Sec. 3)."""
+
     coordinates: Coordinates
-    K: tuple[float, ...]  # k1 (constant term) .. kn
+    K: tuple[float, ...]  # k1 (constant term) .. kn; () until ``symbolic.admission`` resolves ``poles``
     tau: float
     ell: float
     rate_hz: int
-    scalar: Scalar
     u_limits: tuple[float, float] | None
-    law: Law = Law.FTC
+    gain_source: GainSource = GainSource.K
+    poles: tuple[complex, ...] = ()  # as given, when gain_source is POLES
+
+
+@dataclass(frozen=True)
+class CodegenOptions:
+    """How the C is printed; none of these changes what the law computes beyond rounding."""
+
+    scalar: Scalar = Scalar.DOUBLE
     spow: Spow = Spow.LIBM
     trig: Trig = Trig.EXACT
     reanchor_ticks: int = 64  # a power of two (recurrence only)
+    cse: bool = True  # common-subexpression elimination of the generators and the plant
+
+
+@dataclass(frozen=True)
+class Baseline:
+    """Which law the bench runs (``controller.law``); the emitted C is always the FTC."""
+
+    law: Law = Law.FTC
     kp: float | None = None  # PD gains (law: pd)
     kd: float | None = None
     horizon: float | None = None  # predictive horizon T in s (law: predictive)
@@ -87,6 +113,15 @@ class Controller:
 class VelocityEstimate:
     of: str  # the measured position state differentiated
     cutoff_hz: float  # first-order low-pass corner; 0 disables it
+
+    def alpha(self, dt: float) -> float:
+        """Coefficient of the discrete low-pass ``f += alpha (raw - f)``; 1 means no filtering.
+
+        The NumPy sensors and the C plant twin both use this value, so their bits agree.
+        """
+        if self.cutoff_hz <= 0:
+            return 1.0
+        return 1.0 - math.exp(-2.0 * math.pi * self.cutoff_hz * dt)
 
 
 @dataclass(frozen=True)
@@ -123,6 +158,8 @@ class Model:
     phis: tuple[sp.Expr, ...]
     reference: Reference
     controller: Controller
+    codegen: CodegenOptions
+    baseline: Baseline
     simulation: Simulation
 
     @property

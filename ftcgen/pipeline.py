@@ -1,21 +1,38 @@
-"""The whole generation pipeline in one call: file -> Model -> SymbolicSystem -> CUnit -> texts."""
+"""The generation pipeline: file -> Model (frontend, admission) -> SymbolicSystem -> CUnit -> texts."""
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Sequence
 
-from .derive import SymbolicSystem, derive
-from .cunit import CUnit
-from .lower import lower
-from .model import Model
-from .parse import load_model
-from .render import render
+from ftcgen.codegen.cunit import CUnit
+from ftcgen.codegen.lower_controller import lower
+from ftcgen.codegen.render import render
+from ftcgen.errors import InputError
+from ftcgen.frontend.parse import parse_model, read_tree
+from ftcgen.model import Model
+from ftcgen.symbolic.admission import admit
+from ftcgen.symbolic.derive import SymbolicSystem, derive
 
 
-def generate_sources(model: Model, cse: bool = True) -> tuple[SymbolicSystem, CUnit, dict[str, str]]:
+def load_model(path: str | Path, overrides: Sequence[str] = ()) -> Model:
+    """Read, override (``key.path=value``), validate and admit a model file."""
+    return model_from_tree(read_tree(path, overrides), str(path))
+
+
+def model_from_tree(raw: Any, source: str = "") -> Model:
+    """Validate and admit an already-loaded YAML tree; errors are prefixed with ``source``."""
+    try:
+        return admit(parse_model(raw))
+    except InputError as exc:
+        if not source:
+            raise
+        raise InputError(f"{source}: {exc.path}" if exc.path else source, exc.problem) from None
+
+
+def generate_sources(model: Model) -> tuple[SymbolicSystem, CUnit, dict[str, str]]:
     system = derive(model)
-    unit = lower(system, cse=cse)
+    unit = lower(system)
     return system, unit, render(unit)
 
 

@@ -9,13 +9,18 @@ from typing import Callable, Sequence
 import numpy as np
 import pytest
 
-from ftcgen.bench.cbuild import CompiledModule, compile_unit
+from ftcgen.sim.cbuild import CompiledModule, compile_unit
 from ftcgen.model import Model
-from ftcgen.parse import load_model
+from ftcgen.pipeline import load_model
 from ftcgen.pipeline import generate_sources
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = [ROOT / "sea.yaml", *sorted((ROOT / "examples").glob("*.yaml"))]
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption("--update-golden", action="store_true",
+                     help="rewrite tests/golden/ from the current pipeline (make regen) instead of comparing")
 
 
 def within(actual: np.ndarray, expected: np.ndarray, rtol: float, scale: np.ndarray | None = None) -> tuple[bool, float]:

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """`make firmware-check`: install the missing Debian packages when allowed, then run the
-firmware tests (tests/test_firmware_*.py). Extra arguments go to pytest.
+firmware tests (tests/firmware/). Extra arguments go to pytest.
 
 Without root or passwordless sudo nothing is installed; the tests then skip with a
 message naming the missing package, or fail under CI=true.
@@ -14,10 +14,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+from ftcgen.firmware import toolchain as fw
 
-from ftcgen import firmware as fw  # noqa: E402
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def _may_install() -> bool:
@@ -38,8 +37,7 @@ def main(argv: list[str]) -> int:
     elif missing:
         print("firmware-check: not root and no sudo; missing Debian package(s): " + " ".join(missing),
               file=sys.stderr)
-    tests = sorted(str(p.relative_to(ROOT)) for p in (ROOT / "tests").glob("test_firmware_*.py"))
-    return subprocess.call([sys.executable, "-m", "pytest", *tests, *argv], cwd=ROOT)
+    return subprocess.call([sys.executable, "-m", "pytest", "tests/firmware", *argv], cwd=ROOT)
 
 
 if __name__ == "__main__":

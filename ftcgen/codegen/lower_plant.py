@@ -1,0 +1,289 @@
+"""Lower the ``simulation:`` section to a :class:`PlantUnit`: the true plant, sensors and batch runner in C.
+
+The C repeats the NumPy bench (``ftcgen.bench.plant``, ``closedloop.run``)
+operation by operation: the same RK4 update expressions in the same evaluation
+order, the same sensor arithmetic (``q * rint(x / q)`` is NumPy's
+round-half-even, ``f += alpha * (d - f)`` even for alpha = 1). Bit-for-bit
+agreement matters: the SEA's tanh friction is stiff for RK4 at 10 kHz, so its
+stick phases amplify a one-ulp difference to a different trajectory.
+
+The right-hand side comes in two variants:
+
+* ``exact``: the expression NumPy evaluates. ``true_rhs`` folds the true values
+  into SymPy Floats and ``lambdify`` prints them with 15 digits; this variant is
+  printed from the same folded tree (the C and Python printers share SymPy's
+  Add and Mul printing, so operands come in the same order), with every Float
+  replaced by a slot ``s[j]`` and powers as ``pow`` (Python's ``**``). A run's
+  slots are the literals of the lambdified text for its true parameters, so a
+  mismatch run is as exact as the nominal one.
+* ``generic``: run-time parameters ``p[j]``, parameter-only subexpressions hoisted
+  into per-run constants, CSE. Used for the rare rows whose folded text has a
+  different shape (a term cancels, e.g. a zero damping); agrees to rounding.
+
+Every C string is produced here; ``templates/plant.*.jinja`` only loop over them.
+"""
+
+from __future__ import annotations
+
+import inspect
+import io
+import tokenize
+from dataclasses import dataclass
+from typing import Any, Mapping, Sequence
+
+import sympy as sp
+from sympy.printing.precedence import precedence
+
+from ftcgen.codegen.printer import ScalarCPrinter
+from ftcgen.errors import InputError
+from ftcgen.codegen.cunit import CUnit
+from ftcgen.model import T, Model, Scalar
+from ftcgen.symbolic.schedule import Schedule, schedule
+
+# Per-run result slots of <name>_sim_run, in this order (``<NAME>_SIM_M_<KEY>`` in C).
+SIM_METRICS = (
+    "status",        # 0 ran, 1 _set_params rejected the gains, 2 the true state became non-finite
+    "bad_rc",        # ticks whose _step did not return OK
+    "y0",            # true x1 at tick 0
+    "y_min", "y_max",  # extremes of the true x1 over the run (overshoot)
+    "r_last",        # y_r at the last tick (the set-point of a constant reference)
+    "ise",           # dt * sum (r - y)^2 over the last ise_ticks ticks
+    "offset",        # mean (r - y) over the last tail_ticks ticks
+    "e_final",       # r - y at the last tick
+    "e_tail_max",    # max |r - y| over the last tail_ticks ticks
+    "u_peak",        # max |u| over the run
+    "last_outside",  # last tick with |y - r| > band |r - y0| (-1: none); valid when r_from = 0
+)
+SIM_STATUS = {"OK": 0, "EPARAM": 1, "DIVERGED": 2}  # <NAME>_SIM_<KEY>, the first slot of every result
+
+
+@dataclass(frozen=True)
+class PlantUnit:
+    """The true plant and batch runner as C fragments (see ``templates/plant.*.jinja``)."""
+
+    name: str
+    NAME: str
+    header: str  # the controller's header, e.g. "sea.h"
+    sim_header: str  # e.g. "sea_sim.h"
+    banner: tuple[str, ...]
+    real: str  # the controller's scalar type
+    n: int
+    n_params: int
+    p_stride: int  # doubles per run in the plant-parameter array (>= 1: no empty arrays)
+    n_const_alloc: int  # size of the per-run constant array (>= 1: C99 has no empty arrays)
+    param_names: tuple[str, ...]  # order of p[] (Python side only; names never reach the C)
+    default_params: tuple[float, ...]  # the true values: model parameters with simulation overrides
+    x0: tuple[str, ...]
+    constants_body: tuple[str, ...]  # generic: c[j] = f(p)
+    rhs_body: tuple[str, ...]  # generic: dx[i] = f(p, c, x, u)
+    exact_body: tuple[str, ...]  # exact: dx[i] = f(s, x, u)
+    n_slots_alloc: int
+    exact_template: str | None  # lambdify's text with '#' for each Float; None: exact variant unusable
+    nominal_slots: tuple[float, ...]  # the slots of the model's own true parameters
+    substeps: int
+    h: str  # RK4 substep dt / substeps
+    half_h: str  # 0.5 * h, as NumPy forms it before scaling k1, k2
+    h_sixth: str  # h / 6.0
+    dt: str
+    input_bias: str
+    zero: str
+    noise_body: tuple[str, ...]  # raw[i] += sd * gauss, in the NumPy draw order
+    quantize_body: tuple[str, ...]
+    velocity_first: tuple[str, ...]  # tick 0: the estimate is the true value
+    velocity_update: tuple[str, ...]  # backward difference and low-pass
+    metric_defines: tuple[str, ...]
+    status_defines: tuple[str, ...]
+    metrics: tuple[str, ...]
+    operation_count: int
+
+
+def lower_plant(model: Model, unit: CUnit) -> PlantUnit:
+    """Print the C of the true plant of ``model.simulation`` next to the controller ``unit``."""
+    sim = model.simulation
+    n = model.n
+    names = list(model.parameters)
+    params = {sp.Symbol(p, real=True): f"p[{j}]" for j, p in enumerate(names)}
+    states = {s: f"x[{i}]" for i, s in enumerate(model.state_symbols)}
+    true_values = {**model.parameters, **sim.parameters}
+    exprs = []
+    for name, f in zip(model.states, model.dynamics):
+        total = f + sim.disturbance.get(name, sp.Integer(0))
+        if T in total.free_symbols:
+            # The NumPy bench has no time in its plant either; refuse rather than guess.
+            raise InputError(f"simulation.disturbance.{name}", "uses time t; the true plant must be autonomous")
+        exprs.append(total)
+    consts: dict[sp.Expr, sp.Symbol] = {}
+    hoisted = [_hoist(e, set(params), consts) for e in exprs]
+    const_syms = {sym: f"c[{j}]" for j, sym in enumerate(consts.values())}
+    printer = ScalarCPrinter(Scalar.DOUBLE, params)
+    const_sched = schedule((), list(consts), {}, model.codegen.cse)
+    constants_body = _statements(const_sched, printer, list(const_syms.values())) or ("c[0] = 0.0; /* none */",)
+    printer = ScalarCPrinter(Scalar.DOUBLE, {**params, **const_syms, **states, model.input_symbol: "u"})
+    rhs_sched = schedule((), hoisted, {}, model.codegen.cse)
+    rhs_body = _statements(rhs_sched, printer, [f"dx[{i}]" for i in range(n)])
+    # No CSE on the exact variant: CSE regroups sums, which would round differently from NumPy.
+    exact = _ExactPrinter({**states, model.input_symbol: "u"})
+    folded, text = numpy_rhs(model, true_values)
+    exact_body = tuple(f"dx[{i}] = {exact.doprint(e)};" for i, e in enumerate(folded))
+    shape, slots = float_literals(text)
+    template: str | None = shape
+    if len(slots) != len(exact.slots) or any(abs(a - b) > 1e-14 * abs(b) for a, b in zip(exact.slots, slots)):
+        template = None  # the printers disagree on the order of literals: use the generic variant only
+    lit = printer.literal
+    dt = 1.0 / model.controller.rate_hz  # exactly as the NumPy bench forms dt, h, 0.5 h, h / 6
+    h = dt / sim.substeps
+    index = {s: i for i, s in enumerate(model.states)}
+    return PlantUnit(
+        name=model.name,
+        NAME=model.name.upper(),
+        header=unit.header,
+        sim_header=f"{model.name}_sim.h",
+        banner=unit.banner,
+        real=unit.real,
+        n=n,
+        n_params=len(names),
+        p_stride=max(1, len(names)),
+        n_const_alloc=max(1, len(consts)),
+        param_names=tuple(names),
+        default_params=tuple(float(true_values[p]) for p in names),
+        x0=tuple(lit(v) for v in (sim.x0 if sim.x0 is not None else (0.0,) * n)),
+        constants_body=constants_body,
+        rhs_body=rhs_body,
+        exact_body=exact_body,
+        n_slots_alloc=max(1, len(slots)),
+        exact_template=template,
+        nominal_slots=slots,
+        substeps=sim.substeps,
+        h=lit(h),
+        half_h=lit(0.5 * h),
+        h_sixth=lit(h / 6.0),
+        dt=lit(dt),
+        input_bias=lit(sim.input_bias),
+        zero=lit(0.0),
+        noise_body=tuple(
+            f"raw[{i}] += {lit(sd)} * {model.name}_sim_gauss(&s->rng);"
+            for i, sd in sorted((index[k], v) for k, v in sim.noise.items())
+        ),
+        quantize_body=tuple(
+            f"raw[{index[k]}] = {lit(q)} * rint(raw[{index[k]}] / {lit(q)});" for k, q in sim.quantize.items()
+        ),
+        velocity_first=tuple(
+            line
+            for k in sim.estimate_velocity
+            for line in (f"m[{index[k]}] = x[{index[k]}];", f"s->filt[{index[k]}] = x[{index[k]}];")
+        ),
+        velocity_update=tuple(
+            line
+            for k, v in sim.estimate_velocity.items()
+            for line in (
+                f"s->filt[{index[k]}] += {lit(v.alpha(dt))} * "
+                f"((raw[{index[v.of]}] - s->prev[{index[v.of]}]) / {lit(dt)} - s->filt[{index[k]}]);",
+                f"m[{index[k]}] = s->filt[{index[k]}];",
+            )
+        ),
+        metric_defines=tuple(f"{model.name.upper()}_SIM_M_{m.upper()} {j}" for j, m in enumerate(SIM_METRICS)),
+        status_defines=tuple(f"{model.name.upper()}_SIM_{k} {v}" for k, v in SIM_STATUS.items()),
+        metrics=SIM_METRICS,
+        operation_count=const_sched.operation_count() + rhs_sched.operation_count(),
+    )
+
+
+def _hoist(e: sp.Expr, params: set[sp.Symbol], consts: dict[sp.Expr, sp.Symbol]) -> sp.Expr:
+    """Replace every maximal parameter-only subexpression by a per-run constant.
+
+    The RK4 loop evaluates the right-hand side 4 * substeps times per tick; the
+    divisions by masses and products of parameters are the same for the whole
+    run, so they are computed once per run instead (``<name>_sim_constants``).
+    """
+    if e.is_Atom:
+        return e  # a number, a parameter, a state or the input: already a single load
+    if not (e.free_symbols - params):
+        if e not in consts:
+            consts[e] = sp.Symbol(f"plant_const_{len(consts)}")  # no assumptions: never equal to a model symbol
+        return consts[e]
+    if e.is_Add or e.is_Mul:
+        fixed = [a for a in e.args if not (a.free_symbols - params)]
+        moving = [_hoist(a, params, consts) for a in e.args if a.free_symbols - params]
+        if len(fixed) > 1 or (fixed and not fixed[0].is_Atom):
+            fixed = [_hoist(e.func(*fixed), params, consts)]
+        return e.func(*fixed, *moving)
+    return e.func(*(_hoist(a, params, consts) for a in e.args))
+
+
+def _statements(sched: Schedule, printer: ScalarCPrinter, targets: Sequence[str]) -> tuple[str, ...]:
+    lines = []
+    for i, (sym, expr) in enumerate(sched.assignments):
+        printer.names[sym] = f"t{i}"
+        lines.append(f"const double t{i} = {printer.doprint(expr)};")
+    lines += [f"{target} = {printer.doprint(expr)};" for target, expr in zip(targets, sched.outputs)]
+    return tuple(lines)
+
+
+
+def numpy_rhs(model: Model, values: Mapping[str, float]) -> tuple[list[sp.Expr], str]:
+    """The folded expressions ``bench.plant.true_rhs`` builds for these true values, and lambdify's text of them.
+
+    The same calls as ``true_rhs``, so the text is what NumPy evaluates.
+    """
+    sim = model.simulation
+    subs = {sp.Symbol(k, real=True): sp.Float(v) for k, v in values.items()}
+    exprs = [(f + sim.disturbance.get(name, sp.Integer(0))).xreplace(subs) for name, f in zip(model.states, model.dynamics)]
+    fn = sp.lambdify([model.state_symbols, model.input_symbol], exprs, modules="math")
+    lines = [line.strip() for line in inspect.getsource(fn).splitlines()]
+    returns = [line for line in lines if line.startswith("return ")]
+    return exprs, returns[-1]
+
+
+def float_literals(text: str) -> tuple[str, tuple[float, ...]]:
+    """``text`` with each float literal replaced by ``#``, and the literals' values (as Python parses them)."""
+    parts, values, last = [], [], 0
+    for tok in tokenize.generate_tokens(io.StringIO(text).readline):
+        if tok.type == tokenize.NUMBER and not tok.string.isdigit():
+            start, end = tok.start[1], tok.end[1]  # one line
+            parts += [text[last:start], "#"]
+            values.append(float(tok.string))
+            last = end
+    parts.append(text[last:])
+    return "".join(parts), tuple(values)
+
+
+def exact_slots(model: Model, template: str, values: Mapping[str, float]) -> tuple[float, ...] | None:
+    """The slots of one run's true parameter values, or None if its folded text has another shape."""
+    shape, slots = float_literals(numpy_rhs(model, values)[1])
+    return slots if shape == template else None
+
+
+class _ExactPrinter(ScalarCPrinter):
+    """Print a folded tree as lambdify's Python evaluates it: Floats as slots s[j], powers as ``pow``.
+
+    Mirrors ``PythonCodePrinter`` where it differs from the C printer (powers,
+    sign); Add and Mul printing is SymPy's shared code, so the operands, and the
+    Float literals, come in the same order as in lambdify's text.
+    """
+
+    def __init__(self, names: Mapping[sp.Symbol, str]) -> None:
+        super().__init__(Scalar.DOUBLE, names)
+        self.slots: list[float] = []
+
+    def _slot(self, value: float) -> str:
+        self.slots.append(value)
+        return f"s[{len(self.slots) - 1}]"
+
+    def _print_Float(self, expr: sp.Float) -> str:
+        return self._slot(float(expr))
+
+    def _print_Pow(self, expr: sp.Pow) -> str:  # PythonCodePrinter._hprint_Pow, rational=False
+        prec = precedence(expr)
+        if expr.exp == sp.S.Half:
+            return f"sqrt({self._print(expr.base)})"
+        if expr.is_commutative:
+            if -expr.exp is sp.S.Half:
+                return f"1.0/sqrt({self._print(expr.base)})"
+            if expr.exp is sp.S.NegativeOne:
+                return f"1.0/{self.parenthesize(expr.base, prec, strict=False)}"
+        return f"pow({self._print(expr.base)}, {self._print(expr.exp)})"  # Python's ** on floats is libm pow
+
+    def _print_sign(self, expr: Any) -> str:  # Python: (0.0 if e == 0 else copysign(1, e)), e printed twice
+        zero = self._slot(0.0)
+        first, second = self._print(expr.args[0]), self._print(expr.args[0])
+        return f"(({first}) == 0.0 ? {zero} : copysign(1.0, {second}))"

@@ -1,0 +1,108 @@
+"""Validation of the ``controller:`` section."""
+
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+from ftcgen.errors import InputError
+from ftcgen.model import Baseline, CodegenOptions, Controller, Coordinates, GainSource, Law, Scalar, Spow, Trig
+from ftcgen.frontend.readers import enum_value, kind, mapping, number_list, real_number
+
+MAX_RATE_HZ = 10_000_000
+
+CONTROLLER_KEYS = (
+    "coordinates", "K", "poles", "tau", "ell", "rate_hz", "scalar", "u_limits", "law", "kp", "kd", "horizon", "spow", "trig", "reanchor_ticks",
+)
+MAX_PREDICTIVE_ORDER = 4  # SPEC Sec. 5: the r = 0 predictive law is stable only up to rho = 4
+
+
+def parse_controller(value: Any, n: int) -> tuple[Controller, CodegenOptions, Baseline]:
+    """The ``controller:`` section by role: the law's settings, code-generation options, the bench's baseline."""
+    path = "controller"
+    c = mapping(value, path, ("tau", "ell"), CONTROLLER_KEYS)
+    if ("K" in c) == ("poles" in c):
+        raise InputError(path, "give exactly one of K or poles")
+    source = GainSource.K if "K" in c else GainSource.POLES
+    K = _gains(c["K"], n) if source is GainSource.K else ()
+    poles = _poles(c["poles"], n) if source is GainSource.POLES else ()
+    tau = real_number(c["tau"], "controller.tau")
+    if not (-1.0 / n < tau <= 0.0):
+        raise InputError("controller.tau", f"must be in ({-1.0 / n:g}, 0], got {tau:g}")
+    ell = real_number(c["ell"], "controller.ell")
+    if ell < 1.0:
+        raise InputError("controller.ell", f"must be >= 1, got {ell:g}")
+    rate = c.get("rate_hz", 1000)
+    if isinstance(rate, bool) or not isinstance(rate, (int, float)) or rate <= 0 or rate != int(rate) or rate > MAX_RATE_HZ:
+        raise InputError("controller.rate_hz", f"must be a positive whole number of Hz up to {MAX_RATE_HZ}, got {rate!r}")
+    limits = c.get("u_limits")
+    if limits is not None:
+        lo, hi = number_list(limits, "controller.u_limits", 2)
+        if lo > hi:
+            raise InputError("controller.u_limits", f"lower limit {lo:g} is above upper limit {hi:g}")
+        limits = (lo, hi)
+    law = enum_value(c.get("law", "ftc"), Law, "controller.law")
+    controller = Controller(
+        coordinates=enum_value(c.get("coordinates", "chain"), Coordinates, "controller.coordinates"),
+        K=K,
+        tau=tau,
+        ell=ell,
+        rate_hz=int(rate),
+        u_limits=limits,
+        gain_source=source,
+        poles=poles,
+    )
+    codegen = CodegenOptions(
+        scalar=enum_value(c.get("scalar", "double"), Scalar, "controller.scalar"),
+        spow=enum_value(c.get("spow", "libm"), Spow, "controller.spow"),
+        trig=enum_value(c.get("trig", "exact"), Trig, "controller.trig"),
+        reanchor_ticks=_reanchor(c.get("reanchor_ticks", 64)),
+    )
+    return controller, codegen, Baseline(law=law, **_baseline_gains(c, law, n))
+
+
+def _reanchor(value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1 or value > 2**20 or value & (value - 1):
+        raise InputError("controller.reanchor_ticks", f"must be a power of two in 1..2^20, got {value!r}")
+    return value
+
+
+def _baseline_gains(c: Mapping[str, Any], law: Law, n: int) -> dict[str, float | None]:
+    """kp, kd (pd) and horizon (predictive): required by their law, optional otherwise."""
+    needed = {Law.PD: ("kp", "kd"), Law.PREDICTIVE: ("horizon",), Law.FTC: ()}[law]
+    for key in needed:
+        if key not in c:
+            raise InputError(f"controller.{key}", f"missing (needed by law: {law.value})")
+    gains: dict[str, float | None] = {}
+    for key in ("kp", "kd", "horizon"):
+        value = real_number(c[key], f"controller.{key}") if key in c else None
+        if value is not None and (value < 0 or (key != "kd" and value == 0)):
+            raise InputError(f"controller.{key}", f"must be {'>= 0' if key == 'kd' else '> 0'}, got {value:g}")
+        gains[key] = value
+    if law is Law.PREDICTIVE and n > MAX_PREDICTIVE_ORDER:
+        raise InputError("controller.law", f"predictive is stable only up to relative degree {MAX_PREDICTIVE_ORDER}; this model has n = {n}")
+    return gains
+
+
+def _gains(value: Any, n: int) -> tuple[float, ...]:
+    return number_list(value, "controller.K", n)
+
+
+def _poles(value: Any, n: int) -> tuple[complex, ...]:
+    path = "controller.poles"
+    if not isinstance(value, list):
+        raise InputError(path, f"expected a list of {n} poles, got {kind(value)}")
+    if len(value) != n:
+        raise InputError(path, f"expected {n} poles (one per state), got {len(value)}")
+    poles = []
+    for i, p in enumerate(value):
+        if isinstance(p, list):
+            re_, im = number_list(p, f"{path}[{i}]", 2)
+            poles.append(complex(re_, im))
+        else:
+            poles.append(complex(real_number(p, f"{path}[{i}]")))
+    for i, p in enumerate(poles):
+        if p.real >= 0:
+            raise InputError(f"{path}[{i}]", f"pole {p} is not in the open left half-plane")
+    if sorted((p.real, p.imag) for p in poles) != sorted((p.real, -p.imag) for p in poles):
+        raise InputError(path, "complex poles must come in conjugate pairs ([re, im] and [re, -im])")
+    return tuple(poles)

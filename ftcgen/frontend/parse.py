@@ -1,0 +1,206 @@
+"""Parse and validate a user's YAML into a frozen :class:`~ftcgen.model.Model`.
+
+Every check of keys, types and ranges lives in this stage (here, in
+``controller``, ``simulation`` and ``readers``); the Hurwitz rule, which needs
+the linearisation, follows in ``ftcgen.symbolic.admission``. ``ftcgen.pipeline.load_model``
+runs both, so a bad file is rejected with one line naming the key path before any
+derivation starts.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import sympy as sp
+
+from ftcgen.errors import InputError
+from ftcgen.frontend.expr import parse_expression
+from ftcgen.model import T, Model, Reference, ReferenceKind
+from ftcgen.frontend.controller import parse_controller
+from ftcgen.frontend.simulation import parse_simulation
+from ftcgen.frontend.readers import identifier, kind, mapping, real_number
+from ftcgen.frontend.yamlload import load_yaml
+
+TOP_REQUIRED = ("name", "states", "input", "dynamics", "reference", "controller")
+TOP_OPTIONAL = ("description", "parameters", "simulation")
+
+
+def read_tree(path: str | Path, overrides: Sequence[str] = ()) -> Any:
+    """Read a model file as a YAML tree and apply the ``key.path=value`` overrides."""
+    source = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(source, f"cannot read file: {getattr(exc, 'strerror', None) or exc}") from None
+    raw = load_yaml(text, source)
+    for item in overrides:
+        raw = apply_override(raw, item)
+    return raw
+
+
+def apply_override(raw: Any, item: str) -> Any:
+    """Set ``key.path=value`` in the raw YAML tree; ``value`` is read as YAML, ``null`` removes the key."""
+    key, sep, value = item.partition("=")
+    if not sep or not key:
+        raise InputError("--set", f"expected key.path=value, got {item!r}")
+    parts = key.split(".")
+    node = raw
+    for depth, part in enumerate(parts[:-1]):
+        if not isinstance(node, dict):
+            raise InputError(".".join(parts[: depth]), "is not a mapping; cannot --set inside it")
+        node = node.setdefault(part, {})
+    if not isinstance(node, dict):
+        raise InputError(".".join(parts[:-1]), "is not a mapping; cannot --set inside it")
+    parsed = load_yaml(value, f"--set {key}")
+    if parsed is None:
+        node.pop(parts[-1], None)  # key=null removes the key, e.g. poles when giving K
+    else:
+        node[parts[-1]] = parsed
+    return raw
+
+
+def parse_model(raw: Any) -> Model:
+    """Validate the raw YAML tree of one model."""
+    top = mapping(raw, "", TOP_REQUIRED, TOP_OPTIONAL)
+    name = identifier(top["name"], "name")
+    description = top.get("description", "")
+    if not isinstance(description, str):
+        raise InputError("description", f"expected a string, got {type(description).__name__}")
+    parameters = _parameters(top.get("parameters", {}), "parameters")
+    states = _states(top["states"])
+    input_name = identifier(top["input"], "input")
+    _check_distinct(parameters, states, input_name)
+
+    params = {p: sp.Symbol(p, real=True) for p in parameters}
+    xs = {s: sp.Symbol(s, real=True) for s in states}
+    u = sp.Symbol(input_name, real=True)
+    dynamics = _dynamics(top["dynamics"], states, {**params, **xs, input_name: u, "t": T})
+    gains, phis = _split_triangular(dynamics, states, input_name, parameters)
+    controller, codegen, baseline = parse_controller(top["controller"], len(states))
+    reference = _reference(top["reference"], params, parameters, len(states))
+    simulation = parse_simulation(top.get("simulation", {}), parameters, states, {**params, **xs, input_name: u, "t": T})
+    model = Model(
+        name=name,
+        description=description,
+        parameters=parameters,
+        states=states,
+        input=input_name,
+        dynamics=dynamics,
+        gains=gains,
+        phis=phis,
+        reference=reference,
+        controller=controller,
+        codegen=codegen,
+        baseline=baseline,
+        simulation=simulation,
+    )
+    return model
+
+
+# --- model -----------------------------------------------------------------------
+
+
+def _parameters(value: Any, path: str) -> dict[str, float]:
+    if value is None:
+        return {}
+    if not isinstance(value, dict):
+        raise InputError(path, f"expected a mapping of name: number, got {kind(value)}")
+    return {identifier(k, f"{path}.{k}"): real_number(v, f"{path}.{k}") for k, v in value.items()}
+
+
+def _states(value: Any) -> tuple[str, ...]:
+    if not isinstance(value, list) or not value:
+        raise InputError("states", f"expected a non-empty list of names, got {kind(value)}")
+    states = tuple(identifier(s, f"states[{i}]") for i, s in enumerate(value))
+    for i, s in enumerate(states):
+        if s in states[:i]:
+            raise InputError(f"states[{i}]", f"duplicate name {s!r}")
+    return states
+
+
+def _check_distinct(parameters: Mapping[str, float], states: Sequence[str], input_name: str) -> None:
+    for s in states:
+        if s in parameters:
+            raise InputError(f"parameters.{s}", f"duplicate name: {s!r} is also a state")
+    if input_name in states:
+        raise InputError("input", f"duplicate name: {input_name!r} is also a state")
+    if input_name in parameters:
+        raise InputError("input", f"duplicate name: {input_name!r} is also a parameter")
+
+
+def _dynamics(value: Any, states: Sequence[str], names: Mapping[str, sp.Expr]) -> tuple[sp.Expr, ...]:
+    eqs = mapping(value, "dynamics", states, ())
+    result = []
+    for s in states:
+        expr = parse_expression(eqs[s], names, f"dynamics.{s}")
+        if T in expr.free_symbols:
+            raise InputError(f"dynamics.{s}", "uses time t; the model must be autonomous (put time in the reference)")
+        result.append(expr)
+    return tuple(result)
+
+
+def _split_triangular(
+    dynamics: Sequence[sp.Expr], states: Sequence[str], input_name: str, parameters: Mapping[str, float]
+) -> tuple[tuple[sp.Expr, ...], tuple[sp.Expr, ...]]:
+    """Split each equation into ``g_i x_{i+1} + phi_i(x_1..x_i)`` or name what breaks SPEC Sec. 1."""
+    chain = [*states, input_name]
+    syms = [sp.Symbol(s, real=True) for s in chain]
+    values = {sp.Symbol(k, real=True): v for k, v in parameters.items()}
+    gains, phis = [], []
+    for i, f in enumerate(dynamics):
+        path = f"dynamics.{states[i]}"
+        succ, succ_sym = chain[i + 1], syms[i + 1]
+        for j in range(i + 2, len(chain)):
+            if syms[j] in f.free_symbols:
+                raise InputError(path, f"{states[i]} depends on {chain[j]}, which is above its successor {succ}")
+        g = sp.diff(f, succ_sym)
+        if succ_sym in g.free_symbols:
+            raise InputError(path, f"{succ} enters nonlinearly (term {_term_with(f, succ_sym)}); it must appear as g*{succ}")
+        state_deps = sorted(str(s) for s in g.free_symbols if s in syms)
+        if state_deps:
+            raise InputError(path, f"the gain on {succ} depends on {', '.join(state_deps)} (term {_term_with(f, succ_sym)}); it must be a constant")
+        g_value = g.subs(values)
+        if not g_value.is_Number or g_value.is_zero or not g_value.is_finite:
+            raise InputError(path, f"the gain on {succ} is {g_value}, not a nonzero constant; {states[i]}' must depend on {succ}")
+        phi = f - g * succ_sym
+        for tidy in (sp.expand, sp.simplify):  # cheap first; simplify only if needed
+            if succ_sym in phi.free_symbols:
+                phi = tidy(phi)
+        if succ_sym in phi.free_symbols:
+            raise InputError(path, f"{succ} enters nonlinearly (term {_term_with(f, succ_sym)})")
+        gains.append(g)
+        phis.append(phi)
+    return tuple(gains), tuple(phis)
+
+
+def _term_with(f: sp.Expr, sym: sp.Symbol) -> str:
+    terms = [t for t in sp.Add.make_args(sp.expand(f)) if sym in t.free_symbols]
+    return str(sp.Add(*terms)) if terms else str(f)
+
+
+def _reference(value: Any, params: Mapping[str, sp.Symbol], parameters: Mapping[str, float], n: int) -> Reference:
+    path = "reference"
+    if value == "external":
+        return Reference(ReferenceKind.EXTERNAL, sp.Integer(0))
+    expr = parse_expression(value, {**params, "t": T}, path)
+    if T not in expr.free_symbols:
+        constant = expr.subs({params[k]: v for k, v in parameters.items()})
+        if not constant.is_Number:
+            raise InputError(path, f"{value!r} is not a number or an expression in t")
+        return Reference(ReferenceKind.CONSTANT, expr)
+    _check_differentiable(expr, {params[k]: v for k, v in parameters.items()}, n, path)
+    return Reference(ReferenceKind.EXPRESSION, expr)
+
+
+def _check_differentiable(expr: sp.Expr, values: Mapping[sp.Symbol, float], n: int, path: str) -> None:
+    """The law needs y_r .. y_r^(n): no kinks or jumps, finite derivatives from t = 0 on."""
+    for f in expr.atoms(sp.Abs, sp.sign):
+        if T in f.free_symbols:
+            raise InputError(path, f"not {n} times differentiable: {f} has a kink or jump where its argument is 0")
+    derivative = expr.subs(values)
+    for order in range(n + 1):
+        at_zero = derivative.subs(T, 0)
+        if not (at_zero.is_finite and at_zero.is_real):
+            raise InputError(path, f"not {n} times differentiable: derivative {order} is not finite at t = 0")
+        derivative = sp.diff(derivative, T)

@@ -1,0 +1,87 @@
+"""Readers shared by the YAML validation stages: each checks one value and names its key path."""
+
+from __future__ import annotations
+
+import keyword
+import math
+import re
+from typing import Any, Sequence
+
+from ftcgen.errors import InputError
+from ftcgen.frontend.expr import FUNCTIONS, parse_expression
+
+C_KEYWORDS = frozenset(
+    "auto break case char const continue default do double else enum extern float for goto if "
+    "inline int long register restrict return short signed sizeof static struct switch typedef "
+    "union unsigned void volatile while _Bool _Complex _Imaginary".split()
+)
+# Names the emitted C or its headers already use; a model name equal to one would collide.
+C_RESERVED = frozenset("NULL EOF errno math stdint uint64_t int64_t main".split())
+_IDENT = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
+MAX_NAME = 40
+
+
+def mapping(value: Any, path: str, required: Sequence[str], optional: Sequence[str]) -> dict[str, Any]:
+    where = path or "(top level)"
+    if not isinstance(value, dict):
+        raise InputError(where, f"expected a mapping, got {kind(value)}")
+    for key in value:
+        if not isinstance(key, str) or (key not in required and key not in optional):
+            raise InputError(join(path, str(key)), "unknown key")
+    for key in required:
+        if key not in value:
+            raise InputError(join(path, key), "missing")
+    return value
+
+
+def join(path: str, key: str) -> str:
+    return f"{path}.{key}" if path else key
+
+
+def kind(value: Any) -> str:
+    if value is None:
+        return "nothing (null)"
+    return {bool: "a boolean", int: "an integer", float: "a number", str: "a string",
+            list: "a list", dict: "a mapping"}.get(type(value), type(value).__name__)
+
+
+def identifier(value: Any, path: str) -> str:
+    if not isinstance(value, str):
+        raise InputError(path, f"expected a name, got {kind(value)}")
+    if not _IDENT.match(value):
+        raise InputError(path, f"{value!r} is not a C identifier (letters, digits, _; starting with a letter)")
+    if len(value) > MAX_NAME:
+        raise InputError(path, f"{value!r} is longer than {MAX_NAME} characters")
+    if value in C_KEYWORDS or value in C_RESERVED:
+        raise InputError(path, f"{value!r} is a C keyword or reserved name")
+    if keyword.iskeyword(value) or value in FUNCTIONS or value == "t":
+        raise InputError(path, f"{value!r} is reserved (a keyword, a function name or the time t)")
+    return value
+
+
+def real_number(value: Any, path: str) -> float:
+    """A finite real: a YAML number or a numeric expression string such as ``1e-3``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+        raise InputError(path, f"expected a number, got {kind(value)}")
+    expr = parse_expression(value, {}, path)
+    if not expr.is_Number:
+        raise InputError(path, f"expected a number, got {value!r}")
+    number = float(expr)
+    if not math.isfinite(number):
+        raise InputError(path, f"non-finite number {value!r}")
+    return number
+
+
+def number_list(value: Any, path: str, length: int | None = None) -> tuple[float, ...]:
+    if not isinstance(value, list):
+        raise InputError(path, f"expected a list of numbers, got {kind(value)}")
+    if length is not None and len(value) != length:
+        raise InputError(path, f"expected {length} values (one per state), got {len(value)}")
+    return tuple(real_number(v, f"{path}[{i}]") for i, v in enumerate(value))
+
+
+def enum_value(value: Any, kind: type, path: str) -> Any:
+    options = [m.value for m in kind]  # type: ignore[attr-defined]
+    if value not in options:
+        raise InputError(path, f"must be one of {' | '.join(options)}, got {value!r}")
+    return kind(value)

@@ -1,0 +1,87 @@
+"""Validation of the ``simulation:`` section (the true plant and sensors of the bench)."""
+
+from __future__ import annotations
+
+from typing import Any, Mapping, Sequence
+
+import sympy as sp
+
+from ftcgen.errors import InputError
+from ftcgen.frontend.expr import parse_expression
+from ftcgen.model import Simulation, VelocityEstimate
+from ftcgen.frontend.readers import kind, mapping, number_list, real_number
+
+SIMULATION_KEYS = (
+    "duration", "x0", "substeps", "parameters", "disturbance", "input_bias",
+    "quantize", "estimate_velocity", "noise", "seed",
+)
+
+
+def parse_simulation(value: Any, parameters: Mapping[str, float], states: Sequence[str], names: Mapping[str, sp.Expr]) -> Simulation:
+    path = "simulation"
+    if value is None:
+        value = {}
+    s = mapping(value, path, (), SIMULATION_KEYS)
+    duration = real_number(s.get("duration", 4.0), "simulation.duration")
+    if duration <= 0:
+        raise InputError("simulation.duration", f"must be > 0, got {duration:g}")
+    x0 = number_list(s["x0"], "simulation.x0", len(states)) if "x0" in s else None
+    substeps = s.get("substeps", 10)
+    if isinstance(substeps, bool) or not isinstance(substeps, int) or not 1 <= substeps <= 10_000:
+        raise InputError("simulation.substeps", f"must be a whole number in 1..10000, got {substeps!r}")
+    seed = s.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise InputError("simulation.seed", f"must be a non-negative whole number, got {seed!r}")
+    overrides = _state_map(s.get("parameters"), "simulation.parameters", parameters, "parameter")
+    disturbance = {
+        k: parse_expression(v, names, f"simulation.disturbance.{k}")
+        for k, v in _state_map(s.get("disturbance"), "simulation.disturbance", states, "state").items()
+    }
+    return Simulation(
+        duration=duration,
+        x0=x0,
+        substeps=substeps,
+        parameters={k: real_number(v, f"simulation.parameters.{k}") for k, v in overrides.items()},
+        disturbance=disturbance,
+        input_bias=real_number(s.get("input_bias", 0.0), "simulation.input_bias"),
+        quantize=_positive_map(s.get("quantize"), "simulation.quantize", states, strict=True),
+        estimate_velocity=_velocity(s.get("estimate_velocity"), states),
+        noise=_positive_map(s.get("noise"), "simulation.noise", states, strict=False),
+        seed=seed,
+    )
+
+
+def _state_map(value: Any, path: str, allowed: Sequence[str] | Mapping[str, float], what: str) -> dict[str, Any]:
+    if value is None:
+        return {}
+    if not isinstance(value, dict):
+        raise InputError(path, f"expected a mapping, got {kind(value)}")
+    for key in value:
+        if key not in allowed:
+            raise InputError(f"{path}.{key}", f"unknown {what}")
+    return dict(value)
+
+
+def _positive_map(value: Any, path: str, states: Sequence[str], strict: bool) -> dict[str, float]:
+    result = {}
+    for key, v in _state_map(value, path, states, "state").items():
+        number = real_number(v, f"{path}.{key}")
+        if number < 0 or (strict and number == 0):
+            raise InputError(f"{path}.{key}", f"must be {'>' if strict else '>='} 0, got {number:g}")
+        result[key] = number
+    return result
+
+
+def _velocity(value: Any, states: Sequence[str]) -> dict[str, VelocityEstimate]:
+    path = "simulation.estimate_velocity"
+    result = {}
+    for key, spec in _state_map(value, path, states, "state").items():
+        entry = mapping(spec, f"{path}.{key}", ("of",), ("cutoff_hz",))
+        of = entry["of"]
+        if of not in states or of == key:
+            raise InputError(f"{path}.{key}.of", f"must name another state, got {of!r}")
+        cutoff = real_number(entry.get("cutoff_hz", 0), f"{path}.{key}.cutoff_hz")
+        if cutoff < 0:
+            raise InputError(f"{path}.{key}.cutoff_hz", f"must be >= 0, got {cutoff:g}")
+        result[key] = VelocityEstimate(of=of, cutoff_hz=cutoff)
+    return result

@@ -1,0 +1,253 @@
+"""The generated controller and the generated true plant in one cffi module: closed-loop runs in batches.
+
+``build_batch`` emits ``<name>.c`` (the controller, unchanged) and ``<name>_sim.c``
+(plant, sensors, runner; ``ftcgen.lower_plant``), checks both with the strict
+warning set and compiles them together. A :class:`Batch` runs many parameter sets
+(controller gains and true-plant parameters per run) entirely in C; the NumPy
+bench (``closedloop.run``) stays the reference it is tested against.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import cffi
+import numpy as np
+from numpy.typing import NDArray
+
+from ftcgen.errors import InputError
+from ftcgen.codegen.lower_plant import SIM_METRICS, SIM_STATUS, PlantUnit, exact_slots, lower_plant
+from ftcgen.model import Law, Model, ReferenceKind
+from ftcgen.pipeline import generate_sources
+from ftcgen.codegen.render import render_template
+from ftcgen.sim.cbuild import _strict_check
+
+# Plant and controller are compiled as the bench compiles the controller alone
+# (cbuild: -O2 -std=c99), so _step behaves bit for bit as in closedloop.run; no
+# FMA contraction, which would change the RK4 arithmetic against NumPy's.
+COMPILE_FLAGS = ("-std=c99", "-ffp-contract=off")
+SETTLING_BAND = 0.02  # metrics.settling_time's default
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Ticks per run and the metric windows (``<name>_sim_config``)."""
+
+    ticks: int
+    r_from: int  # first tick at which the reference is evaluated
+    ise_ticks: int
+    tail_ticks: int
+    band: float = SETTLING_BAND
+
+
+def sim_config(model: Model) -> SimConfig:
+    """The windows ``ftcgen.metrics`` uses for this model's run (ISE period or last second, last 10 %)."""
+    from ftcgen.sim.simulate import reference_period  # the same period simulate's metrics use
+
+    rate = model.controller.rate_hz
+    ticks = int(round(model.simulation.duration * rate))
+    if ticks < 2:
+        raise InputError("simulation.duration", f"must cover at least 2 control ticks, got {ticks}")
+    period = reference_period(model)
+    ise_ticks = min(max(1, round((1.0 if period is None else period) * rate)), ticks)
+    tail_ticks = max(1, math.ceil(0.1 * ticks))
+    # A set-point needs y_r at every tick (settling time); a trajectory only in the windows.
+    setpoint = model.reference.kind is ReferenceKind.CONSTANT
+    r_from = 0 if setpoint else ticks - max(ise_ticks, tail_ticks)
+    return SimConfig(ticks, r_from, ise_ticks, tail_ticks)
+
+
+@dataclass(frozen=True)
+class BatchSpec:
+    """Everything a worker process needs to load a built module (picklable)."""
+
+    so_path: str
+    modname: str
+    name: str
+    n: int
+    p_stride: int
+    s_stride: int
+    param_names: tuple[str, ...]
+    default_params: tuple[float, ...]
+    exact_template: str | None
+    nominal_slots: tuple[float, ...]
+
+    @property
+    def n_gains(self) -> int:
+        return self.n + 4
+
+    @property
+    def n_trace(self) -> int:
+        return 2 * self.n + 3
+
+
+@dataclass(frozen=True)
+class Cases:
+    """Rows of runs: gains (k1..kn, tau, ell, u_min, u_max), true parameters, exact-variant slots."""
+
+    gains: NDArray[np.float64]  # (runs, n + 4)
+    plant: NDArray[np.float64]  # (runs, p_stride)
+    slots: NDArray[np.float64]  # (runs, s_stride)
+    exact: NDArray[np.int32]  # (runs,): 1 = NumPy's folded right-hand side, 0 = generic
+    seeds: NDArray[np.uint64]  # (runs,)
+
+    def __len__(self) -> int:
+        return len(self.gains)
+
+    def part(self, start: int, stop: int) -> "Cases":
+        return Cases(self.gains[start:stop], self.plant[start:stop], self.slots[start:stop],
+                     self.exact[start:stop], self.seeds[start:stop])
+
+
+def make_cases(model: Model, spec: BatchSpec, gains: NDArray[np.float64], plant: NDArray[np.float64],
+               seeds: NDArray[np.uint64]) -> Cases:
+    """Attach to each row the slots of its true parameters (one lambdify per distinct row)."""
+    count = len(gains)
+    names = spec.param_names
+    p = np.zeros((count, spec.p_stride))
+    p[:, : len(names)] = np.asarray(plant, dtype=np.float64).reshape(count, len(names))
+    slots = np.zeros((count, spec.s_stride))
+    exact = np.zeros(count, dtype=np.int32)
+    known: dict[tuple[float, ...], tuple[float, ...] | None] = {spec.default_params: spec.nominal_slots}
+    for j in range(count):
+        key = tuple(float(v) for v in p[j, : len(names)])
+        if key not in known:
+            known[key] = exact_slots(model, spec.exact_template, dict(zip(names, key))) if spec.exact_template else None
+        row = known[key] if spec.exact_template is not None else None
+        if row is not None:
+            slots[j, : len(row)] = row
+            exact[j] = 1
+    g = np.ascontiguousarray(gains, dtype=np.float64).reshape(count, spec.n_gains)
+    return Cases(g, p, slots, exact, np.ascontiguousarray(seeds, dtype=np.uint64).reshape(count))
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    metrics: NDArray[np.float64]  # (runs, len(SIM_METRICS))
+    trace: NDArray[np.float64] | None  # (runs, ticks, 2n + 3): x, measured, u, r, rc per tick
+
+
+class Batch:
+    """A loaded batch module; ``run`` executes rows of gains and plant parameters."""
+
+    def __init__(self, spec: BatchSpec) -> None:
+        self.spec = spec
+        loader = importlib.util.spec_from_file_location(spec.modname, spec.so_path)
+        assert loader is not None and loader.loader is not None
+        module = importlib.util.module_from_spec(loader)
+        loader.loader.exec_module(module)
+        self.ffi: Any = module.ffi
+        self.lib: Any = module.lib
+        self._batch = getattr(self.lib, f"{spec.name}_sim_batch")
+
+    def run(self, config: SimConfig, cases: Cases, record: bool = False) -> BatchResult:
+        """One closed-loop run per row of ``cases``, entirely in C."""
+        s = self.spec
+        count = len(cases)
+        metrics = np.full((count, len(SIM_METRICS)), np.nan)
+        trace = np.full((count, config.ticks, s.n_trace), np.nan) if record else None
+        cfg = self.ffi.new(f"{s.name}_sim_config *")
+        cfg.ticks, cfg.r_from, cfg.ise_ticks, cfg.tail_ticks, cfg.band = (
+            config.ticks, config.r_from, config.ise_ticks, config.tail_ticks, config.band)
+        if count:
+            buf = self.ffi.from_buffer
+            self._batch(cfg, count, buf("double[]", cases.gains), buf("double[]", cases.plant),
+                        buf("double[]", cases.slots), buf("int[]", cases.exact), buf("uint64_t[]", cases.seeds),
+                        buf("double[]", metrics, require_writable=True),
+                        buf("double[]", trace, require_writable=True) if trace is not None else self.ffi.NULL)
+        return BatchResult(metrics, trace)
+
+    def rhs(self, p: NDArray[np.float64], slots: NDArray[np.float64] | None, x: NDArray[np.float64],
+            u: float) -> NDArray[np.float64]:
+        """The C right-hand side f(x, u): exact variant with ``slots``, generic with ``p`` if None."""
+        s = self.spec
+        pp = np.zeros(s.p_stride)
+        pp[: len(s.param_names)] = p
+        ss = self.ffi.NULL
+        if slots is not None:
+            ss = self.ffi.from_buffer("double[]", np.ascontiguousarray(slots, dtype=np.float64))
+        dx = np.zeros(s.n)
+        getattr(self.lib, f"{s.name}_sim_rhs")(
+            self.ffi.from_buffer("double[]", pp), ss,
+            self.ffi.from_buffer("double[]", np.ascontiguousarray(x, dtype=np.float64)), float(u),
+            self.ffi.from_buffer("double[]", dx, require_writable=True))
+        return dx
+
+
+def default_rows(model: Model) -> tuple[NDArray[np.float64], NDArray[np.float64], int]:
+    """The run the model file describes: (gains row, true-parameter row, seed)."""
+    c = model.controller
+    lo, hi = c.u_limits if c.u_limits is not None else (-math.inf, math.inf)
+    values = {**model.parameters, **model.simulation.parameters}
+    gains = np.array([*c.K, c.tau, c.ell, lo, hi], dtype=np.float64)
+    plant = np.array([values[p] for p in model.parameters], dtype=np.float64)
+    return gains, plant, model.simulation.seed
+
+
+def plant_sources(model: Model) -> tuple[PlantUnit, dict[str, str]]:
+    """File name -> text of the controller and its true plant (the same pipeline, one more stage)."""
+    if model.baseline.law is not Law.FTC:
+        raise InputError("controller.law", f"the C batch runs the generated FTC; law: {model.baseline.law.value} is NumPy-only")
+    if model.reference.kind is ReferenceKind.EXTERNAL:
+        raise InputError("reference", "a closed-loop run needs the reference in the file, not external")
+    _, unit, files = generate_sources(model)
+    plant = lower_plant(model, unit)
+    sources = {
+        unit.header: files[unit.header],
+        f"{unit.name}.c": files[f"{unit.name}.c"],
+        plant.sim_header: render_template("plant.h.jinja", plant=plant),
+        f"{unit.name}_sim.c": render_template("plant.c.jinja", plant=plant),
+    }
+    return plant, sources
+
+
+def build_batch(model: Model, workdir: Path, opt: str = "-O2") -> Batch:
+    """Emit, strictly check and compile controller + plant into ``workdir``; load the module."""
+    plant, files = plant_sources(model)
+    workdir.mkdir(parents=True, exist_ok=True)
+    for fname, text in files.items():
+        (workdir / fname).write_text(text, encoding="utf-8")
+    digest = hashlib.sha256("".join(files.values()).encode() + opt.encode()).hexdigest()[:12]
+    modname = f"_ftcsim_{plant.name}_{digest}"
+    sources = [str(workdir / f"{plant.name}.c"), str(workdir / f"{plant.name}_sim.c")]
+    for src in sources:
+        _strict_check(Path(src), workdir, opt)
+    ffi = cffi.FFI()
+    ffi.cdef(render_template("plant_cdef.h.jinja", plant=plant))
+    ffi.set_source(modname, f'#include "{plant.sim_header}"', sources=sources, include_dirs=[str(workdir)],
+                   extra_compile_args=[opt, *COMPILE_FLAGS], libraries=["m"])
+    so_path = ffi.compile(tmpdir=str(workdir), verbose=False)
+    return Batch(BatchSpec(so_path, modname, plant.name, plant.n, plant.p_stride, plant.n_slots_alloc,
+                           plant.param_names, plant.default_params, plant.exact_template, plant.nominal_slots))
+
+
+def summarize(model: Model, config: SimConfig, row: NDArray[np.float64]) -> dict[str, float | str | None]:
+    """The user-facing metrics of one result row, as ``ftcgen.metrics.compute`` defines them."""
+    m = dict(zip(SIM_METRICS, (float(v) for v in row)))
+    status = {v: k.lower() for k, v in SIM_STATUS.items()}.get(int(m["status"]), "?")
+    out: dict[str, float | str | None] = {"status": status}
+    setpoint = model.reference.kind is ReferenceKind.CONSTANT
+    r, y0 = m["r_last"], m["y0"]
+    step = r - y0
+    overshoot = settle = offset_pct = None
+    if setpoint and status == "ok" and step != 0:
+        beyond = (m["y_max"] - r) if step > 0 else (r - m["y_min"])
+        overshoot = 100.0 * max(0.0, beyond) / abs(step)
+        last = int(m["last_outside"])
+        settle = 0.0 if last < 0 else (None if last == config.ticks - 1 else (last + 1) * (1.0 / model.controller.rate_hz))
+        offset_pct = 100.0 * m["offset"] / r if r != 0 else None
+    for key, value in (("ise", m["ise"]), ("offset", m["offset"]), ("offset_pct", offset_pct),
+                       ("e_final", m["e_final"]), ("e_tail_max", m["e_tail_max"]), ("u_peak", m["u_peak"]),
+                       ("overshoot_pct", overshoot), ("settling_time", settle)):
+        out[key] = value if value is not None and math.isfinite(value) else None
+    out["bad_rc"] = m["bad_rc"] if math.isfinite(m["bad_rc"]) else None
+    return out
+
+
+SUMMARY_COLUMNS = ("status", "ise", "offset", "offset_pct", "e_final", "e_tail_max", "u_peak",
+                   "overshoot_pct", "settling_time", "bad_rc")

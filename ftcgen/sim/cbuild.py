@@ -1,0 +1,127 @@
+"""Compile generated C with cffi and wrap one controller instance for NumPy callers."""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import subprocess
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Mapping
+
+import cffi
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ftcgen.codegen.cunit import CUnit
+from ftcgen.codegen.render import render_template
+
+STRICT_FLAGS = (
+    "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-Wconversion", "-Wdouble-promotion",
+    "-Wshadow", "-Wstrict-prototypes", "-Wmissing-prototypes",
+)
+
+
+@dataclass(frozen=True)
+class CompiledModule:
+    """A compiled controller module: ``ffi``, ``lib`` and the unit it came from."""
+
+    unit: CUnit
+    ffi: Any
+    lib: Any
+
+    @property
+    def dtype(self) -> type:
+        return np.float32 if self.unit.real == "float" else np.float64
+
+    def new(self) -> "Controller":
+        return Controller(self)
+
+
+def compile_unit(unit: CUnit, files: Mapping[str, str], workdir: Path, opt: str = "-O2") -> CompiledModule:
+    """Write ``files`` into ``workdir`` and build them as a Python extension (strict flags)."""
+    workdir.mkdir(parents=True, exist_ok=True)
+    for name, text in files.items():
+        (workdir / name).write_text(text, encoding="utf-8")
+    digest = hashlib.sha256("".join(files.values()).encode() + opt.encode()).hexdigest()[:12]
+    modname = f"_ftcbench_{unit.name}_{digest}"
+    ffi = cffi.FFI()
+    ffi.cdef(render_template("cffi_cdef.h.jinja", unit=unit))
+    # The wrapper module itself is cffi's code; only the controller gets the strict flags.
+    ffi.set_source(
+        modname,
+        f'#include "{unit.header}"',
+        sources=[str(workdir / f"{unit.name}.c")],
+        include_dirs=[str(workdir)],
+        extra_compile_args=[opt, "-std=c99"],
+        libraries=["m"],
+    )
+    _strict_check(workdir / f"{unit.name}.c", workdir, opt)
+    so_path = ffi.compile(tmpdir=str(workdir), verbose=False)
+    spec = importlib.util.spec_from_file_location(modname, so_path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return CompiledModule(unit, module.ffi, module.lib)
+
+
+def _strict_check(source: Path, workdir: Path, opt: str) -> None:
+    """Compile the controller alone with the strict warning set; any warning fails."""
+    cc = os.environ.get("CC", "gcc")
+    cmd = [cc, *STRICT_FLAGS, opt, "-c", str(source), "-o", str(workdir / "strict_check.o")]
+    done = subprocess.run(cmd, capture_output=True, text=True)
+    if done.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed:\n{done.stderr}")
+
+
+class Controller:
+    """One ``<name>_ctrl`` instance with NumPy-friendly calls."""
+
+    def __init__(self, module: CompiledModule) -> None:
+        self.module = module
+        self.ffi, self.lib = module.ffi, module.lib
+        self.name = module.unit.name
+        self.n = module.unit.n
+        self.dtype = module.dtype
+        self.c = self.ffi.new(f"{self.name}_ctrl *")
+        self._x = self.ffi.new(f"{self.name}_real[{self.n}]")
+        self._r = self.ffi.new(f"{self.name}_real[{self.n + 1}]")
+        self._u = self.ffi.new(f"{self.name}_real *")
+        self.call("init", self.c)
+
+    def call(self, fn: str, *args: Any) -> Any:
+        return getattr(self.lib, f"{self.name}_{fn}")(*args)
+
+    def set_params(self, K: ArrayLike, tau: float, ell: float, u_min: float, u_max: float) -> int:
+        p = self.ffi.new(f"{self.name}_params *")
+        for i, k in enumerate(np.asarray(K, dtype=np.float64)):
+            p.k[i] = k
+        p.tau, p.ell, p.u_min, p.u_max = tau, ell, u_min, u_max
+        return int(self.call("set_params", self.c, p))
+
+    def set_tick(self, tick: int) -> None:
+        self.call("set_tick", self.c, tick)
+
+    @property
+    def tick(self) -> int:
+        return int(self.call("tick", self.c))
+
+    def reference(self) -> np.ndarray:
+        out = self.ffi.new(f"{self.name}_real[{self.n + 1}]")
+        self.call("reference", self.c, out)
+        return np.array(list(out), dtype=np.float64)
+
+    def step(self, x: ArrayLike) -> tuple[int, float]:
+        for i, v in enumerate(np.asarray(x, dtype=np.float64)):
+            self._x[i] = float(v)
+        rc = self.call("step", self.c, self._x, self._u)
+        return int(rc), float(self._u[0])
+
+    def step_ref(self, x: ArrayLike, r: ArrayLike) -> tuple[int, float]:
+        for i, v in enumerate(np.asarray(x, dtype=np.float64)):
+            self._x[i] = float(v)
+        for i, v in enumerate(np.asarray(r, dtype=np.float64)):
+            self._r[i] = float(v)
+        rc = self.call("step_ref", self.c, self._x, self._r, self._u)
+        return int(rc), float(self._u[0])

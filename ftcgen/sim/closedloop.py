@@ -1,0 +1,77 @@
+"""Closed loop, tick by tick: the compiled C computes u, the NumPy plant moves.
+
+At every tick the NumPy reference law sees the very state the C saw (rounded
+to the C scalar type), so the two can be compared exactly where they should agree.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ftcgen.model import Model
+from ftcgen.sim.baselines import StepController
+from ftcgen.sim.plant import Sensors, rk4_hold, true_rhs
+from ftcgen.sim.reference import Gains, ReferenceLaw
+
+
+@dataclass(frozen=True)
+class Trace:
+    """One closed-loop run; row k belongs to tick k (t_k = k / rate)."""
+
+    t: np.ndarray
+    x: np.ndarray  # true state at t_k, before u_k acts
+    measured: np.ndarray  # what the controller was given
+    u: np.ndarray  # from the C
+    rc: np.ndarray
+    xstar: np.ndarray  # C _reference at tick k: x*_1..x*_n, u*
+    u_ref: np.ndarray  # from the NumPy reference law (NaN when not compared)
+    u_scale: np.ndarray
+    xstar_ref: np.ndarray
+
+    @property
+    def y(self) -> np.ndarray:
+        return self.x[:, 0]
+
+
+def run(
+    model: Model,
+    ctrl: StepController,
+    law: ReferenceLaw | None = None,
+    ticks: int | None = None,
+    use_step_ref: bool = False,
+) -> Trace:
+    """Simulate ``ticks`` control periods (default: the simulation duration)."""
+    sim = model.simulation
+    n = model.n
+    rate = model.controller.rate_hz
+    dt = 1.0 / rate
+    count = ticks if ticks is not None else int(round(sim.duration * rate))
+    rhs = true_rhs(model)
+    sensors = Sensors(model)
+    dtype = ctrl.dtype
+    gains = Gains.of(model)
+    if use_step_ref and law is None:
+        raise ValueError("step_ref needs the reference law for r")
+    x = np.array(sim.x0 if sim.x0 is not None else np.zeros(n), dtype=np.float64)
+    out: dict[str, list[object]] = {k: [] for k in ("x", "measured", "u", "rc", "xstar", "u_ref", "u_scale", "xstar_ref")}
+    start = ctrl.tick
+    for k in range(count):
+        measured = sensors.measure(x).astype(dtype).astype(np.float64)
+        r = law.reference_jet(start + k, exact_time=True) if (law is not None and use_step_ref) else None
+        xstar = ctrl.reference()
+        rc, u = ctrl.step_ref(measured, r) if r is not None else ctrl.step(measured)
+        if law is not None:
+            r_ref = r if r is not None else law.reference_jet(start + k, exact_time=True)
+            xs_ref = law.generators(r_ref)
+            u_ref, scale = law.control(measured, xs_ref, gains)
+        else:
+            xs_ref, u_ref, scale = np.full(n + 1, np.nan), np.nan, np.nan
+        for key, value in (("x", x), ("measured", measured), ("u", u), ("rc", rc), ("xstar", xstar),
+                           ("u_ref", u_ref), ("u_scale", scale), ("xstar_ref", xs_ref)):
+            out[key].append(value)
+        x = rk4_hold(rhs, x, u + sim.input_bias, dt, sim.substeps)
+    arrays: dict[str, Any] = {k: np.array(v) for k, v in out.items()}
+    return Trace(t=(start + np.arange(count)) * dt, **arrays)

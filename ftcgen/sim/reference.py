@@ -1,0 +1,124 @@
+"""An independent NumPy implementation of the law, written from SPEC Sec. 2-3.
+
+It shares nothing with the generator beyond the parsed model: the generators are
+derived here by plain repeated differentiation (no jets, no CSE), the reference
+derivatives by ``sympy.diff`` in t, and the law is evaluated in float64.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import mpmath
+import numpy as np
+from numpy.typing import ArrayLike
+import sympy as sp
+
+from ftcgen.model import T, Coordinates, Model, ReferenceKind
+
+
+def _numeric(model: Model, expr: sp.Expr) -> sp.Expr:
+    return expr.xreplace({sp.Symbol(k, real=True): sp.Float(v) for k, v in model.parameters.items()})
+
+
+def naive_generators(model: Model) -> tuple[tuple[sp.Symbol, ...], list[sp.Expr]]:
+    """x*_1..x*_n, u* as closed forms in r_0..r_n, by d/dt = sum_j r_{j+1} d/dr_j."""
+    n = model.n
+    r = sp.symbols(f"q0:{n + 1}", real=True)
+    states = model.state_symbols
+
+    def ddt(e: sp.Expr) -> sp.Expr:
+        return sp.Add(*(sp.diff(e, r[j]) * r[j + 1] for j in range(n)))
+
+    xs: list[sp.Expr] = [r[0]]
+    for i in range(n):
+        dyn = _numeric(model, model.dynamics[i])
+        succ = model.input_symbol if i == n - 1 else states[i + 1]
+        g = sp.diff(dyn, succ)
+        phi = dyn - g * succ
+        phi_at_star = phi.xreplace({states[j]: xs[j] for j in range(i + 1)})
+        xs.append((ddt(xs[i]) - phi_at_star) / g)
+    return r, xs
+
+
+def reference_derivatives(model: Model) -> list[sp.Expr]:
+    """y_r, y_r', ..., y_r^(n) as expressions in t (numeric parameters)."""
+    y = _numeric(model, model.reference.expr)
+    out = [y]
+    for _ in range(model.n):
+        out.append(sp.diff(out[-1], T))
+    return out
+
+
+def chain_weights(model: Model) -> tuple[np.ndarray, float]:
+    """c_i and G: all ones in physical coordinates, products of the g_i in chain ones."""
+    n = model.n
+    if model.controller.coordinates is Coordinates.PHYSICAL:
+        return np.ones(n), 1.0
+    states = [*model.state_symbols, model.input_symbol]
+    g = [float(_numeric(model, sp.diff(model.dynamics[i], states[i + 1]))) for i in range(n)]
+    c = np.cumprod([1.0] + g)
+    return c[:n], float(c[n])
+
+
+@dataclass(frozen=True)
+class Gains:
+    K: tuple[float, ...]
+    tau: float
+    ell: float
+    u_min: float
+    u_max: float
+
+    @staticmethod
+    def of(model: Model) -> "Gains":
+        c = model.controller
+        lo, hi = c.u_limits if c.u_limits is not None else (-np.inf, np.inf)
+        return Gains(tuple(c.K), c.tau, c.ell, lo, hi)
+
+
+class ReferenceLaw:
+    """x*(tick) and u(x, x*) per SPEC Sec. 3, in float64 (or mpmath for the time base)."""
+
+    def __init__(self, model: Model) -> None:
+        self.model = model
+        self.n = model.n
+        r, xs = naive_generators(model)
+        self._generators: Callable[..., list[float]] = sp.lambdify([r], xs, modules="numpy")
+        self.weights, self.G = chain_weights(model)
+        self.rate = model.controller.rate_hz
+        self._ref_np: Callable[..., list[Any]] | None = None
+        self._ref_mp: Callable[..., list[Any]] | None = None
+        if model.reference.kind is not ReferenceKind.EXTERNAL:
+            derivs = reference_derivatives(model)
+            self._ref_np = sp.lambdify(T, derivs, modules="numpy")
+            self._ref_mp = sp.lambdify(T, derivs, modules="mpmath")
+
+    def reference_jet(self, tick: int, exact_time: bool = False) -> np.ndarray:
+        """r_0..r_n at t = tick / rate; ``exact_time`` evaluates with 40-digit mpmath."""
+        assert self._ref_np is not None and self._ref_mp is not None, "external reference has no jet of its own"
+        if exact_time:
+            with mpmath.workdps(40):
+                t = mpmath.mpf(tick) / self.rate
+                return np.array([float(v) for v in self._ref_mp(t)], dtype=np.float64)
+        return np.array(self._ref_np(tick / self.rate), dtype=np.float64)
+
+    def generators(self, r: ArrayLike) -> np.ndarray:
+        return np.array(self._generators(np.asarray(r, dtype=np.float64)), dtype=np.float64)
+
+    def control(self, x: ArrayLike, xstar: np.ndarray, gains: Gains) -> tuple[float, float]:
+        """(u, scale): the law's output and the sum of the magnitudes it adds up.
+
+        ``scale`` = |ell^n v / G| terms + |u*| bounds the rounding error of any
+        evaluation order, so comparisons are relative to it.
+        """
+        n = self.n
+        xv = np.asarray(x, dtype=np.float64)
+        i = np.arange(n)
+        p = (1 + n * gains.tau) / (1 + i * gains.tau)
+        z = self.weights * (xv - xstar[:n]) / gains.ell**i
+        terms = np.asarray(gains.K) * np.sign(z) * np.abs(z) ** p
+        gain = gains.ell**n / self.G
+        u = -gain * terms.sum() + xstar[n]
+        scale = gain * np.abs(terms).sum() + abs(xstar[n])
+        return float(min(max(u, gains.u_min), gains.u_max)), float(scale)

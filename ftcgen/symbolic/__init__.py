@@ -1,0 +1,7 @@
+"""Symbolic stage: takes a :class:`ftcgen.model.Model` and gives the mathematics the
+later stages print or check. ``derive`` builds the steady-state generators x*_i and the
+feed-forward u* on derivative jets (a :class:`~ftcgen.symbolic.derive.SymbolicSystem`);
+``linearize`` gives the Jacobians at the operating point and the admissibility
+polynomial of the Hurwitz rule; ``poly`` holds the polynomial helpers; ``schedule`` turns
+expressions into an ordered, CSE-shared list of assignments. No C and no Jinja here.
+"""

@@ -1,0 +1,135 @@
+"""Derive the symbolic system: steady-state generators x*_i, u* and the reference jet.
+
+SPEC Sec. 2: x*_1 = y_r, x*_{i+1} = (d/dt x*_i - phi_i(x*_1..x*_i)) / g_i, u* = x*_{n+1}.
+The generators are written in terms of r_0..r_n (y_r and its derivatives), so the
+same code serves a reference from the YAML and one passed in at run time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+from ftcgen.errors import InputError
+from ftcgen.symbolic.jets import Jet, JetEvaluator, Namer, NotSmooth, constant
+from ftcgen.model import T, Coordinates, Model, ReferenceKind
+
+
+@dataclass(frozen=True)
+class Phase:
+    """An argument ``omega*t + offset`` of sin/cos, evaluated in C with exact integer phase."""
+
+    symbol: sp.Symbol
+    omega: sp.Expr
+    offset: sp.Expr
+
+
+@dataclass(frozen=True)
+class SymbolicSystem:
+    """What the C computes, symbolically (parameters still symbols).
+
+    ``xstar`` holds x*_1..x*_n and u* in terms of ``r`` and the named
+    ``generator_defs``; ``reference`` holds r_0..r_n in terms of ``T``, the phase
+    symbols and ``reference_defs`` (empty for an external reference).
+    """
+
+    model: Model
+    r: tuple[sp.Symbol, ...]
+    generator_defs: tuple[tuple[sp.Symbol, sp.Expr], ...]
+    xstar: tuple[sp.Expr, ...]
+    reference_defs: tuple[tuple[sp.Symbol, sp.Expr], ...]
+    reference: tuple[sp.Expr, ...]
+    phases: tuple[Phase, ...]
+    weights: tuple[sp.Expr, ...]  # c_1..c_n
+    G: sp.Expr
+
+
+def reference_symbols(n: int) -> tuple[sp.Symbol, ...]:
+    return tuple(sp.Symbol(f"r{j}") for j in range(n + 1))
+
+
+def derive(model: Model) -> SymbolicSystem:
+    """Run the derivation of SPEC Sec. 2-3 for ``model``."""
+    n = model.n
+    r = reference_symbols(n)
+    gen_namer = Namer("w")
+    xstar = _generators(model, r, JetEvaluator(gen_namer))
+    ref_namer = Namer("v")
+    reference, phases = _reference_jet(model, ref_namer)
+    weights, G = _weights(model)
+    return SymbolicSystem(
+        model=model,
+        r=r,
+        generator_defs=tuple(gen_namer.defs),
+        xstar=xstar,
+        reference_defs=tuple(ref_namer.defs),
+        reference=reference,
+        phases=phases,
+        weights=weights,
+        G=G,
+    )
+
+
+def _generators(model: Model, r: tuple[sp.Symbol, ...], jets: JetEvaluator) -> tuple[sp.Expr, ...]:
+    n = model.n
+    states = model.state_symbols
+    chain: list[Jet] = [tuple(r)]  # jet of x*_1, order n
+    for i in range(n):
+        order = n - 1 - i  # x*_{i+2} needs derivatives up to this order
+        env = {states[j]: chain[j][: order + 1] for j in range(i + 1)}
+        try:
+            phi = jets.evaluate(model.phis[i], env, order)
+        except NotSmooth as exc:
+            raise InputError(f"dynamics.{model.states[i]}", f"must be smooth along the reference: {exc}") from None
+        inv_g = 1 / model.gains[i]
+        dx = chain[i][1 : order + 2]
+        chain.append(tuple(jets.namer.name((d - p) * inv_g) for d, p in zip(dx, phi)))
+    return tuple(jet[0] for jet in chain)
+
+
+def _reference_jet(model: Model, namer: Namer) -> tuple[tuple[sp.Expr, ...], tuple[Phase, ...]]:
+    n = model.n
+    kind = model.reference.kind
+    if kind is ReferenceKind.EXTERNAL:
+        return (), ()
+    if kind is ReferenceKind.CONSTANT:
+        return constant(model.reference.expr, n), ()
+    expr, phases = extract_phases(model.reference.expr)
+    env: dict[sp.Symbol, Jet] = {T: (T, sp.Integer(1)) + (sp.Integer(0),) * (n - 1)}
+    for ph in phases:
+        env[ph.symbol] = (ph.symbol, ph.omega) + (sp.Integer(0),) * (n - 1)
+    try:
+        jet = JetEvaluator(namer).evaluate(expr, env, n)
+    except NotSmooth as exc:
+        raise InputError("reference", f"not {n} times differentiable: {exc}") from None
+    return jet, phases
+
+
+def extract_phases(expr: sp.Expr) -> tuple[sp.Expr, tuple[Phase, ...]]:
+    """Replace each sin/cos(omega t + b) argument by a phase symbol (exact phase in C)."""
+    phases: dict[tuple[sp.Expr, sp.Expr], Phase] = {}
+    replacements = {}
+    trig = sorted(expr.atoms(sp.sin, sp.cos), key=sp.default_sort_key)
+    for f in trig:
+        arg = f.args[0]
+        omega = sp.diff(arg, T)
+        if omega.is_zero or T in omega.free_symbols:
+            continue
+        offset = sp.expand(arg - omega * T)
+        key = (omega, offset)
+        if key not in phases:
+            phases[key] = Phase(sp.Symbol(f"theta{len(phases)}"), omega, offset)
+        replacements[f] = f.func(phases[key].symbol)
+    return expr.xreplace(replacements), tuple(phases.values())
+
+
+def _weights(model: Model) -> tuple[tuple[sp.Expr, ...], sp.Expr]:
+    """c_i and G of SPEC Sec. 3."""
+    n = model.n
+    if model.controller.coordinates is Coordinates.PHYSICAL:
+        return (sp.Integer(1),) * n, sp.Integer(1)
+    c = [sp.Integer(1)]
+    for g in model.gains:
+        c.append(c[-1] * g)
+    return tuple(c[:n]), c[n]

@@ -1,0 +1,67 @@
+"""Shared helpers of the tests/test_firmware_*.py files (not a test module itself)."""
+
+from __future__ import annotations
+
+import os
+import shutil
+from pathlib import Path
+from typing import Sequence
+
+import pytest
+
+from ftcgen.firmware import toolchain as fw
+from ftcgen.codegen.cunit import CUnit
+from ftcgen.model import Model
+from ftcgen.firmware.report import generate_c
+
+ROOT = Path(__file__).resolve().parents[2]
+EXAMPLES = [ROOT / "sea.yaml", *sorted((ROOT / "examples").glob("*.yaml"))]
+SCALARS = ("float", "double")
+CROSS = ("arm-none-eabi-gcc", "arm-none-eabi-size", "arm-none-eabi-nm")
+QEMU = (*CROSS, "qemu-system-arm")
+# Template branches the examples do not reach: an external reference, a reference in t.
+VARIANTS = [(ROOT / "examples" / "flexible_joint.yaml", ("reference=external",)),
+            (ROOT / "examples" / "flexible_joint.yaml", ("reference=0.1*t**2 + sin(3*t)",)),
+            (ROOT / "sea.yaml", ("controller.spow=fast",)),
+            (ROOT / "sea.yaml", ("controller.trig=recurrence",))]
+
+CONFIGS = [(path, scalar, ()) for path in EXAMPLES for scalar in SCALARS] + \
+          [(path, scalar, ov) for path, ov in VARIANTS for scalar in SCALARS]
+
+
+def config_id(path: Path, scalar: str, overrides: Sequence[str] = ()) -> str:
+    tags = {"reference=external": "-external", "controller.spow=fast": "-fastpow",
+            "controller.trig=recurrence": "-recurrence"}
+    tag = "".join(tags.get(o, "-ref_t") for o in overrides)
+    return f"{path.stem}{tag}-{scalar}"
+
+
+CONFIG_IDS = [config_id(*c) for c in CONFIGS]
+
+
+def need(tools: Sequence[str], newlib: bool = False) -> None:
+    """Skip naming the Debian packages when tools are missing; under CI=true, fail."""
+    missing = fw.missing_packages(tools, newlib)
+    if missing:
+        message = "missing Debian package(s): " + " ".join(missing)
+        if os.environ.get("CI") == "true":
+            pytest.fail(message)
+        pytest.skip(message)
+
+
+def host_cc() -> str:
+    cc = os.environ.get("CC", "gcc")
+    if shutil.which(cc) is None:
+        need(("gcc",))
+    return cc
+
+
+_cache: dict[tuple[str, str, tuple[str, ...]], tuple[Model, CUnit, Path]] = {}
+
+
+def sources(path: Path, scalar: str, overrides: Sequence[str], base: Path) -> tuple[Model, CUnit, Path]:
+    """Generated files of one configuration under ``base``, generated once per session."""
+    key = (str(path), scalar, tuple(overrides))
+    if key not in _cache:
+        _cache[key] = generate_c(path, scalar, base / config_id(path, scalar, overrides), overrides)
+    return _cache[key]

@@ -1,0 +1,78 @@
+"""Processor-in-the-loop: the generated controller on QEMU mps2-an386 (Cortex-M4F).
+
+A closed loop is recorded on the host bench (cffi build of the same C, NumPy plant);
+its measured states are replayed on the target and every u must match the host's:
+float to 1e-5 relative, double to 1e-12, each with an absolute floor of that
+tolerance times the run's peak |u| (libm differs between newlib and glibc).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fwutil import QEMU, ROOT, host_cc, need, sources
+from ftcgen.firmware import toolchain as fw
+from ftcgen.firmware.report import record_loop
+
+SEA = ROOT / "sea.yaml"
+FLEX = ROOT / "examples" / "flexible_joint.yaml"
+DINT = ROOT / "examples" / "double_integrator.yaml"
+RTOL = {"float": 1e-5, "double": 1e-12}
+TICKS = 200
+NEAR_2_32 = 2**32 - TICKS // 2  # the loop crosses the 32-bit boundary of the tick
+
+CASES = [
+    # (model, scalar, start tick, use _step_ref)
+    (SEA, "float", 0, False),
+    (SEA, "double", 0, False),
+    (FLEX, "float", 0, False),
+    (FLEX, "double", 0, False),
+    (DINT, "float", 0, False),
+    (SEA, "float", 0, True),
+    (SEA, "double", 0, True),
+    (SEA, "float", NEAR_2_32, False),
+    (SEA, "double", NEAR_2_32, False),
+    (FLEX, "float", NEAR_2_32, True),
+]
+IDS = [f"{m.stem}-{s}" + (f"-tick{t}" if t else "") + ("-step_ref" if ref else "")
+       for m, s, t, ref in CASES]
+
+
+@pytest.fixture(scope="module")
+def gen(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return tmp_path_factory.mktemp("gen")
+
+
+def assert_close(target: np.ndarray, host: np.ndarray, rtol: float) -> None:
+    host64, target64 = host.astype(np.float64), target.astype(np.float64)
+    denom = np.maximum(np.abs(host64), np.max(np.abs(host64)))
+    err = np.abs(target64 - host64) / np.where(denom == 0, 1.0, denom)
+    worst = int(np.argmax(err))
+    assert err[worst] <= rtol, (f"tick {worst}: target {target64[worst]!r}, host {host64[worst]!r}, "
+                                f"relative error {err[worst]:.3g} > {rtol:g}")
+
+
+@pytest.mark.parametrize("model_path,scalar,start,step_ref", CASES, ids=IDS)
+def test_pil_matches_host(model_path: Path, scalar: str, start: int, step_ref: bool, gen: Path,
+                          tmp_path: Path) -> None:
+    need(QEMU, newlib=True)
+    host_cc()
+    model, unit, c_file = sources(model_path, scalar, (), gen)
+    rec = record_loop(model, unit, c_file, tmp_path / "host", TICKS, start, step_ref)
+    assert np.all(np.isfinite(rec.u)) and np.max(np.abs(rec.u)) > 0
+    res = fw.pil(c_file, unit.name, rec.x, tmp_path / "pil", r=rec.r,
+                 start_tick=start if start else None)
+    assert res.u.dtype == rec.u.dtype
+    assert res.codes.tolist() == rec.rc.tolist()
+    assert_close(res.u, rec.u, RTOL[scalar])
+
+
+def test_pil_reports_stack_peak(gen: Path, tmp_path: Path) -> None:
+    need(QEMU, newlib=True)
+    model, unit, c_file = sources(SEA, "float", (), gen)
+    x = np.zeros((3, model.n), np.float32)
+    res = fw.pil(c_file, unit.name, x, tmp_path, defines=("PIL_STACK_PROBE",))
+    assert res.stack_peak is not None and 0 < res.stack_peak < 8192

@@ -1,0 +1,273 @@
+"""The C true plant + batch runner against the NumPy bench, and `ftcgen sweep`.
+
+Tolerance of the tick-by-tick comparison: none; the traces must be bit-identical.
+The C repeats NumPy's operations in NumPy's order (the folded right-hand side with
+lambdify's literals, the RK4 update, the sensor arithmetic) and calls the same
+libm, so nothing is rounded differently; and nothing looser would do, because the
+SEA's tanh friction (slope 2.3e6 1/s) is stiff for RK4 at h = 0.1 ms: in the stick
+phases a one-ulp difference grows into a visibly different trajectory within a
+few hundred ticks. The metrics are compared at 1e-12 relative: NumPy sums the
+ISE with a pairwise dot product, the C in tick order.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import sys
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import pytest
+
+from conftest import ROOT
+from ftcgen.sim.batch import Batch, build_batch, default_rows, make_cases, sim_config, summarize
+from ftcgen.sim.closedloop import Trace, run
+from ftcgen.sim.plant import true_rhs
+from ftcgen.cli import main
+from ftcgen.codegen.lower_plant import SIM_METRICS
+from ftcgen.model import Model
+from ftcgen.pipeline import load_model
+from ftcgen.sim.simulate import trace_metrics
+from ftcgen.sim.sweep import parse_grid
+
+SEA, FLEX = ROOT / "sea.yaml", ROOT / "examples" / "flexible_joint.yaml"
+SENSORS_SEA = ["simulation.quantize={q_l: 1.534e-3, q_m: 7.67e-4}",
+               "simulation.estimate_velocity={dq_l: {of: q_l, cutoff_hz: 100}, dq_m: {of: q_m}}"]
+CONFIGS = {
+    "sea": (SEA, []),  # Coulomb friction on the motor (tanh), ideal sensors
+    "sea_sensors_float": (SEA, [*SENSORS_SEA, "controller.scalar=float", "simulation.input_bias=0.002",
+                                "simulation.x0=[0.1, 0, 0.1, 0]", "simulation.duration=2.0"]),
+    "sea_setpoint": (SEA, [*SENSORS_SEA, "reference=0.5", "simulation.duration=2.0"]),
+    "flexible_joint_friction_sensors": (FLEX, [
+        "simulation.disturbance={dq2: -0.05*tanh(dq2/0.01)/J}",
+        "simulation.quantize={q1: 1.534e-3, q2: 7.67e-4}",
+        "simulation.estimate_velocity={dq1: {of: q1, cutoff_hz: 200}, dq2: {of: q2}}"]),
+    # sin, cos, tanh, exp, squares in the model; sign, abs, sqrt, 1/sqrt, a quotient, a cube and a
+    # non-integer power in the disturbance: every way lambdify prints an operation.
+    "chain6_nonlinear": (ROOT / "tests" / "models" / "chain6.yaml", [
+        "simulation.disturbance={x2: 0.01*sign(x1) - 0.02*abs(x3), x6: 0.1*sqrt(1 + x1**2) + 0.05/(2 + x2**2)"
+        " + 0.01*x3**3 + 1/sqrt(3 + x4**2) + (1 + x5**2)**1.5}"]),
+}
+
+
+@pytest.fixture(scope="session")
+def batch(tmp_path_factory: pytest.TempPathFactory, build: Callable) -> Callable[..., tuple[Model, Batch, object]]:
+    """batch(path, overrides) -> (model, batch module, compiled controller alone), built once per session."""
+    cache: dict[tuple[str, tuple[str, ...]], tuple[Model, Batch, object]] = {}
+
+    def _batch(path: Path, overrides: list[str]) -> tuple[Model, Batch, object]:
+        key = (str(path), tuple(overrides))
+        if key not in cache:
+            model, module = build(path, overrides)
+            cache[key] = (model, build_batch(model, tmp_path_factory.mktemp("sim")), module)
+        return cache[key]
+
+    return _batch
+
+
+def _c_run(model: Model, b: Batch, plant: np.ndarray | None = None, seed: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    g, p, s = default_rows(model)
+    p = p if plant is None else plant
+    cases = make_cases(model, b.spec, g[None], p[None], np.array([s if seed is None else seed], dtype=np.uint64))
+    res = b.run(sim_config(model), cases, record=True)
+    assert res.trace is not None
+    return res.metrics[0], res.trace[0]
+
+
+def _assert_identical(model: Model, trace: np.ndarray, ref: Trace) -> None:
+    n = model.n
+    for name, got, want in (("x", trace[:, :n], ref.x), ("measured", trace[:, n:2 * n], ref.measured),
+                            ("u", trace[:, 2 * n], ref.u), ("r", trace[:, 2 * n + 1], ref.xstar[:, 0]),
+                            ("rc", trace[:, 2 * n + 2], ref.rc)):
+        assert got.shape == want.shape, name
+        diff = np.abs(got - want)
+        assert np.array_equal(got, want), f"{name}: first difference at tick {np.argmax(diff.reshape(len(diff), -1).max(axis=1) > 0)}, max {diff.max():.3g}"
+
+
+def _assert_metrics(model: Model, metrics: np.ndarray, ref: Trace) -> None:
+    want = trace_metrics(model, ref)
+    got = summarize(model, sim_config(model), metrics)
+    assert got["status"] == "ok"
+    for key, value in want.items():
+        if value is None:
+            assert got[key] is None, key
+        else:
+            assert got[key] == pytest.approx(value, rel=1e-12, abs=1e-300), key
+
+
+@pytest.mark.parametrize("config", list(CONFIGS), ids=list(CONFIGS))
+def test_c_plant_reproduces_numpy_bench_tick_by_tick(config: str, batch: Callable) -> None:
+    path, overrides = CONFIGS[config]
+    model, b, module = batch(path, overrides)
+    assert b.spec.exact_template is not None
+    metrics, trace = _c_run(model, b)
+    ref = run(model, module.new())  # type: ignore[attr-defined]
+    _assert_identical(model, trace, ref)
+    _assert_metrics(model, metrics, ref)
+    assert np.ptp(trace[:, 0]) > 0 and np.ptp(trace[:, 2 * model.n]) > 0  # the loop really ran
+
+
+def test_mismatch_row_matches_numpy_with_the_same_mismatch(batch: Callable, build: Callable) -> None:
+    """One compiled module, the true k per run: the same trace as NumPy with simulation.parameters.k set."""
+    model, b, module = batch(SEA, [])
+    plant = np.array([{**model.parameters, "k": 0.15}[p] for p in model.parameters])
+    metrics, trace = _c_run(model, b, plant)
+    mismatched = load_model(SEA, ["simulation.parameters={k: 0.15}"])
+    ref = run(mismatched, module.new())  # type: ignore[attr-defined]
+    _assert_identical(mismatched, trace, ref)
+    _assert_metrics(mismatched, metrics, ref)
+    _, nominal = _c_run(model, b)
+    assert np.max(np.abs(nominal[:, 0] - trace[:, 0])) > 1e-4  # and it did change the run
+
+
+def test_generic_variant_agrees_to_rounding(batch: Callable) -> None:
+    """A row whose folded right-hand side has another shape (b_m = 0 drops a term) runs the generic C."""
+    model, b, _ = batch(SEA, [])
+    plant = np.array([{**model.parameters, "b_m": 0.0}[p] for p in model.parameters])
+    g, _, seed = default_rows(model)
+    cases = make_cases(model, b.spec, np.array([g, g]), np.array([plant, default_rows(model)[1]]),
+                       np.array([seed, seed], dtype=np.uint64))
+    assert cases.exact.tolist() == [0, 1]
+    rhs = true_rhs(load_model(SEA, ["simulation.parameters={b_m: 0.0}"]))
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        x, u = rng.normal(size=4) * [0.5, 5, 0.5, 5], float(rng.normal())
+        want = rhs(x, u)
+        got = b.rhs(plant, None, x, u)
+        assert np.allclose(got, want, rtol=1e-13, atol=1e-13 * np.max(np.abs(want)))
+    # The flexible joint without friction is not stiff: generic and exact runs agree to rounding.
+    flex, fb, _ = batch(*CONFIGS["flexible_joint_friction_sensors"])
+    g, p, seed = default_rows(flex)
+    both = make_cases(flex, fb.spec, np.array([g, g]), np.array([p, p]), np.array([seed, seed], dtype=np.uint64))
+    both.exact[0] = 0
+    res = fb.run(sim_config(flex), both)
+    ise = res.metrics[:, SIM_METRICS.index("ise")]
+    assert ise[0] == pytest.approx(ise[1], rel=1e-6)
+
+
+def test_noise_matches_numpy_statistically(batch: Callable) -> None:
+    """Our PRNG is not NumPy's stream: equal in law (measurement noise, closed-loop ISE), not tick by tick."""
+    sets = ["simulation.noise={q_l: 1.0e-4, q_m: 5.0e-5}", "simulation.duration=2.0",
+            "simulation.estimate_velocity={dq_l: {of: q_l, cutoff_hz: 100}, dq_m: {of: q_m, cutoff_hz: 100}}"]
+    model, b, module = batch(SEA, sets)
+    g, p, _ = default_rows(model)
+    runs = 32
+    cases = make_cases(model, b.spec, np.tile(g, (runs, 1)), np.tile(p, (runs, 1)), np.arange(runs, dtype=np.uint64))
+    res = b.run(sim_config(model), cases, record=True)
+    assert res.trace is not None
+    noise = res.trace[:, :, 4] - res.trace[:, :, 0]
+    assert abs(noise.std() / 1e-4 - 1) < 0.01 and abs(noise.mean()) < 1e-6
+    again = b.run(sim_config(model), cases.part(3, 4)).metrics
+    assert np.array_equal(again, res.metrics[3:4])  # seeded: reproducible
+    assert len(set(res.metrics[:, SIM_METRICS.index("ise")])) == runs  # and the seeds differ
+    numpy_ise = [trace_metrics(model, run(load_model(SEA, [*sets, f"simulation.seed={s}"]), module.new()))["ise"]  # type: ignore[attr-defined]
+                 for s in range(3)]
+    c_ise = res.metrics[:, SIM_METRICS.index("ise")]
+    assert np.mean(numpy_ise) == pytest.approx(np.mean(c_ise), rel=0.06)
+
+
+def test_gaussian_generator(batch: Callable) -> None:
+    _, b, _ = batch(SEA, [])
+    rng = b.ffi.new("sea_sim_rng *")
+    b.lib.sea_sim_seed(rng, 7)
+    z = np.array([b.lib.sea_sim_gauss(rng) for _ in range(200_000)])
+    assert abs(z.mean()) < 0.01 and abs(z.std() - 1) < 0.01
+    assert abs(np.mean(z**4) - 3) < 0.1  # Gaussian tails, not merely unit variance
+    assert abs(np.corrcoef(z[:-1], z[1:])[0, 1]) < 0.01
+
+
+def test_divergence_and_rejection_are_reported(batch: Callable) -> None:
+    model, b, _ = batch(SEA, [])
+    g, p, seed = default_rows(model)
+    rejected = g.copy()
+    rejected[model.n] = 0.5  # tau > 0
+    unstable = p.copy()
+    unstable[list(model.parameters).index("m_m")] = -2.2e-6  # negative inertia: the plant blows up
+    cases = make_cases(model, b.spec, np.array([rejected, g]), np.array([p, unstable]), np.array([seed, seed], dtype=np.uint64))
+    res = b.run(sim_config(model), cases, record=True)
+    rows = [summarize(model, sim_config(model), m) for m in res.metrics]
+    assert [r["status"] for r in rows] == ["eparam", "diverged"]
+    assert rows[1]["ise"] is None and res.trace is not None and np.isnan(res.trace[0]).all()
+    assert np.isnan(res.trace[1, -1]).all() and np.isfinite(res.trace[1, 0]).all()
+
+
+# ------------------------------------------------------------------ the CLI
+
+
+def test_grid_syntax() -> None:
+    assert parse_grid("controller.tau=-0.15:0:0.05") == ("controller.tau", ["-0.15", "-0.10", "-0.05", "0.00"])
+    assert parse_grid("controller.ell=100,200, 300") == ("controller.ell", ["100", "200", "300"])
+    assert parse_grid("controller.K=[1, 4, 6, 4],[1,6,12,8]")[1] == ["[1, 4, 6, 4]", "[1,6,12,8]"]
+    assert parse_grid("controller.ell=300:100:-100")[1] == ["300", "200", "100"]
+    assert float(parse_grid("controller.tau=-0.15:0:0.05")[1][-1]) == 0.0  # not 2.8e-17
+
+
+def _csv(path: Path) -> list[dict[str, str]]:
+    with path.open(newline="") as handle:
+        return list(csv.DictReader(handle))
+
+
+def test_sweep_cli_writes_csv_and_heatmap(tmp_path: Path, capsys: pytest.CaptureFixture[str], batch: Callable) -> None:
+    pytest.importorskip("matplotlib")
+    out, png = tmp_path / "results.csv", tmp_path / "heat.png"
+    args = ["sweep", str(SEA), "--grid", "controller.tau=-0.15:0:0.05", "--grid", "controller.ell=150,200",
+            "--grid", "simulation.parameters.k=0.14,0.15", "--set", "simulation.duration=1.5"]
+    assert main([*args, "--out", str(out)]) == 0
+    rows = _csv(out)
+    assert len(rows) == 4 * 2 * 2 and list(rows[0])[:4] == ["controller.tau", "controller.ell", "simulation.parameters.k", "status"]
+    assert [r["controller.tau"] for r in rows[::4]] == ["-0.15", "-0.1", "-0.05", "0.0"]
+    assert all(r["status"] == "ok" and float(r["ise"]) > 0 for r in rows)
+    err = capsys.readouterr().err
+    assert "16/16 runs" in err  # the progress bar
+    # The row for tau = -0.1, ell = 200, k = 0.14 is the file's own run.
+    model, b, _ = batch(SEA, ["simulation.duration=1.5"])
+    own = summarize(model, sim_config(model), _c_run(model, b)[0])
+    row = next(r for r in rows if r["controller.tau"] == "-0.1" and r["controller.ell"] == "200.0" and r["simulation.parameters.k"] == "0.14")
+    assert float(row["ise"]) == own["ise"]
+    # Two workers give the same file; a 2-D grid gives a heatmap.
+    out2 = tmp_path / "jobs2.csv"
+    assert main([*args, "--jobs", "2", "--out", str(out2)]) == 0
+    assert out2.read_text() == out.read_text()
+    assert main(["sweep", str(SEA), "--grid", "controller.tau=-0.1,0", "--grid", "controller.K[0]=0.5,1",
+                 "--set", "simulation.duration=1.0", "--out", str(tmp_path / "k.csv"), "--plot", str(png)]) == 0
+    assert png.stat().st_size > 1000
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--grid", "controller.tau=0:0.1:0.05"], "controller.tau: must be in"),
+    (["--grid", "controller.zeta=1,2"], "unknown key 'controller.zeta'"),
+    (["--grid", "simulation.parameters.q=1"], "unknown parameter 'q'"),
+    (["--grid", "controller.K=[1, 2]"], "controller.K: expected 4 values"),
+    (["--grid", "controller.tau=-0.1:0:0"], "step must not be 0"),
+    (["--grid", "controller.tau=-0.1", "--grid", "controller.tau=0"], "given twice"),
+    (["--grid", "controller.u_limits[0]=0.5", "--grid", "controller.u_limits[1]=0.2"], "not admissible together"),
+    (["--grid", "controller.tau=-0.1", "--plot", "x.png"], "needs exactly two --grid keys"),
+    (["--grid", "controller.tau=-0.1", "--jobs", "0"], "--jobs: must be >= 1"),
+    (["--grid", "controller.tau=-0.1", "--metric", "speed"], "--metric: must be one of"),
+])
+def test_sweep_bad_input_exits_2_with_one_line(args: list[str], message: str, tmp_path: Path,
+                                               capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "r.csv"
+    assert main(["sweep", str(SEA), *args, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1 and "Traceback" not in err
+    assert not out.exists()
+
+
+def test_sweep_heatmap_without_matplotlib(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                          monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setitem(sys.modules, "matplotlib", None)  # import matplotlib -> ImportError
+    assert main(["sweep", str(SEA), "--grid", "controller.tau=-0.1,0", "--grid", "controller.ell=150,200",
+                 "--plot", str(tmp_path / "h.png")]) == 2
+    assert "needs matplotlib" in capsys.readouterr().err
+
+
+def test_settling_metrics_of_a_setpoint(batch: Callable) -> None:
+    """Overshoot and settling time come out of the C summaries for a set-point (compared above at 1e-12)."""
+    model, b, _ = batch(*CONFIGS["sea_setpoint"])
+    row = summarize(model, sim_config(model), _c_run(model, b)[0])
+    settle, peak = row["settling_time"], row["u_peak"]
+    assert row["overshoot_pct"] is not None and isinstance(settle, float) and isinstance(peak, float)
+    assert 0 < settle < model.simulation.duration and math.isfinite(peak)
