@@ -68,6 +68,16 @@ T = sp.Symbol("t", real=True)
 """Time, the only free symbol a reference expression may use besides parameters."""
 
 
+def symbol(name: str) -> sp.Symbol:
+    """The SymPy symbol of a YAML name (state, input or parameter)."""
+    return sp.Symbol(name, real=True)
+
+
+def symbol_values(values: Mapping[str, float]) -> dict[sp.Symbol, sp.Float]:
+    """Parameter name -> value as the substitution SymPy folds in: symbol -> Float."""
+    return {symbol(k): sp.Float(v) for k, v in values.items()}
+
+
 @dataclass(frozen=True)
 class Reference:
     kind: ReferenceKind
@@ -168,12 +178,18 @@ class Model:
 
     @property
     def state_symbols(self) -> tuple[sp.Symbol, ...]:
-        return tuple(sp.Symbol(s, real=True) for s in self.states)
+        return tuple(symbol(s) for s in self.states)
 
     @property
     def input_symbol(self) -> sp.Symbol:
-        return sp.Symbol(self.input, real=True)
+        return symbol(self.input)
 
     @property
     def parameter_values(self) -> dict[sp.Symbol, sp.Float]:
-        return {sp.Symbol(k, real=True): sp.Float(v) for k, v in self.parameters.items()}
+        """The nominal parameters (what the controller is designed for) as a substitution."""
+        return symbol_values(self.parameters)
+
+    @property
+    def true_parameters(self) -> dict[str, float]:
+        """The true plant's parameters: the nominal ones with ``simulation.parameters`` overriding."""
+        return {**self.parameters, **self.simulation.parameters}

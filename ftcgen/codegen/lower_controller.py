@@ -8,16 +8,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import sympy as sp
-
 from ftcgen import __version__
-from ftcgen.codegen.printer import ScalarCPrinter
+from ftcgen.codegen.printer import ScalarCPrinter, statements
 from ftcgen.codegen.cunit import CUnit
 from ftcgen.symbolic.derive import SymbolicSystem
 from ftcgen.symbolic.linearize import charpoly_affine, linearize
 from ftcgen.model import Coordinates, Model, Scalar, Spow
 from ftcgen.codegen.resources import template_dir
-from ftcgen.codegen.lower_reference import lower_reference, statements
+from ftcgen.codegen.lower_reference import lower_reference
 from ftcgen.symbolic.schedule import Schedule, schedule
 
 
@@ -26,7 +24,7 @@ def lower(system: SymbolicSystem) -> CUnit:
     model = system.model
     options = model.codegen
     scalar = options.scalar
-    values = {sp.Symbol(k, real=True): sp.Float(v) for k, v in model.parameters.items()}
+    values = model.parameter_values
     printer = ScalarCPrinter(scalar, {})
     lit = printer.literal
     gen = schedule(system.generator_defs, system.xstar, values, options.cse)
@@ -116,5 +114,5 @@ def _generator_body(system: SymbolicSystem, gen: Schedule, scalar: Scalar) -> tu
     names = {r: f"r[{j}]" for j, r in enumerate(system.r)}
     printer = ScalarCPrinter(scalar, names)
     targets = [f"xs[{i}]" for i in range(system.model.n + 1)]
-    return tuple(statements(gen, printer, targets, f"{system.model.name}_real"))
+    return statements(gen, printer, targets, f"{system.model.name}_real")
 

@@ -1,6 +1,6 @@
 """Lower the ``simulation:`` section to a :class:`PlantUnit`: the true plant, sensors and batch runner in C.
 
-The C repeats the NumPy bench (``ftcgen.bench.plant``, ``closedloop.run``)
+The C repeats the NumPy bench (``ftcgen.sim.plant``, ``ftcgen.sim.closedloop.run``)
 operation by operation: the same RK4 update expressions in the same evaluation
 order, the same sensor arithmetic (``q * rint(x / q)`` is NumPy's
 round-half-even, ``f += alpha * (d - f)`` even for alpha = 1). Bit-for-bit
@@ -9,13 +9,14 @@ stick phases amplify a one-ulp difference to a different trajectory.
 
 The right-hand side comes in two variants:
 
-* ``exact``: the expression NumPy evaluates. ``true_rhs`` folds the true values
-  into SymPy Floats and ``lambdify`` prints them with 15 digits; this variant is
-  printed from the same folded tree (the C and Python printers share SymPy's
-  Add and Mul printing, so operands come in the same order), with every Float
-  replaced by a slot ``s[j]`` and powers as ``pow`` (Python's ``**``). A run's
-  slots are the literals of the lambdified text for its true parameters, so a
-  mismatch run is as exact as the nominal one.
+* ``exact``: the expression NumPy evaluates. ``ftcgen.symbolic.plant.true_plant``
+  folds the true values into SymPy Floats and ``lambdify`` prints them with 15
+  digits; this variant is printed from the same folded tree by
+  ``printer.ExactPrinter`` (the C and Python printers share SymPy's Add and Mul
+  printing, so operands come in the same order), with every Float replaced by a
+  slot ``s[j]`` and powers as ``pow`` (Python's ``**``). A run's slots are the
+  literals of the lambdified text for its true parameters, so a mismatch run is
+  as exact as the nominal one.
 * ``generic``: run-time parameters ``p[j]``, parameter-only subexpressions hoisted
   into per-run constants, CSE. Used for the rare rows whose folded text has a
   different shape (a term cancels, e.g. a zero damping); agrees to rounding.
@@ -25,20 +26,18 @@ Every C string is produced here; ``templates/plant.*.jinja`` only loop over them
 
 from __future__ import annotations
 
-import inspect
 import io
 import tokenize
 from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
+from typing import Mapping
 
 import sympy as sp
-from sympy.printing.precedence import precedence
 
-from ftcgen.codegen.printer import ScalarCPrinter
-from ftcgen.errors import InputError
 from ftcgen.codegen.cunit import CUnit
-from ftcgen.model import T, Model, Scalar
-from ftcgen.symbolic.schedule import Schedule, schedule
+from ftcgen.codegen.printer import ExactPrinter, ScalarCPrinter, statements
+from ftcgen.model import Model, Scalar, symbol
+from ftcgen.symbolic.plant import true_dynamics, true_plant
+from ftcgen.symbolic.schedule import schedule
 
 # Per-run result slots of <name>_sim_run, in this order (``<NAME>_SIM_M_<KEY>`` in C).
 SIM_METRICS = (
@@ -102,30 +101,23 @@ def lower_plant(model: Model, unit: CUnit) -> PlantUnit:
     sim = model.simulation
     n = model.n
     names = list(model.parameters)
-    params = {sp.Symbol(p, real=True): f"p[{j}]" for j, p in enumerate(names)}
+    params = {symbol(p): f"p[{j}]" for j, p in enumerate(names)}
     states = {s: f"x[{i}]" for i, s in enumerate(model.state_symbols)}
-    true_values = {**model.parameters, **sim.parameters}
-    exprs = []
-    for name, f in zip(model.states, model.dynamics):
-        total = f + sim.disturbance.get(name, sp.Integer(0))
-        if T in total.free_symbols:
-            # The NumPy bench has no time in its plant either; refuse rather than guess.
-            raise InputError(f"simulation.disturbance.{name}", "uses time t; the true plant must be autonomous")
-        exprs.append(total)
+    true_values = model.true_parameters
     consts: dict[sp.Expr, sp.Symbol] = {}
-    hoisted = [_hoist(e, set(params), consts) for e in exprs]
+    hoisted = [_hoist(e, set(params), consts) for e in true_dynamics(model)]
     const_syms = {sym: f"c[{j}]" for j, sym in enumerate(consts.values())}
     printer = ScalarCPrinter(Scalar.DOUBLE, params)
     const_sched = schedule((), list(consts), {}, model.codegen.cse)
-    constants_body = _statements(const_sched, printer, list(const_syms.values())) or ("c[0] = 0.0; /* none */",)
+    constants_body = statements(const_sched, printer, list(const_syms.values()), "double") or ("c[0] = 0.0; /* none */",)
     printer = ScalarCPrinter(Scalar.DOUBLE, {**params, **const_syms, **states, model.input_symbol: "u"})
     rhs_sched = schedule((), hoisted, {}, model.codegen.cse)
-    rhs_body = _statements(rhs_sched, printer, [f"dx[{i}]" for i in range(n)])
+    rhs_body = statements(rhs_sched, printer, [f"dx[{i}]" for i in range(n)], "double")
     # No CSE on the exact variant: CSE regroups sums, which would round differently from NumPy.
-    exact = _ExactPrinter({**states, model.input_symbol: "u"})
-    folded, text = numpy_rhs(model, true_values)
-    exact_body = tuple(f"dx[{i}] = {exact.doprint(e)};" for i, e in enumerate(folded))
-    shape, slots = float_literals(text)
+    exact = ExactPrinter({**states, model.input_symbol: "u"})
+    plant = true_plant(model)
+    exact_body = tuple(f"dx[{i}] = {exact.doprint(e)};" for i, e in enumerate(plant.exprs))
+    shape, slots = float_literals(plant.source)
     template: str | None = shape
     if len(slots) != len(exact.slots) or any(abs(a - b) > 1e-14 * abs(b) for a, b in zip(exact.slots, slots)):
         template = None  # the printers disagree on the order of literals: use the generic variant only
@@ -210,30 +202,6 @@ def _hoist(e: sp.Expr, params: set[sp.Symbol], consts: dict[sp.Expr, sp.Symbol])
     return e.func(*(_hoist(a, params, consts) for a in e.args))
 
 
-def _statements(sched: Schedule, printer: ScalarCPrinter, targets: Sequence[str]) -> tuple[str, ...]:
-    lines = []
-    for i, (sym, expr) in enumerate(sched.assignments):
-        printer.names[sym] = f"t{i}"
-        lines.append(f"const double t{i} = {printer.doprint(expr)};")
-    lines += [f"{target} = {printer.doprint(expr)};" for target, expr in zip(targets, sched.outputs)]
-    return tuple(lines)
-
-
-
-def numpy_rhs(model: Model, values: Mapping[str, float]) -> tuple[list[sp.Expr], str]:
-    """The folded expressions ``bench.plant.true_rhs`` builds for these true values, and lambdify's text of them.
-
-    The same calls as ``true_rhs``, so the text is what NumPy evaluates.
-    """
-    sim = model.simulation
-    subs = {sp.Symbol(k, real=True): sp.Float(v) for k, v in values.items()}
-    exprs = [(f + sim.disturbance.get(name, sp.Integer(0))).xreplace(subs) for name, f in zip(model.states, model.dynamics)]
-    fn = sp.lambdify([model.state_symbols, model.input_symbol], exprs, modules="math")
-    lines = [line.strip() for line in inspect.getsource(fn).splitlines()]
-    returns = [line for line in lines if line.startswith("return ")]
-    return exprs, returns[-1]
-
-
 def float_literals(text: str) -> tuple[str, tuple[float, ...]]:
     """``text`` with each float literal replaced by ``#``, and the literals' values (as Python parses them)."""
     parts, values, last = [], [], 0
@@ -249,41 +217,5 @@ def float_literals(text: str) -> tuple[str, tuple[float, ...]]:
 
 def exact_slots(model: Model, template: str, values: Mapping[str, float]) -> tuple[float, ...] | None:
     """The slots of one run's true parameter values, or None if its folded text has another shape."""
-    shape, slots = float_literals(numpy_rhs(model, values)[1])
+    shape, slots = float_literals(true_plant(model, values).source)
     return slots if shape == template else None
-
-
-class _ExactPrinter(ScalarCPrinter):
-    """Print a folded tree as lambdify's Python evaluates it: Floats as slots s[j], powers as ``pow``.
-
-    Mirrors ``PythonCodePrinter`` where it differs from the C printer (powers,
-    sign); Add and Mul printing is SymPy's shared code, so the operands, and the
-    Float literals, come in the same order as in lambdify's text.
-    """
-
-    def __init__(self, names: Mapping[sp.Symbol, str]) -> None:
-        super().__init__(Scalar.DOUBLE, names)
-        self.slots: list[float] = []
-
-    def _slot(self, value: float) -> str:
-        self.slots.append(value)
-        return f"s[{len(self.slots) - 1}]"
-
-    def _print_Float(self, expr: sp.Float) -> str:
-        return self._slot(float(expr))
-
-    def _print_Pow(self, expr: sp.Pow) -> str:  # PythonCodePrinter._hprint_Pow, rational=False
-        prec = precedence(expr)
-        if expr.exp == sp.S.Half:
-            return f"sqrt({self._print(expr.base)})"
-        if expr.is_commutative:
-            if -expr.exp is sp.S.Half:
-                return f"1.0/sqrt({self._print(expr.base)})"
-            if expr.exp is sp.S.NegativeOne:
-                return f"1.0/{self.parenthesize(expr.base, prec, strict=False)}"
-        return f"pow({self._print(expr.base)}, {self._print(expr.exp)})"  # Python's ** on floats is libm pow
-
-    def _print_sign(self, expr: Any) -> str:  # Python: (0.0 if e == 0 else copysign(1, e)), e printed twice
-        zero = self._slot(0.0)
-        first, second = self._print(expr.args[0]), self._print(expr.args[0])
-        return f"(({first}) == 0.0 ? {zero} : copysign(1.0, {second}))"

@@ -16,10 +16,10 @@ from dataclasses import dataclass
 import mpmath
 import sympy as sp
 
-from ftcgen.codegen.printer import ScalarCPrinter
+from ftcgen.codegen.printer import ScalarCPrinter, statements
 from ftcgen.symbolic.derive import Phase, SymbolicSystem
 from ftcgen.model import T, ReferenceKind, Scalar, Trig
-from ftcgen.symbolic.schedule import Schedule, schedule
+from ftcgen.symbolic.schedule import schedule
 
 PHASE_BITS = {Scalar.DOUBLE: 53, Scalar.FLOAT: 24}
 
@@ -32,17 +32,6 @@ class ReferenceC:
     anchor: tuple[str, ...]  # sets the rotation state from c->tick exactly
     advance: tuple[str, ...]  # moves the rotation state one tick on
     operation_count: int
-
-
-def statements(sched: Schedule, printer: ScalarCPrinter, targets: list[str], ctype: str) -> list[str]:
-    """Named assignments ``const <ctype> tK = ...;`` then the outputs."""
-    lines = []
-    for i, (sym, expr) in enumerate(sched.assignments):
-        printer.names[sym] = f"t{i}"
-        lines.append(f"const {ctype} t{i} = {printer.doprint(expr)};")
-    for target, expr in zip(targets, sched.outputs):
-        lines.append(f"{target} = {printer.doprint(expr)};")
-    return lines
 
 
 def lower_reference(system: SymbolicSystem, values: dict[sp.Symbol, sp.Float]) -> ReferenceC:

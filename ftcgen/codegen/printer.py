@@ -1,14 +1,20 @@
-"""SymPy's C99 printer, configured for ``double`` or ``float``.
+"""The one place C text is printed from numbers and SymPy trees.
 
-Every literal is printed as a real literal of the chosen type (``0.5`` or
+:class:`ScalarCPrinter` is SymPy's C99 printer configured for ``double`` or
+``float``: every literal is a real literal of the chosen type (``0.5`` or
 ``0.5f``), every math call uses the matching variant (``pow``/``powf``), small
 integer powers become multiplications, and symbols print through an explicit
-table so no name from the YAML reaches the C.
+table so no name from the YAML reaches the C. :class:`ExactPrinter` prints a
+folded tree as lambdify's Python evaluates it (the true plant's exact variant).
+:func:`real_literal` and :func:`hex_literal` are the two literal forms (shortest
+round-trip decimal, exact hexadecimal); :func:`statements` turns a
+:class:`~ftcgen.symbolic.schedule.Schedule` into C statements.
 """
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+import math
+from typing import Any, Mapping, Sequence
 
 import sympy as sp
 from sympy.codegen.ast import float32, float64, real
@@ -16,8 +22,37 @@ from sympy.printing.c import C99CodePrinter
 from sympy.printing.precedence import precedence
 
 from ftcgen.model import Scalar
+from ftcgen.symbolic.schedule import Schedule
 
 MAX_MULTIPLY_POWER = 4
+
+
+def _suffix(scalar: Scalar) -> str:
+    return "f" if scalar is Scalar.FLOAT else ""
+
+
+def real_literal(value: float, scalar: Scalar) -> str:
+    """A decimal real literal that round-trips ``value`` (as a double, then to the type)."""
+    text = repr(float(value))
+    if "inf" in text or "nan" in text:
+        raise ValueError(f"non-finite literal {value!r}")
+    if "." not in text and "e" not in text:
+        text += ".0"
+    return text + _suffix(scalar)
+
+
+def hex_literal(value: float, scalar: Scalar) -> str:
+    """An exact hexadecimal real literal of ``value``; GCC builtins for infinities and NaN (any payload)."""
+    suffix = _suffix(scalar)
+    v = float(value)
+    if math.isnan(v):
+        text = f'__builtin_nan{suffix}("")'
+    elif math.isinf(v):
+        text = f"__builtin_inf{suffix}()"
+    else:
+        mantissa, exponent = v.hex().split("p")
+        return mantissa.rstrip("0").rstrip(".") + "p" + exponent + suffix
+    return ("-" if math.copysign(1.0, v) < 0 else "") + text
 
 
 class ScalarCPrinter(C99CodePrinter):
@@ -28,19 +63,13 @@ class ScalarCPrinter(C99CodePrinter):
         super().__init__({"type_aliases": {real: alias}, "strict": False})
         self.scalar = scalar
         self.names = dict(names)
-        self.suffix = "f" if scalar is Scalar.FLOAT else ""
 
     def literal(self, value: float) -> str:
-        """A real literal that round-trips ``value`` (as a double, then to the type)."""
-        text = repr(float(value))
-        if "inf" in text or "nan" in text:
-            raise ValueError(f"non-finite literal {value!r}")
-        if "." not in text and "e" not in text:
-            text += ".0"
-        return text + self.suffix
+        """:func:`real_literal` of ``value`` in the printer's type."""
+        return real_literal(value, self.scalar)
 
     def func(self, name: str) -> str:
-        return name + self.suffix
+        return name + _suffix(self.scalar)
 
     def _print_Symbol(self, expr: sp.Symbol) -> str:
         try:
@@ -81,3 +110,54 @@ class ScalarCPrinter(C99CodePrinter):
 
     def doprint(self, expr: Any, assign_to: Any = None) -> str:
         return str(super().doprint(expr, assign_to))
+
+
+class ExactPrinter(ScalarCPrinter):
+    """Print a folded tree as lambdify's Python evaluates it: Floats as slots s[j], powers as ``pow``.
+
+    Mirrors ``PythonCodePrinter`` where it differs from the C printer (powers,
+    sign); Add and Mul printing is SymPy's shared code, so the operands, and the
+    Float literals, come in the same order as in lambdify's text. ``slots``
+    collects the value of each Float in print order. Always ``double``.
+    """
+
+    def __init__(self, names: Mapping[sp.Symbol, str]) -> None:
+        super().__init__(Scalar.DOUBLE, names)
+        self.slots: list[float] = []
+
+    def _slot(self, value: float) -> str:
+        self.slots.append(value)
+        return f"s[{len(self.slots) - 1}]"
+
+    def _print_Float(self, expr: sp.Float) -> str:
+        return self._slot(float(expr))
+
+    def _print_Pow(self, expr: sp.Pow) -> str:  # PythonCodePrinter._hprint_Pow, rational=False
+        prec = precedence(expr)
+        if expr.exp == sp.S.Half:
+            return f"sqrt({self._print(expr.base)})"
+        if expr.is_commutative:
+            if -expr.exp is sp.S.Half:
+                return f"1.0/sqrt({self._print(expr.base)})"
+            if expr.exp is sp.S.NegativeOne:
+                return f"1.0/{self.parenthesize(expr.base, prec, strict=False)}"
+        return f"pow({self._print(expr.base)}, {self._print(expr.exp)})"  # Python's ** on floats is libm pow
+
+    def _print_sign(self, expr: Any) -> str:  # Python: (0.0 if e == 0 else copysign(1, e)), e printed twice
+        zero = self._slot(0.0)
+        first, second = self._print(expr.args[0]), self._print(expr.args[0])
+        return f"(({first}) == 0.0 ? {zero} : copysign(1.0, {second}))"
+
+
+def statements(sched: Schedule, printer: ScalarCPrinter, targets: Sequence[str], ctype: str) -> tuple[str, ...]:
+    """``const <ctype> tK = ...;`` for each assignment of ``sched``, then ``<target> = ...;`` for each output.
+
+    Each assigned symbol is entered in ``printer.names`` as ``tK``, so later
+    statements (and later uses of the printer) refer to it by that name.
+    """
+    lines = []
+    for i, (sym, expr) in enumerate(sched.assignments):
+        printer.names[sym] = f"t{i}"
+        lines.append(f"const {ctype} t{i} = {printer.doprint(expr)};")
+    lines += [f"{target} = {printer.doprint(expr)};" for target, expr in zip(targets, sched.outputs)]
+    return tuple(lines)

@@ -10,23 +10,16 @@ from __future__ import annotations
 from typing import Callable
 
 import numpy as np
-import sympy as sp
 
 from ftcgen.model import Model
+from ftcgen.symbolic.plant import true_plant
 
 Rhs = Callable[[np.ndarray, float], np.ndarray]
 
 
 def true_rhs(model: Model) -> Rhs:
-    """f(x, u) of the true plant: model dynamics, parameter overrides, extra terms."""
-    sim = model.simulation
-    values = {**model.parameters, **sim.parameters}
-    subs = {sp.Symbol(k, real=True): sp.Float(v) for k, v in values.items()}
-    exprs = []
-    for name, f in zip(model.states, model.dynamics):
-        extra = sim.disturbance.get(name, sp.Integer(0))
-        exprs.append((f + extra).xreplace(subs))
-    fn = sp.lambdify([model.state_symbols, model.input_symbol], exprs, modules="math")
+    """f(x, u) of the true plant (``ftcgen.symbolic.plant``): model dynamics, parameter overrides, extra terms."""
+    fn = true_plant(model).function
 
     def rhs(x: np.ndarray, u: float) -> np.ndarray:
         return np.array(fn(x, u), dtype=np.float64)
@@ -80,4 +73,3 @@ class Sensors:
             measured[i] = self.filtered[i]
         self.previous = raw
         return measured
-

@@ -13,7 +13,8 @@ import sympy as sp
 
 from ftcgen.errors import InputError
 from ftcgen.symbolic.jets import Jet, JetEvaluator, Namer, NotSmooth, constant
-from ftcgen.model import T, Coordinates, Model, ReferenceKind
+from ftcgen.model import T, Model, ReferenceKind
+from ftcgen.symbolic.weights import chain_weights
 
 
 @dataclass(frozen=True)
@@ -57,7 +58,7 @@ def derive(model: Model) -> SymbolicSystem:
     xstar = _generators(model, r, JetEvaluator(gen_namer))
     ref_namer = Namer("v")
     reference, phases = _reference_jet(model, ref_namer)
-    weights, G = _weights(model)
+    weights, G = chain_weights(model)
     return SymbolicSystem(
         model=model,
         r=r,
@@ -122,14 +123,3 @@ def extract_phases(expr: sp.Expr) -> tuple[sp.Expr, tuple[Phase, ...]]:
             phases[key] = Phase(sp.Symbol(f"theta{len(phases)}"), omega, offset)
         replacements[f] = f.func(phases[key].symbol)
     return expr.xreplace(replacements), tuple(phases.values())
-
-
-def _weights(model: Model) -> tuple[tuple[sp.Expr, ...], sp.Expr]:
-    """c_i and G of SPEC Sec. 3."""
-    n = model.n
-    if model.controller.coordinates is Coordinates.PHYSICAL:
-        return (sp.Integer(1),) * n, sp.Integer(1)
-    c = [sp.Integer(1)]
-    for g in model.gains:
-        c.append(c[-1] * g)
-    return tuple(c[:n]), c[n]

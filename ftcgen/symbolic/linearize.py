@@ -13,11 +13,12 @@ import numpy as np
 import sympy as sp
 
 from ftcgen.model import Coordinates, Model
+from ftcgen.symbolic.weights import nominal_chain_weights
 
 
 def linearize(model: Model, point: Sequence[float] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """A = df/dx, B = df/du at ``point`` = (x_1..x_n, u), the origin by default, nominal parameters."""
-    values = {sp.Symbol(k, real=True): sp.Float(v) for k, v in model.parameters.items()}
+    values = model.parameter_values
     xs = model.state_symbols
     u = model.input_symbol
     where = [0.0] * (model.n + 1) if point is None else list(point)
@@ -42,21 +43,10 @@ def charpoly_affine(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarra
     return a0, M
 
 
-def weights(model: Model) -> tuple[np.ndarray, float]:
-    """Numeric c_1..c_n and G of SPEC Sec. 3 at the nominal parameters."""
-    n = model.n
-    if model.controller.coordinates is Coordinates.PHYSICAL:
-        return np.ones(n), 1.0
-    values = {sp.Symbol(k, real=True): sp.Float(v) for k, v in model.parameters.items()}
-    g = [float(gi.xreplace(values)) for gi in model.gains]
-    c = np.cumprod([1.0, *g])
-    return c[:n], float(c[n])
-
-
 def feedback_row(model: Model, K: Sequence[float], ell: float) -> np.ndarray:
     """F of u = -F x for tau = 0: F_i = ell^n / G * k_i * c_i / ell^(i-1)."""
     n = model.n
-    c, G = weights(model)
+    c, G = nominal_chain_weights(model)
     i = np.arange(n)
     return ell**n / G * np.asarray(K, dtype=np.float64) * c / ell**i
 

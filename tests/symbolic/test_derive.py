@@ -44,7 +44,7 @@ def _numeric_identity_residuals(system: SymbolicSystem, rng: np.random.Generator
     """
     model = system.model
     n = model.n
-    values = {sp.Symbol(k, real=True): v for k, v in model.parameters.items()}
+    values = model.parameter_values
     r_vals = rng.uniform(-1, 1, n + 2)
     val = {system.r[j]: r_vals[j] for j in range(n + 1)}
     dval = {system.r[j]: r_vals[j + 1] for j in range(n + 1)}
@@ -84,7 +84,7 @@ def test_identity_on_an_actual_reference_in_t() -> None:
     """The same identity with r_j = d^j y_r/dt^j of the sea.yaml sine, symbolically in t."""
     model = load_model(ROOT / "sea.yaml")
     system = derive(model)
-    values = {sp.Symbol(k, real=True): sp.Float(v) for k, v in model.parameters.items()}
+    values = model.parameter_values
     t = sp.Symbol("t", real=True)
     y = model.reference.expr
     jet = {system.r[j]: sp.diff(y, t, j) for j in range(model.n + 1)}

@@ -1,0 +1,56 @@
+"""The true plant of the ``simulation:`` section: one definition for the NumPy bench and its C twin.
+
+``f_i + disturbance_i`` with the true parameter values folded in as SymPy Floats,
+and ``lambdify`` of that tree. The NumPy bench (``ftcgen.sim.plant``) calls the
+lambdified function; the C plant (``ftcgen.codegen.lower_plant``) prints the same
+folded tree and reads the literals of the lambdified text. Both go through
+:func:`true_plant`, so the expression they evaluate is the same bit for bit.
+"""
+
+from __future__ import annotations
+
+import inspect
+from dataclasses import dataclass
+from typing import Callable, Mapping, Sequence
+
+import sympy as sp
+
+from ftcgen.errors import InputError
+from ftcgen.model import T, Model, symbol_values
+
+PlantFunction = Callable[[Sequence[float], float], list[float]]
+
+
+@dataclass(frozen=True)
+class TruePlant:
+    """dx = f(x, u) of the true plant for one set of true parameter values."""
+
+    exprs: tuple[sp.Expr, ...]  # folded: parameters are Floats; free symbols are states and input
+    function: PlantFunction  # lambdify(modules="math") of ``exprs``: f([x_1..x_n], u)
+
+    @property
+    def source(self) -> str:
+        """The ``return`` line of the lambdified function: the expression Python evaluates."""
+        lines = [line.strip() for line in inspect.getsource(self.function).splitlines()]
+        return [line for line in lines if line.startswith("return ")][-1]
+
+
+def true_dynamics(model: Model) -> tuple[sp.Expr, ...]:
+    """``f_i + disturbance_i``, parameters still symbols; InputError if a disturbance uses time t."""
+    sim = model.simulation
+    exprs = []
+    for name, f in zip(model.states, model.dynamics):
+        total = f + sim.disturbance.get(name, sp.Integer(0))
+        if T in total.free_symbols:
+            # Neither the NumPy bench nor the C twin has time in its plant; refuse rather than guess.
+            raise InputError(f"simulation.disturbance.{name}", "uses time t; the true plant must be autonomous")
+        exprs.append(total)
+    return tuple(exprs)
+
+
+def true_plant(model: Model, values: Mapping[str, float] | None = None) -> TruePlant:
+    """The true plant folded at ``values`` (parameter name -> value; default ``model.true_parameters``)."""
+    subs = symbol_values(model.true_parameters if values is None else values)
+    exprs = [e.xreplace(subs) for e in true_dynamics(model)]
+    function = sp.lambdify([model.state_symbols, model.input_symbol], exprs, modules="math")
+    return TruePlant(tuple(exprs), function)
