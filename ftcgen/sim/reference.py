@@ -1,8 +1,10 @@
 """An independent NumPy implementation of the law, written from SPEC Sec. 2-3.
 
-It shares nothing with the generator beyond the parsed model: the generators are
-derived here by plain repeated differentiation (no jets, no CSE), the reference
-derivatives by ``sympy.diff`` in t, and the law is evaluated in float64.
+It shares nothing with the generator beyond the parsed model and the one definition
+of the chain weights c_i, G (``ftcgen.symbolic.weights``, evaluated at the nominal
+parameters): the generators are derived here by plain repeated differentiation (no
+jets, no CSE), the reference derivatives by ``sympy.diff`` in t, and the law is
+evaluated in float64.
 """
 
 from __future__ import annotations
@@ -15,11 +17,12 @@ import numpy as np
 from numpy.typing import ArrayLike
 import sympy as sp
 
-from ftcgen.model import T, Coordinates, Model, ReferenceKind
+from ftcgen.model import T, Model, ReferenceKind
+from ftcgen.symbolic.weights import nominal_chain_weights as chain_weights  # c_i, G of SPEC Sec. 3
 
 
 def _numeric(model: Model, expr: sp.Expr) -> sp.Expr:
-    return expr.xreplace({sp.Symbol(k, real=True): sp.Float(v) for k, v in model.parameters.items()})
+    return expr.xreplace(model.parameter_values)
 
 
 def naive_generators(model: Model) -> tuple[tuple[sp.Symbol, ...], list[sp.Expr]]:
@@ -49,17 +52,6 @@ def reference_derivatives(model: Model) -> list[sp.Expr]:
     for _ in range(model.n):
         out.append(sp.diff(out[-1], T))
     return out
-
-
-def chain_weights(model: Model) -> tuple[np.ndarray, float]:
-    """c_i and G: all ones in physical coordinates, products of the g_i in chain ones."""
-    n = model.n
-    if model.controller.coordinates is Coordinates.PHYSICAL:
-        return np.ones(n), 1.0
-    states = [*model.state_symbols, model.input_symbol]
-    g = [float(_numeric(model, sp.diff(model.dynamics[i], states[i + 1]))) for i in range(n)]
-    c = np.cumprod([1.0] + g)
-    return c[:n], float(c[n])
 
 
 @dataclass(frozen=True)
