@@ -110,7 +110,7 @@ def _report(args: argparse.Namespace) -> int:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from ftcgen.sim.sweep import sweep_main
+    from ftcgen.sim.sweep_output import sweep_main
 
     sweep_main(args.file, args.grid, args.set, args.jobs, args.out, args.plot, args.metric)
     return EXIT_OK

@@ -10,7 +10,7 @@ from ftcgen.codegen.lower_controller import lower
 from ftcgen.codegen.render import render
 from ftcgen.errors import InputError
 from ftcgen.frontend.parse import parse_model, read_tree
-from ftcgen.model import Model
+from ftcgen.model import Law, Model
 from ftcgen.symbolic.admission import admit
 from ftcgen.symbolic.derive import SymbolicSystem, derive
 
@@ -37,4 +37,9 @@ def generate_sources(model: Model) -> tuple[SymbolicSystem, CUnit, dict[str, str
 
 
 def generate_file(path: str | Path, overrides: Sequence[str] = ()) -> dict[str, str]:
-    return generate_sources(load_model(path, overrides))[2]
+    """File name -> text of the C a model file describes; the file must ask for the FTC (``law: ftc``)."""
+    model = load_model(path, overrides)
+    if model.baseline.law is not Law.FTC:
+        raise InputError(f"{path}: controller.law", f"{model.baseline.law.value} is a NumPy baseline for "
+                                                    "`ftcgen simulate`; only the finite-time controller (ftc) is generated")
+    return generate_sources(model)[2]

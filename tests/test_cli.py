@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from conftest import ROOT
 from ftcgen.cli import main
 
@@ -45,3 +47,17 @@ def test_generation_needs_no_scipy(tmp_path: Path) -> None:
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
     assert done.returncode == 0, done.stderr
     assert (tmp_path / "sea.c").is_file()
+
+
+@pytest.mark.parametrize("law", ["pd", "predictive"])
+def test_generate_rejects_a_baseline_law(law: str, tmp_path: Path, capsys) -> None:
+    """The emitted C is always the FTC: a file asking for a NumPy baseline is bad input, and nothing is written."""
+    baseline = {"pd": "  law: pd\n  kp: 0.5\n  kd: 0.01\n", "predictive": "  law: predictive\n  horizon: 0.01\n"}[law]
+    text = (ROOT / "sea.yaml").read_text()
+    model = tmp_path / "baseline.yaml"
+    model.write_text(text.replace("controller:\n", "controller:\n" + baseline, 1))
+    out = tmp_path / "out"
+    assert main(["generate", str(model), "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f"{model}: controller.law: {law} " in err and "Traceback" not in err
+    assert not out.exists()

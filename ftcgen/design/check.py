@@ -13,10 +13,12 @@ from typing import Any
 
 import numpy as np
 
-from ftcgen.design import analysis
+from ftcgen.design.finite_time import finite_time_converges
+from ftcgen.design.linear import continuous_closed_loop, min_stable_rate_hz, zoh_spectral_radius
+from ftcgen.model import Model
 from ftcgen.symbolic.linearize import feedback_row, linearize
 from ftcgen.symbolic.operating import operating_point
-from ftcgen.model import Model
+from ftcgen.symbolic.poly import is_hurwitz
 
 
 @dataclass(frozen=True)
@@ -55,10 +57,10 @@ def check_design(model: Model) -> DesignReport:
     c = model.controller
     A, B = linearize(model, operating_point(model))
     F = feedback_row(model, c.K, c.ell)[None, :]
-    poles = analysis.continuous_closed_loop(A, B, F)
-    radius = float(analysis.zoh_spectral_radius(A, B, F, c.rate_hz))
-    min_rate = float(analysis.min_stable_rate_hz(A, B, F))
-    finite = bool(analysis.finite_time_converges(c.K, c.tau))
+    poles = continuous_closed_loop(A, B, F)
+    radius = float(zoh_spectral_radius(A, B, F, c.rate_hz))
+    min_rate = float(min_stable_rate_hz(A, B, F))
+    finite = bool(finite_time_converges(c.K, c.tau))
     messages = []
     continuous_ok = bool(np.all(np.real(poles) < 0))
     if not continuous_ok:
@@ -68,7 +70,7 @@ def check_design(model: Model) -> DesignReport:
             f"unstable at {c.rate_hz} Hz (ZOH spectral radius {radius:.3g} >= 1): the fastest pole is "
             f"{np.min(np.real(poles)):.4g} rad/s; run at >= {min_rate:.4g} Hz, or lower ell / the gains"
         )
-    if not finite and not analysis.is_hurwitz(c.K):
+    if not finite and not is_hurwitz(c.K):
         messages.append(f"K = {list(c.K)} is not Hurwitz as the chain polynomial s^n + k_n s^(n-1) + ... + k1, "
                         "so the nominal chain cannot converge for any tau: choose K from poles")
     elif not finite:

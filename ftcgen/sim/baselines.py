@@ -16,7 +16,7 @@ import sympy as sp
 from numpy.typing import ArrayLike
 
 from ftcgen.model import Law, Model
-from ftcgen.sim.reference import ReferenceLaw, _numeric
+from ftcgen.sim.reference import ReferenceLaw, numeric
 
 
 class StepController(Protocol):
@@ -94,7 +94,7 @@ class Predictive(_NumpyController):
         self.rho = model.n  # relative degree of y = x1 in the triangular class
         self.kappa = predictive_kappa(self.rho)
         x, u = model.state_symbols, model.input_symbol
-        f = [_numeric(model, e) for e in model.dynamics]
+        f = [numeric(model, e) for e in model.dynamics]
         ys: list[sp.Expr] = [x[0]]
         for _ in range(self.rho):
             ys.append(sp.expand(sum(sp.diff(ys[-1], xj) * fj for xj, fj in zip(x, f))))

@@ -1,10 +1,12 @@
 """The generated controller and the generated true plant in one cffi module: closed-loop runs in batches.
 
 ``build_batch`` emits ``<name>.c`` (the controller, unchanged) and ``<name>_sim.c``
-(plant, sensors, runner; ``ftcgen.lower_plant``), checks both with the strict
+(plant, sensors, runner; ``ftcgen.codegen.lower_plant``), checks both with the strict
 warning set and compiles them together. A :class:`Batch` runs many parameter sets
 (controller gains and true-plant parameters per run) entirely in C; the NumPy
-bench (``closedloop.run``) stays the reference it is tested against.
+bench (``closedloop.run``) stays the reference it is tested against. The C reduces
+each run to sums over the windows of :func:`sim_config`; :func:`summarize` turns them
+into the indexes of ``ftcgen.sim.metrics``, with its constants and definitions.
 """
 
 from __future__ import annotations
@@ -20,18 +22,18 @@ import cffi
 import numpy as np
 from numpy.typing import NDArray
 
-from ftcgen.errors import InputError
 from ftcgen.codegen.lower_plant import SIM_METRICS, SIM_STATUS, PlantUnit, exact_slots, lower_plant
+from ftcgen.codegen.render import render_template
+from ftcgen.errors import InputError
 from ftcgen.model import Law, Model, ReferenceKind
 from ftcgen.pipeline import generate_sources
-from ftcgen.codegen.render import render_template
-from ftcgen.sim.cbuild import _strict_check
+from ftcgen.sim import metrics
+from ftcgen.sim.cbuild import strict_check
 
 # Plant and controller are compiled as the bench compiles the controller alone
 # (cbuild: -O2 -std=c99), so _step behaves bit for bit as in closedloop.run; no
 # FMA contraction, which would change the RK4 arithmetic against NumPy's.
 COMPILE_FLAGS = ("-std=c99", "-ffp-contract=off")
-SETTLING_BAND = 0.02  # metrics.settling_time's default
 
 
 @dataclass(frozen=True)
@@ -42,20 +44,17 @@ class SimConfig:
     r_from: int  # first tick at which the reference is evaluated
     ise_ticks: int
     tail_ticks: int
-    band: float = SETTLING_BAND
+    band: float = metrics.SETTLING_BAND
 
 
 def sim_config(model: Model) -> SimConfig:
-    """The windows ``ftcgen.metrics`` uses for this model's run (ISE period or last second, last 10 %)."""
-    from ftcgen.sim.simulate import reference_period  # the same period simulate's metrics use
-
+    """The windows ``ftcgen.sim.metrics`` uses for this model's run (ISE period or last second, last 10 %)."""
     rate = model.controller.rate_hz
     ticks = int(round(model.simulation.duration * rate))
     if ticks < 2:
         raise InputError("simulation.duration", f"must cover at least 2 control ticks, got {ticks}")
-    period = reference_period(model)
-    ise_ticks = min(max(1, round((1.0 if period is None else period) * rate)), ticks)
-    tail_ticks = max(1, math.ceil(0.1 * ticks))
+    ise_ticks = metrics.ise_samples(metrics.reference_period(model), 1.0 / rate, ticks)
+    tail_ticks = metrics.tail_samples(ticks)
     # A set-point needs y_r at every tick (settling time); a trajectory only in the windows.
     setpoint = model.reference.kind is ReferenceKind.CONSTANT
     r_from = 0 if setpoint else ticks - max(ise_ticks, tail_ticks)
@@ -216,7 +215,7 @@ def build_batch(model: Model, workdir: Path, opt: str = "-O2") -> Batch:
     modname = f"_ftcsim_{plant.name}_{digest}"
     sources = [str(workdir / f"{plant.name}.c"), str(workdir / f"{plant.name}_sim.c")]
     for src in sources:
-        _strict_check(Path(src), workdir, opt)
+        strict_check(Path(src), workdir, opt)
     ffi = cffi.FFI()
     ffi.cdef(render_template("plant_cdef.h.jinja", plant=plant))
     ffi.set_source(modname, f'#include "{plant.sim_header}"', sources=sources, include_dirs=[str(workdir)],
@@ -227,20 +226,18 @@ def build_batch(model: Model, workdir: Path, opt: str = "-O2") -> Batch:
 
 
 def summarize(model: Model, config: SimConfig, row: NDArray[np.float64]) -> dict[str, float | str | None]:
-    """The user-facing metrics of one result row, as ``ftcgen.metrics.compute`` defines them."""
+    """The user-facing metrics of one result row, as ``ftcgen.sim.metrics.compute`` defines them."""
     m = dict(zip(SIM_METRICS, (float(v) for v in row)))
     status = {v: k.lower() for k, v in SIM_STATUS.items()}.get(int(m["status"]), "?")
     out: dict[str, float | str | None] = {"status": status}
     setpoint = model.reference.kind is ReferenceKind.CONSTANT
     r, y0 = m["r_last"], m["y0"]
-    step = r - y0
     overshoot = settle = offset_pct = None
-    if setpoint and status == "ok" and step != 0:
-        beyond = (m["y_max"] - r) if step > 0 else (r - m["y_min"])
-        overshoot = 100.0 * max(0.0, beyond) / abs(step)
-        last = int(m["last_outside"])
-        settle = 0.0 if last < 0 else (None if last == config.ticks - 1 else (last + 1) * (1.0 / model.controller.rate_hz))
-        offset_pct = 100.0 * m["offset"] / r if r != 0 else None
+    if setpoint and status == "ok":
+        overshoot = metrics.overshoot_of(m["y_min"], m["y_max"], r, y0)
+        offset_pct = metrics.percent_of_setpoint(m["offset"], r)
+        first = metrics.settle_sample(int(m["last_outside"]), config.ticks) if r != y0 else None
+        settle = None if first is None else first * (1.0 / model.controller.rate_hz)
     for key, value in (("ise", m["ise"]), ("offset", m["offset"]), ("offset_pct", offset_pct),
                        ("e_final", m["e_final"]), ("e_tail_max", m["e_tail_max"]), ("u_peak", m["u_peak"]),
                        ("overshoot_pct", overshoot), ("settling_time", settle)):

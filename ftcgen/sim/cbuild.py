@@ -57,7 +57,7 @@ def compile_unit(unit: CUnit, files: Mapping[str, str], workdir: Path, opt: str 
         extra_compile_args=[opt, "-std=c99"],
         libraries=["m"],
     )
-    _strict_check(workdir / f"{unit.name}.c", workdir, opt)
+    strict_check(workdir / f"{unit.name}.c", workdir, opt)
     so_path = ffi.compile(tmpdir=str(workdir), verbose=False)
     spec = importlib.util.spec_from_file_location(modname, so_path)
     assert spec is not None and spec.loader is not None
@@ -66,7 +66,7 @@ def compile_unit(unit: CUnit, files: Mapping[str, str], workdir: Path, opt: str 
     return CompiledModule(unit, module.ffi, module.lib)
 
 
-def _strict_check(source: Path, workdir: Path, opt: str) -> None:
+def strict_check(source: Path, workdir: Path, opt: str) -> None:
     """Compile the controller alone with the strict warning set; any warning fails."""
     cc = os.environ.get("CC", "gcc")
     cmd = [cc, *STRICT_FLAGS, opt, "-c", str(source), "-o", str(workdir / "strict_check.o")]

@@ -10,6 +10,11 @@ of length dt; the samples are not interpolated.
 The indexes are those of the paper's Tables II-III (overshoot and offset for a
 set-point, ISE over one steady-state period for a trajectory) plus the 2 %
 settling time and the peak control effort.
+
+The C batch (``ftcgen.sim.batch``) reduces its runs to the same indexes: it takes
+its windows and band from the constants and window functions here and turns its
+per-run sums into indexes with the scalar functions here (:func:`overshoot_of`,
+:func:`percent_of_setpoint`, :func:`settle_sample`), so both have one definition.
 """
 
 from __future__ import annotations
@@ -20,18 +25,100 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ftcgen.model import T, Model, ReferenceKind
+from ftcgen.symbolic.derive import extract_phases
+
 __all__ = [
+    "ISE_WINDOW",
+    "SETTLING_BAND",
+    "TAIL_FRACTION",
     "Metrics",
     "compute",
     "ise",
+    "ise_samples",
     "offset",
     "offset_pct",
+    "overshoot_of",
     "overshoot_pct",
+    "percent_of_setpoint",
+    "reference_period",
+    "settle_sample",
     "settling_time",
+    "tail_samples",
     "u_peak",
 ]
 
 FloatArray = NDArray[np.float64]
+
+SETTLING_BAND = 0.02  # half-width of the settling band, a fraction of the step (2 % settling time)
+TAIL_FRACTION = 0.1  # the steady-state tail: the last 10 % of the samples (offset, final and peak error)
+ISE_WINDOW = 1.0  # s: the ISE window of a reference without a period (a set-point)
+
+
+# ------------------------------------------------------------------ windows
+
+
+def tail_samples(n: int) -> int:
+    """Number of samples in the last TAIL_FRACTION (10 %) of an n-sample run (at least one)."""
+    return max(1, math.ceil(TAIL_FRACTION * n))
+
+
+def ise_samples(period: float | None, dt: float, n: int) -> int:
+    """Number of samples the ISE integrates: ``round(window / dt)``, at least one, at most n.
+
+    The window is ``period`` or, without one, ISE_WINDOW (the last second).
+    """
+    window = ISE_WINDOW if period is None else float(period)
+    if not window > 0:
+        raise ValueError(f"period must be positive, got {period}")
+    return min(max(1, round(window / dt)), n)
+
+
+def reference_period(model: Model) -> float | None:
+    """The common period of a reference made of sin/cos of omega t + b only, else None."""
+    if model.reference.kind is not ReferenceKind.EXPRESSION:
+        return None
+    rest, phases = extract_phases(model.reference.expr)
+    if T in rest.free_symbols or not phases:
+        return None
+    omegas = [abs(float(p.omega.xreplace(model.parameter_values))) for p in phases]
+    base = min(omegas)
+    if all(abs(w / base - round(w / base)) < 1e-9 for w in omegas):
+        return 2 * math.pi / base
+    return None
+
+
+# ------------------------------------------------------------------ indexes from reduced signals
+
+
+def overshoot_of(y_min: float, y_max: float, r_final: float, y0: float) -> float:
+    """Overshoot in % of the step, from the extremes of the output (see :func:`overshoot_pct`)."""
+    step = r_final - y0
+    if step == 0:
+        return math.nan
+    beyond = (y_max - r_final) if step > 0 else (r_final - y_min)
+    return 100.0 * max(0.0, beyond) / abs(step)
+
+
+def percent_of_setpoint(value: float, r_final: float) -> float:
+    """``100 * value / r_final``; nan if ``r_final`` is 0."""
+    if r_final == 0:
+        return math.nan
+    return 100.0 * value / r_final
+
+
+def settle_sample(last_outside: int, n: int) -> int | None:
+    """The sample from which an n-sample output stays in the band, given the last one outside it.
+
+    ``last_outside`` is -1 if no sample is outside (settled from sample 0). None if
+    the last sample is outside: the run never settles.
+    """
+    if last_outside == n - 1:
+        return None
+    return last_outside + 1
+
+
+# ------------------------------------------------------------------ indexes from sampled signals
 
 
 def _signals(t: ArrayLike, *signals: ArrayLike) -> tuple[float, list[FloatArray]]:
@@ -74,16 +161,7 @@ def overshoot_pct(t: ArrayLike, y: ArrayLike, r_final: float, y0: float) -> floa
         0 if y never passes r_final; nan if the step is zero.
     """
     _, (_, yy) = _signals(t, y)
-    step = r_final - y0
-    if step == 0:
-        return math.nan
-    beyond = float(np.max(math.copysign(1.0, step) * (yy - r_final)))
-    return 100.0 * max(0.0, beyond) / abs(step)
-
-
-def _tail(n: int) -> int:
-    """Number of samples in the last 10 % of an n-sample run (at least one)."""
-    return max(1, math.ceil(0.1 * n))
+    return overshoot_of(float(np.min(yy)), float(np.max(yy)), r_final, y0)
 
 
 def offset(t: ArrayLike, y: ArrayLike, r: ArrayLike) -> float:
@@ -101,7 +179,7 @@ def offset(t: ArrayLike, y: ArrayLike, r: ArrayLike) -> float:
         when the output stays below the reference.
     """
     _, (_, yy, rr) = _signals(t, y, r)
-    m = _tail(yy.size)
+    m = tail_samples(yy.size)
     return float(np.mean(rr[-m:] - yy[-m:]))
 
 
@@ -111,9 +189,7 @@ def offset_pct(t: ArrayLike, y: ArrayLike, r: ArrayLike, r_final: float) -> floa
     Positive when the output falls short of the set-point (lies between 0 and
     r_final), for negative set-points too; nan if ``r_final`` is 0.
     """
-    if r_final == 0:
-        return math.nan
-    return 100.0 * offset(t, y, r) / r_final
+    return percent_of_setpoint(offset(t, y, r), r_final)
 
 
 def ise(t: ArrayLike, y: ArrayLike, r: ArrayLike, period: float | None = None) -> float:
@@ -136,16 +212,13 @@ def ise(t: ArrayLike, y: ArrayLike, r: ArrayLike, period: float | None = None) -
         (quick checks) still get a number; it then includes the transient.
     """
     dt, (_, yy, rr) = _signals(t, y, r)
-    window = 1.0 if period is None else float(period)
-    if not window > 0:
-        raise ValueError(f"period must be positive, got {period}")
-    m = min(max(1, round(window / dt)), yy.size)
+    m = ise_samples(period, dt, yy.size)
     e = rr[-m:] - yy[-m:]
     return float(dt * np.dot(e, e))
 
 
 def settling_time(
-    t: ArrayLike, y: ArrayLike, r_final: float, y0: float, band: float = 0.02
+    t: ArrayLike, y: ArrayLike, r_final: float, y0: float, band: float = SETTLING_BAND
 ) -> float:
     """Time after which the output stays within ``band`` of the step size.
 
@@ -175,12 +248,10 @@ def settling_time(
     if step == 0:
         return math.nan
     outside = np.nonzero(np.abs(yy - r_final) > band * abs(step))[0]
-    if outside.size == 0:
-        return 0.0
-    last = int(outside[-1])
-    if last == yy.size - 1:
+    first = settle_sample(int(outside[-1]) if outside.size else -1, yy.size)
+    if first is None:
         return math.inf
-    return float(tt[last + 1] - tt[0])
+    return float(tt[first] - tt[0])
 
 
 def u_peak(u: ArrayLike) -> float:

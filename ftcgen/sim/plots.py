@@ -1,15 +1,19 @@
-"""Plots of closed-loop runs (matplotlib is an optional extra: ``pip install .[plot]``)."""
+"""Plots of closed-loop runs and sweeps (matplotlib is an optional extra: ``pip install .[plot]``)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 from typing import Sequence
 
-from ftcgen.sim.closedloop import Trace
+import numpy as np
+
 from ftcgen.errors import InputError
+from ftcgen.sim.closedloop import Trace
+from ftcgen.sim.sweep_run import SweepResult
 
 
-def _pyplot():  # type: ignore[no-untyped-def]
+def pyplot():  # type: ignore[no-untyped-def]
+    """``matplotlib.pyplot`` on the file-only Agg backend; bad input (``--plot``) without matplotlib."""
     try:
         import matplotlib
 
@@ -24,7 +28,7 @@ def plot_runs(runs: Sequence[tuple[str, Trace]], out: Path, title: str = "") -> 
     """Reference and output, tracking error and control of one or more runs (one legend entry each)."""
     if not out.parent.is_dir():
         raise InputError("--plot", f"directory {out.parent} does not exist")
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
     first = runs[0][1]
     axes[0].plot(first.t, first.xstar[:, 0], "k--", lw=1.0, label="reference")
@@ -41,6 +45,34 @@ def plot_runs(runs: Sequence[tuple[str, Trace]], out: Path, title: str = "") -> 
     axes[0].legend(loc="best", fontsize=8)
     if title:
         axes[0].set_title(title)
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def plot_heatmap(result: SweepResult, metric: str, out: Path) -> Path:
+    """A 2-D grid as an image of one metric (log colour scale when it spans decades)."""
+    if len(result.axes) != 2:
+        raise InputError("--plot", f"a heatmap needs exactly two --grid keys, got {len(result.axes)}")
+    plt = pyplot()
+    from matplotlib.colors import LogNorm  # the optional extra, present once pyplot() returned
+
+    ya, xa = result.axes
+    image = np.full((len(ya.values), len(xa.values)), np.nan)
+    for (i, j), row in zip(result.points, result.rows):
+        value = row[metric]
+        image[i, j] = float(value) if isinstance(value, (int, float)) else np.nan
+    finite = image[np.isfinite(image)]
+    norm = LogNorm() if finite.size and finite.min() > 0 and finite.max() > 10 * finite.min() else None
+    fig, ax = plt.subplots(figsize=(1.2 + 0.9 * len(xa.values), 1.2 + 0.6 * len(ya.values)))
+    shown = ax.imshow(image, origin="lower", aspect="auto", norm=norm, cmap="viridis")
+    ax.set_xticks(range(len(xa.labels)), xa.labels, rotation=45 if len(xa.labels) > 6 else 0)
+    ax.set_yticks(range(len(ya.labels)), ya.labels)
+    ax.set_xlabel(xa.key)
+    ax.set_ylabel(ya.key)
+    ax.set_title(f"{result.model.name}: {metric}")
+    fig.colorbar(shown, ax=ax, label=metric)
     fig.tight_layout()
     fig.savefig(out, dpi=110)
     plt.close(fig)

@@ -21,7 +21,8 @@ from ftcgen.model import T, Model, ReferenceKind
 from ftcgen.symbolic.weights import nominal_chain_weights as chain_weights  # c_i, G of SPEC Sec. 3
 
 
-def _numeric(model: Model, expr: sp.Expr) -> sp.Expr:
+def numeric(model: Model, expr: sp.Expr) -> sp.Expr:
+    """``expr`` with the model's nominal parameters replaced by their values."""
     return expr.xreplace(model.parameter_values)
 
 
@@ -36,7 +37,7 @@ def naive_generators(model: Model) -> tuple[tuple[sp.Symbol, ...], list[sp.Expr]
 
     xs: list[sp.Expr] = [r[0]]
     for i in range(n):
-        dyn = _numeric(model, model.dynamics[i])
+        dyn = numeric(model, model.dynamics[i])
         succ = model.input_symbol if i == n - 1 else states[i + 1]
         g = sp.diff(dyn, succ)
         phi = dyn - g * succ
@@ -47,7 +48,7 @@ def naive_generators(model: Model) -> tuple[tuple[sp.Symbol, ...], list[sp.Expr]
 
 def reference_derivatives(model: Model) -> list[sp.Expr]:
     """y_r, y_r', ..., y_r^(n) as expressions in t (numeric parameters)."""
-    y = _numeric(model, model.reference.expr)
+    y = numeric(model, model.reference.expr)
     out = [y]
     for _ in range(model.n):
         out.append(sp.diff(out[-1], T))

@@ -7,19 +7,17 @@ baselines on the same plant, sensors and rate.
 from __future__ import annotations
 
 import json
-import math
 import tempfile
 from pathlib import Path
 from typing import Any, Sequence
 
+from ftcgen.errors import InputError
+from ftcgen.model import Law, Model, ReferenceKind
+from ftcgen.pipeline import generate_sources
 from ftcgen.sim import metrics
 from ftcgen.sim.baselines import BASELINES
 from ftcgen.sim.cbuild import compile_unit
 from ftcgen.sim.closedloop import Trace, run
-from ftcgen.errors import InputError
-from ftcgen.symbolic.derive import extract_phases
-from ftcgen.model import T, Law, Model, ReferenceKind
-from ftcgen.pipeline import generate_sources
 
 
 def simulate_model(model: Model) -> Trace:
@@ -34,24 +32,11 @@ def simulate_model(model: Model) -> Trace:
         return run(model, module.new())
 
 
-def reference_period(model: Model) -> float | None:
-    """The common period of a reference made of sin/cos of omega t + b only, else None."""
-    if model.reference.kind is not ReferenceKind.EXPRESSION:
-        return None
-    rest, phases = extract_phases(model.reference.expr)
-    if T in rest.free_symbols or not phases:
-        return None
-    omegas = [abs(float(p.omega.xreplace(model.parameter_values))) for p in phases]
-    base = min(omegas)
-    if all(abs(w / base - round(w / base)) < 1e-9 for w in omegas):
-        return 2 * math.pi / base
-    return None
-
-
 def trace_metrics(model: Model, trace: Trace) -> dict[str, Any]:
+    """The indexes of ``ftcgen.sim.metrics`` of a recorded run, by name."""
     setpoint = float(trace.xstar[-1, 0]) if model.reference.kind is ReferenceKind.CONSTANT else None
     result = metrics.compute(trace.t, trace.y, trace.xstar[:, 0], trace.u, setpoint=setpoint,
-                             period=reference_period(model))
+                             period=metrics.reference_period(model))
     return result.as_dict()
 
 

@@ -151,7 +151,7 @@ def test_set_params_rejects_limits_that_leave_no_finite_u(sea, limits: tuple[flo
 
 def test_c_hurwitz_test_agrees_with_python(build: Callable) -> None:
     """The C Routh reduction in _set_params accepts exactly the Hurwitz K (chain coordinates)."""
-    from ftcgen.design.analysis import is_hurwitz
+    from ftcgen.symbolic.poly import is_hurwitz
 
     _, module = build(EXAMPLES[0])
     ctrl = module.new()

@@ -1,4 +1,5 @@
-"""ftcgen.analysis against closed forms: ZOH, sampled-loop stability, homogeneous rays, Routh-Hurwitz."""
+"""ftcgen.design.linear and .finite_time, and the K <-> poles tools of ftcgen.symbolic.poly, against
+closed forms: ZOH, sampled-loop stability, homogeneous rays, Routh-Hurwitz."""
 
 from __future__ import annotations
 
@@ -10,17 +11,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import brentq
 
-from ftcgen.design.analysis import (
-    K_from_poles,
+from ftcgen.design.finite_time import finite_time_converges, finite_time_settling
+from ftcgen.design.linear import (
     continuous_closed_loop,
-    finite_time_converges,
-    finite_time_settling,
-    is_hurwitz,
     min_stable_rate_hz,
     zoh_closed_loop_matrix,
     zoh_discretize,
     zoh_spectral_radius,
 )
+from ftcgen.symbolic.poly import K_from_poles, is_hurwitz
 
 DOUBLE_INTEGRATOR = (np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([0.0, 1.0]))
 K4 = [1.0, 4.0, 6.0, 4.0]  # (s + 1)^4

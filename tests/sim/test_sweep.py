@@ -30,7 +30,7 @@ from ftcgen.codegen.lower_plant import SIM_METRICS
 from ftcgen.model import Model
 from ftcgen.pipeline import load_model
 from ftcgen.sim.simulate import trace_metrics
-from ftcgen.sim.sweep import parse_grid
+from ftcgen.sim.sweep_grid import parse_grid
 
 SEA, FLEX = ROOT / "sea.yaml", ROOT / "examples" / "flexible_joint.yaml"
 SENSORS_SEA = ["simulation.quantize={q_l: 1.534e-3, q_m: 7.67e-4}",

@@ -1,0 +1,275 @@
+"""The grid of `ftcgen sweep`: ``--grid key=values`` parsed, validated and turned into rows of runs.
+
+A value list is ``start:stop:step`` (decimal arithmetic, stop included) or a comma
+list of YAML values (``[1, 4, 6, 4],[1, 6, 12, 8]`` for a vector key). Every value
+is validated as the YAML would be (``load_model`` with the value as a ``--set``
+override, once per value) and read back as the numbers it means. What each key
+means is a row of :data:`RULES`: its name, its pattern and how it binds to the
+model (which row and columns of a run it writes, the overrides of one value, what
+to read back from the validated model).
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import re
+from dataclasses import dataclass
+from decimal import ROUND_FLOOR, Decimal, InvalidOperation
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ftcgen.errors import InputError
+from ftcgen.frontend.yamlload import load_yaml
+from ftcgen.model import Model
+from ftcgen.pipeline import load_model
+from ftcgen.sim.batch import default_rows
+
+MAX_VALUES = 10_000  # per axis: a mistyped step should fail, not run for a day
+MAX_POINTS = 1_000_000
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One --grid key: the validated numbers it writes into the gains or plant row, per value."""
+
+    key: str
+    labels: tuple[str, ...]  # CSV text of each value
+    target: str  # "gains" (k1..kn, tau, ell, u_min, u_max) or "plant" (true parameters)
+    columns: tuple[int, ...]
+    values: tuple[tuple[float, ...], ...]
+
+
+@dataclass(frozen=True)
+class Grid:
+    """The axes and every point of their product (value index per axis, first axis slowest)."""
+
+    axes: tuple[Axis, ...]
+    points: tuple[tuple[int, ...], ...]
+
+    def rows(self, base: Model) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.uint64]]:
+        """Gains, true-parameter rows and seeds of every point: the file's run with the axes' values written in.
+
+        All runs share the file's noise seed (common random numbers: grid points
+        differ by their parameters, not their noise).
+        """
+        g0, p0, seed = default_rows(base)
+        total = len(self.points)
+        gains, plant = np.tile(g0, (total, 1)), np.tile(p0, (total, 1))
+        for j, point in enumerate(self.points):
+            for a, i in zip(self.axes, point):
+                (gains if a.target == "gains" else plant)[j, list(a.columns)] = a.values[i]
+        return gains, plant, np.full(total, seed, dtype=np.uint64)
+
+
+def point_label(axes: Sequence[Axis], point: Sequence[int]) -> str:
+    """``key=value, key=value`` of one grid point."""
+    return ", ".join(f"{a.key}={a.labels[i]}" for a, i in zip(axes, point))
+
+
+# ------------------------------------------------------------------ grid syntax
+
+
+def parse_grid(item: str) -> tuple[str, list[str]]:
+    """``key=values`` -> (key, value texts as YAML)."""
+    key, sep, spec = item.partition("=")
+    key, spec = key.strip(), spec.strip()
+    if not sep or not key or not spec:
+        raise InputError("--grid", f"expected key=values, got {item!r}")
+    where = f"--grid {key}"
+    if ":" in spec and "[" not in spec:
+        values = _expand_range(where, spec)
+    else:
+        values = _split_items(where, spec)
+    if len(values) > MAX_VALUES:
+        raise InputError(where, f"{len(values)} values; at most {MAX_VALUES} per key")
+    return key, values
+
+
+def _expand_range(where: str, spec: str) -> list[str]:
+    parts = spec.split(":")
+    try:
+        start, stop, step = (Decimal(p.strip()) for p in parts) if len(parts) == 3 else (None, None, None)
+    except InvalidOperation:
+        start = None
+    if start is None or stop is None or step is None or not all(d.is_finite() for d in (start, stop, step)):
+        raise InputError(where, f"expected start:stop:step with three numbers, got {spec!r}")
+    if step == 0:
+        raise InputError(where, "step must not be 0")
+    span = (stop - start) / step
+    if span < 0:
+        raise InputError(where, f"step {step} goes away from stop {stop}")
+    # Decimal arithmetic is exact for decimal inputs, so stop is included without
+    # the float drift that makes -0.15 + 3 * 0.05 a positive tau.
+    count = int(span.to_integral_value(rounding=ROUND_FLOOR)) + 1
+    if count > MAX_VALUES:
+        raise InputError(where, f"{count} values; at most {MAX_VALUES} per key")
+    return [str(start + i * step) for i in range(count)]
+
+
+def _split_items(where: str, spec: str) -> list[str]:
+    """Split at commas outside brackets: ``[1, 2],[3, 4]`` is two items."""
+    items: list[str] = []
+    current: list[str] = []
+    depth = 0
+    for ch in spec:
+        if ch == "[":
+            depth += 1
+        elif ch == "]":
+            depth -= 1
+            if depth < 0:
+                raise InputError(where, f"unbalanced ']' in {spec!r}")
+        if ch == "," and depth == 0:
+            items.append("".join(current).strip())
+            current = []
+        else:
+            current.append(ch)
+    if depth != 0:
+        raise InputError(where, f"unbalanced '[' in {spec!r}")
+    items.append("".join(current).strip())
+    if any(not i for i in items):
+        raise InputError(where, f"empty value in {spec!r}")
+    return items
+
+
+# ------------------------------------------------------------------ the keys
+
+
+@dataclass(frozen=True)
+class Binding:
+    """What one grid key means for a model: where its numbers go and how one value is tried."""
+
+    target: str  # "gains" or "plant", as Axis.target
+    columns: tuple[int, ...]
+    overrides: Callable[[str], list[str]]  # the --set items that put one value text into the file
+    extract: Callable[[Model], tuple[float, ...]]  # the numbers the validated model then holds
+    scalar: bool = True  # CSV label: the number read back (True) or the value as JSON (vector keys)
+
+
+Bind = Callable[[str, re.Match[str], Model], Binding]
+
+
+def _set(key: str) -> Callable[[str], list[str]]:
+    return lambda v: [f"{key}={v}"]
+
+
+def _with_entry(entries: Sequence[float], i: int, value: str) -> str:
+    """A YAML list of ``entries`` with entry i replaced by the value text."""
+    texts = [repr(e) for e in entries]
+    return f"[{', '.join(texts[:i] + [value] + texts[i + 1:])}]"
+
+
+def _limits(m: Model) -> tuple[float, float]:
+    return m.controller.u_limits if m.controller.u_limits is not None else (-math.inf, math.inf)
+
+
+def _gain_vector(key: str, match: re.Match[str], base: Model) -> Binding:
+    """controller.K or controller.poles: all of k1..kn (the other one is cleared)."""
+    other = "controller.poles" if key == "controller.K" else "controller.K"
+    return Binding("gains", tuple(range(base.n)), lambda v: [f"{key}={v}", f"{other}=null"],
+                   lambda m: tuple(m.controller.K), scalar=False)
+
+
+def _gain_entry(key: str, match: re.Match[str], base: Model) -> Binding:
+    n, i = base.n, int(match.group(1))
+    if i >= n:
+        raise InputError(f"--grid {key}", f"K has {n} entries, k1..k{n} are K[0]..K[{n - 1}]")
+    K = base.controller.K
+    return Binding("gains", (i,), lambda v: [f"controller.K={_with_entry(K, i, v)}", "controller.poles=null"],
+                   lambda m: (float(m.controller.K[i]),))
+
+
+def _tau(key: str, match: re.Match[str], base: Model) -> Binding:
+    return Binding("gains", (base.n,), _set(key), lambda m: (float(m.controller.tau),))
+
+
+def _ell(key: str, match: re.Match[str], base: Model) -> Binding:
+    return Binding("gains", (base.n + 1,), _set(key), lambda m: (float(m.controller.ell),))
+
+
+def _limit_pair(key: str, match: re.Match[str], base: Model) -> Binding:
+    return Binding("gains", (base.n + 2, base.n + 3), _set(key), _limits, scalar=False)
+
+
+def _limit_entry(key: str, match: re.Match[str], base: Model) -> Binding:
+    i = int(match.group(1))
+    limits = base.controller.u_limits
+    if limits is None:
+        raise InputError(f"--grid {key}", "the model has no u_limits; grid controller.u_limits=[lo, hi],... instead")
+    if i > 1:
+        raise InputError(f"--grid {key}", "u_limits has two entries, [0] (lower) and [1] (upper)")
+    return Binding("gains", (base.n + 2 + i,), lambda v: [f"controller.u_limits={_with_entry(limits, i, v)}"],
+                   lambda m: (_limits(m)[i],))
+
+
+def _true_parameter(key: str, match: re.Match[str], base: Model) -> Binding:
+    name = match.group(1)
+    if name not in base.parameters:
+        raise InputError(f"--grid {key}", f"unknown parameter {name!r}; the model has {', '.join(base.parameters) or 'none'}")
+    return Binding("plant", (list(base.parameters).index(name),), _set(key),
+                   lambda m: (float(m.simulation.parameters[name]),))
+
+
+@dataclass(frozen=True)
+class KeyRule:
+    name: str  # as the error for an unknown key lists it
+    pattern: re.Pattern[str]  # matches the whole key
+    bind: Bind
+
+
+RULES: tuple[KeyRule, ...] = tuple(KeyRule(name, re.compile(pattern), bind) for name, pattern, bind in (
+    ("controller.K", r"controller\.K", _gain_vector),
+    ("controller.K[i]", r"controller\.K\[(\d+)\]", _gain_entry),
+    ("controller.poles", r"controller\.poles", _gain_vector),
+    ("controller.tau", r"controller\.tau", _tau),
+    ("controller.ell", r"controller\.ell", _ell),
+    ("controller.u_limits", r"controller\.u_limits", _limit_pair),
+    ("controller.u_limits[i]", r"controller\.u_limits\[(\d+)\]", _limit_entry),
+    ("simulation.parameters.<name>", r"simulation\.parameters\.([A-Za-z][A-Za-z0-9_]*)", _true_parameter),
+))
+KEYS = tuple(rule.name for rule in RULES)
+
+
+def bind_key(key: str, base: Model) -> Binding:
+    """The rule of ``key`` applied to the model; unknown keys and bad indexes are bad input."""
+    for rule in RULES:
+        match = rule.pattern.fullmatch(key)
+        if match:
+            return rule.bind(key, match, base)
+    raise InputError("--grid", f"unknown key {key!r}; one of {', '.join(KEYS)}")
+
+
+# ------------------------------------------------------------------ validation
+
+
+def build_axis(path: Path, sets: Sequence[str], base: Model, key: str, items: Sequence[str]) -> Axis:
+    """Validate every value of one key through ``load_model`` and read back the numbers it means."""
+    binding = bind_key(key, base)
+    values, labels = [], []
+    for item in items:
+        values.append(binding.extract(load_model(path, [*sets, *binding.overrides(item)])))
+        labels.append(repr(values[-1][0]) if binding.scalar else json.dumps(load_yaml(item, f"--grid {key}")))
+    return Axis(key, tuple(labels), binding.target, binding.columns, tuple(values))
+
+
+def build_grid(path: Path, sets: Sequence[str], base: Model, grid: Sequence[str]) -> Grid:
+    """Every ``--grid`` item as an axis (each key once, no two writing one column) and their product."""
+    axes = tuple(build_axis(path, sets, base, *parse_grid(item)) for item in grid)
+    keys = [a.key for a in axes]
+    for k in keys:
+        if keys.count(k) > 1:
+            raise InputError(f"--grid {k}", "given twice")
+    seen: dict[tuple[str, int], str] = {}
+    for a in axes:
+        for c in a.columns:
+            if (a.target, c) in seen:
+                raise InputError(f"--grid {a.key}", f"overlaps --grid {seen[(a.target, c)]}")
+            seen[(a.target, c)] = a.key
+    total = math.prod(len(a.values) for a in axes)
+    if total > MAX_POINTS:
+        raise InputError("--grid", f"{total} points; at most {MAX_POINTS}")
+    return Grid(axes, tuple(itertools.product(*(range(len(a.values)) for a in axes))))

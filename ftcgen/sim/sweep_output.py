@@ -1,0 +1,77 @@
+"""`ftcgen sweep`: closed-loop runs over a grid of gains and plant mismatch, entirely in C.
+
+    ftcgen sweep sea.yaml --grid controller.tau=-0.15:0:0.05 --grid controller.ell=100,200,300
+                 [--jobs N] [--out results.csv] [--plot heatmap.png] [--metric ise] [--set key=value ...]
+
+The grid syntax and its keys are ``sweep_grid``'s, the runs ``sweep_run``'s. This is
+the output: the CSV has the grid keys, then ``SUMMARY_COLUMNS`` (status, ISE over the
+last period or second, offset = mean error over the last 10 %, final and peak error
+there, peak |u|, and overshoot / settling time for a set-point; the definitions of
+``ftcgen.sim.metrics``), one row per point, first key slowest; a summary line names
+the point with the lowest ``--metric``, and ``--plot`` draws it over a 2-D grid.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import sys
+from pathlib import Path
+from typing import Sequence
+
+from ftcgen.codegen.writer import write_files
+from ftcgen.errors import InputError
+from ftcgen.sim.batch import SUMMARY_COLUMNS
+from ftcgen.sim.plots import plot_heatmap, pyplot
+from ftcgen.sim.sweep_grid import point_label
+from ftcgen.sim.sweep_run import SweepResult, sweep
+
+
+def csv_text(result: SweepResult) -> str:
+    """The grid keys' labels and the summary of each point, one row per point."""
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow([a.key for a in result.axes] + list(SUMMARY_COLUMNS))
+    for point, row in zip(result.points, result.rows):
+        labels = [a.labels[i] for a, i in zip(result.axes, point)]
+        writer.writerow(labels + ["" if row[c] is None else _cell(row[c]) for c in SUMMARY_COLUMNS])
+    return buf.getvalue()
+
+
+def _cell(value: float | str | None) -> str:
+    return value if isinstance(value, str) else repr(float(value))  # type: ignore[arg-type]
+
+
+def best_line(result: SweepResult, metric: str) -> str:
+    scored = [(v, k) for k, r in enumerate(result.rows) if isinstance(v := r[metric], float)]
+    if not scored:
+        return f"no run has a finite {metric}"
+    value, k = min(scored)
+    return f"lowest {metric}: {value:.6g} at {point_label(result.axes, result.points[k])}"
+
+
+def sweep_main(path: Path, grid: Sequence[str], sets: Sequence[str], jobs: int, out: Path | None,
+               plot: Path | None, metric: str) -> None:
+    """The CLI: check outputs first, run, then write CSV (file or stdout) and the heatmap."""
+    if metric not in SUMMARY_COLUMNS or metric == "status":
+        raise InputError("--metric", f"must be one of {', '.join(c for c in SUMMARY_COLUMNS if c != 'status')}, got {metric!r}")
+    for flag, target in (("--out", out), ("--plot", plot)):
+        if target is not None and not target.parent.is_dir():
+            raise InputError(flag, f"directory {target.parent} does not exist")
+    if plot is not None:
+        pyplot()  # a missing matplotlib is bad input before, not after, the runs
+        if len(grid) != 2:
+            raise InputError("--plot", f"a heatmap needs exactly two --grid keys, got {len(grid)}")
+    result = sweep(path, grid, sets, jobs)
+    text = csv_text(result)
+    summary = (f"{len(result.rows)} runs in {result.seconds:.2f} s ({len(result.rows) / max(result.seconds, 1e-9):,.0f} "
+               f"runs/s, {result.jobs} job(s)); {best_line(result, metric)}")
+    if out is not None:
+        write_files(out.parent, {out.name: text})
+        print(out)
+        print(summary)
+    else:
+        sys.stdout.write(text)
+        print(summary, file=sys.stderr)
+    if plot is not None:
+        print(plot_heatmap(result, metric, plot))
