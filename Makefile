@@ -3,8 +3,7 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
-CFLAGS_STRICT := -std=c99 -pedantic -Wall -Wextra -Werror -Wconversion -Wdouble-promotion \
-                 -Wshadow -Wstrict-prototypes -Wmissing-prototypes -O2
+CFLAGS_STRICT = $(shell $(BIN)/python -m ftcgen.codegen.cflags) -O2
 
 .PHONY: demo test firmware-check regen paper bench clean
 

@@ -294,7 +294,7 @@ def render(sc: dict[str, Any], sc_cmd: str, rows: list[dict[str, Any]], sl_cmd: 
           f"{sc['ticks'] - 1}, one-time costs (lazy binding of libm) cancelled.",
           f"- **Cortex-M4F**: `arm-none-eabi-gcc -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 "
           f"-mfloat-abi=hard -O2 -std=c99`, newlib nano, QEMU `mps2-an386` one instruction per "
-          f"block (`ftcgen.firmware.trace_steps`, the count `ftcgen report` uses); median of ticks "
+          f"block (`ftcgen.firmware.pil.trace_steps`, the count `ftcgen report` uses); median of ticks "
           f"{sc['m4f_ticks'][0]}-{sc['m4f_ticks'][1]}.", "",
           f"Reproduce: `{sc_cmd}` (all cells), or one row with `--variant NAME`, one column with "
           "`--target x86|m4f --scalar double|float`; `--keep DIR` keeps the sources, binaries and "

@@ -6,7 +6,7 @@ and ``<name>_step`` so that one harness (``firmware/pil_main.c``) drives them al
 
 * ``generated``   -- ``ftcgen`` output for the model (``sea.c``).
 * ``hand``        -- ``bench/hand_sea.c``, written by hand from SPEC Sec. 2-3 (SEA only).
-* ``sympy_plain`` -- x*_1..x*_n, u* as closed forms (``ftcgen.bench.reference.naive_generators``
+* ``sympy_plain`` -- x*_1..x*_n, u* as closed forms (``ftcgen.sim.reference.naive_generators``
   with the reference derivatives substituted), printed by ``sympy.ccode`` without CSE,
   wrapped in the same law (signed powers, chain weights, clamp) with literal constants.
 * ``casadi``      -- the whole law built symbolically in CasADi (SX: reference, generators by
@@ -17,14 +17,14 @@ and ``<name>_step`` so that one harness (``firmware/pil_main.c``) drives them al
 
 Targets:
 
-* ``x86``: gcc -O2 -std=c99, glibc libm. The harness replays a recorded closed loop
-  (``ftcgen.firmware.report.record_loop``, the generated controller on the host bench) and
-  ``valgrind --tool=callgrind --toggle-collect=<name>_step`` counts the instructions
-  executed inside the step and its callees. Per step = (Ir(T2 ticks) - Ir(T1 ticks)) /
-  (T2 - T1): one-time costs (lazy PLT binding of libm) cancel.
+* ``x86``: gcc -O2 -std=c99, glibc libm. The harness (``ftcgen.firmware.pil.build_host``)
+  replays a recorded closed loop (``ftcgen.firmware.report.record_loop``, the generated
+  controller on the host bench) and ``valgrind --tool=callgrind --toggle-collect=<name>_step``
+  counts the instructions executed inside the step and its callees. Per step =
+  (Ir(T2 ticks) - Ir(T1 ticks)) / (T2 - T1): one-time costs (lazy PLT binding of libm) cancel.
 * ``m4f``: arm-none-eabi-gcc -O2 for Cortex-M4F (hard float, newlib), QEMU one instruction
-  per block, instructions between ``pil_mark_begin``/``pil_mark_end`` (``ftcgen.firmware
-  .trace_steps``, the count of ``ftcgen.firmware.report``) over the ticks ``ftcgen.firmware.report`` traces.
+  per block, instructions between ``pil_mark_begin``/``pil_mark_end`` (``ftcgen.firmware.pil
+  .trace_steps``, the count of ``ftcgen.firmware.report``) over the ticks the report traces.
 
 Every variant's u is also compared with the generated controller's on the same states
 (``max_du``), so the table cannot compare different laws.
@@ -40,8 +40,6 @@ import dataclasses
 import json
 import os
 import re
-import statistics
-import subprocess
 import sys
 import tempfile
 from dataclasses import dataclass, field
@@ -51,26 +49,23 @@ from typing import Any, Callable, Sequence
 import numpy as np
 import sympy as sp
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-
-from ftcgen.firmware import toolchain as fw
+from ftcgen.firmware import footprint, pil, toolchain
 from ftcgen.firmware import report as fw_report
-from ftcgen.sim.reference import Gains, chain_weights, naive_generators, reference_derivatives  # noqa: E402
-from ftcgen.model import Model, ReferenceKind, Spow, Trig  # noqa: E402
-from ftcgen.pipeline import generate_sources  # noqa: E402
+from ftcgen.model import Model, ReferenceKind, Spow, Trig
+from ftcgen.pipeline import generate_sources
+from ftcgen.sim.reference import Gains, chain_weights, naive_generators, reference_derivatives
 
 BENCH = Path(__file__).resolve().parent
-FIRMWARE = ROOT / "firmware"
+ROOT = BENCH.parent
 VARIANTS = ("generated", "generated_fast", "generated_lean", "hand", "sympy_plain", "casadi", "hand_finite", "hand_finite_params")
 SCALARS = ("double", "float")
 TARGETS = ("x86", "m4f")
 TICKS = 1000            # closed loop recorded on the host (1 s of the SEA run)
 X86_T1 = 200            # per step = (Ir(TICKS) - Ir(X86_T1)) / (TICKS - X86_T1)
-M4F_FIRST = getattr(fw_report, "TRACE_FIRST", 100)
-M4F_TICKS = getattr(fw_report, "TRACE_TICKS", 8)
+M4F_FIRST, M4F_TICKS = fw_report.TRACE_FIRST, fw_report.TRACE_TICKS
+# Not the strict warning set: the hand-written and CasADi variants need not pass it.
 X86_FLAGS = ("-O2", "-std=c99")
-M4F_FLAGS = (*fw.CPU_FLAGS, "-O2", "-std=c99")
+M4F_FLAGS = (*toolchain.CPU_FLAGS, "-O2", "-std=c99")
 
 DESCRIPTIONS = {
     "generated": "ftcgen output (`sea.c`)",
@@ -93,8 +88,7 @@ class Skip(Exception):
 class Variant:
     key: str
     name: str                     # C prefix: <name>.h, <name>_step, ...
-    src_dir: Path                 # holds <name>.h
-    sources: list[Path]
+    sources: list[Path]           # <name>.h sits next to the first
     defines: list[str] = field(default_factory=list)
 
 
@@ -163,14 +157,14 @@ def _check_model(model: Model) -> None:
 
 def prepare_generated(model_path: Path, scalar: str, work: Path) -> tuple[Variant, Model, Any, Path]:
     model, unit, c_file = fw_report.generate_c(model_path, scalar, work / "generated")
-    return Variant("generated", unit.name, c_file.parent, [c_file]), model, unit, c_file
+    return Variant("generated", unit.name, [c_file]), model, unit, c_file
 
 
 def prepare_hand(model: Model, scalar: str, work: Path, key: str = "hand",
                  extra: Sequence[str] = ()) -> Variant:
     if model.name != "sea":
         raise Skip("bench/hand_sea.c is the SEA law only")
-    return Variant(key, "hand_sea", BENCH, [BENCH / "hand_sea.c"],
+    return Variant(key, "hand_sea", [BENCH / "hand_sea.c"],
                    [*(["HAND_SEA_FLOAT"] if scalar == "float" else []), *extra])
 
 
@@ -237,7 +231,7 @@ int {name}_step({name}_ctrl *c, const real x[{n}], real *u)
     out.mkdir(parents=True, exist_ok=True)
     (out / f"{name}.h").write_text(_header(name, n, rate, scalar))
     (out / f"{name}.c").write_text(src)
-    return Variant("sympy_plain", name, out, [out / f"{name}.c"])
+    return Variant("sympy_plain", name, [out / f"{name}.c"])
 
 
 CASADI_FUNCS = ("sin", "cos", "tan", "exp", "log", "sqrt", "tanh", "sinh", "cosh", "atan", "sign")
@@ -318,45 +312,24 @@ int {name}_step({name}_ctrl *c, const {name}_real x[{n}], {name}_real *u)
 """
     (out / f"{name}.h").write_text(_header(name, n, rate, scalar))
     (out / f"{name}.c").write_text(wrapper)
-    return Variant("casadi", name, out, [out / f"{name}.c", out / "casadi_sea_law.c"])
+    return Variant("casadi", name, [out / f"{name}.c", out / "casadi_sea_law.c"])
 
 
 # ------------------------------------------------------------------ measuring
 
-def _cmd_text(cmd: Sequence[object]) -> str:
-    return " ".join(str(c) for c in cmd)
+def build_x86(v: Variant, data_header: Path, out_dir: Path) -> Path:
+    """The PIL harness and the variant, natively (``out_dir/<name>_host``)."""
+    return pil.build_host(v.sources, v.name, data_header, out_dir, flags=X86_FLAGS, defines=v.defines)
 
 
-def _run(cmd: Sequence[object], log: list[str], **kw: Any) -> subprocess.CompletedProcess[str]:
-    log.append(_cmd_text(cmd))
-    proc = subprocess.run([str(c) for c in cmd], capture_output=True, text=True,
-                          stdin=subprocess.DEVNULL, **kw)
-    if proc.returncode != 0:
-        raise RuntimeError(f"exit {proc.returncode}: {_cmd_text(cmd)}\n{proc.stdout}{proc.stderr}")
-    return proc
-
-
-def _harness_defines(v: Variant) -> list[str]:
-    return [f'-DPIL_HEADER="{v.name}.h"', f"-DPIL_PREFIX={v.name}", f"-DPIL_N={v.name.upper()}_N",
-            *(f"-D{d}" for d in v.defines)]
-
-
-def build_x86(v: Variant, data_dir: Path, exe: Path, log: list[str]) -> Path:
-    cc = os.environ.get("CC", "gcc")
-    _run([cc, *X86_FLAGS, "-DPIL_HOST", *_harness_defines(v), f"-I{data_dir}", f"-I{v.src_dir}",
-          f"-I{FIRMWARE}", FIRMWARE / "semihost.c", FIRMWARE / "pil_main.c", *v.sources, "-lm",
-          "-o", exe], log)
-    return exe
-
-
-def callgrind_total(exe: Path, func: str, out: Path, log: list[str]) -> tuple[int, dict[str, int]]:
+def callgrind_total(exe: Path, func: str, out: Path) -> tuple[int, dict[str, int]]:
     """Instructions executed inside ``func`` (inclusive) over the whole run, and per function.
 
     The per-function map is keyed ``object:function`` (the object is the executable for
     the controller's own code, ``libm.so.6`` for libm, ...).
     """
-    _run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", f"--toggle-collect={func}",
-          exe], log)
+    toolchain.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}",
+                   f"--toggle-collect={func}", exe])
     text = out.read_text()
     m = re.search(r"^(?:totals|summary):\s+(\d+)", text, re.M)
     if m is None:
@@ -413,17 +386,16 @@ def _split(per: dict[str, float], exe_name: str) -> dict[str, float]:
 
 
 def measure_x86(v: Variant, x: np.ndarray, work: Path) -> dict[str, Any]:
-    log: list[str] = []
     totals, funcs = {}, {}
     u = None
-    for ticks in (X86_T1, len(x)):
-        d = work / f"x86_{ticks}"
-        d.mkdir(parents=True, exist_ok=True)
-        fw.write_pil_data(d / "pil_data.h", x[:ticks])
-        exe = build_x86(v, d, d / f"{v.name}_host", log)
-        totals[ticks], funcs[ticks] = callgrind_total(exe, f"{v.name}_step", d / "callgrind.out", log)
-        if ticks == len(x):
-            u = fw.parse_pil_output(_run([exe], log).stdout, x.dtype).u
+    with toolchain.recorded_commands() as log:
+        for ticks in (X86_T1, len(x)):
+            d = work / f"x86_{ticks}"
+            d.mkdir(parents=True, exist_ok=True)
+            exe = build_x86(v, pil.write_pil_data(d / "pil_data.h", x[:ticks]), d)
+            totals[ticks], funcs[ticks] = callgrind_total(exe, f"{v.name}_step", d / "callgrind.out")
+            if ticks == len(x):
+                u = pil.run_host(exe, x.dtype).u
     span = len(x) - X86_T1
     per_step = (totals[len(x)] - totals[X86_T1]) / span
     keys = set(funcs[len(x)]) | set(funcs[X86_T1])
@@ -433,64 +405,50 @@ def measure_x86(v: Variant, x: np.ndarray, work: Path) -> dict[str, Any]:
             "split": _split(per_func, f"{v.name}_host"), "functions": per_func, "commands": log}
 
 
-def build_m4f(v: Variant, data_dir: Path, elf: Path, log: list[str]) -> tuple[Path, set[str]]:
-    """Link harness + variant for the MPS2-AN386 board; returns the ELF and the variant's symbols."""
-    common = [*M4F_FLAGS, *_harness_defines(v), f"-I{data_dir}", f"-I{v.src_dir}", f"-I{FIRMWARE}"]
-    objs, own = [], set()
-    for src in v.sources:
-        obj = elf.parent / f"{src.stem}.o"
-        _run(["arm-none-eabi-gcc", *common, "-c", src, "-o", obj], log)
-        nm = subprocess.run(["arm-none-eabi-nm", "--defined-only", str(obj)], capture_output=True,
-                            text=True, check=True).stdout
-        own |= {parts[2] for parts in (ln.split() for ln in nm.splitlines())
-                if len(parts) == 3 and parts[1].lower() == "t"}
-        objs.append(obj)
-    _run(["arm-none-eabi-gcc", *common, *(FIRMWARE / s for s in fw.HARNESS_SOURCES), *objs,
-          "-T", FIRMWARE / fw.LINKER_SCRIPT, *fw.LINK_FLAGS, "-lm", "-o", elf], log)
+def build_m4f(v: Variant, data_header: Path, out_dir: Path) -> tuple[Path, set[str]]:
+    """Link harness + variant for the MPS2-AN386 board; returns the ELF and the variant's functions."""
+    objs = [toolchain.compile_object(src, out_dir, defines=v.defines, flags=M4F_FLAGS)
+            for src in v.sources]
+    own = set().union(*(footprint.defined_symbols(obj) for obj in objs))
+    elf = pil.link_pil(objs, v.name, data_header, v.sources[0].parent, out_dir, defines=v.defines)
     return elf, own
 
 
-_SOFT_FLOAT = getattr(fw_report, "_SOFT_FLOAT", re.compile(r"__aeabi_\w+"))
-
-
 def measure_m4f(v: Variant, x: np.ndarray, work: Path) -> dict[str, Any]:
-    log: list[str] = []
     d = work / "m4f"
     d.mkdir(parents=True, exist_ok=True)
     rows = slice(M4F_FIRST, M4F_FIRST + M4F_TICKS)
-    fw.write_pil_data(d / "pil_data.h", x[rows], start_tick=M4F_FIRST)
-    elf, own = build_m4f(v, d, d / f"{v.name}_pil.elf", log)
-    log.append(_cmd_text(fw.qemu_command(elf, *fw._one_insn_flags(), "-d", "exec,nochain", "-D",
-                                          str(d / "exec.log"))))
-    steps = fw.trace_steps(elf, d / "exec.log")
-    insns = [sum(s.values()) for s in steps]
-    med = statistics.median_low(insns)
-    prof = steps[insns.index(med)]
+    with toolchain.recorded_commands() as log:
+        elf, own = build_m4f(v, pil.write_pil_data(d / "pil_data.h", x[rows], start_tick=M4F_FIRST), d)
+        steps = pil.trace_steps(elf, d / "exec.log")
+        u = pil.run_pil(elf, x.dtype).u
+    insns = pil.step_totals(steps)
+    prof = pil.median_step(steps)
     split = {"own": 0, "libm": 0, "libgcc": 0}
     for f, c in prof.items():
-        split["own" if f in own else "libgcc" if _SOFT_FLOAT.fullmatch(f) else "libm"] += c
+        origin = footprint.symbol_origin(f, own)
+        split["own" if origin == "controller" else origin] += c
     pw = sum(c for f, c in prof.items() if "pow" in f)
-    u = fw.run_pil(elf, x.dtype).u
     funcs = dict(sorted(prof.items(), key=lambda kv: -kv[1]))
-    return {"per_step": med, "min": min(insns), "max": max(insns), "pow": pw, "split": split,
-            "functions": funcs, "u": u, "commands": log}
+    return {"per_step": sum(prof.values()), "min": min(insns), "max": max(insns), "pow": pw,
+            "split": split, "functions": funcs, "u": u, "commands": log}
 
 
-def record(model_path: Path, scalar: str, work: Path) -> tuple[Variant, Model, np.ndarray, list[str]]:
+def record(model_path: Path, scalar: str, work: Path) -> tuple[Variant, Model, np.ndarray]:
     gen, model, unit, c_file = prepare_generated(model_path, scalar, work)
     rec = fw_report.record_loop(model, unit, c_file, work / "record", ticks=TICKS)
-    return gen, model, rec.x, [f"ftcgen.firmware.report.record_loop({model_path}, {scalar}, ticks={TICKS})"]
+    return gen, model, rec.x
 
 
 def prepare_generated_with(model: Model, work: Path, key: str, **options: Any) -> Variant:
-    """The generated controller with controller options changed (e.g. spow=Spow.FAST)."""
-    variant = dataclasses.replace(model, controller=dataclasses.replace(model.controller, **options))
+    """The generated controller with code-generation options changed (e.g. spow=Spow.FAST)."""
+    variant = dataclasses.replace(model, codegen=dataclasses.replace(model.codegen, **options))
     _, unit, files = generate_sources(variant)
     out = work / key
     out.mkdir(parents=True, exist_ok=True)
     for name, text in files.items():
         (out / name).write_text(text, encoding="utf-8")
-    return Variant(key, unit.name, out, [out / f"{unit.name}.c"])
+    return Variant(key, unit.name, [out / f"{unit.name}.c"])
 
 
 PREPARE: dict[str, Callable[[Model, str, Path], Variant]] = {
@@ -511,7 +469,7 @@ def run(model_path: Path, variants: Sequence[str], scalars: Sequence[str], targe
                                "tools": tool_versions(targets), "x86": {}, "m4f": {}, "skipped": {}}
     for scalar in scalars:
         swork = work / scalar
-        gen, model, x, _ = record(model_path, scalar, swork)
+        gen, model, x = record(model_path, scalar, swork)
         built: dict[str, Variant] = {"generated": gen}
         for key in variants:
             if key == "generated":
@@ -523,8 +481,9 @@ def run(model_path: Path, variants: Sequence[str], scalars: Sequence[str], targe
                 echo(f"skip {key} {scalar}: {exc}")
         for target in targets:
             measure = measure_x86 if target == "x86" else measure_m4f
-            if target == "m4f" and fw.missing_packages():
-                results["skipped"][f"m4f/{scalar}"] = "missing: " + " ".join(fw.missing_packages())
+            missing = toolchain.missing_packages() if target == "m4f" else []
+            if missing:
+                results["skipped"][f"m4f/{scalar}"] = "missing: " + " ".join(missing)
                 continue
             per: dict[str, Any] = {}
             order = ["generated", *(k for k in variants if k != "generated")]
@@ -544,13 +503,7 @@ def run(model_path: Path, variants: Sequence[str], scalars: Sequence[str], targe
 
 
 def tool_versions(targets: Sequence[str]) -> dict[str, str]:
-    def first(cmd: list[str]) -> str:
-        try:
-            p = subprocess.run(cmd, capture_output=True, text=True)
-            return (p.stdout or p.stderr).splitlines()[0].strip()
-        except (OSError, IndexError):
-            return "not found"
-
+    first = toolchain.version_line
     out = {"gcc": first([os.environ.get("CC", "gcc"), "--version"]),
            "valgrind": first(["valgrind", "--version"]),
            "glibc": first(["ldd", "--version"])}

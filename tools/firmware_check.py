@@ -14,7 +14,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from ftcgen.firmware import toolchain as fw
+from ftcgen.firmware import toolchain
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -27,12 +27,12 @@ def _may_install() -> bool:
 
 
 def main(argv: list[str]) -> int:
-    missing = fw.missing_packages(fw.CHECK_TOOLS)
+    missing = toolchain.missing_packages(toolchain.CHECK_TOOLS)
     if missing and _may_install():
         print("firmware-check: installing " + " ".join(missing), flush=True)
         try:
-            fw.install_missing(missing)
-        except fw.FirmwareError as exc:
+            toolchain.install_missing(missing)
+        except toolchain.FirmwareError as exc:
             print(f"firmware-check: installation failed: {exc}", file=sys.stderr)
     elif missing:
         print("firmware-check: not root and no sudo; missing Debian package(s): " + " ".join(missing),

@@ -12,7 +12,6 @@ recorded on the host bench. The text is deterministic for a given toolchain.
 from __future__ import annotations
 
 import argparse
-import re
 import statistics
 import sys
 import tempfile
@@ -24,8 +23,8 @@ from typing import Callable, Sequence
 import numpy as np
 
 from ftcgen import __version__
-from ftcgen.firmware import toolchain as fw
 from ftcgen.codegen.cunit import CUnit
+from ftcgen.firmware import footprint, pil, toolchain
 from ftcgen.model import Model
 from ftcgen.pipeline import load_model
 from ftcgen.pipeline import generate_sources
@@ -86,7 +85,7 @@ class ScalarReport:
     """Everything measured for one scalar type."""
 
     scalar: str
-    res: fw.ResourceReport
+    res: footprint.ResourceReport
     chain: dict[str, int]          # worst static stack through own callees
     external: dict[str, list[str]]  # external callees reachable per function
     ctrl_size: int
@@ -100,42 +99,32 @@ def measure(model_path: str | Path, scalar: str, workdir: Path) -> ScalarReport:
     """Build, link, run and trace one scalar type of the model's controller."""
     workdir = Path(workdir)
     model, unit, c_file = generate_c(model_path, scalar, workdir / "src")
-    obj = fw.compile_object(c_file, workdir / "obj", extra_flags=("-fcallgraph-info=su",))
-    res = fw.resource_report(obj)
-    chain, external = fw.call_graph_stack(obj.with_suffix(".ci"))
-    ctrl_size = fw.target_sizeof(c_file.with_suffix(".h"), [f"{unit.name}_ctrl"])[f"{unit.name}_ctrl"]
-    footprint = fw.link_footprint(obj, c_file.parent, unit.name, workdir / "footprint")
+    obj = toolchain.compile_object(c_file, workdir / "obj", extra_flags=("-fcallgraph-info=su",))
+    res = footprint.resource_report(obj)
+    chain, external = footprint.call_graph_stack(obj.with_suffix(".ci"))
+    ctrl_type = f"{unit.name}_ctrl"
+    ctrl_size = footprint.target_sizeof(c_file.with_suffix(".h"), [ctrl_type])[ctrl_type]
+    linked = footprint.link_footprint(obj, c_file.parent, unit.name, workdir / "footprint")
     rec = record_loop(model, unit, c_file, workdir / "host")
-    probe = fw.pil(c_file, unit.name, rec.x, workdir / "probe", defines=("PIL_STACK_PROBE",))
+    probe = pil.pil(c_file, unit.name, rec.x, workdir / "probe", defines=("PIL_STACK_PROBE",))
     if not (np.array_equal(probe.codes, rec.rc) and probe.stack_peak is not None):
-        raise fw.FirmwareError(f"PIL run of {unit.name} ({scalar}) disagrees with the host bench")
+        raise toolchain.FirmwareError(f"PIL run of {unit.name} ({scalar}) disagrees with the host bench")
     rows = slice(TRACE_FIRST, TRACE_FIRST + TRACE_TICKS)
     trace_dir = workdir / "trace"
     trace_dir.mkdir(parents=True, exist_ok=True)
-    data = fw.write_pil_data(trace_dir / "pil_data.h", rec.x[rows], start_tick=rec.start_tick + TRACE_FIRST)
-    elf = fw.build_pil(c_file, unit.name, data, trace_dir)
-    steps = fw.trace_steps(elf, trace_dir / "exec.log")
-    insns = [sum(s.values()) for s in steps]
-    median = insns.index(statistics.median_low(insns))
-    return ScalarReport(scalar, res, chain, external, ctrl_size, footprint, probe.stack_peak,
-                        insns, steps[median])
+    data = pil.write_pil_data(trace_dir / "pil_data.h", rec.x[rows], start_tick=rec.start_tick + TRACE_FIRST)
+    elf = pil.build_pil(c_file, unit.name, data, trace_dir)
+    steps = pil.trace_steps(elf, trace_dir / "exec.log")
+    return ScalarReport(scalar, res, chain, external, ctrl_size, linked, probe.stack_peak,
+                        pil.step_totals(steps), pil.median_step(steps))
 
 
 PROFILE_ROWS = 10
-_SOFT_FLOAT = re.compile(r"__aeabi_\w+|__(add|sub|mul|div|neg|cmp|eq|ne|lt|le|gt|ge|unord|float|fix|extend|trunc)\w*[sd]f\d?")
-
-
-def _origin(func: str, r: ScalarReport) -> str:
-    """controller | libgcc | libm, by name: soft-float helpers follow the libgcc naming scheme."""
-    if func in r.res.stack:
-        return "controller"
-    return "libgcc" if _SOFT_FLOAT.fullmatch(func) else "libm"
 
 
 def _versions() -> str:
-    gcc = fw._run(["arm-none-eabi-gcc", "--version"]).stdout.splitlines()[0]
-    qemu = fw._run(["qemu-system-arm", "--version"]).stdout.splitlines()[0]
-    return f"{gcc}; {qemu}"
+    return "; ".join(toolchain.version_line([tool, "--version"])
+                     for tool in ("arm-none-eabi-gcc", "qemu-system-arm"))
 
 
 def _table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> list[str]:
@@ -158,9 +147,13 @@ def render_markdown(name: str, model_path: str, reports: Sequence[ScalarReport])
     def insn(r: ScalarReport) -> str:
         return f"{statistics.median_low(r.insns)} ({min(r.insns)}-{max(r.insns)})"
 
+    def total(r: ScalarReport, origin: str) -> int:
+        """Instructions of the median step spent in controller | libm | libgcc."""
+        return sum(v for f, v in r.profile.items() if footprint.symbol_origin(f, r.res.stack) == origin)
+
     lines = [f"# Cortex-M4F resource report: `{name}` ({Path(model_path).name})", "",
              f"Generated by `ftcgen report` (ftcgen {__version__}). Target flags: "
-             f"`{' '.join(fw.STRICT_FLAGS)}`; toolchain: {_versions()}.", "",
+             f"`{' '.join(toolchain.TARGET_FLAGS)}`; toolchain: {_versions()}.", "",
              "## Summary", ""]
     lines += _table(["", *cols], [
         row("controller `.text` (B)", lambda r: r.res.text),
@@ -207,8 +200,7 @@ def render_markdown(name: str, model_path: str, reports: Sequence[ScalarReport])
         body.append([f"{len(top) - PROFILE_ROWS} other functions",
                      *(sum(r.profile.get(f, 0) for f in top[PROFILE_ROWS:]) for r in reports)])
     for origin in ("controller", "libm", "libgcc"):
-        body.append([f"**total in {origin}**",
-                     *(sum(v for f, v in r.profile.items() if _origin(f, r) == origin) for r in reports)])
+        body.append([f"**total in {origin}**", *(total(r, origin) for r in reports)])
     lines += _table(["function", *cols], body)
     lines += ["", "Measured peak stack: the harness paints 8 KiB below `main`'s frame before each "
               f"of the {LOOP_TICKS} steps and finds the deepest word written. Flash linked: the "
@@ -219,7 +211,7 @@ def render_markdown(name: str, model_path: str, reports: Sequence[ScalarReport])
 
 def report_text(model_path: str) -> str:
     """Markdown resource report for ``model_path`` in float and double (needs the cross tools)."""
-    fw.require(tuple(fw.TOOL_PACKAGES))
+    toolchain.require()
     name = load_model(model_path).name
     with tempfile.TemporaryDirectory(prefix="ftcgen-report-") as tmp:
         reports = [measure(model_path, s, Path(tmp) / s) for s in SCALARS]

@@ -9,12 +9,12 @@ from __future__ import annotations
 
 import os
 import re
-import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
 from ftcgen.codegen.resources import misra_doc
+from ftcgen.firmware.toolchain import run
 
 MISRA_DOC = misra_doc()
 DEVIATIONS_HEADING = "## Deviations"
@@ -52,8 +52,7 @@ def run_cppcheck_misra(sources: Sequence[Path], include_dirs: Sequence[Path] = (
     dirs = list(dict.fromkeys([*(s.parent for s in sources), *map(Path, include_dirs)]))
     cmd = ["cppcheck", *CPPCHECK_FLAGS, f"--template={TEMPLATE}",
            *(f"-I{d}" for d in dirs), *map(str, sources)]
-    proc = subprocess.run(cmd, capture_output=True, text=True, stdin=subprocess.DEVNULL,
-                          check=False, timeout=300)
+    proc = run(cmd, check=False, timeout=300)
     if proc.returncode != 0 or "Bailing out" in proc.stderr or "addon" in proc.stdout.lower():
         raise AnalysisError(f"exit {proc.returncode}: {' '.join(cmd)}\n{proc.stdout}{proc.stderr}")
     findings = []
@@ -71,8 +70,7 @@ def run_analyzer(source: Path, cc: str | None = None, extra_flags: Sequence[str]
     source = Path(source)
     cmd = [cc or os.environ.get("CC", "gcc"), *ANALYZER_FLAGS, *extra_flags, f"-I{source.parent}",
            "-c", str(source), "-o", os.devnull]
-    proc = subprocess.run(cmd, capture_output=True, text=True, stdin=subprocess.DEVNULL,
-                          check=False, timeout=300)
+    proc = run(cmd, check=False, timeout=300)
     diagnostics = [line for line in proc.stderr.splitlines() if line.strip()]
     if proc.returncode != 0 and not diagnostics:
         diagnostics = [f"exit {proc.returncode}: {' '.join(cmd)}"]

@@ -14,13 +14,9 @@ import cffi
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ftcgen.codegen.cflags import STRICT_FLAGS
 from ftcgen.codegen.cunit import CUnit
 from ftcgen.codegen.render import render_template
-
-STRICT_FLAGS = (
-    "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-Wconversion", "-Wdouble-promotion",
-    "-Wshadow", "-Wstrict-prototypes", "-Wmissing-prototypes",
-)
 
 
 @dataclass(frozen=True)

@@ -36,15 +36,12 @@ from typing import Sequence
 import numpy as np
 import pytest
 
+from ftcgen.codegen.cflags import STRICT_FLAGS
+
 ROOT = Path(__file__).resolve().parents[2]
 TEMPLATES = ROOT / "templates"
 FLOAT_INC = TEMPLATES / "fastpow_float.c.inc"
 DOUBLE_INC = TEMPLATES / "fastpow_double.c.inc"
-
-STRICT = [
-    "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-Wconversion",
-    "-Wdouble-promotion", "-Wshadow", "-Wstrict-prototypes", "-Wmissing-prototypes",
-]
 
 P_SET = [1.0, 0.9, 0.8, 0.75, 0.6, 0.5, 0.4, 0.3, 0.25, 0.1]
 P_EXHAUSTIVE = [0.9, 0.5, 0.1]  # every float in [2^-40, 2^40) by default; all with FULL
@@ -232,7 +229,7 @@ def test_compiles_warning_free(tmp_path, inc, ctype, opt):
     c = tmp_path / "unit.c"
     c.write_text(inc.read_text() + f"\n{ctype} use_spow({ctype} a, {ctype} p);\n"
                  f"{ctype} use_spow({ctype} a, {ctype} p) {{ return ftc_fast_spow(a, p); }}\n")
-    r = subprocess.run([_gcc(), *STRICT, opt, "-c", str(c), "-o", str(tmp_path / "unit.o")],
+    r = subprocess.run([_gcc(), *STRICT_FLAGS, opt, "-c", str(c), "-o", str(tmp_path / "unit.o")],
                        capture_output=True, text=True)
     assert r.returncode == 0 and r.stderr == "", r.stderr
 
@@ -255,7 +252,7 @@ def test_float_fragment_has_no_double_arithmetic(tmp_path):
     c.write_text(src + "\nfloat use_spow(float a, float p);\n"
                  "float use_spow(float a, float p) { return ftc_fast_spow(a, p); }\n")
     for opt in ("-O0", "-O2"):
-        r = subprocess.run([_gcc(), *STRICT, opt, "-S", "-o", "-", str(c)], capture_output=True, text=True)
+        r = subprocess.run([_gcc(), *STRICT_FLAGS, opt, "-S", "-o", "-", str(c)], capture_output=True, text=True)
         assert r.returncode == 0, r.stderr
         dp = re.findall(r"^\s+(\w*sd|cvt\w*sd\w*|cvtsd\w*)\s", r.stdout, flags=re.M)
         assert not dp, f"double-precision instructions at {opt}: {sorted(set(dp))}"
@@ -272,7 +269,7 @@ def test_float_fragment_cortex_m4f(tmp_path):
     c.write_text(FLOAT_INC.read_text() + "\nfloat use_spow(float a, float p);\n"
                  "float use_spow(float a, float p) { return ftc_fast_spow(a, p); }\n")
     r = subprocess.run([cc, "-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard",
-                        *STRICT, "-O2", "-S", "-o", "-", str(c)], capture_output=True, text=True)
+                        *STRICT_FLAGS, "-O2", "-S", "-o", "-", str(c)], capture_output=True, text=True)
     assert r.returncode == 0 and r.stderr == "", r.stderr
     calls = set(re.findall(r"^\s+(?:bl|blx|b)\s+(\w+)", r.stdout, flags=re.M)) - {"ftc_fast_spow"}
     calls = {c for c in calls if not c.startswith(".")}
@@ -292,10 +289,10 @@ def _horner_literals(src: str, var: str) -> list[str]:
 
 @pytest.mark.parametrize("variant", ["float", "double"])
 def test_coefficients_reproducible(variant):
-    """bench/derive_fastpow.py prints exactly the coefficients that are in the fragment."""
+    """tools/derive_fastpow.py prints exactly the coefficients that are in the fragment."""
     if np.finfo(np.longdouble).nmant != 63:
         pytest.skip("derivation is pinned to x87 80-bit longdouble (x86-64)")
-    spec = importlib.util.spec_from_file_location("derive_fastpow", ROOT / "bench" / "derive_fastpow.py")
+    spec = importlib.util.spec_from_file_location("derive_fastpow", ROOT / "tools" / "derive_fastpow.py")
     derive = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(derive)
     lits = derive.derive(variant, verbose=False)

@@ -9,7 +9,7 @@ from typing import Sequence
 
 import pytest
 
-from ftcgen.firmware import toolchain as fw
+from ftcgen.firmware import toolchain
 from ftcgen.codegen.cunit import CUnit
 from ftcgen.model import Model
 from ftcgen.firmware.report import generate_c
@@ -41,7 +41,7 @@ CONFIG_IDS = [config_id(*c) for c in CONFIGS]
 
 def need(tools: Sequence[str], newlib: bool = False) -> None:
     """Skip naming the Debian packages when tools are missing; under CI=true, fail."""
-    missing = fw.missing_packages(tools, newlib)
+    missing = toolchain.missing_packages(tools, newlib)
     if missing:
         message = "missing Debian package(s): " + " ".join(missing)
         if os.environ.get("CI") == "true":

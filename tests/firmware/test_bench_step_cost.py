@@ -19,6 +19,9 @@ import pytest
 
 from conftest import ROOT
 
+from ftcgen.firmware import pil
+from ftcgen.firmware.report import record_loop
+
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
 
 
@@ -43,7 +46,7 @@ def recordings(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Any,
     for scalar in ("double", "float"):
         work = tmp_path_factory.mktemp(f"stepcost_{scalar}")
         gen, model, unit, c_file = sc.prepare_generated(ROOT / "sea.yaml", scalar, work)
-        rec = sc.fw_report.record_loop(model, unit, c_file, work / "record", ticks=TICKS)
+        rec = record_loop(model, unit, c_file, work / "record", ticks=TICKS)
         u = _replay(gen, rec.x, work / "gen_run")
         assert np.array_equal(u, rec.u), "the native harness disagrees with the cffi bench"
         out[scalar] = (gen, model, rec.x, u, work)
@@ -52,9 +55,8 @@ def recordings(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Any,
 
 def _replay(variant: Any, x: np.ndarray, d: Path) -> np.ndarray:
     d.mkdir(parents=True, exist_ok=True)
-    sc.fw.write_pil_data(d / "pil_data.h", x)
-    exe = sc.build_x86(variant, d, d / f"{variant.name}_host", [])
-    return sc.fw.parse_pil_output(sc._run([exe], []).stdout, x.dtype).u
+    exe = sc.build_x86(variant, pil.write_pil_data(d / "pil_data.h", x), d)
+    return pil.run_host(exe, x.dtype).u
 
 
 @pytest.mark.parametrize("scalar", ["double", "float"])

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from fwutil import CONFIG_IDS, CONFIGS, CROSS, EXAMPLES, need, sources
-from ftcgen.firmware import toolchain as fw
+from ftcgen.firmware import footprint, toolchain
 
 DOUBLE_HELPER = re.compile(r"__aeabi_(d\w+|[a-z0-9]+2d|d2\w+)|__\w*df\d?")
 
@@ -27,9 +27,9 @@ def test_cross_compiles_strict(path: Path, scalar: str, overrides: tuple[str, ..
                                tmp_path: Path) -> None:
     need(CROSS, newlib=True)
     _, unit, c_file = sources(path, scalar, overrides, gen)
-    obj = fw.compile_object(c_file, tmp_path)  # raises on any warning
+    obj = toolchain.compile_object(c_file, tmp_path)  # raises on any warning
     assert obj.with_suffix(".su").is_file()
-    rep = fw.resource_report(obj)
+    rep = footprint.resource_report(obj)
     assert rep.text > 0
     assert rep.data == 0 and rep.bss == 0, "the controller must not have mutable static data"
     assert set(rep.other) <= {"memset", "memcpy"}, rep.other
@@ -48,6 +48,6 @@ def test_several_controllers_link_into_one_firmware(gen: Path, tmp_path: Path) -
     objs = []
     for path in EXAMPLES:
         _, unit, c_file = sources(path, "float", (), gen)
-        objs.append(fw.compile_object(c_file, tmp_path / unit.name))
+        objs.append(toolchain.compile_object(c_file, tmp_path / unit.name))
     # A partial link fails on any external symbol defined twice.
-    fw._run(["arm-none-eabi-ld", "-r", *objs, "-o", tmp_path / "all.o"])
+    toolchain.run(["arm-none-eabi-ld", "-r", *objs, "-o", tmp_path / "all.o"])

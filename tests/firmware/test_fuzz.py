@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from fwutil import CONFIG_IDS, CONFIGS, host_cc, sources
-from ftcgen.firmware import toolchain as fw
+from ftcgen.firmware import fuzz
 
 ITERATIONS = 120_000  # about 95% of them are calls of the four entry points
 MIN_CALLS = 100_000
@@ -30,9 +30,9 @@ def test_fuzz_sanitised(path: Path, scalar: str, overrides: tuple[str, ...], gen
                         tmp_path: Path) -> None:
     cc = host_cc()
     _, unit, c_file = sources(path, scalar, overrides, gen)
-    exe = fw.build_fuzz(c_file, unit.name, unit.real, tmp_path, cc=cc)
+    exe = fuzz.build_fuzz(c_file, unit.name, unit.real, tmp_path, cc=cc)
     seed = zlib.crc32(f"{unit.name}-{scalar}-{overrides}".encode())
-    res = fw.run_fuzz(exe, seed, ITERATIONS)
+    res = fuzz.run_fuzz(exe, seed, ITERATIONS)
     assert res.clean, f"seed {seed}:\n{res.output[-4000:]}"
     c = res.counts
     assert c["calls"] >= MIN_CALLS, c
@@ -52,5 +52,5 @@ def test_fuzz_driver_catches_out_of_bounds(gen: Path, tmp_path: Path) -> None:
     bad.write_text(step.sub(rf"\1\n    volatile {unit.name}_real sink = x[{unit.NAME}_N]; (void)sink;",
                             text, count=1))
     (bad.parent / unit.header).write_text(c_file.with_name(unit.header).read_text())
-    res = fw.run_fuzz(fw.build_fuzz(bad, unit.name, unit.real, tmp_path, cc=cc), 1, 1000)
+    res = fuzz.run_fuzz(fuzz.build_fuzz(bad, unit.name, unit.real, tmp_path, cc=cc), 1, 1000)
     assert not res.clean and "heap-buffer-overflow" in res.output, res.output[-2000:]

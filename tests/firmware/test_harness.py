@@ -10,7 +10,6 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -18,7 +17,7 @@ import pytest
 
 import fwutil
 
-from ftcgen.firmware import toolchain as fw
+from ftcgen.firmware import footprint, pil, toolchain
 
 CROSS, QEMU = fwutil.CROSS, fwutil.QEMU
 
@@ -151,29 +150,29 @@ def _bits(a: np.ndarray) -> np.ndarray:
 # ------------------------------------------------------------------ no tools needed
 
 def test_pil_data_literals_are_exact() -> None:
-    assert fw.c_literal(np.float32(0.1), single=True) == "0x1.99999ap-4f"
-    assert fw.c_literal(0.1, single=False) == "0x1.999999999999ap-4"
-    assert fw.c_literal(-0.0, single=False) == "-0x0p+0"
-    assert fw.c_literal(np.float32(3.0), single=True) == "0x1.8p+1f"
-    assert fw.c_literal(float("-inf"), single=True) == "-__builtin_inff()"
-    assert fw.c_literal(float("nan"), single=False) == '__builtin_nan("")'
-    text = fw.pil_data_text(np.zeros((3, 2), np.float32), np.ones((3, 3), np.float32), 5)
+    assert pil.c_literal(np.float32(0.1), single=True) == "0x1.99999ap-4f"
+    assert pil.c_literal(0.1, single=False) == "0x1.999999999999ap-4"
+    assert pil.c_literal(-0.0, single=False) == "-0x0p+0"
+    assert pil.c_literal(np.float32(3.0), single=True) == "0x1.8p+1f"
+    assert pil.c_literal(float("-inf"), single=True) == "-__builtin_inff()"
+    assert pil.c_literal(float("nan"), single=False) == '__builtin_nan("")'
+    text = pil.pil_data_text(np.zeros((3, 2), np.float32), np.ones((3, 3), np.float32), 5)
     assert "#define PIL_TICKS 3\n" in text and "#define PIL_REAL_SIZE 4\n" in text
     assert "#define PIL_HAVE_REF 1\n" in text and "#define PIL_START_TICK 5ull\n" in text
     with pytest.raises(ValueError):
-        fw.pil_data_text(np.zeros((3, 2), np.float64), np.ones((3, 2), np.float64))
+        pil.pil_data_text(np.zeros((3, 2), np.float64), np.ones((3, 2), np.float64))
     with pytest.raises(ValueError):
-        fw.pil_data_text(np.zeros((3, 2), np.int64))
+        pil.pil_data_text(np.zeros((3, 2), np.int64))
 
 
 def test_parse_pil_output() -> None:
     out = "noise\nPIL BEGIN\nT 0 0 3ff0000000000000\nT 1 -2 c000000000000000\nPIL END\n"
-    res = fw.parse_pil_output(out, np.float64)
+    res = pil.parse_pil_output(out, np.float64)
     assert res.codes.tolist() == [0, -2] and res.u.tolist() == [1.0, -2.0]
-    with pytest.raises(fw.FirmwareError):
-        fw.parse_pil_output("PIL BEGIN\nT 1 0 3f800000\nPIL END\n", np.float32)
-    with pytest.raises(fw.FirmwareError):
-        fw.parse_pil_output("PIL BEGIN\nT 0 0 3f800000\n", np.float32)
+    with pytest.raises(toolchain.FirmwareError):
+        pil.parse_pil_output("PIL BEGIN\nT 1 0 3f800000\nPIL END\n", np.float32)
+    with pytest.raises(toolchain.FirmwareError):
+        pil.parse_pil_output("PIL BEGIN\nT 0 0 3f800000\n", np.float32)
 
 
 # ----------------------------------------------------------------- cross toolchain
@@ -182,7 +181,7 @@ def test_resource_report(tmp_path: Path) -> None:
     _need(CROSS)
     src = tmp_path / "wave.c"
     src.write_text(LIBM)
-    rep = fw.resource_report(fw.compile_object(src, tmp_path / "build"))
+    rep = footprint.resource_report(toolchain.compile_object(src, tmp_path / "build"))
     assert rep.text > 0 and rep.data == 0 and rep.bss == 0
     assert "tiny_wave" in rep.stack and rep.stack_kind["tiny_wave"] == "static"
     assert rep.libm == ["sin"]
@@ -194,8 +193,8 @@ def test_strict_flags_reject_double_promotion(tmp_path: Path) -> None:
     _need(CROSS)
     src = tmp_path / "bad.c"
     src.write_text("float bad(float a);\nfloat bad(float a) { return a * 0.5; }\n")
-    with pytest.raises(fw.FirmwareError, match="double-promotion|conversion"):
-        fw.compile_object(src, tmp_path)
+    with pytest.raises(toolchain.FirmwareError, match="double-promotion|conversion"):
+        toolchain.compile_object(src, tmp_path)
 
 
 # -------------------------------------------------------------------------- qemu
@@ -208,7 +207,7 @@ def test_pil_step_is_bit_exact(tmp_path: Path, dtype: type, real: str) -> None:
     x = rng.normal(size=(40, 2)).astype(dtype)
     x[3, 1] = np.inf
     start = 2**40 + 5
-    res = fw.pil(c_file, "tiny", x, tmp_path / "run", start_tick=start)
+    res = pil.pil(c_file, "tiny", x, tmp_path / "run", start_tick=start)
     ticks = np.array([float(start + k) for k in range(len(x))]).astype(dtype)
     with np.errstate(invalid="ignore"):
         expected = x[:, 0] * x[:, 1] - ticks
@@ -222,7 +221,7 @@ def test_pil_step_ref(tmp_path: Path) -> None:
     c_file = _controller(tmp_path, ARITH, "float")
     x = np.arange(10, dtype=np.float32).reshape(5, 2)
     r = np.linspace(-1, 1, 15, dtype=np.float32).reshape(5, 3)
-    res = fw.pil(c_file, "tiny", x, tmp_path / "run", r=r)
+    res = pil.pil(c_file, "tiny", x, tmp_path / "run", r=r)
     assert np.array_equal(_bits(res.u), _bits(x[:, 0] + r[:, 2]))
     assert res.codes.tolist() == [7] * 5
 
@@ -233,8 +232,8 @@ def test_host_build_matches_qemu(tmp_path: Path) -> None:
         pytest.skip("no host C compiler")
     c_file = _controller(tmp_path, ARITH, "double")
     x = np.random.default_rng(1).normal(size=(20, 2))
-    target = fw.pil(c_file, "tiny", x, tmp_path / "qemu")
-    host = fw.pil(c_file, "tiny", x, tmp_path / "host", host=True)
+    target = pil.pil(c_file, "tiny", x, tmp_path / "qemu")
+    host = pil.pil(c_file, "tiny", x, tmp_path / "host", host=True)
     assert np.array_equal(_bits(target.u), _bits(host.u))
     assert np.array_equal(target.codes, host.codes)
 
@@ -242,21 +241,21 @@ def test_host_build_matches_qemu(tmp_path: Path) -> None:
 def test_static_data_is_initialised(tmp_path: Path) -> None:
     _need(QEMU)
     c_file = _controller(tmp_path, STATICS, "double")
-    res = fw.pil(c_file, "tiny", np.zeros((4, 2)), tmp_path / "run")
+    res = pil.pil(c_file, "tiny", np.zeros((4, 2)), tmp_path / "run")
     assert res.codes.tolist() == [40 + 101 * k for k in range(4)]
 
 
 def test_fault_exits_nonzero(tmp_path: Path) -> None:
     _need(QEMU)
     c_file = _controller(tmp_path, FAULTING, "float")
-    data = fw.write_pil_data(tmp_path / "pil_data.h", np.zeros((1, 2), np.float32))
-    elf = fw.build_pil(c_file, "tiny", data, tmp_path)
-    proc = subprocess.run(fw.qemu_command(elf), capture_output=True, text=True,
+    data = pil.write_pil_data(tmp_path / "pil_data.h", np.zeros((1, 2), np.float32))
+    elf = pil.build_pil(c_file, "tiny", data, tmp_path)
+    proc = subprocess.run(pil.qemu_command(elf), capture_output=True, text=True,
                           stdin=subprocess.DEVNULL, timeout=60)
     assert proc.returncode == 1
     assert "FAULT" in proc.stdout + proc.stderr
-    with pytest.raises(fw.FirmwareError):
-        fw.run_pil(elf, np.float32)
+    with pytest.raises(toolchain.FirmwareError):
+        pil.run_pil(elf, np.float32)
 
 
 def test_instruction_count_of_known_code(tmp_path: Path) -> None:
@@ -264,12 +263,12 @@ def test_instruction_count_of_known_code(tmp_path: Path) -> None:
     c_file = _controller(tmp_path, COUNTED, "float")
     n = np.array([1, 2, 5, 100, 1000], dtype=np.float32)
     x = np.stack([n, np.zeros_like(n)], axis=1)
-    data = fw.write_pil_data(tmp_path / "pil_data.h", x)
-    elf = fw.build_pil(c_file, "tiny", data, tmp_path)
-    res = fw.run_pil(elf, np.float32)
+    data = pil.write_pil_data(tmp_path / "pil_data.h", x)
+    elf = pil.build_pil(c_file, "tiny", data, tmp_path)
+    res = pil.run_pil(elf, np.float32)
     assert res.codes.tolist() == n.astype(int).tolist()
     assert np.array_equal(res.u, n)
-    steps = fw.trace_steps(elf, tmp_path / "trace.log")
+    steps = pil.trace_steps(elf, tmp_path / "trace.log")
     assert [sum(s.values()) for s in steps] == (6 + 2 * n.astype(int)).tolist()
     assert set(steps[0]) == {"tiny_step"}
-    assert fw.count_instructions(elf, tmp_path / "trace2.log") == (6 + 2 * n.astype(int)).tolist()
+    assert pil.count_instructions(elf, tmp_path / "trace2.log") == (6 + 2 * n.astype(int)).tolist()

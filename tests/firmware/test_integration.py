@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from fwutil import CROSS, ROOT, host_cc, need
-from ftcgen.firmware import toolchain as fw
+from ftcgen.firmware import toolchain
 from ftcgen.pipeline import load_model
 from ftcgen.pipeline import generate_sources
 
@@ -112,15 +112,15 @@ def test_cmake_cross_build(gen: Path, tmp_path: Path) -> None:
     src = tmp_path / "src"
     src.mkdir()
     _project(src, gen)
-    toolchain = tmp_path / "arm.cmake"
-    toolchain.write_text(
+    toolchain_file = tmp_path / "arm.cmake"
+    toolchain_file.write_text(
         "set(CMAKE_SYSTEM_NAME Generic)\n"
         "set(CMAKE_SYSTEM_PROCESSOR arm)\n"
         "set(CMAKE_C_COMPILER arm-none-eabi-gcc)\n"
         "set(CMAKE_TRY_COMPILE_TARGET_TYPE STATIC_LIBRARY)\n"
-        f'set(CMAKE_C_FLAGS_INIT "{" ".join(f for f in fw.STRICT_FLAGS if f != "-fstack-usage")}")\n')
+        f'set(CMAKE_C_FLAGS_INIT "{" ".join(toolchain.HARNESS_FLAGS)}")\n')
     build = tmp_path / "build"
-    _run(["cmake", "-S", src, "-B", build, f"-DCMAKE_TOOLCHAIN_FILE={toolchain}"], tmp_path)
+    _run(["cmake", "-S", src, "-B", build, f"-DCMAKE_TOOLCHAIN_FILE={toolchain_file}"], tmp_path)
     _run(["cmake", "--build", build], tmp_path)
     lib = build / "libsea_ctrl.a"
     symbols = _run(["arm-none-eabi-nm", "--defined-only", lib], tmp_path)

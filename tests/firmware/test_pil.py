@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from fwutil import QEMU, ROOT, host_cc, need, sources
-from ftcgen.firmware import toolchain as fw
+from ftcgen.firmware import pil
 from ftcgen.firmware.report import record_loop
 
 SEA = ROOT / "sea.yaml"
@@ -63,7 +63,7 @@ def test_pil_matches_host(model_path: Path, scalar: str, start: int, step_ref: b
     model, unit, c_file = sources(model_path, scalar, (), gen)
     rec = record_loop(model, unit, c_file, tmp_path / "host", TICKS, start, step_ref)
     assert np.all(np.isfinite(rec.u)) and np.max(np.abs(rec.u)) > 0
-    res = fw.pil(c_file, unit.name, rec.x, tmp_path / "pil", r=rec.r,
+    res = pil.pil(c_file, unit.name, rec.x, tmp_path / "pil", r=rec.r,
                  start_tick=start if start else None)
     assert res.u.dtype == rec.u.dtype
     assert res.codes.tolist() == rec.rc.tolist()
@@ -74,5 +74,5 @@ def test_pil_reports_stack_peak(gen: Path, tmp_path: Path) -> None:
     need(QEMU, newlib=True)
     model, unit, c_file = sources(SEA, "float", (), gen)
     x = np.zeros((3, model.n), np.float32)
-    res = fw.pil(c_file, unit.name, x, tmp_path, defines=("PIL_STACK_PROBE",))
+    res = pil.pil(c_file, unit.name, x, tmp_path, defines=("PIL_STACK_PROBE",))
     assert res.stack_peak is not None and 0 < res.stack_peak < 8192

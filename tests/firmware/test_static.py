@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from fwutil import CONFIG_IDS, CONFIGS, EXAMPLES, need, sources
-from ftcgen.firmware import toolchain as fw
+from ftcgen.firmware import toolchain
 from ftcgen.firmware import staticcheck as sc
 
 _seen: Counter[str] = Counter()
@@ -68,7 +68,7 @@ def test_gcc_analyzer_clean(compiler: str, path: Path, scalar: str, overrides: t
                             gen: Path) -> None:
     need((compiler,), newlib=compiler != "gcc")
     _, _, c_file = sources(path, scalar, overrides, gen)
-    flags = fw.CPU_FLAGS if compiler != "gcc" else ()
+    flags = toolchain.CPU_FLAGS if compiler != "gcc" else ()
     assert sc.run_analyzer(c_file, compiler, flags) == []
 
 

@@ -29,12 +29,12 @@ absorb the rounding error of the ones already fixed.  The fits are done for the
 bracketed factors R(t), G(f) with the weight |t| resp. |f| / 2^f (a Haar system;
 fitting t R(t) in {t, t^2, ...} directly is not, and Remez then stalls).
 
-The output is bit-reproducible on x86-64 (tests/test_fastpow.py checks that the
+The output is bit-reproducible on x86-64 (tests/codegen/test_fastpow.py checks that the
 fragments hold exactly these literals); with another longdouble the last bits of
 the double coefficients may differ.
 
-Usage:  python3 bench/derive_fastpow.py            # both variants
-        python3 bench/derive_fastpow.py float      # only one
+Usage:  python3 tools/derive_fastpow.py            # both variants
+        python3 tools/derive_fastpow.py float      # only one
 Prints C hex-float literals ready to paste, plus the approximation errors of the
 rounded polynomials (evaluated exactly, i.e. in longdouble) and of a float32 /
 float64 Horner evaluation of them.
