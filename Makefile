@@ -21,6 +21,7 @@ demo: $(STAMP)
 # The firmware tests first (they install the Cortex-M4F toolchain, QEMU and cppcheck
 # when run as root), then everything else.
 test: firmware-check
+	$(BIN)/lint-imports
 	$(BIN)/python -m pytest --ignore=tests/firmware
 
 firmware-check: $(STAMP)

@@ -80,22 +80,9 @@ def parse_model(raw: Any) -> Model:
     controller, codegen, baseline = parse_controller(top["controller"], len(states))
     reference = _reference(top["reference"], params, parameters, len(states))
     simulation = parse_simulation(top.get("simulation", {}), parameters, states, {**params, **xs, input_name: u, "t": T})
-    model = Model(
-        name=name,
-        description=description,
-        parameters=parameters,
-        states=states,
-        input=input_name,
-        dynamics=dynamics,
-        gains=gains,
-        phis=phis,
-        reference=reference,
-        controller=controller,
-        codegen=codegen,
-        baseline=baseline,
-        simulation=simulation,
-    )
-    return model
+    return Model(name=name, description=description, parameters=parameters, states=states, input=input_name,
+                 dynamics=dynamics, gains=gains, phis=phis, reference=reference, controller=controller,
+                 codegen=codegen, baseline=baseline, simulation=simulation)
 
 
 # --- model -----------------------------------------------------------------------
