@@ -184,7 +184,7 @@ def goal_recurrence(sc: dict[str, Any]) -> list[str]:
             "integer phase), in between angle addition with a 64-entry cos/sin table (a few roundings that do "
             "not accumulate); tested bound 1e-12 (double) and 2e-5 (float) relative to "
             "the exact reference at ticks 0, 2^32 and 30 days (measured 1.7e-14 / 6.7e-6, no worse than the "
-            "exact mode's 1.7e-14 / 8.7e-6): `tests/test_c_api.py::test_rotation_recurrence_error_bound`" + cost]
+            "exact mode's 1.7e-14 / 8.7e-6): `tests/codegen/test_c_api.py::test_rotation_recurrence_error_bound`" + cost]
 
 
 def polynomial_fit(rows: list[dict[str, Any]], key: str, n_min: int = 4) -> tuple[float, float, float]:
@@ -221,8 +221,8 @@ def simulation_section(sim: dict[str, Any], cmd: str) -> str:
     c_batch, ivp = sim["c_batch"], sim["solve_ivp_loop"]
     L = ["", "## Simulation speed (item 5): C plant + batch runner", "",
          f"Reproduce: `{cmd}`. Four-second SEA closed loops at 1 kHz, 10 RK4 substeps per tick; the C batch "
-         "(`ftcgen/bench/batch.py`, the plant emitted by `ftcgen/lower_plant.py`) on one core, the NumPy bench "
-         "(`ftcgen.bench.closedloop.run`) and a plain Python loop calling `scipy.integrate.solve_ivp` once per "
+         "(`ftcgen/sim/batch.py`, the plant emitted by `ftcgen/codegen/lower_plant.py`) on one core, the NumPy bench "
+         "(`ftcgen.sim.closedloop.run`) and a plain Python loop calling `scipy.integrate.solve_ivp` once per "
          "1 ms tick with the same compiled controller, measured side by side in one run. The C trace is "
          f"bit-identical to the NumPy bench: {sim.get('c_identical_to_numpy_bench')}.", ""]
     L += table(["goal", "status", "measured"], [
@@ -262,10 +262,10 @@ def render(sc: dict[str, Any], sc_cmd: str, rows: list[dict[str, Any]], sl_cmd: 
         ["2", "generated `sea_step` <= hand-written, instructions per step", g_status, g_text],
         ["3", "`controller.spow: fast`: float SEA step on Cortex-M4F <= 400 instructions", *goal_fast(sc)],
         ["3", "`fast` spow: max error, float <= 4 ulp on every float in [2^-40, 2^40]; double <= 1e-12",
-         "**met**", "1.89 ulp (exhaustive sweeps in `tests/test_fastpow.py`; all 13 p values with "
+         "**met**", "1.89 ulp (exhaustive sweeps in `tests/codegen/test_fastpow.py`; all 13 p values with "
          "`FTCGEN_FASTPOW_FULL=1`); double 2.7e-14 relative on random doubles"],
         ["3", "`fast` spow: closed loop within the float tolerance of the core bench",
-         "**met**", "`tests/test_closed_loop.py::test_lean_options_stay_within_tolerance` "
+         "**met**", "`tests/sim/test_closed_loop.py::test_lean_options_stay_within_tolerance` "
          "(sea and the n = 6 chain, float 1e-4, double 1e-12, every tick)"],
         ["4", "periodic reference without trigonometry per tick, error bound over 30 days", *goal_recurrence(sc)],
         ["5", ">= 300 four-second SEA runs per second per core (C plant, batch runner)",

@@ -20,14 +20,13 @@ from pathlib import Path
 import sympy as sp
 from dataclasses import replace
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+from ftcgen.sim.reference import naive_generators
+from ftcgen.symbolic.derive import derive
+from ftcgen.codegen.lower_controller import lower
+from ftcgen.pipeline import model_from_tree
+from ftcgen.codegen.render import render
 
-from ftcgen.sim.reference import naive_generators  # noqa: E402
-from ftcgen.symbolic.derive import derive  # noqa: E402
-from ftcgen.codegen.lower_controller import lower  # noqa: E402
-from ftcgen.pipeline import model_from_tree  # noqa: E402
-from ftcgen.codegen.render import render  # noqa: E402
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def chain_model(n: int) -> dict[str, object]:

@@ -4,9 +4,9 @@
 Three ways to run the 4-second SEA closed loop of ``sea.yaml`` (1 kHz, 10 RK4 substeps
 per tick, tanh friction on the motor), each with the same generated C controller:
 
-* ``c_batch``: ``ftcgen.bench.batch`` -- the generated true plant and batch runner in C
+* ``c_batch``: ``ftcgen.sim.batch`` -- the generated true plant and batch runner in C
   (what ``ftcgen sweep`` runs), a tau x ell grid of runs in one process: runs/s per core.
-* ``numpy_bench``: ``ftcgen.bench.closedloop.run``, the NumPy RK4 plant the C batch is
+* ``numpy_bench``: ``ftcgen.sim.closedloop.run``, the NumPy RK4 plant the C batch is
   tested against (bit-identical traces, checked here too).
 * ``solve_ivp_loop``: the baseline of the issue, written plainly: a Python loop over the
   4000 ticks, the controller called once per tick, ``scipy.integrate.solve_ivp`` (default
@@ -38,16 +38,16 @@ from typing import Any
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+from ftcgen.sim.batch import build_batch, default_rows, make_cases, sim_config, summarize
+from ftcgen.sim.cbuild import Controller, compile_unit
+from ftcgen.sim.closedloop import run
+from ftcgen.model import Model
+from ftcgen.pipeline import load_model
+from ftcgen.pipeline import generate_sources
+from ftcgen.sim.simulate import trace_metrics
 
-from ftcgen.sim.batch import build_batch, default_rows, make_cases, sim_config, summarize  # noqa: E402
-from ftcgen.sim.cbuild import Controller, compile_unit  # noqa: E402
-from ftcgen.sim.closedloop import run  # noqa: E402
-from ftcgen.model import Model  # noqa: E402
-from ftcgen.pipeline import load_model  # noqa: E402
-from ftcgen.pipeline import generate_sources  # noqa: E402
-from ftcgen.sim.simulate import trace_metrics  # noqa: E402
+ROOT = Path(__file__).resolve().parent.parent
+
 
 GOAL_RUNS_PER_S = 300.0
 GOAL_RATIO = 200.0
@@ -156,8 +156,8 @@ def main(argv: list[str] | None = None) -> int:
         "command": "python bench/sweep_speed.py" + (f" --json {args.json}" if args.json else ""),
     }
     rows = [
-        ("C batch (`ftcgen.bench.batch`), 1 core", "friction", c["friction"]),
-        ("C batch (`ftcgen.bench.batch`), 1 core", "no friction", c["no_friction"]),
+        ("C batch (`ftcgen.sim.batch`), 1 core", "friction", c["friction"]),
+        ("C batch (`ftcgen.sim.batch`), 1 core", "no friction", c["no_friction"]),
         ("NumPy bench (`closedloop.run`)", "friction", npb),
         ("Python loop, `solve_ivp` per 1 ms tick", "friction", ivp["friction"]),
         ("Python loop, `solve_ivp` per 1 ms tick", "no friction", ivp["no_friction"]),

@@ -16,14 +16,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+from ftcgen.sim.closedloop import Trace
+from ftcgen.design.check import DesignReport, check_design
+from ftcgen.pipeline import load_model
+from ftcgen.sim.plots import plot_runs
+from ftcgen.sim.simulate import simulate_model, trace_metrics
 
-from ftcgen.sim.closedloop import Trace  # noqa: E402
-from ftcgen.design.check import DesignReport, check_design  # noqa: E402
-from ftcgen.pipeline import load_model  # noqa: E402
-from ftcgen.sim.plots import plot_runs  # noqa: E402
-from ftcgen.sim.simulate import simulate_model, trace_metrics  # noqa: E402
+ROOT = Path(__file__).resolve().parent.parent
+
 
 OUT = ROOT / "paper"
 SETPOINT, TRAJECTORY = "0.5", "0.5*sin(5*t)"

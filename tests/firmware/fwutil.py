@@ -1,4 +1,4 @@
-"""Shared helpers of the tests/test_firmware_*.py files (not a test module itself)."""
+"""Shared helpers of the tests in tests/firmware/ (not a test module itself)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""ftcgen.metrics on signals with known answers."""
+"""ftcgen.sim.metrics on signals with known answers."""
 
 from __future__ import annotations
 
