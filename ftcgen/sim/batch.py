@@ -11,14 +11,11 @@ into the indexes of ``ftcgen.sim.metrics``, with its constants and definitions.
 
 from __future__ import annotations
 
-import hashlib
-import importlib.util
 import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import cffi
 import numpy as np
 from numpy.typing import NDArray
 
@@ -28,7 +25,7 @@ from ftcgen.errors import InputError
 from ftcgen.model import Law, Model, ReferenceKind
 from ftcgen.pipeline import generate_sources
 from ftcgen.sim import metrics
-from ftcgen.sim.cbuild import strict_check
+from ftcgen.sim.cbuild import build_module, load_module, strict_check, write_sources
 
 # Plant and controller are compiled as the bench compiles the controller alone
 # (cbuild: -O2 -std=c99), so _step behaves bit for bit as in closedloop.run; no
@@ -136,10 +133,7 @@ class Batch:
 
     def __init__(self, spec: BatchSpec) -> None:
         self.spec = spec
-        loader = importlib.util.spec_from_file_location(spec.modname, spec.so_path)
-        assert loader is not None and loader.loader is not None
-        module = importlib.util.module_from_spec(loader)
-        loader.loader.exec_module(module)
+        module = load_module(spec.modname, spec.so_path)
         self.ffi: Any = module.ffi
         self.lib: Any = module.lib
         self._batch = getattr(self.lib, f"{spec.name}_sim_batch")
@@ -208,19 +202,12 @@ def plant_sources(model: Model) -> tuple[PlantUnit, dict[str, str]]:
 def build_batch(model: Model, workdir: Path, opt: str = "-O2") -> Batch:
     """Emit, strictly check and compile controller + plant into ``workdir``; load the module."""
     plant, files = plant_sources(model)
-    workdir.mkdir(parents=True, exist_ok=True)
-    for fname, text in files.items():
-        (workdir / fname).write_text(text, encoding="utf-8")
-    digest = hashlib.sha256("".join(files.values()).encode() + opt.encode()).hexdigest()[:12]
-    modname = f"_ftcsim_{plant.name}_{digest}"
-    sources = [str(workdir / f"{plant.name}.c"), str(workdir / f"{plant.name}_sim.c")]
+    sources = [f"{plant.name}.c", f"{plant.name}_sim.c"]
+    write_sources(files, workdir)
     for src in sources:
-        strict_check(Path(src), workdir, opt)
-    ffi = cffi.FFI()
-    ffi.cdef(render_template("plant_cdef.h.jinja", plant=plant))
-    ffi.set_source(modname, f'#include "{plant.sim_header}"', sources=sources, include_dirs=[str(workdir)],
-                   extra_compile_args=[opt, *COMPILE_FLAGS], libraries=["m"])
-    so_path = ffi.compile(tmpdir=str(workdir), verbose=False)
+        strict_check(workdir / src, workdir, opt)
+    modname, so_path = build_module(f"_ftcsim_{plant.name}", render_template("plant_cdef.h.jinja", plant=plant),
+                                    f'#include "{plant.sim_header}"', files, sources, workdir, [opt, *COMPILE_FLAGS])
     return Batch(BatchSpec(so_path, modname, plant.name, plant.n, plant.p_stride, plant.n_slots_alloc,
                            plant.param_names, plant.default_params, plant.exact_template, plant.nominal_slots))
 

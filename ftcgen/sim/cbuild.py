@@ -8,7 +8,7 @@ import subprocess
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import cffi
 import numpy as np
@@ -35,30 +35,47 @@ class CompiledModule:
         return Controller(self)
 
 
-def compile_unit(unit: CUnit, files: Mapping[str, str], workdir: Path, opt: str = "-O2") -> CompiledModule:
-    """Write ``files`` into ``workdir`` and build them as a Python extension (strict flags)."""
+def write_sources(files: Mapping[str, str], workdir: Path) -> None:
     workdir.mkdir(parents=True, exist_ok=True)
     for name, text in files.items():
         (workdir / name).write_text(text, encoding="utf-8")
-    digest = hashlib.sha256("".join(files.values()).encode() + opt.encode()).hexdigest()[:12]
-    modname = f"_ftcbench_{unit.name}_{digest}"
+
+
+def build_module(prefix: str, cdef: str, preamble: str, files: Mapping[str, str], sources: Sequence[str],
+                 workdir: Path, flags: Sequence[str]) -> tuple[str, str]:
+    """Compile ``sources`` (names of ``files``, already in ``workdir``) with cffi; returns (module name, .so).
+
+    The name carries a hash of the sources and flags, so two builds never load each
+    other's module. ``preamble`` is the C of the wrapper itself (cffi's code, which
+    gets ``flags`` but not the strict set).
+    """
+    digest = hashlib.sha256(("".join(files.values()) + cdef + preamble + " ".join(flags)).encode()).hexdigest()[:12]
+    modname = f"{prefix}_{digest}"
     ffi = cffi.FFI()
-    ffi.cdef(render_template("cffi_cdef.h.jinja", unit=unit))
-    # The wrapper module itself is cffi's code; only the controller gets the strict flags.
-    ffi.set_source(
-        modname,
-        f'#include "{unit.header}"',
-        sources=[str(workdir / f"{unit.name}.c")],
-        include_dirs=[str(workdir)],
-        extra_compile_args=[opt, "-std=c99"],
-        libraries=["m"],
-    )
-    strict_check(workdir / f"{unit.name}.c", workdir, opt)
-    so_path = ffi.compile(tmpdir=str(workdir), verbose=False)
+    ffi.cdef(cdef)
+    ffi.set_source(modname, preamble, sources=[str(workdir / s) for s in sources], include_dirs=[str(workdir)],
+                   extra_compile_args=list(flags), libraries=["m"])
+    return modname, str(ffi.compile(tmpdir=str(workdir), verbose=False))
+
+
+def load_module(modname: str, so_path: str) -> Any:
+    """Import a module that ``build_module`` compiled (also in a worker process)."""
     spec = importlib.util.spec_from_file_location(modname, so_path)
-    assert spec is not None and spec.loader is not None
+    if spec is None or spec.loader is None:
+        raise ImportError(f"cannot load {so_path}")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
+    return module
+
+
+def compile_unit(unit: CUnit, files: Mapping[str, str], workdir: Path, opt: str = "-O2") -> CompiledModule:
+    """Build the controller of ``files`` as a Python extension, after a strict-flag compile of it alone."""
+    source = f"{unit.name}.c"
+    write_sources(files, workdir)
+    strict_check(workdir / source, workdir, opt)
+    modname, so_path = build_module(f"_ftcbench_{unit.name}", render_template("cffi_cdef.h.jinja", unit=unit),
+                                    f'#include "{unit.header}"', files, [source], workdir, [opt, "-std=c99"])
+    module = load_module(modname, so_path)
     return CompiledModule(unit, module.ffi, module.lib)
 
 
