@@ -14,7 +14,7 @@ dynamics:
 reference: 0.5 + 0.3*sin(2*t)
 controller:
   coordinates: chain
-  poles: [-1, -1.5, -2, -2.5]
+  closed_loop_poles: [-60, -80, -100, -120]  # rad/s, of the tau = 0 loop linearised at the origin
   tau: -0.1
   ell: 10
   rate_hz: 1000

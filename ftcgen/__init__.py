@@ -2,7 +2,28 @@
 
 Pipeline (data flows one way)::
 
-    YAML --parse--> Model --derive--> SymbolicSystem --lower--> CUnit --render--> files
+    YAML --frontend--> Model --symbolic--> SymbolicSystem --codegen--> CUnit --render--> files
+
+The public Python API (:mod:`ftcgen.api`) is re-exported here: ``ftcgen.load``,
+``loads``, ``from_dict``, ``generate``, ``check``, ``simulate``, ``design``,
+``linearize``, ``sweep``; bad input raises ``ftcgen.InputError``. It is imported
+on first use, so that ``import ftcgen.codegen.render`` stays free of SymPy.
 """
 
-__version__ = "0.1.0"
+from __future__ import annotations
+
+from typing import Any
+
+from ftcgen.version import __version__
+
+_API = ("InputError", "Model", "DesignReport", "Design", "Simulation", "LinearSystem", "load", "loads", "from_dict",
+        "generate", "check", "simulate", "design", "linearize", "sweep")
+__all__ = ["__version__", *_API]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _API:
+        from ftcgen import api
+
+        return getattr(api, name)
+    raise AttributeError(f"module 'ftcgen' has no attribute {name!r}")

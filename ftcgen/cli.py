@@ -13,7 +13,7 @@ from typing import NoReturn, Sequence
 from ftcgen.errors import InputError
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
-COMMANDS = ("generate", "check", "simulate", "report", "sweep")
+COMMANDS = ("generate", "check", "simulate", "report", "sweep", "design")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -49,7 +49,27 @@ def build_parser() -> argparse.ArgumentParser:
     swp.add_argument("--plot", type=Path, metavar="heatmap.png", help="heatmap of --metric over a 2-D grid")
     swp.add_argument("--metric", default="ise", help="metric of the heatmap and the summary (default ise)")
     swp.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE")
+    dsg = sub.add_parser("design", help="gains from closed-loop poles or a pole pattern; prints the controller: block",
+                         description="Compute K so that the tau = 0 law, linearised where `check` linearises, has the "
+                                     "given closed-loop poles (SPEC Sec. 10). -o writes the whole model file with the "
+                                     "new K (YAML comments of the input are not kept).")
+    dsg.add_argument("file", type=Path)
+    dsg.add_argument("--closed-loop-poles", metavar="LIST", help="YAML list, e.g. '[-20, [-15, 5], [-15, -5]]' (rad/s)")
+    dsg.add_argument("--pattern", choices=("repeated", "butterworth", "bessel"), help="pole pattern of --bandwidth")
+    dsg.add_argument("--bandwidth", metavar="W|max", help="pattern bandwidth in rad/s, or max: the fastest the rate allows")
+    dsg.add_argument("--max-radius", type=float, default=0.9, metavar="R",
+                     help="largest ZOH spectral radius for --bandwidth max (default 0.9)")
+    dsg.add_argument("-o", "--output", type=Path, metavar="NEW.yaml", help="write the model file with the new K")
+    dsg.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE")
     return parser
+
+
+def _design(args: argparse.Namespace) -> int:
+    from ftcgen.design.synthesis import design_command
+
+    print(design_command(args.file, args.set, args.closed_loop_poles, args.pattern, args.bandwidth,
+                         args.max_radius, args.output))
+    return EXIT_OK
 
 
 def _generate(args: argparse.Namespace) -> int:
@@ -116,7 +136,8 @@ def _sweep(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-HANDLERS = {"generate": _generate, "check": _check, "simulate": _simulate, "report": _report, "sweep": _sweep}
+HANDLERS = {"generate": _generate, "check": _check, "simulate": _simulate, "report": _report, "sweep": _sweep,
+            "design": _design}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -56,6 +56,7 @@ class GainSource(enum.Enum):
 
     K = "K"  # the coefficients themselves
     POLES = "poles"  # the roots of the K polynomial
+    CLOSED_LOOP_POLES = "closed_loop_poles"  # the poles of the linearised tau = 0 loop (SPEC Sec. 10)
 
 
 class ReferenceKind(enum.Enum):
@@ -95,7 +96,7 @@ class Controller:
     rate_hz: int
     u_limits: tuple[float, float] | None
     gain_source: GainSource = GainSource.K
-    poles: tuple[complex, ...] = ()  # as given, when gain_source is POLES
+    poles: tuple[complex, ...] = ()  # as given, when gain_source is POLES or CLOSED_LOOP_POLES
 
 
 @dataclass(frozen=True)

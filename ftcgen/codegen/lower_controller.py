@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ftcgen import __version__
+from ftcgen.version import __version__
 from ftcgen.codegen.printer import ScalarCPrinter, statements
 from ftcgen.codegen.cunit import CUnit
 from ftcgen.symbolic.derive import SymbolicSystem

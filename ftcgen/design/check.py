@@ -1,20 +1,23 @@
 """`ftcgen check`: validation plus a design analysis of the tau = 0 counterpart.
 
 The loop is linearised at the reference's equilibrium (the origin for a moving
-reference), closed with u = -F x (F of SPEC Sec. 3 with tau = 0), discretised with
-zero-order hold at rate_hz; the finite-time check simulates the nominal chain
-with the pair (K, tau), since a Hurwitz K alone does not guarantee it (SPEC Sec. 5).
+reference), closed with u = -Kx x (Kx of SPEC Sec. 10, the tau = 0 law),
+discretised with zero-order hold at rate_hz; the finite-time check simulates the
+nominal chain with the pair (K, tau), since a Hurwitz K alone does not guarantee
+it (SPEC Sec. 5). Poles are closed-loop poles in rad/s, as ``control.poles`` of
+``feedback(ss(A, B, I, 0), Kx)`` gives them.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from ftcgen.design.finite_time import finite_time_converges
-from ftcgen.design.linear import continuous_closed_loop, min_stable_rate_hz, zoh_spectral_radius
+from ftcgen.design.linear import continuous_closed_loop, min_stable_rate_hz, zoh_closed_loop_matrix, zoh_discretize
 from ftcgen.model import Model
 from ftcgen.symbolic.linearize import feedback_row, linearize
 from ftcgen.symbolic.operating import operating_point
@@ -22,12 +25,42 @@ from ftcgen.symbolic.poly import is_hurwitz
 
 
 @dataclass(frozen=True)
+class PoleInfo:
+    """One continuous closed-loop pole and what a control engineer reads off it."""
+
+    re: float
+    im: float
+    natural_frequency: float  # |p|, rad/s
+    damping: float  # -Re(p) / |p|
+    time_constant: float | None  # 1 / |Re(p)| in s; None on the imaginary axis
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"re": self.re, "im": self.im, "natural_frequency": self.natural_frequency, "damping": self.damping,
+                "time_constant": self.time_constant}
+
+
+@dataclass(frozen=True)
 class DesignReport:
+    """The verdict of ``ftcgen check`` and the numbers behind it (SPEC Sec. 8).
+
+    ``A``, ``B`` are the linearisation, ``Kx`` the state-feedback gain of the tau = 0
+    law in physical states (u = u* - Kx (x - x*)), ``Ad``, ``Bd`` the ZOH
+    discretisation at ``rate_hz``.
+    """
+
     ok: bool
     continuous_poles: list[list[float]]
     zoh_spectral_radius: float
     min_stable_rate_hz: float
     finite_time: bool
+    poles: list[PoleInfo]
+    discrete_poles: list[list[float]]  # eigenvalues of the ZOH loop at rate_hz, largest magnitude first
+    rate_ratio: float | None  # rate_hz / (fastest |p| / 2 pi); None if every pole is at 0
+    A: list[list[float]]
+    B: list[list[float]]
+    Kx: list[float]
+    Ad: list[list[float]]
+    Bd: list[list[float]]
     messages: list[str] = field(default_factory=list)
 
     def as_dict(self) -> dict[str, Any]:
@@ -38,12 +71,23 @@ class DesignReport:
             "min_stable_rate_hz": self.min_stable_rate_hz,
             "finite_time": self.finite_time,
             "messages": self.messages,
+            "poles": [p.as_dict() for p in self.poles],
+            "discrete_poles": self.discrete_poles,
+            "rate_ratio": self.rate_ratio,
+            "A": self.A, "B": self.B, "Kx": self.Kx, "Ad": self.Ad, "Bd": self.Bd,
         }
 
     def text(self) -> str:
-        poles = ", ".join(f"{re:.4g}{im:+.4g}j" if im else f"{re:.4g}" for re, im in self.continuous_poles)
-        lines = [
-            f"continuous poles (tau = 0, linearised): {poles}",
+        lines = ["closed-loop poles (tau = 0, linearised):",
+                 f"  {'pole (rad/s)':>24}  {'wn (rad/s)':>11}  {'zeta':>6}  {'tau (s)':>9}"]
+        for p in self.poles:
+            pole = f"{p.re:.5g}{p.im:+.5g}j" if p.im else f"{p.re:.5g}"
+            tc = "-" if p.time_constant is None else f"{p.time_constant:.3g}"
+            lines.append(f"  {pole:>24}  {p.natural_frequency:11.4g}  {p.damping:6.3f}  {tc:>9}")
+        discrete = ", ".join(f"{re:.4f}{im:+.4f}j" if im else f"{re:.4f}" for re, im in self.discrete_poles)
+        lines += [
+            f"discrete poles (ZOH): {discrete}",
+            f"rate / fastest pole frequency: {'-' if self.rate_ratio is None else f'{self.rate_ratio:.3g}'}",
             f"ZOH spectral radius: {self.zoh_spectral_radius:.4g}",
             f"lowest stable rate: {self.min_stable_rate_hz:.4g} Hz",
             f"finite-time convergence of (K, tau): {'yes' if self.finite_time else 'no'}",
@@ -53,14 +97,26 @@ class DesignReport:
         return "\n".join(lines)
 
 
-def check_design(model: Model) -> DesignReport:
+def loop_matrices(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(A, B, Kx) of the tau = 0 loop at check's operating point."""
     c = model.controller
     A, B = linearize(model, operating_point(model))
-    F = feedback_row(model, c.K, c.ell)[None, :]
+    return A, B, feedback_row(model, c.K, c.ell)
+
+
+def check_design(model: Model) -> DesignReport:
+    c = model.controller
+    A, B, Kx = loop_matrices(model)
+    F = Kx[None, :]
     poles = continuous_closed_loop(A, B, F)
-    radius = float(zoh_spectral_radius(A, B, F, c.rate_hz))
+    h = 1.0 / c.rate_hz
+    Ad, Bd = zoh_discretize(A, B, h)
+    discrete = np.linalg.eigvals(zoh_closed_loop_matrix(A, B, F, c.rate_hz))
+    radius = float(np.max(np.abs(discrete)))
     min_rate = float(min_stable_rate_hz(A, B, F))
     finite = bool(finite_time_converges(c.K, c.tau))
+    infos = [_pole_info(p) for p in poles]
+    fastest = max(p.natural_frequency for p in infos)
     messages = []
     continuous_ok = bool(np.all(np.real(poles) < 0))
     if not continuous_ok:
@@ -81,5 +137,16 @@ def check_design(model: Model) -> DesignReport:
         zoh_spectral_radius=radius,
         min_stable_rate_hz=min_rate,
         finite_time=finite,
+        poles=infos,
+        discrete_poles=[[float(z.real), float(z.imag)] for z in sorted(discrete, key=lambda z: (-abs(z), z.imag))],
+        rate_ratio=float(c.rate_hz / (fastest / (2 * math.pi))) if fastest > 0 else None,
+        A=A.tolist(), B=B.tolist(), Kx=Kx.tolist(), Ad=Ad.tolist(), Bd=Bd.tolist(),
         messages=messages,
     )
+
+
+def _pole_info(p: complex) -> PoleInfo:
+    wn = float(abs(p))
+    return PoleInfo(re=float(p.real), im=float(p.imag), natural_frequency=wn,
+                    damping=float(-p.real / wn) if wn > 0 else 1.0,
+                    time_constant=float(1.0 / abs(p.real)) if p.real != 0 else None)

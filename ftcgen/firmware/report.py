@@ -22,7 +22,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from ftcgen import __version__
+from ftcgen.version import __version__
 from ftcgen.codegen.cunit import CUnit
 from ftcgen.firmware import footprint, pil, toolchain
 from ftcgen.model import Model

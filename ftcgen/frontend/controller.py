@@ -11,7 +11,7 @@ from ftcgen.frontend.readers import enum_value, kind, mapping, number_list, real
 MAX_RATE_HZ = 10_000_000
 
 CONTROLLER_KEYS = (
-    "coordinates", "K", "poles", "tau", "ell", "rate_hz", "scalar", "u_limits", "law", "kp", "kd", "horizon", "spow", "trig", "reanchor_ticks",
+    "coordinates", "K", "poles", "closed_loop_poles", "tau", "ell", "rate_hz", "scalar", "u_limits", "law", "kp", "kd", "horizon", "spow", "trig", "reanchor_ticks",
 )
 MAX_PREDICTIVE_ORDER = 4  # SPEC Sec. 5: the r = 0 predictive law is stable only up to rho = 4
 
@@ -20,11 +20,12 @@ def parse_controller(value: Any, n: int) -> tuple[Controller, CodegenOptions, Ba
     """The ``controller:`` section by role: the law's settings, code-generation options, the bench's baseline."""
     path = "controller"
     c = mapping(value, path, ("tau", "ell"), CONTROLLER_KEYS)
-    if ("K" in c) == ("poles" in c):
-        raise InputError(path, "give exactly one of K or poles")
-    source = GainSource.K if "K" in c else GainSource.POLES
+    given = [s for s in GainSource if s.value in c]
+    if len(given) != 1:
+        raise InputError(path, "give exactly one of K, poles or closed_loop_poles")
+    source = given[0]
     K = _gains(c["K"], n) if source is GainSource.K else ()
-    poles = _poles(c["poles"], n) if source is GainSource.POLES else ()
+    poles = _poles(c[source.value], n, f"controller.{source.value}") if source is not GainSource.K else ()
     tau = real_number(c["tau"], "controller.tau")
     if not (-1.0 / n < tau <= 0.0):
         raise InputError("controller.tau", f"must be in ({-1.0 / n:g}, 0], got {tau:g}")
@@ -87,8 +88,7 @@ def _gains(value: Any, n: int) -> tuple[float, ...]:
     return number_list(value, "controller.K", n)
 
 
-def _poles(value: Any, n: int) -> tuple[complex, ...]:
-    path = "controller.poles"
+def _poles(value: Any, n: int, path: str) -> tuple[complex, ...]:
     if not isinstance(value, list):
         raise InputError(path, f"expected a list of {n} poles, got {kind(value)}")
     if len(value) != n:

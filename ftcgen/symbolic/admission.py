@@ -12,6 +12,7 @@ import dataclasses
 from ftcgen.errors import InputError
 from ftcgen.model import Coordinates, GainSource, Model
 from ftcgen.symbolic.linearize import admissibility_polynomial
+from ftcgen.symbolic.placement import gains_for_closed_loop_poles
 from ftcgen.symbolic.poly import K_from_poles, is_hurwitz
 
 
@@ -20,6 +21,9 @@ def admit(model: Model) -> Model:
     c = model.controller
     if c.gain_source is GainSource.POLES:
         K = tuple(float(k) for k in K_from_poles(c.poles))
+        model = dataclasses.replace(model, controller=dataclasses.replace(c, K=K))
+    elif c.gain_source is GainSource.CLOSED_LOOP_POLES:
+        K = gains_for_closed_loop_poles(model, c.poles, c.ell)
         model = dataclasses.replace(model, controller=dataclasses.replace(c, K=K))
     _check_hurwitz(model)
     return model
