@@ -1,6 +1,6 @@
 /* ftc_fast_spow, double variant: signed power sig(a)^p = sign(a) * |a|^p.
  *
- * Measured (tests/test_fastpow.py, x86-64 gcc 12 -std=c99 -O2, bit-identical at -O0):
+ * Measured (tests/codegen/test_fastpow.py, x86-64 gcc 12 -std=c99 -O2, bit-identical at -O0):
  *   max relative error 2.73e-14 (vs numpy longdouble; 2.53e-14 vs 120-bit mpmath on a
  *   sample) on 2.2e6 random doubles over the whole range incl. subnormal a (|a| =
  *   m 2^e, e uniform in [-1074, 1024)), p in {1, .9, .8, .75, .6, .5, .4, .3, .25, .1}
@@ -16,7 +16,7 @@
  *             from the 1.5*2^52 trick and f = (y1 - n) + q in [-1/2, 1/2].
  *   2^f ~= 1 + f*G(f), G of degree 8 (minimax, relative error), and n is added
  *             straight into the exponent bits.
- * Coefficients: bench/derive_fastpow.py double.  No libm, no division, no tables,
+ * Coefficients: tools/derive_fastpow.py double.  No libm, no division, no tables,
  * no global state.  Products that must be exact are exact in any case, so the
  * accuracy does not depend on FMA contraction (-ffp-contract; the last bit may
  * differ).  Needs IEEE-754 binary64 with round-to-nearest and FLT_EVAL_METHOD 0

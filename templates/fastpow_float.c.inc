@@ -1,6 +1,6 @@
 /* ftc_fast_spow, float variant: signed power sig(a)^p = sign(a) * |a|^p.
  *
- * Measured (tests/test_fastpow.py, x86-64 gcc 12 -std=c99 -O2, bit-identical at -O0):
+ * Measured (tests/codegen/test_fastpow.py, x86-64 gcc 12 -std=c99 -O2, bit-identical at -O0):
  *   every float |a| in [2^-40, 2^40], exhaustively, p in {1, .9, .8, .75, .6, .5, .4,
  *   .3, .25, .1, .999, 1-2^-24, .6666667, .001}: max error 1.89 ulp against the exact
  *   value (p = 1-2^-24; 1.75 at p = .9, 1.37 at p = .5, 1.21 at p = .1), i.e. at most
@@ -20,7 +20,7 @@
  *             the 1.5*2^23 trick and f = (y1 - n) + q in [-1/2, 1/2] (y1 - n exact).
  *   2^f ~= 1 + f*G(f), G of degree 5 (minimax, relative error), and n is added
  *             straight into the exponent bits.
- * Coefficients: bench/derive_fastpow.py float.  Single precision only: every
+ * Coefficients: tools/derive_fastpow.py float.  Single precision only: every
  * literal is f-suffixed, no double arithmetic, no libm, no division, no tables,
  * no global state (Cortex-M4F FPU).  Products that must be exact are exact in any
  * case, so the accuracy does not depend on FMA contraction (-ffp-contract; the
