@@ -102,8 +102,7 @@ def gains_for_closed_loop_poles(model: Model, poles: Sequence[complex], ell: flo
 def _not_admissible(model: Model, K: Sequence[float]) -> str:
     gains = ", ".join(f"{k:.4g}" for k in K)
     if model.controller.coordinates is Coordinates.CHAIN:
-        return (f"these poles need K = [{gains}], which is not Hurwitz (the finite-time analysis needs it): the roots "
-                "of K are those of the requested loop's gains divided by ell, so no ell helps; the requested loop is "
-                "slower than the plant's own dynamics allow for the chain: ask for faster poles")
-    return (f"these poles need K = [{gains}], whose tau = 0 loop linearised at the origin is not Hurwitz "
-            "(the rule of physical coordinates): ask for faster poles, or use chain coordinates")
+        return (f"these poles need K = [{gains}], not Hurwitz: the roots of K are the requested loop's gains over ell, "
+                "so no ell helps; the loop is slower than the plant's own dynamics allow: ask for faster poles")
+    return (f"these poles need K = [{gains}], whose tau = 0 loop at the origin is not Hurwitz (the rule of physical "
+            "coordinates): ask for faster poles, or use chain coordinates")

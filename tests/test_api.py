@@ -1,0 +1,97 @@
+"""The public Python API: the CLI's behaviour as functions, one exception type, the notebook example."""
+
+from __future__ import annotations
+
+import doctest
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+import ftcgen
+import ftcgen.api
+from conftest import ROOT
+from ftcgen.cli import main
+
+
+def test_module_docstring_examples_hold() -> None:
+    cwd = os.getcwd()
+    os.chdir(ROOT)
+    try:
+        result = doctest.testmod(ftcgen.api, optionflags=doctest.ELLIPSIS)
+    finally:
+        os.chdir(cwd)
+    assert result.attempted > 0 and result.failed == 0
+
+
+def test_notebook_example_runs_end_to_end(tmp_path: Path) -> None:
+    done = subprocess.run([sys.executable, str(ROOT / "examples" / "notebook.py")], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert "generated: sea.h, sea.c, sea.cmake, sea.mk" in done.stdout
+    assert "closed loop, tau = 0:" in done.stdout
+    assert list(tmp_path.iterdir()) == []  # it writes only into its own temporary folder
+
+
+def test_loads_and_from_dict_give_the_file_s_model() -> None:
+    text = (ROOT / "sea.yaml").read_text()
+    a, b = ftcgen.load(ROOT / "sea.yaml"), ftcgen.loads(text)
+    c = ftcgen.from_dict(yaml.safe_load(text))
+    assert a.controller == b.controller == c.controller
+    assert a.dynamics == b.dynamics == c.dynamics
+
+
+def test_bad_input_raises_the_cli_s_one_line(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_text((ROOT / "sea.yaml").read_text().replace("tau: -0.1", "tau: -0.3"))
+    with pytest.raises(ftcgen.InputError) as err:
+        ftcgen.load(bad)
+    assert main(["check", str(bad)]) == 2
+    line = capsys.readouterr().err.strip()
+    assert line.endswith(str(err.value)) and "controller.tau" in line
+
+
+def test_generate_and_linearize(tmp_path: Path) -> None:
+    model = ftcgen.load(ROOT / "sea.yaml")
+    written = ftcgen.generate(model, tmp_path / "out")
+    assert sorted(p.name for p in written) == ["sea.c", "sea.cmake", "sea.h", "sea.mk"]
+    lin = ftcgen.linearize(model)
+    assert lin.A.shape == (4, 4) and lin.B.shape == (4, 1) and lin.C.tolist() == [[1.0, 0.0, 0.0, 0.0]]
+    report = ftcgen.check(model)
+    poles = np.sort_complex(np.linalg.eigvals(lin.A - lin.B @ lin.Kx[None, :]))
+    assert np.allclose(poles, np.sort_complex([complex(*p) for p in report.continuous_poles]))
+    ss = lin.to_statespace()
+    assert np.allclose(ss.A, lin.A)
+
+
+def test_simulate_returns_arrays_and_metrics() -> None:
+    run = ftcgen.simulate(ftcgen.load(ROOT / "examples" / "double_integrator.yaml"))
+    ticks = len(run.t)
+    assert run.x.shape == (ticks, 2) and run.u.shape == (ticks,) and run.xstar.shape == (ticks, 3)
+    assert np.array_equal(run.y, run.x[:, 0])
+    assert run.metrics["settling_time"] is not None and run.metrics["overshoot_pct"] >= 0
+
+
+def test_cli_design_writes_a_model_that_has_the_poles(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "fj.yaml"
+    poles = "[-70, [-60, 40], [-60, -40], -90]"
+    assert main(["design", str(ROOT / "examples" / "flexible_joint.yaml"), "--closed-loop-poles", poles,
+                 "-o", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert printed.startswith("controller:\n  K: [")
+    report = ftcgen.check(ftcgen.load(out))
+    got = sorted((complex(*p) for p in report.continuous_poles), key=lambda p: (p.real, p.imag))
+    want = sorted([-70, -60 + 40j, -60 - 40j, -90], key=lambda p: (p.real, p.imag))
+    assert np.allclose(got, want, rtol=1e-6)
+    assert "Comments of the input are not kept" in out.read_text().splitlines()[0]
+
+
+def test_cli_design_refuses_slow_poles_in_one_line(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["design", str(ROOT / "examples" / "flexible_joint.yaml"),
+                 "--closed-loop-poles", "[-10, -15, -20, -25]"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "controller.closed_loop_poles" in err and "faster poles" in err
