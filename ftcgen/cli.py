@@ -1,18 +1,27 @@
 """Command line: ``ftcgen FILE`` (= ``ftcgen generate FILE``), ``check``, ``simulate``, ``sweep``.
 
-Exit codes: 0 success, 1 a design check failed, 2 bad input (one line on stderr).
+Exit codes: 0 success, 1 a design check failed or a run diverged, 2 bad input, a missing
+tool or an exhausted budget (one line on stderr: ``<file>: <key path>: <problem>``),
+3 an internal defect (one line too), 128 + signal number when interrupted.
 """
 
 from __future__ import annotations
 
 import argparse
+import errno
+import os
+import shutil
+import signal
 import sys
+import warnings
 from pathlib import Path
 from typing import NoReturn, Sequence
 
-from ftcgen.errors import InputError
+from ftcgen.codegen.writer import Interrupted, check_directory, check_target, signals_raise
+from ftcgen.errors import CheckFailed, InputError, clean, reset_limits, resource_error, set_limit
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
+LIMIT_HELP = "raise a budget, e.g. derive_ops=10000000 (README \"Limits\"; also FTCGEN_MAX_<NAME>)"
 COMMANDS = ("generate", "check", "simulate", "report", "sweep", "design")
 
 
@@ -61,6 +70,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="largest ZOH spectral radius for --bandwidth max (default 0.9)")
     dsg.add_argument("-o", "--output", type=Path, metavar="NEW.yaml", help="write the model file with the new K")
     dsg.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE")
+    for command in sub.choices.values():
+        command.add_argument("--limit", action="append", default=[], metavar="NAME=N", help=LIMIT_HELP)
     return parser
 
 
@@ -76,6 +87,7 @@ def _generate(args: argparse.Namespace) -> int:
     from ftcgen.pipeline import generate_file
     from ftcgen.codegen.writer import write_files
 
+    check_directory(args.output, "-o")
     files = generate_file(args.file, args.set)
     for path in write_files(args.output, files):
         print(path)
@@ -83,34 +95,54 @@ def _generate(args: argparse.Namespace) -> int:
 
 
 def _check(args: argparse.Namespace) -> int:
-    import json
-
     from ftcgen.design.check import check_design
     from ftcgen.pipeline import load_model
+    from ftcgen.sim.simulate import json_text
 
     report = check_design(load_model(args.file, args.set))
-    print(json.dumps(report.as_dict(), indent=2) if args.json else report.text())
+    print(json_text(report.as_dict(), indent=2) if args.json else report.text())
     return EXIT_OK if report.ok else EXIT_CHECK_FAILED
 
 
+def _require_compiler(command: str) -> None:
+    """The bench compiles C: a missing compiler is one line naming it, before any work."""
+    cc = (os.environ.get("CC") or "gcc").split()[0]
+    if shutil.which(cc) is None:
+        raise InputError(command, f"needs a C compiler: {cc} not found on PATH (apt-get install gcc, or set CC)")
+
+
 def _simulate(args: argparse.Namespace) -> int:
+    import tempfile
+
+    from ftcgen.codegen.writer import commit_files
+    from ftcgen.model import Law
     from ftcgen.pipeline import load_model
     from ftcgen.sim.simulate import json_text, result_json, simulate_model
-    from ftcgen.codegen.writer import write_files
 
-    model = load_model(args.file, args.set)
     for flag, target in (("--json", args.json), ("--plot", args.plot)):
-        if target is not None and not target.parent.is_dir():
-            raise InputError(flag, f"directory {target.parent} does not exist")
+        if target is not None:
+            check_target(target, flag)
+    if args.plot is not None:
+        from ftcgen.sim.plots import pyplot
+
+        pyplot()  # a missing matplotlib is bad input before, not after, the run
+    model = load_model(args.file, args.set)
+    if model.baseline.law is Law.FTC:
+        _require_compiler("simulate")
     trace = simulate_model(model)
     data = result_json(model, trace, args.set)
+    outputs: dict[Path, str | bytes] = {}
     if args.json:
-        write_files(args.json.parent, {args.json.name: json_text(data)})
+        outputs[args.json] = json_text(data)
     if args.plot:
         from ftcgen.sim.plots import plot_runs
 
-        plot_runs([(f"{model.baseline.law.value} tau={model.controller.tau:g} ell={model.controller.ell:g}", trace)],
-                  args.plot, title=model.name)
+        with tempfile.TemporaryDirectory(prefix="ftcgen-plot-") as tmp:
+            staged = Path(tmp) / args.plot.name  # the same suffix: matplotlib picks the format from it
+            plot_runs([(f"{model.baseline.law.value} tau={model.controller.tau:g} ell={model.controller.ell:g}", trace)],
+                      staged, title=model.name)
+            outputs[args.plot] = staged.read_bytes()
+    commit_files(outputs, "--json" if args.json else "--plot")
     for key, value in data["metrics"].items():
         print(f"{key}: {value}")
     return EXIT_OK
@@ -132,6 +164,7 @@ def _report(args: argparse.Namespace) -> int:
 def _sweep(args: argparse.Namespace) -> int:
     from ftcgen.sim.sweep_output import sweep_main
 
+    _require_compiler("sweep")
     sweep_main(args.file, args.grid, args.set, args.jobs, args.out, args.plot, args.metric)
     return EXIT_OK
 
@@ -141,21 +174,73 @@ HANDLERS = {"generate": _generate, "check": _check, "simulate": _simulate, "repo
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run one command; every outcome is an exit code and, unless 0, exactly one line on stderr."""
     args_list = list(sys.argv[1:] if argv is None else argv)
     if args_list and args_list[0] not in COMMANDS and not args_list[0].startswith("-"):
         args_list.insert(0, "generate")
+    reset_limits()
+    source, command = "", "ftcgen"
     try:
-        args = build_parser().parse_args(args_list)
-        return HANDLERS[args.command](args)
+        with signals_raise(), warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # library warnings would break the one-line promise
+            args = build_parser().parse_args(args_list)
+            source, command = str(getattr(args, "file", "") or ""), args.command
+            for item in args.limit:
+                set_limit(item)
+            return HANDLERS[args.command](args)
+    except CheckFailed as exc:
+        _say(exc.at(source).line())
+        return EXIT_CHECK_FAILED
     except InputError as exc:
-        print(f"ftcgen: error: {exc}", file=sys.stderr)
+        _say(exc.at(source).line() if source else f"ftcgen: {exc.line()}")
         return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        print("ftcgen: interrupted", file=sys.stderr)
-        return 130
-    except Exception as exc:  # a bug, but never a traceback for the user
-        print(f"ftcgen: internal error ({type(exc).__name__}: {exc}); please report it", file=sys.stderr)
+    except KeyboardInterrupt as exc:
+        signum = exc.signum if isinstance(exc, Interrupted) else signal.SIGINT
+        _say(f"{clean(source) or 'ftcgen'}: interrupted ({signal.Signals(signum).name}); output files are as before")
+        return 128 + signum
+    except Exception as exc:
+        mapped = environment_error(exc, command)
+        if mapped is not None:
+            _say(mapped.at(source).line() if source else f"ftcgen: {mapped.line()}")
+            return EXIT_BAD_INPUT
+        _say(f"ftcgen: internal error ({type(exc).__name__}: {clean(str(exc), 200)}); please report it")
         return EXIT_INTERNAL
+
+
+def environment_error(exc: BaseException, command: str) -> InputError | None:
+    """The one line of an exception the input or the machine caused, or None for a defect.
+
+    A missing or failing tool (gcc, valgrind, the arm-none-eabi toolchain, qemu, cppcheck),
+    an operating-system error (a missing file, no space, a read-only file system) and an
+    exhausted resource (``errors.resource_error``) are not bugs of ftcgen.
+    """
+    mapped = resource_error(exc, command)
+    if mapped is not None:
+        return mapped
+    try:
+        from ftcgen.firmware.toolchain import FirmwareError, ToolMissing
+    except ImportError:  # pragma: no cover - the package is whole
+        FirmwareError = ToolMissing = ()  # type: ignore[misc,assignment]
+    if isinstance(exc, ToolMissing):
+        return InputError(command, f"needs {', '.join(exc.packages)}: apt-get install -y {' '.join(exc.packages)}")
+    if isinstance(exc, FirmwareError):
+        lines = str(exc).splitlines()
+        return InputError(command, lines[0] if lines else type(exc).__name__)
+    if isinstance(exc, OSError):
+        name = exc.filename if exc.filename is not None else ""
+        if exc.errno == errno.ENOENT and name and os.sep not in str(name).lstrip("./"):
+            return InputError(command, f"{name}: not found on PATH (is it installed?)")
+        return InputError(command, f"{name}{': ' if name else ''}{exc.strerror or exc}")
+    return None
+
+
+def _say(line: str) -> None:
+    """Write one line to stderr, whatever its encoding (the line is already escaped)."""
+    try:
+        print(line, file=sys.stderr)
+        sys.stderr.flush()
+    except (OSError, ValueError):  # stderr closed or a broken pipe: the exit code still tells
+        pass
 
 
 if __name__ == "__main__":

@@ -8,7 +8,7 @@ from typing import Any, Sequence
 from ftcgen.codegen.cunit import CUnit
 from ftcgen.codegen.lower_controller import lower
 from ftcgen.codegen.render import render
-from ftcgen.errors import InputError
+from ftcgen.errors import Budget, InputError, stage
 from ftcgen.frontend.parse import parse_model, read_tree
 from ftcgen.model import Law, Model
 from ftcgen.symbolic.admission import admit
@@ -21,25 +21,25 @@ def load_model(path: str | Path, overrides: Sequence[str] = ()) -> Model:
 
 
 def model_from_tree(raw: Any, source: str = "") -> Model:
-    """Validate and admit an already-loaded YAML tree; errors are prefixed with ``source``."""
-    try:
+    """Validate and admit an already-loaded YAML tree; errors carry ``source`` as their file name."""
+    with stage("", source):
         return admit(parse_model(raw))
-    except InputError as exc:
-        if not source:
-            raise
-        raise InputError(f"{source}: {exc.path}" if exc.path else source, exc.problem) from None
 
 
 def generate_sources(model: Model) -> tuple[SymbolicSystem, CUnit, dict[str, str]]:
-    system = derive(model)
-    unit = lower(system)
-    return system, unit, render(unit)
+    """Derive, lower and render; work past ``limit("derive_ops")`` is bad input at ``derivation``."""
+    with stage("derivation"):
+        system = derive(model, Budget("derive_ops", "derivation"))
+        unit = lower(system)
+        return system, unit, render(unit)
 
 
 def generate_file(path: str | Path, overrides: Sequence[str] = ()) -> dict[str, str]:
     """File name -> text of the C a model file describes; the file must ask for the FTC (``law: ftc``)."""
     model = load_model(path, overrides)
     if model.baseline.law is not Law.FTC:
-        raise InputError(f"{path}: controller.law", f"{model.baseline.law.value} is a NumPy baseline for "
-                                                    "`ftcgen simulate`; only the finite-time controller (ftc) is generated")
-    return generate_sources(model)[2]
+        raise InputError("controller.law", f"{model.baseline.law.value} is a NumPy baseline for "
+                                           "`ftcgen simulate`; only the finite-time controller (ftc) is generated",
+                         str(path))
+    with stage("", str(path)):
+        return generate_sources(model)[2]

@@ -1,32 +1,259 @@
-"""Write output files all-or-nothing: temp files first, then an atomic rename each."""
+"""Write output files all-or-nothing: stage every file, then rename them into place.
+
+What a run promises (README "Limits" and "Use"):
+
+* Only a regular file, or nothing, is ever replaced: a directory, FIFO, device or
+  symbolic link at a target is refused (``os.lstat``) before anything is written.
+* Nothing is left behind by a failed run: every temporary file is registered before
+  it is created and removed on any exception, on SIGINT and on SIGTERM (handlers are
+  installed while writing, the previous ones restored after); directories the run
+  created are removed again, so a failed run creates no directory.
+* Files that existed are kept until every new file is staged; each is then swapped
+  in with ``os.replace`` (atomic on POSIX), its old version kept as a hard link, so a
+  failure during the renames puts every old file back. What remains non-atomic:
+  between the first and the last rename another process can see some files new and
+  some old, and a SIGKILL or power loss in that window leaves it so (with ``.*.bak``
+  links of the old versions beside them); a target that changes between the check
+  and the rename (another process) is not detected.
+* New files get mode 0666 minus the umask (0644 under umask 022), like any tool's output.
+"""
 
 from __future__ import annotations
 
+import errno
 import os
-import tempfile
+import secrets
+import signal
+import stat
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Mapping
+from types import FrameType
+from typing import Iterator, Mapping
 
 from ftcgen.errors import InputError
 
 
-def write_files(directory: Path, files: Mapping[str, str]) -> list[Path]:
-    """Write every file of ``files`` into ``directory``; on failure nothing is left behind."""
+class Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM arrived; ``signum`` says which (the CLI exits 128 + signum)."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+
+@contextmanager
+def signals_raise() -> Iterator[None]:
+    """Inside: SIGINT and SIGTERM raise :class:`Interrupted` (so ``finally`` blocks run); restored after."""
+    def handler(signum: int, frame: FrameType | None) -> None:
+        raise Interrupted(signum)
+
+    previous = {}
     try:
-        directory.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError("-o", f"cannot create output directory {directory}: {exc.strerror}") from None
-    staged: list[tuple[str, Path]] = []
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            previous[sig] = signal.signal(sig, handler)
+    except ValueError:  # not the main thread: signals cannot be handled here
+        pass
     try:
-        for name, text in files.items():
-            fd, tmp_name = tempfile.mkstemp(prefix=f".{name}.", suffix=".tmp", dir=directory)
-            with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as handle:
-                handle.write(text)
-            staged.append((name, Path(tmp_name)))
-        for name, tmp in staged:
-            os.replace(tmp, directory / name)
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+
+
+def _kind(mode: int) -> str:
+    for test, name in ((stat.S_ISDIR, "a directory"), (stat.S_ISLNK, "a symbolic link"), (stat.S_ISFIFO, "a FIFO"),
+                       (stat.S_ISCHR, "a device"), (stat.S_ISBLK, "a device"), (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return name
+    return "not a regular file"
+
+
+def check_target(target: Path, flag: str) -> None:
+    """Refuse an output path that could not be written, before any work: see the module notes.
+
+    ``target`` must be absent or a regular file (not a symlink), and its directory must
+    exist (a symlink to a directory is fine) and be writable.
+    """
+    try:
+        mode = os.lstat(target).st_mode
+    except FileNotFoundError:
+        mode = None
     except OSError as exc:
-        for _, tmp in staged:
-            tmp.unlink(missing_ok=True)
-        raise InputError("-o", f"cannot write into {directory}: {exc.strerror}") from None
-    return [directory / name for name in files]
+        raise InputError(flag, f"cannot write {target}: {exc.strerror}") from None
+    if mode is not None and not stat.S_ISREG(mode):
+        raise InputError(flag, f"{target} is {_kind(mode)}; only a regular file is ever replaced")
+    parent = target.parent
+    if not parent.is_dir():
+        raise InputError(flag, f"directory {parent} does not exist")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise InputError(flag, f"cannot write into {parent}: permission denied or read-only")
+
+
+def check_directory(directory: Path, flag: str) -> None:
+    """An output directory: absent (created by the write) or a directory; its nearest existing ancestor a directory."""
+    probe = directory
+    while True:
+        try:
+            mode = os.stat(probe).st_mode
+        except FileNotFoundError:
+            if probe.parent == probe:
+                break
+            probe = probe.parent
+            continue
+        except OSError as exc:
+            raise InputError(flag, f"cannot use {probe}: {exc.strerror}") from None
+        if not stat.S_ISDIR(mode):
+            raise InputError(flag, f"{probe} is {_kind(mode) if not stat.S_ISREG(mode) else 'a file'}, not a directory")
+        if not os.access(probe, os.W_OK | os.X_OK):
+            raise InputError(flag, f"cannot write into {probe}: permission denied or read-only")
+        break
+
+
+def write_files(directory: Path, files: Mapping[str, str | bytes], flag: str = "-o") -> list[Path]:
+    """Write every file of ``files`` into ``directory`` (created if absent); all or nothing."""
+    return commit_files({directory / name: text for name, text in files.items()}, flag)
+
+
+def commit_files(files: Mapping[Path, str | bytes], flag: str = "-o") -> list[Path]:
+    """Write every ``path: text`` of ``files`` as one transaction (see the module notes)."""
+    targets = list(files)
+    for target in targets:
+        check_directory(target.parent, flag)
+        check_target_kind(target, flag)
+    txn = _Transaction()
+    with signals_raise():
+        try:
+            for target in targets:
+                txn.make_dirs(target.parent)
+            for target, text in files.items():
+                txn.stage(target, text)
+            txn.swap_all()
+        except BaseException as exc:
+            txn.roll_back()
+            if isinstance(exc, OSError):
+                where = exc.filename if exc.filename else (targets[0].parent if targets else ".")
+                raise InputError(flag, f"cannot write {where}: {exc.strerror or exc}; nothing was changed") from None
+            raise
+    with _signals_ignored():  # committed: only the links to the old versions are left to remove
+        txn.forget_backups()
+    return targets
+
+
+def check_target_kind(target: Path, flag: str) -> None:
+    try:
+        mode = os.lstat(target).st_mode
+    except FileNotFoundError:
+        return
+    except NotADirectoryError:
+        raise InputError(flag, f"cannot write {target}: a parent is not a directory") from None
+    if not stat.S_ISREG(mode):
+        raise InputError(flag, f"{target} is {_kind(mode)}; only a regular file is ever replaced")
+
+
+class _Transaction:
+    """The temporary files, backups and directories of one write, and how to undo them."""
+
+    def __init__(self) -> None:
+        self.created_dirs: list[Path] = []
+        self.staged: list[tuple[Path, Path]] = []  # (temporary, target)
+        self.swapped: list[tuple[Path, Path | None]] = []  # (target, backup of the old file or None)
+        self.backups: list[Path] = []
+
+    def make_dirs(self, directory: Path) -> None:
+        missing = []
+        probe = directory
+        while not probe.exists():
+            missing.append(probe)
+            probe = probe.parent
+        for d in reversed(missing):
+            self.created_dirs.append(d)  # registered first: a signal between the two still removes it
+            try:
+                os.mkdir(d)
+            except FileExistsError:
+                self.created_dirs.pop()
+
+    def _fresh(self, target: Path, tag: str) -> Path:
+        return target.with_name(f".{target.name}.{secrets.token_hex(4)}.{tag}")
+
+    def stage(self, target: Path, text: str | bytes) -> None:
+        tmp = self._fresh(target, "tmp")
+        self.staged.append((tmp, target))  # registered before it exists
+        data = text.encode("utf-8") if isinstance(text, str) else text
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0), 0o666)
+        try:
+            view = memoryview(data)
+            while view:
+                view = view[os.write(fd, view):]
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+    def swap_all(self) -> None:
+        for tmp, target in self.staged:
+            check_target_kind(target, "-o")  # still a regular file or nothing
+            backup = None
+            if target.exists():
+                backup = self._fresh(target, "bak")
+                self.backups.append(backup)
+                try:
+                    os.link(target, backup)
+                except OSError as exc:
+                    if exc.errno not in (errno.EPERM, errno.EXDEV, errno.EMLINK, errno.ENOTSUP, errno.EOPNOTSUPP):
+                        raise
+                    _copy(target, backup)
+            self.swapped.append((target, backup))  # registered before the rename: undo restores or removes
+            os.replace(tmp, target)
+        self.staged = []
+
+    def roll_back(self) -> None:
+        """Undo everything, ignoring what is already gone; safe to interrupt only by SIGKILL."""
+        with _signals_ignored():
+            for target, backup in reversed(self.swapped):
+                try:
+                    if backup is not None:
+                        os.replace(backup, target)
+                    else:
+                        os.unlink(target)
+                except OSError:
+                    pass
+            for path in [tmp for tmp, _ in self.staged] + self.backups:
+                try:
+                    os.unlink(path)
+                except OSError:
+                    pass
+            for d in reversed(self.created_dirs):
+                try:
+                    os.rmdir(d)
+                except OSError:
+                    pass
+
+    def forget_backups(self) -> None:
+        for backup in self.backups:
+            try:
+                os.unlink(backup)
+            except OSError:
+                pass
+
+
+@contextmanager
+def _signals_ignored() -> Iterator[None]:
+    previous = {}
+    try:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            previous[sig] = signal.signal(sig, signal.SIG_IGN)
+    except ValueError:
+        pass
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+
+
+def _copy(source: Path, backup: Path) -> None:
+    data = source.read_bytes()
+    fd = os.open(backup, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    try:
+        os.write(fd, data)
+    finally:
+        os.close(fd)

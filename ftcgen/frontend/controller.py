@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from typing import Any, Mapping
 
-from ftcgen.errors import InputError
+from ftcgen.errors import InputError, shown
 from ftcgen.model import Baseline, CodegenOptions, Controller, Coordinates, GainSource, Law, Scalar, Spow, Trig
-from ftcgen.frontend.readers import enum_value, kind, mapping, number_list, real_number
+from ftcgen.frontend.readers import enum_value, kind, mapping, number_list, real_number, whole_number
 
 MAX_RATE_HZ = 10_000_000
 
@@ -32,9 +32,8 @@ def parse_controller(value: Any, n: int) -> tuple[Controller, CodegenOptions, Ba
     ell = real_number(c["ell"], "controller.ell")
     if ell < 1.0:
         raise InputError("controller.ell", f"must be >= 1, got {ell:g}")
-    rate = c.get("rate_hz", 1000)
-    if isinstance(rate, bool) or not isinstance(rate, (int, float)) or rate <= 0 or rate != int(rate) or rate > MAX_RATE_HZ:
-        raise InputError("controller.rate_hz", f"must be a positive whole number of Hz up to {MAX_RATE_HZ}, got {rate!r}")
+    rate = whole_number(c.get("rate_hz", 1000), "controller.rate_hz", 1, MAX_RATE_HZ,
+                        f"a positive whole number of Hz up to {MAX_RATE_HZ}")
     limits = c.get("u_limits")
     if limits is not None:
         lo, hi = number_list(limits, "controller.u_limits", 2)
@@ -47,7 +46,7 @@ def parse_controller(value: Any, n: int) -> tuple[Controller, CodegenOptions, Ba
         K=K,
         tau=tau,
         ell=ell,
-        rate_hz=int(rate),
+        rate_hz=rate,
         u_limits=limits,
         gain_source=source,
         poles=poles,
@@ -63,7 +62,7 @@ def parse_controller(value: Any, n: int) -> tuple[Controller, CodegenOptions, Ba
 
 def _reanchor(value: Any) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value < 1 or value > 2**20 or value & (value - 1):
-        raise InputError("controller.reanchor_ticks", f"must be a power of two in 1..2^20, got {value!r}")
+        raise InputError("controller.reanchor_ticks", f"must be a power of two in 1..2^20, got {shown(value)}")
     return value
 
 

@@ -9,31 +9,42 @@ derivation starts.
 
 from __future__ import annotations
 
+import copy
+import math
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import sympy as sp
 
-from ftcgen.errors import InputError
-from ftcgen.frontend.expr import parse_expression
+from ftcgen.errors import InputError, check_limit, limit, over_limit, shown
+from ftcgen.frontend.expr import DISTRIBUTE, MAX_EXPANDED_TERMS, expanded_terms, numeric_value, parse_expression, shown_expr, tree_size
 from ftcgen.model import T, Model, Reference, ReferenceKind
 from ftcgen.frontend.controller import parse_controller
 from ftcgen.frontend.simulation import parse_simulation
-from ftcgen.frontend.readers import identifier, kind, mapping, real_number
-from ftcgen.frontend.yamlload import load_yaml
+from ftcgen.frontend.readers import identifier, join, kind, mapping, real_number
+from ftcgen.frontend.yamlload import load_yaml, read_source
 
 TOP_REQUIRED = ("name", "states", "input", "dynamics", "reference", "controller")
 TOP_OPTIONAL = ("description", "parameters", "simulation")
 
 
 def read_tree(path: str | Path, overrides: Sequence[str] = ()) -> Any:
-    """Read a model file as a YAML tree and apply the ``key.path=value`` overrides."""
+    """Read a model file as a YAML tree and apply the ``key.path=value`` overrides.
+
+    Errors carry the file name (``InputError.source``).
+    """
     source = str(path)
     try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(source, f"cannot read file: {getattr(exc, 'strerror', None) or exc}") from None
-    raw = load_yaml(text, source)
+        raw = load_yaml(read_source(path))
+        return apply_overrides(raw, overrides)
+    except InputError as exc:
+        raise exc.at(source) from None
+
+
+def apply_overrides(raw: Any, overrides: Sequence[str]) -> Any:
+    """A copy of ``raw`` with every ``key.path=value`` applied (``raw`` itself is left as it was)."""
+    if overrides:
+        raw = copy.deepcopy(raw)
     for item in overrides:
         raw = apply_override(raw, item)
     return raw
@@ -43,15 +54,15 @@ def apply_override(raw: Any, item: str) -> Any:
     """Set ``key.path=value`` in the raw YAML tree; ``value`` is read as YAML, ``null`` removes the key."""
     key, sep, value = item.partition("=")
     if not sep or not key:
-        raise InputError("--set", f"expected key.path=value, got {item!r}")
+        raise InputError("--set", f"expected key.path=value, got {shown(item)}")
     parts = key.split(".")
     node = raw
     for depth, part in enumerate(parts[:-1]):
         if not isinstance(node, dict):
-            raise InputError(".".join(parts[: depth]), "is not a mapping; cannot --set inside it")
+            raise InputError(f"--set {'.'.join(parts[:depth]) or '(top level)'}", "is not a mapping; cannot --set inside it")
         node = node.setdefault(part, {})
     if not isinstance(node, dict):
-        raise InputError(".".join(parts[:-1]), "is not a mapping; cannot --set inside it")
+        raise InputError(f"--set {'.'.join(parts[:-1]) or '(top level)'}", "is not a mapping; cannot --set inside it")
     parsed = load_yaml(value, f"--set {key}")
     if parsed is None:
         node.pop(parts[-1], None)  # key=null removes the key, e.g. poles when giving K
@@ -93,16 +104,17 @@ def _parameters(value: Any, path: str) -> dict[str, float]:
         return {}
     if not isinstance(value, dict):
         raise InputError(path, f"expected a mapping of name: number, got {kind(value)}")
-    return {identifier(k, f"{path}.{k}"): real_number(v, f"{path}.{k}") for k, v in value.items()}
+    return {identifier(k, join(path, k)): real_number(v, join(path, k)) for k, v in value.items()}
 
 
 def _states(value: Any) -> tuple[str, ...]:
     if not isinstance(value, list) or not value:
         raise InputError("states", f"expected a non-empty list of names, got {kind(value)}")
+    check_limit("states", len(value), "states")
     states = tuple(identifier(s, f"states[{i}]") for i, s in enumerate(value))
     for i, s in enumerate(states):
         if s in states[:i]:
-            raise InputError(f"states[{i}]", f"duplicate name {s!r}")
+            raise InputError(f"states[{i}]", f"duplicate name {shown(s)}")
     return states
 
 
@@ -120,9 +132,9 @@ def _dynamics(value: Any, states: Sequence[str], names: Mapping[str, sp.Expr]) -
     eqs = mapping(value, "dynamics", states, ())
     result = []
     for s in states:
-        expr = parse_expression(eqs[s], names, f"dynamics.{s}")
+        expr = parse_expression(eqs[s], names, join("dynamics", s))
         if T in expr.free_symbols:
-            raise InputError(f"dynamics.{s}", "uses time t; the model must be autonomous (put time in the reference)")
+            raise InputError(join("dynamics", s), "uses time t; the model must be autonomous (put time in the reference)")
         result.append(expr)
     return tuple(result)
 
@@ -130,13 +142,20 @@ def _dynamics(value: Any, states: Sequence[str], names: Mapping[str, sp.Expr]) -
 def _split_triangular(
     dynamics: Sequence[sp.Expr], states: Sequence[str], input_name: str, parameters: Mapping[str, float]
 ) -> tuple[tuple[sp.Expr, ...], tuple[sp.Expr, ...]]:
-    """Split each equation into ``g_i x_{i+1} + phi_i(x_1..x_i)`` or name what breaks SPEC Sec. 1."""
+    """Split each equation into ``g_i x_{i+1} + phi_i(x_1..x_i)`` or name what breaks SPEC Sec. 1.
+
+    ``g`` must be a nonzero constant: an exact one such as ``sqrt(2)`` or ``k/m_l`` counts
+    (its value is taken in floating point). ``phi`` is ``f - g x_{i+1}`` tidied by
+    distributing products, when that is cheap, else ``f`` at ``x_{i+1} = 0`` (the same
+    function: f is affine in x_{i+1} once g is free of it); never a full ``expand`` of
+    powers or ``simplify``, whose cost has no bound.
+    """
     chain = [*states, input_name]
     syms = [sp.Symbol(s, real=True) for s in chain]
     values = {sp.Symbol(k, real=True): v for k, v in parameters.items()}
     gains, phis = [], []
     for i, f in enumerate(dynamics):
-        path = f"dynamics.{states[i]}"
+        path = join("dynamics", states[i])
         succ, succ_sym = chain[i + 1], syms[i + 1]
         for j in range(i + 2, len(chain)):
             if syms[j] in f.free_symbols:
@@ -147,13 +166,14 @@ def _split_triangular(
         state_deps = sorted(str(s) for s in g.free_symbols if s in syms)
         if state_deps:
             raise InputError(path, f"the gain on {succ} depends on {', '.join(state_deps)} (term {_term_with(f, succ_sym)}); it must be a constant")
-        g_value = g.subs(values)
-        if not g_value.is_Number or g_value.is_zero or not g_value.is_finite:
-            raise InputError(path, f"the gain on {succ} is {g_value}, not a nonzero constant; {states[i]}' must depend on {succ}")
+        g_value = numeric_value(g.subs(values))
+        if not math.isfinite(g_value) or g_value == 0:
+            raise InputError(path, f"the gain on {succ} is {shown(g.subs(values))}, not a nonzero constant; {states[i]}' must depend on {succ}")
         phi = f - g * succ_sym
-        for tidy in (sp.expand, sp.simplify):  # cheap first; simplify only if needed
-            if succ_sym in phi.free_symbols:
-                phi = tidy(phi)
+        if succ_sym in phi.free_symbols and expanded_terms(phi) <= MAX_EXPANDED_TERMS:
+            phi = sp.expand(phi, **DISTRIBUTE)
+        if succ_sym in phi.free_symbols:
+            phi = f.subs(succ_sym, 0)
         if succ_sym in phi.free_symbols:
             raise InputError(path, f"{succ} enters nonlinearly (term {_term_with(f, succ_sym)})")
         gains.append(g)
@@ -162,8 +182,10 @@ def _split_triangular(
 
 
 def _term_with(f: sp.Expr, sym: sp.Symbol) -> str:
-    terms = [t for t in sp.Add.make_args(sp.expand(f)) if sym in t.free_symbols]
-    return str(sp.Add(*terms)) if terms else str(f)
+    """The terms of ``f`` with ``sym`` in them, for a message (distributed only when cheap)."""
+    tidy = sp.expand(f, **DISTRIBUTE) if expanded_terms(f) <= MAX_EXPANDED_TERMS else f
+    terms = [t for t in sp.Add.make_args(tidy) if sym in t.free_symbols]
+    return shown_expr(sp.Add(*terms) if terms else f)
 
 
 def _reference(value: Any, params: Mapping[str, sp.Symbol], parameters: Mapping[str, float], n: int) -> Reference:
@@ -173,21 +195,32 @@ def _reference(value: Any, params: Mapping[str, sp.Symbol], parameters: Mapping[
     expr = parse_expression(value, {**params, "t": T}, path)
     if T not in expr.free_symbols:
         constant = expr.subs({params[k]: v for k, v in parameters.items()})
-        if not constant.is_Number:
-            raise InputError(path, f"{value!r} is not a number or an expression in t")
+        if constant.free_symbols or not math.isfinite(numeric_value(constant)):
+            raise InputError(path, f"{shown(value)} is not a number or an expression in t")
         return Reference(ReferenceKind.CONSTANT, expr)
     _check_differentiable(expr, {params[k]: v for k, v in parameters.items()}, n, path)
     return Reference(ReferenceKind.EXPRESSION, expr)
 
 
 def _check_differentiable(expr: sp.Expr, values: Mapping[sp.Symbol, float], n: int, path: str) -> None:
-    """The law needs y_r .. y_r^(n): no kinks or jumps, finite derivatives from t = 0 on."""
+    """The law needs y_r .. y_r^(n): no kinks or jumps, finite derivatives from t = 0 on.
+
+    Each derivative is sized first (``limit("derive_ops")``, counting shared
+    subexpressions as often as a tree walk meets them): a reference whose
+    derivatives swell is refused before SymPy spends minutes on it.
+    """
     for f in expr.atoms(sp.Abs, sp.sign):
         if T in f.free_symbols:
-            raise InputError(path, f"not {n} times differentiable: {f} has a kink or jump where its argument is 0")
+            raise InputError(path, f"not {n} times differentiable: {shown_expr(f)} has a kink or jump where its argument is 0")
     derivative = expr.subs(values)
+    budget = limit("derive_ops")
     for order in range(n + 1):
+        size = tree_size(derivative, budget)
+        if size > budget:
+            raise over_limit("derive_ops", path, f"more than {limit('derive_ops'):,}", f" (derivative {order} of the reference)")
+        budget -= size
         at_zero = derivative.subs(T, 0)
-        if not (at_zero.is_finite and at_zero.is_real):
+        if at_zero.free_symbols or not math.isfinite(numeric_value(at_zero)):
             raise InputError(path, f"not {n} times differentiable: derivative {order} is not finite at t = 0")
-        derivative = sp.diff(derivative, T)
+        if order < n:
+            derivative = sp.diff(derivative, T)

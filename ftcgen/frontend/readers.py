@@ -7,8 +7,8 @@ import math
 import re
 from typing import Any, Sequence
 
-from ftcgen.errors import InputError
-from ftcgen.frontend.expr import FUNCTIONS, parse_expression
+from ftcgen.errors import InputError, shown
+from ftcgen.frontend.expr import FUNCTIONS, numeric_value, parse_expression
 
 C_KEYWORDS = frozenset(
     "auto break case char const continue default do double else enum extern float for goto if "
@@ -27,15 +27,16 @@ def mapping(value: Any, path: str, required: Sequence[str], optional: Sequence[s
         raise InputError(where, f"expected a mapping, got {kind(value)}")
     for key in value:
         if not isinstance(key, str) or (key not in required and key not in optional):
-            raise InputError(join(path, str(key)), "unknown key")
+            raise InputError(join(path, key), "unknown key")
     for key in required:
         if key not in value:
             raise InputError(join(path, key), "missing")
     return value
 
 
-def join(path: str, key: str) -> str:
-    return f"{path}.{key}" if path else key
+def join(path: str, key: object) -> str:
+    """``path.key``; the key as text (the error line escapes and shortens it)."""
+    return f"{path}.{key}" if path else str(key)
 
 
 def kind(value: Any) -> str:
@@ -60,15 +61,33 @@ def identifier(value: Any, path: str) -> str:
 
 
 def real_number(value: Any, path: str) -> float:
-    """A finite real: a YAML number or a numeric expression string such as ``1e-3``."""
+    """A finite real: a YAML number or a constant expression string such as ``1e-3`` or ``sqrt(2)/2``."""
     if isinstance(value, bool) or not isinstance(value, (int, float, str)):
         raise InputError(path, f"expected a number, got {kind(value)}")
     expr = parse_expression(value, {}, path)
-    if not expr.is_Number:
-        raise InputError(path, f"expected a number, got {value!r}")
-    number = float(expr)
+    number = numeric_value(expr)
     if not math.isfinite(number):
-        raise InputError(path, f"non-finite number {value!r}")
+        raise InputError(path, f"non-finite number {shown(value)}")
+    return number
+
+
+def whole_number(value: Any, path: str, low: int, high: int, what: str) -> int:
+    """A whole number in ``low..high``, also when written ``1e3``, ``1000.0`` or ``"1e3"``."""
+    problem = f"must be {what}, got {shown(value)}"
+    if isinstance(value, bool):
+        raise InputError(path, problem)
+    if isinstance(value, int):
+        number = value
+    else:
+        try:
+            real = real_number(value, path)
+        except InputError:
+            raise InputError(path, problem) from None
+        if not real.is_integer():
+            raise InputError(path, problem)
+        number = int(real)
+    if not low <= number <= high:
+        raise InputError(path, problem)
     return number
 
 
@@ -83,5 +102,5 @@ def number_list(value: Any, path: str, length: int | None = None) -> tuple[float
 def enum_value(value: Any, kind: type, path: str) -> Any:
     options = [m.value for m in kind]  # type: ignore[attr-defined]
     if value not in options:
-        raise InputError(path, f"must be one of {' | '.join(options)}, got {value!r}")
+        raise InputError(path, f"must be one of {' | '.join(options)}, got {shown(value)}")
     return kind(value)

@@ -6,11 +6,12 @@ from typing import Any, Mapping, Sequence
 
 import sympy as sp
 
-from ftcgen.errors import InputError
+from ftcgen.errors import InputError, shown
 from ftcgen.frontend.expr import parse_expression
 from ftcgen.model import Simulation, VelocityEstimate
-from ftcgen.frontend.readers import kind, mapping, number_list, real_number
+from ftcgen.frontend.readers import join, kind, mapping, number_list, real_number, whole_number
 
+MAX_SUBSTEPS = 10_000
 SIMULATION_KEYS = (
     "duration", "x0", "substeps", "parameters", "disturbance", "input_bias",
     "quantize", "estimate_velocity", "noise", "seed",
@@ -26,22 +27,19 @@ def parse_simulation(value: Any, parameters: Mapping[str, float], states: Sequen
     if duration <= 0:
         raise InputError("simulation.duration", f"must be > 0, got {duration:g}")
     x0 = number_list(s["x0"], "simulation.x0", len(states)) if "x0" in s else None
-    substeps = s.get("substeps", 10)
-    if isinstance(substeps, bool) or not isinstance(substeps, int) or not 1 <= substeps <= 10_000:
-        raise InputError("simulation.substeps", f"must be a whole number in 1..10000, got {substeps!r}")
-    seed = s.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise InputError("simulation.seed", f"must be a non-negative whole number, got {seed!r}")
+    substeps = whole_number(s.get("substeps", 10), "simulation.substeps", 1, MAX_SUBSTEPS,
+                            f"a whole number in 1..{MAX_SUBSTEPS}")
+    seed = whole_number(s.get("seed", 0), "simulation.seed", 0, 2**64 - 1, "a whole number in 0..2^64-1")
     overrides = _state_map(s.get("parameters"), "simulation.parameters", parameters, "parameter")
     disturbance = {
-        k: parse_expression(v, names, f"simulation.disturbance.{k}")
+        k: parse_expression(v, names, join("simulation.disturbance", k))
         for k, v in _state_map(s.get("disturbance"), "simulation.disturbance", states, "state").items()
     }
     return Simulation(
         duration=duration,
         x0=x0,
         substeps=substeps,
-        parameters={k: real_number(v, f"simulation.parameters.{k}") for k, v in overrides.items()},
+        parameters={k: real_number(v, join("simulation.parameters", k)) for k, v in overrides.items()},
         disturbance=disturbance,
         input_bias=real_number(s.get("input_bias", 0.0), "simulation.input_bias"),
         quantize=_positive_map(s.get("quantize"), "simulation.quantize", states, strict=True),
@@ -58,16 +56,16 @@ def _state_map(value: Any, path: str, allowed: Sequence[str] | Mapping[str, floa
         raise InputError(path, f"expected a mapping, got {kind(value)}")
     for key in value:
         if key not in allowed:
-            raise InputError(f"{path}.{key}", f"unknown {what}")
+            raise InputError(join(path, key), f"unknown {what}")
     return dict(value)
 
 
 def _positive_map(value: Any, path: str, states: Sequence[str], strict: bool) -> dict[str, float]:
     result = {}
     for key, v in _state_map(value, path, states, "state").items():
-        number = real_number(v, f"{path}.{key}")
+        number = real_number(v, join(path, key))
         if number < 0 or (strict and number == 0):
-            raise InputError(f"{path}.{key}", f"must be {'>' if strict else '>='} 0, got {number:g}")
+            raise InputError(join(path, key), f"must be {'>' if strict else '>='} 0, got {number:g}")
         result[key] = number
     return result
 
@@ -76,12 +74,13 @@ def _velocity(value: Any, states: Sequence[str]) -> dict[str, VelocityEstimate]:
     path = "simulation.estimate_velocity"
     result = {}
     for key, spec in _state_map(value, path, states, "state").items():
-        entry = mapping(spec, f"{path}.{key}", ("of",), ("cutoff_hz",))
+        where = join(path, key)
+        entry = mapping(spec, where, ("of",), ("cutoff_hz",))
         of = entry["of"]
         if of not in states or of == key:
-            raise InputError(f"{path}.{key}.of", f"must name another state, got {of!r}")
-        cutoff = real_number(entry.get("cutoff_hz", 0), f"{path}.{key}.cutoff_hz")
+            raise InputError(f"{where}.of", f"must name another state, got {shown(of)}")
+        cutoff = real_number(entry.get("cutoff_hz", 0), f"{where}.cutoff_hz")
         if cutoff < 0:
-            raise InputError(f"{path}.{key}.cutoff_hz", f"must be >= 0, got {cutoff:g}")
+            raise InputError(f"{where}.cutoff_hz", f"must be >= 0, got {cutoff:g}")
         result[key] = VelocityEstimate(of=of, cutoff_hz=cutoff)
     return result

@@ -1,35 +1,199 @@
-"""Load YAML text safely: no tags that construct objects, duplicate keys rejected."""
+"""Read a model file and load YAML safely, within budgets.
+
+* The file: only a regular file is read (a directory, device or FIFO is refused without
+  blocking on it), at most ``limit("file_bytes")`` bytes, strictly UTF-8.
+* The YAML: a SafeLoader (no tag constructs an object) whose composer counts nesting
+  depth as it goes (``yaml_depth``: refused before Python's recursion limit is near).
+  The composed node graph is then checked *before* anything is constructed, walked
+  without recursion: its size with every alias expanded (``yaml_nodes``: a
+  "billion laughs" file is refused without being expanded), no recursive alias, no
+  complex (non-scalar) key, no duplicate key, no integer too long to convert, and every
+  scalar constructible. Each problem names the full key path.
+"""
 
 from __future__ import annotations
 
-from typing import Any
+import os
+import stat
+from pathlib import Path
+from typing import Any, Iterator
 
 import yaml
 
-from ftcgen.errors import InputError
+from ftcgen.errors import InputError, check_limit, limit, over_limit
+
+MAX_INT_CHARS = 100  # longer integer literals are never a valid value, and int() of them is slow
 
 
-class _StrictLoader(yaml.SafeLoader):
-    """SafeLoader that refuses duplicate mapping keys instead of keeping the last."""
-
-    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
-        seen: set[Any] = set()
-        for key_node, _ in node.value:
-            key = self.construct_object(key_node, deep=deep)  # type: ignore[no-untyped-call]
-            if key in seen:
-                line = key_node.start_mark.line + 1
-                raise InputError(str(key), f"duplicate key (line {line})")
-            seen.add(key)
-        return super().construct_mapping(node, deep=deep)
-
-
-def load_yaml(text: str, source: str) -> Any:
-    """Parse YAML ``text``; errors name ``source`` and the line."""
+def read_source(path: str | Path) -> str:
+    """The text of a model file; InputError (no path, the caller adds the file name) otherwise."""
+    max_bytes = limit("file_bytes")
     try:
-        return yaml.load(text, Loader=_StrictLoader)  # noqa: S506 - _StrictLoader is a SafeLoader
+        # O_NONBLOCK: opening a FIFO must not wait for a writer; it is refused below.
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_NOCTTY", 0))
+    except OSError as exc:
+        raise InputError("", f"cannot read file: {exc.strerror or exc}") from None
+    try:
+        mode = os.fstat(fd).st_mode
+        if not stat.S_ISREG(mode):
+            raise InputError("", f"cannot read file: {_file_kind(mode)}, not a regular file")
+        chunks, size = [], 0
+        while size <= max_bytes:
+            chunk = os.read(fd, min(1 << 20, max_bytes + 1 - size))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            size += len(chunk)
+    except OSError as exc:
+        raise InputError("", f"cannot read file: {exc.strerror or exc}") from None
+    finally:
+        os.close(fd)
+    if size > max_bytes:
+        raise over_limit("file_bytes", "", f"more than {max_bytes:,}")
+    data = b"".join(chunks)
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        raise InputError("", f"not UTF-8 text: byte 0x{data[exc.start]:02x} at line {line} "
+                             f"(offset {exc.start})") from None
+
+
+def _file_kind(mode: int) -> str:
+    for test, name in ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a character device"),
+                       (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return name
+    return "a special file"
+
+
+class _BoundedLoader(yaml.SafeLoader):
+    """SafeLoader whose composer refuses nesting deeper than ``limit("yaml_depth")``."""
+
+    def __init__(self, stream: str) -> None:
+        super().__init__(stream)
+        self._depth = 0
+        self._max_depth = limit("yaml_depth")
+
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        self._depth += 1
+        try:
+            if self._depth > self._max_depth:
+                mark = self.peek_event().start_mark
+                raise over_limit("yaml_depth", "", self._depth, f" at line {mark.line + 1}, column {mark.column + 1}")
+            return super().compose_node(parent, index)  # type: ignore[no-untyped-call]
+        finally:
+            self._depth -= 1
+
+
+def load_yaml(text: str, where: str = "") -> Any:
+    """Parse YAML ``text`` (a file's, or a ``--set`` value) into plain data; errors carry ``where``."""
+    loader = _BoundedLoader(text)
+    try:
+        node = loader.get_single_node()  # type: ignore[no-untyped-call]
+        if node is None:
+            return None
+        _check_graph(loader, node, where)
+        return loader.construct_document(node)  # type: ignore[no-untyped-call]
+    except InputError as exc:
+        raise InputError(_join(where, exc.path), exc.problem) from None
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
-        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "unknown position"
-        raise InputError(source, f"YAML syntax error at {where}: {exc.problem or exc.context}") from None
+        at = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "unknown position"
+        raise InputError(where, f"YAML syntax error at {at}: {exc.problem or exc.context}") from None
+    except yaml.reader.ReaderError as exc:
+        raise InputError(where, f"YAML error at character {exc.position}: unacceptable character "
+                                f"#x{exc.character:04x}" if isinstance(exc.character, int) else
+                                f"YAML error at character {exc.position}: {exc.reason}") from None
     except yaml.YAMLError as exc:
-        raise InputError(source, f"YAML error: {exc}") from None
+        raise InputError(where, f"YAML error: {exc}") from None
+    finally:
+        loader.dispose()  # type: ignore[no-untyped-call]
+
+
+# ------------------------------------------------------------------ the node graph, before construction
+
+_INT_TAG = "tag:yaml.org,2002:int"
+_MERGE_TAG = "tag:yaml.org,2002:merge"
+_Path = tuple[Any, ...]  # (parent path, key) links: the text is made only for an error
+
+
+def _path_text(path: _Path | None) -> str:
+    parts: list[str] = []
+    while path:
+        path, key = path
+        parts.append(f"[{key}]" if isinstance(key, int) else f".{key}")
+    return "".join(reversed(parts)).lstrip(".")
+
+
+def _join(where: str, path: str) -> str:
+    if not where:
+        return path
+    return f"{where}.{path}" if path and not path.startswith("[") else where + path
+
+
+def _check_graph(loader: _BoundedLoader, root: yaml.Node, where: str) -> None:
+    """Size with aliases expanded, cycles, keys and scalars of the composed graph; no recursion."""
+    max_nodes = limit("yaml_nodes")
+    size: dict[int, int] = {}  # expanded size of each finished node
+    active: set[int] = set()  # the nodes on the current path from the root: seeing one again is a cycle
+    stack: list[tuple[yaml.Node, _Path | None, list[int] | None]] = [(root, None, None)]
+    while stack:
+        node, path, finished = stack.pop()
+        ident = id(node)
+        if finished is not None:
+            active.discard(ident)
+            size[ident] = 1 + sum(size[c] for c in finished)
+            check_limit("yaml_nodes", size[ident], _path_text(path))
+            continue
+        if ident in size:
+            continue
+        if ident in active:
+            raise InputError(_path_text(path), "recursive alias (a value that contains itself)")
+        if isinstance(node, yaml.ScalarNode):
+            _construct_scalar(loader, node, path)
+            size[ident] = 1
+            continue
+        children = _children(loader, node, path)
+        if len(children) > max_nodes:
+            raise over_limit("yaml_nodes", _path_text(path), len(children))
+        active.add(ident)
+        stack.append((node, path, [id(child) for child, _ in children]))
+        stack.extend((child, child_path, None) for child, child_path in reversed(children))
+
+
+def _children(loader: _BoundedLoader, node: yaml.Node, path: _Path | None) -> list[tuple[yaml.Node, _Path | None]]:
+    """Entries of a sequence, keys and values of a mapping; complex and duplicate keys refused."""
+    if isinstance(node, yaml.SequenceNode):
+        return [(child, (path, i)) for i, child in enumerate(node.value)]
+    children: list[tuple[yaml.Node, _Path | None]] = []
+    seen: dict[Any, int] = {}
+    for key_node, value_node in node.value:
+        line = key_node.start_mark.line + 1
+        if not isinstance(key_node, yaml.ScalarNode):
+            raise InputError(_path_text(path), f"complex (non-scalar) mapping key at line {line}; keys must be names")
+        if key_node.tag == _MERGE_TAG:
+            key: Any = "<<"
+        else:
+            key = _construct_scalar(loader, key_node, path)
+            try:
+                if key in seen:
+                    raise InputError(_path_text((path, key)), f"duplicate key (line {line}), first at line {seen[key]}")
+                seen[key] = line
+            except TypeError:  # unhashable: construction refuses it with its own message
+                pass
+        children += [(key_node, (path, key)), (value_node, (path, key))]
+    return children
+
+
+def _construct_scalar(loader: _BoundedLoader, node: yaml.ScalarNode, path: _Path | None) -> Any:
+    """The value of a scalar (cached by the loader for construction), or InputError at its path."""
+    line = node.start_mark.line + 1
+    if node.tag == _INT_TAG and len(node.value) > MAX_INT_CHARS:
+        raise InputError(_path_text(path), f"integer of {len(node.value):,} characters is too large (line {line})")
+    try:
+        return loader.construct_object(node, deep=True)  # type: ignore[no-untyped-call]
+    except yaml.YAMLError:
+        raise
+    except (ValueError, OverflowError, TypeError) as exc:
+        raise InputError(_path_text(path), f"cannot read the value at line {line}: {exc}") from None

@@ -30,6 +30,7 @@ class Trace:
     u_ref: np.ndarray  # from the NumPy reference law (NaN when not compared)
     u_scale: np.ndarray
     xstar_ref: np.ndarray
+    diverged_at: int | None = None  # first tick whose true state is not finite (the run stops there)
 
     @property
     def y(self) -> np.ndarray:
@@ -43,7 +44,11 @@ def run(
     ticks: int | None = None,
     use_step_ref: bool = False,
 ) -> Trace:
-    """Simulate ``ticks`` control periods (default: the simulation duration)."""
+    """Simulate ``ticks`` control periods (default: the simulation duration).
+
+    A run whose true state stops being finite ends there, with ``diverged_at`` set
+    (the rows hold the ticks before it); it never carries NaN or Inf on.
+    """
     sim = model.simulation
     n = model.n
     rate = model.controller.rate_hz
@@ -58,6 +63,7 @@ def run(
     x = np.array(sim.x0 if sim.x0 is not None else np.zeros(n), dtype=np.float64)
     out: dict[str, list[object]] = {k: [] for k in ("x", "measured", "u", "rc", "xstar", "u_ref", "u_scale", "xstar_ref")}
     start = ctrl.tick
+    diverged_at = None
     for k in range(count):
         measured = sensors.measure(x).astype(dtype).astype(np.float64)
         r = law.reference_jet(start + k, exact_time=True) if (law is not None and use_step_ref) else None
@@ -72,6 +78,11 @@ def run(
         for key, value in (("x", x), ("measured", measured), ("u", u), ("rc", rc), ("xstar", xstar),
                            ("u_ref", u_ref), ("u_scale", scale), ("xstar_ref", xs_ref)):
             out[key].append(value)
-        x = rk4_hold(rhs, x, u + sim.input_bias, dt, sim.substeps)
+        with np.errstate(all="ignore"):  # overflow is detected just below, not warned about
+            x = rk4_hold(rhs, x, u + sim.input_bias, dt, sim.substeps)
+        if not np.all(np.isfinite(x)):
+            diverged_at = start + k + 1
+            break
     arrays: dict[str, Any] = {k: np.array(v) for k, v in out.items()}
-    return Trace(t=(start + np.arange(count)) * dt, **arrays)
+    rows = len(out["x"])
+    return Trace(t=(start + np.arange(rows)) * dt, **arrays, diverged_at=diverged_at)

@@ -7,11 +7,12 @@ baselines on the same plant, sensors and rate.
 from __future__ import annotations
 
 import json
+import math
 import tempfile
 from pathlib import Path
 from typing import Any, Sequence
 
-from ftcgen.errors import InputError
+from ftcgen.errors import CheckFailed, InputError, limit, over_limit
 from ftcgen.model import Law, Model, ReferenceKind
 from ftcgen.pipeline import generate_sources
 from ftcgen.sim import metrics
@@ -20,16 +21,43 @@ from ftcgen.sim.cbuild import compile_unit
 from ftcgen.sim.closedloop import Trace, run
 
 
+def run_ticks(model: Model, runs: int = 1) -> int:
+    """Control ticks of one run of ``model``, within ``limit("sim_steps")`` (ticks x substeps) per run
+    and, for ``runs`` > 1 (a sweep), ``limit("sweep_steps")`` in all; at least 2."""
+    sim = model.simulation
+    ticks = sim.duration * model.controller.rate_hz
+    steps = ticks * sim.substeps
+    if not steps <= limit("sim_steps"):
+        raise over_limit("sim_steps", "simulation.duration", f"{steps:,.0f}" if math.isfinite(steps) else "inf")
+    if runs > 1 and not steps * runs <= limit("sweep_steps"):
+        raise over_limit("sweep_steps", "--grid", f"{steps * runs:,.0f}")
+    count = int(round(ticks))
+    if count < 2:
+        raise InputError("simulation.duration", f"must cover at least 2 control ticks, got {count}")
+    return count
+
+
 def simulate_model(model: Model) -> Trace:
-    """Run the model's ``simulation:`` section with the controller its ``law`` selects."""
+    """Run the model's ``simulation:`` section with the controller its ``law`` selects.
+
+    Within the budget of :func:`run_ticks`; a run that diverges (the true state is no
+    longer finite) is :class:`CheckFailed` naming the tick, never NaN in the output.
+    """
     if model.reference.kind is ReferenceKind.EXTERNAL:
         raise InputError("reference", "simulate needs the reference in the file, not external")
+    ticks = run_ticks(model)
     if model.baseline.law is not Law.FTC:
-        return run(model, BASELINES[model.baseline.law](model))
-    _, unit, files = generate_sources(model)
-    with tempfile.TemporaryDirectory(prefix="ftcgen-sim-") as tmp:
-        module = compile_unit(unit, files, Path(tmp))
-        return run(model, module.new())
+        trace = run(model, BASELINES[model.baseline.law](model), ticks=ticks)
+    else:
+        _, unit, files = generate_sources(model)
+        with tempfile.TemporaryDirectory(prefix="ftcgen-sim-") as tmp:
+            module = compile_unit(unit, files, Path(tmp))
+            trace = run(model, module.new(), ticks=ticks)
+    if trace.diverged_at is not None:
+        k = trace.diverged_at
+        raise CheckFailed("simulate", f"the closed loop diverged at tick {k} (t = {k / model.controller.rate_hz:g} s): "
+                                      "the true state is no longer finite")
+    return trace
 
 
 def trace_metrics(model: Model, trace: Trace) -> dict[str, Any]:
@@ -55,5 +83,17 @@ def result_json(model: Model, trace: Trace, overrides: Sequence[str]) -> dict[st
     }
 
 
-def json_text(data: dict[str, Any]) -> str:
-    return json.dumps(data, allow_nan=False)
+def finite_json(data: Any) -> Any:
+    """``data`` with every non-finite float as None: NaN and Infinity are not JSON."""
+    if isinstance(data, float):
+        return data if math.isfinite(data) else None
+    if isinstance(data, dict):
+        return {k: finite_json(v) for k, v in data.items()}
+    if isinstance(data, (list, tuple)):
+        return [finite_json(v) for v in data]
+    return data
+
+
+def json_text(data: dict[str, Any], indent: int | None = None) -> str:
+    """Strict JSON (non-finite numbers written as null)."""
+    return json.dumps(finite_json(data), allow_nan=False, indent=indent)

@@ -1,9 +1,11 @@
 """The grid of `ftcgen sweep`: ``--grid key=values`` parsed, validated and turned into rows of runs.
 
 A value list is ``start:stop:step`` (decimal arithmetic, stop included) or a comma
-list of YAML values (``[1, 4, 6, 4],[1, 6, 12, 8]`` for a vector key). Every value
-is validated as the YAML would be (``load_model`` with the value as a ``--set``
-override, once per value) and read back as the numbers it means. What each key
+list of YAML values (``[1, 4, 6, 4],[1, 6, 12, 8]`` for a vector key). The size of
+the grid (values per key, and their product against ``limit("sweep_points")``) is
+checked before any value is; then every distinct value is validated once, as the
+YAML would be (the file's tree, read once, with the value as a ``--set`` override)
+and read back as the numbers it means. What each key
 means is a row of :data:`RULES`: its name, its pattern and how it binds to the
 model (which row and columns of a run it writes, the overrides of one value, what
 to read back from the validated model).
@@ -16,21 +18,21 @@ import json
 import math
 import re
 from dataclasses import dataclass
-from decimal import ROUND_FLOOR, Decimal, InvalidOperation
+from decimal import ROUND_FLOOR, Decimal, DecimalException
 from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ftcgen.errors import InputError
+from ftcgen.errors import InputError, check_limit, shown
+from ftcgen.frontend.parse import apply_overrides, read_tree
 from ftcgen.frontend.yamlload import load_yaml
 from ftcgen.model import Model
-from ftcgen.pipeline import load_model
+from ftcgen.pipeline import model_from_tree
 from ftcgen.sim.batch import default_rows
 
 MAX_VALUES = 10_000  # per axis: a mistyped step should fail, not run for a day
-MAX_POINTS = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -79,7 +81,7 @@ def parse_grid(item: str) -> tuple[str, list[str]]:
     key, sep, spec = item.partition("=")
     key, spec = key.strip(), spec.strip()
     if not sep or not key or not spec:
-        raise InputError("--grid", f"expected key=values, got {item!r}")
+        raise InputError("--grid", f"expected key=values, got {shown(item)}")
     where = f"--grid {key}"
     if ":" in spec and "[" not in spec:
         values = _expand_range(where, spec)
@@ -92,22 +94,26 @@ def parse_grid(item: str) -> tuple[str, list[str]]:
 
 def _expand_range(where: str, spec: str) -> list[str]:
     parts = spec.split(":")
+    bad = InputError(where, f"expected start:stop:step with three finite numbers, got {shown(spec)}")
+    if len(parts) != 3:
+        raise bad
     try:
-        start, stop, step = (Decimal(p.strip()) for p in parts) if len(parts) == 3 else (None, None, None)
-    except InvalidOperation:
-        start = None
-    if start is None or stop is None or step is None or not all(d.is_finite() for d in (start, stop, step)):
-        raise InputError(where, f"expected start:stop:step with three numbers, got {spec!r}")
-    if step == 0:
-        raise InputError(where, "step must not be 0")
-    span = (stop - start) / step
+        start, stop, step = (Decimal(p.strip()) for p in parts)
+        if not all(d.is_finite() for d in (start, stop, step)):
+            raise bad
+        if step == 0:
+            raise InputError(where, "step must not be 0")
+        span = (stop - start) / step
+    except DecimalException:  # InvalidOperation (not a number), Overflow of the exponent, ...
+        raise bad from None
     if span < 0:
         raise InputError(where, f"step {step} goes away from stop {stop}")
+    # Compared before any conversion: int() of a span like 1e999999999 would never finish.
+    if span >= MAX_VALUES:
+        raise InputError(where, f"more than {MAX_VALUES} values; at most {MAX_VALUES} per key")
     # Decimal arithmetic is exact for decimal inputs, so stop is included without
     # the float drift that makes -0.15 + 3 * 0.05 a positive tau.
     count = int(span.to_integral_value(rounding=ROUND_FLOOR)) + 1
-    if count > MAX_VALUES:
-        raise InputError(where, f"{count} values; at most {MAX_VALUES} per key")
     return [str(start + i * step) for i in range(count)]
 
 
@@ -122,17 +128,17 @@ def _split_items(where: str, spec: str) -> list[str]:
         elif ch == "]":
             depth -= 1
             if depth < 0:
-                raise InputError(where, f"unbalanced ']' in {spec!r}")
+                raise InputError(where, f"unbalanced ']' in {shown(spec)}")
         if ch == "," and depth == 0:
             items.append("".join(current).strip())
             current = []
         else:
             current.append(ch)
     if depth != 0:
-        raise InputError(where, f"unbalanced '[' in {spec!r}")
+        raise InputError(where, f"unbalanced '[' in {shown(spec)}")
     items.append("".join(current).strip())
     if any(not i for i in items):
-        raise InputError(where, f"empty value in {spec!r}")
+        raise InputError(where, f"empty value in {shown(spec)}")
     return items
 
 
@@ -209,7 +215,7 @@ def _limit_entry(key: str, match: re.Match[str], base: Model) -> Binding:
 def _true_parameter(key: str, match: re.Match[str], base: Model) -> Binding:
     name = match.group(1)
     if name not in base.parameters:
-        raise InputError(f"--grid {key}", f"unknown parameter {name!r}; the model has {', '.join(base.parameters) or 'none'}")
+        raise InputError(f"--grid {key}", f"unknown parameter {shown(name)}; the model has {', '.join(base.parameters) or 'none'}")
     return Binding("plant", (list(base.parameters).index(name),), _set(key),
                    lambda m: (float(m.simulation.parameters[name]),))
 
@@ -240,36 +246,47 @@ def bind_key(key: str, base: Model) -> Binding:
         match = rule.pattern.fullmatch(key)
         if match:
             return rule.bind(key, match, base)
-    raise InputError("--grid", f"unknown key {key!r}; one of {', '.join(KEYS)}")
+    raise InputError("--grid", f"unknown key {shown(key)}; one of {', '.join(KEYS)}")
 
 
 # ------------------------------------------------------------------ validation
 
 
-def build_axis(path: Path, sets: Sequence[str], base: Model, key: str, items: Sequence[str]) -> Axis:
-    """Validate every value of one key through ``load_model`` and read back the numbers it means."""
-    binding = bind_key(key, base)
-    values, labels = [], []
+def build_axis(path: Path, tree: object, sets: Sequence[str], binding: Binding, key: str, items: Sequence[str]) -> Axis:
+    """Validate every distinct value of one key (the file's ``tree`` with it set) and read back its numbers."""
+    checked: dict[str, tuple[tuple[float, ...], str]] = {}
     for item in items:
-        values.append(binding.extract(load_model(path, [*sets, *binding.overrides(item)])))
-        labels.append(repr(values[-1][0]) if binding.scalar else json.dumps(load_yaml(item, f"--grid {key}")))
-    return Axis(key, tuple(labels), binding.target, binding.columns, tuple(values))
+        if item not in checked:
+            model = model_from_tree(apply_overrides(tree, [*sets, *binding.overrides(item)]), str(path))
+            numbers = binding.extract(model)
+            checked[item] = (numbers, repr(numbers[0]) if binding.scalar else json.dumps(load_yaml(item, f"--grid {key}")))
+    return Axis(key, tuple(checked[i][1] for i in items), binding.target, binding.columns,
+                tuple(checked[i][0] for i in items))
 
 
-def build_grid(path: Path, sets: Sequence[str], base: Model, grid: Sequence[str]) -> Grid:
-    """Every ``--grid`` item as an axis (each key once, no two writing one column) and their product."""
-    axes = tuple(build_axis(path, sets, base, *parse_grid(item)) for item in grid)
-    keys = [a.key for a in axes]
+def build_grid(path: Path, sets: Sequence[str], base: Model, grid: Sequence[str], tree: object = None,
+               budget: Callable[[int], None] | None = None) -> Grid:
+    """Every ``--grid`` item as an axis (each key once, no two writing one column) and their product.
+
+    The number of points is checked first (``limit("sweep_points")``, then ``budget(points)``
+    if given), before any value is validated.
+    """
+    parsed = [parse_grid(item) for item in grid]
+    keys = [k for k, _ in parsed]
     for k in keys:
         if keys.count(k) > 1:
             raise InputError(f"--grid {k}", "given twice")
+    total = math.prod(len(values) for _, values in parsed)
+    check_limit("sweep_points", total, "--grid")
+    if budget is not None:
+        budget(total)
+    bindings = [bind_key(k, base) for k in keys]  # unknown keys and bad indexes, before the values
     seen: dict[tuple[str, int], str] = {}
-    for a in axes:
-        for c in a.columns:
-            if (a.target, c) in seen:
-                raise InputError(f"--grid {a.key}", f"overlaps --grid {seen[(a.target, c)]}")
-            seen[(a.target, c)] = a.key
-    total = math.prod(len(a.values) for a in axes)
-    if total > MAX_POINTS:
-        raise InputError("--grid", f"{total} points; at most {MAX_POINTS}")
+    for k, b in zip(keys, bindings):
+        for c in b.columns:
+            if (b.target, c) in seen:
+                raise InputError(f"--grid {k}", f"overlaps --grid {seen[(b.target, c)]}")
+            seen[(b.target, c)] = k
+    tree = read_tree(path) if tree is None else tree
+    axes = tuple(build_axis(path, tree, sets, b, k, values) for b, (k, values) in zip(bindings, parsed))
     return Grid(axes, tuple(itertools.product(*(range(len(a.values)) for a in axes))))

@@ -16,14 +16,15 @@ from __future__ import annotations
 import csv
 import io
 import sys
+import tempfile
 from pathlib import Path
 from typing import Sequence
 
-from ftcgen.codegen.writer import write_files
-from ftcgen.errors import InputError
+from ftcgen.codegen.writer import check_target, commit_files
+from ftcgen.errors import InputError, check_limit, shown
 from ftcgen.sim.batch import SUMMARY_COLUMNS
 from ftcgen.sim.plots import plot_heatmap, pyplot
-from ftcgen.sim.sweep_grid import point_label
+from ftcgen.sim.sweep_grid import parse_grid, point_label
 from ftcgen.sim.sweep_run import SweepResult, sweep
 
 
@@ -52,26 +53,36 @@ def best_line(result: SweepResult, metric: str) -> str:
 
 def sweep_main(path: Path, grid: Sequence[str], sets: Sequence[str], jobs: int, out: Path | None,
                plot: Path | None, metric: str) -> None:
-    """The CLI: check outputs first, run, then write CSV (file or stdout) and the heatmap."""
+    """The CLI: check outputs first, run, then write CSV (file or stdout) and the heatmap as one transaction."""
     if metric not in SUMMARY_COLUMNS or metric == "status":
-        raise InputError("--metric", f"must be one of {', '.join(c for c in SUMMARY_COLUMNS if c != 'status')}, got {metric!r}")
+        raise InputError("--metric", f"must be one of {', '.join(c for c in SUMMARY_COLUMNS if c != 'status')}, got {shown(metric)}")
     for flag, target in (("--out", out), ("--plot", plot)):
-        if target is not None and not target.parent.is_dir():
-            raise InputError(flag, f"directory {target.parent} does not exist")
+        if target is not None:
+            check_target(target, flag)
     if plot is not None:
         pyplot()  # a missing matplotlib is bad input before, not after, the runs
         if len(grid) != 2:
             raise InputError("--plot", f"a heatmap needs exactly two --grid keys, got {len(grid)}")
+        for item in grid:
+            check_limit("plot_values", len(parse_grid(item)[1]), "--plot")
     result = sweep(path, grid, sets, jobs)
     text = csv_text(result)
     summary = (f"{len(result.rows)} runs in {result.seconds:.2f} s ({len(result.rows) / max(result.seconds, 1e-9):,.0f} "
                f"runs/s, {result.jobs} job(s)); {best_line(result, metric)}")
+    outputs: dict[Path, str | bytes] = {}
     if out is not None:
-        write_files(out.parent, {out.name: text})
+        outputs[out] = text
+    if plot is not None:
+        with tempfile.TemporaryDirectory(prefix="ftcgen-plot-") as tmp:
+            staged = Path(tmp) / plot.name  # the same suffix: matplotlib picks the format from it
+            plot_heatmap(result, metric, staged)
+            outputs[plot] = staged.read_bytes()
+    commit_files(outputs, "--out" if out is not None else "--plot")
+    if out is not None:
         print(out)
         print(summary)
     else:
         sys.stdout.write(text)
         print(summary, file=sys.stderr)
     if plot is not None:
-        print(plot_heatmap(result, metric, plot))
+        print(plot)

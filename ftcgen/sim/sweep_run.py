@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import multiprocessing
+import os
 import sys
 import tempfile
 import time
@@ -22,10 +23,12 @@ from typing import Callable, Sequence, TextIO
 import numpy as np
 
 from ftcgen.codegen.lower_plant import SIM_METRICS, SIM_STATUS
-from ftcgen.errors import InputError
+from ftcgen.errors import InputError, stage
+from ftcgen.frontend.parse import apply_overrides, read_tree
 from ftcgen.model import Model
-from ftcgen.pipeline import load_model
+from ftcgen.pipeline import model_from_tree
 from ftcgen.sim.batch import Batch, BatchSpec, Cases, SimConfig, build_batch, make_cases, sim_config, summarize
+from ftcgen.sim.simulate import run_ticks
 from ftcgen.sim.sweep_grid import Axis, Grid, build_grid, point_label
 
 
@@ -101,16 +104,28 @@ def run_cases(batch: Batch, config: SimConfig, cases: Cases, jobs: int = 1,
     return np.concatenate(parts) if parts else np.zeros((0, len(SIM_METRICS)))
 
 
+def worker_count(jobs: int, points: int) -> int:
+    """``--jobs`` as used: never more workers than points or CPUs."""
+    return max(1, min(jobs, points, os.cpu_count() or 1))
+
+
 def sweep(path: Path, grid: Sequence[str], sets: Sequence[str] = (), jobs: int = 1,
           progress: bool = True, workdir: Path | None = None) -> SweepResult:
-    """Validate the grid, build controller + plant once, run every point in C."""
+    """Validate the grid, build controller + plant once, run every point in C.
+
+    The file is read once; the grid's size and the whole sweep's RK4 steps are checked
+    against their budgets before any value is validated or anything compiled.
+    """
     if jobs < 1:
         raise InputError("--jobs", f"must be >= 1, got {jobs}")
     if not grid:
         raise InputError("--grid", "give at least one --grid key=values")
-    base = load_model(path, sets)
-    built = build_grid(path, sets, base, grid)
-    config = sim_config(base)
+    tree = read_tree(path)
+    base = model_from_tree(apply_overrides(tree, sets), str(path))
+    built = build_grid(path, sets, base, grid, tree, budget=lambda points: run_ticks(base, runs=points))
+    with stage("", str(path)):
+        config = sim_config(base)
+    jobs = worker_count(jobs, len(built.points))
     gains, plant, seeds = built.rows(base)
     with tempfile.TemporaryDirectory(prefix="ftcgen-sweep-") as tmp:
         batch = build_batch(base, workdir or Path(tmp))

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from ftcgen.errors import InputError
+from ftcgen.errors import Budget, InputError
 from ftcgen.symbolic.jets import Jet, JetEvaluator, Namer, NotSmooth, constant
 from ftcgen.model import T, Model, ReferenceKind
 from ftcgen.symbolic.weights import chain_weights
@@ -50,13 +50,19 @@ def reference_symbols(n: int) -> tuple[sp.Symbol, ...]:
     return tuple(sp.Symbol(f"r{j}") for j in range(n + 1))
 
 
-def derive(model: Model) -> SymbolicSystem:
-    """Run the derivation of SPEC Sec. 2-3 for ``model``."""
+def derive(model: Model, budget: Budget | None = None) -> SymbolicSystem:
+    """Run the derivation of SPEC Sec. 2-3 for ``model``.
+
+    Its work (every jet coefficient, weighted by its operands) is counted against
+    ``budget`` (default: ``limit("derive_ops")``); past it the derivation stops with
+    an InputError at ``derivation`` instead of running for minutes.
+    """
     n = model.n
+    budget = budget if budget is not None else Budget("derive_ops", "derivation")
     r = reference_symbols(n)
-    gen_namer = Namer("w")
+    gen_namer = Namer("w", budget)
     xstar = _generators(model, r, JetEvaluator(gen_namer))
-    ref_namer = Namer("v")
+    ref_namer = Namer("v", budget)
     reference, phases = _reference_jet(model, ref_namer)
     weights, G = chain_weights(model)
     return SymbolicSystem(

@@ -14,6 +14,8 @@ from typing import Mapping, Sequence
 
 import sympy as sp
 
+from ftcgen.errors import Budget
+
 Jet = tuple[sp.Expr, ...]  # (a, a', a'', ..., a^(m))
 
 
@@ -25,15 +27,19 @@ class Namer:
     """Gives every non-trivial expression a fresh symbol, once.
 
     ``defs`` lists ``(symbol, expression)`` in definition order; each expression
-    refers only to symbols defined before it (or to inputs).
+    refers only to symbols defined before it (or to inputs). A ``budget`` counts the
+    work (1 + operands per coefficient) and stops a derivation that would run away.
     """
 
-    def __init__(self, prefix: str = "w") -> None:
+    def __init__(self, prefix: str = "w", budget: Budget | None = None) -> None:
         self.prefix = prefix
+        self.budget = budget
         self.defs: list[tuple[sp.Symbol, sp.Expr]] = []
         self._known: dict[sp.Expr, sp.Symbol] = {}
 
     def name(self, expr: sp.Expr) -> sp.Expr:
+        if self.budget is not None:  # every coefficient passes here: its operands are the work
+            self.budget.spend(1 + len(expr.args))
         if _trivial(expr):
             return expr
         known = self._known.get(expr)

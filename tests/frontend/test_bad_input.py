@@ -76,7 +76,7 @@ CASES: list[tuple[str, Callable[[dict[str, Any]], None], str, str]] = [
     ("time in dynamics", setter("dynamics.q_l", "dq_l + t"), "dynamics.q_l", "autonomous"),
     ("K length", both(deleter("controller.poles"), setter("controller.K", [1, 4, 6])), "controller.K", "expected 4 values"),
     ("poles length", setter("controller.poles", [-1, -1]), "controller.poles", "expected 4 poles"),
-    ("K and poles", setter("controller.K", [1, 4, 6, 4]), "controller", "exactly one of K or poles"),
+    ("K and poles", setter("controller.K", [1, 4, 6, 4]), "controller", "give exactly one of K"),
     ("non-Hurwitz K", both(deleter("controller.poles"), setter("controller.K", [1, 4, 6, -1])), "controller.K", "not Hurwitz"),
     ("unstable pole", setter("controller.poles", [-1, -1, -1, 1]), "controller.poles[3]", "left half-plane"),
     ("unpaired complex pole", setter("controller.poles", [-1, -1, -1, [-1, 2]]), "controller.poles", "conjugate pairs"),
