@@ -1,4 +1,4 @@
-"""Command line: ``ftcgen FILE`` (= ``ftcgen generate FILE``), ``check``, ``simulate``, ``sweep``.
+"""Command line: ``ftcgen FILE`` (= ``ftcgen generate FILE``), ``check``, ``simulate``, ``sweep``, ``montecarlo``.
 
 Exit codes: 0 success, 1 a design check failed or a run diverged, 2 bad input, a missing
 tool or an exhausted budget (one line on stderr: ``<file>: <key path>: <problem>``),
@@ -22,7 +22,7 @@ from ftcgen.errors import CheckFailed, InputError, clean, reset_limits, resource
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 LIMIT_HELP = "raise a budget, e.g. derive_ops=10000000 (README \"Limits\"; also FTCGEN_MAX_<NAME>)"
-COMMANDS = ("generate", "check", "simulate", "report", "sweep", "design")
+COMMANDS = ("generate", "check", "simulate", "report", "sweep", "montecarlo", "design")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -58,6 +58,11 @@ def build_parser() -> argparse.ArgumentParser:
     swp.add_argument("--plot", type=Path, metavar="heatmap.png", help="heatmap of --metric over a 2-D grid")
     swp.add_argument("--metric", default="ise", help="metric of the heatmap and the summary (default ise)")
     swp.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE")
+    swp.add_argument("--scheduler", metavar="local|tcp://HOST:PORT",
+                     help="run on Dask: local = a LocalCluster of --jobs workers, or a running `dask scheduler`")
+    from ftcgen.sim.montecarlo_cli import add_montecarlo_parser
+
+    add_montecarlo_parser(sub)
     dsg = sub.add_parser("design", help="gains from closed-loop poles or a pole pattern; prints the controller: block",
                          description="Compute K so that the tau = 0 law, linearised where `check` linearises, has the "
                                      "given closed-loop poles (SPEC Sec. 10). -o writes the whole model file with the "
@@ -165,12 +170,19 @@ def _sweep(args: argparse.Namespace) -> int:
     from ftcgen.sim.sweep_output import sweep_main
 
     _require_compiler("sweep")
-    sweep_main(args.file, args.grid, args.set, args.jobs, args.out, args.plot, args.metric)
+    sweep_main(args.file, args.grid, args.set, args.jobs, args.out, args.plot, args.metric, args.scheduler)
     return EXIT_OK
 
 
+def _montecarlo(args: argparse.Namespace) -> int:
+    from ftcgen.sim.montecarlo_report import montecarlo_main
+
+    _require_compiler("montecarlo")
+    return montecarlo_main(args)
+
+
 HANDLERS = {"generate": _generate, "check": _check, "simulate": _simulate, "report": _report, "sweep": _sweep,
-            "design": _design}
+            "montecarlo": _montecarlo, "design": _design}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

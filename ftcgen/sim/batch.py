@@ -11,6 +11,8 @@ into the indexes of ``ftcgen.sim.metrics``, with its constants and definitions.
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -101,8 +103,13 @@ class Cases:
 
 
 def make_cases(model: Model, spec: BatchSpec, gains: NDArray[np.float64], plant: NDArray[np.float64],
-               seeds: NDArray[np.uint64]) -> Cases:
-    """Attach to each row the slots of its true parameters (one lambdify per distinct row)."""
+               seeds: NDArray[np.uint64], exact_all: bool = True) -> Cases:
+    """Attach to each row the slots of its true parameters (one lambdify per distinct row).
+
+    ``exact_all=False``: only rows with the file's own true parameters get the exact
+    variant; every other row runs the generic one (run-time parameters, agrees with
+    the NumPy bench to rounding) and costs no SymPy (a Monte Carlo of distinct rows).
+    """
     count = len(gains)
     names = spec.param_names
     p = np.zeros((count, spec.p_stride))
@@ -112,6 +119,8 @@ def make_cases(model: Model, spec: BatchSpec, gains: NDArray[np.float64], plant:
     known: dict[tuple[float, ...], tuple[float, ...] | None] = {spec.default_params: spec.nominal_slots}
     for j in range(count):
         key = tuple(float(v) for v in p[j, : len(names)])
+        if key not in known and not exact_all:
+            known[key] = None
         if key not in known:
             known[key] = exact_slots(model, spec.exact_template, dict(zip(names, key))) if spec.exact_template else None
         row = known[key] if spec.exact_template is not None else None
@@ -128,11 +137,34 @@ class BatchResult:
     trace: NDArray[np.float64] | None  # (runs, ticks, 2n + 3): x, measured, u, r, rc per tick
 
 
+@dataclass(frozen=True)
+class BatchSource:
+    """Everything needed to compile the batch module anywhere (picklable): the C, the cffi wrapper, the flags.
+
+    ``spec`` has no ``so_path``/``modname`` yet; :func:`compile_batch` fills them in.
+    ``digest`` names the source and flags, e.g. to cache one build per worker process.
+    """
+
+    files: dict[str, str]
+    sources: tuple[str, ...]
+    cdef: str
+    preamble: str
+    flags: tuple[str, ...]
+    spec: BatchSpec
+
+    @property
+    def digest(self) -> str:
+        text = "\0".join([*(f"{k}\0{v}" for k, v in sorted(self.files.items())), *self.sources, self.cdef,
+                          self.preamble, *self.flags])
+        return hashlib.sha256(text.encode()).hexdigest()
+
+
 class Batch:
     """A loaded batch module; ``run`` executes rows of gains and plant parameters."""
 
-    def __init__(self, spec: BatchSpec) -> None:
+    def __init__(self, spec: BatchSpec, source: BatchSource | None = None) -> None:
         self.spec = spec
+        self.source = source  # what it was compiled from (None: loaded from spec.so_path alone)
         module = load_module(spec.modname, spec.so_path)
         self.ffi: Any = module.ffi
         self.lib: Any = module.lib
@@ -199,17 +231,31 @@ def plant_sources(model: Model) -> tuple[PlantUnit, dict[str, str]]:
     return plant, sources
 
 
+def batch_source(model: Model, opt: str = "-O2") -> BatchSource:
+    """The C of controller + true plant and how to compile it, not yet checked or compiled."""
+    plant, files = plant_sources(model)
+    spec = BatchSpec("", "", plant.name, plant.n, plant.p_stride, plant.n_slots_alloc, plant.param_names,
+                     plant.default_params, plant.exact_template, plant.nominal_slots)
+    return BatchSource(files, (f"{plant.name}.c", f"{plant.name}_sim.c"),
+                       render_template("plant_cdef.h.jinja", plant=plant), f'#include "{plant.sim_header}"',
+                       (opt, *COMPILE_FLAGS), spec)
+
+
+def compile_batch(source: BatchSource, workdir: Path) -> Batch:
+    """Compile ``source`` into ``workdir`` (no strict check: see :func:`build_batch`) and load it."""
+    write_sources(source.files, workdir)
+    modname, so_path = build_module(f"_ftcsim_{source.spec.name}", source.cdef, source.preamble, source.files,
+                                    source.sources, workdir, source.flags)
+    return Batch(dataclasses.replace(source.spec, so_path=so_path, modname=modname), source)
+
+
 def build_batch(model: Model, workdir: Path, opt: str = "-O2") -> Batch:
     """Emit, strictly check and compile controller + plant into ``workdir``; load the module."""
-    plant, files = plant_sources(model)
-    sources = [f"{plant.name}.c", f"{plant.name}_sim.c"]
-    write_sources(files, workdir)
-    for src in sources:
+    source = batch_source(model, opt)
+    write_sources(source.files, workdir)
+    for src in source.sources:
         strict_check(workdir / src, workdir, opt)
-    modname, so_path = build_module(f"_ftcsim_{plant.name}", render_template("plant_cdef.h.jinja", plant=plant),
-                                    f'#include "{plant.sim_header}"', files, sources, workdir, [opt, *COMPILE_FLAGS])
-    return Batch(BatchSpec(so_path, modname, plant.name, plant.n, plant.p_stride, plant.n_slots_alloc,
-                           plant.param_names, plant.default_params, plant.exact_template, plant.nominal_slots))
+    return compile_batch(source, workdir)
 
 
 def summarize(model: Model, config: SimConfig, row: NDArray[np.float64]) -> dict[str, float | str | None]:

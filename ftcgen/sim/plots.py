@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
 
@@ -75,5 +75,35 @@ def plot_heatmap(result: SweepResult, metric: str, out: Path) -> Path:
     fig.colorbar(shown, ax=ax, label=metric)
     fig.tight_layout()
     fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def plot_histograms(values: Mapping[str, np.ndarray], out: Path, title: str = "") -> Path:
+    """One histogram per metric with at least two distinct values (log bins and axis when positive over > 2 decades)."""
+    plt = pyplot()
+    shown_metrics = [(k, np.asarray(v, dtype=np.float64)) for k, v in values.items() if np.unique(v).size > 1]
+    cols = 3
+    rows = max(1, -(-len(shown_metrics) // cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.0 * rows), squeeze=False)
+    for ax, (name, v) in zip(axes.flat, shown_metrics):
+        lo, hi = float(v.min()), float(v.max())
+        logx = lo > 0 and hi > 100 * lo
+        bins = np.geomspace(lo, hi, 41) if logx else 40
+        ax.hist(v, bins=bins, color="tab:blue", alpha=0.85)
+        if logx:
+            ax.set_xscale("log")
+        ax.set_yscale("log" if v.size >= 1000 else "linear")
+        ax.set_xlabel(name)
+        ax.set_ylabel("runs")
+        ax.grid(True, alpha=0.3)
+    for ax in list(axes.flat)[len(shown_metrics):]:
+        ax.axis("off")
+    if not shown_metrics:
+        axes.flat[0].text(0.5, 0.5, "no metric varies", ha="center", va="center")
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(out, dpi=100)
     plt.close(fig)
     return out

@@ -52,7 +52,7 @@ def best_line(result: SweepResult, metric: str) -> str:
 
 
 def sweep_main(path: Path, grid: Sequence[str], sets: Sequence[str], jobs: int, out: Path | None,
-               plot: Path | None, metric: str) -> None:
+               plot: Path | None, metric: str, scheduler: str | None = None) -> None:
     """The CLI: check outputs first, run, then write CSV (file or stdout) and the heatmap as one transaction."""
     if metric not in SUMMARY_COLUMNS or metric == "status":
         raise InputError("--metric", f"must be one of {', '.join(c for c in SUMMARY_COLUMNS if c != 'status')}, got {shown(metric)}")
@@ -65,7 +65,7 @@ def sweep_main(path: Path, grid: Sequence[str], sets: Sequence[str], jobs: int, 
             raise InputError("--plot", f"a heatmap needs exactly two --grid keys, got {len(grid)}")
         for item in grid:
             check_limit("plot_values", len(parse_grid(item)[1]), "--plot")
-    result = sweep(path, grid, sets, jobs)
+    result = sweep(path, grid, sets, jobs, scheduler=scheduler)
     text = csv_text(result)
     summary = (f"{len(result.rows)} runs in {result.seconds:.2f} s ({len(result.rows) / max(result.seconds, 1e-9):,.0f} "
                f"runs/s, {result.jobs} job(s)); {best_line(result, metric)}")

@@ -110,7 +110,7 @@ def worker_count(jobs: int, points: int) -> int:
 
 
 def sweep(path: Path, grid: Sequence[str], sets: Sequence[str] = (), jobs: int = 1,
-          progress: bool = True, workdir: Path | None = None) -> SweepResult:
+          progress: bool = True, workdir: Path | None = None, scheduler: str | None = None) -> SweepResult:
     """Validate the grid, build controller + plant once, run every point in C.
 
     The file is read once; the grid's size and the whole sweep's RK4 steps are checked
@@ -131,12 +131,29 @@ def sweep(path: Path, grid: Sequence[str], sets: Sequence[str] = (), jobs: int =
         batch = build_batch(base, workdir or Path(tmp))
         cases = make_cases(base, batch.spec, gains, plant, seeds)
         _check_admissible(batch, cases, built)
-        bar = Progress(len(cases)) if progress else None
+        bar = Progress(len(cases)) if progress and scheduler is None else None
         start = time.perf_counter()
-        metrics = run_cases(batch, config, cases, jobs, bar.update if bar else None)
+        if scheduler is None:
+            metrics = run_cases(batch, config, cases, jobs, bar.update if bar else None)
+        else:
+            metrics = _run_on(scheduler, batch, config, base, cases, jobs, progress)
         seconds = time.perf_counter() - start
     rows = tuple(summarize(base, config, m) for m in metrics)
     return SweepResult(base, built.axes, built.points, rows, seconds, jobs)
+
+
+def _run_on(scheduler: str, batch: Batch, config: SimConfig, model: Model, cases: Cases, jobs: int,
+            progress: bool) -> np.ndarray:
+    """``--scheduler``: the same runs on Dask (``montecarlo_run``; local: a LocalCluster of ``jobs`` workers)."""
+    from ftcgen.codegen.writer import Interrupted
+    from ftcgen.sim.montecarlo_run import run_distributed
+
+    assert batch.source is not None
+    outcome = run_distributed(batch.source, config, model, len(cases), cases.part, scheduler=scheduler,
+                              workers=jobs, progress=progress)
+    if outcome.partial:
+        raise Interrupted(outcome.signum or 2)
+    return outcome.metrics
 
 
 def _check_admissible(batch: Batch, cases: Cases, grid: Grid) -> None:

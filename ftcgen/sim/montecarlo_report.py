@@ -1,0 +1,289 @@
+"""`ftcgen montecarlo`: the rows, the summary (stdout and ``--json``), the CSV/Parquet file and the plots.
+
+    ftcgen montecarlo sea.yaml --samples 10000 --vary 'simulation.parameters.*=rel(0.2)' \\
+        [--grid KEY=VALUES] [--scheduler local|tcp://HOST:PORT] [--workers N] [--seed S] \\
+        [--out runs.csv|runs.parquet] [--json summary.json] [--plot hist.png] [--fail-if 'ise>1e-4']
+
+One row per run: the design point's grid values, the sample index, the varied values,
+the metrics of ``batch.summarize`` and ``diverged`` (and ``failed`` with ``--fail-if``).
+The summary, per design point: for each metric mean, std, p5/p50/p95/p99 over the
+runs where it is defined and the worst run with the ``ftcgen simulate`` line that
+reproduces it; the failure fraction (diverged, or beyond a ``--fail-if`` rule) with
+its 95 % Wilson score interval. Exit 1 when ``--fail-if`` is given and a run fails;
+interrupted (Ctrl-C), what finished is written, marked partial, and the exit is 128 + signal.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ftcgen.codegen.lower_plant import SIM_METRICS, SIM_STATUS
+from ftcgen.codegen.writer import check_target, commit_files
+from ftcgen.errors import InputError
+from ftcgen.sim.batch import SimConfig, build_batch, make_cases, summarize
+from ftcgen.sim.montecarlo_run import Outcome, check_scheduler, run_distributed
+from ftcgen.sim.montecarlo_spec import FAIL_METRICS, Plan, plan
+from ftcgen.sim.simulate import json_text
+from ftcgen.sim.sweep_grid import point_label
+
+Z95 = 1.959963984540054  # the 97.5 % point of the standard normal
+WORST_BY_MAGNITUDE = ("offset", "offset_pct", "e_final")  # signed: the worst is the largest |value|
+PERCENTILES = (5, 50, 95, 99)
+MAX_PROBE = 100_000  # runs per admissibility probe call (bounds the host's memory)
+
+
+def wilson(failures: int, n: int, z: float = Z95) -> tuple[float, float]:
+    """The Wilson score interval of a binomial proportion (95 % by default); (0, 1) for n = 0."""
+    if n == 0:
+        return 0.0, 1.0
+    p = failures / n
+    denom = 1.0 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    lo = 0.0 if failures == 0 else max(0.0, centre - half)  # exact ends, not rounding residue
+    hi = 1.0 if failures == n else min(1.0, centre + half)
+    return lo, hi
+
+
+@dataclass(frozen=True)
+class Result:
+    plan: Plan
+    outcome: Outcome
+    table: dict[str, NDArray[np.float64]]  # metric -> value per run (NaN: undefined or not run)
+    diverged: NDArray[np.bool_]
+    failed: NDArray[np.bool_]
+    exact_plant: bool
+
+
+def collect(p: Plan, outcome: Outcome, exact_plant: bool = False) -> Result:
+    """``summarize`` of every finished run, as columns; diverged and failed flags."""
+    table = {m: np.full(p.runs, np.nan) for m in FAIL_METRICS}
+    status = outcome.metrics[:, SIM_METRICS.index("status")]
+    for r in np.nonzero(outcome.done)[0]:
+        row = summarize(p.model, p.config, outcome.metrics[r])
+        for m in FAIL_METRICS:
+            value = row[m]
+            if isinstance(value, float):
+                table[m][r] = value
+    diverged = outcome.done & (status == SIM_STATUS["DIVERGED"])
+    failed = diverged.copy()
+    for rule in p.rules:
+        failed |= outcome.done & rule.fails(table[rule.metric])
+    return Result(p, outcome, table, diverged, failed, exact_plant)
+
+
+def _stats(result: Result, runs: NDArray[np.int64], metric: str) -> dict[str, Any] | None:
+    values = result.table[metric][runs]
+    keep = np.isfinite(values)
+    if not keep.any():
+        return None
+    v, where = values[keep], runs[keep]
+    score = np.abs(v) if metric in WORST_BY_MAGNITUDE else v
+    k = int(np.argmax(score))
+    run = int(where[k])
+    q = np.percentile(v, PERCENTILES)
+    out: dict[str, Any] = {"n": int(v.size), "mean": float(v.mean()), "std": float(v.std(ddof=1)) if v.size > 1 else 0.0}
+    out.update({f"p{p}": float(x) for p, x in zip(PERCENTILES, q)})
+    out["worst"] = {"value": float(v[k]), "sample": run % result.plan.samples, "run": run,
+                    "reproduce": result.plan.reproduce(run)}
+    return out
+
+
+def summary(result: Result) -> dict[str, Any]:
+    """The JSON summary: the set-up, then per design point the failure fraction and every metric's statistics."""
+    p, o = result.plan, result.outcome
+    designs = []
+    for d in range(p.points):
+        runs = np.arange(d * p.samples, (d + 1) * p.samples)
+        runs = runs[o.done[runs]]
+        failures = int(result.failed[runs].sum())
+        point = {} if p.grid is None else {a.key: a.labels[i] for a, i in zip(p.grid.axes, p.grid.points[d])}
+        metrics = {m: s for m in FAIL_METRICS if (s := _stats(result, runs, m)) is not None}
+        designs.append({"point": point, "runs": int(runs.size), "diverged": int(result.diverged[runs].sum()),
+                        "failures": failures, "failure_fraction": failures / runs.size if runs.size else None,
+                        "wilson95": list(wilson(failures, int(runs.size))), "metrics": metrics})
+    return {
+        "file": str(p.path), "set": list(p.sets), "samples": p.samples, "seed": p.seed, "designs_count": p.points,
+        "runs": p.runs, "finished": int(o.done.sum()), "partial": o.partial, "seconds": o.seconds, "startup_seconds": o.startup,
+        "engine": o.engine, "workers": o.workers,
+        "varied": [{"key": v.key, "dist": v.dist.text, "nominal": v.nominal} for v in p.varied],
+        "fail_if": [r.text for r in p.rules],
+        "plant": "exact" if result.exact_plant else "generic where a sample's true parameters differ from the file's",
+        "designs": designs,
+    }
+
+
+def summary_text(s: dict[str, Any]) -> str:
+    """What stdout shows: one header, the failures, a table of the metrics and the worst runs' reproduce lines."""
+    rate = s["finished"] / max(s["seconds"], 1e-9)
+    lines = [f"{s['file']}: {s['finished']} of {s['runs']} runs ({s['samples']} samples x {s['designs_count']} "
+             f"design(s)) in {s['seconds']:.1f} s on {s['engine']} ({rate:,.0f} runs/s; start-up "
+             f"{s['startup_seconds']:.1f} s)"]
+    if s["partial"]:
+        lines.append(f"PARTIAL: interrupted; {s['runs'] - s['finished']} runs did not finish and are not in the results")
+    lines.append("varied: " + ", ".join(f"{v['key']}={v['dist']}" for v in s["varied"]))
+    for d in s["designs"]:
+        head = f"design {', '.join(f'{k}={v}' for k, v in d['point'].items())}: " if d["point"] else ""
+        lo, hi = d["wilson95"]
+        frac = "n/a" if d["failure_fraction"] is None else f"{100 * d['failure_fraction']:.3g}%"
+        rules = f", or {' or '.join(s['fail_if'])}" if s["fail_if"] else ""
+        lines.append(f"{head}failures {d['failures']} of {d['runs']} ({frac}; 95% Wilson {100 * lo:.3g}%..{100 * hi:.3g}%): "
+                     f"{d['diverged']} diverged{rules}")
+        if s["designs_count"] > 1:
+            continue
+        lines.append(f"  {'metric':<14}" + "".join(f"{c:>12}" for c in ("mean", "std", "p5", "p50", "p95", "p99", "worst"))
+                     + "  sample")
+        for m, st in d["metrics"].items():
+            lines.append(f"  {m:<14}" + "".join(f"{st[c]:>12.4g}" for c in ("mean", "std", "p5", "p50", "p95", "p99"))
+                         + f"{st['worst']['value']:>12.4g}  {st['worst']['sample']}")
+        for m in ("ise", "e_tail_max"):
+            if m in d["metrics"]:
+                lines.append(f"  worst {m}: {d['metrics'][m]['worst']['reproduce']}")
+    if s["designs_count"] > 1:
+        lines.append("per-design statistics and reproduce lines: --json FILE")
+    return "\n".join(lines)
+
+
+def columns(result: Result) -> dict[str, list[Any]]:
+    """The per-run table of the finished runs, column by column."""
+    p, o = result.plan, result.outcome
+    runs = np.nonzero(o.done)[0]
+    cols: dict[str, list[Any]] = {}
+    if p.grid is not None:
+        for axis_i, a in enumerate(p.grid.axes):
+            cols[a.key] = [a.labels[p.grid.points[int(r) // p.samples][axis_i]] for r in runs]
+    cols["sample"] = [int(r) % p.samples for r in runs]
+    for j, v in enumerate(p.varied):
+        cols[v.key] = [float(p.values[int(r) % p.samples, j]) for r in runs]
+    if p.model.simulation.noise:
+        cols["noise_seed"] = [int(p.noise_seeds[int(r) % p.samples]) for r in runs]
+    status = {v: k.lower() for k, v in SIM_STATUS.items()}
+    cols["status"] = [status.get(int(o.metrics[r, 0]), "?") for r in runs]
+    for m in FAIL_METRICS:
+        cols[m] = [None if math.isnan(x) else float(x) for x in result.table[m][runs]]
+    cols["diverged"] = [bool(x) for x in result.diverged[runs]]
+    if p.rules:
+        cols["failed"] = [bool(x) for x in result.failed[runs]]
+    return cols
+
+
+def csv_text(cols: dict[str, list[Any]]) -> str:
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(cols)
+    for row in zip(*cols.values()):
+        writer.writerow("" if x is None else repr(x) if isinstance(x, float) else str(x).lower()
+                        if isinstance(x, bool) else x for x in row)
+    return buf.getvalue()
+
+
+def parquet_bytes(cols: dict[str, list[Any]]) -> bytes:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    buf = io.BytesIO()
+    pq.write_table(pa.table(cols), buf)
+    return buf.getvalue()
+
+
+def _plots(result: Result, out: Path, tmp: Path) -> dict[Path, bytes]:
+    """Histograms of every metric; with a 2-D grid also the failure fraction per design (``<out>_failures``)."""
+    from ftcgen.sim.plots import plot_heatmap, plot_histograms
+    from ftcgen.sim.sweep_run import SweepResult
+
+    p = result.plan
+    done = result.outcome.done
+    staged = tmp / out.name
+    title = f"{p.model.name}: {int(done.sum())} runs" + (" (partial)" if result.outcome.partial else "")
+    plot_histograms({m: v[done & np.isfinite(v)] for m, v in result.table.items()}, staged, title)
+    files = {out: staged.read_bytes()}
+    if p.grid is not None and len(p.grid.axes) == 2:
+        designs = summary(result)["designs"]
+        rows = tuple({"failure_fraction": d["failure_fraction"]} for d in designs)
+        heat = out.with_name(f"{out.stem}_failures{out.suffix}")
+        staged_heat = tmp / heat.name
+        plot_heatmap(SweepResult(p.model, p.grid.axes, p.grid.points, rows, 0.0, 1), "failure_fraction", staged_heat)
+        files[heat] = staged_heat.read_bytes()
+    return files
+
+
+def _probe(p: Plan, batch: Any) -> None:
+    """One tick per run: _set_params must accept every sample of every design before any run."""
+    one = SimConfig(ticks=1, r_from=0, ise_ticks=1, tail_ticks=1)
+    for a in range(0, p.runs, MAX_PROBE):
+        b = min(a + MAX_PROBE, p.runs)
+        cases = make_cases(p.model, batch.spec, *p.rows(a, b), exact_all=False)
+        status = batch.run(one, cases).metrics[:, SIM_METRICS.index("status")]
+        bad = np.nonzero(status == SIM_STATUS["EPARAM"])[0]
+        if bad.size:
+            run = a + int(bad[0])
+            where = (f" of design {point_label(p.grid.axes, p.grid.points[run // p.samples])}" if p.grid else "")
+            raise InputError("--vary", f"sample {run % p.samples}{where} is rejected by {batch.spec.name}_set_params "
+                                       f"(K, tau, ell and u_limits not admissible together): {p.reproduce(run)}")
+
+
+def montecarlo(path: Path, vary: Sequence[str], samples: int, seed: int = 0, sets: Sequence[str] = (),
+               grid: Sequence[str] = (), fail_if: Sequence[str] = (), scheduler: str = "local",
+               workers: int | None = None, chunk: int | None = None, exact_plant: bool = False,
+               progress: bool = True, client: Any = None, on_chunk: Any = None) -> Result:
+    """Validate, compile once on this host (strict check, admissibility probe), run everywhere, collect."""
+    check_scheduler(scheduler)
+    p = plan(path, vary, samples, seed, sets, grid, fail_if)
+    with tempfile.TemporaryDirectory(prefix="ftcgen-mc-") as tmp:
+        batch = build_batch(p.model, Path(tmp))
+        _probe(p, batch)
+    assert batch.source is not None
+    outcome = run_distributed(batch.source, p.config, p.model, p.runs, p.rows, exact_plant, scheduler, workers,
+                              chunk, progress, client, on_chunk)
+    return collect(p, outcome, exact_plant)
+
+
+def montecarlo_main(args: Any) -> int:
+    """The CLI: outputs checked first, then the runs, then every file at once and the summary on stdout."""
+    out, js, plot = args.out, args.json, args.plot
+    for flag, target in (("--out", out), ("--json", js), ("--plot", plot)):
+        if target is not None:
+            check_target(target, flag)
+    if out is not None and out.suffix not in (".csv", ".parquet"):
+        raise InputError("--out", f"must end in .csv or .parquet, got {out.name}")
+    if out is not None and out.suffix == ".parquet":
+        try:
+            import pyarrow.parquet  # noqa: F401
+        except ImportError:
+            raise InputError("--out", "Parquet needs pyarrow: pip install 'ftcgen[distributed]'") from None
+    if plot is not None:
+        from ftcgen.sim.plots import pyplot
+
+        pyplot()  # a missing matplotlib is bad input before, not after, the runs
+    start = time.perf_counter()
+    result = montecarlo(args.file, args.vary, args.samples, args.seed, args.set, args.grid, args.fail_if,
+                        args.scheduler, args.workers, args.chunk, args.exact_plant)
+    s = summary(result)
+    s["seconds_total"] = time.perf_counter() - start
+    outputs: dict[Path, str | bytes] = {}
+    if out is not None:
+        cols = columns(result)
+        outputs[out] = parquet_bytes(cols) if out.suffix == ".parquet" else csv_text(cols)
+    if js is not None:
+        outputs[js] = json_text(s, indent=1)
+    with tempfile.TemporaryDirectory(prefix="ftcgen-mc-plot-") as tmp:
+        if plot is not None:
+            outputs.update(_plots(result, plot, Path(tmp)))
+        if outputs:
+            commit_files(outputs, "--out" if out is not None else "--json" if js is not None else "--plot")
+    print(summary_text(s))
+    for target in outputs:
+        print(target)
+    if result.outcome.partial:
+        return 128 + (result.outcome.signum or 2)
+    return 1 if result.plan.rules and bool(result.failed.any()) else 0

@@ -1,0 +1,266 @@
+"""Running many closed loops on Dask distributed (or a local process pool): `ftcgen montecarlo`, `sweep --scheduler`.
+
+A task is a chunk of consecutive runs: their rows (gains, true parameters, noise
+seeds) and the batch module's *source* (``batch.BatchSource``, scattered to the
+workers once). Each worker process compiles that source the first time it sees it
+(cached by its digest: the C, the cffi wrapper and the compiler flags) and never
+loads a shared object built elsewhere. Every run's arithmetic depends on its row
+alone, so the metrics are bit-identical however the runs are chunked, whichever
+worker runs them, and in whichever order chunks finish. A worker lost mid-run is
+Dask's to handle: its chunks are recomputed elsewhere (and a task that raised is
+retried), so the result is still complete and the same.
+
+``scheduler="local"`` starts a ``LocalCluster`` of ``workers`` processes (one thread
+each); ``tcp://host:port`` connects to a running ``dask scheduler``. Without dask
+installed, ``local`` falls back to a ``multiprocessing`` pool running the same tasks
+(the same results), and says so once on stderr.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import multiprocessing
+import os
+import shutil
+import sys
+import tempfile
+import threading
+import time
+import uuid
+from contextlib import ExitStack
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Iterator, Union
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ftcgen.codegen.lower_plant import SIM_METRICS
+from ftcgen.errors import InputError, shown
+from ftcgen.model import Model
+from ftcgen.sim.batch import Batch, BatchSource, Cases, SimConfig, compile_batch, make_cases
+
+STEPS_PER_CHUNK = 20_000_000  # RK4 steps (runs x ticks x substeps) a chunk aims at: about a second of C
+MAX_CHUNK = 10_000
+TASK_RETRIES = 3
+
+Rows = Union[Cases, tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.uint64]]]
+RowSource = Callable[[int, int], Rows]  # rows(start, stop): the runs of one chunk
+
+# ------------------------------------------------------------------ the worker side
+
+_BUILT: dict[str, Batch] = {}
+_BUILD_LOCK = threading.Lock()
+
+
+def worker_batch(source: BatchSource) -> Batch:
+    """The batch module of ``source`` in this process: compiled here once, then cached by digest."""
+    digest = source.digest
+    with _BUILD_LOCK:
+        batch = _BUILT.get(digest)
+        if batch is None:
+            workdir = Path(tempfile.mkdtemp(prefix="ftcgen-mc-worker-"))
+            try:
+                batch = compile_batch(source, workdir)
+            finally:
+                shutil.rmtree(workdir, ignore_errors=True)  # the loaded module stays mapped
+            _BUILT[digest] = batch
+    return batch
+
+
+def run_chunk(source: BatchSource, config: SimConfig, model: Model, start: int, rows: Rows,
+              exact_all: bool) -> tuple[int, NDArray[np.float64]]:
+    """One task: the metrics rows (``SIM_METRICS``) of runs ``start..start+len(rows)-1``.
+
+    ``rows``: ready ``Cases`` (a sweep), or (gains, true parameters, seeds) whose plant
+    variant ``make_cases`` picks here, on the worker (``exact_all``: SymPy per distinct row).
+    """
+    batch = worker_batch(source)
+    cases = rows if isinstance(rows, Cases) else make_cases(model, batch.spec, *rows, exact_all)
+    return start, batch.run(config, cases).metrics
+
+
+def warm(source: BatchSource) -> str:
+    """Compile (once) in this worker process; returns the digest (a Batch does not pickle)."""
+    worker_batch(source)
+    return source.digest
+
+
+def _pool_task(args: tuple[Any, ...]) -> tuple[int, NDArray[np.float64]]:
+    return run_chunk(*args)
+
+
+# ------------------------------------------------------------------ the client side
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """Metrics of every run (NaN rows where a run did not finish), which finished, and how it ran."""
+
+    metrics: NDArray[np.float64]  # (runs, len(SIM_METRICS))
+    done: NDArray[np.bool_]  # (runs,)
+    partial: bool  # interrupted: only the ``done`` rows are results
+    signum: int | None  # the signal that interrupted it
+    seconds: float  # the runs, from the first task submitted to the last result
+    startup: float  # before: cluster start, connecting, compiling on every worker
+    engine: str  # e.g. "dask LocalCluster, 2 worker process(es)"
+    workers: int
+
+
+def chunk_size(runs: int, workers: int, steps_per_run: int, chunk: int | None = None) -> int:
+    """Runs per task: about a second of C each, and at least four tasks per worker (balance, progress)."""
+    if chunk is not None:
+        if chunk < 1:
+            raise InputError("--chunk", f"must be >= 1, got {chunk}")
+        return chunk
+    by_work = max(1, STEPS_PER_CHUNK // max(steps_per_run, 1))
+    by_balance = max(1, math.ceil(runs / (4 * max(workers, 1))))
+    return max(1, min(by_work, by_balance, MAX_CHUNK))
+
+
+def have_dask() -> bool:
+    try:
+        import distributed  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _bar(total: int, show: bool) -> Any:
+    """tqdm on stderr (rate and ETA); the sweep's own bar without tqdm."""
+    if not show:
+        return None
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        from ftcgen.sim.sweep_run import Progress
+
+        return Progress(total)
+    return tqdm(total=total, unit="run", file=sys.stderr, dynamic_ncols=True, smoothing=0.1)
+
+
+def _advance(bar: Any, done: int, step: int) -> None:
+    if bar is None:
+        return
+    if hasattr(bar, "update") and hasattr(bar, "n"):
+        bar.update(step)
+    else:
+        bar.update(done)
+
+
+def _client(stack: ExitStack, scheduler: str, workers: int) -> tuple[Any, str, int]:
+    """A dask Client (and its LocalCluster) entered on ``stack``; the engine's name and worker count."""
+    from distributed import Client, LocalCluster
+
+    if scheduler == "local":
+        cluster = stack.enter_context(LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                                   dashboard_address=None, silence_logs=logging.ERROR))
+        client = stack.enter_context(Client(cluster))
+        return client, f"dask LocalCluster, {workers} worker process(es)", workers
+    try:
+        client = stack.enter_context(Client(scheduler, timeout="10s"))
+    except (OSError, TimeoutError) as exc:
+        raise InputError("--scheduler", f"cannot connect to {shown(scheduler)}: {exc}") from None
+    count = max(1, sum(w.get("nthreads", 1) for w in client.scheduler_info().get("workers", {}).values()))
+    return client, f"dask scheduler {scheduler}, {count} worker thread(s)", count
+
+
+def check_scheduler(scheduler: str) -> None:
+    """``local`` or ``tcp://HOST:PORT``; a remote scheduler needs dask installed."""
+    if scheduler == "local":
+        return
+    if not scheduler.startswith("tcp://") or ":" not in scheduler[len("tcp://"):]:
+        raise InputError("--scheduler", f"expected local or tcp://HOST:PORT, got {shown(scheduler)}")
+    if not have_dask():
+        raise InputError("--scheduler", "a remote scheduler needs dask: pip install 'ftcgen[distributed]'")
+
+
+def run_distributed(source: BatchSource, config: SimConfig, model: Model, runs: int, rows: RowSource,
+                    exact_all: bool = False, scheduler: str = "local", workers: int | None = None,
+                    chunk: int | None = None, progress: bool = True, client: Any = None,
+                    on_chunk: Callable[[int], None] | None = None) -> Outcome:
+    """Every run's metrics, in run order; ``rows(start, stop)`` gives a chunk's rows (see :data:`Rows`).
+
+    ``client``: an existing dask Client to use (the benchmark, tests). Ctrl-C (or SIGTERM)
+    cancels the tasks and returns what finished with ``partial`` set.
+    """
+    check_scheduler(scheduler)
+    workers = workers if workers is not None else (os.cpu_count() or 1)
+    if workers < 1:
+        raise InputError("--workers", f"must be >= 1, got {workers}")
+    steps = config.ticks * max(1, int(model.simulation.substeps))
+    metrics = np.full((runs, len(SIM_METRICS)), np.nan)
+    done = np.zeros(runs, dtype=bool)
+    start = time.perf_counter()
+    signum = None
+    with ExitStack() as stack:
+        if client is None and scheduler == "local" and not have_dask():
+            print(f"ftcgen: dask is not installed; running on a local process pool of {workers} worker(s) "
+                  "instead (the same results; pip install 'ftcgen[distributed]' for Dask)", file=sys.stderr)
+            engine, count = f"process pool, {workers} worker(s)", workers
+            chunks = _chunks(runs, chunk_size(runs, count, steps, chunk))
+            results = _pool_results(stack, source, config, model, rows, exact_all, chunks, workers)
+        else:
+            if client is None:
+                client, engine, count = _client(stack, scheduler, workers)
+            else:
+                count = max(1, sum(w.get("nthreads", 1) for w in client.scheduler_info().get("workers", {}).values()))
+                engine = f"dask scheduler {client.scheduler.address}, {count} worker thread(s)"
+            client.run(warm, source)  # every worker compiles now (timed as start-up, not as runs)
+            chunks = _chunks(runs, chunk_size(runs, count, steps, chunk))
+            results = _dask_results(client, source, config, model, rows, exact_all, chunks)
+        startup = time.perf_counter() - start
+        bar = _bar(runs, progress)
+        finished = 0
+        try:
+            for first, part in results:
+                metrics[first:first + len(part)] = part
+                done[first:first + len(part)] = True
+                finished += len(part)
+                _advance(bar, finished, len(part))
+                if on_chunk is not None:
+                    on_chunk(finished)
+        except KeyboardInterrupt as exc:
+            signum = int(getattr(exc, "signum", 2) or 2)
+            results.close()  # cancels what is still queued or running
+        finally:
+            if bar is not None and hasattr(bar, "close"):
+                bar.close()
+        seconds = time.perf_counter() - start - startup
+    return Outcome(metrics, done, signum is not None, signum, seconds, startup, engine, count)
+
+
+def _chunks(runs: int, size: int) -> list[tuple[int, int]]:
+    return [(a, min(a + size, runs)) for a in range(0, runs, size)]
+
+
+def _dask_results(client: Any, source: BatchSource, config: SimConfig, model: Model, rows: RowSource,
+                  exact_all: bool, chunks: list[tuple[int, int]]) -> Iterator[tuple[int, NDArray[np.float64]]]:
+    """Submit every chunk, yield (first run, metrics) as they complete; closing cancels the rest."""
+    from distributed import as_completed
+
+    src, mdl = client.scatter([source, model], broadcast=True, hash=False)
+    tag = uuid.uuid4().hex[:12]
+    futures = []
+    for k, (a, b) in enumerate(chunks):
+        futures.append(client.submit(run_chunk, src, config, mdl, a, rows(a, b), exact_all,
+                                     key=f"ftcgen-chunk-{tag}-{k}", pure=False, retries=TASK_RETRIES))
+    try:
+        for future in as_completed(futures):
+            yield future.result()
+            future.release()
+    finally:
+        client.cancel(futures, force=True)
+        client.cancel([src, mdl], force=True)
+
+
+def _pool_results(stack: ExitStack, source: BatchSource, config: SimConfig, model: Model, rows: RowSource,
+                  exact_all: bool, chunks: list[tuple[int, int]], workers: int) -> Iterator[tuple[int, NDArray[np.float64]]]:
+    pool = multiprocessing.get_context("spawn").Pool(workers, initializer=warm, initargs=(source,))
+    stack.callback(pool.terminate)
+    tasks = ((source, config, model, a, rows(a, b), exact_all) for a, b in chunks)
+    try:
+        yield from pool.imap_unordered(_pool_task, tasks)
+    finally:
+        pool.terminate()
