@@ -10,7 +10,7 @@ CFLAGS_STRICT = $(shell $(BIN)/python -m ftcgen.codegen.cflags) -O2
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test,plot,control]'
+	$(BIN)/python -m pip install --quiet -e '.[test,plot,control,distributed]'
 	touch $(STAMP)
 
 demo: $(STAMP)
