@@ -87,7 +87,7 @@ static const real w_[HAND_SEA_N] = {R(1.0), W2, W3, W4};
 #define PU_MAX U_MAX
 #endif
 
-void hand_sea_init(hand_sea_ctrl *c)
+int hand_sea_init(hand_sea_ctrl *c)
 {
 #ifdef HAND_SEA_RUNTIME_PARAMS
     c->k[0] = K1;
@@ -107,6 +107,7 @@ void hand_sea_init(hand_sea_ctrl *c)
     c->u_max = U_MAX;
 #endif
     c->tick = 0u;
+    return 0;
 }
 
 static real clamp(const hand_sea_ctrl *c, real v)

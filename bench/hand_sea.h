@@ -34,7 +34,7 @@ typedef struct {
     uint64_t tick;
 } hand_sea_ctrl;
 
-void hand_sea_init(hand_sea_ctrl *c);
+int hand_sea_init(hand_sea_ctrl *c); /* 0, like <name>_init accepting its defaults */
 void hand_sea_set_tick(hand_sea_ctrl *c, uint64_t tick);
 /* u for the current tick from the measured state x, then tick += 1; returns 0
  * (2 for a non-finite x or u with HAND_SEA_CHECK_FINITE). */

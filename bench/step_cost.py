@@ -115,7 +115,7 @@ def _header(name: str, n: int, rate: int, real: str) -> str:
 #define {up}_RATE_HZ {rate}
 typedef {real} {name}_real;
 typedef struct {{ uint64_t tick; }} {name}_ctrl;
-void {name}_init({name}_ctrl *c);
+int {name}_init({name}_ctrl *c);
 void {name}_set_tick({name}_ctrl *c, uint64_t tick);
 int {name}_step({name}_ctrl *c, const {name}_real x[{up}_N], {name}_real *u);
 #endif
@@ -123,9 +123,10 @@ int {name}_step({name}_ctrl *c, const {name}_real x[{up}_N], {name}_real *u);
 
 
 def _tick_functions(name: str) -> str:
-    return f"""void {name}_init({name}_ctrl *c)
+    return f"""int {name}_init({name}_ctrl *c)
 {{
     c->tick = 0u;
+    return 0;
 }}
 
 void {name}_set_tick({name}_ctrl *c, uint64_t tick)

@@ -33,13 +33,14 @@ int main(void)
         rv[i] = r[i];
     }
     rv[PIL_N] = r[PIL_N];
-    FP_FN(_init)(&ctrl);
-    params = ctrl.p;
-    rc = FP_FN(_set_params)(&ctrl, &params);
+    rc = FP_FN(_init)(&ctrl);
+    FP_FN(_default_params)(&params);
+    rc += FP_FN(_set_params)(&ctrl, &params);
     FP_FN(_set_tick)(&ctrl, FP_FN(_tick)(&ctrl) + 1u);
     FP_FN(_reference)(&ctrl, xs);
     rc += FP_FN(_step)(&ctrl, xv, &u);
     rc += FP_FN(_step_ref)(&ctrl, xv, rv, &u);
+    rc += (int)(FP_FN(_status)(&ctrl) & 1u);
     x[0] = u + xs[0];
     return rc == 0 ? 0 : 1;
 }

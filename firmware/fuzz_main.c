@@ -7,11 +7,14 @@
  *
  * It drives _set_params, _set_tick, _step and _step_ref (and _reference, _tick, _init)
  * with random, huge, tiny, subnormal, NaN and Inf values and checks the contract:
- *   - every return code is OK, EPARAM (set_params only) or EINPUT (steps only);
+ *   - _init accepts the defaults; every return code is OK, EPARAM (set_params only)
+ *     or EINPUT (steps only);
  *   - EPARAM leaves the instance byte-for-byte unchanged;
  *   - an accepted parameter set satisfies the documented ranges;
  *   - every u is finite; on OK it lies in [u_min, u_max], on EINPUT it is the safe
- *     value (0 clamped into [u_min, u_max]);
+ *     value (u_safe clamped into [u_min, u_max]) of the set in use;
+ *   - _status agrees with the return code: EINPUT has an x, r or overflow bit, OK none
+ *     of the x and r bits;
  *   - both steps advance the tick by exactly one (mod 2^64), set_tick/tick round-trip.
  * Every array the controller sees is a heap block of exactly the documented size, so
  * AddressSanitizer catches any access past it.
@@ -151,6 +154,7 @@ static void hurwitz_k(real k[NX])
 static void random_params(params_t *p)
 {
     unsigned corrupt = below(3) == 0 ? 1u + below(3) : 0u;
+    FN(_default_params)(p); /* then every field this driver knows */
     hurwitz_k(p->k);
     p->tau = below(4) == 0 ? (real)0.0 : (real)(-unit() / (double)NX);
     p->ell = (real)ldexp(1.0 + unit(), (int)below(40));
@@ -167,8 +171,9 @@ static void random_params(params_t *p)
         p->u_max = (real)ldexp(unit(), (int)below(20) - 5);
         break;
     }
+    p->u_safe = below(3) == 0 ? (real)(4.0 * unit() - 2.0) : (real)0.0;
     while (corrupt-- > 0u) {
-        unsigned field = below(NX + 4);
+        unsigned field = below(NX + 5);
         real v = any_real();
         if (field < NX) {
             p->k[field] = v;
@@ -178,8 +183,10 @@ static void random_params(params_t *p)
             p->ell = v;
         } else if (field == NX + 2) {
             p->u_min = v;
-        } else {
+        } else if (field == NX + 3) {
             p->u_max = v;
+        } else {
+            p->u_safe = v;
         }
     }
 }
@@ -196,10 +203,10 @@ static uint64_t random_tick(void)
     }
 }
 
-#define CHECKS 8
+#define CHECKS 9
 static const char *const check_names[CHECKS] = {
     "bad_rc", "eparam_changed_state", "accepted_invalid", "u_not_finite", "u_outside_limits",
-    "einput_not_safe_value", "tick_not_advanced", "set_tick_roundtrip",
+    "einput_not_safe_value", "tick_not_advanced", "set_tick_roundtrip", "status_inconsistent",
 };
 static unsigned long violations[CHECKS];
 
@@ -210,11 +217,6 @@ static void violation(int check, unsigned long call, const char *what, double a,
     }
 }
 
-static real safe_value(const params_t *p)
-{
-    real z = (real)0.0;
-    return z < p->u_min ? p->u_min : (z > p->u_max ? p->u_max : z);
-}
 
 int main(int argc, char **argv)
 {
@@ -227,14 +229,21 @@ int main(int argc, char **argv)
     real *xs = malloc((NX + 1) * sizeof *xs);
     real *u = malloc(sizeof *u);
     int j, failed = 0;
+    uint32_t status, input_bits = MACRO(_S_R);
 
     if (argc != 3 || !c || !before || !p || !x || !r || !xs || !u) {
         fprintf(stderr, "usage: %s SEED CALLS\n", argv[0]);
         return 2;
     }
+    for (j = 0; j < NX; ++j) {
+        input_bits |= (uint32_t)1u << j; /* <NAME>_S_X0 .. _S_X(n-1) */
+    }
     rng_state = strtoull(argv[1], NULL, 0);
     calls = strtoul(argv[2], NULL, 0);
-    FN(_init)(c);
+    if (FN(_init)(c) != RC_OK) {
+        printf("VIOLATION bad_rc call=0 init refused the defaults\n");
+        return 1;
+    }
     for (i = 0; i < calls; ++i) {
         unsigned op = below(20);
         uint64_t t0 = FN(_tick)(c);
@@ -253,7 +262,8 @@ int main(int argc, char **argv)
             } else if (rc == RC_OK) {
                 int valid = p->tau <= (real)0.0 && (real)1.0 + (real)NX * p->tau > (real)0.0
                             && isfinite(p->tau) && isfinite(p->ell) && p->ell >= (real)1.0
-                            && !isnan(p->u_min) && !isnan(p->u_max) && p->u_min <= p->u_max;
+                            && !isnan(p->u_min) && !isnan(p->u_max) && p->u_min <= p->u_max
+                            && isfinite(p->u_safe);
                 for (j = 0; j < NX; ++j) {
                     valid = valid && isfinite(p->k[j]);
                 }
@@ -281,7 +291,7 @@ int main(int argc, char **argv)
             continue;
         }
         if (op == 4 && below(50) == 0) {
-            FN(_init)(c);
+            (void)FN(_init)(c);
             continue;
         }
         for (j = 0; j < NX; ++j) {
@@ -303,17 +313,24 @@ int main(int argc, char **argv)
         if (!isfinite(*u)) {
             char what[96];
             snprintf(what, sizeof what, "rc=%d u=%g; u_min u_max:", rc, (double)*u);
-            violation(3, i, what, (double)c->p.u_min, (double)c->p.u_max);
+            violation(3, i, what, (double)c->act.u_min, (double)c->act.u_max);
         }
+        status = FN(_status)(c);
         if (rc == RC_OK) {
             ++n_ok;
-            if (!(*u >= c->p.u_min && *u <= c->p.u_max)) {
+            if (!(*u >= c->act.u_min && *u <= c->act.u_max)) {
                 violation(4, i, "u", (double)*u, 0.0);
+            }
+            if ((status & input_bits) != 0u) {
+                violation(8, i, "OK with input bits", (double)status, 0.0);
             }
         } else if (rc == RC_EINPUT) {
             ++n_einput;
-            if (*u != safe_value(&c->p)) {
-                violation(5, i, "u safe", (double)*u, (double)safe_value(&c->p));
+            if (*u != c->act.u_safe || !(c->act.u_safe >= c->act.u_min && c->act.u_safe <= c->act.u_max)) {
+                violation(5, i, "u safe", (double)*u, (double)c->act.u_safe);
+            }
+            if ((status & (input_bits | MACRO(_S_OVERFLOW))) == 0u) {
+                violation(8, i, "EINPUT without a reason bit", (double)status, 0.0);
             }
         } else {
             violation(0, i, "step rc", (double)rc, 0.0);

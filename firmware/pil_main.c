@@ -11,7 +11,8 @@
  *   PIL_STACK_PROBE (target only: paint the stack below main's frame before each
  *                    step and print "STACK <peak bytes>" after PIL END)
  *
- * Output, one line each:
+ * Output, one line each (or "PIL INIT FAILED" and exit status 1 when _init refuses
+ * the defaults):
  *   PIL BEGIN
  *   T <tick index> <return code> <hex bits of u>      (once per tick)
  *   PIL END
@@ -132,7 +133,10 @@ int main(void)
     char line[32];
 #endif
 
-    PIL_FN(_init)(&ctrl);
+    if (PIL_FN(_init)(&ctrl) != 0) {
+        sh_write0("PIL INIT FAILED\n"); /* the defaults were refused: no step would run */
+        return 1;
+    }
 #ifdef PIL_START_TICK
     PIL_FN(_set_tick)(&ctrl, (uint64_t)PIL_START_TICK);
 #endif

@@ -16,21 +16,32 @@ class CUnit:
     real: str
     n: int
     rate_hz: int
+    status_macros: tuple[tuple[str, str, str], ...]  # (macro, value, comment) of each _status bit
+    valid_ready: str  # magic word of an instance with an accepted set (member valid)
+    valid_waiting: str  # magic word of an initialised instance without one
     default_k: str  # initializer of k[]: "k1, k2, ..."
     default_tau: str
     default_ell: str
     default_u_min: str
     default_u_max: str
+    default_u_safe: str
     weights: tuple[str, ...]  # c_1..c_n
     inv_G: str
     one: str
     zero: str
     pow: str
     includes: tuple[str, ...]  # extra system headers, e.g. "<string.h>"
+    bits_type: str  # unsigned integer type of the scalar's bit pattern (non-finite tests)
+    sign_mask: str  # IEEE 754 masks of that pattern, as C constants
+    exp_mask: str
+    mant_mask: str
     support: tuple[str, ...]  # static helper functions (fast power, 128-bit phase), may be empty
-    state_fields: tuple[str, ...]  # extra members of <name>_ctrl
-    anchor_body: tuple[str, ...]  # sets the reference state from c->tick (init, set_tick)
-    advance_body: tuple[str, ...]  # moves the reference state one tick on (after each step)
+    state_fields: tuple[str, ...]  # extra members of <name>_ctrl (external r, rotation state)
+    state_functions: tuple[str, ...]  # static anchor/advance of a stateful reference, else empty
+    anchor_call: tuple[str, ...]  # sets the reference state from c->tick (init, set_tick), may be empty
+    advance_call: tuple[str, ...]  # moves it one tick on (after each step), may be empty
+    init_r: tuple[str, ...]  # _init: r = 0 (external reference only)
+    store_r: tuple[str, ...]  # _step_ref: keep the finite r (external reference only)
     reference_body: tuple[str, ...]  # statements filling r[0..n] at c->tick
     generator_body: tuple[str, ...]  # statements filling xs[0..n] from r[0..n]
     admissible_body: tuple[str, ...]  # statements filling poly[0..n-1], which must be Hurwitz

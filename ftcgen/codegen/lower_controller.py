@@ -9,14 +9,21 @@ import math
 from dataclasses import dataclass
 
 from ftcgen.version import __version__
-from ftcgen.codegen.printer import ScalarCPrinter, statements
+from ftcgen.codegen.printer import LiteralRangeError, ScalarCPrinter, statements
 from ftcgen.codegen.cunit import CUnit
+from ftcgen.errors import InputError
+from ftcgen.symbolic.acceptance import law_constants, physical_polynomial
 from ftcgen.symbolic.derive import SymbolicSystem
-from ftcgen.symbolic.linearize import charpoly_affine, linearize
-from ftcgen.model import Coordinates, Model, Scalar, Spow
+from ftcgen.model import Coordinates, Model, ReferenceKind, Scalar, Spow
 from ftcgen.codegen.resources import template_dir
 from ftcgen.codegen.lower_reference import lower_reference
 from ftcgen.symbolic.schedule import Schedule, schedule
+
+
+VALID_READY = "0x6a09e667u"  # first 32 fraction bits of sqrt(2): nothing-up-my-sleeve magic words
+VALID_WAITING = "0xbb67ae85u"  # (sqrt(3)); see the valid member in templates/controller.h.jinja
+STATUS_NO_PARAMS_BIT = 31
+_BITS = {Scalar.DOUBLE: ("uint64_t", 64, 52), Scalar.FLOAT: ("uint32_t", 32, 23)}
 
 
 def lower(system: SymbolicSystem) -> CUnit:
@@ -27,45 +34,94 @@ def lower(system: SymbolicSystem) -> CUnit:
     values = model.parameter_values
     printer = ScalarCPrinter(scalar, {})
     lit = printer.literal
-    gen = schedule(system.generator_defs, system.xstar, values, options.cse)
-    gen_body = _generator_body(system, gen, scalar)
-    ref = lower_reference(system, values)
+    try:
+        gen = schedule(system.generator_defs, system.xstar, values, options.cse)
+        gen_body = _generator_body(system, gen, scalar)
+    except LiteralRangeError as exc:
+        raise InputError("parameters", f"a constant of the steady-state generators, {exc.value:.9g}, does not fit "
+                                       f"{scalar.value} (overflow, or below the normal range); rescale the units") from None
+    try:
+        ref = lower_reference(system, values)
+    except LiteralRangeError as exc:
+        raise InputError("reference", f"a constant of the reference, {exc.value:.9g}, does not fit {scalar.value}") from None
     c = model.controller
+    name, n = model.name, model.n
     lo, hi = c.u_limits if c.u_limits is not None else (-math.inf, math.inf)
     huge = "HUGE_VALF" if scalar is Scalar.FLOAT else "HUGE_VAL"
     fast = _fast_power(model) if options.spow is Spow.FAST else _FastPower((), (), "")
+    weights, inv_G = law_constants(model)
+    external = model.reference.kind is ReferenceKind.EXTERNAL
+    rotating = bool(ref.fields)  # the reference keeps state (trig: recurrence): anchor and advance it
+    r_field = (f"{name}_real r[{name.upper()}_N + 1]; /* the r last passed to _step_ref */",) if external else ()
     return CUnit(
-        name=model.name,
-        NAME=model.name.upper(),
-        header=f"{model.name}.h",
+        name=name,
+        NAME=name.upper(),
+        header=f"{name}.h",
         banner=_banner(model),
         real=scalar.value,
-        n=model.n,
+        n=n,
         rate_hz=c.rate_hz,
+        status_macros=_status_macros(name.upper(), n),
+        valid_ready=VALID_READY,
+        valid_waiting=VALID_WAITING,
         default_k=", ".join(lit(k) for k in c.K),
         default_tau=lit(c.tau),
         default_ell=lit(c.ell),
         default_u_min=lit(lo) if math.isfinite(lo) else f"-{huge}",
         default_u_max=lit(hi) if math.isfinite(hi) else huge,
-        weights=tuple(lit(float(w.xreplace(values))) for w in system.weights),
-        inv_G=lit(float(1 / system.G.xreplace(values))),
+        default_u_safe=lit(0.0),
+        weights=tuple(lit(w) for w in weights),
+        inv_G=lit(inv_G),
         one=lit(1.0),
         zero=lit(0.0),
         pow=fast.function or printer.func("pow"),
-        includes=fast.includes,
+        includes=tuple(dict.fromkeys(("<string.h>", *fast.includes))),
+        **_bit_masks(scalar),
         support=fast.lines + ref.support,
-        state_fields=ref.fields,
-        anchor_body=ref.anchor,
-        advance_body=ref.advance,
+        state_fields=r_field + ref.fields,
+        state_functions=_state_functions(name, ref.anchor, ref.advance) if rotating else (),
+        anchor_call=(f"{name}_anchor(c);",) if rotating else (),
+        advance_call=(f"{name}_advance(c);",) if rotating else (),
+        init_r=("{", "    int i;", f"    for (i = 0; i <= {name.upper()}_N; ++i) {{", f"        c->r[i] = {lit(0.0)};",
+                "    }", "}") if external else (),
+        store_r=(f"if ((status & {name.upper()}_S_R) == 0u) {{ /* keep r when it is finite */",
+                 f"    for (i = 0; i <= {name.upper()}_N; ++i) {{", "        c->r[i] = r[i];", "    }", "}") if external else (),
         reference_body=ref.body,
         generator_body=gen_body,
         admissible_body=_admissible_body(model, printer),
         law_body=tuple(
-            f"v -= c->p.k[{i}] * {model.name}_spow(c->scale[{i}] * (x[{i}] - xs[{i}]), c->expo[{i}]);"
-            for i in range(model.n)
+            f"v -= d->k[{i}] * {name}_spow(d->scale[{i}] * (x[{i}] - xs[{i}]), d->expo[{i}]);" for i in range(n)
         ),
         operation_count=gen.operation_count() + ref.operation_count,
     )
+
+
+def _status_macros(NAME: str, n: int) -> tuple[tuple[str, str, str], ...]:
+    """(macro, value, comment) of every ``_status`` bit (SPEC Sec. 7): x_i, r, overflow, saturation."""
+    bits = [(f"{NAME}_S_X{i}", i, f"x[{i}] was not finite") for i in range(n)]
+    bits += [(f"{NAME}_S_R", n, "r was not finite (_step_ref)"),
+             (f"{NAME}_S_OVERFLOW", n + 1, "the result overflowed from finite inputs"),
+             (f"{NAME}_S_SAT_LOW", n + 2, "u saturated at u_min"),
+             (f"{NAME}_S_SAT_HIGH", n + 3, "u saturated at u_max"),
+             (f"{NAME}_S_NO_PARAMS", STATUS_NO_PARAMS_BIT, "no parameter set accepted: the steps return EPARAM")]
+    return tuple((macro, f"0x{1 << bit:08x}u", comment) for macro, bit, comment in bits)
+
+
+def _bit_masks(scalar: Scalar) -> dict[str, str]:
+    """The unsigned type of the scalar's bits and its IEEE 754 sign, exponent and mantissa masks."""
+    utype, width, mant = _BITS[scalar]
+    wrap = (lambda v: f"UINT64_C(0x{v:016x})") if width == 64 else (lambda v: f"0x{v:08x}u")
+    return {"bits_type": utype, "sign_mask": wrap(1 << (width - 1)),
+            "exp_mask": wrap(((1 << (width - 1 - mant)) - 1) << mant), "mant_mask": wrap((1 << mant) - 1)}
+
+
+def _state_functions(name: str, anchor: tuple[str, ...], advance: tuple[str, ...]) -> tuple[str, ...]:
+    """The static functions that set the reference state from the tick and move it one tick on."""
+    lines = ["/* Reference state at c->tick from the tick alone (after _init and _set_tick). */",
+             f"static void {name}_anchor({name}_ctrl *c)", "{", *("    " + a for a in anchor), "}", "",
+             "/* Reference state one tick on (after each step). */",
+             f"static inline void {name}_advance({name}_ctrl *c)", "{", *("    " + a for a in advance), "}"]
+    return tuple(lines)
 
 
 @dataclass(frozen=True)
@@ -86,11 +142,14 @@ def _fast_power(model: Model) -> _FastPower:
 
 
 def _admissible_body(model: Model, printer: ScalarCPrinter) -> tuple[str, ...]:
-    """C for the polynomial _set_params tests (see ``linearize.admissibility_polynomial``)."""
+    """C for the polynomial _set_params tests: K (chain) or the linearised closed loop (physical).
+
+    The numbers and the order of the terms are those of ``acceptance.SetParamsRule``.
+    """
     n = model.n
     if model.controller.coordinates is Coordinates.CHAIN:
         return tuple(f"poly[{i}] = p->k[{i}];" for i in range(n))
-    a0, M = charpoly_affine(*linearize(model))
+    a0, M = physical_polynomial(model)
     lines = []
     for i in range(n):
         terms = [printer.literal(a0[i])]

@@ -22,6 +22,7 @@ from sympy.printing.c import C99CodePrinter
 from sympy.printing.precedence import precedence
 
 from ftcgen.model import Scalar
+from ftcgen.symbolic.acceptance import c_value, fits
 from ftcgen.symbolic.schedule import Schedule
 
 MAX_MULTIPLY_POWER = 4
@@ -31,11 +32,25 @@ def _suffix(scalar: Scalar) -> str:
     return "f" if scalar is Scalar.FLOAT else ""
 
 
+class LiteralRangeError(ValueError):
+    """A constant that the scalar type cannot hold: non-finite, overflowing, or flushed/subnormal."""
+
+    def __init__(self, value: float, scalar: Scalar) -> None:
+        self.value = value
+        self.scalar = scalar
+        super().__init__(f"the constant {value!r} does not fit {scalar.value}")
+
+
 def real_literal(value: float, scalar: Scalar) -> str:
-    """A decimal real literal that round-trips ``value`` (as a double, then to the type)."""
-    text = repr(float(value))
-    if "inf" in text or "nan" in text:
-        raise ValueError(f"non-finite literal {value!r}")
+    """The shortest decimal literal of ``value`` rounded once to the type (what the C then holds).
+
+    A value the type cannot hold (non-finite, overflowing, or nonzero below the normal
+    range, where a flush-to-zero build would read 0) raises :class:`LiteralRangeError`.
+    """
+    v = float(value)
+    if not fits(v, scalar):
+        raise LiteralRangeError(v, scalar)
+    text = repr(v) if scalar is Scalar.DOUBLE else str(c_value(v, scalar))
     if "." not in text and "e" not in text:
         text += ".0"
     return text + _suffix(scalar)

@@ -21,7 +21,7 @@ from ftcgen.frontend.expr import DISTRIBUTE, MAX_EXPANDED_TERMS, expanded_terms,
 from ftcgen.model import T, Model, Reference, ReferenceKind
 from ftcgen.frontend.controller import parse_controller
 from ftcgen.frontend.simulation import parse_simulation
-from ftcgen.frontend.readers import identifier, join, kind, mapping, real_number
+from ftcgen.frontend.readers import identifier, join, kind, mapping, model_name, real_number
 from ftcgen.frontend.yamlload import load_yaml, read_source
 
 TOP_REQUIRED = ("name", "states", "input", "dynamics", "reference", "controller")
@@ -74,7 +74,7 @@ def apply_override(raw: Any, item: str) -> Any:
 def parse_model(raw: Any) -> Model:
     """Validate the raw YAML tree of one model."""
     top = mapping(raw, "", TOP_REQUIRED, TOP_OPTIONAL)
-    name = identifier(top["name"], "name")
+    name = model_name(top["name"], "name")
     description = top.get("description", "")
     if not isinstance(description, str):
         raise InputError("description", f"expected a string, got {type(description).__name__}")

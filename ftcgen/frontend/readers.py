@@ -8,6 +8,7 @@ import re
 from typing import Any, Sequence
 
 from ftcgen.errors import InputError, shown
+from ftcgen.frontend import cnames
 from ftcgen.frontend.expr import FUNCTIONS, numeric_value, parse_expression
 
 C_KEYWORDS = frozenset(
@@ -104,3 +105,37 @@ def enum_value(value: Any, kind: type, path: str) -> Any:
     if value not in options:
         raise InputError(path, f"must be one of {' | '.join(options)}, got {shown(value)}")
     return kind(value)
+
+
+_MODEL_NAME = re.compile(r"[a-z][a-z0-9]*(?:_[a-z0-9]+)*\Z")
+
+
+def model_name(value: Any, path: str) -> str:
+    """The model ``name``: the prefix of every emitted symbol, macro, include guard and file (SPEC Sec. 7).
+
+    The rule (README "The model file"), so that no model's output can clash with C or
+    with another model's output in one firmware:
+    - lowercase letters, digits and single underscores between them, starting with a
+      letter: the upper-case macro prefix is then a one-to-one image of the name;
+    - not a C keyword, a C standard library identifier or a standard header's basename,
+      and no prefix C99 reserves for future library use (``str``/``mem``/``is``/``to`` +
+      letter, ``E`` + letter or digit as a macro, ``SIG``, ``LC_``, ``int..._t``, ...);
+    - no ``_``-separated segment equal to the first word of a suffix ftcgen appends
+      (``cnames.SUFFIX_WORDS``: init, set, step, params, ctrl, sim, ...). Every emitted
+      identifier is ``<name>_<suffix>``; if ``a_x = b_y`` for names a != b, one name, say
+      b, extends the other, b = a_w..., and the first word of x is a segment of b.
+    """
+    name = identifier(value, path)
+    if not _MODEL_NAME.match(name):
+        raise InputError(path, f"{name!r} must be lowercase letters and digits, with single underscores "
+                               "between them (the macro prefix is its upper case)")
+    if name in cnames.KEYWORDS or name in cnames.LIBRARY or name in cnames.HEADERS:
+        raise InputError(path, f"{name!r} is a C keyword, a C standard library name or a standard header")
+    for pattern, family in cnames.RESERVED_PREFIXES:
+        if pattern.match(name):
+            raise InputError(path, f"{name!r} starts with a prefix C reserves: {family}")
+    clash = [s for s in name.split("_") if s in cnames.SUFFIX_WORDS]
+    if clash:
+        raise InputError(path, f"{name!r} has the segment {clash[0]!r}, the first word of an emitted suffix "
+                               f"(e.g. {name}_... could equal another model's output)")
+    return name

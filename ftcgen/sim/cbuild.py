@@ -101,17 +101,42 @@ class Controller:
         self._x = self.ffi.new(f"{self.name}_real[{self.n}]")
         self._r = self.ffi.new(f"{self.name}_real[{self.n + 1}]")
         self._u = self.ffi.new(f"{self.name}_real *")
-        self.call("init", self.c)
+        self.init_rc = self.init()
 
     def call(self, fn: str, *args: Any) -> Any:
         return getattr(self.lib, f"{self.name}_{fn}")(*args)
 
-    def set_params(self, K: ArrayLike, tau: float, ell: float, u_min: float, u_max: float) -> int:
+    def init(self) -> int:
+        """``_init``: tick 0 and the defaults; OK, or EPARAM when the defaults are refused."""
+        return int(self.call("init", self.c))
+
+    def default_params(self) -> dict[str, Any]:
+        """``_default_params`` as a dict: K (list), tau, ell, u_min, u_max, u_safe."""
         p = self.ffi.new(f"{self.name}_params *")
-        for i, k in enumerate(np.asarray(K, dtype=np.float64)):
-            p.k[i] = k
-        p.tau, p.ell, p.u_min, p.u_max = tau, ell, u_min, u_max
-        return int(self.call("set_params", self.c, p))
+        self.call("default_params", p)
+        return {"K": list(p.k), "tau": p.tau, "ell": p.ell, "u_min": p.u_min, "u_max": p.u_max, "u_safe": p.u_safe}
+
+    def params(self, **changes: Any) -> Any:
+        """A ``<name>_params`` filled by ``_default_params``, then ``changes`` (K, tau, ell, u_min, u_max, u_safe)."""
+        p = self.ffi.new(f"{self.name}_params *")
+        self.call("default_params", p)
+        for key, value in changes.items():
+            if key == "K":
+                for i, k in enumerate(np.asarray(value, dtype=np.float64)):
+                    p.k[i] = k
+            else:
+                setattr(p, key, value)
+        return p
+
+    def set_params(self, K: ArrayLike, tau: float, ell: float, u_min: float, u_max: float,
+                   u_safe: float | None = None) -> int:
+        """``_set_params``; the accepted set takes effect at the next step."""
+        extra = {} if u_safe is None else {"u_safe": u_safe}
+        return int(self.call("set_params", self.c, self.params(K=K, tau=tau, ell=ell, u_min=u_min, u_max=u_max, **extra)))
+
+    def status(self) -> int:
+        """``_status``: the ``<NAME>_S_...`` bits of the last step."""
+        return int(self.call("status", self.c))
 
     def set_tick(self, tick: int) -> None:
         self.call("set_tick", self.c, tick)

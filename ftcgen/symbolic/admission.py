@@ -11,6 +11,7 @@ import dataclasses
 
 from ftcgen.errors import InputError
 from ftcgen.model import Coordinates, GainSource, Model
+from ftcgen.symbolic.acceptance import admit_c
 from ftcgen.symbolic.linearize import admissibility_polynomial
 from ftcgen.symbolic.placement import gains_for_closed_loop_poles
 from ftcgen.symbolic.poly import K_from_poles, is_hurwitz
@@ -26,6 +27,7 @@ def admit(model: Model) -> Model:
         K = gains_for_closed_loop_poles(model, c.poles, c.ell)
         model = dataclasses.replace(model, controller=dataclasses.replace(c, K=K))
     _check_hurwitz(model)
+    admit_c(model)
     return model
 
 

@@ -105,23 +105,39 @@ class JetEvaluator:
         base, exponent = expr.args
         if any(s in env for s in exponent.free_symbols):
             return self.evaluate(sp.exp(exponent * sp.log(base)), env, order)
-        a = self.evaluate(base, env, order)
-        if exponent.is_Integer and 0 < int(exponent) <= 8:
-            result = a
-            for _ in range(int(exponent) - 1):
-                result = self.mul(result, a)
-            return result
-        return self.const_power(a, exponent)
+        return self.const_power(self.evaluate(base, env, order), exponent)
 
     def const_power(self, a: Jet, p: sp.Expr) -> Jet:
-        """b = a^p from a b' = p b a', differentiated k-1 times (Leibniz)."""
-        b: list[sp.Expr] = [self.namer.name(a[0] ** p)]
-        inv_a0 = self.namer.name(1 / a[0])
-        for k in range(1, len(a)):
-            rhs = p * sp.Add(*(comb(k - 1, j) * b[j] * a[k - j] for j in range(k)))
-            lhs_rest = sp.Add(*(comb(k - 1, j) * a[j] * b[k - j] for j in range(1, k)))
-            b.append(self.namer.name((rhs - lhs_rest) * inv_a0))
-        return tuple(b)
+        """b = a^p for a constant p, with every coefficient defined wherever the mathematics is.
+
+        A positive integer p is a product of jets (defined everywhere, also at a_0 = 0).
+        Otherwise b' = p a^(p-1) a', with the jet of a^(p-1) one order lower: each
+        coefficient is a power a_0^(p-j) that the derivative itself contains, never a
+        division by a_0 that a^p does not have (b_k = (...) / a_0 would be 0/0 at a_0 = 0).
+        """
+        if p.is_Integer and int(p) > 0:
+            return self._integer_power(a, int(p))
+        value = self.namer.name(a[0] ** p)
+        order = len(a) - 1
+        if order == 0:
+            return (value,)
+        h = tuple(self.namer.name(p * c) for c in self.const_power(a[:order], p - 1))
+        derivs = [
+            self.namer.name(sp.Add(*(comb(k - 1, j) * h[j] * a[k - j] for j in range(k))))
+            for k in range(1, order + 1)
+        ]
+        return (value, *derivs)
+
+    def _integer_power(self, a: Jet, e: int) -> Jet:
+        """a^e by repeated products (up to 8), by squaring above."""
+        if e <= 8:
+            result = a
+            for _ in range(e - 1):
+                result = self.mul(result, a)
+            return result
+        half = self._integer_power(a, e // 2)
+        square = self.mul(half, half)
+        return self.mul(square, a) if e % 2 else square
 
     def function(self, expr: sp.Function, env: Mapping[sp.Symbol, Jet], order: int) -> Jet:
         """b = f(a): b' = f'(a) a', with the jet of f'(a) one order lower."""

@@ -1,4 +1,8 @@
-"""The C API of SPEC Sec. 7 on the compiled sea.yaml controller, double and float."""
+"""The C API of SPEC Sec. 7 on the compiled sea.yaml controller, double and float.
+
+tests/codegen/test_c_safety.py has the amended guarantees (never silently dead,
+u_safe, _status bits); test_acceptance.py the acceptance rule against Python.
+"""
 
 from __future__ import annotations
 
@@ -25,10 +29,14 @@ def sea(request: pytest.FixtureRequest, build: Callable):
 def test_init_uses_yaml_defaults_and_tick_zero(sea) -> None:
     model, module = sea
     ctrl = module.new()
-    assert ctrl.tick == 0
-    c = ctrl.c.p
-    assert list(c.k) == pytest.approx(model.controller.K)
-    assert (c.tau, c.ell, c.u_min, c.u_max) == pytest.approx((-0.1, 200.0, -1.0, 1.0))
+    assert ctrl.init_rc == OK and ctrl.tick == 0
+    d = ctrl.default_params()
+    assert d["K"] == pytest.approx(model.controller.K)
+    assert (d["tau"], d["ell"], d["u_min"], d["u_max"], d["u_safe"]) == pytest.approx((-0.1, 200.0, -1.0, 1.0, 0.0))
+    act = ctrl.c.act  # the set in use
+    assert list(act.k) == pytest.approx(model.controller.K)
+    assert (act.u_min, act.u_max, act.u_safe) == (-1.0, 1.0, 0.0)
+    assert ctrl.status() == 0
 
 
 def test_set_params_accepts_and_applies(sea) -> None:
@@ -55,6 +63,7 @@ def test_set_params_accepts_and_applies(sea) -> None:
         {"K": [1.0, 4.0, 6.0, -1.0]}, {"K": [1.0, 1.0, 1.0, 1.0]}, {"K": [math.nan, 4.0, 6.0, 4.0]},
         {"K": [1.0, 4.0, math.inf, 4.0]}, {"K": [0.0, 4.0, 6.0, 4.0]},
         {"u_min": 1.0, "u_max": -1.0}, {"u_min": math.nan}, {"u_max": math.nan},
+        {"u_safe": math.nan}, {"u_safe": math.inf}, {"u_safe": -math.inf},
     ],
     ids=lambda d: ",".join(f"{k}={v}" for k, v in d.items()),
 )

@@ -33,7 +33,7 @@ HEADER = """\
 #define TINY_N 2
 typedef {real} tiny_real;
 typedef struct {{ uint64_t tick; }} tiny_ctrl;
-void tiny_init(tiny_ctrl *c);
+int tiny_init(tiny_ctrl *c);
 void tiny_set_tick(tiny_ctrl *c, uint64_t tick);
 int tiny_step(tiny_ctrl *c, const tiny_real x[TINY_N], tiny_real *u);
 int tiny_step_ref(tiny_ctrl *c, const tiny_real x[TINY_N], const tiny_real r[TINY_N + 1],
@@ -43,7 +43,7 @@ int tiny_step_ref(tiny_ctrl *c, const tiny_real x[TINY_N], const tiny_real r[TIN
 
 COMMON = """\
 #include "tiny.h"
-void tiny_init(tiny_ctrl *c) { c->tick = 0; }
+int tiny_init(tiny_ctrl *c) { c->tick = 0; return 0; }
 void tiny_set_tick(tiny_ctrl *c, uint64_t tick) { c->tick = tick; }
 """
 

@@ -35,8 +35,9 @@ int main(void)
     flexible_joint_real ub = 0;
     int rc;
 
-    sea_init(&a);
-    flexible_joint_init(&b);
+    if (sea_init(&a) != SEA_OK || flexible_joint_init(&b) != FLEXIBLE_JOINT_OK) {
+        return 2;
+    }
     rc = sea_step(&a, xa, &ua) + flexible_joint_step(&b, xb, &ub);
     printf("rc=%d ua=%.9g ub=%.9g\\n", rc, (double)ua, (double)ub);
     return rc != 0 || !isfinite(ua) || !isfinite(ub);
@@ -134,10 +135,18 @@ def test_make_fragment_build(gen: Path, tmp_path: Path) -> None:
     (tmp_path / "Makefile").write_text(
         f"include {gen}/sea/sea.mk\n"
         f"include {gen}/flexible_joint/flexible_joint.mk\n"
-        "CFLAGS += $(SEA_CFLAGS) $(SEA_CPPFLAGS) $(FLEXIBLE_JOINT_CPPFLAGS) -Wall -Wextra -Werror\n"
+        "CFLAGS += -Wall -Wextra -Werror\n"
+        "main.o: CPPFLAGS += $(SEA_CPPFLAGS) $(FLEXIBLE_JOINT_CPPFLAGS)\n"
         "demo: main.o $(SEA_OBJS) $(FLEXIBLE_JOINT_OBJS)\n"
         "\t$(CC) $(LDFLAGS) $^ $(SEA_LDLIBS) $(FLEXIBLE_JOINT_LDLIBS) -o $@\n"
         "main.o: $(SEA_HDRS) $(FLEXIBLE_JOINT_HDRS)\n")
-    _run(["make", f"CC={cc}", "demo"], tmp_path)
+    log = _run(["make", f"CC={cc}", "demo"], tmp_path)
     assert _run([tmp_path / "demo"], tmp_path).startswith("rc=0 ")
     assert (gen / "sea" / "sea.o").is_file()
+    # The fragments' flags are target-specific: -std=c99 reaches the controllers only.
+    compiles = [line for line in log.splitlines() if " -c " in f" {line} " or line.endswith(".c")]
+    own = [line for line in compiles if "main.c" in line or "main.o" in line]
+    ctrl = [line for line in compiles if "sea.c" in line or "flexible_joint.c" in line]
+    assert own and ctrl, log
+    assert all("-std=c99" not in line for line in own), own
+    assert all("-std=c99" in line for line in ctrl), ctrl

@@ -113,14 +113,14 @@ def test_tau_zero_is_exactly_linear_state_feedback(build: Callable) -> None:
     model, module = build(ROOT / "sea.yaml", ["controller.tau=0", "controller.u_limits=[-1e300, 1e300]"])
     ctrl = module.new()
     rng = np.random.default_rng(3)
-    c = ctrl.c
+    c = ctrl.c.act  # the set in use
     for k in range(200):
         x = rng.normal(0, 0.1, model.n)
         xs = ctrl.reference()
         rc, u = ctrl.step(x)
         v = 0.0
         for i in range(model.n):
-            v -= c.p.k[i] * (c.scale[i] * (x[i] - xs[i]))
+            v -= c.k[i] * (c.scale[i] * (x[i] - xs[i]))
         assert rc == 0 and u == c.gain * v + xs[model.n]
         assert list(c.expo) == [1.0] * model.n
 

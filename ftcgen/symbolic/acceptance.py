@@ -1,0 +1,219 @@
+"""The C ``_set_params`` acceptance rule, evaluated in Python in the scalar type (SPEC Sec. 7).
+
+``ftcgen generate`` (and every load) refuses a model whose defaults ``<name>_init``
+would refuse, and every constant that does not fit the scalar type, so that a
+generated controller always starts. To decide that without a C compiler, this
+module evaluates the rule of ``<name>_derive`` (templates/controller.c.jinja) on
+NumPy float32/float64 scalars, in the C's operation order, from the constants as
+the C literals hold them (:func:`c_value`: the value rounded once to the type).
+IEEE arithmetic in the same order gives the same bits, so the verdicts agree
+(tests/codegen/test_acceptance.py compares them with the compiled C on random and
+edge-case sets). The C is assumed built in ISO mode (``-std=c99``: no contraction
+of ``a + b * c`` into a fused multiply-add), as the emitted fragments do.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from ftcgen.errors import InputError
+from ftcgen.model import Coordinates, Model, Scalar, symbol
+from ftcgen.symbolic.linearize import charpoly_affine, linearize
+from ftcgen.symbolic.weights import chain_weights, nominal_chain_weights
+
+DTYPES: dict[Scalar, type[np.floating]] = {Scalar.DOUBLE: np.float64, Scalar.FLOAT: np.float32}
+
+
+def c_value(value: float, scalar: Scalar) -> np.floating:
+    """``value`` as a C literal of the scalar type holds it: rounded once to nearest (inf on overflow)."""
+    with np.errstate(over="ignore", under="ignore"):
+        return DTYPES[scalar](value)
+
+
+def fits(value: float, scalar: Scalar) -> bool:
+    """A constant the type can hold: finite there, and 0 or a normal number (not flushed or subnormal)."""
+    v = c_value(value, scalar)
+    return bool(np.isfinite(v)) and (value == 0 or bool(abs(v) >= np.finfo(v.dtype).tiny))
+
+
+def law_constants(model: Model) -> tuple[tuple[float, ...], float]:
+    """The chain weights c_1..c_n and 1/G as the C literals print them (before rounding to the type)."""
+    weights, G = nominal_chain_weights(model)
+    return tuple(float(w) for w in weights), 1.0 / G
+
+
+def physical_polynomial(model: Model) -> tuple[np.ndarray, np.ndarray]:
+    """(a0, M) of the physical-coordinates rule: poly[i] = a0[i] + sum_j M[i, j] (gain k_j scale_j).
+
+    The C prints these numbers (``lower_controller``) and skips the terms with M[i, j] = 0.
+    """
+    return charpoly_affine(*linearize(model))
+
+
+@dataclass(frozen=True)
+class Refusal:
+    """Why ``_set_params`` refuses a set: the params field (``tau``, ``ell``, ``u_limits``, ``K``) and a sentence."""
+
+    field: str
+    why: str
+
+
+class SetParamsRule:
+    """``<name>_derive`` of one model in its scalar type, from the constants the C holds."""
+
+    def __init__(self, model: Model) -> None:
+        self.scalar = model.codegen.scalar
+        self.t = DTYPES[self.scalar]
+        self.n = model.n
+        weights, inv_G = law_constants(model)
+        self.weights = [c_value(w, self.scalar) for w in weights]
+        self.inv_G = c_value(inv_G, self.scalar)
+        self.a0: list[np.floating] = []
+        self.M: list[list[tuple[int, np.floating]]] = []
+        if model.controller.coordinates is Coordinates.PHYSICAL:
+            a0, M = physical_polynomial(model)
+            self.a0 = [c_value(float(a), self.scalar) for a in a0]
+            self.M = [[(j, c_value(float(m), self.scalar)) for j, m in enumerate(row) if m != 0] for row in M]
+
+    def accepts(self, K: Sequence[float], tau: float, ell: float, u_min: float, u_max: float,
+                u_safe: float = 0.0) -> bool:
+        return self.refusal(K, tau, ell, u_min, u_max, u_safe) is None
+
+    def refusal(self, K: Sequence[float], tau: float, ell: float, u_min: float, u_max: float,
+                u_safe: float = 0.0) -> Refusal | None:
+        """None when the C accepts the set, else the first check that fails, in the C's order."""
+        t, n = self.t, self.n
+        with np.errstate(all="ignore"):
+            k = [t(v) for v in K]
+            tau_, ell_, lo, hi, safe = (t(v) for v in (tau, ell, u_min, u_max, u_safe))
+            one, zero = t(1.0), t(0.0)
+            deg = one + t(n) * tau_
+            if not (np.isfinite(tau_) and tau_ <= zero and deg > zero):
+                return Refusal("tau", f"{self._show(tau_)} is not in (-1/n, 0] in {self.scalar.value} "
+                                      f"(1 + n tau = {self._show(deg)})")
+            if not (np.isfinite(ell_) and ell_ >= one):
+                return Refusal("ell", f"{self._show(ell_)} is not a finite number >= 1 in {self.scalar.value}")
+            if not np.isfinite(safe):
+                return Refusal("u_safe", f"{self._show(safe)} is not finite")
+            if np.isnan(lo) or np.isnan(hi) or lo == np.inf or hi == -np.inf or not lo <= hi:
+                return Refusal("u_limits", f"[{self._show(lo)}, {self._show(hi)}] leaves no finite u")
+            if not all(np.isfinite(v) for v in k):
+                return Refusal("K", f"a gain is not finite in {self.scalar.value}")
+            ell_pow, scale = one, []
+            for i in range(n):
+                scale.append(self.weights[i] / ell_pow)
+                ell_pow = ell_pow * ell_
+            gain = ell_pow * self.inv_G
+            if not self._normal(gain):
+                return Refusal("ell", f"ell^n / G = {self._show(gain)} does not fit {self.scalar.value}")
+            for i, s in enumerate(scale):
+                if not self._normal(s):
+                    return Refusal("ell", f"c_{i + 1} / ell^{i} = {self._show(s)} does not fit {self.scalar.value}")
+            if not routh_hurwitz(self._polynomial(k, gain, scale), t):
+                return Refusal("K", f"the {'closed-loop' if self.a0 else 'K'} polynomial is not Hurwitz "
+                                    f"in {self.scalar.value} arithmetic")
+        return None
+
+    def _polynomial(self, k: list[np.floating], gain: np.floating, scale: list[np.floating]) -> list[np.floating]:
+        if not self.a0:
+            return k
+        poly = []
+        for a0, row in zip(self.a0, self.M):
+            acc = a0
+            for j, m in row:
+                acc = acc + m * ((gain * k[j]) * scale[j])
+            poly.append(acc)
+        return poly
+
+    def _normal(self, v: np.floating) -> bool:
+        return bool(np.isfinite(v)) and bool(abs(v) >= np.finfo(self.t).tiny)
+
+    @staticmethod
+    def _show(v: np.floating) -> str:
+        return f"{float(v):.9g}"
+
+
+def routh_hurwitz(k: Sequence[np.floating], t: type[np.floating]) -> bool:
+    """``<name>_is_hurwitz``: s^n + k[n-1] s^(n-1) + ... + k[0] by Routh reduction, in type ``t``."""
+    n = len(k)
+    a = [t(1.0), *(k[n - i] for i in range(1, n + 1))]
+    zero = t(0.0)
+    for m in range(n, 0, -1):
+        if not (np.isfinite(a[1]) and a[1] > zero):
+            return False
+        mu = a[0] / a[1]
+        for i in range(m):
+            a[i] = a[i + 1] - (mu * a[i + 2] if (i % 2 == 1 and i + 2 <= m) else zero)
+    return True
+
+
+# ------------------------------------------------------------------ admission
+
+MAX_STATES = 27  # _status: bits 0..n-1 (x), n (r), n+1 (overflow), n+2, n+3 (saturation); bit 31 (no set)
+_FIELD_KEYS = {"tau": "controller.tau", "ell": "controller.ell", "u_limits": "controller.u_limits"}
+
+
+def admit_c(model: Model) -> None:
+    """InputError naming the key when the C of ``model`` could not hold a constant or would refuse its defaults.
+
+    Checks, in the model's scalar type: the number of states (one ``_status`` bit each),
+    the gain literals, tau, ell and the finite limits, the parameter-derived constants
+    (chain weights c_i, 1/G, the gains g_i and 1/g_i, the numbers of each phi_i, the
+    physical-coordinates rule's coefficients) and finally the whole acceptance rule of
+    ``_set_params`` on the defaults. Constants printed later (generator and reference
+    bodies) are checked again by the C printer.
+    """
+    if model.n > MAX_STATES:
+        raise InputError("states", f"{model.n} states; the C supports at most {MAX_STATES} "
+                                   "(one _status bit per state, and four more, in a uint32_t)")
+    scalar, c = model.codegen.scalar, model.controller
+    gain_key = f"controller.{c.gain_source.value}"
+    lo, hi = c.u_limits if c.u_limits is not None else (-np.inf, np.inf)
+    for key, values in ((gain_key, c.K), ("controller.tau", (c.tau,)), ("controller.ell", (c.ell,)),
+                        ("controller.u_limits", tuple(v for v in (lo, hi) if np.isfinite(v)))):
+        for v in values:
+            if not fits(v, scalar):
+                raise InputError(key, _misfit(v, scalar, "the value"))
+    _check_derived_constants(model)
+    rule = SetParamsRule(model)
+    refused = rule.refusal(c.K, c.tau, c.ell, lo, hi)
+    if refused is not None:
+        key = gain_key if refused.field == "K" and c.coordinates is Coordinates.CHAIN else \
+            _FIELD_KEYS.get(refused.field, "controller")
+        raise InputError(key, f"the C's _set_params would refuse the defaults: {refused.why}")
+
+
+def _check_derived_constants(model: Model) -> None:
+    scalar, values = model.codegen.scalar, model.parameter_values
+
+    def blame(expr: object) -> str:
+        free = getattr(expr, "free_symbols", set())
+        names = [p for p in model.parameters if symbol(p) in free]
+        return f"parameters.{names[0]}" if names else "parameters"
+
+    weights, G = chain_weights(model)
+    named = [(f"the chain weight c_{i + 1}", w) for i, w in enumerate(weights)] + [("1/G", 1 / G)]
+    for i, g in enumerate(model.gains):
+        named += [(f"the gain g_{i + 1}", g), (f"1/g_{i + 1}", 1 / g)]
+    for what, expr in named:
+        v = float(expr.xreplace(values))
+        if not fits(v, scalar):
+            raise InputError(blame(expr), _misfit(v, scalar, what))
+    for i, phi in enumerate(model.phis):
+        for term in (phi.args if phi.is_Add else (phi,)):
+            for number in term.xreplace(values).atoms():
+                if number.is_Number and not fits(float(number), scalar):
+                    raise InputError(blame(term), _misfit(float(number), scalar, f"a constant of phi_{i + 1} ({term})"))
+    if model.controller.coordinates is Coordinates.PHYSICAL:
+        a0, M = physical_polynomial(model)
+        for v in (*a0, *M.ravel()):
+            if not fits(float(v), scalar):
+                raise InputError("parameters", _misfit(float(v), scalar, "a coefficient of the linearised closed loop"))
+
+
+def _misfit(value: float, scalar: Scalar, what: str) -> str:
+    how = "overflows" if abs(value) > 1 else "is below the normal range (flushed or subnormal)"
+    return f"{what} = {value:.9g} {how} in {scalar.value}; the C cannot hold it (rescale the units)"
