@@ -155,7 +155,7 @@ def _client(stack: ExitStack, scheduler: str, workers: int) -> tuple[Any, str, i
 
     if scheduler == "local":
         cluster = stack.enter_context(LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                                   dashboard_address=None, silence_logs=logging.ERROR))
+                                                   dashboard_address=":0", silence_logs=logging.ERROR))
         client = stack.enter_context(Client(cluster))
         return client, f"dask LocalCluster, {workers} worker process(es)", workers
     try:
