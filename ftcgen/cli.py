@@ -22,7 +22,7 @@ from ftcgen.errors import CheckFailed, InputError, clean, reset_limits, resource
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 LIMIT_HELP = "raise a budget, e.g. derive_ops=10000000 (README \"Limits\"; also FTCGEN_MAX_<NAME>)"
-COMMANDS = ("generate", "check", "simulate", "report", "sweep", "montecarlo", "design")
+COMMANDS = ("generate", "check", "simulate", "report", "sweep", "montecarlo", "design", "init", "schema")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -31,7 +31,10 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from ftcgen.version import __version__
+
     parser = _Parser(prog="ftcgen", description="Generate and verify finite-time tracking controllers in C99.")
+    parser.add_argument("--version", action="version", version=f"ftcgen {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     gen = sub.add_parser("generate", help="write <name>.h and <name>.c")
     gen.add_argument("file", type=Path)
@@ -48,6 +51,17 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE")
     rep = sub.add_parser("report", help="Cortex-M4F flash, RAM, stack and instructions per step")
     rep.add_argument("file", type=Path)
+    rep.add_argument("--html", type=Path, metavar="OUT.html",
+                     help="one self-contained page: model, generators, design check, simulation, firmware, C API")
+    ini = sub.add_parser("init", help="write a commented model file to fill in (every key, its default and values)")
+    ini.add_argument("name", metavar="NAME", help="model name: lowercase C identifier, the prefix of the C")
+    ini.add_argument("--states", required=True, metavar="a,b,c", help="state names x1..xn, comma-separated")
+    ini.add_argument("--input", required=True, metavar="u", help="name of the control input")
+    ini.add_argument("-o", "--output", type=Path, metavar="FILE", help="where to write it (default: NAME.yaml)")
+    ini.add_argument("--force", action="store_true", help="replace FILE if it exists")
+    ini.add_argument("--schema", metavar="PATH|URL", help="$schema of the first line (default: the shipped schema file)")
+    sch = sub.add_parser("schema", help="print the JSON Schema of the model file")
+    sch.add_argument("--path", action="store_true", help="print where the shipped schema file is instead")
     swp = sub.add_parser("sweep", help="closed-loop runs in C over a grid of gains and plant mismatch")
     swp.add_argument("file", type=Path)
     swp.add_argument("--grid", action="append", default=[], required=True, metavar="KEY=VALUES",
@@ -158,6 +172,11 @@ def _report(args: argparse.Namespace) -> int:
     from ftcgen.pipeline import load_model
     from ftcgen.firmware.report import report_text
 
+    if args.html is not None:
+        from ftcgen.htmlreport import html_report_command
+
+        print(html_report_command(args.file, args.html, clock_mhz=getattr(args, "clock_mhz", None)))
+        return EXIT_OK
     load_model(args.file)  # bad input is reported as such before any tool runs
     try:
         print(report_text(str(args.file)))
@@ -181,8 +200,34 @@ def _montecarlo(args: argparse.Namespace) -> int:
     return montecarlo_main(args)
 
 
+def _init(args: argparse.Namespace) -> int:
+    from ftcgen.codegen.writer import check_target, commit_files
+    from ftcgen.frontend.scaffold import init_text, next_steps
+
+    target = args.output if args.output is not None else Path(f"{args.name}.yaml")
+    text = init_text(args.name, args.states.split(","), args.input, args.schema, target.name)
+    check_target(target, "-o")
+    if target.exists() and not args.force:
+        raise InputError("-o", f"{target} exists; --force replaces it")
+    commit_files({target: text}, "-o")
+    print(target)
+    print(next_steps(target, args.name))
+    return EXIT_OK
+
+
+def _schema(args: argparse.Namespace) -> int:
+    from ftcgen.frontend.schema import schema_path, schema_text
+
+    if args.path:
+        print(schema_path())
+    else:
+        sys.stdout.write(schema_text())
+    return EXIT_OK
+
+
 HANDLERS = {"generate": _generate, "check": _check, "simulate": _simulate, "report": _report, "sweep": _sweep,
-            "montecarlo": _montecarlo, "design": _design}
+            "montecarlo": _montecarlo, "design": _design,
+            "init": _init, "schema": _schema}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -1,0 +1,197 @@
+"""The JSON Schema of the model file (SPEC Sec. 6), from one Python definition.
+
+``model_schema()`` is what ``ftcgen schema`` prints and what editors use (the first
+line ``# yaml-language-server: $schema=...`` that ``ftcgen init`` writes points to
+the shipped copy, :func:`schema_path`). ``ftcgen init`` reads the same definition
+for the keys, defaults, allowed values and comments of the file it writes, so the
+two never disagree.
+
+The schema checks structure, types, allowed values and the ranges that do not depend
+on the model (``tau`` in (-1/n, 0] is checked as (-1, 0]; the parser checks the rest,
+and everything the schema cannot express: names declared before use, the model class
+of SPEC Sec. 1, the Hurwitz rule). A value the parser accepts is never refused by the
+schema: numbers may be written as constant expressions (``"1e-3"``, ``"sqrt(2)/2"``).
+
+    python -m ftcgen.frontend.schema [-o ftcgen/frontend/model.schema.json]   # make regen
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Any, Sequence
+
+from ftcgen.model import Coordinates, Law, Scalar, Spow, Trig
+
+SCHEMA_FILE = Path(__file__).with_name("model.schema.json")
+SCHEMA_ID = "urn:ftcgen:model-file"
+FUNCTIONS = "sin cos tan exp log sqrt tanh sinh cosh atan abs sign"
+
+Schema = dict[str, Any]
+
+
+def _ref(name: str, description: str = "", **extra: Any) -> Schema:
+    node: Schema = {"$ref": f"#/$defs/{name}"}
+    if description:
+        node["description"] = description
+    return {**node, **extra}
+
+
+def _real(description: str, default: Any = None, **bounds: Any) -> Schema:
+    """A number, with ``bounds`` checked when it is written as one, or a constant expression."""
+    node: Schema = {"description": description,
+                    "anyOf": [{"type": "number", **bounds}, {"$ref": "#/$defs/constant"}]}
+    if default is not None:
+        node["default"] = default
+    return node
+
+
+def _whole(description: str, minimum: int, maximum: int, **extra: Any) -> Schema:
+    return {"description": description, "anyOf": [{"type": "integer", "minimum": minimum, "maximum": maximum},
+                                                  {"$ref": "#/$defs/constant"}], **extra}
+
+
+def _enum(kind: type, description: str, default: str) -> Schema:
+    """One of the values of ``kind``, the default first."""
+    values = [default, *(m.value for m in kind if m.value != default)]  # type: ignore[attr-defined]
+    return {"description": description, "enum": values, "default": default}
+
+
+def _per_state(description: str, value: Schema) -> Schema:
+    return {"description": description, "type": "object",
+            "propertyNames": {"$ref": "#/$defs/identifier"}, "additionalProperties": value, "default": {}}
+
+
+DEFS: Schema = {
+    "identifier": {"type": "string", "pattern": "^[A-Za-z][A-Za-z0-9_]*$", "maxLength": 40,
+                   "description": "a C identifier (letters, digits, _; starting with a letter)"},
+    "constant": {"type": "string", "minLength": 1, "description": "a constant expression such as 1e-3 or sqrt(2)/2"},
+    "real": {"anyOf": [{"type": "number"}, {"$ref": "#/$defs/constant"}]},
+    "expression": {"anyOf": [{"type": "number"}, {"type": "string", "minLength": 1}],
+                   "description": f"+ - * / ** ( ), numbers, declared names and {FUNCTIONS}"},
+    "pole": {"anyOf": [{"$ref": "#/$defs/real"},
+                       {"type": "array", "items": {"$ref": "#/$defs/real"}, "minItems": 2, "maxItems": 2,
+                        "description": "a complex pole [re, im]; list its conjugate [re, -im] too"}]},
+    "poles": {"type": "array", "items": {"$ref": "#/$defs/pole"}, "minItems": 1},
+    "reals": {"type": "array", "items": {"$ref": "#/$defs/real"}, "minItems": 1},
+}
+
+# The controller: section, in the order `ftcgen init` writes it.
+CONTROLLER: Schema = {
+    "coordinates": _enum(Coordinates, "where K acts: the chain's coordinates, or x - x* itself as in "
+                                      "the paper's eq. 15", "chain"),
+    "K": _ref("reals", "gains [k1, ..., kn] of s^n + k_n s^(n-1) + ... + k1; give one of K, poles, closed_loop_poles"),
+    "poles": _ref("poles", "roots of the K polynomial (left half-plane; a complex pole is [re, im])"),
+    "closed_loop_poles": _ref("poles", "rad/s: poles of the tau = 0 loop linearised where `check` linearises; "
+                                       "K is solved for them (SPEC Sec. 10)"),
+    "tau": _real("finite-time exponent in (-1/n, 0]; 0 is linear state feedback", exclusiveMinimum=-1, maximum=0),
+    "ell": _real("gain scaling ell >= 1: the loop is about ell times faster than the roots of K", minimum=1),
+    "rate_hz": _whole("control rate in Hz, a positive whole number", 1, 10_000_000, default=1000),
+    "scalar": _enum(Scalar, "the C type <name>_real", "double"),
+    "u_limits": {"description": "[u_min, u_max] saturation of u (default: none, -inf..+inf)",
+                 "type": "array", "items": {"$ref": "#/$defs/real"}, "minItems": 2, "maxItems": 2},
+    "spow": _enum(Spow, "signed power: libm pow, or our own log2/exp2 (about 3x fewer instructions)", "libm"),
+    "trig": _enum(Trig, "sin/cos of the reference: every tick, or rotated and re-anchored", "exact"),
+    "reanchor_ticks": {"description": "recurrence: exact sin/cos every N ticks, a power of two in 1..2^20",
+                       "enum": [2**i for i in range(21)], "default": 64},
+    "law": _enum(Law, "what `ftcgen simulate` runs: the generated C, or a NumPy baseline "
+                      "(bench only)", "ftc"),
+    "kp": _real("pd: u = kp (y_r - x1) + kd (y_r' - x2); kp > 0", exclusiveMinimum=0),
+    "kd": _real("pd: kd >= 0", minimum=0),
+    "horizon": _real("predictive: horizon T in s, > 0 (relative degree <= 4)", exclusiveMinimum=0),
+}
+
+# The simulation: section (bench only; never in the C), in the order of SPEC Sec. 6.
+SIMULATION: Schema = {
+    "duration": _real("s", exclusiveMinimum=0, default=4.0),
+    "x0": _ref("reals", "true initial state, one value per state (default zeros)"),
+    "substeps": _whole("RK4 substeps per control tick, zero-order hold on u", 1, 10_000, default=10),
+    "parameters": {"description": "true-plant parameter overrides (model mismatch), name: number",
+                   "type": "object", "propertyNames": {"$ref": "#/$defs/identifier"},
+                   "additionalProperties": {"$ref": "#/$defs/real"}, "default": {}},
+    "disturbance": _per_state("extra terms added to the true-plant equations, state: expression",
+                              {"$ref": "#/$defs/expression"}),
+    "input_bias": _real("added to u at the plant input", default=0.0),
+    "quantize": _per_state("measurement step per state, > 0", _real("step", exclusiveMinimum=0)),
+    "estimate_velocity": _per_state(
+        "measure these states by backward difference of another, with an optional low-pass",
+        {"type": "object", "required": ["of"], "additionalProperties": False,
+         "properties": {"of": _ref("identifier", "the state differenced"),
+                        "cutoff_hz": _real("first-order low-pass corner, 0: none", minimum=0, default=0)}}),
+    "noise": _per_state("Gaussian standard deviation per measured state, >= 0", _real("std", minimum=0)),
+    "seed": _whole("seed of the noise generator", 0, 2**64 - 1, default=0),
+}
+
+# The top level, in the order of SPEC Sec. 6.
+TOP: Schema = {
+    "name": {"description": "lowercase C identifier, the prefix of every emitted symbol and file",
+             "type": "string", "pattern": "^[a-z][a-z0-9]*(_[a-z0-9]+)*$", "maxLength": 40},
+    "description": {"description": "free text, copied into a comment of the C", "type": "string", "default": ""},
+    "parameters": {"description": "name: number; usable in dynamics and reference",
+                   "anyOf": [{"type": "null"}, {"type": "object", "propertyNames": {"$ref": "#/$defs/identifier"},
+                                                "additionalProperties": {"$ref": "#/$defs/real"}}],
+                   "default": {}},
+    "states": {"description": "x1..xn in triangular order; the output y = x1 tracks the reference",
+               "type": "array", "items": {"$ref": "#/$defs/identifier"}, "minItems": 1, "uniqueItems": True},
+    "input": _ref("identifier", "the control input u = x_{n+1}"),
+    "dynamics": {"description": "one expression per state: dx_i/dt = g_i x_{i+1} + phi_i(x_1..x_i), g_i a "
+                                "nonzero constant, x_{n+1} the input",
+                 "type": "object", "propertyNames": {"$ref": "#/$defs/identifier"},
+                 "additionalProperties": {"$ref": "#/$defs/expression"}, "minProperties": 1},
+    "reference": {"description": "y_r: an expression in t, a number (set-point) or external (passed to _step_ref)",
+                  "anyOf": [{"type": "number"}, {"type": "string", "minLength": 1}]},
+    "controller": {"description": "the finite-time law and its C", "type": "object", "properties": CONTROLLER,
+                   "additionalProperties": False, "required": ["tau", "ell"],
+                   "oneOf": [{"required": [key]} for key in ("K", "poles", "closed_loop_poles")],
+                   "allOf": [{"if": {"properties": {"law": {"const": "pd"}}, "required": ["law"]},
+                              "then": {"required": ["kp", "kd"]}},
+                             {"if": {"properties": {"law": {"const": "predictive"}}, "required": ["law"]},
+                              "then": {"required": ["horizon"]}}]},
+    "simulation": {"description": "the bench's true plant and sensors (never in the C)",
+                   "anyOf": [{"type": "null"},
+                             {"type": "object", "properties": SIMULATION, "additionalProperties": False}]},
+}
+REQUIRED = ("name", "states", "input", "dynamics", "reference", "controller")
+
+
+def model_schema() -> Schema:
+    """The JSON Schema (draft 2020-12) of a model file."""
+    return {
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "$id": SCHEMA_ID,
+        "title": "ftcgen model file",
+        "description": "A plant model, a reference and a finite-time tracking controller (ftcgen, SPEC Sec. 6)",
+        "type": "object",
+        "properties": TOP,
+        "required": list(REQUIRED),
+        "additionalProperties": False,
+        "$defs": DEFS,
+    }
+
+
+def schema_text() -> str:
+    """The schema as the shipped file holds it (sorted keys would lose the order init relies on)."""
+    return json.dumps(model_schema(), indent=2) + "\n"
+
+
+def schema_path() -> Path:
+    """The shipped copy of the schema (inside the package, so also in the wheel)."""
+    return SCHEMA_FILE
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="python -m ftcgen.frontend.schema", description=__doc__.splitlines()[0])
+    parser.add_argument("-o", "--output", type=Path, help="write the schema here instead of stdout")
+    args = parser.parse_args(argv)
+    if args.output:
+        args.output.write_text(schema_text(), encoding="utf-8")
+    else:
+        sys.stdout.write(schema_text())
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,91 @@
+"""The firmware section: what :func:`ftcgen.firmware.report.measure` returns, as a table.
+
+The measurements are those of ``ftcgen report`` (the same build, link, PIL run and
+QEMU instruction trace, in float and double). Without the Cortex-M4F toolchain or
+QEMU the section says which packages are missing instead of failing; a measurement
+that fails for another reason is shown as such too, and reported to the caller.
+"""
+
+from __future__ import annotations
+
+import statistics
+import tempfile
+from pathlib import Path
+from typing import Any, Sequence
+
+from ftcgen.firmware import report as fw
+from ftcgen.firmware import toolchain
+
+DEFAULT_CLOCK_MHZ = 168.0  # a common Cortex-M4F (STM32F4) core clock
+
+
+def _insns_summary(r: Any) -> tuple[int, int, str]:
+    """(median, worst, what "worst" is) of the instructions per step the firmware report measured.
+
+    A dedicated worst-case count of the firmware report is preferred over the largest of
+    the traced ticks when the report provides one.
+    """
+    for attr in ("worst_insns", "insns_worst", "worst_case_insns"):
+        worst = getattr(r, attr, None)
+        if isinstance(worst, int):
+            return int(statistics.median_low(r.insns)), worst, "worst case of the firmware report"
+    return int(statistics.median_low(r.insns)), int(max(r.insns)), f"largest of {len(r.insns)} traced ticks"
+
+
+def _row(label: str, reports: Sequence[Any], fn: Any) -> tuple[str, list[str]]:
+    return label, [str(fn(r)) for r in reports]
+
+
+def table(reports: Sequence[Any], name: str, clock_mhz: float) -> dict[str, Any]:
+    """Rows of the firmware table, one column per scalar type."""
+    def lib(r: Any, key: str) -> int:
+        return int(r.footprint.get(key, 0))
+
+    def flash(r: Any) -> int:
+        return int(r.res.text + r.res.data + lib(r, "libm.a") + lib(r, "libgcc.a"))
+
+    def micro(count: int) -> str:
+        return f"{count / clock_mhz:.2f}"
+
+    summaries = [_insns_summary(r) for r in reports]
+    worst_kind = summaries[0][2] if summaries else ""
+    rows = [
+        _row("flash, linked with libm and libgcc (B)", reports, flash),
+        _row("  of which the controller .text (B)", reports, lambda r: r.res.text),
+        _row(f"RAM per instance, sizeof({name}_ctrl) (B)", reports, lambda r: r.ctrl_size),
+        _row("static RAM, .data + .bss (B)", reports, lambda r: r.res.data + r.res.bss),
+        _row(f"stack of {name}_step, measured peak (B)", reports, lambda r: r.stack_peak),
+        _row(f"stack of {name}_step, static worst chain without libm (B)", reports,
+             lambda r: r.chain.get(f"{name}_step", 0)),
+        ("instructions per step, median", [str(s[0]) for s in summaries]),
+        (f"instructions per step, worst ({worst_kind})", [str(s[1]) for s in summaries]),
+        (f"µs per step at {clock_mhz:g} MHz, median", [micro(s[0]) for s in summaries]),
+        (f"µs per step at {clock_mhz:g} MHz, worst", [micro(s[1]) for s in summaries]),
+        _row("libm functions", reports, lambda r: ", ".join(r.res.libm) or "none"),
+    ]
+    return {"header": ["", *(r.scalar for r in reports)], "rows": rows}
+
+
+def firmware_section(model_path: str | Path, name: str, clock_mhz: float | None = None,
+                     enabled: bool = True) -> dict[str, Any]:
+    """Measure the model's controller on Cortex-M4F; the section says why when it cannot."""
+    clock = float(clock_mhz) if clock_mhz else DEFAULT_CLOCK_MHZ
+    base = {"rows": [], "header": [], "notes": [],
+            "note": f"Cortex-M4F ({' '.join(toolchain.TARGET_FLAGS)}), measured as `ftcgen report` measures: "
+                    "sizes from the linked object, the stack peak and the instructions of each step from "
+                    f"processor-in-the-loop runs on QEMU; µs assume one instruction per cycle at {clock:g} MHz "
+                    "(no flash wait states), a lower bound."}
+    if not enabled:
+        return {**base, "notes": ["Not measured (firmware=False)."]}
+    try:
+        toolchain.require()
+    except toolchain.ToolMissing as exc:
+        return {**base, "notes": ["Not measured: the Cortex-M4F toolchain or QEMU is not installed "
+                                  f"(apt-get install -y {' '.join(exc.packages)})."]}
+    try:
+        with tempfile.TemporaryDirectory(prefix="ftcgen-html-fw-") as tmp:
+            reports = [fw.measure(model_path, scalar, Path(tmp) / scalar) for scalar in fw.SCALARS]
+    except toolchain.FirmwareError as exc:
+        first = (str(exc).splitlines() or [type(exc).__name__])[0]
+        return {**base, "notes": [f"The measurement failed: {first}"]}
+    return {**base, **table(reports, name, clock)}

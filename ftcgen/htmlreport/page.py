@@ -1,0 +1,109 @@
+"""Assemble the sections and render ``templates/report.html.jinja`` (autoescaped; the template only loops)."""
+
+from __future__ import annotations
+
+import base64
+from pathlib import Path
+from typing import Any, Sequence
+
+import jinja2
+from markupsafe import Markup
+
+from ftcgen.codegen.resources import template_dir
+from ftcgen.codegen.writer import check_target, commit_files
+from ftcgen.errors import InputError
+from ftcgen.htmlreport import sections
+from ftcgen.htmlreport.firmware_table import firmware_section
+from ftcgen.pipeline import generate_sources, load_model
+from ftcgen.version import __version__
+
+TEMPLATE = "report.html.jinja"
+
+
+def data_uri(png: bytes | None) -> str | None:
+    """A PNG as a ``data:`` URI (the page loads nothing from anywhere)."""
+    return None if png is None else "data:image/png;base64," + base64.b64encode(png).decode("ascii")
+
+
+def _environment() -> jinja2.Environment:
+    return jinja2.Environment(loader=jinja2.FileSystemLoader(str(template_dir())), autoescape=True,
+                              undefined=jinja2.StrictUndefined, trim_blocks=True, lstrip_blocks=True)
+
+
+def _require_matplotlib() -> None:
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        raise InputError("--html", "needs matplotlib: pip install 'ftcgen[plot]'") from None
+
+
+def build_page(model_path: str | Path, overrides: Sequence[str] = (), firmware: bool = True,
+               clock_mhz: float | None = None) -> tuple[str, dict[str, Any]]:
+    """(HTML text, the context it was rendered from) for the model file at ``model_path``.
+
+    ``firmware=False`` leaves out the Cortex-M4F measurements (the slowest part); the
+    firmware section measures the file as written (``overrides`` apply to the rest).
+    """
+    _require_matplotlib()
+    model = load_model(model_path, overrides)
+    system, _, files = generate_sources(model)
+    design = sections.design_section(model)
+    simulation = sections.simulation_section(model)
+    fw = firmware_section(model_path, model.name, clock_mhz, enabled=firmware)
+    images = {"poles": data_uri(design.pop("pole_png")), "radius": data_uri(design.pop("radius_png")),
+              "simulation": data_uri(simulation.pop("png"))}
+    context: dict[str, Any] = {
+        "title": f"{model.name}: ftcgen report",
+        "name": model.name,
+        "description": model.description,
+        "source": str(model_path),
+        "overrides": list(overrides),
+        "generated": f"ftcgen {__version__}",
+        "verdict": sections.stability_badge(design["ok"]),
+        "model": sections.model_section(model),
+        "generators": sections.generator_section(system),
+        "design": design,
+        "simulation": simulation,
+        "firmware": fw,
+        "api": sections.api_section(model, files),
+        "images": {key: [uri] if uri else [] for key, uri in images.items()},
+        "script": Markup(PAGE_SCRIPT),
+    }
+    return _environment().get_template(TEMPLATE).render(context), context
+
+
+# Sets data-images-decoded / data-images-total on <body> once every <img> has decoded with a
+# nonzero size, and data-js-errors on any script error: what the browser test reads.
+PAGE_SCRIPT = """
+(function () {
+  var body = document.body, errors = 0;
+  window.addEventListener("error", function () { errors += 1; body.setAttribute("data-js-errors", String(errors)); });
+  var images = Array.prototype.slice.call(document.images);
+  body.setAttribute("data-images-total", String(images.length));
+  Promise.all(images.map(function (img) {
+    return img.decode().then(function () { return img.naturalWidth > 0 ? 1 : 0; }, function () { return 0; });
+  })).then(function (ok) {
+    var decoded = ok.reduce(function (a, b) { return a + b; }, 0);
+    body.setAttribute("data-images-decoded", String(decoded));
+    body.setAttribute("data-ready", decoded === images.length ? "yes" : "broken");
+  });
+})();
+"""
+
+
+def write_html_report(model_path: str | Path, out: str | Path, overrides: Sequence[str] = (), firmware: bool = True,
+                      clock_mhz: float | None = None) -> tuple[Path, dict[str, Any]]:
+    """Build the page and write it to ``out`` (staged and renamed into place)."""
+    out = Path(out)
+    check_target(out, "--html")
+    text, context = build_page(model_path, overrides, firmware, clock_mhz)
+    commit_files({out: text}, "--html")
+    return out, context
+
+
+def html_report_command(model_path: Path, out: Path, clock_mhz: float | None = None) -> str:
+    """``ftcgen report FILE --html OUT``: write the page; the lines to print (the path, and any firmware problem)."""
+    path, context = write_html_report(model_path, out, clock_mhz=clock_mhz)
+    lines = [str(path)]
+    lines += [f"note: firmware section: {note}" for note in context["firmware"]["notes"]]
+    return "\n".join(lines)
