@@ -40,8 +40,9 @@ paper: $(STAMP)
 
 # Benchmarks (instruction counts, ratios) -> BENCHMARKS.md; casadi is a bench-only extra.
 bench: $(STAMP)
-	$(BIN)/python -m pip install --quiet -e '.[bench]'
+	$(BIN)/python -m pip install --quiet -e '.[bench,distributed]'
 	$(BIN)/python bench/run_all.py
+	$(BIN)/python bench/montecarlo_speed.py --markdown BENCHMARKS.md  # its own section, after run_all's
 
 clean:
 	rm -rf $(VENV) build dist *.egg-info .pytest_cache

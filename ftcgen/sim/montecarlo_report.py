@@ -136,7 +136,7 @@ def summary_text(s: dict[str, Any]) -> str:
         head = f"design {', '.join(f'{k}={v}' for k, v in d['point'].items())}: " if d["point"] else ""
         lo, hi = d["wilson95"]
         frac = "n/a" if d["failure_fraction"] is None else f"{100 * d['failure_fraction']:.3g}%"
-        rules = f", or {' or '.join(s['fail_if'])}" if s["fail_if"] else ""
+        rules = f", {d['failures'] - d['diverged']} beyond {' or '.join(s['fail_if'])}" if s["fail_if"] else ""
         lines.append(f"{head}failures {d['failures']} of {d['runs']} ({frac}; 95% Wilson {100 * lo:.3g}%..{100 * hi:.3g}%): "
                      f"{d['diverged']} diverged{rules}")
         if s["designs_count"] > 1:

@@ -1,0 +1,163 @@
+#!/usr/bin/env python3
+"""Monte Carlo speed on Dask: runs per second per worker against the in-process batch runner, 2 workers against 1.
+
+The 4-second SEA closed loop of ``sea.yaml`` (1 kHz, 10 RK4 substeps, tanh friction),
+every true-plant parameter drawn from ``rel(0.2)`` (so every run has its own plant: the
+C plant's generic variant, as ``ftcgen montecarlo`` runs it by default). The same
+samples three ways, one after the other in this process:
+
+* ``in_process``: ``make_cases`` + ``Batch.run`` on all samples in this process (one core);
+* ``dask_1``: ``ftcgen.sim.montecarlo_run.run_distributed`` on a ``LocalCluster`` of 1 worker;
+* ``dask_2``: the same on a ``LocalCluster`` of 2 workers.
+
+Each Dask figure is the run phase (first task submitted to last result), after the
+cluster has started and every worker has compiled the module (reported separately as
+start-up). The metrics of the three must be bit-identical (checked). Wall times on a
+shared 2-core machine are noisy: the ratios, measured side by side, are what counts,
+and the load average before and after is printed with them.
+
+    python bench/montecarlo_speed.py [--samples 20000] [--json OUT] [--markdown BENCHMARKS.md]
+
+``--markdown FILE`` replaces (or appends) this benchmark's section of FILE; ``make bench``
+runs it after ``bench/run_all.py`` has written the rest.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import platform
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ftcgen.sim.batch import build_batch, make_cases
+from ftcgen.sim.montecarlo_run import run_distributed, warm
+from ftcgen.sim.montecarlo_spec import plan
+
+ROOT = Path(__file__).resolve().parent.parent
+GOAL_PER_WORKER = 0.9
+GOAL_SPEEDUP = 1.7
+BEGIN, END = "<!-- montecarlo_speed: begin -->", "<!-- montecarlo_speed: end -->"
+VARY = ["simulation.parameters.*=rel(0.2)"]
+
+
+def _dask(source: Any, p: Any, workers: int) -> dict[str, Any]:
+    from distributed import Client, LocalCluster
+
+    t0 = time.perf_counter()
+    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
+                      silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+        started = time.perf_counter() - t0
+        client.run(warm, source)  # compile on every worker before the clock starts
+        cpu0 = sum(client.run(_cpu_seconds).values())
+        out = run_distributed(source, p.config, p.model, p.runs, p.rows, scheduler="local", client=client,
+                              progress=False)
+        cpu = sum(client.run(_cpu_seconds).values()) - cpu0
+    runs = int(out.done.sum())
+    return {"workers": workers, "runs": runs, "seconds": out.seconds, "runs_per_s": runs / out.seconds,
+            "cpu_s": cpu, "runs_per_cpu_s": runs / cpu, "startup_s": started + out.startup, "metrics": out.metrics}
+
+
+def _cpu_seconds() -> float:
+    """User + system CPU time of this (worker) process."""
+    t = os.times()
+    return t.user + t.system
+
+
+def measure(samples: int, model: Path) -> dict[str, Any]:
+    p = plan(model, VARY, samples, 0)
+    load0 = os.getloadavg()
+    with tempfile.TemporaryDirectory(prefix="ftcgen-mc-speed-") as tmp:
+        batch = build_batch(p.model, Path(tmp))
+        start, cpu0 = time.perf_counter(), time.process_time()
+        cases = make_cases(p.model, batch.spec, *p.rows(), exact_all=False)
+        ref = batch.run(p.config, cases).metrics
+        seconds, cpu = time.perf_counter() - start, time.process_time() - cpu0
+        source = batch.source
+    local = {"runs": p.runs, "seconds": seconds, "runs_per_s": p.runs / seconds, "cpu_s": cpu,
+             "runs_per_cpu_s": p.runs / cpu}
+    one = _dask(source, p, 1)
+    two = _dask(source, p, 2)
+    identical = all(np.array_equal(d.pop("metrics"), ref, equal_nan=True) for d in (one, two))
+    per_worker = one["runs_per_s"] / local["runs_per_s"]
+    per_cpu = one["runs_per_cpu_s"] / local["runs_per_cpu_s"]
+    speedup = two["runs_per_s"] / one["runs_per_s"]
+    return {
+        "model": str(model.relative_to(ROOT) if model.is_relative_to(ROOT) else model), "samples": samples,
+        "vary": VARY, "duration_s": p.model.simulation.duration, "machine": platform.machine(),
+        "cpus": os.cpu_count(), "load_before": list(load0), "load_after": list(os.getloadavg()),
+        "in_process": local, "dask_1": one, "dask_2": two, "identical": identical,
+        "per_worker_ratio": per_worker, "per_cpu_second_ratio": per_cpu, "speedup_2_vs_1": speedup,
+        "goals": {"per_worker_ratio": {"goal": GOAL_PER_WORKER, "value": per_worker, "met": per_worker >= GOAL_PER_WORKER},
+                  "speedup_2_vs_1": {"goal": GOAL_SPEEDUP, "value": speedup, "met": speedup >= GOAL_SPEEDUP}},
+        "command": f"python bench/montecarlo_speed.py --samples {samples}",
+    }
+
+
+def markdown(r: dict[str, Any]) -> str:
+    g = r["goals"]
+
+    def status(k: str) -> str:
+        return "**met**" if g[k]["met"] else "**missed**"
+
+    rows = [("in-process batch runner (`make_cases` + `Batch.run`), 1 core", r["in_process"], "")]
+    rows += [(f"`run_distributed`, dask LocalCluster of {d['workers']} worker(s)", d, f"{d['startup_s']:.1f}")
+             for d in (r["dask_1"], r["dask_2"])]
+    lines = [BEGIN, "## Monte Carlo on Dask (`ftcgen montecarlo`)", "",
+             f"{r['samples']:,} samples of the {r['duration_s']:g} s SEA closed loop of `{r['model']}`, "
+             f"`--vary '{r['vary'][0]}'` (every run its own true plant), the same samples three ways one after "
+             f"the other; the Dask rows time the run phase after the cluster started and every worker compiled "
+             f"the module (start-up column). Machine: {r['machine']}, {r['cpus']} CPUs, load average "
+             f"{r['load_before'][0]:.2f} before and {r['load_after'][0]:.2f} after (other work on the machine "
+             f"shares the cores). Metrics bit-identical across the three: **{'yes' if r['identical'] else 'NO'}**.",
+             "", "| path | runs | wall s | runs/s (wall) | CPU s | runs per CPU s | start-up s |",
+             "|---|---:|---:|---:|---:|---:|---:|"]
+    lines += [f"| {label} | {d['runs']:,} | {d['seconds']:.1f} | {d['runs_per_s']:,.0f} | {d['cpu_s']:.1f} | "
+              f"{d['runs_per_cpu_s']:,.0f} | {s} |" for label, d, s in rows]
+    lines += ["", "| goal | target | measured | status |", "|---|---:|---:|---|",
+              f"| runs/s per worker vs the in-process runner (1 worker / in-process) | >= {GOAL_PER_WORKER} | "
+              f"{r['per_worker_ratio']:.3f} | {status('per_worker_ratio')} |",
+              f"| the same per CPU second (the workers' user + system time; insensitive to other load) | "
+              f">= {GOAL_PER_WORKER} | {r['per_cpu_second_ratio']:.3f} | "
+              f"{'**met**' if r['per_cpu_second_ratio'] >= GOAL_PER_WORKER else '**missed**'} |",
+              f"| 2 workers vs 1 | >= {GOAL_SPEEDUP}x | {r['speedup_2_vs_1']:.2f}x | {status('speedup_2_vs_1')} |",
+              "", f"Reproduce: `{r['command']}`.", END, ""]
+    return "\n".join(lines)
+
+
+def put_section(path: Path, text: str) -> None:
+    old = path.read_text(encoding="utf-8") if path.exists() else ""
+    if BEGIN in old and END in old:
+        head, rest = old.split(BEGIN, 1)
+        new = head + text.rstrip("\n") + rest.split(END, 1)[1]
+    else:
+        new = old.rstrip("\n") + ("\n\n" if old else "") + text
+    path.write_text(new, encoding="utf-8")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--model", type=Path, default=ROOT / "sea.yaml")
+    ap.add_argument("--samples", type=int, default=20_000)
+    ap.add_argument("--json", type=Path, metavar="OUT")
+    ap.add_argument("--markdown", type=Path, metavar="FILE", help="write this benchmark's section into FILE")
+    args = ap.parse_args(argv)
+    r = measure(args.samples, args.model.resolve())
+    if args.json:
+        args.json.write_text(json.dumps(r, indent=1))
+    text = markdown(r)
+    if args.markdown:
+        put_section(args.markdown, text)
+    print(text)
+    return 0 if r["identical"] else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
