@@ -139,7 +139,7 @@ def summary_text(s: dict[str, Any]) -> str:
         rules = f", {d['failures'] - d['diverged']} beyond {' or '.join(s['fail_if'])}" if s["fail_if"] else ""
         lines.append(f"{head}failures {d['failures']} of {d['runs']} ({frac}; 95% Wilson {100 * lo:.3g}%..{100 * hi:.3g}%): "
                      f"{d['diverged']} diverged{rules}")
-        if s["designs_count"] > 1:
+        if s["designs_count"] > 1 or not d["metrics"]:
             continue
         lines.append(f"  {'metric':<14}" + "".join(f"{c:>12}" for c in ("mean", "std", "p5", "p50", "p95", "p99", "worst"))
                      + "  sample")

@@ -19,6 +19,7 @@ import signal
 import socket
 import subprocess
 import sys
+import time
 from pathlib import Path
 from typing import Iterator
 
@@ -173,6 +174,26 @@ def test_interrupt_keeps_what_finished(cluster: str) -> None:
     assert summary(result)["partial"] is True
     assert len(columns(result)["sample"]) == int(o.done.sum())
     assert np.isnan(o.metrics[~o.done]).all()
+
+
+def test_ctrl_c_writes_what_finished_marked_partial(cluster: str, tmp_path: Path) -> None:
+    js, out, err = tmp_path / "s.json", tmp_path / "runs.csv", tmp_path / "err.txt"
+    samples = 40_000
+    with open(err, "wb") as stderr:
+        proc = subprocess.Popen([str(Path(sys.executable).parent / "ftcgen"), "montecarlo", str(SEA), "--samples",
+                                 str(samples), "--vary", "simulation.parameters.k=rel(0.2)", "--scheduler", cluster,
+                                 "--chunk", "20", "--set", "simulation.duration=1.0", "--json", str(js), "--out", str(out)],
+                                stdout=subprocess.DEVNULL, stderr=stderr)
+        deadline = time.monotonic() + 120
+        while b"run/s" not in err.read_bytes() and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.2)
+        time.sleep(1.5)
+        proc.send_signal(signal.SIGINT)
+        rc = proc.wait(timeout=120)
+    assert rc == 128 + signal.SIGINT, err.read_text(errors="replace")[-2000:]
+    data = json.loads(js.read_text())
+    assert data["partial"] is True and data["finished"] < samples
+    assert len(out.read_text().splitlines()) == data["finished"] + 1
 
 
 def test_cli_outputs_grid_and_fail_if(cluster: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
