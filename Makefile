@@ -17,6 +17,12 @@ demo: $(STAMP)
 	$(BIN)/ftcgen sea.yaml -o generated
 	gcc $(CFLAGS_STRICT) -c generated/sea.c -o $(VENV)/sea.o
 	@echo "compiled generated/sea.c -> $(VENV)/sea.o; link with -lm and call sea_step() at 1 kHz"
+	@echo ""
+	@echo "The C API is in generated/sea.h (sea_init, sea_set_params, sea_step, ...). Next, with $(BIN) on PATH:"
+	@echo "  ftcgen check sea.yaml                        # closed-loop poles, damping, ZOH radius at 1 kHz"
+	@echo "  ftcgen simulate sea.yaml --plot sea.png      # the generated C against the true plant"
+	@echo "  ftcgen report sea.yaml --html report.html    # model, design, simulation, firmware, C API on one page"
+	@echo "  ftcgen init my_plant --states x,v --input u  # your own model, then fill in its dynamics"
 
 # The firmware tests first (they install the Cortex-M4F toolchain, QEMU and cppcheck
 # when run as root), then everything else.
@@ -27,10 +33,11 @@ test: firmware-check
 firmware-check: $(STAMP)
 	$(BIN)/python tools/firmware_check.py
 
-# Refresh the checked-in output: generated/ for sea.yaml and the golden records of every
-# variant under tests/golden/ (tests fail while any of them is stale).
+# Refresh the checked-in output: generated/ for sea.yaml, the shipped JSON Schema of the model
+# file and the golden records of every variant under tests/golden/ (tests fail while any of them is stale).
 regen: $(STAMP)
 	$(BIN)/ftcgen sea.yaml -o generated
+	$(BIN)/python -m ftcgen.frontend.schema -o ftcgen/frontend/model.schema.json
 	$(BIN)/python -m pytest -q tests/codegen/test_golden.py --update-golden
 	$(BIN)/python -m ftcgen.firmware.report sea.yaml -o generated/REPORT.md
 

@@ -21,7 +21,8 @@ def test_wheel_ships_and_finds_templates_harness_and_misra_doc(tmp_path: Path) -
     (wheel,) = tmp_path.glob("ftcgen-*.whl")
     names = set(zipfile.ZipFile(wheel).namelist())
     for needed in ("ftcgen/templates/controller.c.jinja", "ftcgen/firmware_harness/startup.c",
-                   "ftcgen/docs/misra.md", "ftcgen/codegen/resources.py"):
+                   "ftcgen/docs/misra.md", "ftcgen/codegen/resources.py", "ftcgen/templates/report.html.jinja",
+                   "ftcgen/frontend/model.schema.json"):
         assert needed in names, f"{needed} missing from {wheel.name}"
     site = tmp_path / "site"
     zipfile.ZipFile(wheel).extractall(site)
