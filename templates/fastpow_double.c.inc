@@ -21,7 +21,7 @@
  * accuracy does not depend on FMA contraction (-ffp-contract; the last bit may
  * differ).  Needs IEEE-754 binary64 with round-to-nearest and FLT_EVAL_METHOD 0
  * (x86-64, AArch64, ...); not valid under -ffast-math (it would fold the rounding
- * trick).
+ * trick).  NaN, zero, infinity and the ranges are told apart by the bit patterns.
  *
  * Domain and special values (p is meant to be in (0, 1]):
  *   p == 1             -> a, exactly (also -0, inf, NaN)
@@ -48,31 +48,36 @@ static double ftc_fast_spow(double a, double p)
     int slow = 0;
     double m, t, r, l, fe, ph, pl, y1, q, s, nf, f;
 
-    memcpy(&ua, &a, sizeof ua);
-    memcpy(&pb, &p, sizeof pb);
+    (void)memcpy(&ua, &a, sizeof ua);
+    (void)memcpy(&pb, &p, sizeof pb);
     ax = ua & 0x7fffffffffffffffu;
     sgn = ua ^ ax;
 
     /* Rare cases: a zero, subnormal, inf or NaN; or p outside (0, 1) (incl. NaN):
      * 0 < p < 1 exactly when the bits of p are in [1, 0x3fefffffffffffff]. */
     if ((ax - 0x0010000000000000u >= 0x7fe0000000000000u) || (pb - 1u >= 0x3fefffffffffffffu)) {
-        if (a != a || p != p)
+        const uint64_t pa = pb & 0x7fffffffffffffffu;
+        if ((ax > 0x7ff0000000000000u) || (pa > 0x7ff0000000000000u)) {
             return a + p;                     /* NaN in, NaN out */
-        if (p == 1.0 || ax == 0u)
+        }
+        if ((pb == 0x3ff0000000000000u) || (ax == 0u)) {
             return a;                         /* identity; sig(0)^p = 0 */
-        if (p == 0.0 || ax == 0x3ff0000000000000u || ax == 0x7ff0000000000000u) {
-            /* p = 0 or |a| = 1: +-1 (also for p = +-inf);  |a| = inf: +-inf or +-0 */
-            rb = (p == 0.0 || ax == 0x3ff0000000000000u) ? 0x3ff0000000000000u
-                 : p > 0.0 ? 0x7ff0000000000000u : 0u;
-            rb |= sgn;
-            memcpy(&r, &rb, sizeof r);
+        }
+        if ((pa == 0u) || (ax == 0x3ff0000000000000u)) {
+            rb = sgn | 0x3ff0000000000000u;   /* p = 0 or |a| = 1: +-1 (also for p = +-inf) */
+            (void)memcpy(&r, &rb, sizeof r);
+            return r;
+        }
+        if (ax == 0x7ff0000000000000u) {
+            rb = (pb < 0x8000000000000000u) ? (sgn | 0x7ff0000000000000u) : sgn; /* +-inf or +-0 */
+            (void)memcpy(&r, &rb, sizeof r);
             return r;
         }
         if (ax < 0x0010000000000000u) {
             /* subnormal: the bits of |a| * 2^54 less 54 in the exponent field
              * (mod 2^64), which the offset below turns back into the right e */
             m = a * 0x1p54;
-            memcpy(&ax, &m, sizeof ax);
+            (void)memcpy(&ax, &m, sizeof ax);
             ax = (ax & 0x7fffffffffffffffu) - 0x0360000000000000u;
         }
         slow = 1;
@@ -83,7 +88,7 @@ static double ftc_fast_spow(double a, double p)
     k = ax + 0x40195f619980c433u;             /* = ax - 0x3fe6a09e667f3bcd + 2^63, no wrap */
     e = (int32_t)(k >> 52) - 2048;
     mb = (k & 0x000fffffffffffffu) + 0x3fe6a09e667f3bcdu;
-    memcpy(&m, &mb, sizeof m);
+    (void)memcpy(&m, &mb, sizeof m);
     t = m - 1.0;                              /* exact (Sterbenz) */
 
     /* log2(1 + t) = t + t*R(t), |error| <= 1.8e-14 on [sqrt(1/2)-1, sqrt(2)-1] */
@@ -107,7 +112,7 @@ static double ftc_fast_spow(double a, double p)
 
     /* y = p*(e + l) = y1 + q with y1 = ph*e exact and q = p*l + pl*e (pl*e exact). */
     pb &= 0xfffffffff8000000u;                /* ph: the top 26 significant bits */
-    memcpy(&ph, &pb, sizeof ph);
+    (void)memcpy(&ph, &pb, sizeof ph);
     pl = p - ph;                              /* exact, <= 27 significant bits */
     fe = (double)e;
     y1 = ph * fe;                             /* exact: 26 bits * 11 bits */
@@ -115,7 +120,7 @@ static double ftc_fast_spow(double a, double p)
 
     /* n = round(y) by the 1.5*2^52 trick: the low bits of s then hold n. */
     s = (y1 + q) + 0x1.8p52;
-    memcpy(&wb, &s, sizeof wb);
+    (void)memcpy(&wb, &s, sizeof wb);
     nf = s - 0x1.8p52;
     f = (y1 - nf) + q;                        /* y1 - nf exact; |f| <= 1/2 + tiny */
 
@@ -131,11 +136,11 @@ static double ftc_fast_spow(double a, double p)
     r = r * f + 0x1.62e42fefa37d1p-1;
     r = 1.0 + f * r;
 
-    if (!slow) {
+    if (slow == 0) {
         /* 2^f * 2^n: add n to the exponent field.  For a normal and 0 < p < 1,
          * y is in (-1022, 1024) and the field stays in [1, 2046]; wb << 52 is
          * n << 52 (mod 2^64) because 0x4338000000000000 << 52 == 0 (mod 2^64). */
-        memcpy(&rb, &r, sizeof rb);
+        (void)memcpy(&rb, &r, sizeof rb);
         rb = (rb + (wb << 52)) | sgn;
     } else {
         /* p outside (0, 1) or subnormal a: saturate on a rough y (only here is n
@@ -149,21 +154,26 @@ static double ftc_fast_spow(double a, double p)
         } else if (s < -1100.0) {
             rb = sgn;
         } else {
+            int32_t b1, b2;
             n = (int32_t)nf;                  /* |nf| <= 1101: exact, defined */
-            if (n > 1030)
+            if (n > 1030) {
                 n = 1030;
-            if (n < -1080)
+            }
+            if (n < -1080) {
                 n = -1080;
+            }
             n1 = n / 2;
-            rb = (uint64_t)(n1 + 1023) << 52;
-            memcpy(&s1, &rb, sizeof s1);
-            rb = (uint64_t)(n - n1 + 1023) << 52;
-            memcpy(&s2, &rb, sizeof s2);
+            b1 = n1 + 1023;
+            b2 = (n - n1) + 1023;
+            rb = (uint64_t)b1 << 52;
+            (void)memcpy(&s1, &rb, sizeof s1);
+            rb = (uint64_t)b2 << 52;
+            (void)memcpy(&s2, &rb, sizeof s2);
             r = (r * s1) * s2;
-            memcpy(&rb, &r, sizeof rb);
+            (void)memcpy(&rb, &r, sizeof rb);
             rb |= sgn;
         }
     }
-    memcpy(&r, &rb, sizeof r);
+    (void)memcpy(&r, &rb, sizeof r);
     return r;
 }

@@ -1,33 +1,36 @@
 /* ftc_fast_spow, float variant: signed power sig(a)^p = sign(a) * |a|^p.
  *
  * Measured (tests/codegen/test_fastpow.py, x86-64 gcc 12 -std=c99 -O2, bit-identical at -O0):
- *   every float |a| in [2^-40, 2^40], exhaustively, p in {1, .9, .8, .75, .6, .5, .4,
- *   .3, .25, .1, .999, 1-2^-24, .6666667, .001}: max error 1.89 ulp against the exact
- *   value (p = 1-2^-24; 1.75 at p = .9, 1.37 at p = .5, 1.21 at p = .1), i.e. at most
- *   2 ulp from the correctly rounded result (1 ulp for p <= 0.5); random p in (0, 1]:
- *   <= 2 ulp; all finite |a| incl. subnormal (sampled): <= 2 ulp.  With FMA
- *   contraction (-ffp-contract=fast) <= 1.4 ulp.  p == 1 is exact.
- * Cost: Cortex-M4F, arm-none-eabi-gcc 12 -O2 -std=c99: 88 instructions per call on
- *   the fast path (QEMU instruction trace; newlib powf + copysignf: 261); x86-64:
- *   ~82 instructions per call (callgrind; glibc powf + copysignf: ~80).
+ *   every float |a| in [2^-40, 2^40], exhaustively for p in {.9, .5, .1} (the other p
+ *   of the test's set and FTCGEN_FASTPOW_FULL=1: every 61st mantissa resp. all):
+ *   max error @MAXULP@ ulp against the exact value, i.e. at most @MAXINT@ ulp from the correctly
+ *   rounded result; random p in (0, 1], all finite |a| incl. subnormal (sampled):
+ *   <= @MAXINT@ ulp; also with FMA contraction (-ffp-contract=fast).  p == 1 is exact.
+ * Cost: Cortex-M4F, arm-none-eabi-gcc 12 -O2 -std=c99: @M4F@ instructions per call (QEMU
+ *   instruction trace, every normal |a|, also subnormal |a| with 0 < p < 1 but for a few
+ *   more); newlib powf + copysignf: 261.
  *
  * Method: |a|^p = 2^(p * log2|a|).
- *   log2|a| = e + log2(m), m in [sqrt(1/2), sqrt(2)), from the exponent bits
- *             (memcpy, no type punning); t = m - 1 is exact and
- *             log2(1 + t) ~= t + t*R(t), R of degree 7 (minimax, absolute error).
- *   y = p*e + p*log2(m) is kept as y1 + q: p is split into 12-bit halves so that
+ *   log2|a| = e + log2(z), z in [0.699, 1.398), from the exponent bits (memcpy, no type
+ *             punning); the top 5 bits of z's fraction pick a row {c, 1/c, log2 c} of a
+ *             32-entry table, c a float near the middle of the row's interval whose
+ *             log2 is within 4e-11 of a float (an "accurate table"), so z - c is exact
+ *             (Sterbenz), r = (z - c)/c is within 0.0151 of 0 and
+ *             log2(z) = log2 c + r*A(r), A of degree 2 (minimax, absolute error 3.3e-9).
+ *   y = p*e + p*log2(z) is kept as y1 + q: p is split into 12-bit halves so that
  *             p*e = ph*e + pl*e exactly; the integer part n = round(y) comes from
  *             the 1.5*2^23 trick and f = (y1 - n) + q in [-1/2, 1/2] (y1 - n exact).
- *   2^f ~= 1 + f*G(f), G of degree 5 (minimax, relative error), and n is added
+ *   2^f ~= 1 + f*G(f), G of degree 5 (minimax, relative error 3.3e-9), and n is added
  *             straight into the exponent bits.
- * Coefficients: tools/derive_fastpow.py float.  Single precision only: every
- * literal is f-suffixed, no double arithmetic, no libm, no division, no tables,
- * no global state (Cortex-M4F FPU).  Products that must be exact are exact in any
- * case, so the accuracy does not depend on FMA contraction (-ffp-contract; the
- * last bit may differ).  On Cortex-M4F plain -std=c99 (no contraction) is the
- * faster build: VMUL + VADD take 2 cycles, a fused VFMA 3.  Needs
- * IEEE-754 binary32 with round-to-nearest and FLT_EVAL_METHOD 0 (as on Cortex-M4F
- * and x86-64); not valid under -ffast-math (it would fold the rounding trick).
+ * Coefficients and table: tools/derive_fastpow.py float.  Single precision only: every
+ * literal is f-suffixed, no double arithmetic, no libm, no division, no global mutable
+ * state (Cortex-M4F FPU); the table is 384 bytes of const data.  Products that must
+ * be exact are exact in any case, so the accuracy does not depend on FMA contraction
+ * (-ffp-contract; the last bit may differ).  On Cortex-M4F plain -std=c99 (no
+ * contraction) is the faster build: VMUL + VADD take 2 cycles, a fused VFMA 3.  Needs
+ * IEEE-754 binary32 with round-to-nearest and FLT_EVAL_METHOD 0 (as on Cortex-M4F and
+ * x86-64); not valid under -ffast-math (it would fold the rounding trick).  NaN, zero,
+ * infinity and the ranges are told apart by the bit patterns.
  *
  * Domain and special values (p is meant to be in (0, 1]):
  *   p == 1             -> a, exactly (also -0, inf, NaN)
@@ -47,117 +50,181 @@
 #error "ftc_fast_spow (float) needs IEEE-754 binary32 float"
 #endif
 
-static float ftc_fast_spow(float a, float p)
+/* {c, 1/c, log2 c} per interval of z = |a| / 2^e (tools/derive_fastpow.py). */
+static const float ftc_fast_spow_log2_table[32][3] = {
+    {0x1.69fd6ap-1f, 0x1.6a1664p+0f, -0x1.00197ap-1f},
+    {0x1.72012ap-1f, 0x1.623e8ap+0f, -0x1.dfd8e4p-2f},
+    {0x1.79fd6p-1f, 0x1.5ac2cp+0f, -0x1.c04dc8p-2f},
+    {0x1.81f824p-1f, 0x1.53977ep+0f, -0x1.a17106p-2f},
+    {0x1.89f9bep-1f, 0x1.4cb0d2p+0f, -0x1.831c5p-2f},
+    {0x1.91fff8p-1f, 0x1.460cc2p+0f, -0x1.6552d2p-2f},
+    {0x1.99fbbep-1f, 0x1.3fb366p+0f, -0x1.4845b6p-2f},
+    {0x1.a1fb96p-1f, 0x1.399512p+0f, -0x1.2bb9a6p-2f},
+    {0x1.a9fb9cp-1f, 0x1.33b172p+0f, -0x1.0fb782p-2f},
+    {0x1.b2011ap-1f, 0x1.2e0198p+0f, -0x1.e85054p-3f},
+    {0x1.ba0298p-1f, 0x1.288944p+0f, -0x1.b24ecep-3f},
+    {0x1.c1fcf2p-1f, 0x1.234762p+0f, -0x1.7d7458p-3f},
+    {0x1.ca065cp-1f, 0x1.1e2afap+0f, -0x1.49268p-3f},
+    {0x1.d1fec6p-1f, 0x1.1945f6p+0f, -0x1.162d5ap-3f},
+    {0x1.d9fa92p-1f, 0x1.14891cp+0f, -0x1.c7f8dap-4f},
+    {0x1.e1f9fap-1f, 0x1.0ff268p+0f, -0x1.6518p-4f},
+    {0x1.e9fa84p-1f, 0x1.0b816ep+0f, -0x1.03ca14p-4f},
+    {0x1.f2054p-1f, 0x1.072f9ap+0f, -0x1.472d7p-5f},
+    {0x1.fa068cp-1f, 0x1.0305c2p+0f, -0x1.15704cp-6f},
+    {0x1.02824ap+0f, 0x1.fb07e4p-1f, 0x1.cd0ed8p-7f},
+    {0x1.09fe8p+0f, 0x1.ecc342p-1f, 0x1.c49d06p-5f},
+    {0x1.12064ep+0f, 0x1.de526cp-1f, 0x1.92120ep-4f},
+    {0x1.19f8dp+0f, 0x1.d0d732p-1f, 0x1.1d81cap-3f},
+    {0x1.21fbcp+0f, 0x1.c3ff9p-1f, 0x1.7048ep-3f},
+    {0x1.29f878p+0f, 0x1.b7e1e2p-1f, 0x1.c090cp-3f},
+    {0x1.3204e4p+0f, 0x1.ac502ap-1f, 0x1.07a84ap-2f},
+    {0x1.3a0456p+0f, 0x1.a1677cp-1f, 0x1.2dc576p-2f},
+    {0x1.42000ep+0f, 0x1.970e3ep-1f, 0x1.52dc2p-2f},
+    {0x1.4a0548p+0f, 0x1.8d29bep-1f, 0x1.7734dp-2f},
+    {0x1.51fa16p+0f, 0x1.83d04p-1f, 0x1.9a664ap-2f},
+    {0x1.59f964p+0f, 0x1.7ad95ep-1f, 0x1.bcf2f6p-2f},
+    {0x1.6201a4p+0f, 0x1.7240dp-1f, 0x1.dedad6p-2f}
+};
+
+/* 2^y = r * 2^n for y = p * (log2(bits ax as a float) + eadd), ax a positive normal, p finite.
+ * Returns r in [sqrt(1/2), sqrt(2)]; *s holds n in its low bits (s = n + 1.5*2^23 when
+ * |y| < 2^22) and *y a rough y for range checks. */
+static inline float ftc_fast_spow_exp2_log2(uint32_t ax, int32_t eadd, float p, float *s, float *y)
 {
-    uint32_t ua, ax, sgn, k, mb, pb, wb, rb;
+    const uint32_t k = ax + 0x40cd0000u;      /* = ax - 0x3f330000 + 2^31: no wrap, e + 256 on top */
+    const uint32_t row = (k >> 18) & 31u;
+    const uint32_t zb = (k & 0x007fffffu) + 0x3f330000u;
+    const float *const t = ftc_fast_spow_log2_table[row];
+    uint32_t pb;
     int32_t e;
-    int slow = 0;
-    float m, t, r, l, fe, ph, pl, y1, q, s, nf, f;
+    float z, r, a, l, fe, ph, pl, y1, q, nf, f, g;
 
-    memcpy(&ua, &a, sizeof ua);
-    memcpy(&pb, &p, sizeof pb);
-    ax = ua & 0x7fffffffu;
-    sgn = ua ^ ax;
+    (void)memcpy(&z, &zb, sizeof z);
+    r = (z - t[0]) * t[1];                    /* z - c exact (Sterbenz); |r| <= 0.0151 */
 
-    /* Rare cases: a zero, subnormal, inf or NaN; or p outside (0, 1) (incl. NaN):
-     * 0 < p < 1 exactly when the bits of p are in [1, 0x3f7fffff]. */
-    if ((ax - 0x00800000u >= 0x7f000000u) || (pb - 1u >= 0x3f7fffffu)) {
-        if (a != a || p != p)
-            return a + p;                     /* NaN in, NaN out */
-        if (p == 1.0f || ax == 0u)
-            return a;                         /* identity; sig(0)^p = 0 */
-        if (p == 0.0f || ax == 0x3f800000u || ax == 0x7f800000u) {
-            /* p = 0 or |a| = 1: +-1 (also for p = +-inf);  |a| = inf: +-inf or +-0 */
-            rb = (p == 0.0f || ax == 0x3f800000u) ? 0x3f800000u : p > 0.0f ? 0x7f800000u : 0u;
-            rb |= sgn;
-            memcpy(&r, &rb, sizeof r);
-            return r;
-        }
-        if (ax < 0x00800000u) {
-            /* subnormal: the bits of |a| * 2^24 less 24 in the exponent field
-             * (mod 2^32), which the offset below turns back into the right e */
-            m = a * 0x1p24f;
-            memcpy(&ax, &m, sizeof ax);
-            ax = (ax & 0x7fffffffu) - 0x0c000000u;
-        }
-        slow = 1;
-    }
-
-    /* |a| = 2^e * m, m in [sqrt(1/2), sqrt(2)): offset the bits by those of sqrt(1/2)
-     * (0x3f3504f3) plus 2^31, the field from bit 23 up then holds e + 256. */
-    k = ax + 0x40cafb0du;                     /* = ax - 0x3f3504f3 + 2^31, no wrap */
-    e = (int32_t)(k >> 23) - 256;
-    mb = (k & 0x007fffffu) + 0x3f3504f3u;
-    memcpy(&m, &mb, sizeof m);
-    t = m - 1.0f;                             /* exact (Sterbenz) */
-
-    /* log2(1 + t) = t + t*R(t), |error| <= 5.3e-8 on [sqrt(1/2)-1, sqrt(2)-1] */
-    r = -0x1.2a7c18p-3f;
-    r = r * t + 0x1.e526cap-3f;
-    r = r * t - 0x1.001218p-2f;
-    r = r * t + 0x1.2596a4p-2f;
-    r = r * t - 0x1.70bab4p-2f;
-    r = r * t + 0x1.ec7b64p-2f;
-    r = r * t - 0x1.7155bap-1f;
-    r = r * t + 0x1.c551c8p-2f;
-    l = t + t * r;
+    /* log2(1 + r) = r*A(r), |error| <= 3.3e-9 on [-0.0151, 0.0151] */
+    a = 0x1.ec9c04p-2f;
+    a = a * r - 0x1.715d5cp-1f;
+    a = a * r + 0x1.715476p+0f;
+    l = t[2] + r * a;
 
     /* y = p*(e + l) = y1 + q with y1 = ph*e exact and q = p*l + pl*e (pl*e exact). */
+    (void)memcpy(&pb, &p, sizeof pb);
     pb &= 0xfffff000u;                        /* ph: the top 12 significant bits */
-    memcpy(&ph, &pb, sizeof ph);
+    (void)memcpy(&ph, &pb, sizeof ph);
     pl = p - ph;                              /* exact, <= 12 significant bits */
+    e = ((int32_t)(k >> 23) - 256) + eadd;
     fe = (float)e;
-    y1 = ph * fe;                             /* exact: 12 bits * 8 bits */
+    y1 = ph * fe;                             /* exact: 12 bits * 9 bits */
     q = p * l + pl * fe;
+    *y = p * (fe + l);
 
     /* n = round(y) by the 1.5*2^23 trick: the low bits of s then hold n. */
-    s = (y1 + q) + 0x1.8p23f;
-    memcpy(&wb, &s, sizeof wb);
-    nf = s - 0x1.8p23f;
+    *s = (y1 + q) + 0x1.8p23f;
+    nf = *s - 0x1.8p23f;
     f = (y1 - nf) + q;                        /* y1 - nf exact; |f| <= 1/2 + tiny */
 
     /* 2^f = 1 + f*G(f), relative error <= 3.4e-9 on [-1/2, 1/2] */
-    r = 0x1.41bd96p-13f;
-    r = r * f + 0x1.5f071ap-10f;
-    r = r * f + 0x1.3b2d94p-7f;
-    r = r * f + 0x1.c6af7ep-5f;
-    r = r * f + 0x1.ebfbdcp-3f;
-    r = r * f + 0x1.62e43p-1f;
-    r = 1.0f + f * r;
+    g = 0x1.41bd96p-13f;
+    g = g * f + 0x1.5f071ap-10f;
+    g = g * f + 0x1.3b2d94p-7f;
+    g = g * f + 0x1.c6af7ep-5f;
+    g = g * f + 0x1.ebfbdcp-3f;
+    g = g * f + 0x1.62e43p-1f;
+    return 1.0f + f * g;
+}
 
-    if (!slow) {
-        /* 2^f * 2^n: add n to the exponent field.  For a normal and 0 < p < 1,
-         * y is in (-126, 128) and the field stays in [1, 254]; wb << 23 is
-         * n << 23 (mod 2^32) because 0x4b400000 << 23 == 0 (mod 2^32). */
-        memcpy(&rb, &r, sizeof rb);
-        rb = (rb + (wb << 23)) | sgn;
+/* Everything but a normal a with 0 < p < 1 (see the table of special values above). */
+static float ftc_fast_spow_rare(float a, float p)
+{
+    uint32_t ua, pb, ax, pa, sgn, rb, wb;
+    int32_t eadd = 0;
+    float r, s, y, m;
+
+    (void)memcpy(&ua, &a, sizeof ua);
+    (void)memcpy(&pb, &p, sizeof pb);
+    ax = ua & 0x7fffffffu;
+    pa = pb & 0x7fffffffu;
+    sgn = ua ^ ax;
+    if ((ax > 0x7f800000u) || (pa > 0x7f800000u)) {
+        r = a + p;                            /* NaN in, NaN out */
+    } else if ((pb == 0x3f800000u) || (ax == 0u)) {
+        r = a;                                /* identity; sig(0)^p = 0 */
+    } else if ((pa == 0u) || (ax == 0x3f800000u)) {
+        rb = sgn | 0x3f800000u;               /* p = 0 or |a| = 1: +-1 (also for p = +-inf) */
+        (void)memcpy(&r, &rb, sizeof r);
+    } else if (ax == 0x7f800000u) {
+        rb = (pb < 0x80000000u) ? (sgn | 0x7f800000u) : sgn;  /* |a| = inf: +-inf or +-0 */
+        (void)memcpy(&r, &rb, sizeof r);
     } else {
-        /* p outside (0, 1) or subnormal a: saturate on a rough y (only here is n
-         * converted to int, so a huge y above was harmless), then scale in two
-         * exact-range steps so that a subnormal result is rounded once. */
-        int32_t n, n1;
-        float s1, s2;
-        s = p * (fe + l);
-        if (s > 200.0f) {
-            rb = sgn | 0x7f800000u;
-        } else if (s < -200.0f) {
+        if (ax < 0x00800000u) {
+            /* subnormal: |a| * 2^24 is normal, its exponent 24 too high */
+            m = a * 0x1p24f;
+            (void)memcpy(&ax, &m, sizeof ax);
+            ax &= 0x7fffffffu;
+            eadd = -24;
+        }
+        r = ftc_fast_spow_exp2_log2(ax, eadd, p, &s, &y);
+        (void)memcpy(&rb, &r, sizeof rb);
+        if (y > 200.0f) {                     /* saturate on the rough y: only then is n */
+            rb = sgn | 0x7f800000u;           /* converted, so a huge y was harmless    */
+        } else if (y < -200.0f) {
             rb = sgn;
         } else {
-            n = (int32_t)nf;                  /* |nf| <= 201: exact, defined */
-            if (n > 130)
-                n = 130;
-            if (n < -152)
-                n = -152;
-            n1 = n / 2;
-            rb = (uint32_t)(n1 + 127) << 23;
-            memcpy(&s1, &rb, sizeof s1);
-            rb = (uint32_t)(n - n1 + 127) << 23;
-            memcpy(&s2, &rb, sizeof s2);
-            r = (r * s1) * s2;
-            memcpy(&rb, &r, sizeof rb);
-            rb |= sgn;
+            int32_t n = (int32_t)(s - 0x1.8p23f); /* |n| <= 201: exact, defined */
+            if ((n >= -125) && (n <= 127)) {
+                (void)memcpy(&wb, &s, sizeof wb);
+                rb = (rb + (wb << 23)) | sgn; /* a normal result: as on the fast path */
+            } else {
+                /* scale in two exact-range steps, so that a subnormal result is rounded once */
+                int32_t n1, b1, b2;
+                float s1, s2;
+                if (n > 130) {
+                    n = 130;
+                }
+                if (n < -152) {
+                    n = -152;
+                }
+                n1 = n / 2;
+                b1 = n1 + 127;
+                b2 = (n - n1) + 127;
+                wb = (uint32_t)b1 << 23;
+                (void)memcpy(&s1, &wb, sizeof s1);
+                wb = (uint32_t)b2 << 23;
+                (void)memcpy(&s2, &wb, sizeof s2);
+                r = (r * s1) * s2;
+                (void)memcpy(&rb, &r, sizeof rb);
+                rb |= sgn;
+            }
         }
+        (void)memcpy(&r, &rb, sizeof r);
     }
-    memcpy(&r, &rb, sizeof r);
+    return r;
+}
+
+static float ftc_fast_spow(float a, float p)
+{
+    uint32_t ua, pb, ax, rb, wb;
+    float r, s, y;
+
+    (void)memcpy(&ua, &a, sizeof ua);
+    (void)memcpy(&pb, &p, sizeof pb);
+    ax = ua & 0x7fffffffu;
+    /* Normal a and 0 < p < 1 (bits of p in [1, 0x3f7fffff]); anything else is rare
+     * (two calls, so that the rare code stays out of line and the fast path in registers). */
+    if (ax - 0x00800000u >= 0x7f000000u) {
+        return ftc_fast_spow_rare(a, p);
+    }
+    if (pb - 1u >= 0x3f7fffffu) {
+        return ftc_fast_spow_rare(a, p);
+    }
+    r = ftc_fast_spow_exp2_log2(ax, 0, p, &s, &y);
+    /* 2^f * 2^n: add n to the exponent field.  For a normal and 0 < p < 1, y is in
+     * (-126, 128) and the field stays in [1, 254]; wb << 23 is n << 23 (mod 2^32)
+     * because 0x4b400000 << 23 == 0 (mod 2^32). */
+    (void)memcpy(&rb, &r, sizeof rb);
+    (void)memcpy(&wb, &s, sizeof wb);
+    rb = (rb + (wb << 23)) | (ua ^ ax);
+    (void)memcpy(&r, &rb, sizeof r);
     return r;
 }

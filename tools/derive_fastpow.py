@@ -1,10 +1,16 @@
 #!/usr/bin/env python3
 """Derive the polynomial coefficients of templates/fastpow_{float,double}.c.inc.
 
-ftc_fast_spow(a, p) = sign(a) * 2^(p * log2|a|) needs two polynomials:
+ftc_fast_spow(a, p) = sign(a) * 2^(p * log2|a|) needs log2 of the mantissa and 2^f:
 
-* log2 of the mantissa.  |a| = 2^e * m with m in [sqrt(1/2), sqrt(2)), t = m - 1
-  (exact), and
+* float: log2 of z = |a| / 2^e in [0.699, 1.398) by an "accurate table" (Gal): 32 rows
+  {c, 1/c, log2 c}, one per 1/32 of z's binade fraction (z's bits less 0x3f330000, top
+  5 fraction bits), c the float nearest the row's middle (within 1024 ulps) whose log2
+  is closest to a float, so that the table's log2 c is good to ~4e-11; then
+  r = (z - c) * (1/c) (z - c exact) and log2(z) = log2 c + r A(r), A of degree 2 fitted
+  for minimax ABSOLUTE error of r A(r) on |r| <= the largest |r| of any row.
+
+* double: |a| = 2^e * m with m in [sqrt(1/2), sqrt(2)), t = m - 1 (exact), and
 
       log2(1 + t) ~= t + t * (r0 + r1 t + ... + r_{d-1} t^(d-1))
 
@@ -56,11 +62,13 @@ LOG_HI = np.sqrt(LD(2)) - 1
 EXP_LO = LD(-0.5) - LD(2) ** -14
 EXP_HI = LD(0.5) + LD(2) ** -14
 
-# Degrees (total degree of the polynomial).  float: log 8, exp 6;  double: log 16, exp 9.
+# Degrees (total degree of the polynomial).  float: log 3 (after the table), exp 6;
+# double: log 16, exp 9.
 DEGREES = {
-    "float": {"log": 8, "exp": 6},
+    "float": {"log": 3, "exp": 6},
     "double": {"log": 16, "exp": 9},
 }
+TABLE_OFFSET, TABLE_BITS = 0x3F330000, 5  # float: z's bits less the offset pick the row
 DTYPES = {"float": np.float32, "double": np.float64}
 
 
@@ -238,12 +246,45 @@ def c_literal(v, dtype) -> str:
     return f"{mant}p{exp}" + ("f" if dtype is np.float32 else "")
 
 
+def _f32(bits: np.ndarray) -> np.ndarray:
+    return np.asarray(bits, dtype=np.uint32).view(np.float32)
+
+
+def log_table() -> tuple[list[tuple[float, float, float]], LD]:
+    """Rows {c, 1/c, log2 c} (float32 values) of the float log2 table, and the largest |r|."""
+    rows, r_max = [], LD(0)
+    width = 1 << (23 - TABLE_BITS)
+    for i in range(1 << TABLE_BITS):
+        lo = TABLE_OFFSET + i * width
+        hi = lo + width
+        zlo, zhi = LD(_f32(np.array([lo]))[0]), LD(_f32(np.array([hi - 1]))[0])
+        # candidates: the 2048 floats around the middle of the row's values
+        mid = int(np.array([np.float32((zlo + zhi) / 2)], dtype=np.float32).view(np.uint32)[0])
+        cand = np.arange(mid - 1024, mid + 1024, dtype=np.int64)
+        c = _f32(cand).astype(LD)
+        lg = np.log2(c)
+        ulp = np.abs(np.spacing(lg.astype(np.float32))).astype(LD)
+        best = int(cand[int(np.argmin(np.abs(lg - lg.astype(np.float32).astype(LD)) / ulp))])
+        c = LD(_f32(np.array([best]))[0])
+        r_max = max(r_max, abs(zlo - c) / c, abs(zhi - c) / c)
+        rows.append((float(np.float32(c)), float(np.float32(1 / c)), float(np.float32(np.log2(c)))))
+    return rows, r_max
+
+
+def log_a_target(x):  # A*(r) = log2(1 + r) / r
+    return _safe_div(lambda z: np.log1p(z) / LN2, x)
+
+
 def derive(variant: str, verbose: bool = True) -> dict[str, list[str]]:
-    """Fit, round and report both polynomials of one variant; returns the C literals."""
+    """Fit, round and report both polynomials (and the float table) of one variant; returns
+    the C literals: "log" and "exp" coefficients lowest order first, "table" rows of
+    "c, 1/c, log2 c" (float only)."""
     dtype = DTYPES[variant]
     deg = DEGREES[variant]
     suffix = "f" if dtype is np.float32 else ""
     out: dict[str, list[str]] = {}
+    if variant == "float":
+        return _derive_float(deg, verbose)
 
     # log2(1 + t) = t + t R(t)
     r = fit_rounded(log_r_target, log_weight, deg["log"], LOG_LO, LOG_HI, dtype)
@@ -286,6 +327,40 @@ def derive(variant: str, verbose: bool = True) -> dict[str, list[str]]:
         for lit in reversed(lits[:-1]):
             print(f"    q = q * f + {lit};".replace("+ -", "- "))
         print(f"    q = 1.0{suffix} + f * q;")
+        print()
+    return out
+
+
+def _derive_float(deg: dict[str, int], verbose: bool) -> dict[str, list[str]]:
+    dtype = np.float32
+    rows, r_max = log_table()
+    r_fit = r_max * (1 + LD(2) ** -10)
+    a = fit_rounded(log_a_target, log_weight, deg["log"], -r_fit, r_fit, dtype)
+    xs = np.linspace(-r_fit, r_fit, 100001, dtype=LD)
+    approx = np.max(np.abs(np.log1p(xs) / LN2 - xs * poly_ld(a, xs)))
+    table_err = max(abs(float(np.log2(LD(c))) - lc) for c, _, lc in rows)
+    g = fit_rounded(exp_g_target, exp_weight, deg["exp"], EXP_LO, EXP_HI, dtype)
+    xs = np.linspace(EXP_LO, EXP_HI, 100001, dtype=LD)
+    approx_e = np.max(np.abs((1 + xs * poly_ld(g, xs)) / np.exp2(xs) - 1))
+    out = {"log": [c_literal(ck, dtype) for ck in a], "exp": [c_literal(ck, dtype) for ck in g],
+           "table": [", ".join(c_literal(v, dtype) for v in row) for row in rows]}
+    if verbose:
+        print("/* ---- float ---- */")
+        print(f"/* log2 table, {len(rows)} rows {{c, 1/c, log2 c}}: |log2 c - table| <= {table_err:.2e};"
+              f" |r| <= {float(r_max):.4f} */")
+        for row in out["table"]:
+            print(f"    {{{row}}},")
+        print(f"/* log2(1 + r) ~= r*A(r), deg {deg['log']}: approximation |abs err| <= {float(approx):.3e} */")
+        lits = out["log"]
+        print(f"    a = {lits[-1]};")
+        for lit in reversed(lits[:-1]):
+            print(f"    a = a * r + {lit};".replace("+ -", "- "))
+        print(f"/* 2^f ~= 1 + f*G(f), deg {deg['exp']}, f in [-1/2, 1/2] (+2^-14 slack):"
+              f" approximation |rel err| <= {float(approx_e):.3e} */")
+        lits = out["exp"]
+        print(f"    g = {lits[-1]};")
+        for lit in reversed(lits[:-1]):
+            print(f"    g = g * f + {lit};".replace("+ -", "- "))
         print()
     return out
 

@@ -256,7 +256,8 @@ def test_float_fragment_has_no_double_arithmetic(tmp_path):
         assert r.returncode == 0, r.stderr
         dp = re.findall(r"^\s+(\w*sd|cvt\w*sd\w*|cvtsd\w*)\s", r.stdout, flags=re.M)
         assert not dp, f"double-precision instructions at {opt}: {sorted(set(dp))}"
-        calls = set(re.findall(r"^\s+call\s+(\S+)", r.stdout, flags=re.M)) - {"ftc_fast_spow"}
+        calls = {c for c in re.findall(r"^\s+call\s+(\S+)", r.stdout, flags=re.M)
+                 if not c.startswith("ftc_fast_spow")}  # its own helpers (called at -O0)
         assert not calls, f"the fragment calls {calls} (no libm/libc calls expected)"
 
 
@@ -271,34 +272,44 @@ def test_float_fragment_cortex_m4f(tmp_path):
     r = subprocess.run([cc, "-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard",
                         *STRICT_FLAGS, "-O2", "-S", "-o", "-", str(c)], capture_output=True, text=True)
     assert r.returncode == 0 and r.stderr == "", r.stderr
-    calls = set(re.findall(r"^\s+(?:bl|blx|b)\s+(\w+)", r.stdout, flags=re.M)) - {"ftc_fast_spow"}
-    calls = {c for c in calls if not c.startswith(".")}
+    calls = set(re.findall(r"^\s+(?:bl|blx|b)\s+(\w+)", r.stdout, flags=re.M))
+    calls = {c for c in calls if not c.startswith((".", "ftc_fast_spow"))}
     assert not calls, f"calls {calls}"
     assert "__aeabi_d" not in r.stdout and ".f64" not in r.stdout
 
 
-def _horner_literals(src: str, var: str) -> list[str]:
-    """Coefficient literals of the Horner block in `var` (t: log2, f: exp2), highest order first."""
-    start, end = ("log2(1 + t) = t + t*R(t)", "l = t + t * r;") if var == "t" else \
-        ("2^f = 1 + f*G(f), relative", " + f * r;")
+def _horner_literals(src: str, var: str, start: str, end: str, acc: str = "r") -> list[str]:
+    """Coefficient literals of the Horner block in `var` between two markers, highest order first."""
     block = src[src.index(start):]
     block = block[:block.index(end)]
-    lits = re.findall(rf"^\s+r = (?:r \* {var} ([+-]) )?(-?0x[0-9a-fA-F.]+p[+-]?\d+f?);", block, flags=re.M)
+    lits = re.findall(rf"^\s+{acc} = (?:{acc} \* {var} ([+-]) )?(-?0x[0-9a-fA-F.]+p[+-]?\d+f?);", block, flags=re.M)
     return [("-" if sign == "-" else "") + lit if sign else lit for sign, lit in lits]
+
+
+def _table_rows(src: str) -> list[str]:
+    block = src[src.index("log2_table[32][3] = {"):]
+    block = block[:block.index("};")]
+    return re.findall(r"^\s+\{([^}]*)\},?$", block, flags=re.M)
 
 
 @pytest.mark.parametrize("variant", ["float", "double"])
 def test_coefficients_reproducible(variant):
-    """tools/derive_fastpow.py prints exactly the coefficients that are in the fragment."""
+    """tools/derive_fastpow.py prints exactly the coefficients (and float table) in the fragment."""
     if np.finfo(np.longdouble).nmant != 63:
         pytest.skip("derivation is pinned to x87 80-bit longdouble (x86-64)")
     spec = importlib.util.spec_from_file_location("derive_fastpow", ROOT / "tools" / "derive_fastpow.py")
     derive = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(derive)
     lits = derive.derive(variant, verbose=False)
-    src = (FLOAT_INC if variant == "float" else DOUBLE_INC).read_text()
-    assert _horner_literals(src, "t") == lits["log"][::-1]
-    assert _horner_literals(src, "f") == lits["exp"][::-1]
+    if variant == "float":
+        src = FLOAT_INC.read_text()
+        assert _table_rows(src) == lits["table"]
+        assert _horner_literals(src, "r", "log2(1 + r) = r*A(r)", "l = t[2]", "a") == lits["log"][::-1]
+        assert _horner_literals(src, "f", "2^f = 1 + f*G(f), relative", "return 1.0f", "g") == lits["exp"][::-1]
+    else:
+        src = DOUBLE_INC.read_text()
+        assert _horner_literals(src, "t", "log2(1 + t) = t + t*R(t)", "l = t + t * r;") == lits["log"][::-1]
+        assert _horner_literals(src, "f", "2^f = 1 + f*G(f), relative", " + f * r;") == lits["exp"][::-1]
 
 
 # ---------------------------------------------------------------- float accuracy

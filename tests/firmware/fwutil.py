@@ -19,19 +19,22 @@ EXAMPLES = [ROOT / "sea.yaml", *sorted((ROOT / "examples").glob("*.yaml"))]
 SCALARS = ("float", "double")
 CROSS = ("arm-none-eabi-gcc", "arm-none-eabi-size", "arm-none-eabi-nm")
 QEMU = (*CROSS, "qemu-system-arm")
-# Template branches the examples do not reach: an external reference, a reference in t.
+# Template branches the examples do not reach: an external reference, a reference in t, and
+# with the SEA (whose examples run spow: libm, trig: exact) the other three of spow libm|fast
+# x trig exact|recurrence, so every scalar x spow x trig configuration is built and analysed.
+FAST, RECURRENCE = "controller.spow=fast", "controller.trig=recurrence"
 VARIANTS = [(ROOT / "examples" / "flexible_joint.yaml", ("reference=external",)),
             (ROOT / "examples" / "flexible_joint.yaml", ("reference=0.1*t**2 + sin(3*t)",)),
-            (ROOT / "sea.yaml", ("controller.spow=fast",)),
-            (ROOT / "sea.yaml", ("controller.trig=recurrence",))]
+            (ROOT / "sea.yaml", (FAST,)),
+            (ROOT / "sea.yaml", (RECURRENCE,)),
+            (ROOT / "sea.yaml", (FAST, RECURRENCE))]
 
 CONFIGS = [(path, scalar, ()) for path in EXAMPLES for scalar in SCALARS] + \
           [(path, scalar, ov) for path, ov in VARIANTS for scalar in SCALARS]
 
 
 def config_id(path: Path, scalar: str, overrides: Sequence[str] = ()) -> str:
-    tags = {"reference=external": "-external", "controller.spow=fast": "-fastpow",
-            "controller.trig=recurrence": "-recurrence"}
+    tags = {"reference=external": "-external", FAST: "-fastpow", RECURRENCE: "-recurrence"}
     tag = "".join(tags.get(o, "-ref_t") for o in overrides)
     return f"{path.stem}{tag}-{scalar}"
 

@@ -1,7 +1,11 @@
 """cppcheck + MISRA C:2012 addon and gcc -fanalyzer on the generated C.
 
-Any cppcheck finding whose id is not in the deviation table of docs/misra.md fails;
-so does a table row that no configuration reports any more (a stale deviation).
+Every configuration of fwutil.CONFIGS (each example in float and double, and the SEA in
+every scalar x spow libm|fast x trig exact|recurrence) is analysed with the defines it
+needs; ``staticcheck.analyse`` raises when cppcheck did not analyse a source to its end
+(no tokens, a defined function missing from the dump, or the appended rule-14.4 probe
+not reported). Any finding whose id is not in the deviation table of docs/misra.md
+fails; so does a table row that no configuration reports any more (a stale deviation).
 """
 
 from __future__ import annotations
@@ -42,16 +46,59 @@ def test_misra_addon_runs(tmp_path: Path) -> None:
     src = tmp_path / "bad.c"
     src.write_text("int f(int a);\nint f(int a)\n{\n    if (a) { goto out; }\n    a = 2;\nout:\n"
                    "    return a;\n}\n")
-    ids = {f.id for f in sc.run_cppcheck_misra([src])}
+    ids = {f.id for f in sc.run_cppcheck_misra([src], probe=False)}
     assert "misra-c2012-14.4" in ids, ids
+
+
+GUARDED = """#include <float.h>
+#if FLT_RADIX != 2 || FLT_MANT_DIG != 24
+#error "needs binary32"
+#endif
+int g(int a);
+int g(int a)
+{
+    return a + 1;
+}
+"""
+
+
+def test_skipped_configuration_fails(tmp_path: Path) -> None:
+    """cppcheck sees no <float.h>: without the target's macros the #error hides all the code."""
+    need(("cppcheck",))
+    src = tmp_path / "guarded.c"
+    src.write_text(GUARDED)
+    with pytest.raises(sc.AnalysisError, match="no tokens|not analysed"):
+        sc.analyse([src], defines=[])
+    done = sc.analyse([src])
+    assert done.defines == [*sc.BASE_DEFINES, "FLT_MANT_DIG=24", "FLT_RADIX=2"]
+    assert "g" in done.functions[str(src)] and done.findings == []
+
+
+def test_unreported_probe_fails(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The probe must be reported: a compliant stand-in makes the analysis fail."""
+    need(("cppcheck",))
+    src = tmp_path / "plain.c"
+    src.write_text("int h(int a);\nint h(int a)\n{\n    return a;\n}\n")
+    assert sc.analyse([src]).findings == []
+    monkeypatch.setattr(sc, "_probe", lambda stem: "\nstatic int q(void);\nstatic int q(void)\n{\n    return 0;\n}\n")
+    with pytest.raises(sc.AnalysisError, match="probe"):
+        sc.analyse([src])
+
+
+def test_defined_functions_scanner() -> None:
+    text = ("/* f(x) { */\nstatic inline int a_b(const int *p,\n    int q)\n{\n    return g(p[0]) + q;\n}\n"
+            "int c(void);\nconst char *s = \"d(e) {\";\nvoid e(void) { if (x) { y(); } }\n")
+    assert sc.defined_functions(text) == ["a_b", "e"]
 
 
 @pytest.mark.parametrize("path,scalar,overrides", CONFIGS, ids=CONFIG_IDS)
 def test_cppcheck_misra(path: Path, scalar: str, overrides: tuple[str, ...], gen: Path,
                         deviations: dict[str, str]) -> None:
     need(("cppcheck",))
-    _, _, c_file = sources(path, scalar, overrides, gen)
-    _check(str(c_file), sc.run_cppcheck_misra([c_file]), deviations)
+    _, unit, c_file = sources(path, scalar, overrides, gen)
+    done = sc.analyse([c_file])
+    assert f"{unit.name}_step" in done.functions[str(c_file)]
+    _check(str(c_file), done.findings, deviations)
 
 
 @pytest.mark.parametrize("scalar", ["float", "double"])

@@ -95,7 +95,8 @@ def test_lean_options_stay_within_tolerance(path: Path, scalar: str, options: li
     """spow: fast and trig: recurrence keep the closed loop within the core bench tolerance."""
     model, module = build(path, [f"controller.scalar={scalar}", *options])
     assert ("fast_spow" in module.unit.pow) == ("controller.spow=fast" in options)
-    assert bool(module.unit.state_fields) == ("controller.trig=recurrence" in options)
+    # recurrence: sin/cos from the table of the phase's top bits, no libm sin/cos per tick
+    assert ("_sine_table[" in "\n".join(module.unit.reference_body)) == ("controller.trig=recurrence" in options)
     trace = run(model, module.new(), ReferenceLaw(model), ticks=TICKS)
     assert np.all(trace.rc == 0)
     ok, worst = within(trace.u, trace.u_ref, RTOL[scalar], trace.u_scale)
