@@ -18,7 +18,7 @@ demo: $(STAMP)
 	gcc $(CFLAGS_STRICT) -c generated/sea.c -o $(VENV)/sea.o
 	@echo "compiled generated/sea.c -> $(VENV)/sea.o; link with -lm and call sea_step() at 1 kHz"
 	@echo ""
-	@echo "The C API is in generated/sea.h (sea_init, sea_set_params, sea_step, ...). Next, with $(BIN) on PATH:"
+	@echo 'The C API is in generated/sea.h (sea_init, sea_set_params, sea_step, ...). Next, after ". $(BIN)/activate":'
 	@echo "  ftcgen check sea.yaml                        # closed-loop poles, damping, ZOH radius at 1 kHz"
 	@echo "  ftcgen simulate sea.yaml --plot sea.png      # the generated C against the true plant"
 	@echo "  ftcgen report sea.yaml --html report.html    # model, design, simulation, firmware, C API on one page"
