@@ -144,7 +144,7 @@ class Budget:
     def spend(self, amount: int) -> None:
         self.left -= amount
         if self.left < 0:
-            raise over_limit(self.name, self.path, f"more than {limit(self.name):,}")
+            raise over_limit(self.name, self.path)
 
 
 # ------------------------------------------------------------------ budgets
@@ -169,10 +169,10 @@ LIMITS: dict[str, Limit] = {lim.name: lim for lim in (
     Limit("yaml_nodes", 100_000, "YAML values with aliases expanded"),
     Limit("expr_nodes", 4_000, "operations in one expression"),
     Limit("states", 64, "number of states"),
-    Limit("derive_ops", 2_000_000, "derivation work (operations)"),
-    Limit("sim_steps", 20_000_000, "RK4 steps of one run (ticks x substeps)"),
+    Limit("derive_ops", 20_000, "derivation work (jet operations)"),
+    Limit("sim_steps", 2_000_000, "RK4 steps of one run (ticks x substeps)"),
     Limit("sweep_points", 1_000_000, "sweep grid points"),
-    Limit("sweep_steps", 20_000_000_000, "RK4 steps of the sweep (points x ticks x substeps)"),
+    Limit("sweep_steps", 10_000_000_000, "RK4 steps of the sweep (points x ticks x substeps)"),
     Limit("plot_values", 200, "heatmap values per axis"),
 )}
 _overrides: dict[str, int] = {}
@@ -210,11 +210,11 @@ def _parse_limit(text: str, where: str) -> int:
     return int(digits)
 
 
-def over_limit(name: str, path: str, count: int | str, where: str = "") -> InputError:
-    """The error of exceeding budget ``name``: what, how much, the limit and how to raise it."""
+def over_limit(name: str, path: str, count: int | str | None = None, where: str = "") -> InputError:
+    """The error of exceeding budget ``name``: what, how much (if known), the limit and how to raise it."""
     lim = LIMITS[name]
-    amount = f"{count:,}" if isinstance(count, int) else count
-    return InputError(path, f"{lim.what}{where}: {amount}, over the limit of {limit(name):,} "
+    amount = "" if count is None else f": {count:,}" if isinstance(count, int) else f": {count}"
+    return InputError(path, f"{lim.what}{where}{amount}, over the limit of {limit(name):,} "
                             f"(raise it with --limit {name}=N or {lim.env})")
 
 

@@ -16,11 +16,12 @@ from typing import Any, Mapping, Sequence
 
 import sympy as sp
 
-from ftcgen.errors import InputError, check_limit, limit, over_limit, shown
-from ftcgen.frontend.expr import DISTRIBUTE, MAX_EXPANDED_TERMS, expanded_terms, numeric_value, parse_expression, shown_expr, tree_size
+from ftcgen.errors import InputError, check_limit, shown
+from ftcgen.frontend.expr import DISTRIBUTE, MAX_EXPANDED_TERMS, expanded_terms, numeric_value, parse_expression, shown_expr
 from ftcgen.model import T, Model, Reference, ReferenceKind
 from ftcgen.frontend.controller import parse_controller
 from ftcgen.frontend.simulation import parse_simulation
+from ftcgen.frontend.taylor import taylor_at_zero
 from ftcgen.frontend.readers import identifier, join, kind, mapping, model_name, real_number
 from ftcgen.frontend.yamlload import load_yaml, read_source
 
@@ -205,22 +206,12 @@ def _reference(value: Any, params: Mapping[str, sp.Symbol], parameters: Mapping[
 def _check_differentiable(expr: sp.Expr, values: Mapping[sp.Symbol, float], n: int, path: str) -> None:
     """The law needs y_r .. y_r^(n): no kinks or jumps, finite derivatives from t = 0 on.
 
-    Each derivative is sized first (``limit("derive_ops")``, counting shared
-    subexpressions as often as a tree walk meets them): a reference whose
-    derivatives swell is refused before SymPy spends minutes on it.
+    The derivatives at t = 0 come from truncated power series in floating point
+    (``frontend.taylor``), whose cost is bounded, never from differentiating n times.
     """
     for f in expr.atoms(sp.Abs, sp.sign):
         if T in f.free_symbols:
             raise InputError(path, f"not {n} times differentiable: {shown_expr(f)} has a kink or jump where its argument is 0")
-    derivative = expr.subs(values)
-    budget = limit("derive_ops")
-    for order in range(n + 1):
-        size = tree_size(derivative, budget)
-        if size > budget:
-            raise over_limit("derive_ops", path, f"more than {limit('derive_ops'):,}", f" (derivative {order} of the reference)")
-        budget -= size
-        at_zero = derivative.subs(T, 0)
-        if at_zero.free_symbols or not math.isfinite(numeric_value(at_zero)):
-            raise InputError(path, f"not {n} times differentiable: derivative {order} is not finite at t = 0")
-        if order < n:
-            derivative = sp.diff(derivative, T)
+    at_zero = expr.subs(values)
+    if at_zero.free_symbols - {T} or taylor_at_zero(at_zero, T, n) is None:
+        raise InputError(path, f"not {n} times differentiable: a derivative up to order {n} is not finite at t = 0")

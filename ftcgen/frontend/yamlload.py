@@ -34,9 +34,11 @@ def read_source(path: str | Path) -> str:
     except OSError as exc:
         raise InputError("", f"cannot read file: {exc.strerror or exc}") from None
     try:
-        mode = os.fstat(fd).st_mode
-        if not stat.S_ISREG(mode):
-            raise InputError("", f"cannot read file: {_file_kind(mode)}, not a regular file")
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            raise InputError("", f"cannot read file: {_file_kind(info.st_mode)}, not a regular file")
+        if info.st_size > max_bytes:
+            raise over_limit("file_bytes", "", info.st_size)
         chunks, size = [], 0
         while size <= max_bytes:
             chunk = os.read(fd, min(1 << 20, max_bytes + 1 - size))
@@ -49,7 +51,7 @@ def read_source(path: str | Path) -> str:
     finally:
         os.close(fd)
     if size > max_bytes:
-        raise over_limit("file_bytes", "", f"more than {max_bytes:,}")
+        raise over_limit("file_bytes", "")
     data = b"".join(chunks)
     try:
         return data.decode("utf-8")
@@ -88,12 +90,13 @@ class _BoundedLoader(yaml.SafeLoader):
 
 def load_yaml(text: str, where: str = "") -> Any:
     """Parse YAML ``text`` (a file's, or a ``--set`` value) into plain data; errors carry ``where``."""
-    loader = _BoundedLoader(text)
+    loader = None
     try:
+        loader = _BoundedLoader(text)  # the reader already refuses control characters here
         node = loader.get_single_node()  # type: ignore[no-untyped-call]
         if node is None:
             return None
-        _check_graph(loader, node, where)
+        _check_graph(loader, node)
         return loader.construct_document(node)  # type: ignore[no-untyped-call]
     except InputError as exc:
         raise InputError(_join(where, exc.path), exc.problem) from None
@@ -102,13 +105,14 @@ def load_yaml(text: str, where: str = "") -> Any:
         at = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "unknown position"
         raise InputError(where, f"YAML syntax error at {at}: {exc.problem or exc.context}") from None
     except yaml.reader.ReaderError as exc:
-        raise InputError(where, f"YAML error at character {exc.position}: unacceptable character "
-                                f"#x{exc.character:04x}" if isinstance(exc.character, int) else
-                                f"YAML error at character {exc.position}: {exc.reason}") from None
+        line = text.count("\n", 0, exc.position) + 1 if isinstance(exc.position, int) else "?"
+        what = f"character #x{exc.character:04x}" if isinstance(exc.character, int) else "character"
+        raise InputError(where, f"YAML error at line {line}: unacceptable {what} (control characters are not allowed)") from None
     except yaml.YAMLError as exc:
         raise InputError(where, f"YAML error: {exc}") from None
     finally:
-        loader.dispose()  # type: ignore[no-untyped-call]
+        if loader is not None:
+            loader.dispose()  # type: ignore[no-untyped-call]
 
 
 # ------------------------------------------------------------------ the node graph, before construction
@@ -132,7 +136,7 @@ def _join(where: str, path: str) -> str:
     return f"{where}.{path}" if path and not path.startswith("[") else where + path
 
 
-def _check_graph(loader: _BoundedLoader, root: yaml.Node, where: str) -> None:
+def _check_graph(loader: _BoundedLoader, root: yaml.Node) -> None:
     """Size with aliases expanded, cycles, keys and scalars of the composed graph; no recursion."""
     max_nodes = limit("yaml_nodes")
     size: dict[int, int] = {}  # expanded size of each finished node

@@ -28,13 +28,17 @@ def run_ticks(model: Model, runs: int = 1) -> int:
     ticks = sim.duration * model.controller.rate_hz
     steps = ticks * sim.substeps
     if not steps <= limit("sim_steps"):
-        raise over_limit("sim_steps", "simulation.duration", f"{steps:,.0f}" if math.isfinite(steps) else "inf")
+        raise over_limit("sim_steps", "simulation.duration", _count(steps))
     if runs > 1 and not steps * runs <= limit("sweep_steps"):
-        raise over_limit("sweep_steps", "--grid", f"{steps * runs:,.0f}")
+        raise over_limit("sweep_steps", "--grid", _count(steps * runs))
     count = int(round(ticks))
     if count < 2:
         raise InputError("simulation.duration", f"must cover at least 2 control ticks, got {count}")
     return count
+
+
+def _count(steps: float) -> str:
+    return f"{steps:,.0f}" if steps < 1e15 else f"{steps:.3g}"
 
 
 def simulate_model(model: Model) -> Trace:

@@ -17,6 +17,7 @@ import sympy as sp
 from ftcgen.errors import Budget
 
 Jet = tuple[sp.Expr, ...]  # (a, a', a'', ..., a^(m))
+FUNCTION_COST = 30  # budget units of one function's chain rule (SymPy's diff of f(u)), ~30 coefficients' work
 
 
 class NotSmooth(Exception):
@@ -37,9 +38,12 @@ class Namer:
         self.defs: list[tuple[sp.Symbol, sp.Expr]] = []
         self._known: dict[sp.Expr, sp.Symbol] = {}
 
+    def spend(self, amount: int) -> None:
+        if self.budget is not None:
+            self.budget.spend(amount)
+
     def name(self, expr: sp.Expr) -> sp.Expr:
-        if self.budget is not None:  # every coefficient passes here: its operands are the work
-            self.budget.spend(1 + len(expr.args))
+        self.spend(1 + len(expr.args))  # every coefficient passes here: its operands are the work
         if _trivial(expr):
             return expr
         known = self._known.get(expr)
@@ -73,6 +77,7 @@ class JetEvaluator:
 
     def evaluate(self, expr: sp.Expr, env: Mapping[sp.Symbol, Jet], order: int) -> Jet:
         """The jet of ``expr`` of the given order, where symbols in ``env`` vary with time."""
+        self.namer.spend(1)
         if not any(s in env for s in expr.free_symbols):
             return constant(expr, order)
         if expr.is_Symbol:
@@ -141,6 +146,7 @@ class JetEvaluator:
 
     def function(self, expr: sp.Function, env: Mapping[sp.Symbol, Jet], order: int) -> Jet:
         """b = f(a): b' = f'(a) a', with the jet of f'(a) one order lower."""
+        self.namer.spend(FUNCTION_COST)
         a = self.evaluate(expr.args[0], env, order)
         value = self.namer.name(expr.func(a[0]))
         if order == 0 or is_constant(a):
