@@ -102,7 +102,7 @@ class ReferenceLaw:
     def control(self, x: ArrayLike, xstar: np.ndarray, gains: Gains) -> tuple[float, float]:
         """(u, scale): the law's output and the sum of the magnitudes it adds up.
 
-        ``scale`` = |ell^n v / G| terms + |u*| bounds the rounding error of any
+        ``scale`` = |ell^n / G| times the |terms| of v + |u*| bounds the rounding error of any
         evaluation order, so comparisons are relative to it.
         """
         n = self.n
@@ -113,5 +113,5 @@ class ReferenceLaw:
         terms = np.asarray(gains.K) * np.sign(z) * np.abs(z) ** p
         gain = gains.ell**n / self.G
         u = -gain * terms.sum() + xstar[n]
-        scale = gain * np.abs(terms).sum() + abs(xstar[n])
+        scale = abs(gain) * np.abs(terms).sum() + abs(xstar[n])  # G, so gain, may be negative
         return float(min(max(u, gains.u_min), gains.u_max)), float(scale)
