@@ -8,6 +8,10 @@
  * and optionally
  *   PIL_HAVE_REF    with  static const pil_real pil_r[PIL_TICKS][PIL_DATA_N + 1];  (use _step_ref)
  *   PIL_START_TICK  (calls _set_tick before the first step)
+ *   PIL_HAVE_REL    with  static const unsigned char pil_rel[PIL_TICKS];  a tick whose
+ *                   flag is 1 steps with x = x* + pil_x[k], x* from _reference on the
+ *                   target just before the step (outside the marks): zero or tiny
+ *                   errors exactly, for the adversarial instruction counts
  *   PIL_STACK_PROBE (target only: paint the stack below main's frame before each
  *                    step and print "STACK <peak bytes>" after PIL END)
  *
@@ -153,11 +157,25 @@ int main(void)
             }
         }
 #endif
+#ifdef PIL_HAVE_REL
+        pil_real xs[PIL_N + 1];
+        const pil_real *x = pil_x[k];
+        if (pil_rel[k] != 0u) {
+            unsigned int i;
+            PIL_FN(_reference)(&ctrl, xs);
+            for (i = 0; i < (unsigned int)PIL_N; ++i) {
+                xs[i] += pil_x[k][i];
+            }
+            x = xs;
+        }
+#else
+        const pil_real *x = pil_x[k];
+#endif
         pil_mark_begin();
 #ifdef PIL_HAVE_REF
-        rc = PIL_FN(_step_ref)(&ctrl, pil_x[k], pil_r[k], &u);
+        rc = PIL_FN(_step_ref)(&ctrl, x, pil_r[k], &u);
 #else
-        rc = PIL_FN(_step)(&ctrl, pil_x[k], &u);
+        rc = PIL_FN(_step)(&ctrl, x, &u);
 #endif
         pil_mark_end();
 #if defined(PIL_STACK_PROBE) && !defined(PIL_HOST)

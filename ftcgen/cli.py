@@ -53,6 +53,8 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("file", type=Path)
     rep.add_argument("--html", type=Path, metavar="OUT.html",
                      help="one self-contained page: model, generators, design check, simulation, firmware, C API")
+    rep.add_argument("--clock-mhz", type=float, default=None, metavar="MHZ",
+                     help="core clock for the time per step and its share of the tick (default 168)")
     ini = sub.add_parser("init", help="write a commented model file to fill in (every key, its default and values)")
     ini.add_argument("name", metavar="NAME", help="model name: lowercase C identifier, the prefix of the C")
     ini.add_argument("--states", required=True, metavar="a,b,c", help="state names x1..xn, comma-separated")
@@ -177,9 +179,12 @@ def _report(args: argparse.Namespace) -> int:
 
         print(html_report_command(args.file, args.html, clock_mhz=getattr(args, "clock_mhz", None)))
         return EXIT_OK
+    clock = 168.0 if args.clock_mhz is None else args.clock_mhz
+    if not 0.0 < clock < 1e4:  # NaN fails too
+        raise InputError("--clock-mhz", f"must be a clock in (0, 10000) MHz, got {clock:g}")
     load_model(args.file)  # bad input is reported as such before any tool runs
     try:
-        print(report_text(str(args.file)))
+        print(report_text(str(args.file), clock))
     except FirmwareError as exc:
         raise InputError("report", str(exc).splitlines()[0]) from None
     return EXIT_OK

@@ -44,11 +44,12 @@ def _c_array(name: str, rows: np.ndarray, single: bool) -> str:
 
 
 def pil_data_text(x: np.ndarray, r: np.ndarray | None = None,
-                  start_tick: int | None = None) -> str:
+                  start_tick: int | None = None, rel: np.ndarray | None = None) -> str:
     """Contents of ``pil_data.h`` for states ``x`` (ticks, n) and optional refs ``r`` (ticks, n+1).
 
     dtype float32 means the controller's ``_real`` is float, float64 means double.
-    NaN payloads are not preserved (all NaNs become the default quiet NaN).
+    NaN payloads are not preserved (all NaNs become the default quiet NaN). ``rel``
+    (ticks,) of 0/1: where 1, the harness steps with x* + x, x* from ``_reference``.
     """
     x = np.asarray(x)
     if x.ndim != 2 or x.shape[0] < 1 or x.dtype not in (np.float32, np.float64):
@@ -67,14 +68,21 @@ def pil_data_text(x: np.ndarray, r: np.ndarray | None = None,
             raise ValueError(f"r must be {x.dtype} of shape {(x.shape[0], x.shape[1] + 1)}")
         parts.append("#define PIL_HAVE_REF 1\n")
         parts.append(_c_array("pil_r", r, single))
+    if rel is not None:
+        rel = np.asarray(rel)
+        if rel.shape != (x.shape[0],) or not np.isin(rel, (0, 1)).all():
+            raise ValueError(f"rel must be 0/1 of shape {(x.shape[0],)}")
+        parts.append("#define PIL_HAVE_REL 1\n")
+        parts.append("static const unsigned char pil_rel[PIL_TICKS] = {"
+                     + ", ".join(f"{int(v)}u" for v in rel) + "};\n")
     return "".join(parts)
 
 
 def write_pil_data(path: Path, x: np.ndarray, r: np.ndarray | None = None,
-                   start_tick: int | None = None) -> Path:
+                   start_tick: int | None = None, rel: np.ndarray | None = None) -> Path:
     """Write ``pil_data.h`` (see ``pil_data_text``) and return its path."""
     path = Path(path)
-    path.write_text(pil_data_text(x, r, start_tick))
+    path.write_text(pil_data_text(x, r, start_tick, rel))
     return path
 
 
@@ -182,15 +190,17 @@ def run_host(exe: Path, dtype: np.dtype | type, *, timeout: float = 60.0) -> Pil
 
 def pil(controller_c: Path, name: str, x: np.ndarray, workdir: Path,
         r: np.ndarray | None = None, start_tick: int | None = None, *,
-        host: bool = False, timeout: float = 60.0, defines: Sequence[str] = ()) -> PilResult:
+        host: bool = False, timeout: float = 60.0, defines: Sequence[str] = (),
+        rel: np.ndarray | None = None) -> PilResult:
     """One call: write data, build, run in qemu (or natively with ``host=True``).
 
-    ``defines`` go to the target harness build only (e.g. ``PIL_STACK_PROBE``).
+    ``defines`` go to the target harness build only (e.g. ``PIL_STACK_PROBE``); ``rel``
+    marks the ticks stepped with x* + x (see ``pil_data_text``).
     """
     workdir = Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
     x = np.asarray(x)
-    data = write_pil_data(workdir / "pil_data.h", x, r, start_tick)
+    data = write_pil_data(workdir / "pil_data.h", x, r, start_tick, rel)
     if host:
         return run_host(build_host([controller_c], name, data, workdir), x.dtype, timeout=timeout)
     return run_pil(build_pil(controller_c, name, data, workdir, defines=defines), x.dtype,
@@ -204,23 +214,41 @@ def _one_insn_flags() -> list[str]:
     return ["-accel", "tcg,one-insn-per-tb=on"] if qemu_version() >= (8, 1) else ["-singlestep"]
 
 
-def trace_steps(elf: Path, log: Path, *, timeout: float = 300.0) -> list[Counter[str]]:
+def trace_steps(elf: Path, log: Path, *, timeout: float = 600.0, per_insn: bool = False) -> list[Counter[str]]:
     """Executed instructions per function for every step call of a PIL ELF.
 
-    QEMU runs one instruction per translation block without chaining, so each
-    ``Trace`` line of ``-d exec`` is one executed instruction, tagged with its
-    function. Lines between ``pil_mark_begin`` and ``pil_mark_end`` are the
-    step call; the caller's own lines (argument set-up, the ``bl``) are dropped.
+    QEMU logs each translation block (TB) once when it translates it (``-d in_asm``:
+    its instructions) and each time it runs it (``-d exec``; ``nochain`` so that every
+    run passes through the logged main loop). A TB ends at every branch, so a run of a
+    TB executes all of its instructions: summing the TB sizes of the runs counts the
+    instructions exactly, with one log line per TB rather than per instruction (about
+    6x less log and time). ``per_insn=True`` runs one instruction per TB instead (the
+    slow reference count; ``tests/firmware/test_pil.py`` checks that both agree).
+    Lines between ``pil_mark_begin`` and ``pil_mark_end`` are the step call; the
+    caller's own TBs (argument set-up, the ``bl``) are dropped.
     """
-    run(qemu_command(Path(elf), *_one_insn_flags(), "-d", "exec,nochain", "-D", str(log)),
-        timeout=timeout)
+    flags = [*_one_insn_flags(), "-d", "exec,nochain"] if per_insn else ["-d", "in_asm,exec,nochain"]
+    run(qemu_command(Path(elf), *flags, "-D", str(log)), timeout=timeout)
     steps: list[Counter[str]] = []
     current: Counter[str] | None = None
     caller: str | None = None
+    size: dict[str, int] = {}
+    pending: int | None = None  # instructions of the TB translated last, until its first run
     with open(log, encoding="utf-8", errors="replace") as fh:
         for line in fh:
-            if not line.startswith("Trace "):
+            head = line[:2]
+            if head == "0x":
+                if pending is not None:
+                    pending += 1
                 continue
+            if head == "IN":
+                pending = 0
+                continue
+            if head != "Tr" or not line.startswith("Trace "):
+                continue
+            host = line.split(None, 3)[2]
+            if pending is not None:
+                size[host], pending = pending, None
             sym = line.rsplit("]", 1)[-1].strip()
             if sym == MARK_BEGIN:
                 current, caller = Counter(), None
@@ -230,9 +258,9 @@ def trace_steps(elf: Path, log: Path, *, timeout: float = 300.0) -> list[Counter
                 current = None
             elif current is not None:
                 if caller is None:
-                    caller = sym  # first line after the begin marker returns into the caller
+                    caller = sym  # the first TB after the begin marker returns into the caller
                 if sym != caller:
-                    current[sym] += 1
+                    current[sym] += 1 if per_insn else size[host]
     return steps
 
 

@@ -3,16 +3,17 @@
 ``report_text("sea.yaml")`` cross-compiles the generated C (ftcgen.firmware flags),
 reads section sizes, per-function stack (``-fstack-usage``, ``-fcallgraph-info``),
 the libm functions it needs and what linking them costs, measures the peak stack
-and counts the instructions of ``_step`` on QEMU while replaying a closed loop
-recorded on the host bench. The text is deterministic for a given toolchain.
+and counts the instructions of every ``_step`` on QEMU while replaying one full
+reference period of a closed loop recorded on the host bench, then of adversarial
+inputs (``ftcgen.firmware.worstcase``): median and worst case, in instructions and in
+microseconds at a stated clock. The text is deterministic for a given toolchain.
 
-    python -m ftcgen.firmware.report sea.yaml [-o generated/REPORT.md]
+    python -m ftcgen.firmware.report sea.yaml [-o generated/REPORT.md] [--clock-mhz 168]
 """
 
 from __future__ import annotations
 
 import argparse
-import statistics
 import sys
 import tempfile
 from collections import Counter
@@ -24,26 +25,35 @@ import numpy as np
 
 from ftcgen.version import __version__
 from ftcgen.codegen.cunit import CUnit
-from ftcgen.firmware import footprint, pil, toolchain
+from ftcgen.firmware import footprint, pil, toolchain, worstcase
+from ftcgen.firmware.worstcase import DEFAULT_CLOCK_MHZ, WorstCase, markdown_table as _table
 from ftcgen.model import Model
 from ftcgen.pipeline import load_model
 from ftcgen.pipeline import generate_sources
+from ftcgen.symbolic.derive import SymbolicSystem
 
 SCALARS = ("float", "double")
-LOOP_TICKS = 200          # closed loop recorded on the host
-TRACE_FIRST, TRACE_TICKS = 100, 8  # ticks replayed under instruction tracing (slow)
+LOOP_TICKS = 200          # closed loop recorded on the host (PIL tests, bench baselines)
+PROFILE_ROWS = 10
 
 
 def generate_c(model_path: str | Path, scalar: str, out_dir: Path,
                overrides: Sequence[str] = ()) -> tuple[Model, CUnit, Path]:
     """Generate the model's files in ``scalar`` into ``out_dir``; returns the .c path too."""
+    model, _, unit, c_file = generate_system(model_path, scalar, out_dir, overrides)
+    return model, unit, c_file
+
+
+def generate_system(model_path: str | Path, scalar: str, out_dir: Path,
+                    overrides: Sequence[str] = ()) -> tuple[Model, SymbolicSystem, CUnit, Path]:
+    """``generate_c`` that also returns the derived system (for the reference period)."""
     model = load_model(model_path, [*overrides, f"controller.scalar={scalar}"])
-    _, unit, files = generate_sources(model)
+    system, unit, files = generate_sources(model)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     for name, text in files.items():
         (out_dir / name).write_text(text, encoding="utf-8")
-    return model, unit, out_dir / f"{unit.name}.c"
+    return model, system, unit, out_dir / f"{unit.name}.c"
 
 
 @dataclass(frozen=True)
@@ -91,35 +101,35 @@ class ScalarReport:
     ctrl_size: int
     footprint: Counter[str]
     stack_peak: int
-    insns: list[int]
+    insns: list[int]               # instructions of every step of the reference period
     profile: Counter[str]          # instructions per function of the median step
+    worst: WorstCase
+
+    @property
+    def worst_insns(self) -> int:
+        """Worst case over the period and the adversarial inputs."""
+        return self.worst.worst
 
 
-def measure(model_path: str | Path, scalar: str, workdir: Path) -> ScalarReport:
+def measure(model_path: str | Path, scalar: str, workdir: Path, overrides: Sequence[str] = ()) -> ScalarReport:
     """Build, link, run and trace one scalar type of the model's controller."""
     workdir = Path(workdir)
-    model, unit, c_file = generate_c(model_path, scalar, workdir / "src")
+    model, system, unit, c_file = generate_system(model_path, scalar, workdir / "src", overrides)
     obj = toolchain.compile_object(c_file, workdir / "obj", extra_flags=("-fcallgraph-info=su",))
     res = footprint.resource_report(obj)
     chain, external = footprint.call_graph_stack(obj.with_suffix(".ci"))
     ctrl_type = f"{unit.name}_ctrl"
     ctrl_size = footprint.target_sizeof(c_file.with_suffix(".h"), [ctrl_type])[ctrl_type]
     linked = footprint.link_footprint(obj, c_file.parent, unit.name, workdir / "footprint")
-    rec = record_loop(model, unit, c_file, workdir / "host")
-    probe = pil.pil(c_file, unit.name, rec.x, workdir / "probe", defines=("PIL_STACK_PROBE",))
+    period = worstcase.reference_period(model, system)
+    rec = record_loop(model, unit, c_file, workdir / "host", ticks=period.ticks)
+    probe = pil.pil(c_file, unit.name, rec.x, workdir / "probe", defines=("PIL_STACK_PROBE",),
+                    timeout=600.0)
     if not (np.array_equal(probe.codes, rec.rc) and probe.stack_peak is not None):
         raise toolchain.FirmwareError(f"PIL run of {unit.name} ({scalar}) disagrees with the host bench")
-    rows = slice(TRACE_FIRST, TRACE_FIRST + TRACE_TICKS)
-    trace_dir = workdir / "trace"
-    trace_dir.mkdir(parents=True, exist_ok=True)
-    data = pil.write_pil_data(trace_dir / "pil_data.h", rec.x[rows], start_tick=rec.start_tick + TRACE_FIRST)
-    elf = pil.build_pil(c_file, unit.name, data, trace_dir)
-    steps = pil.trace_steps(elf, trace_dir / "exec.log")
+    worst = worstcase.measure_worst(c_file, unit.name, model.n, period, rec.x, workdir / "trace")
     return ScalarReport(scalar, res, chain, external, ctrl_size, linked, probe.stack_peak,
-                        pil.step_totals(steps), pil.median_step(steps))
-
-
-PROFILE_ROWS = 10
+                        worst.period_insns, worst.period_profile, worst)
 
 
 def _versions() -> str:
@@ -127,16 +137,12 @@ def _versions() -> str:
                      for tool in ("arm-none-eabi-gcc", "qemu-system-arm"))
 
 
-def _table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> list[str]:
-    align = ["---"] + ["---:"] * (len(header) - 1)
-    return ["| " + " | ".join(header) + " |", "| " + " | ".join(align) + " |",
-            *("| " + " | ".join(str(c) for c in row) + " |" for row in rows)]
-
-
-def render_markdown(name: str, model_path: str, reports: Sequence[ScalarReport]) -> str:
-    """The report as markdown, one column per scalar type."""
+def render_markdown(name: str, model_path: str, reports: Sequence[ScalarReport],
+                    clock_mhz: float = DEFAULT_CLOCK_MHZ, rate_hz: int = 1000, chosen: str = "") -> str:
+    """The report as markdown, one column per scalar type (``chosen``: the model's own scalar)."""
     step = f"{name}_step"
     cols = [r.scalar for r in reports]
+    period = reports[0].worst.period
 
     def row(label: str, fn: Callable[[ScalarReport], object]) -> list[object]:
         return [label, *(fn(r) for r in reports)]
@@ -144,8 +150,8 @@ def render_markdown(name: str, model_path: str, reports: Sequence[ScalarReport])
     def lib(r: ScalarReport, key: str) -> int:
         return r.footprint.get(key, 0)
 
-    def insn(r: ScalarReport) -> str:
-        return f"{statistics.median_low(r.insns)} ({min(r.insns)}-{max(r.insns)})"
+    def micro(v: int) -> str:
+        return f"{worstcase.micros(v, clock_mhz):.2f}"
 
     def total(r: ScalarReport, origin: str) -> int:
         """Instructions of the median step spent in controller | libm | libgcc."""
@@ -167,11 +173,17 @@ def render_markdown(name: str, model_path: str, reports: Sequence[ScalarReport])
         row(f"stack of `{step}`, static worst chain without libm (B)", lambda r: r.chain.get(step, 0)),
         row(f"stack of `{step}`, measured peak with libm (B)", lambda r: r.stack_peak),
         row(f"stack of `{name}_set_params`, static worst chain (B)", lambda r: r.chain.get(f"{name}_set_params", 0)),
-        row(f"instructions per `{step}`, median (min-max of {TRACE_TICKS})", insn),
+        row(f"instructions per `{step}`, median over {period.ticks} ticks", lambda r: r.worst.median),
+        row(f"instructions per `{step}`, worst case (period and adversarial inputs)", lambda r: r.worst.worst),
+        row(f"worst case at {clock_mhz:g} MHz, us (lower bound: 1 instruction per cycle)",
+            lambda r: micro(r.worst.worst)),
+        row(f"worst case, % of the {1e3 / rate_hz:g} ms tick at {clock_mhz:g} MHz",
+            lambda r: f"{worstcase.percent_of_tick(r.worst.worst, clock_mhz, rate_hz):.2f}"),
         row("libm functions", lambda r: ", ".join(r.res.libm) or "none"),
         row("runtime helpers (libgcc)", lambda r: ", ".join(r.res.runtime) or "none"),
         row("other symbols (libc)", lambda r: ", ".join(r.res.other) or "none"),
     ])
+    lines += [""] + worstcase.render(name, cols, [r.worst for r in reports], clock_mhz, rate_hz, chosen)
     lines += ["", "## Stack per function", "",
               "Own frame from `-fstack-usage`; worst chain adds the deepest path through the "
               "controller's own callees (`-fcallgraph-info`), without the libm functions listed "
@@ -190,38 +202,45 @@ def render_markdown(name: str, model_path: str, reports: Sequence[ScalarReport])
         body.append(cells)
     lines += _table(header, body)
     lines += ["", f"## Where the instructions of one `{step}` go", "",
-              f"QEMU `-d exec,nochain` with one instruction per block, ticks {TRACE_FIRST}-"
-              f"{TRACE_FIRST + TRACE_TICKS - 1} of a {LOOP_TICKS}-tick closed loop recorded on the "
-              "host bench; the median tick, per function.", ""]
-    top = sorted({f for r in reports for f in r.profile},
-                 key=lambda f: (-max(r.profile.get(f, 0) for r in reports), f))
-    body = [[f"`{f}`", *(r.profile.get(f, 0) for r in reports)] for f in top[:PROFILE_ROWS]]
+              "QEMU `-d in_asm,exec,nochain` (every translation block's size once, every run of it), "
+              f"the median and the most expensive tick of the {period.ticks}-tick period, per function "
+              "(median / worst).", ""]
+    profiles = [(r.profile, r.worst.worst_profile) for r in reports]
+    top = sorted({f for pair in profiles for p in pair for f in p},
+                 key=lambda f: (-max(p.get(f, 0) for pair in profiles for p in pair), f))
+
+    def cell(f: str | None) -> list[str]:
+        return [" / ".join(str(p.get(f, 0) if f else sum(p.get(g, 0) for g in top[PROFILE_ROWS:]))
+                           for p in pair) for pair in profiles]
+    body = [[f"`{f}`", *cell(f)] for f in top[:PROFILE_ROWS]]
     if len(top) > PROFILE_ROWS:
-        body.append([f"{len(top) - PROFILE_ROWS} other functions",
-                     *(sum(r.profile.get(f, 0) for f in top[PROFILE_ROWS:]) for r in reports)])
+        body.append([f"{len(top) - PROFILE_ROWS} other functions", *cell(None)])
     for origin in ("controller", "libm", "libgcc"):
-        body.append([f"**total in {origin}**", *(total(r, origin) for r in reports)])
+        body.append([f"**median step in {origin}**", *(total(r, origin) for r in reports)])
     lines += _table(["function", *cols], body)
     lines += ["", "Measured peak stack: the harness paints 8 KiB below `main`'s frame before each "
-              f"of the {LOOP_TICKS} steps and finds the deepest word written. Flash linked: the "
+              f"of the {period.ticks} steps and finds the deepest word written. Flash linked: the "
               "controller object plus the libm/libgcc input sections a program calling every entry "
               "point keeps after `--gc-sections` (GNU ld map).", ""]
     return "\n".join(lines)
 
 
-def report_text(model_path: str) -> str:
+def report_text(model_path: str, clock_mhz: float = DEFAULT_CLOCK_MHZ) -> str:
     """Markdown resource report for ``model_path`` in float and double (needs the cross tools)."""
+    if not (clock_mhz > 0 and clock_mhz < 1e4):
+        raise ValueError(f"clock must be in (0, 10000) MHz, got {clock_mhz}")
     toolchain.require()
-    name = load_model(model_path).name
+    model = load_model(model_path)
     with tempfile.TemporaryDirectory(prefix="ftcgen-report-") as tmp:
         reports = [measure(model_path, s, Path(tmp) / s) for s in SCALARS]
-    return render_markdown(name, str(model_path), reports)
+    return render_markdown(model.name, str(model_path), reports, clock_mhz, model.controller.rate_hz,
+                           model.codegen.scalar.value)
 
 
-def write_report(model_path: str, out_path: str | Path) -> Path:
+def write_report(model_path: str, out_path: str | Path, clock_mhz: float = DEFAULT_CLOCK_MHZ) -> Path:
     """Write ``report_text(model_path)`` to ``out_path`` (parent directories created)."""
     out = Path(out_path)
-    text = report_text(model_path)
+    text = report_text(model_path, clock_mhz)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(text, encoding="utf-8")
     return out
@@ -231,11 +250,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m ftcgen.firmware.report", description=__doc__.splitlines()[0])
     parser.add_argument("model", help="model YAML file")
     parser.add_argument("-o", "--output", help="write the markdown here instead of stdout")
+    parser.add_argument("--clock-mhz", type=float, default=DEFAULT_CLOCK_MHZ,
+                        help=f"core clock for the time per step (default {DEFAULT_CLOCK_MHZ:g})")
     args = parser.parse_args(argv)
     if args.output:
-        print(write_report(args.model, args.output))
+        print(write_report(args.model, args.output, args.clock_mhz))
     else:
-        sys.stdout.write(report_text(args.model))
+        sys.stdout.write(report_text(args.model, args.clock_mhz))
     return 0
 
 

@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fwutil import QEMU, ROOT, host_cc, need, sources
-from ftcgen.firmware import pil
+from fwutil import FAST, QEMU, RECURRENCE, ROOT, host_cc, need, sources
+from ftcgen.firmware import pil, worstcase
 from ftcgen.firmware.report import record_loop
 
 SEA = ROOT / "sea.yaml"
@@ -76,3 +76,36 @@ def test_pil_reports_stack_peak(gen: Path, tmp_path: Path) -> None:
     x = np.zeros((3, model.n), np.float32)
     res = pil.pil(c_file, unit.name, x, tmp_path, defines=("PIL_STACK_PROBE",))
     assert res.stack_peak is not None and 0 < res.stack_peak < 8192
+
+
+def test_block_count_equals_instruction_count(gen: Path, tmp_path: Path) -> None:
+    """trace_steps counts per translation block (fast) exactly as one instruction per block does."""
+    need(QEMU, newlib=True)
+    host_cc()
+    model, unit, c_file = sources(SEA, "float", (FAST, RECURRENCE), gen)
+    rec = record_loop(model, unit, c_file, tmp_path / "host", 40)
+    kinds, x_adv, rel = worstcase.adversarial_rows(model.n, np.float32)
+    for tag, x, flags in (("loop", rec.x, None), ("adversarial", x_adv, rel)):
+        (tmp_path / tag).mkdir()
+        data = pil.write_pil_data(tmp_path / tag / "pil_data.h", x, rel=flags)
+        elf = pil.build_pil(c_file, unit.name, data, tmp_path / tag)
+        blocks = pil.trace_steps(elf, tmp_path / tag / "tb.log")
+        single = pil.trace_steps(elf, tmp_path / tag / "insn.log", per_insn=True)
+        assert len(blocks) == len(x) and blocks == single, tag
+
+
+@pytest.mark.parametrize("scalar", ["float", "double"])
+def test_adversarial_inputs_on_target_match_host(scalar: str, gen: Path, tmp_path: Path) -> None:
+    """The x* + error ticks (PIL_HAVE_REL) and the non-finite ticks agree between QEMU and the host."""
+    need(QEMU, newlib=True)
+    host_cc()
+    model, unit, c_file = sources(SEA, scalar, (), gen)
+    dtype = np.float32 if scalar == "float" else np.float64
+    kinds, x, rel = worstcase.adversarial_rows(model.n, dtype)
+    target = pil.pil(c_file, unit.name, x, tmp_path / "pil", rel=rel)
+    host = pil.pil(c_file, unit.name, x, tmp_path / "host", rel=rel, host=True)
+    assert target.codes.tolist() == host.codes.tolist()
+    finite = np.isfinite(x).all(axis=1)
+    assert (target.codes[finite & (rel == 1)] == 0).all()  # zero and subnormal errors: OK
+    assert (target.codes[~finite] != 0).all()  # NaN or Inf in x: EINPUT
+    assert_close(target.u, host.u, RTOL[scalar])
