@@ -1,7 +1,7 @@
 """`ftcgen report FILE --html OUT`: one self-contained page, checked as text and in a real browser.
 
 The page is built once through the CLI (firmware included when the Cortex-M4F tools are
-there, else the section says so) for a model whose description is hostile HTML; headless
+there, else the section says so; about 30 s) for a model whose description is hostile HTML; headless
 Chromium (Debian's `chromium`, installed by .ci/run) then loads it from file://, and a
 script in the page marks <body> once every <img> has decoded.
 """
@@ -35,6 +35,9 @@ BROWSER_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic"
 def hostile_model(tmp_path_factory: pytest.TempPathFactory) -> Path:
     text = (ROOT / "examples" / "double_integrator.yaml").read_text()
     text = re.sub(r"^description: .*$", "description: '" + HOSTILE.replace("'", "''") + "'", text, flags=re.M)
+    # a reference with a 0.1 s period: the firmware report's worst case traces one period (100 ticks)
+    text = re.sub(r"^reference: .*$", "reference: 0.5*sin(20*pi_*t)", text, flags=re.M)
+    text = text.replace("parameters: {m: 1.0}", "parameters: {m: 1.0, pi_: 3.141592653589793}")
     path = tmp_path_factory.mktemp("model") / "hostile.yaml"
     path.write_text(text)
     return path

@@ -16,19 +16,21 @@ from typing import Any, Sequence
 from ftcgen.firmware import report as fw
 from ftcgen.firmware import toolchain
 
-DEFAULT_CLOCK_MHZ = 168.0  # a common Cortex-M4F (STM32F4) core clock
+try:  # the firmware report's own default, where it has one
+    from ftcgen.firmware.worstcase import DEFAULT_CLOCK_MHZ
+except ImportError:  # pragma: no cover - a firmware report without worst-case measurements
+    DEFAULT_CLOCK_MHZ = 168.0  # STM32F4-class Cortex-M4F
 
 
 def _insns_summary(r: Any) -> tuple[int, int, str]:
     """(median, worst, what "worst" is) of the instructions per step the firmware report measured.
 
-    A dedicated worst-case count of the firmware report is preferred over the largest of
-    the traced ticks when the report provides one.
+    The report's worst case (``ScalarReport.worst``: the reference period and adversarial
+    inputs) when it has one, else the largest of the traced ticks.
     """
-    for attr in ("worst_insns", "insns_worst", "worst_case_insns"):
-        worst = getattr(r, attr, None)
-        if isinstance(worst, int):
-            return int(statistics.median_low(r.insns)), worst, "worst case of the firmware report"
+    worst = getattr(r, "worst", None)
+    if worst is not None and hasattr(worst, "median") and hasattr(worst, "worst"):
+        return int(worst.median), int(worst.worst), "worst case over the reference period and adversarial inputs"
     return int(statistics.median_low(r.insns)), int(max(r.insns)), f"largest of {len(r.insns)} traced ticks"
 
 
