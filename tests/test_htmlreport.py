@@ -171,3 +171,18 @@ def test_c_api_lists_every_prototype_of_the_header() -> None:
     blocks = c_api(header, "sea")
     assert {re.search(r"\b(sea_\w+)\(", b).group(1) for b in blocks} == declared  # type: ignore[union-attr]
     assert all(b.rstrip().endswith(";") for b in blocks)
+
+
+def test_bad_targets_and_bad_models_are_one_line_and_write_nothing(tmp_path: Path,
+                                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["report", str(ROOT / "sea.yaml"), "--html", str(tmp_path / "missing" / "r.html")]) == 2
+    assert "--html: directory" in capsys.readouterr().err
+    (tmp_path / "dir.html").mkdir()
+    assert main(["report", str(ROOT / "sea.yaml"), "--html", str(tmp_path / "dir.html")]) == 2
+    assert "only a regular file is ever replaced" in capsys.readouterr().err
+    bad = tmp_path / "bad.yaml"
+    bad.write_text((ROOT / "sea.yaml").read_text().replace("tau: -0.1", "tau: -0.3"))
+    assert main(["report", str(bad), "--html", str(tmp_path / "r.html")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "controller.tau: must be in" in err
+    assert not (tmp_path / "r.html").exists()

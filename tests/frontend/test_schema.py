@@ -38,6 +38,7 @@ def test_shipped_schema_file_is_the_python_definition() -> None:
 
 
 def test_schema_keys_are_the_parsers_keys() -> None:
+    """A key the parser learns goes into ftcgen/frontend/schema.py too (then `make regen`): init lists it."""
     assert set(TOP) == set(parse.TOP_REQUIRED) | set(parse.TOP_OPTIONAL)
     assert set(model_schema()["required"]) == set(parse.TOP_REQUIRED)
     assert set(CONTROLLER) == set(controller.CONTROLLER_KEYS)
