@@ -243,9 +243,11 @@ def montecarlo(path: Path, vary: Sequence[str], samples: int, seed: int = 0, set
         batch = build_batch(p.model, Path(tmp))
         _probe(p, batch)
     assert batch.source is not None
-    outcome = run_distributed(batch.source, p.config, p.model, p.runs, p.rows, exact_plant, scheduler, workers,
+    # Without a varied true parameter the distinct plants are the designs': fold them exactly (cheap).
+    exact = exact_plant or not any(v.target == "plant" for v in p.varied)
+    outcome = run_distributed(batch.source, p.config, p.model, p.runs, p.rows, exact, scheduler, workers,
                               chunk, progress, client, on_chunk)
-    return collect(p, outcome, exact_plant)
+    return collect(p, outcome, exact)
 
 
 def montecarlo_main(args: Any) -> int:

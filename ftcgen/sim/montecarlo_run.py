@@ -137,7 +137,9 @@ def _bar(total: int, show: bool) -> Any:
         from ftcgen.sim.sweep_run import Progress
 
         return Progress(total)
-    return tqdm(total=total, unit="run", file=sys.stderr, dynamic_ncols=True, smoothing=0.1)
+    tty = sys.stderr.isatty()
+    return tqdm(total=total, unit="run", file=sys.stderr, dynamic_ncols=True, smoothing=0.1,
+                mininterval=0.2 if tty else 10.0)
 
 
 def _advance(bar: Any, done: int, step: int) -> None:
@@ -207,7 +209,7 @@ def run_distributed(source: BatchSource, config: SimConfig, model: Model, runs: 
             else:
                 count = max(1, sum(w.get("nthreads", 1) for w in client.scheduler_info().get("workers", {}).values()))
                 engine = f"dask scheduler {client.scheduler.address}, {count} worker thread(s)"
-            client.run(warm, source)  # every worker compiles now (timed as start-up, not as runs)
+            _warm_all(client)(warm, source)  # every worker compiles now (timed as start-up, not as runs)
             chunks = _chunks(runs, chunk_size(runs, count, steps, chunk))
             results = _dask_results(client, source, config, model, rows, exact_all, chunks)
         startup = time.perf_counter() - start
@@ -229,6 +231,18 @@ def run_distributed(source: BatchSource, config: SimConfig, model: Model, runs: 
                 bar.close()
         seconds = time.perf_counter() - start - startup
     return Outcome(metrics, done, signum is not None, signum, seconds, startup, engine, count)
+
+
+def _warm_all(client: Any) -> Callable[..., Any]:
+    """``client.run``, a worker's failure to compile (no compiler there, say) as one line of bad input."""
+    def run(fn: Callable[..., Any], *args: Any) -> Any:
+        try:
+            return client.run(fn, *args)
+        except Exception as exc:  # raised on a worker, re-raised here by dask
+            first = (str(exc).strip().splitlines() or [""])[0]
+            raise InputError("--scheduler", f"a worker could not build the batch module "
+                                            f"({type(exc).__name__}: {shown(first)}); workers need ftcgen and a C compiler") from None
+    return run
 
 
 def _chunks(runs: int, size: int) -> list[tuple[int, int]]:
