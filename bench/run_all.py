@@ -87,6 +87,13 @@ def scaling(json_dir: Path, max_n: int, plot: Path) -> tuple[list[dict[str, Any]
     return json.loads(out.read_text()), " ".join(cmd)
 
 
+def worst_case(json_dir: Path) -> tuple[dict[str, Any], str]:
+    out = json_dir / "worst_case.json"
+    cmd = [PY, "bench/worst_case.py", "--json", rel(out)]
+    run(cmd)
+    return json.loads(out.read_text()), " ".join(cmd)
+
+
 def sweep_speed(json_dir: Path) -> tuple[dict[str, Any], str]:
     out = json_dir / "sweep_speed.json"
     cmd = [PY, "bench/sweep_speed.py", "--json", rel(out)]
@@ -170,9 +177,10 @@ def goal_fast(sc: dict[str, Any]) -> list[str]:
     best = min(fast, lean)
     status = "**met**" if best <= 400 else f"**missed** by {best - 400:,.0f} ({best / 400 - 1:.0%})"
     return [status, f"{fast:,.0f} instructions per step with `spow: fast` ({fast / libm:.2f}x of newlib `powf`'s "
-            f"{libm:,.0f}), {lean:,.0f} with `trig: recurrence` too; the four signed powers cost about "
-            "4 x 88 on their own, the rest is the controller's own code (64-bit tick arithmetic on a 32-bit "
-            "core, non-finite checks, run-time parameters read from the instance)"]
+            f"{libm:,.0f}), {lean:,.0f} with `trig: recurrence` too (medians over one reference period; worst "
+            "cases in the last section); the four signed powers cost 4 x 82 on their own, the rest is the "
+            "controller's own code (reference phase, generators, the law and its `sea_spow` wrapper, and the C "
+            "API's validity word, pending parameter set, bit-pattern finite tests and `_status`)"]
 
 
 def goal_recurrence(sc: dict[str, Any]) -> list[str]:
@@ -180,11 +188,12 @@ def goal_recurrence(sc: dict[str, Any]) -> list[str]:
     gen, lean = cell.get("generated_fast", {}).get("per_step"), cell.get("generated_lean", {}).get("per_step")
     cost = f"; x86-64 double step {gen:,.0f} -> {lean:,.0f} instructions (both with `spow: fast`)" \
         if gen is not None and lean is not None else ""
-    return ["**met**", "`controller.trig: recurrence`: sin/cos only at anchor ticks (every 64, from the exact "
-            "integer phase), in between angle addition with a 64-entry cos/sin table (a few roundings that do "
-            "not accumulate); tested bound 1e-12 (double) and 2e-5 (float) relative to "
-            "the exact reference at ticks 0, 2^32 and 30 days (measured 1.7e-14 / 6.7e-6, no worse than the "
-            "exact mode's 1.7e-14 / 8.7e-6): `tests/codegen/test_c_api.py::test_rotation_recurrence_error_bound`" + cost]
+    return ["**met**", "`controller.trig: recurrence`: no libm sin/cos at all: the exact integer phase (advanced by "
+            "adding its increment each tick) picks a row of a 64-entry sin/cos table by its top bits, Taylor "
+            "polynomials of the remainder (|x| <= pi/64) and one angle addition give the pair, with a few roundings "
+            "that do not accumulate and the same work on every tick; tested bound 1e-12 (double) and 2e-5 (float) "
+            "relative to the exact reference at ticks 0, 2^32 and 30 days: "
+            "`tests/codegen/test_c_api.py::test_rotation_recurrence_error_bound`" + cost]
 
 
 def polynomial_fit(rows: list[dict[str, Any]], key: str, n_min: int = 4) -> tuple[float, float, float]:
@@ -262,8 +271,9 @@ def render(sc: dict[str, Any], sc_cmd: str, rows: list[dict[str, Any]], sl_cmd: 
         ["2", "generated `sea_step` <= hand-written, instructions per step", g_status, g_text],
         ["3", "`controller.spow: fast`: float SEA step on Cortex-M4F <= 400 instructions", *goal_fast(sc)],
         ["3", "`fast` spow: max error, float <= 4 ulp on every float in [2^-40, 2^40]; double <= 1e-12",
-         "**met**", "1.89 ulp (exhaustive sweeps in `tests/codegen/test_fastpow.py`; all 13 p values with "
-         "`FTCGEN_FASTPOW_FULL=1`); double 2.7e-14 relative on random doubles"],
+         "**met**", "1.58 ulp, at most 2 from the correctly rounded result (exhaustive sweeps in "
+         "`tests/codegen/test_fastpow.py`, all p values with `FTCGEN_FASTPOW_FULL=1`; 1.39 ulp for the test's "
+         "p set); double 2.7e-14 relative on random doubles"],
         ["3", "`fast` spow: closed loop within the float tolerance of the core bench",
          "**met**", "`tests/sim/test_closed_loop.py::test_lean_options_stay_within_tolerance` "
          "(sea and the n = 6 chain, float 1e-4, double 1e-12, every tick)"],
@@ -293,9 +303,10 @@ def render(sc: dict[str, Any], sc_cmd: str, rows: list[dict[str, Any]], sl_cmd: 
           f"ticks)) / {sc['ticks'] - sc['x86_t1']}, i.e. the mean over ticks {sc['x86_t1']}-"
           f"{sc['ticks'] - 1}, one-time costs (lazy binding of libm) cancelled.",
           f"- **Cortex-M4F**: `arm-none-eabi-gcc -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 "
-          f"-mfloat-abi=hard -O2 -std=c99`, newlib nano, QEMU `mps2-an386` one instruction per "
-          f"block (`ftcgen.firmware.pil.trace_steps`, the count `ftcgen report` uses); median of ticks "
-          f"{sc['m4f_ticks'][0]}-{sc['m4f_ticks'][1]}.", "",
+          f"-mfloat-abi=hard -O2 -std=c99`, newlib nano, QEMU `mps2-an386` (`ftcgen.firmware.pil.trace_steps`, "
+          f"the count `ftcgen report` uses); median of every step of one reference period, ticks "
+          f"{sc['m4f_ticks'][0]}-{sc['m4f_ticks'][1]} (the worst cases: the section after the "
+          "simulation speed).", "",
           f"Reproduce: `{sc_cmd}` (all cells), or one row with `--variant NAME`, one column with "
           "`--target x86|m4f --scalar double|float`; `--keep DIR` keeps the sources, binaries and "
           "callgrind/QEMU logs.", ""]
@@ -501,12 +512,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         rows, sl_cmd = scaling(json_dir, args.max_n, args.plot)
         cli = cli_time(args.runs, Path(tmp))
         sim, sim_cmd = sweep_speed(json_dir)
+        worst = worst_case(json_dir)[0] if not args.skip_m4f else {"markdown": ""}
         if args.json_dir is not None:
             (json_dir / "cli_time.json").write_text(json.dumps(cli, indent=1))
     sc_cmd = sc_cmd.replace(f" --json {rel(json_dir / 'step_cost.json')}", " --json step_cost.json")
     sl_cmd = sl_cmd.replace(f"--json {rel(json_dir / 'scaling.json')}", "--json scaling.json")
     sim_cmd = sim_cmd.replace(f"--json {rel(json_dir / 'sweep_speed.json')}", "--json sweep_speed.json")
-    text = render(sc, sc_cmd, rows, sl_cmd, cli, args.plot, args.max_n, sim) + simulation_section(sim, sim_cmd)
+    text = render(sc, sc_cmd, rows, sl_cmd, cli, args.plot, args.max_n, sim) + simulation_section(sim, sim_cmd) \
+        + worst["markdown"]
     args.out.write_text(text, encoding="utf-8")
     print(f"wrote {rel(args.out)} and {rel(args.plot)}")
     return 0

@@ -22,9 +22,10 @@ Targets:
   controller on the host bench) and ``valgrind --tool=callgrind --toggle-collect=<name>_step``
   counts the instructions executed inside the step and its callees. Per step =
   (Ir(T2 ticks) - Ir(T1 ticks)) / (T2 - T1): one-time costs (lazy PLT binding of libm) cancel.
-* ``m4f``: arm-none-eabi-gcc -O2 for Cortex-M4F (hard float, newlib), QEMU one instruction
-  per block, instructions between ``pil_mark_begin``/``pil_mark_end`` (``ftcgen.firmware.pil
-  .trace_steps``, the count of ``ftcgen.firmware.report``) over the ticks the report traces.
+* ``m4f``: arm-none-eabi-gcc -O2 for Cortex-M4F (hard float, newlib), QEMU instruction
+  counts per translation block, instructions between ``pil_mark_begin``/``pil_mark_end``
+  (``ftcgen.firmware.pil.trace_steps``, the count of ``ftcgen.firmware.report``): the
+  median over every step of one reference period (1257 ticks for the SEA's 0.5 sin 5t).
 
 Every variant's u is also compared with the generated controller's on the same states
 (``max_du``), so the table cannot compare different laws.
@@ -49,7 +50,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 import sympy as sp
 
-from ftcgen.firmware import footprint, pil, toolchain
+from ftcgen.firmware import footprint, pil, toolchain, worstcase
 from ftcgen.firmware import report as fw_report
 from ftcgen.model import Model, ReferenceKind, Spow, Trig
 from ftcgen.pipeline import generate_sources
@@ -62,7 +63,8 @@ SCALARS = ("double", "float")
 TARGETS = ("x86", "m4f")
 TICKS = 1000            # closed loop recorded on the host (1 s of the SEA run)
 X86_T1 = 200            # per step = (Ir(TICKS) - Ir(X86_T1)) / (TICKS - X86_T1)
-M4F_FIRST, M4F_TICKS = fw_report.TRACE_FIRST, fw_report.TRACE_TICKS
+# Cortex-M4F: every step of one reference period (ftcgen.firmware.worstcase.reference_period,
+# 1257 ticks for sea.yaml), the median per variant; worst cases: bench/worst_case.py.
 # Not the strict warning set: the hand-written and CasADi variants need not pass it.
 X86_FLAGS = ("-O2", "-std=c99")
 M4F_FLAGS = (*toolchain.CPU_FLAGS, "-O2", "-std=c99")
@@ -418,10 +420,10 @@ def build_m4f(v: Variant, data_header: Path, out_dir: Path) -> tuple[Path, set[s
 def measure_m4f(v: Variant, x: np.ndarray, work: Path) -> dict[str, Any]:
     d = work / "m4f"
     d.mkdir(parents=True, exist_ok=True)
-    rows = slice(M4F_FIRST, M4F_FIRST + M4F_TICKS)
     with toolchain.recorded_commands() as log:
-        elf, own = build_m4f(v, pil.write_pil_data(d / "pil_data.h", x[rows], start_tick=M4F_FIRST), d)
+        elf, own = build_m4f(v, pil.write_pil_data(d / "pil_data.h", x), d)
         steps = pil.trace_steps(elf, d / "exec.log")
+        (d / "exec.log").unlink()
         u = pil.run_pil(elf, x.dtype).u
     insns = pil.step_totals(steps)
     prof = pil.median_step(steps)
@@ -435,10 +437,12 @@ def measure_m4f(v: Variant, x: np.ndarray, work: Path) -> dict[str, Any]:
             "split": split, "functions": funcs, "u": u, "commands": log}
 
 
-def record(model_path: Path, scalar: str, work: Path) -> tuple[Variant, Model, np.ndarray]:
-    gen, model, unit, c_file = prepare_generated(model_path, scalar, work)
-    rec = fw_report.record_loop(model, unit, c_file, work / "record", ticks=TICKS)
-    return gen, model, rec.x
+def record(model_path: Path, scalar: str, work: Path) -> tuple[Variant, Model, np.ndarray, int]:
+    """The generated variant, the model, the recorded states and the ticks of one reference period."""
+    model, system, unit, c_file = fw_report.generate_system(model_path, scalar, work / "generated")
+    period = worstcase.reference_period(model, system).ticks
+    rec = fw_report.record_loop(model, unit, c_file, work / "record", ticks=max(TICKS, period))
+    return Variant("generated", unit.name, [c_file]), model, rec.x, period
 
 
 def prepare_generated_with(model: Model, work: Path, key: str, **options: Any) -> Variant:
@@ -466,11 +470,11 @@ PREPARE: dict[str, Callable[[Model, str, Path], Variant]] = {
 def run(model_path: Path, variants: Sequence[str], scalars: Sequence[str], targets: Sequence[str],
         work: Path, echo: Callable[[str], None] = print) -> dict[str, Any]:
     results: dict[str, Any] = {"model": str(model_path), "ticks": TICKS, "x86_t1": X86_T1,
-                               "m4f_ticks": [M4F_FIRST, M4F_FIRST + M4F_TICKS - 1],
                                "tools": tool_versions(targets), "x86": {}, "m4f": {}, "skipped": {}}
     for scalar in scalars:
         swork = work / scalar
-        gen, model, x = record(model_path, scalar, swork)
+        gen, model, x_all, period = record(model_path, scalar, swork)
+        results["m4f_ticks"] = [0, period - 1]
         built: dict[str, Variant] = {"generated": gen}
         for key in variants:
             if key == "generated":
@@ -487,6 +491,7 @@ def run(model_path: Path, variants: Sequence[str], scalars: Sequence[str], targe
                 results["skipped"][f"m4f/{scalar}"] = "missing: " + " ".join(missing)
                 continue
             per: dict[str, Any] = {}
+            x = x_all[:TICKS] if target == "x86" else x_all[:period]
             order = ["generated", *(k for k in variants if k != "generated")]
             for key in order:
                 if key not in built:

@@ -1,14 +1,16 @@
 /* ftc_fast_spow, float variant: signed power sig(a)^p = sign(a) * |a|^p.
  *
  * Measured (tests/codegen/test_fastpow.py, x86-64 gcc 12 -std=c99 -O2, bit-identical at -O0):
- *   every float |a| in [2^-40, 2^40], exhaustively for p in {.9, .5, .1} (the other p
- *   of the test's set and FTCGEN_FASTPOW_FULL=1: every 61st mantissa resp. all):
- *   max error @MAXULP@ ulp against the exact value, i.e. at most @MAXINT@ ulp from the correctly
- *   rounded result; random p in (0, 1], all finite |a| incl. subnormal (sampled):
- *   <= @MAXINT@ ulp; also with FMA contraction (-ffp-contract=fast).  p == 1 is exact.
- * Cost: Cortex-M4F, arm-none-eabi-gcc 12 -O2 -std=c99: @M4F@ instructions per call (QEMU
- *   instruction trace, every normal |a|, also subnormal |a| with 0 < p < 1 but for a few
- *   more); newlib powf + copysignf: 261.
+ *   every float |a| in [2^-40, 2^40], exhaustively, p in {.9, .8, .75, .6, .5, .4, .3, .25,
+ *   .1} (FTCGEN_FASTPOW_FULL=1; by default .9, .5, .1) and {.999, 1-2^-24, .6666667,
+ *   .8571429, .001}: max error 1.58 ulp against the exact value (p = .999; 1.39 at
+ *   p = .9, 1.20 at p = .5 and .1), i.e. at most 2 ulp from the correctly rounded result
+ *   (1 ulp for every p of the first set); random p in (0, 1], all finite |a| incl.
+ *   subnormal (sampled): <= 2 ulp; with FMA contraction (-ffp-contract=fast) <= 1.1 ulp.
+ *   p == 1 is exact.
+ * Cost: Cortex-M4F, arm-none-eabi-gcc 12 -O2 -std=c99: 82 instructions per call for a
+ *   normal |a| and 0 < p < 1 (QEMU instruction trace), 125 for a subnormal |a|, about 25
+ *   for 0, inf, NaN; newlib powf + copysignf: 261.
  *
  * Method: |a|^p = 2^(p * log2|a|).
  *   log2|a| = e + log2(z), z in [0.699, 1.398), from the exponent bits (memcpy, no type

@@ -1,0 +1,199 @@
+#!/usr/bin/env python3
+"""Worst-case instructions per step on Cortex-M4F of every spow x trig variant ("Deployable C" items 8-9).
+
+For the model (default ``sea.yaml``) in float and double, with ``spow`` libm|fast and
+``trig`` exact|recurrence, the generated controller is traced on QEMU exactly as
+``ftcgen report`` traces it (``ftcgen.firmware.worstcase``): every step of one full
+reference period of a closed loop recorded on the host bench, then adversarial inputs
+from a fresh ``_init``. Reported: median, period maximum, adversarial maximum, worst
+case, worst / median, the per-function split of the median and of the worst tick, and
+the item-9 goals (float, ``spow: fast``: worst <= 400 instructions; with ``trig:
+recurrence`` too: <= 330; worst within 10 % of the median). Instruction counts repeat
+exactly; nothing here is timed.
+
+    python bench/worst_case.py [--model sea.yaml] [--scalar float|double ...] [--json OUT]
+                               [--markdown OUT.md] [--clock-mhz 168]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any, Sequence
+
+from ftcgen.firmware import footprint, toolchain, worstcase
+from ftcgen.firmware.report import generate_system, record_loop
+
+ROOT = Path(__file__).resolve().parent.parent
+VARIANTS = {  # key -> (label, overrides)
+    "libm": ("`spow: libm`, `trig: exact` (the defaults)", ()),
+    "fast": ("`spow: fast`, `trig: exact`", ("controller.spow=fast",)),
+    "recurrence": ("`spow: libm`, `trig: recurrence`", ("controller.trig=recurrence",)),
+    "lean": ("`spow: fast`, `trig: recurrence`", ("controller.spow=fast", "controller.trig=recurrence")),
+}
+GOALS = {"fast": 400, "lean": 330}  # float worst case, instructions (item 9)
+SPREAD = 1.10  # worst within 10 % of the median
+# Before this work (issue "Deployable C", item 9): median / worst of the float step.
+BEFORE = {"fast": (756, 769), "lean": (542, 791)}
+
+
+def measure(model_path: Path, scalar: str, key: str, work: Path) -> dict[str, Any]:
+    _, overrides = VARIANTS[key]
+    model, system, unit, c_file = generate_system(model_path, scalar, work / "src", overrides)
+    period = worstcase.reference_period(model, system)
+    rec = record_loop(model, unit, c_file, work / "host", ticks=period.ticks)
+    wc = worstcase.measure_worst(c_file, unit.name, model.n, period, rec.x, work / "trace")
+    obj = toolchain.compile_object(c_file, work / "obj")
+    own = footprint.defined_symbols(obj)
+
+    def split(profile: dict[str, int]) -> dict[str, int]:
+        out = {"controller": 0, "libm": 0, "libgcc": 0}
+        for f, v in profile.items():
+            out[footprint.symbol_origin(f, own)] += v
+        return out
+
+    return {"median": wc.median, "period_max": wc.period_max, "period_argmax": wc.period_argmax,
+            "adversarial": wc.adversarial, "adversarial_max": list(wc.adversarial_max), "worst": wc.worst,
+            "period_ticks": period.ticks, "period": period.text, "rate_hz": model.controller.rate_hz,
+            "median_profile": dict(wc.period_profile.most_common()),
+            "worst_profile": dict(wc.worst_profile.most_common()),
+            "median_split": split(wc.period_profile), "worst_split": split(wc.worst_profile)}
+
+
+def goals(res: dict[str, Any]) -> list[dict[str, Any]]:
+    out = []
+    for key, limit in GOALS.items():
+        r = res.get("float", {}).get(key)
+        if r is None:
+            continue
+        before = BEFORE[key]
+        out.append({"variant": key, "limit": limit, "worst": r["worst"], "median": r["median"],
+                    "met": r["worst"] <= limit, "spread": r["worst"] / r["median"],
+                    "spread_met": r["worst"] <= SPREAD * r["median"], "before": before})
+    return out
+
+
+def markdown(res: dict[str, Any], cmd: str, clock: float, versions: dict[str, str]) -> str:
+    """The BENCHMARKS.md section."""
+    scalars = [s for s in ("float", "double") if s in res]
+    any_r = next(iter(res[scalars[0]].values()))
+    rate = any_r["rate_hz"]
+    L = ["", "## Worst case per step on Cortex-M4F (issue \"Deployable C\", items 8-9)", "",
+         f"Reproduce: `{cmd}`. Every generated variant, traced as `ftcgen report` traces it "
+         f"(`ftcgen.firmware.worstcase`): every step of {any_r['period']} ({any_r['period_ticks']} ticks "
+         f"at {rate} Hz) of a closed loop recorded on the host bench, then adversarial inputs from a fresh "
+         f"`_init` ({', '.join(worstcase.ADVERSARIAL)}, {worstcase.TICKS_EACH} ticks each). QEMU "
+         "`-d in_asm,exec,nochain` counts every executed instruction; "
+         f"{versions.get('arm-none-eabi-gcc', '')}; {versions.get('qemu', '')}. Time at {clock:g} MHz is a "
+         "lower bound (one instruction per cycle; see `ftcgen report`).", ""]
+    L += ["### Goals (item 9, float)", ""]
+    rows = []
+    for g in goals(res):
+        label = VARIANTS[g["variant"]][0]
+        status = "**met**" if g["met"] else f"**missed** by {g['worst'] - g['limit']} ({g['worst'] / g['limit'] - 1:.0%})"
+        rows.append([f"{label}: worst <= {g['limit']}", status,
+                     f"{g['worst']} worst, {g['median']} median (before: {g['before'][1]} worst, "
+                     f"{g['before'][0]} median)"])
+        rows.append([f"{label}: worst within 10 % of the median",
+                     "**met**" if g["spread_met"] else "**missed**", f"worst / median = {g['spread']:.3f}"])
+    L += _table(["goal", "status", "measured"], rows, "lll")
+    for scalar in scalars:
+        L += ["", f"### {scalar}", ""]
+        body = []
+        for key, (label, _) in VARIANTS.items():
+            r = res[scalar].get(key)
+            if r is None:
+                continue
+            kind, adv = r["adversarial_max"]
+            us = worstcase.micros(r["worst"], clock)
+            body.append([label, r["median"], f"{r['period_max']} (tick {r['period_argmax']})", f"{adv} ({kind})",
+                         f"**{r['worst']}**", f"{r['worst'] / r['median']:.3f}",
+                         f"{us:.2f} us ({worstcase.percent_of_tick(r['worst'], clock, rate):.2f} %)"])
+        L += _table(["variant", "median", "period max", "adversarial max", "worst", "worst / median",
+                     f"worst at {clock:g} MHz"], body, "lrrrrrr")
+        L += ["", "Where the instructions go, median tick / worst tick (controller / libm / libgcc):", ""]
+        body = []
+        for key, (label, _) in VARIANTS.items():
+            r = res[scalar].get(key)
+            if r is None:
+                continue
+            top = ", ".join(f"`{f}` {v}" for f, v in list(r["median_profile"].items())[:6])
+            m, w = r["median_split"], r["worst_split"]
+            body.append([label, f"{m['controller']} / {m['libm']} / {m['libgcc']}",
+                         f"{w['controller']} / {w['libm']} / {w['libgcc']}", top])
+        L += _table(["variant", "median tick", "worst tick", "median tick per function"], body, "lrrl")
+    L += ["", *notes(res), ""]
+    return "\n".join(L)
+
+
+def notes(res: dict[str, Any]) -> list[str]:
+    out = ["Reading it:"]
+    f = res.get("float", {})
+    lean, fast = f.get("lean"), f.get("fast")
+    if lean:
+        p = lean["median_profile"]
+        spow = sum(v for k, v in p.items() if "fast_spow" in k)
+        rest = lean["median"] - spow
+        out.append(f"- `spow: fast` + `trig: recurrence`, float: {spow} of the {lean['median']} instructions "
+                   f"are the four fast signed powers ({spow / 4:.0f} each: a 32-row log2 table with a degree-2 "
+                   "polynomial, the exact 12-bit split of p, a degree-6 2^f polynomial, the exponent added in "
+                   f"the bits); the other {rest} are the controller's own code: the reference (96-bit phase "
+                   "advance, table row and remainder polynomials, angle addition), the generators, the law "
+                   "(per term the `sea_spow` wrapper's `p == 1` and sign tests), and the C API's per-step work "
+                   "(validity word, the pending parameter set under the sequence word, bit-pattern finite "
+                   "tests of x and u, `_status`). The goal would need the powers near 45 instructions each, "
+                   "about half of what a <= 4 ulp log2/exp2 power takes without FMA on this FPU.")
+    if fast and lean:
+        out.append(f"- `trig: exact` costs {fast['median'] - lean['median']} more per step than the table of "
+                   "`trig: recurrence`: newlib `sinf` and `cosf` of |x| <= pi/4 (the quarter turn comes from the "
+                   "integer phase, so libm does no argument reduction any more).")
+    out.append("- No variant has a data-dependent slow path left in the period: the re-anchor ticks of "
+               "`trig: recurrence` are gone (the table is read every tick), and newlib's argument reduction "
+               "is no longer reached. Adversarial inputs cost less than the period's worst tick except a "
+               "subnormal spow argument, which takes the fast power's out-of-line path (+~45 instructions "
+               "per term); non-finite inputs return early.")
+    return out
+
+
+def _table(header: Sequence[str], rows: Sequence[Sequence[object]], align: str) -> list[str]:
+    marks = {"l": "---", "r": "---:"}
+    return ["| " + " | ".join(header) + " |", "| " + " | ".join(marks[a] for a in align) + " |",
+            *("| " + " | ".join(str(c) for c in row) + " |" for row in rows)]
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--model", type=Path, default=ROOT / "sea.yaml")
+    parser.add_argument("--scalar", action="append", choices=("float", "double"))
+    parser.add_argument("--json", type=Path)
+    parser.add_argument("--markdown", type=Path, help="append the BENCHMARKS.md section to this file")
+    parser.add_argument("--clock-mhz", type=float, default=worstcase.DEFAULT_CLOCK_MHZ)
+    args = parser.parse_args(argv)
+    toolchain.require()
+    scalars = args.scalar or ["float", "double"]
+    res: dict[str, Any] = {}
+    with tempfile.TemporaryDirectory(prefix="ftcgen-worst-") as tmp:
+        for scalar in scalars:
+            res[scalar] = {}
+            for key in VARIANTS:
+                r = measure(args.model, scalar, key, Path(tmp) / scalar / key)
+                res[scalar][key] = r
+                print(f"{scalar:6s} {key:10s} median {r['median']:6d}  worst {r['worst']:6d}", flush=True)
+    versions = {tool: toolchain.version_line([tool, "--version"]) for tool in ("arm-none-eabi-gcc",)}
+    versions["qemu"] = toolchain.version_line(["qemu-system-arm", "--version"])
+    shown = "python bench/worst_case.py" + "".join(f" --scalar {s}" for s in (args.scalar or []))
+    out = {"results": res, "goals": goals(res), "clock_mhz": args.clock_mhz, "versions": versions,
+           "markdown": markdown(res, shown, args.clock_mhz, versions)}
+    if args.json:
+        args.json.write_text(json.dumps(out, indent=1))
+    if args.markdown:
+        with open(args.markdown, "a", encoding="utf-8") as fh:
+            fh.write(out["markdown"])
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
