@@ -61,3 +61,93 @@ def test_generate_rejects_a_baseline_law(law: str, tmp_path: Path, capsys) -> No
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and f"{model}: controller.law: {law} " in err and "Traceback" not in err
     assert not out.exists()
+
+
+# ------------------------------------------------------------------ tools, defects, divergence: one line each
+
+def _one_line(capsys, rc_expected: int, rc: int, *needles: str) -> str:
+    err = capsys.readouterr().err
+    assert rc == rc_expected, err
+    assert err.count("\n") == 1 and err[:-1].isprintable() and "Traceback" not in err, repr(err)
+    for needle in needles:
+        assert needle in err, err
+    return err
+
+
+@pytest.mark.parametrize("command", [["simulate"], ["sweep", "--grid", "controller.tau=-0.1,0"]])
+def test_missing_c_compiler_is_one_line(command: list[str], tmp_path: Path, capsys, monkeypatch) -> None:
+    monkeypatch.setenv("PATH", str(tmp_path))  # an empty directory: no gcc anywhere
+    rc = main([command[0], str(ROOT / "sea.yaml"), *command[1:]])
+    _one_line(capsys, 2, rc, f"sea.yaml: {command[0]}: needs a C compiler: gcc not found")
+    monkeypatch.setenv("CC", "/nonexistent/cc -O2")
+    rc = main([command[0], str(ROOT / "sea.yaml"), *command[1:]])
+    _one_line(capsys, 2, rc, "/nonexistent/cc not found")
+
+
+def test_missing_cross_tools_are_one_line(capsys, monkeypatch) -> None:
+    import ftcgen.firmware.toolchain as toolchain
+
+    monkeypatch.setattr(toolchain, "find_tools", lambda names=toolchain.TOOL_PACKAGES: {n: None for n in names})
+    monkeypatch.setattr(toolchain, "newlib_libm", lambda: None)
+    rc = main(["report", str(ROOT / "sea.yaml")])
+    _one_line(capsys, 2, rc, "sea.yaml: report: ", "gcc-arm-none-eabi", "qemu-system-arm", "cppcheck")
+
+
+@pytest.mark.parametrize("tool", ["gcc", "valgrind", "arm-none-eabi-gcc", "qemu-system-arm", "cppcheck"])
+def test_a_tool_vanishing_mid_run_is_one_line(tool: str, capsys, monkeypatch) -> None:
+    def vanish(*args: object, **kwargs: object) -> str:
+        raise FileNotFoundError(2, "No such file or directory", tool)
+
+    monkeypatch.setattr("ftcgen.firmware.report.report_text", vanish)
+    rc = main(["report", str(ROOT / "sea.yaml")])
+    _one_line(capsys, 2, rc, f"sea.yaml: report: {tool}: not found on PATH")
+
+
+def test_an_internal_defect_is_exit_3_and_one_line(capsys, monkeypatch, tmp_path: Path) -> None:
+    def broken(*args: object) -> None:
+        raise KeyError("boom\nsecond line \x1b[31m")
+
+    monkeypatch.setattr("ftcgen.pipeline.generate_file", broken)
+    rc = main(["generate", str(ROOT / "sea.yaml"), "-o", str(tmp_path / "o")])
+    _one_line(capsys, 3, rc, "internal error (KeyError", "please report it")
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_diverging_simulation_is_exit_1_and_writes_nothing(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "run.json"
+    rc = main(["simulate", str(ROOT / "sea.yaml"), "--json", str(out), "--set", "controller.u_limits=null",
+               "--set", "controller.rate_hz=20", "--set", "controller.law=pd", "--set", "controller.kp=1e6",
+               "--set", "controller.kd=1e3"])
+    _one_line(capsys, 1, rc, "sea.yaml: simulate: the closed loop diverged at tick ", "(t = ")
+    assert not out.exists()
+
+
+def test_json_is_strict(tmp_path: Path, capsys) -> None:
+    import json
+    import math
+
+    from ftcgen.sim.simulate import json_text
+
+    def strict(text: str) -> object:
+        return json.loads(text, parse_constant=lambda name: pytest.fail(f"{name} in JSON"))
+
+    assert strict(json_text({"a": [math.nan, math.inf, -math.inf, 1.5], "b": {"c": (math.nan,)}})) == \
+        {"a": [None, None, None, 1.5], "b": {"c": [None]}}
+    assert main(["check", str(ROOT / "sea.yaml"), "--json"]) == 0
+    strict(capsys.readouterr().out)
+    out = tmp_path / "r.json"
+    assert main(["simulate", str(ROOT / "sea.yaml"), "--json", str(out), "--set", "simulation.duration=0.1"]) == 0
+    strict(out.read_text())
+    assert oct(out.stat().st_mode & 0o777) == oct(0o666 & ~_umask())
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def test_usage_errors_are_one_line(capsys) -> None:
+    for argv in (["frobnicate"], ["generate"], ["sweep", "sea.yaml"], ["generate", "sea.yaml", "--limit"], []):
+        rc = main(argv)
+        _one_line(capsys, 2, rc)

@@ -37,7 +37,8 @@ def mapping(value: Any, path: str, required: Sequence[str], optional: Sequence[s
 
 def join(path: str, key: object) -> str:
     """``path.key``; the key as text (the error line escapes and shortens it)."""
-    return f"{path}.{key}" if path else str(key)
+    text = str(key) if key != "" else "''"
+    return f"{path}.{text}" if path else text
 
 
 def kind(value: Any) -> str:

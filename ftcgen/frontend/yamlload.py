@@ -103,7 +103,11 @@ def load_yaml(text: str, where: str = "") -> Any:
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         at = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "unknown position"
-        raise InputError(where, f"YAML syntax error at {at}: {exc.problem or exc.context}") from None
+        context = ""
+        if exc.context and exc.problem:
+            cm = exc.context_mark
+            context = f" ({exc.context}{f' at line {cm.line + 1}' if cm is not None else ''})"
+        raise InputError(where, f"YAML syntax error at {at}: {exc.problem or exc.context}{context}") from None
     except yaml.reader.ReaderError as exc:
         line = text.count("\n", 0, exc.position) + 1 if isinstance(exc.position, int) else "?"
         what = f"character #x{exc.character:04x}" if isinstance(exc.character, int) else "character"

@@ -271,3 +271,72 @@ def test_settling_metrics_of_a_setpoint(batch: Callable) -> None:
     settle, peak = row["settling_time"], row["u_peak"]
     assert row["overshoot_pct"] is not None and isinstance(settle, float) and isinstance(peak, float)
     assert 0 < settle < model.simulation.duration and math.isfinite(peak)
+
+
+# ------------------------------------------------------------------ hostile grids: sized first, one line, fast
+
+@pytest.mark.parametrize("grid, message", [
+    (["controller.tau=sNaN:1:1"], "three finite numbers"),
+    (["controller.tau=Infinity:0:1"], "three finite numbers"),
+    (["controller.tau=0:1e999999999:1e-999999999"], "three finite numbers"),
+    (["controller.tau=0:1e99999:1e-99999"], "at most 10000 per key"),
+    (["controller.tau=1e400:0:-1"], "at most 10000 per key"),
+    (["controller.tau=0:1:1:1"], "three finite numbers"),
+    (["controller.tau=0:x:1"], "three finite numbers"),
+    (["controller.tau=[1,2"], "unbalanced"),
+    (["controller.ell=1:20000:1"], "at most 10000 per key"),
+    (["controller.tau=-0.2:0:0.0001", "controller.ell=1:1000:0.5"], "sweep grid points: 3,999,999, over the limit"),
+    (["controller.tau=\x1b[2J,\n"], "--grid controller.tau"),
+])
+def test_hostile_grids_fail_before_any_value_is_validated(grid: list[str], message: str, capsys, monkeypatch) -> None:
+    import time
+
+    import ftcgen.sim.sweep_grid as sweep_grid
+
+    if "points" in message or "at most" in message:
+        monkeypatch.setattr(sweep_grid, "model_from_tree", lambda *a: pytest.fail("a value was validated"))
+    start = time.perf_counter()
+    rc = main(["sweep", str(SEA), *[x for g in grid for x in ("--grid", g)]])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1 and err[:-1].isprintable() and message in err, repr(err)
+    assert err.startswith(f"{SEA}: ") and time.perf_counter() - start < 10
+
+
+def test_each_distinct_value_is_validated_once(monkeypatch) -> None:
+    import ftcgen.sim.sweep_grid as sweep_grid
+    from ftcgen.frontend.parse import read_tree
+
+    calls: list[object] = []
+    real = sweep_grid.model_from_tree
+    monkeypatch.setattr(sweep_grid, "model_from_tree", lambda *a: calls.append(a) or real(*a))
+    base = load_model(SEA)
+    grid = sweep_grid.build_grid(SEA, [], base, ["controller.tau=-0.1,-0.1,0,-0.1,0", "controller.ell=100,100"],
+                                 read_tree(SEA))
+    assert len(calls) == 3 and len(grid.points) == 10
+    assert grid.axes[0].labels == ("-0.1", "-0.1", "0.0", "-0.1", "0.0")
+
+
+def test_jobs_are_capped_by_points_and_cpus() -> None:
+    import os
+
+    from ftcgen.sim.sweep_run import worker_count
+
+    cpus = os.cpu_count() or 1
+    assert worker_count(10**9, 3) == min(3, cpus)
+    assert worker_count(10**9, 10**6) == cpus
+    assert worker_count(4, 1) == 1
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--limit", "sweep_steps=100000", "--grid", "controller.tau=-0.1,-0.05,0"], "RK4 steps of the sweep"),
+    (["--set", "simulation.duration=1e4", "--grid", "controller.tau=-0.1,0"], "simulation.duration: RK4 steps of one run"),
+    (["--grid", "controller.tau=-0.2:0:0.001", "--grid", "controller.ell=100,200", "--plot", "h.png"],
+     "heatmap values per axis: 201, over the limit of 200"),
+    (["--limit", "sweep_points=3", "--grid", "controller.tau=-0.1,-0.05", "--grid", "controller.ell=100,200"],
+     "sweep grid points: 4"),
+])
+def test_sweep_budgets(args: list[str], message: str, capsys, monkeypatch) -> None:
+    monkeypatch.setattr("ftcgen.sim.sweep_run.build_batch", lambda *a: pytest.fail("compiled before the budget check"))
+    rc = main(["sweep", str(SEA), *args])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1 and message in err, err

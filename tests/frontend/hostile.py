@@ -1,0 +1,93 @@
+"""Helpers of the attack corpus: run the CLI in-process, check the one-line promise, snapshot a directory."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+import stat
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+from ftcgen.cli import main
+from ftcgen.errors import clean
+
+ROOT = Path(__file__).resolve().parents[2]
+SEA = ROOT / "sea.yaml"
+SEA_TEXT = SEA.read_text()
+MAX_LINE = 600  # file name (~80) + key path + problem (240) + separators, with room
+
+
+@dataclass(frozen=True)
+class Outcome:
+    rc: int
+    out: str
+    err: str
+    seconds: float
+
+
+def run(argv: Sequence[str]) -> Outcome:
+    """``ftcgen argv`` in this process, stdout and stderr captured."""
+    out, err = io.StringIO(), io.StringIO()
+    start = time.perf_counter()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        rc = main(list(argv))
+    return Outcome(rc, out.getvalue(), err.getvalue(), time.perf_counter() - start)
+
+
+def run_subprocess(argv: Sequence[str], timeout: float = 60, **kwargs: object) -> Outcome:
+    """``python -m ftcgen argv`` in a child (for what could block or needs signals)."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    start = time.perf_counter()
+    done = subprocess.run([sys.executable, "-m", "ftcgen", *argv], capture_output=True, text=True,
+                          timeout=timeout, cwd=ROOT, env=env, **kwargs)  # type: ignore[call-overload]
+    return Outcome(done.returncode, done.stdout, done.stderr, time.perf_counter() - start)
+
+
+def assert_one_line(outcome: Outcome, source: str | Path | None, rc: int = 2, *needles: str) -> str:
+    """Exit ``rc``, exactly one stderr line, starting with the file name, printable, bounded; returns it."""
+    assert outcome.rc == rc, outcome.err
+    assert outcome.err.endswith("\n") and outcome.err.count("\n") == 1, repr(outcome.err)
+    line = outcome.err[:-1]
+    assert line.isprintable(), repr(line)  # no raw newline, NUL, ESC, bidi control
+    assert len(line) <= MAX_LINE, len(line)
+    assert "Traceback" not in line and "internal error" not in line, line
+    if source is not None:
+        assert line.startswith(clean(str(source)) + ": "), line
+    for needle in needles:
+        assert needle in line, line
+    return line
+
+
+def model_file(tmp_path: Path, text: str | bytes, name: str = "model.yaml") -> Path:
+    path = tmp_path / name
+    if isinstance(text, bytes):
+        path.write_bytes(text)
+    else:
+        path.write_text(text, encoding="utf-8")
+    return path
+
+
+def replace_once(text: str, old: str, new: str) -> str:
+    assert text.count(old) == 1, old
+    return text.replace(old, new)
+
+
+def snapshot(root: Path) -> dict[str, tuple[str, int, bytes]]:
+    """Every entry under ``root`` (not following links): kind, mode and content of files."""
+    if not os.path.lexists(root):
+        return {}
+    found: dict[str, tuple[str, int, bytes]] = {}
+    for dirpath, dirnames, filenames in os.walk(root):
+        for name in dirnames + filenames:
+            path = Path(dirpath) / name
+            info = os.lstat(path)
+            kind = ("dir" if stat.S_ISDIR(info.st_mode) else "link" if stat.S_ISLNK(info.st_mode)
+                    else "file" if stat.S_ISREG(info.st_mode) else "other")
+            data = path.read_bytes() if kind == "file" else os.readlink(path).encode() if kind == "link" else b""
+            found[str(path.relative_to(root))] = (kind, stat.S_IMODE(info.st_mode), data)
+    return found
