@@ -105,9 +105,11 @@ def test_page_has_every_section(page: tuple[Path, str], hostile_model: Path) -> 
         assert "Not measured: the Cortex-M4F toolchain or QEMU is not installed" in html
     else:
         for row in ("flash, linked with libm and libgcc (B)", "RAM per instance", "stack of double_integrator_step",
-                    "instructions per step, median", "instructions per step, worst", "µs per step at"):
+                    "instructions per step, median (one reference period", "instructions per step, worst case",
+                    "µs per step at 168 MHz", "% of the 1 ms tick"):
             assert row in html
-        assert re.search(r"instructions per step, median</th><td class=\"num\">\d+</td><td class=\"num\">\d+</td>", html)
+        assert re.search(r"worst case \(that period and adversarial inputs\)</th><td class=\"num\">\d+</td>"
+                         r"<td class=\"num\">\d+</td>", html)
 
 
 def test_page_renders_in_chromium(page: tuple[Path, str], tmp_path: Path) -> None:
@@ -147,7 +149,7 @@ def test_firmware_section_says_when_the_tools_are_missing(monkeypatch: pytest.Mo
         raise toolchain.ToolMissing(["gcc-arm-none-eabi", "qemu-system-arm"])
 
     monkeypatch.setattr(toolchain, "require", missing)
-    section = firmware_section(ROOT / "sea.yaml", "sea")
+    section = firmware_section(ROOT / "sea.yaml", "sea", 1000)
     assert section["rows"] == []
     assert section["notes"] == ["Not measured: the Cortex-M4F toolchain or QEMU is not installed "
                                 "(apt-get install -y gcc-arm-none-eabi qemu-system-arm)."]
@@ -180,6 +182,8 @@ def test_bad_targets_and_bad_models_are_one_line_and_write_nothing(tmp_path: Pat
     (tmp_path / "dir.html").mkdir()
     assert main(["report", str(ROOT / "sea.yaml"), "--html", str(tmp_path / "dir.html")]) == 2
     assert "only a regular file is ever replaced" in capsys.readouterr().err
+    assert main(["report", str(ROOT / "sea.yaml"), "--html", str(tmp_path / "r.html"), "--clock-mhz", "0"]) == 2
+    assert "--clock-mhz: must be a clock in (0, 10000) MHz, got 0" in capsys.readouterr().err
     bad = tmp_path / "bad.yaml"
     bad.write_text((ROOT / "sea.yaml").read_text().replace("tau: -0.1", "tau: -0.3"))
     assert main(["report", str(bad), "--html", str(tmp_path / "r.html")]) == 2

@@ -8,37 +8,23 @@ that fails for another reason is shown as such too, and reported to the caller.
 
 from __future__ import annotations
 
-import statistics
 import tempfile
 from pathlib import Path
 from typing import Any, Sequence
 
 from ftcgen.firmware import report as fw
+from ftcgen.errors import InputError
 from ftcgen.firmware import toolchain
 
-try:  # the firmware report's own default, where it has one
-    from ftcgen.firmware.worstcase import DEFAULT_CLOCK_MHZ
-except ImportError:  # pragma: no cover - a firmware report without worst-case measurements
-    DEFAULT_CLOCK_MHZ = 168.0  # STM32F4-class Cortex-M4F
-
-
-def _insns_summary(r: Any) -> tuple[int, int, str]:
-    """(median, worst, what "worst" is) of the instructions per step the firmware report measured.
-
-    The report's worst case (``ScalarReport.worst``: the reference period and adversarial
-    inputs) when it has one, else the largest of the traced ticks.
-    """
-    worst = getattr(r, "worst", None)
-    if worst is not None and hasattr(worst, "median") and hasattr(worst, "worst"):
-        return int(worst.median), int(worst.worst), "worst case over the reference period and adversarial inputs"
-    return int(statistics.median_low(r.insns)), int(max(r.insns)), f"largest of {len(r.insns)} traced ticks"
+from ftcgen.firmware import worstcase
+from ftcgen.firmware.worstcase import DEFAULT_CLOCK_MHZ
 
 
 def _row(label: str, reports: Sequence[Any], fn: Any) -> tuple[str, list[str]]:
     return label, [str(fn(r)) for r in reports]
 
 
-def table(reports: Sequence[Any], name: str, clock_mhz: float) -> dict[str, Any]:
+def table(reports: Sequence[fw.ScalarReport], name: str, clock_mhz: float, rate_hz: int) -> dict[str, Any]:
     """Rows of the firmware table, one column per scalar type."""
     def lib(r: Any, key: str) -> int:
         return int(r.footprint.get(key, 0))
@@ -47,10 +33,9 @@ def table(reports: Sequence[Any], name: str, clock_mhz: float) -> dict[str, Any]
         return int(r.res.text + r.res.data + lib(r, "libm.a") + lib(r, "libgcc.a"))
 
     def micro(count: int) -> str:
-        return f"{count / clock_mhz:.2f}"
+        return f"{worstcase.micros(count, clock_mhz):.2f}"
 
-    summaries = [_insns_summary(r) for r in reports]
-    worst_kind = summaries[0][2] if summaries else ""
+    period = reports[0].worst.period.text if reports else ""
     rows = [
         _row("flash, linked with libm and libgcc (B)", reports, flash),
         _row("  of which the controller .text (B)", reports, lambda r: r.res.text),
@@ -59,23 +44,34 @@ def table(reports: Sequence[Any], name: str, clock_mhz: float) -> dict[str, Any]
         _row(f"stack of {name}_step, measured peak (B)", reports, lambda r: r.stack_peak),
         _row(f"stack of {name}_step, static worst chain without libm (B)", reports,
              lambda r: r.chain.get(f"{name}_step", 0)),
-        ("instructions per step, median", [str(s[0]) for s in summaries]),
-        (f"instructions per step, worst ({worst_kind})", [str(s[1]) for s in summaries]),
-        (f"µs per step at {clock_mhz:g} MHz, median", [micro(s[0]) for s in summaries]),
-        (f"µs per step at {clock_mhz:g} MHz, worst", [micro(s[1]) for s in summaries]),
+        (f"instructions per step, median ({period})", [str(r.worst.median) for r in reports]),
+        ("instructions per step, worst case (that period and adversarial inputs)",
+         [str(r.worst.worst) for r in reports]),
+        (f"µs per step at {clock_mhz:g} MHz, median", [micro(r.worst.median) for r in reports]),
+        (f"µs per step at {clock_mhz:g} MHz, worst case", [micro(r.worst.worst) for r in reports]),
+        (f"worst case, % of the {1e3 / rate_hz:g} ms tick",
+         [f"{worstcase.percent_of_tick(r.worst.worst, clock_mhz, rate_hz):.2f}" for r in reports]),
         _row("libm functions", reports, lambda r: ", ".join(r.res.libm) or "none"),
     ]
     return {"header": ["", *(r.scalar for r in reports)], "rows": rows}
 
 
-def firmware_section(model_path: str | Path, name: str, clock_mhz: float | None = None,
+def clock(clock_mhz: float | None) -> float:
+    """The core clock of the time per step: ``--clock-mhz``, checked, or the firmware report's default."""
+    value = DEFAULT_CLOCK_MHZ if clock_mhz is None else float(clock_mhz)
+    if not 0.0 < value < 1e4:  # NaN fails too
+        raise InputError("--clock-mhz", f"must be a clock in (0, 10000) MHz, got {value:g}")
+    return value
+
+
+def firmware_section(model_path: str | Path, name: str, rate_hz: int, clock_mhz: float | None = None,
                      enabled: bool = True) -> dict[str, Any]:
     """Measure the model's controller on Cortex-M4F; the section says why when it cannot."""
-    clock = float(clock_mhz) if clock_mhz else DEFAULT_CLOCK_MHZ
+    mhz = clock(clock_mhz)
     base = {"rows": [], "header": [], "notes": [],
             "note": f"Cortex-M4F ({' '.join(toolchain.TARGET_FLAGS)}), measured as `ftcgen report` measures: "
                     "sizes from the linked object, the stack peak and the instructions of each step from "
-                    f"processor-in-the-loop runs on QEMU; µs assume one instruction per cycle at {clock:g} MHz "
+                    f"processor-in-the-loop runs on QEMU; µs assume one instruction per cycle at {mhz:g} MHz "
                     "(no flash wait states), a lower bound."}
     if not enabled:
         return {**base, "notes": ["Not measured (firmware=False)."]}
@@ -90,4 +86,4 @@ def firmware_section(model_path: str | Path, name: str, clock_mhz: float | None 
     except toolchain.FirmwareError as exc:
         first = (str(exc).splitlines() or [type(exc).__name__])[0]
         return {**base, "notes": [f"The measurement failed: {first}"]}
-    return {**base, **table(reports, name, clock)}
+    return {**base, **table(reports, name, mhz, rate_hz)}

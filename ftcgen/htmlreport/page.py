@@ -13,7 +13,7 @@ from ftcgen.codegen.resources import template_dir
 from ftcgen.codegen.writer import check_target, commit_files
 from ftcgen.errors import InputError
 from ftcgen.htmlreport import sections
-from ftcgen.htmlreport.firmware_table import firmware_section
+from ftcgen.htmlreport.firmware_table import clock as firmware_clock, firmware_section
 from ftcgen.pipeline import generate_sources, load_model
 from ftcgen.version import __version__
 
@@ -49,7 +49,7 @@ def build_page(model_path: str | Path, overrides: Sequence[str] = (), firmware: 
     system, _, files = generate_sources(model)
     design = sections.design_section(model)
     simulation = sections.simulation_section(model)
-    fw = firmware_section(model_path, model.name, clock_mhz, enabled=firmware)
+    fw = firmware_section(model_path, model.name, model.controller.rate_hz, clock_mhz, enabled=firmware)
     images = {"poles": data_uri(design.pop("pole_png")), "radius": data_uri(design.pop("radius_png")),
               "simulation": data_uri(simulation.pop("png"))}
     context: dict[str, Any] = {
@@ -96,6 +96,7 @@ def write_html_report(model_path: str | Path, out: str | Path, overrides: Sequen
     """Build the page and write it to ``out`` (staged and renamed into place)."""
     out = Path(out)
     check_target(out, "--html")
+    firmware_clock(clock_mhz)  # a bad --clock-mhz before any work
     text, context = build_page(model_path, overrides, firmware, clock_mhz)
     commit_files({out: text}, "--html")
     return out, context
