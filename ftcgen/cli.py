@@ -247,7 +247,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             warnings.simplefilter("ignore")  # library warnings would break the one-line promise
             args = build_parser().parse_args(args_list)
             source, command = str(getattr(args, "file", "") or ""), args.command
-            for item in args.limit:
+            for item in getattr(args, "limit", None) or []:
                 set_limit(item)
             return HANDLERS[args.command](args)
     except CheckFailed as exc:

@@ -113,7 +113,7 @@ def resource_error(exc: BaseException, path: str) -> InputError | None:
         return InputError(path, "nested too deeply to process (recursion limit)")
     if isinstance(exc, MemoryError):
         return InputError(path, "too large to process (out of memory)")
-    if isinstance(exc, (ArithmeticError, decimal.DecimalException)):
+    if isinstance(exc, (ArithmeticError, decimal.DecimalException)) or _non_finite_linear_algebra(exc):
         return InputError(path, f"arithmetic failed on these numbers ({type(exc).__name__}: {clean(str(exc))})")
     if isinstance(exc, ValueError) and "integer string conversion" in str(exc):
         return InputError(path, "an integer has too many digits")
@@ -145,6 +145,13 @@ class Budget:
         self.left -= amount
         if self.left < 0:
             raise over_limit(self.name, self.path)
+
+
+def _non_finite_linear_algebra(exc: BaseException) -> bool:
+    """NumPy/SciPy refusing matrices that overflowed to inf or NaN (from the input's magnitudes)."""
+    text = str(exc)
+    return (type(exc).__name__ == "LinAlgError" or isinstance(exc, ValueError)) and (
+        "infs or NaNs" in text or "inf or nan" in text.lower() or "non-finite" in text)
 
 
 # ------------------------------------------------------------------ budgets

@@ -28,7 +28,7 @@ import stat
 from contextlib import contextmanager
 from pathlib import Path
 from types import FrameType
-from typing import Iterator, Mapping
+from typing import ContextManager, Iterator, Mapping
 
 from ftcgen.errors import InputError
 
@@ -42,15 +42,12 @@ class Interrupted(KeyboardInterrupt):
 
 
 @contextmanager
-def signals_raise() -> Iterator[None]:
-    """Inside: SIGINT and SIGTERM raise :class:`Interrupted` (so ``finally`` blocks run); restored after."""
-    def handler(signum: int, frame: FrameType | None) -> None:
-        raise Interrupted(signum)
-
+def _handling(handler: object) -> Iterator[None]:
+    """SIGINT and SIGTERM go to ``handler`` inside; the previous handlers are restored after."""
     previous = {}
     try:
         for sig in (signal.SIGINT, signal.SIGTERM):
-            previous[sig] = signal.signal(sig, handler)
+            previous[sig] = signal.signal(sig, handler)  # type: ignore[arg-type]
     except ValueError:  # not the main thread: signals cannot be handled here
         pass
     try:
@@ -58,6 +55,15 @@ def signals_raise() -> Iterator[None]:
     finally:
         for sig, old in previous.items():
             signal.signal(sig, old)
+
+
+def _raise_interrupted(signum: int, frame: FrameType | None) -> None:
+    raise Interrupted(signum)
+
+
+def signals_raise() -> ContextManager[None]:
+    """Inside: SIGINT and SIGTERM raise :class:`Interrupted` (so ``finally`` blocks run); restored after."""
+    return _handling(_raise_interrupted)
 
 
 def _kind(mode: int) -> str:
@@ -235,19 +241,9 @@ class _Transaction:
                 pass
 
 
-@contextmanager
-def _signals_ignored() -> Iterator[None]:
-    previous = {}
-    try:
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            previous[sig] = signal.signal(sig, signal.SIG_IGN)
-    except ValueError:
-        pass
-    try:
-        yield
-    finally:
-        for sig, old in previous.items():
-            signal.signal(sig, old)
+def _signals_ignored() -> ContextManager[None]:
+    """Inside: SIGINT and SIGTERM are ignored (undoing a write must not itself be interrupted)."""
+    return _handling(signal.SIG_IGN)
 
 
 def _copy(source: Path, backup: Path) -> None:

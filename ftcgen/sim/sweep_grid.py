@@ -257,7 +257,12 @@ def build_axis(path: Path, tree: object, sets: Sequence[str], binding: Binding, 
     checked: dict[str, tuple[tuple[float, ...], str]] = {}
     for item in items:
         if item not in checked:
-            model = model_from_tree(apply_overrides(tree, [*sets, *binding.overrides(item)]), str(path))
+            try:
+                model = model_from_tree(apply_overrides(tree, [*sets, *binding.overrides(item)]), str(path))
+            except InputError as exc:  # the value's own --set: name it as the grid key it came from
+                if exc.path.startswith(f"--set {key}") or exc.path.startswith("--set controller."):
+                    raise InputError(f"--grid {key}", exc.problem, exc.source) from None
+                raise
             numbers = binding.extract(model)
             checked[item] = (numbers, repr(numbers[0]) if binding.scalar else json.dumps(load_yaml(item, f"--grid {key}")))
     return Axis(key, tuple(checked[i][1] for i in items), binding.target, binding.columns,

@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 import multiprocessing
 import os
+import signal
 import sys
 import tempfile
 import time
@@ -71,6 +72,9 @@ _WORKER: Batch | None = None
 
 def _worker_init(spec: BatchSpec) -> None:
     global _WORKER
+    # Only the parent handles an interrupt (it ends the pool); a worker that raised too would print a traceback.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     _WORKER = Batch(spec)  # load the compiled module once per worker process
 
 

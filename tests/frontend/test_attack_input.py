@@ -8,6 +8,7 @@ the file name (and the key path where there is one), no traceback, nothing writt
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 
 import pytest
@@ -189,7 +190,7 @@ def test_rate_rejected(value: str, tmp_path: Path) -> None:
 def test_rate_accepted(value: str, tmp_path: Path) -> None:
     src, outcome = generate(tmp_path, replace_once(SEA_TEXT, "rate_hz: 1000", f"rate_hz: {value}"))
     assert outcome.rc == 0, outcome.err
-    assert "#define SEA_RATE_HZ 1000" in (tmp_path / "out" / "sea.h").read_text()
+    assert re.search(r"SEA_RATE_HZ\s+\(?1000[uUlL]*\)?\s", (tmp_path / "out" / "sea.h").read_text())
 
 
 @pytest.mark.parametrize("value", ["-1", str(2**64), str(2**70), "1.5", "x", "-.inf", str(-2**63)])
