@@ -5,7 +5,9 @@ fixed-point fraction (``c->ph[k]`` the top 64 bits, ``c->phl[k]`` 64 more in dou
 32 in float): ``_init``/``_set_tick`` set it from the tick (tick times the increment
 round(omega / (2 pi rate) 2^128) (2^96 in float), plus b / (2 pi) in turns), each step
 adds the increment, so the phase stays exact to 2^-64 turn (2^-33 in float, far below
-its resolution) after any uptime, and a step does no multiplication for it. Per tick the phase gives sin/cos by
+its resolution) after any uptime, and a step does no multiplication for it. (Being
+advanced, not recomputed, the phase goes on smoothly across the wrap of the 64-bit tick
+counter, 5.8e8 years at 1 kHz, where a recomputed one would restart at the tick-0 phase.) Per tick the phase gives sin/cos by
 
 * ``controller.trig: exact``: the nearest quarter turn from the top bits, the rest
   (|angle| <= pi/4) through libm ``sin``/``cos`` (no argument reduction left for libm),
@@ -143,9 +145,14 @@ def _phase_state(phases: tuple[Phase, ...], values: dict[sp.Symbol, sp.Float], r
                        f"const {word} sum{k} = low{k} + {fmt(olo)}; /* + the offset b / (2 pi) */"]
             anchor_set += [f"c->phl[{k}] = sum{k};",
                            f"c->ph[{k}] = ({top}) + ({_u64(ohi)} + ((sum{k} < low{k}) ? UINT64_C(1) : UINT64_C(0)));"]
-        advance.append(f"const {word} low{k} = c->phl[{k}] + {fmt(lo)}; /* + one tick of omega / (2 pi rate) */")
-        advance_set += [f"c->phl[{k}] = low{k};",
-                        f"c->ph[{k}] += {_u64(hi)} + ((low{k} < {fmt(lo)}) ? UINT64_C(1) : UINT64_C(0));"]
+        if low_bits == 64:
+            advance.append(f"const uint64_t low{k} = c->phl[{k}] + {fmt(lo)}; /* + one tick of omega / (2 pi rate) */")
+            advance_set += [f"c->phl[{k}] = low{k};",
+                            f"c->ph[{k}] += {_u64(hi)} + ((low{k} < {fmt(lo)}) ? UINT64_C(1) : UINT64_C(0));"]
+        else:  # the 32-bit low word's carry from a 64-bit sum
+            advance.append(f"const uint64_t low{k} = (uint64_t)c->phl[{k}] + {fmt(lo)}; /* + one tick of omega / (2 pi rate) */")
+            advance_set += [f"c->phl[{k}] = (uint32_t)(low{k} & 0xffffffffu);",
+                            f"c->ph[{k}] += {_u64(hi)} + (low{k} >> 32);"]
     anchor, advance = anchor + anchor_set, advance + advance_set
     return fields, tuple(anchor), tuple(advance)
 
@@ -180,7 +187,7 @@ def _quadrant_lines(k: int, printer: ScalarCPrinter, ctype: str) -> list[str]:
         lines = [f"const uint32_t h{k} = (uint32_t)(c->ph[{k}] >> 32) + 0x20000000u; /* + 1/8 turn */",
                  f"const uint32_t q{k} = h{k} >> 30; /* nearest quarter turn */",
                  f"const uint32_t w{k} = h{k} & 0x3fffffffu; /* 1/8 turn + the angle from it */",
-                 f"const uint32_t n{k} = (w{k} < 0x20000000u) ? 1u : 0u; /* the angle is negative */",
+                 f"const uint32_t n{k} = (w{k} >> 29) ^ 1u; /* 1: the angle is negative */",
                  f"const uint32_t m{k} = (n{k} != 0u) ? (0x20000000u - w{k}) : (w{k} - 0x20000000u);"]
     else:
         lit = printer.literal(2 * math.pi / 2**64)
@@ -188,7 +195,7 @@ def _quadrant_lines(k: int, printer: ScalarCPrinter, ctype: str) -> list[str]:
         lines = [f"const uint64_t h{k} = c->ph[{k}] + {e}; /* + 1/8 turn */",
                  f"const uint32_t q{k} = (uint32_t)(h{k} >> 62); /* nearest quarter turn */",
                  f"const uint64_t w{k} = h{k} & {_u64(2**62 - 1)}; /* 1/8 turn + the angle from it */",
-                 f"const uint32_t n{k} = (w{k} < {e}) ? 1u : 0u; /* the angle is negative */",
+                 f"const uint32_t n{k} = (uint32_t)(w{k} >> 61) ^ 1u; /* 1: the angle is negative */",
                  f"const uint64_t m{k} = (n{k} != 0u) ? ({e} - w{k}) : (w{k} - {e});"]
     return lines + [
         f"const {ctype} x{k} = ({ctype})m{k} * {lit}; /* |angle| in [0, pi/4] */",
