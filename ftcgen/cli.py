@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import NoReturn, Sequence
 
 from ftcgen.codegen.writer import Interrupted, check_directory, check_target, signals_raise
-from ftcgen.errors import CheckFailed, InputError, clean, reset_limits, resource_error, set_limit
+from ftcgen.errors import MAX_SOURCE_CHARS, CheckFailed, InputError, clean, reset_limits, resource_error, set_limit
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 LIMIT_HELP = "raise a budget, e.g. derive_ops=10000000 (README \"Limits\"; also FTCGEN_MAX_<NAME>)"
@@ -258,7 +258,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     except KeyboardInterrupt as exc:
         signum = exc.signum if isinstance(exc, Interrupted) else signal.SIGINT
-        _say(f"{clean(source) or 'ftcgen'}: interrupted ({signal.Signals(signum).name}); output files are as before")
+        _say(f"{clean(source, MAX_SOURCE_CHARS) or 'ftcgen'}: interrupted ({signal.Signals(signum).name})")
         return 128 + signum
     except Exception as exc:
         mapped = environment_error(exc, command)

@@ -22,7 +22,9 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any, Iterator
 
-MAX_VALUE_CHARS = 80  # a value, a key or a file name as a message shows it
+MAX_VALUE_CHARS = 80  # a value or one key of a path as a message shows it
+MAX_PATH_CHARS = 200  # a whole key path
+MAX_SOURCE_CHARS = 400  # a file name: cut only when absurd, so that the line starts with it
 MAX_PROBLEM_CHARS = 240  # the problem part of a line (head and tail are kept)
 ELLIPSIS = "..."
 
@@ -85,10 +87,10 @@ class InputError(Exception):
 
     def line(self) -> str:
         """The one line the user sees; nothing in it is raw control text or unbounded."""
-        parts = [clean(self.source)] if self.source else []
+        parts = [clean(self.source, MAX_SOURCE_CHARS)] if self.source else []
         if self.path:
-            parts.append(".".join(clean(p) for p in self.path.split(".")) if len(self.path) > MAX_VALUE_CHARS
-                         else clean(self.path))
+            keys = self.path.split(".") if len(self.path) > MAX_VALUE_CHARS else [self.path]
+            parts.append(clean(".".join(clean(k) for k in keys), MAX_PATH_CHARS))
         parts.append(clean(self.problem, MAX_PROBLEM_CHARS))
         return ": ".join(parts)
 

@@ -126,7 +126,7 @@ def commit_files(files: Mapping[Path, str | bytes], flag: str = "-o") -> list[Pa
     for target in targets:
         check_directory(target.parent, flag)
         check_target_kind(target, flag)
-    txn = _Transaction()
+    txn = _Transaction(flag)
     with signals_raise():
         try:
             for target in targets:
@@ -137,7 +137,7 @@ def commit_files(files: Mapping[Path, str | bytes], flag: str = "-o") -> list[Pa
         except BaseException as exc:
             txn.roll_back()
             if isinstance(exc, OSError):
-                where = exc.filename if exc.filename else (targets[0].parent if targets else ".")
+                where = txn.current if txn.current is not None else exc.filename
                 raise InputError(flag, f"cannot write {where}: {exc.strerror or exc}; nothing was changed") from None
             raise
     with _signals_ignored():  # committed: only the links to the old versions are left to remove
@@ -159,7 +159,9 @@ def check_target_kind(target: Path, flag: str) -> None:
 class _Transaction:
     """The temporary files, backups and directories of one write, and how to undo them."""
 
-    def __init__(self) -> None:
+    def __init__(self, flag: str) -> None:
+        self.flag = flag
+        self.current: Path | None = None  # the directory or target being worked on, for the message
         self.created_dirs: list[Path] = []
         self.staged: list[tuple[Path, Path]] = []  # (temporary, target)
         self.swapped: list[tuple[Path, Path | None]] = []  # (target, backup of the old file or None)
@@ -172,6 +174,7 @@ class _Transaction:
             missing.append(probe)
             probe = probe.parent
         for d in reversed(missing):
+            self.current = d
             self.created_dirs.append(d)  # registered first: a signal between the two still removes it
             try:
                 os.mkdir(d)
@@ -183,6 +186,7 @@ class _Transaction:
 
     def stage(self, target: Path, text: str | bytes) -> None:
         tmp = self._fresh(target, "tmp")
+        self.current = target
         self.staged.append((tmp, target))  # registered before it exists
         data = text.encode("utf-8") if isinstance(text, str) else text
         fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0), 0o666)
@@ -196,7 +200,8 @@ class _Transaction:
 
     def swap_all(self) -> None:
         for tmp, target in self.staged:
-            check_target_kind(target, "-o")  # still a regular file or nothing
+            self.current = target
+            check_target_kind(target, self.flag)  # still a regular file or nothing
             backup = None
             if target.exists():
                 backup = self._fresh(target, "bak")

@@ -19,7 +19,7 @@ from ftcgen.errors import clean
 ROOT = Path(__file__).resolve().parents[2]
 SEA = ROOT / "sea.yaml"
 SEA_TEXT = SEA.read_text()
-MAX_LINE = 600  # file name (~80) + key path + problem (240) + separators, with room
+MAX_LINE = 900  # file name (<= 400) + key path (<= 200) + problem (<= 240) + separators
 
 
 @dataclass(frozen=True)
@@ -57,7 +57,7 @@ def assert_one_line(outcome: Outcome, source: str | Path | None, rc: int = 2, *n
     assert len(line) <= MAX_LINE, len(line)
     assert "Traceback" not in line and "internal error" not in line, line
     if source is not None:
-        assert line.startswith(clean(str(source)) + ": "), line
+        assert line.startswith(clean(str(source), 400) + ": "), line
     for needle in needles:
         assert needle in line, line
     return line
