@@ -31,12 +31,15 @@ class Outcome:
 
 
 def run(argv: Sequence[str]) -> Outcome:
-    """``ftcgen argv`` in this process, stdout and stderr captured."""
+    """``ftcgen argv`` in this process, stdout and stderr captured; ``seconds`` is CPU time.
+
+    CPU time, not wall time, so that a budget test does not flake on a loaded machine.
+    """
     out, err = io.StringIO(), io.StringIO()
-    start = time.perf_counter()
+    start = time.process_time()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
         rc = main(list(argv))
-    return Outcome(rc, out.getvalue(), err.getvalue(), time.perf_counter() - start)
+    return Outcome(rc, out.getvalue(), err.getvalue(), time.process_time() - start)
 
 
 def run_subprocess(argv: Sequence[str], timeout: float = 60, **kwargs: object) -> Outcome:

@@ -295,11 +295,11 @@ def test_hostile_grids_fail_before_any_value_is_validated(grid: list[str], messa
 
     if "points" in message or "at most" in message:
         monkeypatch.setattr(sweep_grid, "model_from_tree", lambda *a: pytest.fail("a value was validated"))
-    start = time.perf_counter()
+    start = time.process_time()  # CPU time: not flaky on a loaded machine
     rc = main(["sweep", str(SEA), *[x for g in grid for x in ("--grid", g)]])
     err = capsys.readouterr().err
     assert rc == 2 and err.count("\n") == 1 and err[:-1].isprintable() and message in err, repr(err)
-    assert err.startswith(f"{SEA}: ") and time.perf_counter() - start < 10
+    assert err.startswith(f"{SEA}: ") and time.process_time() - start < 10
 
 
 def test_each_distinct_value_is_validated_once(monkeypatch) -> None:
