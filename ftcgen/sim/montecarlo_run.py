@@ -23,12 +23,13 @@ import math
 import multiprocessing
 import os
 import shutil
+import signal
 import sys
 import tempfile
 import threading
 import time
 import uuid
-from contextlib import ExitStack
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterator, Union
@@ -85,6 +86,13 @@ def warm(source: BatchSource) -> str:
     """Compile (once) in this worker process; returns the digest (a Batch does not pickle)."""
     worker_batch(source)
     return source.digest
+
+
+def _pool_init(source: BatchSource) -> None:
+    # Only the parent handles an interrupt (it ends the pool); a worker that raised too would print a traceback.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    warm(source)
 
 
 def _pool_task(args: tuple[Any, ...]) -> tuple[int, NDArray[np.float64]]:
@@ -156,8 +164,9 @@ def _client(stack: ExitStack, scheduler: str, workers: int) -> tuple[Any, str, i
     from distributed import Client, LocalCluster
 
     if scheduler == "local":
-        cluster = stack.enter_context(LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                                   dashboard_address=":0", silence_logs=logging.ERROR))
+        with _sigint_ignored():  # inherited by the worker processes: Ctrl-C is the client's to handle
+            cluster = stack.enter_context(LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                                       dashboard_address=":0", silence_logs=logging.ERROR))
         client = stack.enter_context(Client(cluster))
         return client, f"dask LocalCluster, {workers} worker process(es)", workers
     try:
@@ -166,6 +175,20 @@ def _client(stack: ExitStack, scheduler: str, workers: int) -> tuple[Any, str, i
         raise InputError("--scheduler", f"cannot connect to {shown(scheduler)}: {exc}") from None
     count = max(1, sum(w.get("nthreads", 1) for w in client.scheduler_info().get("workers", {}).values()))
     return client, f"dask scheduler {scheduler}, {count} worker thread(s)", count
+
+
+@contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """SIGINT ignored inside (a process started meanwhile keeps ignoring it: Python leaves an ignored SIGINT be)."""
+    try:
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:  # not the main thread
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def check_scheduler(scheduler: str) -> None:
@@ -271,10 +294,11 @@ def _dask_results(client: Any, source: BatchSource, config: SimConfig, model: Mo
 
 def _pool_results(stack: ExitStack, source: BatchSource, config: SimConfig, model: Model, rows: RowSource,
                   exact_all: bool, chunks: list[tuple[int, int]], workers: int) -> Iterator[tuple[int, NDArray[np.float64]]]:
-    pool = multiprocessing.get_context("spawn").Pool(workers, initializer=warm, initargs=(source,))
+    pool = multiprocessing.get_context("spawn").Pool(workers, initializer=_pool_init, initargs=(source,))
     stack.callback(pool.terminate)
     tasks = ((source, config, model, a, rows(a, b), exact_all) for a, b in chunks)
     try:
         yield from pool.imap_unordered(_pool_task, tasks)
     finally:
         pool.terminate()
+        pool.join()
