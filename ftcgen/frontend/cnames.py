@@ -82,10 +82,10 @@ RESERVED_PREFIXES = (
 SUFFIX_WORDS = frozenset(
     # controller.h / .c: API, types, macros
     "n rate ok eparam einput s h real params derived ctrl default init set tick reference step status "
-    "ready waiting "
+    "waiting "
     # controller.c: static tables and helpers
-    "weight inv spow fast is clamp kind finite derive copy adopt check output law anchor advance generators "
-    "mulhi64 rot "
-    # sim plant (bench), Make fragment variables, CMake target and file names
-    "sim dir srcs hdrs objs inc cppflags cflags ldlibs mk cmake c".split()
+    "weight inv spow fast hurwitz kind finite normal derive copy ready check law anchor advance generators "
+    "mulhi64 rot sine cosine "
+    # sim plant (bench), Make fragment variables
+    "sim dir srcs hdrs objs inc cppflags cflags ldlibs".split()
 )
