@@ -21,6 +21,7 @@ from ftcgen.codegen.writer import Interrupted, check_directory, check_target, si
 from ftcgen.errors import MAX_SOURCE_CHARS, CheckFailed, InputError, clean, reset_limits, resource_error, set_limit
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
+PRINTED_PATH_CHARS = 4096
 LIMIT_HELP = "raise a budget, e.g. derive_ops=10000000 (README \"Limits\"; also FTCGEN_MAX_<NAME>)"
 COMMANDS = ("generate", "check", "simulate", "report", "sweep", "montecarlo", "design", "init", "schema")
 
@@ -111,7 +112,7 @@ def _generate(args: argparse.Namespace) -> int:
     check_directory(args.output, "-o")
     files = generate_file(args.file, args.set)
     for path in write_files(args.output, files):
-        print(path)
+        print(clean(str(path), PRINTED_PATH_CHARS))  # a path with control characters is shown escaped
     return EXIT_OK
 
 

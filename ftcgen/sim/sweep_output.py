@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Sequence
 
 from ftcgen.codegen.writer import check_target, commit_files
-from ftcgen.errors import InputError, check_limit, shown
+from ftcgen.errors import InputError, check_limit, clean, shown
 from ftcgen.sim.batch import SUMMARY_COLUMNS
 from ftcgen.sim.plots import plot_heatmap, pyplot
 from ftcgen.sim.sweep_grid import parse_grid, point_label
@@ -79,10 +79,10 @@ def sweep_main(path: Path, grid: Sequence[str], sets: Sequence[str], jobs: int, 
             outputs[plot] = staged.read_bytes()
     commit_files(outputs, "--out" if out is not None else "--plot")
     if out is not None:
-        print(out)
+        print(clean(str(out), 4096))
         print(summary)
     else:
         sys.stdout.write(text)
         print(summary, file=sys.stderr)
     if plot is not None:
-        print(plot)
+        print(clean(str(plot), 4096))
