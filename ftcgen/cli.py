@@ -289,6 +289,8 @@ def environment_error(exc: BaseException, command: str) -> InputError | None:
     if isinstance(exc, FirmwareError):
         lines = str(exc).splitlines()
         return InputError(command, lines[0] if lines else type(exc).__name__)
+    if isinstance(exc, ModuleNotFoundError) and exc.name and not exc.name.startswith("ftcgen"):
+        return InputError(command, f"needs the Python package {exc.name.split('.')[0]} (pip install it)")
     if isinstance(exc, OSError):
         name = exc.filename if exc.filename is not None else ""
         if exc.errno == errno.ENOENT and name and os.sep not in str(name).lstrip("./"):

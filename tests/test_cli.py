@@ -151,3 +151,15 @@ def test_usage_errors_are_one_line(capsys) -> None:
     for argv in (["frobnicate"], ["generate"], ["sweep", "sea.yaml"], ["generate", "sea.yaml", "--limit"], []):
         rc = main(argv)
         _one_line(capsys, 2, rc)
+
+
+def test_a_missing_python_package_is_one_line(capsys, monkeypatch) -> None:
+    import sys
+
+    for name in [m for m in sys.modules if m == "scipy" or m.startswith("scipy.")]:
+        monkeypatch.delitem(sys.modules, name)
+    monkeypatch.setitem(sys.modules, "scipy", None)  # import scipy -> ModuleNotFoundError
+    for name in [m for m in sys.modules if m.startswith("ftcgen.design")]:
+        monkeypatch.delitem(sys.modules, name)
+    rc = main(["check", str(ROOT / "sea.yaml")])
+    _one_line(capsys, 2, rc, "sea.yaml: check: needs the Python package scipy")
