@@ -69,13 +69,24 @@ static void check(int ok, const char *what, int i, int j)
     }
 }
 
+static void zero(real x[NX], real r[NX + 1])
+{
+    int j;
+    for (j = 0; j < NX; ++j) {
+        x[j] = (real)0.0;
+    }
+    for (j = 0; j <= NX; ++j) {
+        r[j] = (real)0.0;
+    }
+}
+
 int main(void)
 {
     static FN(_ctrl) c;
     FN(_params) p, good;
     real x[NX], r[NX + 1], u;
     real bad[3];
-    int i, j, b, rc;
+    int i, b, rc;
 
     bad[0] = from_bits(QNAN);
     bad[1] = from_bits(PINF);
@@ -88,12 +99,7 @@ int main(void)
     check(FN(_set_params)(&c, &good) == M(_OK), "set_params", 0, 0);
     for (b = 0; b < 3; ++b) {
         for (i = 0; i < NX; ++i) {
-            for (j = 0; j < NX; ++j) {
-                x[j] = (real)0.0;
-            }
-            for (j = 0; j <= NX; ++j) {
-                r[j] = (real)0.0;
-            }
+            zero(x, r);
             x[i] = bad[b];
             u = bad[0];
             rc = FN(_step)(&c, x, &u);
@@ -104,12 +110,7 @@ int main(void)
             check(rc == M(_EINPUT) && finite_bits(u) && u == (real)0.25, "step_ref x", b, i);
         }
         for (i = 0; i <= NX; ++i) {
-            for (j = 0; j < NX; ++j) {
-                x[j] = (real)0.0;
-            }
-            for (j = 0; j <= NX; ++j) {
-                r[j] = (real)0.0;
-            }
+            zero(x, r);
             r[i] = bad[b];
             u = bad[0];
             rc = FN(_step_ref)(&c, x, r, &u);
@@ -183,7 +184,7 @@ def test_non_finite_inputs_under_fast_math(path: Path, overrides: tuple[str, ...
     exe = tmp_path / "driver"
     defines = [f'-DHEADER="{name}.h"', f"-DPREFIX={name}", f"-DNAME={name.upper()}",
                *(["-DREAL_FLOAT"] if scalar == "float" else [])]
-    cmd = [cc, "-std=c99", *FLAGS[flags], *defines, "-I", str(tmp_path), str(tmp_path / "driver.c"),
+    cmd = [cc, "-std=c99", "-Wall", "-Wextra", "-Werror", *FLAGS[flags], *defines, "-I", str(tmp_path), str(tmp_path / "driver.c"),
            str(tmp_path / f"{name}.c"), "-lm", "-o", str(exe)]
     subprocess.run(cmd, check=True, capture_output=True, text=True)
     done = subprocess.run([str(exe)], capture_output=True, text=True, timeout=60)
