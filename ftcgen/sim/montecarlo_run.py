@@ -45,6 +45,7 @@ from ftcgen.sim.batch import Batch, BatchSource, Cases, SimConfig, compile_batch
 STEPS_PER_CHUNK = 20_000_000  # RK4 steps (runs x ticks x substeps) a chunk aims at: about a second of C
 MAX_CHUNK = 10_000
 TASK_RETRIES = 3
+POLL_S = 0.05  # how often the client looks for results and for a recorded Ctrl-C
 
 Rows = Union[Cases, tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.uint64]]]
 RowSource = Callable[[int, int], Rows]  # rows(start, stop): the runs of one chunk
@@ -163,18 +164,43 @@ def _client(stack: ExitStack, scheduler: str, workers: int) -> tuple[Any, str, i
     """A dask Client (and its LocalCluster) entered on ``stack``; the engine's name and worker count."""
     from distributed import Client, LocalCluster
 
+    stack.callback(_quiet_teardown)  # runs last: after the client and the cluster are closed
     if scheduler == "local":
         with _sigint_ignored():  # inherited by the worker processes: Ctrl-C is the client's to handle
             cluster = stack.enter_context(LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                                        dashboard_address=":0", silence_logs=logging.ERROR))
         client = stack.enter_context(Client(cluster))
+        stack.callback(_quiet_teardown, True)  # runs first
         return client, f"dask LocalCluster, {workers} worker process(es)", workers
     try:
         client = stack.enter_context(Client(scheduler, timeout="10s"))
     except (OSError, TimeoutError) as exc:
         raise InputError("--scheduler", f"cannot connect to {shown(scheduler)}: {exc}") from None
+    stack.callback(_quiet_teardown, True)
     count = max(1, sum(w.get("nthreads", 1) for w in client.scheduler_info().get("workers", {}).values()))
     return client, f"dask scheduler {scheduler}, {count} worker thread(s)", count
+
+
+_LOG_LEVELS: dict[str, int] = {}
+
+
+def _quiet_teardown(quiet: bool = False) -> None:
+    """While our client and cluster close, dask's own loggers are silenced, then restored.
+
+    A cancelled run's chunks still finish on the workers (a C call is not interruptible)
+    and the scheduler logs, as CRITICAL, each result it can no longer report to the
+    departed client; the results are already in hand, those lines are noise.
+    """
+    names = [n for n in logging.root.manager.loggerDict if n == "distributed" or n.startswith("distributed.")]
+    if quiet:
+        for name in names:
+            logger = logging.getLogger(name)
+            _LOG_LEVELS.setdefault(name, logger.level)
+            logger.setLevel(logging.CRITICAL + 1)
+        return
+    for name, level in _LOG_LEVELS.items():
+        logging.getLogger(name).setLevel(level)
+    _LOG_LEVELS.clear()
 
 
 @contextmanager
@@ -207,8 +233,11 @@ def run_distributed(source: BatchSource, config: SimConfig, model: Model, runs: 
                     on_chunk: Callable[[int], None] | None = None) -> Outcome:
     """Every run's metrics, in run order; ``rows(start, stop)`` gives a chunk's rows (see :data:`Rows`).
 
-    ``client``: an existing dask Client to use (the benchmark, tests). Ctrl-C (or SIGTERM)
-    cancels the tasks and returns what finished with ``partial`` set.
+    ``client``: an existing dask Client to use (the benchmark, tests). SIGINT (Ctrl-C) or
+    SIGTERM cancels the tasks and returns what finished with ``partial`` set. The signal
+    is only recorded by the handler and acted on between results (polled every
+    :data:`POLL_S`): an exception raised from a handler can land in a callback that
+    swallows it (dask runs some from the garbage collector), and the interrupt would be lost.
     """
     check_scheduler(scheduler)
     workers = workers if workers is not None else (os.cpu_count() or 1)
@@ -218,8 +247,8 @@ def run_distributed(source: BatchSource, config: SimConfig, model: Model, runs: 
     metrics = np.full((runs, len(SIM_METRICS)), np.nan)
     done = np.zeros(runs, dtype=bool)
     start = time.perf_counter()
-    signum = None
-    with ExitStack() as stack:
+    stop = _Stop()
+    with _signals_recorded(stop), ExitStack() as stack:
         if client is None and scheduler == "local" and not have_dask():
             print(f"ftcgen: dask is not installed; running on a local process pool of {workers} worker(s) "
                   "instead (the same results; pip install 'ftcgen[distributed]' for Dask)", file=sys.stderr)
@@ -239,21 +268,52 @@ def run_distributed(source: BatchSource, config: SimConfig, model: Model, runs: 
         bar = _bar(runs, progress)
         finished = 0
         try:
-            for first, part in results:
+            for item in results:
+                if stop.signum is not None:
+                    break
+                if item is None:  # nothing finished within POLL_S
+                    continue
+                first, part = item
                 metrics[first:first + len(part)] = part
                 done[first:first + len(part)] = True
                 finished += len(part)
                 _advance(bar, finished, len(part))
                 if on_chunk is not None:
                     on_chunk(finished)
-        except KeyboardInterrupt as exc:
-            signum = int(getattr(exc, "signum", 2) or 2)
-            results.close()  # cancels what is still queued or running
+        except KeyboardInterrupt as exc:  # raised where the handler is not ours (another thread's signal set-up)
+            stop.signum = int(getattr(exc, "signum", signal.SIGINT) or signal.SIGINT)
         finally:
+            results.close()  # cancels what is still queued or running
             if bar is not None and hasattr(bar, "close"):
                 bar.close()
         seconds = time.perf_counter() - start - startup
-    return Outcome(metrics, done, signum is not None, signum, seconds, startup, engine, count)
+    return Outcome(metrics, done, stop.signum is not None, stop.signum, seconds, startup, engine, count)
+
+
+class _Stop:
+    """A signal handler that only records the signal."""
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+
+    def __call__(self, signum: int, frame: object) -> None:
+        self.signum = signum
+
+
+@contextmanager
+def _signals_recorded(stop: _Stop) -> Iterator[None]:
+    """Inside: SIGINT and SIGTERM set ``stop.signum`` (a second one too); the previous handlers after."""
+    previous = {}
+    try:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            previous[sig] = signal.signal(sig, stop)
+    except ValueError:  # not the main thread: signals stay as they are
+        pass
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
 
 
 def _warm_all(client: Any) -> Callable[..., Any]:
@@ -273,8 +333,9 @@ def _chunks(runs: int, size: int) -> list[tuple[int, int]]:
 
 
 def _dask_results(client: Any, source: BatchSource, config: SimConfig, model: Model, rows: RowSource,
-                  exact_all: bool, chunks: list[tuple[int, int]]) -> Iterator[tuple[int, NDArray[np.float64]]]:
-    """Submit every chunk, yield (first run, metrics) as they complete; closing cancels the rest."""
+                  exact_all: bool, chunks: list[tuple[int, int]]) -> Iterator[tuple[int, NDArray[np.float64]] | None]:
+    """Submit every chunk, yield (first run, metrics) as they complete (None: none within POLL_S);
+    closing cancels the rest."""
     from distributed import as_completed
 
     src, mdl = client.scatter([source, model], broadcast=True, hash=False)
@@ -283,22 +344,35 @@ def _dask_results(client: Any, source: BatchSource, config: SimConfig, model: Mo
     for k, (a, b) in enumerate(chunks):
         futures.append(client.submit(run_chunk, src, config, mdl, a, rows(a, b), exact_all,
                                      key=f"ftcgen-chunk-{tag}-{k}", pure=False, retries=TASK_RETRIES))
+    pending = as_completed(futures)
     try:
-        for future in as_completed(futures):
-            yield future.result()
-            future.release()
+        while not pending.is_empty():
+            if not pending.has_ready():
+                time.sleep(POLL_S)
+                yield None
+                continue
+            for future in pending.next_batch(block=False):
+                yield future.result()
+                future.release()
     finally:
         client.cancel(futures, force=True)
         client.cancel([src, mdl], force=True)
 
 
 def _pool_results(stack: ExitStack, source: BatchSource, config: SimConfig, model: Model, rows: RowSource,
-                  exact_all: bool, chunks: list[tuple[int, int]], workers: int) -> Iterator[tuple[int, NDArray[np.float64]]]:
+                  exact_all: bool, chunks: list[tuple[int, int]], workers: int) -> Iterator[tuple[int, NDArray[np.float64]] | None]:
     pool = multiprocessing.get_context("spawn").Pool(workers, initializer=_pool_init, initargs=(source,))
     stack.callback(pool.terminate)
     tasks = ((source, config, model, a, rows(a, b), exact_all) for a, b in chunks)
+    results = pool.imap_unordered(_pool_task, tasks)
     try:
-        yield from pool.imap_unordered(_pool_task, tasks)
+        while True:
+            try:
+                yield results.next(timeout=POLL_S)
+            except multiprocessing.TimeoutError:
+                yield None
+            except StopIteration:
+                return
     finally:
         pool.terminate()
         pool.join()

@@ -15,6 +15,7 @@ from __future__ import annotations
 import contextlib
 import json
 import math
+import os
 import signal
 import socket
 import subprocess
@@ -176,21 +177,24 @@ def test_interrupt_keeps_what_finished(cluster: str) -> None:
     assert np.isnan(o.metrics[~o.done]).all()
 
 
-def test_ctrl_c_writes_what_finished_marked_partial(cluster: str, tmp_path: Path) -> None:
+def test_ctrl_c_writes_what_finished_marked_partial(tmp_path: Path) -> None:
+    """SIGINT to the whole process group, as Ctrl-C in a terminal: exit 130, partial results, no worker traceback."""
     js, out, err = tmp_path / "s.json", tmp_path / "runs.csv", tmp_path / "err.txt"
     samples = 40_000
     with open(err, "wb") as stderr:
         proc = subprocess.Popen([str(Path(sys.executable).parent / "ftcgen"), "montecarlo", str(SEA), "--samples",
-                                 str(samples), "--vary", "simulation.parameters.k=rel(0.2)", "--scheduler", cluster,
+                                 str(samples), "--vary", "simulation.parameters.k=rel(0.2)", "--workers", "2",
                                  "--chunk", "20", "--set", "simulation.duration=1.0", "--json", str(js), "--out", str(out)],
-                                stdout=subprocess.DEVNULL, stderr=stderr)
-        deadline = time.monotonic() + 120
+                                stdout=subprocess.DEVNULL, stderr=stderr, start_new_session=True)
+        deadline = time.monotonic() + 180
         while b"run/s" not in err.read_bytes() and proc.poll() is None and time.monotonic() < deadline:
             time.sleep(0.2)
-        time.sleep(1.5)
-        proc.send_signal(signal.SIGINT)
+        time.sleep(2.0)
+        os.killpg(proc.pid, signal.SIGINT)
         rc = proc.wait(timeout=120)
-    assert rc == 128 + signal.SIGINT, err.read_text(errors="replace")[-2000:]
+    text = err.read_text(errors="replace")
+    assert rc == 128 + signal.SIGINT, text[-2000:]
+    assert "Traceback" not in text
     data = json.loads(js.read_text())
     assert data["partial"] is True and data["finished"] < samples
     assert len(out.read_text().splitlines()) == data["finished"] + 1
