@@ -238,6 +238,10 @@ def montecarlo(path: Path, vary: Sequence[str], samples: int, seed: int = 0, set
                progress: bool = True, client: Any = None, on_chunk: Any = None) -> Result:
     """Validate, compile once on this host (strict check, admissibility probe), run everywhere, collect."""
     check_scheduler(scheduler)
+    if workers is not None and workers < 1:
+        raise InputError("--workers", f"must be >= 1, got {workers}")
+    if chunk is not None and chunk < 1:
+        raise InputError("--chunk", f"must be >= 1, got {chunk}")
     p = plan(path, vary, samples, seed, sets, grid, fail_if)
     with tempfile.TemporaryDirectory(prefix="ftcgen-mc-") as tmp:
         batch = build_batch(p.model, Path(tmp))
@@ -253,7 +257,8 @@ def montecarlo(path: Path, vary: Sequence[str], samples: int, seed: int = 0, set
 def montecarlo_main(args: Any) -> int:
     """The CLI: outputs checked first, then the runs, then every file at once and the summary on stdout."""
     out, js, plot = args.out, args.json, args.plot
-    for flag, target in (("--out", out), ("--json", js), ("--plot", plot)):
+    heat = plot.with_name(f"{plot.stem}_failures{plot.suffix}") if plot is not None and len(args.grid) == 2 else None
+    for flag, target in (("--out", out), ("--json", js), ("--plot", plot), ("--plot", heat)):
         if target is not None:
             check_target(target, flag)
     if out is not None and out.suffix not in (".csv", ".parquet"):

@@ -293,6 +293,7 @@ def test_reproduce_line_and_yaml_numbers() -> None:
     (["--vary", "controller.tau=rel(0.1)", "--scheduler", "udp://x:1"], "expected local or tcp://HOST:PORT"),
     (["--vary", "controller.tau=rel(0.1)", "--out", "x.txt"], "must end in .csv or .parquet"),
     (["--vary", "controller.tau=rel(0.1)", "--samples", "0"], "--samples: must be >= 1"),
+    (["--vary", "controller.tau=rel(0.1)", "--workers", "0"], "--workers: must be >= 1"),
 ])
 def test_bad_input_is_one_line_exit_2(args: list[str], message: str, capsys: pytest.CaptureFixture[str]) -> None:
     argv = ["montecarlo", str(SEA), *args] + ([] if "--samples" in args else ["--samples", "10"])
