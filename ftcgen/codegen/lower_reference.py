@@ -83,10 +83,14 @@ def lower_reference(system: SymbolicSystem, values: dict[sp.Symbol, sp.Float]) -
     if table and phases:
         support += _sine_table(name, options.reanchor_ticks, scalar, ctype)
     for k in range(len(phases)):
+        pair = [sp.Symbol(f"ref_s{k}") in used, sp.Symbol(f"ref_c{k}") in used]
+        if not any(pair):
+            continue
         if table:
             lines += _table_lines(k, name, printer, ctype, options.reanchor_ticks)
         else:
             lines += _quadrant_lines(k, printer, ctype)
+        lines += [f"(void){var}{k}; /* unused by this reference */" for var, u in zip(("sn", "cs"), pair) if not u]
     lines.extend(statements(sched, printer, targets, ctype))
     if not phases:
         return ReferenceC(tuple(lines), (), (), ("(void)c;",), ("(void)c;",), sched.operation_count())
