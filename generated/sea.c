@@ -5,6 +5,11 @@
 #include "sea.h"
 
 #include <math.h>
+#include <string.h>
+
+/* Magic words of the valid member: set only when _init ran (and a set was accepted). */
+#define SEA_READY   0x6a09e667u
+#define SEA_WAITING 0xbb67ae85u
 
 static const sea_real sea_weight[SEA_N] = {
     1.0,
@@ -14,7 +19,7 @@ static const sea_real sea_weight[SEA_N] = {
 };
 static const sea_real sea_inv_G = 6.285714285714286e-11;
 
-/* High 64 bits of the 128-bit product a * b, in portable C99. */
+/* High 64 bits of the 128-bit product a * b, in portable C99 (_init and _set_tick only). */
 static uint64_t sea_mulhi64(uint64_t a, uint64_t b)
 {
     const uint64_t a_lo = a & 0xffffffffu, a_hi = a >> 32;
@@ -23,6 +28,43 @@ static uint64_t sea_mulhi64(uint64_t a, uint64_t b)
     const uint64_t lo_hi = a_lo * b_hi, hi_hi = a_hi * b_hi;
     const uint64_t cross = (lo_lo >> 32) + (hi_lo & 0xffffffffu) + lo_hi; /* < 2^64 */
     return hi_hi + (hi_lo >> 32) + (cross >> 32);
+}
+
+/* 0: v is finite; 1: +inf; -1: -inf; 2: NaN. From the bit pattern only (memcpy, no
+ * classification macro), so no compiler flag can fold the test away. */
+static inline int sea_kind(sea_real v)
+{
+    uint64_t b;
+    int kind = 0;
+    (void)memcpy(&b, &v, sizeof b);
+    if ((b & UINT64_C(0x7ff0000000000000)) == UINT64_C(0x7ff0000000000000)) {
+        if ((b & UINT64_C(0x000fffffffffffff)) != 0u) {
+            kind = 2;
+        } else if ((b & UINT64_C(0x8000000000000000)) != 0u) {
+            kind = -1;
+        } else {
+            kind = 1;
+        }
+    }
+    return kind;
+}
+
+/* Nonzero iff v is finite: its exponent field is not all ones. */
+static inline int sea_finite(sea_real v)
+{
+    uint64_t b;
+    (void)memcpy(&b, &v, sizeof b);
+    return (b & UINT64_C(0x7ff0000000000000)) != UINT64_C(0x7ff0000000000000);
+}
+
+/* Nonzero iff v is a normal number: neither zero, subnormal (flushed by some builds) nor
+ * non-finite. */
+static int sea_normal(sea_real v)
+{
+    uint64_t b;
+    (void)memcpy(&b, &v, sizeof b);
+    b &= UINT64_C(0x7ff0000000000000);
+    return (b != 0u) && (b != UINT64_C(0x7ff0000000000000));
 }
 
 /* sig(a)^p = sign(a) |a|^p, sig(0)^p = 0; p == 1 (tau = 0) is exactly linear. */
@@ -42,7 +84,7 @@ static inline sea_real sea_spow(sea_real a, sea_real p)
 
 /* Routh: s^n + k[n-1] s^(n-1) + ... + k[0] is Hurwitz iff every reduction step
  * keeps a positive leading pair of coefficients. */
-static int sea_is_hurwitz(const sea_real k[SEA_N])
+static int sea_hurwitz(const sea_real k[SEA_N])
 {
     sea_real a[SEA_N + 1];
     int i, m;
@@ -52,7 +94,7 @@ static int sea_is_hurwitz(const sea_real k[SEA_N])
     }
     for (m = SEA_N; m > 0; --m) {
         sea_real mu;
-        if (!(a[1] > 0.0)) {
+        if (!(sea_finite(a[1]) && a[1] > 0.0)) { /* NaN and overflow refused */
             return 0;
         }
         mu = a[0] / a[1];
@@ -63,43 +105,138 @@ static int sea_is_hurwitz(const sea_real k[SEA_N])
     return 1;
 }
 
-static inline sea_real sea_clamp(const sea_ctrl *c, sea_real u)
+/* Validate p and derive the set the steps use: OK (d filled) or EPARAM (the rule of
+ * ftcgen.symbolic.acceptance, which checks the defaults at generation time). */
+static int sea_derive(const sea_params *p, sea_derived *d)
 {
-    if (u < c->p.u_min) {
-        return c->p.u_min;
+    sea_real scale[SEA_N], poly[SEA_N];
+    sea_real ell_pow = 1.0;
+    sea_real gain;
+    const sea_real deg = 1.0 + (double)SEA_N * p->tau; /* 1 + n tau */
+    const int lo = sea_kind(p->u_min), hi = sea_kind(p->u_max);
+    int i;
+    if (!(sea_finite(p->tau) && p->tau <= 0.0 && deg > 0.0)) {
+        return SEA_EPARAM;
     }
-    if (u > c->p.u_max) {
-        return c->p.u_max;
+    if (!(sea_finite(p->ell) && p->ell >= 1.0)) {
+        return SEA_EPARAM;
     }
-    return u;
+    if (!sea_finite(p->u_safe)) {
+        return SEA_EPARAM;
+    }
+    /* Finite limits, or -inf / +inf ("no limit") each on its own side; never NaN. */
+    if (!((lo == 0 || lo == -1) && (hi == 0 || hi == 1) && p->u_min <= p->u_max)) {
+        return SEA_EPARAM;
+    }
+    for (i = 0; i < SEA_N; ++i) {
+        if (!sea_finite(p->k[i])) {
+            return SEA_EPARAM;
+        }
+    }
+    for (i = 0; i < SEA_N; ++i) {
+        scale[i] = sea_weight[i] / ell_pow;
+        ell_pow *= p->ell;
+    }
+    gain = ell_pow * sea_inv_G; /* either sign: G carries the sign of the g_i */
+    if (!sea_normal(gain)) {
+        return SEA_EPARAM; /* ell^n / G overflows the scalar type */
+    }
+    for (i = 0; i < SEA_N; ++i) {
+        if (!sea_normal(scale[i])) {
+            return SEA_EPARAM; /* c_i / ell^(i-1) underflows */
+        }
+    }
+    poly[0] = p->k[0];
+    poly[1] = p->k[1];
+    poly[2] = p->k[2];
+    poly[3] = p->k[3];
+    if (!sea_hurwitz(poly)) {
+        return SEA_EPARAM;
+    }
+    for (i = 0; i < SEA_N; ++i) {
+        d->k[i] = p->k[i];
+        d->expo[i] = deg / (1.0 + (double)i * p->tau);
+        d->scale[i] = scale[i];
+    }
+    d->gain = gain;
+    d->u_min = p->u_min;
+    d->u_max = p->u_max;
+    d->u_safe = (p->u_safe < p->u_min) ? p->u_min : ((p->u_safe > p->u_max) ? p->u_max : p->u_safe);
+    return SEA_OK;
+}
+
+/* Member by member, as volatile accesses, so no store to the pending set moves across
+ * the stores of the sequence word. */
+static void sea_copy(volatile sea_derived *dst, const volatile sea_derived *src)
+{
+    int i;
+    for (i = 0; i < SEA_N; ++i) {
+        dst->k[i] = src->k[i];
+        dst->expo[i] = src->expo[i];
+        dst->scale[i] = src->scale[i];
+    }
+    dst->gain = src->gain;
+    dst->u_min = src->u_min;
+    dst->u_max = src->u_max;
+    dst->u_safe = src->u_safe;
+}
+
+/* Adopt the pending set if one is complete and new; nonzero when a set is in use. */
+static int sea_ready(sea_ctrl *c)
+{
+    if (c->valid == SEA_READY || c->valid == SEA_WAITING) {
+        const uint32_t s = c->seq;
+        if ((s & 1u) == 0u && s != c->seen) {
+            sea_derived d;
+            sea_copy(&d, &c->next);
+            if (c->seq == s) { /* not rewritten meanwhile: d is one whole set */
+                c->act = d;
+                c->seen = s;
+                c->valid = SEA_READY;
+            }
+        }
+    }
+    return c->valid == SEA_READY;
 }
 
 /* Reference state at c->tick from the tick alone (after _init and _set_tick). */
 static void sea_anchor(sea_ctrl *c)
 {
-    (void)c;
+    const uint64_t tick = c->tick;
+    c->phl[0] = tick * UINT64_C(0x21ea4a079f58b4c2);
+    c->ph[0] = tick * UINT64_C(0x003426e260bce296) + sea_mulhi64(tick, UINT64_C(0x21ea4a079f58b4c2));
 }
 
 /* Reference state one tick on (after each step). */
 static inline void sea_advance(sea_ctrl *c)
 {
-    (void)c;
+    const uint64_t low0 = c->phl[0] + UINT64_C(0x21ea4a079f58b4c2); /* + one tick of omega / (2 pi rate) */
+    c->phl[0] = low0;
+    c->ph[0] += UINT64_C(0x003426e260bce296) + ((low0 < UINT64_C(0x21ea4a079f58b4c2)) ? UINT64_C(1) : UINT64_C(0));
 }
 
 /* r[j] = d^j y_r / dt^j at c->tick. */
 static inline void sea_reference_jet(const sea_ctrl *c, sea_real r[SEA_N + 1])
 {
-    const uint64_t tick = c->tick;
-    const uint64_t ph0 = tick * UINT64_C(0x003426e260bce296) + sea_mulhi64(tick, UINT64_C(0x21ea4a079f58b4c2));
-    const uint64_t top0 = ph0 >> 11;
-    const sea_real th0 = (sea_real)top0 * 6.975736996017264e-16;
-    const sea_real t0 = sin(th0);
-    const sea_real t1 = cos(th0);
-    r[0] = 0.5*t0;
-    r[1] = 2.5*t1;
-    r[2] = -12.5*t0;
-    r[3] = -62.5*t1;
-    r[4] = 312.5*t0;
+    const uint64_t h0 = c->ph[0] + UINT64_C(0x2000000000000000); /* + 1/8 turn */
+    const uint32_t q0 = (uint32_t)(h0 >> 62); /* nearest quarter turn */
+    const uint64_t w0 = h0 & UINT64_C(0x3fffffffffffffff); /* 1/8 turn + the angle from it */
+    const uint32_t n0 = (uint32_t)(w0 >> 61) ^ 1u; /* 1: the angle is negative */
+    const uint64_t m0 = (n0 != 0u) ? (UINT64_C(0x2000000000000000) - w0) : (w0 - UINT64_C(0x2000000000000000));
+    const sea_real x0 = (sea_real)m0 * 3.4061215800865545e-19; /* |angle| in [0, pi/4] */
+    const sea_real sa0 = sin(x0);
+    const sea_real ca0 = cos(x0);
+    const sea_real sv0 = ((q0 & 1u) != 0u) ? ca0 : sa0;
+    const sea_real cv0 = ((q0 & 1u) != 0u) ? sa0 : ca0;
+    const uint32_t ns0 = ((q0 >> 1) ^ (n0 & ~q0)) & 1u;
+    const uint32_t nc0 = (((q0 + 1u) >> 1) ^ (n0 & q0)) & 1u;
+    const sea_real sn0 = (ns0 != 0u) ? -sv0 : sv0;
+    const sea_real cs0 = (nc0 != 0u) ? -cv0 : cv0;
+    r[0] = 0.5*sn0;
+    r[1] = 2.5*cs0;
+    r[2] = -12.5*sn0;
+    r[3] = -62.5*cs0;
+    r[4] = 312.5*sn0;
 }
 
 /* Steady-state generators: xs[0..n-1] = x*_1..x*_n, xs[n] = u*. */
@@ -119,87 +256,93 @@ static inline void sea_generators(const sea_real r[SEA_N + 1], sea_real xs[SEA_N
     xs[4] = t6;
 }
 
-/* A non-finite x (or x*) always makes the output non-finite (NaN propagates, an
- * infinite error meets k_i > 0), so one test of the result covers the inputs. */
-static inline int sea_law(const sea_ctrl *c, const sea_real x[SEA_N],
-               const sea_real xs[SEA_N + 1], sea_real *u)
+/* Status bits of the non-finite entries of x: bit i for x[i]. */
+static inline uint32_t sea_check(const sea_real x[SEA_N])
+{
+    uint32_t status = 0u, bit = 1u;
+    int i;
+    for (i = 0; i < SEA_N; ++i) {
+        if (!sea_finite(x[i])) {
+            status |= bit;
+        }
+        bit <<= 1u;
+    }
+    return status;
+}
+
+/* u from finite x and xs with the set d: saturated into [u_min, u_max]; a result that
+ * overflowed saturates toward its sign when that limit is finite, else EINPUT. */
+static inline int sea_law(const sea_derived *d, const sea_real x[SEA_N],
+               const sea_real xs[SEA_N + 1], sea_real *u, uint32_t *status)
 {
     sea_real v = 0.0;
     sea_real out;
-    v -= c->p.k[0] * sea_spow(c->scale[0] * (x[0] - xs[0]), c->expo[0]);
-    v -= c->p.k[1] * sea_spow(c->scale[1] * (x[1] - xs[1]), c->expo[1]);
-    v -= c->p.k[2] * sea_spow(c->scale[2] * (x[2] - xs[2]), c->expo[2]);
-    v -= c->p.k[3] * sea_spow(c->scale[3] * (x[3] - xs[3]), c->expo[3]);
-    out = c->gain * v + xs[SEA_N];
-    if (!isfinite(out)) {
-        *u = sea_clamp(c, 0.0);
-        return SEA_EINPUT;
+    int kind, rc = SEA_OK;
+    v -= d->k[0] * sea_spow(d->scale[0] * (x[0] - xs[0]), d->expo[0]);
+    v -= d->k[1] * sea_spow(d->scale[1] * (x[1] - xs[1]), d->expo[1]);
+    v -= d->k[2] * sea_spow(d->scale[2] * (x[2] - xs[2]), d->expo[2]);
+    v -= d->k[3] * sea_spow(d->scale[3] * (x[3] - xs[3]), d->expo[3]);
+    out = d->gain * v + xs[SEA_N];
+    kind = sea_kind(out);
+    if (kind != 0) {
+        *status |= SEA_S_OVERFLOW;
     }
-    *u = sea_clamp(c, out);
-    return SEA_OK;
+    if (kind == 2 || (kind == 1 && !sea_finite(d->u_max)) || (kind == -1 && !sea_finite(d->u_min))) {
+        *u = d->u_safe;
+        rc = SEA_EINPUT;
+    } else if (kind == -1 || (kind == 0 && out < d->u_min)) {
+        *u = d->u_min;
+        *status |= SEA_S_SAT_LOW;
+    } else if (kind == 1 || (kind == 0 && out > d->u_max)) {
+        *u = d->u_max;
+        *status |= SEA_S_SAT_HIGH;
+    } else {
+        *u = out;
+    }
+    return rc;
 }
 
-void sea_init(sea_ctrl *c)
+void sea_default_params(sea_params *p)
 {
     static const sea_params defaults = {
         { 1.0, 4.0, 6.0, 4.0 },
-        -0.1, 200.0, -1.0, 1.0
+        -0.1, 200.0, -1.0, 1.0, 0.0
     };
-    int i;
-    for (i = 0; i <= SEA_N; ++i) {
-        c->r[i] = 0.0;
-    }
+    *p = defaults;
+}
+
+int sea_init(sea_ctrl *c)
+{
+    sea_params p;
+    sea_derived d;
+    int rc;
     c->tick = 0u;
     sea_anchor(c);
-    (void)sea_set_params(c, &defaults);
+    c->seq = 0u;
+    c->seen = 0u;
+    c->status = 0u;
+    sea_default_params(&p);
+    rc = sea_derive(&p, &d);
+    if (rc == SEA_OK) {
+        c->act = d;
+        c->valid = SEA_READY;
+    } else {
+        c->valid = SEA_WAITING;
+    }
+    return rc;
 }
 
 int sea_set_params(sea_ctrl *c, const sea_params *p)
 {
-    sea_real expo[SEA_N], scale[SEA_N], poly[SEA_N];
-    sea_real ell_pow = 1.0;
-    sea_real gain;
-    const sea_real deg = 1.0 + (double)SEA_N * p->tau; /* 1 + n tau */
-    int i;
-    if (!(isfinite(p->tau) && p->tau <= 0.0 && deg > 0.0)) {
-        return SEA_EPARAM;
+    sea_derived d;
+    const int rc = sea_derive(p, &d);
+    if (rc == SEA_OK) {
+        const uint32_t s = (c->seq + 2u) & ~1u; /* the next even value */
+        c->seq = s - 1u; /* odd: a step now keeps its set */
+        sea_copy(&c->next, &d);
+        c->seq = s; /* even and new: the next step adopts it */
     }
-    if (!(isfinite(p->ell) && p->ell >= 1.0)) {
-        return SEA_EPARAM;
-    }
-    /* NaN fails the comparison; -inf / +inf mean "no limit" and only on their own side. */
-    if (!(p->u_min <= p->u_max) || (isinf(p->u_min) && p->u_min > 0.0)
-        || (isinf(p->u_max) && p->u_max < 0.0)) {
-        return SEA_EPARAM;
-    }
-    for (i = 0; i < SEA_N; ++i) {
-        if (!isfinite(p->k[i])) {
-            return SEA_EPARAM;
-        }
-    }
-    for (i = 0; i < SEA_N; ++i) {
-        expo[i] = deg / (1.0 + (double)i * p->tau);
-        scale[i] = sea_weight[i] / ell_pow;
-        ell_pow *= p->ell;
-    }
-    gain = ell_pow * sea_inv_G;
-    if (!(isfinite(gain) && gain > 0.0 && scale[SEA_N - 1] > 0.0)) {
-        return SEA_EPARAM; /* ell^n overflows the scalar type */
-    }
-    poly[0] = p->k[0];
-    poly[1] = p->k[1];
-    poly[2] = p->k[2];
-    poly[3] = p->k[3];
-    if (!sea_is_hurwitz(poly)) {
-        return SEA_EPARAM;
-    }
-    c->p = *p;
-    for (i = 0; i < SEA_N; ++i) {
-        c->expo[i] = expo[i];
-        c->scale[i] = scale[i];
-    }
-    c->gain = gain;
-    return SEA_OK;
+    return rc;
 }
 
 void sea_set_tick(sea_ctrl *c, uint64_t tick)
@@ -222,37 +365,55 @@ void sea_reference(const sea_ctrl *c, sea_real xstar[SEA_N + 1])
 
 int sea_step(sea_ctrl *c, const sea_real x[SEA_N], sea_real *u)
 {
-    sea_real r[SEA_N + 1], xs[SEA_N + 1];
-    int rc;
-    sea_reference_jet(c, r);
-    sea_generators(r, xs);
-    rc = sea_law(c, x, xs, u);
-    c->tick += 1u;
-    sea_advance(c);
+    int rc = SEA_EPARAM;
+    *u = 0.0;
+    if (sea_ready(c) != 0) {
+        uint32_t status = sea_check(x);
+        if (status == 0u) {
+            sea_real r[SEA_N + 1], xs[SEA_N + 1];
+            sea_reference_jet(c, r);
+            sea_generators(r, xs);
+            rc = sea_law(&c->act, x, xs, u, &status);
+        } else {
+            *u = c->act.u_safe;
+            rc = SEA_EINPUT;
+        }
+        c->status = status;
+        c->tick += 1u;
+        sea_advance(c);
+    }
     return rc;
 }
 
 int sea_step_ref(sea_ctrl *c, const sea_real x[SEA_N],
                  const sea_real r[SEA_N + 1], sea_real *u)
 {
-    int rc = SEA_OK;
-    int i;
-    for (i = 0; i <= SEA_N; ++i) {
-        if (!isfinite(r[i])) {
+    int rc = SEA_EPARAM;
+    *u = 0.0;
+    if (sea_ready(c) != 0) {
+        uint32_t status = sea_check(x);
+        int i;
+        for (i = 0; i <= SEA_N; ++i) {
+            if (!sea_finite(r[i])) {
+                status |= SEA_S_R;
+            }
+        }
+        if (status == 0u) {
+            sea_real xs[SEA_N + 1];
+            sea_generators(r, xs);
+            rc = sea_law(&c->act, x, xs, u, &status);
+        } else {
+            *u = c->act.u_safe;
             rc = SEA_EINPUT;
         }
+        c->status = status;
+        c->tick += 1u;
+        sea_advance(c);
     }
-    if (rc == SEA_OK) {
-        sea_real xs[SEA_N + 1];
-        for (i = 0; i <= SEA_N; ++i) {
-            c->r[i] = r[i];
-        }
-        sea_generators(r, xs);
-        rc = sea_law(c, x, xs, u);
-    } else {
-        *u = sea_clamp(c, 0.0);
-    }
-    c->tick += 1u;
-    sea_advance(c);
     return rc;
+}
+
+uint32_t sea_status(const sea_ctrl *c)
+{
+    return (c->valid == SEA_READY) ? c->status : SEA_S_NO_PARAMS;
 }

@@ -5,6 +5,11 @@
 #include "chain6.h"
 
 #include <math.h>
+#include <string.h>
+
+/* Magic words of the valid member: set only when _init ran (and a set was accepted). */
+#define CHAIN6_READY   0x6a09e667u
+#define CHAIN6_WAITING 0xbb67ae85u
 
 static const chain6_real chain6_weight[CHAIN6_N] = {
     1.0,
@@ -16,7 +21,7 @@ static const chain6_real chain6_weight[CHAIN6_N] = {
 };
 static const chain6_real chain6_inv_G = 0.3333333333333333;
 
-/* High 64 bits of the 128-bit product a * b, in portable C99. */
+/* High 64 bits of the 128-bit product a * b, in portable C99 (_init and _set_tick only). */
 static uint64_t chain6_mulhi64(uint64_t a, uint64_t b)
 {
     const uint64_t a_lo = a & 0xffffffffu, a_hi = a >> 32;
@@ -25,6 +30,43 @@ static uint64_t chain6_mulhi64(uint64_t a, uint64_t b)
     const uint64_t lo_hi = a_lo * b_hi, hi_hi = a_hi * b_hi;
     const uint64_t cross = (lo_lo >> 32) + (hi_lo & 0xffffffffu) + lo_hi; /* < 2^64 */
     return hi_hi + (hi_lo >> 32) + (cross >> 32);
+}
+
+/* 0: v is finite; 1: +inf; -1: -inf; 2: NaN. From the bit pattern only (memcpy, no
+ * classification macro), so no compiler flag can fold the test away. */
+static inline int chain6_kind(chain6_real v)
+{
+    uint64_t b;
+    int kind = 0;
+    (void)memcpy(&b, &v, sizeof b);
+    if ((b & UINT64_C(0x7ff0000000000000)) == UINT64_C(0x7ff0000000000000)) {
+        if ((b & UINT64_C(0x000fffffffffffff)) != 0u) {
+            kind = 2;
+        } else if ((b & UINT64_C(0x8000000000000000)) != 0u) {
+            kind = -1;
+        } else {
+            kind = 1;
+        }
+    }
+    return kind;
+}
+
+/* Nonzero iff v is finite: its exponent field is not all ones. */
+static inline int chain6_finite(chain6_real v)
+{
+    uint64_t b;
+    (void)memcpy(&b, &v, sizeof b);
+    return (b & UINT64_C(0x7ff0000000000000)) != UINT64_C(0x7ff0000000000000);
+}
+
+/* Nonzero iff v is a normal number: neither zero, subnormal (flushed by some builds) nor
+ * non-finite. */
+static int chain6_normal(chain6_real v)
+{
+    uint64_t b;
+    (void)memcpy(&b, &v, sizeof b);
+    b &= UINT64_C(0x7ff0000000000000);
+    return (b != 0u) && (b != UINT64_C(0x7ff0000000000000));
 }
 
 /* sig(a)^p = sign(a) |a|^p, sig(0)^p = 0; p == 1 (tau = 0) is exactly linear. */
@@ -44,7 +86,7 @@ static inline chain6_real chain6_spow(chain6_real a, chain6_real p)
 
 /* Routh: s^n + k[n-1] s^(n-1) + ... + k[0] is Hurwitz iff every reduction step
  * keeps a positive leading pair of coefficients. */
-static int chain6_is_hurwitz(const chain6_real k[CHAIN6_N])
+static int chain6_hurwitz(const chain6_real k[CHAIN6_N])
 {
     chain6_real a[CHAIN6_N + 1];
     int i, m;
@@ -54,7 +96,7 @@ static int chain6_is_hurwitz(const chain6_real k[CHAIN6_N])
     }
     for (m = CHAIN6_N; m > 0; --m) {
         chain6_real mu;
-        if (!(a[1] > 0.0)) {
+        if (!(chain6_finite(a[1]) && a[1] > 0.0)) { /* NaN and overflow refused */
             return 0;
         }
         mu = a[0] / a[1];
@@ -65,57 +107,170 @@ static int chain6_is_hurwitz(const chain6_real k[CHAIN6_N])
     return 1;
 }
 
-static inline chain6_real chain6_clamp(const chain6_ctrl *c, chain6_real u)
+/* Validate p and derive the set the steps use: OK (d filled) or EPARAM (the rule of
+ * ftcgen.symbolic.acceptance, which checks the defaults at generation time). */
+static int chain6_derive(const chain6_params *p, chain6_derived *d)
 {
-    if (u < c->p.u_min) {
-        return c->p.u_min;
+    chain6_real scale[CHAIN6_N], poly[CHAIN6_N];
+    chain6_real ell_pow = 1.0;
+    chain6_real gain;
+    const chain6_real deg = 1.0 + (double)CHAIN6_N * p->tau; /* 1 + n tau */
+    const int lo = chain6_kind(p->u_min), hi = chain6_kind(p->u_max);
+    int i;
+    if (!(chain6_finite(p->tau) && p->tau <= 0.0 && deg > 0.0)) {
+        return CHAIN6_EPARAM;
     }
-    if (u > c->p.u_max) {
-        return c->p.u_max;
+    if (!(chain6_finite(p->ell) && p->ell >= 1.0)) {
+        return CHAIN6_EPARAM;
     }
-    return u;
+    if (!chain6_finite(p->u_safe)) {
+        return CHAIN6_EPARAM;
+    }
+    /* Finite limits, or -inf / +inf ("no limit") each on its own side; never NaN. */
+    if (!((lo == 0 || lo == -1) && (hi == 0 || hi == 1) && p->u_min <= p->u_max)) {
+        return CHAIN6_EPARAM;
+    }
+    for (i = 0; i < CHAIN6_N; ++i) {
+        if (!chain6_finite(p->k[i])) {
+            return CHAIN6_EPARAM;
+        }
+    }
+    for (i = 0; i < CHAIN6_N; ++i) {
+        scale[i] = chain6_weight[i] / ell_pow;
+        ell_pow *= p->ell;
+    }
+    gain = ell_pow * chain6_inv_G; /* either sign: G carries the sign of the g_i */
+    if (!chain6_normal(gain)) {
+        return CHAIN6_EPARAM; /* ell^n / G overflows the scalar type */
+    }
+    for (i = 0; i < CHAIN6_N; ++i) {
+        if (!chain6_normal(scale[i])) {
+            return CHAIN6_EPARAM; /* c_i / ell^(i-1) underflows */
+        }
+    }
+    poly[0] = p->k[0];
+    poly[1] = p->k[1];
+    poly[2] = p->k[2];
+    poly[3] = p->k[3];
+    poly[4] = p->k[4];
+    poly[5] = p->k[5];
+    if (!chain6_hurwitz(poly)) {
+        return CHAIN6_EPARAM;
+    }
+    for (i = 0; i < CHAIN6_N; ++i) {
+        d->k[i] = p->k[i];
+        d->expo[i] = deg / (1.0 + (double)i * p->tau);
+        d->scale[i] = scale[i];
+    }
+    d->gain = gain;
+    d->u_min = p->u_min;
+    d->u_max = p->u_max;
+    d->u_safe = (p->u_safe < p->u_min) ? p->u_min : ((p->u_safe > p->u_max) ? p->u_max : p->u_safe);
+    return CHAIN6_OK;
+}
+
+/* Member by member, as volatile accesses, so no store to the pending set moves across
+ * the stores of the sequence word. */
+static void chain6_copy(volatile chain6_derived *dst, const volatile chain6_derived *src)
+{
+    int i;
+    for (i = 0; i < CHAIN6_N; ++i) {
+        dst->k[i] = src->k[i];
+        dst->expo[i] = src->expo[i];
+        dst->scale[i] = src->scale[i];
+    }
+    dst->gain = src->gain;
+    dst->u_min = src->u_min;
+    dst->u_max = src->u_max;
+    dst->u_safe = src->u_safe;
+}
+
+/* Adopt the pending set if one is complete and new; nonzero when a set is in use. */
+static int chain6_ready(chain6_ctrl *c)
+{
+    if (c->valid == CHAIN6_READY || c->valid == CHAIN6_WAITING) {
+        const uint32_t s = c->seq;
+        if ((s & 1u) == 0u && s != c->seen) {
+            chain6_derived d;
+            chain6_copy(&d, &c->next);
+            if (c->seq == s) { /* not rewritten meanwhile: d is one whole set */
+                c->act = d;
+                c->seen = s;
+                c->valid = CHAIN6_READY;
+            }
+        }
+    }
+    return c->valid == CHAIN6_READY;
 }
 
 /* Reference state at c->tick from the tick alone (after _init and _set_tick). */
 static void chain6_anchor(chain6_ctrl *c)
 {
-    (void)c;
+    const uint64_t tick = c->tick;
+    const uint64_t low1 = tick * UINT64_C(0xadf2f937c602060e);
+    const uint64_t sum1 = low1 + UINT64_C(0x3f84eafa3ea69bb8); /* + the offset b / (2 pi) */
+    c->phl[0] = tick * UINT64_C(0x73f750cfd956aeb4);
+    c->ph[0] = tick * UINT64_C(0x0014dc5a8d185aa2) + chain6_mulhi64(tick, UINT64_C(0x73f750cfd956aeb4));
+    c->phl[1] = sum1;
+    c->ph[1] = (tick * UINT64_C(0x001f4a87d3a487f3) + chain6_mulhi64(tick, UINT64_C(0xadf2f937c602060e))) + (UINT64_C(0x145f306dc9c882a5) + ((sum1 < low1) ? UINT64_C(1) : UINT64_C(0)));
 }
 
 /* Reference state one tick on (after each step). */
 static inline void chain6_advance(chain6_ctrl *c)
 {
-    (void)c;
+    const uint64_t low0 = c->phl[0] + UINT64_C(0x73f750cfd956aeb4); /* + one tick of omega / (2 pi rate) */
+    const uint64_t low1 = c->phl[1] + UINT64_C(0xadf2f937c602060e); /* + one tick of omega / (2 pi rate) */
+    c->phl[0] = low0;
+    c->ph[0] += UINT64_C(0x0014dc5a8d185aa2) + ((low0 < UINT64_C(0x73f750cfd956aeb4)) ? UINT64_C(1) : UINT64_C(0));
+    c->phl[1] = low1;
+    c->ph[1] += UINT64_C(0x001f4a87d3a487f3) + ((low1 < UINT64_C(0xadf2f937c602060e)) ? UINT64_C(1) : UINT64_C(0));
 }
 
 /* r[j] = d^j y_r / dt^j at c->tick. */
 static inline void chain6_reference_jet(const chain6_ctrl *c, chain6_real r[CHAIN6_N + 1])
 {
-    const uint64_t tick = c->tick;
-    const uint64_t ph0 = tick * UINT64_C(0x0014dc5a8d185aa2) + chain6_mulhi64(tick, UINT64_C(0x73f750cfd956aeb4));
-    const uint64_t top0 = ph0 >> 11;
-    const chain6_real th0 = (chain6_real)top0 * 6.975736996017264e-16;
-    const uint64_t ph1 = tick * UINT64_C(0x001f4a87d3a487f3) + chain6_mulhi64(tick, UINT64_C(0xadf2f937c602060e));
-    const uint64_t top1 = ph1 >> 11;
-    const chain6_real th1 = (chain6_real)top1 * 6.975736996017264e-16 + 0.5;
-    const chain6_real t0 = cos(th1);
-    const chain6_real t1 = sin(th0);
-    const chain6_real t2 = 0.1*t0 + 0.3*t1;
-    const chain6_real t3 = sin(th1);
-    const chain6_real t4 = cos(th0);
-    const chain6_real t5 = -0.30000000000000004*t3 + 0.6*t4;
-    const chain6_real t6 = -0.9*t0 - 1.2*t1;
-    const chain6_real t7 = 2.7*t3 - 2.4*t4;
-    const chain6_real t8 = 8.1*t0 + 4.8*t1;
-    const chain6_real t9 = -24.3*t3 + 9.6*t4;
-    const chain6_real t10 = -72.9*t0 - 19.2*t1;
-    r[0] = t2;
-    r[1] = t5;
-    r[2] = t6;
-    r[3] = t7;
-    r[4] = t8;
-    r[5] = t9;
-    r[6] = t10;
+    const uint64_t h0 = c->ph[0] + UINT64_C(0x2000000000000000); /* + 1/8 turn */
+    const uint32_t q0 = (uint32_t)(h0 >> 62); /* nearest quarter turn */
+    const uint64_t w0 = h0 & UINT64_C(0x3fffffffffffffff); /* 1/8 turn + the angle from it */
+    const uint32_t n0 = (uint32_t)(w0 >> 61) ^ 1u; /* 1: the angle is negative */
+    const uint64_t m0 = (n0 != 0u) ? (UINT64_C(0x2000000000000000) - w0) : (w0 - UINT64_C(0x2000000000000000));
+    const chain6_real x0 = (chain6_real)m0 * 3.4061215800865545e-19; /* |angle| in [0, pi/4] */
+    const chain6_real sa0 = sin(x0);
+    const chain6_real ca0 = cos(x0);
+    const chain6_real sv0 = ((q0 & 1u) != 0u) ? ca0 : sa0;
+    const chain6_real cv0 = ((q0 & 1u) != 0u) ? sa0 : ca0;
+    const uint32_t ns0 = ((q0 >> 1) ^ (n0 & ~q0)) & 1u;
+    const uint32_t nc0 = (((q0 + 1u) >> 1) ^ (n0 & q0)) & 1u;
+    const chain6_real sn0 = (ns0 != 0u) ? -sv0 : sv0;
+    const chain6_real cs0 = (nc0 != 0u) ? -cv0 : cv0;
+    const uint64_t h1 = c->ph[1] + UINT64_C(0x2000000000000000); /* + 1/8 turn */
+    const uint32_t q1 = (uint32_t)(h1 >> 62); /* nearest quarter turn */
+    const uint64_t w1 = h1 & UINT64_C(0x3fffffffffffffff); /* 1/8 turn + the angle from it */
+    const uint32_t n1 = (uint32_t)(w1 >> 61) ^ 1u; /* 1: the angle is negative */
+    const uint64_t m1 = (n1 != 0u) ? (UINT64_C(0x2000000000000000) - w1) : (w1 - UINT64_C(0x2000000000000000));
+    const chain6_real x1 = (chain6_real)m1 * 3.4061215800865545e-19; /* |angle| in [0, pi/4] */
+    const chain6_real sa1 = sin(x1);
+    const chain6_real ca1 = cos(x1);
+    const chain6_real sv1 = ((q1 & 1u) != 0u) ? ca1 : sa1;
+    const chain6_real cv1 = ((q1 & 1u) != 0u) ? sa1 : ca1;
+    const uint32_t ns1 = ((q1 >> 1) ^ (n1 & ~q1)) & 1u;
+    const uint32_t nc1 = (((q1 + 1u) >> 1) ^ (n1 & q1)) & 1u;
+    const chain6_real sn1 = (ns1 != 0u) ? -sv1 : sv1;
+    const chain6_real cs1 = (nc1 != 0u) ? -cv1 : cv1;
+    const chain6_real t0 = 0.1*cs1 + 0.3*sn0;
+    const chain6_real t1 = 0.6*cs0 - 0.30000000000000004*sn1;
+    const chain6_real t2 = -0.9*cs1 - 1.2*sn0;
+    const chain6_real t3 = -2.4*cs0 + 2.7*sn1;
+    const chain6_real t4 = 8.1*cs1 + 4.8*sn0;
+    const chain6_real t5 = 9.6*cs0 - 24.3*sn1;
+    const chain6_real t6 = -72.9*cs1 - 19.2*sn0;
+    r[0] = t0;
+    r[1] = t1;
+    r[2] = t2;
+    r[3] = t3;
+    r[4] = t4;
+    r[5] = t5;
+    r[6] = t6;
 }
 
 /* Steady-state generators: xs[0..n-1] = x*_1..x*_n, xs[n] = u*. */
@@ -228,91 +383,95 @@ static inline void chain6_generators(const chain6_real r[CHAIN6_N + 1], chain6_r
     xs[6] = t97;
 }
 
-/* A non-finite x (or x*) always makes the output non-finite (NaN propagates, an
- * infinite error meets k_i > 0), so one test of the result covers the inputs. */
-static inline int chain6_law(const chain6_ctrl *c, const chain6_real x[CHAIN6_N],
-               const chain6_real xs[CHAIN6_N + 1], chain6_real *u)
+/* Status bits of the non-finite entries of x: bit i for x[i]. */
+static inline uint32_t chain6_check(const chain6_real x[CHAIN6_N])
+{
+    uint32_t status = 0u, bit = 1u;
+    int i;
+    for (i = 0; i < CHAIN6_N; ++i) {
+        if (!chain6_finite(x[i])) {
+            status |= bit;
+        }
+        bit <<= 1u;
+    }
+    return status;
+}
+
+/* u from finite x and xs with the set d: saturated into [u_min, u_max]; a result that
+ * overflowed saturates toward its sign when that limit is finite, else EINPUT. */
+static inline int chain6_law(const chain6_derived *d, const chain6_real x[CHAIN6_N],
+               const chain6_real xs[CHAIN6_N + 1], chain6_real *u, uint32_t *status)
 {
     chain6_real v = 0.0;
     chain6_real out;
-    v -= c->p.k[0] * chain6_spow(c->scale[0] * (x[0] - xs[0]), c->expo[0]);
-    v -= c->p.k[1] * chain6_spow(c->scale[1] * (x[1] - xs[1]), c->expo[1]);
-    v -= c->p.k[2] * chain6_spow(c->scale[2] * (x[2] - xs[2]), c->expo[2]);
-    v -= c->p.k[3] * chain6_spow(c->scale[3] * (x[3] - xs[3]), c->expo[3]);
-    v -= c->p.k[4] * chain6_spow(c->scale[4] * (x[4] - xs[4]), c->expo[4]);
-    v -= c->p.k[5] * chain6_spow(c->scale[5] * (x[5] - xs[5]), c->expo[5]);
-    out = c->gain * v + xs[CHAIN6_N];
-    if (!isfinite(out)) {
-        *u = chain6_clamp(c, 0.0);
-        return CHAIN6_EINPUT;
+    int kind, rc = CHAIN6_OK;
+    v -= d->k[0] * chain6_spow(d->scale[0] * (x[0] - xs[0]), d->expo[0]);
+    v -= d->k[1] * chain6_spow(d->scale[1] * (x[1] - xs[1]), d->expo[1]);
+    v -= d->k[2] * chain6_spow(d->scale[2] * (x[2] - xs[2]), d->expo[2]);
+    v -= d->k[3] * chain6_spow(d->scale[3] * (x[3] - xs[3]), d->expo[3]);
+    v -= d->k[4] * chain6_spow(d->scale[4] * (x[4] - xs[4]), d->expo[4]);
+    v -= d->k[5] * chain6_spow(d->scale[5] * (x[5] - xs[5]), d->expo[5]);
+    out = d->gain * v + xs[CHAIN6_N];
+    kind = chain6_kind(out);
+    if (kind != 0) {
+        *status |= CHAIN6_S_OVERFLOW;
     }
-    *u = chain6_clamp(c, out);
-    return CHAIN6_OK;
+    if (kind == 2 || (kind == 1 && !chain6_finite(d->u_max)) || (kind == -1 && !chain6_finite(d->u_min))) {
+        *u = d->u_safe;
+        rc = CHAIN6_EINPUT;
+    } else if (kind == -1 || (kind == 0 && out < d->u_min)) {
+        *u = d->u_min;
+        *status |= CHAIN6_S_SAT_LOW;
+    } else if (kind == 1 || (kind == 0 && out > d->u_max)) {
+        *u = d->u_max;
+        *status |= CHAIN6_S_SAT_HIGH;
+    } else {
+        *u = out;
+    }
+    return rc;
 }
 
-void chain6_init(chain6_ctrl *c)
+void chain6_default_params(chain6_params *p)
 {
     static const chain6_params defaults = {
         { 9.6768, 40.9152, 71.2384, 65.4, 33.400000000000006, 9.0 },
-        -0.05, 4.0, -HUGE_VAL, HUGE_VAL
+        -0.05, 4.0, -HUGE_VAL, HUGE_VAL, 0.0
     };
-    int i;
-    for (i = 0; i <= CHAIN6_N; ++i) {
-        c->r[i] = 0.0;
-    }
+    *p = defaults;
+}
+
+int chain6_init(chain6_ctrl *c)
+{
+    chain6_params p;
+    chain6_derived d;
+    int rc;
     c->tick = 0u;
     chain6_anchor(c);
-    (void)chain6_set_params(c, &defaults);
+    c->seq = 0u;
+    c->seen = 0u;
+    c->status = 0u;
+    chain6_default_params(&p);
+    rc = chain6_derive(&p, &d);
+    if (rc == CHAIN6_OK) {
+        c->act = d;
+        c->valid = CHAIN6_READY;
+    } else {
+        c->valid = CHAIN6_WAITING;
+    }
+    return rc;
 }
 
 int chain6_set_params(chain6_ctrl *c, const chain6_params *p)
 {
-    chain6_real expo[CHAIN6_N], scale[CHAIN6_N], poly[CHAIN6_N];
-    chain6_real ell_pow = 1.0;
-    chain6_real gain;
-    const chain6_real deg = 1.0 + (double)CHAIN6_N * p->tau; /* 1 + n tau */
-    int i;
-    if (!(isfinite(p->tau) && p->tau <= 0.0 && deg > 0.0)) {
-        return CHAIN6_EPARAM;
+    chain6_derived d;
+    const int rc = chain6_derive(p, &d);
+    if (rc == CHAIN6_OK) {
+        const uint32_t s = (c->seq + 2u) & ~1u; /* the next even value */
+        c->seq = s - 1u; /* odd: a step now keeps its set */
+        chain6_copy(&c->next, &d);
+        c->seq = s; /* even and new: the next step adopts it */
     }
-    if (!(isfinite(p->ell) && p->ell >= 1.0)) {
-        return CHAIN6_EPARAM;
-    }
-    /* NaN fails the comparison; -inf / +inf mean "no limit" and only on their own side. */
-    if (!(p->u_min <= p->u_max) || (isinf(p->u_min) && p->u_min > 0.0)
-        || (isinf(p->u_max) && p->u_max < 0.0)) {
-        return CHAIN6_EPARAM;
-    }
-    for (i = 0; i < CHAIN6_N; ++i) {
-        if (!isfinite(p->k[i])) {
-            return CHAIN6_EPARAM;
-        }
-    }
-    for (i = 0; i < CHAIN6_N; ++i) {
-        expo[i] = deg / (1.0 + (double)i * p->tau);
-        scale[i] = chain6_weight[i] / ell_pow;
-        ell_pow *= p->ell;
-    }
-    gain = ell_pow * chain6_inv_G;
-    if (!(isfinite(gain) && gain > 0.0 && scale[CHAIN6_N - 1] > 0.0)) {
-        return CHAIN6_EPARAM; /* ell^n overflows the scalar type */
-    }
-    poly[0] = p->k[0];
-    poly[1] = p->k[1];
-    poly[2] = p->k[2];
-    poly[3] = p->k[3];
-    poly[4] = p->k[4];
-    poly[5] = p->k[5];
-    if (!chain6_is_hurwitz(poly)) {
-        return CHAIN6_EPARAM;
-    }
-    c->p = *p;
-    for (i = 0; i < CHAIN6_N; ++i) {
-        c->expo[i] = expo[i];
-        c->scale[i] = scale[i];
-    }
-    c->gain = gain;
-    return CHAIN6_OK;
+    return rc;
 }
 
 void chain6_set_tick(chain6_ctrl *c, uint64_t tick)
@@ -335,37 +494,55 @@ void chain6_reference(const chain6_ctrl *c, chain6_real xstar[CHAIN6_N + 1])
 
 int chain6_step(chain6_ctrl *c, const chain6_real x[CHAIN6_N], chain6_real *u)
 {
-    chain6_real r[CHAIN6_N + 1], xs[CHAIN6_N + 1];
-    int rc;
-    chain6_reference_jet(c, r);
-    chain6_generators(r, xs);
-    rc = chain6_law(c, x, xs, u);
-    c->tick += 1u;
-    chain6_advance(c);
+    int rc = CHAIN6_EPARAM;
+    *u = 0.0;
+    if (chain6_ready(c) != 0) {
+        uint32_t status = chain6_check(x);
+        if (status == 0u) {
+            chain6_real r[CHAIN6_N + 1], xs[CHAIN6_N + 1];
+            chain6_reference_jet(c, r);
+            chain6_generators(r, xs);
+            rc = chain6_law(&c->act, x, xs, u, &status);
+        } else {
+            *u = c->act.u_safe;
+            rc = CHAIN6_EINPUT;
+        }
+        c->status = status;
+        c->tick += 1u;
+        chain6_advance(c);
+    }
     return rc;
 }
 
 int chain6_step_ref(chain6_ctrl *c, const chain6_real x[CHAIN6_N],
                  const chain6_real r[CHAIN6_N + 1], chain6_real *u)
 {
-    int rc = CHAIN6_OK;
-    int i;
-    for (i = 0; i <= CHAIN6_N; ++i) {
-        if (!isfinite(r[i])) {
+    int rc = CHAIN6_EPARAM;
+    *u = 0.0;
+    if (chain6_ready(c) != 0) {
+        uint32_t status = chain6_check(x);
+        int i;
+        for (i = 0; i <= CHAIN6_N; ++i) {
+            if (!chain6_finite(r[i])) {
+                status |= CHAIN6_S_R;
+            }
+        }
+        if (status == 0u) {
+            chain6_real xs[CHAIN6_N + 1];
+            chain6_generators(r, xs);
+            rc = chain6_law(&c->act, x, xs, u, &status);
+        } else {
+            *u = c->act.u_safe;
             rc = CHAIN6_EINPUT;
         }
+        c->status = status;
+        c->tick += 1u;
+        chain6_advance(c);
     }
-    if (rc == CHAIN6_OK) {
-        chain6_real xs[CHAIN6_N + 1];
-        for (i = 0; i <= CHAIN6_N; ++i) {
-            c->r[i] = r[i];
-        }
-        chain6_generators(r, xs);
-        rc = chain6_law(c, x, xs, u);
-    } else {
-        *u = chain6_clamp(c, 0.0);
-    }
-    c->tick += 1u;
-    chain6_advance(c);
     return rc;
+}
+
+uint32_t chain6_status(const chain6_ctrl *c)
+{
+    return (c->valid == CHAIN6_READY) ? c->status : CHAIN6_S_NO_PARAMS;
 }

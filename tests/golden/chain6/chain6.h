@@ -5,6 +5,26 @@
  * Finite-time tracking controller (Zhang et al., IEEE TIE 2018, eq. 3),
  * fixed step at CHAIN6_RATE_HZ. C99, no heap, no global mutable state:
  * one chain6_ctrl per controller instance.
+ *
+ * Use: chain6_init() once (check that it returns CHAIN6_OK), then one
+ * chain6_step() or chain6_step_ref() per tick. An instance whose parameters
+ * were never accepted (never initialised, zero-filled, garbage, or _init returned
+ * CHAIN6_EPARAM and no later _set_params succeeded) makes both steps return
+ * CHAIN6_EPARAM with u = 0 and change nothing: it is never silently dead.
+ *
+ * Interrupts: _set_params validates at once and returns its verdict; an accepted set
+ * is stored as the pending set under a sequence word and adopted whole at the start
+ * of the next step, before anything is computed. So _set_params may run in thread
+ * context while the steps run in a higher-priority interrupt of the same core (or the
+ * other way round) and no step ever uses a mix of two parameter sets; a step that
+ * interrupts _set_params keeps the previous set and adopts the new one a tick later.
+ * One context may call _set_params and one other the steps (and _set_tick, _status);
+ * _init runs before either starts. Not for two cores (no memory barriers).
+ *
+ * Floating point: every non-finite test looks at the bit pattern (exponent all ones),
+ * so the promises hold under -ffast-math or -ffinite-math-only too. The acceptance
+ * rule of _set_params is decided exactly as ftcgen decides it at generation time when
+ * the C is built in ISO mode (-std=c99: no fused multiply-add contraction).
  */
 #ifndef CHAIN6_H
 #define CHAIN6_H
@@ -18,31 +38,68 @@ extern "C" {
 #define CHAIN6_N       6
 #define CHAIN6_RATE_HZ 1000
 #define CHAIN6_OK      0
-#define CHAIN6_EPARAM  1 /* parameters rejected, nothing changed      */
-#define CHAIN6_EINPUT  2 /* non-finite input: u set to the safe value */
+#define CHAIN6_EPARAM  1 /* parameters rejected (nothing changed), or none accepted: u = 0 */
+#define CHAIN6_EINPUT  2 /* non-finite input or result: u set to the safe value          */
+
+/* Bits of chain6_status(): why the last step did what it did. */
+#define CHAIN6_S_X0 0x00000001u /* x[0] was not finite */
+#define CHAIN6_S_X1 0x00000002u /* x[1] was not finite */
+#define CHAIN6_S_X2 0x00000004u /* x[2] was not finite */
+#define CHAIN6_S_X3 0x00000008u /* x[3] was not finite */
+#define CHAIN6_S_X4 0x00000010u /* x[4] was not finite */
+#define CHAIN6_S_X5 0x00000020u /* x[5] was not finite */
+#define CHAIN6_S_R 0x00000040u /* r was not finite (_step_ref) */
+#define CHAIN6_S_OVERFLOW 0x00000080u /* the result overflowed from finite inputs */
+#define CHAIN6_S_SAT_LOW 0x00000100u /* u saturated at u_min */
+#define CHAIN6_S_SAT_HIGH 0x00000200u /* u saturated at u_max */
+#define CHAIN6_S_NO_PARAMS 0x80000000u /* no parameter set accepted: the steps return EPARAM */
 
 typedef double chain6_real;
 
-/* Tunable gains. k[0] is k1, the constant term of s^n + k_n s^(n-1) + ... + k1.
- * u_min / u_max may be -inf / +inf (no saturation) but not NaN. */
+/* Tunable parameters. k[0] is k1, the constant term of s^n + k_n s^(n-1) + ... + k1.
+ * u_min / u_max may be -inf / +inf (no saturation) but not NaN; u_safe is the value
+ * output on CHAIN6_EINPUT, clamped into [u_min, u_max]. Fill one with
+ * chain6_default_params() and change what you need: fields may be added later,
+ * so never build one field by field. */
 typedef struct {
     chain6_real k[CHAIN6_N];
-    chain6_real tau, ell, u_min, u_max;
+    chain6_real tau, ell, u_min, u_max, u_safe;
 } chain6_params;
 
+/* An accepted parameter set as the steps use it (internal). */
 typedef struct {
-    chain6_params p;
+    chain6_real k[CHAIN6_N];
     chain6_real expo[CHAIN6_N];  /* p_i = (1 + n tau) / (1 + (i-1) tau) */
     chain6_real scale[CHAIN6_N]; /* c_i / ell^(i-1)                     */
     chain6_real gain;                     /* ell^n / G                           */
-    chain6_real r[CHAIN6_N + 1];  /* last r passed to _step_ref           */
+    chain6_real u_min, u_max;
+    chain6_real u_safe;                   /* clamped into [u_min, u_max]         */
+} chain6_derived;
+
+/* One controller instance; its members are internal. */
+typedef struct {
+    chain6_derived act;           /* the set in use: written by _init and the steps only */
+    volatile chain6_derived next; /* the set _set_params accepted last                  */
+    volatile uint32_t seq;          /* odd while _set_params writes next, even when complete  */
+    uint32_t seen;                  /* seq of the set in act                                  */
+    uint32_t valid;                 /* 0x6a09e667u: _init ran and act holds an accepted set;
+                                       0xbb67ae85u: _init ran, no set accepted yet; any
+                                       other value (zero-filled, garbage): not initialised */
+    uint32_t status;                /* _status of the last step                               */
+    uint64_t ph[2]; /* reference phases in turns: top 64 bits of the fraction */
+    uint64_t phl[2]; /* and the 64 below them */
     uint64_t tick;
 } chain6_ctrl;
 
-/* Defaults from the model file, tick 0. */
-void chain6_init(chain6_ctrl *c);
-/* CHAIN6_EPARAM (and nothing changed) unless tau in (-1/n, 0], ell >= 1,
- * k and tau finite, k Hurwitz, u_min <= u_max. */
+/* The defaults from the model file. */
+void chain6_default_params(chain6_params *p);
+/* Tick 0 and the defaults: CHAIN6_OK, or CHAIN6_EPARAM if they are refused
+ * (ftcgen generate refuses such defaults, so a generated controller starts). */
+int chain6_init(chain6_ctrl *c);
+/* CHAIN6_EPARAM (and nothing changed) unless tau in (-1/n, 0], ell >= 1, k, tau,
+ * ell and u_safe finite, k Hurwitz (in physical coordinates: the linearised closed loop),
+ * u_min <= u_max, and ell^n / G and every c_i / ell^(i-1) normal numbers. An accepted set
+ * takes effect at the start of the next step. */
 int chain6_set_params(chain6_ctrl *c, const chain6_params *p);
 void chain6_set_tick(chain6_ctrl *c, uint64_t tick);
 uint64_t chain6_tick(const chain6_ctrl *c);
@@ -53,6 +110,8 @@ int chain6_step(chain6_ctrl *c, const chain6_real x[CHAIN6_N], chain6_real *u);
 /* As _step with the reference given: r = y_r, y_r', ..., y_r^(n). */
 int chain6_step_ref(chain6_ctrl *c, const chain6_real x[CHAIN6_N],
                  const chain6_real r[CHAIN6_N + 1], chain6_real *u);
+/* The CHAIN6_S_... bits of the last step (CHAIN6_S_NO_PARAMS while no set is in use). */
+uint32_t chain6_status(const chain6_ctrl *c);
 
 #ifdef __cplusplus
 }

@@ -3,7 +3,7 @@
  * Model: Six-state lower-triangular chain with nonlinear phi
  *
  * True plant, sensors and closed-loop batch runner (bench only). Each step
- * repeats the NumPy bench (ftcgen/bench/plant.py, closedloop.py) operation by
+ * repeats the NumPy bench (ftcgen/sim/plant.py, ftcgen/sim/closedloop.py) operation by
  * operation so that a noise-free run agrees with it tick by tick.
  */
 #include "chain6_sim.h"
@@ -250,7 +250,8 @@ static void chain6_sim_start(chain6_sim_lane *ln, const chain6_sim_config *cfg,
     ln->bad_rc = 0u;
     ln->status = CHAIN6_SIM_OK;
     ln->live = 1;
-    chain6_init(&ln->ctrl);
+    (void)chain6_init(&ln->ctrl); /* the grid point's set below decides */
+    chain6_default_params(&prm);
     for (i = 0; i < CHAIN6_N; ++i) {
         prm.k[i] = (chain6_real)gains[i];
     }

@@ -5,9 +5,13 @@
 #include "chain6.h"
 
 #include <math.h>
+#include <string.h>
 #include <float.h>
 #include <stdint.h>
-#include <string.h>
+
+/* Magic words of the valid member: set only when _init ran (and a set was accepted). */
+#define CHAIN6_READY   0x6a09e667u
+#define CHAIN6_WAITING 0xbb67ae85u
 
 static const chain6_real chain6_weight[CHAIN6_N] = {
     1.0f,
@@ -17,38 +21,43 @@ static const chain6_real chain6_weight[CHAIN6_N] = {
     2.0f,
     1.0f,
 };
-static const chain6_real chain6_inv_G = 0.3333333333333333f;
+static const chain6_real chain6_inv_G = 0.33333334f;
 
 /* chain6_fast_spow, float variant: signed power sig(a)^p = sign(a) * |a|^p.
  *
- * Measured (tests/test_fastpow.py, x86-64 gcc 12 -std=c99 -O2, bit-identical at -O0):
- *   every float |a| in [2^-40, 2^40], exhaustively, p in {1, .9, .8, .75, .6, .5, .4,
- *   .3, .25, .1, .999, 1-2^-24, .6666667, .001}: max error 1.89 ulp against the exact
- *   value (p = 1-2^-24; 1.75 at p = .9, 1.37 at p = .5, 1.21 at p = .1), i.e. at most
- *   2 ulp from the correctly rounded result (1 ulp for p <= 0.5); random p in (0, 1]:
- *   <= 2 ulp; all finite |a| incl. subnormal (sampled): <= 2 ulp.  With FMA
- *   contraction (-ffp-contract=fast) <= 1.4 ulp.  p == 1 is exact.
- * Cost: Cortex-M4F, arm-none-eabi-gcc 12 -O2 -std=c99: 88 instructions per call on
- *   the fast path (QEMU instruction trace; newlib powf + copysignf: 261); x86-64:
- *   ~82 instructions per call (callgrind; glibc powf + copysignf: ~80).
+ * Measured (tests/codegen/test_fastpow.py, x86-64 gcc 12 -std=c99 -O2, bit-identical at -O0):
+ *   every float |a| in [2^-40, 2^40], exhaustively, p in {.9, .8, .75, .6, .5, .4, .3, .25,
+ *   .1} (FTCGEN_FASTPOW_FULL=1; by default .9, .5, .1) and {.999, 1-2^-24, .6666667,
+ *   .8571429, .001}: max error 1.58 ulp against the exact value (p = .999; 1.39 at
+ *   p = .9, 1.20 at p = .5 and .1), i.e. at most 2 ulp from the correctly rounded result
+ *   (1 ulp for every p of the first set); random p in (0, 1], all finite |a| incl.
+ *   subnormal (sampled): <= 2 ulp; with FMA contraction (-ffp-contract=fast) <= 1.1 ulp.
+ *   p == 1 is exact.
+ * Cost: Cortex-M4F, arm-none-eabi-gcc 12 -O2 -std=c99: 82 instructions per call for a
+ *   normal |a| and 0 < p < 1 (QEMU instruction trace), 125 for a subnormal |a|, about 25
+ *   for 0, inf, NaN; newlib powf + copysignf: 261.
  *
  * Method: |a|^p = 2^(p * log2|a|).
- *   log2|a| = e + log2(m), m in [sqrt(1/2), sqrt(2)), from the exponent bits
- *             (memcpy, no type punning); t = m - 1 is exact and
- *             log2(1 + t) ~= t + t*R(t), R of degree 7 (minimax, absolute error).
- *   y = p*e + p*log2(m) is kept as y1 + q: p is split into 12-bit halves so that
+ *   log2|a| = e + log2(z), z in [0.699, 1.398), from the exponent bits (memcpy, no type
+ *             punning); the top 5 bits of z's fraction pick a row {c, 1/c, log2 c} of a
+ *             32-entry table, c a float near the middle of the row's interval whose
+ *             log2 is within 4e-11 of a float (an "accurate table"), so z - c is exact
+ *             (Sterbenz), r = (z - c)/c is within 0.0151 of 0 and
+ *             log2(z) = log2 c + r*A(r), A of degree 2 (minimax, absolute error 3.3e-9).
+ *   y = p*e + p*log2(z) is kept as y1 + q: p is split into 12-bit halves so that
  *             p*e = ph*e + pl*e exactly; the integer part n = round(y) comes from
  *             the 1.5*2^23 trick and f = (y1 - n) + q in [-1/2, 1/2] (y1 - n exact).
- *   2^f ~= 1 + f*G(f), G of degree 5 (minimax, relative error), and n is added
+ *   2^f ~= 1 + f*G(f), G of degree 5 (minimax, relative error 3.3e-9), and n is added
  *             straight into the exponent bits.
- * Coefficients: bench/derive_fastpow.py float.  Single precision only: every
- * literal is f-suffixed, no double arithmetic, no libm, no division, no tables,
- * no global state (Cortex-M4F FPU).  Products that must be exact are exact in any
- * case, so the accuracy does not depend on FMA contraction (-ffp-contract; the
- * last bit may differ).  On Cortex-M4F plain -std=c99 (no contraction) is the
- * faster build: VMUL + VADD take 2 cycles, a fused VFMA 3.  Needs
- * IEEE-754 binary32 with round-to-nearest and FLT_EVAL_METHOD 0 (as on Cortex-M4F
- * and x86-64); not valid under -ffast-math (it would fold the rounding trick).
+ * Coefficients and table: tools/derive_fastpow.py float.  Single precision only: every
+ * literal is f-suffixed, no double arithmetic, no libm, no division, no global mutable
+ * state (Cortex-M4F FPU); the table is 384 bytes of const data.  Products that must
+ * be exact are exact in any case, so the accuracy does not depend on FMA contraction
+ * (-ffp-contract; the last bit may differ).  On Cortex-M4F plain -std=c99 (no
+ * contraction) is the faster build: VMUL + VADD take 2 cycles, a fused VFMA 3.  Needs
+ * IEEE-754 binary32 with round-to-nearest and FLT_EVAL_METHOD 0 (as on Cortex-M4F and
+ * x86-64); not valid under -ffast-math (it would fold the rounding trick).  NaN, zero,
+ * infinity and the ranges are told apart by the bit patterns.
  *
  * Domain and special values (p is meant to be in (0, 1]):
  *   p == 1             -> a, exactly (also -0, inf, NaN)
@@ -65,202 +74,288 @@ static const chain6_real chain6_inv_G = 0.3333333333333333f;
 #error "chain6_fast_spow (float) needs IEEE-754 binary32 float"
 #endif
 
-static float chain6_fast_spow(float a, float p)
+/* {c, 1/c, log2 c} per interval of z = |a| / 2^e (tools/derive_fastpow.py). */
+static const float chain6_fast_spow_log2_table[32][3] = {
+    {0x1.69fd6ap-1f, 0x1.6a1664p+0f, -0x1.00197ap-1f},
+    {0x1.72012ap-1f, 0x1.623e8ap+0f, -0x1.dfd8e4p-2f},
+    {0x1.79fd6p-1f, 0x1.5ac2cp+0f, -0x1.c04dc8p-2f},
+    {0x1.81f824p-1f, 0x1.53977ep+0f, -0x1.a17106p-2f},
+    {0x1.89f9bep-1f, 0x1.4cb0d2p+0f, -0x1.831c5p-2f},
+    {0x1.91fff8p-1f, 0x1.460cc2p+0f, -0x1.6552d2p-2f},
+    {0x1.99fbbep-1f, 0x1.3fb366p+0f, -0x1.4845b6p-2f},
+    {0x1.a1fb96p-1f, 0x1.399512p+0f, -0x1.2bb9a6p-2f},
+    {0x1.a9fb9cp-1f, 0x1.33b172p+0f, -0x1.0fb782p-2f},
+    {0x1.b2011ap-1f, 0x1.2e0198p+0f, -0x1.e85054p-3f},
+    {0x1.ba0298p-1f, 0x1.288944p+0f, -0x1.b24ecep-3f},
+    {0x1.c1fcf2p-1f, 0x1.234762p+0f, -0x1.7d7458p-3f},
+    {0x1.ca065cp-1f, 0x1.1e2afap+0f, -0x1.49268p-3f},
+    {0x1.d1fec6p-1f, 0x1.1945f6p+0f, -0x1.162d5ap-3f},
+    {0x1.d9fa92p-1f, 0x1.14891cp+0f, -0x1.c7f8dap-4f},
+    {0x1.e1f9fap-1f, 0x1.0ff268p+0f, -0x1.6518p-4f},
+    {0x1.e9fa84p-1f, 0x1.0b816ep+0f, -0x1.03ca14p-4f},
+    {0x1.f2054p-1f, 0x1.072f9ap+0f, -0x1.472d7p-5f},
+    {0x1.fa068cp-1f, 0x1.0305c2p+0f, -0x1.15704cp-6f},
+    {0x1.02824ap+0f, 0x1.fb07e4p-1f, 0x1.cd0ed8p-7f},
+    {0x1.09fe8p+0f, 0x1.ecc342p-1f, 0x1.c49d06p-5f},
+    {0x1.12064ep+0f, 0x1.de526cp-1f, 0x1.92120ep-4f},
+    {0x1.19f8dp+0f, 0x1.d0d732p-1f, 0x1.1d81cap-3f},
+    {0x1.21fbcp+0f, 0x1.c3ff9p-1f, 0x1.7048ep-3f},
+    {0x1.29f878p+0f, 0x1.b7e1e2p-1f, 0x1.c090cp-3f},
+    {0x1.3204e4p+0f, 0x1.ac502ap-1f, 0x1.07a84ap-2f},
+    {0x1.3a0456p+0f, 0x1.a1677cp-1f, 0x1.2dc576p-2f},
+    {0x1.42000ep+0f, 0x1.970e3ep-1f, 0x1.52dc2p-2f},
+    {0x1.4a0548p+0f, 0x1.8d29bep-1f, 0x1.7734dp-2f},
+    {0x1.51fa16p+0f, 0x1.83d04p-1f, 0x1.9a664ap-2f},
+    {0x1.59f964p+0f, 0x1.7ad95ep-1f, 0x1.bcf2f6p-2f},
+    {0x1.6201a4p+0f, 0x1.7240dp-1f, 0x1.dedad6p-2f}
+};
+
+/* 2^y = r * 2^n for y = p * (log2(bits ax as a float) + eadd), ax a positive normal, p finite.
+ * Returns r in [sqrt(1/2), sqrt(2)]; *s holds n in its low bits (s = n + 1.5*2^23 when
+ * |y| < 2^22) and *y a rough y for range checks. */
+static inline float chain6_fast_spow_exp2_log2(uint32_t ax, int32_t eadd, float p, float *s, float *y)
 {
-    uint32_t ua, ax, sgn, k, mb, pb, wb, rb;
+    const uint32_t k = ax + 0x40cd0000u;      /* = ax - 0x3f330000 + 2^31: no wrap, e + 256 on top */
+    const uint32_t row = (k >> 18) & 31u;
+    const uint32_t zb = (k & 0x007fffffu) + 0x3f330000u;
+    const float *const t = chain6_fast_spow_log2_table[row];
+    uint32_t pb;
     int32_t e;
-    int slow = 0;
-    float m, t, r, l, fe, ph, pl, y1, q, s, nf, f;
+    float z, r, a, l, fe, ph, pl, y1, q, nf, f, g;
 
-    memcpy(&ua, &a, sizeof ua);
-    memcpy(&pb, &p, sizeof pb);
-    ax = ua & 0x7fffffffu;
-    sgn = ua ^ ax;
+    (void)memcpy(&z, &zb, sizeof z);
+    r = (z - t[0]) * t[1];                    /* z - c exact (Sterbenz); |r| <= 0.0151 */
 
-    /* Rare cases: a zero, subnormal, inf or NaN; or p outside (0, 1) (incl. NaN):
-     * 0 < p < 1 exactly when the bits of p are in [1, 0x3f7fffff]. */
-    if ((ax - 0x00800000u >= 0x7f000000u) || (pb - 1u >= 0x3f7fffffu)) {
-        if (a != a || p != p)
-            return a + p;                     /* NaN in, NaN out */
-        if (p == 1.0f || ax == 0u)
-            return a;                         /* identity; sig(0)^p = 0 */
-        if (p == 0.0f || ax == 0x3f800000u || ax == 0x7f800000u) {
-            /* p = 0 or |a| = 1: +-1 (also for p = +-inf);  |a| = inf: +-inf or +-0 */
-            rb = (p == 0.0f || ax == 0x3f800000u) ? 0x3f800000u : p > 0.0f ? 0x7f800000u : 0u;
-            rb |= sgn;
-            memcpy(&r, &rb, sizeof r);
-            return r;
-        }
-        if (ax < 0x00800000u) {
-            /* subnormal: the bits of |a| * 2^24 less 24 in the exponent field
-             * (mod 2^32), which the offset below turns back into the right e */
-            m = a * 0x1p24f;
-            memcpy(&ax, &m, sizeof ax);
-            ax = (ax & 0x7fffffffu) - 0x0c000000u;
-        }
-        slow = 1;
-    }
-
-    /* |a| = 2^e * m, m in [sqrt(1/2), sqrt(2)): offset the bits by those of sqrt(1/2)
-     * (0x3f3504f3) plus 2^31, the field from bit 23 up then holds e + 256. */
-    k = ax + 0x40cafb0du;                     /* = ax - 0x3f3504f3 + 2^31, no wrap */
-    e = (int32_t)(k >> 23) - 256;
-    mb = (k & 0x007fffffu) + 0x3f3504f3u;
-    memcpy(&m, &mb, sizeof m);
-    t = m - 1.0f;                             /* exact (Sterbenz) */
-
-    /* log2(1 + t) = t + t*R(t), |error| <= 5.3e-8 on [sqrt(1/2)-1, sqrt(2)-1] */
-    r = -0x1.2a7c18p-3f;
-    r = r * t + 0x1.e526cap-3f;
-    r = r * t - 0x1.001218p-2f;
-    r = r * t + 0x1.2596a4p-2f;
-    r = r * t - 0x1.70bab4p-2f;
-    r = r * t + 0x1.ec7b64p-2f;
-    r = r * t - 0x1.7155bap-1f;
-    r = r * t + 0x1.c551c8p-2f;
-    l = t + t * r;
+    /* log2(1 + r) = r*A(r), |error| <= 3.3e-9 on [-0.0151, 0.0151] */
+    a = 0x1.ec9c04p-2f;
+    a = a * r - 0x1.715d5cp-1f;
+    a = a * r + 0x1.715476p+0f;
+    l = t[2] + r * a;
 
     /* y = p*(e + l) = y1 + q with y1 = ph*e exact and q = p*l + pl*e (pl*e exact). */
+    (void)memcpy(&pb, &p, sizeof pb);
     pb &= 0xfffff000u;                        /* ph: the top 12 significant bits */
-    memcpy(&ph, &pb, sizeof ph);
+    (void)memcpy(&ph, &pb, sizeof ph);
     pl = p - ph;                              /* exact, <= 12 significant bits */
+    e = ((int32_t)(k >> 23) - 256) + eadd;
     fe = (float)e;
-    y1 = ph * fe;                             /* exact: 12 bits * 8 bits */
+    y1 = ph * fe;                             /* exact: 12 bits * 9 bits */
     q = p * l + pl * fe;
+    *y = p * (fe + l);
 
     /* n = round(y) by the 1.5*2^23 trick: the low bits of s then hold n. */
-    s = (y1 + q) + 0x1.8p23f;
-    memcpy(&wb, &s, sizeof wb);
-    nf = s - 0x1.8p23f;
+    *s = (y1 + q) + 0x1.8p23f;
+    nf = *s - 0x1.8p23f;
     f = (y1 - nf) + q;                        /* y1 - nf exact; |f| <= 1/2 + tiny */
 
     /* 2^f = 1 + f*G(f), relative error <= 3.4e-9 on [-1/2, 1/2] */
-    r = 0x1.41bd96p-13f;
-    r = r * f + 0x1.5f071ap-10f;
-    r = r * f + 0x1.3b2d94p-7f;
-    r = r * f + 0x1.c6af7ep-5f;
-    r = r * f + 0x1.ebfbdcp-3f;
-    r = r * f + 0x1.62e43p-1f;
-    r = 1.0f + f * r;
+    g = 0x1.41bd96p-13f;
+    g = g * f + 0x1.5f071ap-10f;
+    g = g * f + 0x1.3b2d94p-7f;
+    g = g * f + 0x1.c6af7ep-5f;
+    g = g * f + 0x1.ebfbdcp-3f;
+    g = g * f + 0x1.62e43p-1f;
+    return 1.0f + f * g;
+}
 
-    if (!slow) {
-        /* 2^f * 2^n: add n to the exponent field.  For a normal and 0 < p < 1,
-         * y is in (-126, 128) and the field stays in [1, 254]; wb << 23 is
-         * n << 23 (mod 2^32) because 0x4b400000 << 23 == 0 (mod 2^32). */
-        memcpy(&rb, &r, sizeof rb);
-        rb = (rb + (wb << 23)) | sgn;
+/* Everything but a normal a with 0 < p < 1 (see the table of special values above). */
+static float chain6_fast_spow_rare(float a, float p)
+{
+    uint32_t ua, pb, ax, pa, sgn, rb, wb;
+    int32_t eadd = 0;
+    float r, s, y, m;
+
+    (void)memcpy(&ua, &a, sizeof ua);
+    (void)memcpy(&pb, &p, sizeof pb);
+    ax = ua & 0x7fffffffu;
+    pa = pb & 0x7fffffffu;
+    sgn = ua ^ ax;
+    if ((ax > 0x7f800000u) || (pa > 0x7f800000u)) {
+        r = a + p;                            /* NaN in, NaN out */
+    } else if ((pb == 0x3f800000u) || (ax == 0u)) {
+        r = a;                                /* identity; sig(0)^p = 0 */
+    } else if ((pa == 0u) || (ax == 0x3f800000u)) {
+        rb = sgn | 0x3f800000u;               /* p = 0 or |a| = 1: +-1 (also for p = +-inf) */
+        (void)memcpy(&r, &rb, sizeof r);
+    } else if (ax == 0x7f800000u) {
+        rb = (pb < 0x80000000u) ? (sgn | 0x7f800000u) : sgn;  /* |a| = inf: +-inf or +-0 */
+        (void)memcpy(&r, &rb, sizeof r);
     } else {
-        /* p outside (0, 1) or subnormal a: saturate on a rough y (only here is n
-         * converted to int, so a huge y above was harmless), then scale in two
-         * exact-range steps so that a subnormal result is rounded once. */
-        int32_t n, n1;
-        float s1, s2;
-        s = p * (fe + l);
-        if (s > 200.0f) {
-            rb = sgn | 0x7f800000u;
-        } else if (s < -200.0f) {
+        if (ax < 0x00800000u) {
+            /* subnormal: |a| * 2^24 is normal, its exponent 24 too high */
+            m = a * 0x1p24f;
+            (void)memcpy(&ax, &m, sizeof ax);
+            ax &= 0x7fffffffu;
+            eadd = -24;
+        }
+        r = chain6_fast_spow_exp2_log2(ax, eadd, p, &s, &y);
+        (void)memcpy(&rb, &r, sizeof rb);
+        if (y > 200.0f) {                     /* saturate on the rough y: only then is n */
+            rb = sgn | 0x7f800000u;           /* converted, so a huge y was harmless    */
+        } else if (y < -200.0f) {
             rb = sgn;
         } else {
-            n = (int32_t)nf;                  /* |nf| <= 201: exact, defined */
-            if (n > 130)
-                n = 130;
-            if (n < -152)
-                n = -152;
-            n1 = n / 2;
-            rb = (uint32_t)(n1 + 127) << 23;
-            memcpy(&s1, &rb, sizeof s1);
-            rb = (uint32_t)(n - n1 + 127) << 23;
-            memcpy(&s2, &rb, sizeof s2);
-            r = (r * s1) * s2;
-            memcpy(&rb, &r, sizeof rb);
-            rb |= sgn;
+            int32_t n = (int32_t)(s - 0x1.8p23f); /* |n| <= 201: exact, defined */
+            if ((n >= -125) && (n <= 127)) {
+                (void)memcpy(&wb, &s, sizeof wb);
+                rb = (rb + (wb << 23)) | sgn; /* a normal result: as on the fast path */
+            } else {
+                /* scale in two exact-range steps, so that a subnormal result is rounded once */
+                int32_t n1, b1, b2;
+                float s1, s2;
+                if (n > 130) {
+                    n = 130;
+                }
+                if (n < -152) {
+                    n = -152;
+                }
+                n1 = n / 2;
+                b1 = n1 + 127;
+                b2 = (n - n1) + 127;
+                wb = (uint32_t)b1 << 23;
+                (void)memcpy(&s1, &wb, sizeof s1);
+                wb = (uint32_t)b2 << 23;
+                (void)memcpy(&s2, &wb, sizeof s2);
+                r = (r * s1) * s2;
+                (void)memcpy(&rb, &r, sizeof rb);
+                rb |= sgn;
+            }
         }
+        (void)memcpy(&r, &rb, sizeof r);
     }
-    memcpy(&r, &rb, sizeof r);
     return r;
 }
-/* High 64 bits of the 128-bit product a * b, in portable C99. */
-static uint64_t chain6_mulhi64(uint64_t a, uint64_t b)
+
+static float chain6_fast_spow(float a, float p)
 {
-    const uint64_t a_lo = a & 0xffffffffu, a_hi = a >> 32;
-    const uint64_t b_lo = b & 0xffffffffu, b_hi = b >> 32;
-    const uint64_t lo_lo = a_lo * b_lo, hi_lo = a_hi * b_lo;
-    const uint64_t lo_hi = a_lo * b_hi, hi_hi = a_hi * b_hi;
-    const uint64_t cross = (lo_lo >> 32) + (hi_lo & 0xffffffffu) + lo_hi; /* < 2^64 */
-    return hi_hi + (hi_lo >> 32) + (cross >> 32);
+    uint32_t ua, pb, ax, rb, wb;
+    float r, s, y;
+
+    (void)memcpy(&ua, &a, sizeof ua);
+    (void)memcpy(&pb, &p, sizeof pb);
+    ax = ua & 0x7fffffffu;
+    /* Normal a and 0 < p < 1 (bits of p in [1, 0x3f7fffff]); anything else is rare
+     * (two calls, so that the rare code stays out of line and the fast path in registers). */
+    if (ax - 0x00800000u >= 0x7f000000u) {
+        return chain6_fast_spow_rare(a, p);
+    }
+    if (pb - 1u >= 0x3f7fffffu) {
+        return chain6_fast_spow_rare(a, p);
+    }
+    r = chain6_fast_spow_exp2_log2(ax, 0, p, &s, &y);
+    /* 2^f * 2^n: add n to the exponent field.  For a normal and 0 < p < 1, y is in
+     * (-126, 128) and the field stays in [1, 254]; wb << 23 is n << 23 (mod 2^32)
+     * because 0x4b400000 << 23 == 0 (mod 2^32). */
+    (void)memcpy(&rb, &r, sizeof rb);
+    (void)memcpy(&wb, &s, sizeof wb);
+    rb = (rb + (wb << 23)) | (ua ^ ax);
+    (void)memcpy(&r, &rb, sizeof r);
+    return r;
 }
-static const chain6_real chain6_rot_cos0[64] = {
-    1.0f, 0.9999980000006666f, 0.9999920000106667f, 0.999982000054f,
-    0.9999680001706663f, 0.9999500004166653f, 0.9999280008639958f, 0.9999020016006562f,
-    0.9998720027306434f, 0.9998380043739528f, 0.9998000066665778f, 0.9997580097605092f,
-    0.9997120138237345f, 0.9996620190402377f, 0.9996080256099974f, 0.9995500337489875f,
-    0.9994880436891754f, 0.9994220556785212f, 0.9993520699809768f, 0.9992780868764849f,
-    0.9992001066609779f, 0.9991181296463766f, 0.9990321561605888f, 0.9989421865475084f,
-    0.9988482211670138f, 0.9987502603949663f, 0.9986483046232089f, 0.9985423542595644f,
-    0.9984324097278344f, 0.9983184714677966f, 0.9982005399352042f, 0.9980786156017829f,
-    0.99795269895523f, 0.9978227904992117f, 0.9976888907533621f, 0.9975510002532796f,
-    0.9974091195505261f, 0.9972632492126244f, 0.9971133898230555f, 0.9969595419812568f,
-    0.9968017063026194f, 0.9966398834184859f, 0.9964740739761475f, 0.996304278638842f,
-    0.9961304980857502f, 0.9959527330119943f, 0.9957709841286342f, 0.9955852521626654f,
-    0.9953955378570153f, 0.995201841970541f, 0.9950041652780258f, 0.994802508570176f,
-    0.9945968726536185f, 0.9943872583508965f, 0.9941736665004669f, 0.9939560979566968f,
-    0.9937345535898603f, 0.9935090342861342f, 0.9932795409475959f, 0.993046074492218f,
-    0.9928086358538663f, 0.9925672259822949f, 0.9923218458431429f, 0.9920724964179307f,
+/* {sin, cos}(2 pi i / 64): the rows of trig: recurrence (correctly rounded). */
+static const chain6_real chain6_sine_table[64][2] = {
+    {0x0p+0f, 0x1p+0f},
+    {0x1.917a6cp-4f, 0x1.fd88dap-1f},
+    {0x1.8f8b84p-3f, 0x1.f6297cp-1f},
+    {0x1.294062p-2f, 0x1.e9f416p-1f},
+    {0x1.87de2ap-2f, 0x1.d906bcp-1f},
+    {0x1.e2b5d4p-2f, 0x1.c38b3p-1f},
+    {0x1.1c73b4p-1f, 0x1.a9b662p-1f},
+    {0x1.44cf32p-1f, 0x1.8bc806p-1f},
+    {0x1.6a09e6p-1f, 0x1.6a09e6p-1f},
+    {0x1.8bc806p-1f, 0x1.44cf32p-1f},
+    {0x1.a9b662p-1f, 0x1.1c73b4p-1f},
+    {0x1.c38b3p-1f, 0x1.e2b5d4p-2f},
+    {0x1.d906bcp-1f, 0x1.87de2ap-2f},
+    {0x1.e9f416p-1f, 0x1.294062p-2f},
+    {0x1.f6297cp-1f, 0x1.8f8b84p-3f},
+    {0x1.fd88dap-1f, 0x1.917a6cp-4f},
+    {0x1p+0f, 0x0p+0f},
+    {0x1.fd88dap-1f, -0x1.917a6cp-4f},
+    {0x1.f6297cp-1f, -0x1.8f8b84p-3f},
+    {0x1.e9f416p-1f, -0x1.294062p-2f},
+    {0x1.d906bcp-1f, -0x1.87de2ap-2f},
+    {0x1.c38b3p-1f, -0x1.e2b5d4p-2f},
+    {0x1.a9b662p-1f, -0x1.1c73b4p-1f},
+    {0x1.8bc806p-1f, -0x1.44cf32p-1f},
+    {0x1.6a09e6p-1f, -0x1.6a09e6p-1f},
+    {0x1.44cf32p-1f, -0x1.8bc806p-1f},
+    {0x1.1c73b4p-1f, -0x1.a9b662p-1f},
+    {0x1.e2b5d4p-2f, -0x1.c38b3p-1f},
+    {0x1.87de2ap-2f, -0x1.d906bcp-1f},
+    {0x1.294062p-2f, -0x1.e9f416p-1f},
+    {0x1.8f8b84p-3f, -0x1.f6297cp-1f},
+    {0x1.917a6cp-4f, -0x1.fd88dap-1f},
+    {0x0p+0f, -0x1p+0f},
+    {-0x1.917a6cp-4f, -0x1.fd88dap-1f},
+    {-0x1.8f8b84p-3f, -0x1.f6297cp-1f},
+    {-0x1.294062p-2f, -0x1.e9f416p-1f},
+    {-0x1.87de2ap-2f, -0x1.d906bcp-1f},
+    {-0x1.e2b5d4p-2f, -0x1.c38b3p-1f},
+    {-0x1.1c73b4p-1f, -0x1.a9b662p-1f},
+    {-0x1.44cf32p-1f, -0x1.8bc806p-1f},
+    {-0x1.6a09e6p-1f, -0x1.6a09e6p-1f},
+    {-0x1.8bc806p-1f, -0x1.44cf32p-1f},
+    {-0x1.a9b662p-1f, -0x1.1c73b4p-1f},
+    {-0x1.c38b3p-1f, -0x1.e2b5d4p-2f},
+    {-0x1.d906bcp-1f, -0x1.87de2ap-2f},
+    {-0x1.e9f416p-1f, -0x1.294062p-2f},
+    {-0x1.f6297cp-1f, -0x1.8f8b84p-3f},
+    {-0x1.fd88dap-1f, -0x1.917a6cp-4f},
+    {-0x1p+0f, 0x0p+0f},
+    {-0x1.fd88dap-1f, 0x1.917a6cp-4f},
+    {-0x1.f6297cp-1f, 0x1.8f8b84p-3f},
+    {-0x1.e9f416p-1f, 0x1.294062p-2f},
+    {-0x1.d906bcp-1f, 0x1.87de2ap-2f},
+    {-0x1.c38b3p-1f, 0x1.e2b5d4p-2f},
+    {-0x1.a9b662p-1f, 0x1.1c73b4p-1f},
+    {-0x1.8bc806p-1f, 0x1.44cf32p-1f},
+    {-0x1.6a09e6p-1f, 0x1.6a09e6p-1f},
+    {-0x1.44cf32p-1f, 0x1.8bc806p-1f},
+    {-0x1.1c73b4p-1f, 0x1.a9b662p-1f},
+    {-0x1.e2b5d4p-2f, 0x1.c38b3p-1f},
+    {-0x1.87de2ap-2f, 0x1.d906bcp-1f},
+    {-0x1.294062p-2f, 0x1.e9f416p-1f},
+    {-0x1.8f8b84p-3f, 0x1.f6297cp-1f},
+    {-0x1.917a6cp-4f, 0x1.fd88dap-1f},
 };
-static const chain6_real chain6_rot_sin0[64] = {
-    0.0f, 0.0019999986666669333f, 0.003999989333341867f, 0.0059999640000648f,
-    0.007999914666939733f, 0.009999833334166664f, 0.011999712002073592f, 0.013999542671148512f,
-    0.015999317342071412f, 0.01799902801574628f, 0.01999866669333308f, 0.02199822537627977f,
-    0.02399769606635429f, 0.02599707076567654f, 0.02799634147675039f, 0.02999550020249566f,
-    0.03199453894628011f, 0.033993449711951444f, 0.035992224503869255f, 0.03799085532693703f,
-    0.03998933418663416f, 0.04198765308904786f, 0.043985804040905185f, 0.045983779049604996f,
-    0.047981570123249925f, 0.04997916927067833f, 0.05197656850149629f, 0.05397375982610955f,
-    0.05597073525575547f, 0.057967486802534995f, 0.0599640064794446f, 0.061960286300408236f,
-    0.06395631828030929f, 0.06595209443502249f, 0.06794760678144589f, 0.06994284733753277f,
-    0.07193780812232355f, 0.07393248115597775f, 0.0759268584598059f, 0.07792093205630146f,
-    0.07991469396917268f, 0.08190813622337459f, 0.0839012508451408f, 0.08589402986201551f,
-    0.0878864653028853f, 0.08987854919801105f, 0.09187027357905984f, 0.09386163047913683f,
-    0.09585261193281704f, 0.09784320997617732f, 0.09983341664682815f, 0.10182322398394551f,
-    0.1038126240283027f, 0.10580160882230219f, 0.10779017041000746f, 0.10977830083717481f,
-    0.11176599215128519f, 0.11375323640157597f, 0.11574002563907282f, 0.11772635191662144f,
-    0.11971220728891936f, 0.12169758381254774f, 0.12368247354600313f, 0.12566686854972925f,
-};
-static const chain6_real chain6_rot_cos1[64] = {
-    1.0f, 0.999995500003375f, 0.999982000054f, 0.9999595002733742f,
-    0.9999280008639958f, 0.9998875021093592f, 0.9998380043739528f, 0.9997795081032559f,
-    0.9997120138237345f, 0.9996355221428369f, 0.9995500337489875f, 0.9994555494115813f,
-    0.9993520699809768f, 0.999239596388488f, 0.9991181296463766f, 0.9989876708478425f,
-    0.9988482211670138f, 0.9986997818589368f, 0.9985423542595644f, 0.9983759397857438f,
-    0.9982005399352042f, 0.9980161562865429f, 0.9978227904992117f, 0.9976204443135014f,
-    0.9974091195505261f, 0.9971888181122075f, 0.9969595419812568f, 0.9967212932211577f,
-    0.9964740739761475f, 0.9962178864711978f, 0.9959527330119943f, 0.9956786159849162f,
-    0.9953955378570153f, 0.9951035011759926f, 0.994802508570176f, 0.9944925627484974f,
-    0.9941736665004669f, 0.9938458226961485f, 0.9935090342861342f, 0.9931633043015177f,
-    0.9928086358538663f, 0.9924450321351935f, 0.9920724964179307f, 0.9916910320548965f,
-    0.9913006424792677f, 0.9909013312045479f, 0.9904931018245359f, 0.9900759580132933f,
-    0.9896499035251115f, 0.9892149421944781f, 0.9887710779360422f, 0.9883183147445792f,
-    0.9878566566949545f, 0.9873861079420876f, 0.986906672720914f, 0.9864183553463477f,
-    0.9859211602132415f, 0.9854150917963483f, 0.9849001546502806f, 0.984376353409469f,
-    0.9838436927881214f, 0.9833021775801796f, 0.9827518126592768f, 0.9821926029786937f,
-};
-static const chain6_real chain6_rot_sin1[64] = {
-    0.0f, 0.002999995500002025f, 0.0059999640000648f, 0.008999878500492074f,
-    0.011999712002073592f, 0.014999437506328091f, 0.01799902801574628f, 0.02099845653403382f,
-    0.02399769606635429f, 0.02699671961957215f, 0.02999550020249566f, 0.03299401082611982f,
-    0.035992224503869255f, 0.038990114251841096f, 0.04198765308904786f, 0.044984814037660234f,
-    0.047981570123249925f, 0.050977894375032376f, 0.05397375982610955f, 0.056969139513712616f,
-    0.0599640064794446f, 0.06295833376952302f, 0.06595209443502249f, 0.06894526153211722f,
-    0.07193780812232355f, 0.07492970727274234f, 0.07792093205630146f, 0.08091145555199804f,
-    0.0839012508451408f, 0.0868902910275923f, 0.08987854919801105f, 0.0928659984620937f,
-    0.09585261193281704f, 0.09883836273067999f, 0.10182322398394551f, 0.1048071688288825f,
-    0.10779017041000746f, 0.11077220188032633f, 0.11375323640157597f, 0.11673324714446584f,
-    0.11971220728891936f, 0.12269009002431534f, 0.12566686854972925f, 0.12864251607417446f,
-    0.13161700581684335f, 0.1345903110073483f, 0.1375624048859627f, 0.14053326070386163f,
-    0.14350285172336283f, 0.14647115121816717f, 0.14943813247359922f, 0.15240376878684772f,
-    0.15536803346720587f, 0.15833089983631154f, 0.16129234122838743f, 0.16425233099048098f,
-    0.1672108424827043f, 0.17016784907847396f, 0.17312332416475057f, 0.17607724114227824f,
-    0.17902957342582418f, 0.18198029444441774f, 0.18492937764158965f, 0.18787679647561106f,
-};
+
+/* 0: v is finite; 1: +inf; -1: -inf; 2: NaN. From the bit pattern only (memcpy, no
+ * classification macro), so no compiler flag can fold the test away. */
+static inline int chain6_kind(chain6_real v)
+{
+    uint32_t b;
+    int kind = 0;
+    (void)memcpy(&b, &v, sizeof b);
+    if ((b & 0x7f800000u) == 0x7f800000u) {
+        if ((b & 0x007fffffu) != 0u) {
+            kind = 2;
+        } else if ((b & 0x80000000u) != 0u) {
+            kind = -1;
+        } else {
+            kind = 1;
+        }
+    }
+    return kind;
+}
+
+/* Nonzero iff v is finite: its exponent field is not all ones. */
+static inline int chain6_finite(chain6_real v)
+{
+    uint32_t b;
+    (void)memcpy(&b, &v, sizeof b);
+    return (b & 0x7f800000u) != 0x7f800000u;
+}
+
+/* Nonzero iff v is a normal number: neither zero, subnormal (flushed by some builds) nor
+ * non-finite. */
+static int chain6_normal(chain6_real v)
+{
+    uint32_t b;
+    (void)memcpy(&b, &v, sizeof b);
+    b &= 0x7f800000u;
+    return (b != 0u) && (b != 0x7f800000u);
+}
 
 /* sig(a)^p = sign(a) |a|^p, sig(0)^p = 0; p == 1 (tau = 0) is exactly linear. */
 static inline chain6_real chain6_spow(chain6_real a, chain6_real p)
@@ -279,7 +374,7 @@ static inline chain6_real chain6_spow(chain6_real a, chain6_real p)
 
 /* Routh: s^n + k[n-1] s^(n-1) + ... + k[0] is Hurwitz iff every reduction step
  * keeps a positive leading pair of coefficients. */
-static int chain6_is_hurwitz(const chain6_real k[CHAIN6_N])
+static int chain6_hurwitz(const chain6_real k[CHAIN6_N])
 {
     chain6_real a[CHAIN6_N + 1];
     int i, m;
@@ -289,7 +384,7 @@ static int chain6_is_hurwitz(const chain6_real k[CHAIN6_N])
     }
     for (m = CHAIN6_N; m > 0; --m) {
         chain6_real mu;
-        if (!(a[1] > 0.0f)) {
+        if (!(chain6_finite(a[1]) && a[1] > 0.0f)) { /* NaN and overflow refused */
             return 0;
         }
         mu = a[0] / a[1];
@@ -300,56 +395,159 @@ static int chain6_is_hurwitz(const chain6_real k[CHAIN6_N])
     return 1;
 }
 
-static inline chain6_real chain6_clamp(const chain6_ctrl *c, chain6_real u)
+/* Validate p and derive the set the steps use: OK (d filled) or EPARAM (the rule of
+ * ftcgen.symbolic.acceptance, which checks the defaults at generation time). */
+static int chain6_derive(const chain6_params *p, chain6_derived *d)
 {
-    if (u < c->p.u_min) {
-        return c->p.u_min;
+    chain6_real scale[CHAIN6_N], poly[CHAIN6_N];
+    chain6_real ell_pow = 1.0f;
+    chain6_real gain;
+    const chain6_real deg = 1.0f + (float)CHAIN6_N * p->tau; /* 1 + n tau */
+    const int lo = chain6_kind(p->u_min), hi = chain6_kind(p->u_max);
+    int i;
+    if (!(chain6_finite(p->tau) && p->tau <= 0.0f && deg > 0.0f)) {
+        return CHAIN6_EPARAM;
     }
-    if (u > c->p.u_max) {
-        return c->p.u_max;
+    if (!(chain6_finite(p->ell) && p->ell >= 1.0f)) {
+        return CHAIN6_EPARAM;
     }
-    return u;
+    if (!chain6_finite(p->u_safe)) {
+        return CHAIN6_EPARAM;
+    }
+    /* Finite limits, or -inf / +inf ("no limit") each on its own side; never NaN. */
+    if (!((lo == 0 || lo == -1) && (hi == 0 || hi == 1) && p->u_min <= p->u_max)) {
+        return CHAIN6_EPARAM;
+    }
+    for (i = 0; i < CHAIN6_N; ++i) {
+        if (!chain6_finite(p->k[i])) {
+            return CHAIN6_EPARAM;
+        }
+    }
+    for (i = 0; i < CHAIN6_N; ++i) {
+        scale[i] = chain6_weight[i] / ell_pow;
+        ell_pow *= p->ell;
+    }
+    gain = ell_pow * chain6_inv_G; /* either sign: G carries the sign of the g_i */
+    if (!chain6_normal(gain)) {
+        return CHAIN6_EPARAM; /* ell^n / G overflows the scalar type */
+    }
+    for (i = 0; i < CHAIN6_N; ++i) {
+        if (!chain6_normal(scale[i])) {
+            return CHAIN6_EPARAM; /* c_i / ell^(i-1) underflows */
+        }
+    }
+    poly[0] = p->k[0];
+    poly[1] = p->k[1];
+    poly[2] = p->k[2];
+    poly[3] = p->k[3];
+    poly[4] = p->k[4];
+    poly[5] = p->k[5];
+    if (!chain6_hurwitz(poly)) {
+        return CHAIN6_EPARAM;
+    }
+    for (i = 0; i < CHAIN6_N; ++i) {
+        d->k[i] = p->k[i];
+        d->expo[i] = deg / (1.0f + (float)i * p->tau);
+        d->scale[i] = scale[i];
+    }
+    d->gain = gain;
+    d->u_min = p->u_min;
+    d->u_max = p->u_max;
+    d->u_safe = (p->u_safe < p->u_min) ? p->u_min : ((p->u_safe > p->u_max) ? p->u_max : p->u_safe);
+    return CHAIN6_OK;
+}
+
+/* Member by member, as volatile accesses, so no store to the pending set moves across
+ * the stores of the sequence word. */
+static void chain6_copy(volatile chain6_derived *dst, const volatile chain6_derived *src)
+{
+    int i;
+    for (i = 0; i < CHAIN6_N; ++i) {
+        dst->k[i] = src->k[i];
+        dst->expo[i] = src->expo[i];
+        dst->scale[i] = src->scale[i];
+    }
+    dst->gain = src->gain;
+    dst->u_min = src->u_min;
+    dst->u_max = src->u_max;
+    dst->u_safe = src->u_safe;
+}
+
+/* Adopt the pending set if one is complete and new; nonzero when a set is in use. */
+static int chain6_ready(chain6_ctrl *c)
+{
+    if (c->valid == CHAIN6_READY || c->valid == CHAIN6_WAITING) {
+        const uint32_t s = c->seq;
+        if ((s & 1u) == 0u && s != c->seen) {
+            chain6_derived d;
+            chain6_copy(&d, &c->next);
+            if (c->seq == s) { /* not rewritten meanwhile: d is one whole set */
+                c->act = d;
+                c->seen = s;
+                c->valid = CHAIN6_READY;
+            }
+        }
+    }
+    return c->valid == CHAIN6_READY;
 }
 
 /* Reference state at c->tick from the tick alone (after _init and _set_tick). */
 static void chain6_anchor(chain6_ctrl *c)
 {
-    const uint64_t tick = c->tick & ~(uint64_t)63u; /* the anchor tick */
-    const uint64_t ph0 = tick * UINT64_C(0x0014dc5a8d185aa2) + chain6_mulhi64(tick, UINT64_C(0x73f750cfd956aeb4));
-    const uint64_t top0 = ph0 >> 40;
-    const chain6_real th0 = (chain6_real)top0 * 3.7450702829239286e-07f;
-    c->rot_s[0] = sinf(th0);
-    c->rot_c[0] = cosf(th0);
-    const uint64_t ph1 = tick * UINT64_C(0x001f4a87d3a487f3) + chain6_mulhi64(tick, UINT64_C(0xadf2f937c602060e));
-    const uint64_t top1 = ph1 >> 40;
-    const chain6_real th1 = (chain6_real)top1 * 3.7450702829239286e-07f + 0.5f;
-    c->rot_s[1] = sinf(th1);
-    c->rot_c[1] = cosf(th1);
+    const uint64_t tick = c->tick;
+    const uint64_t tl0 = (tick & 0xffffffffu) * 0x73f750d0u;
+    const uint64_t tl1 = (tick & 0xffffffffu) * 0xadf2f938u;
+    const uint32_t low1 = (uint32_t)(tl1 & 0xffffffffu);
+    const uint32_t sum1 = low1 + 0x3f84eafau; /* + the offset b / (2 pi) */
+    c->phl[0] = (uint32_t)(tl0 & 0xffffffffu);
+    c->ph[0] = tick * UINT64_C(0x0014dc5a8d185aa2) + (tick >> 32) * 0x73f750d0u + (tl0 >> 32);
+    c->phl[1] = sum1;
+    c->ph[1] = (tick * UINT64_C(0x001f4a87d3a487f3) + (tick >> 32) * 0xadf2f938u + (tl1 >> 32)) + (UINT64_C(0x145f306dc9c882a5) + ((sum1 < low1) ? UINT64_C(1) : UINT64_C(0)));
 }
 
 /* Reference state one tick on (after each step). */
 static inline void chain6_advance(chain6_ctrl *c)
 {
-    if ((c->tick & 63u) == 0u) {
-        chain6_anchor(c);
-    }
+    const uint64_t low0 = (uint64_t)c->phl[0] + 0x73f750d0u; /* + one tick of omega / (2 pi rate) */
+    const uint64_t low1 = (uint64_t)c->phl[1] + 0xadf2f938u; /* + one tick of omega / (2 pi rate) */
+    c->phl[0] = (uint32_t)(low0 & 0xffffffffu);
+    c->ph[0] += UINT64_C(0x0014dc5a8d185aa2) + (low0 >> 32);
+    c->phl[1] = (uint32_t)(low1 & 0xffffffffu);
+    c->ph[1] += UINT64_C(0x001f4a87d3a487f3) + (low1 >> 32);
 }
 
 /* r[j] = d^j y_r / dt^j at c->tick. */
 static inline void chain6_reference_jet(const chain6_ctrl *c, chain6_real r[CHAIN6_N + 1])
 {
-    const uint64_t j = c->tick & 63u; /* ticks since the anchor */
-    const chain6_real rs0 = c->rot_s[0] * chain6_rot_cos0[j] + c->rot_c[0] * chain6_rot_sin0[j];
-    const chain6_real rc0 = c->rot_c[0] * chain6_rot_cos0[j] - c->rot_s[0] * chain6_rot_sin0[j];
-    const chain6_real rs1 = c->rot_s[1] * chain6_rot_cos1[j] + c->rot_c[1] * chain6_rot_sin1[j];
-    const chain6_real rc1 = c->rot_c[1] * chain6_rot_cos1[j] - c->rot_s[1] * chain6_rot_sin1[j];
-    const chain6_real t0 = 0.1f*rc1 + 0.3f*rs0;
-    const chain6_real t1 = 0.6f*rc0 - 0.30000000000000004f*rs1;
-    const chain6_real t2 = -0.9f*rc1 - 1.2f*rs0;
-    const chain6_real t3 = -2.4f*rc0 + 2.7f*rs1;
-    const chain6_real t4 = 8.1f*rc1 + 4.8f*rs0;
-    const chain6_real t5 = 9.6f*rc0 - 24.3f*rs1;
-    const chain6_real t6 = -72.9f*rc1 - 19.2f*rs0;
+    const uint32_t h0 = (uint32_t)(c->ph[0] >> 32) + 0x02000000u; /* + half a row: the nearest row */
+    const uint32_t i0 = h0 >> 26; /* the row */
+    const uint32_t w0 = h0 & 0x03ffffffu;
+    const chain6_real x0 = ((chain6_real)w0 - 3.3554432e+07f) * 1.4629181e-09f; /* |x| <= pi/64 */
+    const chain6_real xx0 = x0 * x0;
+    const chain6_real sx0 = x0 - x0 * xx0 * (0.16666667f - xx0 * 0.008333334f);
+    const chain6_real cm0 = xx0 * (0.5f - xx0 * 0.041666668f);
+    const chain6_real ts0 = chain6_sine_table[i0][0];
+    const chain6_real tc0 = chain6_sine_table[i0][1];
+    const chain6_real sn0 = ts0 + (tc0 * sx0 - ts0 * cm0);
+    const chain6_real cs0 = tc0 - (ts0 * sx0 + tc0 * cm0);
+    const uint32_t h1 = (uint32_t)(c->ph[1] >> 32) + 0x02000000u; /* + half a row: the nearest row */
+    const uint32_t i1 = h1 >> 26; /* the row */
+    const uint32_t w1 = h1 & 0x03ffffffu;
+    const chain6_real x1 = ((chain6_real)w1 - 3.3554432e+07f) * 1.4629181e-09f; /* |x| <= pi/64 */
+    const chain6_real xx1 = x1 * x1;
+    const chain6_real sx1 = x1 - x1 * xx1 * (0.16666667f - xx1 * 0.008333334f);
+    const chain6_real cm1 = xx1 * (0.5f - xx1 * 0.041666668f);
+    const chain6_real ts1 = chain6_sine_table[i1][0];
+    const chain6_real tc1 = chain6_sine_table[i1][1];
+    const chain6_real sn1 = ts1 + (tc1 * sx1 - ts1 * cm1);
+    const chain6_real cs1 = tc1 - (ts1 * sx1 + tc1 * cm1);
+    const chain6_real t0 = 0.1f*cs1 + 0.3f*sn0;
+    const chain6_real t1 = 0.6f*cs0 - 0.3f*sn1;
+    const chain6_real t2 = -0.9f*cs1 - 1.2f*sn0;
+    const chain6_real t3 = -2.4f*cs0 + 2.7f*sn1;
+    const chain6_real t4 = 8.1f*cs1 + 4.8f*sn0;
+    const chain6_real t5 = 9.6f*cs0 - 24.3f*sn1;
+    const chain6_real t6 = -72.9f*cs1 - 19.2f*sn0;
     r[0] = t0;
     r[1] = t1;
     r[2] = t2;
@@ -459,7 +657,7 @@ static inline void chain6_generators(const chain6_real r[CHAIN6_N + 1], chain6_r
     const chain6_real t94 = t14*t56;
     const chain6_real t95 = sinf(t70);
     const chain6_real t96 = r[4]*t14;
-    const chain6_real t97 = -0.16666666666666666f*t74 - 0.5333333333333333f*t75 - 0.4f*t76 - 0.13333333333333333f*t77 - 0.29999999999999993f*t78 - 0.29999999999999993f*t79 - 0.09999999999999999f*t81 - 0.3333333333333333f*t82*t2 - 1.0f*t83 - 1.0f*t84 - 0.26666666666666666f*t85 - 0.16666666666666666f*t86 - 0.6666666666666666f*t87 + 0.13333333333333333f*t88*t90 - 1.0f*t91 - 0.19999999999999998f*t93 - 0.39999999999999997f*t94 - 0.16666666666666666f*t95 - 0.6666666666666666f*t96 - 0.09999999999999999f*r[0]*t47 + 0.3333333333333333f*r[6] - 0.3333333333333333f*t38*t12 + 0.09999999999999999f*t66*t22 - 0.19999999999999998f*t35*t29 - 0.26666666666666666f*t10*t44;
+    const chain6_real t97 = -0.16666667f*t74 - 0.53333336f*t75 - 0.4f*t76 - 0.13333334f*t77 - 0.3f*t78 - 0.3f*t79 - 0.1f*t81 - 0.33333334f*t82*t2 - 1.0f*t83 - 1.0f*t84 - 0.26666668f*t85 - 0.16666667f*t86 - 0.6666667f*t87 + 0.13333334f*t88*t90 - 1.0f*t91 - 0.2f*t93 - 0.4f*t94 - 0.16666667f*t95 - 0.6666667f*t96 - 0.1f*r[0]*t47 + 0.33333334f*r[6] - 0.33333334f*t38*t12 + 0.1f*t66*t22 - 0.2f*t35*t29 - 0.26666668f*t10*t44;
     xs[0] = r[0];
     xs[1] = t2;
     xs[2] = t10;
@@ -469,91 +667,95 @@ static inline void chain6_generators(const chain6_real r[CHAIN6_N + 1], chain6_r
     xs[6] = t97;
 }
 
-/* A non-finite x (or x*) always makes the output non-finite (NaN propagates, an
- * infinite error meets k_i > 0), so one test of the result covers the inputs. */
-static inline int chain6_law(const chain6_ctrl *c, const chain6_real x[CHAIN6_N],
-               const chain6_real xs[CHAIN6_N + 1], chain6_real *u)
+/* Status bits of the non-finite entries of x: bit i for x[i]. */
+static inline uint32_t chain6_check(const chain6_real x[CHAIN6_N])
+{
+    uint32_t status = 0u, bit = 1u;
+    int i;
+    for (i = 0; i < CHAIN6_N; ++i) {
+        if (!chain6_finite(x[i])) {
+            status |= bit;
+        }
+        bit <<= 1u;
+    }
+    return status;
+}
+
+/* u from finite x and xs with the set d: saturated into [u_min, u_max]; a result that
+ * overflowed saturates toward its sign when that limit is finite, else EINPUT. */
+static inline int chain6_law(const chain6_derived *d, const chain6_real x[CHAIN6_N],
+               const chain6_real xs[CHAIN6_N + 1], chain6_real *u, uint32_t *status)
 {
     chain6_real v = 0.0f;
     chain6_real out;
-    v -= c->p.k[0] * chain6_spow(c->scale[0] * (x[0] - xs[0]), c->expo[0]);
-    v -= c->p.k[1] * chain6_spow(c->scale[1] * (x[1] - xs[1]), c->expo[1]);
-    v -= c->p.k[2] * chain6_spow(c->scale[2] * (x[2] - xs[2]), c->expo[2]);
-    v -= c->p.k[3] * chain6_spow(c->scale[3] * (x[3] - xs[3]), c->expo[3]);
-    v -= c->p.k[4] * chain6_spow(c->scale[4] * (x[4] - xs[4]), c->expo[4]);
-    v -= c->p.k[5] * chain6_spow(c->scale[5] * (x[5] - xs[5]), c->expo[5]);
-    out = c->gain * v + xs[CHAIN6_N];
-    if (!isfinite(out)) {
-        *u = chain6_clamp(c, 0.0f);
-        return CHAIN6_EINPUT;
+    int kind, rc = CHAIN6_OK;
+    v -= d->k[0] * chain6_spow(d->scale[0] * (x[0] - xs[0]), d->expo[0]);
+    v -= d->k[1] * chain6_spow(d->scale[1] * (x[1] - xs[1]), d->expo[1]);
+    v -= d->k[2] * chain6_spow(d->scale[2] * (x[2] - xs[2]), d->expo[2]);
+    v -= d->k[3] * chain6_spow(d->scale[3] * (x[3] - xs[3]), d->expo[3]);
+    v -= d->k[4] * chain6_spow(d->scale[4] * (x[4] - xs[4]), d->expo[4]);
+    v -= d->k[5] * chain6_spow(d->scale[5] * (x[5] - xs[5]), d->expo[5]);
+    out = d->gain * v + xs[CHAIN6_N];
+    kind = chain6_kind(out);
+    if (kind != 0) {
+        *status |= CHAIN6_S_OVERFLOW;
     }
-    *u = chain6_clamp(c, out);
-    return CHAIN6_OK;
+    if (kind == 2 || (kind == 1 && !chain6_finite(d->u_max)) || (kind == -1 && !chain6_finite(d->u_min))) {
+        *u = d->u_safe;
+        rc = CHAIN6_EINPUT;
+    } else if (kind == -1 || (kind == 0 && out < d->u_min)) {
+        *u = d->u_min;
+        *status |= CHAIN6_S_SAT_LOW;
+    } else if (kind == 1 || (kind == 0 && out > d->u_max)) {
+        *u = d->u_max;
+        *status |= CHAIN6_S_SAT_HIGH;
+    } else {
+        *u = out;
+    }
+    return rc;
 }
 
-void chain6_init(chain6_ctrl *c)
+void chain6_default_params(chain6_params *p)
 {
     static const chain6_params defaults = {
-        { 9.6768f, 40.9152f, 71.2384f, 65.4f, 33.400000000000006f, 9.0f },
-        -0.05f, 4.0f, -HUGE_VALF, HUGE_VALF
+        { 9.6768f, 40.9152f, 71.2384f, 65.4f, 33.4f, 9.0f },
+        -0.05f, 4.0f, -HUGE_VALF, HUGE_VALF, 0.0f
     };
-    int i;
-    for (i = 0; i <= CHAIN6_N; ++i) {
-        c->r[i] = 0.0f;
-    }
+    *p = defaults;
+}
+
+int chain6_init(chain6_ctrl *c)
+{
+    chain6_params p;
+    chain6_derived d;
+    int rc;
     c->tick = 0u;
     chain6_anchor(c);
-    (void)chain6_set_params(c, &defaults);
+    c->seq = 0u;
+    c->seen = 0u;
+    c->status = 0u;
+    chain6_default_params(&p);
+    rc = chain6_derive(&p, &d);
+    if (rc == CHAIN6_OK) {
+        c->act = d;
+        c->valid = CHAIN6_READY;
+    } else {
+        c->valid = CHAIN6_WAITING;
+    }
+    return rc;
 }
 
 int chain6_set_params(chain6_ctrl *c, const chain6_params *p)
 {
-    chain6_real expo[CHAIN6_N], scale[CHAIN6_N], poly[CHAIN6_N];
-    chain6_real ell_pow = 1.0f;
-    chain6_real gain;
-    const chain6_real deg = 1.0f + (float)CHAIN6_N * p->tau; /* 1 + n tau */
-    int i;
-    if (!(isfinite(p->tau) && p->tau <= 0.0f && deg > 0.0f)) {
-        return CHAIN6_EPARAM;
+    chain6_derived d;
+    const int rc = chain6_derive(p, &d);
+    if (rc == CHAIN6_OK) {
+        const uint32_t s = (c->seq + 2u) & ~1u; /* the next even value */
+        c->seq = s - 1u; /* odd: a step now keeps its set */
+        chain6_copy(&c->next, &d);
+        c->seq = s; /* even and new: the next step adopts it */
     }
-    if (!(isfinite(p->ell) && p->ell >= 1.0f)) {
-        return CHAIN6_EPARAM;
-    }
-    /* NaN fails the comparison; -inf / +inf mean "no limit" and only on their own side. */
-    if (!(p->u_min <= p->u_max) || (isinf(p->u_min) && p->u_min > 0.0f)
-        || (isinf(p->u_max) && p->u_max < 0.0f)) {
-        return CHAIN6_EPARAM;
-    }
-    for (i = 0; i < CHAIN6_N; ++i) {
-        if (!isfinite(p->k[i])) {
-            return CHAIN6_EPARAM;
-        }
-    }
-    for (i = 0; i < CHAIN6_N; ++i) {
-        expo[i] = deg / (1.0f + (float)i * p->tau);
-        scale[i] = chain6_weight[i] / ell_pow;
-        ell_pow *= p->ell;
-    }
-    gain = ell_pow * chain6_inv_G;
-    if (!(isfinite(gain) && gain > 0.0f && scale[CHAIN6_N - 1] > 0.0f)) {
-        return CHAIN6_EPARAM; /* ell^n overflows the scalar type */
-    }
-    poly[0] = p->k[0];
-    poly[1] = p->k[1];
-    poly[2] = p->k[2];
-    poly[3] = p->k[3];
-    poly[4] = p->k[4];
-    poly[5] = p->k[5];
-    if (!chain6_is_hurwitz(poly)) {
-        return CHAIN6_EPARAM;
-    }
-    c->p = *p;
-    for (i = 0; i < CHAIN6_N; ++i) {
-        c->expo[i] = expo[i];
-        c->scale[i] = scale[i];
-    }
-    c->gain = gain;
-    return CHAIN6_OK;
+    return rc;
 }
 
 void chain6_set_tick(chain6_ctrl *c, uint64_t tick)
@@ -576,37 +778,55 @@ void chain6_reference(const chain6_ctrl *c, chain6_real xstar[CHAIN6_N + 1])
 
 int chain6_step(chain6_ctrl *c, const chain6_real x[CHAIN6_N], chain6_real *u)
 {
-    chain6_real r[CHAIN6_N + 1], xs[CHAIN6_N + 1];
-    int rc;
-    chain6_reference_jet(c, r);
-    chain6_generators(r, xs);
-    rc = chain6_law(c, x, xs, u);
-    c->tick += 1u;
-    chain6_advance(c);
+    int rc = CHAIN6_EPARAM;
+    *u = 0.0f;
+    if (chain6_ready(c) != 0) {
+        uint32_t status = chain6_check(x);
+        if (status == 0u) {
+            chain6_real r[CHAIN6_N + 1], xs[CHAIN6_N + 1];
+            chain6_reference_jet(c, r);
+            chain6_generators(r, xs);
+            rc = chain6_law(&c->act, x, xs, u, &status);
+        } else {
+            *u = c->act.u_safe;
+            rc = CHAIN6_EINPUT;
+        }
+        c->status = status;
+        c->tick += 1u;
+        chain6_advance(c);
+    }
     return rc;
 }
 
 int chain6_step_ref(chain6_ctrl *c, const chain6_real x[CHAIN6_N],
                  const chain6_real r[CHAIN6_N + 1], chain6_real *u)
 {
-    int rc = CHAIN6_OK;
-    int i;
-    for (i = 0; i <= CHAIN6_N; ++i) {
-        if (!isfinite(r[i])) {
+    int rc = CHAIN6_EPARAM;
+    *u = 0.0f;
+    if (chain6_ready(c) != 0) {
+        uint32_t status = chain6_check(x);
+        int i;
+        for (i = 0; i <= CHAIN6_N; ++i) {
+            if (!chain6_finite(r[i])) {
+                status |= CHAIN6_S_R;
+            }
+        }
+        if (status == 0u) {
+            chain6_real xs[CHAIN6_N + 1];
+            chain6_generators(r, xs);
+            rc = chain6_law(&c->act, x, xs, u, &status);
+        } else {
+            *u = c->act.u_safe;
             rc = CHAIN6_EINPUT;
         }
+        c->status = status;
+        c->tick += 1u;
+        chain6_advance(c);
     }
-    if (rc == CHAIN6_OK) {
-        chain6_real xs[CHAIN6_N + 1];
-        for (i = 0; i <= CHAIN6_N; ++i) {
-            c->r[i] = r[i];
-        }
-        chain6_generators(r, xs);
-        rc = chain6_law(c, x, xs, u);
-    } else {
-        *u = chain6_clamp(c, 0.0f);
-    }
-    c->tick += 1u;
-    chain6_advance(c);
     return rc;
+}
+
+uint32_t chain6_status(const chain6_ctrl *c)
+{
+    return (c->valid == CHAIN6_READY) ? c->status : CHAIN6_S_NO_PARAMS;
 }

@@ -3,10 +3,12 @@
 #
 # Make fragment for this controller:
 #   include path/to/chain6.mk
-#   CFLAGS += $(CHAIN6_CFLAGS) $(CHAIN6_CPPFLAGS)
+#   main.o: CPPFLAGS += $(CHAIN6_CPPFLAGS)     # each of your objects that includes chain6.h
 #   firmware.elf: main.o $(CHAIN6_OBJS)
 #   	$(CC) $(LDFLAGS) $^ $(CHAIN6_LDLIBS) -o $@
 # Paths are relative to the directory of this file; chain6.c is C99 and needs libm.
+# The flags below are target-specific: they apply to chain6.o only and never change
+# how the rest of the firmware is compiled.
 CHAIN6_DIR := $(patsubst %/,%,$(dir $(lastword $(MAKEFILE_LIST))))
 CHAIN6_SRCS := $(CHAIN6_DIR)/chain6.c
 CHAIN6_HDRS := $(CHAIN6_DIR)/chain6.h
@@ -15,3 +17,6 @@ CHAIN6_INC := $(CHAIN6_DIR)
 CHAIN6_CPPFLAGS := -I$(CHAIN6_INC)
 CHAIN6_CFLAGS := -std=c99
 CHAIN6_LDLIBS := -lm
+$(CHAIN6_OBJS): CFLAGS += $(CHAIN6_CFLAGS)
+$(CHAIN6_OBJS): CPPFLAGS += $(CHAIN6_CPPFLAGS)
+$(CHAIN6_OBJS): $(CHAIN6_HDRS)

@@ -5,6 +5,11 @@
 #include "double_integrator.h"
 
 #include <math.h>
+#include <string.h>
+
+/* Magic words of the valid member: set only when _init ran (and a set was accepted). */
+#define DOUBLE_INTEGRATOR_READY   0x6a09e667u
+#define DOUBLE_INTEGRATOR_WAITING 0xbb67ae85u
 
 static const double_integrator_real double_integrator_weight[DOUBLE_INTEGRATOR_N] = {
     1.0,
@@ -12,6 +17,43 @@ static const double_integrator_real double_integrator_weight[DOUBLE_INTEGRATOR_N
 };
 static const double_integrator_real double_integrator_inv_G = 1.0;
 
+
+/* 0: v is finite; 1: +inf; -1: -inf; 2: NaN. From the bit pattern only (memcpy, no
+ * classification macro), so no compiler flag can fold the test away. */
+static inline int double_integrator_kind(double_integrator_real v)
+{
+    uint64_t b;
+    int kind = 0;
+    (void)memcpy(&b, &v, sizeof b);
+    if ((b & UINT64_C(0x7ff0000000000000)) == UINT64_C(0x7ff0000000000000)) {
+        if ((b & UINT64_C(0x000fffffffffffff)) != 0u) {
+            kind = 2;
+        } else if ((b & UINT64_C(0x8000000000000000)) != 0u) {
+            kind = -1;
+        } else {
+            kind = 1;
+        }
+    }
+    return kind;
+}
+
+/* Nonzero iff v is finite: its exponent field is not all ones. */
+static inline int double_integrator_finite(double_integrator_real v)
+{
+    uint64_t b;
+    (void)memcpy(&b, &v, sizeof b);
+    return (b & UINT64_C(0x7ff0000000000000)) != UINT64_C(0x7ff0000000000000);
+}
+
+/* Nonzero iff v is a normal number: neither zero, subnormal (flushed by some builds) nor
+ * non-finite. */
+static int double_integrator_normal(double_integrator_real v)
+{
+    uint64_t b;
+    (void)memcpy(&b, &v, sizeof b);
+    b &= UINT64_C(0x7ff0000000000000);
+    return (b != 0u) && (b != UINT64_C(0x7ff0000000000000));
+}
 
 /* sig(a)^p = sign(a) |a|^p, sig(0)^p = 0; p == 1 (tau = 0) is exactly linear. */
 static inline double_integrator_real double_integrator_spow(double_integrator_real a, double_integrator_real p)
@@ -30,7 +72,7 @@ static inline double_integrator_real double_integrator_spow(double_integrator_re
 
 /* Routh: s^n + k[n-1] s^(n-1) + ... + k[0] is Hurwitz iff every reduction step
  * keeps a positive leading pair of coefficients. */
-static int double_integrator_is_hurwitz(const double_integrator_real k[DOUBLE_INTEGRATOR_N])
+static int double_integrator_hurwitz(const double_integrator_real k[DOUBLE_INTEGRATOR_N])
 {
     double_integrator_real a[DOUBLE_INTEGRATOR_N + 1];
     int i, m;
@@ -40,7 +82,7 @@ static int double_integrator_is_hurwitz(const double_integrator_real k[DOUBLE_IN
     }
     for (m = DOUBLE_INTEGRATOR_N; m > 0; --m) {
         double_integrator_real mu;
-        if (!(a[1] > 0.0)) {
+        if (!(double_integrator_finite(a[1]) && a[1] > 0.0)) { /* NaN and overflow refused */
             return 0;
         }
         mu = a[0] / a[1];
@@ -51,28 +93,98 @@ static int double_integrator_is_hurwitz(const double_integrator_real k[DOUBLE_IN
     return 1;
 }
 
-static inline double_integrator_real double_integrator_clamp(const double_integrator_ctrl *c, double_integrator_real u)
+/* Validate p and derive the set the steps use: OK (d filled) or EPARAM (the rule of
+ * ftcgen.symbolic.acceptance, which checks the defaults at generation time). */
+static int double_integrator_derive(const double_integrator_params *p, double_integrator_derived *d)
 {
-    if (u < c->p.u_min) {
-        return c->p.u_min;
+    double_integrator_real scale[DOUBLE_INTEGRATOR_N], poly[DOUBLE_INTEGRATOR_N];
+    double_integrator_real ell_pow = 1.0;
+    double_integrator_real gain;
+    const double_integrator_real deg = 1.0 + (double)DOUBLE_INTEGRATOR_N * p->tau; /* 1 + n tau */
+    const int lo = double_integrator_kind(p->u_min), hi = double_integrator_kind(p->u_max);
+    int i;
+    if (!(double_integrator_finite(p->tau) && p->tau <= 0.0 && deg > 0.0)) {
+        return DOUBLE_INTEGRATOR_EPARAM;
     }
-    if (u > c->p.u_max) {
-        return c->p.u_max;
+    if (!(double_integrator_finite(p->ell) && p->ell >= 1.0)) {
+        return DOUBLE_INTEGRATOR_EPARAM;
     }
-    return u;
+    if (!double_integrator_finite(p->u_safe)) {
+        return DOUBLE_INTEGRATOR_EPARAM;
+    }
+    /* Finite limits, or -inf / +inf ("no limit") each on its own side; never NaN. */
+    if (!((lo == 0 || lo == -1) && (hi == 0 || hi == 1) && p->u_min <= p->u_max)) {
+        return DOUBLE_INTEGRATOR_EPARAM;
+    }
+    for (i = 0; i < DOUBLE_INTEGRATOR_N; ++i) {
+        if (!double_integrator_finite(p->k[i])) {
+            return DOUBLE_INTEGRATOR_EPARAM;
+        }
+    }
+    for (i = 0; i < DOUBLE_INTEGRATOR_N; ++i) {
+        scale[i] = double_integrator_weight[i] / ell_pow;
+        ell_pow *= p->ell;
+    }
+    gain = ell_pow * double_integrator_inv_G; /* either sign: G carries the sign of the g_i */
+    if (!double_integrator_normal(gain)) {
+        return DOUBLE_INTEGRATOR_EPARAM; /* ell^n / G overflows the scalar type */
+    }
+    for (i = 0; i < DOUBLE_INTEGRATOR_N; ++i) {
+        if (!double_integrator_normal(scale[i])) {
+            return DOUBLE_INTEGRATOR_EPARAM; /* c_i / ell^(i-1) underflows */
+        }
+    }
+    poly[0] = p->k[0];
+    poly[1] = p->k[1];
+    if (!double_integrator_hurwitz(poly)) {
+        return DOUBLE_INTEGRATOR_EPARAM;
+    }
+    for (i = 0; i < DOUBLE_INTEGRATOR_N; ++i) {
+        d->k[i] = p->k[i];
+        d->expo[i] = deg / (1.0 + (double)i * p->tau);
+        d->scale[i] = scale[i];
+    }
+    d->gain = gain;
+    d->u_min = p->u_min;
+    d->u_max = p->u_max;
+    d->u_safe = (p->u_safe < p->u_min) ? p->u_min : ((p->u_safe > p->u_max) ? p->u_max : p->u_safe);
+    return DOUBLE_INTEGRATOR_OK;
 }
 
-/* Reference state at c->tick from the tick alone (after _init and _set_tick). */
-static void double_integrator_anchor(double_integrator_ctrl *c)
+/* Member by member, as volatile accesses, so no store to the pending set moves across
+ * the stores of the sequence word. */
+static void double_integrator_copy(volatile double_integrator_derived *dst, const volatile double_integrator_derived *src)
 {
-    (void)c;
+    int i;
+    for (i = 0; i < DOUBLE_INTEGRATOR_N; ++i) {
+        dst->k[i] = src->k[i];
+        dst->expo[i] = src->expo[i];
+        dst->scale[i] = src->scale[i];
+    }
+    dst->gain = src->gain;
+    dst->u_min = src->u_min;
+    dst->u_max = src->u_max;
+    dst->u_safe = src->u_safe;
 }
 
-/* Reference state one tick on (after each step). */
-static inline void double_integrator_advance(double_integrator_ctrl *c)
+/* Adopt the pending set if one is complete and new; nonzero when a set is in use. */
+static int double_integrator_ready(double_integrator_ctrl *c)
 {
-    (void)c;
+    if (c->valid == DOUBLE_INTEGRATOR_READY || c->valid == DOUBLE_INTEGRATOR_WAITING) {
+        const uint32_t s = c->seq;
+        if ((s & 1u) == 0u && s != c->seen) {
+            double_integrator_derived d;
+            double_integrator_copy(&d, &c->next);
+            if (c->seq == s) { /* not rewritten meanwhile: d is one whole set */
+                c->act = d;
+                c->seen = s;
+                c->valid = DOUBLE_INTEGRATOR_READY;
+            }
+        }
+    }
+    return c->valid == DOUBLE_INTEGRATOR_READY;
 }
+
 
 /* r[j] = d^j y_r / dt^j at c->tick. */
 static inline void double_integrator_reference_jet(const double_integrator_ctrl *c, double_integrator_real r[DOUBLE_INTEGRATOR_N + 1])
@@ -92,89 +204,95 @@ static inline void double_integrator_generators(const double_integrator_real r[D
     xs[2] = t0;
 }
 
-/* A non-finite x (or x*) always makes the output non-finite (NaN propagates, an
- * infinite error meets k_i > 0), so one test of the result covers the inputs. */
-static inline int double_integrator_law(const double_integrator_ctrl *c, const double_integrator_real x[DOUBLE_INTEGRATOR_N],
-               const double_integrator_real xs[DOUBLE_INTEGRATOR_N + 1], double_integrator_real *u)
+/* Status bits of the non-finite entries of x: bit i for x[i]. */
+static inline uint32_t double_integrator_check(const double_integrator_real x[DOUBLE_INTEGRATOR_N])
+{
+    uint32_t status = 0u, bit = 1u;
+    int i;
+    for (i = 0; i < DOUBLE_INTEGRATOR_N; ++i) {
+        if (!double_integrator_finite(x[i])) {
+            status |= bit;
+        }
+        bit <<= 1u;
+    }
+    return status;
+}
+
+/* u from finite x and xs with the set d: saturated into [u_min, u_max]; a result that
+ * overflowed saturates toward its sign when that limit is finite, else EINPUT. */
+static inline int double_integrator_law(const double_integrator_derived *d, const double_integrator_real x[DOUBLE_INTEGRATOR_N],
+               const double_integrator_real xs[DOUBLE_INTEGRATOR_N + 1], double_integrator_real *u, uint32_t *status)
 {
     double_integrator_real v = 0.0;
     double_integrator_real out;
-    v -= c->p.k[0] * double_integrator_spow(c->scale[0] * (x[0] - xs[0]), c->expo[0]);
-    v -= c->p.k[1] * double_integrator_spow(c->scale[1] * (x[1] - xs[1]), c->expo[1]);
-    out = c->gain * v + xs[DOUBLE_INTEGRATOR_N];
-    if (!isfinite(out)) {
-        *u = double_integrator_clamp(c, 0.0);
-        return DOUBLE_INTEGRATOR_EINPUT;
+    int kind, rc = DOUBLE_INTEGRATOR_OK;
+    v -= d->k[0] * double_integrator_spow(d->scale[0] * (x[0] - xs[0]), d->expo[0]);
+    v -= d->k[1] * double_integrator_spow(d->scale[1] * (x[1] - xs[1]), d->expo[1]);
+    out = d->gain * v + xs[DOUBLE_INTEGRATOR_N];
+    kind = double_integrator_kind(out);
+    if (kind != 0) {
+        *status |= DOUBLE_INTEGRATOR_S_OVERFLOW;
     }
-    *u = double_integrator_clamp(c, out);
-    return DOUBLE_INTEGRATOR_OK;
+    if (kind == 2 || (kind == 1 && !double_integrator_finite(d->u_max)) || (kind == -1 && !double_integrator_finite(d->u_min))) {
+        *u = d->u_safe;
+        rc = DOUBLE_INTEGRATOR_EINPUT;
+    } else if (kind == -1 || (kind == 0 && out < d->u_min)) {
+        *u = d->u_min;
+        *status |= DOUBLE_INTEGRATOR_S_SAT_LOW;
+    } else if (kind == 1 || (kind == 0 && out > d->u_max)) {
+        *u = d->u_max;
+        *status |= DOUBLE_INTEGRATOR_S_SAT_HIGH;
+    } else {
+        *u = out;
+    }
+    return rc;
 }
 
-void double_integrator_init(double_integrator_ctrl *c)
+void double_integrator_default_params(double_integrator_params *p)
 {
     static const double_integrator_params defaults = {
         { 1.0, 2.0 },
-        -0.2, 5.0, -HUGE_VAL, HUGE_VAL
+        -0.2, 5.0, -HUGE_VAL, HUGE_VAL, 0.0
     };
-    int i;
-    for (i = 0; i <= DOUBLE_INTEGRATOR_N; ++i) {
-        c->r[i] = 0.0;
-    }
+    *p = defaults;
+}
+
+int double_integrator_init(double_integrator_ctrl *c)
+{
+    double_integrator_params p;
+    double_integrator_derived d;
+    int rc;
     c->tick = 0u;
-    double_integrator_anchor(c);
-    (void)double_integrator_set_params(c, &defaults);
+    c->seq = 0u;
+    c->seen = 0u;
+    c->status = 0u;
+    double_integrator_default_params(&p);
+    rc = double_integrator_derive(&p, &d);
+    if (rc == DOUBLE_INTEGRATOR_OK) {
+        c->act = d;
+        c->valid = DOUBLE_INTEGRATOR_READY;
+    } else {
+        c->valid = DOUBLE_INTEGRATOR_WAITING;
+    }
+    return rc;
 }
 
 int double_integrator_set_params(double_integrator_ctrl *c, const double_integrator_params *p)
 {
-    double_integrator_real expo[DOUBLE_INTEGRATOR_N], scale[DOUBLE_INTEGRATOR_N], poly[DOUBLE_INTEGRATOR_N];
-    double_integrator_real ell_pow = 1.0;
-    double_integrator_real gain;
-    const double_integrator_real deg = 1.0 + (double)DOUBLE_INTEGRATOR_N * p->tau; /* 1 + n tau */
-    int i;
-    if (!(isfinite(p->tau) && p->tau <= 0.0 && deg > 0.0)) {
-        return DOUBLE_INTEGRATOR_EPARAM;
+    double_integrator_derived d;
+    const int rc = double_integrator_derive(p, &d);
+    if (rc == DOUBLE_INTEGRATOR_OK) {
+        const uint32_t s = (c->seq + 2u) & ~1u; /* the next even value */
+        c->seq = s - 1u; /* odd: a step now keeps its set */
+        double_integrator_copy(&c->next, &d);
+        c->seq = s; /* even and new: the next step adopts it */
     }
-    if (!(isfinite(p->ell) && p->ell >= 1.0)) {
-        return DOUBLE_INTEGRATOR_EPARAM;
-    }
-    /* NaN fails the comparison; -inf / +inf mean "no limit" and only on their own side. */
-    if (!(p->u_min <= p->u_max) || (isinf(p->u_min) && p->u_min > 0.0)
-        || (isinf(p->u_max) && p->u_max < 0.0)) {
-        return DOUBLE_INTEGRATOR_EPARAM;
-    }
-    for (i = 0; i < DOUBLE_INTEGRATOR_N; ++i) {
-        if (!isfinite(p->k[i])) {
-            return DOUBLE_INTEGRATOR_EPARAM;
-        }
-    }
-    for (i = 0; i < DOUBLE_INTEGRATOR_N; ++i) {
-        expo[i] = deg / (1.0 + (double)i * p->tau);
-        scale[i] = double_integrator_weight[i] / ell_pow;
-        ell_pow *= p->ell;
-    }
-    gain = ell_pow * double_integrator_inv_G;
-    if (!(isfinite(gain) && gain > 0.0 && scale[DOUBLE_INTEGRATOR_N - 1] > 0.0)) {
-        return DOUBLE_INTEGRATOR_EPARAM; /* ell^n overflows the scalar type */
-    }
-    poly[0] = p->k[0];
-    poly[1] = p->k[1];
-    if (!double_integrator_is_hurwitz(poly)) {
-        return DOUBLE_INTEGRATOR_EPARAM;
-    }
-    c->p = *p;
-    for (i = 0; i < DOUBLE_INTEGRATOR_N; ++i) {
-        c->expo[i] = expo[i];
-        c->scale[i] = scale[i];
-    }
-    c->gain = gain;
-    return DOUBLE_INTEGRATOR_OK;
+    return rc;
 }
 
 void double_integrator_set_tick(double_integrator_ctrl *c, uint64_t tick)
 {
     c->tick = tick;
-    double_integrator_anchor(c);
 }
 
 uint64_t double_integrator_tick(const double_integrator_ctrl *c)
@@ -191,37 +309,53 @@ void double_integrator_reference(const double_integrator_ctrl *c, double_integra
 
 int double_integrator_step(double_integrator_ctrl *c, const double_integrator_real x[DOUBLE_INTEGRATOR_N], double_integrator_real *u)
 {
-    double_integrator_real r[DOUBLE_INTEGRATOR_N + 1], xs[DOUBLE_INTEGRATOR_N + 1];
-    int rc;
-    double_integrator_reference_jet(c, r);
-    double_integrator_generators(r, xs);
-    rc = double_integrator_law(c, x, xs, u);
-    c->tick += 1u;
-    double_integrator_advance(c);
+    int rc = DOUBLE_INTEGRATOR_EPARAM;
+    *u = 0.0;
+    if (double_integrator_ready(c) != 0) {
+        uint32_t status = double_integrator_check(x);
+        if (status == 0u) {
+            double_integrator_real r[DOUBLE_INTEGRATOR_N + 1], xs[DOUBLE_INTEGRATOR_N + 1];
+            double_integrator_reference_jet(c, r);
+            double_integrator_generators(r, xs);
+            rc = double_integrator_law(&c->act, x, xs, u, &status);
+        } else {
+            *u = c->act.u_safe;
+            rc = DOUBLE_INTEGRATOR_EINPUT;
+        }
+        c->status = status;
+        c->tick += 1u;
+    }
     return rc;
 }
 
 int double_integrator_step_ref(double_integrator_ctrl *c, const double_integrator_real x[DOUBLE_INTEGRATOR_N],
                  const double_integrator_real r[DOUBLE_INTEGRATOR_N + 1], double_integrator_real *u)
 {
-    int rc = DOUBLE_INTEGRATOR_OK;
-    int i;
-    for (i = 0; i <= DOUBLE_INTEGRATOR_N; ++i) {
-        if (!isfinite(r[i])) {
+    int rc = DOUBLE_INTEGRATOR_EPARAM;
+    *u = 0.0;
+    if (double_integrator_ready(c) != 0) {
+        uint32_t status = double_integrator_check(x);
+        int i;
+        for (i = 0; i <= DOUBLE_INTEGRATOR_N; ++i) {
+            if (!double_integrator_finite(r[i])) {
+                status |= DOUBLE_INTEGRATOR_S_R;
+            }
+        }
+        if (status == 0u) {
+            double_integrator_real xs[DOUBLE_INTEGRATOR_N + 1];
+            double_integrator_generators(r, xs);
+            rc = double_integrator_law(&c->act, x, xs, u, &status);
+        } else {
+            *u = c->act.u_safe;
             rc = DOUBLE_INTEGRATOR_EINPUT;
         }
+        c->status = status;
+        c->tick += 1u;
     }
-    if (rc == DOUBLE_INTEGRATOR_OK) {
-        double_integrator_real xs[DOUBLE_INTEGRATOR_N + 1];
-        for (i = 0; i <= DOUBLE_INTEGRATOR_N; ++i) {
-            c->r[i] = r[i];
-        }
-        double_integrator_generators(r, xs);
-        rc = double_integrator_law(c, x, xs, u);
-    } else {
-        *u = double_integrator_clamp(c, 0.0);
-    }
-    c->tick += 1u;
-    double_integrator_advance(c);
     return rc;
+}
+
+uint32_t double_integrator_status(const double_integrator_ctrl *c)
+{
+    return (c->valid == DOUBLE_INTEGRATOR_READY) ? c->status : DOUBLE_INTEGRATOR_S_NO_PARAMS;
 }

@@ -5,6 +5,26 @@
  * Finite-time tracking controller (Zhang et al., IEEE TIE 2018, eq. 3),
  * fixed step at DOUBLE_INTEGRATOR_RATE_HZ. C99, no heap, no global mutable state:
  * one double_integrator_ctrl per controller instance.
+ *
+ * Use: double_integrator_init() once (check that it returns DOUBLE_INTEGRATOR_OK), then one
+ * double_integrator_step() or double_integrator_step_ref() per tick. An instance whose parameters
+ * were never accepted (never initialised, zero-filled, garbage, or _init returned
+ * DOUBLE_INTEGRATOR_EPARAM and no later _set_params succeeded) makes both steps return
+ * DOUBLE_INTEGRATOR_EPARAM with u = 0 and change nothing: it is never silently dead.
+ *
+ * Interrupts: _set_params validates at once and returns its verdict; an accepted set
+ * is stored as the pending set under a sequence word and adopted whole at the start
+ * of the next step, before anything is computed. So _set_params may run in thread
+ * context while the steps run in a higher-priority interrupt of the same core (or the
+ * other way round) and no step ever uses a mix of two parameter sets; a step that
+ * interrupts _set_params keeps the previous set and adopts the new one a tick later.
+ * One context may call _set_params and one other the steps (and _set_tick, _status);
+ * _init runs before either starts. Not for two cores (no memory barriers).
+ *
+ * Floating point: every non-finite test looks at the bit pattern (exponent all ones),
+ * so the promises hold under -ffast-math or -ffinite-math-only too. The acceptance
+ * rule of _set_params is decided exactly as ftcgen decides it at generation time when
+ * the C is built in ISO mode (-std=c99: no fused multiply-add contraction).
  */
 #ifndef DOUBLE_INTEGRATOR_H
 #define DOUBLE_INTEGRATOR_H
@@ -18,31 +38,62 @@ extern "C" {
 #define DOUBLE_INTEGRATOR_N       2
 #define DOUBLE_INTEGRATOR_RATE_HZ 1000
 #define DOUBLE_INTEGRATOR_OK      0
-#define DOUBLE_INTEGRATOR_EPARAM  1 /* parameters rejected, nothing changed      */
-#define DOUBLE_INTEGRATOR_EINPUT  2 /* non-finite input: u set to the safe value */
+#define DOUBLE_INTEGRATOR_EPARAM  1 /* parameters rejected (nothing changed), or none accepted: u = 0 */
+#define DOUBLE_INTEGRATOR_EINPUT  2 /* non-finite input or result: u set to the safe value          */
+
+/* Bits of double_integrator_status(): why the last step did what it did. */
+#define DOUBLE_INTEGRATOR_S_X0 0x00000001u /* x[0] was not finite */
+#define DOUBLE_INTEGRATOR_S_X1 0x00000002u /* x[1] was not finite */
+#define DOUBLE_INTEGRATOR_S_R 0x00000004u /* r was not finite (_step_ref) */
+#define DOUBLE_INTEGRATOR_S_OVERFLOW 0x00000008u /* the result overflowed from finite inputs */
+#define DOUBLE_INTEGRATOR_S_SAT_LOW 0x00000010u /* u saturated at u_min */
+#define DOUBLE_INTEGRATOR_S_SAT_HIGH 0x00000020u /* u saturated at u_max */
+#define DOUBLE_INTEGRATOR_S_NO_PARAMS 0x80000000u /* no parameter set accepted: the steps return EPARAM */
 
 typedef double double_integrator_real;
 
-/* Tunable gains. k[0] is k1, the constant term of s^n + k_n s^(n-1) + ... + k1.
- * u_min / u_max may be -inf / +inf (no saturation) but not NaN. */
+/* Tunable parameters. k[0] is k1, the constant term of s^n + k_n s^(n-1) + ... + k1.
+ * u_min / u_max may be -inf / +inf (no saturation) but not NaN; u_safe is the value
+ * output on DOUBLE_INTEGRATOR_EINPUT, clamped into [u_min, u_max]. Fill one with
+ * double_integrator_default_params() and change what you need: fields may be added later,
+ * so never build one field by field. */
 typedef struct {
     double_integrator_real k[DOUBLE_INTEGRATOR_N];
-    double_integrator_real tau, ell, u_min, u_max;
+    double_integrator_real tau, ell, u_min, u_max, u_safe;
 } double_integrator_params;
 
+/* An accepted parameter set as the steps use it (internal). */
 typedef struct {
-    double_integrator_params p;
+    double_integrator_real k[DOUBLE_INTEGRATOR_N];
     double_integrator_real expo[DOUBLE_INTEGRATOR_N];  /* p_i = (1 + n tau) / (1 + (i-1) tau) */
     double_integrator_real scale[DOUBLE_INTEGRATOR_N]; /* c_i / ell^(i-1)                     */
     double_integrator_real gain;                     /* ell^n / G                           */
-    double_integrator_real r[DOUBLE_INTEGRATOR_N + 1];  /* last r passed to _step_ref           */
+    double_integrator_real u_min, u_max;
+    double_integrator_real u_safe;                   /* clamped into [u_min, u_max]         */
+} double_integrator_derived;
+
+/* One controller instance; its members are internal. */
+typedef struct {
+    double_integrator_derived act;           /* the set in use: written by _init and the steps only */
+    volatile double_integrator_derived next; /* the set _set_params accepted last                  */
+    volatile uint32_t seq;          /* odd while _set_params writes next, even when complete  */
+    uint32_t seen;                  /* seq of the set in act                                  */
+    uint32_t valid;                 /* 0x6a09e667u: _init ran and act holds an accepted set;
+                                       0xbb67ae85u: _init ran, no set accepted yet; any
+                                       other value (zero-filled, garbage): not initialised */
+    uint32_t status;                /* _status of the last step                               */
     uint64_t tick;
 } double_integrator_ctrl;
 
-/* Defaults from the model file, tick 0. */
-void double_integrator_init(double_integrator_ctrl *c);
-/* DOUBLE_INTEGRATOR_EPARAM (and nothing changed) unless tau in (-1/n, 0], ell >= 1,
- * k and tau finite, k Hurwitz, u_min <= u_max. */
+/* The defaults from the model file. */
+void double_integrator_default_params(double_integrator_params *p);
+/* Tick 0 and the defaults: DOUBLE_INTEGRATOR_OK, or DOUBLE_INTEGRATOR_EPARAM if they are refused
+ * (ftcgen generate refuses such defaults, so a generated controller starts). */
+int double_integrator_init(double_integrator_ctrl *c);
+/* DOUBLE_INTEGRATOR_EPARAM (and nothing changed) unless tau in (-1/n, 0], ell >= 1, k, tau,
+ * ell and u_safe finite, k Hurwitz (in physical coordinates: the linearised closed loop),
+ * u_min <= u_max, and ell^n / G and every c_i / ell^(i-1) normal numbers. An accepted set
+ * takes effect at the start of the next step. */
 int double_integrator_set_params(double_integrator_ctrl *c, const double_integrator_params *p);
 void double_integrator_set_tick(double_integrator_ctrl *c, uint64_t tick);
 uint64_t double_integrator_tick(const double_integrator_ctrl *c);
@@ -53,6 +104,8 @@ int double_integrator_step(double_integrator_ctrl *c, const double_integrator_re
 /* As _step with the reference given: r = y_r, y_r', ..., y_r^(n). */
 int double_integrator_step_ref(double_integrator_ctrl *c, const double_integrator_real x[DOUBLE_INTEGRATOR_N],
                  const double_integrator_real r[DOUBLE_INTEGRATOR_N + 1], double_integrator_real *u);
+/* The DOUBLE_INTEGRATOR_S_... bits of the last step (DOUBLE_INTEGRATOR_S_NO_PARAMS while no set is in use). */
+uint32_t double_integrator_status(const double_integrator_ctrl *c);
 
 #ifdef __cplusplus
 }

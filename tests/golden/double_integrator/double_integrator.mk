@@ -3,10 +3,12 @@
 #
 # Make fragment for this controller:
 #   include path/to/double_integrator.mk
-#   CFLAGS += $(DOUBLE_INTEGRATOR_CFLAGS) $(DOUBLE_INTEGRATOR_CPPFLAGS)
+#   main.o: CPPFLAGS += $(DOUBLE_INTEGRATOR_CPPFLAGS)     # each of your objects that includes double_integrator.h
 #   firmware.elf: main.o $(DOUBLE_INTEGRATOR_OBJS)
 #   	$(CC) $(LDFLAGS) $^ $(DOUBLE_INTEGRATOR_LDLIBS) -o $@
 # Paths are relative to the directory of this file; double_integrator.c is C99 and needs libm.
+# The flags below are target-specific: they apply to double_integrator.o only and never change
+# how the rest of the firmware is compiled.
 DOUBLE_INTEGRATOR_DIR := $(patsubst %/,%,$(dir $(lastword $(MAKEFILE_LIST))))
 DOUBLE_INTEGRATOR_SRCS := $(DOUBLE_INTEGRATOR_DIR)/double_integrator.c
 DOUBLE_INTEGRATOR_HDRS := $(DOUBLE_INTEGRATOR_DIR)/double_integrator.h
@@ -15,3 +17,6 @@ DOUBLE_INTEGRATOR_INC := $(DOUBLE_INTEGRATOR_DIR)
 DOUBLE_INTEGRATOR_CPPFLAGS := -I$(DOUBLE_INTEGRATOR_INC)
 DOUBLE_INTEGRATOR_CFLAGS := -std=c99
 DOUBLE_INTEGRATOR_LDLIBS := -lm
+$(DOUBLE_INTEGRATOR_OBJS): CFLAGS += $(DOUBLE_INTEGRATOR_CFLAGS)
+$(DOUBLE_INTEGRATOR_OBJS): CPPFLAGS += $(DOUBLE_INTEGRATOR_CPPFLAGS)
+$(DOUBLE_INTEGRATOR_OBJS): $(DOUBLE_INTEGRATOR_HDRS)

@@ -3,7 +3,7 @@
  * Model: Unit mass on a frictionless rail (n = 2)
  *
  * True plant, sensors and closed-loop batch runner (bench only). Each step
- * repeats the NumPy bench (ftcgen/bench/plant.py, closedloop.py) operation by
+ * repeats the NumPy bench (ftcgen/sim/plant.py, ftcgen/sim/closedloop.py) operation by
  * operation so that a noise-free run agrees with it tick by tick.
  */
 #include "double_integrator_sim.h"
@@ -236,7 +236,8 @@ static void double_integrator_sim_start(double_integrator_sim_lane *ln, const do
     ln->bad_rc = 0u;
     ln->status = DOUBLE_INTEGRATOR_SIM_OK;
     ln->live = 1;
-    double_integrator_init(&ln->ctrl);
+    (void)double_integrator_init(&ln->ctrl); /* the grid point's set below decides */
+    double_integrator_default_params(&prm);
     for (i = 0; i < DOUBLE_INTEGRATOR_N; ++i) {
         prm.k[i] = (double_integrator_real)gains[i];
     }

@@ -5,6 +5,11 @@
 #include "flexible_joint.h"
 
 #include <math.h>
+#include <string.h>
+
+/* Magic words of the valid member: set only when _init ran (and a set was accepted). */
+#define FLEXIBLE_JOINT_READY   0x6a09e667u
+#define FLEXIBLE_JOINT_WAITING 0xbb67ae85u
 
 static const flexible_joint_real flexible_joint_weight[FLEXIBLE_JOINT_N] = {
     1.0,
@@ -14,7 +19,7 @@ static const flexible_joint_real flexible_joint_weight[FLEXIBLE_JOINT_N] = {
 };
 static const flexible_joint_real flexible_joint_inv_G = 5e-06;
 
-/* High 64 bits of the 128-bit product a * b, in portable C99. */
+/* High 64 bits of the 128-bit product a * b, in portable C99 (_init and _set_tick only). */
 static uint64_t flexible_joint_mulhi64(uint64_t a, uint64_t b)
 {
     const uint64_t a_lo = a & 0xffffffffu, a_hi = a >> 32;
@@ -23,6 +28,43 @@ static uint64_t flexible_joint_mulhi64(uint64_t a, uint64_t b)
     const uint64_t lo_hi = a_lo * b_hi, hi_hi = a_hi * b_hi;
     const uint64_t cross = (lo_lo >> 32) + (hi_lo & 0xffffffffu) + lo_hi; /* < 2^64 */
     return hi_hi + (hi_lo >> 32) + (cross >> 32);
+}
+
+/* 0: v is finite; 1: +inf; -1: -inf; 2: NaN. From the bit pattern only (memcpy, no
+ * classification macro), so no compiler flag can fold the test away. */
+static inline int flexible_joint_kind(flexible_joint_real v)
+{
+    uint64_t b;
+    int kind = 0;
+    (void)memcpy(&b, &v, sizeof b);
+    if ((b & UINT64_C(0x7ff0000000000000)) == UINT64_C(0x7ff0000000000000)) {
+        if ((b & UINT64_C(0x000fffffffffffff)) != 0u) {
+            kind = 2;
+        } else if ((b & UINT64_C(0x8000000000000000)) != 0u) {
+            kind = -1;
+        } else {
+            kind = 1;
+        }
+    }
+    return kind;
+}
+
+/* Nonzero iff v is finite: its exponent field is not all ones. */
+static inline int flexible_joint_finite(flexible_joint_real v)
+{
+    uint64_t b;
+    (void)memcpy(&b, &v, sizeof b);
+    return (b & UINT64_C(0x7ff0000000000000)) != UINT64_C(0x7ff0000000000000);
+}
+
+/* Nonzero iff v is a normal number: neither zero, subnormal (flushed by some builds) nor
+ * non-finite. */
+static int flexible_joint_normal(flexible_joint_real v)
+{
+    uint64_t b;
+    (void)memcpy(&b, &v, sizeof b);
+    b &= UINT64_C(0x7ff0000000000000);
+    return (b != 0u) && (b != UINT64_C(0x7ff0000000000000));
 }
 
 /* sig(a)^p = sign(a) |a|^p, sig(0)^p = 0; p == 1 (tau = 0) is exactly linear. */
@@ -42,7 +84,7 @@ static inline flexible_joint_real flexible_joint_spow(flexible_joint_real a, fle
 
 /* Routh: s^n + k[n-1] s^(n-1) + ... + k[0] is Hurwitz iff every reduction step
  * keeps a positive leading pair of coefficients. */
-static int flexible_joint_is_hurwitz(const flexible_joint_real k[FLEXIBLE_JOINT_N])
+static int flexible_joint_hurwitz(const flexible_joint_real k[FLEXIBLE_JOINT_N])
 {
     flexible_joint_real a[FLEXIBLE_JOINT_N + 1];
     int i, m;
@@ -52,7 +94,7 @@ static int flexible_joint_is_hurwitz(const flexible_joint_real k[FLEXIBLE_JOINT_
     }
     for (m = FLEXIBLE_JOINT_N; m > 0; --m) {
         flexible_joint_real mu;
-        if (!(a[1] > 0.0)) {
+        if (!(flexible_joint_finite(a[1]) && a[1] > 0.0)) { /* NaN and overflow refused */
             return 0;
         }
         mu = a[0] / a[1];
@@ -63,44 +105,139 @@ static int flexible_joint_is_hurwitz(const flexible_joint_real k[FLEXIBLE_JOINT_
     return 1;
 }
 
-static inline flexible_joint_real flexible_joint_clamp(const flexible_joint_ctrl *c, flexible_joint_real u)
+/* Validate p and derive the set the steps use: OK (d filled) or EPARAM (the rule of
+ * ftcgen.symbolic.acceptance, which checks the defaults at generation time). */
+static int flexible_joint_derive(const flexible_joint_params *p, flexible_joint_derived *d)
 {
-    if (u < c->p.u_min) {
-        return c->p.u_min;
+    flexible_joint_real scale[FLEXIBLE_JOINT_N], poly[FLEXIBLE_JOINT_N];
+    flexible_joint_real ell_pow = 1.0;
+    flexible_joint_real gain;
+    const flexible_joint_real deg = 1.0 + (double)FLEXIBLE_JOINT_N * p->tau; /* 1 + n tau */
+    const int lo = flexible_joint_kind(p->u_min), hi = flexible_joint_kind(p->u_max);
+    int i;
+    if (!(flexible_joint_finite(p->tau) && p->tau <= 0.0 && deg > 0.0)) {
+        return FLEXIBLE_JOINT_EPARAM;
     }
-    if (u > c->p.u_max) {
-        return c->p.u_max;
+    if (!(flexible_joint_finite(p->ell) && p->ell >= 1.0)) {
+        return FLEXIBLE_JOINT_EPARAM;
     }
-    return u;
+    if (!flexible_joint_finite(p->u_safe)) {
+        return FLEXIBLE_JOINT_EPARAM;
+    }
+    /* Finite limits, or -inf / +inf ("no limit") each on its own side; never NaN. */
+    if (!((lo == 0 || lo == -1) && (hi == 0 || hi == 1) && p->u_min <= p->u_max)) {
+        return FLEXIBLE_JOINT_EPARAM;
+    }
+    for (i = 0; i < FLEXIBLE_JOINT_N; ++i) {
+        if (!flexible_joint_finite(p->k[i])) {
+            return FLEXIBLE_JOINT_EPARAM;
+        }
+    }
+    for (i = 0; i < FLEXIBLE_JOINT_N; ++i) {
+        scale[i] = flexible_joint_weight[i] / ell_pow;
+        ell_pow *= p->ell;
+    }
+    gain = ell_pow * flexible_joint_inv_G; /* either sign: G carries the sign of the g_i */
+    if (!flexible_joint_normal(gain)) {
+        return FLEXIBLE_JOINT_EPARAM; /* ell^n / G overflows the scalar type */
+    }
+    for (i = 0; i < FLEXIBLE_JOINT_N; ++i) {
+        if (!flexible_joint_normal(scale[i])) {
+            return FLEXIBLE_JOINT_EPARAM; /* c_i / ell^(i-1) underflows */
+        }
+    }
+    poly[0] = p->k[0];
+    poly[1] = p->k[1];
+    poly[2] = p->k[2];
+    poly[3] = p->k[3];
+    if (!flexible_joint_hurwitz(poly)) {
+        return FLEXIBLE_JOINT_EPARAM;
+    }
+    for (i = 0; i < FLEXIBLE_JOINT_N; ++i) {
+        d->k[i] = p->k[i];
+        d->expo[i] = deg / (1.0 + (double)i * p->tau);
+        d->scale[i] = scale[i];
+    }
+    d->gain = gain;
+    d->u_min = p->u_min;
+    d->u_max = p->u_max;
+    d->u_safe = (p->u_safe < p->u_min) ? p->u_min : ((p->u_safe > p->u_max) ? p->u_max : p->u_safe);
+    return FLEXIBLE_JOINT_OK;
+}
+
+/* Member by member, as volatile accesses, so no store to the pending set moves across
+ * the stores of the sequence word. */
+static void flexible_joint_copy(volatile flexible_joint_derived *dst, const volatile flexible_joint_derived *src)
+{
+    int i;
+    for (i = 0; i < FLEXIBLE_JOINT_N; ++i) {
+        dst->k[i] = src->k[i];
+        dst->expo[i] = src->expo[i];
+        dst->scale[i] = src->scale[i];
+    }
+    dst->gain = src->gain;
+    dst->u_min = src->u_min;
+    dst->u_max = src->u_max;
+    dst->u_safe = src->u_safe;
+}
+
+/* Adopt the pending set if one is complete and new; nonzero when a set is in use. */
+static int flexible_joint_ready(flexible_joint_ctrl *c)
+{
+    if (c->valid == FLEXIBLE_JOINT_READY || c->valid == FLEXIBLE_JOINT_WAITING) {
+        const uint32_t s = c->seq;
+        if ((s & 1u) == 0u && s != c->seen) {
+            flexible_joint_derived d;
+            flexible_joint_copy(&d, &c->next);
+            if (c->seq == s) { /* not rewritten meanwhile: d is one whole set */
+                c->act = d;
+                c->seen = s;
+                c->valid = FLEXIBLE_JOINT_READY;
+            }
+        }
+    }
+    return c->valid == FLEXIBLE_JOINT_READY;
 }
 
 /* Reference state at c->tick from the tick alone (after _init and _set_tick). */
 static void flexible_joint_anchor(flexible_joint_ctrl *c)
 {
-    (void)c;
+    const uint64_t tick = c->tick;
+    c->phl[0] = tick * UINT64_C(0x73f750cfd956aeb4);
+    c->ph[0] = tick * UINT64_C(0x0014dc5a8d185aa2) + flexible_joint_mulhi64(tick, UINT64_C(0x73f750cfd956aeb4));
 }
 
 /* Reference state one tick on (after each step). */
 static inline void flexible_joint_advance(flexible_joint_ctrl *c)
 {
-    (void)c;
+    const uint64_t low0 = c->phl[0] + UINT64_C(0x73f750cfd956aeb4); /* + one tick of omega / (2 pi rate) */
+    c->phl[0] = low0;
+    c->ph[0] += UINT64_C(0x0014dc5a8d185aa2) + ((low0 < UINT64_C(0x73f750cfd956aeb4)) ? UINT64_C(1) : UINT64_C(0));
 }
 
 /* r[j] = d^j y_r / dt^j at c->tick. */
 static inline void flexible_joint_reference_jet(const flexible_joint_ctrl *c, flexible_joint_real r[FLEXIBLE_JOINT_N + 1])
 {
-    const uint64_t tick = c->tick;
-    const uint64_t ph0 = tick * UINT64_C(0x0014dc5a8d185aa2) + flexible_joint_mulhi64(tick, UINT64_C(0x73f750cfd956aeb4));
-    const uint64_t top0 = ph0 >> 11;
-    const flexible_joint_real th0 = (flexible_joint_real)top0 * 6.975736996017264e-16;
-    const flexible_joint_real t0 = sin(th0);
-    const flexible_joint_real t1 = 0.3*t0 + 0.5;
-    const flexible_joint_real t2 = cos(th0);
-    r[0] = t1;
-    r[1] = 0.6*t2;
-    r[2] = -1.2*t0;
-    r[3] = -2.4*t2;
-    r[4] = 4.8*t0;
+    const uint64_t h0 = c->ph[0] + UINT64_C(0x2000000000000000); /* + 1/8 turn */
+    const uint32_t q0 = (uint32_t)(h0 >> 62); /* nearest quarter turn */
+    const uint64_t w0 = h0 & UINT64_C(0x3fffffffffffffff); /* 1/8 turn + the angle from it */
+    const uint32_t n0 = (uint32_t)(w0 >> 61) ^ 1u; /* 1: the angle is negative */
+    const uint64_t m0 = (n0 != 0u) ? (UINT64_C(0x2000000000000000) - w0) : (w0 - UINT64_C(0x2000000000000000));
+    const flexible_joint_real x0 = (flexible_joint_real)m0 * 3.4061215800865545e-19; /* |angle| in [0, pi/4] */
+    const flexible_joint_real sa0 = sin(x0);
+    const flexible_joint_real ca0 = cos(x0);
+    const flexible_joint_real sv0 = ((q0 & 1u) != 0u) ? ca0 : sa0;
+    const flexible_joint_real cv0 = ((q0 & 1u) != 0u) ? sa0 : ca0;
+    const uint32_t ns0 = ((q0 >> 1) ^ (n0 & ~q0)) & 1u;
+    const uint32_t nc0 = (((q0 + 1u) >> 1) ^ (n0 & q0)) & 1u;
+    const flexible_joint_real sn0 = (ns0 != 0u) ? -sv0 : sv0;
+    const flexible_joint_real cs0 = (nc0 != 0u) ? -cv0 : cv0;
+    const flexible_joint_real t0 = 0.3*sn0 + 0.5;
+    r[0] = t0;
+    r[1] = 0.6*cs0;
+    r[2] = -1.2*sn0;
+    r[3] = -2.4*cs0;
+    r[4] = 4.8*sn0;
 }
 
 /* Steady-state generators: xs[0..n-1] = x*_1..x*_n, xs[n] = u*. */
@@ -123,87 +260,93 @@ static inline void flexible_joint_generators(const flexible_joint_real r[FLEXIBL
     xs[4] = t9;
 }
 
-/* A non-finite x (or x*) always makes the output non-finite (NaN propagates, an
- * infinite error meets k_i > 0), so one test of the result covers the inputs. */
-static inline int flexible_joint_law(const flexible_joint_ctrl *c, const flexible_joint_real x[FLEXIBLE_JOINT_N],
-               const flexible_joint_real xs[FLEXIBLE_JOINT_N + 1], flexible_joint_real *u)
+/* Status bits of the non-finite entries of x: bit i for x[i]. */
+static inline uint32_t flexible_joint_check(const flexible_joint_real x[FLEXIBLE_JOINT_N])
+{
+    uint32_t status = 0u, bit = 1u;
+    int i;
+    for (i = 0; i < FLEXIBLE_JOINT_N; ++i) {
+        if (!flexible_joint_finite(x[i])) {
+            status |= bit;
+        }
+        bit <<= 1u;
+    }
+    return status;
+}
+
+/* u from finite x and xs with the set d: saturated into [u_min, u_max]; a result that
+ * overflowed saturates toward its sign when that limit is finite, else EINPUT. */
+static inline int flexible_joint_law(const flexible_joint_derived *d, const flexible_joint_real x[FLEXIBLE_JOINT_N],
+               const flexible_joint_real xs[FLEXIBLE_JOINT_N + 1], flexible_joint_real *u, uint32_t *status)
 {
     flexible_joint_real v = 0.0;
     flexible_joint_real out;
-    v -= c->p.k[0] * flexible_joint_spow(c->scale[0] * (x[0] - xs[0]), c->expo[0]);
-    v -= c->p.k[1] * flexible_joint_spow(c->scale[1] * (x[1] - xs[1]), c->expo[1]);
-    v -= c->p.k[2] * flexible_joint_spow(c->scale[2] * (x[2] - xs[2]), c->expo[2]);
-    v -= c->p.k[3] * flexible_joint_spow(c->scale[3] * (x[3] - xs[3]), c->expo[3]);
-    out = c->gain * v + xs[FLEXIBLE_JOINT_N];
-    if (!isfinite(out)) {
-        *u = flexible_joint_clamp(c, 0.0);
-        return FLEXIBLE_JOINT_EINPUT;
+    int kind, rc = FLEXIBLE_JOINT_OK;
+    v -= d->k[0] * flexible_joint_spow(d->scale[0] * (x[0] - xs[0]), d->expo[0]);
+    v -= d->k[1] * flexible_joint_spow(d->scale[1] * (x[1] - xs[1]), d->expo[1]);
+    v -= d->k[2] * flexible_joint_spow(d->scale[2] * (x[2] - xs[2]), d->expo[2]);
+    v -= d->k[3] * flexible_joint_spow(d->scale[3] * (x[3] - xs[3]), d->expo[3]);
+    out = d->gain * v + xs[FLEXIBLE_JOINT_N];
+    kind = flexible_joint_kind(out);
+    if (kind != 0) {
+        *status |= FLEXIBLE_JOINT_S_OVERFLOW;
     }
-    *u = flexible_joint_clamp(c, out);
-    return FLEXIBLE_JOINT_OK;
+    if (kind == 2 || (kind == 1 && !flexible_joint_finite(d->u_max)) || (kind == -1 && !flexible_joint_finite(d->u_min))) {
+        *u = d->u_safe;
+        rc = FLEXIBLE_JOINT_EINPUT;
+    } else if (kind == -1 || (kind == 0 && out < d->u_min)) {
+        *u = d->u_min;
+        *status |= FLEXIBLE_JOINT_S_SAT_LOW;
+    } else if (kind == 1 || (kind == 0 && out > d->u_max)) {
+        *u = d->u_max;
+        *status |= FLEXIBLE_JOINT_S_SAT_HIGH;
+    } else {
+        *u = out;
+    }
+    return rc;
 }
 
-void flexible_joint_init(flexible_joint_ctrl *c)
+void flexible_joint_default_params(flexible_joint_params *p)
 {
     static const flexible_joint_params defaults = {
-        { 7.5, 19.25, 17.75, 7.0 },
-        -0.1, 10.0, -20.0, 20.0
+        { 1165.0393280625, 2349.5129999999995, 425.26425, 36.00000000000001 },
+        -0.1, 10.0, -20.0, 20.0, 0.0
     };
-    int i;
-    for (i = 0; i <= FLEXIBLE_JOINT_N; ++i) {
-        c->r[i] = 0.0;
-    }
+    *p = defaults;
+}
+
+int flexible_joint_init(flexible_joint_ctrl *c)
+{
+    flexible_joint_params p;
+    flexible_joint_derived d;
+    int rc;
     c->tick = 0u;
     flexible_joint_anchor(c);
-    (void)flexible_joint_set_params(c, &defaults);
+    c->seq = 0u;
+    c->seen = 0u;
+    c->status = 0u;
+    flexible_joint_default_params(&p);
+    rc = flexible_joint_derive(&p, &d);
+    if (rc == FLEXIBLE_JOINT_OK) {
+        c->act = d;
+        c->valid = FLEXIBLE_JOINT_READY;
+    } else {
+        c->valid = FLEXIBLE_JOINT_WAITING;
+    }
+    return rc;
 }
 
 int flexible_joint_set_params(flexible_joint_ctrl *c, const flexible_joint_params *p)
 {
-    flexible_joint_real expo[FLEXIBLE_JOINT_N], scale[FLEXIBLE_JOINT_N], poly[FLEXIBLE_JOINT_N];
-    flexible_joint_real ell_pow = 1.0;
-    flexible_joint_real gain;
-    const flexible_joint_real deg = 1.0 + (double)FLEXIBLE_JOINT_N * p->tau; /* 1 + n tau */
-    int i;
-    if (!(isfinite(p->tau) && p->tau <= 0.0 && deg > 0.0)) {
-        return FLEXIBLE_JOINT_EPARAM;
+    flexible_joint_derived d;
+    const int rc = flexible_joint_derive(p, &d);
+    if (rc == FLEXIBLE_JOINT_OK) {
+        const uint32_t s = (c->seq + 2u) & ~1u; /* the next even value */
+        c->seq = s - 1u; /* odd: a step now keeps its set */
+        flexible_joint_copy(&c->next, &d);
+        c->seq = s; /* even and new: the next step adopts it */
     }
-    if (!(isfinite(p->ell) && p->ell >= 1.0)) {
-        return FLEXIBLE_JOINT_EPARAM;
-    }
-    /* NaN fails the comparison; -inf / +inf mean "no limit" and only on their own side. */
-    if (!(p->u_min <= p->u_max) || (isinf(p->u_min) && p->u_min > 0.0)
-        || (isinf(p->u_max) && p->u_max < 0.0)) {
-        return FLEXIBLE_JOINT_EPARAM;
-    }
-    for (i = 0; i < FLEXIBLE_JOINT_N; ++i) {
-        if (!isfinite(p->k[i])) {
-            return FLEXIBLE_JOINT_EPARAM;
-        }
-    }
-    for (i = 0; i < FLEXIBLE_JOINT_N; ++i) {
-        expo[i] = deg / (1.0 + (double)i * p->tau);
-        scale[i] = flexible_joint_weight[i] / ell_pow;
-        ell_pow *= p->ell;
-    }
-    gain = ell_pow * flexible_joint_inv_G;
-    if (!(isfinite(gain) && gain > 0.0 && scale[FLEXIBLE_JOINT_N - 1] > 0.0)) {
-        return FLEXIBLE_JOINT_EPARAM; /* ell^n overflows the scalar type */
-    }
-    poly[0] = p->k[0];
-    poly[1] = p->k[1];
-    poly[2] = p->k[2];
-    poly[3] = p->k[3];
-    if (!flexible_joint_is_hurwitz(poly)) {
-        return FLEXIBLE_JOINT_EPARAM;
-    }
-    c->p = *p;
-    for (i = 0; i < FLEXIBLE_JOINT_N; ++i) {
-        c->expo[i] = expo[i];
-        c->scale[i] = scale[i];
-    }
-    c->gain = gain;
-    return FLEXIBLE_JOINT_OK;
+    return rc;
 }
 
 void flexible_joint_set_tick(flexible_joint_ctrl *c, uint64_t tick)
@@ -226,37 +369,55 @@ void flexible_joint_reference(const flexible_joint_ctrl *c, flexible_joint_real 
 
 int flexible_joint_step(flexible_joint_ctrl *c, const flexible_joint_real x[FLEXIBLE_JOINT_N], flexible_joint_real *u)
 {
-    flexible_joint_real r[FLEXIBLE_JOINT_N + 1], xs[FLEXIBLE_JOINT_N + 1];
-    int rc;
-    flexible_joint_reference_jet(c, r);
-    flexible_joint_generators(r, xs);
-    rc = flexible_joint_law(c, x, xs, u);
-    c->tick += 1u;
-    flexible_joint_advance(c);
+    int rc = FLEXIBLE_JOINT_EPARAM;
+    *u = 0.0;
+    if (flexible_joint_ready(c) != 0) {
+        uint32_t status = flexible_joint_check(x);
+        if (status == 0u) {
+            flexible_joint_real r[FLEXIBLE_JOINT_N + 1], xs[FLEXIBLE_JOINT_N + 1];
+            flexible_joint_reference_jet(c, r);
+            flexible_joint_generators(r, xs);
+            rc = flexible_joint_law(&c->act, x, xs, u, &status);
+        } else {
+            *u = c->act.u_safe;
+            rc = FLEXIBLE_JOINT_EINPUT;
+        }
+        c->status = status;
+        c->tick += 1u;
+        flexible_joint_advance(c);
+    }
     return rc;
 }
 
 int flexible_joint_step_ref(flexible_joint_ctrl *c, const flexible_joint_real x[FLEXIBLE_JOINT_N],
                  const flexible_joint_real r[FLEXIBLE_JOINT_N + 1], flexible_joint_real *u)
 {
-    int rc = FLEXIBLE_JOINT_OK;
-    int i;
-    for (i = 0; i <= FLEXIBLE_JOINT_N; ++i) {
-        if (!isfinite(r[i])) {
+    int rc = FLEXIBLE_JOINT_EPARAM;
+    *u = 0.0;
+    if (flexible_joint_ready(c) != 0) {
+        uint32_t status = flexible_joint_check(x);
+        int i;
+        for (i = 0; i <= FLEXIBLE_JOINT_N; ++i) {
+            if (!flexible_joint_finite(r[i])) {
+                status |= FLEXIBLE_JOINT_S_R;
+            }
+        }
+        if (status == 0u) {
+            flexible_joint_real xs[FLEXIBLE_JOINT_N + 1];
+            flexible_joint_generators(r, xs);
+            rc = flexible_joint_law(&c->act, x, xs, u, &status);
+        } else {
+            *u = c->act.u_safe;
             rc = FLEXIBLE_JOINT_EINPUT;
         }
+        c->status = status;
+        c->tick += 1u;
+        flexible_joint_advance(c);
     }
-    if (rc == FLEXIBLE_JOINT_OK) {
-        flexible_joint_real xs[FLEXIBLE_JOINT_N + 1];
-        for (i = 0; i <= FLEXIBLE_JOINT_N; ++i) {
-            c->r[i] = r[i];
-        }
-        flexible_joint_generators(r, xs);
-        rc = flexible_joint_law(c, x, xs, u);
-    } else {
-        *u = flexible_joint_clamp(c, 0.0);
-    }
-    c->tick += 1u;
-    flexible_joint_advance(c);
     return rc;
+}
+
+uint32_t flexible_joint_status(const flexible_joint_ctrl *c)
+{
+    return (c->valid == FLEXIBLE_JOINT_READY) ? c->status : FLEXIBLE_JOINT_S_NO_PARAMS;
 }

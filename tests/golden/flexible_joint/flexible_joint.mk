@@ -3,10 +3,12 @@
 #
 # Make fragment for this controller:
 #   include path/to/flexible_joint.mk
-#   CFLAGS += $(FLEXIBLE_JOINT_CFLAGS) $(FLEXIBLE_JOINT_CPPFLAGS)
+#   main.o: CPPFLAGS += $(FLEXIBLE_JOINT_CPPFLAGS)     # each of your objects that includes flexible_joint.h
 #   firmware.elf: main.o $(FLEXIBLE_JOINT_OBJS)
 #   	$(CC) $(LDFLAGS) $^ $(FLEXIBLE_JOINT_LDLIBS) -o $@
 # Paths are relative to the directory of this file; flexible_joint.c is C99 and needs libm.
+# The flags below are target-specific: they apply to flexible_joint.o only and never change
+# how the rest of the firmware is compiled.
 FLEXIBLE_JOINT_DIR := $(patsubst %/,%,$(dir $(lastword $(MAKEFILE_LIST))))
 FLEXIBLE_JOINT_SRCS := $(FLEXIBLE_JOINT_DIR)/flexible_joint.c
 FLEXIBLE_JOINT_HDRS := $(FLEXIBLE_JOINT_DIR)/flexible_joint.h
@@ -15,3 +17,6 @@ FLEXIBLE_JOINT_INC := $(FLEXIBLE_JOINT_DIR)
 FLEXIBLE_JOINT_CPPFLAGS := -I$(FLEXIBLE_JOINT_INC)
 FLEXIBLE_JOINT_CFLAGS := -std=c99
 FLEXIBLE_JOINT_LDLIBS := -lm
+$(FLEXIBLE_JOINT_OBJS): CFLAGS += $(FLEXIBLE_JOINT_CFLAGS)
+$(FLEXIBLE_JOINT_OBJS): CPPFLAGS += $(FLEXIBLE_JOINT_CPPFLAGS)
+$(FLEXIBLE_JOINT_OBJS): $(FLEXIBLE_JOINT_HDRS)

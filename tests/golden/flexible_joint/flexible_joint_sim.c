@@ -3,7 +3,7 @@
  * Model: Flexible-joint single-link arm with gravity
  *
  * True plant, sensors and closed-loop batch runner (bench only). Each step
- * repeats the NumPy bench (ftcgen/bench/plant.py, closedloop.py) operation by
+ * repeats the NumPy bench (ftcgen/sim/plant.py, ftcgen/sim/closedloop.py) operation by
  * operation so that a noise-free run agrees with it tick by tick.
  */
 #include "flexible_joint_sim.h"
@@ -248,7 +248,8 @@ static void flexible_joint_sim_start(flexible_joint_sim_lane *ln, const flexible
     ln->bad_rc = 0u;
     ln->status = FLEXIBLE_JOINT_SIM_OK;
     ln->live = 1;
-    flexible_joint_init(&ln->ctrl);
+    (void)flexible_joint_init(&ln->ctrl); /* the grid point's set below decides */
+    flexible_joint_default_params(&prm);
     for (i = 0; i < FLEXIBLE_JOINT_N; ++i) {
         prm.k[i] = (flexible_joint_real)gains[i];
     }

@@ -4,6 +4,11 @@
 #include "pure_chain3.h"
 
 #include <math.h>
+#include <string.h>
+
+/* Magic words of the valid member: set only when _init ran (and a set was accepted). */
+#define PURE_CHAIN3_READY   0x6a09e667u
+#define PURE_CHAIN3_WAITING 0xbb67ae85u
 
 static const pure_chain3_real pure_chain3_weight[PURE_CHAIN3_N] = {
     1.0,
@@ -12,6 +17,43 @@ static const pure_chain3_real pure_chain3_weight[PURE_CHAIN3_N] = {
 };
 static const pure_chain3_real pure_chain3_inv_G = 0.3333333333333333;
 
+
+/* 0: v is finite; 1: +inf; -1: -inf; 2: NaN. From the bit pattern only (memcpy, no
+ * classification macro), so no compiler flag can fold the test away. */
+static inline int pure_chain3_kind(pure_chain3_real v)
+{
+    uint64_t b;
+    int kind = 0;
+    (void)memcpy(&b, &v, sizeof b);
+    if ((b & UINT64_C(0x7ff0000000000000)) == UINT64_C(0x7ff0000000000000)) {
+        if ((b & UINT64_C(0x000fffffffffffff)) != 0u) {
+            kind = 2;
+        } else if ((b & UINT64_C(0x8000000000000000)) != 0u) {
+            kind = -1;
+        } else {
+            kind = 1;
+        }
+    }
+    return kind;
+}
+
+/* Nonzero iff v is finite: its exponent field is not all ones. */
+static inline int pure_chain3_finite(pure_chain3_real v)
+{
+    uint64_t b;
+    (void)memcpy(&b, &v, sizeof b);
+    return (b & UINT64_C(0x7ff0000000000000)) != UINT64_C(0x7ff0000000000000);
+}
+
+/* Nonzero iff v is a normal number: neither zero, subnormal (flushed by some builds) nor
+ * non-finite. */
+static int pure_chain3_normal(pure_chain3_real v)
+{
+    uint64_t b;
+    (void)memcpy(&b, &v, sizeof b);
+    b &= UINT64_C(0x7ff0000000000000);
+    return (b != 0u) && (b != UINT64_C(0x7ff0000000000000));
+}
 
 /* sig(a)^p = sign(a) |a|^p, sig(0)^p = 0; p == 1 (tau = 0) is exactly linear. */
 static inline pure_chain3_real pure_chain3_spow(pure_chain3_real a, pure_chain3_real p)
@@ -30,7 +72,7 @@ static inline pure_chain3_real pure_chain3_spow(pure_chain3_real a, pure_chain3_
 
 /* Routh: s^n + k[n-1] s^(n-1) + ... + k[0] is Hurwitz iff every reduction step
  * keeps a positive leading pair of coefficients. */
-static int pure_chain3_is_hurwitz(const pure_chain3_real k[PURE_CHAIN3_N])
+static int pure_chain3_hurwitz(const pure_chain3_real k[PURE_CHAIN3_N])
 {
     pure_chain3_real a[PURE_CHAIN3_N + 1];
     int i, m;
@@ -40,7 +82,7 @@ static int pure_chain3_is_hurwitz(const pure_chain3_real k[PURE_CHAIN3_N])
     }
     for (m = PURE_CHAIN3_N; m > 0; --m) {
         pure_chain3_real mu;
-        if (!(a[1] > 0.0)) {
+        if (!(pure_chain3_finite(a[1]) && a[1] > 0.0)) { /* NaN and overflow refused */
             return 0;
         }
         mu = a[0] / a[1];
@@ -51,28 +93,99 @@ static int pure_chain3_is_hurwitz(const pure_chain3_real k[PURE_CHAIN3_N])
     return 1;
 }
 
-static inline pure_chain3_real pure_chain3_clamp(const pure_chain3_ctrl *c, pure_chain3_real u)
+/* Validate p and derive the set the steps use: OK (d filled) or EPARAM (the rule of
+ * ftcgen.symbolic.acceptance, which checks the defaults at generation time). */
+static int pure_chain3_derive(const pure_chain3_params *p, pure_chain3_derived *d)
 {
-    if (u < c->p.u_min) {
-        return c->p.u_min;
+    pure_chain3_real scale[PURE_CHAIN3_N], poly[PURE_CHAIN3_N];
+    pure_chain3_real ell_pow = 1.0;
+    pure_chain3_real gain;
+    const pure_chain3_real deg = 1.0 + (double)PURE_CHAIN3_N * p->tau; /* 1 + n tau */
+    const int lo = pure_chain3_kind(p->u_min), hi = pure_chain3_kind(p->u_max);
+    int i;
+    if (!(pure_chain3_finite(p->tau) && p->tau <= 0.0 && deg > 0.0)) {
+        return PURE_CHAIN3_EPARAM;
     }
-    if (u > c->p.u_max) {
-        return c->p.u_max;
+    if (!(pure_chain3_finite(p->ell) && p->ell >= 1.0)) {
+        return PURE_CHAIN3_EPARAM;
     }
-    return u;
+    if (!pure_chain3_finite(p->u_safe)) {
+        return PURE_CHAIN3_EPARAM;
+    }
+    /* Finite limits, or -inf / +inf ("no limit") each on its own side; never NaN. */
+    if (!((lo == 0 || lo == -1) && (hi == 0 || hi == 1) && p->u_min <= p->u_max)) {
+        return PURE_CHAIN3_EPARAM;
+    }
+    for (i = 0; i < PURE_CHAIN3_N; ++i) {
+        if (!pure_chain3_finite(p->k[i])) {
+            return PURE_CHAIN3_EPARAM;
+        }
+    }
+    for (i = 0; i < PURE_CHAIN3_N; ++i) {
+        scale[i] = pure_chain3_weight[i] / ell_pow;
+        ell_pow *= p->ell;
+    }
+    gain = ell_pow * pure_chain3_inv_G; /* either sign: G carries the sign of the g_i */
+    if (!pure_chain3_normal(gain)) {
+        return PURE_CHAIN3_EPARAM; /* ell^n / G overflows the scalar type */
+    }
+    for (i = 0; i < PURE_CHAIN3_N; ++i) {
+        if (!pure_chain3_normal(scale[i])) {
+            return PURE_CHAIN3_EPARAM; /* c_i / ell^(i-1) underflows */
+        }
+    }
+    poly[0] = p->k[0];
+    poly[1] = p->k[1];
+    poly[2] = p->k[2];
+    if (!pure_chain3_hurwitz(poly)) {
+        return PURE_CHAIN3_EPARAM;
+    }
+    for (i = 0; i < PURE_CHAIN3_N; ++i) {
+        d->k[i] = p->k[i];
+        d->expo[i] = deg / (1.0 + (double)i * p->tau);
+        d->scale[i] = scale[i];
+    }
+    d->gain = gain;
+    d->u_min = p->u_min;
+    d->u_max = p->u_max;
+    d->u_safe = (p->u_safe < p->u_min) ? p->u_min : ((p->u_safe > p->u_max) ? p->u_max : p->u_safe);
+    return PURE_CHAIN3_OK;
 }
 
-/* Reference state at c->tick from the tick alone (after _init and _set_tick). */
-static void pure_chain3_anchor(pure_chain3_ctrl *c)
+/* Member by member, as volatile accesses, so no store to the pending set moves across
+ * the stores of the sequence word. */
+static void pure_chain3_copy(volatile pure_chain3_derived *dst, const volatile pure_chain3_derived *src)
 {
-    (void)c;
+    int i;
+    for (i = 0; i < PURE_CHAIN3_N; ++i) {
+        dst->k[i] = src->k[i];
+        dst->expo[i] = src->expo[i];
+        dst->scale[i] = src->scale[i];
+    }
+    dst->gain = src->gain;
+    dst->u_min = src->u_min;
+    dst->u_max = src->u_max;
+    dst->u_safe = src->u_safe;
 }
 
-/* Reference state one tick on (after each step). */
-static inline void pure_chain3_advance(pure_chain3_ctrl *c)
+/* Adopt the pending set if one is complete and new; nonzero when a set is in use. */
+static int pure_chain3_ready(pure_chain3_ctrl *c)
 {
-    (void)c;
+    if (c->valid == PURE_CHAIN3_READY || c->valid == PURE_CHAIN3_WAITING) {
+        const uint32_t s = c->seq;
+        if ((s & 1u) == 0u && s != c->seen) {
+            pure_chain3_derived d;
+            pure_chain3_copy(&d, &c->next);
+            if (c->seq == s) { /* not rewritten meanwhile: d is one whole set */
+                c->act = d;
+                c->seen = s;
+                c->valid = PURE_CHAIN3_READY;
+            }
+        }
+    }
+    return c->valid == PURE_CHAIN3_READY;
 }
+
 
 /* r[j] = d^j y_r / dt^j at c->tick. */
 static inline void pure_chain3_reference_jet(const pure_chain3_ctrl *c, pure_chain3_real r[PURE_CHAIN3_N + 1])
@@ -96,91 +209,96 @@ static inline void pure_chain3_generators(const pure_chain3_real r[PURE_CHAIN3_N
     xs[3] = t2;
 }
 
-/* A non-finite x (or x*) always makes the output non-finite (NaN propagates, an
- * infinite error meets k_i > 0), so one test of the result covers the inputs. */
-static inline int pure_chain3_law(const pure_chain3_ctrl *c, const pure_chain3_real x[PURE_CHAIN3_N],
-               const pure_chain3_real xs[PURE_CHAIN3_N + 1], pure_chain3_real *u)
+/* Status bits of the non-finite entries of x: bit i for x[i]. */
+static inline uint32_t pure_chain3_check(const pure_chain3_real x[PURE_CHAIN3_N])
+{
+    uint32_t status = 0u, bit = 1u;
+    int i;
+    for (i = 0; i < PURE_CHAIN3_N; ++i) {
+        if (!pure_chain3_finite(x[i])) {
+            status |= bit;
+        }
+        bit <<= 1u;
+    }
+    return status;
+}
+
+/* u from finite x and xs with the set d: saturated into [u_min, u_max]; a result that
+ * overflowed saturates toward its sign when that limit is finite, else EINPUT. */
+static inline int pure_chain3_law(const pure_chain3_derived *d, const pure_chain3_real x[PURE_CHAIN3_N],
+               const pure_chain3_real xs[PURE_CHAIN3_N + 1], pure_chain3_real *u, uint32_t *status)
 {
     pure_chain3_real v = 0.0;
     pure_chain3_real out;
-    v -= c->p.k[0] * pure_chain3_spow(c->scale[0] * (x[0] - xs[0]), c->expo[0]);
-    v -= c->p.k[1] * pure_chain3_spow(c->scale[1] * (x[1] - xs[1]), c->expo[1]);
-    v -= c->p.k[2] * pure_chain3_spow(c->scale[2] * (x[2] - xs[2]), c->expo[2]);
-    out = c->gain * v + xs[PURE_CHAIN3_N];
-    if (!isfinite(out)) {
-        *u = pure_chain3_clamp(c, 0.0);
-        return PURE_CHAIN3_EINPUT;
+    int kind, rc = PURE_CHAIN3_OK;
+    v -= d->k[0] * pure_chain3_spow(d->scale[0] * (x[0] - xs[0]), d->expo[0]);
+    v -= d->k[1] * pure_chain3_spow(d->scale[1] * (x[1] - xs[1]), d->expo[1]);
+    v -= d->k[2] * pure_chain3_spow(d->scale[2] * (x[2] - xs[2]), d->expo[2]);
+    out = d->gain * v + xs[PURE_CHAIN3_N];
+    kind = pure_chain3_kind(out);
+    if (kind != 0) {
+        *status |= PURE_CHAIN3_S_OVERFLOW;
     }
-    *u = pure_chain3_clamp(c, out);
-    return PURE_CHAIN3_OK;
+    if (kind == 2 || (kind == 1 && !pure_chain3_finite(d->u_max)) || (kind == -1 && !pure_chain3_finite(d->u_min))) {
+        *u = d->u_safe;
+        rc = PURE_CHAIN3_EINPUT;
+    } else if (kind == -1 || (kind == 0 && out < d->u_min)) {
+        *u = d->u_min;
+        *status |= PURE_CHAIN3_S_SAT_LOW;
+    } else if (kind == 1 || (kind == 0 && out > d->u_max)) {
+        *u = d->u_max;
+        *status |= PURE_CHAIN3_S_SAT_HIGH;
+    } else {
+        *u = out;
+    }
+    return rc;
 }
 
-void pure_chain3_init(pure_chain3_ctrl *c)
+void pure_chain3_default_params(pure_chain3_params *p)
 {
     static const pure_chain3_params defaults = {
         { 6.0, 11.0, 6.0 },
-        0.0, 7.0, -HUGE_VAL, HUGE_VAL
+        0.0, 7.0, -HUGE_VAL, HUGE_VAL, 0.0
     };
-    int i;
-    for (i = 0; i <= PURE_CHAIN3_N; ++i) {
-        c->r[i] = 0.0;
-    }
+    *p = defaults;
+}
+
+int pure_chain3_init(pure_chain3_ctrl *c)
+{
+    pure_chain3_params p;
+    pure_chain3_derived d;
+    int rc;
     c->tick = 0u;
-    pure_chain3_anchor(c);
-    (void)pure_chain3_set_params(c, &defaults);
+    c->seq = 0u;
+    c->seen = 0u;
+    c->status = 0u;
+    pure_chain3_default_params(&p);
+    rc = pure_chain3_derive(&p, &d);
+    if (rc == PURE_CHAIN3_OK) {
+        c->act = d;
+        c->valid = PURE_CHAIN3_READY;
+    } else {
+        c->valid = PURE_CHAIN3_WAITING;
+    }
+    return rc;
 }
 
 int pure_chain3_set_params(pure_chain3_ctrl *c, const pure_chain3_params *p)
 {
-    pure_chain3_real expo[PURE_CHAIN3_N], scale[PURE_CHAIN3_N], poly[PURE_CHAIN3_N];
-    pure_chain3_real ell_pow = 1.0;
-    pure_chain3_real gain;
-    const pure_chain3_real deg = 1.0 + (double)PURE_CHAIN3_N * p->tau; /* 1 + n tau */
-    int i;
-    if (!(isfinite(p->tau) && p->tau <= 0.0 && deg > 0.0)) {
-        return PURE_CHAIN3_EPARAM;
+    pure_chain3_derived d;
+    const int rc = pure_chain3_derive(p, &d);
+    if (rc == PURE_CHAIN3_OK) {
+        const uint32_t s = (c->seq + 2u) & ~1u; /* the next even value */
+        c->seq = s - 1u; /* odd: a step now keeps its set */
+        pure_chain3_copy(&c->next, &d);
+        c->seq = s; /* even and new: the next step adopts it */
     }
-    if (!(isfinite(p->ell) && p->ell >= 1.0)) {
-        return PURE_CHAIN3_EPARAM;
-    }
-    /* NaN fails the comparison; -inf / +inf mean "no limit" and only on their own side. */
-    if (!(p->u_min <= p->u_max) || (isinf(p->u_min) && p->u_min > 0.0)
-        || (isinf(p->u_max) && p->u_max < 0.0)) {
-        return PURE_CHAIN3_EPARAM;
-    }
-    for (i = 0; i < PURE_CHAIN3_N; ++i) {
-        if (!isfinite(p->k[i])) {
-            return PURE_CHAIN3_EPARAM;
-        }
-    }
-    for (i = 0; i < PURE_CHAIN3_N; ++i) {
-        expo[i] = deg / (1.0 + (double)i * p->tau);
-        scale[i] = pure_chain3_weight[i] / ell_pow;
-        ell_pow *= p->ell;
-    }
-    gain = ell_pow * pure_chain3_inv_G;
-    if (!(isfinite(gain) && gain > 0.0 && scale[PURE_CHAIN3_N - 1] > 0.0)) {
-        return PURE_CHAIN3_EPARAM; /* ell^n overflows the scalar type */
-    }
-    poly[0] = p->k[0];
-    poly[1] = p->k[1];
-    poly[2] = p->k[2];
-    if (!pure_chain3_is_hurwitz(poly)) {
-        return PURE_CHAIN3_EPARAM;
-    }
-    c->p = *p;
-    for (i = 0; i < PURE_CHAIN3_N; ++i) {
-        c->expo[i] = expo[i];
-        c->scale[i] = scale[i];
-    }
-    c->gain = gain;
-    return PURE_CHAIN3_OK;
+    return rc;
 }
 
 void pure_chain3_set_tick(pure_chain3_ctrl *c, uint64_t tick)
 {
     c->tick = tick;
-    pure_chain3_anchor(c);
 }
 
 uint64_t pure_chain3_tick(const pure_chain3_ctrl *c)
@@ -197,37 +315,53 @@ void pure_chain3_reference(const pure_chain3_ctrl *c, pure_chain3_real xstar[PUR
 
 int pure_chain3_step(pure_chain3_ctrl *c, const pure_chain3_real x[PURE_CHAIN3_N], pure_chain3_real *u)
 {
-    pure_chain3_real r[PURE_CHAIN3_N + 1], xs[PURE_CHAIN3_N + 1];
-    int rc;
-    pure_chain3_reference_jet(c, r);
-    pure_chain3_generators(r, xs);
-    rc = pure_chain3_law(c, x, xs, u);
-    c->tick += 1u;
-    pure_chain3_advance(c);
+    int rc = PURE_CHAIN3_EPARAM;
+    *u = 0.0;
+    if (pure_chain3_ready(c) != 0) {
+        uint32_t status = pure_chain3_check(x);
+        if (status == 0u) {
+            pure_chain3_real r[PURE_CHAIN3_N + 1], xs[PURE_CHAIN3_N + 1];
+            pure_chain3_reference_jet(c, r);
+            pure_chain3_generators(r, xs);
+            rc = pure_chain3_law(&c->act, x, xs, u, &status);
+        } else {
+            *u = c->act.u_safe;
+            rc = PURE_CHAIN3_EINPUT;
+        }
+        c->status = status;
+        c->tick += 1u;
+    }
     return rc;
 }
 
 int pure_chain3_step_ref(pure_chain3_ctrl *c, const pure_chain3_real x[PURE_CHAIN3_N],
                  const pure_chain3_real r[PURE_CHAIN3_N + 1], pure_chain3_real *u)
 {
-    int rc = PURE_CHAIN3_OK;
-    int i;
-    for (i = 0; i <= PURE_CHAIN3_N; ++i) {
-        if (!isfinite(r[i])) {
+    int rc = PURE_CHAIN3_EPARAM;
+    *u = 0.0;
+    if (pure_chain3_ready(c) != 0) {
+        uint32_t status = pure_chain3_check(x);
+        int i;
+        for (i = 0; i <= PURE_CHAIN3_N; ++i) {
+            if (!pure_chain3_finite(r[i])) {
+                status |= PURE_CHAIN3_S_R;
+            }
+        }
+        if (status == 0u) {
+            pure_chain3_real xs[PURE_CHAIN3_N + 1];
+            pure_chain3_generators(r, xs);
+            rc = pure_chain3_law(&c->act, x, xs, u, &status);
+        } else {
+            *u = c->act.u_safe;
             rc = PURE_CHAIN3_EINPUT;
         }
+        c->status = status;
+        c->tick += 1u;
     }
-    if (rc == PURE_CHAIN3_OK) {
-        pure_chain3_real xs[PURE_CHAIN3_N + 1];
-        for (i = 0; i <= PURE_CHAIN3_N; ++i) {
-            c->r[i] = r[i];
-        }
-        pure_chain3_generators(r, xs);
-        rc = pure_chain3_law(c, x, xs, u);
-    } else {
-        *u = pure_chain3_clamp(c, 0.0);
-    }
-    c->tick += 1u;
-    pure_chain3_advance(c);
     return rc;
+}
+
+uint32_t pure_chain3_status(const pure_chain3_ctrl *c)
+{
+    return (c->valid == PURE_CHAIN3_READY) ? c->status : PURE_CHAIN3_S_NO_PARAMS;
 }

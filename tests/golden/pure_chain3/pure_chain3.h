@@ -4,6 +4,26 @@
  * Finite-time tracking controller (Zhang et al., IEEE TIE 2018, eq. 3),
  * fixed step at PURE_CHAIN3_RATE_HZ. C99, no heap, no global mutable state:
  * one pure_chain3_ctrl per controller instance.
+ *
+ * Use: pure_chain3_init() once (check that it returns PURE_CHAIN3_OK), then one
+ * pure_chain3_step() or pure_chain3_step_ref() per tick. An instance whose parameters
+ * were never accepted (never initialised, zero-filled, garbage, or _init returned
+ * PURE_CHAIN3_EPARAM and no later _set_params succeeded) makes both steps return
+ * PURE_CHAIN3_EPARAM with u = 0 and change nothing: it is never silently dead.
+ *
+ * Interrupts: _set_params validates at once and returns its verdict; an accepted set
+ * is stored as the pending set under a sequence word and adopted whole at the start
+ * of the next step, before anything is computed. So _set_params may run in thread
+ * context while the steps run in a higher-priority interrupt of the same core (or the
+ * other way round) and no step ever uses a mix of two parameter sets; a step that
+ * interrupts _set_params keeps the previous set and adopts the new one a tick later.
+ * One context may call _set_params and one other the steps (and _set_tick, _status);
+ * _init runs before either starts. Not for two cores (no memory barriers).
+ *
+ * Floating point: every non-finite test looks at the bit pattern (exponent all ones),
+ * so the promises hold under -ffast-math or -ffinite-math-only too. The acceptance
+ * rule of _set_params is decided exactly as ftcgen decides it at generation time when
+ * the C is built in ISO mode (-std=c99: no fused multiply-add contraction).
  */
 #ifndef PURE_CHAIN3_H
 #define PURE_CHAIN3_H
@@ -17,31 +37,63 @@ extern "C" {
 #define PURE_CHAIN3_N       3
 #define PURE_CHAIN3_RATE_HZ 1000
 #define PURE_CHAIN3_OK      0
-#define PURE_CHAIN3_EPARAM  1 /* parameters rejected, nothing changed      */
-#define PURE_CHAIN3_EINPUT  2 /* non-finite input: u set to the safe value */
+#define PURE_CHAIN3_EPARAM  1 /* parameters rejected (nothing changed), or none accepted: u = 0 */
+#define PURE_CHAIN3_EINPUT  2 /* non-finite input or result: u set to the safe value          */
+
+/* Bits of pure_chain3_status(): why the last step did what it did. */
+#define PURE_CHAIN3_S_X0 0x00000001u /* x[0] was not finite */
+#define PURE_CHAIN3_S_X1 0x00000002u /* x[1] was not finite */
+#define PURE_CHAIN3_S_X2 0x00000004u /* x[2] was not finite */
+#define PURE_CHAIN3_S_R 0x00000008u /* r was not finite (_step_ref) */
+#define PURE_CHAIN3_S_OVERFLOW 0x00000010u /* the result overflowed from finite inputs */
+#define PURE_CHAIN3_S_SAT_LOW 0x00000020u /* u saturated at u_min */
+#define PURE_CHAIN3_S_SAT_HIGH 0x00000040u /* u saturated at u_max */
+#define PURE_CHAIN3_S_NO_PARAMS 0x80000000u /* no parameter set accepted: the steps return EPARAM */
 
 typedef double pure_chain3_real;
 
-/* Tunable gains. k[0] is k1, the constant term of s^n + k_n s^(n-1) + ... + k1.
- * u_min / u_max may be -inf / +inf (no saturation) but not NaN. */
+/* Tunable parameters. k[0] is k1, the constant term of s^n + k_n s^(n-1) + ... + k1.
+ * u_min / u_max may be -inf / +inf (no saturation) but not NaN; u_safe is the value
+ * output on PURE_CHAIN3_EINPUT, clamped into [u_min, u_max]. Fill one with
+ * pure_chain3_default_params() and change what you need: fields may be added later,
+ * so never build one field by field. */
 typedef struct {
     pure_chain3_real k[PURE_CHAIN3_N];
-    pure_chain3_real tau, ell, u_min, u_max;
+    pure_chain3_real tau, ell, u_min, u_max, u_safe;
 } pure_chain3_params;
 
+/* An accepted parameter set as the steps use it (internal). */
 typedef struct {
-    pure_chain3_params p;
+    pure_chain3_real k[PURE_CHAIN3_N];
     pure_chain3_real expo[PURE_CHAIN3_N];  /* p_i = (1 + n tau) / (1 + (i-1) tau) */
     pure_chain3_real scale[PURE_CHAIN3_N]; /* c_i / ell^(i-1)                     */
     pure_chain3_real gain;                     /* ell^n / G                           */
-    pure_chain3_real r[PURE_CHAIN3_N + 1];  /* last r passed to _step_ref           */
+    pure_chain3_real u_min, u_max;
+    pure_chain3_real u_safe;                   /* clamped into [u_min, u_max]         */
+} pure_chain3_derived;
+
+/* One controller instance; its members are internal. */
+typedef struct {
+    pure_chain3_derived act;           /* the set in use: written by _init and the steps only */
+    volatile pure_chain3_derived next; /* the set _set_params accepted last                  */
+    volatile uint32_t seq;          /* odd while _set_params writes next, even when complete  */
+    uint32_t seen;                  /* seq of the set in act                                  */
+    uint32_t valid;                 /* 0x6a09e667u: _init ran and act holds an accepted set;
+                                       0xbb67ae85u: _init ran, no set accepted yet; any
+                                       other value (zero-filled, garbage): not initialised */
+    uint32_t status;                /* _status of the last step                               */
     uint64_t tick;
 } pure_chain3_ctrl;
 
-/* Defaults from the model file, tick 0. */
-void pure_chain3_init(pure_chain3_ctrl *c);
-/* PURE_CHAIN3_EPARAM (and nothing changed) unless tau in (-1/n, 0], ell >= 1,
- * k and tau finite, k Hurwitz, u_min <= u_max. */
+/* The defaults from the model file. */
+void pure_chain3_default_params(pure_chain3_params *p);
+/* Tick 0 and the defaults: PURE_CHAIN3_OK, or PURE_CHAIN3_EPARAM if they are refused
+ * (ftcgen generate refuses such defaults, so a generated controller starts). */
+int pure_chain3_init(pure_chain3_ctrl *c);
+/* PURE_CHAIN3_EPARAM (and nothing changed) unless tau in (-1/n, 0], ell >= 1, k, tau,
+ * ell and u_safe finite, k Hurwitz (in physical coordinates: the linearised closed loop),
+ * u_min <= u_max, and ell^n / G and every c_i / ell^(i-1) normal numbers. An accepted set
+ * takes effect at the start of the next step. */
 int pure_chain3_set_params(pure_chain3_ctrl *c, const pure_chain3_params *p);
 void pure_chain3_set_tick(pure_chain3_ctrl *c, uint64_t tick);
 uint64_t pure_chain3_tick(const pure_chain3_ctrl *c);
@@ -52,6 +104,8 @@ int pure_chain3_step(pure_chain3_ctrl *c, const pure_chain3_real x[PURE_CHAIN3_N
 /* As _step with the reference given: r = y_r, y_r', ..., y_r^(n). */
 int pure_chain3_step_ref(pure_chain3_ctrl *c, const pure_chain3_real x[PURE_CHAIN3_N],
                  const pure_chain3_real r[PURE_CHAIN3_N + 1], pure_chain3_real *u);
+/* The PURE_CHAIN3_S_... bits of the last step (PURE_CHAIN3_S_NO_PARAMS while no set is in use). */
+uint32_t pure_chain3_status(const pure_chain3_ctrl *c);
 
 #ifdef __cplusplus
 }

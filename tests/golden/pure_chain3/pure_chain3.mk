@@ -2,10 +2,12 @@
 #
 # Make fragment for this controller:
 #   include path/to/pure_chain3.mk
-#   CFLAGS += $(PURE_CHAIN3_CFLAGS) $(PURE_CHAIN3_CPPFLAGS)
+#   main.o: CPPFLAGS += $(PURE_CHAIN3_CPPFLAGS)     # each of your objects that includes pure_chain3.h
 #   firmware.elf: main.o $(PURE_CHAIN3_OBJS)
 #   	$(CC) $(LDFLAGS) $^ $(PURE_CHAIN3_LDLIBS) -o $@
 # Paths are relative to the directory of this file; pure_chain3.c is C99 and needs libm.
+# The flags below are target-specific: they apply to pure_chain3.o only and never change
+# how the rest of the firmware is compiled.
 PURE_CHAIN3_DIR := $(patsubst %/,%,$(dir $(lastword $(MAKEFILE_LIST))))
 PURE_CHAIN3_SRCS := $(PURE_CHAIN3_DIR)/pure_chain3.c
 PURE_CHAIN3_HDRS := $(PURE_CHAIN3_DIR)/pure_chain3.h
@@ -14,3 +16,6 @@ PURE_CHAIN3_INC := $(PURE_CHAIN3_DIR)
 PURE_CHAIN3_CPPFLAGS := -I$(PURE_CHAIN3_INC)
 PURE_CHAIN3_CFLAGS := -std=c99
 PURE_CHAIN3_LDLIBS := -lm
+$(PURE_CHAIN3_OBJS): CFLAGS += $(PURE_CHAIN3_CFLAGS)
+$(PURE_CHAIN3_OBJS): CPPFLAGS += $(PURE_CHAIN3_CPPFLAGS)
+$(PURE_CHAIN3_OBJS): $(PURE_CHAIN3_HDRS)

@@ -5,6 +5,26 @@
  * Finite-time tracking controller (Zhang et al., IEEE TIE 2018, eq. 3),
  * fixed step at SEA_RATE_HZ. C99, no heap, no global mutable state:
  * one sea_ctrl per controller instance.
+ *
+ * Use: sea_init() once (check that it returns SEA_OK), then one
+ * sea_step() or sea_step_ref() per tick. An instance whose parameters
+ * were never accepted (never initialised, zero-filled, garbage, or _init returned
+ * SEA_EPARAM and no later _set_params succeeded) makes both steps return
+ * SEA_EPARAM with u = 0 and change nothing: it is never silently dead.
+ *
+ * Interrupts: _set_params validates at once and returns its verdict; an accepted set
+ * is stored as the pending set under a sequence word and adopted whole at the start
+ * of the next step, before anything is computed. So _set_params may run in thread
+ * context while the steps run in a higher-priority interrupt of the same core (or the
+ * other way round) and no step ever uses a mix of two parameter sets; a step that
+ * interrupts _set_params keeps the previous set and adopts the new one a tick later.
+ * One context may call _set_params and one other the steps (and _set_tick, _status);
+ * _init runs before either starts. Not for two cores (no memory barriers).
+ *
+ * Floating point: every non-finite test looks at the bit pattern (exponent all ones),
+ * so the promises hold under -ffast-math or -ffinite-math-only too. The acceptance
+ * rule of _set_params is decided exactly as ftcgen decides it at generation time when
+ * the C is built in ISO mode (-std=c99: no fused multiply-add contraction).
  */
 #ifndef SEA_H
 #define SEA_H
@@ -18,31 +38,66 @@ extern "C" {
 #define SEA_N       4
 #define SEA_RATE_HZ 1000
 #define SEA_OK      0
-#define SEA_EPARAM  1 /* parameters rejected, nothing changed      */
-#define SEA_EINPUT  2 /* non-finite input: u set to the safe value */
+#define SEA_EPARAM  1 /* parameters rejected (nothing changed), or none accepted: u = 0 */
+#define SEA_EINPUT  2 /* non-finite input or result: u set to the safe value          */
+
+/* Bits of sea_status(): why the last step did what it did. */
+#define SEA_S_X0 0x00000001u /* x[0] was not finite */
+#define SEA_S_X1 0x00000002u /* x[1] was not finite */
+#define SEA_S_X2 0x00000004u /* x[2] was not finite */
+#define SEA_S_X3 0x00000008u /* x[3] was not finite */
+#define SEA_S_R 0x00000010u /* r was not finite (_step_ref) */
+#define SEA_S_OVERFLOW 0x00000020u /* the result overflowed from finite inputs */
+#define SEA_S_SAT_LOW 0x00000040u /* u saturated at u_min */
+#define SEA_S_SAT_HIGH 0x00000080u /* u saturated at u_max */
+#define SEA_S_NO_PARAMS 0x80000000u /* no parameter set accepted: the steps return EPARAM */
 
 typedef double sea_real;
 
-/* Tunable gains. k[0] is k1, the constant term of s^n + k_n s^(n-1) + ... + k1.
- * u_min / u_max may be -inf / +inf (no saturation) but not NaN. */
+/* Tunable parameters. k[0] is k1, the constant term of s^n + k_n s^(n-1) + ... + k1.
+ * u_min / u_max may be -inf / +inf (no saturation) but not NaN; u_safe is the value
+ * output on SEA_EINPUT, clamped into [u_min, u_max]. Fill one with
+ * sea_default_params() and change what you need: fields may be added later,
+ * so never build one field by field. */
 typedef struct {
     sea_real k[SEA_N];
-    sea_real tau, ell, u_min, u_max;
+    sea_real tau, ell, u_min, u_max, u_safe;
 } sea_params;
 
+/* An accepted parameter set as the steps use it (internal). */
 typedef struct {
-    sea_params p;
+    sea_real k[SEA_N];
     sea_real expo[SEA_N];  /* p_i = (1 + n tau) / (1 + (i-1) tau) */
     sea_real scale[SEA_N]; /* c_i / ell^(i-1)                     */
     sea_real gain;                     /* ell^n / G                           */
-    sea_real r[SEA_N + 1];  /* last r passed to _step_ref           */
+    sea_real u_min, u_max;
+    sea_real u_safe;                   /* clamped into [u_min, u_max]         */
+} sea_derived;
+
+/* One controller instance; its members are internal. */
+typedef struct {
+    sea_derived act;           /* the set in use: written by _init and the steps only */
+    volatile sea_derived next; /* the set _set_params accepted last                  */
+    volatile uint32_t seq;          /* odd while _set_params writes next, even when complete  */
+    uint32_t seen;                  /* seq of the set in act                                  */
+    uint32_t valid;                 /* 0x6a09e667u: _init ran and act holds an accepted set;
+                                       0xbb67ae85u: _init ran, no set accepted yet; any
+                                       other value (zero-filled, garbage): not initialised */
+    uint32_t status;                /* _status of the last step                               */
+    uint64_t ph[1]; /* reference phases in turns: top 64 bits of the fraction */
+    uint64_t phl[1]; /* and the 64 below them */
     uint64_t tick;
 } sea_ctrl;
 
-/* Defaults from the model file, tick 0. */
-void sea_init(sea_ctrl *c);
-/* SEA_EPARAM (and nothing changed) unless tau in (-1/n, 0], ell >= 1,
- * k and tau finite, k Hurwitz, u_min <= u_max. */
+/* The defaults from the model file. */
+void sea_default_params(sea_params *p);
+/* Tick 0 and the defaults: SEA_OK, or SEA_EPARAM if they are refused
+ * (ftcgen generate refuses such defaults, so a generated controller starts). */
+int sea_init(sea_ctrl *c);
+/* SEA_EPARAM (and nothing changed) unless tau in (-1/n, 0], ell >= 1, k, tau,
+ * ell and u_safe finite, k Hurwitz (in physical coordinates: the linearised closed loop),
+ * u_min <= u_max, and ell^n / G and every c_i / ell^(i-1) normal numbers. An accepted set
+ * takes effect at the start of the next step. */
 int sea_set_params(sea_ctrl *c, const sea_params *p);
 void sea_set_tick(sea_ctrl *c, uint64_t tick);
 uint64_t sea_tick(const sea_ctrl *c);
@@ -53,6 +108,8 @@ int sea_step(sea_ctrl *c, const sea_real x[SEA_N], sea_real *u);
 /* As _step with the reference given: r = y_r, y_r', ..., y_r^(n). */
 int sea_step_ref(sea_ctrl *c, const sea_real x[SEA_N],
                  const sea_real r[SEA_N + 1], sea_real *u);
+/* The SEA_S_... bits of the last step (SEA_S_NO_PARAMS while no set is in use). */
+uint32_t sea_status(const sea_ctrl *c);
 
 #ifdef __cplusplus
 }

@@ -3,7 +3,7 @@
  * Model: Series elastic actuator, link position tracking (chain coordinates)
  *
  * True plant, sensors and closed-loop batch runner (bench only). Each step
- * repeats the NumPy bench (ftcgen/bench/plant.py, closedloop.py) operation by
+ * repeats the NumPy bench (ftcgen/sim/plant.py, ftcgen/sim/closedloop.py) operation by
  * operation so that a noise-free run agrees with it tick by tick.
  */
 #include "sea_sim.h"
@@ -250,7 +250,8 @@ static void sea_sim_start(sea_sim_lane *ln, const sea_sim_config *cfg,
     ln->bad_rc = 0u;
     ln->status = SEA_SIM_OK;
     ln->live = 1;
-    sea_init(&ln->ctrl);
+    (void)sea_init(&ln->ctrl); /* the grid point's set below decides */
+    sea_default_params(&prm);
     for (i = 0; i < SEA_N; ++i) {
         prm.k[i] = (sea_real)gains[i];
     }

@@ -5,9 +5,13 @@
 #include "sea.h"
 
 #include <math.h>
+#include <string.h>
 #include <float.h>
 #include <stdint.h>
-#include <string.h>
+
+/* Magic words of the valid member: set only when _init ran (and a set was accepted). */
+#define SEA_READY   0x6a09e667u
+#define SEA_WAITING 0xbb67ae85u
 
 static const sea_real sea_weight[SEA_N] = {
     1.0f,
@@ -15,38 +19,43 @@ static const sea_real sea_weight[SEA_N] = {
     35000.0f,
     35000.0f,
 };
-static const sea_real sea_inv_G = 6.285714285714286e-11f;
+static const sea_real sea_inv_G = 6.285714e-11f;
 
 /* sea_fast_spow, float variant: signed power sig(a)^p = sign(a) * |a|^p.
  *
- * Measured (tests/test_fastpow.py, x86-64 gcc 12 -std=c99 -O2, bit-identical at -O0):
- *   every float |a| in [2^-40, 2^40], exhaustively, p in {1, .9, .8, .75, .6, .5, .4,
- *   .3, .25, .1, .999, 1-2^-24, .6666667, .001}: max error 1.89 ulp against the exact
- *   value (p = 1-2^-24; 1.75 at p = .9, 1.37 at p = .5, 1.21 at p = .1), i.e. at most
- *   2 ulp from the correctly rounded result (1 ulp for p <= 0.5); random p in (0, 1]:
- *   <= 2 ulp; all finite |a| incl. subnormal (sampled): <= 2 ulp.  With FMA
- *   contraction (-ffp-contract=fast) <= 1.4 ulp.  p == 1 is exact.
- * Cost: Cortex-M4F, arm-none-eabi-gcc 12 -O2 -std=c99: 88 instructions per call on
- *   the fast path (QEMU instruction trace; newlib powf + copysignf: 261); x86-64:
- *   ~82 instructions per call (callgrind; glibc powf + copysignf: ~80).
+ * Measured (tests/codegen/test_fastpow.py, x86-64 gcc 12 -std=c99 -O2, bit-identical at -O0):
+ *   every float |a| in [2^-40, 2^40], exhaustively, p in {.9, .8, .75, .6, .5, .4, .3, .25,
+ *   .1} (FTCGEN_FASTPOW_FULL=1; by default .9, .5, .1) and {.999, 1-2^-24, .6666667,
+ *   .8571429, .001}: max error 1.58 ulp against the exact value (p = .999; 1.39 at
+ *   p = .9, 1.20 at p = .5 and .1), i.e. at most 2 ulp from the correctly rounded result
+ *   (1 ulp for every p of the first set); random p in (0, 1], all finite |a| incl.
+ *   subnormal (sampled): <= 2 ulp; with FMA contraction (-ffp-contract=fast) <= 1.1 ulp.
+ *   p == 1 is exact.
+ * Cost: Cortex-M4F, arm-none-eabi-gcc 12 -O2 -std=c99: 82 instructions per call for a
+ *   normal |a| and 0 < p < 1 (QEMU instruction trace), 125 for a subnormal |a|, about 25
+ *   for 0, inf, NaN; newlib powf + copysignf: 261.
  *
  * Method: |a|^p = 2^(p * log2|a|).
- *   log2|a| = e + log2(m), m in [sqrt(1/2), sqrt(2)), from the exponent bits
- *             (memcpy, no type punning); t = m - 1 is exact and
- *             log2(1 + t) ~= t + t*R(t), R of degree 7 (minimax, absolute error).
- *   y = p*e + p*log2(m) is kept as y1 + q: p is split into 12-bit halves so that
+ *   log2|a| = e + log2(z), z in [0.699, 1.398), from the exponent bits (memcpy, no type
+ *             punning); the top 5 bits of z's fraction pick a row {c, 1/c, log2 c} of a
+ *             32-entry table, c a float near the middle of the row's interval whose
+ *             log2 is within 4e-11 of a float (an "accurate table"), so z - c is exact
+ *             (Sterbenz), r = (z - c)/c is within 0.0151 of 0 and
+ *             log2(z) = log2 c + r*A(r), A of degree 2 (minimax, absolute error 3.3e-9).
+ *   y = p*e + p*log2(z) is kept as y1 + q: p is split into 12-bit halves so that
  *             p*e = ph*e + pl*e exactly; the integer part n = round(y) comes from
  *             the 1.5*2^23 trick and f = (y1 - n) + q in [-1/2, 1/2] (y1 - n exact).
- *   2^f ~= 1 + f*G(f), G of degree 5 (minimax, relative error), and n is added
+ *   2^f ~= 1 + f*G(f), G of degree 5 (minimax, relative error 3.3e-9), and n is added
  *             straight into the exponent bits.
- * Coefficients: bench/derive_fastpow.py float.  Single precision only: every
- * literal is f-suffixed, no double arithmetic, no libm, no division, no tables,
- * no global state (Cortex-M4F FPU).  Products that must be exact are exact in any
- * case, so the accuracy does not depend on FMA contraction (-ffp-contract; the
- * last bit may differ).  On Cortex-M4F plain -std=c99 (no contraction) is the
- * faster build: VMUL + VADD take 2 cycles, a fused VFMA 3.  Needs
- * IEEE-754 binary32 with round-to-nearest and FLT_EVAL_METHOD 0 (as on Cortex-M4F
- * and x86-64); not valid under -ffast-math (it would fold the rounding trick).
+ * Coefficients and table: tools/derive_fastpow.py float.  Single precision only: every
+ * literal is f-suffixed, no double arithmetic, no libm, no division, no global mutable
+ * state (Cortex-M4F FPU); the table is 384 bytes of const data.  Products that must
+ * be exact are exact in any case, so the accuracy does not depend on FMA contraction
+ * (-ffp-contract; the last bit may differ).  On Cortex-M4F plain -std=c99 (no
+ * contraction) is the faster build: VMUL + VADD take 2 cycles, a fused VFMA 3.  Needs
+ * IEEE-754 binary32 with round-to-nearest and FLT_EVAL_METHOD 0 (as on Cortex-M4F and
+ * x86-64); not valid under -ffast-math (it would fold the rounding trick).  NaN, zero,
+ * infinity and the ranges are told apart by the bit patterns.
  *
  * Domain and special values (p is meant to be in (0, 1]):
  *   p == 1             -> a, exactly (also -0, inf, NaN)
@@ -63,166 +72,288 @@ static const sea_real sea_inv_G = 6.285714285714286e-11f;
 #error "sea_fast_spow (float) needs IEEE-754 binary32 float"
 #endif
 
-static float sea_fast_spow(float a, float p)
+/* {c, 1/c, log2 c} per interval of z = |a| / 2^e (tools/derive_fastpow.py). */
+static const float sea_fast_spow_log2_table[32][3] = {
+    {0x1.69fd6ap-1f, 0x1.6a1664p+0f, -0x1.00197ap-1f},
+    {0x1.72012ap-1f, 0x1.623e8ap+0f, -0x1.dfd8e4p-2f},
+    {0x1.79fd6p-1f, 0x1.5ac2cp+0f, -0x1.c04dc8p-2f},
+    {0x1.81f824p-1f, 0x1.53977ep+0f, -0x1.a17106p-2f},
+    {0x1.89f9bep-1f, 0x1.4cb0d2p+0f, -0x1.831c5p-2f},
+    {0x1.91fff8p-1f, 0x1.460cc2p+0f, -0x1.6552d2p-2f},
+    {0x1.99fbbep-1f, 0x1.3fb366p+0f, -0x1.4845b6p-2f},
+    {0x1.a1fb96p-1f, 0x1.399512p+0f, -0x1.2bb9a6p-2f},
+    {0x1.a9fb9cp-1f, 0x1.33b172p+0f, -0x1.0fb782p-2f},
+    {0x1.b2011ap-1f, 0x1.2e0198p+0f, -0x1.e85054p-3f},
+    {0x1.ba0298p-1f, 0x1.288944p+0f, -0x1.b24ecep-3f},
+    {0x1.c1fcf2p-1f, 0x1.234762p+0f, -0x1.7d7458p-3f},
+    {0x1.ca065cp-1f, 0x1.1e2afap+0f, -0x1.49268p-3f},
+    {0x1.d1fec6p-1f, 0x1.1945f6p+0f, -0x1.162d5ap-3f},
+    {0x1.d9fa92p-1f, 0x1.14891cp+0f, -0x1.c7f8dap-4f},
+    {0x1.e1f9fap-1f, 0x1.0ff268p+0f, -0x1.6518p-4f},
+    {0x1.e9fa84p-1f, 0x1.0b816ep+0f, -0x1.03ca14p-4f},
+    {0x1.f2054p-1f, 0x1.072f9ap+0f, -0x1.472d7p-5f},
+    {0x1.fa068cp-1f, 0x1.0305c2p+0f, -0x1.15704cp-6f},
+    {0x1.02824ap+0f, 0x1.fb07e4p-1f, 0x1.cd0ed8p-7f},
+    {0x1.09fe8p+0f, 0x1.ecc342p-1f, 0x1.c49d06p-5f},
+    {0x1.12064ep+0f, 0x1.de526cp-1f, 0x1.92120ep-4f},
+    {0x1.19f8dp+0f, 0x1.d0d732p-1f, 0x1.1d81cap-3f},
+    {0x1.21fbcp+0f, 0x1.c3ff9p-1f, 0x1.7048ep-3f},
+    {0x1.29f878p+0f, 0x1.b7e1e2p-1f, 0x1.c090cp-3f},
+    {0x1.3204e4p+0f, 0x1.ac502ap-1f, 0x1.07a84ap-2f},
+    {0x1.3a0456p+0f, 0x1.a1677cp-1f, 0x1.2dc576p-2f},
+    {0x1.42000ep+0f, 0x1.970e3ep-1f, 0x1.52dc2p-2f},
+    {0x1.4a0548p+0f, 0x1.8d29bep-1f, 0x1.7734dp-2f},
+    {0x1.51fa16p+0f, 0x1.83d04p-1f, 0x1.9a664ap-2f},
+    {0x1.59f964p+0f, 0x1.7ad95ep-1f, 0x1.bcf2f6p-2f},
+    {0x1.6201a4p+0f, 0x1.7240dp-1f, 0x1.dedad6p-2f}
+};
+
+/* 2^y = r * 2^n for y = p * (log2(bits ax as a float) + eadd), ax a positive normal, p finite.
+ * Returns r in [sqrt(1/2), sqrt(2)]; *s holds n in its low bits (s = n + 1.5*2^23 when
+ * |y| < 2^22) and *y a rough y for range checks. */
+static inline float sea_fast_spow_exp2_log2(uint32_t ax, int32_t eadd, float p, float *s, float *y)
 {
-    uint32_t ua, ax, sgn, k, mb, pb, wb, rb;
+    const uint32_t k = ax + 0x40cd0000u;      /* = ax - 0x3f330000 + 2^31: no wrap, e + 256 on top */
+    const uint32_t row = (k >> 18) & 31u;
+    const uint32_t zb = (k & 0x007fffffu) + 0x3f330000u;
+    const float *const t = sea_fast_spow_log2_table[row];
+    uint32_t pb;
     int32_t e;
-    int slow = 0;
-    float m, t, r, l, fe, ph, pl, y1, q, s, nf, f;
+    float z, r, a, l, fe, ph, pl, y1, q, nf, f, g;
 
-    memcpy(&ua, &a, sizeof ua);
-    memcpy(&pb, &p, sizeof pb);
-    ax = ua & 0x7fffffffu;
-    sgn = ua ^ ax;
+    (void)memcpy(&z, &zb, sizeof z);
+    r = (z - t[0]) * t[1];                    /* z - c exact (Sterbenz); |r| <= 0.0151 */
 
-    /* Rare cases: a zero, subnormal, inf or NaN; or p outside (0, 1) (incl. NaN):
-     * 0 < p < 1 exactly when the bits of p are in [1, 0x3f7fffff]. */
-    if ((ax - 0x00800000u >= 0x7f000000u) || (pb - 1u >= 0x3f7fffffu)) {
-        if (a != a || p != p)
-            return a + p;                     /* NaN in, NaN out */
-        if (p == 1.0f || ax == 0u)
-            return a;                         /* identity; sig(0)^p = 0 */
-        if (p == 0.0f || ax == 0x3f800000u || ax == 0x7f800000u) {
-            /* p = 0 or |a| = 1: +-1 (also for p = +-inf);  |a| = inf: +-inf or +-0 */
-            rb = (p == 0.0f || ax == 0x3f800000u) ? 0x3f800000u : p > 0.0f ? 0x7f800000u : 0u;
-            rb |= sgn;
-            memcpy(&r, &rb, sizeof r);
-            return r;
-        }
-        if (ax < 0x00800000u) {
-            /* subnormal: the bits of |a| * 2^24 less 24 in the exponent field
-             * (mod 2^32), which the offset below turns back into the right e */
-            m = a * 0x1p24f;
-            memcpy(&ax, &m, sizeof ax);
-            ax = (ax & 0x7fffffffu) - 0x0c000000u;
-        }
-        slow = 1;
-    }
-
-    /* |a| = 2^e * m, m in [sqrt(1/2), sqrt(2)): offset the bits by those of sqrt(1/2)
-     * (0x3f3504f3) plus 2^31, the field from bit 23 up then holds e + 256. */
-    k = ax + 0x40cafb0du;                     /* = ax - 0x3f3504f3 + 2^31, no wrap */
-    e = (int32_t)(k >> 23) - 256;
-    mb = (k & 0x007fffffu) + 0x3f3504f3u;
-    memcpy(&m, &mb, sizeof m);
-    t = m - 1.0f;                             /* exact (Sterbenz) */
-
-    /* log2(1 + t) = t + t*R(t), |error| <= 5.3e-8 on [sqrt(1/2)-1, sqrt(2)-1] */
-    r = -0x1.2a7c18p-3f;
-    r = r * t + 0x1.e526cap-3f;
-    r = r * t - 0x1.001218p-2f;
-    r = r * t + 0x1.2596a4p-2f;
-    r = r * t - 0x1.70bab4p-2f;
-    r = r * t + 0x1.ec7b64p-2f;
-    r = r * t - 0x1.7155bap-1f;
-    r = r * t + 0x1.c551c8p-2f;
-    l = t + t * r;
+    /* log2(1 + r) = r*A(r), |error| <= 3.3e-9 on [-0.0151, 0.0151] */
+    a = 0x1.ec9c04p-2f;
+    a = a * r - 0x1.715d5cp-1f;
+    a = a * r + 0x1.715476p+0f;
+    l = t[2] + r * a;
 
     /* y = p*(e + l) = y1 + q with y1 = ph*e exact and q = p*l + pl*e (pl*e exact). */
+    (void)memcpy(&pb, &p, sizeof pb);
     pb &= 0xfffff000u;                        /* ph: the top 12 significant bits */
-    memcpy(&ph, &pb, sizeof ph);
+    (void)memcpy(&ph, &pb, sizeof ph);
     pl = p - ph;                              /* exact, <= 12 significant bits */
+    e = ((int32_t)(k >> 23) - 256) + eadd;
     fe = (float)e;
-    y1 = ph * fe;                             /* exact: 12 bits * 8 bits */
+    y1 = ph * fe;                             /* exact: 12 bits * 9 bits */
     q = p * l + pl * fe;
+    *y = p * (fe + l);
 
     /* n = round(y) by the 1.5*2^23 trick: the low bits of s then hold n. */
-    s = (y1 + q) + 0x1.8p23f;
-    memcpy(&wb, &s, sizeof wb);
-    nf = s - 0x1.8p23f;
+    *s = (y1 + q) + 0x1.8p23f;
+    nf = *s - 0x1.8p23f;
     f = (y1 - nf) + q;                        /* y1 - nf exact; |f| <= 1/2 + tiny */
 
     /* 2^f = 1 + f*G(f), relative error <= 3.4e-9 on [-1/2, 1/2] */
-    r = 0x1.41bd96p-13f;
-    r = r * f + 0x1.5f071ap-10f;
-    r = r * f + 0x1.3b2d94p-7f;
-    r = r * f + 0x1.c6af7ep-5f;
-    r = r * f + 0x1.ebfbdcp-3f;
-    r = r * f + 0x1.62e43p-1f;
-    r = 1.0f + f * r;
+    g = 0x1.41bd96p-13f;
+    g = g * f + 0x1.5f071ap-10f;
+    g = g * f + 0x1.3b2d94p-7f;
+    g = g * f + 0x1.c6af7ep-5f;
+    g = g * f + 0x1.ebfbdcp-3f;
+    g = g * f + 0x1.62e43p-1f;
+    return 1.0f + f * g;
+}
 
-    if (!slow) {
-        /* 2^f * 2^n: add n to the exponent field.  For a normal and 0 < p < 1,
-         * y is in (-126, 128) and the field stays in [1, 254]; wb << 23 is
-         * n << 23 (mod 2^32) because 0x4b400000 << 23 == 0 (mod 2^32). */
-        memcpy(&rb, &r, sizeof rb);
-        rb = (rb + (wb << 23)) | sgn;
+/* Everything but a normal a with 0 < p < 1 (see the table of special values above). */
+static float sea_fast_spow_rare(float a, float p)
+{
+    uint32_t ua, pb, ax, pa, sgn, rb, wb;
+    int32_t eadd = 0;
+    float r, s, y, m;
+
+    (void)memcpy(&ua, &a, sizeof ua);
+    (void)memcpy(&pb, &p, sizeof pb);
+    ax = ua & 0x7fffffffu;
+    pa = pb & 0x7fffffffu;
+    sgn = ua ^ ax;
+    if ((ax > 0x7f800000u) || (pa > 0x7f800000u)) {
+        r = a + p;                            /* NaN in, NaN out */
+    } else if ((pb == 0x3f800000u) || (ax == 0u)) {
+        r = a;                                /* identity; sig(0)^p = 0 */
+    } else if ((pa == 0u) || (ax == 0x3f800000u)) {
+        rb = sgn | 0x3f800000u;               /* p = 0 or |a| = 1: +-1 (also for p = +-inf) */
+        (void)memcpy(&r, &rb, sizeof r);
+    } else if (ax == 0x7f800000u) {
+        rb = (pb < 0x80000000u) ? (sgn | 0x7f800000u) : sgn;  /* |a| = inf: +-inf or +-0 */
+        (void)memcpy(&r, &rb, sizeof r);
     } else {
-        /* p outside (0, 1) or subnormal a: saturate on a rough y (only here is n
-         * converted to int, so a huge y above was harmless), then scale in two
-         * exact-range steps so that a subnormal result is rounded once. */
-        int32_t n, n1;
-        float s1, s2;
-        s = p * (fe + l);
-        if (s > 200.0f) {
-            rb = sgn | 0x7f800000u;
-        } else if (s < -200.0f) {
+        if (ax < 0x00800000u) {
+            /* subnormal: |a| * 2^24 is normal, its exponent 24 too high */
+            m = a * 0x1p24f;
+            (void)memcpy(&ax, &m, sizeof ax);
+            ax &= 0x7fffffffu;
+            eadd = -24;
+        }
+        r = sea_fast_spow_exp2_log2(ax, eadd, p, &s, &y);
+        (void)memcpy(&rb, &r, sizeof rb);
+        if (y > 200.0f) {                     /* saturate on the rough y: only then is n */
+            rb = sgn | 0x7f800000u;           /* converted, so a huge y was harmless    */
+        } else if (y < -200.0f) {
             rb = sgn;
         } else {
-            n = (int32_t)nf;                  /* |nf| <= 201: exact, defined */
-            if (n > 130)
-                n = 130;
-            if (n < -152)
-                n = -152;
-            n1 = n / 2;
-            rb = (uint32_t)(n1 + 127) << 23;
-            memcpy(&s1, &rb, sizeof s1);
-            rb = (uint32_t)(n - n1 + 127) << 23;
-            memcpy(&s2, &rb, sizeof s2);
-            r = (r * s1) * s2;
-            memcpy(&rb, &r, sizeof rb);
-            rb |= sgn;
+            int32_t n = (int32_t)(s - 0x1.8p23f); /* |n| <= 201: exact, defined */
+            if ((n >= -125) && (n <= 127)) {
+                (void)memcpy(&wb, &s, sizeof wb);
+                rb = (rb + (wb << 23)) | sgn; /* a normal result: as on the fast path */
+            } else {
+                /* scale in two exact-range steps, so that a subnormal result is rounded once */
+                int32_t n1, b1, b2;
+                float s1, s2;
+                if (n > 130) {
+                    n = 130;
+                }
+                if (n < -152) {
+                    n = -152;
+                }
+                n1 = n / 2;
+                b1 = n1 + 127;
+                b2 = (n - n1) + 127;
+                wb = (uint32_t)b1 << 23;
+                (void)memcpy(&s1, &wb, sizeof s1);
+                wb = (uint32_t)b2 << 23;
+                (void)memcpy(&s2, &wb, sizeof s2);
+                r = (r * s1) * s2;
+                (void)memcpy(&rb, &r, sizeof rb);
+                rb |= sgn;
+            }
         }
+        (void)memcpy(&r, &rb, sizeof r);
     }
-    memcpy(&r, &rb, sizeof r);
     return r;
 }
-/* High 64 bits of the 128-bit product a * b, in portable C99. */
-static uint64_t sea_mulhi64(uint64_t a, uint64_t b)
+
+static float sea_fast_spow(float a, float p)
 {
-    const uint64_t a_lo = a & 0xffffffffu, a_hi = a >> 32;
-    const uint64_t b_lo = b & 0xffffffffu, b_hi = b >> 32;
-    const uint64_t lo_lo = a_lo * b_lo, hi_lo = a_hi * b_lo;
-    const uint64_t lo_hi = a_lo * b_hi, hi_hi = a_hi * b_hi;
-    const uint64_t cross = (lo_lo >> 32) + (hi_lo & 0xffffffffu) + lo_hi; /* < 2^64 */
-    return hi_hi + (hi_lo >> 32) + (cross >> 32);
+    uint32_t ua, pb, ax, rb, wb;
+    float r, s, y;
+
+    (void)memcpy(&ua, &a, sizeof ua);
+    (void)memcpy(&pb, &p, sizeof pb);
+    ax = ua & 0x7fffffffu;
+    /* Normal a and 0 < p < 1 (bits of p in [1, 0x3f7fffff]); anything else is rare
+     * (two calls, so that the rare code stays out of line and the fast path in registers). */
+    if (ax - 0x00800000u >= 0x7f000000u) {
+        return sea_fast_spow_rare(a, p);
+    }
+    if (pb - 1u >= 0x3f7fffffu) {
+        return sea_fast_spow_rare(a, p);
+    }
+    r = sea_fast_spow_exp2_log2(ax, 0, p, &s, &y);
+    /* 2^f * 2^n: add n to the exponent field.  For a normal and 0 < p < 1, y is in
+     * (-126, 128) and the field stays in [1, 254]; wb << 23 is n << 23 (mod 2^32)
+     * because 0x4b400000 << 23 == 0 (mod 2^32). */
+    (void)memcpy(&rb, &r, sizeof rb);
+    (void)memcpy(&wb, &s, sizeof wb);
+    rb = (rb + (wb << 23)) | (ua ^ ax);
+    (void)memcpy(&r, &rb, sizeof r);
+    return r;
 }
-static const sea_real sea_rot_cos0[64] = {
-    1.0f, 0.9999875000260416f, 0.9999500004166653f, 0.9998875021093592f,
-    0.9998000066665778f, 0.9996875162757026f, 0.9995500337489875f, 0.9993875625234886f,
-    0.9992001066609779f, 0.9989876708478425f, 0.9987502603949663f, 0.9984878812375985f,
-    0.9982005399352042f, 0.9978882436713011f, 0.9975510002532796f, 0.9971888181122075f,
-    0.9968017063026194f, 0.9963896745022904f, 0.9959527330119943f, 0.9954908927552453f,
-    0.9950041652780258f, 0.9944925627484974f, 0.9939560979566968f, 0.9933947843142158f,
-    0.9928086358538663f, 0.992197667229329f, 0.9915618937147881f, 0.9909013312045479f,
-    0.9902159962126371f, 0.9895059058723947f, 0.9887710779360422f, 0.9880115307742399f,
-    0.9872272833756269f, 0.9864183553463477f, 0.9855847669095608f, 0.9847265389049334f,
-    0.9838436927881214f, 0.9829362506302315f, 0.9820042351172703f, 0.9810476695495772f,
-    0.9800665778412416f, 0.9790609845195051f, 0.9780309147241483f, 0.9769763942068623f,
-    0.9758974493306055f, 0.9747941070689433f, 0.9736663950053749f, 0.972514341332643f,
-    0.9713379748520296f, 0.9701373249726354f, 0.9689124217106447f, 0.9676632956885756f,
-    0.9663899781345132f, 0.9650925008813303f, 0.9637708963658905f, 0.962425197628238f,
-    0.9610554383107709f, 0.9596616526574011f, 0.9582438755126972f, 0.9568021423210139f,
-    0.955336489125606f, 0.9538469525677271f, 0.9523335698857134f, 0.9507963789140532f,
+/* {sin, cos}(2 pi i / 64): the rows of trig: recurrence (correctly rounded). */
+static const sea_real sea_sine_table[64][2] = {
+    {0x0p+0f, 0x1p+0f},
+    {0x1.917a6cp-4f, 0x1.fd88dap-1f},
+    {0x1.8f8b84p-3f, 0x1.f6297cp-1f},
+    {0x1.294062p-2f, 0x1.e9f416p-1f},
+    {0x1.87de2ap-2f, 0x1.d906bcp-1f},
+    {0x1.e2b5d4p-2f, 0x1.c38b3p-1f},
+    {0x1.1c73b4p-1f, 0x1.a9b662p-1f},
+    {0x1.44cf32p-1f, 0x1.8bc806p-1f},
+    {0x1.6a09e6p-1f, 0x1.6a09e6p-1f},
+    {0x1.8bc806p-1f, 0x1.44cf32p-1f},
+    {0x1.a9b662p-1f, 0x1.1c73b4p-1f},
+    {0x1.c38b3p-1f, 0x1.e2b5d4p-2f},
+    {0x1.d906bcp-1f, 0x1.87de2ap-2f},
+    {0x1.e9f416p-1f, 0x1.294062p-2f},
+    {0x1.f6297cp-1f, 0x1.8f8b84p-3f},
+    {0x1.fd88dap-1f, 0x1.917a6cp-4f},
+    {0x1p+0f, 0x0p+0f},
+    {0x1.fd88dap-1f, -0x1.917a6cp-4f},
+    {0x1.f6297cp-1f, -0x1.8f8b84p-3f},
+    {0x1.e9f416p-1f, -0x1.294062p-2f},
+    {0x1.d906bcp-1f, -0x1.87de2ap-2f},
+    {0x1.c38b3p-1f, -0x1.e2b5d4p-2f},
+    {0x1.a9b662p-1f, -0x1.1c73b4p-1f},
+    {0x1.8bc806p-1f, -0x1.44cf32p-1f},
+    {0x1.6a09e6p-1f, -0x1.6a09e6p-1f},
+    {0x1.44cf32p-1f, -0x1.8bc806p-1f},
+    {0x1.1c73b4p-1f, -0x1.a9b662p-1f},
+    {0x1.e2b5d4p-2f, -0x1.c38b3p-1f},
+    {0x1.87de2ap-2f, -0x1.d906bcp-1f},
+    {0x1.294062p-2f, -0x1.e9f416p-1f},
+    {0x1.8f8b84p-3f, -0x1.f6297cp-1f},
+    {0x1.917a6cp-4f, -0x1.fd88dap-1f},
+    {0x0p+0f, -0x1p+0f},
+    {-0x1.917a6cp-4f, -0x1.fd88dap-1f},
+    {-0x1.8f8b84p-3f, -0x1.f6297cp-1f},
+    {-0x1.294062p-2f, -0x1.e9f416p-1f},
+    {-0x1.87de2ap-2f, -0x1.d906bcp-1f},
+    {-0x1.e2b5d4p-2f, -0x1.c38b3p-1f},
+    {-0x1.1c73b4p-1f, -0x1.a9b662p-1f},
+    {-0x1.44cf32p-1f, -0x1.8bc806p-1f},
+    {-0x1.6a09e6p-1f, -0x1.6a09e6p-1f},
+    {-0x1.8bc806p-1f, -0x1.44cf32p-1f},
+    {-0x1.a9b662p-1f, -0x1.1c73b4p-1f},
+    {-0x1.c38b3p-1f, -0x1.e2b5d4p-2f},
+    {-0x1.d906bcp-1f, -0x1.87de2ap-2f},
+    {-0x1.e9f416p-1f, -0x1.294062p-2f},
+    {-0x1.f6297cp-1f, -0x1.8f8b84p-3f},
+    {-0x1.fd88dap-1f, -0x1.917a6cp-4f},
+    {-0x1p+0f, 0x0p+0f},
+    {-0x1.fd88dap-1f, 0x1.917a6cp-4f},
+    {-0x1.f6297cp-1f, 0x1.8f8b84p-3f},
+    {-0x1.e9f416p-1f, 0x1.294062p-2f},
+    {-0x1.d906bcp-1f, 0x1.87de2ap-2f},
+    {-0x1.c38b3p-1f, 0x1.e2b5d4p-2f},
+    {-0x1.a9b662p-1f, 0x1.1c73b4p-1f},
+    {-0x1.8bc806p-1f, 0x1.44cf32p-1f},
+    {-0x1.6a09e6p-1f, 0x1.6a09e6p-1f},
+    {-0x1.44cf32p-1f, 0x1.8bc806p-1f},
+    {-0x1.1c73b4p-1f, 0x1.a9b662p-1f},
+    {-0x1.e2b5d4p-2f, 0x1.c38b3p-1f},
+    {-0x1.87de2ap-2f, 0x1.d906bcp-1f},
+    {-0x1.294062p-2f, 0x1.e9f416p-1f},
+    {-0x1.8f8b84p-3f, 0x1.f6297cp-1f},
+    {-0x1.917a6cp-4f, 0x1.fd88dap-1f},
 };
-static const sea_real sea_rot_sin0[64] = {
-    0.0f, 0.004999979166692708f, 0.009999833334166664f, 0.014999437506328091f,
-    0.01999866669333308f, 0.024997395914712332f, 0.02999550020249566f, 0.034992854604336196f,
-    0.03998933418663416f, 0.044984814037660234f, 0.04997916927067833f, 0.05497227502706773f,
-    0.0599640064794446f, 0.0649542388347826f, 0.06994284733753277f, 0.07492970727274234f,
-    0.07991469396917268f, 0.08489768280241602f, 0.08987854919801105f, 0.0948571686345573f,
-    0.09983341664682815f, 0.1048071688288825f, 0.10977830083717481f, 0.11474668839366381f,
-    0.11971220728891936f, 0.12467473338522769f, 0.12963414261969486f, 0.1345903110073483f,
-    0.1395431146442365f, 0.14449242971052642f, 0.14943813247359922f, 0.1543800992911434f,
-    0.15931820661424595f, 0.16425233099048098f, 0.169182349066996f, 0.17410813759359595f,
-    0.17902957342582418f, 0.18394653352804122f, 0.18885889497650057f, 0.19376653496242194f,
-    0.19866933079506122f, 0.20356715990477797f, 0.20845989984609958f, 0.2133474283007823f,
-    0.21822962308086932f, 0.22310636213174545f, 0.2279775235351884f, 0.23284298551241678f,
-    0.23770262642713458f, 0.24255632478857206f, 0.24740395925452294f, 0.25224540863437805f,
-    0.2570805518921551f, 0.2619092681495244f, 0.26673143668883115f, 0.27154693695611287f,
-    0.2763556485641137f, 0.281157451295294f, 0.28595222510483553f, 0.29073985012364273f,
-    0.2955202066613396f, 0.3002931752092615f, 0.3050586364434435f, 0.30981647122760286f,
-};
+
+/* 0: v is finite; 1: +inf; -1: -inf; 2: NaN. From the bit pattern only (memcpy, no
+ * classification macro), so no compiler flag can fold the test away. */
+static inline int sea_kind(sea_real v)
+{
+    uint32_t b;
+    int kind = 0;
+    (void)memcpy(&b, &v, sizeof b);
+    if ((b & 0x7f800000u) == 0x7f800000u) {
+        if ((b & 0x007fffffu) != 0u) {
+            kind = 2;
+        } else if ((b & 0x80000000u) != 0u) {
+            kind = -1;
+        } else {
+            kind = 1;
+        }
+    }
+    return kind;
+}
+
+/* Nonzero iff v is finite: its exponent field is not all ones. */
+static inline int sea_finite(sea_real v)
+{
+    uint32_t b;
+    (void)memcpy(&b, &v, sizeof b);
+    return (b & 0x7f800000u) != 0x7f800000u;
+}
+
+/* Nonzero iff v is a normal number: neither zero, subnormal (flushed by some builds) nor
+ * non-finite. */
+static int sea_normal(sea_real v)
+{
+    uint32_t b;
+    (void)memcpy(&b, &v, sizeof b);
+    b &= 0x7f800000u;
+    return (b != 0u) && (b != 0x7f800000u);
+}
 
 /* sig(a)^p = sign(a) |a|^p, sig(0)^p = 0; p == 1 (tau = 0) is exactly linear. */
 static inline sea_real sea_spow(sea_real a, sea_real p)
@@ -241,7 +372,7 @@ static inline sea_real sea_spow(sea_real a, sea_real p)
 
 /* Routh: s^n + k[n-1] s^(n-1) + ... + k[0] is Hurwitz iff every reduction step
  * keeps a positive leading pair of coefficients. */
-static int sea_is_hurwitz(const sea_real k[SEA_N])
+static int sea_hurwitz(const sea_real k[SEA_N])
 {
     sea_real a[SEA_N + 1];
     int i, m;
@@ -251,7 +382,7 @@ static int sea_is_hurwitz(const sea_real k[SEA_N])
     }
     for (m = SEA_N; m > 0; --m) {
         sea_real mu;
-        if (!(a[1] > 0.0f)) {
+        if (!(sea_finite(a[1]) && a[1] > 0.0f)) { /* NaN and overflow refused */
             return 0;
         }
         mu = a[0] / a[1];
@@ -262,59 +393,148 @@ static int sea_is_hurwitz(const sea_real k[SEA_N])
     return 1;
 }
 
-static inline sea_real sea_clamp(const sea_ctrl *c, sea_real u)
+/* Validate p and derive the set the steps use: OK (d filled) or EPARAM (the rule of
+ * ftcgen.symbolic.acceptance, which checks the defaults at generation time). */
+static int sea_derive(const sea_params *p, sea_derived *d)
 {
-    if (u < c->p.u_min) {
-        return c->p.u_min;
+    sea_real scale[SEA_N], poly[SEA_N];
+    sea_real ell_pow = 1.0f;
+    sea_real gain;
+    const sea_real deg = 1.0f + (float)SEA_N * p->tau; /* 1 + n tau */
+    const int lo = sea_kind(p->u_min), hi = sea_kind(p->u_max);
+    int i;
+    if (!(sea_finite(p->tau) && p->tau <= 0.0f && deg > 0.0f)) {
+        return SEA_EPARAM;
     }
-    if (u > c->p.u_max) {
-        return c->p.u_max;
+    if (!(sea_finite(p->ell) && p->ell >= 1.0f)) {
+        return SEA_EPARAM;
     }
-    return u;
+    if (!sea_finite(p->u_safe)) {
+        return SEA_EPARAM;
+    }
+    /* Finite limits, or -inf / +inf ("no limit") each on its own side; never NaN. */
+    if (!((lo == 0 || lo == -1) && (hi == 0 || hi == 1) && p->u_min <= p->u_max)) {
+        return SEA_EPARAM;
+    }
+    for (i = 0; i < SEA_N; ++i) {
+        if (!sea_finite(p->k[i])) {
+            return SEA_EPARAM;
+        }
+    }
+    for (i = 0; i < SEA_N; ++i) {
+        scale[i] = sea_weight[i] / ell_pow;
+        ell_pow *= p->ell;
+    }
+    gain = ell_pow * sea_inv_G; /* either sign: G carries the sign of the g_i */
+    if (!sea_normal(gain)) {
+        return SEA_EPARAM; /* ell^n / G overflows the scalar type */
+    }
+    for (i = 0; i < SEA_N; ++i) {
+        if (!sea_normal(scale[i])) {
+            return SEA_EPARAM; /* c_i / ell^(i-1) underflows */
+        }
+    }
+    poly[0] = p->k[0];
+    poly[1] = p->k[1];
+    poly[2] = p->k[2];
+    poly[3] = p->k[3];
+    if (!sea_hurwitz(poly)) {
+        return SEA_EPARAM;
+    }
+    for (i = 0; i < SEA_N; ++i) {
+        d->k[i] = p->k[i];
+        d->expo[i] = deg / (1.0f + (float)i * p->tau);
+        d->scale[i] = scale[i];
+    }
+    d->gain = gain;
+    d->u_min = p->u_min;
+    d->u_max = p->u_max;
+    d->u_safe = (p->u_safe < p->u_min) ? p->u_min : ((p->u_safe > p->u_max) ? p->u_max : p->u_safe);
+    return SEA_OK;
+}
+
+/* Member by member, as volatile accesses, so no store to the pending set moves across
+ * the stores of the sequence word. */
+static void sea_copy(volatile sea_derived *dst, const volatile sea_derived *src)
+{
+    int i;
+    for (i = 0; i < SEA_N; ++i) {
+        dst->k[i] = src->k[i];
+        dst->expo[i] = src->expo[i];
+        dst->scale[i] = src->scale[i];
+    }
+    dst->gain = src->gain;
+    dst->u_min = src->u_min;
+    dst->u_max = src->u_max;
+    dst->u_safe = src->u_safe;
+}
+
+/* Adopt the pending set if one is complete and new; nonzero when a set is in use. */
+static int sea_ready(sea_ctrl *c)
+{
+    if (c->valid == SEA_READY || c->valid == SEA_WAITING) {
+        const uint32_t s = c->seq;
+        if ((s & 1u) == 0u && s != c->seen) {
+            sea_derived d;
+            sea_copy(&d, &c->next);
+            if (c->seq == s) { /* not rewritten meanwhile: d is one whole set */
+                c->act = d;
+                c->seen = s;
+                c->valid = SEA_READY;
+            }
+        }
+    }
+    return c->valid == SEA_READY;
 }
 
 /* Reference state at c->tick from the tick alone (after _init and _set_tick). */
 static void sea_anchor(sea_ctrl *c)
 {
-    const uint64_t tick = c->tick & ~(uint64_t)63u; /* the anchor tick */
-    const uint64_t ph0 = tick * UINT64_C(0x003426e260bce296) + sea_mulhi64(tick, UINT64_C(0x21ea4a079f58b4c2));
-    const uint64_t top0 = ph0 >> 40;
-    const sea_real th0 = (sea_real)top0 * 3.7450702829239286e-07f;
-    c->rot_s[0] = sinf(th0);
-    c->rot_c[0] = cosf(th0);
+    const uint64_t tick = c->tick;
+    const uint64_t tl0 = (tick & 0xffffffffu) * 0x21ea4a08u;
+    c->phl[0] = (uint32_t)(tl0 & 0xffffffffu);
+    c->ph[0] = tick * UINT64_C(0x003426e260bce296) + (tick >> 32) * 0x21ea4a08u + (tl0 >> 32);
 }
 
 /* Reference state one tick on (after each step). */
 static inline void sea_advance(sea_ctrl *c)
 {
-    if ((c->tick & 63u) == 0u) {
-        sea_anchor(c);
-    }
+    const uint64_t low0 = (uint64_t)c->phl[0] + 0x21ea4a08u; /* + one tick of omega / (2 pi rate) */
+    c->phl[0] = (uint32_t)(low0 & 0xffffffffu);
+    c->ph[0] += UINT64_C(0x003426e260bce296) + (low0 >> 32);
 }
 
 /* r[j] = d^j y_r / dt^j at c->tick. */
 static inline void sea_reference_jet(const sea_ctrl *c, sea_real r[SEA_N + 1])
 {
-    const uint64_t j = c->tick & 63u; /* ticks since the anchor */
-    const sea_real rs0 = c->rot_s[0] * sea_rot_cos0[j] + c->rot_c[0] * sea_rot_sin0[j];
-    const sea_real rc0 = c->rot_c[0] * sea_rot_cos0[j] - c->rot_s[0] * sea_rot_sin0[j];
-    r[0] = 0.5f*rs0;
-    r[1] = 2.5f*rc0;
-    r[2] = -12.5f*rs0;
-    r[3] = -62.5f*rc0;
-    r[4] = 312.5f*rs0;
+    const uint32_t h0 = (uint32_t)(c->ph[0] >> 32) + 0x02000000u; /* + half a row: the nearest row */
+    const uint32_t i0 = h0 >> 26; /* the row */
+    const uint32_t w0 = h0 & 0x03ffffffu;
+    const sea_real x0 = ((sea_real)w0 - 3.3554432e+07f) * 1.4629181e-09f; /* |x| <= pi/64 */
+    const sea_real xx0 = x0 * x0;
+    const sea_real sx0 = x0 - x0 * xx0 * (0.16666667f - xx0 * 0.008333334f);
+    const sea_real cm0 = xx0 * (0.5f - xx0 * 0.041666668f);
+    const sea_real ts0 = sea_sine_table[i0][0];
+    const sea_real tc0 = sea_sine_table[i0][1];
+    const sea_real sn0 = ts0 + (tc0 * sx0 - ts0 * cm0);
+    const sea_real cs0 = tc0 - (ts0 * sx0 + tc0 * cm0);
+    r[0] = 0.5f*sn0;
+    r[1] = 2.5f*cs0;
+    r[2] = -12.5f*sn0;
+    r[3] = -62.5f*cs0;
+    r[4] = 312.5f*sn0;
 }
 
 /* Steady-state generators: xs[0..n-1] = x*_1..x*_n, xs[n] = u*. */
 static inline void sea_generators(const sea_real r[SEA_N + 1], sea_real xs[SEA_N + 1])
 {
-    const sea_real t0 = 0.9999999999999999f*r[0] + 0.007142857142857142f*r[1] + 2.8571428571428567e-05f*r[2];
-    const sea_real t1 = 0.9999999999999999f*r[1] + 0.007142857142857142f*r[2] + 2.8571428571428567e-05f*r[3];
+    const sea_real t0 = 1.0f*r[0] + 0.007142857f*r[1] + 2.8571429e-05f*r[2];
+    const sea_real t1 = 1.0f*r[1] + 0.007142857f*r[2] + 2.8571429e-05f*r[3];
     const sea_real t2 = 0.14f*t0;
     const sea_real t3 = 0.14f*r[0];
     const sea_real t4 = -t3;
     const sea_real t5 = 0.001f*t1;
-    const sea_real t6 = t2 + t4 + t5 + 2.1999999999999997e-06f*r[2] + 1.571428571428571e-08f*r[3] + 6.285714285714285e-11f*r[4];
+    const sea_real t6 = t2 + t4 + t5 + 2.2e-06f*r[2] + 1.5714285e-08f*r[3] + 6.285714e-11f*r[4];
     xs[0] = r[0];
     xs[1] = r[1];
     xs[2] = t0;
@@ -322,87 +542,93 @@ static inline void sea_generators(const sea_real r[SEA_N + 1], sea_real xs[SEA_N
     xs[4] = t6;
 }
 
-/* A non-finite x (or x*) always makes the output non-finite (NaN propagates, an
- * infinite error meets k_i > 0), so one test of the result covers the inputs. */
-static inline int sea_law(const sea_ctrl *c, const sea_real x[SEA_N],
-               const sea_real xs[SEA_N + 1], sea_real *u)
+/* Status bits of the non-finite entries of x: bit i for x[i]. */
+static inline uint32_t sea_check(const sea_real x[SEA_N])
+{
+    uint32_t status = 0u, bit = 1u;
+    int i;
+    for (i = 0; i < SEA_N; ++i) {
+        if (!sea_finite(x[i])) {
+            status |= bit;
+        }
+        bit <<= 1u;
+    }
+    return status;
+}
+
+/* u from finite x and xs with the set d: saturated into [u_min, u_max]; a result that
+ * overflowed saturates toward its sign when that limit is finite, else EINPUT. */
+static inline int sea_law(const sea_derived *d, const sea_real x[SEA_N],
+               const sea_real xs[SEA_N + 1], sea_real *u, uint32_t *status)
 {
     sea_real v = 0.0f;
     sea_real out;
-    v -= c->p.k[0] * sea_spow(c->scale[0] * (x[0] - xs[0]), c->expo[0]);
-    v -= c->p.k[1] * sea_spow(c->scale[1] * (x[1] - xs[1]), c->expo[1]);
-    v -= c->p.k[2] * sea_spow(c->scale[2] * (x[2] - xs[2]), c->expo[2]);
-    v -= c->p.k[3] * sea_spow(c->scale[3] * (x[3] - xs[3]), c->expo[3]);
-    out = c->gain * v + xs[SEA_N];
-    if (!isfinite(out)) {
-        *u = sea_clamp(c, 0.0f);
-        return SEA_EINPUT;
+    int kind, rc = SEA_OK;
+    v -= d->k[0] * sea_spow(d->scale[0] * (x[0] - xs[0]), d->expo[0]);
+    v -= d->k[1] * sea_spow(d->scale[1] * (x[1] - xs[1]), d->expo[1]);
+    v -= d->k[2] * sea_spow(d->scale[2] * (x[2] - xs[2]), d->expo[2]);
+    v -= d->k[3] * sea_spow(d->scale[3] * (x[3] - xs[3]), d->expo[3]);
+    out = d->gain * v + xs[SEA_N];
+    kind = sea_kind(out);
+    if (kind != 0) {
+        *status |= SEA_S_OVERFLOW;
     }
-    *u = sea_clamp(c, out);
-    return SEA_OK;
+    if (kind == 2 || (kind == 1 && !sea_finite(d->u_max)) || (kind == -1 && !sea_finite(d->u_min))) {
+        *u = d->u_safe;
+        rc = SEA_EINPUT;
+    } else if (kind == -1 || (kind == 0 && out < d->u_min)) {
+        *u = d->u_min;
+        *status |= SEA_S_SAT_LOW;
+    } else if (kind == 1 || (kind == 0 && out > d->u_max)) {
+        *u = d->u_max;
+        *status |= SEA_S_SAT_HIGH;
+    } else {
+        *u = out;
+    }
+    return rc;
 }
 
-void sea_init(sea_ctrl *c)
+void sea_default_params(sea_params *p)
 {
     static const sea_params defaults = {
         { 1.0f, 4.0f, 6.0f, 4.0f },
-        -0.1f, 200.0f, -1.0f, 1.0f
+        -0.1f, 200.0f, -1.0f, 1.0f, 0.0f
     };
-    int i;
-    for (i = 0; i <= SEA_N; ++i) {
-        c->r[i] = 0.0f;
-    }
+    *p = defaults;
+}
+
+int sea_init(sea_ctrl *c)
+{
+    sea_params p;
+    sea_derived d;
+    int rc;
     c->tick = 0u;
     sea_anchor(c);
-    (void)sea_set_params(c, &defaults);
+    c->seq = 0u;
+    c->seen = 0u;
+    c->status = 0u;
+    sea_default_params(&p);
+    rc = sea_derive(&p, &d);
+    if (rc == SEA_OK) {
+        c->act = d;
+        c->valid = SEA_READY;
+    } else {
+        c->valid = SEA_WAITING;
+    }
+    return rc;
 }
 
 int sea_set_params(sea_ctrl *c, const sea_params *p)
 {
-    sea_real expo[SEA_N], scale[SEA_N], poly[SEA_N];
-    sea_real ell_pow = 1.0f;
-    sea_real gain;
-    const sea_real deg = 1.0f + (float)SEA_N * p->tau; /* 1 + n tau */
-    int i;
-    if (!(isfinite(p->tau) && p->tau <= 0.0f && deg > 0.0f)) {
-        return SEA_EPARAM;
+    sea_derived d;
+    const int rc = sea_derive(p, &d);
+    if (rc == SEA_OK) {
+        const uint32_t s = (c->seq + 2u) & ~1u; /* the next even value */
+        c->seq = s - 1u; /* odd: a step now keeps its set */
+        sea_copy(&c->next, &d);
+        c->seq = s; /* even and new: the next step adopts it */
     }
-    if (!(isfinite(p->ell) && p->ell >= 1.0f)) {
-        return SEA_EPARAM;
-    }
-    /* NaN fails the comparison; -inf / +inf mean "no limit" and only on their own side. */
-    if (!(p->u_min <= p->u_max) || (isinf(p->u_min) && p->u_min > 0.0f)
-        || (isinf(p->u_max) && p->u_max < 0.0f)) {
-        return SEA_EPARAM;
-    }
-    for (i = 0; i < SEA_N; ++i) {
-        if (!isfinite(p->k[i])) {
-            return SEA_EPARAM;
-        }
-    }
-    for (i = 0; i < SEA_N; ++i) {
-        expo[i] = deg / (1.0f + (float)i * p->tau);
-        scale[i] = sea_weight[i] / ell_pow;
-        ell_pow *= p->ell;
-    }
-    gain = ell_pow * sea_inv_G;
-    if (!(isfinite(gain) && gain > 0.0f && scale[SEA_N - 1] > 0.0f)) {
-        return SEA_EPARAM; /* ell^n overflows the scalar type */
-    }
-    poly[0] = p->k[0];
-    poly[1] = p->k[1];
-    poly[2] = p->k[2];
-    poly[3] = p->k[3];
-    if (!sea_is_hurwitz(poly)) {
-        return SEA_EPARAM;
-    }
-    c->p = *p;
-    for (i = 0; i < SEA_N; ++i) {
-        c->expo[i] = expo[i];
-        c->scale[i] = scale[i];
-    }
-    c->gain = gain;
-    return SEA_OK;
+    return rc;
 }
 
 void sea_set_tick(sea_ctrl *c, uint64_t tick)
@@ -425,37 +651,55 @@ void sea_reference(const sea_ctrl *c, sea_real xstar[SEA_N + 1])
 
 int sea_step(sea_ctrl *c, const sea_real x[SEA_N], sea_real *u)
 {
-    sea_real r[SEA_N + 1], xs[SEA_N + 1];
-    int rc;
-    sea_reference_jet(c, r);
-    sea_generators(r, xs);
-    rc = sea_law(c, x, xs, u);
-    c->tick += 1u;
-    sea_advance(c);
+    int rc = SEA_EPARAM;
+    *u = 0.0f;
+    if (sea_ready(c) != 0) {
+        uint32_t status = sea_check(x);
+        if (status == 0u) {
+            sea_real r[SEA_N + 1], xs[SEA_N + 1];
+            sea_reference_jet(c, r);
+            sea_generators(r, xs);
+            rc = sea_law(&c->act, x, xs, u, &status);
+        } else {
+            *u = c->act.u_safe;
+            rc = SEA_EINPUT;
+        }
+        c->status = status;
+        c->tick += 1u;
+        sea_advance(c);
+    }
     return rc;
 }
 
 int sea_step_ref(sea_ctrl *c, const sea_real x[SEA_N],
                  const sea_real r[SEA_N + 1], sea_real *u)
 {
-    int rc = SEA_OK;
-    int i;
-    for (i = 0; i <= SEA_N; ++i) {
-        if (!isfinite(r[i])) {
+    int rc = SEA_EPARAM;
+    *u = 0.0f;
+    if (sea_ready(c) != 0) {
+        uint32_t status = sea_check(x);
+        int i;
+        for (i = 0; i <= SEA_N; ++i) {
+            if (!sea_finite(r[i])) {
+                status |= SEA_S_R;
+            }
+        }
+        if (status == 0u) {
+            sea_real xs[SEA_N + 1];
+            sea_generators(r, xs);
+            rc = sea_law(&c->act, x, xs, u, &status);
+        } else {
+            *u = c->act.u_safe;
             rc = SEA_EINPUT;
         }
+        c->status = status;
+        c->tick += 1u;
+        sea_advance(c);
     }
-    if (rc == SEA_OK) {
-        sea_real xs[SEA_N + 1];
-        for (i = 0; i <= SEA_N; ++i) {
-            c->r[i] = r[i];
-        }
-        sea_generators(r, xs);
-        rc = sea_law(c, x, xs, u);
-    } else {
-        *u = sea_clamp(c, 0.0f);
-    }
-    c->tick += 1u;
-    sea_advance(c);
     return rc;
+}
+
+uint32_t sea_status(const sea_ctrl *c)
+{
+    return (c->valid == SEA_READY) ? c->status : SEA_S_NO_PARAMS;
 }

@@ -3,10 +3,12 @@
 #
 # Make fragment for this controller:
 #   include path/to/sea_paper.mk
-#   CFLAGS += $(SEA_PAPER_CFLAGS) $(SEA_PAPER_CPPFLAGS)
+#   main.o: CPPFLAGS += $(SEA_PAPER_CPPFLAGS)     # each of your objects that includes sea_paper.h
 #   firmware.elf: main.o $(SEA_PAPER_OBJS)
 #   	$(CC) $(LDFLAGS) $^ $(SEA_PAPER_LDLIBS) -o $@
 # Paths are relative to the directory of this file; sea_paper.c is C99 and needs libm.
+# The flags below are target-specific: they apply to sea_paper.o only and never change
+# how the rest of the firmware is compiled.
 SEA_PAPER_DIR := $(patsubst %/,%,$(dir $(lastword $(MAKEFILE_LIST))))
 SEA_PAPER_SRCS := $(SEA_PAPER_DIR)/sea_paper.c
 SEA_PAPER_HDRS := $(SEA_PAPER_DIR)/sea_paper.h
@@ -15,3 +17,6 @@ SEA_PAPER_INC := $(SEA_PAPER_DIR)
 SEA_PAPER_CPPFLAGS := -I$(SEA_PAPER_INC)
 SEA_PAPER_CFLAGS := -std=c99
 SEA_PAPER_LDLIBS := -lm
+$(SEA_PAPER_OBJS): CFLAGS += $(SEA_PAPER_CFLAGS)
+$(SEA_PAPER_OBJS): CPPFLAGS += $(SEA_PAPER_CPPFLAGS)
+$(SEA_PAPER_OBJS): $(SEA_PAPER_HDRS)

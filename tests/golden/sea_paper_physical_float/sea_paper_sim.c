@@ -3,7 +3,7 @@
  * Model: SEA with the paper's printed gains (physical coordinates, eq. 15)
  *
  * True plant, sensors and closed-loop batch runner (bench only). Each step
- * repeats the NumPy bench (ftcgen/bench/plant.py, closedloop.py) operation by
+ * repeats the NumPy bench (ftcgen/sim/plant.py, ftcgen/sim/closedloop.py) operation by
  * operation so that a noise-free run agrees with it tick by tick.
  */
 #include "sea_paper_sim.h"
@@ -248,7 +248,8 @@ static void sea_paper_sim_start(sea_paper_sim_lane *ln, const sea_paper_sim_conf
     ln->bad_rc = 0u;
     ln->status = SEA_PAPER_SIM_OK;
     ln->live = 1;
-    sea_paper_init(&ln->ctrl);
+    (void)sea_paper_init(&ln->ctrl); /* the grid point's set below decides */
+    sea_paper_default_params(&prm);
     for (i = 0; i < SEA_PAPER_N; ++i) {
         prm.k[i] = (sea_paper_real)gains[i];
     }

@@ -5,6 +5,11 @@
 #include "sea.h"
 
 #include <math.h>
+#include <string.h>
+
+/* Magic words of the valid member: set only when _init ran (and a set was accepted). */
+#define SEA_READY   0x6a09e667u
+#define SEA_WAITING 0xbb67ae85u
 
 static const sea_real sea_weight[SEA_N] = {
     1.0,
@@ -14,7 +19,7 @@ static const sea_real sea_weight[SEA_N] = {
 };
 static const sea_real sea_inv_G = 6.285714285714286e-11;
 
-/* High 64 bits of the 128-bit product a * b, in portable C99. */
+/* High 64 bits of the 128-bit product a * b, in portable C99 (_init and _set_tick only). */
 static uint64_t sea_mulhi64(uint64_t a, uint64_t b)
 {
     const uint64_t a_lo = a & 0xffffffffu, a_hi = a >> 32;
@@ -24,42 +29,110 @@ static uint64_t sea_mulhi64(uint64_t a, uint64_t b)
     const uint64_t cross = (lo_lo >> 32) + (hi_lo & 0xffffffffu) + lo_hi; /* < 2^64 */
     return hi_hi + (hi_lo >> 32) + (cross >> 32);
 }
-static const sea_real sea_rot_cos0[64] = {
-    1.0, 0.9999875000260416, 0.9999500004166653, 0.9998875021093592,
-    0.9998000066665778, 0.9996875162757026, 0.9995500337489875, 0.9993875625234886,
-    0.9992001066609779, 0.9989876708478425, 0.9987502603949663, 0.9984878812375985,
-    0.9982005399352042, 0.9978882436713011, 0.9975510002532796, 0.9971888181122075,
-    0.9968017063026194, 0.9963896745022904, 0.9959527330119943, 0.9954908927552453,
-    0.9950041652780258, 0.9944925627484974, 0.9939560979566968, 0.9933947843142158,
-    0.9928086358538663, 0.992197667229329, 0.9915618937147881, 0.9909013312045479,
-    0.9902159962126371, 0.9895059058723947, 0.9887710779360422, 0.9880115307742399,
-    0.9872272833756269, 0.9864183553463477, 0.9855847669095608, 0.9847265389049334,
-    0.9838436927881214, 0.9829362506302315, 0.9820042351172703, 0.9810476695495772,
-    0.9800665778412416, 0.9790609845195051, 0.9780309147241483, 0.9769763942068623,
-    0.9758974493306055, 0.9747941070689433, 0.9736663950053749, 0.972514341332643,
-    0.9713379748520296, 0.9701373249726354, 0.9689124217106447, 0.9676632956885756,
-    0.9663899781345132, 0.9650925008813303, 0.9637708963658905, 0.962425197628238,
-    0.9610554383107709, 0.9596616526574011, 0.9582438755126972, 0.9568021423210139,
-    0.955336489125606, 0.9538469525677271, 0.9523335698857134, 0.9507963789140532,
+/* {sin, cos}(2 pi i / 64): the rows of trig: recurrence (correctly rounded). */
+static const sea_real sea_sine_table[64][2] = {
+    {0x0p+0, 0x1p+0},
+    {0x1.917a6bc29b42cp-4, 0x1.fd88da3d12526p-1},
+    {0x1.8f8b83c69a60bp-3, 0x1.f6297cff75cbp-1},
+    {0x1.294062ed59f06p-2, 0x1.e9f4156c62ddap-1},
+    {0x1.87de2a6aea963p-2, 0x1.d906bcf328d46p-1},
+    {0x1.e2b5d3806f63bp-2, 0x1.c38b2f180bdb1p-1},
+    {0x1.1c73b39ae68c8p-1, 0x1.a9b66290ea1a3p-1},
+    {0x1.44cf325091dd6p-1, 0x1.8bc806b151741p-1},
+    {0x1.6a09e667f3bcdp-1, 0x1.6a09e667f3bcdp-1},
+    {0x1.8bc806b151741p-1, 0x1.44cf325091dd6p-1},
+    {0x1.a9b66290ea1a3p-1, 0x1.1c73b39ae68c8p-1},
+    {0x1.c38b2f180bdb1p-1, 0x1.e2b5d3806f63bp-2},
+    {0x1.d906bcf328d46p-1, 0x1.87de2a6aea963p-2},
+    {0x1.e9f4156c62ddap-1, 0x1.294062ed59f06p-2},
+    {0x1.f6297cff75cbp-1, 0x1.8f8b83c69a60bp-3},
+    {0x1.fd88da3d12526p-1, 0x1.917a6bc29b42cp-4},
+    {0x1p+0, 0x0p+0},
+    {0x1.fd88da3d12526p-1, -0x1.917a6bc29b42cp-4},
+    {0x1.f6297cff75cbp-1, -0x1.8f8b83c69a60bp-3},
+    {0x1.e9f4156c62ddap-1, -0x1.294062ed59f06p-2},
+    {0x1.d906bcf328d46p-1, -0x1.87de2a6aea963p-2},
+    {0x1.c38b2f180bdb1p-1, -0x1.e2b5d3806f63bp-2},
+    {0x1.a9b66290ea1a3p-1, -0x1.1c73b39ae68c8p-1},
+    {0x1.8bc806b151741p-1, -0x1.44cf325091dd6p-1},
+    {0x1.6a09e667f3bcdp-1, -0x1.6a09e667f3bcdp-1},
+    {0x1.44cf325091dd6p-1, -0x1.8bc806b151741p-1},
+    {0x1.1c73b39ae68c8p-1, -0x1.a9b66290ea1a3p-1},
+    {0x1.e2b5d3806f63bp-2, -0x1.c38b2f180bdb1p-1},
+    {0x1.87de2a6aea963p-2, -0x1.d906bcf328d46p-1},
+    {0x1.294062ed59f06p-2, -0x1.e9f4156c62ddap-1},
+    {0x1.8f8b83c69a60bp-3, -0x1.f6297cff75cbp-1},
+    {0x1.917a6bc29b42cp-4, -0x1.fd88da3d12526p-1},
+    {0x0p+0, -0x1p+0},
+    {-0x1.917a6bc29b42cp-4, -0x1.fd88da3d12526p-1},
+    {-0x1.8f8b83c69a60bp-3, -0x1.f6297cff75cbp-1},
+    {-0x1.294062ed59f06p-2, -0x1.e9f4156c62ddap-1},
+    {-0x1.87de2a6aea963p-2, -0x1.d906bcf328d46p-1},
+    {-0x1.e2b5d3806f63bp-2, -0x1.c38b2f180bdb1p-1},
+    {-0x1.1c73b39ae68c8p-1, -0x1.a9b66290ea1a3p-1},
+    {-0x1.44cf325091dd6p-1, -0x1.8bc806b151741p-1},
+    {-0x1.6a09e667f3bcdp-1, -0x1.6a09e667f3bcdp-1},
+    {-0x1.8bc806b151741p-1, -0x1.44cf325091dd6p-1},
+    {-0x1.a9b66290ea1a3p-1, -0x1.1c73b39ae68c8p-1},
+    {-0x1.c38b2f180bdb1p-1, -0x1.e2b5d3806f63bp-2},
+    {-0x1.d906bcf328d46p-1, -0x1.87de2a6aea963p-2},
+    {-0x1.e9f4156c62ddap-1, -0x1.294062ed59f06p-2},
+    {-0x1.f6297cff75cbp-1, -0x1.8f8b83c69a60bp-3},
+    {-0x1.fd88da3d12526p-1, -0x1.917a6bc29b42cp-4},
+    {-0x1p+0, 0x0p+0},
+    {-0x1.fd88da3d12526p-1, 0x1.917a6bc29b42cp-4},
+    {-0x1.f6297cff75cbp-1, 0x1.8f8b83c69a60bp-3},
+    {-0x1.e9f4156c62ddap-1, 0x1.294062ed59f06p-2},
+    {-0x1.d906bcf328d46p-1, 0x1.87de2a6aea963p-2},
+    {-0x1.c38b2f180bdb1p-1, 0x1.e2b5d3806f63bp-2},
+    {-0x1.a9b66290ea1a3p-1, 0x1.1c73b39ae68c8p-1},
+    {-0x1.8bc806b151741p-1, 0x1.44cf325091dd6p-1},
+    {-0x1.6a09e667f3bcdp-1, 0x1.6a09e667f3bcdp-1},
+    {-0x1.44cf325091dd6p-1, 0x1.8bc806b151741p-1},
+    {-0x1.1c73b39ae68c8p-1, 0x1.a9b66290ea1a3p-1},
+    {-0x1.e2b5d3806f63bp-2, 0x1.c38b2f180bdb1p-1},
+    {-0x1.87de2a6aea963p-2, 0x1.d906bcf328d46p-1},
+    {-0x1.294062ed59f06p-2, 0x1.e9f4156c62ddap-1},
+    {-0x1.8f8b83c69a60bp-3, 0x1.f6297cff75cbp-1},
+    {-0x1.917a6bc29b42cp-4, 0x1.fd88da3d12526p-1},
 };
-static const sea_real sea_rot_sin0[64] = {
-    0.0, 0.004999979166692708, 0.009999833334166664, 0.014999437506328091,
-    0.01999866669333308, 0.024997395914712332, 0.02999550020249566, 0.034992854604336196,
-    0.03998933418663416, 0.044984814037660234, 0.04997916927067833, 0.05497227502706773,
-    0.0599640064794446, 0.0649542388347826, 0.06994284733753277, 0.07492970727274234,
-    0.07991469396917268, 0.08489768280241602, 0.08987854919801105, 0.0948571686345573,
-    0.09983341664682815, 0.1048071688288825, 0.10977830083717481, 0.11474668839366381,
-    0.11971220728891936, 0.12467473338522769, 0.12963414261969486, 0.1345903110073483,
-    0.1395431146442365, 0.14449242971052642, 0.14943813247359922, 0.1543800992911434,
-    0.15931820661424595, 0.16425233099048098, 0.169182349066996, 0.17410813759359595,
-    0.17902957342582418, 0.18394653352804122, 0.18885889497650057, 0.19376653496242194,
-    0.19866933079506122, 0.20356715990477797, 0.20845989984609958, 0.2133474283007823,
-    0.21822962308086932, 0.22310636213174545, 0.2279775235351884, 0.23284298551241678,
-    0.23770262642713458, 0.24255632478857206, 0.24740395925452294, 0.25224540863437805,
-    0.2570805518921551, 0.2619092681495244, 0.26673143668883115, 0.27154693695611287,
-    0.2763556485641137, 0.281157451295294, 0.28595222510483553, 0.29073985012364273,
-    0.2955202066613396, 0.3002931752092615, 0.3050586364434435, 0.30981647122760286,
-};
+
+/* 0: v is finite; 1: +inf; -1: -inf; 2: NaN. From the bit pattern only (memcpy, no
+ * classification macro), so no compiler flag can fold the test away. */
+static inline int sea_kind(sea_real v)
+{
+    uint64_t b;
+    int kind = 0;
+    (void)memcpy(&b, &v, sizeof b);
+    if ((b & UINT64_C(0x7ff0000000000000)) == UINT64_C(0x7ff0000000000000)) {
+        if ((b & UINT64_C(0x000fffffffffffff)) != 0u) {
+            kind = 2;
+        } else if ((b & UINT64_C(0x8000000000000000)) != 0u) {
+            kind = -1;
+        } else {
+            kind = 1;
+        }
+    }
+    return kind;
+}
+
+/* Nonzero iff v is finite: its exponent field is not all ones. */
+static inline int sea_finite(sea_real v)
+{
+    uint64_t b;
+    (void)memcpy(&b, &v, sizeof b);
+    return (b & UINT64_C(0x7ff0000000000000)) != UINT64_C(0x7ff0000000000000);
+}
+
+/* Nonzero iff v is a normal number: neither zero, subnormal (flushed by some builds) nor
+ * non-finite. */
+static int sea_normal(sea_real v)
+{
+    uint64_t b;
+    (void)memcpy(&b, &v, sizeof b);
+    b &= UINT64_C(0x7ff0000000000000);
+    return (b != 0u) && (b != UINT64_C(0x7ff0000000000000));
+}
 
 /* sig(a)^p = sign(a) |a|^p, sig(0)^p = 0; p == 1 (tau = 0) is exactly linear. */
 static inline sea_real sea_spow(sea_real a, sea_real p)
@@ -78,7 +151,7 @@ static inline sea_real sea_spow(sea_real a, sea_real p)
 
 /* Routh: s^n + k[n-1] s^(n-1) + ... + k[0] is Hurwitz iff every reduction step
  * keeps a positive leading pair of coefficients. */
-static int sea_is_hurwitz(const sea_real k[SEA_N])
+static int sea_hurwitz(const sea_real k[SEA_N])
 {
     sea_real a[SEA_N + 1];
     int i, m;
@@ -88,7 +161,7 @@ static int sea_is_hurwitz(const sea_real k[SEA_N])
     }
     for (m = SEA_N; m > 0; --m) {
         sea_real mu;
-        if (!(a[1] > 0.0)) {
+        if (!(sea_finite(a[1]) && a[1] > 0.0)) { /* NaN and overflow refused */
             return 0;
         }
         mu = a[0] / a[1];
@@ -99,47 +172,135 @@ static int sea_is_hurwitz(const sea_real k[SEA_N])
     return 1;
 }
 
-static inline sea_real sea_clamp(const sea_ctrl *c, sea_real u)
+/* Validate p and derive the set the steps use: OK (d filled) or EPARAM (the rule of
+ * ftcgen.symbolic.acceptance, which checks the defaults at generation time). */
+static int sea_derive(const sea_params *p, sea_derived *d)
 {
-    if (u < c->p.u_min) {
-        return c->p.u_min;
+    sea_real scale[SEA_N], poly[SEA_N];
+    sea_real ell_pow = 1.0;
+    sea_real gain;
+    const sea_real deg = 1.0 + (double)SEA_N * p->tau; /* 1 + n tau */
+    const int lo = sea_kind(p->u_min), hi = sea_kind(p->u_max);
+    int i;
+    if (!(sea_finite(p->tau) && p->tau <= 0.0 && deg > 0.0)) {
+        return SEA_EPARAM;
     }
-    if (u > c->p.u_max) {
-        return c->p.u_max;
+    if (!(sea_finite(p->ell) && p->ell >= 1.0)) {
+        return SEA_EPARAM;
     }
-    return u;
+    if (!sea_finite(p->u_safe)) {
+        return SEA_EPARAM;
+    }
+    /* Finite limits, or -inf / +inf ("no limit") each on its own side; never NaN. */
+    if (!((lo == 0 || lo == -1) && (hi == 0 || hi == 1) && p->u_min <= p->u_max)) {
+        return SEA_EPARAM;
+    }
+    for (i = 0; i < SEA_N; ++i) {
+        if (!sea_finite(p->k[i])) {
+            return SEA_EPARAM;
+        }
+    }
+    for (i = 0; i < SEA_N; ++i) {
+        scale[i] = sea_weight[i] / ell_pow;
+        ell_pow *= p->ell;
+    }
+    gain = ell_pow * sea_inv_G; /* either sign: G carries the sign of the g_i */
+    if (!sea_normal(gain)) {
+        return SEA_EPARAM; /* ell^n / G overflows the scalar type */
+    }
+    for (i = 0; i < SEA_N; ++i) {
+        if (!sea_normal(scale[i])) {
+            return SEA_EPARAM; /* c_i / ell^(i-1) underflows */
+        }
+    }
+    poly[0] = p->k[0];
+    poly[1] = p->k[1];
+    poly[2] = p->k[2];
+    poly[3] = p->k[3];
+    if (!sea_hurwitz(poly)) {
+        return SEA_EPARAM;
+    }
+    for (i = 0; i < SEA_N; ++i) {
+        d->k[i] = p->k[i];
+        d->expo[i] = deg / (1.0 + (double)i * p->tau);
+        d->scale[i] = scale[i];
+    }
+    d->gain = gain;
+    d->u_min = p->u_min;
+    d->u_max = p->u_max;
+    d->u_safe = (p->u_safe < p->u_min) ? p->u_min : ((p->u_safe > p->u_max) ? p->u_max : p->u_safe);
+    return SEA_OK;
+}
+
+/* Member by member, as volatile accesses, so no store to the pending set moves across
+ * the stores of the sequence word. */
+static void sea_copy(volatile sea_derived *dst, const volatile sea_derived *src)
+{
+    int i;
+    for (i = 0; i < SEA_N; ++i) {
+        dst->k[i] = src->k[i];
+        dst->expo[i] = src->expo[i];
+        dst->scale[i] = src->scale[i];
+    }
+    dst->gain = src->gain;
+    dst->u_min = src->u_min;
+    dst->u_max = src->u_max;
+    dst->u_safe = src->u_safe;
+}
+
+/* Adopt the pending set if one is complete and new; nonzero when a set is in use. */
+static int sea_ready(sea_ctrl *c)
+{
+    if (c->valid == SEA_READY || c->valid == SEA_WAITING) {
+        const uint32_t s = c->seq;
+        if ((s & 1u) == 0u && s != c->seen) {
+            sea_derived d;
+            sea_copy(&d, &c->next);
+            if (c->seq == s) { /* not rewritten meanwhile: d is one whole set */
+                c->act = d;
+                c->seen = s;
+                c->valid = SEA_READY;
+            }
+        }
+    }
+    return c->valid == SEA_READY;
 }
 
 /* Reference state at c->tick from the tick alone (after _init and _set_tick). */
 static void sea_anchor(sea_ctrl *c)
 {
-    const uint64_t tick = c->tick & ~(uint64_t)63u; /* the anchor tick */
-    const uint64_t ph0 = tick * UINT64_C(0x003426e260bce296) + sea_mulhi64(tick, UINT64_C(0x21ea4a079f58b4c2));
-    const uint64_t top0 = ph0 >> 11;
-    const sea_real th0 = (sea_real)top0 * 6.975736996017264e-16;
-    c->rot_s[0] = sin(th0);
-    c->rot_c[0] = cos(th0);
+    const uint64_t tick = c->tick;
+    c->phl[0] = tick * UINT64_C(0x21ea4a079f58b4c2);
+    c->ph[0] = tick * UINT64_C(0x003426e260bce296) + sea_mulhi64(tick, UINT64_C(0x21ea4a079f58b4c2));
 }
 
 /* Reference state one tick on (after each step). */
 static inline void sea_advance(sea_ctrl *c)
 {
-    if ((c->tick & 63u) == 0u) {
-        sea_anchor(c);
-    }
+    const uint64_t low0 = c->phl[0] + UINT64_C(0x21ea4a079f58b4c2); /* + one tick of omega / (2 pi rate) */
+    c->phl[0] = low0;
+    c->ph[0] += UINT64_C(0x003426e260bce296) + ((low0 < UINT64_C(0x21ea4a079f58b4c2)) ? UINT64_C(1) : UINT64_C(0));
 }
 
 /* r[j] = d^j y_r / dt^j at c->tick. */
 static inline void sea_reference_jet(const sea_ctrl *c, sea_real r[SEA_N + 1])
 {
-    const uint64_t j = c->tick & 63u; /* ticks since the anchor */
-    const sea_real rs0 = c->rot_s[0] * sea_rot_cos0[j] + c->rot_c[0] * sea_rot_sin0[j];
-    const sea_real rc0 = c->rot_c[0] * sea_rot_cos0[j] - c->rot_s[0] * sea_rot_sin0[j];
-    r[0] = 0.5*rs0;
-    r[1] = 2.5*rc0;
-    r[2] = -12.5*rs0;
-    r[3] = -62.5*rc0;
-    r[4] = 312.5*rs0;
+    const uint64_t h0 = c->ph[0] + UINT64_C(0x0200000000000000); /* + half a row: the nearest row */
+    const uint32_t i0 = (uint32_t)(h0 >> 58); /* the row */
+    const uint64_t w0 = h0 & UINT64_C(0x03ffffffffffffff);
+    const sea_real x0 = ((sea_real)w0 - 1.4411518807585587e+17) * 3.4061215800865545e-19; /* |x| <= pi/64 */
+    const sea_real xx0 = x0 * x0;
+    const sea_real sx0 = x0 - x0 * xx0 * (0.16666666666666666 - xx0 * (0.008333333333333333 - xx0 * (0.0001984126984126984 - xx0 * 2.7557319223985893e-06)));
+    const sea_real cm0 = xx0 * (0.5 - xx0 * (0.041666666666666664 - xx0 * (0.001388888888888889 - xx0 * 2.48015873015873e-05)));
+    const sea_real ts0 = sea_sine_table[i0][0];
+    const sea_real tc0 = sea_sine_table[i0][1];
+    const sea_real sn0 = ts0 + (tc0 * sx0 - ts0 * cm0);
+    const sea_real cs0 = tc0 - (ts0 * sx0 + tc0 * cm0);
+    r[0] = 0.5*sn0;
+    r[1] = 2.5*cs0;
+    r[2] = -12.5*sn0;
+    r[3] = -62.5*cs0;
+    r[4] = 312.5*sn0;
 }
 
 /* Steady-state generators: xs[0..n-1] = x*_1..x*_n, xs[n] = u*. */
@@ -159,87 +320,93 @@ static inline void sea_generators(const sea_real r[SEA_N + 1], sea_real xs[SEA_N
     xs[4] = t6;
 }
 
-/* A non-finite x (or x*) always makes the output non-finite (NaN propagates, an
- * infinite error meets k_i > 0), so one test of the result covers the inputs. */
-static inline int sea_law(const sea_ctrl *c, const sea_real x[SEA_N],
-               const sea_real xs[SEA_N + 1], sea_real *u)
+/* Status bits of the non-finite entries of x: bit i for x[i]. */
+static inline uint32_t sea_check(const sea_real x[SEA_N])
+{
+    uint32_t status = 0u, bit = 1u;
+    int i;
+    for (i = 0; i < SEA_N; ++i) {
+        if (!sea_finite(x[i])) {
+            status |= bit;
+        }
+        bit <<= 1u;
+    }
+    return status;
+}
+
+/* u from finite x and xs with the set d: saturated into [u_min, u_max]; a result that
+ * overflowed saturates toward its sign when that limit is finite, else EINPUT. */
+static inline int sea_law(const sea_derived *d, const sea_real x[SEA_N],
+               const sea_real xs[SEA_N + 1], sea_real *u, uint32_t *status)
 {
     sea_real v = 0.0;
     sea_real out;
-    v -= c->p.k[0] * sea_spow(c->scale[0] * (x[0] - xs[0]), c->expo[0]);
-    v -= c->p.k[1] * sea_spow(c->scale[1] * (x[1] - xs[1]), c->expo[1]);
-    v -= c->p.k[2] * sea_spow(c->scale[2] * (x[2] - xs[2]), c->expo[2]);
-    v -= c->p.k[3] * sea_spow(c->scale[3] * (x[3] - xs[3]), c->expo[3]);
-    out = c->gain * v + xs[SEA_N];
-    if (!isfinite(out)) {
-        *u = sea_clamp(c, 0.0);
-        return SEA_EINPUT;
+    int kind, rc = SEA_OK;
+    v -= d->k[0] * sea_spow(d->scale[0] * (x[0] - xs[0]), d->expo[0]);
+    v -= d->k[1] * sea_spow(d->scale[1] * (x[1] - xs[1]), d->expo[1]);
+    v -= d->k[2] * sea_spow(d->scale[2] * (x[2] - xs[2]), d->expo[2]);
+    v -= d->k[3] * sea_spow(d->scale[3] * (x[3] - xs[3]), d->expo[3]);
+    out = d->gain * v + xs[SEA_N];
+    kind = sea_kind(out);
+    if (kind != 0) {
+        *status |= SEA_S_OVERFLOW;
     }
-    *u = sea_clamp(c, out);
-    return SEA_OK;
+    if (kind == 2 || (kind == 1 && !sea_finite(d->u_max)) || (kind == -1 && !sea_finite(d->u_min))) {
+        *u = d->u_safe;
+        rc = SEA_EINPUT;
+    } else if (kind == -1 || (kind == 0 && out < d->u_min)) {
+        *u = d->u_min;
+        *status |= SEA_S_SAT_LOW;
+    } else if (kind == 1 || (kind == 0 && out > d->u_max)) {
+        *u = d->u_max;
+        *status |= SEA_S_SAT_HIGH;
+    } else {
+        *u = out;
+    }
+    return rc;
 }
 
-void sea_init(sea_ctrl *c)
+void sea_default_params(sea_params *p)
 {
     static const sea_params defaults = {
         { 1.0, 4.0, 6.0, 4.0 },
-        -0.1, 200.0, -1.0, 1.0
+        -0.1, 200.0, -1.0, 1.0, 0.0
     };
-    int i;
-    for (i = 0; i <= SEA_N; ++i) {
-        c->r[i] = 0.0;
-    }
+    *p = defaults;
+}
+
+int sea_init(sea_ctrl *c)
+{
+    sea_params p;
+    sea_derived d;
+    int rc;
     c->tick = 0u;
     sea_anchor(c);
-    (void)sea_set_params(c, &defaults);
+    c->seq = 0u;
+    c->seen = 0u;
+    c->status = 0u;
+    sea_default_params(&p);
+    rc = sea_derive(&p, &d);
+    if (rc == SEA_OK) {
+        c->act = d;
+        c->valid = SEA_READY;
+    } else {
+        c->valid = SEA_WAITING;
+    }
+    return rc;
 }
 
 int sea_set_params(sea_ctrl *c, const sea_params *p)
 {
-    sea_real expo[SEA_N], scale[SEA_N], poly[SEA_N];
-    sea_real ell_pow = 1.0;
-    sea_real gain;
-    const sea_real deg = 1.0 + (double)SEA_N * p->tau; /* 1 + n tau */
-    int i;
-    if (!(isfinite(p->tau) && p->tau <= 0.0 && deg > 0.0)) {
-        return SEA_EPARAM;
+    sea_derived d;
+    const int rc = sea_derive(p, &d);
+    if (rc == SEA_OK) {
+        const uint32_t s = (c->seq + 2u) & ~1u; /* the next even value */
+        c->seq = s - 1u; /* odd: a step now keeps its set */
+        sea_copy(&c->next, &d);
+        c->seq = s; /* even and new: the next step adopts it */
     }
-    if (!(isfinite(p->ell) && p->ell >= 1.0)) {
-        return SEA_EPARAM;
-    }
-    /* NaN fails the comparison; -inf / +inf mean "no limit" and only on their own side. */
-    if (!(p->u_min <= p->u_max) || (isinf(p->u_min) && p->u_min > 0.0)
-        || (isinf(p->u_max) && p->u_max < 0.0)) {
-        return SEA_EPARAM;
-    }
-    for (i = 0; i < SEA_N; ++i) {
-        if (!isfinite(p->k[i])) {
-            return SEA_EPARAM;
-        }
-    }
-    for (i = 0; i < SEA_N; ++i) {
-        expo[i] = deg / (1.0 + (double)i * p->tau);
-        scale[i] = sea_weight[i] / ell_pow;
-        ell_pow *= p->ell;
-    }
-    gain = ell_pow * sea_inv_G;
-    if (!(isfinite(gain) && gain > 0.0 && scale[SEA_N - 1] > 0.0)) {
-        return SEA_EPARAM; /* ell^n overflows the scalar type */
-    }
-    poly[0] = p->k[0];
-    poly[1] = p->k[1];
-    poly[2] = p->k[2];
-    poly[3] = p->k[3];
-    if (!sea_is_hurwitz(poly)) {
-        return SEA_EPARAM;
-    }
-    c->p = *p;
-    for (i = 0; i < SEA_N; ++i) {
-        c->expo[i] = expo[i];
-        c->scale[i] = scale[i];
-    }
-    c->gain = gain;
-    return SEA_OK;
+    return rc;
 }
 
 void sea_set_tick(sea_ctrl *c, uint64_t tick)
@@ -262,37 +429,55 @@ void sea_reference(const sea_ctrl *c, sea_real xstar[SEA_N + 1])
 
 int sea_step(sea_ctrl *c, const sea_real x[SEA_N], sea_real *u)
 {
-    sea_real r[SEA_N + 1], xs[SEA_N + 1];
-    int rc;
-    sea_reference_jet(c, r);
-    sea_generators(r, xs);
-    rc = sea_law(c, x, xs, u);
-    c->tick += 1u;
-    sea_advance(c);
+    int rc = SEA_EPARAM;
+    *u = 0.0;
+    if (sea_ready(c) != 0) {
+        uint32_t status = sea_check(x);
+        if (status == 0u) {
+            sea_real r[SEA_N + 1], xs[SEA_N + 1];
+            sea_reference_jet(c, r);
+            sea_generators(r, xs);
+            rc = sea_law(&c->act, x, xs, u, &status);
+        } else {
+            *u = c->act.u_safe;
+            rc = SEA_EINPUT;
+        }
+        c->status = status;
+        c->tick += 1u;
+        sea_advance(c);
+    }
     return rc;
 }
 
 int sea_step_ref(sea_ctrl *c, const sea_real x[SEA_N],
                  const sea_real r[SEA_N + 1], sea_real *u)
 {
-    int rc = SEA_OK;
-    int i;
-    for (i = 0; i <= SEA_N; ++i) {
-        if (!isfinite(r[i])) {
+    int rc = SEA_EPARAM;
+    *u = 0.0;
+    if (sea_ready(c) != 0) {
+        uint32_t status = sea_check(x);
+        int i;
+        for (i = 0; i <= SEA_N; ++i) {
+            if (!sea_finite(r[i])) {
+                status |= SEA_S_R;
+            }
+        }
+        if (status == 0u) {
+            sea_real xs[SEA_N + 1];
+            sea_generators(r, xs);
+            rc = sea_law(&c->act, x, xs, u, &status);
+        } else {
+            *u = c->act.u_safe;
             rc = SEA_EINPUT;
         }
+        c->status = status;
+        c->tick += 1u;
+        sea_advance(c);
     }
-    if (rc == SEA_OK) {
-        sea_real xs[SEA_N + 1];
-        for (i = 0; i <= SEA_N; ++i) {
-            c->r[i] = r[i];
-        }
-        sea_generators(r, xs);
-        rc = sea_law(c, x, xs, u);
-    } else {
-        *u = sea_clamp(c, 0.0);
-    }
-    c->tick += 1u;
-    sea_advance(c);
     return rc;
+}
+
+uint32_t sea_status(const sea_ctrl *c)
+{
+    return (c->valid == SEA_READY) ? c->status : SEA_S_NO_PARAMS;
 }

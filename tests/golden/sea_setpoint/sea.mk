@@ -3,10 +3,12 @@
 #
 # Make fragment for this controller:
 #   include path/to/sea.mk
-#   CFLAGS += $(SEA_CFLAGS) $(SEA_CPPFLAGS)
+#   main.o: CPPFLAGS += $(SEA_CPPFLAGS)     # each of your objects that includes sea.h
 #   firmware.elf: main.o $(SEA_OBJS)
 #   	$(CC) $(LDFLAGS) $^ $(SEA_LDLIBS) -o $@
 # Paths are relative to the directory of this file; sea.c is C99 and needs libm.
+# The flags below are target-specific: they apply to sea.o only and never change
+# how the rest of the firmware is compiled.
 SEA_DIR := $(patsubst %/,%,$(dir $(lastword $(MAKEFILE_LIST))))
 SEA_SRCS := $(SEA_DIR)/sea.c
 SEA_HDRS := $(SEA_DIR)/sea.h
@@ -15,3 +17,6 @@ SEA_INC := $(SEA_DIR)
 SEA_CPPFLAGS := -I$(SEA_INC)
 SEA_CFLAGS := -std=c99
 SEA_LDLIBS := -lm
+$(SEA_OBJS): CFLAGS += $(SEA_CFLAGS)
+$(SEA_OBJS): CPPFLAGS += $(SEA_CPPFLAGS)
+$(SEA_OBJS): $(SEA_HDRS)
