@@ -103,7 +103,10 @@ class ReferenceLaw:
         """(u, scale): the law's output and the sum of the magnitudes it adds up.
 
         ``scale`` = |ell^n / G| times the |terms| of v + |u*| bounds the rounding error of any
-        evaluation order, so comparisons are relative to it.
+        evaluation order, so comparisons are relative to it. Each term counts at least at
+        the magnitude of what its error z_i is formed from, c_i (|x_i| + |x*_i|) / ell^(i-1):
+        x_i - x*_i cancels, so one ulp of x*_i (the C's jets and this reference's closed
+        forms round differently) reaches u through the gain however small z_i is.
         """
         n = self.n
         xv = np.asarray(x, dtype=np.float64)
@@ -113,5 +116,8 @@ class ReferenceLaw:
         terms = np.asarray(gains.K) * np.sign(z) * np.abs(z) ** p
         gain = gains.ell**n / self.G
         u = -gain * terms.sum() + xstar[n]
-        scale = abs(gain) * np.abs(terms).sum() + abs(xstar[n])  # G, so gain, may be negative
+        formed = np.abs(self.weights) * (np.abs(xv) + np.abs(xstar[:n])) / gains.ell**i
+        base = np.maximum(np.abs(z), formed)
+        sensitivity = np.abs(gains.K) * p * formed * np.where(base > 0, base, 1.0) ** (p - 1)
+        scale = abs(gain) * (np.abs(terms).sum() + sensitivity.sum()) + abs(xstar[n])  # G, so gain, may be negative
         return float(min(max(u, gains.u_min), gains.u_max)), float(scale)
