@@ -40,6 +40,25 @@ def within(actual: np.ndarray, expected: np.ndarray, rtol: float, scale: np.ndar
     return worst <= rtol, worst
 
 
+def assert_matches_reference(trace, model: Model, law, rtol: float) -> None:
+    """The C of a closed-loop trace against the NumPy reference, in its two parts.
+
+    The generators: ``_reference`` (x*, u*) against the NumPy generators at each tick.
+    The law: u against the NumPy law on the same measured x and the same x* (the C's).
+    Comparing u with the NumPy law on the NumPy x* instead mixes the two: where the loop
+    tracks so closely that some z_i is within ~1e-12 of 0, sig(z)^p (p < 1) has an
+    unbounded slope and turns the 1e-16 differences of x* into 1e-10 differences of u.
+    """
+    from ftcgen.sim.reference import Gains
+
+    ok, worst = within(trace.xstar, trace.xstar_ref, rtol)
+    assert ok, f"_reference differs from the NumPy generators by {worst:.3g} (relative)"
+    gains = Gains.of(model)
+    u_ref, scale = np.array([law.control(x, xs, gains) for x, xs in zip(trace.measured, trace.xstar)]).T
+    ok, worst = within(trace.u, u_ref, rtol, scale)
+    assert ok, f"u differs from the NumPy law by {worst:.3g} (relative)"
+
+
 @pytest.fixture(scope="session")
 def build(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., tuple[Model, CompiledModule]]:
     """build(path, overrides=()) -> (model, compiled module), compiled once per session."""

@@ -1,7 +1,8 @@
 """Closed loop, tick by tick: the compiled C against the independent NumPy reference.
 
-The plant is the NumPy RK4 plant under zero-order hold; at every tick u and
-_reference from the C must match the reference law evaluated on the same state.
+The plant is the NumPy RK4 plant under zero-order hold; at every tick _reference from
+the C must match the NumPy generators, and u the NumPy law evaluated on the same state
+(``conftest.assert_matches_reference``).
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from typing import Callable
 import numpy as np
 import pytest
 
-from conftest import EXAMPLES, ROOT, within
+from conftest import EXAMPLES, ROOT, assert_matches_reference, within
 from ftcgen.sim.closedloop import run
 from ftcgen.sim.reference import ReferenceLaw
 
@@ -24,12 +25,10 @@ TICKS = 1500  # 1.5 s at 1 kHz: transient plus a steady stretch for every exampl
 @pytest.mark.parametrize("path", EXAMPLES, ids=[p.stem for p in EXAMPLES])
 def test_step_matches_reference(path: Path, scalar: str, build: Callable) -> None:
     model, module = build(path, [f"controller.scalar={scalar}"])
-    trace = run(model, module.new(), ReferenceLaw(model), ticks=TICKS)
+    law = ReferenceLaw(model)
+    trace = run(model, module.new(), law, ticks=TICKS)
     assert np.all(trace.rc == 0)
-    ok, worst = within(trace.u, trace.u_ref, RTOL[scalar], trace.u_scale)
-    assert ok, f"u differs from the reference by {worst:.3g} (relative)"
-    ok, worst = within(trace.xstar, trace.xstar_ref, RTOL[scalar])
-    assert ok, f"_reference differs by {worst:.3g} (relative)"
+    assert_matches_reference(trace, model, law, RTOL[scalar])
     # The loop really ran: u moved and the plant followed the input.
     assert np.ptp(trace.u) > 0 and np.ptp(trace.y) > 0
 
@@ -78,12 +77,10 @@ def test_six_state_nonlinear_chain(scalar: str, build: Callable) -> None:
     """n >= 6 with nonlinear phi_i: generated, compiled and run in closed loop."""
     path = ROOT / "tests" / "models" / "chain6.yaml"
     model, module = build(path, [f"controller.scalar={scalar}"])
-    trace = run(model, module.new(), ReferenceLaw(model), ticks=800)
+    law = ReferenceLaw(model)
+    trace = run(model, module.new(), law, ticks=800)
     assert np.all(trace.rc == 0)
-    ok, worst = within(trace.u, trace.u_ref, RTOL[scalar], trace.u_scale)
-    assert ok, worst
-    ok, worst = within(trace.xstar, trace.xstar_ref, RTOL[scalar])
-    assert ok, worst
+    assert_matches_reference(trace, model, law, RTOL[scalar])
 
 
 @pytest.mark.parametrize("scalar", ["double", "float"])
@@ -97,7 +94,7 @@ def test_lean_options_stay_within_tolerance(path: Path, scalar: str, options: li
     assert ("fast_spow" in module.unit.pow) == ("controller.spow=fast" in options)
     # recurrence: sin/cos from the table of the phase's top bits, no libm sin/cos per tick
     assert ("_sine_table[" in "\n".join(module.unit.reference_body)) == ("controller.trig=recurrence" in options)
-    trace = run(model, module.new(), ReferenceLaw(model), ticks=TICKS)
+    law = ReferenceLaw(model)
+    trace = run(model, module.new(), law, ticks=TICKS)
     assert np.all(trace.rc == 0)
-    ok, worst = within(trace.u, trace.u_ref, RTOL[scalar], trace.u_scale)
-    assert ok, worst
+    assert_matches_reference(trace, model, law, RTOL[scalar])

@@ -13,12 +13,12 @@ from typing import Callable
 import numpy as np
 import pytest
 
-from conftest import ROOT, within
+from conftest import ROOT, assert_matches_reference
 from ftcgen.design.check import check_design
 from ftcgen.errors import InputError
 from ftcgen.pipeline import generate_file, load_model
 from ftcgen.sim.closedloop import run
-from ftcgen.sim.reference import Gains, ReferenceLaw
+from ftcgen.sim.reference import ReferenceLaw
 from ftcgen.symbolic.acceptance import SetParamsRule
 from ftcgen.symbolic.weights import nominal_chain_weights
 
@@ -57,16 +57,7 @@ def test_closed_loop_matches_reference(path: Path, scalar: str, build: Callable)
     law = ReferenceLaw(model)
     trace = run(model, ctrl, law, ticks=1500)
     assert np.all(trace.rc == 0)
-    # The generators (x*, u*) against the independent NumPy generators ...
-    ok, worst = within(trace.xstar, trace.xstar_ref, RTOL[scalar])
-    assert ok, f"_reference differs by {worst:.3g} (relative)"
-    # ... and the law against the NumPy law on the same x*: this loop tracks so closely that
-    # some z_i come within 1e-9 of 0, where sig(z)^p (p < 1) has an unbounded slope and would
-    # turn the 1e-16 differences of x* into 1e-11 differences of u (u against u_ref directly).
-    gains = Gains.of(model)
-    u_ref, scale = np.array([law.control(x, xs, gains) for x, xs in zip(trace.measured, trace.xstar)]).T
-    ok, worst = within(trace.u, u_ref, RTOL[scalar], scale)
-    assert ok, f"u differs from the reference law by {worst:.3g} (relative)"
+    assert_matches_reference(trace, model, law, RTOL[scalar])
     # It tracks: the output follows the sine after the transient, with u of the sign the plant needs.
     error = trace.y - trace.xstar[:, 0]
     assert np.max(np.abs(error[-500:])) < 5e-3
