@@ -42,7 +42,7 @@ class Interrupted(KeyboardInterrupt):
 
 
 @contextmanager
-def _handling(handler: object) -> Iterator[None]:
+def signals_to(handler: object) -> Iterator[None]:
     """SIGINT and SIGTERM go to ``handler`` inside; the previous handlers are restored after."""
     previous = {}
     try:
@@ -63,7 +63,7 @@ def _raise_interrupted(signum: int, frame: FrameType | None) -> None:
 
 def signals_raise() -> ContextManager[None]:
     """Inside: SIGINT and SIGTERM raise :class:`Interrupted` (so ``finally`` blocks run); restored after."""
-    return _handling(_raise_interrupted)
+    return signals_to(_raise_interrupted)
 
 
 def _kind(mode: int) -> str:
@@ -248,7 +248,7 @@ class _Transaction:
 
 def _signals_ignored() -> ContextManager[None]:
     """Inside: SIGINT and SIGTERM are ignored (undoing a write must not itself be interrupted)."""
-    return _handling(signal.SIG_IGN)
+    return signals_to(signal.SIG_IGN)
 
 
 def _copy(source: Path, backup: Path) -> None:

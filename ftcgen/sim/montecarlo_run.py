@@ -38,6 +38,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ftcgen.codegen.lower_plant import SIM_METRICS
+from ftcgen.codegen.writer import signals_to
 from ftcgen.errors import InputError, shown
 from ftcgen.model import Model
 from ftcgen.sim.batch import Batch, BatchSource, Cases, SimConfig, compile_batch, make_cases
@@ -248,7 +249,7 @@ def run_distributed(source: BatchSource, config: SimConfig, model: Model, runs: 
     done = np.zeros(runs, dtype=bool)
     start = time.perf_counter()
     stop = _Stop()
-    with _signals_recorded(stop), ExitStack() as stack:
+    with signals_to(stop), ExitStack() as stack:
         if client is None and scheduler == "local" and not have_dask():
             print(f"ftcgen: dask is not installed; running on a local process pool of {workers} worker(s) "
                   "instead (the same results; pip install 'ftcgen[distributed]' for Dask)", file=sys.stderr)
@@ -298,22 +299,6 @@ class _Stop:
 
     def __call__(self, signum: int, frame: object) -> None:
         self.signum = signum
-
-
-@contextmanager
-def _signals_recorded(stop: _Stop) -> Iterator[None]:
-    """Inside: SIGINT and SIGTERM set ``stop.signum`` (a second one too); the previous handlers after."""
-    previous = {}
-    try:
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            previous[sig] = signal.signal(sig, stop)
-    except ValueError:  # not the main thread: signals stay as they are
-        pass
-    try:
-        yield
-    finally:
-        for sig, old in previous.items():
-            signal.signal(sig, old)
 
 
 def _warm_all(client: Any) -> Callable[..., Any]:
