@@ -34,15 +34,31 @@ VARIANTS = {  # key -> (label, overrides)
     "recurrence": ("`spow: libm`, `trig: recurrence`", ("controller.trig=recurrence",)),
     "lean": ("`spow: fast`, `trig: recurrence`", ("controller.spow=fast", "controller.trig=recurrence")),
 }
+# What-if, not shipped (float only): with spow: fast, <name>_spow (templates/controller.c.jinja)
+# could hand every argument to the fast power, which handles p == 1, zero, NaN and the sign
+# itself, instead of testing p == 1 and the sign first; same results bit for bit.
+WHAT_IF = {"lean_direct": ("`spow: fast`, `trig: recurrence`, what-if: `sea_spow` calls the fast power "
+                           "directly (not shipped)", ("controller.spow=fast", "controller.trig=recurrence"))}
 GOALS = {"fast": 400, "lean": 330}  # float worst case, instructions (item 9)
 SPREAD = 1.10  # worst within 10 % of the median
 # Before this work (issue "Deployable C", item 9): median / worst of the float step.
 BEFORE = {"fast": (756, 769), "lean": (542, 791)}
 
 
+def _direct_spow(c_file: Path, name: str) -> None:
+    """The what-if: ``<name>_spow`` returns ``<name>_fast_spow(a, p)`` at once."""
+    text = c_file.read_text(encoding="utf-8")
+    head = f"static inline {name}_real {name}_spow({name}_real a, {name}_real p)\n{{\n"
+    start = text.index(head) + len(head)
+    end = text.index("\n}\n", start)
+    c_file.write_text(text[:start] + f"    return {name}_fast_spow(a, p);" + text[end:], encoding="utf-8")
+
+
 def measure(model_path: Path, scalar: str, key: str, work: Path) -> dict[str, Any]:
-    _, overrides = VARIANTS[key]
+    _, overrides = {**VARIANTS, **WHAT_IF}[key]
     model, system, unit, c_file = generate_system(model_path, scalar, work / "src", overrides)
+    if key in WHAT_IF:
+        _direct_spow(c_file, unit.name)
     period = worstcase.reference_period(model, system)
     rec = record_loop(model, unit, c_file, work / "host", ticks=period.ticks)
     wc = worstcase.measure_worst(c_file, unit.name, model.n, period, rec.x, work / "trace")
@@ -103,7 +119,7 @@ def markdown(res: dict[str, Any], cmd: str, clock: float, versions: dict[str, st
     for scalar in scalars:
         L += ["", f"### {scalar}", ""]
         body = []
-        for key, (label, _) in VARIANTS.items():
+        for key, (label, _) in {**VARIANTS, **WHAT_IF}.items():
             r = res[scalar].get(key)
             if r is None:
                 continue
@@ -116,7 +132,7 @@ def markdown(res: dict[str, Any], cmd: str, clock: float, versions: dict[str, st
                      f"worst at {clock:g} MHz"], body, "lrrrrrr")
         L += ["", "Where the instructions go, median tick / worst tick (controller / libm / libgcc):", ""]
         body = []
-        for key, (label, _) in VARIANTS.items():
+        for key, (label, _) in {**VARIANTS, **WHAT_IF}.items():
             r = res[scalar].get(key)
             if r is None:
                 continue
@@ -144,8 +160,19 @@ def notes(res: dict[str, Any]) -> list[str]:
                    "advance, table row and remainder polynomials, angle addition), the generators, the law "
                    "(per term the `sea_spow` wrapper's `p == 1` and sign tests), and the C API's per-step work "
                    "(validity word, the pending parameter set under the sequence word, bit-pattern finite "
-                   "tests of x and u, `_status`). The goal would need the powers near 45 instructions each, "
-                   "about half of what a <= 4 ulp log2/exp2 power takes without FMA on this FPU.")
+                   f"tests of x and u, `_status`). With the rest as it is, the {GOALS['lean']}-instruction goal "
+                   f"would leave {GOALS['lean'] - rest} instructions for all four powers "
+                   f"({(GOALS['lean'] - rest) / 4:.0f} each), where a <= 4 ulp log2/exp2 power takes about 80 on "
+                   "this FPU (FMA would save instructions but not cycles: VFMA takes 3 cycles, VMUL + VADD 2); "
+                   "the goal needs the controller's own code cut too, most of it outside the fast power and "
+                   "the reference.")
+    direct = f.get("lean_direct")
+    if lean and direct:
+        out.append(f"- The what-if row: {lean['median'] - direct['median']} instructions per step "
+                   f"({(lean['median'] - direct['median']) / 4:.1f} per term) are the `sea_spow` wrapper testing "
+                   "`p == 1` and the sign before the fast power tests them again; handing the argument straight "
+                   "to the fast power (a change of `templates/controller.c.jinja` for `spow: fast`) gives the "
+                   "same results bit for bit.")
     if fast and lean:
         out.append(f"- `trig: exact` costs {fast['median'] - lean['median']} more per step than the table of "
                    "`trig: recurrence`: newlib `sinf` and `cosf` of |x| <= pi/4 (the quarter turn comes from the "
@@ -178,7 +205,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="ftcgen-worst-") as tmp:
         for scalar in scalars:
             res[scalar] = {}
-            for key in VARIANTS:
+            for key in [*VARIANTS, *(WHAT_IF if scalar == "float" else ())]:
                 r = measure(args.model, scalar, key, Path(tmp) / scalar / key)
                 res[scalar][key] = r
                 print(f"{scalar:6s} {key:10s} median {r['median']:6d}  worst {r['worst']:6d}", flush=True)
