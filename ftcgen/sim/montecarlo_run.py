@@ -169,7 +169,7 @@ def _client(stack: ExitStack, scheduler: str, workers: int) -> tuple[Any, str, i
     if scheduler == "local":
         with _sigint_ignored():  # inherited by the worker processes: Ctrl-C is the client's to handle
             cluster = stack.enter_context(LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                                       dashboard_address=":0", silence_logs=logging.ERROR))
+                                                       dashboard_address=":0", silence_logs=logging.CRITICAL))
         client = stack.enter_context(Client(cluster))
         stack.callback(_quiet_teardown, True)  # runs first
         return client, f"dask LocalCluster, {workers} worker process(es)", workers
