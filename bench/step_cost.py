@@ -69,18 +69,6 @@ X86_T1 = 200            # per step = (Ir(TICKS) - Ir(X86_T1)) / (TICKS - X86_T1)
 X86_FLAGS = ("-O2", "-std=c99")
 M4F_FLAGS = (*toolchain.CPU_FLAGS, "-O2", "-std=c99")
 
-DESCRIPTIONS = {
-    "generated": "ftcgen output (`sea.c`)",
-    "generated_fast": "ftcgen output with `controller.spow: fast` (our log2/exp2 signed power)",
-    "generated_lean": "ftcgen output with `spow: fast` and `trig: recurrence` (no libm per tick)",
-    "hand": "hand-written C from the SPEC formulas (`bench/hand_sea.c`)",
-    "sympy_plain": "closed-form x*, u* by `sympy.ccode`, no CSE, in the same law",
-    "casadi": "whole law in CasADi SX, `casadi.CodeGenerator`",
-    # Ablations of the hand-written code towards the generated one's contract:
-    "hand_finite": "hand-written + non-finite input/output checks (as `sea_step`)",
-    "hand_finite_params": "hand-written + non-finite checks + gains/limits read from the instance",
-}
-
 
 class Skip(Exception):
     """A variant that cannot be built here (e.g. casadi not installed)."""

@@ -178,7 +178,7 @@ def _report(args: argparse.Namespace) -> int:
     if args.html is not None:
         from ftcgen.htmlreport import html_report_command
 
-        print(html_report_command(args.file, args.html, clock_mhz=getattr(args, "clock_mhz", None)))
+        print(html_report_command(args.file, args.html, clock_mhz=args.clock_mhz))
         return EXIT_OK
     clock = 168.0 if args.clock_mhz is None else args.clock_mhz
     if not 0.0 < clock < 1e4:  # NaN fails too
