@@ -114,9 +114,12 @@ def test_page_has_every_section(page: tuple[Path, str], hostile_model: Path) -> 
 
 def test_page_renders_in_chromium(page: tuple[Path, str], tmp_path: Path) -> None:
     path, _ = page
-    done = _run_browser(path, tmp_path / "profile-dom", "--virtual-time-budget=10000", "--dump-dom")
-    assert done.returncode == 0, done.stderr[-2000:]
-    body = _body(done.stdout)
+    for attempt in range(3):  # a loaded machine can end the virtual-time budget before the load event
+        done = _run_browser(path, tmp_path / f"profile-dom-{attempt}", "--virtual-time-budget=10000", "--dump-dom")
+        assert done.returncode == 0, done.stderr[-2000:]
+        body = _body(done.stdout)
+        if "data-ready" in body:
+            break
     assert f'data-images-total="{FIGURES}"' in body and f'data-images-decoded="{FIGURES}"' in body, body
     assert 'data-ready="yes"' in body and "data-js-errors" not in body
     console = [line for line in done.stderr.splitlines() if ":CONSOLE" in line or "Uncaught" in line]

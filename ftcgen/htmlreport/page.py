@@ -72,18 +72,19 @@ def build_page(model_path: str | Path, overrides: Sequence[str] = (), firmware: 
     return _environment().get_template(TEMPLATE).render(context), context
 
 
-# Sets data-images-decoded / data-images-total on <body> once every <img> has decoded with a
-# nonzero size, and data-js-errors on any script error: what the browser test reads.
+# Sets data-images-decoded / data-images-total on <body> once every <img> has loaded with a
+# nonzero size, and data-js-errors on any script error: what the browser test reads. It runs on
+# the window's load event (which waits for every image, and which headless Chromium's virtual
+# time budget waits for) and reads img.complete synchronously: img.decode() resolves off the
+# main thread and was seen to miss the budget.
 PAGE_SCRIPT = """
 (function () {
   var body = document.body, errors = 0;
   window.addEventListener("error", function () { errors += 1; body.setAttribute("data-js-errors", String(errors)); });
   var images = Array.prototype.slice.call(document.images);
   body.setAttribute("data-images-total", String(images.length));
-  Promise.all(images.map(function (img) {
-    return img.decode().then(function () { return img.naturalWidth > 0 ? 1 : 0; }, function () { return 0; });
-  })).then(function (ok) {
-    var decoded = ok.reduce(function (a, b) { return a + b; }, 0);
+  window.addEventListener("load", function () {
+    var decoded = images.filter(function (img) { return img.complete && img.naturalWidth > 0; }).length;
     body.setAttribute("data-images-decoded", String(decoded));
     body.setAttribute("data-ready", decoded === images.length ? "yes" : "broken");
   });
