@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import NoReturn, Sequence
 
 from ftcgen.codegen.writer import Interrupted, check_directory, check_target, signals_raise
+from ftcgen.firmware.clock import DEFAULT_CLOCK_MHZ, checked_clock
 from ftcgen.errors import MAX_SOURCE_CHARS, CheckFailed, InputError, clean, reset_limits, resource_error, set_limit
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
@@ -55,7 +56,7 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--html", type=Path, metavar="OUT.html",
                      help="one self-contained page: model, generators, design check, simulation, firmware, C API")
     rep.add_argument("--clock-mhz", type=float, default=None, metavar="MHZ",
-                     help="core clock for the time per step and its share of the tick (default 168)")
+                     help=f"core clock for the time per step and its share of the tick (default {DEFAULT_CLOCK_MHZ:g})")
     ini = sub.add_parser("init", help="write a commented model file to fill in (every key, its default and values)")
     ini.add_argument("name", metavar="NAME", help="model name: lowercase C identifier, the prefix of the C")
     ini.add_argument("--states", required=True, metavar="a,b,c", help="state names x1..xn, comma-separated")
@@ -180,9 +181,7 @@ def _report(args: argparse.Namespace) -> int:
 
         print(html_report_command(args.file, args.html, clock_mhz=args.clock_mhz))
         return EXIT_OK
-    clock = 168.0 if args.clock_mhz is None else args.clock_mhz
-    if not 0.0 < clock < 1e4:  # NaN fails too
-        raise InputError("--clock-mhz", f"must be a clock in (0, 10000) MHz, got {clock:g}")
+    clock = checked_clock(args.clock_mhz)
     load_model(args.file)  # bad input is reported as such before any tool runs
     try:
         print(report_text(str(args.file), clock))

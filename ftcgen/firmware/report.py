@@ -26,7 +26,8 @@ import numpy as np
 from ftcgen.version import __version__
 from ftcgen.codegen.cunit import CUnit
 from ftcgen.firmware import footprint, pil, toolchain, worstcase
-from ftcgen.firmware.worstcase import DEFAULT_CLOCK_MHZ, WorstCase, markdown_table as _table
+from ftcgen.firmware.clock import DEFAULT_CLOCK_MHZ
+from ftcgen.firmware.worstcase import WorstCase, markdown_table as _table
 from ftcgen.model import Model
 from ftcgen.pipeline import load_model
 from ftcgen.pipeline import generate_sources

@@ -32,13 +32,13 @@ from ftcgen.firmware import pil
 from ftcgen.model import T, Model, ReferenceKind
 from ftcgen.symbolic.derive import SymbolicSystem
 
-DEFAULT_CLOCK_MHZ = 168.0  # STM32F4-class Cortex-M4F
 NOT_PERIODIC_S = 10.0
 CYCLES_NOTE = ("Time = instructions / clock, i.e. one instruction per cycle: a lower bound. A Cortex-M4 "
                "retires at most one instruction per cycle; loads and stores take 2 cycles unless "
                "pipelined, taken branches 2-4, VDIV/VSQRT 14, and flash wait states add more (a 168 MHz "
                "STM32F4 runs its flash at 5 wait states behind the ART cache). Measure cycles with "
                "DWT->CYCCNT on the part for the real figure.")
+
 
 
 @dataclass(frozen=True)

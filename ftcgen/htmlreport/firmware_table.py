@@ -13,11 +13,10 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from ftcgen.firmware import report as fw
-from ftcgen.errors import InputError
 from ftcgen.firmware import toolchain
 
 from ftcgen.firmware import worstcase
-from ftcgen.firmware.worstcase import DEFAULT_CLOCK_MHZ
+from ftcgen.firmware.clock import checked_clock as clock
 
 
 def _row(label: str, reports: Sequence[Any], fn: Any) -> tuple[str, list[str]]:
@@ -54,14 +53,6 @@ def table(reports: Sequence[fw.ScalarReport], name: str, clock_mhz: float, rate_
         _row("libm functions", reports, lambda r: ", ".join(r.res.libm) or "none"),
     ]
     return {"header": ["", *(r.scalar for r in reports)], "rows": rows}
-
-
-def clock(clock_mhz: float | None) -> float:
-    """The core clock of the time per step: ``--clock-mhz``, checked, or the firmware report's default."""
-    value = DEFAULT_CLOCK_MHZ if clock_mhz is None else float(clock_mhz)
-    if not 0.0 < value < 1e4:  # NaN fails too
-        raise InputError("--clock-mhz", f"must be a clock in (0, 10000) MHz, got {value:g}")
-    return value
 
 
 def firmware_section(model_path: str | Path, name: str, rate_hz: int, clock_mhz: float | None = None,

@@ -37,6 +37,7 @@ import numpy as np
 import pytest
 
 from ftcgen.codegen.cflags import STRICT_FLAGS
+from ftcgen.sim.cbuild import build_module, load_module, write_sources
 
 ROOT = Path(__file__).resolve().parents[2]
 TEMPLATES = ROOT / "templates"
@@ -134,22 +135,13 @@ def _gcc() -> str:
 
 
 def _build(tmp: Path, name: str, variant: str, opt: str, extra: Sequence[str] = ()):
-    import cffi
-
-    ffi = cffi.FFI()
-    if variant == "float":
-        ffi.cdef(CDEF_F)
-        src = FLOAT_INC.read_text() + WRAP_F
-    else:
-        ffi.cdef(CDEF_D)
-        src = DOUBLE_INC.read_text() + WRAP_D
-    src = "#include <math.h>\n#include <stddef.h>\n" + src
-    ffi.set_source(name, src, extra_compile_args=[opt, "-std=c99", *extra], libraries=["m"])
-    so = ffi.compile(tmpdir=str(tmp), verbose=False)
-    spec = importlib.util.spec_from_file_location(name, so)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    """The fragment and its exported wrapper as one C file, through the bench's own cffi build."""
+    cdef, wrap, inc = (CDEF_F, WRAP_F, FLOAT_INC) if variant == "float" else (CDEF_D, WRAP_D, DOUBLE_INC)
+    files = {f"{name}.c": "#include <math.h>\n#include <stddef.h>\n#include <stdint.h>\n" + inc.read_text() + wrap}
+    write_sources(files, tmp)
+    modname, so_path = build_module(name, cdef, "#include <stddef.h>\n#include <stdint.h>\n" + cdef, files,
+                                    [f"{name}.c"], tmp, [opt, "-std=c99", *extra])
+    return load_module(modname, so_path)
 
 
 @pytest.fixture(scope="module")

@@ -8,6 +8,7 @@ import pytest
 
 from fwutil import QEMU, ROOT, host_cc, need
 from ftcgen.firmware import worstcase
+from ftcgen.firmware.clock import DEFAULT_CLOCK_MHZ
 from ftcgen.firmware.report import SCALARS, measure, render_markdown
 from ftcgen.pipeline import generate_sources, load_model
 
@@ -26,7 +27,7 @@ def texts(tmp_path_factory: pytest.TempPathFactory) -> dict[float, str]:
     model = load_model(SEA)
     return {clock: render_markdown(model.name, str(SEA), reports, clock, model.controller.rate_hz,
                                    model.codegen.scalar.value)
-            for clock in (worstcase.DEFAULT_CLOCK_MHZ, CLOCK)}
+            for clock in (DEFAULT_CLOCK_MHZ, CLOCK)}
 
 
 @pytest.fixture(scope="module")
@@ -106,7 +107,7 @@ def test_checked_in_report_is_fresh(texts: dict[float, str]) -> None:
     def body(t: str) -> list[str]:
         return [re.sub(r"toolchain: .*", "", line) for line in t.splitlines()]
     assert REPORT.is_file(), "generated/REPORT.md missing: run `make regen`"
-    assert body(REPORT.read_text()) == body(texts[worstcase.DEFAULT_CLOCK_MHZ]), \
+    assert body(REPORT.read_text()) == body(texts[DEFAULT_CLOCK_MHZ]), \
         "generated/REPORT.md is stale: run `make regen`"
 
 
