@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from ftcgen.firmware import footprint, toolchain, worstcase
+from ftcgen.firmware.clock import DEFAULT_CLOCK_MHZ
 from ftcgen.firmware.report import generate_system, record_loop
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -34,31 +35,15 @@ VARIANTS = {  # key -> (label, overrides)
     "recurrence": ("`spow: libm`, `trig: recurrence`", ("controller.trig=recurrence",)),
     "lean": ("`spow: fast`, `trig: recurrence`", ("controller.spow=fast", "controller.trig=recurrence")),
 }
-# What-if, not shipped (float only): with spow: fast, <name>_spow (templates/controller.c.jinja)
-# could hand every argument to the fast power, which handles p == 1, zero, NaN and the sign
-# itself, instead of testing p == 1 and the sign first; same results bit for bit.
-WHAT_IF = {"lean_direct": ("`spow: fast`, `trig: recurrence`, what-if: `sea_spow` calls the fast power "
-                           "directly (not shipped)", ("controller.spow=fast", "controller.trig=recurrence"))}
 GOALS = {"fast": 400, "lean": 330}  # float worst case, instructions (item 9)
 SPREAD = 1.10  # worst within 10 % of the median
 # Before this work (issue "Deployable C", item 9): median / worst of the float step.
 BEFORE = {"fast": (756, 769), "lean": (542, 791)}
 
 
-def _direct_spow(c_file: Path, name: str) -> None:
-    """The what-if: ``<name>_spow`` returns ``<name>_fast_spow(a, p)`` at once."""
-    text = c_file.read_text(encoding="utf-8")
-    head = f"static inline {name}_real {name}_spow({name}_real a, {name}_real p)\n{{\n"
-    start = text.index(head) + len(head)
-    end = text.index("\n}\n", start)
-    c_file.write_text(text[:start] + f"    return {name}_fast_spow(a, p);" + text[end:], encoding="utf-8")
-
-
 def measure(model_path: Path, scalar: str, key: str, work: Path) -> dict[str, Any]:
-    _, overrides = {**VARIANTS, **WHAT_IF}[key]
+    _, overrides = VARIANTS[key]
     model, system, unit, c_file = generate_system(model_path, scalar, work / "src", overrides)
-    if key in WHAT_IF:
-        _direct_spow(c_file, unit.name)
     period = worstcase.reference_period(model, system)
     rec = record_loop(model, unit, c_file, work / "host", ticks=period.ticks)
     wc = worstcase.measure_worst(c_file, unit.name, model.n, period, rec.x, work / "trace")
@@ -119,7 +104,7 @@ def markdown(res: dict[str, Any], cmd: str, clock: float, versions: dict[str, st
     for scalar in scalars:
         L += ["", f"### {scalar}", ""]
         body = []
-        for key, (label, _) in {**VARIANTS, **WHAT_IF}.items():
+        for key, (label, _) in VARIANTS.items():
             r = res[scalar].get(key)
             if r is None:
                 continue
@@ -132,7 +117,7 @@ def markdown(res: dict[str, Any], cmd: str, clock: float, versions: dict[str, st
                      f"worst at {clock:g} MHz"], body, "lrrrrrr")
         L += ["", "Where the instructions go, median tick / worst tick (controller / libm / libgcc):", ""]
         body = []
-        for key, (label, _) in {**VARIANTS, **WHAT_IF}.items():
+        for key, (label, _) in VARIANTS.items():
             r = res[scalar].get(key)
             if r is None:
                 continue
@@ -158,7 +143,7 @@ def notes(res: dict[str, Any]) -> list[str]:
                    "polynomial, the exact 12-bit split of p, a degree-6 2^f polynomial, the exponent added in "
                    f"the bits); the other {rest} are the controller's own code: the reference (96-bit phase "
                    "advance, table row and remainder polynomials, angle addition), the generators, the law "
-                   "(per term the `sea_spow` wrapper's `p == 1` and sign tests), and the C API's per-step work "
+                   "(through the `sea_spow` wrapper, a direct call), and the C API's per-step work "
                    "(validity word, the pending parameter set under the sequence word, bit-pattern finite "
                    f"tests of x and u, `_status`). With the rest as it is, the {GOALS['lean']}-instruction goal "
                    f"would leave {GOALS['lean'] - rest} instructions for all four powers "
@@ -166,13 +151,9 @@ def notes(res: dict[str, Any]) -> list[str]:
                    "this FPU (FMA would save instructions but not cycles: VFMA takes 3 cycles, VMUL + VADD 2); "
                    "the goal needs the controller's own code cut too, most of it outside the fast power and "
                    "the reference.")
-    direct = f.get("lean_direct")
-    if lean and direct:
-        out.append(f"- The what-if row: {lean['median'] - direct['median']} instructions per step "
-                   f"({(lean['median'] - direct['median']) / 4:.1f} per term) are the `sea_spow` wrapper testing "
-                   "`p == 1` and the sign before the fast power tests them again; handing the argument straight "
-                   "to the fast power (a change of `templates/controller.c.jinja` for `spow: fast`) gives the "
-                   "same results bit for bit.")
+        out.append("- With `spow: fast`, `<name>_spow` hands its argument straight to the fast power, which "
+                   "tests p == 1, the sign, zero and NaN itself (testing them first cost 38 instructions "
+                   "per step, 9.5 per term, for bit-identical results).")
     if fast and lean:
         out.append(f"- `trig: exact` costs {fast['median'] - lean['median']} more per step than the table of "
                    "`trig: recurrence`: newlib `sinf` and `cosf` of |x| <= pi/4 (the quarter turn comes from the "
@@ -197,7 +178,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--scalar", action="append", choices=("float", "double"))
     parser.add_argument("--json", type=Path)
     parser.add_argument("--markdown", type=Path, help="append the BENCHMARKS.md section to this file")
-    parser.add_argument("--clock-mhz", type=float, default=worstcase.DEFAULT_CLOCK_MHZ)
+    parser.add_argument("--clock-mhz", type=float, default=DEFAULT_CLOCK_MHZ)
     args = parser.parse_args(argv)
     toolchain.require()
     scalars = args.scalar or ["float", "double"]
@@ -205,7 +186,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="ftcgen-worst-") as tmp:
         for scalar in scalars:
             res[scalar] = {}
-            for key in [*VARIANTS, *(WHAT_IF if scalar == "float" else ())]:
+            for key in VARIANTS:
                 r = measure(args.model, scalar, key, Path(tmp) / scalar / key)
                 res[scalar][key] = r
                 print(f"{scalar:6s} {key:10s} median {r['median']:6d}  worst {r['worst']:6d}", flush=True)

@@ -29,7 +29,7 @@ class CUnit:
     inv_G: str
     one: str
     zero: str
-    pow: str
+    spow_body: tuple[str, ...]  # statements of <name>_spow(a, p)
     includes: tuple[str, ...]  # extra system headers, e.g. "<string.h>"
     bits_type: str  # unsigned integer type of the scalar's bit pattern (non-finite tests)
     sign_mask: str  # IEEE 754 masks of that pattern, as C constants

@@ -74,7 +74,7 @@ def lower(system: SymbolicSystem) -> CUnit:
         inv_G=lit(inv_G),
         one=lit(1.0),
         zero=lit(0.0),
-        pow=fast.function or printer.func("pow"),
+        spow_body=_spow_body(fast.function, printer.func("pow"), lit(1.0), lit(0.0)),
         includes=tuple(dict.fromkeys(("<string.h>", *fast.includes))),
         **_bit_masks(scalar),
         support=fast.lines + ref.support,
@@ -94,6 +94,14 @@ def lower(system: SymbolicSystem) -> CUnit:
         ),
         operation_count=gen.operation_count() + ref.operation_count,
     )
+
+
+def _spow_body(fast: str, pow_: str, one: str, zero: str) -> tuple[str, ...]:
+    """sig(a)^p through libm's pow, or straight through the fast power (which tests p == 1 and the sign itself)."""
+    if fast:
+        return (f"return {fast}(a, p); /* p == 1, the sign, zero and NaN are handled there */",)
+    return (f"if (p == {one}) {{", "    return a;", "}", f"if (a > {zero}) {{", f"    return {pow_}(a, p);", "}",
+            f"if (a < {zero}) {{", f"    return -{pow_}(-a, p);", "}", "return a; /* zero or NaN */")
 
 
 def _status_macros(NAME: str, n: int) -> tuple[tuple[str, str, str], ...]:

@@ -360,16 +360,7 @@ static int chain6_normal(chain6_real v)
 /* sig(a)^p = sign(a) |a|^p, sig(0)^p = 0; p == 1 (tau = 0) is exactly linear. */
 static inline chain6_real chain6_spow(chain6_real a, chain6_real p)
 {
-    if (p == 1.0f) {
-        return a;
-    }
-    if (a > 0.0f) {
-        return chain6_fast_spow(a, p);
-    }
-    if (a < 0.0f) {
-        return -chain6_fast_spow(-a, p);
-    }
-    return a; /* zero or NaN */
+    return chain6_fast_spow(a, p); /* p == 1, the sign, zero and NaN are handled there */
 }
 
 /* Routh: s^n + k[n-1] s^(n-1) + ... + k[0] is Hurwitz iff every reduction step

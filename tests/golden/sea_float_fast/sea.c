@@ -291,16 +291,7 @@ static int sea_normal(sea_real v)
 /* sig(a)^p = sign(a) |a|^p, sig(0)^p = 0; p == 1 (tau = 0) is exactly linear. */
 static inline sea_real sea_spow(sea_real a, sea_real p)
 {
-    if (p == 1.0f) {
-        return a;
-    }
-    if (a > 0.0f) {
-        return sea_fast_spow(a, p);
-    }
-    if (a < 0.0f) {
-        return -sea_fast_spow(-a, p);
-    }
-    return a; /* zero or NaN */
+    return sea_fast_spow(a, p); /* p == 1, the sign, zero and NaN are handled there */
 }
 
 /* Routh: s^n + k[n-1] s^(n-1) + ... + k[0] is Hurwitz iff every reduction step
