@@ -1,7 +1,8 @@
 """Command line: ``ftcgen FILE`` (= ``ftcgen generate FILE``), ``check``, ``simulate``, ``sweep``, ``montecarlo``.
 
 Exit codes: 0 success, 1 a design check failed or a run diverged, 2 bad input, a missing
-tool or an exhausted budget (one line on stderr: ``<file>: <key path>: <problem>``),
+tool or an exhausted budget (one line on stderr: ``<file>: <key path>: <problem>``; one
+such line per missing or unknown key, all of a file's at once),
 3 an internal defect (one line too), 128 + signal number when interrupted.
 """
 
@@ -255,7 +256,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         _say(exc.at(source).line())
         return EXIT_CHECK_FAILED
     except InputError as exc:
-        _say(exc.at(source).line() if source else f"ftcgen: {exc.line()}")
+        for line in exc.at(source).lines() if source else [f"ftcgen: {line}" for line in exc.lines()]:
+            _say(line)  # one line per problem: InputErrors collects every missing and unknown key
         return EXIT_BAD_INPUT
     except KeyboardInterrupt as exc:
         signum = exc.signum if isinstance(exc, Interrupted) else signal.SIGINT

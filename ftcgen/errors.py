@@ -94,8 +94,51 @@ class InputError(Exception):
         parts.append(clean(self.problem, MAX_PROBLEM_CHARS))
         return ": ".join(parts)
 
+    def lines(self) -> list[str]:
+        """Every line the user sees: one here, one per problem for :class:`InputErrors`."""
+        return [self.line()]
+
     def __str__(self) -> str:
         return self.line()
+
+
+class InputErrors(InputError):
+    """Several independent problems of one file, found in one pass (every missing and unknown key).
+
+    It is the first problem as an :class:`InputError` (``path``, ``problem``, ``line()``),
+    so code that knows one error keeps working; :meth:`lines` has one line per problem.
+    """
+
+    def __init__(self, errors: "list[InputError] | tuple[InputError, ...]", source: str = "") -> None:
+        if not errors:
+            raise ValueError("InputErrors needs at least one error")
+        self.errors = tuple(e.at(source) for e in errors)
+        first = self.errors[0]
+        super().__init__(first.path, first.problem, first.source)
+        self.args = (self.errors, first.source)  # what pickling passes back to __init__
+
+    def at(self, source: str) -> "InputErrors":
+        return self if self.source or not source else InputErrors(list(self.errors), source)
+
+    def lines(self) -> list[str]:
+        return [e.line() for e in self.errors]
+
+    def __str__(self) -> str:
+        return "\n".join(self.lines())
+
+
+MAX_REPORTED = 20  # lines of one InputErrors: a file of a million unknown keys must not flood the terminal
+
+
+def raise_all(errors: "list[InputError]") -> None:
+    """Raise nothing, the one error, or :class:`InputErrors` of all of them (at most MAX_REPORTED lines)."""
+    if len(errors) == 1:
+        raise errors[0]
+    if len(errors) > MAX_REPORTED:
+        rest = len(errors) - MAX_REPORTED + 1
+        errors = [*errors[: MAX_REPORTED - 1], InputError("", f"{rest:,} more missing or unknown keys not shown")]
+    if errors:
+        raise InputErrors(errors)
 
 
 class CheckFailed(InputError):

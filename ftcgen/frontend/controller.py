@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from typing import Any, Mapping
 
-from ftcgen.errors import InputError, shown
+from ftcgen.errors import InputError, raise_all, shown
 from ftcgen.model import Baseline, CodegenOptions, Controller, Coordinates, GainSource, Law, Scalar, Spow, Trig
-from ftcgen.frontend.readers import enum_value, kind, mapping, number_list, real_number, whole_number
+from ftcgen.frontend.readers import enum_value, key_problems, kind, number_list, real_number, whole_number
 
 MAX_RATE_HZ = 10_000_000
 
@@ -14,16 +14,30 @@ CONTROLLER_KEYS = (
     "coordinates", "K", "poles", "closed_loop_poles", "tau", "ell", "rate_hz", "scalar", "u_limits", "law", "kp", "kd", "horizon", "spow", "trig", "reanchor_ticks",
 )
 MAX_PREDICTIVE_ORDER = 4  # SPEC Sec. 5: the r = 0 predictive law is stable only up to rho = 4
+LAW_KEYS = {Law.PD: ("kp", "kd"), Law.PREDICTIVE: ("horizon",), Law.FTC: ()}  # required by that law
+
+
+def controller_key_problems(c: dict[Any, Any]) -> list[InputError]:
+    """Every unknown or missing key of ``controller:``: tau, ell, one gain source, the law's own gains."""
+    problems = key_problems(c, "controller", ("tau", "ell"), CONTROLLER_KEYS)
+    given = [s.value for s in GainSource if s.value in c]
+    if len(given) != 1:
+        got = f" (got {' and '.join(given)})" if given else ""
+        problems.append(InputError("controller", f"give exactly one of K, poles or closed_loop_poles{got}"))
+    law = next((m for m in Law if m.value == c.get("law", Law.FTC.value)), None)
+    for key in LAW_KEYS.get(law, ()) if law is not None else ():
+        if key not in c:
+            problems.append(InputError(f"controller.{key}", f"missing (needed by law: {law.value})"))
+    return problems
 
 
 def parse_controller(value: Any, n: int) -> tuple[Controller, CodegenOptions, Baseline]:
     """The ``controller:`` section by role: the law's settings, code-generation options, the bench's baseline."""
-    path = "controller"
-    c = mapping(value, path, ("tau", "ell"), CONTROLLER_KEYS)
-    given = [s for s in GainSource if s.value in c]
-    if len(given) != 1:
-        raise InputError(path, "give exactly one of K, poles or closed_loop_poles")
-    source = given[0]
+    if not isinstance(value, dict):
+        raise InputError("controller", f"expected a mapping, got {kind(value)}")
+    raise_all(controller_key_problems(value))
+    c = value
+    source = next(s for s in GainSource if s.value in c)
     K = _gains(c["K"], n) if source is GainSource.K else ()
     poles = _poles(c[source.value], n, f"controller.{source.value}") if source is not GainSource.K else ()
     tau = real_number(c["tau"], "controller.tau")
@@ -68,10 +82,6 @@ def _reanchor(value: Any) -> int:
 
 def _baseline_gains(c: Mapping[str, Any], law: Law, n: int) -> dict[str, float | None]:
     """kp, kd (pd) and horizon (predictive): required by their law, optional otherwise."""
-    needed = {Law.PD: ("kp", "kd"), Law.PREDICTIVE: ("horizon",), Law.FTC: ()}[law]
-    for key in needed:
-        if key not in c:
-            raise InputError(f"controller.{key}", f"missing (needed by law: {law.value})")
     gains: dict[str, float | None] = {}
     for key in ("kp", "kd", "horizon"):
         value = real_number(c[key], f"controller.{key}") if key in c else None

@@ -20,6 +20,7 @@ from ftcgen.errors import InputError, check_limit, shown
 from ftcgen.frontend.expr import DISTRIBUTE, MAX_EXPANDED_TERMS, expanded_terms, numeric_value, parse_expression, shown_expr
 from ftcgen.model import T, Model, Reference, ReferenceKind
 from ftcgen.frontend.controller import parse_controller
+from ftcgen.frontend.keys import check_keys
 from ftcgen.frontend.simulation import parse_simulation
 from ftcgen.frontend.taylor import taylor_at_zero
 from ftcgen.frontend.readers import identifier, join, kind, mapping, model_name, real_number
@@ -73,7 +74,8 @@ def apply_override(raw: Any, item: str) -> Any:
 
 
 def parse_model(raw: Any) -> Model:
-    """Validate the raw YAML tree of one model."""
+    """Validate the raw YAML tree of one model: every missing or unknown key at once, then the values."""
+    check_keys(raw, TOP_REQUIRED, TOP_OPTIONAL)
     top = mapping(raw, "", TOP_REQUIRED, TOP_OPTIONAL)
     name = model_name(top["name"], "name")
     description = top.get("description", "")

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import difflib
 import keyword
 import math
 import re
-from typing import Any, Sequence
+from typing import Any, Iterable, Sequence
 
-from ftcgen.errors import InputError, shown
+from ftcgen.errors import InputError, raise_all, shown
 from ftcgen.frontend import cnames
 from ftcgen.frontend.expr import FUNCTIONS, numeric_value, parse_expression
 
@@ -20,19 +21,50 @@ C_KEYWORDS = frozenset(
 C_RESERVED = frozenset("NULL EOF errno math stdint uint64_t int64_t main".split())
 _IDENT = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
 MAX_NAME = 40
+MAX_LISTED = 8  # a list of valid keys or values is shown only up to this many entries
 
 
 def mapping(value: Any, path: str, required: Sequence[str], optional: Sequence[str]) -> dict[str, Any]:
+    """``value`` as a mapping with every ``required`` key and no key outside both lists.
+
+    Every unknown and missing key is reported at once (``errors.InputErrors``).
+    """
     where = path or "(top level)"
     if not isinstance(value, dict):
         raise InputError(where, f"expected a mapping, got {kind(value)}")
-    for key in value:
-        if not isinstance(key, str) or (key not in required and key not in optional):
-            raise InputError(join(path, key), "unknown key")
-    for key in required:
-        if key not in value:
-            raise InputError(join(path, key), "missing")
+    raise_all(key_problems(value, path, required, optional))
     return value
+
+
+def key_problems(value: dict[Any, Any], path: str, required: Sequence[str], optional: Sequence[str],
+                 what: str = "key") -> list[InputError]:
+    """Unknown keys (in file order), then missing ones (in declared order), one error each."""
+    allowed = [*required, *(k for k in optional if k not in required)]
+    problems = [InputError(join(path, key), unknown(key, allowed, what))
+                for key in value if not isinstance(key, str) or key not in allowed]
+    problems += [InputError(join(path, key), "missing") for key in required if key not in value]
+    return problems
+
+
+def unknown(key: object, allowed: Sequence[str], what: str = "key") -> str:
+    """``unknown key``, with "did you mean" for a near miss, else the valid names when they are few."""
+    return f"unknown {what}{suggestion(key, allowed)}"
+
+
+def suggestion(given: object, allowed: Iterable[str]) -> str:
+    """``; did you mean 'tau'?`` for a near miss, else ``; expected one of a, b`` when short, else ''."""
+    options = list(allowed)
+    if isinstance(given, str):
+        near = difflib.get_close_matches(given, options, n=1, cutoff=0.6)
+        if not near:  # a case slip ("Tau") is a near miss too
+            near = [o for o in options if o.lower() == given.lower()][:1]
+        if near:
+            return f"; did you mean {near[0]!r}?"
+    if not options:
+        return "; there are none to give here"
+    if len(options) <= MAX_LISTED:
+        return f"; expected one of {', '.join(options)}"
+    return ""
 
 
 def join(path: str, key: object) -> str:
@@ -104,7 +136,9 @@ def number_list(value: Any, path: str, length: int | None = None) -> tuple[float
 def enum_value(value: Any, kind: type, path: str) -> Any:
     options = [m.value for m in kind]  # type: ignore[attr-defined]
     if value not in options:
-        raise InputError(path, f"must be one of {' | '.join(options)}, got {shown(value)}")
+        near = suggestion(value, options) if isinstance(value, str) else ""
+        hint = near if near.startswith("; did") else ""
+        raise InputError(path, f"must be one of {' | '.join(options)}, got {shown(value)}{hint}")
     return kind(value)
 
 

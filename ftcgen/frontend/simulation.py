@@ -6,16 +6,37 @@ from typing import Any, Mapping, Sequence
 
 import sympy as sp
 
-from ftcgen.errors import InputError, shown
+from ftcgen.errors import InputError, raise_all, shown
 from ftcgen.frontend.expr import parse_expression
 from ftcgen.model import Simulation, VelocityEstimate
-from ftcgen.frontend.readers import join, kind, mapping, number_list, real_number, whole_number
+from ftcgen.frontend.readers import join, key_problems, kind, mapping, number_list, real_number, whole_number
 
 MAX_SUBSTEPS = 10_000
 SIMULATION_KEYS = (
     "duration", "x0", "substeps", "parameters", "disturbance", "input_bias",
     "quantize", "estimate_velocity", "noise", "seed",
 )
+STATE_MAPS = ("disturbance", "quantize", "estimate_velocity", "noise")  # keyed by state names
+VELOCITY_KEYS = (("of",), ("cutoff_hz",))  # required, optional keys of one estimate_velocity entry
+
+
+def simulation_key_problems(s: dict[Any, Any], parameters: Sequence[str] | None, states: Sequence[str]) -> list[InputError]:
+    """Every unknown or missing key of ``simulation:`` and of its per-state and per-parameter maps.
+
+    ``parameters`` None: the model's parameters are themselves malformed; their overrides are not checked here.
+    """
+    problems = key_problems(s, "simulation", (), SIMULATION_KEYS)
+    if parameters is not None and isinstance(s.get("parameters"), dict):
+        problems += key_problems(s["parameters"], "simulation.parameters", (), parameters, "parameter")
+    for section in STATE_MAPS:
+        entries = s.get(section)
+        if isinstance(entries, dict):
+            problems += key_problems(entries, f"simulation.{section}", (), states, "state")
+    velocity = s.get("estimate_velocity")
+    for key, entry in velocity.items() if isinstance(velocity, dict) else ():
+        if isinstance(entry, dict):
+            problems += key_problems(entry, join("simulation.estimate_velocity", key), *VELOCITY_KEYS)
+    return problems
 
 
 def parse_simulation(value: Any, parameters: Mapping[str, float], states: Sequence[str], names: Mapping[str, sp.Expr]) -> Simulation:
@@ -54,9 +75,7 @@ def _state_map(value: Any, path: str, allowed: Sequence[str] | Mapping[str, floa
         return {}
     if not isinstance(value, dict):
         raise InputError(path, f"expected a mapping, got {kind(value)}")
-    for key in value:
-        if key not in allowed:
-            raise InputError(join(path, key), f"unknown {what}")
+    raise_all(key_problems(value, path, (), list(allowed), what))
     return dict(value)
 
 
@@ -75,7 +94,7 @@ def _velocity(value: Any, states: Sequence[str]) -> dict[str, VelocityEstimate]:
     result = {}
     for key, spec in _state_map(value, path, states, "state").items():
         where = join(path, key)
-        entry = mapping(spec, where, ("of",), ("cutoff_hz",))
+        entry = mapping(spec, where, *VELOCITY_KEYS)
         of = entry["of"]
         if of not in states or of == key:
             raise InputError(f"{where}.of", f"must name another state, got {shown(of)}")

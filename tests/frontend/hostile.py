@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Sequence
 
 from ftcgen.cli import main
-from ftcgen.errors import clean
+from ftcgen.errors import MAX_REPORTED, clean
 
 ROOT = Path(__file__).resolve().parents[2]
 SEA = ROOT / "sea.yaml"
@@ -51,19 +51,36 @@ def run_subprocess(argv: Sequence[str], timeout: float = 60, **kwargs: object) -
     return Outcome(done.returncode, done.stdout, done.stderr, time.perf_counter() - start)
 
 
+KEY_PRESENCE = (": unknown ", ": missing", ": give exactly one of", "more missing or unknown keys")
+
+
 def assert_one_line(outcome: Outcome, source: str | Path | None, rc: int = 2, *needles: str) -> str:
-    """Exit ``rc``, exactly one stderr line, starting with the file name, printable, bounded; returns it."""
+    """Exit ``rc``, one stderr line per problem, each starting with the file name, printable, bounded.
+
+    Only key-presence problems (missing and unknown keys) come several at once
+    (``errors.InputErrors``, at most ``errors.MAX_REPORTED`` lines); returns the first line.
+    """
     assert outcome.rc == rc, outcome.err
-    assert outcome.err.endswith("\n") and outcome.err.count("\n") == 1, repr(outcome.err)
-    line = outcome.err[:-1]
+    assert outcome.err.endswith("\n"), repr(outcome.err)
+    lines = outcome.err[:-1].split("\n")
+    if len(lines) > 1:
+        assert len(lines) <= MAX_REPORTED, len(lines)
+        assert all(any(k in line for k in KEY_PRESENCE) for line in lines), lines
+        for line in lines[1:]:
+            _assert_line(line, source)
+    line = lines[0]
+    _assert_line(line, source)
+    for needle in needles:
+        assert needle in line, line
+    return line
+
+
+def _assert_line(line: str, source: str | Path | None) -> None:
     assert line.isprintable(), repr(line)  # no raw newline, NUL, ESC, bidi control
     assert len(line) <= MAX_LINE, len(line)
     assert "Traceback" not in line and "internal error" not in line, line
     if source is not None:
         assert line.startswith(clean(str(source), 400) + ": "), line
-    for needle in needles:
-        assert needle in line, line
-    return line
 
 
 def model_file(tmp_path: Path, text: str | bytes, name: str = "model.yaml") -> Path:
