@@ -11,6 +11,8 @@ dynamics:
   q_m: dq_m
   dq_m: (F_m - k*(q_m - q_l) - b_m*dq_m)/m_m
 reference: 0.5*sin(5*t)
+units: {q_l: rad, dq_l: rad/s, q_m: rad, dq_m: rad/s, F_m: N m, k: N m/rad, b_m: N m s/rad, b_l: N m s/rad,
+        m_m: kg m^2, m_l: kg m^2}
 controller:
   coordinates: chain
   poles: [-1, -1, -1, -1]

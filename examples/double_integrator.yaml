@@ -8,6 +8,7 @@ dynamics:
   x1: x2
   x2: u/m
 reference: 1.0
+units: {x1: m, x2: m/s, u: N, m: kg}
 controller:
   coordinates: chain
   poles: [-1, -1]

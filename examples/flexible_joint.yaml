@@ -12,6 +12,7 @@ dynamics:
   q2: dq2
   dq2: (k/J)*(q1 - q2) + u/J
 reference: 0.5 + 0.3*sin(2*t)
+units: {q1: rad, dq1: rad/s, q2: rad, dq2: rad/s, u: N m, M: kg, g: m/s^2, L: m, I: kg m^2, J: kg m^2, k: N m/rad}
 controller:
   coordinates: chain
   closed_loop_poles: [-60, -80, -100, -120]  # rad/s, of the tau = 0 loop linearised at the origin

@@ -140,6 +140,7 @@ def _simulate(args: argparse.Namespace) -> int:
     from ftcgen.codegen.writer import commit_files
     from ftcgen.model import Law
     from ftcgen.pipeline import load_model
+    from ftcgen.sim.metric_table import metric_table
     from ftcgen.sim.simulate import json_text, result_json, simulate_model
 
     for flag, target in (("--json", args.json), ("--plot", args.plot)):
@@ -166,8 +167,7 @@ def _simulate(args: argparse.Namespace) -> int:
                       staged, title=model.name)
             outputs[args.plot] = staged.read_bytes()
     commit_files(outputs, "--json" if args.json else "--plot")
-    for key, value in data["metrics"].items():
-        print(f"{key}: {value}")
+    print(metric_table(model, data["metrics"]))
     return EXIT_OK
 
 

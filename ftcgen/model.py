@@ -152,6 +152,34 @@ class Simulation:
 
 
 @dataclass(frozen=True)
+class Units:
+    """Physical units of the names (``units:``), for labels and printed numbers only; never in the C.
+
+    A name without a unit is labelled by its name alone, and a quantity derived from it
+    is written with ``[name]``, "the unit of name" (an ISE of q_l without a unit: ``[q_l]^2 s``).
+    """
+
+    of: Mapping[str, str] = field(default_factory=dict)  # state, input or parameter name -> unit
+    time: str = "s"  # ftcgen's time is seconds (rate_hz, duration): the only unit accepted
+
+    def unit(self, name: str) -> str:
+        """The unit of ``name``, or '' when none is given."""
+        return self.of.get(name, "")
+
+    def label(self, name: str) -> str:
+        """An axis label: ``q_l (rad)``, or ``q_l`` without a unit."""
+        unit = self.unit(name)
+        return f"{name} ({unit})" if unit else name
+
+    def dimension(self, name: str) -> str:
+        """The unit of ``name`` inside a derived unit: ``rad``, ``(N m)`` when compound, ``[q_l]`` when unknown."""
+        unit = self.unit(name)
+        if not unit:
+            return f"[{name}]"
+        return f"({unit})" if any(c in unit for c in " /*") else unit
+
+
+@dataclass(frozen=True)
 class Model:
     """A plant in the class of SPEC Sec. 1 plus its reference and controller.
 
@@ -172,6 +200,7 @@ class Model:
     codegen: CodegenOptions
     baseline: Baseline
     simulation: Simulation
+    units: Units = field(default_factory=Units)
 
     @property
     def n(self) -> int:

@@ -46,7 +46,7 @@ SIM_METRICS = (
     "y0",            # true x1 at tick 0
     "y_min", "y_max",  # extremes of the true x1 over the run (overshoot)
     "r_last",        # y_r at the last tick (the set-point of a constant reference)
-    "ise",           # dt * sum (r - y)^2 over the last ise_ticks ticks
+    "ise",           # dt * sum (r - y)^2 over the last ise_ticks ticks, or (set-point) from the first in the band
     "offset",        # mean (r - y) over the last tail_ticks ticks
     "e_final",       # r - y at the last tick
     "e_tail_max",    # max |r - y| over the last tail_ticks ticks

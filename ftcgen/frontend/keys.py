@@ -20,6 +20,7 @@ from ftcgen.frontend.controller import controller_key_problems
 from ftcgen.frontend.readers import identifier, key_problems
 from ftcgen.frontend.schema import CONTROLLER, SIMULATION, TOP
 from ftcgen.frontend.simulation import simulation_key_problems
+from ftcgen.frontend.units import unit_names, units_key_problems
 
 # What a missing key is, from the schema's descriptions (one text for editors, init and this).
 _DESCRIBED = {**{k: v for k, v in TOP.items()}, **{f"controller.{k}": v for k, v in CONTROLLER.items()},
@@ -39,6 +40,8 @@ def check_keys(raw: Any, required: Sequence[str], optional: Sequence[str]) -> No
         problems += controller_key_problems(raw["controller"])
     if states is not None and isinstance(raw.get("simulation"), dict):
         problems += simulation_key_problems(raw["simulation"], parameters, states)
+    if states is not None and parameters is not None and isinstance(raw.get("input"), str):
+        problems += units_key_problems(raw.get("units"), unit_names(states, raw["input"], parameters))
     raise_all([_described(p) for p in problems])
 
 

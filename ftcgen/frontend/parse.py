@@ -23,11 +23,12 @@ from ftcgen.frontend.controller import parse_controller
 from ftcgen.frontend.keys import check_keys
 from ftcgen.frontend.simulation import parse_simulation
 from ftcgen.frontend.taylor import taylor_at_zero
+from ftcgen.frontend.units import parse_units, unit_names
 from ftcgen.frontend.readers import identifier, join, kind, mapping, model_name, real_number
 from ftcgen.frontend.yamlload import load_yaml, read_source
 
 TOP_REQUIRED = ("name", "states", "input", "dynamics", "reference", "controller")
-TOP_OPTIONAL = ("description", "parameters", "simulation")
+TOP_OPTIONAL = ("description", "parameters", "simulation", "units")
 
 
 def read_tree(path: str | Path, overrides: Sequence[str] = ()) -> Any:
@@ -94,9 +95,10 @@ def parse_model(raw: Any) -> Model:
     controller, codegen, baseline = parse_controller(top["controller"], len(states))
     reference = _reference(top["reference"], params, parameters, len(states))
     simulation = parse_simulation(top.get("simulation", {}), parameters, states, {**params, **xs, input_name: u, "t": T})
+    units = parse_units(top.get("units"), unit_names(states, input_name, list(parameters)))
     return Model(name=name, description=description, parameters=parameters, states=states, input=input_name,
                  dynamics=dynamics, gains=gains, phis=phis, reference=reference, controller=controller,
-                 codegen=codegen, baseline=baseline, simulation=simulation)
+                 codegen=codegen, baseline=baseline, simulation=simulation, units=units)
 
 
 # --- model -----------------------------------------------------------------------

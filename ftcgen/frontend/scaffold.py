@@ -132,6 +132,9 @@ def init_text(name: str, states: Sequence[str], input_name: str, schema_ref: str
         lines.append(_line(2, s, names[i + 1], hint))
     lines += [
         _line(0, "reference", 1.0, "y_r: a number (set-point) | an expression in t, e.g. 0.5*sin(5*t) | external"),
+        _line(0, "units", None, _comment(TOP["units"])),
+        _line(2, "time", "s", "seconds, always"),
+        _line(2, states[0], "m", f"e.g. (and {', '.join([*states[1:], input_name])}, parameters)", commented=True),
         _line(0, "controller", None, _comment(TOP["controller"])),
     ]
     starters = starter_values(states, input_name)

@@ -75,6 +75,8 @@ DEFS: Schema = {
                         "description": "a complex pole [re, im]; list its conjugate [re, -im] too"}]},
     "poles": {"type": "array", "items": {"$ref": "#/$defs/pole"}, "minItems": 1},
     "reals": {"type": "array", "items": {"$ref": "#/$defs/real"}, "minItems": 1},
+    "unit": {"type": "string", "pattern": "^ *[A-Za-z0-9 /*^.()%_°µΩ+-]+ *$", "maxLength": 24,
+             "description": "a unit such as rad, rad/s or N m: letters, digits, spaces and / * ^ . - ( ) % _ ° µ Ω"},
 }
 
 # The controller: section, in the order `ftcgen init` writes it.
@@ -148,6 +150,13 @@ TOP: Schema = {
                               "then": {"required": ["kp", "kd"]}},
                              {"if": {"properties": {"law": {"const": "predictive"}}, "required": ["law"]},
                               "then": {"required": ["horizon"]}}]},
+    "units": {"description": "optional unit per state, input or parameter, for plots, metrics and reports "
+                             "(never in the C); without one, labels use the name",
+              "anyOf": [{"type": "null"},
+                        {"type": "object", "properties": {"time": {"const": "s", "description": "seconds, always"}},
+                         "propertyNames": {"$ref": "#/$defs/identifier"},
+                         "additionalProperties": {"$ref": "#/$defs/unit"}}],
+              "default": {}},
     "simulation": {"description": "the bench's true plant and sensors (never in the C)",
                    "anyOf": [{"type": "null"},
                              {"type": "object", "properties": SIMULATION, "additionalProperties": False}]},

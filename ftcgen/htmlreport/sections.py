@@ -17,6 +17,7 @@ from ftcgen.errors import CheckFailed
 from ftcgen.htmlreport import figures, mathml
 from ftcgen.model import Law, Model, ReferenceKind, Simulation
 from ftcgen.sim.closedloop import Trace
+from ftcgen.sim.metric_table import metric_label
 from ftcgen.sim.simulate import simulate_model, trace_metrics
 from ftcgen.symbolic.derive import SymbolicSystem
 
@@ -136,7 +137,7 @@ def simulation_section(model: Model) -> dict[str, Any]:
         "problems": notes,
         "perturbations": [f"The run of the file's simulation: section adds {'; '.join(perturbations)}."]
                          if perturbations else [],
-        "header": ["run", *METRICS],
+        "header": ["run", *(metric_label(key, model) for key in METRICS)],
         "metrics": metrics,
         "png": figures.closed_loop(traces, model.controller.u_limits, model.states[0]) if traces else None,
     }

@@ -44,6 +44,7 @@ class SimConfig:
     ise_ticks: int
     tail_ticks: int
     band: float = metrics.SETTLING_BAND
+    ise_from_band: bool = False  # set-point: ISE from the first tick in the band (metrics.ise_setpoint)
 
 
 def sim_config(model: Model) -> SimConfig:
@@ -57,7 +58,7 @@ def sim_config(model: Model) -> SimConfig:
     # A set-point needs y_r at every tick (settling time); a trajectory only in the windows.
     setpoint = model.reference.kind is ReferenceKind.CONSTANT
     r_from = 0 if setpoint else ticks - max(ise_ticks, tail_ticks)
-    return SimConfig(ticks, r_from, ise_ticks, tail_ticks)
+    return SimConfig(ticks, r_from, ise_ticks, tail_ticks, ise_from_band=setpoint)
 
 
 @dataclass(frozen=True)
@@ -179,6 +180,7 @@ class Batch:
         cfg = self.ffi.new(f"{s.name}_sim_config *")
         cfg.ticks, cfg.r_from, cfg.ise_ticks, cfg.tail_ticks, cfg.band = (
             config.ticks, config.r_from, config.ise_ticks, config.tail_ticks, config.band)
+        cfg.ise_from_band = int(config.ise_from_band)
         if count:
             buf = self.ffi.from_buffer
             self._batch(cfg, count, buf("double[]", cases.gains), buf("double[]", cases.plant),

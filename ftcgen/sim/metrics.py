@@ -11,6 +11,15 @@ The indexes are those of the paper's Tables II-III (overshoot and offset for a
 set-point, ISE over one steady-state period for a trajectory) plus the 2 %
 settling time and the peak control effort.
 
+ISE of a set-point (:func:`ise_setpoint`): over the whole run from the first sample
+inside the 2 % settling band on. A finite-time loop is exactly at rest by its last
+second, so an ISE of the last second is rounding noise (1e-31) for every design
+and ranks nothing; over the whole run it would be dominated by the rise, which the
+step size and u_limits set (the same for every design of a sweep). From the first
+entry into the band it measures how the design lands: the overshoot beyond the band,
+ringing, and the finite-time approach. A run that never enters the band has no ISE
+(None); a zero step is in the band from sample 0 (the whole run).
+
 The C batch (``ftcgen.sim.batch``) reduces its runs to the same indexes: it takes
 its windows and band from the constants and window functions here and turns its
 per-run sums into indexes with the scalar functions here (:func:`overshoot_of`,
@@ -36,6 +45,7 @@ __all__ = [
     "compute",
     "ise",
     "ise_samples",
+    "ise_setpoint",
     "offset",
     "offset_pct",
     "overshoot_of",
@@ -217,6 +227,18 @@ def ise(t: ArrayLike, y: ArrayLike, r: ArrayLike, period: float | None = None) -
     return float(dt * np.dot(e, e))
 
 
+def ise_setpoint(t: ArrayLike, y: ArrayLike, r: ArrayLike, r_final: float, y0: float,
+                 band: float = SETTLING_BAND) -> float:
+    """ISE of a set-point run: ``dt * sum(e_k^2)`` from the first sample with
+    ``|y_k - r_final| <= band |r_final - y0|`` to the end (see the module's note); nan if none is."""
+    dt, (_, yy, rr) = _signals(t, y, r)
+    inside = np.nonzero(np.abs(yy - r_final) <= band * abs(r_final - y0))[0]
+    if not inside.size:
+        return math.nan
+    e = rr[inside[0]:] - yy[inside[0]:]
+    return float(dt * np.dot(e, e))
+
+
 def settling_time(
     t: ArrayLike, y: ArrayLike, r_final: float, y0: float, band: float = SETTLING_BAND
 ) -> float:
@@ -309,7 +331,7 @@ def compute(
         The step is taken from ``y[0]`` to ``setpoint``.
     period : float or None
         Period of a periodic reference (ISE over the last period), or None
-        (ISE over the last second).
+        (a set-point: :func:`ise_setpoint`; another trajectory: the last second).
 
     Returns
     -------
@@ -318,16 +340,18 @@ def compute(
     """
     _, (tt, yy, rr, uu) = _signals(t, y, r, u)
     overshoot = settle = off_pct = None
+    squared = None
     if setpoint is not None:
         y0 = float(yy[0])
         overshoot = overshoot_pct(tt, yy, setpoint, y0)
         settle = settling_time(tt, yy, setpoint, y0)
         off_pct = offset_pct(tt, yy, rr, setpoint)
+        squared = ise_setpoint(tt, yy, rr, setpoint, y0)
     return Metrics(
         overshoot_pct=_finite(overshoot),
         offset=_finite(offset(tt, yy, rr)),
         offset_pct=_finite(off_pct),
-        ise=_finite(ise(tt, yy, rr, period)),
+        ise=_finite(ise(tt, yy, rr, period) if squared is None else squared),
         settling_time=_finite(settle),
         u_peak=_finite(u_peak(uu)),
     )

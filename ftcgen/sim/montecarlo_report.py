@@ -31,6 +31,7 @@ from ftcgen.codegen.lower_plant import SIM_METRICS, SIM_STATUS
 from ftcgen.codegen.writer import check_target, commit_files
 from ftcgen.errors import InputError
 from ftcgen.sim.batch import SimConfig, build_batch, make_cases, summarize
+from ftcgen.sim.metric_table import metric_unit
 from ftcgen.sim.montecarlo_run import Outcome, check_scheduler, run_distributed
 from ftcgen.sim.montecarlo_spec import FAIL_METRICS, Plan, plan
 from ftcgen.sim.simulate import json_text
@@ -119,6 +120,7 @@ def summary(result: Result) -> dict[str, Any]:
         "varied": [{"key": v.key, "dist": v.dist.text, "nominal": v.nominal} for v in p.varied],
         "fail_if": [r.text for r in p.rules],
         "plant": "exact" if result.exact_plant else "generic where a sample's true parameters differ from the file's",
+        "units": {m: metric_unit(m, p.model) for m in FAIL_METRICS},
         "designs": designs,
     }
 
@@ -141,11 +143,13 @@ def summary_text(s: dict[str, Any]) -> str:
                      f"{d['diverged']} diverged{rules}")
         if s["designs_count"] > 1 or not d["metrics"]:
             continue
+        units = s.get("units", {})
+        width = max([4, *(len(units.get(m, "")) for m in d["metrics"])])
         lines.append(f"  {'metric':<14}" + "".join(f"{c:>12}" for c in ("mean", "std", "p5", "p50", "p95", "p99", "worst"))
-                     + "  sample")
+                     + f"  {'unit':<{width}}  sample")
         for m, st in d["metrics"].items():
             lines.append(f"  {m:<14}" + "".join(f"{st[c]:>12.4g}" for c in ("mean", "std", "p5", "p50", "p95", "p99"))
-                         + f"{st['worst']['value']:>12.4g}  {st['worst']['sample']}")
+                         + f"{st['worst']['value']:>12.4g}  {units.get(m, ''):<{width}}  {st['worst']['sample']}")
         for m in ("ise", "e_tail_max"):
             if m in d["metrics"]:
                 lines.append(f"  worst {m}: {d['metrics'][m]['worst']['reproduce']}")

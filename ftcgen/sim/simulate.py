@@ -19,6 +19,7 @@ from ftcgen.sim import metrics
 from ftcgen.sim.baselines import BASELINES
 from ftcgen.sim.cbuild import compile_unit
 from ftcgen.sim.closedloop import Trace, run
+from ftcgen.sim.metric_table import metric_unit
 
 
 def run_ticks(model: Model, runs: int = 1) -> int:
@@ -80,6 +81,8 @@ def result_json(model: Model, trace: Trace, overrides: Sequence[str]) -> dict[st
                    "u_limits": list(c.u_limits) if c.u_limits else None, "kp": model.baseline.kp, "kd": model.baseline.kd,
                    "horizon": model.baseline.horizon, "duration": model.simulation.duration, "overrides": list(overrides)},
         "metrics": trace_metrics(model, trace),
+        "units": {"metrics": {k: metric_unit(k, model) for k in metrics.Metrics.__dataclass_fields__},
+                  "t": model.units.time, "y": model.units.unit(model.states[0]), "u": model.units.unit(model.input)},
         "t": trace.t.tolist(),
         "y": trace.y.tolist(),
         "u": trace.u.tolist(),

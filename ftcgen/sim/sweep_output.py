@@ -23,6 +23,7 @@ from typing import Sequence
 from ftcgen.codegen.writer import check_target, commit_files
 from ftcgen.errors import InputError, check_limit, clean, shown
 from ftcgen.sim.batch import SUMMARY_COLUMNS
+from ftcgen.sim.metric_table import metric_unit
 from ftcgen.sim.plots import plot_heatmap, pyplot
 from ftcgen.sim.sweep_grid import parse_grid, point_label
 from ftcgen.sim.sweep_run import SweepResult, sweep
@@ -48,7 +49,8 @@ def best_line(result: SweepResult, metric: str) -> str:
     if not scored:
         return f"no run has a finite {metric}"
     value, k = min(scored)
-    return f"lowest {metric}: {value:.6g} at {point_label(result.axes, result.points[k])}"
+    unit = metric_unit(metric, result.model)
+    return f"lowest {metric}: {value:.6g}{' ' + unit if unit else ''} at {point_label(result.axes, result.points[k])}"
 
 
 def sweep_main(path: Path, grid: Sequence[str], sets: Sequence[str], jobs: int, out: Path | None,

@@ -117,7 +117,8 @@ def test_compute_set_point() -> None:
     assert m.overshoot_pct is not None and 15 < m.overshoot_pct < 17  # 16.3 % less the offset
     assert m.offset == pytest.approx(0.001, rel=1e-6)
     assert m.offset_pct == pytest.approx(0.2, rel=1e-6)
-    assert m.ise == pytest.approx(1e-6, rel=1e-6)  # 0.001^2 over the last second
+    first = next(k for k in range(T.size) if abs(y[k] - 0.5) <= 0.02 * abs(0.5 - y[0]))
+    assert m.ise == pytest.approx(sum((0.5 - y[k]) ** 2 for k in range(first, T.size)) * DT, rel=1e-12)
     assert m.settling_time == metrics.settling_time(T, y, 0.5, float(y[0]))
     assert m.u_peak == pytest.approx(3.0, rel=1e-6)
     d = m.as_dict()
@@ -140,3 +141,25 @@ def test_compute_trajectory_and_degenerate_runs() -> None:
     bad = metrics.compute(T, blown, r, blown, setpoint=0.5, period=None).as_dict()
     assert bad["offset"] is None and bad["ise"] is None
     json.dumps(bad, allow_nan=False)
+
+
+def test_set_point_ise_starts_at_the_first_sample_in_the_band() -> None:
+    """The error before the first entry into the 2 % band does not count; what follows it all does."""
+    y = np.minimum(T / 2.0, 1.0)  # a ramp to 1 reached at t = 2 s, then at rest
+    y_late = np.where(T > 6.0, 1.05, y)  # leaves the band again later: that counts
+    r = np.ones_like(T)
+    enter = int(np.argmax(np.abs(y - 1.0) <= 0.02))  # first sample within 0.02 of the unit step
+    assert 0 < enter < T.size
+    inside = float(np.sum((1.0 - y[enter:]) ** 2) * DT)
+    assert metrics.ise_setpoint(T, y, r, 1.0, 0.0) == pytest.approx(inside, rel=1e-12)
+    later = float(np.sum((1.0 - y_late[enter:]) ** 2) * DT)
+    assert metrics.ise_setpoint(T, y_late, r, 1.0, 0.0) == pytest.approx(later, rel=1e-12)
+    assert later > inside + 0.05**2 * 3.9  # the late excursion of 0.05 over ~4 s is in it
+    m = metrics.compute(T, y, r, y, setpoint=1.0, period=None)
+    assert m.ise == pytest.approx(inside, rel=1e-12)
+    never = metrics.compute(T, 0.5 * y, r, y, setpoint=1.0, period=None)  # stops at 0.5: never in the band
+    assert never.ise is None
+    at_rest = metrics.compute(T, np.full_like(T, 0.3), np.full_like(T, 0.3), y, setpoint=0.3, period=None)
+    assert at_rest.ise == 0.0  # a zero step is in the band from the start: the whole run
+    offset = metrics.compute(T, np.full_like(T, 0.3), np.full_like(T, 0.4), y, setpoint=0.3, period=None)
+    assert offset.ise == pytest.approx(0.01 * (T.size * DT), rel=1e-12)

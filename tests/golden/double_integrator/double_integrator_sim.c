@@ -158,6 +158,7 @@ typedef struct {
     size_t bad_rc;
     double *metrics, *trace;
     int status, live; /* live: gains accepted and the state still finite */
+    int entered; /* the output has been in the settling band (set-point ISE) */
 } double_integrator_sim_lane;
 
 #define DOUBLE_INTEGRATOR_SIM_LANES 4
@@ -232,6 +233,7 @@ static void double_integrator_sim_start(double_integrator_sim_lane *ln, const do
     ln->y0 = ln->y_min = ln->y_max = ln->x[0];
     ln->r = ln->e = (double)NAN;
     ln->last_outside = -1.0;
+    ln->entered = 0;
     ln->sum_e2 = ln->sum_e = ln->e_max = ln->u_peak = 0.0;
     ln->bad_rc = 0u;
     ln->status = DOUBLE_INTEGRATOR_SIM_OK;
@@ -279,7 +281,12 @@ static void double_integrator_sim_tick(double_integrator_sim_lane *ln, const dou
     if (k >= cfg->r_from && fabs(y - ln->r) > cfg->band * fabs(ln->r - ln->y0)) {
         ln->last_outside = (double)k;
     }
-    if (k >= cfg->ticks - cfg->ise_ticks) {
+    if (cfg->ise_from_band) { /* metrics.ise_setpoint: from the first tick in the band on */
+        ln->entered = ln->entered || fabs(y - ln->r) <= cfg->band * fabs(ln->r - ln->y0);
+        if (ln->entered) {
+            ln->sum_e2 += ln->e * ln->e;
+        }
+    } else if (k >= cfg->ticks - cfg->ise_ticks) {
         ln->sum_e2 += ln->e * ln->e;
     }
     if (k >= cfg->ticks - cfg->tail_ticks) {
@@ -330,7 +337,7 @@ static void double_integrator_sim_finish(const double_integrator_sim_lane *ln, c
     metrics[DOUBLE_INTEGRATOR_SIM_M_U_PEAK] = ln->u_peak;
     if (ln->status == DOUBLE_INTEGRATOR_SIM_OK) {
         metrics[DOUBLE_INTEGRATOR_SIM_M_R_LAST] = ln->r;
-        metrics[DOUBLE_INTEGRATOR_SIM_M_ISE] = 0.001 * ln->sum_e2;
+        metrics[DOUBLE_INTEGRATOR_SIM_M_ISE] = (!cfg->ise_from_band || ln->entered) ? 0.001 * ln->sum_e2 : (double)NAN;
         metrics[DOUBLE_INTEGRATOR_SIM_M_OFFSET] = ln->sum_e / (double)cfg->tail_ticks;
         metrics[DOUBLE_INTEGRATOR_SIM_M_E_FINAL] = ln->e;
         metrics[DOUBLE_INTEGRATOR_SIM_M_E_TAIL_MAX] = ln->e_max;

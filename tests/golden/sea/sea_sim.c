@@ -172,6 +172,7 @@ typedef struct {
     size_t bad_rc;
     double *metrics, *trace;
     int status, live; /* live: gains accepted and the state still finite */
+    int entered; /* the output has been in the settling band (set-point ISE) */
 } sea_sim_lane;
 
 #define SEA_SIM_LANES 4
@@ -246,6 +247,7 @@ static void sea_sim_start(sea_sim_lane *ln, const sea_sim_config *cfg,
     ln->y0 = ln->y_min = ln->y_max = ln->x[0];
     ln->r = ln->e = (double)NAN;
     ln->last_outside = -1.0;
+    ln->entered = 0;
     ln->sum_e2 = ln->sum_e = ln->e_max = ln->u_peak = 0.0;
     ln->bad_rc = 0u;
     ln->status = SEA_SIM_OK;
@@ -293,7 +295,12 @@ static void sea_sim_tick(sea_sim_lane *ln, const sea_sim_config *cfg, size_t k)
     if (k >= cfg->r_from && fabs(y - ln->r) > cfg->band * fabs(ln->r - ln->y0)) {
         ln->last_outside = (double)k;
     }
-    if (k >= cfg->ticks - cfg->ise_ticks) {
+    if (cfg->ise_from_band) { /* metrics.ise_setpoint: from the first tick in the band on */
+        ln->entered = ln->entered || fabs(y - ln->r) <= cfg->band * fabs(ln->r - ln->y0);
+        if (ln->entered) {
+            ln->sum_e2 += ln->e * ln->e;
+        }
+    } else if (k >= cfg->ticks - cfg->ise_ticks) {
         ln->sum_e2 += ln->e * ln->e;
     }
     if (k >= cfg->ticks - cfg->tail_ticks) {
@@ -344,7 +351,7 @@ static void sea_sim_finish(const sea_sim_lane *ln, const sea_sim_config *cfg)
     metrics[SEA_SIM_M_U_PEAK] = ln->u_peak;
     if (ln->status == SEA_SIM_OK) {
         metrics[SEA_SIM_M_R_LAST] = ln->r;
-        metrics[SEA_SIM_M_ISE] = 0.001 * ln->sum_e2;
+        metrics[SEA_SIM_M_ISE] = (!cfg->ise_from_band || ln->entered) ? 0.001 * ln->sum_e2 : (double)NAN;
         metrics[SEA_SIM_M_OFFSET] = ln->sum_e / (double)cfg->tail_ticks;
         metrics[SEA_SIM_M_E_FINAL] = ln->e;
         metrics[SEA_SIM_M_E_TAIL_MAX] = ln->e_max;

@@ -41,6 +41,7 @@ typedef struct {
     size_t ise_ticks;  /* ISE over the last ise_ticks ticks (1 <= . <= ticks)        */
     size_t tail_ticks; /* offset and e_tail_max over the last tail_ticks ticks       */
     double band;       /* settling band as a fraction of |r - y0|                    */
+    int ise_from_band; /* set-point: ISE from the first tick in the band instead    */
 } sea_paper_sim_config;
 
 /* Our own Gaussian generator (splitmix64 + Marsaglia polar): small, seeded,
