@@ -7,7 +7,7 @@ to the C scalar type), so the two can be compared exactly where they should agre
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -43,11 +43,13 @@ def run(
     law: ReferenceLaw | None = None,
     ticks: int | None = None,
     use_step_ref: bool = False,
+    on_tick: Callable[[int], None] | None = None,
 ) -> Trace:
     """Simulate ``ticks`` control periods (default: the simulation duration).
 
     A run whose true state stops being finite ends there, with ``diverged_at`` set
-    (the rows hold the ticks before it); it never carries NaN or Inf on.
+    (the rows hold the ticks before it); it never carries NaN or Inf on. ``on_tick(k + 1)``
+    follows every tick k (``simulate``'s progress bar).
     """
     sim = model.simulation
     n = model.n
@@ -83,6 +85,8 @@ def run(
         if not np.all(np.isfinite(x)):
             diverged_at = start + k + 1
             break
+        if on_tick is not None:
+            on_tick(k + 1)
     arrays: dict[str, Any] = {k: np.array(v) for k, v in out.items()}
     rows = len(out["x"])
     return Trace(t=(start + np.arange(rows)) * dt, **arrays, diverged_at=diverged_at)

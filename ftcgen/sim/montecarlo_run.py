@@ -42,6 +42,7 @@ from ftcgen.codegen.writer import signals_to
 from ftcgen.errors import InputError, shown
 from ftcgen.model import Model
 from ftcgen.sim.batch import Batch, BatchSource, Cases, SimConfig, compile_batch, make_cases
+from ftcgen.sim.progress import advance, bar as progress_bar
 
 STEPS_PER_CHUNK = 20_000_000  # RK4 steps (runs x ticks x substeps) a chunk aims at: about a second of C
 MAX_CHUNK = 10_000
@@ -135,30 +136,6 @@ def have_dask() -> bool:
     except ImportError:
         return False
     return True
-
-
-def _bar(total: int, show: bool) -> Any:
-    """tqdm on stderr (rate and ETA); the sweep's own bar without tqdm."""
-    if not show:
-        return None
-    try:
-        from tqdm import tqdm
-    except ImportError:
-        from ftcgen.sim.sweep_run import Progress
-
-        return Progress(total)
-    tty = sys.stderr.isatty()
-    return tqdm(total=total, unit="run", file=sys.stderr, dynamic_ncols=True, smoothing=0.1,
-                mininterval=0.2 if tty else 10.0)
-
-
-def _advance(bar: Any, done: int, step: int) -> None:
-    if bar is None:
-        return
-    if hasattr(bar, "update") and hasattr(bar, "n"):
-        bar.update(step)
-    else:
-        bar.update(done)
 
 
 def _client(stack: ExitStack, scheduler: str, workers: int) -> tuple[Any, str, int]:
@@ -266,7 +243,7 @@ def run_distributed(source: BatchSource, config: SimConfig, model: Model, runs: 
             chunks = _chunks(runs, chunk_size(runs, count, steps, chunk))
             results = _dask_results(client, source, config, model, rows, exact_all, chunks)
         startup = time.perf_counter() - start
-        bar = _bar(runs, progress)
+        bar = progress_bar(runs, progress, what="runs")
         finished = 0
         try:
             for item in results:
@@ -278,7 +255,7 @@ def run_distributed(source: BatchSource, config: SimConfig, model: Model, runs: 
                 metrics[first:first + len(part)] = part
                 done[first:first + len(part)] = True
                 finished += len(part)
-                _advance(bar, finished, len(part))
+                advance(bar, finished, len(part))
                 if on_chunk is not None:
                     on_chunk(finished)
         except KeyboardInterrupt as exc:  # raised where the handler is not ours (another thread's signal set-up)

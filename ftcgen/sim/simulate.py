@@ -20,6 +20,7 @@ from ftcgen.sim.baselines import BASELINES
 from ftcgen.sim.cbuild import compile_unit
 from ftcgen.sim.closedloop import Trace, run
 from ftcgen.sim.metric_table import metric_unit
+from ftcgen.sim.progress import TickProgress
 
 
 def run_ticks(model: Model, runs: int = 1) -> int:
@@ -42,22 +43,29 @@ def _count(steps: float) -> str:
     return f"{steps:,.0f}" if steps < 1e15 else f"{steps:.3g}"
 
 
-def simulate_model(model: Model) -> Trace:
+def simulate_model(model: Model, progress: bool = False) -> Trace:
     """Run the model's ``simulation:`` section with the controller its ``law`` selects.
 
     Within the budget of :func:`run_ticks`; a run that diverges (the true state is no
     longer finite) is :class:`CheckFailed` naming the tick, never NaN in the output.
+    ``progress``: a bar with ETA on a terminal's stderr once the run is projected past
+    two seconds (``sim.progress.TickProgress``).
     """
     if model.reference.kind is ReferenceKind.EXTERNAL:
         raise InputError("reference", "simulate needs the reference in the file, not external")
     ticks = run_ticks(model)
-    if model.baseline.law is not Law.FTC:
-        trace = run(model, BASELINES[model.baseline.law](model), ticks=ticks)
-    else:
-        _, unit, files = generate_sources(model)
-        with tempfile.TemporaryDirectory(prefix="ftcgen-sim-") as tmp:
-            module = compile_unit(unit, files, Path(tmp))
-            trace = run(model, module.new(), ticks=ticks)
+    bar = TickProgress(ticks) if progress else None
+    try:
+        if model.baseline.law is not Law.FTC:
+            trace = run(model, BASELINES[model.baseline.law](model), ticks=ticks, on_tick=bar)
+        else:
+            _, unit, files = generate_sources(model)
+            with tempfile.TemporaryDirectory(prefix="ftcgen-sim-") as tmp:
+                module = compile_unit(unit, files, Path(tmp))
+                trace = run(model, module.new(), ticks=ticks, on_tick=bar)
+    finally:
+        if bar is not None:
+            bar.close()
     if trace.diverged_at is not None:
         k = trace.diverged_at
         raise CheckFailed("simulate", f"the closed loop diverged at tick {k} (t = {k / model.controller.rate_hz:g} s): "

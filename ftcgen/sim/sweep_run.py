@@ -14,12 +14,11 @@ import math
 import multiprocessing
 import os
 import signal
-import sys
 import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Sequence, TextIO
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -28,6 +27,7 @@ from ftcgen.errors import InputError, stage
 from ftcgen.frontend.parse import apply_overrides, read_tree
 from ftcgen.model import Model
 from ftcgen.pipeline import model_from_tree
+from ftcgen.sim.progress import Progress
 from ftcgen.sim.batch import Batch, BatchSpec, Cases, SimConfig, build_batch, make_cases, sim_config, summarize
 from ftcgen.sim.simulate import run_ticks
 from ftcgen.sim.sweep_grid import Axis, Grid, build_grid, point_label
@@ -41,30 +41,6 @@ class SweepResult:
     rows: tuple[dict[str, float | str | None], ...]  # summarize() of each point
     seconds: float
     jobs: int
-
-
-class Progress:
-    """A one-line progress bar on stderr (a line per 10 % when stderr is not a terminal)."""
-
-    def __init__(self, total: int, stream: TextIO | None = None, width: int = 30) -> None:
-        self.total, self.width = total, width
-        self.stream = stream if stream is not None else sys.stderr
-        self.tty = self.stream.isatty()
-        self.start = time.perf_counter()
-        self.shown = -1
-
-    def update(self, done: int) -> None:
-        elapsed = max(time.perf_counter() - self.start, 1e-9)
-        frac = done / self.total if self.total else 1.0
-        if not self.tty and int(10 * frac) == self.shown and done < self.total:
-            return
-        self.shown = int(10 * frac)
-        bar = "#" * int(self.width * frac) + "-" * (self.width - int(self.width * frac))
-        text = f"sweep [{bar}] {done}/{self.total} runs, {done / elapsed:,.0f} runs/s"
-        self.stream.write(("\r" + text) if self.tty else (text + "\n"))
-        if self.tty and done >= self.total:
-            self.stream.write("\n")
-        self.stream.flush()
 
 
 _WORKER: Batch | None = None
