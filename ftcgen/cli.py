@@ -196,8 +196,7 @@ def _sweep(args: argparse.Namespace) -> int:
     from ftcgen.sim.sweep_output import sweep_main
 
     _require_compiler("sweep")
-    sweep_main(args.file, args.grid, args.set, args.jobs, args.out, args.plot, args.metric, args.scheduler)
-    return EXIT_OK
+    return sweep_main(args.file, args.grid, args.set, args.jobs, args.out, args.plot, args.metric, args.scheduler)
 
 
 def _montecarlo(args: argparse.Namespace) -> int:

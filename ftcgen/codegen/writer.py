@@ -57,6 +57,20 @@ def signals_to(handler: object) -> Iterator[None]:
             signal.signal(sig, old)
 
 
+class SignalRecord:
+    """A handler for :func:`signals_to` that only records the signal; the loop acts on it between results.
+
+    An exception raised from a handler can land in a callback that swallows it (dask runs
+    some from the garbage collector), and the interrupt would be lost; a record is polled.
+    """
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+
+    def __call__(self, signum: int, frame: object) -> None:
+        self.signum = signum
+
+
 def _raise_interrupted(signum: int, frame: FrameType | None) -> None:
     raise Interrupted(signum)
 

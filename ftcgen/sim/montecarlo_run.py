@@ -38,7 +38,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ftcgen.codegen.lower_plant import SIM_METRICS
-from ftcgen.codegen.writer import signals_to
+from ftcgen.codegen.writer import SignalRecord, signals_to
 from ftcgen.errors import InputError, shown
 from ftcgen.model import Model
 from ftcgen.sim.batch import Batch, BatchSource, Cases, SimConfig, compile_batch, make_cases
@@ -225,7 +225,7 @@ def run_distributed(source: BatchSource, config: SimConfig, model: Model, runs: 
     metrics = np.full((runs, len(SIM_METRICS)), np.nan)
     done = np.zeros(runs, dtype=bool)
     start = time.perf_counter()
-    stop = _Stop()
+    stop = SignalRecord()
     with signals_to(stop), ExitStack() as stack:
         if client is None and scheduler == "local" and not have_dask():
             print(f"ftcgen: dask is not installed; running on a local process pool of {workers} worker(s) "
@@ -266,16 +266,6 @@ def run_distributed(source: BatchSource, config: SimConfig, model: Model, runs: 
                 bar.close()
         seconds = time.perf_counter() - start - startup
     return Outcome(metrics, done, stop.signum is not None, stop.signum, seconds, startup, engine, count)
-
-
-class _Stop:
-    """A signal handler that only records the signal."""
-
-    def __init__(self) -> None:
-        self.signum: int | None = None
-
-    def __call__(self, signum: int, frame: object) -> None:
-        self.signum = signum
 
 
 def _warm_all(client: Any) -> Callable[..., Any]:

@@ -9,12 +9,17 @@ last period or second, offset = mean error over the last 10 %, final and peak er
 there, peak |u|, and overshoot / settling time for a set-point; the definitions of
 ``ftcgen.sim.metrics``), one row per point, first key slowest; a summary line names
 the point with the lowest ``--metric``, and ``--plot`` draws it over a 2-D grid.
+
+Interrupted (Ctrl-C, SIGTERM), the runs that finished are written as on success (the
+CSV holds their rows only, the heatmap shows the rest as not run) and the summary line
+starts with ``PARTIAL``; the exit code is 128 + the signal, as ``montecarlo`` does.
 """
 
 from __future__ import annotations
 
 import csv
 import io
+import signal
 import sys
 import tempfile
 from pathlib import Path
@@ -53,9 +58,22 @@ def best_line(result: SweepResult, metric: str) -> str:
     return f"lowest {metric}: {value:.6g}{' ' + unit if unit else ''} at {point_label(result.axes, result.points[k])}"
 
 
+def summary_line(result: SweepResult, metric: str) -> str:
+    """Runs, time, rate and the best point; ``PARTIAL: ...`` first when interrupted."""
+    runs = len(result.rows)
+    line = (f"{runs} runs in {result.seconds:.2f} s ({runs / max(result.seconds, 1e-9):,.0f} runs/s, "
+            f"{result.jobs} job(s)); {best_line(result, metric)}")
+    if not result.partial:
+        return line
+    name = signal.Signals(result.signum).name if result.signum else "a signal"
+    return (f"PARTIAL: interrupted by {name}: {runs} of {result.planned} runs finished; "
+            f"the other {result.planned - runs} are not in the results. {line}")
+
+
 def sweep_main(path: Path, grid: Sequence[str], sets: Sequence[str], jobs: int, out: Path | None,
-               plot: Path | None, metric: str, scheduler: str | None = None) -> None:
-    """The CLI: check outputs first, run, then write CSV (file or stdout) and the heatmap as one transaction."""
+               plot: Path | None, metric: str, scheduler: str | None = None) -> int:
+    """The CLI; the exit code (0, or 128 + signal when interrupted: the finished rows are written)."""
+    # Outputs are checked first, then the runs, then the CSV (file or stdout) and the heatmap as one transaction.
     if metric not in SUMMARY_COLUMNS or metric == "status":
         raise InputError("--metric", f"must be one of {', '.join(c for c in SUMMARY_COLUMNS if c != 'status')}, got {shown(metric)}")
     for flag, target in (("--out", out), ("--plot", plot)):
@@ -69,8 +87,7 @@ def sweep_main(path: Path, grid: Sequence[str], sets: Sequence[str], jobs: int, 
             check_limit("plot_values", len(parse_grid(item)[1]), "--plot")
     result = sweep(path, grid, sets, jobs, scheduler=scheduler)
     text = csv_text(result)
-    summary = (f"{len(result.rows)} runs in {result.seconds:.2f} s ({len(result.rows) / max(result.seconds, 1e-9):,.0f} "
-               f"runs/s, {result.jobs} job(s)); {best_line(result, metric)}")
+    summary = summary_line(result, metric)
     outputs: dict[Path, str | bytes] = {}
     if out is not None:
         outputs[out] = text
@@ -88,3 +105,4 @@ def sweep_main(path: Path, grid: Sequence[str], sets: Sequence[str], jobs: int, 
         print(summary, file=sys.stderr)
     if plot is not None:
         print(clean(str(plot), 4096))
+    return 128 + result.signum if result.partial and result.signum else 0

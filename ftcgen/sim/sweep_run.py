@@ -23,12 +23,14 @@ from typing import Callable, Sequence
 import numpy as np
 
 from ftcgen.codegen.lower_plant import SIM_METRICS, SIM_STATUS
+from ftcgen.codegen.writer import SignalRecord, signals_to
 from ftcgen.errors import InputError, stage
 from ftcgen.frontend.parse import apply_overrides, read_tree
 from ftcgen.model import Model
 from ftcgen.pipeline import model_from_tree
 from ftcgen.sim.progress import Progress
 from ftcgen.sim.batch import Batch, BatchSpec, Cases, SimConfig, build_batch, make_cases, sim_config, summarize
+from ftcgen.sim.montecarlo_run import POLL_S
 from ftcgen.sim.simulate import run_ticks
 from ftcgen.sim.sweep_grid import Axis, Grid, build_grid, point_label
 
@@ -41,6 +43,9 @@ class SweepResult:
     rows: tuple[dict[str, float | str | None], ...]  # summarize() of each point
     seconds: float
     jobs: int
+    partial: bool = False  # interrupted: only the finished points are in points and rows
+    signum: int | None = None  # the signal that interrupted it
+    planned: int = 0  # points of the whole grid (0: as many as rows)
 
 
 _WORKER: Batch | None = None
@@ -60,27 +65,38 @@ def _worker_run(task: tuple[SimConfig, Cases]) -> np.ndarray:
 
 
 def run_cases(batch: Batch, config: SimConfig, cases: Cases, jobs: int = 1,
-              progress: Callable[[int], None] | None = None) -> np.ndarray:
-    """Metrics rows of every case, in order; ``jobs`` worker processes when > 1."""
+              progress: Callable[[int], None] | None = None, stop: SignalRecord | None = None) -> np.ndarray:
+    """Metrics rows of the cases, in order; ``jobs`` worker processes when > 1.
+
+    ``stop``: once it records a signal (SIGINT, SIGTERM), no further chunk is started or
+    awaited and the rows of the chunks finished so far are returned: a prefix of the cases
+    (``imap`` keeps their order), shorter than ``cases`` when interrupted.
+    """
     count = len(cases)
     # Chunks of a few lane groups: small enough for a live progress bar and load balance.
     chunk = max(4, min(64, 4 * math.ceil(count / (4 * 8 * max(jobs, 1)))))
     tasks = [(config, cases.part(i, min(i + chunk, count))) for i in range(0, count, chunk)]
-    parts, done = [], 0
+    parts: list[np.ndarray] = []
+    stopped = (lambda: stop.signum is not None) if stop is not None else (lambda: False)
+
+    def record(part: np.ndarray) -> None:
+        parts.append(part)
+        if progress:
+            progress(sum(len(p) for p in parts))
+
     if jobs <= 1:
-        results = (batch.run(*t).metrics for t in tasks)
-        for part in results:
-            parts.append(part)
-            done += len(part)
-            if progress:
-                progress(done)
+        for task in tasks:
+            if stopped():
+                break
+            record(batch.run(*task).metrics)
     else:
         with multiprocessing.get_context().Pool(jobs, initializer=_worker_init, initargs=(batch.spec,)) as pool:
-            for part in pool.imap(_worker_run, tasks):
-                parts.append(part)
-                done += len(part)
-                if progress:
-                    progress(done)
+            results = pool.imap(_worker_run, tasks)
+            while len(parts) < len(tasks) and not stopped():
+                try:
+                    record(results.next(timeout=POLL_S))
+                except multiprocessing.TimeoutError:  # look at stop again
+                    continue
     return np.concatenate(parts) if parts else np.zeros((0, len(SIM_METRICS)))
 
 
@@ -113,27 +129,38 @@ def sweep(path: Path, grid: Sequence[str], sets: Sequence[str] = (), jobs: int =
         _check_admissible(batch, cases, built)
         bar = Progress(len(cases)) if progress and scheduler is None else None
         start = time.perf_counter()
-        if scheduler is None:
-            metrics = run_cases(batch, config, cases, jobs, bar.update if bar else None)
-        else:
-            metrics = _run_on(scheduler, batch, config, base, cases, jobs, progress)
+        stop = SignalRecord()
+        with signals_to(stop):  # Ctrl-C: keep what finished (sweep_output writes it, marked partial)
+            if scheduler is None:
+                metrics = run_cases(batch, config, cases, jobs, bar.update if bar else None, stop)
+                done = np.arange(len(cases)) < len(metrics)
+                metrics = np.concatenate([metrics, np.full((len(cases) - len(metrics), len(SIM_METRICS)), np.nan)])
+            else:
+                metrics, done, signum = _run_on(scheduler, batch, config, base, cases, jobs, progress)
+                stop.signum = stop.signum or signum
+        if bar is not None:
+            bar.close()
         seconds = time.perf_counter() - start
-    rows = tuple(summarize(base, config, m) for m in metrics)
-    return SweepResult(base, built.axes, built.points, rows, seconds, jobs)
+    finished = np.nonzero(done)[0]
+    rows = tuple(summarize(base, config, metrics[k]) for k in finished)
+    points = tuple(built.points[int(k)] for k in finished)
+    partial = stop.signum is not None and len(finished) < len(cases)
+    return SweepResult(base, built.axes, points, rows, seconds, jobs, partial, stop.signum if partial else None,
+                       len(cases))
 
 
 def _run_on(scheduler: str, batch: Batch, config: SimConfig, model: Model, cases: Cases, jobs: int,
-            progress: bool) -> np.ndarray:
-    """``--scheduler``: the same runs on Dask (``montecarlo_run``; local: a LocalCluster of ``jobs`` workers)."""
-    from ftcgen.codegen.writer import Interrupted
+            progress: bool) -> tuple[np.ndarray, np.ndarray, int | None]:
+    """``--scheduler``: the same runs on Dask (``montecarlo_run``; local: a LocalCluster of ``jobs`` workers).
+
+    Metrics of every case (NaN where not finished), which finished, and the signal that stopped it.
+    """
     from ftcgen.sim.montecarlo_run import run_distributed
 
     assert batch.source is not None
     outcome = run_distributed(batch.source, config, model, len(cases), cases.part, scheduler=scheduler,
                               workers=jobs, progress=progress)
-    if outcome.partial:
-        raise Interrupted(outcome.signum or 2)
-    return outcome.metrics
+    return outcome.metrics, outcome.done, outcome.signum if outcome.partial else None
 
 
 def _check_admissible(batch: Batch, cases: Cases, grid: Grid) -> None:
