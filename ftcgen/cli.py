@@ -49,7 +49,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim = sub.add_parser("simulate", help="closed loop with the true plant of the simulation: section")
     sim.add_argument("file", type=Path)
     sim.add_argument("--json", type=Path, metavar="OUT", help="write config, metrics and signals")
-    sim.add_argument("--plot", type=Path, metavar="OUT.png")
+    sim.add_argument("--plot", type=Path, metavar="OUT.png", help="output and reference, error, u with its limits")
+    sim.add_argument("--plot-states", action="store_true",
+                     help="with --plot: a panel per further state x2..xn against its generator x*_i")
     sim.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE")
     rep = sub.add_parser("report", help="Cortex-M4F flash, RAM, stack and instructions per step")
     rep.add_argument("file", type=Path)
@@ -146,6 +148,8 @@ def _simulate(args: argparse.Namespace) -> int:
     for flag, target in (("--json", args.json), ("--plot", args.plot)):
         if target is not None:
             check_target(target, flag)
+    if args.plot_states and args.plot is None:
+        raise InputError("--plot-states", "draws panels of --plot: give --plot OUT.png too")
     if args.plot is not None:
         from ftcgen.sim.plots import pyplot
 
@@ -159,12 +163,11 @@ def _simulate(args: argparse.Namespace) -> int:
     if args.json:
         outputs[args.json] = json_text(data)
     if args.plot:
-        from ftcgen.sim.plots import plot_runs
+        from ftcgen.sim.plots import law_label, plot_runs
 
         with tempfile.TemporaryDirectory(prefix="ftcgen-plot-") as tmp:
             staged = Path(tmp) / args.plot.name  # the same suffix: matplotlib picks the format from it
-            plot_runs([(f"{model.baseline.law.value} tau={model.controller.tau:g} ell={model.controller.ell:g}", trace)],
-                      staged, title=model.name)
+            plot_runs([(law_label(model), trace)], staged, title=model.name, model=model, states=args.plot_states)
             outputs[args.plot] = staged.read_bytes()
     commit_files(outputs, "--json" if args.json else "--plot")
     print(metric_table(model, data["metrics"]))

@@ -11,7 +11,8 @@ import numpy as np
 from ftcgen.design.check import DesignReport
 from ftcgen.design.linear import zoh_closed_loop_matrix
 from ftcgen.sim.closedloop import Trace
-from ftcgen.sim.plots import pyplot
+from ftcgen.model import Model
+from ftcgen.sim.plots import closed_loop_figure, pyplot
 
 DPI = 100
 RATE_POINTS = 60
@@ -81,32 +82,6 @@ def radius_against_rate(A: np.ndarray, B: np.ndarray, Kx: np.ndarray, report: De
     return _png(fig)
 
 
-def closed_loop(runs: Sequence[tuple[str, Trace]], u_limits: tuple[float, float] | None, output: str) -> bytes:
-    """y against the reference, the tracking error and u with its limits, for each run."""
-    plt = pyplot()
-    fig, axes = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
-    first = runs[0][1]
-    axes[0].plot(first.t, first.xstar[:, 0], "k--", lw=1.0, label="reference y_r")
-    for index, (label, trace) in enumerate(runs):
-        color = f"C{index}"
-        axes[0].plot(trace.t, trace.y, color=color, lw=1.2, label=f"y ({label})")
-        axes[1].plot(trace.t, trace.xstar[:, 0] - trace.y, color=color, lw=1.0, label=label)
-        axes[2].plot(trace.t, trace.u, color=color, lw=0.9, label=label)
-    if u_limits is not None:
-        u_all = np.concatenate([trace.u[np.isfinite(trace.u)] for _, trace in runs] + [np.zeros(1)])
-        lo, hi = float(np.min(u_all)), float(np.max(u_all))
-        span = max(hi - lo, 1e-12)
-        shown = [b for b in u_limits if math.isfinite(b) and lo - 2 * span <= b <= hi + 2 * span]
-        for bound in shown:
-            axes[2].axhline(bound, color="C3", lw=1.0, ls="--")
-        hidden = [f"{b:g}" for b in u_limits if b not in shown]
-        label = "u_limits" + (f" ({', '.join(hidden)} off the scale)" if hidden else "")
-        axes[2].plot([], [], color="C3", lw=1.0, ls="--", label=label)
-    axes[0].set_ylabel(f"y = {output}")
-    axes[1].set_ylabel("error y_r - y")
-    axes[2].set_ylabel("u")
-    axes[2].set_xlabel("t (s)")
-    for ax in axes:
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize=8)
-    return _png(fig)
+def closed_loop(runs: Sequence[tuple[str, Trace]], model: Model) -> bytes:
+    """y under its reference, the tracking error and u with its limits, for each run (``sim.plots``' figure)."""
+    return _png(closed_loop_figure(runs, model))

@@ -18,6 +18,7 @@ from ftcgen.htmlreport import figures, mathml
 from ftcgen.model import Law, Model, ReferenceKind, Simulation
 from ftcgen.sim.closedloop import Trace
 from ftcgen.sim.metric_table import metric_label
+from ftcgen.sim.plots import law_label
 from ftcgen.sim.simulate import simulate_model, trace_metrics
 from ftcgen.symbolic.derive import SymbolicSystem
 
@@ -126,7 +127,7 @@ def simulation_section(model: Model) -> dict[str, Any]:
         except CheckFailed as exc:
             notes.append(f"{label}: {exc.line()}")
             continue
-        traces.append((label, trace))
+        traces.append((f"{label}: {law_label(m)}", trace))
         values = trace_metrics(m, trace)
         metrics.append([label, *(_g(values.get(key)) for key in METRICS)])
     law = model.baseline.law
@@ -139,7 +140,7 @@ def simulation_section(model: Model) -> dict[str, Any]:
                          if perturbations else [],
         "header": ["run", *(metric_label(key, model) for key in METRICS)],
         "metrics": metrics,
-        "png": figures.closed_loop(traces, model.controller.u_limits, model.states[0]) if traces else None,
+        "png": figures.closed_loop(traces, model) if traces else None,
     }
 
 
