@@ -41,15 +41,15 @@ def test_simulate_prints_every_metric_aligned_with_its_unit(tmp_path: Path, caps
         units[name] = row[unit_start:].split("  ")[0]
     assert units["offset"] == "m" and units["ise"] == "m^2 s" and units["u_peak"] == "N"
     assert units["settling_time"] == "s" and units["overshoot_pct"] == "%"
-    assert data["units"]["metrics"]["ise"] == "m^2 s" and data["units"]["metrics"]["u_peak"] == "N"
-    assert data["units"]["y"] == "m" and data["units"]["t"] == "s"
+    assert data["config"]["units"]["metrics"]["ise"] == "m^2 s" and data["config"]["units"]["metrics"]["u_peak"] == "N"
+    assert data["config"]["units"]["y"] == "m" and data["config"]["units"]["t"] == "s"
 
 
 def test_without_units_the_names_stand_for_them(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     lines, data = run_simulate(tmp_path, capsys, "units=null")
     table = "\n".join(lines)
     assert "[x1]^2 s" in table and "[u]" in table and "rad" not in table
-    assert data["units"]["metrics"]["offset"] == "[x1]"
+    assert data["config"]["units"]["metrics"]["offset"] == "[x1]"
 
 
 def test_undefined_metrics_say_why() -> None:
