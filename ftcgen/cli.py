@@ -272,6 +272,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return EXIT_BAD_INPUT
         _say(f"ftcgen: internal error ({type(exc).__name__}: {clean(str(exc), 200)}); please report it")
         return EXIT_INTERNAL
+    finally:
+        reset_limits()  # a --limit is this command's: an API call after main() in the same process has the defaults
 
 
 def environment_error(exc: BaseException, command: str) -> InputError | None:

@@ -31,7 +31,7 @@ from ftcgen.codegen.lower_plant import SIM_METRICS, SIM_STATUS
 from ftcgen.codegen.writer import check_target, commit_files
 from ftcgen.errors import InputError
 from ftcgen.sim.batch import SimConfig, build_batch, make_cases, summarize
-from ftcgen.sim.metric_table import metric_unit
+from ftcgen.sim.metric_table import metric_label, metric_unit
 from ftcgen.sim.montecarlo_run import Outcome, check_scheduler, run_distributed
 from ftcgen.sim.montecarlo_spec import FAIL_METRICS, Plan, plan
 from ftcgen.sim.simulate import json_text
@@ -209,7 +209,7 @@ def _plots(result: Result, out: Path, tmp: Path) -> dict[Path, bytes]:
     done = result.outcome.done
     staged = tmp / out.name
     title = f"{p.model.name}: {int(done.sum())} runs" + (" (partial)" if result.outcome.partial else "")
-    plot_histograms({m: v[done & np.isfinite(v)] for m, v in result.table.items()}, staged, title)
+    plot_histograms({metric_label(m, p.model): v[done & np.isfinite(v)] for m, v in result.table.items()}, staged, title)
     files = {out: staged.read_bytes()}
     if p.grid is not None and len(p.grid.axes) == 2:
         designs = summary(result)["designs"]

@@ -12,6 +12,7 @@ import pytest
 import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from hostile import KEY_PRESENCE
 
 from ftcgen.cli import main
 
@@ -69,8 +70,10 @@ def test_mutated_models_never_crash(mutations: list[tuple[tuple[Any, ...], Any]]
         err = "".join(captured)
         assert rc in (0, 2), err
         assert "internal error" not in err and "Traceback" not in err
-        if rc == 2:
-            assert err.count("\n") == 1 and not out.exists()
+        if rc == 2:  # one line, or one per missing/unknown key (errors.InputErrors)
+            lines = err.splitlines()
+            assert len(lines) == 1 or all(any(k in line for k in KEY_PRESENCE) for line in lines), lines
+            assert err.endswith("\n") and not out.exists()
 
 
 class _Sink:

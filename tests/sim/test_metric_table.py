@@ -62,3 +62,27 @@ def test_undefined_metrics_say_why() -> None:
     setpoint = ftcgen.load(ROOT / "sea.yaml", set=["reference=0.5"])
     assert "never entered the 2 % band" in metric_table(setpoint, {"ise": None})
     assert metric_unit("ise", setpoint) == "rad^2 s" and metric_unit("bad_rc", setpoint) == "ticks"
+
+
+def test_monte_carlo_and_sweep_summaries_carry_units() -> None:
+    from ftcgen.sim.montecarlo_report import summary_text
+    from ftcgen.sim.sweep_grid import Axis
+    from ftcgen.sim.sweep_output import best_line
+    from ftcgen.sim.sweep_run import SweepResult
+
+    model = ftcgen.load(ROOT / "sea.yaml")
+    stats = {"n": 2, "mean": 1e-6, "std": 1e-7, "p5": 1e-6, "p50": 1e-6, "p95": 1e-6, "p99": 1e-6,
+             "worst": {"value": 2e-6, "sample": 1, "run": 1, "reproduce": "ftcgen simulate sea.yaml"}}
+    s = {"file": "sea.yaml", "finished": 2, "runs": 2, "samples": 2, "designs_count": 1, "seconds": 1.0,
+         "engine": "process pool", "startup_seconds": 0.1, "partial": False, "varied": [], "fail_if": [],
+         "units": {"ise": metric_unit("ise", model), "u_peak": metric_unit("u_peak", model)},
+         "designs": [{"point": {}, "wilson95": [0.0, 0.8], "failure_fraction": 0.0, "failures": 0, "diverged": 0,
+                      "runs": 2, "metrics": {"ise": stats, "u_peak": stats}}]}
+    lines = summary_text(s).splitlines()
+    header = next(line for line in lines if line.strip().startswith("metric"))
+    column = header.index("unit")
+    assert next(line for line in lines if line.strip().startswith("ise "))[column:].startswith("rad^2 s")
+    assert next(line for line in lines if line.strip().startswith("u_peak "))[column:].startswith("N m")
+    axis = Axis("controller.ell", ("150", "200"), "gains", (5,), ((150.0,), (200.0,)))
+    result = SweepResult(model, (axis,), ((0,), (1,)), ({"ise": 3e-6}, {"ise": 2e-6}), 1.0, 1)
+    assert best_line(result, "ise") == "lowest ise: 2e-06 rad^2 s at controller.ell=200"

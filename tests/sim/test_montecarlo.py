@@ -160,8 +160,9 @@ def test_exact_plant_reproduces_with_simulate(cluster: str, tmp_path: Path, caps
     argv = worst["reproduce"].split()
     assert argv[:3] == ["ftcgen", "simulate", str(SEA)]
     capsys.readouterr()
-    assert main(argv[1:]) == 0
-    ise = float(next(line for line in capsys.readouterr().out.splitlines() if line.startswith("ise:")).split()[1])
+    out = tmp_path / "worst.json"
+    assert main([*argv[1:], "--json", str(out)]) == 0  # the printed table has 6 digits, the JSON all of them
+    ise = json.loads(out.read_text())["metrics"]["ise"]
     assert math.isclose(ise, worst["value"], rel_tol=1e-12)
 
 
