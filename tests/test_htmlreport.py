@@ -97,6 +97,9 @@ def test_page_has_every_section(page: tuple[Path, str], hostile_model: Path) -> 
     assert len(re.findall(r"<td class=\"num\">-?\d[^<]*</td><td class=\"num\">[\d.]+</td><td class=\"num\">[01]\.\d{3}",
                           html)) == 2  # one row per pole: pole, wn, zeta
     assert "overshoot_pct" in html and "settling_time" in html
+    # The example's units: on the states, the input, the parameters and the metrics' header.
+    assert "x1 (m), x2 (m/s)" in html and "u (N)" in html and "<td class=\"num\">1 kg</td>" in html
+    assert "ise (m^2 s)" in html and "u_peak (N)" in html
     for function in ("double_integrator_init", "double_integrator_set_params", "double_integrator_step",
                      "double_integrator_step_ref", "double_integrator_reference"):
         assert f"{function}(" in html

@@ -43,9 +43,9 @@ def model_section(model: Model) -> dict[str, Any]:
     limits = "none" if c.u_limits is None else f"[{c.u_limits[0]:g}, {c.u_limits[1]:g}]"
     external = model.reference.kind is ReferenceKind.EXTERNAL
     return {
-        "parameters": [[name, f"{value:.6g}"] for name, value in model.parameters.items()],
-        "states": ", ".join(model.states),
-        "input": model.input,
+        "parameters": [[name, f"{value:.6g} {model.units.unit(name)}".rstrip()] for name, value in model.parameters.items()],
+        "states": ", ".join(model.units.label(s) for s in model.states),
+        "input": model.units.label(model.input),
         "equations": mathml.dynamics(model),
         "reference": [] if external else [mathml.reference(model)],
         "reference_text": "external: passed to _step_ref at run time" if external else str(model.reference.expr),
