@@ -1,7 +1,8 @@
 """Command line: ``ftcgen FILE`` (= ``ftcgen generate FILE``), ``check``, ``simulate``, ``sweep``, ``montecarlo``.
 
 Exit codes: 0 success, 1 a design check failed or a run diverged, 2 bad input, a missing
-tool or an exhausted budget (one line on stderr: ``<file>: <key path>: <problem>``),
+tool or an exhausted budget (one line on stderr: ``<file>: <key path>: <problem>``; one
+such line per missing or unknown key, all of a file's at once),
 3 an internal defect (one line too), 128 + signal number when interrupted.
 """
 
@@ -49,7 +50,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim = sub.add_parser("simulate", help="closed loop with the true plant of the simulation: section")
     sim.add_argument("file", type=Path)
     sim.add_argument("--json", type=Path, metavar="OUT", help="write config, metrics and signals")
-    sim.add_argument("--plot", type=Path, metavar="OUT.png")
+    sim.add_argument("--plot", type=Path, metavar="OUT.png", help="output and reference, error, u with its limits")
+    sim.add_argument("--plot-states", action="store_true",
+                     help="with --plot: a panel per further state x2..xn against its generator x*_i")
     sim.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE")
     rep = sub.add_parser("report", help="Cortex-M4F flash, RAM, stack and instructions per step")
     rep.add_argument("file", type=Path)
@@ -140,11 +143,14 @@ def _simulate(args: argparse.Namespace) -> int:
     from ftcgen.codegen.writer import commit_files
     from ftcgen.model import Law
     from ftcgen.pipeline import load_model
+    from ftcgen.sim.metric_table import metric_table
     from ftcgen.sim.simulate import json_text, result_json, simulate_model
 
     for flag, target in (("--json", args.json), ("--plot", args.plot)):
         if target is not None:
             check_target(target, flag)
+    if args.plot_states and args.plot is None:
+        raise InputError("--plot-states", "draws panels of --plot: give --plot OUT.png too")
     if args.plot is not None:
         from ftcgen.sim.plots import pyplot
 
@@ -152,22 +158,20 @@ def _simulate(args: argparse.Namespace) -> int:
     model = load_model(args.file, args.set)
     if model.baseline.law is Law.FTC:
         _require_compiler("simulate")
-    trace = simulate_model(model)
+    trace = simulate_model(model, progress=True)
     data = result_json(model, trace, args.set)
     outputs: dict[Path, str | bytes] = {}
     if args.json:
         outputs[args.json] = json_text(data)
     if args.plot:
-        from ftcgen.sim.plots import plot_runs
+        from ftcgen.sim.plots import law_label, plot_runs
 
         with tempfile.TemporaryDirectory(prefix="ftcgen-plot-") as tmp:
             staged = Path(tmp) / args.plot.name  # the same suffix: matplotlib picks the format from it
-            plot_runs([(f"{model.baseline.law.value} tau={model.controller.tau:g} ell={model.controller.ell:g}", trace)],
-                      staged, title=model.name)
+            plot_runs([(law_label(model), trace)], staged, title=model.name, model=model, states=args.plot_states)
             outputs[args.plot] = staged.read_bytes()
     commit_files(outputs, "--json" if args.json else "--plot")
-    for key, value in data["metrics"].items():
-        print(f"{key}: {value}")
+    print(metric_table(model, data["metrics"]))
     return EXIT_OK
 
 
@@ -194,8 +198,7 @@ def _sweep(args: argparse.Namespace) -> int:
     from ftcgen.sim.sweep_output import sweep_main
 
     _require_compiler("sweep")
-    sweep_main(args.file, args.grid, args.set, args.jobs, args.out, args.plot, args.metric, args.scheduler)
-    return EXIT_OK
+    return sweep_main(args.file, args.grid, args.set, args.jobs, args.out, args.plot, args.metric, args.scheduler)
 
 
 def _montecarlo(args: argparse.Namespace) -> int:
@@ -254,7 +257,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         _say(exc.at(source).line())
         return EXIT_CHECK_FAILED
     except InputError as exc:
-        _say(exc.at(source).line() if source else f"ftcgen: {exc.line()}")
+        for line in exc.at(source).lines() if source else [f"ftcgen: {line}" for line in exc.lines()]:
+            _say(line)  # one line per problem: InputErrors collects every missing and unknown key
         return EXIT_BAD_INPUT
     except KeyboardInterrupt as exc:
         signum = exc.signum if isinstance(exc, Interrupted) else signal.SIGINT
@@ -267,6 +271,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return EXIT_BAD_INPUT
         _say(f"ftcgen: internal error ({type(exc).__name__}: {clean(str(exc), 200)}); please report it")
         return EXIT_INTERNAL
+    finally:
+        reset_limits()  # a --limit is this command's: an API call after main() in the same process has the defaults
 
 
 def environment_error(exc: BaseException, command: str) -> InputError | None:

@@ -17,6 +17,8 @@ from ftcgen.errors import CheckFailed
 from ftcgen.htmlreport import figures, mathml
 from ftcgen.model import Law, Model, ReferenceKind, Simulation
 from ftcgen.sim.closedloop import Trace
+from ftcgen.sim.metric_table import metric_label
+from ftcgen.sim.plots import law_label
 from ftcgen.sim.simulate import simulate_model, trace_metrics
 from ftcgen.symbolic.derive import SymbolicSystem
 
@@ -41,9 +43,9 @@ def model_section(model: Model) -> dict[str, Any]:
     limits = "none" if c.u_limits is None else f"[{c.u_limits[0]:g}, {c.u_limits[1]:g}]"
     external = model.reference.kind is ReferenceKind.EXTERNAL
     return {
-        "parameters": [[name, f"{value:.6g}"] for name, value in model.parameters.items()],
-        "states": ", ".join(model.states),
-        "input": model.input,
+        "parameters": [[name, f"{value:.6g} {model.units.unit(name)}".rstrip()] for name, value in model.parameters.items()],
+        "states": ", ".join(model.units.label(s) for s in model.states),
+        "input": model.units.label(model.input),
         "equations": mathml.dynamics(model),
         "reference": [] if external else [mathml.reference(model)],
         "reference_text": "external: passed to _step_ref at run time" if external else str(model.reference.expr),
@@ -125,7 +127,7 @@ def simulation_section(model: Model) -> dict[str, Any]:
         except CheckFailed as exc:
             notes.append(f"{label}: {exc.line()}")
             continue
-        traces.append((label, trace))
+        traces.append((f"{label}: {law_label(m)}", trace))
         values = trace_metrics(m, trace)
         metrics.append([label, *(_g(values.get(key)) for key in METRICS)])
     law = model.baseline.law
@@ -136,9 +138,9 @@ def simulation_section(model: Model) -> dict[str, Any]:
         "problems": notes,
         "perturbations": [f"The run of the file's simulation: section adds {'; '.join(perturbations)}."]
                          if perturbations else [],
-        "header": ["run", *METRICS],
+        "header": ["run", *(metric_label(key, model) for key in METRICS)],
         "metrics": metrics,
-        "png": figures.closed_loop(traces, model.controller.u_limits, model.states[0]) if traces else None,
+        "png": figures.closed_loop(traces, model) if traces else None,
     }
 
 

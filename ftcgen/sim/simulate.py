@@ -19,6 +19,8 @@ from ftcgen.sim import metrics
 from ftcgen.sim.baselines import BASELINES
 from ftcgen.sim.cbuild import compile_unit
 from ftcgen.sim.closedloop import Trace, run
+from ftcgen.sim.metric_table import metric_unit
+from ftcgen.sim.progress import TickProgress
 
 
 def run_ticks(model: Model, runs: int = 1) -> int:
@@ -41,22 +43,29 @@ def _count(steps: float) -> str:
     return f"{steps:,.0f}" if steps < 1e15 else f"{steps:.3g}"
 
 
-def simulate_model(model: Model) -> Trace:
+def simulate_model(model: Model, progress: bool = False) -> Trace:
     """Run the model's ``simulation:`` section with the controller its ``law`` selects.
 
     Within the budget of :func:`run_ticks`; a run that diverges (the true state is no
     longer finite) is :class:`CheckFailed` naming the tick, never NaN in the output.
+    ``progress``: a bar with ETA on a terminal's stderr once the run is projected past
+    two seconds (``sim.progress.TickProgress``).
     """
     if model.reference.kind is ReferenceKind.EXTERNAL:
         raise InputError("reference", "simulate needs the reference in the file, not external")
     ticks = run_ticks(model)
-    if model.baseline.law is not Law.FTC:
-        trace = run(model, BASELINES[model.baseline.law](model), ticks=ticks)
-    else:
-        _, unit, files = generate_sources(model)
-        with tempfile.TemporaryDirectory(prefix="ftcgen-sim-") as tmp:
-            module = compile_unit(unit, files, Path(tmp))
-            trace = run(model, module.new(), ticks=ticks)
+    bar = TickProgress(ticks) if progress else None
+    try:
+        if model.baseline.law is not Law.FTC:
+            trace = run(model, BASELINES[model.baseline.law](model), ticks=ticks, on_tick=bar)
+        else:
+            _, unit, files = generate_sources(model)
+            with tempfile.TemporaryDirectory(prefix="ftcgen-sim-") as tmp:
+                module = compile_unit(unit, files, Path(tmp))
+                trace = run(model, module.new(), ticks=ticks, on_tick=bar)
+    finally:
+        if bar is not None:
+            bar.close()
     if trace.diverged_at is not None:
         k = trace.diverged_at
         raise CheckFailed("simulate", f"the closed loop diverged at tick {k} (t = {k / model.controller.rate_hz:g} s): "
@@ -78,7 +87,10 @@ def result_json(model: Model, trace: Trace, overrides: Sequence[str]) -> dict[st
         "config": {"name": model.name, "law": model.baseline.law.value, "coordinates": c.coordinates.value,
                    "K": list(c.K), "tau": c.tau, "ell": c.ell, "rate_hz": c.rate_hz, "scalar": model.codegen.scalar.value,
                    "u_limits": list(c.u_limits) if c.u_limits else None, "kp": model.baseline.kp, "kd": model.baseline.kd,
-                   "horizon": model.baseline.horizon, "duration": model.simulation.duration, "overrides": list(overrides)},
+                   "horizon": model.baseline.horizon, "duration": model.simulation.duration, "overrides": list(overrides),
+                   "units": {"metrics": {k: metric_unit(k, model) for k in metrics.Metrics.__dataclass_fields__},
+                             "t": model.units.time, "y": model.units.unit(model.states[0]),
+                             "u": model.units.unit(model.input)}},
         "metrics": trace_metrics(model, trace),
         "t": trace.t.tolist(),
         "y": trace.y.tolist(),
