@@ -151,7 +151,7 @@ def _simulate(args: argparse.Namespace) -> int:
     model = load_model(args.file, args.set)
     if model.baseline.law is Law.FTC:
         _require_compiler("simulate")
-    trace = simulate_model(model)
+    trace = simulate_model(model, str(args.file))
     data = result_json(model, trace, args.set)
     outputs: dict[Path, str | bytes] = {}
     if args.json:

@@ -141,10 +141,13 @@ class Simulation:
 
     duration: float = 4.0
     x0: tuple[float, ...] | None = None
-    substeps: int = 10
+    substeps: int | None = None  # None: auto, resolved by ``ftcgen.sim.stiffness`` before a run
     parameters: Mapping[str, float] = field(default_factory=dict)
     disturbance: Mapping[str, sp.Expr] = field(default_factory=dict)
+    disturbance_scale: Mapping[str, float] = field(default_factory=dict)  # state -> multiplier (default 1)
     input_bias: float = 0.0
+    input_gain: float = 1.0  # the true actuator: plant input = input_gain * u + input_bias
+    delay_ticks: int = 0  # u computed at tick k acts from tick k + delay_ticks; 0 before the first one
     quantize: Mapping[str, float] = field(default_factory=dict)
     estimate_velocity: Mapping[str, VelocityEstimate] = field(default_factory=dict)
     noise: Mapping[str, float] = field(default_factory=dict)

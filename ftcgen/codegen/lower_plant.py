@@ -34,7 +34,9 @@ from typing import Mapping
 import sympy as sp
 
 from ftcgen.codegen.cunit import CUnit
+from ftcgen.codegen.plant_row import plant_row, row_values
 from ftcgen.codegen.printer import ExactPrinter, ScalarCPrinter, statements
+from ftcgen.frontend.simulation import MAX_DELAY_TICKS
 from ftcgen.model import Model, Scalar, symbol
 from ftcgen.symbolic.plant import true_dynamics, true_plant
 from ftcgen.symbolic.schedule import schedule
@@ -70,8 +72,9 @@ class PlantUnit:
     n_params: int
     p_stride: int  # doubles per run in the plant-parameter array (>= 1: no empty arrays)
     n_const_alloc: int  # size of the per-run constant array (>= 1: C99 has no empty arrays)
-    param_names: tuple[str, ...]  # order of p[] (Python side only; names never reach the C)
-    default_params: tuple[float, ...]  # the true values: model parameters with simulation overrides
+    param_names: tuple[str, ...]  # order of p[] (``plant_row``; Python side only, names never reach the C)
+    n_folded: int  # p[0..n_folded-1] enter the right-hand side: true parameters and disturbance scales
+    default_params: tuple[float, ...]  # the file's row: true values, actuator, noise levels
     x0: tuple[str, ...]
     constants_body: tuple[str, ...]  # generic: c[j] = f(p)
     rhs_body: tuple[str, ...]  # generic: dx[i] = f(p, c, x, u)
@@ -84,9 +87,13 @@ class PlantUnit:
     half_h: str  # 0.5 * h, as NumPy forms it before scaling k1, k2
     h_sixth: str  # h / 6.0
     dt: str
-    input_bias: str
+    gain_index: int  # p[gain_index]: input gain; then input bias, delay ticks
+    bias_index: int
+    delay_index: int
+    noise_index: int  # p[noise_index + i]: noise standard deviation of state i
+    ring: int  # computed u kept per run: the largest delay + 1
     zero: str
-    noise_body: tuple[str, ...]  # raw[i] += sd * gauss, in the NumPy draw order
+    noise_body: tuple[str, ...]  # raw[i] += sd_i * gauss where sd_i != 0, in the NumPy draw order (by state)
     quantize_body: tuple[str, ...]
     velocity_first: tuple[str, ...]  # tick 0: the estimate is the true value
     velocity_update: tuple[str, ...]  # backward difference and low-pass
@@ -99,11 +106,13 @@ class PlantUnit:
 def lower_plant(model: Model, unit: CUnit) -> PlantUnit:
     """Print the C of the true plant of ``model.simulation`` next to the controller ``unit``."""
     sim = model.simulation
+    if sim.substeps is None:
+        raise ValueError("simulation.substeps is auto: resolve it first (ftcgen.sim.stiffness.resolved)")
     n = model.n
-    names = list(model.parameters)
+    row = plant_row(model)
+    names = list(row.folded)
     params = {symbol(p): f"p[{j}]" for j, p in enumerate(names)}
     states = {s: f"x[{i}]" for i, s in enumerate(model.state_symbols)}
-    true_values = model.true_parameters
     consts: dict[sp.Expr, sp.Symbol] = {}
     hoisted = [_hoist(e, set(params), consts) for e in true_dynamics(model)]
     const_syms = {sym: f"c[{j}]" for j, sym in enumerate(consts.values())}
@@ -134,10 +143,11 @@ def lower_plant(model: Model, unit: CUnit) -> PlantUnit:
         real=unit.real,
         n=n,
         n_params=len(names),
-        p_stride=max(1, len(names)),
+        p_stride=row.width,
         n_const_alloc=max(1, len(consts)),
-        param_names=tuple(names),
-        default_params=tuple(float(true_values[p]) for p in names),
+        param_names=row.names,
+        n_folded=len(names),
+        default_params=row_values(model),
         x0=tuple(lit(v) for v in (sim.x0 if sim.x0 is not None else (0.0,) * n)),
         constants_body=constants_body,
         rhs_body=rhs_body,
@@ -150,11 +160,15 @@ def lower_plant(model: Model, unit: CUnit) -> PlantUnit:
         half_h=lit(0.5 * h),
         h_sixth=lit(h / 6.0),
         dt=lit(dt),
-        input_bias=lit(sim.input_bias),
+        gain_index=row.gain,
+        bias_index=row.bias,
+        delay_index=row.delay,
+        noise_index=row.noise,
+        ring=MAX_DELAY_TICKS + 1,
         zero=lit(0.0),
         noise_body=tuple(
-            f"raw[{i}] += {lit(sd)} * {model.name}_sim_gauss(&s->rng);"
-            for i, sd in sorted((index[k], v) for k, v in sim.noise.items())
+            f"if (s->sd[{i}] != {lit(0.0)}) {{ raw[{i}] += s->sd[{i}] * {model.name}_sim_gauss(&s->rng); }}"
+            for i in range(n)
         ),
         quantize_body=tuple(
             f"raw[{index[k]}] = {lit(q)} * rint(raw[{index[k]}] / {lit(q)});" for k, q in sim.quantize.items()

@@ -106,13 +106,20 @@ CONTROLLER: Schema = {
 SIMULATION: Schema = {
     "duration": _real("s", exclusiveMinimum=0, default=4.0),
     "x0": _ref("reals", "true initial state, one value per state (default zeros)"),
-    "substeps": _whole("RK4 substeps per control tick, zero-order hold on u", 1, 10_000, default=10),
+    "substeps": {"description": "RK4 substeps per control tick, zero-order hold on u; auto: the smallest power of "
+                                "two >= 8 with h |lambda|max <= 2 along x0 and the reference (capped at 1024)",
+                 "anyOf": [{"const": "auto"}, *_whole("", 1, 10_000)["anyOf"]], "default": "auto"},
     "parameters": {"description": "true-plant parameter overrides (model mismatch), name: number",
                    "type": "object", "propertyNames": {"$ref": "#/$defs/identifier"},
                    "additionalProperties": {"$ref": "#/$defs/real"}, "default": {}},
     "disturbance": _per_state("extra terms added to the true-plant equations, state: expression",
                               {"$ref": "#/$defs/expression"}),
+    "disturbance_scale": _per_state("multiplier of a state's disturbance term (default 1), e.g. a friction scale "
+                                    "to vary in a Monte Carlo", _real("scale")),
     "input_bias": _real("added to u at the plant input", default=0.0),
+    "input_gain": _real("true actuator gain: the plant input is input_gain * u + input_bias", default=1.0),
+    "delay_ticks": _whole("u computed at tick k acts from tick k + delay_ticks (before: plant input 0)", 0, 64,
+                          default=0),
     "quantize": _per_state("measurement step per state, > 0", _real("step", exclusiveMinimum=0)),
     "estimate_velocity": _per_state(
         "measure these states by backward difference of another, with an optional low-pass",

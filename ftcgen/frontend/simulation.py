@@ -12,9 +12,10 @@ from ftcgen.model import Simulation, VelocityEstimate
 from ftcgen.frontend.readers import join, kind, mapping, number_list, real_number, whole_number
 
 MAX_SUBSTEPS = 10_000
+MAX_DELAY_TICKS = 64  # the C plant twin holds a fixed ring of computed u per run (heap-free)
 SIMULATION_KEYS = (
-    "duration", "x0", "substeps", "parameters", "disturbance", "input_bias",
-    "quantize", "estimate_velocity", "noise", "seed",
+    "duration", "x0", "substeps", "parameters", "disturbance", "disturbance_scale", "input_bias",
+    "input_gain", "delay_ticks", "quantize", "estimate_velocity", "noise", "seed",
 )
 
 
@@ -27,26 +28,42 @@ def parse_simulation(value: Any, parameters: Mapping[str, float], states: Sequen
     if duration <= 0:
         raise InputError("simulation.duration", f"must be > 0, got {duration:g}")
     x0 = number_list(s["x0"], "simulation.x0", len(states)) if "x0" in s else None
-    substeps = whole_number(s.get("substeps", 10), "simulation.substeps", 1, MAX_SUBSTEPS,
-                            f"a whole number in 1..{MAX_SUBSTEPS}")
+    substeps = _substeps(s.get("substeps", "auto"))
     seed = whole_number(s.get("seed", 0), "simulation.seed", 0, 2**64 - 1, "a whole number in 0..2^64-1")
     overrides = _state_map(s.get("parameters"), "simulation.parameters", parameters, "parameter")
     disturbance = {
         k: parse_expression(v, names, join("simulation.disturbance", k))
         for k, v in _state_map(s.get("disturbance"), "simulation.disturbance", states, "state").items()
     }
+    scale = {k: real_number(v, join("simulation.disturbance_scale", k))
+             for k, v in _state_map(s.get("disturbance_scale"), "simulation.disturbance_scale", states, "state").items()}
+    for key in scale:
+        if key not in disturbance:
+            raise InputError(join("simulation.disturbance_scale", key), "scales the disturbance term of this "
+                                                                        "state, and simulation.disturbance has none")
     return Simulation(
         duration=duration,
         x0=x0,
         substeps=substeps,
         parameters={k: real_number(v, join("simulation.parameters", k)) for k, v in overrides.items()},
         disturbance=disturbance,
+        disturbance_scale=scale,
         input_bias=real_number(s.get("input_bias", 0.0), "simulation.input_bias"),
+        input_gain=real_number(s.get("input_gain", 1.0), "simulation.input_gain"),
+        delay_ticks=whole_number(s.get("delay_ticks", 0), "simulation.delay_ticks", 0, MAX_DELAY_TICKS,
+                                 f"a whole number in 0..{MAX_DELAY_TICKS}"),
         quantize=_positive_map(s.get("quantize"), "simulation.quantize", states, strict=True),
         estimate_velocity=_velocity(s.get("estimate_velocity"), states),
         noise=_positive_map(s.get("noise"), "simulation.noise", states, strict=False),
         seed=seed,
     )
+
+
+def _substeps(value: Any) -> int | None:
+    """``auto`` (None: the stiffness guard chooses) or an explicit count."""
+    if value == "auto":
+        return None
+    return whole_number(value, "simulation.substeps", 1, MAX_SUBSTEPS, f"auto or a whole number in 1..{MAX_SUBSTEPS}")
 
 
 def _state_map(value: Any, path: str, allowed: Sequence[str] | Mapping[str, float], what: str) -> dict[str, Any]:

@@ -22,12 +22,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ftcgen.codegen.lower_plant import SIM_METRICS, SIM_STATUS, PlantUnit, exact_slots, lower_plant
+from ftcgen.codegen.plant_row import row_values
 from ftcgen.codegen.render import render_template
 from ftcgen.errors import InputError
 from ftcgen.model import Law, Model, ReferenceKind
 from ftcgen.pipeline import generate_sources
 from ftcgen.sim import metrics
 from ftcgen.sim.cbuild import build_module, load_module, strict_check, write_sources
+from ftcgen.sim.stiffness import resolved
 
 # Plant and controller are compiled as the bench compiles the controller alone
 # (cbuild: -O2 -std=c99), so _step behaves bit for bit as in closedloop.run; no
@@ -70,7 +72,8 @@ class BatchSpec:
     n: int
     p_stride: int
     s_stride: int
-    param_names: tuple[str, ...]
+    param_names: tuple[str, ...]  # the plant row (``codegen.plant_row``)
+    n_folded: int  # the first n_folded entries enter the right-hand side
     default_params: tuple[float, ...]
     exact_template: str | None
     nominal_slots: tuple[float, ...]
@@ -86,10 +89,10 @@ class BatchSpec:
 
 @dataclass(frozen=True)
 class Cases:
-    """Rows of runs: gains (k1..kn, tau, ell, u_min, u_max), true parameters, exact-variant slots."""
+    """Rows of runs: gains (k1..kn, tau, ell, u_min, u_max), plant rows, exact-variant slots."""
 
     gains: NDArray[np.float64]  # (runs, n + 4)
-    plant: NDArray[np.float64]  # (runs, p_stride)
+    plant: NDArray[np.float64]  # (runs, p_stride): ``codegen.plant_row``
     slots: NDArray[np.float64]  # (runs, s_stride)
     exact: NDArray[np.int32]  # (runs,): 1 = NumPy's folded right-hand side, 0 = generic
     seeds: NDArray[np.uint64]  # (runs,)
@@ -104,19 +107,22 @@ class Cases:
 
 def make_cases(model: Model, spec: BatchSpec, gains: NDArray[np.float64], plant: NDArray[np.float64],
                seeds: NDArray[np.uint64], exact_all: bool = True) -> Cases:
-    """Attach to each row the slots of its true parameters (one lambdify per distinct row).
+    """Attach to each row the slots of its folded values (one lambdify per distinct row).
 
-    ``exact_all=False``: only rows with the file's own true parameters get the exact
+    ``plant`` rows may be shorter than the plant row (e.g. the true parameters alone):
+    the columns they lack keep the file's values.
+    ``exact_all=False``: only rows with the file's own folded values get the exact
     variant; every other row runs the generic one (run-time parameters, agrees with
     the NumPy bench to rounding) and costs no SymPy (a Monte Carlo of distinct rows).
     """
     count = len(gains)
-    names = spec.param_names
-    p = np.zeros((count, spec.p_stride))
-    p[:, : len(names)] = np.asarray(plant, dtype=np.float64).reshape(count, len(names))
+    names = spec.param_names[: spec.n_folded]
+    given = np.asarray(plant, dtype=np.float64).reshape(count, -1)
+    p = np.tile(np.asarray(spec.default_params, dtype=np.float64), (count, 1))
+    p[:, : given.shape[1]] = given
     slots = np.zeros((count, spec.s_stride))
     exact = np.zeros(count, dtype=np.int32)
-    known: dict[tuple[float, ...], tuple[float, ...] | None] = {spec.default_params: spec.nominal_slots}
+    known: dict[tuple[float, ...], tuple[float, ...] | None] = {spec.default_params[: spec.n_folded]: spec.nominal_slots}
     for j in range(count):
         key = tuple(float(v) for v in p[j, : len(names)])
         if key not in known and not exact_all:
@@ -191,8 +197,8 @@ class Batch:
             u: float) -> NDArray[np.float64]:
         """The C right-hand side f(x, u): exact variant with ``slots``, generic with ``p`` if None."""
         s = self.spec
-        pp = np.zeros(s.p_stride)
-        pp[: len(s.param_names)] = p
+        pp = np.array(s.default_params, dtype=np.float64)
+        pp[: len(p)] = p
         ss = self.ffi.NULL
         if slots is not None:
             ss = self.ffi.from_buffer("double[]", np.ascontiguousarray(slots, dtype=np.float64))
@@ -205,13 +211,11 @@ class Batch:
 
 
 def default_rows(model: Model) -> tuple[NDArray[np.float64], NDArray[np.float64], int]:
-    """The run the model file describes: (gains row, true-parameter row, seed)."""
+    """The run the model file describes: (gains row, plant row, seed)."""
     c = model.controller
     lo, hi = c.u_limits if c.u_limits is not None else (-math.inf, math.inf)
-    values = {**model.parameters, **model.simulation.parameters}
     gains = np.array([*c.K, c.tau, c.ell, lo, hi], dtype=np.float64)
-    plant = np.array([values[p] for p in model.parameters], dtype=np.float64)
-    return gains, plant, model.simulation.seed
+    return gains, np.array(row_values(model), dtype=np.float64), model.simulation.seed
 
 
 def plant_sources(model: Model) -> tuple[PlantUnit, dict[str, str]]:
@@ -220,6 +224,7 @@ def plant_sources(model: Model) -> tuple[PlantUnit, dict[str, str]]:
         raise InputError("controller.law", f"the C batch runs the generated FTC; law: {model.baseline.law.value} is NumPy-only")
     if model.reference.kind is ReferenceKind.EXTERNAL:
         raise InputError("reference", "a closed-loop run needs the reference in the file, not external")
+    model = resolved(model)
     _, unit, files = generate_sources(model)
     plant = lower_plant(model, unit)
     sources = {
@@ -235,7 +240,7 @@ def batch_source(model: Model, opt: str = "-O2") -> BatchSource:
     """The C of controller + true plant and how to compile it, not yet checked or compiled."""
     plant, files = plant_sources(model)
     spec = BatchSpec("", "", plant.name, plant.n, plant.p_stride, plant.n_slots_alloc, plant.param_names,
-                     plant.default_params, plant.exact_template, plant.nominal_slots)
+                     plant.n_folded, plant.default_params, plant.exact_template, plant.nominal_slots)
     return BatchSource(files, (f"{plant.name}.c", f"{plant.name}_sim.c"),
                        render_template("plant_cdef.h.jinja", plant=plant), f'#include "{plant.sim_header}"',
                        (opt, *COMPILE_FLAGS), spec)

@@ -15,6 +15,7 @@ from ftcgen.model import Model
 from ftcgen.sim.baselines import StepController
 from ftcgen.sim.plant import Sensors, rk4_hold, true_rhs
 from ftcgen.sim.reference import Gains, ReferenceLaw
+from ftcgen.sim.stiffness import resolved
 
 
 @dataclass(frozen=True)
@@ -47,9 +48,14 @@ def run(
     """Simulate ``ticks`` control periods (default: the simulation duration).
 
     A run whose true state stops being finite ends there, with ``diverged_at`` set
-    (the rows hold the ticks before it); it never carries NaN or Inf on.
+    (the rows hold the ticks before it); it never carries NaN or Inf on. The plant
+    input over tick k is ``input_gain * u_(k - delay_ticks) + input_bias``, and 0
+    while no computed u has arrived (k < delay_ticks); ``substeps: auto`` is resolved
+    here if the caller has not (``ftcgen.sim.stiffness``).
     """
+    model = resolved(model)
     sim = model.simulation
+    assert sim.substeps is not None
     n = model.n
     rate = model.controller.rate_hz
     dt = 1.0 / rate
@@ -64,6 +70,7 @@ def run(
     out: dict[str, list[object]] = {k: [] for k in ("x", "measured", "u", "rc", "xstar", "u_ref", "u_scale", "xstar_ref")}
     start = ctrl.tick
     diverged_at = None
+    computed: list[float] = []  # u of every tick so far: the delay line
     for k in range(count):
         measured = sensors.measure(x).astype(dtype).astype(np.float64)
         r = law.reference_jet(start + k, exact_time=True) if (law is not None and use_step_ref) else None
@@ -78,8 +85,10 @@ def run(
         for key, value in (("x", x), ("measured", measured), ("u", u), ("rc", rc), ("xstar", xstar),
                            ("u_ref", u_ref), ("u_scale", scale), ("xstar_ref", xs_ref)):
             out[key].append(value)
+        computed.append(u)
+        acting = sim.input_gain * computed[k - sim.delay_ticks] + sim.input_bias if k >= sim.delay_ticks else 0.0
         with np.errstate(all="ignore"):  # overflow is detected just below, not warned about
-            x = rk4_hold(rhs, x, u + sim.input_bias, dt, sim.substeps)
+            x = rk4_hold(rhs, x, acting, dt, sim.substeps)
         if not np.all(np.isfinite(x)):
             diverged_at = start + k + 1
             break

@@ -32,6 +32,7 @@ from ftcgen.codegen.writer import check_target, commit_files
 from ftcgen.errors import InputError
 from ftcgen.sim.batch import SimConfig, build_batch, make_cases, summarize
 from ftcgen.sim.montecarlo_run import Outcome, check_scheduler, run_distributed
+from ftcgen.sim.stiffness import tell
 from ftcgen.sim.montecarlo_spec import FAIL_METRICS, Plan, plan
 from ftcgen.sim.simulate import json_text
 from ftcgen.sim.sweep_grid import point_label
@@ -246,9 +247,11 @@ def montecarlo(path: Path, vary: Sequence[str], samples: int, seed: int = 0, set
     with tempfile.TemporaryDirectory(prefix="ftcgen-mc-") as tmp:
         batch = build_batch(p.model, Path(tmp))
         _probe(p, batch)
+    tell(p.note, str(path))
     assert batch.source is not None
-    # Without a varied true parameter the distinct plants are the designs': fold them exactly (cheap).
-    exact = exact_plant or not any(v.target == "plant" for v in p.varied)
+    # Without a varied folded value (true parameter, disturbance scale) the distinct plants are the
+    # designs': fold them exactly (cheap).
+    exact = exact_plant or not any(v.target == "plant" and v.column < batch.spec.n_folded for v in p.varied)
     outcome = run_distributed(batch.source, p.config, p.model, p.runs, p.rows, exact, scheduler, workers,
                               chunk, progress, client, on_chunk)
     return collect(p, outcome, exact)

@@ -34,6 +34,7 @@ from typing import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from ftcgen.codegen.plant_row import plant_row
 from ftcgen.errors import InputError, check_limit, limit, over_limit, shown
 from ftcgen.frontend.parse import apply_overrides, read_tree
 from ftcgen.frontend.readers import real_number
@@ -41,19 +42,17 @@ from ftcgen.model import Model, ReferenceKind
 from ftcgen.pipeline import model_from_tree
 from ftcgen.sim.batch import SUMMARY_COLUMNS, SimConfig, default_rows, sim_config
 from ftcgen.sim.simulate import run_ticks
-from ftcgen.sim.sweep_grid import Binding, Grid, bind_key, build_grid
+from ftcgen.sim.stiffness import resolve
+from ftcgen.sim.sweep_grid import Binding, Grid, bind_key, build_grid, plant_key
 
 DISTRIBUTIONS = {"normal": ("mu", "sd"), "uniform": ("lo", "hi"), "loguniform": ("lo", "hi"), "rel": ("p",)}
 _DIST = re.compile(r"\s*([a-z]+)\s*\((.*)\)\s*\Z", re.S)
 
-# Keys of the file that are literals of the compiled C plant today: they cannot change per run.
+# Keys of the file that are compiled into the C plant: they cannot change per run.
 NOT_PER_RUN = (
-    (re.compile(r"simulation\.input_bias"), "the input bias is a literal of the compiled C plant, the same for every run"),
-    (re.compile(r"simulation\.noise(\..*)?"), "noise levels are literals of the compiled C plant (each sample's noise "
-                                              "seed varies; --set simulation.noise=... sets the level of all runs)"),
-    (re.compile(r"simulation\.disturbance(\..*)?"), "a disturbance term is compiled into the C plant; write its "
-                                                    "coefficient as a parameter (parameters: {tau_c: 0.005}, disturbance: "
-                                                    "-tau_c*tanh(dq_m/0.001)/m_m) and vary simulation.parameters.tau_c"),
+    (re.compile(r"simulation\.disturbance(\..*)?"), "a disturbance term is compiled into the C plant; vary its "
+                                                    "multiplier simulation.disturbance_scale.<state>, or write its "
+                                                    "coefficient as a parameter and vary simulation.parameters.<name>"),
     (re.compile(r"simulation\.(quantize|estimate_velocity|x0|substeps|duration|seed)(\..*)?"),
      "the same for every run (compiled into the C plant, or the run's length)"),
 )
@@ -183,6 +182,7 @@ class Plan:
     rules: tuple[FailRule, ...]
     values: NDArray[np.float64]  # (samples, keys): the drawn values, sample i in row i
     noise_seeds: NDArray[np.uint64]  # (samples,)
+    note: str | None = None  # the stiffness guard's line (``sim.stiffness.tell`` it when the runs start)
 
     @property
     def points(self) -> int:
@@ -226,10 +226,11 @@ class Plan:
                 sets += bind_key(f"controller.{name}", self.model).overrides(yaml_number(gains[col]))
         if ("gains", n + 2) in touched or ("gains", n + 3) in touched:
             sets.append(f"controller.u_limits=[{yaml_number(gains[n + 2])}, {yaml_number(gains[n + 3])}]")
-        for j, name in enumerate(self.model.parameters):
+        row = plant_row(self.model)
+        for j, name in enumerate(row.names):
             if ("plant", j) in touched:
-                sets += bind_key(f"simulation.parameters.{name}", self.model).overrides(yaml_number(plant[j]))
-        if self.model.simulation.noise:
+                sets += bind_key(plant_key(self.model, name), self.model).overrides(yaml_number(plant[j]))
+        if self.model.simulation.noise or any(("plant", row.noise + i) in touched for i in range(n)):
             sets.append(f"simulation.seed={int(seeds)}")
         return shlex.join(["ftcgen", "simulate", str(self.path), *(x for s in sets for x in ("--set", s))])
 
@@ -310,7 +311,7 @@ def plan(path: Path, vary: Sequence[str], samples: int, seed: int = 0, sets: Seq
     if not 0 <= seed < 2**64:
         raise InputError("--seed", f"must be a whole number in 0..2^64-1, got {seed}")
     tree = read_tree(path)
-    base = model_from_tree(apply_overrides(tree, sets), str(path))
+    base, note = resolve(model_from_tree(apply_overrides(tree, sets), str(path)))
 
     def budget(points: int) -> None:  # before any grid value is validated
         runs = points * samples
@@ -337,4 +338,5 @@ def plan(path: Path, vary: Sequence[str], samples: int, seed: int = 0, sets: Seq
         for k in (int(np.argmin(column)), int(np.argmax(column))):
             if ends is None or not ends[0] <= column[k] <= ends[1]:
                 _validate(path, tree, sets, v, float(column[k]), f"sample {k} draws")
-    return Plan(Path(path), tuple(sets), base, sim_config(base), built, varied, samples, seed, rules, values, seeds)
+    return Plan(Path(path), tuple(sets), base, sim_config(base), built, varied, samples, seed, rules, values, seeds,
+                note)

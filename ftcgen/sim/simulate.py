@@ -19,12 +19,14 @@ from ftcgen.sim import metrics
 from ftcgen.sim.baselines import BASELINES
 from ftcgen.sim.cbuild import compile_unit
 from ftcgen.sim.closedloop import Trace, run
+from ftcgen.sim.stiffness import resolve, resolved, tell
 
 
 def run_ticks(model: Model, runs: int = 1) -> int:
     """Control ticks of one run of ``model``, within ``limit("sim_steps")`` (ticks x substeps) per run
     and, for ``runs`` > 1 (a sweep), ``limit("sweep_steps")`` in all; at least 2."""
-    sim = model.simulation
+    sim = resolved(model).simulation
+    assert sim.substeps is not None
     ticks = sim.duration * model.controller.rate_hz
     steps = ticks * sim.substeps
     if not steps <= limit("sim_steps"):
@@ -41,15 +43,19 @@ def _count(steps: float) -> str:
     return f"{steps:,.0f}" if steps < 1e15 else f"{steps:.3g}"
 
 
-def simulate_model(model: Model) -> Trace:
+def simulate_model(model: Model, source: str = "") -> Trace:
     """Run the model's ``simulation:`` section with the controller its ``law`` selects.
 
     Within the budget of :func:`run_ticks`; a run that diverges (the true state is no
     longer finite) is :class:`CheckFailed` naming the tick, never NaN in the output.
+    The substeps are resolved first (``ftcgen.sim.stiffness``; its note or warning on
+    stderr, naming ``source``).
     """
     if model.reference.kind is ReferenceKind.EXTERNAL:
         raise InputError("reference", "simulate needs the reference in the file, not external")
+    model, line = resolve(model)
     ticks = run_ticks(model)
+    tell(line, source or model.name)
     if model.baseline.law is not Law.FTC:
         trace = run(model, BASELINES[model.baseline.law](model), ticks=ticks)
     else:

@@ -25,12 +25,14 @@ from typing import Callable, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from ftcgen.codegen.plant_row import NOISE, plant_row
 from ftcgen.errors import InputError, check_limit, shown
 from ftcgen.frontend.parse import apply_overrides, read_tree
 from ftcgen.frontend.yamlload import load_yaml
 from ftcgen.model import Model
 from ftcgen.pipeline import model_from_tree
 from ftcgen.sim.batch import default_rows
+from ftcgen.symbolic.plant import SCALE
 
 MAX_VALUES = 10_000  # per axis: a mistyped step should fail, not run for a day
 
@@ -41,7 +43,7 @@ class Axis:
 
     key: str
     labels: tuple[str, ...]  # CSV text of each value
-    target: str  # "gains" (k1..kn, tau, ell, u_min, u_max) or "plant" (true parameters)
+    target: str  # "gains" (k1..kn, tau, ell, u_min, u_max) or "plant" (the plant row, ``codegen.plant_row``)
     columns: tuple[int, ...]
     values: tuple[tuple[float, ...], ...]
 
@@ -220,6 +222,43 @@ def _true_parameter(key: str, match: re.Match[str], base: Model) -> Binding:
                    lambda m: (float(m.simulation.parameters[name]),))
 
 
+def _plant_column(base: Model, name: str) -> int:
+    return plant_row(base).index(name)
+
+
+def _actuator(key: str, match: re.Match[str], base: Model) -> Binding:
+    """simulation.input_gain, input_bias or delay_ticks: one number of the run's plant row."""
+    name = match.group(1)
+    return Binding("plant", (_plant_column(base, name),), _set(key),
+                   lambda m: (float(getattr(m.simulation, name)),))
+
+
+def _state_key(key: str, state: str, base: Model) -> None:
+    if state not in base.states:
+        raise InputError(f"--grid {key}", f"unknown state {shown(state)}; the model has {', '.join(base.states)}")
+
+
+def _noise(key: str, match: re.Match[str], base: Model) -> Binding:
+    state = match.group(1)
+    _state_key(key, state, base)
+    return Binding("plant", (_plant_column(base, NOISE + state),), _set(key),
+                   lambda m: (float(m.simulation.noise.get(state, 0.0)),))
+
+
+def _disturbance_scale(key: str, match: re.Match[str], base: Model) -> Binding:
+    state = match.group(1)
+    _state_key(key, state, base)
+    if state not in base.simulation.disturbance:
+        raise InputError(f"--grid {key}", f"the file has no simulation.disturbance.{state} term to scale")
+    return Binding("plant", (_plant_column(base, SCALE + state),), _set(key),
+                   lambda m: (float(m.simulation.disturbance_scale.get(state, 1.0)),))
+
+
+def plant_key(base: Model, name: str) -> str:
+    """The file key of one entry of the plant row (``codegen.plant_row``)."""
+    return f"simulation.parameters.{name}" if name in base.parameters else f"simulation.{name}"
+
+
 @dataclass(frozen=True)
 class KeyRule:
     name: str  # as the error for an unknown key lists it
@@ -236,6 +275,12 @@ RULES: tuple[KeyRule, ...] = tuple(KeyRule(name, re.compile(pattern), bind) for 
     ("controller.u_limits", r"controller\.u_limits", _limit_pair),
     ("controller.u_limits[i]", r"controller\.u_limits\[(\d+)\]", _limit_entry),
     ("simulation.parameters.<name>", r"simulation\.parameters\.([A-Za-z][A-Za-z0-9_]*)", _true_parameter),
+    ("simulation.disturbance_scale.<state>", r"simulation\.disturbance_scale\.([A-Za-z][A-Za-z0-9_]*)",
+     _disturbance_scale),
+    ("simulation.input_gain", r"simulation\.(input_gain)", _actuator),
+    ("simulation.input_bias", r"simulation\.(input_bias)", _actuator),
+    ("simulation.delay_ticks", r"simulation\.(delay_ticks)", _actuator),
+    ("simulation.noise.<state>", r"simulation\.noise\.([A-Za-z][A-Za-z0-9_]*)", _noise),
 ))
 KEYS = tuple(rule.name for rule in RULES)
 

@@ -30,6 +30,7 @@ from ftcgen.model import Model
 from ftcgen.pipeline import model_from_tree
 from ftcgen.sim.batch import Batch, BatchSpec, Cases, SimConfig, build_batch, make_cases, sim_config, summarize
 from ftcgen.sim.simulate import run_ticks
+from ftcgen.sim.stiffness import resolve, tell
 from ftcgen.sim.sweep_grid import Axis, Grid, build_grid, point_label
 
 
@@ -125,7 +126,7 @@ def sweep(path: Path, grid: Sequence[str], sets: Sequence[str] = (), jobs: int =
     if not grid:
         raise InputError("--grid", "give at least one --grid key=values")
     tree = read_tree(path)
-    base = model_from_tree(apply_overrides(tree, sets), str(path))
+    base, note = resolve(model_from_tree(apply_overrides(tree, sets), str(path)))
     built = build_grid(path, sets, base, grid, tree, budget=lambda points: run_ticks(base, runs=points))
     with stage("", str(path)):
         config = sim_config(base)
@@ -135,6 +136,7 @@ def sweep(path: Path, grid: Sequence[str], sets: Sequence[str] = (), jobs: int =
         batch = build_batch(base, workdir or Path(tmp))
         cases = make_cases(base, batch.spec, gains, plant, seeds)
         _check_admissible(batch, cases, built)
+        tell(note, str(path))
         bar = Progress(len(cases)) if progress and scheduler is None else None
         start = time.perf_counter()
         if scheduler is None:

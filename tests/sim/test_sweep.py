@@ -127,7 +127,7 @@ def test_generic_variant_agrees_to_rounding(batch: Callable) -> None:
     model, b, _ = batch(SEA, [])
     plant = np.array([{**model.parameters, "b_m": 0.0}[p] for p in model.parameters])
     g, _, seed = default_rows(model)
-    cases = make_cases(model, b.spec, np.array([g, g]), np.array([plant, default_rows(model)[1]]),
+    cases = make_cases(model, b.spec, np.array([g, g]), np.array([plant, default_rows(model)[1][:len(plant)]]),
                        np.array([seed, seed], dtype=np.uint64))
     assert cases.exact.tolist() == [0, 1]
     rhs = true_rhs(load_model(SEA, ["simulation.parameters={b_m: 0.0}"]))

@@ -1,0 +1,128 @@
+"""The simulator's stiffness guard: how many RK4 substeps the true plant needs (SPEC Sec. 8, issue 14 item 6).
+
+Classical RK4 is stable for h lambda on the real axis down to about -2.79; we ask
+h |lambda|max <= 2 (a margin for complex pairs and for the nonlinearity) of the
+Jacobian of the true plant (``ftcgen.symbolic.plant``: model dynamics, true
+parameters, disturbance terms with their scales), evaluated numerically at the
+initial state (u = 0) and at the steady state x*(t), u*(t) of the reference
+(``ftcgen.sim.reference``) sampled over the run. A friction term such as
+``tanh(dq_m/0.002)/m_m`` is steepest where the velocity crosses zero, which both
+the initial state at rest and a moving reference visit.
+
+``substeps: auto`` takes the smallest power of two, at least :data:`MIN_AUTO`, that
+meets the bound, capped at :data:`CAP` (with a note: past that a run costs minutes in
+NumPy, and a model that needs more is better rewritten, e.g. a smoother friction);
+an explicit count that violates it runs as given, with a warning line naming the
+state equation that dominates and the substeps needed. The guard looks at the
+file's own run; a sweep or Monte Carlo that stiffens the plant per run (a larger
+friction scale) is not re-checked per run.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+from dataclasses import dataclass
+
+import numpy as np
+import sympy as sp
+
+from ftcgen.model import Model, ReferenceKind
+from ftcgen.sim.reference import ReferenceLaw
+from ftcgen.symbolic.plant import true_dynamics, true_values
+from ftcgen.model import symbol_values
+
+BOUND = 2.0  # h |lambda|max allowed
+MIN_AUTO = 8
+CAP = 1024
+SAMPLES = 256  # points of the reference over the run
+
+
+@dataclass(frozen=True)
+class Stiffness:
+    """The largest |eigenvalue| of the true plant's Jacobian over the sampled points."""
+
+    lam: float  # 1/s
+    state: str  # the state equation with the largest row of the Jacobian there (Gershgorin)
+    t: float | None  # time of the reference point; None: the initial state
+
+    def needed(self, dt: float) -> int:
+        """Fewest substeps of a tick of length ``dt`` with h |lambda|max <= BOUND."""
+        return max(1, math.ceil(dt * self.lam / BOUND * (1.0 - 1e-12)))
+
+
+def auto_substeps(needed: int) -> int:
+    """The smallest power of two >= max(needed, MIN_AUTO), at most CAP."""
+    return min(CAP, max(MIN_AUTO, 1 << max(0, needed - 1).bit_length()))
+
+
+def _points(model: Model) -> list[tuple[np.ndarray, float, float | None]]:
+    """(x, u, t) where the Jacobian is evaluated: x0 with u = 0, then x*(t), u*(t) along the reference."""
+    sim = model.simulation
+    n = model.n
+    points: list[tuple[np.ndarray, float, float | None]] = [
+        (np.array(sim.x0 if sim.x0 is not None else [0.0] * n, dtype=np.float64), 0.0, None)]
+    if model.reference.kind is ReferenceKind.EXTERNAL:
+        return points
+    law = ReferenceLaw(model)
+    rate = model.controller.rate_hz
+    ticks = max(1, int(round(sim.duration * rate)))
+    for tick in np.unique(np.linspace(0, ticks, min(SAMPLES, ticks + 1)).round().astype(int)):
+        xs = law.generators(law.reference_jet(int(tick)))
+        points.append((xs[:n], float(xs[n]), int(tick) / rate))
+    return points
+
+
+def stiffness(model: Model) -> Stiffness:
+    """|lambda|max of d f / d x of the true plant over :func:`_points` (non-finite points are skipped)."""
+    xs, u = model.state_symbols, model.input_symbol
+    f = sp.Matrix(true_dynamics(model)).xreplace(symbol_values(true_values(model)))
+    # d sign / dx is a Dirac delta: zero wherever it can be evaluated.
+    J = f.jacobian(xs).replace(sp.DiracDelta, lambda *args: sp.Integer(0))
+    jac = sp.lambdify([xs, u], J, modules="numpy")
+    best = Stiffness(0.0, model.states[-1], None)
+    with np.errstate(all="ignore"):
+        for x, uu, t in _points(model):
+            m = np.array(jac(x, uu), dtype=np.float64).reshape(model.n, model.n)
+            if not np.all(np.isfinite(m)):
+                continue
+            lam = float(np.max(np.abs(np.linalg.eigvals(m))))
+            if lam > best.lam:
+                best = Stiffness(lam, model.states[int(np.argmax(np.abs(m).sum(axis=1)))], t)
+    return best
+
+
+def resolve(model: Model) -> tuple[Model, str | None]:
+    """The model with its substeps resolved, and the one line to tell (a cap note, a warning) or None."""
+    sim = model.simulation
+    dt = 1.0 / model.controller.rate_hz
+    s = stiffness(model)
+    needed = s.needed(dt)
+    where = f"the {s.state} equation, " + ("at x0" if s.t is None else f"along the reference at t = {s.t:.4g} s")
+    if sim.substeps is None:
+        chosen = auto_substeps(needed)
+        line = None
+        if needed > CAP:
+            line = (f"simulation.substeps: note: auto capped at {CAP}; h |lambda|max <= {BOUND:g} needs {needed} "
+                    f"(|lambda|max = {s.lam:.4g} 1/s, {where}); RK4 may be unstable there")
+        return dataclasses.replace(model, simulation=dataclasses.replace(sim, substeps=chosen)), line
+    if needed > sim.substeps:
+        return model, (f"simulation.substeps: warning: {sim.substeps} substeps give h |lambda|max = "
+                       f"{dt / sim.substeps * s.lam:.3g} > {BOUND:g} ({where}, |lambda|max = {s.lam:.4g} 1/s); "
+                       f"needs {needed} substeps (or auto)")
+    return model, None
+
+
+def resolved(model: Model) -> Model:
+    """The model with an int ``substeps`` (auto resolved, quietly); unchanged if already explicit."""
+    return model if model.simulation.substeps is not None else resolve(model)[0]
+
+
+def tell(line: str | None, source: str) -> None:
+    """The line of :func:`resolve` on stderr (``ftcgen: <file>: ...``), once all input is validated.
+
+    Bad input is exactly one line (SPEC Sec. 8), so callers tell only when the run starts.
+    """
+    if line is not None:
+        print(f"ftcgen: {source}: {line}", file=sys.stderr)
