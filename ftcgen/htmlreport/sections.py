@@ -18,6 +18,7 @@ from ftcgen.htmlreport import figures, mathml
 from ftcgen.model import Law, Model, ReferenceKind, Simulation
 from ftcgen.sim.closedloop import Trace
 from ftcgen.sim.simulate import simulate_model, trace_metrics
+from ftcgen.sim.stiffness import resolved
 from ftcgen.symbolic.derive import SymbolicSystem
 
 Row = list[Any]
@@ -112,6 +113,7 @@ def simulation_section(model: Model) -> dict[str, Any]:
     if model.reference.kind is ReferenceKind.EXTERNAL:
         return {"note": "The reference is external (given at run time): there is no run to show.", "png": None,
                 "problems": [], "perturbations": [], "header": [], "metrics": []}
+    model = resolved(model)  # both runs integrate with the file's substeps (auto: the file's true plant decides)
     runs: list[tuple[str, Model]] = [("nominal", nominal(model))]
     perturbations = _perturbations(model)
     if perturbations:
