@@ -1,0 +1,107 @@
+"""The stiffness guard (sim/stiffness.py): substeps: auto, the cap note, the warning of a low explicit count.
+
+The stiff model is the SEA with a steep smoothed Coulomb friction on the motor,
+-0.002 tanh(dq_m / 0.002) / m_m: its Jacobian at rest has |lambda| = 1/m_m = 4.5e5 1/s,
+so 10 substeps per 1 ms tick give h |lambda| = 45 (RK4 needs about 2.8). The
+count the guard needs is checked against an eigenvalue computation of our own (a
+central-difference Jacobian of the NumPy plant), the auto run against a 300-substep
+run (both converged: they agree to the integrator's floor, while 10 substeps do not).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import pytest
+
+from conftest import ROOT
+from ftcgen.cli import main
+from ftcgen.model import Model
+from ftcgen.pipeline import load_model
+from ftcgen.sim.batch import build_batch, default_rows, make_cases, sim_config
+from ftcgen.sim.closedloop import run
+from ftcgen.sim.plant import true_rhs
+from ftcgen.sim.stiffness import BOUND, CAP, auto_substeps, resolve, resolved
+
+SEA = ROOT / "sea.yaml"
+STIFF = ["simulation.disturbance={dq_m: -0.002*tanh(dq_m/0.002)/m_m}", "simulation.duration=1.0"]
+
+
+def _fd_lambda(model: Model, x: np.ndarray) -> float:
+    rhs, n = true_rhs(model), model.n
+    J = np.zeros((n, n))
+    for j in range(n):
+        e = np.zeros(n)
+        e[j] = 1e-9
+        J[:, j] = (rhs(x + e, 0.0) - rhs(x - e, 0.0)) / 2e-9
+    return float(np.max(np.abs(np.linalg.eigvals(J))))
+
+
+def _y_u(model: Model, tmp: Path) -> tuple[np.ndarray, np.ndarray]:
+    b = build_batch(model, tmp)
+    g, p, s = default_rows(model)
+    res = b.run(sim_config(model), make_cases(model, b.spec, g[None], p[None], np.array([s], dtype=np.uint64)),
+                record=True)
+    assert res.trace is not None
+    return res.trace[0, :, 0], res.trace[0, :, 2 * model.n]
+
+
+def test_auto_is_the_power_of_two_our_eigenvalues_ask_for() -> None:
+    model = load_model(SEA, [*STIFF, "simulation.substeps=auto"])
+    lam = _fd_lambda(model, np.zeros(4))
+    needed = math.ceil(1e-3 * lam / BOUND)
+    assert needed > 100  # stiff indeed
+    chosen, line = resolve(model)
+    assert line is None
+    assert chosen.simulation.substeps == 2 ** math.ceil(math.log2(needed))
+    assert auto_substeps(1) == 8 and auto_substeps(9) == 16 and auto_substeps(10**6) == CAP
+    # Without the friction the SEA is mild: the floor of 8.
+    assert resolved(load_model(SEA, ["simulation.substeps=auto", "simulation.disturbance=null"])).simulation.substeps == 8
+
+
+def test_auto_agrees_with_300_substeps_and_10_do_not(tmp_path: Path) -> None:
+    auto = resolved(load_model(SEA, [*STIFF, "simulation.substeps=auto"]))
+    assert auto.simulation.substeps is not None and auto.simulation.substeps < 300
+    y_a, u_a = _y_u(auto, tmp_path / "auto")
+    y_300, u_300 = _y_u(load_model(SEA, [*STIFF, "simulation.substeps=300"]), tmp_path / "s300")
+    y_10, u_10 = _y_u(load_model(SEA, [*STIFF, "simulation.substeps=10"]), tmp_path / "s10")
+    scale_y, scale_u = np.max(np.abs(y_300)), np.max(np.abs(u_300))
+    err_auto = max(np.max(np.abs(y_a - y_300)) / scale_y, np.max(np.abs(u_a - u_300)) / scale_u)
+    err_10 = max(np.max(np.abs(y_10 - y_300)) / scale_y, np.max(np.abs(u_10 - u_300)) / scale_u)
+    assert err_auto < 1e-5 and err_10 > 100 * err_auto, (err_auto, err_10)
+
+
+def test_numpy_and_c_use_the_resolved_substeps(tmp_path: Path, build: Callable) -> None:
+    """An unresolved (auto) model given to the NumPy loop and to the C twin: the same run, bit for bit."""
+    model, module = build(SEA, [*STIFF[:1], "simulation.duration=0.03", "simulation.substeps=auto"])
+    assert model.simulation.substeps is None
+    ref = run(model, module.new())  # type: ignore[attr-defined]
+    b = build_batch(model, tmp_path)
+    g, p, s = default_rows(model)
+    res = b.run(sim_config(model), make_cases(model, b.spec, g[None], p[None], np.array([s], dtype=np.uint64)),
+                record=True)
+    assert res.trace is not None and np.array_equal(res.trace[0, :, :4], ref.x)
+    explicit = load_model(SEA, [*STIFF[:1], "simulation.duration=0.03", "simulation.substeps=10"])
+    assert not np.array_equal(run(explicit, module.new()).x, ref.x)  # type: ignore[attr-defined]
+
+
+@pytest.mark.parametrize("sets, words", [
+    ([*STIFF, "simulation.substeps=10"], ["warning: 10 substeps", "dq_m equation", "needs 228 substeps"]),
+    (["simulation.substeps=auto", "simulation.duration=0.02"], [f"note: auto capped at {CAP}", "dq_m equation"]),
+])
+def test_one_line_names_the_term_and_the_substeps(sets: list[str], words: list[str],
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    sets = [*sets, "simulation.duration=0.02"]
+    assert main(["simulate", str(SEA), *(x for s in sets for x in ("--set", s))]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"ftcgen: {SEA}: simulation.substeps:"), err
+    assert all(w in err[0] for w in words), err[0]
+
+
+def test_a_safe_count_says_nothing(capsys: pytest.CaptureFixture[str]) -> None:
+    sets = [*STIFF, "simulation.substeps=256", "simulation.duration=0.01"]
+    assert main(["simulate", str(SEA), *(x for s in sets for x in ("--set", s))]) == 0
+    assert capsys.readouterr().err == ""
