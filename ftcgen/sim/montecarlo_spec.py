@@ -282,6 +282,9 @@ def _varied(items: Sequence[str], base: Model, grid: Grid | None) -> tuple[Varie
             raise InputError(where, f"given twice, or overlaps {taken[slot]}")
         taken[slot] = where
         dist = parse_dist(text, where)
+        if binding.whole:
+            raise InputError(where, f"takes whole numbers, which no DIST draws; run them as designs: "
+                                    f"--grid {key}=0,1,2")
         nominal = float((g0 if binding.target == "gains" else p0)[binding.columns[0]])
         if dist.kind == "rel" and (nominal == 0 or not math.isfinite(nominal)):
             raise InputError(where, f"rel(p) is relative to the file's value, which is {nominal:g}; use uniform(lo, hi)")

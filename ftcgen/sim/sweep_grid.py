@@ -156,6 +156,7 @@ class Binding:
     overrides: Callable[[str], list[str]]  # the --set items that put one value text into the file
     extract: Callable[[Model], tuple[float, ...]]  # the numbers the validated model then holds
     scalar: bool = True  # CSV label: the number read back (True) or the value as JSON (vector keys)
+    whole: bool = False  # only whole numbers (delay_ticks): not an interval rule, so no DIST fits it
 
 
 Bind = Callable[[str, re.Match[str], Model], Binding]
@@ -230,7 +231,7 @@ def _actuator(key: str, match: re.Match[str], base: Model) -> Binding:
     """simulation.input_gain, input_bias or delay_ticks: one number of the run's plant row."""
     name = match.group(1)
     return Binding("plant", (_plant_column(base, name),), _set(key),
-                   lambda m: (float(getattr(m.simulation, name)),))
+                   lambda m: (float(getattr(m.simulation, name)),), whole=name == "delay_ticks")
 
 
 def _state_key(key: str, state: str, base: Model) -> None:

@@ -15,6 +15,7 @@ from __future__ import annotations
 import contextlib
 import json
 import math
+import shlex
 import os
 import signal
 import socket
@@ -35,6 +36,9 @@ from ftcgen.sim import montecarlo_run
 from ftcgen.sim.batch import build_batch, make_cases
 from ftcgen.sim.montecarlo_report import columns, montecarlo, summary, wilson
 from ftcgen.sim.montecarlo_spec import draw, parse_dist, plan, yaml_number
+from ftcgen.pipeline import load_model
+from ftcgen.sim.closedloop import run
+from ftcgen.sim.simulate import trace_metrics
 
 distributed = pytest.importorskip("distributed")
 
@@ -117,7 +121,8 @@ def test_tcp_cluster_matches_local_pool_and_in_process(cluster: str, tmp_path: P
     capsys.readouterr()
     pool = montecarlo(SEA, VARY, SAMPLES, 7, NOISY, scheduler="local", workers=2, chunk=7, progress=False)
     assert _same(pool.outcome.metrics, ref)
-    err = capsys.readouterr().err.strip().splitlines()
+    # sea.yaml's 10 substeps are below the stiffness guard's bound: its own warning line (test_stiffness.py)
+    err = [line for line in capsys.readouterr().err.strip().splitlines() if "simulation.substeps" not in line]
     assert len(err) == 1 and "dask is not installed" in err[0]
     # Noise matters: another seed gives other noise seeds and other metrics.
     other = _in_process(VARY, NOISY, SAMPLES, 8, tmp_path / "other")
@@ -231,6 +236,42 @@ def test_sweep_scheduler_matches_sweep(cluster: str, capsys: pytest.CaptureFixtu
     assert capsys.readouterr().out == plain
 
 
+def test_bench_keys_vary_per_run_and_match_numpy(cluster: str, tmp_path: Path, build) -> None:
+    """Input gain, bias, friction scale drawn per sample, delay on a --grid: each run is the NumPy loop with
+    the same values set by --set (its reproduce line), and every run differs."""
+    vary = ["simulation.input_gain=uniform(0.7, 1.3)", "simulation.input_bias=normal(0, 1e-3)",
+            "simulation.disturbance_scale.dq_m=uniform(0, 2)"]
+    grid = ["simulation.delay_ticks=0,2"]
+    result = montecarlo(SEA, vary, 3, 4, SHORT, grid=grid, scheduler=cluster, exact_plant=True, progress=False)
+    p = plan(SEA, vary, 3, 4, SHORT, grid)
+    batch = build_batch(p.model, tmp_path)
+    assert _same(result.outcome.metrics, batch.run(p.config, make_cases(p.model, batch.spec, *p.rows(),
+                                                                         exact_all=True)).metrics)
+    _, module = build(SEA, SHORT)
+    ise = result.outcome.metrics[:, SIM_METRICS.index("ise")]
+    assert len(set(ise.tolist())) == p.runs
+    for r in range(p.runs):
+        argv = shlex.split(p.reproduce(r))
+        sets = [argv[i + 1] for i, a in enumerate(argv) if a == "--set"]
+        assert any(s.startswith("simulation.disturbance_scale.dq_m=") for s in sets)
+        model = load_model(SEA, sets)
+        assert model.simulation.delay_ticks == (0 if r < 3 else 2)
+        want = trace_metrics(model, run(model, module.new()))["ise"]
+        assert math.isclose(ise[r], want, rel_tol=1e-12), (r, sets)
+
+
+def test_noise_level_varies_per_run(cluster: str, tmp_path: Path) -> None:
+    """A noise level drawn per sample on a noise-free file: bit-identical to the in-process runner, and it matters."""
+    vary = ["simulation.noise.q_l=uniform(0, 2e-4)", "simulation.noise.q_m=loguniform(1e-6, 1e-4)"]
+    remote = montecarlo(SEA, vary, 8, 2, SHORT, scheduler=cluster, chunk=3, progress=False)
+    ref = _in_process(vary, SHORT, 8, 2, tmp_path)
+    assert _same(remote.outcome.metrics, ref)
+    quiet = _in_process(["controller.tau=normal(-0.1, 0)"], SHORT, 1, 0, tmp_path / "q")
+    ise = ref[:, SIM_METRICS.index("ise")]
+    assert len(set(ise.tolist())) == 8 and not np.any(ise == quiet[0, SIM_METRICS.index("ise")])
+    assert "simulation.seed=" in plan(SEA, vary, 8, 2, SHORT).reproduce(0)
+
+
 # ------------------------------------------------------------------ the parts
 
 
@@ -281,9 +322,13 @@ def test_reproduce_line_and_yaml_numbers() -> None:
 @pytest.mark.parametrize("args, message", [
     (["--vary", "controller.tau=uniform(-0.3, 0)"], "--vary controller.tau: uniform(-0.3, 0.0): its support reaches -0.3"),
     (["--vary", "controller.tau=normal(-0.1, 0.5)"], "--vary controller.tau: normal(-0.1, 0.5): sample"),
-    (["--vary", "simulation.input_bias=normal(0, 1e-3)"], "cannot vary per run: the input bias"),
-    (["--vary", "simulation.noise.q_l=rel(0.1)"], "cannot vary per run: noise levels"),
-    (["--vary", "simulation.disturbance.dq_m=rel(0.1)"], "vary simulation.parameters.tau_c"),
+    (["--vary", "simulation.noise.q_l=rel(0.1)"], "rel(p) is relative to the file's value, which is 0"),
+    (["--vary", "simulation.noise.q_z=uniform(0, 1)"], "unknown state 'q_z'"),
+    (["--vary", "simulation.noise.q_l=uniform(-1e-4, 1e-4)"], "simulation.noise.q_l: must be >= 0"),
+    (["--vary", "simulation.disturbance.dq_m=rel(0.1)"], "vary its multiplier simulation.disturbance_scale.<state>"),
+    (["--vary", "simulation.disturbance_scale.q_l=rel(0.1)"], "no simulation.disturbance.q_l term to scale"),
+    (["--vary", "simulation.delay_ticks=uniform(0, 3)"], "takes whole numbers, which no DIST draws; run them as designs: --grid simulation.delay_ticks=0,1,2"),
+    (["--vary", "simulation.substeps=uniform(10, 20)"], "cannot vary per run"),
     (["--vary", "controller.K=rel(0.1)"], "one number per key"),
     (["--vary", "simulation.parameters.zz=rel(0.1)"], "unknown parameter 'zz'"),
     (["--vary", "controller.tau=rel(0.1)", "--vary", "controller.tau=rel(0.2)"], "given twice"),
