@@ -340,3 +340,20 @@ def test_sweep_budgets(args: list[str], message: str, capsys, monkeypatch) -> No
     rc = main(["sweep", str(SEA), *args])
     err = capsys.readouterr().err
     assert rc == 2 and err.count("\n") == 1 and message in err, err
+
+
+def test_sweep_over_the_actuator_and_friction_scale(build: Callable) -> None:
+    """input_gain, delay_ticks and disturbance_scale as grid keys: each point is the NumPy loop with the same --set."""
+    from ftcgen.sim.sweep_run import sweep
+
+    sets = ["simulation.duration=0.3"]
+    grid = ["simulation.input_gain=0.7,1", "simulation.delay_ticks=0,1", "simulation.disturbance_scale.dq_m=0.5,2"]
+    result = sweep(SEA, grid, sets, progress=False)
+    _, module = build(SEA, sets)
+    ise = [row["ise"] for row in result.rows]
+    assert len(set(ise)) == 8
+    for point, row in zip(result.points, result.rows):
+        values = [f"{a.key}={a.labels[i]}" for a, i in zip(result.axes, point)]
+        model = load_model(SEA, [*sets, *values])
+        want = trace_metrics(model, run(model, module.new()))  # type: ignore[attr-defined]
+        assert row["ise"] == pytest.approx(want["ise"], rel=1e-12), values
