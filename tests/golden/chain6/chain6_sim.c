@@ -12,6 +12,7 @@
 #include <stddef.h>
 
 #define CHAIN6_SIM_NC 2
+#define CHAIN6_SIM_RING 65 /* computed u kept per run: the largest delay_ticks + 1 */
 
 static const double chain6_sim_x0[CHAIN6_N] = {
     0.0,
@@ -25,6 +26,7 @@ static const double chain6_sim_x0[CHAIN6_N] = {
 typedef struct {
     double prev[CHAIN6_N]; /* last raw measurement (quantised, noisy) */
     double filt[CHAIN6_N]; /* low-pass state of each velocity estimate */
+    const double *sd; /* noise standard deviation per state, from the run's row (0: no draw) */
     int first;
     chain6_sim_rng rng;
 } chain6_sim_sensors;
@@ -147,6 +149,12 @@ static void chain6_sim_measure(chain6_sim_sensors *s, const double x[CHAIN6_N],
     for (i = 0; i < CHAIN6_N; ++i) {
         raw[i] = x[i];
     }
+    if (s->sd[0] != 0.0) { raw[0] += s->sd[0] * chain6_sim_gauss(&s->rng); }
+    if (s->sd[1] != 0.0) { raw[1] += s->sd[1] * chain6_sim_gauss(&s->rng); }
+    if (s->sd[2] != 0.0) { raw[2] += s->sd[2] * chain6_sim_gauss(&s->rng); }
+    if (s->sd[3] != 0.0) { raw[3] += s->sd[3] * chain6_sim_gauss(&s->rng); }
+    if (s->sd[4] != 0.0) { raw[4] += s->sd[4] * chain6_sim_gauss(&s->rng); }
+    if (s->sd[5] != 0.0) { raw[5] += s->sd[5] * chain6_sim_gauss(&s->rng); }
     for (i = 0; i < CHAIN6_N; ++i) {
         m[i] = raw[i];
     }
@@ -167,7 +175,10 @@ typedef struct {
     chain6_sim_sensors sens;
     chain6_sim_plant pl;
     double x[CHAIN6_N]; /* true state at the current tick */
-    double hold; /* u + input bias, held over the coming period */
+    double hold; /* plant input held over the coming period: gain * (u of tick k - delay) + bias, or 0 */
+    double gain, bias; /* the true actuator of this run */
+    size_t delay; /* ticks from a computed u to the period it acts on */
+    double ring[CHAIN6_SIM_RING]; /* u of tick k at k % RING */
     double y0, y_min, y_max, r, e, last_outside, sum_e2, sum_e, e_max, u_peak;
     size_t bad_rc;
     double *metrics, *trace;
@@ -183,33 +194,33 @@ static void chain6_sim_advance(chain6_sim_lane *lane, size_t lanes)
     double xt[CHAIN6_SIM_LANES][CHAIN6_N];
     size_t l;
     int s, i;
-    /* 10 classical RK4 substeps with u held, the update written as NumPy
+    /* 8 classical RK4 substeps with u held, the update written as NumPy
      * evaluates x + (h / 6) * (k1 + 2 k2 + 2 k3 + k4). */
-    for (s = 0; s < 10; ++s) {
+    for (s = 0; s < 8; ++s) {
         for (l = 0; l < lanes; ++l) {
             chain6_sim_f(&lane[l].pl, lane[l].x, lane[l].hold, k1[l]);
         }
         for (l = 0; l < lanes; ++l) {
             for (i = 0; i < CHAIN6_N; ++i) {
-                xt[l][i] = lane[l].x[i] + 5e-05 * k1[l][i];
+                xt[l][i] = lane[l].x[i] + 6.25e-05 * k1[l][i];
             }
             chain6_sim_f(&lane[l].pl, xt[l], lane[l].hold, k2[l]);
         }
         for (l = 0; l < lanes; ++l) {
             for (i = 0; i < CHAIN6_N; ++i) {
-                xt[l][i] = lane[l].x[i] + 5e-05 * k2[l][i];
+                xt[l][i] = lane[l].x[i] + 6.25e-05 * k2[l][i];
             }
             chain6_sim_f(&lane[l].pl, xt[l], lane[l].hold, k3[l]);
         }
         for (l = 0; l < lanes; ++l) {
             for (i = 0; i < CHAIN6_N; ++i) {
-                xt[l][i] = lane[l].x[i] + 0.0001 * k3[l][i];
+                xt[l][i] = lane[l].x[i] + 0.000125 * k3[l][i];
             }
             chain6_sim_f(&lane[l].pl, xt[l], lane[l].hold, k4[l]);
         }
         for (l = 0; l < lanes; ++l) {
             for (i = 0; i < CHAIN6_N; ++i) {
-                lane[l].x[i] = lane[l].x[i] + 1.6666666666666667e-05 * (k1[l][i] + 2.0 * k2[l][i] + 2.0 * k3[l][i] + k4[l][i]);
+                lane[l].x[i] = lane[l].x[i] + 2.0833333333333333e-05 * (k1[l][i] + 2.0 * k2[l][i] + 2.0 * k3[l][i] + k4[l][i]);
             }
         }
     }
@@ -240,7 +251,16 @@ static void chain6_sim_start(chain6_sim_lane *ln, const chain6_sim_config *cfg,
         ln->sens.prev[i] = 0.0;
         ln->sens.filt[i] = 0.0;
     }
+    ln->sens.sd = p + 8;
     ln->sens.first = 1;
+    ln->gain = p[5];
+    ln->bias = p[6];
+    /* the row was validated (0..RING-1); clamped as a double first, so no row can make the cast undefined */
+    if (p[7] >= (double)(CHAIN6_SIM_RING - 1)) {
+        ln->delay = CHAIN6_SIM_RING - 1u;
+    } else {
+        ln->delay = p[7] > 0.0 ? (size_t)p[7] : 0u;
+    }
     chain6_sim_seed(&ln->sens.rng, seed);
     ln->hold = 0.0;
     ln->y0 = ln->y_min = ln->y_max = ln->x[0];
@@ -284,7 +304,12 @@ static void chain6_sim_tick(chain6_sim_lane *ln, const chain6_sim_config *cfg, s
     }
     rc = chain6_step(&ln->ctrl, xm, &uc);
     u = (double)uc;
-    ln->hold = u + 0.0;
+    ln->ring[k % CHAIN6_SIM_RING] = u;
+    if (k >= ln->delay) {
+        ln->hold = ln->gain * ln->ring[(k - ln->delay) % CHAIN6_SIM_RING] + ln->bias;
+    } else {
+        ln->hold = 0.0; /* no computed u has reached the plant yet */
+    }
     ln->bad_rc += (rc != CHAIN6_OK) ? 1u : 0u;
     ln->u_peak = fabs(u) > ln->u_peak ? fabs(u) : ln->u_peak;
     ln->y_min = y < ln->y_min ? y : ln->y_min;

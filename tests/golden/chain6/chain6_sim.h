@@ -14,7 +14,7 @@
 
 #include "chain6.h"
 
-#define CHAIN6_SIM_NP 5 /* true-plant parameters per run (>= 1) */
+#define CHAIN6_SIM_NP 14 /* plant row per run: true values, disturbance scales, input gain, bias, delay, noise sd per state */
 #define CHAIN6_SIM_NS 11 /* float literals of the exact right-hand side per run */
 #define CHAIN6_SIM_NG (CHAIN6_N + 4) /* gains per run: k1..kn, tau, ell, u_min, u_max */
 #define CHAIN6_SIM_NM 12 /* result slots per run */
@@ -55,7 +55,7 @@ void chain6_sim_seed(chain6_sim_rng *r, uint64_t seed);
 double chain6_sim_gauss(chain6_sim_rng *r);
 /* dx = f(x, u) of the true plant: exact variant with slots s, or generic with parameters p if s is NULL. */
 void chain6_sim_rhs(const double *p, const double *s, const double *x, double u, double *dx);
-/* One run. gains: k1..kn, tau, ell, u_min, u_max; p: true parameters; s: slots of the exact
+/* One run. gains: k1..kn, tau, ell, u_min, u_max; p: the plant row (NP); s: slots of the exact
  * variant or NULL (generic); metrics[CHAIN6_SIM_NM]; trace NULL or ticks x NT doubles.
  * Returns the status (metrics[CHAIN6_SIM_M_STATUS]). */
 int chain6_sim_run(const chain6_sim_config *cfg, const double *gains, const double *p,

@@ -12,6 +12,7 @@
 #include <stddef.h>
 
 #define DOUBLE_INTEGRATOR_SIM_NC 1
+#define DOUBLE_INTEGRATOR_SIM_RING 65 /* computed u kept per run: the largest delay_ticks + 1 */
 
 static const double double_integrator_sim_x0[DOUBLE_INTEGRATOR_N] = {
     0.0,
@@ -21,6 +22,7 @@ static const double double_integrator_sim_x0[DOUBLE_INTEGRATOR_N] = {
 typedef struct {
     double prev[DOUBLE_INTEGRATOR_N]; /* last raw measurement (quantised, noisy) */
     double filt[DOUBLE_INTEGRATOR_N]; /* low-pass state of each velocity estimate */
+    const double *sd; /* noise standard deviation per state, from the run's row (0: no draw) */
     int first;
     double_integrator_sim_rng rng;
 } double_integrator_sim_sensors;
@@ -133,6 +135,8 @@ static void double_integrator_sim_measure(double_integrator_sim_sensors *s, cons
     for (i = 0; i < DOUBLE_INTEGRATOR_N; ++i) {
         raw[i] = x[i];
     }
+    if (s->sd[0] != 0.0) { raw[0] += s->sd[0] * double_integrator_sim_gauss(&s->rng); }
+    if (s->sd[1] != 0.0) { raw[1] += s->sd[1] * double_integrator_sim_gauss(&s->rng); }
     for (i = 0; i < DOUBLE_INTEGRATOR_N; ++i) {
         m[i] = raw[i];
     }
@@ -153,7 +157,10 @@ typedef struct {
     double_integrator_sim_sensors sens;
     double_integrator_sim_plant pl;
     double x[DOUBLE_INTEGRATOR_N]; /* true state at the current tick */
-    double hold; /* u + input bias, held over the coming period */
+    double hold; /* plant input held over the coming period: gain * (u of tick k - delay) + bias, or 0 */
+    double gain, bias; /* the true actuator of this run */
+    size_t delay; /* ticks from a computed u to the period it acts on */
+    double ring[DOUBLE_INTEGRATOR_SIM_RING]; /* u of tick k at k % RING */
     double y0, y_min, y_max, r, e, last_outside, sum_e2, sum_e, e_max, u_peak;
     size_t bad_rc;
     double *metrics, *trace;
@@ -169,33 +176,33 @@ static void double_integrator_sim_advance(double_integrator_sim_lane *lane, size
     double xt[DOUBLE_INTEGRATOR_SIM_LANES][DOUBLE_INTEGRATOR_N];
     size_t l;
     int s, i;
-    /* 10 classical RK4 substeps with u held, the update written as NumPy
+    /* 8 classical RK4 substeps with u held, the update written as NumPy
      * evaluates x + (h / 6) * (k1 + 2 k2 + 2 k3 + k4). */
-    for (s = 0; s < 10; ++s) {
+    for (s = 0; s < 8; ++s) {
         for (l = 0; l < lanes; ++l) {
             double_integrator_sim_f(&lane[l].pl, lane[l].x, lane[l].hold, k1[l]);
         }
         for (l = 0; l < lanes; ++l) {
             for (i = 0; i < DOUBLE_INTEGRATOR_N; ++i) {
-                xt[l][i] = lane[l].x[i] + 5e-05 * k1[l][i];
+                xt[l][i] = lane[l].x[i] + 6.25e-05 * k1[l][i];
             }
             double_integrator_sim_f(&lane[l].pl, xt[l], lane[l].hold, k2[l]);
         }
         for (l = 0; l < lanes; ++l) {
             for (i = 0; i < DOUBLE_INTEGRATOR_N; ++i) {
-                xt[l][i] = lane[l].x[i] + 5e-05 * k2[l][i];
+                xt[l][i] = lane[l].x[i] + 6.25e-05 * k2[l][i];
             }
             double_integrator_sim_f(&lane[l].pl, xt[l], lane[l].hold, k3[l]);
         }
         for (l = 0; l < lanes; ++l) {
             for (i = 0; i < DOUBLE_INTEGRATOR_N; ++i) {
-                xt[l][i] = lane[l].x[i] + 0.0001 * k3[l][i];
+                xt[l][i] = lane[l].x[i] + 0.000125 * k3[l][i];
             }
             double_integrator_sim_f(&lane[l].pl, xt[l], lane[l].hold, k4[l]);
         }
         for (l = 0; l < lanes; ++l) {
             for (i = 0; i < DOUBLE_INTEGRATOR_N; ++i) {
-                lane[l].x[i] = lane[l].x[i] + 1.6666666666666667e-05 * (k1[l][i] + 2.0 * k2[l][i] + 2.0 * k3[l][i] + k4[l][i]);
+                lane[l].x[i] = lane[l].x[i] + 2.0833333333333333e-05 * (k1[l][i] + 2.0 * k2[l][i] + 2.0 * k3[l][i] + k4[l][i]);
             }
         }
     }
@@ -226,7 +233,16 @@ static void double_integrator_sim_start(double_integrator_sim_lane *ln, const do
         ln->sens.prev[i] = 0.0;
         ln->sens.filt[i] = 0.0;
     }
+    ln->sens.sd = p + 4;
     ln->sens.first = 1;
+    ln->gain = p[1];
+    ln->bias = p[2];
+    /* the row was validated (0..RING-1); clamped as a double first, so no row can make the cast undefined */
+    if (p[3] >= (double)(DOUBLE_INTEGRATOR_SIM_RING - 1)) {
+        ln->delay = DOUBLE_INTEGRATOR_SIM_RING - 1u;
+    } else {
+        ln->delay = p[3] > 0.0 ? (size_t)p[3] : 0u;
+    }
     double_integrator_sim_seed(&ln->sens.rng, seed);
     ln->hold = 0.0;
     ln->y0 = ln->y_min = ln->y_max = ln->x[0];
@@ -270,7 +286,12 @@ static void double_integrator_sim_tick(double_integrator_sim_lane *ln, const dou
     }
     rc = double_integrator_step(&ln->ctrl, xm, &uc);
     u = (double)uc;
-    ln->hold = u + 0.0;
+    ln->ring[k % DOUBLE_INTEGRATOR_SIM_RING] = u;
+    if (k >= ln->delay) {
+        ln->hold = ln->gain * ln->ring[(k - ln->delay) % DOUBLE_INTEGRATOR_SIM_RING] + ln->bias;
+    } else {
+        ln->hold = 0.0; /* no computed u has reached the plant yet */
+    }
     ln->bad_rc += (rc != DOUBLE_INTEGRATOR_OK) ? 1u : 0u;
     ln->u_peak = fabs(u) > ln->u_peak ? fabs(u) : ln->u_peak;
     ln->y_min = y < ln->y_min ? y : ln->y_min;

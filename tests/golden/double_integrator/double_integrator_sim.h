@@ -14,7 +14,7 @@
 
 #include "double_integrator.h"
 
-#define DOUBLE_INTEGRATOR_SIM_NP 1 /* true-plant parameters per run (>= 1) */
+#define DOUBLE_INTEGRATOR_SIM_NP 6 /* plant row per run: true values, disturbance scales, input gain, bias, delay, noise sd per state */
 #define DOUBLE_INTEGRATOR_SIM_NS 1 /* float literals of the exact right-hand side per run */
 #define DOUBLE_INTEGRATOR_SIM_NG (DOUBLE_INTEGRATOR_N + 4) /* gains per run: k1..kn, tau, ell, u_min, u_max */
 #define DOUBLE_INTEGRATOR_SIM_NM 12 /* result slots per run */
@@ -55,7 +55,7 @@ void double_integrator_sim_seed(double_integrator_sim_rng *r, uint64_t seed);
 double double_integrator_sim_gauss(double_integrator_sim_rng *r);
 /* dx = f(x, u) of the true plant: exact variant with slots s, or generic with parameters p if s is NULL. */
 void double_integrator_sim_rhs(const double *p, const double *s, const double *x, double u, double *dx);
-/* One run. gains: k1..kn, tau, ell, u_min, u_max; p: true parameters; s: slots of the exact
+/* One run. gains: k1..kn, tau, ell, u_min, u_max; p: the plant row (NP); s: slots of the exact
  * variant or NULL (generic); metrics[DOUBLE_INTEGRATOR_SIM_NM]; trace NULL or ticks x NT doubles.
  * Returns the status (metrics[DOUBLE_INTEGRATOR_SIM_M_STATUS]). */
 int double_integrator_sim_run(const double_integrator_sim_config *cfg, const double *gains, const double *p,

@@ -11,6 +11,7 @@
 #include <stddef.h>
 
 #define PURE_CHAIN3_SIM_NC 1
+#define PURE_CHAIN3_SIM_RING 65 /* computed u kept per run: the largest delay_ticks + 1 */
 
 static const double pure_chain3_sim_x0[PURE_CHAIN3_N] = {
     0.0,
@@ -21,6 +22,7 @@ static const double pure_chain3_sim_x0[PURE_CHAIN3_N] = {
 typedef struct {
     double prev[PURE_CHAIN3_N]; /* last raw measurement (quantised, noisy) */
     double filt[PURE_CHAIN3_N]; /* low-pass state of each velocity estimate */
+    const double *sd; /* noise standard deviation per state, from the run's row (0: no draw) */
     int first;
     pure_chain3_sim_rng rng;
 } pure_chain3_sim_sensors;
@@ -135,6 +137,9 @@ static void pure_chain3_sim_measure(pure_chain3_sim_sensors *s, const double x[P
     for (i = 0; i < PURE_CHAIN3_N; ++i) {
         raw[i] = x[i];
     }
+    if (s->sd[0] != 0.0) { raw[0] += s->sd[0] * pure_chain3_sim_gauss(&s->rng); }
+    if (s->sd[1] != 0.0) { raw[1] += s->sd[1] * pure_chain3_sim_gauss(&s->rng); }
+    if (s->sd[2] != 0.0) { raw[2] += s->sd[2] * pure_chain3_sim_gauss(&s->rng); }
     for (i = 0; i < PURE_CHAIN3_N; ++i) {
         m[i] = raw[i];
     }
@@ -155,7 +160,10 @@ typedef struct {
     pure_chain3_sim_sensors sens;
     pure_chain3_sim_plant pl;
     double x[PURE_CHAIN3_N]; /* true state at the current tick */
-    double hold; /* u + input bias, held over the coming period */
+    double hold; /* plant input held over the coming period: gain * (u of tick k - delay) + bias, or 0 */
+    double gain, bias; /* the true actuator of this run */
+    size_t delay; /* ticks from a computed u to the period it acts on */
+    double ring[PURE_CHAIN3_SIM_RING]; /* u of tick k at k % RING */
     double y0, y_min, y_max, r, e, last_outside, sum_e2, sum_e, e_max, u_peak;
     size_t bad_rc;
     double *metrics, *trace;
@@ -171,33 +179,33 @@ static void pure_chain3_sim_advance(pure_chain3_sim_lane *lane, size_t lanes)
     double xt[PURE_CHAIN3_SIM_LANES][PURE_CHAIN3_N];
     size_t l;
     int s, i;
-    /* 10 classical RK4 substeps with u held, the update written as NumPy
+    /* 8 classical RK4 substeps with u held, the update written as NumPy
      * evaluates x + (h / 6) * (k1 + 2 k2 + 2 k3 + k4). */
-    for (s = 0; s < 10; ++s) {
+    for (s = 0; s < 8; ++s) {
         for (l = 0; l < lanes; ++l) {
             pure_chain3_sim_f(&lane[l].pl, lane[l].x, lane[l].hold, k1[l]);
         }
         for (l = 0; l < lanes; ++l) {
             for (i = 0; i < PURE_CHAIN3_N; ++i) {
-                xt[l][i] = lane[l].x[i] + 5e-05 * k1[l][i];
+                xt[l][i] = lane[l].x[i] + 6.25e-05 * k1[l][i];
             }
             pure_chain3_sim_f(&lane[l].pl, xt[l], lane[l].hold, k2[l]);
         }
         for (l = 0; l < lanes; ++l) {
             for (i = 0; i < PURE_CHAIN3_N; ++i) {
-                xt[l][i] = lane[l].x[i] + 5e-05 * k2[l][i];
+                xt[l][i] = lane[l].x[i] + 6.25e-05 * k2[l][i];
             }
             pure_chain3_sim_f(&lane[l].pl, xt[l], lane[l].hold, k3[l]);
         }
         for (l = 0; l < lanes; ++l) {
             for (i = 0; i < PURE_CHAIN3_N; ++i) {
-                xt[l][i] = lane[l].x[i] + 0.0001 * k3[l][i];
+                xt[l][i] = lane[l].x[i] + 0.000125 * k3[l][i];
             }
             pure_chain3_sim_f(&lane[l].pl, xt[l], lane[l].hold, k4[l]);
         }
         for (l = 0; l < lanes; ++l) {
             for (i = 0; i < PURE_CHAIN3_N; ++i) {
-                lane[l].x[i] = lane[l].x[i] + 1.6666666666666667e-05 * (k1[l][i] + 2.0 * k2[l][i] + 2.0 * k3[l][i] + k4[l][i]);
+                lane[l].x[i] = lane[l].x[i] + 2.0833333333333333e-05 * (k1[l][i] + 2.0 * k2[l][i] + 2.0 * k3[l][i] + k4[l][i]);
             }
         }
     }
@@ -228,7 +236,16 @@ static void pure_chain3_sim_start(pure_chain3_sim_lane *ln, const pure_chain3_si
         ln->sens.prev[i] = 0.0;
         ln->sens.filt[i] = 0.0;
     }
+    ln->sens.sd = p + 6;
     ln->sens.first = 1;
+    ln->gain = p[3];
+    ln->bias = p[4];
+    /* the row was validated (0..RING-1); clamped as a double first, so no row can make the cast undefined */
+    if (p[5] >= (double)(PURE_CHAIN3_SIM_RING - 1)) {
+        ln->delay = PURE_CHAIN3_SIM_RING - 1u;
+    } else {
+        ln->delay = p[5] > 0.0 ? (size_t)p[5] : 0u;
+    }
     pure_chain3_sim_seed(&ln->sens.rng, seed);
     ln->hold = 0.0;
     ln->y0 = ln->y_min = ln->y_max = ln->x[0];
@@ -272,7 +289,12 @@ static void pure_chain3_sim_tick(pure_chain3_sim_lane *ln, const pure_chain3_sim
     }
     rc = pure_chain3_step(&ln->ctrl, xm, &uc);
     u = (double)uc;
-    ln->hold = u + 0.0;
+    ln->ring[k % PURE_CHAIN3_SIM_RING] = u;
+    if (k >= ln->delay) {
+        ln->hold = ln->gain * ln->ring[(k - ln->delay) % PURE_CHAIN3_SIM_RING] + ln->bias;
+    } else {
+        ln->hold = 0.0; /* no computed u has reached the plant yet */
+    }
     ln->bad_rc += (rc != PURE_CHAIN3_OK) ? 1u : 0u;
     ln->u_peak = fabs(u) > ln->u_peak ? fabs(u) : ln->u_peak;
     ln->y_min = y < ln->y_min ? y : ln->y_min;

@@ -13,7 +13,7 @@
 
 #include "pure_chain3.h"
 
-#define PURE_CHAIN3_SIM_NP 3 /* true-plant parameters per run (>= 1) */
+#define PURE_CHAIN3_SIM_NP 9 /* plant row per run: true values, disturbance scales, input gain, bias, delay, noise sd per state */
 #define PURE_CHAIN3_SIM_NS 3 /* float literals of the exact right-hand side per run */
 #define PURE_CHAIN3_SIM_NG (PURE_CHAIN3_N + 4) /* gains per run: k1..kn, tau, ell, u_min, u_max */
 #define PURE_CHAIN3_SIM_NM 12 /* result slots per run */
@@ -54,7 +54,7 @@ void pure_chain3_sim_seed(pure_chain3_sim_rng *r, uint64_t seed);
 double pure_chain3_sim_gauss(pure_chain3_sim_rng *r);
 /* dx = f(x, u) of the true plant: exact variant with slots s, or generic with parameters p if s is NULL. */
 void pure_chain3_sim_rhs(const double *p, const double *s, const double *x, double u, double *dx);
-/* One run. gains: k1..kn, tau, ell, u_min, u_max; p: true parameters; s: slots of the exact
+/* One run. gains: k1..kn, tau, ell, u_min, u_max; p: the plant row (NP); s: slots of the exact
  * variant or NULL (generic); metrics[PURE_CHAIN3_SIM_NM]; trace NULL or ticks x NT doubles.
  * Returns the status (metrics[PURE_CHAIN3_SIM_M_STATUS]). */
 int pure_chain3_sim_run(const pure_chain3_sim_config *cfg, const double *gains, const double *p,

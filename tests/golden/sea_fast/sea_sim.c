@@ -12,6 +12,7 @@
 #include <stddef.h>
 
 #define SEA_SIM_NC 6
+#define SEA_SIM_RING 65 /* computed u kept per run: the largest delay_ticks + 1 */
 
 static const double sea_sim_x0[SEA_N] = {
     0.0,
@@ -23,6 +24,7 @@ static const double sea_sim_x0[SEA_N] = {
 typedef struct {
     double prev[SEA_N]; /* last raw measurement (quantised, noisy) */
     double filt[SEA_N]; /* low-pass state of each velocity estimate */
+    const double *sd; /* noise standard deviation per state, from the run's row (0: no draw) */
     int first;
     sea_sim_rng rng;
 } sea_sim_sensors;
@@ -80,7 +82,7 @@ static void sea_sim_constants(const double *p, double c[SEA_SIM_NC])
     c[2] = -p[3];
     c[3] = -p[2];
     c[4] = t1;
-    c[5] = -0.005*t1;
+    c[5] = -0.005*t1*p[5];
     (void)p;
 }
 
@@ -147,6 +149,10 @@ static void sea_sim_measure(sea_sim_sensors *s, const double x[SEA_N],
     for (i = 0; i < SEA_N; ++i) {
         raw[i] = x[i];
     }
+    if (s->sd[0] != 0.0) { raw[0] += s->sd[0] * sea_sim_gauss(&s->rng); }
+    if (s->sd[1] != 0.0) { raw[1] += s->sd[1] * sea_sim_gauss(&s->rng); }
+    if (s->sd[2] != 0.0) { raw[2] += s->sd[2] * sea_sim_gauss(&s->rng); }
+    if (s->sd[3] != 0.0) { raw[3] += s->sd[3] * sea_sim_gauss(&s->rng); }
     for (i = 0; i < SEA_N; ++i) {
         m[i] = raw[i];
     }
@@ -167,7 +173,10 @@ typedef struct {
     sea_sim_sensors sens;
     sea_sim_plant pl;
     double x[SEA_N]; /* true state at the current tick */
-    double hold; /* u + input bias, held over the coming period */
+    double hold; /* plant input held over the coming period: gain * (u of tick k - delay) + bias, or 0 */
+    double gain, bias; /* the true actuator of this run */
+    size_t delay; /* ticks from a computed u to the period it acts on */
+    double ring[SEA_SIM_RING]; /* u of tick k at k % RING */
     double y0, y_min, y_max, r, e, last_outside, sum_e2, sum_e, e_max, u_peak;
     size_t bad_rc;
     double *metrics, *trace;
@@ -240,7 +249,16 @@ static void sea_sim_start(sea_sim_lane *ln, const sea_sim_config *cfg,
         ln->sens.prev[i] = 0.0;
         ln->sens.filt[i] = 0.0;
     }
+    ln->sens.sd = p + 9;
     ln->sens.first = 1;
+    ln->gain = p[6];
+    ln->bias = p[7];
+    /* the row was validated (0..RING-1); clamped as a double first, so no row can make the cast undefined */
+    if (p[8] >= (double)(SEA_SIM_RING - 1)) {
+        ln->delay = SEA_SIM_RING - 1u;
+    } else {
+        ln->delay = p[8] > 0.0 ? (size_t)p[8] : 0u;
+    }
     sea_sim_seed(&ln->sens.rng, seed);
     ln->hold = 0.0;
     ln->y0 = ln->y_min = ln->y_max = ln->x[0];
@@ -284,7 +302,12 @@ static void sea_sim_tick(sea_sim_lane *ln, const sea_sim_config *cfg, size_t k)
     }
     rc = sea_step(&ln->ctrl, xm, &uc);
     u = (double)uc;
-    ln->hold = u + 0.0;
+    ln->ring[k % SEA_SIM_RING] = u;
+    if (k >= ln->delay) {
+        ln->hold = ln->gain * ln->ring[(k - ln->delay) % SEA_SIM_RING] + ln->bias;
+    } else {
+        ln->hold = 0.0; /* no computed u has reached the plant yet */
+    }
     ln->bad_rc += (rc != SEA_OK) ? 1u : 0u;
     ln->u_peak = fabs(u) > ln->u_peak ? fabs(u) : ln->u_peak;
     ln->y_min = y < ln->y_min ? y : ln->y_min;

@@ -14,7 +14,7 @@
 
 #include "sea.h"
 
-#define SEA_SIM_NP 5 /* true-plant parameters per run (>= 1) */
+#define SEA_SIM_NP 13 /* plant row per run: true values, disturbance scales, input gain, bias, delay, noise sd per state */
 #define SEA_SIM_NS 9 /* float literals of the exact right-hand side per run */
 #define SEA_SIM_NG (SEA_N + 4) /* gains per run: k1..kn, tau, ell, u_min, u_max */
 #define SEA_SIM_NM 12 /* result slots per run */
@@ -55,7 +55,7 @@ void sea_sim_seed(sea_sim_rng *r, uint64_t seed);
 double sea_sim_gauss(sea_sim_rng *r);
 /* dx = f(x, u) of the true plant: exact variant with slots s, or generic with parameters p if s is NULL. */
 void sea_sim_rhs(const double *p, const double *s, const double *x, double u, double *dx);
-/* One run. gains: k1..kn, tau, ell, u_min, u_max; p: true parameters; s: slots of the exact
+/* One run. gains: k1..kn, tau, ell, u_min, u_max; p: the plant row (NP); s: slots of the exact
  * variant or NULL (generic); metrics[SEA_SIM_NM]; trace NULL or ticks x NT doubles.
  * Returns the status (metrics[SEA_SIM_M_STATUS]). */
 int sea_sim_run(const sea_sim_config *cfg, const double *gains, const double *p,

@@ -12,6 +12,7 @@
 #include <stddef.h>
 
 #define SEA_PAPER_SIM_NC 5
+#define SEA_PAPER_SIM_RING 65 /* computed u kept per run: the largest delay_ticks + 1 */
 
 static const double sea_paper_sim_x0[SEA_PAPER_N] = {
     0.0,
@@ -23,6 +24,7 @@ static const double sea_paper_sim_x0[SEA_PAPER_N] = {
 typedef struct {
     double prev[SEA_PAPER_N]; /* last raw measurement (quantised, noisy) */
     double filt[SEA_PAPER_N]; /* low-pass state of each velocity estimate */
+    const double *sd; /* noise standard deviation per state, from the run's row (0: no draw) */
     int first;
     sea_paper_sim_rng rng;
 } sea_paper_sim_sensors;
@@ -145,6 +147,10 @@ static void sea_paper_sim_measure(sea_paper_sim_sensors *s, const double x[SEA_P
     for (i = 0; i < SEA_PAPER_N; ++i) {
         raw[i] = x[i];
     }
+    if (s->sd[0] != 0.0) { raw[0] += s->sd[0] * sea_paper_sim_gauss(&s->rng); }
+    if (s->sd[1] != 0.0) { raw[1] += s->sd[1] * sea_paper_sim_gauss(&s->rng); }
+    if (s->sd[2] != 0.0) { raw[2] += s->sd[2] * sea_paper_sim_gauss(&s->rng); }
+    if (s->sd[3] != 0.0) { raw[3] += s->sd[3] * sea_paper_sim_gauss(&s->rng); }
     for (i = 0; i < SEA_PAPER_N; ++i) {
         m[i] = raw[i];
     }
@@ -165,7 +171,10 @@ typedef struct {
     sea_paper_sim_sensors sens;
     sea_paper_sim_plant pl;
     double x[SEA_PAPER_N]; /* true state at the current tick */
-    double hold; /* u + input bias, held over the coming period */
+    double hold; /* plant input held over the coming period: gain * (u of tick k - delay) + bias, or 0 */
+    double gain, bias; /* the true actuator of this run */
+    size_t delay; /* ticks from a computed u to the period it acts on */
+    double ring[SEA_PAPER_SIM_RING]; /* u of tick k at k % RING */
     double y0, y_min, y_max, r, e, last_outside, sum_e2, sum_e, e_max, u_peak;
     size_t bad_rc;
     double *metrics, *trace;
@@ -181,33 +190,33 @@ static void sea_paper_sim_advance(sea_paper_sim_lane *lane, size_t lanes)
     double xt[SEA_PAPER_SIM_LANES][SEA_PAPER_N];
     size_t l;
     int s, i;
-    /* 10 classical RK4 substeps with u held, the update written as NumPy
+    /* 8 classical RK4 substeps with u held, the update written as NumPy
      * evaluates x + (h / 6) * (k1 + 2 k2 + 2 k3 + k4). */
-    for (s = 0; s < 10; ++s) {
+    for (s = 0; s < 8; ++s) {
         for (l = 0; l < lanes; ++l) {
             sea_paper_sim_f(&lane[l].pl, lane[l].x, lane[l].hold, k1[l]);
         }
         for (l = 0; l < lanes; ++l) {
             for (i = 0; i < SEA_PAPER_N; ++i) {
-                xt[l][i] = lane[l].x[i] + 5e-05 * k1[l][i];
+                xt[l][i] = lane[l].x[i] + 6.25e-05 * k1[l][i];
             }
             sea_paper_sim_f(&lane[l].pl, xt[l], lane[l].hold, k2[l]);
         }
         for (l = 0; l < lanes; ++l) {
             for (i = 0; i < SEA_PAPER_N; ++i) {
-                xt[l][i] = lane[l].x[i] + 5e-05 * k2[l][i];
+                xt[l][i] = lane[l].x[i] + 6.25e-05 * k2[l][i];
             }
             sea_paper_sim_f(&lane[l].pl, xt[l], lane[l].hold, k3[l]);
         }
         for (l = 0; l < lanes; ++l) {
             for (i = 0; i < SEA_PAPER_N; ++i) {
-                xt[l][i] = lane[l].x[i] + 0.0001 * k3[l][i];
+                xt[l][i] = lane[l].x[i] + 0.000125 * k3[l][i];
             }
             sea_paper_sim_f(&lane[l].pl, xt[l], lane[l].hold, k4[l]);
         }
         for (l = 0; l < lanes; ++l) {
             for (i = 0; i < SEA_PAPER_N; ++i) {
-                lane[l].x[i] = lane[l].x[i] + 1.6666666666666667e-05 * (k1[l][i] + 2.0 * k2[l][i] + 2.0 * k3[l][i] + k4[l][i]);
+                lane[l].x[i] = lane[l].x[i] + 2.0833333333333333e-05 * (k1[l][i] + 2.0 * k2[l][i] + 2.0 * k3[l][i] + k4[l][i]);
             }
         }
     }
@@ -238,7 +247,16 @@ static void sea_paper_sim_start(sea_paper_sim_lane *ln, const sea_paper_sim_conf
         ln->sens.prev[i] = 0.0;
         ln->sens.filt[i] = 0.0;
     }
+    ln->sens.sd = p + 8;
     ln->sens.first = 1;
+    ln->gain = p[5];
+    ln->bias = p[6];
+    /* the row was validated (0..RING-1); clamped as a double first, so no row can make the cast undefined */
+    if (p[7] >= (double)(SEA_PAPER_SIM_RING - 1)) {
+        ln->delay = SEA_PAPER_SIM_RING - 1u;
+    } else {
+        ln->delay = p[7] > 0.0 ? (size_t)p[7] : 0u;
+    }
     sea_paper_sim_seed(&ln->sens.rng, seed);
     ln->hold = 0.0;
     ln->y0 = ln->y_min = ln->y_max = ln->x[0];
@@ -282,7 +300,12 @@ static void sea_paper_sim_tick(sea_paper_sim_lane *ln, const sea_paper_sim_confi
     }
     rc = sea_paper_step(&ln->ctrl, xm, &uc);
     u = (double)uc;
-    ln->hold = u + 0.0;
+    ln->ring[k % SEA_PAPER_SIM_RING] = u;
+    if (k >= ln->delay) {
+        ln->hold = ln->gain * ln->ring[(k - ln->delay) % SEA_PAPER_SIM_RING] + ln->bias;
+    } else {
+        ln->hold = 0.0; /* no computed u has reached the plant yet */
+    }
     ln->bad_rc += (rc != SEA_PAPER_OK) ? 1u : 0u;
     ln->u_peak = fabs(u) > ln->u_peak ? fabs(u) : ln->u_peak;
     ln->y_min = y < ln->y_min ? y : ln->y_min;
