@@ -17,6 +17,7 @@ import pytest
 
 from conftest import EXAMPLES, ROOT
 from ftcgen.codegen.lower_plant import lower_plant
+from ftcgen.sim.stiffness import resolved
 from ftcgen.codegen.render import render_template
 from ftcgen.errors import InputError
 from ftcgen.frontend import cnames
@@ -61,7 +62,7 @@ def test_accepted_model_names(name: str) -> None:
 
 
 def _emitted(path: Path, overrides: tuple[str, ...]) -> tuple[str, dict[str, str]]:
-    model = load_model(path, overrides)
+    model = resolved(load_model(path, overrides))  # the plant is lowered with its substeps resolved (auto)
     _, unit, files = generate_sources(model)
     plant = lower_plant(model, unit)
     files = {**files, plant.sim_header: render_template("plant.h.jinja", plant=plant),
