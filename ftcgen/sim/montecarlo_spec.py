@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ftcgen.codegen.plant_row import plant_row
-from ftcgen.errors import InputError, check_limit, limit, over_limit, shown
+from ftcgen.errors import InputError, check_limit, limit, over_limit, shown, stage
 from ftcgen.frontend.parse import apply_overrides, read_tree
 from ftcgen.frontend.readers import real_number
 from ftcgen.model import Model, ReferenceKind
@@ -314,7 +314,10 @@ def plan(path: Path, vary: Sequence[str], samples: int, seed: int = 0, sets: Seq
     if not 0 <= seed < 2**64:
         raise InputError("--seed", f"must be a whole number in 0..2^64-1, got {seed}")
     tree = read_tree(path)
-    base, note = resolve(model_from_tree(apply_overrides(tree, sets), str(path)))
+    raw = model_from_tree(apply_overrides(tree, sets), str(path))
+    with stage("", str(path)):
+        run_ticks(raw)  # a run too long for the budget never reaches the stiffness guard
+    base, note = resolve(raw)
 
     def budget(points: int) -> None:  # before any grid value is validated
         runs = points * samples

@@ -19,16 +19,18 @@ from ftcgen.sim import metrics
 from ftcgen.sim.baselines import BASELINES
 from ftcgen.sim.cbuild import compile_unit
 from ftcgen.sim.closedloop import Trace, run
-from ftcgen.sim.stiffness import resolve, resolved, tell
+from ftcgen.sim.stiffness import MIN_AUTO, resolve, tell
 
 
 def run_ticks(model: Model, runs: int = 1) -> int:
     """Control ticks of one run of ``model``, within ``limit("sim_steps")`` (ticks x substeps) per run
-    and, for ``runs`` > 1 (a sweep), ``limit("sweep_steps")`` in all; at least 2."""
-    sim = resolved(model).simulation
-    assert sim.substeps is not None
+    and, for ``runs`` > 1 (a sweep), ``limit("sweep_steps")`` in all; at least 2.
+
+    Call it before and after resolving ``substeps: auto`` (``ftcgen.sim.stiffness``)."""
+    sim = model.simulation
     ticks = sim.duration * model.controller.rate_hz
-    steps = ticks * sim.substeps
+    # auto counts at its floor: the budget is checked before the guard runs (it samples the whole run)
+    steps = ticks * (sim.substeps if sim.substeps is not None else MIN_AUTO)
     if not steps <= limit("sim_steps"):
         raise over_limit("sim_steps", "simulation.duration", _count(steps))
     if runs > 1 and not steps * runs <= limit("sweep_steps"):
@@ -53,6 +55,7 @@ def simulate_model(model: Model, source: str = "") -> Trace:
     """
     if model.reference.kind is ReferenceKind.EXTERNAL:
         raise InputError("reference", "simulate needs the reference in the file, not external")
+    run_ticks(model)
     model, line = resolve(model)
     ticks = run_ticks(model)
     tell(line, source or model.name)

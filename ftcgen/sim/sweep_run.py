@@ -126,7 +126,10 @@ def sweep(path: Path, grid: Sequence[str], sets: Sequence[str] = (), jobs: int =
     if not grid:
         raise InputError("--grid", "give at least one --grid key=values")
     tree = read_tree(path)
-    base, note = resolve(model_from_tree(apply_overrides(tree, sets), str(path)))
+    raw = model_from_tree(apply_overrides(tree, sets), str(path))
+    with stage("", str(path)):
+        run_ticks(raw)  # a run too long for the budget never reaches the stiffness guard
+    base, note = resolve(raw)
     built = build_grid(path, sets, base, grid, tree, budget=lambda points: run_ticks(base, runs=points))
     with stage("", str(path)):
         config = sim_config(base)
