@@ -166,7 +166,7 @@ def columns(result: Result) -> dict[str, list[Any]]:
     cols["sample"] = [int(r) % p.samples for r in runs]
     for j, v in enumerate(p.varied):
         cols[v.key] = [float(p.values[int(r) % p.samples, j]) for r in runs]
-    if p.model.simulation.noise:
+    if p.noisy:
         cols["noise_seed"] = [int(p.noise_seeds[int(r) % p.samples]) for r in runs]
     status = {v: k.lower() for k, v in SIM_STATUS.items()}
     cols["status"] = [status.get(int(o.metrics[r, 0]), "?") for r in runs]

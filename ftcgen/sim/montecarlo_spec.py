@@ -201,6 +201,14 @@ class Plan:
         g0, p0, _ = default_rows(self.model)
         return g0[None], p0[None]
 
+    @property
+    def noisy(self) -> bool:
+        """Some run measures with noise: the file's levels, or a level varied or on the grid."""
+        row, n = plant_row(self.model), self.model.n
+        cols = {v.column for v in self.varied if v.target == "plant"}
+        cols |= {c for a in (self.grid.axes if self.grid else ()) if a.target == "plant" for c in a.columns}
+        return bool(self.model.simulation.noise) or any(row.noise <= c < row.noise + n for c in cols)
+
     def rows(self, start: int = 0, stop: int | None = None) -> tuple[NDArray[np.float64], NDArray[np.float64],
                                                                       NDArray[np.uint64]]:
         """Gains, true parameters and noise seeds of runs ``start..stop-1``: design point slowest, sample fastest."""
@@ -230,7 +238,7 @@ class Plan:
         for j, name in enumerate(row.names):
             if ("plant", j) in touched:
                 sets += bind_key(plant_key(self.model, name), self.model).overrides(yaml_number(plant[j]))
-        if self.model.simulation.noise or any(("plant", row.noise + i) in touched for i in range(n)):
+        if self.noisy:
             sets.append(f"simulation.seed={int(seeds)}")
         return shlex.join(["ftcgen", "simulate", str(self.path), *(x for s in sets for x in ("--set", s))])
 

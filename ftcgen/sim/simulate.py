@@ -50,15 +50,14 @@ def simulate_model(model: Model, source: str = "") -> Trace:
 
     Within the budget of :func:`run_ticks`; a run that diverges (the true state is no
     longer finite) is :class:`CheckFailed` naming the tick, never NaN in the output.
-    The substeps are resolved first (``ftcgen.sim.stiffness``; its note or warning on
-    stderr, naming ``source``).
+    The substeps are resolved first (``ftcgen.sim.stiffness``); its note or warning goes
+    to stderr (naming ``source``) after a run that succeeded, or into the divergence message.
     """
     if model.reference.kind is ReferenceKind.EXTERNAL:
         raise InputError("reference", "simulate needs the reference in the file, not external")
     run_ticks(model)
     model, line = resolve(model)
     ticks = run_ticks(model)
-    tell(line, source or model.name)
     if model.baseline.law is not Law.FTC:
         trace = run(model, BASELINES[model.baseline.law](model), ticks=ticks)
     else:
@@ -68,8 +67,10 @@ def simulate_model(model: Model, source: str = "") -> Trace:
             trace = run(model, module.new(), ticks=ticks)
     if trace.diverged_at is not None:
         k = trace.diverged_at
+        hint = "" if line is None else f" ({line})"  # a failure is one line: the guard's goes with it
         raise CheckFailed("simulate", f"the closed loop diverged at tick {k} (t = {k / model.controller.rate_hz:g} s): "
-                                      "the true state is no longer finite")
+                                      f"the true state is no longer finite{hint}")
+    tell(line, source or model.name)
     return trace
 
 

@@ -270,6 +270,7 @@ def test_noise_level_varies_per_run(cluster: str, tmp_path: Path) -> None:
     ise = ref[:, SIM_METRICS.index("ise")]
     assert len(set(ise.tolist())) == 8 and not np.any(ise == quiet[0, SIM_METRICS.index("ise")])
     assert "simulation.seed=" in plan(SEA, vary, 8, 2, SHORT).reproduce(0)
+    assert columns(remote)["noise_seed"] == [int(s) for s in plan(SEA, vary, 8, 2, SHORT).noise_seeds]
 
 
 # ------------------------------------------------------------------ the parts
