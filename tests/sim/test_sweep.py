@@ -344,8 +344,10 @@ def test_sweep_budgets(args: list[str], message: str, capsys, monkeypatch) -> No
 
 def test_sweep_over_the_actuator_and_friction_scale(build: Callable) -> None:
     """input_gain, delay_ticks and disturbance_scale as grid keys: each point is the NumPy loop with the same --set."""
+    from ftcgen.errors import reset_limits
     from ftcgen.sim.sweep_run import sweep
 
+    reset_limits()  # a --limit of an earlier main() call stays set until the next one
     sets = ["simulation.duration=0.3"]
     grid = ["simulation.input_gain=0.7,1", "simulation.delay_ticks=0,1", "simulation.disturbance_scale.dq_m=0.5,2"]
     result = sweep(SEA, grid, sets, progress=False)
