@@ -21,14 +21,18 @@ from ftcgen.sim.cbuild import compile_unit
 from ftcgen.sim.closedloop import Trace, run
 from ftcgen.sim.metric_table import metric_unit
 from ftcgen.sim.progress import TickProgress
+from ftcgen.sim.stiffness import MIN_AUTO, resolve, tell
 
 
 def run_ticks(model: Model, runs: int = 1) -> int:
     """Control ticks of one run of ``model``, within ``limit("sim_steps")`` (ticks x substeps) per run
-    and, for ``runs`` > 1 (a sweep), ``limit("sweep_steps")`` in all; at least 2."""
+    and, for ``runs`` > 1 (a sweep), ``limit("sweep_steps")`` in all; at least 2.
+
+    Call it before and after resolving ``substeps: auto`` (``ftcgen.sim.stiffness``)."""
     sim = model.simulation
     ticks = sim.duration * model.controller.rate_hz
-    steps = ticks * sim.substeps
+    # auto counts at its floor: the budget is checked before the guard runs (it samples the whole run)
+    steps = ticks * (sim.substeps if sim.substeps is not None else MIN_AUTO)
     if not steps <= limit("sim_steps"):
         raise over_limit("sim_steps", "simulation.duration", _count(steps))
     if runs > 1 and not steps * runs <= limit("sweep_steps"):
@@ -43,16 +47,20 @@ def _count(steps: float) -> str:
     return f"{steps:,.0f}" if steps < 1e15 else f"{steps:.3g}"
 
 
-def simulate_model(model: Model, progress: bool = False) -> Trace:
+def simulate_model(model: Model, source: str = "", progress: bool = False) -> Trace:
     """Run the model's ``simulation:`` section with the controller its ``law`` selects.
 
     Within the budget of :func:`run_ticks`; a run that diverges (the true state is no
     longer finite) is :class:`CheckFailed` naming the tick, never NaN in the output.
+    The substeps are resolved first (``ftcgen.sim.stiffness``); its note or warning goes
+    to stderr (naming ``source``) after a run that succeeded, or into the divergence message.
     ``progress``: a bar with ETA on a terminal's stderr once the run is projected past
     two seconds (``sim.progress.TickProgress``).
     """
     if model.reference.kind is ReferenceKind.EXTERNAL:
         raise InputError("reference", "simulate needs the reference in the file, not external")
+    run_ticks(model)
+    model, line = resolve(model)
     ticks = run_ticks(model)
     bar = TickProgress(ticks) if progress else None
     try:
@@ -68,8 +76,10 @@ def simulate_model(model: Model, progress: bool = False) -> Trace:
             bar.close()
     if trace.diverged_at is not None:
         k = trace.diverged_at
+        hint = "" if line is None else f" ({line})"  # a failure is one line: the guard's goes with it
         raise CheckFailed("simulate", f"the closed loop diverged at tick {k} (t = {k / model.controller.rate_hz:g} s): "
-                                      "the true state is no longer finite")
+                                      f"the true state is no longer finite{hint}")
+    tell(line, source or model.name)
     return trace
 
 

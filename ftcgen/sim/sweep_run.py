@@ -32,6 +32,7 @@ from ftcgen.sim.progress import Progress
 from ftcgen.sim.batch import Batch, BatchSpec, Cases, SimConfig, build_batch, make_cases, sim_config, summarize
 from ftcgen.sim.montecarlo_run import POLL_S
 from ftcgen.sim.simulate import run_ticks
+from ftcgen.sim.stiffness import resolve, tell
 from ftcgen.sim.sweep_grid import Axis, Grid, build_grid, point_label
 
 
@@ -117,7 +118,10 @@ def sweep(path: Path, grid: Sequence[str], sets: Sequence[str] = (), jobs: int =
     if not grid:
         raise InputError("--grid", "give at least one --grid key=values")
     tree = read_tree(path)
-    base = model_from_tree(apply_overrides(tree, sets), str(path))
+    raw = model_from_tree(apply_overrides(tree, sets), str(path))
+    with stage("", str(path)):
+        run_ticks(raw)  # a run too long for the budget never reaches the stiffness guard
+    base, note = resolve(raw)
     built = build_grid(path, sets, base, grid, tree, budget=lambda points: run_ticks(base, runs=points))
     with stage("", str(path)):
         config = sim_config(base)
@@ -127,6 +131,7 @@ def sweep(path: Path, grid: Sequence[str], sets: Sequence[str] = (), jobs: int =
         batch = build_batch(base, workdir or Path(tmp))
         cases = make_cases(base, batch.spec, gains, plant, seeds)
         _check_admissible(batch, cases, built)
+        tell(note, str(path))
         bar = Progress(len(cases)) if progress and scheduler is None else None
         start = time.perf_counter()
         stop = SignalRecord()

@@ -127,7 +127,7 @@ def test_generic_variant_agrees_to_rounding(batch: Callable) -> None:
     model, b, _ = batch(SEA, [])
     plant = np.array([{**model.parameters, "b_m": 0.0}[p] for p in model.parameters])
     g, _, seed = default_rows(model)
-    cases = make_cases(model, b.spec, np.array([g, g]), np.array([plant, default_rows(model)[1]]),
+    cases = make_cases(model, b.spec, np.array([g, g]), np.array([plant, default_rows(model)[1][:len(plant)]]),
                        np.array([seed, seed], dtype=np.uint64))
     assert cases.exact.tolist() == [0, 1]
     rhs = true_rhs(load_model(SEA, ["simulation.parameters={b_m: 0.0}"]))
@@ -340,3 +340,22 @@ def test_sweep_budgets(args: list[str], message: str, capsys, monkeypatch) -> No
     rc = main(["sweep", str(SEA), *args])
     err = capsys.readouterr().err
     assert rc == 2 and err.count("\n") == 1 and message in err, err
+
+
+def test_sweep_over_the_actuator_and_friction_scale(build: Callable) -> None:
+    """input_gain, delay_ticks and disturbance_scale as grid keys: each point is the NumPy loop with the same --set."""
+    from ftcgen.errors import reset_limits
+    from ftcgen.sim.sweep_run import sweep
+
+    reset_limits()  # a --limit of an earlier main() call stays set until the next one
+    sets = ["simulation.duration=0.3"]
+    grid = ["simulation.input_gain=0.7,1", "simulation.delay_ticks=0,1", "simulation.disturbance_scale.dq_m=0.5,2"]
+    result = sweep(SEA, grid, sets, progress=False)
+    _, module = build(SEA, sets)
+    ise = [row["ise"] for row in result.rows]
+    assert len(set(ise)) == 8
+    for point, row in zip(result.points, result.rows):
+        values = [f"{a.key}={a.labels[i]}" for a, i in zip(result.axes, point)]
+        model = load_model(SEA, [*sets, *values])
+        want = trace_metrics(model, run(model, module.new()))  # type: ignore[attr-defined]
+        assert row["ise"] == pytest.approx(want["ise"], rel=1e-12), values
