@@ -135,6 +135,43 @@ class VelocityEstimate:
         return 1.0 - math.exp(-2.0 * math.pi * self.cutoff_hz * dt)
 
 
+class Estimator(enum.Enum):
+    """How the C forms the derivative D_i of a measured state (SPEC Sec. 9)."""
+
+    DIFFERENCE = "difference"  # backward difference, optional first-order low-pass
+    LEVANT = "levant"  # first-order robust exact differentiator, implicit discretisation
+
+
+LEVANT_LAMBDA1 = 1.5  # SPEC Sec. 9: the differentiator's fixed gains
+LEVANT_LAMBDA0 = 1.1
+
+
+@dataclass(frozen=True)
+class SensorSpec:
+    """The ``sensors:`` section: what the firmware measures and how the C estimates the rest.
+
+    ``tuning`` holds, per differentiated state (a measured x_i whose successor is not
+    measured), ``cutoff_hz`` (difference) or ``lipschitz`` (levant).
+    """
+
+    measured: tuple[str, ...]  # in the order of y[] of _step_meas
+    estimator: Estimator
+    tuning: Mapping[str, float]
+
+    def measured_index(self, states: tuple[str, ...]) -> tuple[int, ...]:
+        """Index in x of each y[k]."""
+        return tuple(states.index(s) for s in self.measured)
+
+    def differentiated(self, states: tuple[str, ...]) -> tuple[int, ...]:
+        """Indices i of the measured x_i whose successor x_{i+1} is estimated, in state order."""
+        m = set(self.measured)
+        return tuple(i for i in range(len(states) - 1) if states[i] in m and states[i + 1] not in m)
+
+    def alpha(self, state: str, dt: float) -> float:
+        """The low-pass coefficient a = 1 - exp(-2 pi cutoff h) of a differenced state (1: none)."""
+        return VelocityEstimate(of=state, cutoff_hz=self.tuning[state]).alpha(dt)
+
+
 @dataclass(frozen=True)
 class Simulation:
     """The true plant and its sensors, for the bench only (SPEC Sec. 6)."""
@@ -172,6 +209,7 @@ class Model:
     codegen: CodegenOptions
     baseline: Baseline
     simulation: Simulation
+    sensors: SensorSpec | None = None  # None: the firmware measures the full state (_step only)
 
     @property
     def n(self) -> int:

@@ -46,4 +46,11 @@ class CUnit:
     generator_body: tuple[str, ...]  # statements filling xs[0..n] from r[0..n]
     admissible_body: tuple[str, ...]  # statements filling poly[0..n-1], which must be Hurwitz
     law_body: tuple[str, ...]  # v -= k_i sig(z_i)^p_i, unrolled over i
+    measured: tuple[int, ...]  # sensors: index in x of each y[k] of _step_meas; () without sensors
+    estimator_types: tuple[str, ...]  # header: <NAME>_M, the estimator's state struct (lower_estimator)
+    estimator_fields: tuple[str, ...]  # members of <name>_ctrl
+    estimator_init: tuple[str, ...]  # statements of _init
+    estimator_code: tuple[str, ...]  # static helpers and _step_meas, _step_meas_ref, _estimate, _reset_estimator
+    estimator_api: tuple[str, ...]  # their prototypes
+    estimator_cdef: tuple[str, ...]  # their cffi declarations (bench)
     operation_count: int

@@ -17,6 +17,7 @@ from ftcgen.symbolic.derive import SymbolicSystem
 from ftcgen.model import Coordinates, Model, ReferenceKind, Scalar, Spow
 from ftcgen.codegen.resources import template_dir
 from ftcgen.codegen.lower_reference import lower_reference
+from ftcgen.codegen.lower_estimator import lower_estimator
 from ftcgen.symbolic.schedule import Schedule, schedule
 
 
@@ -53,6 +54,10 @@ def lower(system: SymbolicSystem) -> CUnit:
     external = model.reference.kind is ReferenceKind.EXTERNAL
     rotating = bool(ref.fields)  # the reference keeps state (trig: recurrence): anchor and advance it
     r_field = (f"{name}_real r[{name.upper()}_N + 1]; /* the r last passed to _step_ref */",) if external else ()
+    advance_call = (f"{name}_advance(c);",) if rotating else ()
+    store_r = (f"if ((status & {name.upper()}_S_R) == 0u) {{ /* keep r when it is finite */",
+               f"    for (i = 0; i <= {name.upper()}_N; ++i) {{", "        c->r[i] = r[i];", "    }", "}") if external else ()
+    est = lower_estimator(model, printer, advance_call, store_r)
     return CUnit(
         name=name,
         NAME=name.upper(),
@@ -81,17 +86,23 @@ def lower(system: SymbolicSystem) -> CUnit:
         state_fields=r_field + ref.fields,
         state_functions=_state_functions(name, ref.anchor, ref.advance) if rotating else (),
         anchor_call=(f"{name}_anchor(c);",) if rotating else (),
-        advance_call=(f"{name}_advance(c);",) if rotating else (),
+        advance_call=advance_call,
         init_r=("{", "    int i;", f"    for (i = 0; i <= {name.upper()}_N; ++i) {{", f"        c->r[i] = {lit(0.0)};",
                 "    }", "}") if external else (),
-        store_r=(f"if ((status & {name.upper()}_S_R) == 0u) {{ /* keep r when it is finite */",
-                 f"    for (i = 0; i <= {name.upper()}_N; ++i) {{", "        c->r[i] = r[i];", "    }", "}") if external else (),
+        store_r=store_r,
         reference_body=ref.body,
         generator_body=gen_body,
         admissible_body=_admissible_body(model, printer),
         law_body=tuple(
             f"v -= d->k[{i}] * {name}_spow(d->scale[{i}] * (x[{i}] - xs[{i}]), d->expo[{i}]);" for i in range(n)
         ),
+        measured=est.measured,
+        estimator_types=est.types,
+        estimator_fields=est.fields,
+        estimator_init=est.init,
+        estimator_code=est.code,
+        estimator_api=est.api,
+        estimator_cdef=est.cdef,
         operation_count=gen.operation_count() + ref.operation_count,
     )
 

@@ -21,12 +21,13 @@ from ftcgen.frontend.expr import DISTRIBUTE, MAX_EXPANDED_TERMS, expanded_terms,
 from ftcgen.model import T, Model, Reference, ReferenceKind
 from ftcgen.frontend.controller import parse_controller
 from ftcgen.frontend.simulation import parse_simulation
+from ftcgen.frontend.sensors import check_simulation, parse_sensors
 from ftcgen.frontend.taylor import taylor_at_zero
 from ftcgen.frontend.readers import identifier, join, kind, mapping, model_name, real_number
 from ftcgen.frontend.yamlload import load_yaml, read_source
 
 TOP_REQUIRED = ("name", "states", "input", "dynamics", "reference", "controller")
-TOP_OPTIONAL = ("description", "parameters", "simulation")
+TOP_OPTIONAL = ("description", "parameters", "simulation", "sensors")
 
 
 def read_tree(path: str | Path, overrides: Sequence[str] = ()) -> Any:
@@ -92,9 +93,12 @@ def parse_model(raw: Any) -> Model:
     controller, codegen, baseline = parse_controller(top["controller"], len(states))
     reference = _reference(top["reference"], params, parameters, len(states))
     simulation = parse_simulation(top.get("simulation", {}), parameters, states, {**params, **xs, input_name: u, "t": T})
+    sensors = parse_sensors(top["sensors"], states, controller.rate_hz) if "sensors" in top else None
+    if sensors is not None:
+        check_simulation(sensors, simulation)
     return Model(name=name, description=description, parameters=parameters, states=states, input=input_name,
                  dynamics=dynamics, gains=gains, phis=phis, reference=reference, controller=controller,
-                 codegen=codegen, baseline=baseline, simulation=simulation)
+                 codegen=codegen, baseline=baseline, simulation=simulation, sensors=sensors)
 
 
 # --- model -----------------------------------------------------------------------

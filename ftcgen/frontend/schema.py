@@ -22,7 +22,7 @@ import sys
 from pathlib import Path
 from typing import Any, Sequence
 
-from ftcgen.model import Coordinates, Law, Scalar, Spow, Trig
+from ftcgen.model import Coordinates, Estimator, Law, Scalar, Spow, Trig
 
 SCHEMA_FILE = Path(__file__).with_name("model.schema.json")
 SCHEMA_ID = "urn:ftcgen:model-file"
@@ -123,6 +123,27 @@ SIMULATION: Schema = {
     "seed": _whole("seed of the noise generator", 0, 2**64 - 1, default=0),
 }
 
+
+def _scalar_or_per_state(description: str, number: Schema) -> Schema:
+    return {"description": description,
+            "anyOf": [number, {"type": "object", "propertyNames": {"$ref": "#/$defs/identifier"},
+                               "additionalProperties": number}]}
+
+
+# The sensors: section (SPEC Sec. 9): what the firmware measures; the C estimates the rest.
+SENSORS: Schema = {
+    "measured": {"description": "the measured states, in the order of y[] of _step_meas; x1 must be measured, "
+                                "never two unmeasured states in a row",
+                 "type": "array", "items": {"$ref": "#/$defs/identifier"}, "minItems": 1, "uniqueItems": True},
+    "estimator": _enum(Estimator, "derivative estimate of each measured state whose successor is not measured: "
+                                  "backward difference (+ low-pass), or Levant's robust exact differentiator",
+                       "difference"),
+    "cutoff_hz": _scalar_or_per_state("difference only: first-order low-pass corner in Hz, below rate_hz / 2; "
+                                      "0: none (number or {state: Hz})", _real("Hz", minimum=0)),
+    "lipschitz": _scalar_or_per_state("levant only: L > 0, a bound on |x_i''| of each differentiated state "
+                                      "(number or {state: L})", _real("L", exclusiveMinimum=0)),
+}
+
 # The top level, in the order of SPEC Sec. 6.
 TOP: Schema = {
     "name": {"description": "lowercase C identifier, the prefix of every emitted symbol and file",
@@ -151,6 +172,13 @@ TOP: Schema = {
     "simulation": {"description": "the bench's true plant and sensors (never in the C)",
                    "anyOf": [{"type": "null"},
                              {"type": "object", "properties": SIMULATION, "additionalProperties": False}]},
+    "sensors": {"description": "what the firmware measures; the C estimates the other states (_step_meas)",
+                "type": "object", "properties": SENSORS, "additionalProperties": False,
+                "required": ["measured", "estimator"],
+                "allOf": [{"if": {"properties": {"estimator": {"const": "levant"}}},
+                           "then": {"not": {"required": ["cutoff_hz"]}}},
+                          {"if": {"properties": {"estimator": {"const": "difference"}}},
+                           "then": {"not": {"required": ["lipschitz"]}}}]},
 }
 REQUIRED = ("name", "states", "input", "dynamics", "reference", "controller")
 

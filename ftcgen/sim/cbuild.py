@@ -101,6 +101,8 @@ class Controller:
         self._x = self.ffi.new(f"{self.name}_real[{self.n}]")
         self._r = self.ffi.new(f"{self.name}_real[{self.n + 1}]")
         self._u = self.ffi.new(f"{self.name}_real *")
+        self.measured = module.unit.measured  # index in x of each y[k] (sensors:), else ()
+        self._y = self.ffi.new(f"{self.name}_real[{max(1, len(self.measured))}]")
         self.init_rc = self.init()
 
     def call(self, fn: str, *args: Any) -> Any:
@@ -163,3 +165,27 @@ class Controller:
             self._r[i] = float(v)
         rc = self.call("step_ref", self.c, self._x, self._r, self._u)
         return int(rc), float(self._u[0])
+
+    def step_meas(self, y: ArrayLike) -> tuple[int, float]:
+        """``_step_meas`` with y[k] the k-th state of ``sensors.measured``."""
+        for i, v in enumerate(np.asarray(y, dtype=np.float64)):
+            self._y[i] = float(v)
+        rc = self.call("step_meas", self.c, self._y, self._u)
+        return int(rc), float(self._u[0])
+
+    def step_meas_ref(self, y: ArrayLike, r: ArrayLike) -> tuple[int, float]:
+        for i, v in enumerate(np.asarray(y, dtype=np.float64)):
+            self._y[i] = float(v)
+        for i, v in enumerate(np.asarray(r, dtype=np.float64)):
+            self._r[i] = float(v)
+        rc = self.call("step_meas_ref", self.c, self._y, self._r, self._u)
+        return int(rc), float(self._u[0])
+
+    def estimate(self) -> np.ndarray:
+        """``_estimate``: the xhat the last measured step used."""
+        out = self.ffi.new(f"{self.name}_real[{self.n}]")
+        self.call("estimate", self.c, out)
+        return np.array(list(out), dtype=np.float64)
+
+    def reset_estimator(self) -> None:
+        self.call("reset_estimator", self.c)

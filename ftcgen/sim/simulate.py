@@ -19,6 +19,7 @@ from ftcgen.sim import metrics
 from ftcgen.sim.baselines import BASELINES
 from ftcgen.sim.cbuild import compile_unit
 from ftcgen.sim.closedloop import Trace, run
+from ftcgen.sim.estimators import firmware_controller
 
 
 def run_ticks(model: Model, runs: int = 1) -> int:
@@ -56,7 +57,7 @@ def simulate_model(model: Model) -> Trace:
         _, unit, files = generate_sources(model)
         with tempfile.TemporaryDirectory(prefix="ftcgen-sim-") as tmp:
             module = compile_unit(unit, files, Path(tmp))
-            trace = run(model, module.new(), ticks=ticks)
+            trace = run(model, firmware_controller(model, module.new()), ticks=ticks)
     if trace.diverged_at is not None:
         k = trace.diverged_at
         raise CheckFailed("simulate", f"the closed loop diverged at tick {k} (t = {k / model.controller.rate_hz:g} s): "

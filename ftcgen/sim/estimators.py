@@ -1,0 +1,139 @@
+"""The encoder-only bench (SPEC Sec. 9): the C's ``_step_meas`` in the loop, and a NumPy estimator to check it.
+
+:class:`EstimatorReference` is written from the text of SPEC Sec. 9 alone, in float64:
+it shares no code with ``codegen.lower_estimator`` (its own list of differentiated
+states, its own split of each equation into g_i x_{i+1} + phi_i, its own constants).
+:class:`MeasuredController` drives a compiled controller as encoder-only firmware
+does: only the measured states reach it, through ``_step_meas``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Callable
+
+import numpy as np
+import sympy as sp
+from numpy.typing import ArrayLike
+
+from ftcgen.model import Estimator, Model
+from ftcgen.sim.baselines import StepController
+from ftcgen.sim.cbuild import Controller
+from ftcgen.sim.reference import numeric
+
+LAMBDA1, LAMBDA0 = 1.5, 1.1  # SPEC Sec. 9
+
+
+class EstimatorReference:
+    """xhat from the samples y_k, tick by tick, per SPEC Sec. 9."""
+
+    def __init__(self, model: Model) -> None:
+        spec = model.sensors
+        assert spec is not None, "the model has no sensors: section"
+        self.n = model.n
+        self.h = 1.0 / model.controller.rate_hz
+        self.levant = spec.estimator is Estimator.LEVANT
+        self.slot = {model.states.index(s): k for k, s in enumerate(spec.measured)}  # state -> y index
+        self.sources = [i for i in range(self.n - 1) if i in self.slot and i + 1 not in self.slot]
+        self.tuning = [float(spec.tuning[model.states[i]]) for i in self.sources]
+        self.phi: list[Callable[..., float]] = []
+        self.g: list[float] = []
+        states = model.state_symbols
+        for i in self.sources:
+            f = numeric(model, model.dynamics[i])
+            g = sp.diff(f, states[i + 1])
+            self.g.append(float(g))
+            self.phi.append(sp.lambdify([states], f - g * states[i + 1], modules="math"))
+        self.reset()
+
+    def reset(self) -> None:
+        """The next sample is k = 0."""
+        self.k = 0
+        self.state = [(0.0, 0.0) for _ in self.sources]  # (y_prev, D) or (z0, z1)
+
+    def observe(self, y: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """(xhat, scale) after the sample y; ``scale`` is the magnitude each entry is formed from."""
+        yv = np.asarray(y, dtype=np.float64)
+        xhat = np.zeros(self.n)
+        scale = np.zeros(self.n)
+        for i, k in self.slot.items():
+            xhat[i] = yv[k]
+            scale[i] = abs(yv[k])
+        for j, i in enumerate(self.sources):
+            sample = float(yv[self.slot[i]])
+            D, formed = self._derivative(j, sample)
+            phi = self.phi[j](xhat)
+            xhat[i + 1] = (D - phi) / self.g[j]
+            scale[i + 1] = (formed + abs(phi)) / abs(self.g[j])
+        self.k += 1
+        return xhat, scale
+
+    def _derivative(self, j: int, sample: float) -> tuple[float, float]:
+        """D_k of source j and the magnitude it is formed from (differences of samples over h)."""
+        h = self.h
+        if self.k == 0:
+            self.state[j] = (sample, 0.0)
+            return 0.0, 0.0
+        a_, b_ = self.state[j]
+        if not self.levant:
+            cutoff = self.tuning[j]
+            a = 1.0 if cutoff == 0 else 1.0 - math.exp(-2.0 * math.pi * cutoff * h)
+            raw = (sample - a_) / h
+            D = b_ + a * (raw - b_)
+            self.state[j] = (sample, D)
+            return D, (abs(sample) + abs(a_)) / h + abs(b_)
+        L = self.tuning[j]
+        z0, z1 = a_, b_
+        w = z0 + h * z1 - sample
+        c = h**2 * LAMBDA0 * L
+        if abs(w) <= c:
+            z1, z0 = z1 - w / h, sample
+        else:
+            s = 2.0 * (abs(w) - c) / (h * LAMBDA1 * math.sqrt(L) + math.sqrt(h**2 * LAMBDA1**2 * L + 4.0 * (abs(w) - c)))
+            z1, z0 = z1 - h * LAMBDA0 * L * math.copysign(1.0, w), sample + math.copysign(1.0, w) * s**2
+        self.state[j] = (z0, z1)
+        return z1, (abs(a_) + abs(sample)) / h + abs(b_)
+
+
+class MeasuredController:
+    """A compiled controller with ``sensors:`` run as encoder-only firmware: ``_step_meas`` on y only.
+
+    The closed loop hands it the full sensor vector (quantised, noisy); it keeps the
+    measured entries, in the order of ``sensors.measured``, and records y and the
+    C's ``_estimate`` after every step.
+    """
+
+    def __init__(self, ctrl: Controller) -> None:
+        self.ctrl = ctrl
+        self.dtype = ctrl.dtype
+        self.index = list(ctrl.measured)
+        self.samples: list[np.ndarray] = []
+        self.estimates: list[np.ndarray] = []
+
+    @property
+    def tick(self) -> int:
+        return self.ctrl.tick
+
+    def reference(self) -> np.ndarray:
+        return self.ctrl.reference()
+
+    def step(self, x: ArrayLike) -> tuple[int, float]:
+        y = np.asarray(x, dtype=np.float64)[self.index]
+        result = self.ctrl.step_meas(y)
+        self._record(y)
+        return result
+
+    def step_ref(self, x: ArrayLike, r: ArrayLike) -> tuple[int, float]:
+        y = np.asarray(x, dtype=np.float64)[self.index]
+        result = self.ctrl.step_meas_ref(y, r)
+        self._record(y)
+        return result
+
+    def _record(self, y: np.ndarray) -> None:
+        self.samples.append(y)
+        self.estimates.append(self.ctrl.estimate())
+
+
+def firmware_controller(model: Model, ctrl: Controller) -> StepController:
+    """What the model's firmware runs: ``_step_meas`` with ``sensors:``, the full-state ``_step`` without."""
+    return MeasuredController(ctrl) if model.sensors is not None else ctrl
