@@ -19,6 +19,10 @@ controller:
   rate_hz: 1000
   scalar: double
   u_limits: [-1.0, 1.0]
+sensors:                    # the paper's rig: two encoders, nothing else (SPEC Sec. 9)
+  measured: [q_l, q_m]      # y[0] = q_l, y[1] = q_m of sea_step_meas
+  estimator: levant
+  lipschitz: {q_l: 1000, q_m: 10000}  # rad/s^2, bounds on |q_l''| and |q_m''|
 simulation:
   duration: 4.0
   substeps: 10

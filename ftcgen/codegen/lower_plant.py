@@ -90,6 +90,7 @@ class PlantUnit:
     quantize_body: tuple[str, ...]
     velocity_first: tuple[str, ...]  # tick 0: the estimate is the true value
     velocity_update: tuple[str, ...]  # backward difference and low-pass
+    step_call: tuple[str, ...]  # rc = the controller's step on xm: _step, or _step_meas on the measured states
     metric_defines: tuple[str, ...]
     status_defines: tuple[str, ...]
     metrics: tuple[str, ...]
@@ -173,11 +174,20 @@ def lower_plant(model: Model, unit: CUnit) -> PlantUnit:
                 f"m[{index[k]}] = s->filt[{index[k]}];",
             )
         ),
+        step_call=_step_call(model.name, unit.measured),
         metric_defines=tuple(f"{model.name.upper()}_SIM_M_{m.upper()} {j}" for j, m in enumerate(SIM_METRICS)),
         status_defines=tuple(f"{model.name.upper()}_SIM_{k} {v}" for k, v in SIM_STATUS.items()),
         metrics=SIM_METRICS,
         operation_count=const_sched.operation_count() + rhs_sched.operation_count(),
     )
+
+
+def _step_call(name: str, measured: tuple[int, ...]) -> tuple[str, ...]:
+    """The firmware's call: the full state to _step, or (sensors:) the measured entries to _step_meas."""
+    if not measured:
+        return (f"rc = {name}_step(&ln->ctrl, xm, &uc);",)
+    gather = tuple(f"    ym[{k}] = xm[{i}];" for k, i in enumerate(measured))
+    return ("{", f"    {name}_real ym[{name.upper()}_M];", *gather, f"    rc = {name}_step_meas(&ln->ctrl, ym, &uc);", "}")
 
 
 def _hoist(e: sp.Expr, params: set[sp.Symbol], consts: dict[sp.Expr, sp.Symbol]) -> sp.Expr:

@@ -49,10 +49,19 @@ class EstimatorReference:
     def reset(self) -> None:
         """The next sample is k = 0."""
         self.k = 0
+        self.outside = 0  # levant updates outside the boundary layer |w| <= c (the square-root branch)
         self.state = [(0.0, 0.0) for _ in self.sources]  # (y_prev, D) or (z0, z1)
+        self.peak = [0.0 for _ in self.sources]
 
     def observe(self, y: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-        """(xhat, scale) after the sample y; ``scale`` is the magnitude each entry is formed from."""
+        """(xhat, scale) after the sample y; ``scale`` is the magnitude each entry is formed from.
+
+        A derivative estimate is formed from differences of samples over h, so its rounding
+        error scales with |y| / h, not with |D|; and it carries the errors of earlier ticks
+        (Levant's outer branch moves z1 by a fixed step, so nothing pulls an error back
+        until the next step inside the boundary layer, and z0 sums h z1 errors meanwhile).
+        The scale of D is therefore the peak of that magnitude since the last restart.
+        """
         yv = np.asarray(y, dtype=np.float64)
         xhat = np.zeros(self.n)
         scale = np.zeros(self.n)
@@ -62,9 +71,10 @@ class EstimatorReference:
         for j, i in enumerate(self.sources):
             sample = float(yv[self.slot[i]])
             D, formed = self._derivative(j, sample)
+            self.peak[j] = max(self.peak[j], formed)
             phi = self.phi[j](xhat)
             xhat[i + 1] = (D - phi) / self.g[j]
-            scale[i + 1] = (formed + abs(phi)) / abs(self.g[j])
+            scale[i + 1] = (self.peak[j] + abs(phi)) / abs(self.g[j])
         self.k += 1
         return xhat, scale
 
@@ -89,6 +99,7 @@ class EstimatorReference:
         if abs(w) <= c:
             z1, z0 = z1 - w / h, sample
         else:
+            self.outside += 1
             s = 2.0 * (abs(w) - c) / (h * LAMBDA1 * math.sqrt(L) + math.sqrt(h**2 * LAMBDA1**2 * L + 4.0 * (abs(w) - c)))
             z1, z0 = z1 - h * LAMBDA0 * L * math.copysign(1.0, w), sample + math.copysign(1.0, w) * s**2
         self.state[j] = (z0, z1)

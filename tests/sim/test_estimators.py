@@ -1,0 +1,109 @@
+"""Encoder-only closed loop (SPEC Sec. 9): the C's _step_meas against the independent NumPy estimator.
+
+For every example with ``sensors:``, each estimator, each scalar type: the plant
+runs in NumPy, the C sees only the measured (quantised) states, and at every tick
+the C's ``_estimate`` must match ``EstimatorReference`` on the same samples and u the
+NumPy law on the C's estimate and x* (as the core bench, ``conftest.assert_matches_reference``).
+
+Levant runs at a tenth of the file's L: outside its boundary layer often, yet
+contracting. Far below that (L/100 on sea) the differentiator stays in its outer
+branch, where z1 moves by a fixed step and nothing pulls a rounding error back, so a
+float C and a float64 reference follow different trajectories of a non-contracting
+map: no comparison of float against float64 is meaningful there.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import pytest
+
+from conftest import EXAMPLES, within
+from ftcgen.model import Model
+from ftcgen.pipeline import load_model
+from ftcgen.sim.closedloop import run
+from ftcgen.sim.estimators import EstimatorReference, MeasuredController
+from ftcgen.sim.reference import Gains, ReferenceLaw
+
+RTOL = {"double": 1e-12, "float": 1e-4}
+TICKS = 1500
+WITH_SENSORS = [p for p in EXAMPLES if load_model(p).sensors is not None]
+CUTOFF_HZ = 50.0  # exercises the low-pass (a < 1)
+LEVANT_SCALE = 0.1  # L below the file's: the differentiator leaves its boundary layer, yet contracts
+
+
+def _estimator_sets(model: Model, estimator: str) -> list[str]:
+    """Overrides selecting ``estimator``, with settings that exercise its every branch, and quantised encoders."""
+    assert model.sensors is not None
+    quantize = "{" + ", ".join(f"{s}: 7.67e-4" for s in model.sensors.measured) + "}"
+    common = [f"simulation.quantize={quantize}", f"sensors.estimator={estimator}"]
+    if estimator == "difference":
+        return [*common, "sensors.lipschitz=null", f"sensors.cutoff_hz={CUTOFF_HZ}"]
+    base = dict(model.sensors.tuning) if model.sensors.estimator.value == "levant" else {}
+    L = {s: LEVANT_SCALE * base.get(s, 1e4) for s in model.sensors.tuning}
+    return [*common, "sensors.cutoff_hz=null", "sensors.lipschitz={" + ", ".join(f"{s}: {v!r}" for s, v in L.items()) + "}"]
+
+
+def test_examples_include_sensors_and_a_nonlinear_estimate() -> None:
+    """sea.yaml is encoder-only, and one example with n >= 3 estimates a state after a nonlinear phi_i."""
+    assert EXAMPLES[0].name == "sea.yaml" and EXAMPLES[0] in WITH_SENSORS
+    found = False
+    for path in WITH_SENSORS:
+        model = load_model(path)
+        assert model.sensors is not None
+        for i in model.sensors.differentiated(model.states):
+            free = model.phis[i].free_symbols & set(model.state_symbols)
+            nonlinear = any(not model.phis[i].diff(s).free_symbols.isdisjoint(model.state_symbols) for s in free)
+            found |= model.n >= 3 and nonlinear
+    assert found
+
+
+@pytest.mark.parametrize("scalar", ["double", "float"])
+@pytest.mark.parametrize("estimator", ["difference", "levant"])
+@pytest.mark.parametrize("path", WITH_SENSORS, ids=[p.stem for p in WITH_SENSORS])
+def test_step_meas_matches_numpy_estimator(path: Path, estimator: str, scalar: str, build: Callable) -> None:
+    sets = [*_estimator_sets(load_model(path), estimator), f"controller.scalar={scalar}"]
+    model, module = build(path, sets)
+    law = ReferenceLaw(model)
+    ctrl = MeasuredController(module.new())
+    trace = run(model, ctrl, law, ticks=TICKS)
+    assert np.all(trace.rc == 0)
+    xhat = np.array(ctrl.estimates)
+    reference = EstimatorReference(model)
+    xr, scale = map(np.array, zip(*(reference.observe(y) for y in ctrl.samples)))
+    ok, worst = within(xhat, xr, RTOL[scalar], scale)
+    assert ok, f"_estimate differs from the NumPy estimator by {worst:.3g} (relative)"
+    if estimator == "levant":
+        assert 0 < reference.outside < TICKS * len(reference.sources)  # both branches of the update ran
+    ok, worst = within(trace.xstar, trace.xstar_ref, RTOL[scalar])
+    assert ok, f"_reference differs from the NumPy generators by {worst:.3g}"
+    gains = Gains.of(model)
+    u_ref, u_scale = np.array([law.control(x, xs, gains) for x, xs in zip(xhat, trace.xstar)]).T
+    ok, worst = within(trace.u, u_ref, RTOL[scalar], u_scale)
+    assert ok, f"u differs from the NumPy law on the estimate by {worst:.3g}"
+    # Only the measured states reached the C, and the estimated ones are not the truth.
+    unmeasured = [i for i in range(model.n) if i not in ctrl.index]
+    assert np.max(np.abs(xhat[1:, unmeasured] - trace.x[1:, unmeasured])) > 0
+    assert np.ptp(trace.u) > 0 and np.ptp(trace.y) > 0
+
+
+@pytest.mark.parametrize("scalar", ["double", "float"])
+def test_step_meas_ref_matches_numpy_estimator(scalar: str, build: Callable) -> None:
+    path = WITH_SENSORS[0]
+    model, module = build(path, [*_estimator_sets(load_model(path), "levant"), f"controller.scalar={scalar}"])
+    law = ReferenceLaw(model)
+    ctrl = MeasuredController(module.new())
+    trace = run(model, ctrl, law, ticks=TICKS, use_step_ref=True)
+    assert np.all(trace.rc == 0)
+    xhat = np.array(ctrl.estimates)
+    reference = EstimatorReference(model)
+    xr, scale = map(np.array, zip(*(reference.observe(y) for y in ctrl.samples)))
+    ok, worst = within(xhat, xr, RTOL[scalar], scale)
+    assert ok, worst
+    gains = Gains.of(model)
+    u_ref, u_scale = np.array([law.control(x, law.generators(law.reference_jet(k, exact_time=True)), gains)
+                               for k, x in enumerate(xhat)]).T
+    ok, worst = within(trace.u, u_ref, RTOL[scalar], u_scale)
+    assert ok, worst
