@@ -34,6 +34,7 @@ DISTURBANCES = (
     "simulation.disturbance={dq_m: -0.005*tanh(dq_m/0.001)/m_m}",
     "simulation.quantize={q_l: 1.534e-3, q_m: 7.67e-4}",
     "simulation.estimate_velocity={dq_l: {of: q_l, cutoff_hz: 0}, dq_m: {of: q_m, cutoff_hz: 0}}",
+    "sensors=null",  # full-state C with the bench's estimates, as the paper's tables were made
     "simulation.substeps=10",
     "controller.u_limits=[-1.0, 1.0]",
 )

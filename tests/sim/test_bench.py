@@ -44,7 +44,7 @@ def test_true_plant_applies_mismatch_and_disturbance() -> None:
 
 def test_sensors_quantise_and_differentiate() -> None:
     model = load_model(ROOT / "sea.yaml", ["simulation.quantize={q_l: 0.01}",
-                                           "simulation.estimate_velocity={dq_l: {of: q_l}}"])
+                                           "simulation.estimate_velocity={dq_l: {of: q_l}}", "sensors=null"])
     sensors = Sensors(model)
     first = sensors.measure(np.array([0.123, 4.0, 0.0, 0.0]))
     assert first[0] == pytest.approx(0.12) and first[1] == 4.0  # k = 0: true velocity

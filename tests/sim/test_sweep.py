@@ -24,6 +24,7 @@ import pytest
 from conftest import ROOT
 from ftcgen.sim.batch import Batch, build_batch, default_rows, make_cases, sim_config, summarize
 from ftcgen.sim.closedloop import Trace, run
+from ftcgen.sim.estimators import firmware_controller
 from ftcgen.sim.plant import true_rhs
 from ftcgen.cli import main
 from ftcgen.codegen.lower_plant import SIM_METRICS
@@ -34,9 +35,14 @@ from ftcgen.sim.sweep_grid import parse_grid
 
 SEA, FLEX = ROOT / "sea.yaml", ROOT / "examples" / "flexible_joint.yaml"
 SENSORS_SEA = ["simulation.quantize={q_l: 1.534e-3, q_m: 7.67e-4}",
-               "simulation.estimate_velocity={dq_l: {of: q_l, cutoff_hz: 100}, dq_m: {of: q_m}}"]
+               "simulation.estimate_velocity={dq_l: {of: q_l, cutoff_hz: 100}, dq_m: {of: q_m}}", "sensors=null"]
 CONFIGS = {
-    "sea": (SEA, []),  # Coulomb friction on the motor (tanh), ideal sensors
+    "sea": (SEA, []),  # Coulomb friction on the motor (tanh), ideal encoders, levant velocities in the C
+    "sea_full_state": (SEA, ["sensors=null"]),  # _step on the true state
+    "sea_encoders_difference_float": (SEA, ["simulation.quantize={q_l: 1.534e-3, q_m: 7.67e-4}", "controller.scalar=float",
+                                            "sensors.estimator=difference", "sensors.lipschitz=null",
+                                            "sensors.cutoff_hz={q_l: 100, q_m: 0}", "simulation.duration=2.0"]),
+    "pendulum_drive": (ROOT / "examples" / "pendulum_drive.yaml", ["simulation.quantize={th: 1.534e-3}"]),
     "sea_sensors_float": (SEA, [*SENSORS_SEA, "controller.scalar=float", "simulation.input_bias=0.002",
                                 "simulation.x0=[0.1, 0, 0.1, 0]", "simulation.duration=2.0"]),
     "sea_setpoint": (SEA, [*SENSORS_SEA, "reference=0.5", "simulation.duration=2.0"]),
@@ -103,7 +109,7 @@ def test_c_plant_reproduces_numpy_bench_tick_by_tick(config: str, batch: Callabl
     model, b, module = batch(path, overrides)
     assert b.spec.exact_template is not None
     metrics, trace = _c_run(model, b)
-    ref = run(model, module.new())  # type: ignore[attr-defined]
+    ref = run(model, firmware_controller(model, module.new()))  # type: ignore[attr-defined]
     _assert_identical(model, trace, ref)
     _assert_metrics(model, metrics, ref)
     assert np.ptp(trace[:, 0]) > 0 and np.ptp(trace[:, 2 * model.n]) > 0  # the loop really ran
@@ -115,7 +121,7 @@ def test_mismatch_row_matches_numpy_with_the_same_mismatch(batch: Callable, buil
     plant = np.array([{**model.parameters, "k": 0.15}[p] for p in model.parameters])
     metrics, trace = _c_run(model, b, plant)
     mismatched = load_model(SEA, ["simulation.parameters={k: 0.15}"])
-    ref = run(mismatched, module.new())  # type: ignore[attr-defined]
+    ref = run(mismatched, firmware_controller(mismatched, module.new()))  # type: ignore[attr-defined]
     _assert_identical(mismatched, trace, ref)
     _assert_metrics(mismatched, metrics, ref)
     _, nominal = _c_run(model, b)
@@ -150,7 +156,8 @@ def test_generic_variant_agrees_to_rounding(batch: Callable) -> None:
 def test_noise_matches_numpy_statistically(batch: Callable) -> None:
     """Our PRNG is not NumPy's stream: equal in law (measurement noise, closed-loop ISE), not tick by tick."""
     sets = ["simulation.noise={q_l: 1.0e-4, q_m: 5.0e-5}", "simulation.duration=2.0",
-            "simulation.estimate_velocity={dq_l: {of: q_l, cutoff_hz: 100}, dq_m: {of: q_m, cutoff_hz: 100}}"]
+            "simulation.estimate_velocity={dq_l: {of: q_l, cutoff_hz: 100}, dq_m: {of: q_m, cutoff_hz: 100}}",
+            "sensors=null"]
     model, b, module = batch(SEA, sets)
     g, p, _ = default_rows(model)
     runs = 32
@@ -162,7 +169,7 @@ def test_noise_matches_numpy_statistically(batch: Callable) -> None:
     again = b.run(sim_config(model), cases.part(3, 4)).metrics
     assert np.array_equal(again, res.metrics[3:4])  # seeded: reproducible
     assert len(set(res.metrics[:, SIM_METRICS.index("ise")])) == runs  # and the seeds differ
-    numpy_ise = [trace_metrics(model, run(load_model(SEA, [*sets, f"simulation.seed={s}"]), module.new()))["ise"]  # type: ignore[attr-defined]
+    numpy_ise = [trace_metrics(model, run(load_model(SEA, [*sets, f"simulation.seed={s}"]), firmware_controller(model, module.new())))["ise"]  # type: ignore[attr-defined]
                  for s in range(3)]
     c_ise = res.metrics[:, SIM_METRICS.index("ise")]
     assert np.mean(numpy_ise) == pytest.approx(np.mean(c_ise), rel=0.06)
