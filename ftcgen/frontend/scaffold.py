@@ -19,7 +19,7 @@ import yaml
 from ftcgen.errors import InputError
 from ftcgen.frontend.parse import parse_model
 from ftcgen.frontend.readers import identifier, model_name
-from ftcgen.frontend.schema import CONTROLLER, SIMULATION, TOP, schema_path
+from ftcgen.frontend.schema import CONTROLLER, SENSORS, SIMULATION, TOP, schema_path
 from ftcgen.frontend.yamlload import load_yaml
 from ftcgen.version import __version__
 
@@ -138,9 +138,18 @@ def init_text(name: str, states: Sequence[str], input_name: str, schema_ref: str
     _section(lines, CONTROLLER, starters["controller"])
     lines.append(_line(0, "simulation", None, _comment(TOP["simulation"])))
     _section(lines, SIMULATION, starters["simulation"])
+    lines += _sensors_example(states)
     text = "\n".join(lines) + "\n"
     parse_model(load_yaml(text, f"{out} (ftcgen init)"))  # the template itself is a valid model
     return text
+
+
+def _sensors_example(states: Sequence[str]) -> list[str]:
+    """The ``sensors:`` section, commented out: every other state measured, the rest estimated in the C."""
+    return [_line(0, "sensors", None, _comment(TOP["sensors"]) + "; e.g.", commented=True),
+            _line(2, "measured", list(states[::2]), _comment(SENSORS["measured"]), commented=True),
+            _line(2, "estimator", "difference", _comment(SENSORS["estimator"]), commented=True),
+            _line(2, "cutoff_hz", 0, _comment(SENSORS["cutoff_hz"]), commented=True)]
 
 
 def _commands(file_name: str, name: str) -> list[str]:
