@@ -74,6 +74,15 @@ typedef struct {
     sea_real u_safe;                   /* clamped into [u_min, u_max]         */
 } sea_derived;
 
+#define SEA_M 2 /* measured states: the length of y[] of _step_meas */
+
+/* Estimator state (internal): per differentiated state, Levant differentiator (z0, z1). */
+typedef struct {
+    sea_real z0[2], z1[2];
+    sea_real xhat[SEA_N]; /* the estimate the last step used */
+    uint32_t started;     /* 0: the next sample is k = 0 */
+} sea_estimator;
+
 /* One controller instance; its members are internal. */
 typedef struct {
     sea_derived act;           /* the set in use: written by _init and the steps only */
@@ -86,6 +95,7 @@ typedef struct {
     uint32_t status;                /* _status of the last step                               */
     uint64_t ph[1]; /* reference phases in turns: top 64 bits of the fraction */
     uint32_t phl[1]; /* and the 32 below them */
+    sea_estimator est;
     uint64_t tick;
 } sea_ctrl;
 
@@ -108,6 +118,19 @@ int sea_step(sea_ctrl *c, const sea_real x[SEA_N], sea_real *u);
 /* As _step with the reference given: r = y_r, y_r', ..., y_r^(n). */
 int sea_step_ref(sea_ctrl *c, const sea_real x[SEA_N],
                  const sea_real r[SEA_N + 1], sea_real *u);
+/* As _step, from the measured states only: y[k] is the k-th state of sensors.measured. The
+ * estimator forms xhat (measured states as given, the others from derivative estimates),
+ * then the step is exactly _step with xhat. A non-finite y: SEA_EINPUT with the safe value,
+ * the estimator unchanged. */
+int sea_step_meas(sea_ctrl *c, const sea_real y[SEA_M], sea_real *u);
+/* As _step_ref, from the measured states only (a finite y advances the estimator even when r
+ * is not finite). */
+int sea_step_meas_ref(sea_ctrl *c, const sea_real y[SEA_M],
+                      const sea_real r[SEA_N + 1], sea_real *u);
+/* The estimate xhat the last _step_meas / _step_meas_ref used (zeros after _init). */
+void sea_estimate(const sea_ctrl *c, sea_real xhat[SEA_N]);
+/* The next sample is k = 0 again (e.g. after an encoder fault); call it from the steps' context. */
+void sea_reset_estimator(sea_ctrl *c);
 /* The SEA_S_... bits of the last step (SEA_S_NO_PARAMS while no set is in use). */
 uint32_t sea_status(const sea_ctrl *c);
 

@@ -282,7 +282,12 @@ static void sea_sim_tick(sea_sim_lane *ln, const sea_sim_config *cfg, size_t k)
         sea_reference(&ln->ctrl, xs);
         ln->r = (double)xs[0];
     }
-    rc = sea_step(&ln->ctrl, xm, &uc);
+    {
+        sea_real ym[SEA_M];
+        ym[0] = xm[0];
+        ym[1] = xm[2];
+        rc = sea_step_meas(&ln->ctrl, ym, &uc);
+    }
     u = (double)uc;
     ln->hold = u + 0.0;
     ln->bad_rc += (rc != SEA_OK) ? 1u : 0u;

@@ -264,6 +264,162 @@ static inline int sea_law(const sea_derived *d, const sea_real x[SEA_N],
     return rc;
 }
 
+/* ---- Estimator (SPEC Sec. 9): the measured states y, the rest from derivative estimates. ---- */
+
+/* The next sample is k = 0 of every derivative estimate. */
+static void sea_est_restart(sea_estimator *e)
+{
+    e->started = 0u;
+}
+
+/* Status bits of the non-finite entries of y: the bit of the state each one measures. */
+static inline uint32_t sea_check_meas(const sea_real y[SEA_M])
+{
+    uint32_t status = 0u;
+    if (!sea_finite(y[0])) {
+        status |= SEA_S_X0;
+    }
+    if (!sea_finite(y[1])) {
+        status |= SEA_S_X2;
+    }
+    return status;
+}
+
+/* Advance e by the finite sample y and form xhat from it: 0, or the overflow bit when a
+ * result is not finite (then e must not be kept). */
+static uint32_t sea_observe(sea_estimator *e, const sea_real y[SEA_M])
+{
+    uint32_t status = 0u;
+    if (e->started == 0u) { /* k = 0: D = 0 */
+        e->z0[0] = y[0];
+        e->z1[0] = 0.0;
+        e->z0[1] = y[1];
+        e->z1[1] = 0.0;
+        e->started = 1u;
+    } else {
+        {
+            const sea_real w = e->z0[0] + 0.001 * e->z1[0] - y[0];
+            const sea_real aw = fabs(w);
+            if (aw <= 0.0011) { /* inside the boundary layer: z0 lands on y */
+                e->z1[0] -= w * 1000.0;
+                e->z0[0] = y[0];
+            } else {
+                const sea_real excess = aw - 0.0011;
+                const sea_real s = (2.0 * excess) / (0.04743416490252569 + sqrt(0.0022500000000000003 + 4.0 * excess));
+                const sea_real sg = (w > 0.0) ? 1.0 : -1.0;
+                e->z1[0] -= sg * 1.1;
+                e->z0[0] = y[0] + sg * (s * s);
+            }
+        }
+        {
+            const sea_real w = e->z0[1] + 0.001 * e->z1[1] - y[1];
+            const sea_real aw = fabs(w);
+            if (aw <= 0.011000000000000001) { /* inside the boundary layer: z0 lands on y */
+                e->z1[1] -= w * 1000.0;
+                e->z0[1] = y[1];
+            } else {
+                const sea_real excess = aw - 0.011000000000000001;
+                const sea_real s = (2.0 * excess) / (0.15 + sqrt(0.0225 + 4.0 * excess));
+                const sea_real sg = (w > 0.0) ? 1.0 : -1.0;
+                e->z1[1] -= sg * 11.0;
+                e->z0[1] = y[1] + sg * (s * s);
+            }
+        }
+    }
+    e->xhat[0] = y[0];
+    e->xhat[1] = e->z1[0];
+    e->xhat[2] = y[1];
+    e->xhat[3] = e->z1[1];
+    if (!sea_finite(e->xhat[1])) {
+        status |= SEA_S_OVERFLOW;
+    }
+    if (!sea_finite(e->xhat[3])) {
+        status |= SEA_S_OVERFLOW;
+    }
+    if (!sea_finite(e->z0[0])) {
+        status |= SEA_S_OVERFLOW;
+    }
+    if (!sea_finite(e->z0[1])) {
+        status |= SEA_S_OVERFLOW;
+    }
+    return status;
+}
+
+/* Check y, then advance the estimator into a copy, kept only when everything is finite
+ * (c->est.xhat is then the estimate this step uses). Returns the status bits (0: usable). */
+static uint32_t sea_measure(sea_ctrl *c, const sea_real y[SEA_M])
+{
+    uint32_t status = sea_check_meas(y);
+    if (status == 0u) {
+        sea_estimator e = c->est;
+        status = sea_observe(&e, y);
+        if (status == 0u) {
+            c->est = e;
+        }
+    }
+    return status;
+}
+
+int sea_step_meas(sea_ctrl *c, const sea_real y[SEA_M], sea_real *u)
+{
+    int rc = SEA_EPARAM;
+    *u = 0.0;
+    if (sea_ready(c) != 0) {
+        uint32_t status = sea_measure(c, y);
+        if (status == 0u) {
+            sea_real r[SEA_N + 1], xs[SEA_N + 1];
+            sea_reference_jet(c, r);
+            sea_generators(r, xs);
+            rc = sea_law(&c->act, c->est.xhat, xs, u, &status);
+        } else {
+            *u = c->act.u_safe;
+            rc = SEA_EINPUT;
+        }
+        c->status = status;
+        c->tick += 1u;
+    }
+    return rc;
+}
+
+int sea_step_meas_ref(sea_ctrl *c, const sea_real y[SEA_M],
+                      const sea_real r[SEA_N + 1], sea_real *u)
+{
+    int rc = SEA_EPARAM;
+    *u = 0.0;
+    if (sea_ready(c) != 0) {
+        uint32_t status = sea_measure(c, y); /* a finite y is a sample whatever r is */
+        int i;
+        for (i = 0; i <= SEA_N; ++i) {
+            if (!sea_finite(r[i])) {
+                status |= SEA_S_R;
+            }
+        }
+        if (status == 0u) {
+            sea_real xs[SEA_N + 1];
+            sea_generators(r, xs);
+            rc = sea_law(&c->act, c->est.xhat, xs, u, &status);
+        } else {
+            *u = c->act.u_safe;
+            rc = SEA_EINPUT;
+        }
+        c->status = status;
+        c->tick += 1u;
+    }
+    return rc;
+}
+
+void sea_estimate(const sea_ctrl *c, sea_real xhat[SEA_N])
+{
+    int i;
+    for (i = 0; i < SEA_N; ++i) {
+        xhat[i] = c->est.xhat[i];
+    }
+}
+
+void sea_reset_estimator(sea_ctrl *c)
+{
+    sea_est_restart(&c->est);
+}
 void sea_default_params(sea_params *p)
 {
     static const sea_params defaults = {
@@ -278,6 +434,17 @@ int sea_init(sea_ctrl *c)
     sea_params p;
     sea_derived d;
     int rc;
+    {
+        int i;
+        for (i = 0; i < 2; ++i) {
+            c->est.z0[i] = 0.0;
+            c->est.z1[i] = 0.0;
+        }
+        for (i = 0; i < SEA_N; ++i) {
+            c->est.xhat[i] = 0.0;
+        }
+        c->est.started = 0u;
+    }
     c->tick = 0u;
     c->seq = 0u;
     c->seen = 0u;
