@@ -2,7 +2,8 @@
  * the linked ELF (with --gc-sections) shows what the controller costs in a firmware:
  * its own code plus the libm and libgcc code it pulls in.
  *
- * Build with -DPIL_HEADER='"sea.h"' -DPIL_PREFIX=sea -DPIL_N=SEA_N, link with startup.c,
+ * Build with -DPIL_HEADER='"sea.h"' -DPIL_PREFIX=sea -DPIL_N=SEA_N (and -DPIL_MEAS
+ * -DPIL_M=SEA_M for a controller with sensors:, whose Sec. 9 entry points are kept too), link with startup.c,
  * semihost.c and the controller object.
  */
 #include <stdint.h>
@@ -40,6 +41,13 @@ int main(void)
     FP_FN(_reference)(&ctrl, xs);
     rc += FP_FN(_step)(&ctrl, xv, &u);
     rc += FP_FN(_step_ref)(&ctrl, xv, rv, &u);
+#ifdef PIL_MEAS
+    FP_FN(_reset_estimator)(&ctrl);
+    rc += FP_FN(_step_meas)(&ctrl, xv, &u);
+    rc += FP_FN(_step_meas_ref)(&ctrl, xv, rv, &u);
+    FP_FN(_estimate)(&ctrl, xv);
+    u += xv[0];
+#endif
     rc += (int)(FP_FN(_status)(&ctrl) & 1u);
     x[0] = u + xs[0];
     return rc == 0 ? 0 : 1;

@@ -16,6 +16,9 @@
  *   - _status agrees with the return code: EINPUT has an x, r or overflow bit, OK none
  *     of the x and r bits;
  *   - both steps advance the tick by exactly one (mod 2^64), set_tick/tick round-trip.
+ * Built with -DFUZZ_MEAS (a controller with sensors:), it drives _step_meas, _step_meas_ref
+ * and _reset_estimator too, with the same checks, and: a non-finite y leaves the estimator
+ * byte-for-byte unchanged; _estimate is always finite.
  * Every array the controller sees is a heap block of exactly the documented size, so
  * AddressSanitizer catches any access past it.
  *
@@ -203,10 +206,11 @@ static uint64_t random_tick(void)
     }
 }
 
-#define CHECKS 9
+#define CHECKS 11
 static const char *const check_names[CHECKS] = {
     "bad_rc", "eparam_changed_state", "accepted_invalid", "u_not_finite", "u_outside_limits",
     "einput_not_safe_value", "tick_not_advanced", "set_tick_roundtrip", "status_inconsistent",
+    "bad_y_changed_estimator", "estimate_not_finite",
 };
 static unsigned long violations[CHECKS];
 
@@ -228,6 +232,11 @@ int main(int argc, char **argv)
     real *r = malloc((NX + 1) * sizeof *r);
     real *xs = malloc((NX + 1) * sizeof *xs);
     real *u = malloc(sizeof *u);
+#ifdef FUZZ_MEAS
+    real *y = malloc(MACRO(_M) * sizeof *y);
+    real *xhat = malloc(NX * sizeof *xhat);
+    FN(_estimator) *est = malloc(sizeof *est);
+#endif
     int j, failed = 0;
     uint32_t status, input_bits = MACRO(_S_R);
 
@@ -298,6 +307,36 @@ int main(int argc, char **argv)
             x[j] = state_value();
         }
         *u = (real)NAN;
+#ifdef FUZZ_MEAS
+        if (op >= 12) {
+            int bad_y = 0;
+            if (below(64) == 0) {
+                FN(_reset_estimator)(c);
+            }
+            for (j = 0; j < MACRO(_M); ++j) {
+                y[j] = below(2) ? x[j] : (real)((double)x[j] * 1e-3); /* smaller steps than x: both branches */
+                bad_y = bad_y || !isfinite(y[j]);
+            }
+            memcpy(est, &c->est, sizeof *est);
+            if (op < 16) {
+                rc = FN(_step_meas)(c, y, u);
+            } else {
+                for (j = 0; j <= NX; ++j) {
+                    r[j] = state_value();
+                }
+                rc = FN(_step_meas_ref)(c, y, r, u);
+            }
+            if (bad_y && memcmp(est, &c->est, sizeof *est) != 0) {
+                violation(9, i, "estimator modified by a non-finite y", 0.0, 0.0);
+            }
+            FN(_estimate)(c, xhat);
+            for (j = 0; j < NX; ++j) {
+                if (!isfinite(xhat[j])) {
+                    violation(10, i, "xhat", (double)j, (double)xhat[j]);
+                }
+            }
+        } else
+#endif
         if (op < 12) {
             rc = FN(_step)(c, x, u);
         } else {
@@ -351,5 +390,10 @@ int main(int argc, char **argv)
     free(r);
     free(xs);
     free(u);
+#ifdef FUZZ_MEAS
+    free(y);
+    free(xhat);
+    free(est);
+#endif
     return failed;
 }

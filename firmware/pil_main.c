@@ -12,6 +12,8 @@
  *                   flag is 1 steps with x = x* + pil_x[k], x* from _reference on the
  *                   target just before the step (outside the marks): zero or tiny
  *                   errors exactly, for the adversarial instruction counts
+ *   PIL_MEAS        with PIL_M=<NAME>_M: the rows are the measured states y of a controller
+ *                   with sensors:, stepped with _step_meas (_step_meas_ref with PIL_HAVE_REF)
  *   PIL_STACK_PROBE (target only: paint the stack below main's frame before each
  *                    step and print "STACK <peak bytes>" after PIL END)
  *
@@ -39,8 +41,18 @@ typedef PIL_FN(_ctrl) pil_ctrl;
 #include "pil_data.h"
 
 /* Compile-time checks (C99 has no _Static_assert). */
+#ifdef PIL_MEAS
+#ifdef PIL_HAVE_REL
+#error "PIL_HAVE_REL steps x* + x: not for measured-state rows"
+#endif
+typedef char pil_check_n[(PIL_DATA_N == PIL_M) ? 1 : -1];
+#else
 typedef char pil_check_n[(PIL_DATA_N == PIL_N) ? 1 : -1];
+#endif
 typedef char pil_check_real[(PIL_REAL_SIZE == sizeof(pil_real)) ? 1 : -1];
+#ifdef PIL_HAVE_REF
+typedef char pil_check_r[(sizeof pil_r[0] == (PIL_N + 1) * sizeof(pil_real)) ? 1 : -1];
+#endif
 
 void pil_mark_begin(void);
 void pil_mark_end(void);
@@ -172,7 +184,11 @@ int main(void)
         const pil_real *x = pil_x[k];
 #endif
         pil_mark_begin();
-#ifdef PIL_HAVE_REF
+#if defined(PIL_MEAS) && defined(PIL_HAVE_REF)
+        rc = PIL_FN(_step_meas_ref)(&ctrl, x, pil_r[k], &u);
+#elif defined(PIL_MEAS)
+        rc = PIL_FN(_step_meas)(&ctrl, x, &u);
+#elif defined(PIL_HAVE_REF)
         rc = PIL_FN(_step_ref)(&ctrl, x, pil_r[k], &u);
 #else
         rc = PIL_FN(_step)(&ctrl, x, &u);

@@ -13,7 +13,7 @@ from typing import Container, Sequence
 
 from ftcgen.firmware.toolchain import (CPU_FLAGS, FIRMWARE_DIR, HARNESS_FLAGS, LINK_FLAGS,
                                        LINKER_SCRIPT, FirmwareError, compile_object,
-                                       harness_defines, newlib_libm, run)
+                                       harness_defines, newlib_libm, run, sensor_defines)
 
 FOOTPRINT_SOURCES = ("startup.c", "semihost.c", "footprint_main.c")
 # Soft-float and other helpers follow the libgcc naming scheme.
@@ -206,7 +206,8 @@ def link_footprint(controller_obj: Path, header_dir: Path, name: str, out_dir: P
     out_dir.mkdir(parents=True, exist_ok=True)
     elf, mapf = out_dir / f"{name}_footprint.elf", out_dir / f"{name}_footprint.map"
     objs = [compile_object(firmware_dir / src, out_dir, include_dirs=[header_dir],
-                           defines=harness_defines(name), flags=HARNESS_FLAGS)
+                           defines=[*harness_defines(name), *sensor_defines(Path(header_dir) / f"{name}.h", name)],
+                           flags=HARNESS_FLAGS)
             for src in FOOTPRINT_SOURCES]
     run(["arm-none-eabi-gcc", *CPU_FLAGS, *objs, controller_obj, "-T", firmware_dir / LINKER_SCRIPT,
          *LINK_FLAGS, f"-Wl,-Map={mapf}", "-lm", "-o", elf])

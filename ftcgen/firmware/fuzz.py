@@ -34,9 +34,11 @@ def build_fuzz(controller_c: Path, name: str, real: str, out_dir: Path, *,
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     exe = out_dir / f"{name}_fuzz"
+    header = (Path(controller_c).parent / f"{name}.h").read_text(encoding="utf-8")
+    meas = ["-DFUZZ_MEAS"] if f"#define {name.upper()}_M " in header else []  # sensors: _step_meas too
     run([cc or os.environ.get("CC", "gcc"), *FUZZ_FLAGS,
          *SANITIZE_FLAGS, f'-DFUZZ_HEADER="{name}.h"', f"-DFUZZ_PREFIX={name}",
-         f"-DFUZZ_NAME={name.upper()}", *(["-DFUZZ_FLOAT"] if real == "float" else []),
+         f"-DFUZZ_NAME={name.upper()}", *(["-DFUZZ_FLOAT"] if real == "float" else []), *meas,
          f"-I{Path(controller_c).parent}", firmware_dir / "fuzz_main.c", controller_c,
          "-lm", "-o", exe])
     return exe

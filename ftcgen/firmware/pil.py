@@ -22,7 +22,7 @@ from ftcgen.codegen.printer import hex_literal
 from ftcgen.model import Scalar
 from ftcgen.firmware.toolchain import (FIRMWARE_DIR, HARNESS_FLAGS, LINK_FLAGS, LINKER_SCRIPT,
                                        FirmwareError, compile_object, harness_defines,
-                                       qemu_version, run)
+                                       qemu_version, run, sensor_defines)
 
 QEMU_MACHINE = ("-M", "mps2-an386", "-nographic", "-semihosting")
 HARNESS_SOURCES = ("startup.c", "semihost.c", "pil_main.c")
@@ -64,8 +64,10 @@ def pil_data_text(x: np.ndarray, r: np.ndarray | None = None,
     parts.append(_c_array("pil_x", x, single))
     if r is not None:
         r = np.asarray(r)
-        if r.dtype != x.dtype or r.shape != (x.shape[0], x.shape[1] + 1):
-            raise ValueError(f"r must be {x.dtype} of shape {(x.shape[0], x.shape[1] + 1)}")
+        # (ticks, n + 1); rows of measured states (PIL_MEAS) have m < n columns, so the harness
+        # checks the width against PIL_N at compile time.
+        if r.dtype != x.dtype or r.ndim != 2 or r.shape[0] != x.shape[0] or r.shape[1] < x.shape[1] + 1:
+            raise ValueError(f"r must be {x.dtype} of shape {(x.shape[0], 'n + 1')}")
         parts.append("#define PIL_HAVE_REF 1\n")
         parts.append(_c_array("pil_r", r, single))
     if rel is not None:
@@ -191,20 +193,32 @@ def run_host(exe: Path, dtype: np.dtype | type, *, timeout: float = 60.0) -> Pil
 def pil(controller_c: Path, name: str, x: np.ndarray, workdir: Path,
         r: np.ndarray | None = None, start_tick: int | None = None, *,
         host: bool = False, timeout: float = 60.0, defines: Sequence[str] = (),
-        rel: np.ndarray | None = None) -> PilResult:
+        rel: np.ndarray | None = None, meas: bool = False) -> PilResult:
     """One call: write data, build, run in qemu (or natively with ``host=True``).
 
     ``defines`` go to the target harness build only (e.g. ``PIL_STACK_PROBE``); ``rel``
-    marks the ticks stepped with x* + x (see ``pil_data_text``).
+    marks the ticks stepped with x* + x (see ``pil_data_text``). With ``meas`` the rows
+    are the measured states and the steps are ``_step_meas`` (``_step_meas_ref`` with r).
     """
     workdir = Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
     x = np.asarray(x)
     data = write_pil_data(workdir / "pil_data.h", x, r, start_tick, rel)
+    both = meas_defines(Path(controller_c), name, meas)
     if host:
-        return run_host(build_host([controller_c], name, data, workdir), x.dtype, timeout=timeout)
-    return run_pil(build_pil(controller_c, name, data, workdir, defines=defines), x.dtype,
+        return run_host(build_host([controller_c], name, data, workdir, defines=both), x.dtype, timeout=timeout)
+    return run_pil(build_pil(controller_c, name, data, workdir, defines=[*defines, *both]), x.dtype,
                    timeout=timeout)
+
+
+def meas_defines(controller_c: Path, name: str, meas: bool) -> list[str]:
+    """The harness macros of ``_step_meas`` rows; refused for a controller without sensors."""
+    if not meas:
+        return []
+    found = sensor_defines(Path(controller_c).with_suffix(".h"), name)
+    if not found:
+        raise FirmwareError(f"{name} has no sensors: section, so no _step_meas to run")
+    return found
 
 
 # ------------------------------------------------------------ instruction counts

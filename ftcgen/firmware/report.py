@@ -65,20 +65,26 @@ class Recording:
     r: np.ndarray | None  # reference jets passed to _step_ref (None: _step was used)
     u: np.ndarray
     rc: np.ndarray
+    xhat: np.ndarray | None = None  # meas: the estimate of each _step_meas (what _step would be given)
 
 
 def record_loop(model: Model, unit: CUnit, c_file: Path, workdir: Path, ticks: int = LOOP_TICKS,
-                start_tick: int = 0, step_ref: bool = False) -> Recording:
-    """Run the model's closed loop on the host bench with the C compiled by cffi."""
+                start_tick: int = 0, step_ref: bool = False, meas: bool = False) -> Recording:
+    """Run the model's closed loop on the host bench with the C compiled by cffi.
+
+    ``meas`` runs it encoder-only (``_step_meas``): the recording holds the measured states y.
+    """
     from ftcgen.sim import closedloop
     from ftcgen.sim.cbuild import compile_unit
+    from ftcgen.sim.estimators import MeasuredController
     from ftcgen.sim.reference import ReferenceLaw
 
     c_file = Path(c_file)
     files = {p.name: p.read_text(encoding="utf-8") for p in (c_file.with_suffix(".h"), c_file)}
     module = compile_unit(unit, files, Path(workdir))
-    ctrl = module.new()
-    ctrl.set_tick(start_tick)
+    raw = module.new()
+    raw.set_tick(start_tick)
+    ctrl = MeasuredController(raw) if meas else raw
     law = ReferenceLaw(model) if step_ref else None
     trace = closedloop.run(model, ctrl, law, ticks=ticks, use_step_ref=step_ref)
     dtype = module.dtype
@@ -86,8 +92,10 @@ def record_loop(model: Model, unit: CUnit, c_file: Path, workdir: Path, ticks: i
     if law is not None:
         r = np.array([law.reference_jet(start_tick + k, exact_time=True) for k in range(ticks)])
         r = r.astype(dtype)
-    return Recording(start_tick, trace.measured.astype(dtype), r, trace.u.astype(dtype),
-                     trace.rc.astype(int))
+    x, xhat = trace.measured.astype(dtype), None
+    if isinstance(ctrl, MeasuredController):
+        x, xhat = np.array(ctrl.samples).astype(dtype), np.array(ctrl.estimates).astype(dtype)
+    return Recording(start_tick, x, r, trace.u.astype(dtype), trace.rc.astype(int), xhat)
 
 
 @dataclass

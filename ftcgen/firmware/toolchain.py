@@ -171,6 +171,12 @@ def harness_defines(name: str) -> list[str]:
     return [f'PIL_HEADER="{name}.h"', f"PIL_PREFIX={name}", f"PIL_N={name.upper()}_N"]
 
 
+def sensor_defines(header: Path, name: str) -> list[str]:
+    """``PIL_MEAS`` and ``PIL_M`` when the controller's header declares ``_step_meas`` (sensors:), else none."""
+    text = Path(header).read_text(encoding="utf-8")
+    return ["PIL_MEAS", f"PIL_M={name.upper()}_M"] if f"#define {name.upper()}_M " in text else []
+
+
 def compile_object(source: Path, out_dir: Path | None = None, *,
                    include_dirs: Sequence[Path] = (), defines: Sequence[str] = (),
                    extra_flags: Sequence[str] = (), flags: Sequence[str] = TARGET_FLAGS) -> Path:

@@ -109,3 +109,42 @@ def test_adversarial_inputs_on_target_match_host(scalar: str, gen: Path, tmp_pat
     assert (target.codes[finite & (rel == 1)] == 0).all()  # zero and subnormal errors: OK
     assert (target.codes[~finite] != 0).all()  # NaN or Inf in x: EINPUT
     assert_close(target.u, host.u, RTOL[scalar])
+
+
+PENDULUM = ROOT / "examples" / "pendulum_drive.yaml"
+DIFFERENCE = ("sensors.estimator=difference", "sensors.lipschitz=null", "sensors.cutoff_hz={q_l: 100, q_m: 0}")
+MEAS_CASES = [
+    # (model, scalar, overrides, use _step_meas_ref): encoder-only, the rows are y (SPEC Sec. 9)
+    (SEA, "float", (), False),
+    (SEA, "double", (), False),
+    (SEA, "float", (), True),
+    (SEA, "float", DIFFERENCE, False),
+    # The pendulum in double only: its current estimate (D_w - phi_2) / g_2 subtracts two terms
+    # near 100 A of equivalent scale, so one ulp of newlib's sinf against glibc's reaches the
+    # float u at 2e-5 relative, past the float tolerance; sea covers the float build.
+    (PENDULUM, "double", (), False),
+    (PENDULUM, "double", ("controller.spow=fast",), True),
+]
+MEAS_IDS = [f"{m.stem}-{s}" + ("-difference" if ov == DIFFERENCE else "-fastpow" if ov else "")
+            + ("-step_meas_ref" if ref else "") for m, s, ov, ref in MEAS_CASES]
+
+
+@pytest.mark.parametrize("model_path,scalar,overrides,step_ref", MEAS_CASES, ids=MEAS_IDS)
+def test_pil_step_meas_matches_host(model_path: Path, scalar: str, overrides: tuple[str, ...], step_ref: bool,
+                                    gen: Path, tmp_path: Path) -> None:
+    """The encoder-only loop: y replayed through _step_meas on the target gives the host's u."""
+    need(QEMU, newlib=True)
+    host_cc()
+    model, unit, c_file = sources(model_path, scalar, overrides, gen)
+    rec = record_loop(model, unit, c_file, tmp_path / "host", TICKS, 0, step_ref, meas=True)
+    assert model.sensors is not None and rec.x.shape == (TICKS, len(model.sensors.measured))
+    assert np.all(np.isfinite(rec.u)) and np.max(np.abs(rec.u)) > 0
+    res = pil.pil(c_file, unit.name, rec.x, tmp_path / "pil", r=rec.r, meas=True)
+    assert res.codes.tolist() == rec.rc.tolist()
+    assert_close(res.u, rec.u, RTOL[scalar])
+
+
+def test_pil_step_meas_refuses_a_full_state_controller(gen: Path, tmp_path: Path) -> None:
+    model, unit, c_file = sources(FLEX, "float", (), gen)
+    with pytest.raises(pil.FirmwareError, match="no sensors"):
+        pil.pil(c_file, unit.name, np.zeros((2, 2), dtype=np.float32), tmp_path, meas=True)
