@@ -238,11 +238,16 @@ def report_text(model_path: str, clock_mhz: float = DEFAULT_CLOCK_MHZ) -> str:
     if not (clock_mhz > 0 and clock_mhz < 1e4):
         raise ValueError(f"clock must be in (0, 10000) MHz, got {clock_mhz}")
     toolchain.require()
+    from ftcgen.firmware import meas_cost
+
     model = load_model(model_path)
     with tempfile.TemporaryDirectory(prefix="ftcgen-report-") as tmp:
         reports = [measure(model_path, s, Path(tmp) / s) for s in SCALARS]
-    return render_markdown(model.name, str(model_path), reports, clock_mhz, model.controller.rate_hz,
+        costs = [meas_cost.measure_meas(model_path, s, Path(tmp) / f"meas_{s}") for s in SCALARS] \
+            if model.sensors is not None else []
+    text = render_markdown(model.name, str(model_path), reports, clock_mhz, model.controller.rate_hz,
                            model.codegen.scalar.value)
+    return text + ("\n".join(["", *meas_cost.render(model.name, costs, clock_mhz), ""]) if costs else "")
 
 
 def write_report(model_path: str, out_path: str | Path, clock_mhz: float = DEFAULT_CLOCK_MHZ) -> Path:

@@ -1,0 +1,98 @@
+"""Cortex-M4F cost of the estimator (SPEC Sec. 9): instructions per ``_step_meas`` and flash.
+
+The encoder-only closed loop is recorded on the host bench for one reference period;
+its samples y are replayed through ``_step_meas`` on QEMU, and the estimates it used
+through ``_step`` in a second run of the same build. Both steps then do the same law
+work tick for tick, so the difference per tick is exactly what the estimator costs.
+Flash is the controller object's ``.text + .data`` against the same model built
+without ``sensors:``.
+"""
+
+from __future__ import annotations
+
+import statistics
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from ftcgen.firmware import footprint, pil, toolchain, worstcase
+from ftcgen.firmware.report import generate_system, record_loop
+from ftcgen.firmware.worstcase import DEFAULT_CLOCK_MHZ, markdown_table
+from ftcgen.model import Estimator
+
+GOAL = {Estimator.DIFFERENCE: 60, Estimator.LEVANT: 120}  # instructions added to the float step (issue 11)
+
+
+@dataclass(frozen=True)
+class MeasCost:
+    """One scalar type of one estimator configuration."""
+
+    scalar: str
+    estimator: Estimator
+    ticks: int
+    meas: list[int]  # instructions of _step_meas, per tick of the period
+    step: list[int]  # of _step on the estimate _step_meas used, same ticks
+    flash: int  # controller .text + .data with sensors:
+    flash_full: int  # the same without sensors:
+
+    @property
+    def added(self) -> list[int]:
+        return [a - b for a, b in zip(self.meas, self.step)]
+
+    @property
+    def median_added(self) -> int:
+        return int(statistics.median_low(self.added))
+
+    @property
+    def worst_added(self) -> int:
+        return max(self.added)
+
+
+def _flash(c_file: Path, workdir: Path) -> int:
+    text, data, _ = footprint.section_sizes(toolchain.compile_object(c_file, workdir))
+    return text + data
+
+
+def measure_meas(model_path: str | Path, scalar: str, workdir: Path, overrides: Sequence[str] = ()) -> MeasCost:
+    """Record, replay and count one configuration (needs the cross tools and QEMU)."""
+    workdir = Path(workdir)
+    model, system, unit, c_file = generate_system(model_path, scalar, workdir / "src", overrides)
+    if model.sensors is None:
+        raise toolchain.FirmwareError(f"{model_path} has no sensors: section")
+    period = worstcase.reference_period(model, system)
+    rec = record_loop(model, unit, c_file, workdir / "host", ticks=period.ticks, meas=True)
+    assert rec.xhat is not None
+    check = pil.pil(c_file, unit.name, rec.x, workdir / "check", meas=True, timeout=600.0)
+    if not np.array_equal(check.codes, rec.rc):
+        raise toolchain.FirmwareError(f"PIL run of {unit.name}_step_meas ({scalar}) disagrees with the host bench")
+    meas = pil.step_totals(worstcase.trace(c_file, unit.name, rec.x, workdir / "meas", meas=True))
+    step = pil.step_totals(worstcase.trace(c_file, unit.name, rec.xhat, workdir / "step"))
+    _, _, _, full_c = generate_system(model_path, scalar, workdir / "full", [*overrides, "sensors=null"])
+    return MeasCost(scalar, model.sensors.estimator, period.ticks, meas, step,
+                    _flash(c_file, workdir / "obj"), _flash(full_c, workdir / "obj_full"))
+
+
+def render(name: str, costs: Sequence[MeasCost], clock_mhz: float = DEFAULT_CLOCK_MHZ) -> list[str]:
+    """The report's section on ``_step_meas`` (markdown lines), one column per cost."""
+    cols = [f"{c.estimator.value} {c.scalar}" for c in costs]
+    rows = [
+        ["median `_step_meas` (instructions)", *(int(statistics.median_low(c.meas)) for c in costs)],
+        ["worst `_step_meas` over the period (instructions)", *(max(c.meas) for c in costs)],
+        ["median `_step` on the same estimate", *(int(statistics.median_low(c.step)) for c in costs)],
+        ["**estimator: median added per step**", *(f"**{c.median_added}**" for c in costs)],
+        ["estimator: worst added per step", *(c.worst_added for c in costs)],
+        ["goal for the float step (added, instructions)",
+         *(f"{GOAL[c.estimator]} ({'met' if c.worst_added <= GOAL[c.estimator] else 'missed'})"
+           if c.scalar == "float" else "-" for c in costs)],
+        [f"median `_step_meas` at {clock_mhz:g} MHz, us", *(f"{worstcase.micros(int(statistics.median_low(c.meas)), clock_mhz):.2f}" for c in costs)],
+        ["controller `.text + .data` (B)", *(c.flash for c in costs)],
+        ["the same without `sensors:` (B)", *(c.flash_full for c in costs)],
+        ["**flash of the estimator (B)**", *(f"**{c.flash - c.flash_full}**" for c in costs)],
+    ]
+    return [f"## Encoder-only step `{name}_step_meas` (SPEC Sec. 9)", "",
+            f"The encoder-only loop recorded on the host for one reference period ({costs[0].ticks} ticks), its "
+            f"samples replayed through `{name}_step_meas` on QEMU and the estimates it used through `{name}_step` "
+            "(same build, same law work per tick): the difference is the estimator's cost.", "",
+            *markdown_table(["", *cols], rows)]
