@@ -21,8 +21,8 @@ controller:
   u_limits: [-1.0, 1.0]
 sensors:                    # the paper's rig: two encoders, nothing else (SPEC Sec. 9)
   measured: [q_l, q_m]      # y[0] = q_l, y[1] = q_m of sea_step_meas
-  estimator: levant
-  lipschitz: {q_l: 1000, q_m: 10000}  # rad/s^2, bounds on |q_l''| and |q_m''|
+  estimator: difference     # the table of BENCHMARKS.md "Encoder-only velocity estimators"
+  cutoff_hz: 50             # low-pass: a third less chattering at tau = -0.15, 5x less at tau = 0
 simulation:
   duration: 4.0
   substeps: 10

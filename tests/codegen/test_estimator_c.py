@@ -18,14 +18,16 @@ from ftcgen.sim.estimators import EstimatorReference
 
 OK, EPARAM, EINPUT = 0, 1, 2
 SEA, PENDULUM = ROOT / "sea.yaml", ROOT / "examples" / "pendulum_drive.yaml"
-DIFFERENCE = ["sensors.estimator=difference", "sensors.lipschitz=null", "sensors.cutoff_hz={q_l: 50, q_m: 0}"]
+DIFFERENCE = ["sensors.cutoff_hz={q_l: 50, q_m: 0}"]  # sea.yaml ships difference at 50 Hz on both
+LEVANT = ["sensors.estimator=levant", "sensors.cutoff_hz=null", "sensors.lipschitz={q_l: 1000, q_m: 10000}"]
 VARIANTS = {
-    "sea_levant": (SEA, []),
-    "sea_levant_float": (SEA, ["controller.scalar=float"]),
+    "sea_levant": (SEA, LEVANT),
+    "sea_levant_float": (SEA, [*LEVANT, "controller.scalar=float"]),
     "sea_difference": (SEA, DIFFERENCE),
+    "sea_difference_float": (SEA, ["controller.scalar=float"]),
     "sea_difference_float_fast_recurrence": (SEA, [*DIFFERENCE, "controller.scalar=float", "controller.spow=fast",
                                                    "controller.trig=recurrence"]),
-    "sea_levant_fast": (SEA, ["controller.spow=fast"]),
+    "sea_levant_fast": (SEA, [*LEVANT, "controller.spow=fast"]),
     "pendulum_levant": (PENDULUM, ["sensors.lipschitz=200"]),
     "pendulum_difference_float": (PENDULUM, ["sensors.estimator=difference", "sensors.lipschitz=null",
                                              "controller.scalar=float"]),

@@ -23,16 +23,16 @@ QEMU = (*CROSS, "qemu-system-arm")
 # with the SEA (whose examples run spow: libm, trig: exact) the other three of spow libm|fast
 # x trig exact|recurrence, so every scalar x spow x trig configuration is built and analysed.
 FAST, RECURRENCE = "controller.spow=fast", "controller.trig=recurrence"
-# sea.yaml and pendulum_drive.yaml are encoder-only with levant: also the difference estimator
-# (with a low-pass on one encoder) and the full-state sea.
-DIFFERENCE = ("sensors.estimator=difference", "sensors.lipschitz=null", "sensors.cutoff_hz={q_l: 100, q_m: 0}")
+# sea.yaml is encoder-only with difference, pendulum_drive.yaml with levant: also sea with levant
+# and the full-state sea.
+LEVANT = ("sensors.estimator=levant", "sensors.cutoff_hz=null", "sensors.lipschitz={q_l: 1000, q_m: 10000}")
 FULL_STATE = "sensors=null"
 VARIANTS = [(ROOT / "examples" / "flexible_joint.yaml", ("reference=external",)),
             (ROOT / "examples" / "flexible_joint.yaml", ("reference=0.1*t**2 + sin(3*t)",)),
             (ROOT / "sea.yaml", (FAST,)),
             (ROOT / "sea.yaml", (RECURRENCE,)),
             (ROOT / "sea.yaml", (FAST, RECURRENCE)),
-            (ROOT / "sea.yaml", (*DIFFERENCE, FAST)),
+            (ROOT / "sea.yaml", (*LEVANT, FAST)),
             (ROOT / "sea.yaml", (FULL_STATE,))]
 
 CONFIGS = [(path, scalar, ()) for path in EXAMPLES for scalar in SCALARS] + \
@@ -41,7 +41,7 @@ CONFIGS = [(path, scalar, ()) for path in EXAMPLES for scalar in SCALARS] + \
 
 def config_id(path: Path, scalar: str, overrides: Sequence[str] = ()) -> str:
     tags = {"reference=external": "-external", FAST: "-fastpow", RECURRENCE: "-recurrence",
-            DIFFERENCE[0]: "-difference", DIFFERENCE[1]: "", DIFFERENCE[2]: "", FULL_STATE: "-full_state"}
+            LEVANT[0]: "-levant", LEVANT[1]: "", LEVANT[2]: "", FULL_STATE: "-full_state"}
     tag = "".join(tags.get(o, "-ref_t") for o in overrides)
     return f"{path.stem}{tag}-{scalar}"
 

@@ -112,20 +112,20 @@ def test_adversarial_inputs_on_target_match_host(scalar: str, gen: Path, tmp_pat
 
 
 PENDULUM = ROOT / "examples" / "pendulum_drive.yaml"
-DIFFERENCE = ("sensors.estimator=difference", "sensors.lipschitz=null", "sensors.cutoff_hz={q_l: 100, q_m: 0}")
+LEVANT = ("sensors.estimator=levant", "sensors.cutoff_hz=null", "sensors.lipschitz={q_l: 1000, q_m: 10000}")
 MEAS_CASES = [
     # (model, scalar, overrides, use _step_meas_ref): encoder-only, the rows are y (SPEC Sec. 9)
     (SEA, "float", (), False),
     (SEA, "double", (), False),
     (SEA, "float", (), True),
-    (SEA, "float", DIFFERENCE, False),
+    (SEA, "float", LEVANT, False),
     # The pendulum in double only: its current estimate (D_w - phi_2) / g_2 subtracts two terms
     # near 100 A of equivalent scale, so one ulp of newlib's sinf against glibc's reaches the
     # float u at 2e-5 relative, past the float tolerance; sea covers the float build.
     (PENDULUM, "double", (), False),
     (PENDULUM, "double", ("controller.spow=fast",), True),
 ]
-MEAS_IDS = [f"{m.stem}-{s}" + ("-difference" if ov == DIFFERENCE else "-fastpow" if ov else "")
+MEAS_IDS = [f"{m.stem}-{s}" + ("-levant" if ov == LEVANT else "-fastpow" if ov else "")
             + ("-step_meas_ref" if ref else "") for m, s, ov, ref in MEAS_CASES]
 
 

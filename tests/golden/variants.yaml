@@ -18,9 +18,9 @@ double_integrator:  {model: examples/double_integrator.yaml, set: []}
 chain6:             {model: tests/models/chain6.yaml, set: []}
 chain6_float_fast_recurrence: {model: tests/models/chain6.yaml, set: [controller.scalar=float, controller.spow=fast, controller.trig=recurrence]}
 pure_chain3:        {model: tests/models/pure_chain3.yaml, set: []}
-# Encoder-only (sensors:): sea.yaml itself is levant; the rest cover the other estimator, float, the
+# Encoder-only (sensors:): sea.yaml itself is difference; the rest cover the other estimator, float, the
 # fast power and recurrence trig, and the n = 3 example whose current estimate goes through sin(th).
 sea_full_state:     {model: sea.yaml, set: [sensors=null]}
-sea_difference_float_fast: {model: sea.yaml, set: [sensors.estimator=difference, sensors.lipschitz=null, "sensors.cutoff_hz={q_l: 100, q_m: 0}", controller.scalar=float, controller.spow=fast]}
+sea_levant_float_fast: {model: sea.yaml, set: [sensors.estimator=levant, sensors.cutoff_hz=null, "sensors.lipschitz={q_l: 1000, q_m: 10000}", controller.scalar=float, controller.spow=fast]}
 pendulum_drive:     {model: examples/pendulum_drive.yaml, set: []}
 pendulum_drive_float_fast_recurrence: {model: examples/pendulum_drive.yaml, set: [controller.scalar=float, controller.spow=fast, controller.trig=recurrence]}

@@ -31,6 +31,8 @@ RTOL = {"double": 1e-12, "float": 1e-4}
 TICKS = 1500
 WITH_SENSORS = [p for p in EXAMPLES if load_model(p).sensors is not None]
 CUTOFF_HZ = 50.0  # exercises the low-pass (a < 1)
+# L of the examples that ship difference, as a levant file would give it (bounds on |x_i''|).
+LEVANT_L = {"sea": {"q_l": 1000.0, "q_m": 10000.0}}
 LEVANT_SCALE = 0.1  # L below the file's: the differentiator leaves its boundary layer, yet contracts
 
 
@@ -41,8 +43,8 @@ def _estimator_sets(model: Model, estimator: str) -> list[str]:
     common = [f"simulation.quantize={quantize}", f"sensors.estimator={estimator}"]
     if estimator == "difference":
         return [*common, "sensors.lipschitz=null", f"sensors.cutoff_hz={CUTOFF_HZ}"]
-    base = dict(model.sensors.tuning) if model.sensors.estimator.value == "levant" else {}
-    L = {s: LEVANT_SCALE * base.get(s, 1e4) for s in model.sensors.tuning}
+    base = dict(model.sensors.tuning) if model.sensors.estimator.value == "levant" else LEVANT_L[model.name]
+    L = {s: LEVANT_SCALE * base[s] for s in model.sensors.tuning}
     return [*common, "sensors.cutoff_hz=null", "sensors.lipschitz={" + ", ".join(f"{s}: {v!r}" for s, v in L.items()) + "}"]
 
 

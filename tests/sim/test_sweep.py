@@ -37,11 +37,11 @@ SEA, FLEX = ROOT / "sea.yaml", ROOT / "examples" / "flexible_joint.yaml"
 SENSORS_SEA = ["simulation.quantize={q_l: 1.534e-3, q_m: 7.67e-4}",
                "simulation.estimate_velocity={dq_l: {of: q_l, cutoff_hz: 100}, dq_m: {of: q_m}}", "sensors=null"]
 CONFIGS = {
-    "sea": (SEA, []),  # Coulomb friction on the motor (tanh), ideal encoders, levant velocities in the C
+    "sea": (SEA, []),  # Coulomb friction on the motor (tanh), ideal encoders, velocities estimated in the C
     "sea_full_state": (SEA, ["sensors=null"]),  # _step on the true state
-    "sea_encoders_difference_float": (SEA, ["simulation.quantize={q_l: 1.534e-3, q_m: 7.67e-4}", "controller.scalar=float",
-                                            "sensors.estimator=difference", "sensors.lipschitz=null",
-                                            "sensors.cutoff_hz={q_l: 100, q_m: 0}", "simulation.duration=2.0"]),
+    "sea_encoders_levant_float": (SEA, ["simulation.quantize={q_l: 1.534e-3, q_m: 7.67e-4}", "controller.scalar=float",
+                                        "sensors.estimator=levant", "sensors.cutoff_hz=null",
+                                        "sensors.lipschitz={q_l: 1000, q_m: 10000}", "simulation.duration=2.0"]),
     "pendulum_drive": (ROOT / "examples" / "pendulum_drive.yaml", ["simulation.quantize={th: 1.534e-3}"]),
     "sea_sensors_float": (SEA, [*SENSORS_SEA, "controller.scalar=float", "simulation.input_bias=0.002",
                                 "simulation.x0=[0.1, 0, 0.1, 0]", "simulation.duration=2.0"]),

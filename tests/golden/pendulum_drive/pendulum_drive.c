@@ -363,7 +363,8 @@ static uint32_t pendulum_drive_measure(pendulum_drive_ctrl *c, const pendulum_dr
 {
     uint32_t status = pendulum_drive_check_meas(y);
     if (status == 0u) {
-        pendulum_drive_estimator e = c->est;
+        pendulum_drive_estimator e;
+        e = c->est; /* assigned, not initialised: cppcheck reads a struct initialiser as MISRA 9.3 */
         status = pendulum_drive_observe(&e, y);
         if (status == 0u) {
             c->est = e;

@@ -551,55 +551,25 @@ static uint32_t sea_observe(sea_estimator *e, const sea_real y[SEA_M])
 {
     uint32_t status = 0u;
     if (e->started == 0u) { /* k = 0: D = 0 */
-        e->z0[0] = y[0];
-        e->z1[0] = 0.0f;
-        e->z0[1] = y[1];
-        e->z1[1] = 0.0f;
+        e->prev[0] = y[0];
+        e->d[0] = 0.0f;
+        e->prev[1] = y[1];
+        e->d[1] = 0.0f;
         e->started = 1u;
     } else {
-        {
-            const sea_real w = e->z0[0] + 0.001f * e->z1[0] - y[0];
-            const sea_real aw = fabsf(w);
-            if (aw <= 0.0011f) { /* inside the boundary layer: z0 lands on y */
-                e->z1[0] -= w * 1000.0f;
-                e->z0[0] = y[0];
-            } else {
-                const sea_real excess = aw - 0.0011f;
-                const sea_real s = (2.0f * excess) / (0.047434166f + sqrtf(0.00225f + 4.0f * excess));
-                const sea_real sg = (w > 0.0f) ? 1.0f : -1.0f;
-                e->z1[0] -= sg * 1.1f;
-                e->z0[0] = y[0] + sg * (s * s);
-            }
-        }
-        {
-            const sea_real w = e->z0[1] + 0.001f * e->z1[1] - y[1];
-            const sea_real aw = fabsf(w);
-            if (aw <= 0.011f) { /* inside the boundary layer: z0 lands on y */
-                e->z1[1] -= w * 1000.0f;
-                e->z0[1] = y[1];
-            } else {
-                const sea_real excess = aw - 0.011f;
-                const sea_real s = (2.0f * excess) / (0.15f + sqrtf(0.0225f + 4.0f * excess));
-                const sea_real sg = (w > 0.0f) ? 1.0f : -1.0f;
-                e->z1[1] -= sg * 11.0f;
-                e->z0[1] = y[1] + sg * (s * s);
-            }
-        }
+        e->d[0] += 0.26959732f * ((y[0] - e->prev[0]) * 1000.0f - e->d[0]);
+        e->prev[0] = y[0];
+        e->d[1] += 0.26959732f * ((y[1] - e->prev[1]) * 1000.0f - e->d[1]);
+        e->prev[1] = y[1];
     }
     e->xhat[0] = y[0];
-    e->xhat[1] = e->z1[0];
+    e->xhat[1] = e->d[0];
     e->xhat[2] = y[1];
-    e->xhat[3] = e->z1[1];
+    e->xhat[3] = e->d[1];
     if (!sea_finite(e->xhat[1])) {
         status |= SEA_S_OVERFLOW;
     }
     if (!sea_finite(e->xhat[3])) {
-        status |= SEA_S_OVERFLOW;
-    }
-    if (!sea_finite(e->z0[0])) {
-        status |= SEA_S_OVERFLOW;
-    }
-    if (!sea_finite(e->z0[1])) {
         status |= SEA_S_OVERFLOW;
     }
     return status;
@@ -611,7 +581,8 @@ static uint32_t sea_measure(sea_ctrl *c, const sea_real y[SEA_M])
 {
     uint32_t status = sea_check_meas(y);
     if (status == 0u) {
-        sea_estimator e = c->est;
+        sea_estimator e;
+        e = c->est; /* assigned, not initialised: cppcheck reads a struct initialiser as MISRA 9.3 */
         status = sea_observe(&e, y);
         if (status == 0u) {
             c->est = e;
@@ -699,8 +670,8 @@ int sea_init(sea_ctrl *c)
     {
         int i;
         for (i = 0; i < 2; ++i) {
-            c->est.z0[i] = 0.0f;
-            c->est.z1[i] = 0.0f;
+            c->est.prev[i] = 0.0f;
+            c->est.d[i] = 0.0f;
         }
         for (i = 0; i < SEA_N; ++i) {
             c->est.xhat[i] = 0.0f;

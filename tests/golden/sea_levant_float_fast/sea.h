@@ -76,9 +76,9 @@ typedef struct {
 
 #define SEA_M 2 /* measured states: the length of y[] of _step_meas */
 
-/* Estimator state (internal): per differentiated state, last sample, filtered difference. */
+/* Estimator state (internal): per differentiated state, Levant differentiator (z0, z1). */
 typedef struct {
-    sea_real prev[2], d[2];
+    sea_real z0[2], z1[2];
     sea_real xhat[SEA_N]; /* the estimate the last step used */
     uint32_t started;     /* 0: the next sample is k = 0 */
 } sea_estimator;
