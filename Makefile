@@ -50,6 +50,7 @@ bench: $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[bench,distributed]'
 	$(BIN)/python bench/run_all.py
 	$(BIN)/python bench/montecarlo_speed.py --markdown BENCHMARKS.md  # its own section, after run_all's
+	$(BIN)/python bench/estimators.py --markdown BENCHMARKS.md        # issue 11: estimator table and cost
 
 clean:
 	rm -rf $(VENV) build dist *.egg-info .pytest_cache

@@ -6,6 +6,20 @@ from dataclasses import dataclass
 
 
 @dataclass(frozen=True)
+class EstimatorUnit:
+    """The estimator's statements for ``templates/estimator.c.jinja`` (SPEC Sec. 9)."""
+
+    name: str
+    NAME: str
+    zero: str
+    restart_body: tuple[str, ...]  # the next sample is k = 0
+    check_body: tuple[str, ...]  # status bits of non-finite y[k]
+    observe_body: tuple[str, ...]  # derivative estimates, xhat, finiteness checks
+    advance_call: tuple[str, ...]  # the reference state one tick on, as in _step
+    store_r: tuple[str, ...]  # keep a finite r (external reference), as in _step_ref
+
+
+@dataclass(frozen=True)
 class CUnit:
     """The generated controller as C fragments (see ``templates/controller.*.jinja``)."""
 
@@ -50,7 +64,7 @@ class CUnit:
     estimator_types: tuple[str, ...]  # header: <NAME>_M, the estimator's state struct (lower_estimator)
     estimator_fields: tuple[str, ...]  # members of <name>_ctrl
     estimator_init: tuple[str, ...]  # statements of _init
-    estimator_code: tuple[str, ...]  # static helpers and _step_meas, _step_meas_ref, _estimate, _reset_estimator
+    estimators: tuple[EstimatorUnit, ...]  # () or one: _step_meas, _step_meas_ref, _estimate, _reset_estimator
     estimator_api: tuple[str, ...]  # their prototypes
     estimator_cdef: tuple[str, ...]  # their cffi declarations (bench)
     operation_count: int

@@ -100,7 +100,7 @@ def lower(system: SymbolicSystem) -> CUnit:
         estimator_types=est.types,
         estimator_fields=est.fields,
         estimator_init=est.init,
-        estimator_code=est.code,
+        estimators=est.units,
         estimator_api=est.api,
         estimator_cdef=est.cdef,
         operation_count=gen.operation_count() + ref.operation_count,

@@ -1,8 +1,8 @@
 """Lower the ``sensors:`` section to the C of the estimator (SPEC Sec. 9).
 
-Every C string of the estimator is made here: the per-state updates are unrolled,
-their constants folded in the model's scalar type, and the functions of
-``templates/estimator.c.jinja`` rendered around them. A model without ``sensors:``
+Every C string of the estimator is made here: the per-state updates are unrolled and
+their constants folded in the model's scalar type; ``templates/estimator.c.jinja``
+puts the functions around them. A model without ``sensors:``
 lowers to empty fragments, so its C is the full-state controller alone.
 """
 
@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import sympy as sp
 
+from ftcgen.codegen.cunit import EstimatorUnit
 from ftcgen.codegen.printer import LiteralRangeError, ScalarCPrinter
-from ftcgen.codegen.render import render_template
 from ftcgen.errors import InputError
 from ftcgen.model import LEVANT_LAMBDA0, LEVANT_LAMBDA1, Estimator, Model
 
@@ -27,23 +27,9 @@ class EstimatorFragments:
     types: tuple[str, ...] = ()  # header: <NAME>_M and the estimator's state struct
     fields: tuple[str, ...] = ()  # members of <name>_ctrl
     init: tuple[str, ...] = ()  # statements of _init
-    code: tuple[str, ...] = ()  # the .c: static helpers and the public functions
+    units: tuple[EstimatorUnit, ...] = ()  # what templates/estimator.c.jinja renders: () or one
     api: tuple[str, ...] = ()  # header prototypes
     cdef: tuple[str, ...] = ()  # the bench's cffi declarations
-
-
-@dataclass(frozen=True)
-class _Est:
-    """What ``templates/estimator.c.jinja`` loops over."""
-
-    name: str
-    NAME: str
-    zero: str
-    restart_body: tuple[str, ...]
-    check_body: tuple[str, ...]
-    observe_body: tuple[str, ...]
-    advance_call: tuple[str, ...]
-    store_r: tuple[str, ...]
 
 
 def lower_estimator(model: Model, printer: ScalarCPrinter, advance_call: tuple[str, ...],
@@ -63,7 +49,7 @@ def lower_estimator(model: Model, printer: ScalarCPrinter, advance_call: tuple[s
     except LiteralRangeError as exc:
         raise InputError(f"sensors.{_tuning_key(model)}", f"an estimator constant, {exc.value:.9g}, does not fit "
                                                          f"{model.codegen.scalar.value}") from None
-    est = _Est(
+    est = EstimatorUnit(
         name=name, NAME=NAME, zero=printer.literal(0.0),
         restart_body=("e->started = 0u;",),
         check_body=tuple(line for k, i in enumerate(measured)
@@ -72,7 +58,6 @@ def lower_estimator(model: Model, printer: ScalarCPrinter, advance_call: tuple[s
         advance_call=advance_call,
         store_r=store_r,
     )
-    code = tuple(render_template("estimator.c.jinja", est=est).splitlines())
     zero = printer.literal(0.0)
     what = "Levant differentiator (z0, z1)" if spec.estimator is Estimator.LEVANT else "last sample, filtered difference"
     return EstimatorFragments(
@@ -89,7 +74,7 @@ def lower_estimator(model: Model, printer: ScalarCPrinter, advance_call: tuple[s
               f"        c->est.{arrays[0]}[i] = {zero};", f"        c->est.{arrays[1]}[i] = {zero};", "    }",
               f"    for (i = 0; i < {NAME}_N; ++i) {{", f"        c->est.xhat[i] = {zero};", "    }",
               "    c->est.started = 0u;", "}"),
-        code=code,
+        units=(est,),
         api=_api(name, NAME),
         cdef=(f"int {name}_step_meas({name}_ctrl *c, const {real} y[{len(measured)}], {real} *u);",
               f"int {name}_step_meas_ref({name}_ctrl *c, const {real} y[{len(measured)}], const {real} r[{n + 1}], "
