@@ -19,7 +19,7 @@ import tempfile
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import TYPE_CHECKING, Callable, Sequence
 
 import numpy as np
 
@@ -31,6 +31,9 @@ from ftcgen.model import Model
 from ftcgen.pipeline import load_model
 from ftcgen.pipeline import generate_sources
 from ftcgen.symbolic.derive import SymbolicSystem
+
+if TYPE_CHECKING:
+    from ftcgen.firmware import meas_cost
 
 SCALARS = ("float", "double")
 LOOP_TICKS = 200          # closed loop recorded on the host (PIL tests, bench baselines)
@@ -146,8 +149,14 @@ def _versions() -> str:
 
 
 def render_markdown(name: str, model_path: str, reports: Sequence[ScalarReport],
-                    clock_mhz: float = DEFAULT_CLOCK_MHZ, rate_hz: int = 1000, chosen: str = "") -> str:
-    """The report as markdown, one column per scalar type (``chosen``: the model's own scalar)."""
+                    clock_mhz: float = DEFAULT_CLOCK_MHZ, rate_hz: int = 1000, chosen: str = "",
+                    meas: Sequence["meas_cost.MeasCost"] = ()) -> str:
+    """The report as markdown, one column per scalar type (``chosen``: the model's own scalar).
+
+    ``meas``: the cost of ``_step_meas`` (``ftcgen.firmware.meas_cost``) of a model with ``sensors:``.
+    """
+    from ftcgen.firmware import meas_cost
+
     step = f"{name}_step"
     cols = [r.scalar for r in reports]
     period = reports[0].worst.period
@@ -230,6 +239,8 @@ def render_markdown(name: str, model_path: str, reports: Sequence[ScalarReport],
               f"of the {period.ticks} steps and finds the deepest word written. Flash linked: the "
               "controller object plus the libm/libgcc input sections a program calling every entry "
               "point keeps after `--gc-sections` (GNU ld map).", ""]
+    if meas:
+        lines += [*meas_cost.render(name, meas, clock_mhz), ""]
     return "\n".join(lines)
 
 
@@ -245,9 +256,8 @@ def report_text(model_path: str, clock_mhz: float = DEFAULT_CLOCK_MHZ) -> str:
         reports = [measure(model_path, s, Path(tmp) / s) for s in SCALARS]
         costs = [meas_cost.measure_meas(model_path, s, Path(tmp) / f"meas_{s}") for s in SCALARS] \
             if model.sensors is not None else []
-    text = render_markdown(model.name, str(model_path), reports, clock_mhz, model.controller.rate_hz,
-                           model.codegen.scalar.value)
-    return text + ("\n".join(["", *meas_cost.render(model.name, costs, clock_mhz), ""]) if costs else "")
+    return render_markdown(model.name, str(model_path), reports, clock_mhz, model.controller.rate_hz,
+                           model.codegen.scalar.value, costs)
 
 
 def write_report(model_path: str, out_path: str | Path, clock_mhz: float = DEFAULT_CLOCK_MHZ) -> Path:

@@ -7,7 +7,7 @@ import re
 import pytest
 
 from fwutil import QEMU, ROOT, host_cc, need
-from ftcgen.firmware import worstcase
+from ftcgen.firmware import meas_cost, worstcase
 from ftcgen.firmware.report import SCALARS, measure, render_markdown
 from ftcgen.pipeline import generate_sources, load_model
 
@@ -23,9 +23,10 @@ def texts(tmp_path_factory: pytest.TempPathFactory) -> dict[float, str]:
     host_cc()
     tmp = tmp_path_factory.mktemp("report")
     reports = [measure(SEA, s, tmp / s) for s in SCALARS]
+    costs = [meas_cost.measure_meas(SEA, s, tmp / f"meas_{s}") for s in SCALARS]  # sea.yaml has sensors:
     model = load_model(SEA)
     return {clock: render_markdown(model.name, str(SEA), reports, clock, model.controller.rate_hz,
-                                   model.codegen.scalar.value)
+                                   model.codegen.scalar.value, costs)
             for clock in (worstcase.DEFAULT_CLOCK_MHZ, CLOCK)}
 
 
@@ -99,6 +100,20 @@ def test_reference_period(reference: str, ticks: int, periodic: bool) -> None:
     system = generate_sources(model)[0]
     period = worstcase.reference_period(model, system)
     assert (period.ticks, period.periodic) == (ticks, periodic), period
+
+
+def test_report_has_the_cost_of_step_meas(text: str) -> None:
+    """Encoder-only section: _step_meas against _step on the same estimate, and the estimator's flash."""
+    assert "## Encoder-only step `sea_step_meas`" in text
+    meas, worst = _ints(_row(text, "median `_step_meas`")), _ints(_row(text, "worst `_step_meas`"))
+    step, added = _ints(_row(text, "median `_step` on the same estimate")), _ints(_row(text, "estimator: median added"))
+    assert all(w >= m > s > 0 for w, m, s in zip(worst, meas, step))  # the estimator costs something
+    assert all(a > 0 for a in added)
+    flash, full = _ints(_row(text, "controller `.text + .data`")), _ints(_row(text, "the same without"))
+    estimator = _ints(_row(text, "flash of the estimator"))
+    assert [f - g for f, g in zip(flash, full)] == estimator and all(e > 0 for e in estimator)
+    us = [float(c) for c in _row(text, f"median `_step_meas` at {CLOCK:g} MHz")]
+    assert us == pytest.approx([m / CLOCK for m in meas], abs=0.006)  # follows --clock-mhz
 
 
 def test_checked_in_report_is_fresh(texts: dict[float, str]) -> None:

@@ -114,3 +114,18 @@ def test_good_sensors_validate_and_parse(sensors: dict[str, Any]) -> None:
 def test_a_sensors_error_names_the_file() -> None:
     with pytest.raises(InputError, match=r"^broken\.yaml: sensors\.measured: "):
         model_from_tree(with_sensors({**DIFFERENCE, "measured": ["q_m"]}), "broken.yaml")
+
+
+def test_init_writes_a_sensors_example_that_parses_once_uncommented() -> None:
+    from ftcgen.frontend.scaffold import init_text
+    from ftcgen.frontend.yamlload import load_yaml
+    from ftcgen.frontend.parse import parse_model
+
+    text = init_text("motor", ["q", "dq", "i"], "u")
+    commented = [line for line in text.splitlines() if line.startswith(("# sensors:", "  # measured:",
+                                                                        "  # estimator:", "  # cutoff_hz:"))]
+    assert len(commented) == 4
+    opened = text.replace("# sensors:", "sensors:").replace("  # measured:", "  measured:") \
+        .replace("  # estimator:", "  estimator:").replace("  # cutoff_hz:", "  cutoff_hz:")
+    model = parse_model(load_yaml(opened, "motor.yaml"))
+    assert model.sensors is not None and model.sensors.measured == ("q", "i")
