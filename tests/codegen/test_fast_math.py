@@ -135,6 +135,52 @@ int main(void)
             check(FN(_set_params)(&c, &p) == M(_EPARAM), "set_params rejects", b, i);
         }
     }
+#ifdef MEAS
+    /* Encoder-only (SPEC Sec. 9): a non-finite y is EINPUT with the safe value, an x bit, and
+     * the estimator byte for byte as it was; a non-finite r with a finite y is EINPUT with S_R. */
+    {
+        real y[M(_M)];
+        FN(_estimator) before;
+        int j;
+        for (b = 0; b < 3; ++b) {
+            for (i = 0; i < M(_M); ++i) {
+                for (j = 0; j < M(_M); ++j) {
+                    y[j] = (real)0.01 * (real)(j + 1);
+                }
+                (void)FN(_step_meas)(&c, y, &u);
+                y[i] = bad[b];
+                memcpy(&before, &c.est, sizeof before);
+                u = bad[0];
+                rc = FN(_step_meas)(&c, y, &u);
+                check(rc == M(_EINPUT) && finite_bits(u) && u == (real)0.25, "step_meas y", b, i);
+                check(FN(_status)(&c) != 0u && (FN(_status)(&c) >> NX) == 0u, "status y", b, i);
+                check(memcmp(&before, &c.est, sizeof before) == 0, "estimator kept", b, i);
+                u = bad[0];
+                zero(x, r);
+                rc = FN(_step_meas_ref)(&c, y, r, &u);
+                check(rc == M(_EINPUT) && finite_bits(u) && u == (real)0.25, "step_meas_ref y", b, i);
+                check(memcmp(&before, &c.est, sizeof before) == 0, "estimator kept (ref)", b, i);
+            }
+            for (j = 0; j < M(_M); ++j) {
+                y[j] = (real)0.0;
+            }
+            zero(x, r);
+            r[0] = bad[b];
+            rc = FN(_step_meas_ref)(&c, y, r, &u);
+            check(rc == M(_EINPUT) && finite_bits(u) && u == (real)0.25, "step_meas_ref r", b, 0);
+            check((FN(_status)(&c) & M(_S_R)) != 0u, "status r (meas)", b, 0);
+        }
+        for (j = 0; j < M(_M); ++j) { /* huge finite samples: u finite, OK or EINPUT */
+            y[j] = (real)1e30;
+        }
+        rc = FN(_step_meas)(&c, y, &u);
+        check((rc == M(_OK) || rc == M(_EINPUT)) && finite_bits(u), "huge y", 0, 0);
+        FN(_estimate)(&c, x);
+        for (j = 0; j < NX; ++j) {
+            check(finite_bits(x[j]), "estimate finite", 0, j);
+        }
+    }
+#endif
     /* A huge finite state: u stays finite, OK or EINPUT. */
     for (i = 0; i < NX; ++i) {
         x[i] = (real)1e30;
@@ -149,8 +195,11 @@ int main(void)
 FLAGS = {"fast-math": ["-O2", "-ffast-math"], "Ofast": ["-Ofast"], "finite-math-only": ["-O3", "-ffinite-math-only"]}
 MODELS = [(EXAMPLES[0], ()), (EXAMPLES[0], ("controller.spow=fast", "controller.trig=recurrence")),
           (ROOT / "examples" / "sea_paper.yaml", ()), (ROOT / "examples" / "flexible_joint.yaml", ("reference=external",)),
-          (ROOT / "tests" / "models" / "chain6.yaml", ())]
-MODEL_IDS = ["sea", "sea-fast-recurrence", "sea_paper", "flexible_joint-external", "chain6"]
+          (ROOT / "tests" / "models" / "chain6.yaml", ()),
+          (EXAMPLES[0], ("sensors.estimator=levant", "sensors.cutoff_hz=null", "sensors.lipschitz=1000")),
+          (ROOT / "examples" / "pendulum_drive.yaml", ("controller.spow=fast",))]
+MODEL_IDS = ["sea", "sea-fast-recurrence", "sea_paper", "flexible_joint-external", "chain6", "sea-levant",
+             "pendulum_drive-fast"]
 CLASSIFIERS = re.compile(r"\b(isfinite|isinf|isnan|isnormal|fpclassify|signbit|__builtin_is\w+|INFINITY|NAN)\b")
 
 
@@ -184,6 +233,8 @@ def test_non_finite_inputs_under_fast_math(path: Path, overrides: tuple[str, ...
     exe = tmp_path / "driver"
     defines = [f'-DHEADER="{name}.h"', f"-DPREFIX={name}", f"-DNAME={name.upper()}",
                *(["-DREAL_FLOAT"] if scalar == "float" else [])]
+    if f"#define {name.upper()}_M " in (tmp_path / f"{name}.h").read_text():
+        defines.append("-DMEAS")  # sensors: the Sec. 9 entry points too
     cmd = [cc, "-std=c99", "-Wall", "-Wextra", "-Werror", *FLAGS[flags], *defines, "-I", str(tmp_path), str(tmp_path / "driver.c"),
            str(tmp_path / f"{name}.c"), "-lm", "-o", str(exe)]
     subprocess.run(cmd, check=True, capture_output=True, text=True)
