@@ -85,11 +85,12 @@ def measure() -> dict[str, Any]:
 
 
 def cost() -> list[meas_cost.MeasCost]:
-    """Cortex-M4F cost of `_step_meas` for both estimators at the shipped settings, float and double."""
+    """Cortex-M4F cost of `_step_meas`, float and double: sea.yaml's difference, and levant at L = 1000 / 10000."""
     out = []
     with tempfile.TemporaryDirectory(prefix="ftcgen-estimators-") as tmp:
-        for name, overrides in (("levant", ()), ("difference",
-                                                 ("sensors.estimator=difference", "sensors.lipschitz=null"))):
+        for name, overrides in (("difference", ()),  # sea.yaml's own: 50 Hz low-pass
+                                ("levant", ("sensors.estimator=levant", "sensors.cutoff_hz=null",
+                                            "sensors.lipschitz={q_l: 1000, q_m: 10000}"))):
             for scalar in ("float", "double"):
                 out.append(meas_cost.measure_meas(SEA, scalar, Path(tmp) / f"{name}_{scalar}", overrides))
     return out
@@ -115,7 +116,9 @@ def markdown(r: dict[str, Any], costs: Sequence[meas_cost.MeasCost]) -> str:
              *("| " + " | ".join(c) + " |" for c in body), "",
              f"Reproduce: `{r['command']}` (add `--skip-m4f` to leave out the Cortex-M4F table)."]
     if costs:
-        lines += ["", *meas_cost.render("sea", costs)[1:]]
+        lines += ["", "### Cortex-M4F cost of `sea_step_meas` (issue 11, item 5)", "",
+                  "sea.yaml's `difference` (50 Hz low-pass on both encoders) and `levant` at L = 1000 / 10000; "
+                  "the goal is on the float step.", *meas_cost.render("sea", costs)[1:]]
     lines += [END, ""]
     return "\n".join(lines)
 

@@ -123,7 +123,8 @@ def _observe_body(model: Model, printer: ScalarCPrinter, measured: tuple[int, ..
             update += _levant_update(printer, j, y, spec.tuning[state], model.controller.rate_hz, model.name)
         else:
             first += [f"e->prev[{j}] = {y};", f"e->d[{j}] = {printer.literal(0.0)};"]
-            update += _difference_update(printer, j, y, spec.tuning[state], model.controller.rate_hz)
+            update += _difference_update(printer, j, y, spec.alpha(state, 1.0 / model.controller.rate_hz),
+                                         model.controller.rate_hz)
     lines = ["if (e->started == 0u) { /* k = 0: D = 0 */", *("    " + s for s in first), "    e->started = 1u;"]
     lines += ["} else {", *("    " + s for s in update), "}"] if update else ["}"]
     lines += _xhat_lines(model, printer, source, diffs, "e->z1" if levant else "e->d")
@@ -134,10 +135,9 @@ def _observe_body(model: Model, printer: ScalarCPrinter, measured: tuple[int, ..
     return tuple(lines)
 
 
-def _difference_update(printer: ScalarCPrinter, j: int, y: str, cutoff_hz: float, rate_hz: int) -> list[str]:
+def _difference_update(printer: ScalarCPrinter, j: int, y: str, a: float, rate_hz: int) -> list[str]:
     """D_k = D_{k-1} + a ((y_k - y_{k-1}) / h - D_{k-1}); with a = 1 (no low-pass) D_k is the raw difference."""
     raw = f"({y} - e->prev[{j}]) * {printer.literal(float(rate_hz))}"  # / h, as a product: rate is exact
-    a = 1.0 if cutoff_hz <= 0 else 1.0 - math.exp(-2.0 * math.pi * cutoff_hz / rate_hz)
     if a == 1.0:
         update = [f"e->d[{j}] = {raw};"]
     else:

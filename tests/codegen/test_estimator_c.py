@@ -196,3 +196,17 @@ def test_uninitialised_instance_returns_eparam_and_changes_nothing(unit) -> None
     u[0] = 7.0
     assert getattr(lib, f"{name}_step_meas_ref")(c, y, r, u) == EPARAM and u[0] == 0.0
     assert bytes(ffi.buffer(c)) == before
+
+
+@pytest.mark.parametrize("estimator", ["difference", "levant"])
+def test_all_states_measured_is_step_on_y(estimator: str, build: Callable) -> None:
+    """Nothing to estimate (m = n): _step_meas is _step on y itself, and no tuning key is needed."""
+    model, module = build(SEA, ["sensors.measured=[q_l, dq_l, q_m, dq_m]", f"sensors.estimator={estimator}",
+                                "sensors.cutoff_hz=null", "sensors.lipschitz=null"])
+    assert model.sensors is not None and model.sensors.differentiated(model.states) == ()
+    meas, full = module.new(), module.new()
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        y = rng.normal(0.0, 0.1, model.n)
+        assert meas.step_meas(y) == full.step(y)
+        assert np.array_equal(meas.estimate(), y)
