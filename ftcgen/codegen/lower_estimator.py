@@ -110,7 +110,7 @@ def _api(name: str, NAME: str) -> tuple[str, ...]:
 
 def _observe_body(model: Model, printer: ScalarCPrinter, measured: tuple[int, ...],
                   diffs: tuple[int, ...]) -> tuple[str, ...]:
-    """Statements of ``_observe``: the derivative estimates, then xhat, then the finiteness checks."""
+    """Statements of ``_estimator_update``: the derivative estimates, then xhat, then the finiteness checks."""
     spec = model.sensors
     assert spec is not None
     source = {i: k for k, i in enumerate(measured)}  # state index -> y index

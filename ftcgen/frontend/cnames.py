@@ -86,6 +86,8 @@ SUFFIX_WORDS = frozenset(
     # controller.c: static tables and helpers
     "weight inv spow fast hurwitz kind finite normal derive copy ready check law anchor advance generators "
     "mulhi64 rot sine cosine "
+    # controller: the estimator of sensors: (SPEC Sec. 9), its macro <NAME>_M and entry points
+    "m estimator estimate reset "
     # sim plant (bench), Make fragment variables
     "sim dir srcs hdrs objs inc cppflags cflags ldlibs".split()
 )

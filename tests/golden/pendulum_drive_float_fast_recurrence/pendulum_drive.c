@@ -588,7 +588,7 @@ static inline int pendulum_drive_law(const pendulum_drive_derived *d, const pend
 /* ---- Estimator (SPEC Sec. 9): the measured states y, the rest from derivative estimates. ---- */
 
 /* The next sample is k = 0 of every derivative estimate. */
-static void pendulum_drive_est_restart(pendulum_drive_estimator *e)
+static void pendulum_drive_estimator_restart(pendulum_drive_estimator *e)
 {
     e->started = 0u;
 }
@@ -608,7 +608,7 @@ static inline uint32_t pendulum_drive_check_meas(const pendulum_drive_real y[PEN
 
 /* Advance e by the finite sample y and form xhat from it: 0, or the overflow bit when a
  * result is not finite (then e must not be kept). */
-static uint32_t pendulum_drive_observe(pendulum_drive_estimator *e, const pendulum_drive_real y[PENDULUM_DRIVE_M])
+static uint32_t pendulum_drive_estimator_update(pendulum_drive_estimator *e, const pendulum_drive_real y[PENDULUM_DRIVE_M])
 {
     uint32_t status = 0u;
     if (e->started == 0u) { /* k = 0: D = 0 */
@@ -645,13 +645,13 @@ static uint32_t pendulum_drive_observe(pendulum_drive_estimator *e, const pendul
 
 /* Check y, then advance the estimator into a copy, kept only when everything is finite
  * (c->est.xhat is then the estimate this step uses). Returns the status bits (0: usable). */
-static uint32_t pendulum_drive_measure(pendulum_drive_ctrl *c, const pendulum_drive_real y[PENDULUM_DRIVE_M])
+static uint32_t pendulum_drive_estimator_take(pendulum_drive_ctrl *c, const pendulum_drive_real y[PENDULUM_DRIVE_M])
 {
     uint32_t status = pendulum_drive_check_meas(y);
     if (status == 0u) {
         pendulum_drive_estimator e;
         e = c->est; /* assigned, not initialised: cppcheck reads a struct initialiser as MISRA 9.3 */
-        status = pendulum_drive_observe(&e, y);
+        status = pendulum_drive_estimator_update(&e, y);
         if (status == 0u) {
             c->est = e;
         }
@@ -664,7 +664,7 @@ int pendulum_drive_step_meas(pendulum_drive_ctrl *c, const pendulum_drive_real y
     int rc = PENDULUM_DRIVE_EPARAM;
     *u = 0.0f;
     if (pendulum_drive_ready(c) != 0) {
-        uint32_t status = pendulum_drive_measure(c, y);
+        uint32_t status = pendulum_drive_estimator_take(c, y);
         if (status == 0u) {
             pendulum_drive_real r[PENDULUM_DRIVE_N + 1], xs[PENDULUM_DRIVE_N + 1];
             pendulum_drive_reference_jet(c, r);
@@ -687,7 +687,7 @@ int pendulum_drive_step_meas_ref(pendulum_drive_ctrl *c, const pendulum_drive_re
     int rc = PENDULUM_DRIVE_EPARAM;
     *u = 0.0f;
     if (pendulum_drive_ready(c) != 0) {
-        uint32_t status = pendulum_drive_measure(c, y); /* a finite y is a sample whatever r is */
+        uint32_t status = pendulum_drive_estimator_take(c, y); /* a finite y is a sample whatever r is */
         int i;
         for (i = 0; i <= PENDULUM_DRIVE_N; ++i) {
             if (!pendulum_drive_finite(r[i])) {
@@ -719,7 +719,7 @@ void pendulum_drive_estimate(const pendulum_drive_ctrl *c, pendulum_drive_real x
 
 void pendulum_drive_reset_estimator(pendulum_drive_ctrl *c)
 {
-    pendulum_drive_est_restart(&c->est);
+    pendulum_drive_estimator_restart(&c->est);
 }
 void pendulum_drive_default_params(pendulum_drive_params *p)
 {

@@ -266,7 +266,7 @@ static inline int sea_law(const sea_derived *d, const sea_real x[SEA_N],
 /* ---- Estimator (SPEC Sec. 9): the measured states y, the rest from derivative estimates. ---- */
 
 /* The next sample is k = 0 of every derivative estimate. */
-static void sea_est_restart(sea_estimator *e)
+static void sea_estimator_restart(sea_estimator *e)
 {
     e->started = 0u;
 }
@@ -286,7 +286,7 @@ static inline uint32_t sea_check_meas(const sea_real y[SEA_M])
 
 /* Advance e by the finite sample y and form xhat from it: 0, or the overflow bit when a
  * result is not finite (then e must not be kept). */
-static uint32_t sea_observe(sea_estimator *e, const sea_real y[SEA_M])
+static uint32_t sea_estimator_update(sea_estimator *e, const sea_real y[SEA_M])
 {
     uint32_t status = 0u;
     if (e->started == 0u) { /* k = 0: D = 0 */
@@ -316,13 +316,13 @@ static uint32_t sea_observe(sea_estimator *e, const sea_real y[SEA_M])
 
 /* Check y, then advance the estimator into a copy, kept only when everything is finite
  * (c->est.xhat is then the estimate this step uses). Returns the status bits (0: usable). */
-static uint32_t sea_measure(sea_ctrl *c, const sea_real y[SEA_M])
+static uint32_t sea_estimator_take(sea_ctrl *c, const sea_real y[SEA_M])
 {
     uint32_t status = sea_check_meas(y);
     if (status == 0u) {
         sea_estimator e;
         e = c->est; /* assigned, not initialised: cppcheck reads a struct initialiser as MISRA 9.3 */
-        status = sea_observe(&e, y);
+        status = sea_estimator_update(&e, y);
         if (status == 0u) {
             c->est = e;
         }
@@ -335,7 +335,7 @@ int sea_step_meas(sea_ctrl *c, const sea_real y[SEA_M], sea_real *u)
     int rc = SEA_EPARAM;
     *u = 0.0;
     if (sea_ready(c) != 0) {
-        uint32_t status = sea_measure(c, y);
+        uint32_t status = sea_estimator_take(c, y);
         if (status == 0u) {
             sea_real r[SEA_N + 1], xs[SEA_N + 1];
             sea_reference_jet(c, r);
@@ -357,7 +357,7 @@ int sea_step_meas_ref(sea_ctrl *c, const sea_real y[SEA_M],
     int rc = SEA_EPARAM;
     *u = 0.0;
     if (sea_ready(c) != 0) {
-        uint32_t status = sea_measure(c, y); /* a finite y is a sample whatever r is */
+        uint32_t status = sea_estimator_take(c, y); /* a finite y is a sample whatever r is */
         int i;
         for (i = 0; i <= SEA_N; ++i) {
             if (!sea_finite(r[i])) {
@@ -393,7 +393,7 @@ void sea_estimate(const sea_ctrl *c, sea_real xhat[SEA_N])
 
 void sea_reset_estimator(sea_ctrl *c)
 {
-    sea_est_restart(&c->est);
+    sea_estimator_restart(&c->est);
 }
 void sea_default_params(sea_params *p)
 {
