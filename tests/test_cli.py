@@ -117,7 +117,7 @@ def test_a_diverging_simulation_is_exit_1_and_writes_nothing(tmp_path: Path, cap
     out = tmp_path / "run.json"
     rc = main(["simulate", str(ROOT / "sea.yaml"), "--json", str(out), "--set", "controller.u_limits=null",
                "--set", "controller.rate_hz=20", "--set", "controller.law=pd", "--set", "controller.kp=1e6",
-               "--set", "controller.kd=1e3"])
+               "--set", "controller.kd=1e3", "--set", "sensors=null"])  # 50 Hz low-pass: above 20 Hz's Nyquist
     _one_line(capsys, 1, rc, "sea.yaml: simulate: the closed loop diverged at tick ", "(t = ")
     assert not out.exists()
 
