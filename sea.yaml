@@ -21,8 +21,11 @@ controller:
   rate_hz: 1000
   scalar: double
   u_limits: [-1.0, 1.0]
+sensors:                    # the paper's rig: two encoders, nothing else (SPEC Sec. 9)
+  measured: [q_l, q_m]      # y[0] = q_l, y[1] = q_m of sea_step_meas
+  estimator: difference     # the table of BENCHMARKS.md "Encoder-only velocity estimators"
+  cutoff_hz: 50             # low-pass: a third less chattering at tau = -0.15, 5x less at tau = 0
 simulation:
-  duration: 4.0
-  substeps: 10
-  disturbance:
-    dq_m: -0.005*tanh(dq_m/0.001)/m_m
+  duration: 4.0             # substeps: auto (the default) gives 16 for this plant
+  disturbance:              # 5 mN m Coulomb friction, smoothed over +-0.1 rad/s of the motor: with
+    dq_m: -0.005*tanh(dq_m/0.1)/m_m   # m_m = 2.2e-6 a 1 mrad/s band needs > 1000 RK4 substeps per tick

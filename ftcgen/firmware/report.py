@@ -19,7 +19,7 @@ import tempfile
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import TYPE_CHECKING, Callable, Sequence
 
 import numpy as np
 
@@ -32,6 +32,9 @@ from ftcgen.model import Model
 from ftcgen.pipeline import load_model
 from ftcgen.pipeline import generate_sources
 from ftcgen.symbolic.derive import SymbolicSystem
+
+if TYPE_CHECKING:
+    from ftcgen.firmware import meas_cost
 
 SCALARS = ("float", "double")
 LOOP_TICKS = 200          # closed loop recorded on the host (PIL tests, bench baselines)
@@ -66,20 +69,26 @@ class Recording:
     r: np.ndarray | None  # reference jets passed to _step_ref (None: _step was used)
     u: np.ndarray
     rc: np.ndarray
+    xhat: np.ndarray | None = None  # meas: the estimate of each _step_meas (what _step would be given)
 
 
 def record_loop(model: Model, unit: CUnit, c_file: Path, workdir: Path, ticks: int = LOOP_TICKS,
-                start_tick: int = 0, step_ref: bool = False) -> Recording:
-    """Run the model's closed loop on the host bench with the C compiled by cffi."""
+                start_tick: int = 0, step_ref: bool = False, meas: bool = False) -> Recording:
+    """Run the model's closed loop on the host bench with the C compiled by cffi.
+
+    ``meas`` runs it encoder-only (``_step_meas``): the recording holds the measured states y.
+    """
     from ftcgen.sim import closedloop
     from ftcgen.sim.cbuild import compile_unit
+    from ftcgen.sim.estimators import MeasuredController
     from ftcgen.sim.reference import ReferenceLaw
 
     c_file = Path(c_file)
     files = {p.name: p.read_text(encoding="utf-8") for p in (c_file.with_suffix(".h"), c_file)}
     module = compile_unit(unit, files, Path(workdir))
-    ctrl = module.new()
-    ctrl.set_tick(start_tick)
+    raw = module.new()
+    raw.set_tick(start_tick)
+    ctrl = MeasuredController(raw) if meas else raw
     law = ReferenceLaw(model) if step_ref else None
     trace = closedloop.run(model, ctrl, law, ticks=ticks, use_step_ref=step_ref)
     dtype = module.dtype
@@ -87,8 +96,10 @@ def record_loop(model: Model, unit: CUnit, c_file: Path, workdir: Path, ticks: i
     if law is not None:
         r = np.array([law.reference_jet(start_tick + k, exact_time=True) for k in range(ticks)])
         r = r.astype(dtype)
-    return Recording(start_tick, trace.measured.astype(dtype), r, trace.u.astype(dtype),
-                     trace.rc.astype(int))
+    x, xhat = trace.measured.astype(dtype), None
+    if isinstance(ctrl, MeasuredController):
+        x, xhat = np.array(ctrl.samples).astype(dtype), np.array(ctrl.estimates).astype(dtype)
+    return Recording(start_tick, x, r, trace.u.astype(dtype), trace.rc.astype(int), xhat)
 
 
 @dataclass
@@ -139,8 +150,14 @@ def _versions() -> str:
 
 
 def render_markdown(name: str, model_path: str, reports: Sequence[ScalarReport],
-                    clock_mhz: float = DEFAULT_CLOCK_MHZ, rate_hz: int = 1000, chosen: str = "") -> str:
-    """The report as markdown, one column per scalar type (``chosen``: the model's own scalar)."""
+                    clock_mhz: float = DEFAULT_CLOCK_MHZ, rate_hz: int = 1000, chosen: str = "",
+                    meas: Sequence["meas_cost.MeasCost"] = ()) -> str:
+    """The report as markdown, one column per scalar type (``chosen``: the model's own scalar).
+
+    ``meas``: the cost of ``_step_meas`` (``ftcgen.firmware.meas_cost``) of a model with ``sensors:``.
+    """
+    from ftcgen.firmware import meas_cost
+
     step = f"{name}_step"
     cols = [r.scalar for r in reports]
     period = reports[0].worst.period
@@ -223,6 +240,8 @@ def render_markdown(name: str, model_path: str, reports: Sequence[ScalarReport],
               f"of the {period.ticks} steps and finds the deepest word written. Flash linked: the "
               "controller object plus the libm/libgcc input sections a program calling every entry "
               "point keeps after `--gc-sections` (GNU ld map).", ""]
+    if meas:
+        lines += [*meas_cost.render(name, meas, clock_mhz), ""]
     return "\n".join(lines)
 
 
@@ -231,11 +250,15 @@ def report_text(model_path: str, clock_mhz: float = DEFAULT_CLOCK_MHZ) -> str:
     if not (clock_mhz > 0 and clock_mhz < 1e4):
         raise ValueError(f"clock must be in (0, 10000) MHz, got {clock_mhz}")
     toolchain.require()
+    from ftcgen.firmware import meas_cost
+
     model = load_model(model_path)
     with tempfile.TemporaryDirectory(prefix="ftcgen-report-") as tmp:
         reports = [measure(model_path, s, Path(tmp) / s) for s in SCALARS]
+        costs = [meas_cost.measure_meas(model_path, s, Path(tmp) / f"meas_{s}") for s in SCALARS] \
+            if model.sensors is not None else []
     return render_markdown(model.name, str(model_path), reports, clock_mhz, model.controller.rate_hz,
-                           model.codegen.scalar.value)
+                           model.codegen.scalar.value, costs)
 
 
 def write_report(model_path: str, out_path: str | Path, clock_mhz: float = DEFAULT_CLOCK_MHZ) -> Path:

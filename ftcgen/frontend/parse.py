@@ -22,13 +22,14 @@ from ftcgen.model import T, Model, Reference, ReferenceKind
 from ftcgen.frontend.controller import parse_controller
 from ftcgen.frontend.keys import check_keys
 from ftcgen.frontend.simulation import parse_simulation
+from ftcgen.frontend.sensors import check_simulation, parse_sensors
 from ftcgen.frontend.taylor import taylor_at_zero
 from ftcgen.frontend.units import parse_units, unit_names
 from ftcgen.frontend.readers import identifier, join, kind, mapping, model_name, real_number
 from ftcgen.frontend.yamlload import load_yaml, read_source
 
 TOP_REQUIRED = ("name", "states", "input", "dynamics", "reference", "controller")
-TOP_OPTIONAL = ("description", "parameters", "simulation", "units")
+TOP_OPTIONAL = ("description", "parameters", "simulation", "units", "sensors")
 
 
 def read_tree(path: str | Path, overrides: Sequence[str] = ()) -> Any:
@@ -96,9 +97,12 @@ def parse_model(raw: Any) -> Model:
     reference = _reference(top["reference"], params, parameters, len(states))
     simulation = parse_simulation(top.get("simulation", {}), parameters, states, {**params, **xs, input_name: u, "t": T})
     units = parse_units(top.get("units"), unit_names(states, input_name, list(parameters)))
+    sensors = parse_sensors(top["sensors"], states, controller.rate_hz) if "sensors" in top else None
+    if sensors is not None:
+        check_simulation(sensors, simulation)
     return Model(name=name, description=description, parameters=parameters, states=states, input=input_name,
                  dynamics=dynamics, gains=gains, phis=phis, reference=reference, controller=controller,
-                 codegen=codegen, baseline=baseline, simulation=simulation, units=units)
+                 codegen=codegen, baseline=baseline, simulation=simulation, units=units, sensors=sensors)
 
 
 # --- model -----------------------------------------------------------------------

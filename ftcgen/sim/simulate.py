@@ -22,6 +22,7 @@ from ftcgen.sim.closedloop import Trace, run
 from ftcgen.sim.metric_table import metric_unit
 from ftcgen.sim.progress import TickProgress
 from ftcgen.sim.stiffness import MIN_AUTO, resolve, tell
+from ftcgen.sim.estimators import firmware_controller
 
 
 def run_ticks(model: Model, runs: int = 1) -> int:
@@ -70,7 +71,7 @@ def simulate_model(model: Model, source: str = "", progress: bool = False) -> Tr
             _, unit, files = generate_sources(model)
             with tempfile.TemporaryDirectory(prefix="ftcgen-sim-") as tmp:
                 module = compile_unit(unit, files, Path(tmp))
-                trace = run(model, module.new(), ticks=ticks, on_tick=bar)
+                trace = run(model, firmware_controller(model, module.new()), ticks=ticks, on_tick=bar)
     finally:
         if bar is not None:
             bar.close()

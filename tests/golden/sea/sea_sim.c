@@ -107,7 +107,7 @@ static void sea_sim_f_generic(const double *p, const double c[SEA_SIM_NC],
     dx[0] = x[1];
     dx[1] = t0*c[0] + x[1]*c[1];
     dx[2] = x[3];
-    dx[3] = c[4]*(u + t0*c[3] + x[3]*c[2]) + c[5]*tanh(1000.0*x[3]);
+    dx[3] = c[4]*(u + t0*c[3] + x[3]*c[2]) + c[5]*tanh(10.0*x[3]);
     (void)p;
     (void)c;
     (void)x;
@@ -193,33 +193,33 @@ static void sea_sim_advance(sea_sim_lane *lane, size_t lanes)
     double xt[SEA_SIM_LANES][SEA_N];
     size_t l;
     int s, i;
-    /* 10 classical RK4 substeps with u held, the update written as NumPy
+    /* 16 classical RK4 substeps with u held, the update written as NumPy
      * evaluates x + (h / 6) * (k1 + 2 k2 + 2 k3 + k4). */
-    for (s = 0; s < 10; ++s) {
+    for (s = 0; s < 16; ++s) {
         for (l = 0; l < lanes; ++l) {
             sea_sim_f(&lane[l].pl, lane[l].x, lane[l].hold, k1[l]);
         }
         for (l = 0; l < lanes; ++l) {
             for (i = 0; i < SEA_N; ++i) {
-                xt[l][i] = lane[l].x[i] + 5e-05 * k1[l][i];
+                xt[l][i] = lane[l].x[i] + 3.125e-05 * k1[l][i];
             }
             sea_sim_f(&lane[l].pl, xt[l], lane[l].hold, k2[l]);
         }
         for (l = 0; l < lanes; ++l) {
             for (i = 0; i < SEA_N; ++i) {
-                xt[l][i] = lane[l].x[i] + 5e-05 * k2[l][i];
+                xt[l][i] = lane[l].x[i] + 3.125e-05 * k2[l][i];
             }
             sea_sim_f(&lane[l].pl, xt[l], lane[l].hold, k3[l]);
         }
         for (l = 0; l < lanes; ++l) {
             for (i = 0; i < SEA_N; ++i) {
-                xt[l][i] = lane[l].x[i] + 0.0001 * k3[l][i];
+                xt[l][i] = lane[l].x[i] + 6.25e-05 * k3[l][i];
             }
             sea_sim_f(&lane[l].pl, xt[l], lane[l].hold, k4[l]);
         }
         for (l = 0; l < lanes; ++l) {
             for (i = 0; i < SEA_N; ++i) {
-                lane[l].x[i] = lane[l].x[i] + 1.6666666666666667e-05 * (k1[l][i] + 2.0 * k2[l][i] + 2.0 * k3[l][i] + k4[l][i]);
+                lane[l].x[i] = lane[l].x[i] + 1.0416666666666666e-05 * (k1[l][i] + 2.0 * k2[l][i] + 2.0 * k3[l][i] + k4[l][i]);
             }
         }
     }
@@ -302,7 +302,12 @@ static void sea_sim_tick(sea_sim_lane *ln, const sea_sim_config *cfg, size_t k)
         sea_reference(&ln->ctrl, xs);
         ln->r = (double)xs[0];
     }
-    rc = sea_step(&ln->ctrl, xm, &uc);
+    {
+        sea_real ym[SEA_M];
+        ym[0] = xm[0];
+        ym[1] = xm[2];
+        rc = sea_step_meas(&ln->ctrl, ym, &uc);
+    }
     u = (double)uc;
     ln->ring[k % SEA_SIM_RING] = u;
     if (k >= ln->delay) {
