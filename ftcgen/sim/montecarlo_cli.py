@@ -19,7 +19,7 @@ by name). Values are validated like the file before any run.
 Not per run in the C plant today (rejected): simulation.input_bias and simulation.noise levels
 (literals of the compiled plant; the noise seed does vary per sample), and a disturbance term:
 write its coefficient as a parameter (parameters: {tau_c: 0.005}, disturbance:
--tau_c*tanh(dq_m/0.001)/m_m) and vary simulation.parameters.tau_c.
+-tau_c*tanh(dq_m/0.1)/m_m) and vary simulation.parameters.tau_c.
 
 Rows whose true parameters differ from the file's run the C plant's generic variant (agrees
 with `ftcgen simulate` to rounding); --exact-plant folds each sample as `simulate` does
