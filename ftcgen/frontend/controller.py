@@ -74,9 +74,14 @@ def parse_controller(value: Any, n: int) -> tuple[Controller, CodegenOptions, Ba
     return controller, codegen, Baseline(law=law, **_baseline_gains(c, law, n))
 
 
+MAX_TABLE_ROWS = 4096  # 2 x 4096 reals: 64 KB of flash in double, already more than many parts spare
+
+
 def _reanchor(value: Any) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1 or value > 2**20 or value & (value - 1):
-        raise InputError("controller.reanchor_ticks", f"must be a power of two in 1..2^20, got {shown(value)}")
+    """Rows N of the sin/cos table of ``trig: recurrence`` (the key keeps its first-round name)."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1 or value > MAX_TABLE_ROWS or value & (value - 1):
+        raise InputError("controller.reanchor_ticks", f"must be a power of two in 1..{MAX_TABLE_ROWS} (rows of the "
+                                                      f"recurrence's sin/cos table, 2 reals each), got {shown(value)}")
     return value
 
 

@@ -22,6 +22,7 @@ import sys
 from pathlib import Path
 from typing import Any, Sequence
 
+from ftcgen.frontend.controller import MAX_TABLE_ROWS
 from ftcgen.model import Coordinates, Estimator, Law, Scalar, Spow, Trig
 
 SCHEMA_FILE = Path(__file__).with_name("model.schema.json")
@@ -94,9 +95,11 @@ CONTROLLER: Schema = {
     "u_limits": {"description": "[u_min, u_max] saturation of u (default: none, -inf..+inf)",
                  "type": "array", "items": {"$ref": "#/$defs/real"}, "minItems": 2, "maxItems": 2},
     "spow": _enum(Spow, "signed power: libm pow, or our own log2/exp2 (about 3x fewer instructions)", "libm"),
-    "trig": _enum(Trig, "sin/cos of the reference: every tick, or rotated and re-anchored", "exact"),
-    "reanchor_ticks": {"description": "recurrence: exact sin/cos every N ticks, a power of two in 1..2^20",
-                       "enum": [2**i for i in range(21)], "default": 64},
+    "trig": _enum(Trig, "sin/cos of the reference: libm every tick, or a table and short polynomials (no libm)",
+                  "exact"),
+    "reanchor_ticks": {"description": "recurrence: rows N of the sin/cos table (2 N reals of flash), a power of two "
+                                      f"in 1..{MAX_TABLE_ROWS}",
+                       "enum": [2**i for i in range(MAX_TABLE_ROWS.bit_length())], "default": 64},
     "law": _enum(Law, "what `ftcgen simulate` runs: the generated C, or a NumPy baseline "
                       "(bench only)", "ftc"),
     "kp": _real("pd: u = kp (y_r - x1) + kd (y_r' - x2); kp > 0", exclusiveMinimum=0),

@@ -180,11 +180,23 @@ def test_c_hurwitz_test_agrees_with_python(build: Callable) -> None:
 def test_rotation_recurrence_error_bound(path: Path, scalar: str, start: int, build: Callable) -> None:
     """controller.trig: recurrence: no sin/cos per tick, error bounded for any uptime.
 
-    sin/cos run only at anchor ticks (multiples of reanchor_ticks = 64, exact integer
-    phase); in between, angle addition with a table adds a few roundings that do not
-    accumulate, so the bound holds at 30 days as at tick 0 (checked across anchors).
+    The exact integer phase picks a row of the sin/cos table (reanchor_ticks = 64 rows),
+    Taylor polynomials of the remainder and one angle addition give the pair: a few
+    roundings that never accumulate, so the bound holds at 30 days as at tick 0.
     """
-    model, module = build(path, [f"controller.scalar={scalar}", "controller.trig=recurrence"])
+    _assert_recurrence_bound(path, scalar, start, build, 64)
+
+
+@pytest.mark.parametrize("rows", [1, 2, 4096])
+@pytest.mark.parametrize("scalar", SCALARS)
+def test_recurrence_bound_holds_for_every_table_size(scalar: str, rows: int, build: Callable) -> None:
+    """The Taylor lengths follow the table: one row (|x| <= pi) to the largest table allowed."""
+    _assert_recurrence_bound(EXAMPLES[0], scalar, THIRTY_DAYS + 3, build, rows)
+
+
+def _assert_recurrence_bound(path: Path, scalar: str, start: int, build: Callable, rows: int) -> None:
+    model, module = build(path, [f"controller.scalar={scalar}", "controller.trig=recurrence",
+                                 f"controller.reanchor_ticks={rows}"])
     law = ReferenceLaw(model)
     ctrl = module.new()
     ctrl.set_tick(start)

@@ -80,6 +80,7 @@ INVALID = {
     "unknown coordinates": _set("controller.coordinates", "polar"),
     "rate zero": _set("controller.rate_hz", 0),
     "reanchor not a power of two": _set("controller.reanchor_ticks", 48),
+    "sin/cos table too large": _set("controller.reanchor_ticks", 8192),
     "scalar long double": _set("controller.scalar", "long double"),
     "pd without kp and kd": _set("controller.law", "pd"),
     "u_limits of three": _set("controller.u_limits", [-1, 0, 1]),
