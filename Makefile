@@ -41,9 +41,11 @@ regen: $(STAMP)
 	$(BIN)/python -m pytest -q tests/codegen/test_golden.py --update-golden
 	$(BIN)/python -m ftcgen.firmware.report sea.yaml -o generated/REPORT.md
 
-# The paper's Sec. IV-D/E experiments in simulation: paper/README.md and figures.
+# The paper's Sec. IV-D/E experiments in simulation: paper/README.md, figures, paper/robustness.json.
+# The published tables use 10^4 Monte Carlo samples per controller (about 25 min here); PAPER_SAMPLES=1000 is quicker.
+PAPER_SAMPLES ?= 10000
 paper: $(STAMP)
-	$(BIN)/python paper/reproduce.py
+	$(BIN)/python -m paper.reproduce --samples $(PAPER_SAMPLES)
 
 # Benchmarks (instruction counts, ratios) -> BENCHMARKS.md; casadi is a bench-only extra.
 bench: $(STAMP)

@@ -1,184 +1,141 @@
 #!/usr/bin/env python3
 """`make paper`: the paper's Sec. IV-D/E experiments (Tables II-III, Figs. 3-12) in simulation.
 
-Two settings, each under the same disturbance set (Coulomb friction on the motor,
-encoder quantisation, backward-difference velocities):
-  literal  the paper's eq. (15) gains in physical coordinates (examples/sea_paper.yaml)
-  chain    a chain-coordinates design that is stable at 1 kHz (sea.yaml, ell = 150)
-Every number in paper/README.md is computed here; nothing is tuned to match the paper.
+Blocks: the printed gains on the nominal plant; the same at the stable input gain
+g_s (designs.stable_gain) and with a one-tick delay; a chain-coordinates design;
+rate sensitivity; Monte Carlo robustness. Every number in paper/README.md is
+computed here, nothing is tuned to match the paper; paper/discussion.md is written
+by hand against the numbers. ``--samples`` sets the Monte Carlo size (the published
+tables: 10^4).
 """
 
 from __future__ import annotations
 
+import argparse
 import sys
 import time
-from dataclasses import dataclass
-from pathlib import Path
 from typing import Sequence
 
-from ftcgen.sim.closedloop import Trace
-from ftcgen.design.check import DesignReport, check_design
+from ftcgen.design.input_gain import radius_at_gain
 from ftcgen.pipeline import load_model
-from ftcgen.sim.plots import plot_runs
-from ftcgen.sim.simulate import simulate_model, trace_metrics
 
-ROOT = Path(__file__).resolve().parent.parent
-
-
-OUT = ROOT / "paper"
-SETPOINT, TRAJECTORY = "0.5", "0.5*sin(5*t)"
-# Disturbance set: 5 mN m Coulomb friction on the motor (tanh-smoothed), encoders of
-# 1024 (link) and 2048 (motor) pulses per revolution read in quadrature (x4 counts),
-# velocities by backward difference without filtering.
-DISTURBANCES = (
-    "simulation.disturbance={dq_m: -0.005*tanh(dq_m/0.001)/m_m}",
-    "simulation.quantize={q_l: 1.534e-3, q_m: 7.67e-4}",
-    "simulation.estimate_velocity={dq_l: {of: q_l, cutoff_hz: 0}, dq_m: {of: q_m, cutoff_hz: 0}}",
-    "simulation.substeps=10",
-    "controller.u_limits=[-1.0, 1.0]",
-)
-SETTINGS = {
-    "literal": (ROOT / "examples" / "sea_paper.yaml", ("controller.K=[0.5, 0.01, 0.1, 0.01]", "controller.ell=1")),
-    "chain": (ROOT / "sea.yaml", ("controller.poles=null", "controller.K=[1, 4, 6, 4]", "controller.ell=150")),
-}
-DURATION = {SETPOINT: "2.0", TRAJECTORY: "4.0"}
+from paper import figures, rates, robustness
+from paper.conditions import OUT, SETPOINT, TRAJECTORY, Condition
+from paper.designs import (Design, all_literal, ftc1, ftc2, largest_stable_gains, pd, stable_gain, table_ii,
+                           table_iii)
+from paper.paper_values import UNITS_NOTE
+from paper.runs import Run, Task, run_all
+from paper.tables import Row, score_text
+from paper import tables
 
 
-@dataclass(frozen=True)
-class Run:
-    label: str
-    metrics: dict[str, object]
-    trace: Trace
+def rows_of(runs: dict[Task, Run], c: Condition, designs: Sequence[Design]) -> list[Row]:
+    return [Row(d, runs[Task(c, d, SETPOINT)], runs[Task(c, d, TRAJECTORY)]) for d in designs]
 
 
-class Progress:
-    def __init__(self, total: int) -> None:
-        self.total, self.done, self.start = total, 0, time.perf_counter()
-
-    def tick(self, label: str) -> None:
-        self.done += 1
-        elapsed = time.perf_counter() - self.start
-        print(f"[{self.done:3d}/{self.total}] {elapsed:6.1f} s  {label}", flush=True)
+def both(c: Condition, designs: Sequence[Design]) -> list[Task]:
+    return [Task(c, d, ref) for d in designs for ref in (SETPOINT, TRAJECTORY)]
 
 
-def run(setting: str, reference: str, extra: Sequence[str], label: str, progress: Progress) -> Run:
-    path, base = SETTINGS[setting]
-    overrides = [*base, *DISTURBANCES, f"reference={reference}", f"simulation.duration={DURATION[reference]}", *extra]
-    model = load_model(path, overrides)
-    trace = simulate_model(model)
-    progress.tick(f"{setting} {label} ({'set-point' if reference == SETPOINT else 'trajectory'})")
-    return Run(label, trace_metrics(model, trace), trace)
+def linear_note(c: Condition, design: Design) -> str:
+    m = load_model(c.path, [*c.overrides(), *design.overrides, "controller.tau=0"])
+    return (f"Linear check of {design.label}'s τ = 0 counterpart on the true plant: ZOH spectral radius "
+            f"{radius_at_gain(m, c.input_gain, rate_hz=c.rate_hz):.4g} at input gain {c.input_gain:g} and {c.rate_hz:g} Hz.")
 
 
-def sweeps(setting: str) -> dict[str, list[tuple[str, list[str]]]]:
-    ell0 = 1.0 if setting == "literal" else 150.0
-    K = "[{k1}, 0.01, 0.1, 0.01]" if setting == "literal" else "[{k1}, 4, 6, 4]"
-    k1_base = 0.5 if setting == "literal" else 1.0
-    return {
-        "tau": [(f"tau={tau:g}", [f"controller.tau={tau}"]) for tau in (0.0, -0.05, -0.1, -0.15)],
-        "ell": [(f"ell={ell0 * f:g}", ["controller.tau=-0.1", f"controller.ell={ell0 * f}"]) for f in (1.0, 1.05, 1.1, 1.15)],
-        "k1": [(f"k1={k1:g}", ["controller.tau=-0.1", f"controller.K={K.format(k1=k1)}"])
-               for k1 in (k1_base * 0.6, k1_base * 0.8, k1_base, k1_base * 1.2)],
-    }
+def figure_lines(block: str, rows: Sequence[Row], c: Condition) -> list[str]:
+    out = []
+    for setpoint in (True, False):
+        runs = [(r.design.label, r.step if setpoint else r.traj) for r in rows]
+        path = figures.plot_block(block, runs, c, OUT)
+        out.append(f"![Fig. {figures.figure_number(block, setpoint)}, {c.key}]({path.name})")
+    return out + [""]
 
 
-PD = [(f"PD kp={kp:g}", ["controller.law=pd", f"controller.kp={kp}", "controller.kd=0.01"]) for kp in (0.3, 0.5, 0.7, 0.9)]
-PREDICTIVE = [(f"predictive T={T:g}", ["controller.law=predictive", f"controller.horizon={T}"]) for T in (1 / 150, 0.01, 0.02)]
+def paper_section(title: str, c: Condition, runs: dict[Task, Run], blocks: dict[str, list[Design]],
+                  table3: Sequence[Design] | None) -> list[str]:
+    out = [f"## {title}", "", c.caption(), "", linear_note(c, blocks["tau"][0]), ""]
+    rows = {name: rows_of(runs, c, ds) for name, ds in blocks.items()}
+    lines, score = tables.table_ii(rows)
+    out += ["### Table II", "", *lines, "", score_text(score), ""]
+    for name, rs in rows.items():
+        out += figure_lines(name, rs, c)
+    if table3 is not None:
+        r3 = rows_of(runs, c, table3)
+        lines3, (a, t) = tables.table_iii(r3)
+        horizons = ", ".join(f"{d.label}: T = {float(d.overrides[1].split('=')[1]) * 1e3:.4g} ms" for d in table3[:2])
+        out += ["### Table III", "", f"Predictive horizons by equal initial torque: {horizons}.", "", *lines3, "",
+                f"Trend agreement (FTC against its OC): {a}/{t}.", "", *figure_lines("III", r3, c)]
+    return out
 
 
-HIGH_ELL = [(f"ell=400 tau={tau:g}", ["controller.ell=400", f"controller.tau={tau}"]) for tau in (0.0, -0.15)]
+def delay_section(runs: dict[Task, Run], c0: Condition, c1: Condition, key: Sequence[Design]) -> list[str]:
+    body = []
+    for d in key:
+        r0, r1 = Row(d, runs[Task(c0, d, SETPOINT)], runs[Task(c0, d, TRAJECTORY)]), \
+            Row(d, runs[Task(c1, d, SETPOINT)], runs[Task(c1, d, TRAJECTORY)])
+        p, o0, o1 = r0.paper(), r0.ours(), r1.ours()
+        rip = r1.step.metrics.get("ripple")
+        body.append([f"{d.block} {d.label}", tables.paper_fmt(p.overshoot), tables.fmt(o0["overshoot"]),
+                     tables.fmt(o1["overshoot"]), tables.paper_fmt(p.offset), tables.fmt(o0["offset"]),
+                     tables.fmt(o1["offset"]), tables.paper_fmt(p.ise), tables.fmt(o0["ise"]), tables.fmt(o1["ise"]),
+                     tables.fmt(None if rip is None else 1e3 * float(rip))])
+    header = ["row", "OS paper (%)", "OS d = 0", "OS d = 1", "offset paper (mrad*)", "d = 0", "d = 1",
+              "ISE paper (mrad² s*)", "d = 0", "d = 1", "ripple p-p d = 1 (mrad)"]
+    return ["## Key rows with a one-tick delay", "", c1.caption(), "", *tables.plain_table(header, body), ""]
 
 
-def fmt(value: object, digits: int = 3) -> str:
-    if value is None:
-        return "-"
-    if isinstance(value, float):
-        return f"{value:.{digits}g}"
-    return str(value)
-
-
-def table(rows: list[tuple[str, Run, Run]]) -> list[str]:
-    lines = ["| run | overshoot (%) | offset (rad) | ripple p-p (rad) | settling (s) | ISE, one period (rad^2 s) "
-             "| peak \\|u\\| (N m) |",
-             "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
-    for label, step, traj in rows:
-        m, q = step.metrics, traj.metrics
-        lines.append(f"| {label} | {fmt(m['overshoot_pct'])} | {fmt(m['offset'])} | {fmt(ripple(step.trace))} | "
-                     f"{fmt(m['settling_time'])} | {fmt(q['ise'])} | "
-                     f"{fmt(max(float(m['u_peak']), float(q['u_peak'])))} |")
-    return lines
-
-
-def ripple(trace: Trace) -> float:
-    """Peak-to-peak output over the last 10% of a set-point run: a limit cycle the offset hides."""
-    tail = trace.y[-max(1, len(trace.y) // 10):]
-    return float(tail.max() - tail.min())
-
-
-def main() -> int:
-    OUT.mkdir(exist_ok=True)
-    groups = {s: sweeps(s) for s in SETTINGS}
-    total = 2 * (sum(len(v) for g in groups.values() for v in g.values()) + len(PD)
-                 + 2 * (len(PREDICTIVE) + 2) + len(HIGH_ELL))
-    progress = Progress(total)
-    sections: list[str] = []
-    figures = 0
-    for setting, group in groups.items():
-        design = check_design(load_model(*_model_args(setting)))
-        sections += [f"## Setting `{setting}`", "", _setting_text(setting, design), ""]
-        if setting == "literal":
-            rows = [(label, run(setting, SETPOINT, extra, label, progress), run(setting, TRAJECTORY, extra, label, progress))
-                    for label, extra in PD]
-            sections += ["### PD, kp sweep (Table II, first block)", "", *table(rows), ""]
-            figures += _figures(setting, "pd", rows, sections)
-        for name, runs in group.items():
-            rows = [(label, run(setting, SETPOINT, extra, label, progress), run(setting, TRAJECTORY, extra, label, progress))
-                    for label, extra in runs]
-            sections += [f"### FTC, {name} sweep (Table II)", "", *table(rows), ""]
-            figures += _figures(setting, name, rows, sections)
-        rows = [(label, run(setting, SETPOINT, extra, label, progress), run(setting, TRAJECTORY, extra, label, progress))
-                for label, extra in PREDICTIVE]
-        best = [(label, run(setting, SETPOINT, extra, label, progress), run(setting, TRAJECTORY, extra, label, progress))
-                for label, extra in [("FTC tau=-0.1", ["controller.tau=-0.1"]), ("FTC tau=-0.15", ["controller.tau=-0.15"])]]
-        sections += ["### Predictive vs FTC (Table III)", "", *table(rows + best), ""]
-        figures += _figures(setting, "predictive", rows + best, sections)
-        if setting == "chain":
-            high = [(label, run(setting, SETPOINT, extra, label, progress), run(setting, TRAJECTORY, extra, label, progress))
-                    for label, extra in HIGH_ELL]
-            sections += ["### Quantisation at high bandwidth (ell = 400)", "", *table(high), ""]
-            figures += _figures(setting, "ell400", high, sections)
-    (OUT / "README.md").write_text(_document(sections))
-    print(f"wrote {OUT / 'README.md'} and {figures} figures")
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--samples", type=int, default=10000, help="Monte Carlo samples per controller (published: 10000)")
+    args = ap.parse_args(argv)
+    start = time.perf_counter()
+    literal_ii, chain_ii, iii = table_ii("literal"), table_ii("chain"), table_iii()
+    g_s, g_min = stable_gain(largest_stable_gains(all_literal()))
+    nominal, at_gain = Condition("literal"), Condition("literal", input_gain=g_s)
+    delayed, chain = Condition("literal", input_gain=g_s, delay_ticks=1), Condition("chain")
+    key = [pd(0.5), literal_ii["tau"][0], literal_ii["tau"][2], ftc2(), ftc1(), *iii[:2]]
+    literal_designs = [d for ds in literal_ii.values() for d in ds] + iii
+    tasks = [*both(nominal, literal_designs), *both(at_gain, literal_designs), *both(delayed, key),
+             *both(chain, [d for ds in chain_ii.values() for d in ds]), *rates.tasks(SETPOINT, TRAJECTORY)]
+    runs = run_all(tasks)
+    mc = robustness.run(g_s, float(iii[1].overrides[1].split("=")[1]), args.samples, OUT / "robustness.json")
+    sections = [f"Input gain of the stable-gain blocks: g_s = {g_s:g}, half (a 6 dB gain margin) of the smallest "
+                f"largest-stable input gain over every row of Tables II-III at 1 kHz ({g_min:.4g}, "
+                "`ftcgen.design.input_gain`, PD and predictive rows through their feedback rows).", "", UNITS_NOTE, ""]
+    sections += paper_section("The printed gains on the nominal plant", nominal, runs, literal_ii, iii)
+    sections += paper_section(f"The printed gains at input gain {g_s:g}", at_gain, runs, literal_ii, iii)
+    sections += delay_section(runs, at_gain, delayed, key)
+    sections += paper_section("A chain-coordinates design (stable at 1 kHz at input gain 1)", chain, runs, chain_ii, None)
+    margin = rates.linear(Condition("literal", rate_hz=5000.0))[1]
+    sections += ["## Rate sensitivity", "", Condition("literal").caption().replace("1000 Hz", "500 … 5000 Hz"), "",
+                 *rates.table(runs, SETPOINT, TRAJECTORY), "", rates.threshold_text(margin), ""]
+    for setting in ("literal", "chain"):
+        out = figures.plot_rates([*rates.rate_rows(runs, setting, SETPOINT, -0.15)],
+                                 OUT / f"rates_{setting}.png",
+                                 f"Rate sensitivity, {setting}, τ = −0.15, set-point error (mrad)")
+        sections.append(f"![rates {setting}]({out.name})")
+    clean = rates.clean_condition()
+    out = figures.plot_rates([("5 kHz, friction + sensors", runs[Task(Condition("literal", rate_hz=5000.0),
+                                                                     rates.design("literal", -0.15), SETPOINT)]),
+                              ("5 kHz, clean plant", runs[Task(clean, rates.design("literal", -0.15), SETPOINT)])],
+                             OUT / "rates_5khz_limit_cycle.png", "Printed gains, τ = −0.15 at 5 kHz: the limit cycle")
+    sections += [f"![5 kHz limit cycle]({out.name})", ""]
+    sections += ["## Robustness (Monte Carlo)", "", robustness.caption(g_s, args.samples), "",
+                 *robustness.table(mc), ""]
+    wall = time.perf_counter() - start
+    (OUT / "README.md").write_text(document(sections, wall, args.samples))
+    print(f"wrote {OUT / 'README.md'} in {wall:.0f} s")
     return 0
 
 
-def _model_args(setting: str) -> tuple[Path, list[str]]:
-    path, base = SETTINGS[setting]
-    return path, [*base, "controller.tau=0"]
-
-
-def _setting_text(setting: str, d: DesignReport) -> str:
-    return (f"`ftcgen check` of the tau = 0 counterpart at 1 kHz: ZOH spectral radius "
-            f"{d.zoh_spectral_radius:.3g}, lowest stable rate {d.min_stable_rate_hz:.4g} Hz "
-            f"({'passes' if d.ok else 'fails'}).")
-
-
-def _figures(setting: str, name: str, rows: list[tuple[str, Run, Run]], sections: list[str]) -> int:
-    for kind in ("setpoint", "trajectory"):
-        out = OUT / f"{setting}_{name}_{kind}.png"
-        traces = [(label, (step if kind == "setpoint" else traj).trace) for label, step, traj in rows]
-        plot_runs(traces, out, title=f"{setting}: {name} sweep, {kind}")
-        sections.append(f"![{setting} {name} {kind}]({out.name})")
-    sections.append("")
-    return 2
-
-
-def _document(sections: list[str]) -> str:
-    head = (ROOT / "paper" / "discussion.md").read_text() if (ROOT / "paper" / "discussion.md").exists() else ""
+def document(sections: Sequence[str], wall: float, samples: int) -> str:
+    head = (OUT / "discussion.md").read_text()
     return "\n".join(["# The paper's experiments in simulation", "",
-                      "Regenerated by `make paper` (paper/reproduce.py); figures and tables below are computed, "
-                      "the discussion in paper/discussion.md is written by hand against them.", "",
-                      head, "", *sections])
+                      f"Regenerated by `make paper` (`python -m paper.reproduce --samples {samples}`; this run took "
+                      f"{wall / 60:.1f} min of wall time on the shared 2-core machine). Tables and figures below are "
+                      "computed; the discussion (paper/discussion.md) is written by hand against them. Columns marked "
+                      "* are in inferred units (see below).", "", head, "", "# Computed results", "", *sections])
 
 
 if __name__ == "__main__":

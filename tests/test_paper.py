@@ -1,0 +1,121 @@
+"""paper/: the paper's printed tables, its settings, the equal-initial-torque rule, the exact C forms of the
+baselines that the Monte Carlo runs, and the table layout (fast; `make paper` itself is not rerun here)."""
+
+from __future__ import annotations
+
+import re
+from typing import Callable
+
+import numpy as np
+import pytest
+
+from conftest import ROOT
+from ftcgen.sim.baselines import PD, Predictive
+
+from paper import designs as D
+from paper import tables
+from paper.conditions import Condition, SETPOINT, TRAJECTORY
+from paper.designs import Design
+from paper.paper_values import SAME_SETTING, TABLE_II, TABLE_III, UNITS, paper_row
+from paper.runs import Run, Task
+
+NUMBER = r"(−?\d+\.\d\d)"
+
+
+def test_paper_values_match_the_printed_tables() -> None:
+    text = (ROOT / "paper" / "paper_tables.txt").read_text().replace("\ufffd", "ℓ")
+    label = r"((?:kp|τ|ℓ|k1) = −?[\d.]+|OC\d|FTC\d)"
+    found = [(m.group(1), tuple(float(g.replace("−", "-")) for g in m.groups()[1:]))
+             for m in re.finditer(label + rf" {NUMBER} {NUMBER} {NUMBER}", text)]
+    printed = [(p, (r.overshoot, r.offset, r.ise)) for (_, p), r in [*TABLE_II.items(), *TABLE_III.items()]]
+    assert len(found) == 20
+    assert found == printed
+
+
+def test_rows_the_paper_prints_twice_are_one_setting_in_ours() -> None:
+    designs = {d.key: d for ds in D.table_ii("literal").values() for d in ds}
+    designs.update({d.key: d for d in D.table_iii()})
+    for a, b in SAME_SETTING:
+        assert paper_row(*a) == paper_row(*b)
+        assert designs[a].overrides == designs[b].overrides
+
+
+def test_equal_initial_torque_rule(build: Callable) -> None:
+    """The OC horizon gives the predictive law (NumPy) the first torque of its FTC (the generated C)."""
+    for ftc, oc in ((D.ftc1(), D.table_iii()[0]), (D.ftc2(), D.table_iii()[1])):
+        _, module = build(D.FILES["literal"], ["controller.u_limits=[-100, 100]", f"reference={SETPOINT}",
+                                               *ftc.overrides])
+        _, u_ftc = module.new().step(np.zeros(4))
+        pred = Predictive(D.literal_model(oc, ["controller.u_limits=[-100, 100]"]))
+        _, u_oc = pred.step(np.zeros(4))
+        assert 0.1 < u_ftc < 1.0
+        assert u_oc == pytest.approx(u_ftc, rel=1e-9)
+
+
+@pytest.mark.parametrize("reference", [SETPOINT, TRAJECTORY])
+def test_predictive_is_the_physical_linear_law_with_its_row(build: Callable, reference: str) -> None:
+    """On the linear SEA the predictive law is u* - F (x - x*) for any reference: the Monte Carlo's C form."""
+    T = 0.0074
+    F = D.predictive_row(T)
+    lim = "controller.u_limits=[-1000, 1000]"
+    _, module = build(D.FILES["literal"], [lim, f"reference={reference}", "controller.tau=0", "controller.ell=1",
+                                           f"controller.K=[{', '.join(repr(float(v)) for v in F)}]"])
+    pred = Predictive(D.literal_model(D.predictive("OC", T), [lim, f"reference={reference}"]))
+    ctrl, rng = module.new(), np.random.default_rng(1)
+    for _ in range(50):
+        x = rng.normal(scale=[0.3, 2.0, 0.3, 2.0])
+        _, u_c = ctrl.step(x)
+        _, u_p = pred.step(x)
+        assert u_p == pytest.approx(u_c, rel=1e-9, abs=1e-9 * np.abs(F) @ np.abs(x))
+
+
+def test_pd_at_an_input_gain_is_the_scaled_physical_law(build: Callable) -> None:
+    """PD's torque at input gain g = the C law with K = [g kp, g kd, 0, 0] at gain 1 (set-point)."""
+    g, kp, kd = 0.19, 0.5, 0.01
+    _, module = build(D.FILES["literal"], ["controller.u_limits=[-100, 100]", f"reference={SETPOINT}",
+                                           "controller.tau=0", "controller.ell=1", f"controller.K=[{g * kp}, {g * kd}, 0, 0]"])
+    pd = PD(D.literal_model(D.pd(kp, kd), ["controller.u_limits=[-100, 100]"]))
+    ctrl, rng = module.new(), np.random.default_rng(2)
+    for _ in range(50):
+        x = rng.normal(scale=[0.3, 2.0, 0.3, 2.0])
+        _, u_c = ctrl.step(x)
+        _, u_p = pd.step(x)
+        assert u_c == pytest.approx(g * u_p, rel=1e-12, abs=1e-15)
+
+
+def test_largest_stable_gains_bracket_the_unit_circle_and_g_s_halves_the_smallest() -> None:
+    rows_ = [D.pd(0.9), D.table_ii("literal")["ell"][-1], D.table_iii()[0]]  # PD, FTC and OC: the three paths
+    gains = D.largest_stable_gains(rows_)
+    g_s, g_min = D.stable_gain(gains)
+    assert g_min == min(gains)
+    assert 0.9 * g_min / 2 <= g_s <= g_min / 2
+    A, B, rows = D.feedback_rows(rows_)
+    from ftcgen.design.linear import zoh_spectral_radius
+    for F, g in zip(rows, gains):
+        assert zoh_spectral_radius(A, 0.999 * g * B, F, 1000.0) < 1.0 < zoh_spectral_radius(A, 1.001 * g * B, F, 1000.0)
+
+
+def _fake_run(design: Design, reference: str, os_: float, off: float, ise: float) -> Run:
+    m = {"overshoot_pct": os_, "offset": off / UNITS["offset"][1], "ise": ise / UNITS["ise"][1], "u_peak": 0.1,
+         "ripple": 0.0}
+    z = np.zeros(2)
+    return Run(Task(Condition("literal"), design, reference), m, z, z, z, z, False, 8)
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_trend_column_agrees_with_a_copy_of_the_paper_and_not_with_its_mirror(sign: float) -> None:
+    """Ours = the paper's own values (sign +1) agrees everywhere; mirrored around a constant it disagrees."""
+    block = D.table_ii("literal")["tau"]
+    rows = []
+    for d in block:
+        p = paper_row(*d.key)
+        vals = [(v if sign > 0 else 1000.0 - v) for v in (p.overshoot, abs(p.offset), p.ise)]
+        rows.append(tables.Row(d, _fake_run(d, SETPOINT, vals[0], vals[1], 0), _fake_run(d, TRAJECTORY, 0, 0, vals[2])))
+    lines, score = tables.table_ii({"tau": rows})
+    agree, total = score["tau"]
+    assert total == 3 * (len(block) - 1)
+    steps_flat = sum(tables.direction(abs(getattr(paper_row(*a.key), m)), abs(getattr(paper_row(*b.key), m))) == "="
+                     for a, b in zip(block, block[1:]) for m in tables.METRICS)
+    assert agree == (total if sign > 0 else steps_flat)
+    cells = {re.sub(r"\\\|", "", line).count("|") for line in lines}  # escaped pipes are text, not columns
+    assert len(cells) == 1
