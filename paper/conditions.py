@@ -65,7 +65,8 @@ class Condition:
 
     def overrides(self) -> list[str]:
         out = [f"controller.u_limits=[{-U_LIMIT}, {U_LIMIT}]", f"controller.rate_hz={self.rate_hz}",
-               f"simulation.input_gain={self.input_gain}", f"simulation.delay_ticks={self.delay_ticks}"]
+               f"simulation.input_gain={self.input_gain}", f"simulation.delay_ticks={self.delay_ticks}",
+               "simulation.substeps=auto"]  # sea.yaml pins 10, too few for this friction
         return out + (sensor_overrides() if self.sensors else [])
 
     def caption(self) -> str:

@@ -38,6 +38,8 @@ class Design:
     block: str  # "PD", "tau", "ell", "k1", "OC", "FTC"
     label: str  # the paper's parameter label, e.g. "τ = −0.05"
     overrides: tuple[str, ...]
+    pd_gains: tuple[float, float] | None = None  # (kp, kd) of a PD row
+    horizon: float | None = None  # T of a predictive row (s)
 
     @property
     def key(self) -> tuple[str, str]:
@@ -54,11 +56,12 @@ def ftc(block: str, label: str, K: Sequence[float], ell: float, tau: float) -> D
 
 
 def pd(kp: float, kd: float = 0.01) -> Design:
-    return Design("PD", f"kp = {_num(kp)}", ("controller.law=pd", f"controller.kp={kp!r}", f"controller.kd={kd!r}"))
+    return Design("PD", f"kp = {_num(kp)}", ("controller.law=pd", f"controller.kp={kp!r}", f"controller.kd={kd!r}"),
+                  pd_gains=(kp, kd))
 
 
 def predictive(label: str, horizon: float) -> Design:
-    return Design("OC", label, ("controller.law=predictive", f"controller.horizon={horizon!r}"))
+    return Design("OC", label, ("controller.law=predictive", f"controller.horizon={horizon!r}"), horizon=horizon)
 
 
 def table_ii(setting: str) -> dict[str, list[Design]]:
@@ -145,11 +148,10 @@ def feedback_rows(designs: Sequence[Design]) -> tuple[np.ndarray, np.ndarray, li
     A, B, _ = true_loop(base)
     rows = []
     for d in designs:
-        if d.block == "PD":
-            kp, kd = (float(o.split("=")[1]) for o in d.overrides[1:])
-            rows.append(np.array([kp, kd, 0.0, 0.0]))
-        elif d.block == "OC":
-            rows.append(predictive_row(float(d.overrides[1].split("=")[1])))
+        if d.pd_gains is not None:
+            rows.append(np.array([*d.pd_gains, 0.0, 0.0]))
+        elif d.horizon is not None:
+            rows.append(predictive_row(d.horizon))
         else:
             m = literal_model(d, ["controller.tau=0"])
             rows.append(true_loop(m)[2])
@@ -161,7 +163,7 @@ def largest_stable_gains(designs: Sequence[Design], rate_hz: float = 1000.0) -> 
     A, B, rows = feedback_rows(designs)
     out = []
     for d, F in zip(designs, rows):
-        if d.block in ("PD", "OC"):
+        if d.pd_gains is not None or d.horizon is not None:
             out.append(_bisect_gain(A, B, F, rate_hz))
         else:
             out.append(max_stable_input_gain(literal_model(d, ["controller.tau=0"]), rate_hz=rate_hz))
@@ -191,6 +193,13 @@ def stable_gain(largest: Sequence[float]) -> tuple[float, float]:
     g_min = min(largest)
     digits = 10 ** (math.floor(math.log10(g_min / GAIN_MARGIN)) - 1)
     return math.floor(g_min / GAIN_MARGIN / digits) * digits, g_min
+
+
+def near_limit_gain(g_min: float) -> float:
+    """90 % of the smallest largest-stable gain, rounded down to 2 digits: every row stable, the least damped
+    nearly oscillatory (the hypothesis that the paper's overshoots come from a loop close to its limit)."""
+    digits = 10 ** (math.floor(math.log10(0.9 * g_min)) - 1)
+    return math.floor(0.9 * g_min / digits) * digits
 
 
 def all_literal() -> list[Design]:

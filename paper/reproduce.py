@@ -21,8 +21,8 @@ from ftcgen.pipeline import load_model
 
 from paper import figures, rates, robustness
 from paper.conditions import OUT, SETPOINT, TRAJECTORY, Condition
-from paper.designs import (Design, all_literal, ftc1, ftc2, largest_stable_gains, pd, stable_gain, table_ii,
-                           table_iii)
+from paper.designs import (Design, all_literal, ftc1, ftc2, largest_stable_gains, near_limit_gain, pd,
+                           stable_gain, table_ii, table_iii)
 from paper.paper_values import UNITS_NOTE
 from paper.runs import Run, Task, run_all
 from paper.tables import Row, score_text
@@ -39,7 +39,7 @@ def both(c: Condition, designs: Sequence[Design]) -> list[Task]:
 
 def linear_note(c: Condition, design: Design) -> str:
     m = load_model(c.path, [*c.overrides(), *design.overrides, "controller.tau=0"])
-    return (f"Linear check of {design.label}'s τ = 0 counterpart on the true plant: ZOH spectral radius "
+    return (f"Linear check (the τ = 0 law with this block's K and ℓ, on the true plant): ZOH spectral radius "
             f"{radius_at_gain(m, c.input_gain, rate_hz=c.rate_hz):.4g} at input gain {c.input_gain:g} and {c.rate_hz:g} Hz.")
 
 
@@ -63,7 +63,7 @@ def paper_section(title: str, c: Condition, runs: dict[Task, Run], blocks: dict[
     if table3 is not None:
         r3 = rows_of(runs, c, table3)
         lines3, (a, t) = tables.table_iii(r3)
-        horizons = ", ".join(f"{d.label}: T = {float(d.overrides[1].split('=')[1]) * 1e3:.4g} ms" for d in table3[:2])
+        horizons = ", ".join(f"{d.label}: T = {(d.horizon or 0.0) * 1e3:.4g} ms" for d in table3[:2])
         out += ["### Table III", "", f"Predictive horizons by equal initial torque: {horizons}.", "", *lines3, "",
                 f"Trend agreement (FTC against its OC): {a}/{t}.", "", *figure_lines("III", r3, c)]
     return out
@@ -88,27 +88,39 @@ def delay_section(runs: dict[Task, Run], c0: Condition, c1: Condition, key: Sequ
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--samples", type=int, default=10000, help="Monte Carlo samples per controller (published: 10000)")
+    ap.add_argument("--assemble", action="store_true",
+                    help="only rebuild README.md from discussion.md and the last run's results.md")
     args = ap.parse_args(argv)
+    if args.assemble:
+        (OUT / "README.md").write_text(assemble())
+        return 0
     start = time.perf_counter()
     literal_ii, chain_ii, iii = table_ii("literal"), table_ii("chain"), table_iii()
     g_s, g_min = stable_gain(largest_stable_gains(all_literal()))
+    g_hi = near_limit_gain(g_min)
     nominal, at_gain = Condition("literal"), Condition("literal", input_gain=g_s)
+    near = Condition("literal", input_gain=g_hi)
     delayed, chain = Condition("literal", input_gain=g_s, delay_ticks=1), Condition("chain")
     key = [pd(0.5), literal_ii["tau"][0], literal_ii["tau"][2], ftc2(), ftc1(), *iii[:2]]
     literal_designs = [d for ds in literal_ii.values() for d in ds] + iii
     tasks = [*both(nominal, literal_designs), *both(at_gain, literal_designs), *both(delayed, key),
+             *both(near, literal_designs),
              *both(chain, [d for ds in chain_ii.values() for d in ds]), *rates.tasks(SETPOINT, TRAJECTORY)]
     runs = run_all(tasks)
-    mc = robustness.run(g_s, float(iii[1].overrides[1].split("=")[1]), args.samples, OUT / "robustness.json")
+    assert iii[1].horizon is not None
+    mc = robustness.run(g_s, iii[1].horizon, args.samples, OUT / "robustness.json")
     sections = [f"Input gain of the stable-gain blocks: g_s = {g_s:g}, half (a 6 dB gain margin) of the smallest "
                 f"largest-stable input gain over every row of Tables II-III at 1 kHz ({g_min:.4g}, "
                 "`ftcgen.design.input_gain`, PD and predictive rows through their feedback rows).", "", UNITS_NOTE, ""]
     sections += paper_section("The printed gains on the nominal plant", nominal, runs, literal_ii, iii)
     sections += paper_section(f"The printed gains at input gain {g_s:g}", at_gain, runs, literal_ii, iii)
     sections += delay_section(runs, at_gain, delayed, key)
+    sections += paper_section(f"The printed gains at input gain {g_hi:g} (90 % of the limit: the least damped "
+                              "stable loop)", near, runs, literal_ii, iii)
     sections += paper_section("A chain-coordinates design (stable at 1 kHz at input gain 1)", chain, runs, chain_ii, None)
     margin = rates.linear(Condition("literal", rate_hz=5000.0))[1]
-    sections += ["## Rate sensitivity", "", Condition("literal").caption().replace("1000 Hz", "500 … 5000 Hz"), "",
+    sections += ["## Rate sensitivity", "", Condition("literal").caption().replace("1000 Hz", "500 … 5000 Hz")
+                 + " Chain rows: chain coordinates, K from (s+1)⁴, ℓ = 150. Clean row: no friction, exact state.", "",
                  *rates.table(runs, SETPOINT, TRAJECTORY), "", rates.threshold_text(margin), ""]
     for setting in ("literal", "chain"):
         out = figures.plot_rates([*rates.rate_rows(runs, setting, SETPOINT, -0.15)],
@@ -124,18 +136,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     sections += ["## Robustness (Monte Carlo)", "", robustness.caption(g_s, args.samples), "",
                  *robustness.table(mc), ""]
     wall = time.perf_counter() - start
-    (OUT / "README.md").write_text(document(sections, wall, args.samples))
+    run_line = (f"Computed by `make paper` (`python -m paper.reproduce --samples {args.samples}`; this run took "
+                f"{wall / 60:.1f} min of wall time on the shared 2-core machine).")
+    (OUT / "results.md").write_text("\n".join(["# Computed results", "", run_line, "", *sections]) + "\n")
+    (OUT / "README.md").write_text(assemble())
     print(f"wrote {OUT / 'README.md'} in {wall:.0f} s")
     return 0
 
 
-def document(sections: Sequence[str], wall: float, samples: int) -> str:
-    head = (OUT / "discussion.md").read_text()
+def assemble() -> str:
+    """README.md: the hand-written discussion, then the computed results (results.md) unchanged."""
     return "\n".join(["# The paper's experiments in simulation", "",
-                      f"Regenerated by `make paper` (`python -m paper.reproduce --samples {samples}`; this run took "
-                      f"{wall / 60:.1f} min of wall time on the shared 2-core machine). Tables and figures below are "
-                      "computed; the discussion (paper/discussion.md) is written by hand against them. Columns marked "
-                      "* are in inferred units (see below).", "", head, "", "# Computed results", "", *sections])
+                      "Regenerated by `make paper`. The tables and figures (from paper/results.md) are computed; the "
+                      "discussion (paper/discussion.md) is written by hand against them. Columns marked * are in "
+                      "inferred units (see the note at the top of the results).", "",
+                      (OUT / "discussion.md").read_text(), "", (OUT / "results.md").read_text()])
 
 
 if __name__ == "__main__":
