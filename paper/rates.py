@@ -2,20 +2,22 @@
 
 The linear check (ZOH radius of the tau = 0 counterpart, largest stable input gain)
 says what sampling does to the linear loop; the runs say what the homogeneous law
-does. They differ for negative tau because d sig(z)^p / dz = p |z|^(p - 1) grows
-without bound as z -> 0 (p < 1): near the set-point the law's incremental gain on
-each error z_i exceeds any finite gain margin, and once it exceeds the loop's margin
-at that rate the error cannot shrink further. :func:`thresholds` gives, per z_i, the
-size below which that happens; a run without friction and quantisation separates
-this from the sensors.
+does. They differ for negative tau because sig(z)^p with p < 1 is a gain that depends
+on the error's size: :func:`cycle_text` computes the describing-function gains at the
+amplitudes of the printed gains' 5 kHz cycle and the poles of the loop with those
+gains; a run without friction and quantisation separates this from the sensors.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Sequence
 
-from ftcgen.design.input_gain import max_stable_input_gain, radius_at_gain
+import numpy as np
+
+from ftcgen.design.input_gain import max_stable_input_gain, radius_at_gain, true_loop
 from ftcgen.pipeline import load_model
+from ftcgen.sim.reference import ReferenceLaw
 
 from paper.conditions import Condition
 from paper.designs import ELL_CHAIN, K_CHAIN, K_PAPER, Design, ftc
@@ -52,13 +54,62 @@ def linear(c: Condition) -> tuple[float, float]:
     return radius_at_gain(m, 1.0, rate_hz=c.rate_hz), max_stable_input_gain(m, rate_hz=c.rate_hz)
 
 
-def thresholds(tau: float, margin: float, n: int = 4) -> list[float]:
-    """|z_i| below which p_i |z_i|^(p_i - 1) > margin (the incremental gain exceeds the linear loop's margin)."""
-    out = []
-    for i in range(n):
-        p = (1 + n * tau) / (1 + i * tau)
-        out.append((p / margin) ** (1.0 / (1.0 - p)) if p < 1 else 0.0)
-    return out
+def describing_gains(run: Run, tau: float, window_s: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
+    """(A_i, N_i): the amplitude of each error z_i = x_i - x*_i (physical, ell = 1, set-point) over the last
+    ``window_s`` and the describing-function gain of sig(z)^p_i at that amplitude (1 for p = 1).
+
+    N(A) = 2 Gamma(p/2 + 1) / (sqrt(pi) Gamma(p/2 + 3/2)) A^(p - 1): the first harmonic of sig(A sin)^p over A.
+    """
+    n = run.x.shape[1]
+    model = load_model(run.task.condition.path, run.task.overrides())
+    law = ReferenceLaw(model)
+    xstar = law.generators(law.reference_jet(0))[:n]
+    keep = run.t >= run.t[-1] - window_s
+    amp = np.abs(run.x[keep] - xstar).max(axis=0)
+    p = np.array([(1 + n * tau) / (1 + i * tau) for i in range(n)])
+    c = np.array([2 * math.gamma(q / 2 + 1) / (math.sqrt(math.pi) * math.gamma(q / 2 + 1.5)) for q in p])
+    return amp, c * amp ** (p - 1)
+
+
+def equivalent_poles(run: Run, gains: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Continuous poles of the tau = 0 loop, and of the loop with each gain k_i scaled by ``gains``."""
+    model = load_model(run.task.condition.path, [*run.task.overrides(), "controller.tau=0"])
+    A, B, F = true_loop(model)
+    return (np.linalg.eigvals(A - np.outer(B, F)), np.linalg.eigvals(A - np.outer(B, F * gains)))
+
+
+def cycle_hz(run: Run, window_s: float = 0.5) -> float:
+    """The output's oscillation frequency over the last ``window_s`` (mean crossings)."""
+    keep = run.t >= run.t[-1] - window_s
+    y = run.y[keep]
+    return float(np.count_nonzero(np.diff(np.sign(y - y.mean())))) / 2 / window_s
+
+
+def _poles(ev: np.ndarray) -> str:
+    ev = sorted(ev, key=lambda v: (v.real, abs(v.imag)))
+    return ", ".join(f"{v.real:.4g}" + (f" ± {abs(v.imag):.4g}j" if abs(v.imag) > 1e-9 else "")
+                     for v in ev if v.imag >= -1e-9)
+
+
+def cycle_text(runs: dict[Task, Run], setpoint: str) -> str:
+    """Why the printed gains at 5 kHz limit-cycle with tau = -0.15 though the tau = 0 loop is stable."""
+    run = runs[Task(clean_condition(), design("literal", -0.15), setpoint)]
+    amp, gains = describing_gains(run, -0.15)
+    linear_poles, cycle_poles = equivalent_poles(run, gains)
+    radius = linear(Condition("literal", rate_hz=5000.0))[0]
+    return ("Why the printed gains limit-cycle at 5 kHz with τ = −0.15 although their τ = 0 loop is stable "
+            f"(continuous poles {_poles(linear_poles)} rad/s; ZOH radius {radius:.3g} at 5 kHz): over the last 0.5 s of "
+            "the clean run (no friction, exact state) the errors z_i = x_i − x*_i have amplitudes "
+            + ", ".join(fmt(a) for a in amp) + " (rad, rad/s, rad, rad/s). At those amplitudes sig(z)^p_i "
+            "acts like a gain of " + ", ".join(fmt(g) for g in gains) + " times k_i (describing function; "
+            "p_i < 1 amplifies errors below 1 and attenuates errors above 1), so the position terms stiffen "
+            "and the velocity terms lose damping. The loop with those gains has poles "
+            f"{_poles(cycle_poles)} rad/s: a pair on the imaginary axis at "
+            f"{abs(max(cycle_poles, key=lambda v: v.real).imag) / (2 * math.pi):.3g} Hz, where the run oscillates "
+            f"at {cycle_hz(run):.3g} Hz. The cycle belongs to the continuous-time homogeneous loop (its size is "
+            "the same from 500 Hz to 5 kHz and without sensors), not to sampling or quantisation: the linear "
+            "check speaks for τ = 0 only, and a Hurwitz (here: stable τ = 0) design is finite-time stable only "
+            "for τ close enough to 0 (SPEC Sec. 5).")
 
 
 def table(runs: dict[Task, Run], setpoint: str, trajectory: str) -> list[str]:
@@ -78,16 +129,6 @@ def table(runs: dict[Task, Run], setpoint: str, trajectory: str) -> list[str]:
     header = ["setting", "rate (Hz)", "ZOH radius, τ = 0", "largest stable input gain", "τ", "overshoot (%)",
               "offset (mrad)", "ripple p-p (mrad)", "trajectory ISE (rad² s)", "peak \\|u\\| (N m)", "substeps"]
     return plain_table(header, rows)
-
-
-def threshold_text(margin: float) -> str:
-    z = thresholds(-0.15, margin)
-    return ("At 5 kHz the printed gains' linear loop tolerates an input gain up to "
-            f"{margin:.3g}; with τ = −0.15 the incremental gain p_i |z_i|^(p_i − 1) exceeds that margin for "
-            + ", ".join(f"|z{i + 1}| < {fmt(v)}" for i, v in enumerate(z))
-            + " (rad, rad/s, rad, rad/s with ℓ = 1): inside that box around the reference the sampled loop "
-              "is locally unstable, so the error stalls at a limit cycle of about that size instead of "
-              "converging, although the τ = 0 loop is stable.")
 
 
 def rate_rows(runs: dict[Task, Run], setting: str, setpoint: str, tau: float) -> Sequence[tuple[str, Run]]:

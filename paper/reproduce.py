@@ -118,10 +118,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     sections += paper_section(f"The printed gains at input gain {g_hi:g} (90 % of the limit: the least damped "
                               "stable loop)", near, runs, literal_ii, iii)
     sections += paper_section("A chain-coordinates design (stable at 1 kHz at input gain 1)", chain, runs, chain_ii, None)
-    margin = rates.linear(Condition("literal", rate_hz=5000.0))[1]
     sections += ["## Rate sensitivity", "", Condition("literal").caption().replace("1000 Hz", "500 … 5000 Hz")
                  + " Chain rows: chain coordinates, K from (s+1)⁴, ℓ = 150. Clean row: no friction, exact state.", "",
-                 *rates.table(runs, SETPOINT, TRAJECTORY), "", rates.threshold_text(margin), ""]
+                 *rates.table(runs, SETPOINT, TRAJECTORY), "", rates.cycle_text(runs, SETPOINT), ""]
     for setting in ("literal", "chain"):
         out = figures.plot_rates([*rates.rate_rows(runs, setting, SETPOINT, -0.15)],
                                  OUT / f"rates_{setting}.png",

@@ -55,6 +55,7 @@ class Run:
     y: np.ndarray
     r: np.ndarray
     u: np.ndarray
+    x: np.ndarray  # true state per tick (rows of t)
     diverged: bool
     substeps: int
 
@@ -92,7 +93,7 @@ def execute_c(task: Task, model: Model) -> Run:
     substeps = int(model.simulation.substeps or 0)
     if int(result.metrics[0, SIM_METRICS.index("status")]) != SIM_STATUS["OK"]:
         empty = np.zeros(0)
-        return Run(task, {}, empty, empty, empty, empty, True, substeps)
+        return Run(task, {}, empty, empty, empty, empty, empty, True, substeps)
     assert result.trace is not None
     n = model.n
     trace = result.trace[0]
@@ -104,7 +105,7 @@ def execute_c(task: Task, model: Model) -> Run:
     setpoint = float(r[-1]) if model.reference.kind is ReferenceKind.CONSTANT else None
     m = metrics.compute(t, y, r, u, setpoint=setpoint, period=metrics.reference_period(model)).as_dict()
     m["ripple"] = ripple(y)
-    return Run(task, m, t, y, r, u, False, substeps)
+    return Run(task, m, t, y, r, u, trace[:, :n], False, substeps)
 
 
 def execute(task: Task) -> Run:
@@ -116,10 +117,10 @@ def execute(task: Task) -> Run:
         trace = simulate_model(model)
     except CheckFailed:
         empty = np.zeros(0)
-        return Run(task, {}, empty, empty, empty, empty, True, model.simulation.substeps)
+        return Run(task, {}, empty, empty, empty, empty, empty, True, model.simulation.substeps)
     metrics = trace_metrics(model, trace)
     metrics["ripple"] = ripple(trace.y)
-    return Run(task, metrics, trace.t, trace.y, trace.xstar[:, 0], trace.u, False, model.simulation.substeps)
+    return Run(task, metrics, trace.t, trace.y, trace.xstar[:, 0], trace.u, trace.x, False, model.simulation.substeps)
 
 
 def run_all(tasks: Sequence[Task], workers: int = WORKERS) -> dict[Task, Run]:

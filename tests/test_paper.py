@@ -99,7 +99,7 @@ def _fake_run(design: Design, reference: str, os_: float, off: float, ise: float
     m = {"overshoot_pct": os_, "offset": off / UNITS["offset"][1], "ise": ise / UNITS["ise"][1], "u_peak": 0.1,
          "ripple": 0.0}
     z = np.zeros(2)
-    return Run(Task(Condition("literal"), design, reference), m, z, z, z, z, False, 8)
+    return Run(Task(Condition("literal"), design, reference), m, z, z, z, z, z, False, 8)
 
 
 @pytest.mark.parametrize("sign", [1.0, -1.0])
