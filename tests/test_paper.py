@@ -119,3 +119,23 @@ def test_trend_column_agrees_with_a_copy_of_the_paper_and_not_with_its_mirror(si
     assert agree == (total if sign > 0 else steps_flat)
     cells = {re.sub(r"\\\|", "", line).count("|") for line in lines}  # escaped pipes are text, not columns
     assert len(cells) == 1
+
+
+def test_describing_gains_are_the_first_harmonic_of_the_signed_power() -> None:
+    """rates.describing_gains against a numerical Fourier integral, on a synthetic cycle around the set-point."""
+    from paper import rates
+
+    tau, amp = -0.15, np.array([0.08, 19.0, 0.15, 45.0])
+    run0 = _fake_run(rates.design("literal", tau), SETPOINT, 0, 0, 0)
+    t = np.arange(0, 1.0, 2e-4)
+    xstar = np.array([0.5, 0.0, 0.5, 0.0])  # physical coordinates, set-point: x* = [r, 0, r, 0]
+    x = xstar + amp * np.sin(2 * np.pi * 41.0 * t + 0.3)[:, None]
+    run = Run(run0.task, run0.metrics, t, x[:, 0], np.full_like(t, 0.5), np.zeros_like(t), x, False, 8)
+    got_amp, gains = rates.describing_gains(run, tau)
+    np.testing.assert_allclose(got_amp, amp, rtol=1e-3)
+    theta = np.linspace(0, 2 * np.pi, 200001)
+    for i, (a, g) in enumerate(zip(got_amp, gains)):
+        p = (1 + 4 * tau) / (1 + i * tau)
+        s = np.sin(theta)
+        first = np.trapezoid(np.sign(s) * np.abs(a * s) ** p * s, theta) / np.pi  # first sine harmonic
+        assert g == pytest.approx(first / a, rel=1e-6)
