@@ -42,7 +42,7 @@ regen: $(STAMP)
 	$(BIN)/python -m ftcgen.firmware.report sea.yaml -o generated/REPORT.md
 
 # The paper's Sec. IV-D/E experiments in simulation: paper/README.md, figures, paper/robustness.json.
-# The published tables use 10^4 Monte Carlo samples per controller (about 25 min here); PAPER_SAMPLES=1000 is quicker.
+# The published tables use 10^4 Monte Carlo samples per controller (12 to 21 min here); PAPER_SAMPLES=1000 is quicker.
 PAPER_SAMPLES ?= 10000
 paper: $(STAMP)
 	$(BIN)/python -m paper.reproduce --samples $(PAPER_SAMPLES)
