@@ -144,7 +144,7 @@ def test_complex_keys(text: str, path: str, tmp_path: Path) -> None:
 @pytest.mark.parametrize("old, new, path", [
     ("name: sea\n", "name: sea\nname: sea\n", "name"),
     ("  tau: -0.1\n", "  tau: -0.1\n  tau: -0.1\n", "controller.tau"),
-    ("  duration: 4.0\n", "  duration: 4.0\n  estimate_velocity:\n    dq_l: {of: q_l, of: q_m}\n",
+    ("simulation:\n", "simulation:\n  estimate_velocity:\n    dq_l: {of: q_l, of: q_m}\n",
      "simulation.estimate_velocity.dq_l.of"),
     ("parameters: {m_m: 2.2e-6,", "parameters: {m_m: 2.2e-6, m_m: 1,", "parameters.m_m"),
     ("  q_l: dq_l\n", "  q_l: dq_l\n  'q_l': dq_l\n", "dynamics.q_l"),
@@ -195,7 +195,7 @@ def test_rate_accepted(value: str, tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("value", ["-1", str(2**64), str(2**70), "1.5", "x", "-.inf", str(-2**63)])
 def test_seed_rejected(value: str, tmp_path: Path) -> None:
-    src, outcome = generate(tmp_path, replace_once(SEA_TEXT, "  substeps: 10\n", f"  substeps: 10\n  seed: {value}\n"))
+    src, outcome = generate(tmp_path, replace_once(SEA_TEXT, "simulation:\n", f"simulation:\n  seed: {value}\n"))
     assert_one_line(outcome, src, 2, ": simulation.seed: must be a whole number in 0..2^64-1")
 
 

@@ -25,7 +25,7 @@ from ftcgen.sim.closedloop import Trace, run
 from ftcgen.sim.plant import rk4_hold, true_rhs
 
 SEA = ROOT / "sea.yaml"
-SHORT = ["simulation.duration=0.5"]
+SHORT = ["simulation.duration=0.5", "simulation.substeps=16", "sensors=null"]  # full state: run() below steps with x
 ACTUATOR = ["simulation.input_gain=0.8", "simulation.input_bias=0.001", "simulation.delay_ticks=2",
             "simulation.disturbance_scale={dq_m: 0.5}"]
 

@@ -13,7 +13,7 @@ from ftcgen.sim.sweep_run import sweep
 
 ROOT = Path(__file__).resolve().parents[2]
 SEA = ROOT / "sea.yaml"
-SETPOINT = ["reference=0.5"]  # 4 s: every design is at rest long before the end
+SETPOINT = ["reference=0.5", "sensors=null"]  # full state, 4 s: every design is at rest long before the end
 ELLS = (120.0, 200.0, 320.0)
 
 
