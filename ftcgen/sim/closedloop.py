@@ -31,6 +31,7 @@ class Trace:
     u_ref: np.ndarray  # from the NumPy reference law (NaN when not compared)
     u_scale: np.ndarray
     xstar_ref: np.ndarray
+    acting: np.ndarray  # the plant input over tick k: input_gain * u_(k - delay) + input_bias, or 0
     diverged_at: int | None = None  # first tick whose true state is not finite (the run stops there)
 
     @property
@@ -69,7 +70,8 @@ def run(
     if use_step_ref and law is None:
         raise ValueError("step_ref needs the reference law for r")
     x = np.array(sim.x0 if sim.x0 is not None else np.zeros(n), dtype=np.float64)
-    out: dict[str, list[object]] = {k: [] for k in ("x", "measured", "u", "rc", "xstar", "u_ref", "u_scale", "xstar_ref")}
+    out: dict[str, list[object]] = {k: [] for k in ("x", "measured", "u", "rc", "xstar", "u_ref", "u_scale", "xstar_ref",
+                                                 "acting")}
     start = ctrl.tick
     diverged_at = None
     computed: list[float] = []  # u of every tick so far: the delay line
@@ -89,6 +91,7 @@ def run(
             out[key].append(value)
         computed.append(u)
         acting = sim.input_gain * computed[k - sim.delay_ticks] + sim.input_bias if k >= sim.delay_ticks else 0.0
+        out["acting"].append(acting)
         with np.errstate(all="ignore"):  # overflow is detected just below, not warned about
             x = rk4_hold(rhs, x, acting, dt, sim.substeps)
         if not np.all(np.isfinite(x)):

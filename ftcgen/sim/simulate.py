@@ -21,7 +21,7 @@ from ftcgen.sim.cbuild import compile_unit
 from ftcgen.sim.closedloop import Trace, run
 from ftcgen.sim.metric_table import metric_unit
 from ftcgen.sim.progress import TickProgress
-from ftcgen.sim.stiffness import MIN_AUTO, resolve, tell
+from ftcgen.sim.stiffness import MIN_AUTO, recheck, resolve, tell
 from ftcgen.sim.estimators import firmware_controller
 
 
@@ -75,6 +75,8 @@ def simulate_model(model: Model, source: str = "", progress: bool = False) -> Tr
     finally:
         if bar is not None:
             bar.close()
+    if line is None:  # the states the run visited, which neither x0 nor x*(t) may have touched
+        line = recheck(model, trace.x, trace.acting)
     if trace.diverged_at is not None:
         k = trace.diverged_at
         hint = "" if line is None else f" ({line})"  # a failure is one line: the guard's goes with it

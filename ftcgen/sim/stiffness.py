@@ -13,8 +13,11 @@ the initial state at rest and a moving reference visit.
 meets the bound, capped at :data:`CAP` (with a note: past that a run costs minutes in
 NumPy, and a model that needs more is better rewritten, e.g. a smoother friction);
 an explicit count that violates it runs as given, with a warning line naming the
-state equation that dominates and the substeps needed. The guard looks at the
-file's own run; a sweep or Monte Carlo that stiffens the plant per run (a larger
+state equation that dominates and the substeps needed. After a ``simulate`` run,
+:func:`recheck` evaluates the same Jacobian at the states and inputs the run actually
+visited (a transient can cross a steep region that neither x0 nor x*(t) touches) and
+warns, in one line, when they needed more substeps than the run had. The guard looks
+at the file's own run; a sweep or Monte Carlo that stiffens the plant per run (a larger
 friction scale) is not re-checked per run.
 """
 
@@ -24,6 +27,7 @@ import dataclasses
 import math
 import sys
 from dataclasses import dataclass
+from typing import Any, Callable, Sequence
 
 import numpy as np
 import sympy as sp
@@ -37,6 +41,7 @@ BOUND = 2.0  # h |lambda|max allowed
 MIN_AUTO = 8
 CAP = 1024
 SAMPLES = 256  # points of the reference over the run
+VISITED = 20_000  # ticks of a finished run re-checked (all of a run up to 20 s at 1 kHz)
 
 
 @dataclass(frozen=True)
@@ -74,16 +79,21 @@ def _points(model: Model) -> list[tuple[np.ndarray, float, float | None]]:
     return points
 
 
-def stiffness(model: Model) -> Stiffness:
-    """|lambda|max of d f / d x of the true plant over :func:`_points` (non-finite points are skipped)."""
+def _jacobian(model: Model) -> Callable[[np.ndarray, float], Any]:
+    """d f / d x of the true plant as a NumPy function of (x, u)."""
     xs, u = model.state_symbols, model.input_symbol
     f = sp.Matrix(true_dynamics(model)).xreplace(symbol_values(true_values(model)))
     # d sign / dx is a Dirac delta: zero wherever it can be evaluated.
     J = f.jacobian(xs).replace(sp.DiracDelta, lambda *args: sp.Integer(0))
-    jac = sp.lambdify([xs, u], J, modules="numpy")
+    return sp.lambdify([xs, u], J, modules="numpy")
+
+
+def _worst(model: Model, points: Sequence[tuple[np.ndarray, float, float | None]]) -> Stiffness:
+    """|lambda|max over ``points`` (x, u, t); non-finite Jacobians are skipped."""
+    jac = _jacobian(model)
     best = Stiffness(0.0, model.states[-1], None)
     with np.errstate(all="ignore"):
-        for x, uu, t in _points(model):
+        for x, uu, t in points:
             m = np.array(jac(x, uu), dtype=np.float64).reshape(model.n, model.n)
             if not np.all(np.isfinite(m)):
                 continue
@@ -91,6 +101,32 @@ def stiffness(model: Model) -> Stiffness:
             if lam > best.lam:
                 best = Stiffness(lam, model.states[int(np.argmax(np.abs(m).sum(axis=1)))], t)
     return best
+
+
+def stiffness(model: Model) -> Stiffness:
+    """|lambda|max of d f / d x of the true plant over :func:`_points`."""
+    return _worst(model, _points(model))
+
+
+def recheck(model: Model, x: np.ndarray, acting: np.ndarray) -> str | None:
+    """After a run: the warning line if the visited states (rows of ``x``, the plant inputs ``acting``
+    over each tick) needed more substeps than the run's, else None. Checks every tick, up to VISITED of them
+    (evenly spread beyond); a steep region crossed between two ticks is not seen."""
+    sim = model.simulation
+    assert sim.substeps is not None
+    if len(x) == 0:
+        return None
+    rate = model.controller.rate_hz
+    ticks = np.unique(np.linspace(0, len(x) - 1, min(VISITED, len(x))).round().astype(int))
+    s = _worst(model, [(x[k], float(acting[k]), int(k) / rate) for k in ticks])
+    needed = s.needed(1.0 / rate)
+    if needed <= sim.substeps:
+        return None
+    assert s.t is not None
+    return (f"simulation.substeps: warning: on the way the run reached h |lambda|max = "
+            f"{s.lam / rate / sim.substeps:.3g} > {BOUND:g} with {sim.substeps} substeps (the {s.state} equation "
+            f"at t = {s.t:.4g} s, |lambda|max = {s.lam:.4g} 1/s, a state neither x0 nor the reference visits); "
+            f"needs {needed} substeps: rerun with simulation.substeps={auto_substeps(needed) if needed <= CAP else needed}")
 
 
 def resolve(model: Model) -> tuple[Model, str | None]:

@@ -27,7 +27,8 @@ from ftcgen.sim.plant import true_rhs
 from ftcgen.sim.stiffness import BOUND, CAP, auto_substeps, resolve, resolved
 
 SEA = ROOT / "sea.yaml"
-STIFF = ["simulation.disturbance={dq_m: -0.002*tanh(dq_m/0.002)/m_m}", "simulation.duration=1.0"]
+STIFF = ["simulation.disturbance={dq_m: -0.002*tanh(dq_m/0.002)/m_m}", "simulation.duration=1.0",
+         "sensors=null"]  # full state: the C twin and run() below get the same measurements
 
 
 def _fd_lambda(model: Model, x: np.ndarray) -> float:
@@ -76,7 +77,7 @@ def test_auto_agrees_with_300_substeps_and_10_do_not(tmp_path: Path) -> None:
 
 def test_numpy_and_c_use_the_resolved_substeps(tmp_path: Path, build: Callable) -> None:
     """An unresolved (auto) model given to the NumPy loop and to the C twin: the same run, bit for bit."""
-    model, module = build(SEA, [*STIFF[:1], "simulation.duration=0.03", "simulation.substeps=auto"])
+    model, module = build(SEA, [*STIFF[:1], STIFF[2], "simulation.duration=0.03", "simulation.substeps=auto"])
     assert model.simulation.substeps is None
     ref = run(model, module.new())  # type: ignore[attr-defined]
     b = build_batch(model, tmp_path)
@@ -84,13 +85,14 @@ def test_numpy_and_c_use_the_resolved_substeps(tmp_path: Path, build: Callable) 
     res = b.run(sim_config(model), make_cases(model, b.spec, g[None], p[None], np.array([s], dtype=np.uint64)),
                 record=True)
     assert res.trace is not None and np.array_equal(res.trace[0, :, :4], ref.x)
-    explicit = load_model(SEA, [*STIFF[:1], "simulation.duration=0.03", "simulation.substeps=10"])
+    explicit = load_model(SEA, [*STIFF[:1], STIFF[2], "simulation.duration=0.03", "simulation.substeps=10"])
     assert not np.array_equal(run(explicit, module.new()).x, ref.x)  # type: ignore[attr-defined]
 
 
 @pytest.mark.parametrize("sets, words", [
     ([*STIFF, "simulation.substeps=10"], ["warning: 10 substeps", "dq_m equation", "needs 228 substeps"]),
-    (["simulation.substeps=auto", "simulation.duration=0.02"], [f"note: auto capped at {CAP}", "dq_m equation"]),
+    (["simulation.disturbance={dq_m: -0.005*tanh(dq_m/0.001)/m_m}", "simulation.substeps=auto"],
+     [f"note: auto capped at {CAP}", "dq_m equation", "needs 1137"]),  # the SPEC's example band on this motor
 ])
 def test_one_line_names_the_term_and_the_substeps(sets: list[str], words: list[str],
                                                   capsys: pytest.CaptureFixture[str]) -> None:
@@ -105,3 +107,30 @@ def test_a_safe_count_says_nothing(capsys: pytest.CaptureFixture[str]) -> None:
     sets = [*STIFF, "simulation.substeps=256", "simulation.duration=0.01"]
     assert main(["simulate", str(SEA), *(x for s in sets for x in ("--set", s))]) == 0
     assert capsys.readouterr().err == ""
+
+
+# Steep only around dq_m = 0.5 rad/s: flat at rest and on the set-point (dq_m* = 0), so the guard
+# before the run sees the soft plant; the encoder-only loop of sea.yaml (low-passed velocity
+# estimates) lingers near 0.5 rad/s on its way in, at ticks the re-check sees.
+OFF_PATH = ["reference=0.5", "simulation.duration=0.3", "simulation.disturbance={dq_m: -0.002*tanh((dq_m - 0.5)/0.002)/m_m}"]
+
+
+def test_the_run_is_rechecked_along_the_states_it_visited(capsys: pytest.CaptureFixture[str]) -> None:
+    from ftcgen.sim.simulate import simulate_model
+
+    model = load_model(SEA, OFF_PATH)
+    assert model.sensors is not None
+    before, line = resolve(model)
+    assert line is None and before.simulation.substeps == auto_substeps(1)  # x0 and x* see no stiffness
+    trace = simulate_model(model, "off.yaml")
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and err.startswith("ftcgen: off.yaml: simulation.substeps: warning: on the way")
+    lam = 0.002 / 0.002 / model.parameters["m_m"]  # d/d dq_m of the tanh term at its centre, 1/s
+    peak = math.ceil(lam / model.controller.rate_hz / BOUND)  # at the centre; the ticks land near it
+    needed = int(err.split("needs ")[1].split(" substeps")[0])
+    assert peak / 2 < needed <= peak and err.endswith(f"rerun with simulation.substeps={auto_substeps(needed)}")
+    tick = round(float(err.split(" at t = ")[1].split(" s")[0]) * model.controller.rate_hz)
+    assert abs(trace.x[tick, 3] - 0.5) < 0.002  # a visited state inside the steep band (sech^2 > 1/2 there)
+    advised = load_model(SEA, [*OFF_PATH, f"simulation.substeps={auto_substeps(needed)}"])
+    simulate_model(advised, "off.yaml")
+    assert capsys.readouterr().err == ""  # at the advised count the visited states are fine
