@@ -30,12 +30,12 @@ from typing import Any, Sequence
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+from ftcgen.firmware import meas_cost
+from ftcgen.pipeline import load_model
+from ftcgen.sim.simulate import simulate_model, trace_metrics
+from mdsection import put_section
 
-from ftcgen.firmware import meas_cost  # noqa: E402
-from ftcgen.pipeline import load_model  # noqa: E402
-from ftcgen.sim.simulate import simulate_model, trace_metrics  # noqa: E402
+ROOT = Path(__file__).resolve().parent.parent
 
 BEGIN, END = "<!-- estimators: begin -->", "<!-- estimators: end -->"
 SEA = ROOT / "sea.yaml"
@@ -123,16 +123,6 @@ def markdown(r: dict[str, Any], costs: Sequence[meas_cost.MeasCost]) -> str:
     return "\n".join(lines)
 
 
-def put_section(path: Path, text: str) -> None:
-    old = path.read_text(encoding="utf-8") if path.exists() else ""
-    if BEGIN in old and END in old:
-        head, rest = old.split(BEGIN, 1)
-        new = head + text.rstrip("\n") + rest.split(END, 1)[1]
-    else:
-        new = old.rstrip("\n") + ("\n\n" if old else "") + text
-    path.write_text(new, encoding="utf-8")
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--markdown", type=Path, metavar="FILE", help="write this benchmark's section into FILE")
@@ -145,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
         args.json.write_text(json.dumps(r, indent=2), encoding="utf-8")
     text = markdown(r, costs)
     if args.markdown:
-        put_section(args.markdown, text)
+        put_section(args.markdown, text, BEGIN, END)
     else:
         sys.stdout.write(text)
     return 0

@@ -43,6 +43,7 @@ from ftcgen.codegen.lower_plant import SIM_METRICS
 from ftcgen.sim.batch import build_batch, make_cases
 from ftcgen.sim.montecarlo_run import run_distributed, warm
 from ftcgen.sim.montecarlo_spec import plan
+from mdsection import put_section
 
 ROOT = Path(__file__).resolve().parent.parent
 GOAL_PER_WORKER = 0.9
@@ -163,16 +164,6 @@ def markdown(r: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def put_section(path: Path, text: str) -> None:
-    old = path.read_text(encoding="utf-8") if path.exists() else ""
-    if BEGIN in old and END in old:
-        head, rest = old.split(BEGIN, 1)
-        new = head + text.rstrip("\n") + rest.split(END, 1)[1]
-    else:
-        new = old.rstrip("\n") + ("\n\n" if old else "") + text
-    path.write_text(new, encoding="utf-8")
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--model", type=Path, default=ROOT / "sea.yaml")
@@ -186,7 +177,7 @@ def main(argv: list[str] | None = None) -> int:
         args.json.write_text(json.dumps(r, indent=1))
     text = markdown(r)
     if args.markdown:
-        put_section(args.markdown, text)
+        put_section(args.markdown, text, BEGIN, END)
     print(text)
     return 0 if r["identical"] else 1
 

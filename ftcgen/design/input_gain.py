@@ -25,7 +25,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ftcgen.design.linear import zoh_spectral_radius
+from ftcgen.design.linear import bisect_geometric, zoh_spectral_radius
 from ftcgen.model import Model
 from ftcgen.symbolic.linearize import feedback_row, linearize
 from ftcgen.symbolic.operating import operating_point
@@ -67,11 +67,4 @@ def max_stable_input_gain(model: Model, rate_hz: float | None = None, K: Sequenc
     last = max((i for i, ok in enumerate(flags) if ok), default=None)
     if last is None:
         return 0.0
-    lo, hi = float(GRID[last]), float(GRID[last + 1])  # invariant: stable at lo, unstable at hi
-    while hi > lo * (1.0 + rtol):
-        mid = math.sqrt(lo * hi)
-        if stable(mid):
-            lo = mid
-        else:
-            hi = mid
-    return lo
+    return bisect_geometric(stable, float(GRID[last]), float(GRID[last + 1]), rtol)  # stable at lo, not at hi

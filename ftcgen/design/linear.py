@@ -10,6 +10,7 @@ NumPy/SciPy only, one design in isolation:
 from __future__ import annotations
 
 import math
+from typing import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -210,11 +211,20 @@ def min_stable_rate_hz(
         return math.inf
     if stable(lo_hz):
         return 0.0
-    lo, hi = lo_hz, hi_hz  # invariant: unstable at lo, stable at hi
+    return bisect_geometric(stable, lo_hz, hi_hz, rtol)
+
+
+def bisect_geometric(good: Callable[[float], bool], lo: float, hi: float, rtol: float) -> float:
+    """The end of [lo, hi] where ``good`` holds, once the bracket is narrower than ``rtol``.
+
+    ``good(lo)`` and ``good(hi)`` must differ; the bracket is halved on a log scale,
+    since rates and gains span decades.
+    """
+    good_at_lo = good(lo)
     while hi > lo * (1.0 + rtol):
         mid = math.sqrt(lo * hi)
-        if stable(mid):
-            hi = mid
-        else:
+        if good(mid) == good_at_lo:
             lo = mid
-    return hi
+        else:
+            hi = mid
+    return lo if good_at_lo else hi
