@@ -106,6 +106,7 @@ def caption(gain: float, samples: int) -> str:
             f"±20 %, Coulomb level F_c uniform in 0 … {F_C_MAX * 1e3:g} mN m (Stribeck peak 1.5 F_c), {samples} "
             f"samples, seed {SEED}, the same samples for every controller; `{QUANTIZE}`, `{VELOCITY}`. A run fails "
             f"if it diverges or leaves the 2 % band (10 mrad) in the last 10 % of the run ({FAIL_IF[0]}). "
-            "The ISE of a set-point run is over its last second (a steady-state index); the tail error is the "
+            "The ISE of a set-point run runs from its first entry into the 2 % band to the end (ftcgen's set-point ISE, "
+            "sim/metrics.py); the tail error is the "
             "largest |e| over the last 10 %. Worst runs are reproducible from paper/robustness.json "
             "(`reproduce` lines).")
