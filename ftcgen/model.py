@@ -167,6 +167,15 @@ class SensorSpec:
         m = set(self.measured)
         return tuple(i for i in range(len(states) - 1) if states[i] in m and states[i + 1] not in m)
 
+    @property
+    def field(self) -> str:
+        """The estimator's setting: its ``sensors:`` key and its ``<name>_params`` member."""
+        return "lipschitz" if self.estimator is Estimator.LEVANT else "cutoff_hz"
+
+    def values(self, states: tuple[str, ...]) -> tuple[float, ...]:
+        """The settings in the order of the ``<name>_params`` member: differentiated states in state order."""
+        return tuple(float(self.tuning[states[i]]) for i in self.differentiated(states))
+
     def alpha(self, state: str, dt: float) -> float:
         """The low-pass coefficient a = 1 - exp(-2 pi cutoff h) of a differenced state (1: none)."""
         return VelocityEstimate(of=state, cutoff_hz=self.tuning[state]).alpha(dt)

@@ -67,4 +67,15 @@ class CUnit:
     estimators: tuple[EstimatorUnit, ...]  # () or one: _step_meas, _step_meas_ref, _estimate, _reset_estimator
     estimator_api: tuple[str, ...]  # their prototypes
     estimator_cdef: tuple[str, ...]  # their cffi declarations (bench)
+    tuning_field: str  # the estimator's <name>_params member (cutoff_hz, lipschitz), "" without one
+    tuning_count: int  # its entries (one per differentiated state)
+    params_fields: tuple[str, ...]  # further members of <name>_params (lower_tuning)
+    derived_fields: tuple[str, ...]  # further members of <name>_derived
+    default_tuning: str  # their part of the defaults' initializer: "" or ", { ... }"
+    derive_locals: tuple[str, ...]  # _derive: declarations of the settings' constants
+    tuning_check: tuple[str, ...]  # _derive: EPARAM unless the settings are admissible
+    tuning_fill: tuple[str, ...]  # _derive: their constants into d
+    tuning_copy: tuple[str, ...]  # _copy: their constants
+    cdef_params: tuple[str, ...]  # cffi: the members above
+    cdef_derived: tuple[str, ...]
     operation_count: int

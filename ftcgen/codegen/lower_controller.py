@@ -18,6 +18,7 @@ from ftcgen.model import Coordinates, Model, ReferenceKind, Scalar, Spow
 from ftcgen.codegen.resources import template_dir
 from ftcgen.codegen.lower_reference import lower_reference
 from ftcgen.codegen.lower_estimator import lower_estimator
+from ftcgen.codegen.lower_tuning import lower_tuning
 from ftcgen.symbolic.schedule import Schedule, schedule
 
 
@@ -58,6 +59,7 @@ def lower(system: SymbolicSystem) -> CUnit:
     store_r = (f"if ((status & {name.upper()}_S_R) == 0u) {{ /* keep r when it is finite */",
                f"    for (i = 0; i <= {name.upper()}_N; ++i) {{", "        c->r[i] = r[i];", "    }", "}") if external else ()
     est = lower_estimator(model, printer, advance_call, store_r)
+    tuning = lower_tuning(model, printer)
     return CUnit(
         name=name,
         NAME=name.upper(),
@@ -103,6 +105,17 @@ def lower(system: SymbolicSystem) -> CUnit:
         estimators=est.units,
         estimator_api=est.api,
         estimator_cdef=est.cdef,
+        tuning_field=tuning.field,
+        tuning_count=tuning.count,
+        params_fields=tuning.params_fields,
+        derived_fields=tuning.derived_fields,
+        default_tuning=tuning.default_init,
+        derive_locals=tuning.derive_locals,
+        tuning_check=tuning.check_body,
+        tuning_fill=tuning.fill_body,
+        tuning_copy=tuning.copy_body,
+        cdef_params=tuning.cdef_params,
+        cdef_derived=tuning.cdef_derived,
         operation_count=gen.operation_count() + ref.operation_count,
     )
 

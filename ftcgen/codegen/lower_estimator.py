@@ -1,14 +1,14 @@
 """Lower the ``sensors:`` section to the C of the estimator (SPEC Sec. 9).
 
-Every C string of the estimator is made here: the per-state updates are unrolled and
-their constants folded in the model's scalar type; ``templates/estimator.c.jinja``
+Every C string of the estimator is made here: the per-state updates are unrolled, their
+settings read from the accepted parameter set (``lower_tuning``: run-time members of
+``<name>_params``); ``templates/estimator.c.jinja``
 puts the functions around them. A model without ``sensors:``
 lowers to empty fragments, so its C is the full-state controller alone.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import sympy as sp
@@ -16,7 +16,8 @@ import sympy as sp
 from ftcgen.codegen.cunit import EstimatorUnit
 from ftcgen.codegen.printer import LiteralRangeError, ScalarCPrinter
 from ftcgen.errors import InputError
-from ftcgen.model import LEVANT_LAMBDA0, LEVANT_LAMBDA1, Estimator, Model
+from ftcgen.codegen.lower_tuning import LEVANT_FIELDS, tuning_field
+from ftcgen.model import Estimator, Model
 
 
 @dataclass(frozen=True)
@@ -47,7 +48,7 @@ def lower_estimator(model: Model, printer: ScalarCPrinter, advance_call: tuple[s
     try:
         observe = _observe_body(model, printer, measured, diffs)
     except LiteralRangeError as exc:
-        raise InputError(f"sensors.{_tuning_key(model)}", f"an estimator constant, {exc.value:.9g}, does not fit "
+        raise InputError(f"sensors.{tuning_field(model)}", f"an estimator constant, {exc.value:.9g}, does not fit "
                                                          f"{model.codegen.scalar.value}") from None
     est = EstimatorUnit(
         name=name, NAME=NAME, zero=printer.literal(0.0),
@@ -84,11 +85,6 @@ def lower_estimator(model: Model, printer: ScalarCPrinter, advance_call: tuple[s
     )
 
 
-def _tuning_key(model: Model) -> str:
-    assert model.sensors is not None
-    return "lipschitz" if model.sensors.estimator is Estimator.LEVANT else "cutoff_hz"
-
-
 def _api(name: str, NAME: str) -> tuple[str, ...]:
     real = f"{name}_real"
     return (
@@ -117,15 +113,15 @@ def _observe_body(model: Model, printer: ScalarCPrinter, measured: tuple[int, ..
     levant = spec.estimator is Estimator.LEVANT
     first, update = [], []
     for j, i in enumerate(diffs):
-        y, state = f"y[{source[i]}]", model.states[i]
+        y = f"y[{source[i]}]"
         if levant:
             first += [f"e->z0[{j}] = {y};", f"e->z1[{j}] = {printer.literal(0.0)};"]
-            update += _levant_update(printer, j, y, spec.tuning[state], model.controller.rate_hz, model.name)
+            update += _levant_update(printer, j, y, model.controller.rate_hz, model.name)
         else:
             first += [f"e->prev[{j}] = {y};", f"e->d[{j}] = {printer.literal(0.0)};"]
-            update += _difference_update(printer, j, y, spec.alpha(state, 1.0 / model.controller.rate_hz),
-                                         model.controller.rate_hz)
-    lines = ["if (e->started == 0u) { /* k = 0: D = 0 */", *("    " + s for s in first), "    e->started = 1u;"]
+            update += _difference_update(printer, j, y, model.controller.rate_hz)
+    lines = [] if diffs else ["(void)d; /* every state is measured: no settings */"]
+    lines += ["if (e->started == 0u) { /* k = 0: D = 0 */", *("    " + s for s in first), "    e->started = 1u;"]
     lines += ["} else {", *("    " + s for s in update), "}"] if update else ["}"]
     lines += _xhat_lines(model, printer, source, diffs, "e->z1" if levant else "e->d")
     checks = [f"e->xhat[{i}]" for i in range(model.n) if i not in source]
@@ -135,37 +131,36 @@ def _observe_body(model: Model, printer: ScalarCPrinter, measured: tuple[int, ..
     return tuple(lines)
 
 
-def _difference_update(printer: ScalarCPrinter, j: int, y: str, a: float, rate_hz: int) -> list[str]:
-    """D_k = D_{k-1} + a ((y_k - y_{k-1}) / h - D_{k-1}); with a = 1 (no low-pass) D_k is the raw difference."""
+def _difference_update(printer: ScalarCPrinter, j: int, y: str, rate_hz: int) -> list[str]:
+    """D_k = D_{k-1} + a ((y_k - y_{k-1}) / h - D_{k-1}); with a = 1 (no low-pass) D_k is the raw difference.
+
+    a is the run-time d->a[j] (``lower_tuning``); the branch keeps cutoff_hz = 0 the exact raw difference.
+    """
     raw = f"({y} - e->prev[{j}]) * {printer.literal(float(rate_hz))}"  # / h, as a product: rate is exact
-    if a == 1.0:
-        update = [f"e->d[{j}] = {raw};"]
-    else:
-        update = [f"e->d[{j}] += {printer.literal(a)} * ({raw} - e->d[{j}]);"]
-    return [*update, f"e->prev[{j}] = {y};"]
+    return [f"if (d->a[{j}] == {printer.literal(1.0)}) {{", f"    e->d[{j}] = {raw};", "} else {",
+            f"    e->d[{j}] += d->a[{j}] * ({raw} - e->d[{j}]);", "}", f"e->prev[{j}] = {y};"]
 
 
-def _levant_update(printer: ScalarCPrinter, j: int, y: str, L: float, rate_hz: int, name: str) -> list[str]:
-    """The implicit first-order differentiator of SPEC Sec. 9, s without cancellation."""
-    h = 1.0 / rate_hz
+def _levant_update(printer: ScalarCPrinter, j: int, y: str, rate_hz: int, name: str) -> list[str]:
+    """The implicit first-order differentiator of SPEC Sec. 9, s without cancellation.
+
+    Its L-dependent constants are the run-time d->lc .. d->lstep (``lower_tuning``).
+    """
     lit = printer.literal
-    c = h * h * LEVANT_LAMBDA0 * L
-    b = h * LEVANT_LAMBDA1 * math.sqrt(L)
-    b2 = h * h * LEVANT_LAMBDA1 * LEVANT_LAMBDA1 * L
-    step = h * LEVANT_LAMBDA0 * L
+    c, b, b2, step = (f"d->{f}[{j}]" for f in LEVANT_FIELDS)
     fabs, sqrt = printer.func("fabs"), printer.func("sqrt")
     return [
         "{",
-        f"    const {name}_real w = e->z0[{j}] + {lit(h)} * e->z1[{j}] - {y};",
+        f"    const {name}_real w = e->z0[{j}] + {lit(1.0 / rate_hz)} * e->z1[{j}] - {y};",
         f"    const {name}_real aw = {fabs}(w);",
-        f"    if (aw <= {lit(c)}) {{ /* inside the boundary layer: z0 lands on y */",
+        f"    if (aw <= {c}) {{ /* inside the boundary layer: z0 lands on y */",
         f"        e->z1[{j}] -= w * {lit(float(rate_hz))};",
         f"        e->z0[{j}] = {y};",
         "    } else {",
-        f"        const {name}_real excess = aw - {lit(c)};",
-        f"        const {name}_real s = ({lit(2.0)} * excess) / ({lit(b)} + {sqrt}({lit(b2)} + {lit(4.0)} * excess));",
+        f"        const {name}_real excess = aw - {c};",
+        f"        const {name}_real s = ({lit(2.0)} * excess) / ({b} + {sqrt}({b2} + {lit(4.0)} * excess));",
         f"        const {name}_real sg = (w > {lit(0.0)}) ? {lit(1.0)} : -{lit(1.0)};",
-        f"        e->z1[{j}] -= sg * {lit(step)};",
+        f"        e->z1[{j}] -= sg * {step};",
         f"        e->z0[{j}] = {y} + sg * (s * s);",
         "    }",
         "}",

@@ -116,24 +116,31 @@ class Controller:
         """``_default_params`` as a dict: K (list), tau, ell, u_min, u_max, u_safe."""
         p = self.ffi.new(f"{self.name}_params *")
         self.call("default_params", p)
-        return {"K": list(p.k), "tau": p.tau, "ell": p.ell, "u_min": p.u_min, "u_max": p.u_max, "u_safe": p.u_safe}
+        out = {"K": list(p.k), "tau": p.tau, "ell": p.ell, "u_min": p.u_min, "u_max": p.u_max, "u_safe": p.u_safe}
+        if self.module.unit.tuning_field:
+            out["tuning"] = list(getattr(p, self.module.unit.tuning_field))
+        return out
 
     def params(self, **changes: Any) -> Any:
-        """A ``<name>_params`` filled by ``_default_params``, then ``changes`` (K, tau, ell, u_min, u_max, u_safe)."""
+        """A ``<name>_params`` filled by ``_default_params``, then ``changes`` (K, tau, ell, u_min, u_max, u_safe,
+        and ``tuning``: the estimator's cutoff_hz or lipschitz entries)."""
         p = self.ffi.new(f"{self.name}_params *")
         self.call("default_params", p)
         for key, value in changes.items():
-            if key == "K":
+            if key in ("K", "tuning"):
+                target = p.k if key == "K" else getattr(p, self.module.unit.tuning_field)
                 for i, k in enumerate(np.asarray(value, dtype=np.float64)):
-                    p.k[i] = k
+                    target[i] = k
             else:
                 setattr(p, key, value)
         return p
 
     def set_params(self, K: ArrayLike, tau: float, ell: float, u_min: float, u_max: float,
-                   u_safe: float | None = None) -> int:
-        """``_set_params``; the accepted set takes effect at the next step."""
-        extra = {} if u_safe is None else {"u_safe": u_safe}
+                   u_safe: float | None = None, tuning: ArrayLike | None = None) -> int:
+        """``_set_params``; the accepted set takes effect at the next step. ``tuning`` None: the file's settings."""
+        extra: dict[str, Any] = {} if u_safe is None else {"u_safe": u_safe}
+        if tuning is not None:
+            extra["tuning"] = tuning
         return int(self.call("set_params", self.c, self.params(K=K, tau=tau, ell=ell, u_min=u_min, u_max=u_max, **extra)))
 
     def status(self) -> int:

@@ -14,13 +14,14 @@ of ``a + b * c`` into a fused multiply-add), as the emitted fragments do.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
 
 from ftcgen.errors import InputError
-from ftcgen.model import Coordinates, Model, Scalar, symbol
+from ftcgen.model import LEVANT_LAMBDA0, LEVANT_LAMBDA1, Coordinates, Estimator, Model, Scalar, symbol
 from ftcgen.symbolic.linearize import charpoly_affine, linearize
 from ftcgen.symbolic.weights import chain_weights, nominal_chain_weights
 
@@ -53,12 +54,25 @@ def physical_polynomial(model: Model) -> tuple[np.ndarray, np.ndarray]:
     return charpoly_affine(*linearize(model))
 
 
+LEVANT_FIELDS = ("lc", "lb", "lb2", "lstep")  # <name>_derived: h^2 l0 L, h l1 sqrt(L), h^2 l1^2 L, h l0 L
+
+
+def tuning_constants(rate_hz: int) -> dict[str, float]:
+    """The literals the C's estimator settings are checked against or multiplied by (before rounding)."""
+    h = 1.0 / rate_hz
+    return {"nyquist": rate_hz / 2.0, "minus_2pi_h": -2.0 * math.pi * h,
+            "lc": h * h * LEVANT_LAMBDA0, "lb": h * LEVANT_LAMBDA1, "lb2": h * h * LEVANT_LAMBDA1 * LEVANT_LAMBDA1,
+            "lstep": h * LEVANT_LAMBDA0}
+
+
 @dataclass(frozen=True)
 class Refusal:
-    """Why ``_set_params`` refuses a set: the params field (``tau``, ``ell``, ``u_limits``, ``K``) and a sentence."""
+    """Why ``_set_params`` refuses a set: the params field (``tau``, ``ell``, ``u_limits``, ``K``, ``cutoff_hz``,
+    ``lipschitz``), the entry of a per-state setting (else None) and a sentence."""
 
     field: str
     why: str
+    entry: int | None = None
 
 
 class SetParamsRule:
@@ -77,14 +91,23 @@ class SetParamsRule:
             a0, M = physical_polynomial(model)
             self.a0 = [c_value(float(a), self.scalar) for a in a0]
             self.M = [[(j, c_value(float(m), self.scalar)) for j, m in enumerate(row) if m != 0] for row in M]
+        spec = model.sensors
+        self.tuning_field = spec.field if spec is not None else ""
+        self.tuning0 = spec.values(model.states) if spec is not None else ()
+        self.levant = spec is not None and spec.estimator is Estimator.LEVANT
+        self.tuning_consts = {k: c_value(v, self.scalar) for k, v in tuning_constants(model.controller.rate_hz).items()}
 
     def accepts(self, K: Sequence[float], tau: float, ell: float, u_min: float, u_max: float,
-                u_safe: float = 0.0) -> bool:
-        return self.refusal(K, tau, ell, u_min, u_max, u_safe) is None
+                u_safe: float = 0.0, tuning: Sequence[float] | None = None) -> bool:
+        return self.refusal(K, tau, ell, u_min, u_max, u_safe, tuning) is None
 
     def refusal(self, K: Sequence[float], tau: float, ell: float, u_min: float, u_max: float,
-                u_safe: float = 0.0) -> Refusal | None:
-        """None when the C accepts the set, else the first check that fails, in the C's order."""
+                u_safe: float = 0.0, tuning: Sequence[float] | None = None) -> Refusal | None:
+        """None when the C accepts the set, else the first check that fails, in the C's order.
+
+        ``tuning``: the estimator's settings (``cutoff_hz`` or ``lipschitz`` per differentiated
+        state, the params member's order); None: the file's.
+        """
         t, n = self.t, self.n
         with np.errstate(all="ignore"):
             k = [t(v) for v in K]
@@ -115,6 +138,27 @@ class SetParamsRule:
             if not routh_hurwitz(self._polynomial(k, gain, scale), t):
                 return Refusal("K", f"the {'closed-loop' if self.a0 else 'K'} polynomial is not Hurwitz "
                                     f"in {self.scalar.value} arithmetic")
+            return self._tuning_refusal(self.tuning0 if tuning is None else tuning)
+
+    def _tuning_refusal(self, tuning: Sequence[float]) -> Refusal | None:
+        """The estimator's part of the rule (``codegen.lower_tuning``), entry by entry."""
+        if len(tuning) != len(self.tuning0):
+            raise ValueError(f"{len(self.tuning0)} estimator settings expected, got {len(tuning)}")
+        t, k = self.t, self.tuning_consts
+        zero = t(0.0)
+        for j, value in enumerate(tuning):
+            v = t(value)
+            if not self.levant:
+                if not (np.isfinite(v) and zero <= v < k["nyquist"]):
+                    return Refusal("cutoff_hz", f"{self._show(v)} Hz is not in [0, rate_hz / 2 = "
+                                                f"{self._show(k['nyquist'])}) in {self.scalar.value}", j)
+                continue
+            if not (np.isfinite(v) and v > zero):
+                return Refusal("lipschitz", f"{self._show(v)} is not a finite number > 0 in {self.scalar.value}", j)
+            for name, c in (("h^2 lambda0 L", k["lc"] * v), ("h lambda1 sqrt(L)", k["lb"] * np.sqrt(v)),
+                            ("h^2 lambda1^2 L", k["lb2"] * v), ("h lambda0 L", k["lstep"] * v)):
+                if not self._normal(c):
+                    return Refusal("lipschitz", f"{name} = {self._show(c)} does not fit {self.scalar.value}", j)
         return None
 
     def _polynomial(self, k: list[np.floating], gain: np.floating, scale: list[np.floating]) -> list[np.floating]:
@@ -183,7 +227,18 @@ def admit_c(model: Model) -> None:
     if refused is not None:
         key = gain_key if refused.field == "K" and c.coordinates is Coordinates.CHAIN else \
             _FIELD_KEYS.get(refused.field, "controller")
+        if refused.entry is not None:
+            key = _sensor_key(model, refused.entry)
         raise InputError(key, f"the C's _set_params would refuse the defaults: {refused.why}")
+
+
+def _sensor_key(model: Model, entry: int) -> str:
+    """The file key of the estimator setting ``entry``: ``sensors.<field>`` or, per state, ``sensors.<field>.<state>``."""
+    spec = model.sensors
+    assert spec is not None
+    states = [model.states[i] for i in spec.differentiated(model.states)]
+    same = len(set(spec.values(model.states))) == 1
+    return f"sensors.{spec.field}" if same else f"sensors.{spec.field}.{states[entry]}"
 
 
 def _check_derived_constants(model: Model) -> None:
