@@ -199,3 +199,74 @@ def test_fits(scalar: str) -> None:
     info = np.finfo(t)
     assert fits(0.0, s) and fits(1.0, s) and fits(float(info.max), s) and fits(float(info.tiny), s)
     assert not fits(float(info.max) * 2, s) and not fits(float(info.tiny) / 2, s) and not fits(math.nan, s)
+
+
+# ------------------------------------------------------------------ estimator settings (sensors:)
+
+LEVANT = ("sensors.estimator=levant", "sensors.cutoff_hz=null", "sensors.lipschitz={q_l: 1000, q_m: 10000}")
+SENSOR_CONFIGS = [("difference", ("sensors.cutoff_hz={q_l: 50, q_m: 0}",)), ("levant", LEVANT)]
+
+
+def _tuning_sets(rng: np.random.Generator, rule: SetParamsRule) -> Iterator[list[float]]:
+    """Random and knife-edge settings: cutoff around 0 and Nyquist, L around the normal range's floor."""
+    t, count = rule.t, len(rule.tuning0)
+    nyquist = float(rule.tuning_consts["nyquist"])
+    floor = float(np.finfo(t).tiny) / float(rule.tuning_consts["lc"])  # lc * L becomes subnormal below
+    specials = [math.nan, math.inf, -math.inf, -0.0, 0.0, -1e-30]
+    for _ in range(SETS // 2):
+        values = []
+        for _ in range(count):
+            r = rng.random()
+            if r < 0.1:
+                values.append(specials[rng.integers(len(specials))])
+            elif rule.levant:
+                values.append(_nudge(floor, t, int(rng.integers(-6, 7))) if r < 0.4 else 10 ** rng.uniform(-40, 38))
+            elif r < 0.5:
+                values.append(_nudge(nyquist, t, int(rng.integers(-6, 7))))
+            else:
+                values.append(rng.uniform(-50, 2 * nyquist))
+        yield values
+
+
+@pytest.mark.parametrize("scalar", ["double", "float"])
+@pytest.mark.parametrize("estimator, overrides", SENSOR_CONFIGS, ids=[c[0] for c in SENSOR_CONFIGS])
+def test_python_rule_agrees_with_the_c_on_estimator_settings(estimator: str, overrides: tuple[str, ...], scalar: str,
+                                                             build: Callable) -> None:
+    model, module = build(SEA, [*overrides, f"controller.scalar={scalar}"])
+    ctrl = module.new()
+    rule = SetParamsRule(model)
+    assert rule.tuning_field == ("lipschitz" if estimator == "levant" else "cutoff_hz") and len(rule.tuning0) == 2
+    assert ctrl.default_params()["tuning"] == list(rule.tuning0)  # the file's values are the defaults
+    c = model.controller
+    limits = c.u_limits or (-math.inf, math.inf)
+    rng = np.random.default_rng(zlib.crc32(repr((estimator, scalar)).encode()))
+    verdicts = {True: 0, False: 0}
+    for tuning in _tuning_sets(rng, rule):
+        mine = rule.refusal(c.K, c.tau, c.ell, *limits, tuning=tuning)
+        theirs = ctrl.set_params(c.K, c.tau, c.ell, *limits, tuning=tuning)
+        assert (mine is None) == (theirs == 0), (tuning, mine, theirs)
+        assert mine is None or mine.field == rule.tuning_field and mine.entry in (0, 1)
+        verdicts[mine is None] += 1
+    assert verdicts[True] > SETS // 50 and verdicts[False] > SETS // 50, verdicts
+    # A bad gain still wins over good settings: the gains' checks come first, as in the C.
+    refused = rule.refusal([math.nan, *c.K[1:]], c.tau, c.ell, *limits, tuning=rule.tuning0)
+    assert refused is not None and refused.field == "K" and ctrl.set_params([math.nan, *c.K[1:]], c.tau, c.ell,
+                                                                             *limits) != 0
+
+
+@pytest.mark.parametrize("sets, bad, good, key", [
+    (("controller.scalar=float",), "sensors.cutoff_hz=499.99999999", "sensors.cutoff_hz=499.9", "sensors.cutoff_hz"),
+    (("controller.scalar=float",), "sensors.cutoff_hz={q_l: 10, q_m: 499.99999999}",
+     "sensors.cutoff_hz={q_l: 10, q_m: 499.9}", "sensors.cutoff_hz.q_m"),  # 500.0f: the Nyquist rate
+    (("controller.scalar=float", *LEVANT[:2]), "sensors.lipschitz=1e-33", "sensors.lipschitz=1e-31",
+     "sensors.lipschitz"),  # h^2 lambda0 L below FLT_MIN
+    (LEVANT[:2], "sensors.lipschitz={q_l: 1e-305, q_m: 1000}", "sensors.lipschitz={q_l: 1e-300, q_m: 1000}",
+     "sensors.lipschitz.q_l"),  # ... below DBL_MIN
+])
+def test_generate_refuses_estimator_settings_the_c_would_refuse(tmp_path: Path, sets: tuple[str, ...], bad: str,
+                                                                 good: str, key: str) -> None:
+    done = _generate(tmp_path, SEA, *sets, bad)
+    assert done.returncode == 2, done.stderr
+    assert f": {key}:" in done.stderr and len(done.stderr.strip().splitlines()) == 1, done.stderr
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+    assert _generate(tmp_path / "ok", SEA, *sets, good).returncode == 0  # the frontend alone accepts both
