@@ -88,6 +88,8 @@ class PlantUnit:
     h_sixth: str  # h / 6.0
     dt: str
     gain_index: int  # p[gain_index]: input gain; then input bias, delay ticks
+    n_gains: int  # doubles per run in the gains array: k1..kn, tau, ell, u_min, u_max, estimator settings
+    tuning_gains: tuple[str, ...]  # prm.<cutoff_hz|lipschitz>[j] from the gains row (sensors:), else ()
     bias_index: int
     delay_index: int
     noise_index: int  # p[noise_index + i]: noise standard deviation of state i
@@ -162,6 +164,9 @@ def lower_plant(model: Model, unit: CUnit) -> PlantUnit:
         h_sixth=lit(h / 6.0),
         dt=lit(dt),
         gain_index=row.gain,
+        n_gains=n + 4 + unit.tuning_count,
+        tuning_gains=tuple(f"prm.{unit.tuning_field}[{j}] = ({model.name}_real)gains[{n + 4 + j}];"
+                           for j in range(unit.tuning_count)),
         bias_index=row.bias,
         delay_index=row.delay,
         noise_index=row.noise,

@@ -78,10 +78,11 @@ class BatchSpec:
     default_params: tuple[float, ...]
     exact_template: str | None
     nominal_slots: tuple[float, ...]
+    n_tuning: int = 0  # the estimator's settings after u_max in the gains row (sensors:)
 
     @property
     def n_gains(self) -> int:
-        return self.n + 4
+        return self.n + 4 + self.n_tuning
 
     @property
     def n_trace(self) -> int:
@@ -90,9 +91,9 @@ class BatchSpec:
 
 @dataclass(frozen=True)
 class Cases:
-    """Rows of runs: gains (k1..kn, tau, ell, u_min, u_max), plant rows, exact-variant slots."""
+    """Rows of runs: gains (k1..kn, tau, ell, u_min, u_max, estimator settings), plant rows, exact-variant slots."""
 
-    gains: NDArray[np.float64]  # (runs, n + 4)
+    gains: NDArray[np.float64]  # (runs, n + 4 + settings)
     plant: NDArray[np.float64]  # (runs, p_stride): ``codegen.plant_row``
     slots: NDArray[np.float64]  # (runs, s_stride)
     exact: NDArray[np.int32]  # (runs,): 1 = NumPy's folded right-hand side, 0 = generic
@@ -213,10 +214,15 @@ class Batch:
 
 
 def default_rows(model: Model) -> tuple[NDArray[np.float64], NDArray[np.float64], int]:
-    """The run the model file describes: (gains row, plant row, seed)."""
+    """The run the model file describes: (gains row, plant row, seed).
+
+    The gains row ends with the estimator's settings (``sensors:``; ``SensorSpec.values``), the
+    run-time members of ``<name>_params`` that ``_set_params`` takes per run like the gains.
+    """
     c = model.controller
     lo, hi = c.u_limits if c.u_limits is not None else (-math.inf, math.inf)
-    gains = np.array([*c.K, c.tau, c.ell, lo, hi], dtype=np.float64)
+    tuning = model.sensors.values(model.states) if model.sensors is not None else ()
+    gains = np.array([*c.K, c.tau, c.ell, lo, hi, *tuning], dtype=np.float64)
     return gains, np.array(row_values(model), dtype=np.float64), model.simulation.seed
 
 
@@ -242,7 +248,8 @@ def batch_source(model: Model, opt: str = "-O2") -> BatchSource:
     """The C of controller + true plant and how to compile it, not yet checked or compiled."""
     plant, files = plant_sources(model)
     spec = BatchSpec("", "", plant.name, plant.n, plant.p_stride, plant.n_slots_alloc, plant.param_names,
-                     plant.n_folded, plant.default_params, plant.exact_template, plant.nominal_slots)
+                     plant.n_folded, plant.default_params, plant.exact_template, plant.nominal_slots,
+                     plant.n_gains - plant.n - 4)
     return BatchSource(files, (f"{plant.name}.c", f"{plant.name}_sim.c"),
                        render_template("plant_cdef.h.jinja", plant=plant), f'#include "{plant.sim_header}"',
                        (opt, *COMPILE_FLAGS), spec)

@@ -43,7 +43,7 @@ class Axis:
 
     key: str
     labels: tuple[str, ...]  # CSV text of each value
-    target: str  # "gains" (k1..kn, tau, ell, u_min, u_max) or "plant" (the plant row, ``codegen.plant_row``)
+    target: str  # "gains" (k1..kn, tau, ell, u_min, u_max, estimator settings) or "plant" (``codegen.plant_row``)
     columns: tuple[int, ...]
     values: tuple[tuple[float, ...], ...]
 
@@ -255,6 +255,43 @@ def _disturbance_scale(key: str, match: re.Match[str], base: Model) -> Binding:
                    lambda m: (float(m.simulation.disturbance_scale.get(state, 1.0)),))
 
 
+def _estimator_setting(key: str, match: re.Match[str], base: Model) -> Binding:
+    """sensors.cutoff_hz / sensors.lipschitz (every differentiated state) or .<state> (one): gains-row columns.
+
+    They are members of ``<name>_params`` (``codegen.lower_tuning``), so one build serves every
+    value, as for the gains. A per-state value is written into the file's mapping of all states,
+    so the file may give the setting as one number or per state.
+    """
+    field, state = match.group(1), match.group(2) or None
+    spec = base.sensors
+    if spec is None:
+        raise InputError(f"--grid {key}", "the model has no sensors: section (the C estimates nothing)")
+    if spec.field != field:
+        raise InputError(f"--grid {key}", f"belongs to the other estimator; sensors.estimator is "
+                                          f"{spec.estimator.value}, whose setting is sensors.{spec.field}")
+    targets = [base.states[i] for i in spec.differentiated(base.states)]
+    if not targets:
+        raise InputError(f"--grid {key}", "every state is measured: the estimator has no setting")
+    first = base.n + 4
+    if state is None:
+        return Binding("gains", tuple(range(first, first + len(targets))), _set(key),
+                       lambda m: _settings(m, targets))
+    if state not in targets:
+        raise InputError(f"--grid {key}", f"{shown(state)} is not a differentiated state; one of {', '.join(targets)}")
+    others = {t: spec.tuning[t] for t in targets}
+
+    def overrides(v: str) -> list[str]:
+        entries = ", ".join(f"{t}: {v if t == state else repr(others[t])}" for t in targets)
+        return [f"sensors.{field}={{{entries}}}"]
+
+    return Binding("gains", (first + targets.index(state),), overrides, lambda m: _settings(m, [state]))
+
+
+def _settings(m: Model, states: Sequence[str]) -> tuple[float, ...]:
+    assert m.sensors is not None
+    return tuple(float(m.sensors.tuning[s]) for s in states)
+
+
 def plant_key(base: Model, name: str) -> str:
     """The file key of one entry of the plant row (``codegen.plant_row``)."""
     return f"simulation.parameters.{name}" if name in base.parameters else f"simulation.{name}"
@@ -282,6 +319,10 @@ RULES: tuple[KeyRule, ...] = tuple(KeyRule(name, re.compile(pattern), bind) for 
     ("simulation.input_bias", r"simulation\.(input_bias)", _actuator),
     ("simulation.delay_ticks", r"simulation\.(delay_ticks)", _actuator),
     ("simulation.noise.<state>", r"simulation\.noise\.([A-Za-z][A-Za-z0-9_]*)", _noise),
+    ("sensors.cutoff_hz", r"sensors\.(cutoff_hz)()", _estimator_setting),
+    ("sensors.cutoff_hz.<state>", r"sensors\.(cutoff_hz)\.([A-Za-z][A-Za-z0-9_]*)", _estimator_setting),
+    ("sensors.lipschitz", r"sensors\.(lipschitz)()", _estimator_setting),
+    ("sensors.lipschitz.<state>", r"sensors\.(lipschitz)\.([A-Za-z][A-Za-z0-9_]*)", _estimator_setting),
 ))
 KEYS = tuple(rule.name for rule in RULES)
 

@@ -36,6 +36,7 @@ from ftcgen.sim.sweep_grid import parse_grid
 SEA, FLEX = ROOT / "sea.yaml", ROOT / "examples" / "flexible_joint.yaml"
 SENSORS_SEA = ["simulation.quantize={q_l: 1.534e-3, q_m: 7.67e-4}",
                "simulation.estimate_velocity={dq_l: {of: q_l, cutoff_hz: 100}, dq_m: {of: q_m}}", "sensors=null"]
+LEVANT = ["sensors.estimator=levant", "sensors.cutoff_hz=null", "sensors.lipschitz={q_l: 1000, q_m: 10000}"]
 CONFIGS = {
     "sea": (SEA, []),  # Coulomb friction on the motor (tanh), ideal encoders, velocities estimated in the C
     "sea_full_state": (SEA, ["sensors=null"]),  # _step on the true state
@@ -355,7 +356,7 @@ def test_sweep_over_the_actuator_and_friction_scale(build: Callable) -> None:
     from ftcgen.sim.sweep_run import sweep
 
     reset_limits()  # a --limit of an earlier main() call stays set until the next one
-    sets = ["simulation.duration=0.3"]
+    sets = ["simulation.duration=0.3", "simulation.substeps=16"]  # auto would resolve per point in the NumPy runs
     grid = ["simulation.input_gain=0.7,1", "simulation.delay_ticks=0,1", "simulation.disturbance_scale.dq_m=0.5,2"]
     result = sweep(SEA, grid, sets, progress=False)
     _, module = build(SEA, sets)
@@ -364,5 +365,64 @@ def test_sweep_over_the_actuator_and_friction_scale(build: Callable) -> None:
     for point, row in zip(result.points, result.rows):
         values = [f"{a.key}={a.labels[i]}" for a, i in zip(result.axes, point)]
         model = load_model(SEA, [*sets, *values])
-        want = trace_metrics(model, run(model, module.new()))  # type: ignore[attr-defined]
+        want = trace_metrics(model, run(model, firmware_controller(model, module.new())))  # type: ignore[attr-defined]
         assert row["ise"] == pytest.approx(want["ise"], rel=1e-12), values
+
+
+@pytest.mark.parametrize("overrides, grid", [
+    (["simulation.duration=0.5"], ["sensors.cutoff_hz=0,50,200"]),
+    (["simulation.duration=0.5", "controller.scalar=float", "sensors.cutoff_hz={q_l: 50, q_m: 0}"],
+     ["sensors.cutoff_hz.q_m=0,120", "controller.tau=-0.1,0"]),
+    (["simulation.duration=0.5", *LEVANT, "simulation.quantize={q_l: 1.534e-3, q_m: 7.67e-4}"],
+     ["sensors.lipschitz.q_l=30,1000,30000"]),  # quantised: L acts outside the boundary layer only
+], ids=["difference", "difference-float-per-state", "levant-per-state"])
+def test_estimator_settings_sweep_is_the_numpy_loop_with_the_same_set(overrides: list[str], grid: list[str],
+                                                                     batch: Callable, build: Callable) -> None:
+    """One build; each point's cutoff_hz / lipschitz goes through _set_params: bit for bit the NumPy closed loop
+    of a controller generated with that value via --set (its default)."""
+    from ftcgen.sim.sweep_grid import build_grid, point_label
+
+    model, b, _ = batch(SEA, overrides)
+    g = build_grid(SEA, overrides, model, grid)
+    assert b.spec.n_gains == model.n + 4 + 2
+    gains, plant, seeds = g.rows(model)
+    cases = make_cases(model, b.spec, gains, plant, seeds)
+    result = b.run(sim_config(model), cases, record=True)
+    assert result.trace is not None
+    traces = []
+    for j, point in enumerate(g.points):
+        sets = [_as_set(model, a.key, a.labels[i]) for a, i in zip(g.axes, point)]
+        want_model, module = build(SEA, [*overrides, *sets])
+        ref = run(want_model, firmware_controller(want_model, module.new()))  # type: ignore[attr-defined]
+        assert module.new().default_params()["tuning"] == list(gains[j, model.n + 4:]), point_label(g.axes, point)
+        _assert_identical(want_model, result.trace[j], ref)
+        _assert_metrics(want_model, result.metrics[j], ref)
+        traces.append(result.trace[j][:, 2 * model.n])
+    assert len({t.tobytes() for t in traces}) == len(traces)  # every setting changed the run
+
+
+def _as_set(model: Model, key: str, label: str) -> str:
+    """The --set of one grid value as a user writes it; a per-state key names every state's value."""
+    field, _, state = key.removeprefix("sensors.").partition(".")
+    if not key.startswith("sensors.") or not state:
+        return f"{key}={label}"
+    assert model.sensors is not None
+    entries = {**model.sensors.tuning, state: float(label)}
+    return f"sensors.{field}={{{', '.join(f'{s}: {v!r}' for s, v in entries.items())}}}"
+
+
+@pytest.mark.parametrize("overrides, grid, message", [
+    ([], "sensors.lipschitz=100", "belongs to the other estimator; sensors.estimator is difference"),
+    (["sensors=null", *SENSORS_SEA[:2]], "sensors.cutoff_hz=10", "the model has no sensors: section"),
+    ([], "sensors.cutoff_hz.dq_l=10", "'dq_l' is not a differentiated state; one of q_l, q_m"),
+    ([], "sensors.cutoff_hz=10,500", "sensors.cutoff_hz: must be below the Nyquist rate"),
+    ([], "sensors.cutoff_hz.q_m=-1", "sensors.cutoff_hz.q_m: must be >= 0"),
+    (LEVANT, "sensors.lipschitz=0", "sensors.lipschitz: must be > 0"),
+    (["controller.scalar=float"], "sensors.cutoff_hz=499.99999999", "sensors.cutoff_hz: the C's _set_params would refuse"),
+])
+def test_estimator_setting_keys_are_validated_before_any_run(overrides: list[str], grid: str, message: str,
+                                                             capsys, monkeypatch) -> None:
+    monkeypatch.setattr("ftcgen.sim.sweep_run.build_batch", lambda *a: pytest.fail("compiled before validation"))
+    rc = main(["sweep", str(SEA), *(x for o in overrides for x in ("--set", o)), "--grid", grid])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1 and message in err, err
