@@ -216,15 +216,15 @@ class Plan:
         point, sample = run // self.samples, run % self.samples
         g, p = self.designs
         gains, plant = g[point], p[point]  # copies (fancy indexing)
-        for j, v in enumerate(self.varied):
-            (gains if v.target == "gains" else plant)[:, v.column] = self.values[sample, j]
+        for j, v in enumerate(self.varied):  # a key of several columns (sensors.cutoff_hz) writes them all
+            (gains if v.target == "gains" else plant)[:, list(v.binding.columns)] = self.values[sample, j][:, None]
         return gains, plant, self.noise_seeds[sample]
 
     def reproduce(self, run: int) -> str:
         """The ``ftcgen simulate`` line of one run: the file's --set, then the design's and the sample's values."""
         gains, plant, seeds = (a[0] for a in self.rows(run, run + 1))
         sets = list(self.sets)
-        touched = {(v.target, v.column) for v in self.varied}
+        touched = {(v.target, c) for v in self.varied for c in v.binding.columns}
         touched |= {(a.target, c) for a in (self.grid.axes if self.grid else ()) for c in a.columns}
         n = self.model.n
         if any(("gains", i) in touched for i in range(n)):
@@ -234,12 +234,19 @@ class Plan:
                 sets += bind_key(f"controller.{name}", self.model).overrides(yaml_number(gains[col]))
         if ("gains", n + 2) in touched or ("gains", n + 3) in touched:
             sets.append(f"controller.u_limits=[{yaml_number(gains[n + 2])}, {yaml_number(gains[n + 3])}]")
+        spec = self.model.sensors
+        if spec is not None and any(("gains", c) in touched for c in range(n + 4, len(gains))):
+            states = [self.model.states[i] for i in spec.differentiated(self.model.states)]
+            entries = ", ".join(f"{s}: {yaml_number(v)}" for s, v in zip(states, gains[n + 4:]))
+            sets.append(f"sensors.{spec.field}={{{entries}}}")
         row = plant_row(self.model)
         for j, name in enumerate(row.names):
             if ("plant", j) in touched:
                 sets += bind_key(plant_key(self.model, name), self.model).overrides(yaml_number(plant[j]))
         if self.noisy:
             sets.append(f"simulation.seed={int(seeds)}")
+        if not any(s.startswith("simulation.substeps=") for s in self.sets):  # auto: resolved once, for the file
+            sets.append(f"simulation.substeps={self.model.simulation.substeps}")
         return shlex.join(["ftcgen", "simulate", str(self.path), *(x for s in sets for x in ("--set", s))])
 
 
@@ -283,17 +290,20 @@ def _varied(items: Sequence[str], base: Model, grid: Grid | None) -> tuple[Varie
     for key, text in expanded:
         where = f"--vary {key}"
         binding = bind_key(key, base)
-        if len(binding.columns) != 1:
+        if not binding.scalar:
             raise InputError(where, "vary one number per key (controller.K[i], controller.u_limits[i])")
-        slot = (binding.target, binding.columns[0])
-        if slot in taken:
-            raise InputError(where, f"given twice, or overlaps {taken[slot]}")
-        taken[slot] = where
+        for slot in ((binding.target, c) for c in binding.columns):
+            if slot in taken:
+                raise InputError(where, f"given twice, or overlaps {taken[slot]}")
+            taken[slot] = where
+        nominals = {float((g0 if binding.target == "gains" else p0)[c]) for c in binding.columns}
         dist = parse_dist(text, where)
         if binding.whole:
             raise InputError(where, f"takes whole numbers, which no DIST draws; run them as designs: "
                                     f"--grid {key}=0,1,2")
         nominal = float((g0 if binding.target == "gains" else p0)[binding.columns[0]])
+        if dist.kind == "rel" and len(nominals) > 1:  # sensors.cutoff_hz given per state: relative to which?
+            raise InputError(where, f"rel(p): the file's values differ per state; vary {key}.<state> instead")
         if dist.kind == "rel" and (nominal == 0 or not math.isfinite(nominal)):
             raise InputError(where, f"rel(p) is relative to the file's value, which is {nominal:g}; use uniform(lo, hi)")
         out.append(Varied(key, dist, binding, nominal))

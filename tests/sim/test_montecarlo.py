@@ -38,6 +38,7 @@ from ftcgen.sim.montecarlo_report import columns, montecarlo, summary, wilson
 from ftcgen.sim.montecarlo_spec import draw, parse_dist, plan, yaml_number
 from ftcgen.pipeline import load_model
 from ftcgen.sim.closedloop import run
+from ftcgen.sim.estimators import firmware_controller
 from ftcgen.sim.simulate import trace_metrics
 
 distributed = pytest.importorskip("distributed")
@@ -257,7 +258,7 @@ def test_bench_keys_vary_per_run_and_match_numpy(cluster: str, tmp_path: Path, b
         assert any(s.startswith("simulation.disturbance_scale.dq_m=") for s in sets)
         model = load_model(SEA, sets)
         assert model.simulation.delay_ticks == (0 if r < 3 else 2)
-        want = trace_metrics(model, run(model, module.new()))["ise"]
+        want = trace_metrics(model, run(model, firmware_controller(model, module.new())))["ise"]
         assert math.isclose(ise[r], want, rel_tol=1e-12), (r, sets)
 
 
@@ -364,3 +365,53 @@ def test_no_worker_ever_gets_a_shared_object(tmp_path: Path) -> None:
     assert not Path(first.spec.so_path).exists()  # built in a scratch directory, removed once loaded
     other = build_batch(p.model, tmp_path / "o0", opt="-O0").source  # the digest covers the flags too
     assert other is not None and other.digest != source.digest
+
+
+LEVANT_Q = ["sensors.estimator=levant", "sensors.cutoff_hz=null", "sensors.lipschitz={q_l: 1000, q_m: 10000}",
+            "simulation.quantize={q_l: 1.534e-3, q_m: 7.67e-4}"]
+
+
+@pytest.mark.parametrize("sets, vary, grid", [
+    (SHORT, ["sensors.cutoff_hz.q_l=uniform(0, 300)"], ["sensors.cutoff_hz.q_m=0,100"]),
+    ([*SHORT, *LEVANT_Q], ["sensors.lipschitz=loguniform(30, 30000)"], []),  # one draw for both states
+], ids=["difference-per-state", "levant-both"])
+def test_estimator_settings_vary_per_run_and_match_numpy(sets: list[str], vary: list[str], grid: list[str],
+                                                         tmp_path: Path, build) -> None:
+    """cutoff_hz / lipschitz drawn per sample (and on a --grid): one build, _set_params per run; each run is
+    bit for bit the NumPy loop of the controller its reproduce line generates."""
+    p = plan(SEA, vary, 3, 7, sets, grid)
+    batch = build_batch(p.model, tmp_path)
+    gains, plant, seeds = p.rows()
+    result = batch.run(p.config, make_cases(p.model, batch.spec, gains, plant, seeds), record=True)
+    assert result.trace is not None
+    n = p.model.n
+    assert len({tuple(g[n + 4:]) for g in gains}) == p.runs  # every run has its own settings
+    if not grid:
+        assert all(g[n + 4] == g[n + 5] for g in gains)  # sensors.lipschitz: the same L for each state
+    for r in range(p.runs):
+        argv = shlex.split(p.reproduce(r))
+        overrides = [argv[i + 1] for i, a in enumerate(argv) if a == "--set"]
+        model, module = build(SEA, overrides)
+        assert model.sensors is not None and list(model.sensors.values(model.states)) == list(gains[r, n + 4:])
+        ref = run(model, firmware_controller(model, module.new()))
+        for got, want in ((result.trace[r][:, :n], ref.x), (result.trace[r][:, 2 * n], ref.u)):
+            assert np.array_equal(got, want), (r, overrides)
+        want = trace_metrics(model, ref)["ise"]
+        assert math.isclose(result.metrics[r, SIM_METRICS.index("ise")], want, rel_tol=1e-12), (r, overrides)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--vary", "sensors.cutoff_hz=uniform(0, 600)"],
+     "uniform(0.0, 600.0): its support reaches 600.0, which the file refuses (sensors.cutoff_hz: must be below"),
+    (["--set", "sensors.cutoff_hz={q_l: 50, q_m: 0}", "--vary", "sensors.cutoff_hz=rel(0.1)"],
+     "rel(p): the file's values differ per state; vary sensors.cutoff_hz.<state> instead"),
+    (["--vary", "sensors.lipschitz=rel(0.1)"], "belongs to the other estimator"),
+    (["--vary", "sensors.cutoff_hz.q_l=rel(0.1)", "--grid", "sensors.cutoff_hz=0,10"], "overlaps --grid sensors.cutoff_hz"),
+    (["--set", "sensors.estimator=levant", "--set", "sensors.cutoff_hz=null", "--set", "sensors.lipschitz=100",
+      "--vary", "sensors.lipschitz.q_m=uniform(-1, 10)"], "which the file refuses (sensors.lipschitz.q_m: must be > 0"),
+])
+def test_bad_estimator_setting_is_one_line_exit_2(args: list[str], message: str,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["montecarlo", str(SEA), "--samples", "4", *args]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0], err
