@@ -157,6 +157,9 @@ static void hurwitz_k(real k[NX])
 static void random_params(params_t *p)
 {
     unsigned corrupt = below(3) == 0 ? 1u + below(3) : 0u;
+#ifdef FUZZ_TUNING
+    unsigned j;
+#endif
     FN(_default_params)(p); /* then every field this driver knows */
     hurwitz_k(p->k);
     p->tau = below(4) == 0 ? (real)0.0 : (real)(-unit() / (double)NX);
@@ -175,9 +178,24 @@ static void random_params(params_t *p)
         break;
     }
     p->u_safe = below(3) == 0 ? (real)(4.0 * unit() - 2.0) : (real)0.0;
+#ifdef FUZZ_TUNING
+    for (j = 0; j < FUZZ_TUNING_N; ++j) { /* the estimator's settings, some outside their range */
+#ifdef FUZZ_LEVANT
+        p->FUZZ_TUNING[j] = (real)ldexp(1.0 + unit(), (int)below(60) - 20);
+#else
+        p->FUZZ_TUNING[j] = below(4) == 0 ? (real)0.0 : (real)(0.6 * unit() * (double)MACRO(_RATE_HZ));
+#endif
+    }
+#endif
     while (corrupt-- > 0u) {
         unsigned field = below(NX + 5);
         real v = any_real();
+#ifdef FUZZ_TUNING
+        if (below(4) == 0) {
+            p->FUZZ_TUNING[below(FUZZ_TUNING_N)] = v;
+            continue;
+        }
+#endif
         if (field < NX) {
             p->k[field] = v;
         } else if (field == NX) {
@@ -276,6 +294,16 @@ int main(int argc, char **argv)
                 for (j = 0; j < NX; ++j) {
                     valid = valid && isfinite(p->k[j]);
                 }
+#ifdef FUZZ_TUNING
+                for (j = 0; j < FUZZ_TUNING_N; ++j) { /* accepted settings are in the rule's range */
+#ifdef FUZZ_LEVANT
+                    valid = valid && isfinite(p->FUZZ_TUNING[j]) && p->FUZZ_TUNING[j] > (real)0.0;
+#else
+                    valid = valid && isfinite(p->FUZZ_TUNING[j]) && p->FUZZ_TUNING[j] >= (real)0.0
+                            && p->FUZZ_TUNING[j] < (real)(0.5 * (double)MACRO(_RATE_HZ));
+#endif
+                }
+#endif
                 ++n_accepted;
                 if (!valid) {
                     violation(2, i, "tau ell", (double)p->tau, (double)p->ell);

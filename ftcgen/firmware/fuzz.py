@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,12 +38,22 @@ def build_fuzz(controller_c: Path, name: str, real: str, out_dir: Path, *,
     exe = out_dir / f"{name}_fuzz"
     header = (Path(controller_c).parent / f"{name}.h").read_text(encoding="utf-8")
     meas = ["-DFUZZ_MEAS"] if f"#define {name.upper()}_M " in header else []  # sensors: _step_meas too
+    meas += _tuning_flags(header, name)
     run([cc or os.environ.get("CC", "gcc"), *FUZZ_FLAGS,
          *SANITIZE_FLAGS, f'-DFUZZ_HEADER="{name}.h"', f"-DFUZZ_PREFIX={name}",
          f"-DFUZZ_NAME={name.upper()}", *(["-DFUZZ_FLOAT"] if real == "float" else []), *meas,
          f"-I{Path(controller_c).parent}", firmware_dir / "fuzz_main.c", controller_c,
          "-lm", "-o", exe])
     return exe
+
+
+def _tuning_flags(header: str, name: str) -> list[str]:
+    """-DFUZZ_TUNING=<member> -DFUZZ_TUNING_N=<entries> (-DFUZZ_LEVANT) when the params carry estimator settings."""
+    found = re.search(rf"^\s*{name}_real (cutoff_hz|lipschitz)\[(\d+)\];", header, re.M)
+    if found is None:
+        return []
+    field, count = found.groups()
+    return [f"-DFUZZ_TUNING={field}", f"-DFUZZ_TUNING_N={count}", *(["-DFUZZ_LEVANT"] if field == "lipschitz" else [])]
 
 
 def run_fuzz(exe: Path, seed: int, iterations: int, *, timeout: float = 120.0) -> FuzzResult:
