@@ -76,6 +76,7 @@ class CUnit:
     tuning_check: tuple[str, ...]  # _derive: EPARAM unless the settings are admissible
     tuning_fill: tuple[str, ...]  # _derive: their constants into d
     tuning_copy: tuple[str, ...]  # _copy: their constants
+    params_doc: tuple[str, ...]  # the end of _set_params' header comment (the settings' rule with sensors:)
     cdef_params: tuple[str, ...]  # cffi: the members above
     cdef_derived: tuple[str, ...]
     operation_count: int

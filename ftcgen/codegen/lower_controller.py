@@ -114,6 +114,7 @@ def lower(system: SymbolicSystem) -> CUnit:
         tuning_check=tuning.check_body,
         tuning_fill=tuning.fill_body,
         tuning_copy=tuning.copy_body,
+        params_doc=tuning.params_doc,
         cdef_params=tuning.cdef_params,
         cdef_derived=tuning.cdef_derived,
         operation_count=gen.operation_count() + ref.operation_count,

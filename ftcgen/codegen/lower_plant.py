@@ -90,6 +90,8 @@ class PlantUnit:
     gain_index: int  # p[gain_index]: input gain; then input bias, delay ticks
     n_gains: int  # doubles per run in the gains array: k1..kn, tau, ell, u_min, u_max, estimator settings
     tuning_gains: tuple[str, ...]  # prm.<cutoff_hz|lipschitz>[j] from the gains row (sensors:), else ()
+    gains_doc: str  # what the gains row holds, for the header's comment
+    n_gains_c: str  # n_gains as the header writes it: (<NAME>_N + 4 + settings)
     bias_index: int
     delay_index: int
     noise_index: int  # p[noise_index + i]: noise standard deviation of state i
@@ -165,6 +167,9 @@ def lower_plant(model: Model, unit: CUnit) -> PlantUnit:
         dt=lit(dt),
         gain_index=row.gain,
         n_gains=n + 4 + unit.tuning_count,
+        n_gains_c=f"({model.name.upper()}_N + {4 + unit.tuning_count})",
+        gains_doc="k1..kn, tau, ell, u_min, u_max" + (f", {unit.tuning_field}[0..{unit.tuning_count - 1}]"
+                                                     if unit.tuning_count else ""),
         tuning_gains=tuple(f"prm.{unit.tuning_field}[{j}] = ({model.name}_real)gains[{n + 4 + j}];"
                            for j in range(unit.tuning_count)),
         bias_index=row.bias,

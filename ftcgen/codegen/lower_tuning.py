@@ -34,6 +34,7 @@ class TuningFragments:
     check_body: tuple[str, ...] = ()  # _derive: return EPARAM unless the settings are admissible
     fill_body: tuple[str, ...] = ()  # _derive: the derived constants into d
     copy_body: tuple[str, ...] = ()  # _copy: the derived constants, member by member
+    params_doc: tuple[str, ...] = ("takes effect at the start of the next step. */",)  # end of _set_params' comment
     cdef_params: tuple[str, ...] = ()  # the bench's cffi declaration of the params member
     cdef_derived: tuple[str, ...] = ()
 
@@ -93,6 +94,10 @@ def lower_tuning(model: Model, printer: ScalarCPrinter) -> TuningFragments:
         check_body=tuple(check),
         fill_body=tuple(fill),
         copy_body=tuple(copy),
+        params_doc=("takes effect at the start of the next step. Also required: the estimator's settings",
+                    "(cutoff_hz finite in [0, RATE_HZ / 2); lipschitz finite and > 0, with h^2 lambda0 L,",
+                    "h lambda1 sqrt(L), h^2 lambda1^2 L and h lambda0 L normal numbers); a new setting takes",
+                    "effect with the set and keeps the estimator's state (no restart). */"),
         cdef_params=(f"{real} {field}[{count}];",),
         cdef_derived=(derived[0].split(" /*")[0],),
     )

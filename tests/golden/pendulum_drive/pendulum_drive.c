@@ -114,6 +114,7 @@ static int pendulum_drive_derive(const pendulum_drive_params *p, pendulum_drive_
     const pendulum_drive_real deg = 1.0 + (double)PENDULUM_DRIVE_N * p->tau; /* 1 + n tau */
     const int lo = pendulum_drive_kind(p->u_min), hi = pendulum_drive_kind(p->u_max);
     int i;
+    pendulum_drive_real lc[1], lb[1], lb2[1], lstep[1];
     if (!(pendulum_drive_finite(p->tau) && p->tau <= 0.0 && deg > 0.0)) {
         return PENDULUM_DRIVE_EPARAM;
     }
@@ -151,6 +152,18 @@ static int pendulum_drive_derive(const pendulum_drive_params *p, pendulum_drive_
     if (!pendulum_drive_hurwitz(poly)) {
         return PENDULUM_DRIVE_EPARAM;
     }
+    for (i = 0; i < 1; ++i) {
+        if (!(pendulum_drive_finite(p->lipschitz[i]) && p->lipschitz[i] > 0.0)) {
+            return PENDULUM_DRIVE_EPARAM;
+        }
+        lc[i] = 1.1e-06 * p->lipschitz[i];
+        lb[i] = 0.0015 * sqrt(p->lipschitz[i]);
+        lb2[i] = 2.25e-06 * p->lipschitz[i];
+        lstep[i] = 0.0011 * p->lipschitz[i];
+        if (!(pendulum_drive_normal(lc[i]) && pendulum_drive_normal(lb[i]) && pendulum_drive_normal(lb2[i]) && pendulum_drive_normal(lstep[i]))) {
+            return PENDULUM_DRIVE_EPARAM; /* L so small or so large that a constant is not a normal number */
+        }
+    }
     for (i = 0; i < PENDULUM_DRIVE_N; ++i) {
         d->k[i] = p->k[i];
         d->expo[i] = deg / (1.0 + (double)i * p->tau);
@@ -160,6 +173,12 @@ static int pendulum_drive_derive(const pendulum_drive_params *p, pendulum_drive_
     d->u_min = p->u_min;
     d->u_max = p->u_max;
     d->u_safe = (p->u_safe < p->u_min) ? p->u_min : ((p->u_safe > p->u_max) ? p->u_max : p->u_safe);
+    for (i = 0; i < 1; ++i) {
+        d->lc[i] = lc[i];
+        d->lb[i] = lb[i];
+        d->lb2[i] = lb2[i];
+        d->lstep[i] = lstep[i];
+    }
     return PENDULUM_DRIVE_OK;
 }
 
@@ -177,6 +196,12 @@ static void pendulum_drive_copy(volatile pendulum_drive_derived *dst, const vola
     dst->u_min = src->u_min;
     dst->u_max = src->u_max;
     dst->u_safe = src->u_safe;
+    for (i = 0; i < 1; ++i) {
+        dst->lc[i] = src->lc[i];
+        dst->lb[i] = src->lb[i];
+        dst->lb2[i] = src->lb2[i];
+        dst->lstep[i] = src->lstep[i];
+    }
 }
 
 /* Adopt the pending set if one is complete and new; nonzero when a set is in use. */
@@ -320,9 +345,10 @@ static inline uint32_t pendulum_drive_check_meas(const pendulum_drive_real y[PEN
     return status;
 }
 
-/* Advance e by the finite sample y and form xhat from it: 0, or the overflow bit when a
- * result is not finite (then e must not be kept). */
-static uint32_t pendulum_drive_estimator_update(pendulum_drive_estimator *e, const pendulum_drive_real y[PENDULUM_DRIVE_M])
+/* Advance e by the finite sample y with the settings of the set d and form xhat from it: 0,
+ * or the overflow bit when a result is not finite (then e must not be kept). */
+static uint32_t pendulum_drive_estimator_update(pendulum_drive_estimator *e, const pendulum_drive_derived *d,
+                                   const pendulum_drive_real y[PENDULUM_DRIVE_M])
 {
     uint32_t status = 0u;
     if (e->started == 0u) { /* k = 0: D = 0 */
@@ -333,14 +359,14 @@ static uint32_t pendulum_drive_estimator_update(pendulum_drive_estimator *e, con
         {
             const pendulum_drive_real w = e->z0[0] + 0.001 * e->z1[0] - y[1];
             const pendulum_drive_real aw = fabs(w);
-            if (aw <= 0.022000000000000002) { /* inside the boundary layer: z0 lands on y */
+            if (aw <= d->lc[0]) { /* inside the boundary layer: z0 lands on y */
                 e->z1[0] -= w * 1000.0;
                 e->z0[0] = y[1];
             } else {
-                const pendulum_drive_real excess = aw - 0.022000000000000002;
-                const pendulum_drive_real s = (2.0 * excess) / (0.21213203435596428 + sqrt(0.045 + 4.0 * excess));
+                const pendulum_drive_real excess = aw - d->lc[0];
+                const pendulum_drive_real s = (2.0 * excess) / (d->lb[0] + sqrt(d->lb2[0] + 4.0 * excess));
                 const pendulum_drive_real sg = (w > 0.0) ? 1.0 : -1.0;
-                e->z1[0] -= sg * 22.0;
+                e->z1[0] -= sg * d->lstep[0];
                 e->z0[0] = y[1] + sg * (s * s);
             }
         }
@@ -365,7 +391,7 @@ static uint32_t pendulum_drive_estimator_take(pendulum_drive_ctrl *c, const pend
     if (status == 0u) {
         pendulum_drive_estimator e;
         e = c->est; /* assigned, not initialised: cppcheck reads a struct initialiser as MISRA 9.3 */
-        status = pendulum_drive_estimator_update(&e, y);
+        status = pendulum_drive_estimator_update(&e, &c->act, y);
         if (status == 0u) {
             c->est = e;
         }
@@ -439,7 +465,7 @@ void pendulum_drive_default_params(pendulum_drive_params *p)
 {
     static const pendulum_drive_params defaults = {
         { 668706.1000000001, 27057.9, 219.0 },
-        -0.1, 1.0, -24.0, 24.0, 0.0
+        -0.1, 1.0, -24.0, 24.0, 0.0, { 20000.0 }
     };
     *p = defaults;
 }

@@ -61,6 +61,7 @@ typedef double pendulum_drive_real;
 typedef struct {
     pendulum_drive_real k[PENDULUM_DRIVE_N];
     pendulum_drive_real tau, ell, u_min, u_max, u_safe;
+    pendulum_drive_real lipschitz[1]; /* levant: L, a bound on |x_i''|, > 0 and finite; one per differentiated state (x[1]) */
 } pendulum_drive_params;
 
 /* An accepted parameter set as the steps use it (internal). */
@@ -71,6 +72,7 @@ typedef struct {
     pendulum_drive_real gain;                     /* ell^n / G                           */
     pendulum_drive_real u_min, u_max;
     pendulum_drive_real u_safe;                   /* clamped into [u_min, u_max]         */
+    pendulum_drive_real lc[1], lb[1], lb2[1], lstep[1]; /* levant: h^2 l0 L, h l1 sqrt(L), h^2 l1^2 L, h l0 L */
 } pendulum_drive_derived;
 
 #define PENDULUM_DRIVE_M 2 /* measured states: the length of y[] of _step_meas */
@@ -106,7 +108,10 @@ int pendulum_drive_init(pendulum_drive_ctrl *c);
 /* PENDULUM_DRIVE_EPARAM (and nothing changed) unless tau in (-1/n, 0], ell >= 1, k, tau,
  * ell and u_safe finite, k Hurwitz (in physical coordinates: the linearised closed loop),
  * u_min <= u_max, and ell^n / G and every c_i / ell^(i-1) normal numbers. An accepted set
- * takes effect at the start of the next step. */
+ * takes effect at the start of the next step. Also required: the estimator's settings
+ * (cutoff_hz finite in [0, RATE_HZ / 2); lipschitz finite and > 0, with h^2 lambda0 L,
+ * h lambda1 sqrt(L), h^2 lambda1^2 L and h lambda0 L normal numbers); a new setting takes
+ * effect with the set and keeps the estimator's state (no restart). */
 int pendulum_drive_set_params(pendulum_drive_ctrl *c, const pendulum_drive_params *p);
 void pendulum_drive_set_tick(pendulum_drive_ctrl *c, uint64_t tick);
 uint64_t pendulum_drive_tick(const pendulum_drive_ctrl *c);

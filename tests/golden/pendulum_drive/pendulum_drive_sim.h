@@ -16,7 +16,7 @@
 
 #define PENDULUM_DRIVE_SIM_NP 13 /* plant row per run: true values, disturbance scales, input gain, bias, delay, noise sd per state */
 #define PENDULUM_DRIVE_SIM_NS 6 /* float literals of the exact right-hand side per run */
-#define PENDULUM_DRIVE_SIM_NG (PENDULUM_DRIVE_N + 4) /* gains per run: k1..kn, tau, ell, u_min, u_max */
+#define PENDULUM_DRIVE_SIM_NG (PENDULUM_DRIVE_N + 5) /* gains per run: k1..kn, tau, ell, u_min, u_max, lipschitz[0..0] */
 #define PENDULUM_DRIVE_SIM_NM 12 /* result slots per run */
 #define PENDULUM_DRIVE_SIM_NT (2 * PENDULUM_DRIVE_N + 3) /* trace columns per tick: x, measured, u, r, rc */
 #define PENDULUM_DRIVE_SIM_M_STATUS 0

@@ -272,6 +272,7 @@ static void pendulum_drive_sim_start(pendulum_drive_sim_lane *ln, const pendulum
     prm.ell = (pendulum_drive_real)gains[PENDULUM_DRIVE_N + 1];
     prm.u_min = (pendulum_drive_real)gains[PENDULUM_DRIVE_N + 2];
     prm.u_max = (pendulum_drive_real)gains[PENDULUM_DRIVE_N + 3];
+    prm.lipschitz[0] = (pendulum_drive_real)gains[7];
     if (pendulum_drive_set_params(&ln->ctrl, &prm) != PENDULUM_DRIVE_OK) {
         ln->status = PENDULUM_DRIVE_SIM_EPARAM;
         ln->live = 0;

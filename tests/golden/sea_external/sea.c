@@ -143,6 +143,11 @@ static int sea_derive(const sea_params *p, sea_derived *d)
     if (!sea_hurwitz(poly)) {
         return SEA_EPARAM;
     }
+    for (i = 0; i < 2; ++i) {
+        if (!(sea_finite(p->cutoff_hz[i]) && p->cutoff_hz[i] >= 0.0 && p->cutoff_hz[i] < 500.0)) {
+            return SEA_EPARAM;
+        }
+    }
     for (i = 0; i < SEA_N; ++i) {
         d->k[i] = p->k[i];
         d->expo[i] = deg / (1.0 + (double)i * p->tau);
@@ -152,6 +157,9 @@ static int sea_derive(const sea_params *p, sea_derived *d)
     d->u_min = p->u_min;
     d->u_max = p->u_max;
     d->u_safe = (p->u_safe < p->u_min) ? p->u_min : ((p->u_safe > p->u_max) ? p->u_max : p->u_safe);
+    for (i = 0; i < 2; ++i) {
+        d->a[i] = (p->cutoff_hz[i] == 0.0) ? 1.0 : 1.0 - exp(-0.006283185307179587 * p->cutoff_hz[i]);
+    }
     return SEA_OK;
 }
 
@@ -169,6 +177,9 @@ static void sea_copy(volatile sea_derived *dst, const volatile sea_derived *src)
     dst->u_min = src->u_min;
     dst->u_max = src->u_max;
     dst->u_safe = src->u_safe;
+    for (i = 0; i < 2; ++i) {
+        dst->a[i] = src->a[i];
+    }
 }
 
 /* Adopt the pending set if one is complete and new; nonzero when a set is in use. */
@@ -284,9 +295,10 @@ static inline uint32_t sea_check_meas(const sea_real y[SEA_M])
     return status;
 }
 
-/* Advance e by the finite sample y and form xhat from it: 0, or the overflow bit when a
- * result is not finite (then e must not be kept). */
-static uint32_t sea_estimator_update(sea_estimator *e, const sea_real y[SEA_M])
+/* Advance e by the finite sample y with the settings of the set d and form xhat from it: 0,
+ * or the overflow bit when a result is not finite (then e must not be kept). */
+static uint32_t sea_estimator_update(sea_estimator *e, const sea_derived *d,
+                                   const sea_real y[SEA_M])
 {
     uint32_t status = 0u;
     if (e->started == 0u) { /* k = 0: D = 0 */
@@ -296,9 +308,17 @@ static uint32_t sea_estimator_update(sea_estimator *e, const sea_real y[SEA_M])
         e->d[1] = 0.0;
         e->started = 1u;
     } else {
-        e->d[0] += 0.26959730895135436 * ((y[0] - e->prev[0]) * 1000.0 - e->d[0]);
+        if (d->a[0] == 1.0) {
+            e->d[0] = (y[0] - e->prev[0]) * 1000.0;
+        } else {
+            e->d[0] += d->a[0] * ((y[0] - e->prev[0]) * 1000.0 - e->d[0]);
+        }
         e->prev[0] = y[0];
-        e->d[1] += 0.26959730895135436 * ((y[1] - e->prev[1]) * 1000.0 - e->d[1]);
+        if (d->a[1] == 1.0) {
+            e->d[1] = (y[1] - e->prev[1]) * 1000.0;
+        } else {
+            e->d[1] += d->a[1] * ((y[1] - e->prev[1]) * 1000.0 - e->d[1]);
+        }
         e->prev[1] = y[1];
     }
     e->xhat[0] = y[0];
@@ -322,7 +342,7 @@ static uint32_t sea_estimator_take(sea_ctrl *c, const sea_real y[SEA_M])
     if (status == 0u) {
         sea_estimator e;
         e = c->est; /* assigned, not initialised: cppcheck reads a struct initialiser as MISRA 9.3 */
-        status = sea_estimator_update(&e, y);
+        status = sea_estimator_update(&e, &c->act, y);
         if (status == 0u) {
             c->est = e;
         }
@@ -399,7 +419,7 @@ void sea_default_params(sea_params *p)
 {
     static const sea_params defaults = {
         { 1.0, 4.0, 6.0, 4.0 },
-        -0.1, 200.0, -1.0, 1.0, 0.0
+        -0.1, 200.0, -1.0, 1.0, 0.0, { 50.0, 50.0 }
     };
     *p = defaults;
 }

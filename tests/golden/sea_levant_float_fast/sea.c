@@ -327,6 +327,7 @@ static int sea_derive(const sea_params *p, sea_derived *d)
     const sea_real deg = 1.0f + (float)SEA_N * p->tau; /* 1 + n tau */
     const int lo = sea_kind(p->u_min), hi = sea_kind(p->u_max);
     int i;
+    sea_real lc[2], lb[2], lb2[2], lstep[2];
     if (!(sea_finite(p->tau) && p->tau <= 0.0f && deg > 0.0f)) {
         return SEA_EPARAM;
     }
@@ -365,6 +366,18 @@ static int sea_derive(const sea_params *p, sea_derived *d)
     if (!sea_hurwitz(poly)) {
         return SEA_EPARAM;
     }
+    for (i = 0; i < 2; ++i) {
+        if (!(sea_finite(p->lipschitz[i]) && p->lipschitz[i] > 0.0f)) {
+            return SEA_EPARAM;
+        }
+        lc[i] = 1.1e-06f * p->lipschitz[i];
+        lb[i] = 0.0015f * sqrtf(p->lipschitz[i]);
+        lb2[i] = 2.25e-06f * p->lipschitz[i];
+        lstep[i] = 0.0011f * p->lipschitz[i];
+        if (!(sea_normal(lc[i]) && sea_normal(lb[i]) && sea_normal(lb2[i]) && sea_normal(lstep[i]))) {
+            return SEA_EPARAM; /* L so small or so large that a constant is not a normal number */
+        }
+    }
     for (i = 0; i < SEA_N; ++i) {
         d->k[i] = p->k[i];
         d->expo[i] = deg / (1.0f + (float)i * p->tau);
@@ -374,6 +387,12 @@ static int sea_derive(const sea_params *p, sea_derived *d)
     d->u_min = p->u_min;
     d->u_max = p->u_max;
     d->u_safe = (p->u_safe < p->u_min) ? p->u_min : ((p->u_safe > p->u_max) ? p->u_max : p->u_safe);
+    for (i = 0; i < 2; ++i) {
+        d->lc[i] = lc[i];
+        d->lb[i] = lb[i];
+        d->lb2[i] = lb2[i];
+        d->lstep[i] = lstep[i];
+    }
     return SEA_OK;
 }
 
@@ -391,6 +410,12 @@ static void sea_copy(volatile sea_derived *dst, const volatile sea_derived *src)
     dst->u_min = src->u_min;
     dst->u_max = src->u_max;
     dst->u_safe = src->u_safe;
+    for (i = 0; i < 2; ++i) {
+        dst->lc[i] = src->lc[i];
+        dst->lb[i] = src->lb[i];
+        dst->lb2[i] = src->lb2[i];
+        dst->lstep[i] = src->lstep[i];
+    }
 }
 
 /* Adopt the pending set if one is complete and new; nonzero when a set is in use. */
@@ -536,9 +561,10 @@ static inline uint32_t sea_check_meas(const sea_real y[SEA_M])
     return status;
 }
 
-/* Advance e by the finite sample y and form xhat from it: 0, or the overflow bit when a
- * result is not finite (then e must not be kept). */
-static uint32_t sea_estimator_update(sea_estimator *e, const sea_real y[SEA_M])
+/* Advance e by the finite sample y with the settings of the set d and form xhat from it: 0,
+ * or the overflow bit when a result is not finite (then e must not be kept). */
+static uint32_t sea_estimator_update(sea_estimator *e, const sea_derived *d,
+                                   const sea_real y[SEA_M])
 {
     uint32_t status = 0u;
     if (e->started == 0u) { /* k = 0: D = 0 */
@@ -551,28 +577,28 @@ static uint32_t sea_estimator_update(sea_estimator *e, const sea_real y[SEA_M])
         {
             const sea_real w = e->z0[0] + 0.001f * e->z1[0] - y[0];
             const sea_real aw = fabsf(w);
-            if (aw <= 0.0011f) { /* inside the boundary layer: z0 lands on y */
+            if (aw <= d->lc[0]) { /* inside the boundary layer: z0 lands on y */
                 e->z1[0] -= w * 1000.0f;
                 e->z0[0] = y[0];
             } else {
-                const sea_real excess = aw - 0.0011f;
-                const sea_real s = (2.0f * excess) / (0.047434166f + sqrtf(0.00225f + 4.0f * excess));
+                const sea_real excess = aw - d->lc[0];
+                const sea_real s = (2.0f * excess) / (d->lb[0] + sqrtf(d->lb2[0] + 4.0f * excess));
                 const sea_real sg = (w > 0.0f) ? 1.0f : -1.0f;
-                e->z1[0] -= sg * 1.1f;
+                e->z1[0] -= sg * d->lstep[0];
                 e->z0[0] = y[0] + sg * (s * s);
             }
         }
         {
             const sea_real w = e->z0[1] + 0.001f * e->z1[1] - y[1];
             const sea_real aw = fabsf(w);
-            if (aw <= 0.011f) { /* inside the boundary layer: z0 lands on y */
+            if (aw <= d->lc[1]) { /* inside the boundary layer: z0 lands on y */
                 e->z1[1] -= w * 1000.0f;
                 e->z0[1] = y[1];
             } else {
-                const sea_real excess = aw - 0.011f;
-                const sea_real s = (2.0f * excess) / (0.15f + sqrtf(0.0225f + 4.0f * excess));
+                const sea_real excess = aw - d->lc[1];
+                const sea_real s = (2.0f * excess) / (d->lb[1] + sqrtf(d->lb2[1] + 4.0f * excess));
                 const sea_real sg = (w > 0.0f) ? 1.0f : -1.0f;
-                e->z1[1] -= sg * 11.0f;
+                e->z1[1] -= sg * d->lstep[1];
                 e->z0[1] = y[1] + sg * (s * s);
             }
         }
@@ -604,7 +630,7 @@ static uint32_t sea_estimator_take(sea_ctrl *c, const sea_real y[SEA_M])
     if (status == 0u) {
         sea_estimator e;
         e = c->est; /* assigned, not initialised: cppcheck reads a struct initialiser as MISRA 9.3 */
-        status = sea_estimator_update(&e, y);
+        status = sea_estimator_update(&e, &c->act, y);
         if (status == 0u) {
             c->est = e;
         }
@@ -678,7 +704,7 @@ void sea_default_params(sea_params *p)
 {
     static const sea_params defaults = {
         { 1.0f, 4.0f, 6.0f, 4.0f },
-        -0.1f, 200.0f, -1.0f, 1.0f, 0.0f
+        -0.1f, 200.0f, -1.0f, 1.0f, 0.0f, { 1000.0f, 10000.0f }
     };
     *p = defaults;
 }

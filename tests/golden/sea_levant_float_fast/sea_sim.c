@@ -279,6 +279,8 @@ static void sea_sim_start(sea_sim_lane *ln, const sea_sim_config *cfg,
     prm.ell = (sea_real)gains[SEA_N + 1];
     prm.u_min = (sea_real)gains[SEA_N + 2];
     prm.u_max = (sea_real)gains[SEA_N + 3];
+    prm.lipschitz[0] = (sea_real)gains[8];
+    prm.lipschitz[1] = (sea_real)gains[9];
     if (sea_set_params(&ln->ctrl, &prm) != SEA_OK) {
         ln->status = SEA_SIM_EPARAM;
         ln->live = 0;

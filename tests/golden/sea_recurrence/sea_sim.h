@@ -16,7 +16,7 @@
 
 #define SEA_SIM_NP 13 /* plant row per run: true values, disturbance scales, input gain, bias, delay, noise sd per state */
 #define SEA_SIM_NS 9 /* float literals of the exact right-hand side per run */
-#define SEA_SIM_NG (SEA_N + 4) /* gains per run: k1..kn, tau, ell, u_min, u_max */
+#define SEA_SIM_NG (SEA_N + 6) /* gains per run: k1..kn, tau, ell, u_min, u_max, cutoff_hz[0..1] */
 #define SEA_SIM_NM 12 /* result slots per run */
 #define SEA_SIM_NT (2 * SEA_N + 3) /* trace columns per tick: x, measured, u, r, rc */
 #define SEA_SIM_M_STATUS 0

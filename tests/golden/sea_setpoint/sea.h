@@ -62,6 +62,7 @@ typedef double sea_real;
 typedef struct {
     sea_real k[SEA_N];
     sea_real tau, ell, u_min, u_max, u_safe;
+    sea_real cutoff_hz[2]; /* difference: low-pass corner in Hz, 0 (none) <= . < SEA_RATE_HZ / 2; one per differentiated state (x[0], x[2]) */
 } sea_params;
 
 /* An accepted parameter set as the steps use it (internal). */
@@ -72,6 +73,7 @@ typedef struct {
     sea_real gain;                     /* ell^n / G                           */
     sea_real u_min, u_max;
     sea_real u_safe;                   /* clamped into [u_min, u_max]         */
+    sea_real a[2]; /* difference: 1 - exp(-2 pi cutoff_hz h), 1 without low-pass */
 } sea_derived;
 
 #define SEA_M 2 /* measured states: the length of y[] of _step_meas */
@@ -105,7 +107,10 @@ int sea_init(sea_ctrl *c);
 /* SEA_EPARAM (and nothing changed) unless tau in (-1/n, 0], ell >= 1, k, tau,
  * ell and u_safe finite, k Hurwitz (in physical coordinates: the linearised closed loop),
  * u_min <= u_max, and ell^n / G and every c_i / ell^(i-1) normal numbers. An accepted set
- * takes effect at the start of the next step. */
+ * takes effect at the start of the next step. Also required: the estimator's settings
+ * (cutoff_hz finite in [0, RATE_HZ / 2); lipschitz finite and > 0, with h^2 lambda0 L,
+ * h lambda1 sqrt(L), h^2 lambda1^2 L and h lambda0 L normal numbers); a new setting takes
+ * effect with the set and keeps the estimator's state (no restart). */
 int sea_set_params(sea_ctrl *c, const sea_params *p);
 void sea_set_tick(sea_ctrl *c, uint64_t tick);
 uint64_t sea_tick(const sea_ctrl *c);
