@@ -54,3 +54,16 @@ def test_fuzz_driver_catches_out_of_bounds(gen: Path, tmp_path: Path) -> None:
     (bad.parent / unit.header).write_text(c_file.with_name(unit.header).read_text())
     res = fuzz.run_fuzz(fuzz.build_fuzz(bad, unit.name, unit.real, tmp_path, cc=cc), 1, 1000)
     assert not res.clean and "heap-buffer-overflow" in res.output, res.output[-2000:]
+
+
+def test_fuzz_driver_fuzzes_the_estimator_settings() -> None:
+    """The driver is built to randomise cutoff_hz / lipschitz whenever the params carry them (and only then)."""
+    from conftest import ROOT
+
+    golden = ROOT / "tests" / "golden"
+    header = (golden / "sea" / "sea.h").read_text(encoding="utf-8")
+    assert fuzz._tuning_flags(header, "sea") == ["-DFUZZ_TUNING=cutoff_hz", "-DFUZZ_TUNING_N=2"]
+    header = (golden / "pendulum_drive" / "pendulum_drive.h").read_text(encoding="utf-8")
+    assert fuzz._tuning_flags(header, "pendulum_drive") == ["-DFUZZ_TUNING=lipschitz", "-DFUZZ_TUNING_N=1",
+                                                            "-DFUZZ_LEVANT"]
+    assert fuzz._tuning_flags((golden / "sea_full_state" / "sea.h").read_text(encoding="utf-8"), "sea") == []
