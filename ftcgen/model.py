@@ -176,10 +176,6 @@ class SensorSpec:
         """The settings in the order of the ``<name>_params`` member: differentiated states in state order."""
         return tuple(float(self.tuning[states[i]]) for i in self.differentiated(states))
 
-    def alpha(self, state: str, dt: float) -> float:
-        """The low-pass coefficient a = 1 - exp(-2 pi cutoff h) of a differenced state (1: none)."""
-        return VelocityEstimate(of=state, cutoff_hz=self.tuning[state]).alpha(dt)
-
 
 @dataclass(frozen=True)
 class Simulation:
