@@ -39,8 +39,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 BEGIN, END = "<!-- estimators: begin -->", "<!-- estimators: end -->"
 SEA = ROOT / "sea.yaml"
-ENCODERS = ("simulation.quantize={q_l: 1.534e-3, q_m: 7.67e-4}",
-            "simulation.disturbance={dq_m: -0.005*tanh(dq_m/0.001)/m_m}")
+ENCODERS = ("simulation.quantize={q_l: 1.534e-3, q_m: 7.67e-4}",)  # sea.yaml's own friction (0.1 rad/s band)
 TRUE_VELOCITIES = ("sensors=null",)
 CUTOFFS_HZ = (0, 200, 100, 50, 20)
 LIPSCHITZ = ((100, 1000), (1000, 10000), (3000, 30000), (10000, 100000), (100000, 1000000))  # (q_l, q_m)
@@ -107,8 +106,8 @@ def markdown(r: dict[str, Any], costs: Sequence[meas_cost.MeasCost]) -> str:
         body.append(cells)
     lines = [BEGIN, "## Encoder-only velocity estimators (issue 11)", "",
              "sea.yaml's chain design (ell = 200) with the paper's encoders (1.534e-3 rad on q_l, "
-             "7.67e-4 rad on q_m) and 5 mN m tanh Coulomb friction on the motor, in closed loop with the "
-             "generated C on the NumPy plant (RK4, 10 substeps). ISE over one steady-state period of "
+             "7.67e-4 rad on q_m) and sea.yaml's 5 mN m tanh Coulomb friction on the motor (smoothed over 0.1 rad/s), "
+             "in closed loop with the generated C on the NumPy plant (RK4, `substeps: auto`). ISE over one steady-state period of "
              "0.5 sin(5 t) (rad^2 s); offset of the 0.5 rad set-point (`ftcgen.sim.metrics.offset`: the steady-state error over the last 10 % of a 2 s run, rad); "
              "peak |u| (N m) and total variation of u per second over the trajectory run's second half "
              "(N m/s, the chattering). L is q_l / q_m in rad/s^2.", "",
