@@ -120,14 +120,19 @@ class Outcome:
 
 
 def chunk_size(runs: int, workers: int, steps_per_run: int, chunk: int | None = None) -> int:
-    """Runs per task: about a second of C each, and at least four tasks per worker (balance, progress)."""
+    """Runs per task: about a second of C each, at least four tasks per worker (progress), and a
+    task count that is a multiple of the workers, so that no worker runs one chunk more than the
+    others while they idle (with 13 chunks on 2 workers the last one ran alone: 8 % of the wall time)."""
     if chunk is not None:
         if chunk < 1:
             raise InputError("--chunk", f"must be >= 1, got {chunk}")
         return chunk
+    workers = max(workers, 1)
     by_work = max(1, STEPS_PER_CHUNK // max(steps_per_run, 1))
-    by_balance = max(1, math.ceil(runs / (4 * max(workers, 1))))
-    return max(1, min(by_work, by_balance, MAX_CHUNK))
+    by_balance = max(1, math.ceil(runs / (4 * workers)))
+    size = max(1, min(by_work, by_balance, MAX_CHUNK))
+    tasks = workers * math.ceil(math.ceil(runs / size) / workers)
+    return max(1, math.ceil(runs / tasks))
 
 
 def have_dask() -> bool:

@@ -415,3 +415,16 @@ def test_bad_estimator_setting_is_one_line_exit_2(args: list[str], message: str,
     assert main(["montecarlo", str(SEA), "--samples", "4", *args]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0], err
+
+
+@pytest.mark.parametrize("runs, workers", [(4000, 2), (20000, 2), (10000, 3), (100000, 8), (999, 4)])
+def test_chunks_come_in_whole_rounds_of_the_workers(runs: int, workers: int) -> None:
+    """No worker runs one chunk more than the others while they idle (the 2-worker speedup)."""
+    from ftcgen.sim.montecarlo_run import STEPS_PER_CHUNK, chunk_size
+
+    steps = 4000 * 16  # the SEA: 4 s at 1 kHz, 16 substeps
+    size = chunk_size(runs, workers, steps)
+    count = math.ceil(runs / size)
+    assert count % workers == 0 and count >= 4 * workers
+    assert size <= max(1, STEPS_PER_CHUNK // steps)  # still about a second of C at most
+    assert runs - (count - 1) * size > 0  # the last chunk is not empty
