@@ -229,7 +229,7 @@ def simulation_section(sim: dict[str, Any], cmd: str) -> str:
 
     c_batch, ivp = sim["c_batch"], sim["solve_ivp_loop"]
     L = ["", "## Simulation speed (item 5): C plant + batch runner", "",
-         f"Reproduce: `{cmd}`. Four-second SEA closed loops at 1 kHz, 10 RK4 substeps per tick; the C batch "
+         f"Reproduce: `{cmd}`. Four-second full-state SEA closed loops at 1 kHz, {sim.get('substeps', '?')} RK4 substeps per tick; the C batch "
          "(`ftcgen/sim/batch.py`, the plant emitted by `ftcgen/codegen/lower_plant.py`) on one core, the NumPy bench "
          "(`ftcgen.sim.closedloop.run`) and a plain Python loop calling `scipy.integrate.solve_ivp` once per "
          "1 ms tick with the same compiled controller, measured side by side in one run. The C trace is "

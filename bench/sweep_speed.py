@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Closed-loop simulation speed (issue 5, item 5): the C batch against the Python loops, in one run.
 
-Three ways to run the 4-second SEA closed loop of ``sea.yaml`` (1 kHz, 10 RK4 substeps
+Three ways to run the 4-second SEA closed loop of ``sea.yaml`` (1 kHz, full state, the RK4 substeps of
+``substeps: auto``, 16,
 per tick, tanh friction on the motor), each with the same generated C controller:
 
 * ``c_batch``: ``ftcgen.sim.batch`` -- the generated true plant and batch runner in C
@@ -43,6 +44,7 @@ from ftcgen.sim.cbuild import Controller, compile_unit
 from ftcgen.sim.closedloop import run
 from ftcgen.model import Model
 from ftcgen.pipeline import load_model
+from ftcgen.sim.stiffness import resolved
 from ftcgen.pipeline import generate_sources
 from ftcgen.sim.simulate import trace_metrics
 
@@ -95,7 +97,7 @@ def solve_ivp_loop(model: Model, ctrl: Controller, friction_nm: float = 0.005) -
 
     def sea(t: float, x: np.ndarray, u: float) -> list[float]:
         q_l, dq_l, q_m, dq_m = x
-        friction = -friction_nm * math.tanh(dq_m / 0.001)  # sea.yaml's Coulomb friction on the motor
+        friction = -friction_nm * math.tanh(dq_m / 0.1)  # sea.yaml's Coulomb friction on the motor
         return [dq_l, k / m_l * (q_m - q_l) - b_l / m_l * dq_l,
                 dq_m, (u - k * (q_m - q_l) - b_m * dq_m + friction) / m_m]
 
@@ -126,10 +128,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--numpy-runs", type=int, default=2)
     ap.add_argument("--json", type=Path, metavar="OUT")
     args = ap.parse_args(argv)
-    model = load_model(args.model)
+    # Full state (sensors=null): issue 5's loop; substeps resolved by the stiffness guard (16 for sea.yaml).
+    model = resolved(load_model(args.model, ["sensors=null"]))
     # The same comparison on the plant without friction: the issue's 0.9 s baseline, and
     # the C batch on that same plant, so each ratio compares equal work.
-    smooth = load_model(args.model, ["simulation.disturbance=null"])
+    smooth = resolved(load_model(args.model, ["sensors=null", "simulation.disturbance=null",
+                                              f"simulation.substeps={model.simulation.substeps}"]))
     with tempfile.TemporaryDirectory(prefix="ftcgen-sweep-speed-") as tmp:
         _, unit, files = generate_sources(model)
         module = compile_unit(unit, files, Path(tmp) / "ctrl")
