@@ -1,9 +1,9 @@
 #!/usr/bin/env python3
 """Closed-loop simulation speed (issue 5, item 5): the C batch against the Python loops, in one run.
 
-Three ways to run the 4-second SEA closed loop of ``sea.yaml`` (1 kHz, full state, the RK4 substeps of
-``substeps: auto``, 16,
-per tick, tanh friction on the motor), each with the same generated C controller:
+Three ways to run the 4-second SEA closed loop of ``sea.yaml`` (1 kHz, full state, the RK4
+substeps per tick that ``substeps: auto`` resolves, 16; tanh friction on the motor), each with
+the same generated C controller:
 
 * ``c_batch``: ``ftcgen.sim.batch`` -- the generated true plant and batch runner in C
   (what ``ftcgen sweep`` runs), a tau x ell grid of runs in one process: runs/s per core.
