@@ -1,5 +1,10 @@
 /* ftc_fast_spow, double variant: signed power sig(a)^p = sign(a) * |a|^p.
  *
+ * Interface: an exponent is prepared once (ftc_fast_spow_prepare: p's exact 26/27-bit
+ * split and the bound of the fast path), then ftc_fast_spow_prepared(a, p, hi, lo, lim)
+ * is sig(a)^p.  A controller prepares its exponents when a parameter set is accepted,
+ * so a step neither splits p nor tests its range.
+ *
  * Measured (tests/codegen/test_fastpow.py, x86-64 gcc 12 -std=c99 -O2, bit-identical at -O0):
  *   max relative error 2.73e-14 (vs numpy longdouble; 2.53e-14 vs 120-bit mpmath on a
  *   sample) on 2.2e6 random doubles over the whole range incl. subnormal a (|a| =
@@ -41,22 +46,38 @@
 #error "ftc_fast_spow (double) needs IEEE-754 binary64 double"
 #endif
 
-static double ftc_fast_spow(double a, double p)
+/* The parts of an exponent p that ftc_fast_spow_prepared takes: hi = p's top 26 significant
+ * bits, lo = p - hi (exact, at most 27 significant bits), so that hi * e and lo * e are exact
+ * for any exponent e of a double; and lim, the bound of the fast path: 0x7fe0000000000000
+ * when 0 < p < 1 (the bits of p in [1, 0x3fefffffffffffff]), else 0, so that every a takes
+ * the rare path. */
+static void ftc_fast_spow_prepare(double p, double *hi, double *lo, uint64_t *lim)
 {
-    uint64_t ua, ax, sgn, k, mb, pb, wb, rb;
+    uint64_t pb;
+    (void)memcpy(&pb, &p, sizeof pb);
+    *lim = ((pb - 1u) < 0x3fefffffffffffffu) ? 0x7fe0000000000000u : 0u;
+    pb &= 0xfffffffff8000000u;
+    (void)memcpy(hi, &pb, sizeof pb);
+    *lo = p - *hi;
+}
+
+/* sig(a)^p for p prepared by ftc_fast_spow_prepare(p, &ph, &pl, &lim). */
+static inline double ftc_fast_spow_prepared(double a, double p, double ph, double pl, uint64_t lim)
+{
+    uint64_t ua, ax, sgn, k, mb, wb, rb;
     int32_t e;
     int slow = 0;
-    double m, t, r, l, fe, ph, pl, y1, q, s, nf, f;
+    double m, t, r, l, fe, y1, q, s, nf, f;
 
     (void)memcpy(&ua, &a, sizeof ua);
-    (void)memcpy(&pb, &p, sizeof pb);
     ax = ua & 0x7fffffffffffffffu;
     sgn = ua ^ ax;
 
-    /* Rare cases: a zero, subnormal, inf or NaN; or p outside (0, 1) (incl. NaN):
-     * 0 < p < 1 exactly when the bits of p are in [1, 0x3fefffffffffffff]. */
-    if ((ax - 0x0010000000000000u >= 0x7fe0000000000000u) || (pb - 1u >= 0x3fefffffffffffffu)) {
-        const uint64_t pa = pb & 0x7fffffffffffffffu;
+    /* Rare cases: a zero, subnormal, inf or NaN; or p outside (0, 1) (lim == 0). */
+    if ((ax - 0x0010000000000000u) >= lim) {
+        uint64_t pb, pa;
+        (void)memcpy(&pb, &p, sizeof pb);
+        pa = pb & 0x7fffffffffffffffu;
         if ((ax > 0x7ff0000000000000u) || (pa > 0x7ff0000000000000u)) {
             return a + p;                     /* NaN in, NaN out */
         }
@@ -111,9 +132,6 @@ static double ftc_fast_spow(double a, double p)
     l = t + t * r;
 
     /* y = p*(e + l) = y1 + q with y1 = ph*e exact and q = p*l + pl*e (pl*e exact). */
-    pb &= 0xfffffffff8000000u;                /* ph: the top 26 significant bits */
-    (void)memcpy(&ph, &pb, sizeof ph);
-    pl = p - ph;                              /* exact, <= 27 significant bits */
     fe = (double)e;
     y1 = ph * fe;                             /* exact: 26 bits * 11 bits */
     q = p * l + pl * fe;

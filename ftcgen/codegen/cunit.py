@@ -43,12 +43,13 @@ class CUnit:
     inv_G: str
     one: str
     zero: str
-    spow_body: tuple[str, ...]  # statements of <name>_spow(a, p)
+    spow_function: tuple[str, ...]  # static <name>_spow(a, p) through libm, or () (spow: fast)
     includes: tuple[str, ...]  # extra system headers, e.g. "<string.h>"
     bits_type: str  # unsigned integer type of the scalar's bit pattern (non-finite tests)
     sign_mask: str  # IEEE 754 masks of that pattern, as C constants
     exp_mask: str
     mant_mask: str
+    check_all: tuple[str, ...]  # body of _check_all(x): one test of all x[i], unrolled
     support: tuple[str, ...]  # static helper functions (fast power, 128-bit phase), may be empty
     state_fields: tuple[str, ...]  # extra members of <name>_ctrl (external r, rotation state)
     state_functions: tuple[str, ...]  # static anchor/advance of a stateful reference, else empty
@@ -59,7 +60,10 @@ class CUnit:
     reference_body: tuple[str, ...]  # statements filling r[0..n] at c->tick
     generator_body: tuple[str, ...]  # statements filling xs[0..n] from r[0..n]
     admissible_body: tuple[str, ...]  # statements filling poly[0..n-1], which must be Hurwitz
-    law_body: tuple[str, ...]  # v -= k_i sig(z_i)^p_i, unrolled over i
+    law_locals: tuple[str, ...]  # declarations of the law's statements
+    law_body: tuple[str, ...]  # v -= k_i sig(z_i)^p_i over i
+    power_fill: tuple[str, ...]  # _derive: the prepared exponents of the fast power into d
+    power_copy: tuple[str, ...]  # _copy: those members
     measured: tuple[int, ...]  # sensors: index in x of each y[k] of _step_meas; () without sensors
     estimator_types: tuple[str, ...]  # header: <NAME>_M, the estimator's state struct (lower_estimator)
     estimator_fields: tuple[str, ...]  # members of <name>_ctrl

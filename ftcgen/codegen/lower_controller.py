@@ -14,11 +14,11 @@ from ftcgen.codegen.cunit import CUnit
 from ftcgen.errors import InputError
 from ftcgen.symbolic.acceptance import law_constants, physical_polynomial
 from ftcgen.symbolic.derive import SymbolicSystem
-from ftcgen.model import Coordinates, Model, ReferenceKind, Scalar, Spow
-from ftcgen.codegen.resources import template_dir
+from ftcgen.model import Coordinates, Model, ReferenceKind, Scalar
 from ftcgen.codegen.lower_reference import lower_reference
 from ftcgen.codegen.lower_estimator import lower_estimator
 from ftcgen.codegen.lower_tuning import lower_tuning
+from ftcgen.codegen.lower_power import lower_power
 from ftcgen.symbolic.schedule import Schedule, schedule
 
 
@@ -50,7 +50,7 @@ def lower(system: SymbolicSystem) -> CUnit:
     name, n = model.name, model.n
     lo, hi = c.u_limits if c.u_limits is not None else (-math.inf, math.inf)
     huge = "HUGE_VALF" if scalar is Scalar.FLOAT else "HUGE_VAL"
-    fast = _fast_power(model) if options.spow is Spow.FAST else _FastPower((), (), "")
+    power = lower_power(model, printer)
     weights, inv_G = law_constants(model)
     external = model.reference.kind is ReferenceKind.EXTERNAL
     rotating = bool(ref.fields)  # the reference keeps state (trig: recurrence): anchor and advance it
@@ -81,10 +81,11 @@ def lower(system: SymbolicSystem) -> CUnit:
         inv_G=lit(inv_G),
         one=lit(1.0),
         zero=lit(0.0),
-        spow_body=_spow_body(fast.function, printer.func("pow"), lit(1.0), lit(0.0)),
-        includes=tuple(dict.fromkeys(("<string.h>", *fast.includes))),
+        spow_function=power.spow_function,
+        includes=tuple(dict.fromkeys(("<string.h>", *power.includes))),
         **_bit_masks(scalar),
-        support=fast.lines + ref.support,
+        check_all=_check_all(scalar, n),
+        support=power.support + ref.support,
         state_fields=r_field + ref.fields,
         state_functions=_state_functions(name, ref.anchor, ref.advance) if rotating else (),
         anchor_call=(f"{name}_anchor(c);",) if rotating else (),
@@ -95,9 +96,10 @@ def lower(system: SymbolicSystem) -> CUnit:
         reference_body=ref.body,
         generator_body=gen_body,
         admissible_body=_admissible_body(model, printer),
-        law_body=tuple(
-            f"v -= d->k[{i}] * {name}_spow(d->scale[{i}] * (x[{i}] - xs[{i}]), d->expo[{i}]);" for i in range(n)
-        ),
+        law_locals=power.law_locals,
+        law_body=power.law_body,
+        power_fill=power.fill_body,
+        power_copy=power.copy_body,
         measured=est.measured,
         estimator_types=est.types,
         estimator_fields=est.fields,
@@ -108,7 +110,7 @@ def lower(system: SymbolicSystem) -> CUnit:
         tuning_field=tuning.field,
         tuning_count=tuning.count,
         params_fields=tuning.params_fields,
-        derived_fields=tuning.derived_fields,
+        derived_fields=tuning.derived_fields + power.derived_fields,
         default_tuning=tuning.default_init,
         derive_locals=tuning.derive_locals,
         tuning_check=tuning.check_body,
@@ -116,17 +118,9 @@ def lower(system: SymbolicSystem) -> CUnit:
         tuning_copy=tuning.copy_body,
         params_doc=tuning.params_doc,
         cdef_params=tuning.cdef_params,
-        cdef_derived=tuning.cdef_derived,
+        cdef_derived=tuning.cdef_derived + power.cdef_derived,
         operation_count=gen.operation_count() + ref.operation_count,
     )
-
-
-def _spow_body(fast: str, pow_: str, one: str, zero: str) -> tuple[str, ...]:
-    """sig(a)^p through libm's pow, or straight through the fast power (which tests p == 1 and the sign itself)."""
-    if fast:
-        return (f"return {fast}(a, p); /* p == 1, the sign, zero and NaN are handled there */",)
-    return (f"if (p == {one}) {{", "    return a;", "}", f"if (a > {zero}) {{", f"    return {pow_}(a, p);", "}",
-            f"if (a < {zero}) {{", f"    return -{pow_}(-a, p);", "}", "return a; /* zero or NaN */")
 
 
 def _status_macros(NAME: str, n: int) -> tuple[tuple[str, str, str], ...]:
@@ -148,6 +142,20 @@ def _bit_masks(scalar: Scalar) -> dict[str, str]:
             "exp_mask": wrap(((1 << (width - 1 - mant)) - 1) << mant), "mant_mask": wrap((1 << mant) - 1)}
 
 
+def _check_all(scalar: Scalar, n: int) -> tuple[str, ...]:
+    """Statements returning nonzero iff some x[i] is inf or NaN: the OR over i of
+    (exp_mask & ~bits(x[i])) - 1 has its sign bit set exactly then.
+
+    Written out over i, in scalars, rather than looped over an array: gcc -O2 neither
+    unrolls the loop nor keeps a copied array in registers."""
+    masks = _bit_masks(scalar)
+    exp, sign, utype = masks["exp_mask"], masks["sign_mask"], masks["bits_type"]
+    names = [f"b{i}" for i in range(n)]
+    acc = " | ".join(f"(({exp} & ~{b}) - 1u)" for b in names)
+    return (f"{utype} {', '.join(names)};", *(f"(void)memcpy(&{b}, &x[{i}], sizeof {b});" for i, b in enumerate(names)),
+            f"return (({acc}) & {sign}) != 0u;")
+
+
 def _state_functions(name: str, anchor: tuple[str, ...], advance: tuple[str, ...]) -> tuple[str, ...]:
     """The static functions that set the reference state from the tick and move it one tick on."""
     lines = ["/* Reference state at c->tick from the tick alone (after _init and _set_tick). */",
@@ -155,23 +163,6 @@ def _state_functions(name: str, anchor: tuple[str, ...], advance: tuple[str, ...
              "/* Reference state one tick on (after each step). */",
              f"static inline void {name}_advance({name}_ctrl *c)", "{", *("    " + a for a in advance), "}"]
     return tuple(lines)
-
-
-@dataclass(frozen=True)
-class _FastPower:
-    includes: tuple[str, ...]
-    lines: tuple[str, ...]
-    function: str
-
-
-def _fast_power(model: Model) -> _FastPower:
-    """The fast |a|^p fragment for the scalar type, its function renamed after the model."""
-    text = (template_dir() / f"fastpow_{model.codegen.scalar.value}.c.inc").read_text(encoding="utf-8")
-    function = f"{model.name}_fast_spow"
-    lines = text.replace("ftc_fast_spow", function).splitlines()
-    includes = tuple(line.split(None, 1)[1] for line in lines if line.startswith("#include"))
-    body = tuple(line for line in lines if not line.startswith("#include"))
-    return _FastPower(includes, body, function)
 
 
 def _admissible_body(model: Model, printer: ScalarCPrinter) -> tuple[str, ...]:

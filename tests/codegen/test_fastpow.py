@@ -1,7 +1,9 @@
 """Accuracy and special-value tests of the fast signed power fragments.
 
-templates/fastpow_{float,double}.c.inc each define
-``static T ftc_fast_spow(T a, T p)`` = sign(a) * |a|^p.  They are built here with
+templates/fastpow_{float,double}.c.inc each define ``ftc_fast_spow_prepare(p, &hi, &lo,
+&lim)`` and ``ftc_fast_spow_prepared(a, p, hi, lo, lim)`` = sign(a) * |a|^p, the two calls a
+generated controller makes (``fragment`` joins them into ``ftc_fast_spow(a, p)``, the one
+function every test below calls, as ``_derive`` and ``_law`` do).  They are built here with
 cffi together with a thin exported wrapper and, for float, a C sweep over every
 float bit pattern in [2^-40, 2^40) that returns the worst error, so the exhaustive
 check runs at C speed (the sweep is split across threads; cffi releases the GIL).
@@ -49,6 +51,24 @@ P_EXHAUSTIVE = [0.9, 0.5, 0.1]  # every float in [2^-40, 2^40) by default; all w
 FULL = os.environ.get("FTCGEN_FASTPOW_FULL", "") not in ("", "0")
 QUICK = os.environ.get("FTCGEN_FASTPOW_QUICK", "") not in ("", "0")  # no exhaustive sweep
 MAX_ULP = 4
+
+# What a generated controller does with the fragment: prepare p once, then the power.
+ENTRY = r"""
+static {T} ftc_fast_spow({T} a, {T} p)
+{{
+    {T} hi, lo;
+    {U} lim;
+    ftc_fast_spow_prepare(p, &hi, &lo, &lim);
+    return ftc_fast_spow_prepared(a, p, hi, lo, lim);
+}}
+"""
+
+
+def fragment(inc: Path) -> str:
+    """The fragment's text and ``ftc_fast_spow(a, p)`` made from its two calls."""
+    ctype, utype = ("float", "uint32_t") if inc == FLOAT_INC else ("double", "uint64_t")
+    return inc.read_text() + ENTRY.format(T=ctype, U=utype)
+
 
 CDEF_F = """
 float spow_f(float a, float p);
@@ -137,7 +157,7 @@ def _gcc() -> str:
 def _build(tmp: Path, name: str, variant: str, opt: str, extra: Sequence[str] = ()):
     """The fragment and its exported wrapper as one C file, through the bench's own cffi build."""
     cdef, wrap, inc = (CDEF_F, WRAP_F, FLOAT_INC) if variant == "float" else (CDEF_D, WRAP_D, DOUBLE_INC)
-    files = {f"{name}.c": "#include <math.h>\n#include <stddef.h>\n#include <stdint.h>\n" + inc.read_text() + wrap}
+    files = {f"{name}.c": "#include <math.h>\n#include <stddef.h>\n#include <stdint.h>\n" + fragment(inc) + wrap}
     write_sources(files, tmp)
     modname, so_path = build_module(name, cdef, "#include <stddef.h>\n#include <stdint.h>\n" + cdef, files,
                                     [f"{name}.c"], tmp, [opt, "-std=c99", *extra])
@@ -219,7 +239,7 @@ def bits64(x):
 @pytest.mark.parametrize("opt", ["-O0", "-O2"])
 def test_compiles_warning_free(tmp_path, inc, ctype, opt):
     c = tmp_path / "unit.c"
-    c.write_text(inc.read_text() + f"\n{ctype} use_spow({ctype} a, {ctype} p);\n"
+    c.write_text(fragment(inc) + f"\n{ctype} use_spow({ctype} a, {ctype} p);\n"
                  f"{ctype} use_spow({ctype} a, {ctype} p) {{ return ftc_fast_spow(a, p); }}\n")
     r = subprocess.run([_gcc(), *STRICT_FLAGS, opt, "-c", str(c), "-o", str(tmp_path / "unit.o")],
                        capture_output=True, text=True)
@@ -227,7 +247,7 @@ def test_compiles_warning_free(tmp_path, inc, ctype, opt):
 
 
 def test_float_fragment_has_no_double_arithmetic(tmp_path):
-    src = FLOAT_INC.read_text()
+    src = fragment(FLOAT_INC)
     code = re.sub(r"/\*.*?\*/", " ", src, flags=re.S)
     code = re.sub(r"^\s*#.*$", " ", code, flags=re.M)
     # every floating literal (decimal with . or exponent, or hex with p) has an f suffix
@@ -259,7 +279,7 @@ def test_float_fragment_cortex_m4f(tmp_path):
     if cc is None:
         pytest.skip("arm-none-eabi-gcc not installed")
     c = tmp_path / "unit.c"
-    c.write_text(FLOAT_INC.read_text() + "\nfloat use_spow(float a, float p);\n"
+    c.write_text(fragment(FLOAT_INC) + "\nfloat use_spow(float a, float p);\n"
                  "float use_spow(float a, float p) { return ftc_fast_spow(a, p); }\n")
     r = subprocess.run([cc, "-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard",
                         *STRICT_FLAGS, "-O2", "-S", "-o", "-", str(c)], capture_output=True, text=True)

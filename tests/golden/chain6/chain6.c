@@ -185,8 +185,8 @@ static void chain6_copy(volatile chain6_derived *dst, const volatile chain6_deri
     dst->u_safe = src->u_safe;
 }
 
-/* Adopt the pending set if one is complete and new; nonzero when a set is in use. */
-static int chain6_ready(chain6_ctrl *c)
+/* Adopt the pending set if one is complete and new. */
+static void chain6_ready_adopt(chain6_ctrl *c)
 {
     if (c->valid == CHAIN6_READY || c->valid == CHAIN6_WAITING) {
         const uint32_t s = c->seq;
@@ -199,6 +199,15 @@ static int chain6_ready(chain6_ctrl *c)
                 c->valid = CHAIN6_READY;
             }
         }
+    }
+}
+
+/* Nonzero when a set is in use, after adopting a pending one: a step without a new set
+ * pays two loads and a compare for it. */
+static inline int chain6_ready(chain6_ctrl *c)
+{
+    if (c->seq != c->seen) {
+        chain6_ready_adopt(c);
     }
     return c->valid == CHAIN6_READY;
 }
@@ -383,6 +392,20 @@ static inline void chain6_generators(const chain6_real r[CHAIN6_N + 1], chain6_r
     xs[6] = t97;
 }
 
+/* Nonzero iff some x[i] is not finite, in one test for all of them: exp_mask & ~bits is 0
+ * exactly for inf and NaN, so subtracting 1 sets the sign bit for those only. */
+static inline int chain6_check_all(const chain6_real x[CHAIN6_N])
+{
+    uint64_t b0, b1, b2, b3, b4, b5;
+    (void)memcpy(&b0, &x[0], sizeof b0);
+    (void)memcpy(&b1, &x[1], sizeof b1);
+    (void)memcpy(&b2, &x[2], sizeof b2);
+    (void)memcpy(&b3, &x[3], sizeof b3);
+    (void)memcpy(&b4, &x[4], sizeof b4);
+    (void)memcpy(&b5, &x[5], sizeof b5);
+    return ((((UINT64_C(0x7ff0000000000000) & ~b0) - 1u) | ((UINT64_C(0x7ff0000000000000) & ~b1) - 1u) | ((UINT64_C(0x7ff0000000000000) & ~b2) - 1u) | ((UINT64_C(0x7ff0000000000000) & ~b3) - 1u) | ((UINT64_C(0x7ff0000000000000) & ~b4) - 1u) | ((UINT64_C(0x7ff0000000000000) & ~b5) - 1u)) & UINT64_C(0x8000000000000000)) != 0u;
+}
+
 /* Status bits of the non-finite entries of x: bit i for x[i]. */
 static inline uint32_t chain6_check(const chain6_real x[CHAIN6_N])
 {
@@ -497,7 +520,7 @@ int chain6_step(chain6_ctrl *c, const chain6_real x[CHAIN6_N], chain6_real *u)
     int rc = CHAIN6_EPARAM;
     *u = 0.0;
     if (chain6_ready(c) != 0) {
-        uint32_t status = chain6_check(x);
+        uint32_t status = (chain6_check_all(x) != 0) ? chain6_check(x) : 0u;
         if (status == 0u) {
             chain6_real r[CHAIN6_N + 1], xs[CHAIN6_N + 1];
             chain6_reference_jet(c, r);

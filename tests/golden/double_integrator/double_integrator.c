@@ -167,8 +167,8 @@ static void double_integrator_copy(volatile double_integrator_derived *dst, cons
     dst->u_safe = src->u_safe;
 }
 
-/* Adopt the pending set if one is complete and new; nonzero when a set is in use. */
-static int double_integrator_ready(double_integrator_ctrl *c)
+/* Adopt the pending set if one is complete and new. */
+static void double_integrator_ready_adopt(double_integrator_ctrl *c)
 {
     if (c->valid == DOUBLE_INTEGRATOR_READY || c->valid == DOUBLE_INTEGRATOR_WAITING) {
         const uint32_t s = c->seq;
@@ -181,6 +181,15 @@ static int double_integrator_ready(double_integrator_ctrl *c)
                 c->valid = DOUBLE_INTEGRATOR_READY;
             }
         }
+    }
+}
+
+/* Nonzero when a set is in use, after adopting a pending one: a step without a new set
+ * pays two loads and a compare for it. */
+static inline int double_integrator_ready(double_integrator_ctrl *c)
+{
+    if (c->seq != c->seen) {
+        double_integrator_ready_adopt(c);
     }
     return c->valid == DOUBLE_INTEGRATOR_READY;
 }
@@ -202,6 +211,16 @@ static inline void double_integrator_generators(const double_integrator_real r[D
     xs[0] = r[0];
     xs[1] = r[1];
     xs[2] = t0;
+}
+
+/* Nonzero iff some x[i] is not finite, in one test for all of them: exp_mask & ~bits is 0
+ * exactly for inf and NaN, so subtracting 1 sets the sign bit for those only. */
+static inline int double_integrator_check_all(const double_integrator_real x[DOUBLE_INTEGRATOR_N])
+{
+    uint64_t b0, b1;
+    (void)memcpy(&b0, &x[0], sizeof b0);
+    (void)memcpy(&b1, &x[1], sizeof b1);
+    return ((((UINT64_C(0x7ff0000000000000) & ~b0) - 1u) | ((UINT64_C(0x7ff0000000000000) & ~b1) - 1u)) & UINT64_C(0x8000000000000000)) != 0u;
 }
 
 /* Status bits of the non-finite entries of x: bit i for x[i]. */
@@ -312,7 +331,7 @@ int double_integrator_step(double_integrator_ctrl *c, const double_integrator_re
     int rc = DOUBLE_INTEGRATOR_EPARAM;
     *u = 0.0;
     if (double_integrator_ready(c) != 0) {
-        uint32_t status = double_integrator_check(x);
+        uint32_t status = (double_integrator_check_all(x) != 0) ? double_integrator_check(x) : 0u;
         if (status == 0u) {
             double_integrator_real r[DOUBLE_INTEGRATOR_N + 1], xs[DOUBLE_INTEGRATOR_N + 1];
             double_integrator_reference_jet(c, r);

@@ -181,8 +181,8 @@ static void flexible_joint_copy(volatile flexible_joint_derived *dst, const vola
     dst->u_safe = src->u_safe;
 }
 
-/* Adopt the pending set if one is complete and new; nonzero when a set is in use. */
-static int flexible_joint_ready(flexible_joint_ctrl *c)
+/* Adopt the pending set if one is complete and new. */
+static void flexible_joint_ready_adopt(flexible_joint_ctrl *c)
 {
     if (c->valid == FLEXIBLE_JOINT_READY || c->valid == FLEXIBLE_JOINT_WAITING) {
         const uint32_t s = c->seq;
@@ -195,6 +195,15 @@ static int flexible_joint_ready(flexible_joint_ctrl *c)
                 c->valid = FLEXIBLE_JOINT_READY;
             }
         }
+    }
+}
+
+/* Nonzero when a set is in use, after adopting a pending one: a step without a new set
+ * pays two loads and a compare for it. */
+static inline int flexible_joint_ready(flexible_joint_ctrl *c)
+{
+    if (c->seq != c->seen) {
+        flexible_joint_ready_adopt(c);
     }
     return c->valid == FLEXIBLE_JOINT_READY;
 }
@@ -258,6 +267,18 @@ static inline void flexible_joint_generators(const flexible_joint_real r[FLEXIBL
     xs[2] = t1;
     xs[3] = t4;
     xs[4] = t9;
+}
+
+/* Nonzero iff some x[i] is not finite, in one test for all of them: exp_mask & ~bits is 0
+ * exactly for inf and NaN, so subtracting 1 sets the sign bit for those only. */
+static inline int flexible_joint_check_all(const flexible_joint_real x[FLEXIBLE_JOINT_N])
+{
+    uint64_t b0, b1, b2, b3;
+    (void)memcpy(&b0, &x[0], sizeof b0);
+    (void)memcpy(&b1, &x[1], sizeof b1);
+    (void)memcpy(&b2, &x[2], sizeof b2);
+    (void)memcpy(&b3, &x[3], sizeof b3);
+    return ((((UINT64_C(0x7ff0000000000000) & ~b0) - 1u) | ((UINT64_C(0x7ff0000000000000) & ~b1) - 1u) | ((UINT64_C(0x7ff0000000000000) & ~b2) - 1u) | ((UINT64_C(0x7ff0000000000000) & ~b3) - 1u)) & UINT64_C(0x8000000000000000)) != 0u;
 }
 
 /* Status bits of the non-finite entries of x: bit i for x[i]. */
@@ -372,7 +393,7 @@ int flexible_joint_step(flexible_joint_ctrl *c, const flexible_joint_real x[FLEX
     int rc = FLEXIBLE_JOINT_EPARAM;
     *u = 0.0;
     if (flexible_joint_ready(c) != 0) {
-        uint32_t status = flexible_joint_check(x);
+        uint32_t status = (flexible_joint_check_all(x) != 0) ? flexible_joint_check(x) : 0u;
         if (status == 0u) {
             flexible_joint_real r[FLEXIBLE_JOINT_N + 1], xs[FLEXIBLE_JOINT_N + 1];
             flexible_joint_reference_jet(c, r);

@@ -204,8 +204,8 @@ static void pendulum_drive_copy(volatile pendulum_drive_derived *dst, const vola
     }
 }
 
-/* Adopt the pending set if one is complete and new; nonzero when a set is in use. */
-static int pendulum_drive_ready(pendulum_drive_ctrl *c)
+/* Adopt the pending set if one is complete and new. */
+static void pendulum_drive_ready_adopt(pendulum_drive_ctrl *c)
 {
     if (c->valid == PENDULUM_DRIVE_READY || c->valid == PENDULUM_DRIVE_WAITING) {
         const uint32_t s = c->seq;
@@ -218,6 +218,15 @@ static int pendulum_drive_ready(pendulum_drive_ctrl *c)
                 c->valid = PENDULUM_DRIVE_READY;
             }
         }
+    }
+}
+
+/* Nonzero when a set is in use, after adopting a pending one: a step without a new set
+ * pays two loads and a compare for it. */
+static inline int pendulum_drive_ready(pendulum_drive_ctrl *c)
+{
+    if (c->seq != c->seen) {
+        pendulum_drive_ready_adopt(c);
     }
     return c->valid == PENDULUM_DRIVE_READY;
 }
@@ -277,6 +286,17 @@ static inline void pendulum_drive_generators(const pendulum_drive_real r[PENDULU
     xs[1] = r[1];
     xs[2] = t2;
     xs[3] = t7;
+}
+
+/* Nonzero iff some x[i] is not finite, in one test for all of them: exp_mask & ~bits is 0
+ * exactly for inf and NaN, so subtracting 1 sets the sign bit for those only. */
+static inline int pendulum_drive_check_all(const pendulum_drive_real x[PENDULUM_DRIVE_N])
+{
+    uint64_t b0, b1, b2;
+    (void)memcpy(&b0, &x[0], sizeof b0);
+    (void)memcpy(&b1, &x[1], sizeof b1);
+    (void)memcpy(&b2, &x[2], sizeof b2);
+    return ((((UINT64_C(0x7ff0000000000000) & ~b0) - 1u) | ((UINT64_C(0x7ff0000000000000) & ~b1) - 1u) | ((UINT64_C(0x7ff0000000000000) & ~b2) - 1u)) & UINT64_C(0x8000000000000000)) != 0u;
 }
 
 /* Status bits of the non-finite entries of x: bit i for x[i]. */
@@ -538,7 +558,7 @@ int pendulum_drive_step(pendulum_drive_ctrl *c, const pendulum_drive_real x[PEND
     int rc = PENDULUM_DRIVE_EPARAM;
     *u = 0.0;
     if (pendulum_drive_ready(c) != 0) {
-        uint32_t status = pendulum_drive_check(x);
+        uint32_t status = (pendulum_drive_check_all(x) != 0) ? pendulum_drive_check(x) : 0u;
         if (status == 0u) {
             pendulum_drive_real r[PENDULUM_DRIVE_N + 1], xs[PENDULUM_DRIVE_N + 1];
             pendulum_drive_reference_jet(c, r);

@@ -22,6 +22,11 @@ static const pendulum_drive_real pendulum_drive_inv_G = 0.002f;
 
 /* pendulum_drive_fast_spow, float variant: signed power sig(a)^p = sign(a) * |a|^p.
  *
+ * Interface: an exponent is prepared once (pendulum_drive_fast_spow_prepare: p's exact 12-bit
+ * split and the bound of the fast path), then pendulum_drive_fast_spow_prepared(a, p, hi, lo, lim)
+ * is sig(a)^p.  A controller prepares its exponents when a parameter set is accepted,
+ * so a step neither splits p nor tests its range.
+ *
  * Measured (tests/codegen/test_fastpow.py, x86-64 gcc 12 -std=c99 -O2, bit-identical at -O0):
  *   every float |a| in [2^-40, 2^40], exhaustively, p in {.9, .8, .75, .6, .5, .4, .3, .25,
  *   .1} (FTCGEN_FASTPOW_FULL=1; by default .9, .5, .1) and {.999, 1-2^-24, .6666667,
@@ -30,9 +35,12 @@ static const pendulum_drive_real pendulum_drive_inv_G = 0.002f;
  *   (1 ulp for every p of the first set); random p in (0, 1], all finite |a| incl.
  *   subnormal (sampled): <= 2 ulp; with FMA contraction (-ffp-contract=fast) <= 1.1 ulp.
  *   p == 1 is exact.
- * Cost: Cortex-M4F, arm-none-eabi-gcc 12 -O2 -std=c99: 82 instructions per call for a
- *   normal |a| and 0 < p < 1 (QEMU instruction trace), 125 for a subnormal |a|, about 25
- *   for 0, inf, NaN; newlib powf + copysignf: 261.
+ * Cost: Cortex-M4F, arm-none-eabi-gcc 12 -O2 -std=c99, QEMU instruction trace: inlined in
+ *   the law's loop over its terms, a prepared power of a normal |a| with 0 < p < 1 takes
+ *   about 64 instructions per term (78 with the term's loads and arithmetic; the constants
+ *   are loaded once per step); as a called function with p split on every call, 82.  About
+ *   45 more for a subnormal |a| (out of line), fewer for 0, inf, NaN; newlib powf +
+ *   copysignf: 261.
  *
  * Method: |a|^p = 2^(p * log2|a|).
  *   log2|a| = e + log2(z), z in [0.699, 1.398), from the exponent bits (memcpy, no type
@@ -107,18 +115,32 @@ static const float pendulum_drive_fast_spow_log2_table[32][3] = {
     {0x1.6201a4p+0f, 0x1.7240dp-1f, 0x1.dedad6p-2f}
 };
 
-/* 2^y = r * 2^n for y = p * (log2(bits ax as a float) + eadd), ax a positive normal, p finite.
- * Returns r in [sqrt(1/2), sqrt(2)]; *s holds n in its low bits (s = n + 1.5*2^23 when
- * |y| < 2^22) and *y a rough y for range checks. */
-static inline float pendulum_drive_fast_spow_exp2_log2(uint32_t ax, int32_t eadd, float p, float *s, float *y)
+/* The parts of an exponent p that pendulum_drive_fast_spow_prepared takes: hi = p's top 12 significant
+ * bits, lo = p - hi (exact, at most 12 significant bits), so that hi * e and lo * e are exact
+ * for any exponent e of a float; and lim, the bound of the fast path: 0x7f000000 when
+ * 0 < p < 1 (the bits of p in [1, 0x3f7fffff]), else 0, so that every a takes the rare path. */
+static void pendulum_drive_fast_spow_prepare(float p, float *hi, float *lo, uint32_t *lim)
+{
+    uint32_t pb;
+    (void)memcpy(&pb, &p, sizeof pb);
+    *lim = ((pb - 1u) < 0x3f7fffffu) ? 0x7f000000u : 0u;
+    pb &= 0xfffff000u;
+    (void)memcpy(hi, &pb, sizeof pb);
+    *lo = p - *hi;
+}
+
+/* 2^y = r * 2^n for y = p * (log2(bits ax as a float) + eadd), ax a positive normal, p finite
+ * and ph, pl its split (pendulum_drive_fast_spow_prepare).  Returns r in [sqrt(1/2), sqrt(2)]; *s holds
+ * n in its low bits (s = n + 1.5*2^23 when |y| < 2^22) and *y a rough y for range checks. */
+static inline float pendulum_drive_fast_spow_exp2_log2(uint32_t ax, int32_t eadd, float p, float ph, float pl,
+                                            float *s, float *y)
 {
     const uint32_t k = ax + 0x40cd0000u;      /* = ax - 0x3f330000 + 2^31: no wrap, e + 256 on top */
     const uint32_t row = (k >> 18) & 31u;
     const uint32_t zb = (k & 0x007fffffu) + 0x3f330000u;
     const float *const t = pendulum_drive_fast_spow_log2_table[row];
-    uint32_t pb;
     int32_t e;
-    float z, r, a, l, fe, ph, pl, y1, q, nf, f, g;
+    float z, r, a, l, fe, y1, q, nf, f, g;
 
     (void)memcpy(&z, &zb, sizeof z);
     r = (z - t[0]) * t[1];                    /* z - c exact (Sterbenz); |r| <= 0.0151 */
@@ -130,10 +152,6 @@ static inline float pendulum_drive_fast_spow_exp2_log2(uint32_t ax, int32_t eadd
     l = t[2] + r * a;
 
     /* y = p*(e + l) = y1 + q with y1 = ph*e exact and q = p*l + pl*e (pl*e exact). */
-    (void)memcpy(&pb, &p, sizeof pb);
-    pb &= 0xfffff000u;                        /* ph: the top 12 significant bits */
-    (void)memcpy(&ph, &pb, sizeof ph);
-    pl = p - ph;                              /* exact, <= 12 significant bits */
     e = ((int32_t)(k >> 23) - 256) + eadd;
     fe = (float)e;
     y1 = ph * fe;                             /* exact: 12 bits * 9 bits */
@@ -155,8 +173,9 @@ static inline float pendulum_drive_fast_spow_exp2_log2(uint32_t ax, int32_t eadd
     return 1.0f + f * g;
 }
 
-/* Everything but a normal a with 0 < p < 1 (see the table of special values above). */
-static float pendulum_drive_fast_spow_rare(float a, float p)
+/* Everything but a normal a with 0 < p < 1 (see the table of special values above);
+ * ph, pl: p's split. */
+static float pendulum_drive_fast_spow_rare(float a, float p, float ph, float pl)
 {
     uint32_t ua, pb, ax, pa, sgn, rb, wb;
     int32_t eadd = 0;
@@ -185,7 +204,7 @@ static float pendulum_drive_fast_spow_rare(float a, float p)
             ax &= 0x7fffffffu;
             eadd = -24;
         }
-        r = pendulum_drive_fast_spow_exp2_log2(ax, eadd, p, &s, &y);
+        r = pendulum_drive_fast_spow_exp2_log2(ax, eadd, p, ph, pl, &s, &y);
         (void)memcpy(&rb, &r, sizeof rb);
         if (y > 200.0f) {                     /* saturate on the rough y: only then is n */
             rb = sgn | 0x7f800000u;           /* converted, so a huge y was harmless    */
@@ -223,23 +242,20 @@ static float pendulum_drive_fast_spow_rare(float a, float p)
     return r;
 }
 
-static float pendulum_drive_fast_spow(float a, float p)
+/* sig(a)^p for p prepared by pendulum_drive_fast_spow_prepare(p, &hi, &lo, &lim). */
+static inline float pendulum_drive_fast_spow_prepared(float a, float p, float hi, float lo, uint32_t lim)
 {
-    uint32_t ua, pb, ax, rb, wb;
+    uint32_t ua, ax, rb, wb;
     float r, s, y;
 
     (void)memcpy(&ua, &a, sizeof ua);
-    (void)memcpy(&pb, &p, sizeof pb);
     ax = ua & 0x7fffffffu;
-    /* Normal a and 0 < p < 1 (bits of p in [1, 0x3f7fffff]); anything else is rare
-     * (two calls, so that the rare code stays out of line and the fast path in registers). */
-    if (ax - 0x00800000u >= 0x7f000000u) {
-        return pendulum_drive_fast_spow_rare(a, p);
+    /* Normal a and 0 < p < 1 (lim != 0); anything else is rare and out of line, so that
+     * the fast path stays in registers. */
+    if ((ax - 0x00800000u) >= lim) {
+        return pendulum_drive_fast_spow_rare(a, p, hi, lo);
     }
-    if (pb - 1u >= 0x3f7fffffu) {
-        return pendulum_drive_fast_spow_rare(a, p);
-    }
-    r = pendulum_drive_fast_spow_exp2_log2(ax, 0, p, &s, &y);
+    r = pendulum_drive_fast_spow_exp2_log2(ax, 0, p, hi, lo, &s, &y);
     /* 2^f * 2^n: add n to the exponent field.  For a normal and 0 < p < 1, y is in
      * (-126, 128) and the field stays in [1, 254]; wb << 23 is n << 23 (mod 2^32)
      * because 0x4b400000 << 23 == 0 (mod 2^32). */
@@ -354,11 +370,6 @@ static int pendulum_drive_normal(pendulum_drive_real v)
     return (b != 0u) && (b != 0x7f800000u);
 }
 
-/* sig(a)^p = sign(a) |a|^p, sig(0)^p = 0; p == 1 (tau = 0) is exactly linear. */
-static inline pendulum_drive_real pendulum_drive_spow(pendulum_drive_real a, pendulum_drive_real p)
-{
-    return pendulum_drive_fast_spow(a, p); /* p == 1, the sign, zero and NaN are handled there */
-}
 
 /* Routh: s^n + k[n-1] s^(n-1) + ... + k[0] is Hurwitz iff every reduction step
  * keeps a positive leading pair of coefficients. */
@@ -448,6 +459,9 @@ static int pendulum_drive_derive(const pendulum_drive_params *p, pendulum_drive_
         d->expo[i] = deg / (1.0f + (float)i * p->tau);
         d->scale[i] = scale[i];
     }
+    for (i = 0; i < PENDULUM_DRIVE_N; ++i) {
+        pendulum_drive_fast_spow_prepare(d->expo[i], &d->expo_hi[i], &d->expo_lo[i], &d->expo_lim[i]);
+    }
     d->gain = gain;
     d->u_min = p->u_min;
     d->u_max = p->u_max;
@@ -471,6 +485,11 @@ static void pendulum_drive_copy(volatile pendulum_drive_derived *dst, const vola
         dst->expo[i] = src->expo[i];
         dst->scale[i] = src->scale[i];
     }
+    for (i = 0; i < PENDULUM_DRIVE_N; ++i) {
+        dst->expo_hi[i] = src->expo_hi[i];
+        dst->expo_lo[i] = src->expo_lo[i];
+        dst->expo_lim[i] = src->expo_lim[i];
+    }
     dst->gain = src->gain;
     dst->u_min = src->u_min;
     dst->u_max = src->u_max;
@@ -483,8 +502,8 @@ static void pendulum_drive_copy(volatile pendulum_drive_derived *dst, const vola
     }
 }
 
-/* Adopt the pending set if one is complete and new; nonzero when a set is in use. */
-static int pendulum_drive_ready(pendulum_drive_ctrl *c)
+/* Adopt the pending set if one is complete and new. */
+static void pendulum_drive_ready_adopt(pendulum_drive_ctrl *c)
 {
     if (c->valid == PENDULUM_DRIVE_READY || c->valid == PENDULUM_DRIVE_WAITING) {
         const uint32_t s = c->seq;
@@ -497,6 +516,15 @@ static int pendulum_drive_ready(pendulum_drive_ctrl *c)
                 c->valid = PENDULUM_DRIVE_READY;
             }
         }
+    }
+}
+
+/* Nonzero when a set is in use, after adopting a pending one: a step without a new set
+ * pays two loads and a compare for it. */
+static inline int pendulum_drive_ready(pendulum_drive_ctrl *c)
+{
+    if (c->seq != c->seen) {
+        pendulum_drive_ready_adopt(c);
     }
     return c->valid == PENDULUM_DRIVE_READY;
 }
@@ -556,6 +584,17 @@ static inline void pendulum_drive_generators(const pendulum_drive_real r[PENDULU
     xs[3] = t7;
 }
 
+/* Nonzero iff some x[i] is not finite, in one test for all of them: exp_mask & ~bits is 0
+ * exactly for inf and NaN, so subtracting 1 sets the sign bit for those only. */
+static inline int pendulum_drive_check_all(const pendulum_drive_real x[PENDULUM_DRIVE_N])
+{
+    uint32_t b0, b1, b2;
+    (void)memcpy(&b0, &x[0], sizeof b0);
+    (void)memcpy(&b1, &x[1], sizeof b1);
+    (void)memcpy(&b2, &x[2], sizeof b2);
+    return ((((0x7f800000u & ~b0) - 1u) | ((0x7f800000u & ~b1) - 1u) | ((0x7f800000u & ~b2) - 1u)) & 0x80000000u) != 0u;
+}
+
 /* Status bits of the non-finite entries of x: bit i for x[i]. */
 static inline uint32_t pendulum_drive_check(const pendulum_drive_real x[PENDULUM_DRIVE_N])
 {
@@ -578,9 +617,10 @@ static inline int pendulum_drive_law(const pendulum_drive_derived *d, const pend
     pendulum_drive_real v = 0.0f;
     pendulum_drive_real out;
     int kind, rc = PENDULUM_DRIVE_OK;
-    v -= d->k[0] * pendulum_drive_spow(d->scale[0] * (x[0] - xs[0]), d->expo[0]);
-    v -= d->k[1] * pendulum_drive_spow(d->scale[1] * (x[1] - xs[1]), d->expo[1]);
-    v -= d->k[2] * pendulum_drive_spow(d->scale[2] * (x[2] - xs[2]), d->expo[2]);
+    int i;
+    for (i = 0; i < PENDULUM_DRIVE_N; ++i) {
+        v -= d->k[i] * pendulum_drive_fast_spow_prepared(d->scale[i] * (x[i] - xs[i]), d->expo[i], d->expo_hi[i], d->expo_lo[i], d->expo_lim[i]);
+    }
     out = d->gain * v + xs[PENDULUM_DRIVE_N];
     kind = pendulum_drive_kind(out);
     if (kind != 0) {
@@ -815,7 +855,7 @@ int pendulum_drive_step(pendulum_drive_ctrl *c, const pendulum_drive_real x[PEND
     int rc = PENDULUM_DRIVE_EPARAM;
     *u = 0.0f;
     if (pendulum_drive_ready(c) != 0) {
-        uint32_t status = pendulum_drive_check(x);
+        uint32_t status = (pendulum_drive_check_all(x) != 0) ? pendulum_drive_check(x) : 0u;
         if (status == 0u) {
             pendulum_drive_real r[PENDULUM_DRIVE_N + 1], xs[PENDULUM_DRIVE_N + 1];
             pendulum_drive_reference_jet(c, r);

@@ -168,8 +168,8 @@ static void pure_chain3_copy(volatile pure_chain3_derived *dst, const volatile p
     dst->u_safe = src->u_safe;
 }
 
-/* Adopt the pending set if one is complete and new; nonzero when a set is in use. */
-static int pure_chain3_ready(pure_chain3_ctrl *c)
+/* Adopt the pending set if one is complete and new. */
+static void pure_chain3_ready_adopt(pure_chain3_ctrl *c)
 {
     if (c->valid == PURE_CHAIN3_READY || c->valid == PURE_CHAIN3_WAITING) {
         const uint32_t s = c->seq;
@@ -182,6 +182,15 @@ static int pure_chain3_ready(pure_chain3_ctrl *c)
                 c->valid = PURE_CHAIN3_READY;
             }
         }
+    }
+}
+
+/* Nonzero when a set is in use, after adopting a pending one: a step without a new set
+ * pays two loads and a compare for it. */
+static inline int pure_chain3_ready(pure_chain3_ctrl *c)
+{
+    if (c->seq != c->seen) {
+        pure_chain3_ready_adopt(c);
     }
     return c->valid == PURE_CHAIN3_READY;
 }
@@ -207,6 +216,17 @@ static inline void pure_chain3_generators(const pure_chain3_real r[PURE_CHAIN3_N
     xs[1] = t0;
     xs[2] = t1;
     xs[3] = t2;
+}
+
+/* Nonzero iff some x[i] is not finite, in one test for all of them: exp_mask & ~bits is 0
+ * exactly for inf and NaN, so subtracting 1 sets the sign bit for those only. */
+static inline int pure_chain3_check_all(const pure_chain3_real x[PURE_CHAIN3_N])
+{
+    uint64_t b0, b1, b2;
+    (void)memcpy(&b0, &x[0], sizeof b0);
+    (void)memcpy(&b1, &x[1], sizeof b1);
+    (void)memcpy(&b2, &x[2], sizeof b2);
+    return ((((UINT64_C(0x7ff0000000000000) & ~b0) - 1u) | ((UINT64_C(0x7ff0000000000000) & ~b1) - 1u) | ((UINT64_C(0x7ff0000000000000) & ~b2) - 1u)) & UINT64_C(0x8000000000000000)) != 0u;
 }
 
 /* Status bits of the non-finite entries of x: bit i for x[i]. */
@@ -318,7 +338,7 @@ int pure_chain3_step(pure_chain3_ctrl *c, const pure_chain3_real x[PURE_CHAIN3_N
     int rc = PURE_CHAIN3_EPARAM;
     *u = 0.0;
     if (pure_chain3_ready(c) != 0) {
-        uint32_t status = pure_chain3_check(x);
+        uint32_t status = (pure_chain3_check_all(x) != 0) ? pure_chain3_check(x) : 0u;
         if (status == 0u) {
             pure_chain3_real r[PURE_CHAIN3_N + 1], xs[PURE_CHAIN3_N + 1];
             pure_chain3_reference_jet(c, r);

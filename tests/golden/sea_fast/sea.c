@@ -23,6 +23,11 @@ static const sea_real sea_inv_G = 6.285714285714286e-11;
 
 /* sea_fast_spow, double variant: signed power sig(a)^p = sign(a) * |a|^p.
  *
+ * Interface: an exponent is prepared once (sea_fast_spow_prepare: p's exact 26/27-bit
+ * split and the bound of the fast path), then sea_fast_spow_prepared(a, p, hi, lo, lim)
+ * is sig(a)^p.  A controller prepares its exponents when a parameter set is accepted,
+ * so a step neither splits p nor tests its range.
+ *
  * Measured (tests/codegen/test_fastpow.py, x86-64 gcc 12 -std=c99 -O2, bit-identical at -O0):
  *   max relative error 2.73e-14 (vs numpy longdouble; 2.53e-14 vs 120-bit mpmath on a
  *   sample) on 2.2e6 random doubles over the whole range incl. subnormal a (|a| =
@@ -61,22 +66,38 @@ static const sea_real sea_inv_G = 6.285714285714286e-11;
 #error "sea_fast_spow (double) needs IEEE-754 binary64 double"
 #endif
 
-static double sea_fast_spow(double a, double p)
+/* The parts of an exponent p that sea_fast_spow_prepared takes: hi = p's top 26 significant
+ * bits, lo = p - hi (exact, at most 27 significant bits), so that hi * e and lo * e are exact
+ * for any exponent e of a double; and lim, the bound of the fast path: 0x7fe0000000000000
+ * when 0 < p < 1 (the bits of p in [1, 0x3fefffffffffffff]), else 0, so that every a takes
+ * the rare path. */
+static void sea_fast_spow_prepare(double p, double *hi, double *lo, uint64_t *lim)
 {
-    uint64_t ua, ax, sgn, k, mb, pb, wb, rb;
+    uint64_t pb;
+    (void)memcpy(&pb, &p, sizeof pb);
+    *lim = ((pb - 1u) < 0x3fefffffffffffffu) ? 0x7fe0000000000000u : 0u;
+    pb &= 0xfffffffff8000000u;
+    (void)memcpy(hi, &pb, sizeof pb);
+    *lo = p - *hi;
+}
+
+/* sig(a)^p for p prepared by sea_fast_spow_prepare(p, &ph, &pl, &lim). */
+static inline double sea_fast_spow_prepared(double a, double p, double ph, double pl, uint64_t lim)
+{
+    uint64_t ua, ax, sgn, k, mb, wb, rb;
     int32_t e;
     int slow = 0;
-    double m, t, r, l, fe, ph, pl, y1, q, s, nf, f;
+    double m, t, r, l, fe, y1, q, s, nf, f;
 
     (void)memcpy(&ua, &a, sizeof ua);
-    (void)memcpy(&pb, &p, sizeof pb);
     ax = ua & 0x7fffffffffffffffu;
     sgn = ua ^ ax;
 
-    /* Rare cases: a zero, subnormal, inf or NaN; or p outside (0, 1) (incl. NaN):
-     * 0 < p < 1 exactly when the bits of p are in [1, 0x3fefffffffffffff]. */
-    if ((ax - 0x0010000000000000u >= 0x7fe0000000000000u) || (pb - 1u >= 0x3fefffffffffffffu)) {
-        const uint64_t pa = pb & 0x7fffffffffffffffu;
+    /* Rare cases: a zero, subnormal, inf or NaN; or p outside (0, 1) (lim == 0). */
+    if ((ax - 0x0010000000000000u) >= lim) {
+        uint64_t pb, pa;
+        (void)memcpy(&pb, &p, sizeof pb);
+        pa = pb & 0x7fffffffffffffffu;
         if ((ax > 0x7ff0000000000000u) || (pa > 0x7ff0000000000000u)) {
             return a + p;                     /* NaN in, NaN out */
         }
@@ -131,9 +152,6 @@ static double sea_fast_spow(double a, double p)
     l = t + t * r;
 
     /* y = p*(e + l) = y1 + q with y1 = ph*e exact and q = p*l + pl*e (pl*e exact). */
-    pb &= 0xfffffffff8000000u;                /* ph: the top 26 significant bits */
-    (void)memcpy(&ph, &pb, sizeof ph);
-    pl = p - ph;                              /* exact, <= 27 significant bits */
     fe = (double)e;
     y1 = ph * fe;                             /* exact: 26 bits * 11 bits */
     q = p * l + pl * fe;
@@ -245,11 +263,6 @@ static int sea_normal(sea_real v)
     return (b != 0u) && (b != UINT64_C(0x7ff0000000000000));
 }
 
-/* sig(a)^p = sign(a) |a|^p, sig(0)^p = 0; p == 1 (tau = 0) is exactly linear. */
-static inline sea_real sea_spow(sea_real a, sea_real p)
-{
-    return sea_fast_spow(a, p); /* p == 1, the sign, zero and NaN are handled there */
-}
 
 /* Routh: s^n + k[n-1] s^(n-1) + ... + k[0] is Hurwitz iff every reduction step
  * keeps a positive leading pair of coefficients. */
@@ -332,6 +345,9 @@ static int sea_derive(const sea_params *p, sea_derived *d)
         d->expo[i] = deg / (1.0 + (double)i * p->tau);
         d->scale[i] = scale[i];
     }
+    for (i = 0; i < SEA_N; ++i) {
+        sea_fast_spow_prepare(d->expo[i], &d->expo_hi[i], &d->expo_lo[i], &d->expo_lim[i]);
+    }
     d->gain = gain;
     d->u_min = p->u_min;
     d->u_max = p->u_max;
@@ -352,6 +368,11 @@ static void sea_copy(volatile sea_derived *dst, const volatile sea_derived *src)
         dst->expo[i] = src->expo[i];
         dst->scale[i] = src->scale[i];
     }
+    for (i = 0; i < SEA_N; ++i) {
+        dst->expo_hi[i] = src->expo_hi[i];
+        dst->expo_lo[i] = src->expo_lo[i];
+        dst->expo_lim[i] = src->expo_lim[i];
+    }
     dst->gain = src->gain;
     dst->u_min = src->u_min;
     dst->u_max = src->u_max;
@@ -361,8 +382,8 @@ static void sea_copy(volatile sea_derived *dst, const volatile sea_derived *src)
     }
 }
 
-/* Adopt the pending set if one is complete and new; nonzero when a set is in use. */
-static int sea_ready(sea_ctrl *c)
+/* Adopt the pending set if one is complete and new. */
+static void sea_ready_adopt(sea_ctrl *c)
 {
     if (c->valid == SEA_READY || c->valid == SEA_WAITING) {
         const uint32_t s = c->seq;
@@ -375,6 +396,15 @@ static int sea_ready(sea_ctrl *c)
                 c->valid = SEA_READY;
             }
         }
+    }
+}
+
+/* Nonzero when a set is in use, after adopting a pending one: a step without a new set
+ * pays two loads and a compare for it. */
+static inline int sea_ready(sea_ctrl *c)
+{
+    if (c->seq != c->seen) {
+        sea_ready_adopt(c);
     }
     return c->valid == SEA_READY;
 }
@@ -436,6 +466,18 @@ static inline void sea_generators(const sea_real r[SEA_N + 1], sea_real xs[SEA_N
     xs[4] = t6;
 }
 
+/* Nonzero iff some x[i] is not finite, in one test for all of them: exp_mask & ~bits is 0
+ * exactly for inf and NaN, so subtracting 1 sets the sign bit for those only. */
+static inline int sea_check_all(const sea_real x[SEA_N])
+{
+    uint64_t b0, b1, b2, b3;
+    (void)memcpy(&b0, &x[0], sizeof b0);
+    (void)memcpy(&b1, &x[1], sizeof b1);
+    (void)memcpy(&b2, &x[2], sizeof b2);
+    (void)memcpy(&b3, &x[3], sizeof b3);
+    return ((((UINT64_C(0x7ff0000000000000) & ~b0) - 1u) | ((UINT64_C(0x7ff0000000000000) & ~b1) - 1u) | ((UINT64_C(0x7ff0000000000000) & ~b2) - 1u) | ((UINT64_C(0x7ff0000000000000) & ~b3) - 1u)) & UINT64_C(0x8000000000000000)) != 0u;
+}
+
 /* Status bits of the non-finite entries of x: bit i for x[i]. */
 static inline uint32_t sea_check(const sea_real x[SEA_N])
 {
@@ -458,10 +500,10 @@ static inline int sea_law(const sea_derived *d, const sea_real x[SEA_N],
     sea_real v = 0.0;
     sea_real out;
     int kind, rc = SEA_OK;
-    v -= d->k[0] * sea_spow(d->scale[0] * (x[0] - xs[0]), d->expo[0]);
-    v -= d->k[1] * sea_spow(d->scale[1] * (x[1] - xs[1]), d->expo[1]);
-    v -= d->k[2] * sea_spow(d->scale[2] * (x[2] - xs[2]), d->expo[2]);
-    v -= d->k[3] * sea_spow(d->scale[3] * (x[3] - xs[3]), d->expo[3]);
+    int i;
+    for (i = 0; i < SEA_N; ++i) {
+        v -= d->k[i] * sea_fast_spow_prepared(d->scale[i] * (x[i] - xs[i]), d->expo[i], d->expo_hi[i], d->expo_lo[i], d->expo_lim[i]);
+    }
     out = d->gain * v + xs[SEA_N];
     kind = sea_kind(out);
     if (kind != 0) {
@@ -697,7 +739,7 @@ int sea_step(sea_ctrl *c, const sea_real x[SEA_N], sea_real *u)
     int rc = SEA_EPARAM;
     *u = 0.0;
     if (sea_ready(c) != 0) {
-        uint32_t status = sea_check(x);
+        uint32_t status = (sea_check_all(x) != 0) ? sea_check(x) : 0u;
         if (status == 0u) {
             sea_real r[SEA_N + 1], xs[SEA_N + 1];
             sea_reference_jet(c, r);

@@ -171,8 +171,8 @@ static void sea_paper_copy(volatile sea_paper_derived *dst, const volatile sea_p
     dst->u_safe = src->u_safe;
 }
 
-/* Adopt the pending set if one is complete and new; nonzero when a set is in use. */
-static int sea_paper_ready(sea_paper_ctrl *c)
+/* Adopt the pending set if one is complete and new. */
+static void sea_paper_ready_adopt(sea_paper_ctrl *c)
 {
     if (c->valid == SEA_PAPER_READY || c->valid == SEA_PAPER_WAITING) {
         const uint32_t s = c->seq;
@@ -185,6 +185,15 @@ static int sea_paper_ready(sea_paper_ctrl *c)
                 c->valid = SEA_PAPER_READY;
             }
         }
+    }
+}
+
+/* Nonzero when a set is in use, after adopting a pending one: a step without a new set
+ * pays two loads and a compare for it. */
+static inline int sea_paper_ready(sea_paper_ctrl *c)
+{
+    if (c->seq != c->seen) {
+        sea_paper_ready_adopt(c);
     }
     return c->valid == SEA_PAPER_READY;
 }
@@ -216,6 +225,18 @@ static inline void sea_paper_generators(const sea_paper_real r[SEA_PAPER_N + 1],
     xs[2] = t0;
     xs[3] = t1;
     xs[4] = t6;
+}
+
+/* Nonzero iff some x[i] is not finite, in one test for all of them: exp_mask & ~bits is 0
+ * exactly for inf and NaN, so subtracting 1 sets the sign bit for those only. */
+static inline int sea_paper_check_all(const sea_paper_real x[SEA_PAPER_N])
+{
+    uint32_t b0, b1, b2, b3;
+    (void)memcpy(&b0, &x[0], sizeof b0);
+    (void)memcpy(&b1, &x[1], sizeof b1);
+    (void)memcpy(&b2, &x[2], sizeof b2);
+    (void)memcpy(&b3, &x[3], sizeof b3);
+    return ((((0x7f800000u & ~b0) - 1u) | ((0x7f800000u & ~b1) - 1u) | ((0x7f800000u & ~b2) - 1u) | ((0x7f800000u & ~b3) - 1u)) & 0x80000000u) != 0u;
 }
 
 /* Status bits of the non-finite entries of x: bit i for x[i]. */
@@ -328,7 +349,7 @@ int sea_paper_step(sea_paper_ctrl *c, const sea_paper_real x[SEA_PAPER_N], sea_p
     int rc = SEA_PAPER_EPARAM;
     *u = 0.0f;
     if (sea_paper_ready(c) != 0) {
-        uint32_t status = sea_paper_check(x);
+        uint32_t status = (sea_paper_check_all(x) != 0) ? sea_paper_check(x) : 0u;
         if (status == 0u) {
             sea_paper_real r[SEA_PAPER_N + 1], xs[SEA_PAPER_N + 1];
             sea_paper_reference_jet(c, r);

@@ -259,8 +259,8 @@ static void sea_copy(volatile sea_derived *dst, const volatile sea_derived *src)
     }
 }
 
-/* Adopt the pending set if one is complete and new; nonzero when a set is in use. */
-static int sea_ready(sea_ctrl *c)
+/* Adopt the pending set if one is complete and new. */
+static void sea_ready_adopt(sea_ctrl *c)
 {
     if (c->valid == SEA_READY || c->valid == SEA_WAITING) {
         const uint32_t s = c->seq;
@@ -273,6 +273,15 @@ static int sea_ready(sea_ctrl *c)
                 c->valid = SEA_READY;
             }
         }
+    }
+}
+
+/* Nonzero when a set is in use, after adopting a pending one: a step without a new set
+ * pays two loads and a compare for it. */
+static inline int sea_ready(sea_ctrl *c)
+{
+    if (c->seq != c->seen) {
+        sea_ready_adopt(c);
     }
     return c->valid == SEA_READY;
 }
@@ -329,6 +338,18 @@ static inline void sea_generators(const sea_real r[SEA_N + 1], sea_real xs[SEA_N
     xs[2] = t0;
     xs[3] = t1;
     xs[4] = t6;
+}
+
+/* Nonzero iff some x[i] is not finite, in one test for all of them: exp_mask & ~bits is 0
+ * exactly for inf and NaN, so subtracting 1 sets the sign bit for those only. */
+static inline int sea_check_all(const sea_real x[SEA_N])
+{
+    uint64_t b0, b1, b2, b3;
+    (void)memcpy(&b0, &x[0], sizeof b0);
+    (void)memcpy(&b1, &x[1], sizeof b1);
+    (void)memcpy(&b2, &x[2], sizeof b2);
+    (void)memcpy(&b3, &x[3], sizeof b3);
+    return ((((UINT64_C(0x7ff0000000000000) & ~b0) - 1u) | ((UINT64_C(0x7ff0000000000000) & ~b1) - 1u) | ((UINT64_C(0x7ff0000000000000) & ~b2) - 1u) | ((UINT64_C(0x7ff0000000000000) & ~b3) - 1u)) & UINT64_C(0x8000000000000000)) != 0u;
 }
 
 /* Status bits of the non-finite entries of x: bit i for x[i]. */
@@ -592,7 +613,7 @@ int sea_step(sea_ctrl *c, const sea_real x[SEA_N], sea_real *u)
     int rc = SEA_EPARAM;
     *u = 0.0;
     if (sea_ready(c) != 0) {
-        uint32_t status = sea_check(x);
+        uint32_t status = (sea_check_all(x) != 0) ? sea_check(x) : 0u;
         if (status == 0u) {
             sea_real r[SEA_N + 1], xs[SEA_N + 1];
             sea_reference_jet(c, r);

@@ -1,0 +1,77 @@
+"""Lower the signed powers of the law: libm's ``pow`` behind ``<name>_spow``, or the fast power.
+
+With ``controller.spow: fast`` each exponent p_i is prepared once per accepted parameter
+set (``_derive``: its exact split and the bound of the fast path, members of
+``<name>_derived``), and the law calls the prepared power in a loop, so a step neither
+splits p_i nor tests its range, and the power's constants stay in registers across the
+terms (``templates/fastpow_<scalar>.c.inc``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ftcgen.codegen.printer import ScalarCPrinter
+from ftcgen.codegen.resources import template_dir
+from ftcgen.model import Model, Scalar, Spow
+
+FRAGMENT_PREFIX = "ftc_fast_spow"  # the fragment's own function prefix, renamed after the model
+_PREPARED = ("expo_hi", "expo_lo", "expo_lim")
+
+
+@dataclass(frozen=True)
+class PowerFragments:
+    """The C of the law's signed powers."""
+
+    includes: tuple[str, ...]  # system headers the fast fragment needs
+    support: tuple[str, ...]  # the fast fragment (static functions), or ()
+    spow_function: tuple[str, ...]  # the static <name>_spow(a, p) through libm, or ()
+    law_locals: tuple[str, ...]  # declarations the law's statements need
+    law_body: tuple[str, ...]  # v -= k_i sig(scale_i (x_i - x*_i))^p_i over i
+    derived_fields: tuple[str, ...]  # members of <name>_derived: the prepared exponents
+    cdef_derived: tuple[str, ...]  # the same for the bench's cffi declaration
+    fill_body: tuple[str, ...]  # _derive: prepare d->expo[i] (after it is set)
+    copy_body: tuple[str, ...]  # _copy: the prepared exponents, member by member
+
+
+def lower_power(model: Model, printer: ScalarCPrinter) -> PowerFragments:
+    """The powers of the model's law in the printer's scalar type."""
+    if model.codegen.spow is Spow.FAST:
+        return _fast(model)
+    return _libm(model, printer)
+
+
+def _term(i: str, call: str) -> str:
+    return f"v -= d->k[{i}] * {call}(d->scale[{i}] * (x[{i}] - xs[{i}]), d->expo[{i}]"
+
+
+def _libm(model: Model, printer: ScalarCPrinter) -> PowerFragments:
+    name, real = model.name, f"{model.name}_real"
+    one, zero, pow_ = printer.literal(1.0), printer.literal(0.0), printer.func("pow")
+    function = ("/* sig(a)^p = sign(a) |a|^p, sig(0)^p = 0; p == 1 (tau = 0) is exactly linear. */",
+                f"static inline {real} {name}_spow({real} a, {real} p)", "{",
+                f"    if (p == {one}) {{", "        return a;", "    }",
+                f"    if (a > {zero}) {{", f"        return {pow_}(a, p);", "    }",
+                f"    if (a < {zero}) {{", f"        return -{pow_}(-a, p);", "    }",
+                "    return a; /* zero or NaN */", "}")
+    law = tuple(_term(str(i), f"{name}_spow") + ");" for i in range(model.n))
+    return PowerFragments((), (), function, (), law, (), (), (), ())
+
+
+def _fast(model: Model) -> PowerFragments:
+    name, NAME, n = model.name, model.name.upper(), model.n
+    scalar = model.codegen.scalar
+    real, bits = f"{name}_real", ("uint32_t" if scalar is Scalar.FLOAT else "uint64_t")
+    text = (template_dir() / f"fastpow_{scalar.value}.c.inc").read_text(encoding="utf-8")
+    lines = text.replace(FRAGMENT_PREFIX, f"{name}_fast_spow").splitlines()
+    includes = tuple(line.split(None, 1)[1] for line in lines if line.startswith("#include"))
+    support = tuple(line for line in lines if not line.startswith("#include"))
+    hi, lo, lim = (f"d->{f}[i]" for f in _PREPARED)
+    loop = f"for (i = 0; i < {NAME}_N; ++i) {{"
+    law = (loop, "    " + _term("i", f"{name}_fast_spow_prepared") + f", {hi}, {lo}, {lim});", "}")
+    declared = (f"{real} expo_hi[{NAME}_N], expo_lo[{NAME}_N]; /* p_i split for the fast power */",
+                f"{bits} expo_lim[{NAME}_N];           /* its fast path's bound (0: p_i == 1) */")
+    cdef = (f"{real} expo_hi[{n}], expo_lo[{n}];", f"{bits} expo_lim[{n}];")
+    fill = (loop, f"    {name}_fast_spow_prepare(d->expo[i], &{hi}, &{lo}, &{lim});", "}")
+    copy = (loop, *(f"    dst->{f}[i] = src->{f}[i];" for f in _PREPARED), "}")
+    return PowerFragments(includes, support, (), ("int i;",), law, declared, cdef, fill, copy)
