@@ -178,9 +178,11 @@ def goal_fast(sc: dict[str, Any]) -> list[str]:
     status = "**met**" if best <= 400 else f"**missed** by {best - 400:,.0f} ({best / 400 - 1:.0%})"
     return [status, f"{fast:,.0f} instructions per step with `spow: fast` ({fast / libm:.2f}x of newlib `powf`'s "
             f"{libm:,.0f}), {lean:,.0f} with `trig: recurrence` too (medians over one reference period; worst "
-            "cases in the last section); the four signed powers cost 4 x 82 on their own, the rest is the "
-            "controller's own code (reference phase, generators, the law and its `sea_spow` wrapper, and the C "
-            "API's validity word, pending parameter set, bit-pattern finite tests and `_status`)"]
+            "cases in the last section); four <= 4 ulp signed powers take about 4 x 64 of it on their own "
+            "(inlined in the law's loop, exponents prepared by `_set_params`), the rest is the controller's own "
+            "code (reference phase, generators, the law's terms and saturation, and the C API's pending-set "
+            "check, bit-pattern finite test of x and `_status`); the worst-case section says why 400 and 330 "
+            "are out of reach at that accuracy"]
 
 
 def goal_recurrence(sc: dict[str, Any]) -> list[str]:

@@ -37,8 +37,10 @@ VARIANTS = {  # key -> (label, overrides)
 }
 GOALS = {"fast": 400, "lean": 330}  # float worst case, instructions (item 9)
 SPREAD = 1.10  # worst within 10 % of the median
-# Before this work (issue "Deployable C", item 9): median / worst of the float step.
+# Before this work (issue "Deployable C", item 9): median / worst of the float step; and at the
+# previous stop (one called power per term, p split on every call).
 BEFORE = {"fast": (756, 769), "lean": (542, 791)}
+PREVIOUS = {"fast": (640, 642), "lean": (572, 576)}
 
 
 def measure(model_path: Path, scalar: str, key: str, work: Path) -> dict[str, Any]:
@@ -73,7 +75,8 @@ def goals(res: dict[str, Any]) -> list[dict[str, Any]]:
         before = BEFORE[key]
         out.append({"variant": key, "limit": limit, "worst": r["worst"], "median": r["median"],
                     "met": r["worst"] <= limit, "spread": r["worst"] / r["median"],
-                    "spread_met": r["worst"] <= SPREAD * r["median"], "before": before})
+                    "spread_met": r["worst"] <= SPREAD * r["median"], "before": before,
+                    "previous": PREVIOUS[key]})
     return out
 
 
@@ -96,8 +99,8 @@ def markdown(res: dict[str, Any], cmd: str, clock: float, versions: dict[str, st
         label = VARIANTS[g["variant"]][0]
         status = "**met**" if g["met"] else f"**missed** by {g['worst'] - g['limit']} ({g['worst'] / g['limit'] - 1:.0%})"
         rows.append([f"{label}: worst <= {g['limit']}", status,
-                     f"{g['worst']} worst, {g['median']} median (before: {g['before'][1]} worst, "
-                     f"{g['before'][0]} median)"])
+                     f"{g['worst']} worst, {g['median']} median (previous stop: {g['previous'][1]} worst, "
+                     f"{g['previous'][0]} median; before item 9: {g['before'][1]} worst, {g['before'][0]} median)"])
         rows.append([f"{label}: worst within 10 % of the median",
                      "**met**" if g["spread_met"] else "**missed**", f"worst / median = {g['spread']:.3f}"])
     L += _table(["goal", "status", "measured"], rows, "lll")
@@ -136,24 +139,24 @@ def notes(res: dict[str, Any]) -> list[str]:
     lean, fast = f.get("lean"), f.get("fast")
     if lean:
         p = lean["median_profile"]
-        spow = sum(v for k, v in p.items() if "fast_spow" in k)
-        rest = lean["median"] - spow
-        out.append(f"- `spow: fast` + `trig: recurrence`, float: {spow} of the {lean['median']} instructions "
-                   f"are the four fast signed powers ({spow / 4:.0f} each: a 32-row log2 table with a degree-2 "
-                   "polynomial, the exact 12-bit split of p, a degree-6 2^f polynomial, the exponent added in "
-                   f"the bits); the other {rest} are the controller's own code: the reference (96-bit phase "
-                   "advance, table row and remainder polynomials, angle addition), the generators, the law "
-                   "(through the `sea_spow` wrapper, a direct call), and the C API's per-step work "
-                   "(validity word, the pending parameter set under the sequence word, bit-pattern finite "
-                   f"tests of x and u, `_status`). With the rest as it is, the {GOALS['lean']}-instruction goal "
-                   f"would leave {GOALS['lean'] - rest} instructions for all four powers "
-                   f"({(GOALS['lean'] - rest) / 4:.0f} each), where a <= 4 ulp log2/exp2 power takes about 80 on "
-                   "this FPU (FMA would save instructions but not cycles: VFMA takes 3 cycles, VMUL + VADD 2); "
-                   "the goal needs the controller's own code cut too, most of it outside the fast power and "
-                   "the reference.")
-        out.append("- With `spow: fast`, `<name>_spow` hands its argument straight to the fast power, which "
-                   "tests p == 1, the sign, zero and NaN itself (testing them first cost 38 instructions "
-                   "per step, 9.5 per term, for bit-identical results).")
+        law = sum(v for k, v in p.items() if k.endswith("_law"))
+        rest = lean["median"] - law
+        out.append(f"- `spow: fast` + `trig: recurrence`, float: {law} of the {lean['median']} instructions are "
+                   "the law: its four terms in one loop with the fast power inlined (each exponent prepared "
+                   "by `_set_params`: its exact 12-bit split and the bound of the fast path; the power's "
+                   f"constants loaded once per step), about {law / 4:.0f} a term with the saturation of u; "
+                   f"the other {rest} are the step around it: the pending-set check, one bit-pattern test of "
+                   "all of x, the reference (96-bit phase advance, table row and remainder polynomials, angle "
+                   "addition), the generators, the tick and `_status`. A <= 4 ulp log2/exp2 power takes about "
+                   "64 instructions on this FPU (table row, degree-2 log2, the exact product with p, the "
+                   "rounding trick, degree-6 2^f, the exponent bits), so four of them are about 256 of the "
+                   f"{GOALS['lean']}-instruction goal, leaving about {GOALS['lean'] - 256} for the rest of the "
+                   "step, whose reference and generators alone take about 70: the goal is out of reach at "
+                   "the accuracy the fast power must keep (issue 5: <= 4 ulp on every float in [2^-40, 2^40]).")
+        out.append("- This stop's changes, bit-identical u: the prepared exponents and the loop took the "
+                   "float `spow: fast` + `trig: recurrence` median from 572 to 508, the one finiteness test "
+                   "of x and the inline pending-set check (its adoption stays out of line) to 479 "
+                   "(`python bench/step_cost.py --variant generated_lean --scalar float --target m4f`).")
     if fast and lean:
         out.append(f"- `trig: exact` costs {fast['median'] - lean['median']} more per step than the table of "
                    "`trig: recurrence`: newlib `sinf` and `cosf` of |x| <= pi/4 (the quarter turn comes from the "
@@ -161,8 +164,8 @@ def notes(res: dict[str, Any]) -> list[str]:
     out.append("- No variant has a data-dependent slow path left in the period: the re-anchor ticks of "
                "`trig: recurrence` are gone (the table is read every tick), and newlib's argument reduction "
                "is no longer reached. Adversarial inputs cost less than the period's worst tick except a "
-               "subnormal spow argument, which takes the fast power's out-of-line path (+~45 instructions "
-               "per term); non-finite inputs return early.")
+               "subnormal spow argument, which takes the fast power's rare path (+~45 instructions per "
+               "term); non-finite inputs return after the finiteness test.")
     return out
 
 
