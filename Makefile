@@ -28,6 +28,7 @@ demo: $(STAMP)
 # when run as root), then everything else.
 test: firmware-check
 	$(BIN)/lint-imports
+	$(BIN)/mypy
 	$(BIN)/python -m pytest --ignore=tests/firmware
 
 firmware-check: $(STAMP)

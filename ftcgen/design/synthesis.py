@@ -15,7 +15,7 @@ import enum
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
+from typing import Sequence, cast
 
 import numpy as np
 import yaml
@@ -154,7 +154,8 @@ def design_gains(model: Model, closed_loop_poles: Sequence[complex | Sequence[fl
     if (closed_loop_poles is None) == (pattern is None):
         raise InputError("design", "give exactly one of closed_loop_poles or pattern (with bandwidth)")
     if closed_loop_poles is not None:
-        poles = [complex(p) if not isinstance(p, (list, tuple)) else complex(p[0], p[1]) for p in closed_loop_poles]
+        poles = [complex(p[0], p[1]) if isinstance(p, (list, tuple)) else complex(cast(complex, p))  # also "1+2j"
+                 for p in closed_loop_poles]
         return design(model, poles)
     shape = Pattern(pattern)
     if bandwidth == "max":

@@ -78,7 +78,7 @@ def measure_meas(model_path: str | Path, scalar: str, workdir: Path, overrides: 
 def render(name: str, costs: Sequence[MeasCost], clock_mhz: float = DEFAULT_CLOCK_MHZ) -> list[str]:
     """The report's section on ``_step_meas`` (markdown lines), one column per cost."""
     cols = [f"{c.estimator.value} {c.scalar}" for c in costs]
-    rows = [
+    rows: list[list[object]] = [
         ["median `_step_meas` (instructions)", *(int(statistics.median_low(c.meas)) for c in costs)],
         ["worst `_step_meas` over the period (instructions)", *(max(c.meas) for c in costs)],
         ["median `_step` on the same estimate", *(int(statistics.median_low(c.step)) for c in costs)],

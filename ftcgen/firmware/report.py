@@ -96,7 +96,8 @@ def record_loop(model: Model, unit: CUnit, c_file: Path, workdir: Path, ticks: i
     if law is not None:
         r = np.array([law.reference_jet(start_tick + k, exact_time=True) for k in range(ticks)])
         r = r.astype(dtype)
-    x, xhat = trace.measured.astype(dtype), None
+    x: np.ndarray = trace.measured.astype(dtype)
+    xhat: np.ndarray | None = None
     if isinstance(ctrl, MeasuredController):
         x, xhat = np.array(ctrl.samples).astype(dtype), np.array(ctrl.estimates).astype(dtype)
     return Recording(start_tick, x, r, trace.u.astype(dtype), trace.rc.astype(int), xhat)

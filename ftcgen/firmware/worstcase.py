@@ -204,7 +204,7 @@ def render(name: str, scalars: Sequence[str], cases: Sequence[WorstCase], clock_
              f"({TICKS_EACH} ticks each: {', '.join(ADVERSARIAL)}; \"errors\" are x - x* with x* computed on "
              f"the target). Time at {clock_mhz:g} MHz and its share of the {1e3 / rate_hz:g} ms tick: "
              + CYCLES_NOTE, ""]
-    rows = [["median over the period (instructions)", *(c.median for c in cases)],
+    rows: list[list[object]] = [["median over the period (instructions)", *(c.median for c in cases)],
             ["max over the period (instructions)", *(f"{c.period_max} (tick {c.period_argmax})" for c in cases)],
             ["max over adversarial inputs (instructions)",
              *(f"{c.adversarial_max[1]} ({c.adversarial_max[0]})" for c in cases)],

@@ -25,9 +25,9 @@ def controller_key_problems(c: dict[Any, Any]) -> list[InputError]:
         got = f" (got {' and '.join(given)})" if given else ""
         problems.append(InputError("controller", f"give exactly one of K, poles or closed_loop_poles{got}"))
     law = next((m for m in Law if m.value == c.get("law", Law.FTC.value)), None)
-    for key in LAW_KEYS.get(law, ()) if law is not None else ():
-        if key not in c:
-            problems.append(InputError(f"controller.{key}", f"missing (needed by law: {law.value})"))
+    if law is not None:
+        problems += [InputError(f"controller.{key}", f"missing (needed by law: {law.value})")
+                     for key in LAW_KEYS.get(law, ()) if key not in c]
     return problems
 
 

@@ -41,7 +41,7 @@ def check_keys(raw: Any, required: Sequence[str], optional: Sequence[str]) -> No
     if states is not None and isinstance(raw.get("simulation"), dict):
         problems += simulation_key_problems(raw["simulation"], parameters, states)
     input_name = raw.get("input")
-    if states is not None and parameters is not None and _all_names([input_name]) \
+    if states is not None and parameters is not None and isinstance(input_name, str) and _all_names([input_name]) \
             and len({*states, input_name, *parameters}) == len(states) + 1 + len(parameters):
         # the names units may use are only known once they are valid and distinct (else their parser says so)
         problems += units_key_problems(raw.get("units"), unit_names(states, input_name, parameters))

@@ -32,7 +32,7 @@ import uuid
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterator, Union
+from typing import Any, Callable, Generator, Iterator, Union
 
 import numpy as np
 from numpy.typing import NDArray
@@ -226,7 +226,7 @@ def run_distributed(source: BatchSource, config: SimConfig, model: Model, runs: 
     workers = workers if workers is not None else (os.cpu_count() or 1)
     if workers < 1:
         raise InputError("--workers", f"must be >= 1, got {workers}")
-    steps = config.ticks * max(1, int(model.simulation.substeps))
+    steps = config.ticks * max(1, model.simulation.substeps or 1)
     metrics = np.full((runs, len(SIM_METRICS)), np.nan)
     done = np.zeros(runs, dtype=bool)
     start = time.perf_counter()
@@ -290,7 +290,7 @@ def _chunks(runs: int, size: int) -> list[tuple[int, int]]:
 
 
 def _dask_results(client: Any, source: BatchSource, config: SimConfig, model: Model, rows: RowSource,
-                  exact_all: bool, chunks: list[tuple[int, int]]) -> Iterator[tuple[int, NDArray[np.float64]] | None]:
+                  exact_all: bool, chunks: list[tuple[int, int]]) -> Generator[tuple[int, NDArray[np.float64]] | None, None, None]:
     """Submit every chunk, yield (first run, metrics) as they complete (None: none within POLL_S);
     closing cancels the rest."""
     from distributed import as_completed
@@ -317,7 +317,7 @@ def _dask_results(client: Any, source: BatchSource, config: SimConfig, model: Mo
 
 
 def _pool_results(stack: ExitStack, source: BatchSource, config: SimConfig, model: Model, rows: RowSource,
-                  exact_all: bool, chunks: list[tuple[int, int]], workers: int) -> Iterator[tuple[int, NDArray[np.float64]] | None]:
+                  exact_all: bool, chunks: list[tuple[int, int]], workers: int) -> Generator[tuple[int, NDArray[np.float64]] | None, None, None]:
     pool = multiprocessing.get_context("spawn").Pool(workers, initializer=_pool_init, initargs=(source,))
     stack.callback(pool.terminate)
     tasks = ((source, config, model, a, rows(a, b), exact_all) for a, b in chunks)

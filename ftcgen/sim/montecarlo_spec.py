@@ -340,7 +340,7 @@ def plan(path: Path, vary: Sequence[str], samples: int, seed: int = 0, sets: Seq
     def budget(points: int) -> None:  # before any grid value is validated
         runs = points * samples
         check_limit("sweep_points", runs, "--samples")
-        steps = run_ticks(base) * base.simulation.substeps * runs
+        steps = run_ticks(base) * (base.simulation.substeps or 1) * runs
         if steps > limit("sweep_steps"):
             raise over_limit("sweep_steps", "--samples", steps)
 

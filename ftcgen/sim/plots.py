@@ -90,13 +90,13 @@ def closed_loop_figure(runs: Sequence[tuple[str, Trace]], model: Model | None = 
     if model is not None and model.controller.u_limits is not None:
         _limit_lines(axes[2], model.controller.u_limits, [trace.u for _, trace in runs])
     units = model.units if model is not None else None
-    label = units.label if units is not None else (lambda name: name)
+    label_of = units.label if units is not None else (lambda name: name)
     output = names[0]
-    axes[0].set_ylabel(label(output))
+    axes[0].set_ylabel(label_of(output))
     axes[1].set_ylabel(f"error y_r - {output}" + (f" ({units.unit(output)})" if units and units.unit(output) else ""))
-    axes[2].set_ylabel(label(model.input) if model is not None else "u")
+    axes[2].set_ylabel(label_of(model.input) if model is not None else "u")
     for ax, i in zip(axes[3:], extra):
-        ax.set_ylabel(label(names[i]))
+        ax.set_ylabel(label_of(names[i]))
     axes[-1].set_xlabel(f"t ({units.time if units is not None else 's'})")
     for ax in axes:
         ax.grid(True, alpha=0.3)

@@ -122,7 +122,11 @@ def sweep(path: Path, grid: Sequence[str], sets: Sequence[str] = (), jobs: int =
     with stage("", str(path)):
         run_ticks(raw)  # a run too long for the budget never reaches the stiffness guard
     base, note = resolve(raw)
-    built = build_grid(path, sets, base, grid, tree, budget=lambda points: run_ticks(base, runs=points))
+
+    def budget(points: int) -> None:  # before any grid value is validated
+        run_ticks(base, runs=points)
+
+    built = build_grid(path, sets, base, grid, tree, budget=budget)
     with stage("", str(path)):
         config = sim_config(base)
     jobs = worker_count(jobs, len(built.points))

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -245,7 +245,7 @@ def _check_derived_constants(model: Model) -> None:
     scalar, values = model.codegen.scalar, model.parameter_values
 
     def blame(expr: object) -> str:
-        free = getattr(expr, "free_symbols", set())
+        free: set[Any] = getattr(expr, "free_symbols", set())
         names = [p for p in model.parameters if symbol(p) in free]
         return f"parameters.{names[0]}" if names else "parameters"
 

@@ -71,7 +71,7 @@ def place(A: FloatArray, B: FloatArray, poles: Sequence[complex]) -> FloatArray:
     return Kx
 
 
-def gains_from_feedback(model: Model, Kx: Sequence[float], ell: float) -> tuple[float, ...]:
+def gains_from_feedback(model: Model, Kx: Sequence[float] | FloatArray, ell: float) -> tuple[float, ...]:
     """k_i of the model's coordinates that give the state feedback ``Kx`` at ``ell``."""
     n = model.n
     c, G = nominal_chain_weights(model)

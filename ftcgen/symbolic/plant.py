@@ -11,14 +11,17 @@ from __future__ import annotations
 
 import inspect
 from dataclasses import dataclass
-from typing import Callable, Mapping, Sequence
+from typing import Callable, Mapping, Sequence, Union
+
+import numpy as np
+from numpy.typing import NDArray
 
 import sympy as sp
 
 from ftcgen.errors import InputError
 from ftcgen.model import T, Model, symbol, symbol_values
 
-PlantFunction = Callable[[Sequence[float], float], list[float]]
+PlantFunction = Callable[[Union[Sequence[float], NDArray[np.float64]], float], list[float]]
 
 
 @dataclass(frozen=True)
