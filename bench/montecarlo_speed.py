@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Monte Carlo speed on Dask: runs per second per worker against the in-process batch runner, 2 workers against 1.
 
-The 4-second SEA closed loop of ``sea.yaml`` (1 kHz, 10 RK4 substeps, tanh friction),
+The 4-second SEA closed loop of ``sea.yaml`` (1 kHz, tanh friction, the RK4 substeps ``auto`` resolves for the stiffest sampled plant: 16),
 every true-plant parameter drawn from ``rel(0.2)`` (so every run has its own plant: the
 C plant's generic variant, as ``ftcgen montecarlo`` runs it by default). The same
 samples three ways, in ``--rounds`` slices that each run all three ways (the order rotated

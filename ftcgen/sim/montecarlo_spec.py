@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 import re
 import shlex
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 from pathlib import Path
 from typing import Sequence
@@ -42,7 +42,7 @@ from ftcgen.model import Model, ReferenceKind
 from ftcgen.pipeline import model_from_tree
 from ftcgen.sim.batch import SUMMARY_COLUMNS, SimConfig, default_rows, sim_config
 from ftcgen.sim.simulate import run_ticks
-from ftcgen.sim.stiffness import resolve
+from ftcgen.sim.stiffness import resolve, resolve_runs
 from ftcgen.sim.sweep_grid import Binding, Grid, bind_key, build_grid, plant_key
 
 DISTRIBUTIONS = {"normal": ("mu", "sd"), "uniform": ("lo", "hi"), "loguniform": ("lo", "hi"), "rel": ("p",)}
@@ -245,7 +245,7 @@ class Plan:
                 sets += bind_key(plant_key(self.model, name), self.model).overrides(yaml_number(plant[j]))
         if self.noisy:
             sets.append(f"simulation.seed={int(seeds)}")
-        if not any(s.startswith("simulation.substeps=") for s in self.sets):  # auto: resolved once, for the file
+        if not any(s.startswith("simulation.substeps=") for s in self.sets):  # auto: resolved for all the runs
             sets.append(f"simulation.substeps={self.model.simulation.substeps}")
         return shlex.join(["ftcgen", "simulate", str(self.path), *(x for s in sets for x in ("--set", s))])
 
@@ -362,5 +362,8 @@ def plan(path: Path, vary: Sequence[str], samples: int, seed: int = 0, sets: Seq
         for k in (int(np.argmin(column)), int(np.argmax(column))):
             if ends is None or not ends[0] <= column[k] <= ends[1]:
                 _validate(path, tree, sets, v, float(column[k]), f"sample {k} draws")
-    return Plan(Path(path), tuple(sets), base, sim_config(base), built, varied, samples, seed, rules, values, seeds,
-                note)
+    first = Plan(Path(path), tuple(sets), base, sim_config(base), built, varied, samples, seed, rules, values, seeds)
+    # one substep count for every run: the stiffest sampled plant's (a lighter motor, more friction)
+    base, note = resolve_runs(raw, first.rows()[1][:, :len(plant_row(base).folded)])
+    budget(first.points)
+    return replace(first, model=base, config=sim_config(base), note=note)

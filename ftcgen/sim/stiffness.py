@@ -16,9 +16,14 @@ an explicit count that violates it runs as given, with a warning line naming the
 state equation that dominates and the substeps needed. After a ``simulate`` run,
 :func:`recheck` evaluates the same Jacobian at the states and inputs the run actually
 visited (a transient can cross a steep region that neither x0 nor x*(t) touches) and
-warns, in one line, when they needed more substeps than the run had. The guard looks
-at the file's own run; a sweep or Monte Carlo that stiffens the plant per run (a larger
-friction scale) is not re-checked per run.
+warns, in one line, when they needed more substeps than the run had.
+
+A sweep or Monte Carlo changes the true plant per run (parameters, disturbance scales),
+and one stiffer run (a lighter motor, twice the friction) can need more substeps than the
+file's: :func:`resolve_runs` evaluates the same points for every run's folded values (up
+to :data:`RUNS_CHECKED` of them, always including the runs where each value is smallest
+and largest) and resolves ``auto`` for the stiffest, since the C batch runs one substep
+count for all of them.
 """
 
 from __future__ import annotations
@@ -31,17 +36,23 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 import sympy as sp
+from scipy.linalg import matrix_balance
 
 from ftcgen.model import Model, ReferenceKind
 from ftcgen.sim.reference import ReferenceLaw
-from ftcgen.symbolic.plant import true_dynamics, true_values
-from ftcgen.model import symbol_values
+from numpy.typing import NDArray
+
+from ftcgen.symbolic.plant import folded_names, true_dynamics, true_values
+from ftcgen.model import symbol, symbol_values
 
 BOUND = 2.0  # h |lambda|max allowed
 MIN_AUTO = 8
 CAP = 1024
 SAMPLES = 256  # points of the reference over the run
 VISITED = 20_000  # ticks of a finished run re-checked (all of a run up to 20 s at 1 kHz)
+EIG_BATCH = 512  # eigenvalue problems solved at a time
+BOUND_BATCH = 65536  # (run, point) Jacobians evaluated per vectorised call
+RUNS_CHECKED = 16384  # distinct plants of a sweep / Monte Carlo checked at most (besides each value's extremes)
 
 
 @dataclass(frozen=True)
@@ -147,6 +158,106 @@ def resolve(model: Model) -> tuple[Model, str | None]:
         return model, (f"simulation.substeps: warning: {sim.substeps} substeps give h |lambda|max = "
                        f"{dt / sim.substeps * s.lam:.3g} > {BOUND:g} ({where}, |lambda|max = {s.lam:.4g} 1/s); "
                        f"needs {needed} substeps (or auto)")
+    return model, None
+
+
+def _runs_jacobian(model: Model) -> Callable[..., list[Any]]:
+    """The n*n entries of d f / d x of the true plant, NumPy functions of (x, u, folded values)."""
+    xs, u = model.state_symbols, model.input_symbol
+    J = sp.Matrix(true_dynamics(model)).jacobian(xs).replace(sp.DiracDelta, lambda *args: sp.Integer(0))
+    return sp.lambdify([xs, u, [symbol(k) for k in folded_names(model)]], list(J), modules="numpy")
+
+
+def _checked_rows(folded: NDArray[np.float64]) -> tuple[NDArray[np.intp], bool]:
+    """Indices of the distinct rows to check, and whether that is all of them."""
+    _, first = np.unique(folded, axis=0, return_index=True)
+    if len(first) <= RUNS_CHECKED:
+        return np.sort(first), True
+    ends = {int(i) for col in folded.T for i in (np.argmin(col), np.argmax(col))}
+    spread = np.linspace(0, len(folded) - 1, RUNS_CHECKED).round().astype(np.intp)
+    return np.array(sorted(ends | {int(i) for i in spread}), dtype=np.intp), False
+
+
+def runs_stiffness(model: Model, folded: NDArray[np.float64]) -> tuple[Stiffness, int, bool]:
+    """|lambda|max over :func:`_points` for the runs whose folded values are the rows of ``folded``
+    (``symbolic.plant.folded_names`` order); the run where it is largest; whether every run was checked.
+
+    |lambda|max is at most the largest absolute row sum of T^-1 J T for any diagonal T (Gershgorin on a
+    similar matrix; T balances the first run's Jacobians, so the bound is tight): the bound is computed
+    for every run and point, and eigenvalues only for the (run, point) pairs whose bound, largest first,
+    still beats the stiffest pair found."""
+    entries = _runs_jacobian(model)
+    points = _points(model)
+    X = np.array([p[0] for p in points], dtype=np.float64).T
+    U = np.array([p[1] for p in points], dtype=np.float64)
+    n, P = model.n, len(points)
+    values = np.asarray(folded, dtype=np.float64)
+    rows, every = _checked_rows(values)
+
+    def jacobians(run: NDArray[np.intp], at: NDArray[np.intp]) -> NDArray[np.float64]:
+        """(len, n, n): the Jacobian of run ``run[i]`` at point ``at[i]``."""
+        vals = entries(list(X[:, at]), U[at], list(values[run].T))
+        return np.stack([np.broadcast_to(np.asarray(v, dtype=np.float64), run.shape) for v in vals],
+                        axis=-1).reshape(len(run), n, n)
+
+    with np.errstate(all="ignore"):
+        def pairs(flat: NDArray[np.intp]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+            return rows[flat // P], flat % P  # (run, point) of flat index run-major
+
+        first = np.abs(jacobians(*pairs(np.arange(P))))
+        first = np.where(np.isfinite(first), first, 0.0).max(axis=0)
+        scale = np.diag(matrix_balance(first, permute=False)[1]) if np.any(first) else np.ones(n)
+        similar = scale[None, :] / scale[:, None]  # (T^-1 J T)_ij = J_ij t_j / t_i
+        bound = np.empty(len(rows) * P)
+        for lo in range(0, len(bound), BOUND_BATCH):
+            M = jacobians(*pairs(np.arange(lo, min(lo + BOUND_BATCH, len(bound)))))
+            b = (np.abs(M) * similar).sum(axis=2).max(axis=1)
+            bound[lo:lo + BOUND_BATCH] = np.where(np.all(np.isfinite(M), axis=(1, 2)), b, -1.0)
+        best, worst_run = Stiffness(0.0, model.states[-1], None), 0
+        order = np.argsort(-bound, kind="stable")
+        for lo in range(0, len(order), EIG_BATCH):
+            pick = order[lo:lo + EIG_BATCH]
+            pick = pick[bound[pick] > best.lam]
+            if pick.size == 0:
+                break
+            run, at = pairs(pick)
+            M = jacobians(run, at)
+            lam = np.max(np.abs(np.linalg.eigvals(M)), axis=1)
+            k = int(np.argmax(lam))
+            if lam[k] > best.lam:
+                best = Stiffness(float(lam[k]), model.states[int(np.argmax(np.abs(M[k]).sum(axis=1)))],
+                                 points[int(at[k])][2])
+                worst_run = int(run[k])
+    return best, worst_run, every
+
+
+def resolve_runs(model: Model, folded: NDArray[np.float64], what: str = "run") -> tuple[Model, str | None]:
+    """:func:`resolve` for a batch of runs (a sweep's points, a Monte Carlo's samples) that share one substep
+    count: ``auto`` for the stiffest run, or a warning when an explicit count is too few for one of them.
+
+    ``folded``: each run's folded values (the first columns of its plant row, ``codegen.plant_row``).
+    The line says which run (0-based, in the batch's order) needed the most."""
+    sim = model.simulation
+    dt = 1.0 / model.controller.rate_hz
+    s, run, every = runs_stiffness(model, folded)
+    needed = s.needed(dt)
+    scope = "" if every else f" (checked on {RUNS_CHECKED} of the {len(folded)} runs and the extremes of every value)"
+    where = f"{what} {run}, the {s.state} equation, " + ("at x0" if s.t is None else f"along the reference at t = {s.t:.4g} s")
+    if sim.substeps is None:
+        chosen = auto_substeps(needed)
+        own = auto_substeps(stiffness(model).needed(dt))
+        line = None
+        if needed > CAP:
+            line = (f"simulation.substeps: note: auto capped at {CAP}; h |lambda|max <= {BOUND:g} needs {needed} in the "
+                    f"stiffest {what} (|lambda|max = {s.lam:.4g} 1/s, {where}){scope}; RK4 may be unstable there")
+        elif chosen > own:
+            line = (f"simulation.substeps: note: auto gives {chosen} for every {what}, for the stiffest ({where}, "
+                    f"|lambda|max = {s.lam:.4g} 1/s){scope}; the file's own run needs {own}")
+        return dataclasses.replace(model, simulation=dataclasses.replace(sim, substeps=chosen)), line
+    if needed > sim.substeps:
+        return model, (f"simulation.substeps: warning: {sim.substeps} substeps give h |lambda|max = "
+                       f"{dt / sim.substeps * s.lam:.3g} > {BOUND:g} in the stiffest {what} ({where}, |lambda|max = "
+                       f"{s.lam:.4g} 1/s){scope}; needs {needed} substeps (or auto)")
     return model, None
 
 

@@ -23,6 +23,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from ftcgen.codegen.lower_plant import SIM_METRICS, SIM_STATUS
+from ftcgen.codegen.plant_row import plant_row
 from ftcgen.codegen.writer import SignalRecord, signals_to
 from ftcgen.errors import InputError, stage
 from ftcgen.frontend.parse import apply_overrides, read_tree
@@ -32,7 +33,7 @@ from ftcgen.sim.progress import Progress
 from ftcgen.sim.batch import Batch, BatchSpec, Cases, SimConfig, build_batch, make_cases, sim_config, summarize
 from ftcgen.sim.montecarlo_run import POLL_S
 from ftcgen.sim.simulate import run_ticks
-from ftcgen.sim.stiffness import resolve, tell
+from ftcgen.sim.stiffness import resolve, resolve_runs, tell
 from ftcgen.sim.sweep_grid import Axis, Grid, build_grid, point_label
 
 
@@ -127,10 +128,13 @@ def sweep(path: Path, grid: Sequence[str], sets: Sequence[str] = (), jobs: int =
         run_ticks(base, runs=points)
 
     built = build_grid(path, sets, base, grid, tree, budget=budget)
+    gains, plant, seeds = built.rows(base)
+    # one substep count for every point: the stiffest point's (a grid over the plant can stiffen it)
+    base, note = resolve_runs(raw, plant[:, :len(plant_row(base).folded)], "grid point")
+    budget(len(built.points))
     with stage("", str(path)):
         config = sim_config(base)
     jobs = worker_count(jobs, len(built.points))
-    gains, plant, seeds = built.rows(base)
     with tempfile.TemporaryDirectory(prefix="ftcgen-sweep-") as tmp:
         batch = build_batch(base, workdir or Path(tmp))
         cases = make_cases(base, batch.spec, gains, plant, seeds)

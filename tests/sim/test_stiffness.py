@@ -24,7 +24,8 @@ from ftcgen.pipeline import load_model
 from ftcgen.sim.batch import build_batch, default_rows, make_cases, sim_config
 from ftcgen.sim.closedloop import run
 from ftcgen.sim.plant import true_rhs
-from ftcgen.sim.stiffness import BOUND, CAP, auto_substeps, resolve, resolved
+from ftcgen.sim.stiffness import BOUND, CAP, auto_substeps, resolve, resolve_runs, resolved, runs_stiffness, stiffness
+from ftcgen.symbolic.plant import folded_names, true_values
 
 SEA = ROOT / "sea.yaml"
 STIFF = ["simulation.disturbance={dq_m: -0.002*tanh(dq_m/0.002)/m_m}", "simulation.duration=1.0",
@@ -134,3 +135,60 @@ def test_the_run_is_rechecked_along_the_states_it_visited(capsys: pytest.Capture
     advised = load_model(SEA, [*OFF_PATH, f"simulation.substeps={auto_substeps(needed)}"])
     simulate_model(advised, "off.yaml")
     assert capsys.readouterr().err == ""  # at the advised count the visited states are fine
+
+
+# ---------------------------------------------------------------- sweeps and Monte Carlo: one count for all runs
+
+def _folded_row(model: Model, **changes: float) -> np.ndarray:
+    values = {**true_values(model), **changes}
+    return np.array([values[k] for k in folded_names(model)], dtype=np.float64)
+
+
+@pytest.mark.parametrize("path", [SEA, ROOT / "examples" / "pendulum_drive.yaml", ROOT / "examples" / "flexible_joint.yaml"])
+def test_one_run_is_the_files_own_stiffness(path: Path) -> None:
+    model = load_model(path)
+    s, run, every = runs_stiffness(model, _folded_row(model)[None])
+    assert (run, every) == (0, True)
+    assert s.lam == pytest.approx(stiffness(model).lam, rel=1e-12) and s.state == stiffness(model).state
+
+
+def test_the_stiffest_run_sets_auto_and_its_own_resolve_agrees() -> None:
+    """A lighter motor and twice the friction: the batch gets that run's own auto count, more than the file's."""
+    model = load_model(SEA, ["sensors=null"])
+    m_m = true_values(model)["m_m"]
+    rows = np.array([_folded_row(model), _folded_row(model, m_m=0.8 * m_m, **{"disturbance_scale.dq_m": 2.0}),
+                     _folded_row(model, m_m=1.2 * m_m, **{"disturbance_scale.dq_m": 0.0})])
+    chosen, line = resolve_runs(model, rows, "sample")
+    alone = resolve(load_model(SEA, ["sensors=null", f"simulation.parameters={{m_m: {0.8 * m_m!r}}}",
+                                     "simulation.disturbance_scale={dq_m: 2.0}"]))[0]
+    assert chosen.simulation.substeps == alone.simulation.substeps > resolved(model).simulation.substeps
+    assert line is not None and "sample 1," in line and f"the file's own run needs {resolved(model).simulation.substeps}" in line
+    explicit, warning = resolve_runs(load_model(SEA, ["sensors=null", "simulation.substeps=16"]), rows, "sample")
+    assert explicit.simulation.substeps == 16 and warning is not None and "sample 1," in warning
+    assert resolve_runs(model, rows[[0, 2]])[1] is None  # none stiffer than the file's: nothing to say
+
+
+def test_past_the_checked_count_the_extremes_are_still_checked(monkeypatch: pytest.MonkeyPatch) -> None:
+    import ftcgen.sim.stiffness as stiff
+    monkeypatch.setattr(stiff, "RUNS_CHECKED", 8)
+    model = load_model(SEA, ["sensors=null"])
+    rng = np.random.default_rng(1)
+    rows = np.array([_folded_row(model, **{"disturbance_scale.dq_m": float(v)}) for v in rng.uniform(0.0, 1.0, 200)])
+    rows[137, -1] = 3.0  # the stiffest: the largest scale, not among the 8 evenly spread rows
+    s, run, every = runs_stiffness(model, rows)
+    assert (run, every) == (137, False)
+    line = resolve_runs(load_model(SEA, ["sensors=null", "simulation.substeps=16"]), rows)[1]
+    assert line is not None and "checked on 8 of the 200 runs" in line
+
+
+def test_sweep_and_montecarlo_run_at_the_stiffest_runs_count(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from ftcgen.sim.montecarlo_spec import plan
+    from ftcgen.sim.sweep_run import sweep
+    result = sweep(SEA, ["simulation.disturbance_scale.dq_m=0,1,3"], ["sensors=null", "simulation.duration=0.2"],
+                   progress=False, workdir=tmp_path)
+    needed = resolve(load_model(SEA, ["sensors=null", "simulation.disturbance_scale={dq_m: 3.0}"]))[0].simulation.substeps
+    assert result.model.simulation.substeps == needed == 64
+    assert "grid point 2," in capsys.readouterr().err
+    p = plan(SEA, ["simulation.disturbance_scale.dq_m=uniform(1.5, 2)"], 20, sets=["sensors=null"])
+    assert p.model.simulation.substeps == 32 and p.note is not None
+    assert "--set simulation.substeps=32" in p.reproduce(0)
