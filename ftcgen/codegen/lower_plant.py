@@ -21,6 +21,11 @@ The right-hand side comes in two variants:
   into per-run constants, CSE. Used for the rare rows whose folded text has a
   different shape (a term cancels, e.g. a zero damping); agrees to rounding.
 
+Both are printed in lane form (``ftcgen.codegen.lane_form``): the runner integrates
+``LANES`` runs of one variant side by side, every number stored per lane, so the
+call-free arithmetic becomes SIMD code and the libm calls of independent runs
+overlap; each lane's operations are the scalar ones, in the same order.
+
 Every C string is produced here; ``templates/plant.*.jinja`` only loop over them.
 """
 
@@ -34,12 +39,13 @@ from typing import Mapping
 import sympy as sp
 
 from ftcgen.codegen.cunit import CUnit
+from ftcgen.codegen.lane_form import lane_block
 from ftcgen.codegen.plant_row import plant_row, row_values
 from ftcgen.codegen.printer import ExactPrinter, ScalarCPrinter, statements
 from ftcgen.frontend.simulation import MAX_DELAY_TICKS
 from ftcgen.model import Model, Scalar, symbol
 from ftcgen.symbolic.plant import true_dynamics, true_plant
-from ftcgen.symbolic.schedule import schedule
+from ftcgen.symbolic.schedule import Schedule, schedule
 
 # Per-run result slots of <name>_sim_run, in this order (``<NAME>_SIM_M_<KEY>`` in C).
 SIM_METRICS = (
@@ -56,6 +62,11 @@ SIM_METRICS = (
     "last_outside",  # last tick with |y - r| > band |r - y0| (-1: none); valid when r_from = 0
 )
 SIM_STATUS = {"OK": 0, "EPARAM": 1, "DIVERGED": 2}  # <NAME>_SIM_<KEY>, the first slot of every result
+# Runs integrated side by side. RK4 on one run is a chain of dependent operations, and a libm
+# call has a long latency (glibc's tanh, the SEA's friction: ~40 ns): with 8 independent chains
+# the core stays busy (SEA, 10 substeps: 4 lanes 1.02x, 8 lanes 1.21x, 16 lanes 1.20x the
+# scalar runner of 4 lanes) and the SSE2 pairs are full.
+LANES = 8
 
 
 @dataclass(frozen=True)
@@ -72,13 +83,15 @@ class PlantUnit:
     n_params: int
     p_stride: int  # doubles per run in the plant-parameter array (>= 1: no empty arrays)
     n_const_alloc: int  # size of the per-run constant array (>= 1: C99 has no empty arrays)
+    n_folded_alloc: int  # rows of the per-lane folded values (>= 1)
+    lanes: int  # runs integrated side by side (<NAME>_SIM_LANES)
     param_names: tuple[str, ...]  # order of p[] (``plant_row``; Python side only, names never reach the C)
     n_folded: int  # p[0..n_folded-1] enter the right-hand side: true parameters and disturbance scales
     default_params: tuple[float, ...]  # the file's row: true values, actuator, noise levels
     x0: tuple[str, ...]
-    constants_body: tuple[str, ...]  # generic: c[j] = f(p)
-    rhs_body: tuple[str, ...]  # generic: dx[i] = f(p, c, x, u)
-    exact_body: tuple[str, ...]  # exact: dx[i] = f(s, x, u)
+    constants_body: tuple[str, ...]  # generic: c[j] = f(p), once per run
+    generic_lanes: tuple[str, ...]  # generic, lane form: dx->v[i][l] = f(g->p, g->c, x->v, g->u)
+    exact_lanes: tuple[str, ...]  # exact, lane form: dx->v[i][l] = f(g->s, x->v, g->u)
     n_slots_alloc: int
     exact_template: str | None  # lambdify's text with '#' for each Float; None: exact variant unusable
     nominal_slots: tuple[float, ...]  # the slots of the model's own true parameters
@@ -116,21 +129,23 @@ def lower_plant(model: Model, unit: CUnit) -> PlantUnit:
     n = model.n
     row = plant_row(model)
     names = list(row.folded)
+    lanes, active = f"{model.name.upper()}_SIM_LANES", "lanes"
     params = {symbol(p): f"p[{j}]" for j, p in enumerate(names)}
-    states = {s: f"x[{i}]" for i, s in enumerate(model.state_symbols)}
+    states = {s: f"x->v[{i}][l]" for i, s in enumerate(model.state_symbols)}
     consts: dict[sp.Expr, sp.Symbol] = {}
     hoisted = [_hoist(e, set(params), consts) for e in true_dynamics(model)]
     const_syms = {sym: f"c[{j}]" for j, sym in enumerate(consts.values())}
     printer = ScalarCPrinter(Scalar.DOUBLE, params)
     const_sched = schedule((), list(consts), {}, model.codegen.cse)
     constants_body = statements(const_sched, printer, list(const_syms.values()), "double") or ("c[0] = 0.0; /* none */",)
-    printer = ScalarCPrinter(Scalar.DOUBLE, {**params, **const_syms, **states, model.input_symbol: "u"})
+    lane_params = {sym: f"g->{name}[l]" for sym, name in {**params, **const_syms}.items()}
+    printer = ScalarCPrinter(Scalar.DOUBLE, {**lane_params, **states, model.input_symbol: "g->u[l]"})
     rhs_sched = schedule((), hoisted, {}, model.codegen.cse)
-    rhs_body = statements(rhs_sched, printer, [f"dx[{i}]" for i in range(n)], "double")
+    generic_lanes = lane_block(_lane_assignments(rhs_sched, printer, n), lanes, active)
     # No CSE on the exact variant: CSE regroups sums, which would round differently from NumPy.
-    exact = ExactPrinter({**states, model.input_symbol: "u"})
+    exact = _LaneExactPrinter({**states, model.input_symbol: "g->u[l]"})
     plant = true_plant(model)
-    exact_body = tuple(f"dx[{i}] = {exact.doprint(e)};" for i, e in enumerate(plant.exprs))
+    exact_lanes = lane_block([(f"dx->v[{i}][l]", exact.doprint(e)) for i, e in enumerate(plant.exprs)], lanes, active)
     shape, slots = float_literals(plant.source)
     template: str | None = shape
     if len(slots) != len(exact.slots) or any(abs(a - b) > 1e-14 * abs(b) for a, b in zip(exact.slots, slots)):
@@ -150,13 +165,15 @@ def lower_plant(model: Model, unit: CUnit) -> PlantUnit:
         n_params=len(names),
         p_stride=row.width,
         n_const_alloc=max(1, len(consts)),
+        n_folded_alloc=max(1, len(names)),
+        lanes=LANES,
         param_names=row.names,
         n_folded=len(names),
         default_params=row_values(model),
         x0=tuple(lit(v) for v in (sim.x0 if sim.x0 is not None else (0.0,) * n)),
         constants_body=constants_body,
-        rhs_body=rhs_body,
-        exact_body=exact_body,
+        generic_lanes=generic_lanes,
+        exact_lanes=exact_lanes,
         n_slots_alloc=max(1, len(slots)),
         exact_template=template,
         nominal_slots=slots,
@@ -204,6 +221,22 @@ def lower_plant(model: Model, unit: CUnit) -> PlantUnit:
         metrics=SIM_METRICS,
         operation_count=const_sched.operation_count() + rhs_sched.operation_count(),
     )
+
+
+class _LaneExactPrinter(ExactPrinter):
+    """The exact variant with each run's slots in its lane: ``g->s[j][l]``."""
+
+    def _slot(self, value: float) -> str:
+        return f"g->{super()._slot(value)}[l]"
+
+
+def _lane_assignments(sched: Schedule, printer: ScalarCPrinter, n: int) -> list[tuple[str, str]]:
+    """(target, expression) of ``sched`` in lane form: temporaries ``tK[l]``, outputs ``dx->v[i][l]``."""
+    out = []
+    for k, (sym, expr) in enumerate(sched.assignments):
+        printer.names[sym] = f"t{k}[l]"
+        out.append((f"t{k}[l]", printer.doprint(expr)))
+    return out + [(f"dx->v[{i}][l]", printer.doprint(e)) for i, e in zip(range(n), sched.outputs)]
 
 
 def _step_call(name: str, measured: tuple[int, ...]) -> tuple[str, ...]:
