@@ -27,6 +27,7 @@ typedef struct {
     double prev[CHAIN6_N]; /* last raw measurement (quantised, noisy) */
     double filt[CHAIN6_N]; /* low-pass state of each velocity estimate */
     const double *sd; /* noise standard deviation per state, from the run's row (0: no draw) */
+    int noisy; /* some sd is not 0 (decided once per run) */
     int first;
     chain6_sim_rng rng;
 } chain6_sim_sensors;
@@ -67,13 +68,24 @@ double chain6_sim_gauss(chain6_sim_rng *r)
     return a * q;
 }
 
-/* The true plant of one run: NumPy's folded expression (exact) or run-time parameters (generic). */
+/* Runs advance in groups of CHAIN6_SIM_LANES of one variant (exact or generic): RK4 on one
+ * run is a chain of dependent operations, libm calls included, so integrating independent
+ * runs side by side lets the CPU overlap them. Every number is kept per lane ([...][l]);
+ * the call-free arithmetic then compiles to SIMD code, each lane's operations unchanged.
+ * A lane without a run repeats lane 0's numbers and skips the calls. */
+#define CHAIN6_SIM_LANES 8
+
 typedef struct {
-    const double *s; /* exact: the float literals NumPy evaluates, in its order */
-    const double *p; /* generic: true parameter values                       */
-    double c[CHAIN6_SIM_NC]; /* generic: parameter-only subexpressions, once per run */
-    int exact;
-} chain6_sim_plant;
+    double v[CHAIN6_N][CHAIN6_SIM_LANES];
+} chain6_sim_vec; /* one state vector per lane */
+
+/* What the right-hand side reads besides x: each run's numbers, fixed for the run or the tick. */
+typedef struct {
+    double u[CHAIN6_SIM_LANES]; /* plant input held over this tick */
+    double s[CHAIN6_SIM_NS][CHAIN6_SIM_LANES]; /* exact: the float literals NumPy evaluates, in its order */
+    double p[5][CHAIN6_SIM_LANES]; /* generic: true values and disturbance scales */
+    double c[CHAIN6_SIM_NC][CHAIN6_SIM_LANES]; /* generic: parameter-only subexpressions, once per run */
+} chain6_sim_rows;
 
 static void chain6_sim_constants(const double *p, double c[CHAIN6_SIM_NC])
 {
@@ -82,61 +94,159 @@ static void chain6_sim_constants(const double *p, double c[CHAIN6_SIM_NC])
     (void)p;
 }
 
-/* dx = f(x, u) as lambdify prints it for this run's true values (model dynamics + disturbance). */
-static void chain6_sim_f_exact(const double *s, const double x[CHAIN6_N], double u,
-                        double dx[CHAIN6_N])
+/* Lane l of a group: run row p (and slots s, exact) as the right-hand side reads them. */
+static void chain6_sim_rows_set(chain6_sim_rows *g, size_t l, const double *p, const double *s)
 {
-    dx[0] = x[1] + s[0]*sin(x[0]);
-    dx[1] = s[1]*pow(x[0], 2.0) + s[2]*x[2] - s[3]*tanh(x[1]);
-    dx[2] = s[4]*x[1]*exp(-pow(x[0], 2.0)) + x[3];
-    dx[3] = s[5]*pow(x[2], 2.0) + x[4] + s[6]*sin(x[2])*cos(x[0]);
-    dx[4] = s[7]*x[5] - s[8]*tanh(x[1] - x[3]);
-    dx[5] = 3.0*u + s[9]*x[0]*x[4] + s[10]*sin(x[5]);
-    (void)s;
+    double c[CHAIN6_SIM_NC];
+    int j;
+    chain6_sim_constants(p, c);
+    for (j = 0; j < CHAIN6_SIM_NC; ++j) {
+        g->c[j][l] = c[j];
+    }
+    for (j = 0; j < 5; ++j) {
+        g->p[j][l] = p[j];
+    }
+    for (j = 0; j < CHAIN6_SIM_NS; ++j) {
+        g->s[j][l] = s != NULL ? s[j] : 0.0;
+    }
+}
+
+/* Lanes from..LANES-1 hold no run: they repeat lane 0's numbers (finite, never read back). */
+static void chain6_sim_rows_pad(chain6_sim_rows *g, size_t from)
+{
+    size_t l;
+    int j;
+    for (l = from; l < CHAIN6_SIM_LANES; ++l) {
+        for (j = 0; j < CHAIN6_SIM_NC; ++j) {
+            g->c[j][l] = g->c[j][0];
+        }
+        for (j = 0; j < 5; ++j) {
+            g->p[j][l] = g->p[j][0];
+        }
+        for (j = 0; j < CHAIN6_SIM_NS; ++j) {
+            g->s[j][l] = g->s[j][0];
+        }
+    }
+}
+
+/* dx = f(x, u) in every lane as lambdify prints it for each run's true values (model
+ * dynamics + disturbance); the calls only in the first `lanes` lanes. */
+static inline void chain6_sim_f_exact(const chain6_sim_rows *restrict g, const chain6_sim_vec *restrict x,
+                        chain6_sim_vec *restrict dx, size_t lanes)
+{
+    double fa4_0[CHAIN6_SIM_LANES], fa8_0[CHAIN6_SIM_LANES], fc0[CHAIN6_SIM_LANES], fc1[CHAIN6_SIM_LANES], fc2[CHAIN6_SIM_LANES], fc3[CHAIN6_SIM_LANES], fc4[CHAIN6_SIM_LANES], fc5[CHAIN6_SIM_LANES], fc6[CHAIN6_SIM_LANES], fc7[CHAIN6_SIM_LANES], fc8[CHAIN6_SIM_LANES], fc9[CHAIN6_SIM_LANES];
+    size_t l;
+    for (l = 0; l < CHAIN6_SIM_LANES; ++l) {
+        fa8_0[l] = x->v[1][l] - x->v[3][l];
+    }
+    for (l = 0; l < lanes; ++l) {
+        fc0[l] = sin(x->v[0][l]);
+        fc1[l] = pow(x->v[0][l], 2.0);
+        fc2[l] = tanh(x->v[1][l]);
+        fc3[l] = pow(x->v[0][l], 2.0);
+        fc5[l] = pow(x->v[2][l], 2.0);
+        fc6[l] = sin(x->v[2][l]);
+        fc7[l] = cos(x->v[0][l]);
+        fc8[l] = tanh(fa8_0[l]);
+        fc9[l] = sin(x->v[5][l]);
+    }
+    for (l = lanes; l < CHAIN6_SIM_LANES; ++l) { /* no run in this lane: no call */
+        fc0[l] = x->v[0][l];
+        fc1[l] = x->v[0][l];
+        fc2[l] = x->v[1][l];
+        fc3[l] = x->v[0][l];
+        fc5[l] = x->v[2][l];
+        fc6[l] = x->v[2][l];
+        fc7[l] = x->v[0][l];
+        fc8[l] = fa8_0[l];
+        fc9[l] = x->v[5][l];
+    }
+    for (l = 0; l < CHAIN6_SIM_LANES; ++l) {
+        dx->v[0][l] = x->v[1][l] + g->s[0][l]*fc0[l];
+        dx->v[1][l] = g->s[1][l]*fc1[l] + g->s[2][l]*x->v[2][l] - g->s[3][l]*fc2[l];
+        fa4_0[l] = -fc3[l];
+        dx->v[3][l] = g->s[5][l]*fc5[l] + x->v[4][l] + g->s[6][l]*fc6[l]*fc7[l];
+        dx->v[4][l] = g->s[7][l]*x->v[5][l] - g->s[8][l]*fc8[l];
+        dx->v[5][l] = 3.0*g->u[l] + g->s[9][l]*x->v[0][l]*x->v[4][l] + g->s[10][l]*fc9[l];
+    }
+    for (l = 0; l < lanes; ++l) {
+        fc4[l] = exp(fa4_0[l]);
+    }
+    for (l = lanes; l < CHAIN6_SIM_LANES; ++l) { /* no run in this lane: no call */
+        fc4[l] = fa4_0[l];
+    }
+    for (l = 0; l < CHAIN6_SIM_LANES; ++l) {
+        dx->v[2][l] = g->s[4][l]*x->v[1][l]*fc4[l] + x->v[3][l];
+    }
+    (void)g;
     (void)x;
-    (void)u;
+    (void)lanes;
 }
 
 /* The same f with run-time parameters p and per-run constants c. */
-static void chain6_sim_f_generic(const double *p, const double c[CHAIN6_SIM_NC],
-                          const double x[CHAIN6_N], double u, double dx[CHAIN6_N])
+static inline void chain6_sim_f_generic(const chain6_sim_rows *restrict g, const chain6_sim_vec *restrict x,
+                          chain6_sim_vec *restrict dx, size_t lanes)
 {
-    const double t0 = (x[0]*x[0]);
-    dx[0] = p[0]*sin(x[0]) + x[1];
-    dx[1] = p[1]*t0 + p[3]*x[2] + c[0]*tanh(x[1]);
-    dx[2] = p[0]*x[1]*exp(-t0) + x[3];
-    dx[3] = p[1]*(x[2]*x[2]) + p[2]*sin(x[2])*cos(x[0]) + x[4];
-    dx[4] = p[4]*x[5] + c[1]*tanh(x[1] - x[3]);
-    dx[5] = p[0]*sin(x[5]) + p[2]*x[0]*x[4] + 3.0*u;
-    (void)p;
-    (void)c;
-    (void)x;
-    (void)u;
-}
-
-static void chain6_sim_plant_init(chain6_sim_plant *pl, const double *p, const double *s)
-{
-    pl->p = p;
-    pl->s = s;
-    pl->exact = s != NULL;
-    chain6_sim_constants(p, pl->c);
-}
-
-static void chain6_sim_f(const chain6_sim_plant *pl, const double x[CHAIN6_N], double u,
-                  double dx[CHAIN6_N])
-{
-    if (pl->exact) {
-        chain6_sim_f_exact(pl->s, x, u, dx);
-    } else {
-        chain6_sim_f_generic(pl->p, pl->c, x, u, dx);
+    double fa2_0[CHAIN6_SIM_LANES], fa5_0[CHAIN6_SIM_LANES], fc0[CHAIN6_SIM_LANES], fc1[CHAIN6_SIM_LANES], fc2[CHAIN6_SIM_LANES], fc3[CHAIN6_SIM_LANES], fc4[CHAIN6_SIM_LANES], fc5[CHAIN6_SIM_LANES], fc6[CHAIN6_SIM_LANES], t0[CHAIN6_SIM_LANES];
+    size_t l;
+    for (l = 0; l < CHAIN6_SIM_LANES; ++l) {
+        t0[l] = (x->v[0][l]*x->v[0][l]);
+        fa2_0[l] = -t0[l];
+        fa5_0[l] = x->v[1][l] - x->v[3][l];
     }
+    for (l = 0; l < lanes; ++l) {
+        fc0[l] = sin(x->v[0][l]);
+        fc1[l] = tanh(x->v[1][l]);
+        fc2[l] = exp(fa2_0[l]);
+        fc3[l] = sin(x->v[2][l]);
+        fc4[l] = cos(x->v[0][l]);
+        fc5[l] = tanh(fa5_0[l]);
+        fc6[l] = sin(x->v[5][l]);
+    }
+    for (l = lanes; l < CHAIN6_SIM_LANES; ++l) { /* no run in this lane: no call */
+        fc0[l] = x->v[0][l];
+        fc1[l] = x->v[1][l];
+        fc2[l] = fa2_0[l];
+        fc3[l] = x->v[2][l];
+        fc4[l] = x->v[0][l];
+        fc5[l] = fa5_0[l];
+        fc6[l] = x->v[5][l];
+    }
+    for (l = 0; l < CHAIN6_SIM_LANES; ++l) {
+        dx->v[0][l] = g->p[0][l]*fc0[l] + x->v[1][l];
+        dx->v[1][l] = g->p[1][l]*t0[l] + g->p[3][l]*x->v[2][l] + g->c[0][l]*fc1[l];
+        dx->v[2][l] = g->p[0][l]*x->v[1][l]*fc2[l] + x->v[3][l];
+        dx->v[3][l] = g->p[1][l]*(x->v[2][l]*x->v[2][l]) + g->p[2][l]*fc3[l]*fc4[l] + x->v[4][l];
+        dx->v[4][l] = g->p[4][l]*x->v[5][l] + g->c[1][l]*fc5[l];
+        dx->v[5][l] = g->p[0][l]*fc6[l] + g->p[2][l]*x->v[0][l]*x->v[4][l] + 3.0*g->u[l];
+    }
+    (void)g;
+    (void)x;
+    (void)lanes;
 }
 
 void chain6_sim_rhs(const double *p, const double *s, const double *x, double u, double *dx)
 {
-    chain6_sim_plant pl;
-    chain6_sim_plant_init(&pl, p, s);
-    chain6_sim_f(&pl, x, u, dx);
+    chain6_sim_rows g;
+    chain6_sim_vec xv, dv;
+    size_t l;
+    int i;
+    chain6_sim_rows_set(&g, 0u, p, s);
+    chain6_sim_rows_pad(&g, 1u);
+    for (l = 0; l < CHAIN6_SIM_LANES; ++l) {
+        g.u[l] = u;
+        for (i = 0; i < CHAIN6_N; ++i) {
+            xv.v[i][l] = x[i];
+        }
+    }
+    if (s != NULL) {
+        chain6_sim_f_exact(&g, &xv, &dv, 1u);
+    } else {
+        chain6_sim_f_generic(&g, &xv, &dv, 1u);
+    }
+    for (i = 0; i < CHAIN6_N; ++i) {
+        dx[i] = dv.v[i][0];
+    }
 }
 
 /* Measure the true x: noise, quantisation, then velocity estimates from the raw
@@ -149,12 +259,14 @@ static void chain6_sim_measure(chain6_sim_sensors *s, const double x[CHAIN6_N],
     for (i = 0; i < CHAIN6_N; ++i) {
         raw[i] = x[i];
     }
-    if (s->sd[0] != 0.0) { raw[0] += s->sd[0] * chain6_sim_gauss(&s->rng); }
-    if (s->sd[1] != 0.0) { raw[1] += s->sd[1] * chain6_sim_gauss(&s->rng); }
-    if (s->sd[2] != 0.0) { raw[2] += s->sd[2] * chain6_sim_gauss(&s->rng); }
-    if (s->sd[3] != 0.0) { raw[3] += s->sd[3] * chain6_sim_gauss(&s->rng); }
-    if (s->sd[4] != 0.0) { raw[4] += s->sd[4] * chain6_sim_gauss(&s->rng); }
-    if (s->sd[5] != 0.0) { raw[5] += s->sd[5] * chain6_sim_gauss(&s->rng); }
+    if (s->noisy) {
+        if (s->sd[0] != 0.0) { raw[0] += s->sd[0] * chain6_sim_gauss(&s->rng); }
+        if (s->sd[1] != 0.0) { raw[1] += s->sd[1] * chain6_sim_gauss(&s->rng); }
+        if (s->sd[2] != 0.0) { raw[2] += s->sd[2] * chain6_sim_gauss(&s->rng); }
+        if (s->sd[3] != 0.0) { raw[3] += s->sd[3] * chain6_sim_gauss(&s->rng); }
+        if (s->sd[4] != 0.0) { raw[4] += s->sd[4] * chain6_sim_gauss(&s->rng); }
+        if (s->sd[5] != 0.0) { raw[5] += s->sd[5] * chain6_sim_gauss(&s->rng); }
+    }
     for (i = 0; i < CHAIN6_N; ++i) {
         m[i] = raw[i];
     }
@@ -167,13 +279,10 @@ static void chain6_sim_measure(chain6_sim_sensors *s, const double x[CHAIN6_N],
     }
 }
 
-/* One run's whole state. Runs advance in groups of CHAIN6_SIM_LANES: RK4 on one run
- * is a chain of dependent operations (latency bound), so integrating independent
- * runs side by side lets the CPU overlap them; each run's arithmetic is unchanged. */
+/* One run's whole state (its plant numbers are lane l of the group's rows). */
 typedef struct {
     chain6_ctrl ctrl;
     chain6_sim_sensors sens;
-    chain6_sim_plant pl;
     double x[CHAIN6_N]; /* true state at the current tick */
     double hold; /* plant input held over the coming period: gain * (u of tick k - delay) + bias, or 0 */
     double gain, bias; /* the true actuator of this run */
@@ -186,43 +295,49 @@ typedef struct {
     int entered; /* the output has been in the settling band (set-point ISE) */
 } chain6_sim_lane;
 
-#define CHAIN6_SIM_LANES 4
+/* RK4 stage j evaluates f at x + step[j] * k_(j-1) (stage 0 at x itself), as NumPy forms 0.5 * h and h. */
+static const double chain6_sim_step[4] = { 0.0, 6.25e-05, 6.25e-05, 0.000125 };
 
-static void chain6_sim_advance(chain6_sim_lane *lane, size_t lanes)
+static void chain6_sim_advance(chain6_sim_rows *g, chain6_sim_lane *lane, size_t lanes, int exact)
 {
-    double k1[CHAIN6_SIM_LANES][CHAIN6_N], k2[CHAIN6_SIM_LANES][CHAIN6_N];
-    double k3[CHAIN6_SIM_LANES][CHAIN6_N], k4[CHAIN6_SIM_LANES][CHAIN6_N];
-    double xt[CHAIN6_SIM_LANES][CHAIN6_N];
+    chain6_sim_vec x, xt, k[4];
     size_t l;
-    int s, i;
+    int s, j, i;
+    for (l = 0; l < CHAIN6_SIM_LANES; ++l) {
+        const chain6_sim_lane *ln = &lane[l < lanes ? l : 0u];
+        for (i = 0; i < CHAIN6_N; ++i) {
+            x.v[i][l] = ln->x[i];
+        }
+        g->u[l] = ln->hold;
+    }
     /* 8 classical RK4 substeps with u held, the update written as NumPy
      * evaluates x + (h / 6) * (k1 + 2 k2 + 2 k3 + k4). */
     for (s = 0; s < 8; ++s) {
-        for (l = 0; l < lanes; ++l) {
-            chain6_sim_f(&lane[l].pl, lane[l].x, lane[l].hold, k1[l]);
-        }
-        for (l = 0; l < lanes; ++l) {
-            for (i = 0; i < CHAIN6_N; ++i) {
-                xt[l][i] = lane[l].x[i] + 6.25e-05 * k1[l][i];
+        for (j = 0; j < 4; ++j) {
+            const chain6_sim_vec *at = &x;
+            if (j > 0) {
+                for (i = 0; i < CHAIN6_N; ++i) {
+                    for (l = 0; l < CHAIN6_SIM_LANES; ++l) {
+                        xt.v[i][l] = x.v[i][l] + chain6_sim_step[j] * k[j - 1].v[i][l];
+                    }
+                }
+                at = &xt;
             }
-            chain6_sim_f(&lane[l].pl, xt[l], lane[l].hold, k2[l]);
-        }
-        for (l = 0; l < lanes; ++l) {
-            for (i = 0; i < CHAIN6_N; ++i) {
-                xt[l][i] = lane[l].x[i] + 6.25e-05 * k2[l][i];
+            if (exact) {
+                chain6_sim_f_exact(g, at, &k[j], lanes);
+            } else {
+                chain6_sim_f_generic(g, at, &k[j], lanes);
             }
-            chain6_sim_f(&lane[l].pl, xt[l], lane[l].hold, k3[l]);
         }
-        for (l = 0; l < lanes; ++l) {
-            for (i = 0; i < CHAIN6_N; ++i) {
-                xt[l][i] = lane[l].x[i] + 0.000125 * k3[l][i];
+        for (i = 0; i < CHAIN6_N; ++i) {
+            for (l = 0; l < CHAIN6_SIM_LANES; ++l) {
+                x.v[i][l] = x.v[i][l] + 2.0833333333333333e-05 * (k[0].v[i][l] + 2.0 * k[1].v[i][l] + 2.0 * k[2].v[i][l] + k[3].v[i][l]);
             }
-            chain6_sim_f(&lane[l].pl, xt[l], lane[l].hold, k4[l]);
         }
-        for (l = 0; l < lanes; ++l) {
-            for (i = 0; i < CHAIN6_N; ++i) {
-                lane[l].x[i] = lane[l].x[i] + 2.0833333333333333e-05 * (k1[l][i] + 2.0 * k2[l][i] + 2.0 * k3[l][i] + k4[l][i]);
-            }
+    }
+    for (l = 0; l < lanes; ++l) {
+        for (i = 0; i < CHAIN6_N; ++i) {
+            lane[l].x[i] = x.v[i][l];
         }
     }
 }
@@ -236,8 +351,7 @@ static void chain6_sim_nan_rows(double *trace, size_t from, size_t ticks)
 }
 
 static void chain6_sim_start(chain6_sim_lane *ln, const chain6_sim_config *cfg,
-                      const double *gains, const double *p, const double *s, uint64_t seed,
-                      double *metrics, double *trace)
+                      const double *gains, const double *p, uint64_t seed, double *metrics, double *trace)
 {
     chain6_params prm;
     int i;
@@ -246,13 +360,16 @@ static void chain6_sim_start(chain6_sim_lane *ln, const chain6_sim_config *cfg,
     }
     ln->metrics = metrics;
     ln->trace = trace;
-    chain6_sim_plant_init(&ln->pl, p, s);
     for (i = 0; i < CHAIN6_N; ++i) {
         ln->x[i] = chain6_sim_x0[i];
         ln->sens.prev[i] = 0.0;
         ln->sens.filt[i] = 0.0;
     }
     ln->sens.sd = p + 8;
+    ln->sens.noisy = 0;
+    for (i = 0; i < CHAIN6_N; ++i) {
+        ln->sens.noisy = ln->sens.noisy || ln->sens.sd[i] != 0.0;
+    }
     ln->sens.first = 1;
     ln->gain = p[5];
     ln->bias = p[6];
@@ -306,11 +423,15 @@ static void chain6_sim_tick(chain6_sim_lane *ln, const chain6_sim_config *cfg, s
     }
     rc = chain6_step(&ln->ctrl, xm, &uc);
     u = (double)uc;
-    ln->ring[k % CHAIN6_SIM_RING] = u;
-    if (k >= ln->delay) {
-        ln->hold = ln->gain * ln->ring[(k - ln->delay) % CHAIN6_SIM_RING] + ln->bias;
+    if (ln->delay == 0u) {
+        ln->hold = ln->gain * u + ln->bias; /* no delay: the ring is not needed */
     } else {
-        ln->hold = 0.0; /* no computed u has reached the plant yet */
+        ln->ring[k % CHAIN6_SIM_RING] = u;
+        if (k >= ln->delay) {
+            ln->hold = ln->gain * ln->ring[(k - ln->delay) % CHAIN6_SIM_RING] + ln->bias;
+        } else {
+            ln->hold = 0.0; /* no computed u has reached the plant yet */
+        }
     }
     ln->bad_rc += (rc != CHAIN6_OK) ? 1u : 0u;
     ln->u_peak = fabs(u) > ln->u_peak ? fabs(u) : ln->u_peak;
@@ -384,18 +505,22 @@ static void chain6_sim_finish(const chain6_sim_lane *ln, const chain6_sim_config
     }
 }
 
-/* Up to LANES runs from row 0 of each array, in lockstep. */
-static void chain6_sim_group(const chain6_sim_config *cfg, size_t lanes, const double *gains,
-                      const double *p, const double *s, const int *exact, const uint64_t *seeds,
+/* Runs idx[0..lanes-1] of the batch's arrays, all of one variant (exact: slots s), in lockstep. */
+static void chain6_sim_group(const chain6_sim_config *cfg, const size_t *idx, size_t lanes, int exact,
+                      const double *gains, const double *p, const double *s, const uint64_t *seeds,
                       double *metrics, double *trace)
 {
     chain6_sim_lane lane[CHAIN6_SIM_LANES];
+    chain6_sim_rows g;
     size_t l, k;
     for (l = 0; l < lanes; ++l) {
-        chain6_sim_start(&lane[l], cfg, gains + l * CHAIN6_SIM_NG, p + l * CHAIN6_SIM_NP,
-                      exact[l] ? s + l * CHAIN6_SIM_NS : NULL, seeds[l], metrics + l * CHAIN6_SIM_NM,
-                      trace != NULL ? trace + l * cfg->ticks * CHAIN6_SIM_NT : NULL);
+        const size_t j = idx[l];
+        const double *row = p + j * CHAIN6_SIM_NP, *slots = exact ? s + j * CHAIN6_SIM_NS : NULL;
+        chain6_sim_start(&lane[l], cfg, gains + j * CHAIN6_SIM_NG, row, seeds[j],
+                      metrics + j * CHAIN6_SIM_NM, trace != NULL ? trace + j * cfg->ticks * CHAIN6_SIM_NT : NULL);
+        chain6_sim_rows_set(&g, l, row, slots);
     }
+    chain6_sim_rows_pad(&g, lanes);
     for (k = 0; k < cfg->ticks; ++k) {
         for (l = 0; l < lanes; ++l) {
             if (lane[l].live) {
@@ -405,7 +530,7 @@ static void chain6_sim_group(const chain6_sim_config *cfg, size_t lanes, const d
         if (k + 1u == cfg->ticks) {
             break; /* the state after the last tick is never looked at */
         }
-        chain6_sim_advance(lane, lanes);
+        chain6_sim_advance(&g, lane, lanes, exact);
         for (l = 0; l < lanes; ++l) {
             if (lane[l].live) {
                 chain6_sim_check(&lane[l], cfg, k);
@@ -420,20 +545,29 @@ static void chain6_sim_group(const chain6_sim_config *cfg, size_t lanes, const d
 int chain6_sim_run(const chain6_sim_config *cfg, const double *gains, const double *p,
                  const double *s, uint64_t seed, double *metrics, double *trace)
 {
-    const int exact = s != NULL;
-    chain6_sim_group(cfg, 1u, gains, p, s, &exact, &seed, metrics, trace);
+    const size_t idx = 0u;
+    chain6_sim_group(cfg, &idx, 1u, s != NULL, gains, p, s, &seed, metrics, trace);
     return (int)metrics[CHAIN6_SIM_M_STATUS];
 }
 
+/* Runs are grouped by variant in the order given (a run's numbers never depend on its group). */
 void chain6_sim_batch(const chain6_sim_config *cfg, size_t count, const double *gains,
                     const double *p, const double *s, const int *exact, const uint64_t *seeds,
                     double *metrics, double *trace)
 {
-    size_t j;
-    for (j = 0; j < count; j += CHAIN6_SIM_LANES) {
-        const size_t lanes = count - j < CHAIN6_SIM_LANES ? count - j : CHAIN6_SIM_LANES;
-        chain6_sim_group(cfg, lanes, gains + j * CHAIN6_SIM_NG, p + j * CHAIN6_SIM_NP,
-                      s + j * CHAIN6_SIM_NS, exact + j, seeds + j, metrics + j * CHAIN6_SIM_NM,
-                      trace != NULL ? trace + j * cfg->ticks * CHAIN6_SIM_NT : NULL);
+    size_t idx[2][CHAIN6_SIM_LANES], fill[2] = {0u, 0u}, j;
+    int v;
+    for (j = 0; j < count; ++j) {
+        v = exact[j] != 0;
+        idx[v][fill[v]++] = j;
+        if (fill[v] == CHAIN6_SIM_LANES) {
+            chain6_sim_group(cfg, idx[v], fill[v], v, gains, p, s, seeds, metrics, trace);
+            fill[v] = 0u;
+        }
+    }
+    for (v = 0; v < 2; ++v) {
+        if (fill[v] > 0u) {
+            chain6_sim_group(cfg, idx[v], fill[v], v, gains, p, s, seeds, metrics, trace);
+        }
     }
 }

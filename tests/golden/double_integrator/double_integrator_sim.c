@@ -23,6 +23,7 @@ typedef struct {
     double prev[DOUBLE_INTEGRATOR_N]; /* last raw measurement (quantised, noisy) */
     double filt[DOUBLE_INTEGRATOR_N]; /* low-pass state of each velocity estimate */
     const double *sd; /* noise standard deviation per state, from the run's row (0: no draw) */
+    int noisy; /* some sd is not 0 (decided once per run) */
     int first;
     double_integrator_sim_rng rng;
 } double_integrator_sim_sensors;
@@ -63,13 +64,24 @@ double double_integrator_sim_gauss(double_integrator_sim_rng *r)
     return a * q;
 }
 
-/* The true plant of one run: NumPy's folded expression (exact) or run-time parameters (generic). */
+/* Runs advance in groups of DOUBLE_INTEGRATOR_SIM_LANES of one variant (exact or generic): RK4 on one
+ * run is a chain of dependent operations, libm calls included, so integrating independent
+ * runs side by side lets the CPU overlap them. Every number is kept per lane ([...][l]);
+ * the call-free arithmetic then compiles to SIMD code, each lane's operations unchanged.
+ * A lane without a run repeats lane 0's numbers and skips the calls. */
+#define DOUBLE_INTEGRATOR_SIM_LANES 8
+
 typedef struct {
-    const double *s; /* exact: the float literals NumPy evaluates, in its order */
-    const double *p; /* generic: true parameter values                       */
-    double c[DOUBLE_INTEGRATOR_SIM_NC]; /* generic: parameter-only subexpressions, once per run */
-    int exact;
-} double_integrator_sim_plant;
+    double v[DOUBLE_INTEGRATOR_N][DOUBLE_INTEGRATOR_SIM_LANES];
+} double_integrator_sim_vec; /* one state vector per lane */
+
+/* What the right-hand side reads besides x: each run's numbers, fixed for the run or the tick. */
+typedef struct {
+    double u[DOUBLE_INTEGRATOR_SIM_LANES]; /* plant input held over this tick */
+    double s[DOUBLE_INTEGRATOR_SIM_NS][DOUBLE_INTEGRATOR_SIM_LANES]; /* exact: the float literals NumPy evaluates, in its order */
+    double p[1][DOUBLE_INTEGRATOR_SIM_LANES]; /* generic: true values and disturbance scales */
+    double c[DOUBLE_INTEGRATOR_SIM_NC][DOUBLE_INTEGRATOR_SIM_LANES]; /* generic: parameter-only subexpressions, once per run */
+} double_integrator_sim_rows;
 
 static void double_integrator_sim_constants(const double *p, double c[DOUBLE_INTEGRATOR_SIM_NC])
 {
@@ -77,52 +89,92 @@ static void double_integrator_sim_constants(const double *p, double c[DOUBLE_INT
     (void)p;
 }
 
-/* dx = f(x, u) as lambdify prints it for this run's true values (model dynamics + disturbance). */
-static void double_integrator_sim_f_exact(const double *s, const double x[DOUBLE_INTEGRATOR_N], double u,
-                        double dx[DOUBLE_INTEGRATOR_N])
+/* Lane l of a group: run row p (and slots s, exact) as the right-hand side reads them. */
+static void double_integrator_sim_rows_set(double_integrator_sim_rows *g, size_t l, const double *p, const double *s)
 {
-    dx[0] = x[1];
-    dx[1] = s[0]*u;
-    (void)s;
+    double c[DOUBLE_INTEGRATOR_SIM_NC];
+    int j;
+    double_integrator_sim_constants(p, c);
+    for (j = 0; j < DOUBLE_INTEGRATOR_SIM_NC; ++j) {
+        g->c[j][l] = c[j];
+    }
+    for (j = 0; j < 1; ++j) {
+        g->p[j][l] = p[j];
+    }
+    for (j = 0; j < DOUBLE_INTEGRATOR_SIM_NS; ++j) {
+        g->s[j][l] = s != NULL ? s[j] : 0.0;
+    }
+}
+
+/* Lanes from..LANES-1 hold no run: they repeat lane 0's numbers (finite, never read back). */
+static void double_integrator_sim_rows_pad(double_integrator_sim_rows *g, size_t from)
+{
+    size_t l;
+    int j;
+    for (l = from; l < DOUBLE_INTEGRATOR_SIM_LANES; ++l) {
+        for (j = 0; j < DOUBLE_INTEGRATOR_SIM_NC; ++j) {
+            g->c[j][l] = g->c[j][0];
+        }
+        for (j = 0; j < 1; ++j) {
+            g->p[j][l] = g->p[j][0];
+        }
+        for (j = 0; j < DOUBLE_INTEGRATOR_SIM_NS; ++j) {
+            g->s[j][l] = g->s[j][0];
+        }
+    }
+}
+
+/* dx = f(x, u) in every lane as lambdify prints it for each run's true values (model
+ * dynamics + disturbance); the calls only in the first `lanes` lanes. */
+static inline void double_integrator_sim_f_exact(const double_integrator_sim_rows *restrict g, const double_integrator_sim_vec *restrict x,
+                        double_integrator_sim_vec *restrict dx, size_t lanes)
+{
+    size_t l;
+    for (l = 0; l < DOUBLE_INTEGRATOR_SIM_LANES; ++l) {
+        dx->v[0][l] = x->v[1][l];
+        dx->v[1][l] = g->s[0][l]*g->u[l];
+    }
+    (void)g;
     (void)x;
-    (void)u;
+    (void)lanes;
 }
 
 /* The same f with run-time parameters p and per-run constants c. */
-static void double_integrator_sim_f_generic(const double *p, const double c[DOUBLE_INTEGRATOR_SIM_NC],
-                          const double x[DOUBLE_INTEGRATOR_N], double u, double dx[DOUBLE_INTEGRATOR_N])
+static inline void double_integrator_sim_f_generic(const double_integrator_sim_rows *restrict g, const double_integrator_sim_vec *restrict x,
+                          double_integrator_sim_vec *restrict dx, size_t lanes)
 {
-    dx[0] = x[1];
-    dx[1] = c[0]*u;
-    (void)p;
-    (void)c;
-    (void)x;
-    (void)u;
-}
-
-static void double_integrator_sim_plant_init(double_integrator_sim_plant *pl, const double *p, const double *s)
-{
-    pl->p = p;
-    pl->s = s;
-    pl->exact = s != NULL;
-    double_integrator_sim_constants(p, pl->c);
-}
-
-static void double_integrator_sim_f(const double_integrator_sim_plant *pl, const double x[DOUBLE_INTEGRATOR_N], double u,
-                  double dx[DOUBLE_INTEGRATOR_N])
-{
-    if (pl->exact) {
-        double_integrator_sim_f_exact(pl->s, x, u, dx);
-    } else {
-        double_integrator_sim_f_generic(pl->p, pl->c, x, u, dx);
+    size_t l;
+    for (l = 0; l < DOUBLE_INTEGRATOR_SIM_LANES; ++l) {
+        dx->v[0][l] = x->v[1][l];
+        dx->v[1][l] = g->c[0][l]*g->u[l];
     }
+    (void)g;
+    (void)x;
+    (void)lanes;
 }
 
 void double_integrator_sim_rhs(const double *p, const double *s, const double *x, double u, double *dx)
 {
-    double_integrator_sim_plant pl;
-    double_integrator_sim_plant_init(&pl, p, s);
-    double_integrator_sim_f(&pl, x, u, dx);
+    double_integrator_sim_rows g;
+    double_integrator_sim_vec xv, dv;
+    size_t l;
+    int i;
+    double_integrator_sim_rows_set(&g, 0u, p, s);
+    double_integrator_sim_rows_pad(&g, 1u);
+    for (l = 0; l < DOUBLE_INTEGRATOR_SIM_LANES; ++l) {
+        g.u[l] = u;
+        for (i = 0; i < DOUBLE_INTEGRATOR_N; ++i) {
+            xv.v[i][l] = x[i];
+        }
+    }
+    if (s != NULL) {
+        double_integrator_sim_f_exact(&g, &xv, &dv, 1u);
+    } else {
+        double_integrator_sim_f_generic(&g, &xv, &dv, 1u);
+    }
+    for (i = 0; i < DOUBLE_INTEGRATOR_N; ++i) {
+        dx[i] = dv.v[i][0];
+    }
 }
 
 /* Measure the true x: noise, quantisation, then velocity estimates from the raw
@@ -135,8 +187,10 @@ static void double_integrator_sim_measure(double_integrator_sim_sensors *s, cons
     for (i = 0; i < DOUBLE_INTEGRATOR_N; ++i) {
         raw[i] = x[i];
     }
-    if (s->sd[0] != 0.0) { raw[0] += s->sd[0] * double_integrator_sim_gauss(&s->rng); }
-    if (s->sd[1] != 0.0) { raw[1] += s->sd[1] * double_integrator_sim_gauss(&s->rng); }
+    if (s->noisy) {
+        if (s->sd[0] != 0.0) { raw[0] += s->sd[0] * double_integrator_sim_gauss(&s->rng); }
+        if (s->sd[1] != 0.0) { raw[1] += s->sd[1] * double_integrator_sim_gauss(&s->rng); }
+    }
     for (i = 0; i < DOUBLE_INTEGRATOR_N; ++i) {
         m[i] = raw[i];
     }
@@ -149,13 +203,10 @@ static void double_integrator_sim_measure(double_integrator_sim_sensors *s, cons
     }
 }
 
-/* One run's whole state. Runs advance in groups of DOUBLE_INTEGRATOR_SIM_LANES: RK4 on one run
- * is a chain of dependent operations (latency bound), so integrating independent
- * runs side by side lets the CPU overlap them; each run's arithmetic is unchanged. */
+/* One run's whole state (its plant numbers are lane l of the group's rows). */
 typedef struct {
     double_integrator_ctrl ctrl;
     double_integrator_sim_sensors sens;
-    double_integrator_sim_plant pl;
     double x[DOUBLE_INTEGRATOR_N]; /* true state at the current tick */
     double hold; /* plant input held over the coming period: gain * (u of tick k - delay) + bias, or 0 */
     double gain, bias; /* the true actuator of this run */
@@ -168,43 +219,49 @@ typedef struct {
     int entered; /* the output has been in the settling band (set-point ISE) */
 } double_integrator_sim_lane;
 
-#define DOUBLE_INTEGRATOR_SIM_LANES 4
+/* RK4 stage j evaluates f at x + step[j] * k_(j-1) (stage 0 at x itself), as NumPy forms 0.5 * h and h. */
+static const double double_integrator_sim_step[4] = { 0.0, 6.25e-05, 6.25e-05, 0.000125 };
 
-static void double_integrator_sim_advance(double_integrator_sim_lane *lane, size_t lanes)
+static void double_integrator_sim_advance(double_integrator_sim_rows *g, double_integrator_sim_lane *lane, size_t lanes, int exact)
 {
-    double k1[DOUBLE_INTEGRATOR_SIM_LANES][DOUBLE_INTEGRATOR_N], k2[DOUBLE_INTEGRATOR_SIM_LANES][DOUBLE_INTEGRATOR_N];
-    double k3[DOUBLE_INTEGRATOR_SIM_LANES][DOUBLE_INTEGRATOR_N], k4[DOUBLE_INTEGRATOR_SIM_LANES][DOUBLE_INTEGRATOR_N];
-    double xt[DOUBLE_INTEGRATOR_SIM_LANES][DOUBLE_INTEGRATOR_N];
+    double_integrator_sim_vec x, xt, k[4];
     size_t l;
-    int s, i;
+    int s, j, i;
+    for (l = 0; l < DOUBLE_INTEGRATOR_SIM_LANES; ++l) {
+        const double_integrator_sim_lane *ln = &lane[l < lanes ? l : 0u];
+        for (i = 0; i < DOUBLE_INTEGRATOR_N; ++i) {
+            x.v[i][l] = ln->x[i];
+        }
+        g->u[l] = ln->hold;
+    }
     /* 8 classical RK4 substeps with u held, the update written as NumPy
      * evaluates x + (h / 6) * (k1 + 2 k2 + 2 k3 + k4). */
     for (s = 0; s < 8; ++s) {
-        for (l = 0; l < lanes; ++l) {
-            double_integrator_sim_f(&lane[l].pl, lane[l].x, lane[l].hold, k1[l]);
-        }
-        for (l = 0; l < lanes; ++l) {
-            for (i = 0; i < DOUBLE_INTEGRATOR_N; ++i) {
-                xt[l][i] = lane[l].x[i] + 6.25e-05 * k1[l][i];
+        for (j = 0; j < 4; ++j) {
+            const double_integrator_sim_vec *at = &x;
+            if (j > 0) {
+                for (i = 0; i < DOUBLE_INTEGRATOR_N; ++i) {
+                    for (l = 0; l < DOUBLE_INTEGRATOR_SIM_LANES; ++l) {
+                        xt.v[i][l] = x.v[i][l] + double_integrator_sim_step[j] * k[j - 1].v[i][l];
+                    }
+                }
+                at = &xt;
             }
-            double_integrator_sim_f(&lane[l].pl, xt[l], lane[l].hold, k2[l]);
-        }
-        for (l = 0; l < lanes; ++l) {
-            for (i = 0; i < DOUBLE_INTEGRATOR_N; ++i) {
-                xt[l][i] = lane[l].x[i] + 6.25e-05 * k2[l][i];
+            if (exact) {
+                double_integrator_sim_f_exact(g, at, &k[j], lanes);
+            } else {
+                double_integrator_sim_f_generic(g, at, &k[j], lanes);
             }
-            double_integrator_sim_f(&lane[l].pl, xt[l], lane[l].hold, k3[l]);
         }
-        for (l = 0; l < lanes; ++l) {
-            for (i = 0; i < DOUBLE_INTEGRATOR_N; ++i) {
-                xt[l][i] = lane[l].x[i] + 0.000125 * k3[l][i];
+        for (i = 0; i < DOUBLE_INTEGRATOR_N; ++i) {
+            for (l = 0; l < DOUBLE_INTEGRATOR_SIM_LANES; ++l) {
+                x.v[i][l] = x.v[i][l] + 2.0833333333333333e-05 * (k[0].v[i][l] + 2.0 * k[1].v[i][l] + 2.0 * k[2].v[i][l] + k[3].v[i][l]);
             }
-            double_integrator_sim_f(&lane[l].pl, xt[l], lane[l].hold, k4[l]);
         }
-        for (l = 0; l < lanes; ++l) {
-            for (i = 0; i < DOUBLE_INTEGRATOR_N; ++i) {
-                lane[l].x[i] = lane[l].x[i] + 2.0833333333333333e-05 * (k1[l][i] + 2.0 * k2[l][i] + 2.0 * k3[l][i] + k4[l][i]);
-            }
+    }
+    for (l = 0; l < lanes; ++l) {
+        for (i = 0; i < DOUBLE_INTEGRATOR_N; ++i) {
+            lane[l].x[i] = x.v[i][l];
         }
     }
 }
@@ -218,8 +275,7 @@ static void double_integrator_sim_nan_rows(double *trace, size_t from, size_t ti
 }
 
 static void double_integrator_sim_start(double_integrator_sim_lane *ln, const double_integrator_sim_config *cfg,
-                      const double *gains, const double *p, const double *s, uint64_t seed,
-                      double *metrics, double *trace)
+                      const double *gains, const double *p, uint64_t seed, double *metrics, double *trace)
 {
     double_integrator_params prm;
     int i;
@@ -228,13 +284,16 @@ static void double_integrator_sim_start(double_integrator_sim_lane *ln, const do
     }
     ln->metrics = metrics;
     ln->trace = trace;
-    double_integrator_sim_plant_init(&ln->pl, p, s);
     for (i = 0; i < DOUBLE_INTEGRATOR_N; ++i) {
         ln->x[i] = double_integrator_sim_x0[i];
         ln->sens.prev[i] = 0.0;
         ln->sens.filt[i] = 0.0;
     }
     ln->sens.sd = p + 4;
+    ln->sens.noisy = 0;
+    for (i = 0; i < DOUBLE_INTEGRATOR_N; ++i) {
+        ln->sens.noisy = ln->sens.noisy || ln->sens.sd[i] != 0.0;
+    }
     ln->sens.first = 1;
     ln->gain = p[1];
     ln->bias = p[2];
@@ -288,11 +347,15 @@ static void double_integrator_sim_tick(double_integrator_sim_lane *ln, const dou
     }
     rc = double_integrator_step(&ln->ctrl, xm, &uc);
     u = (double)uc;
-    ln->ring[k % DOUBLE_INTEGRATOR_SIM_RING] = u;
-    if (k >= ln->delay) {
-        ln->hold = ln->gain * ln->ring[(k - ln->delay) % DOUBLE_INTEGRATOR_SIM_RING] + ln->bias;
+    if (ln->delay == 0u) {
+        ln->hold = ln->gain * u + ln->bias; /* no delay: the ring is not needed */
     } else {
-        ln->hold = 0.0; /* no computed u has reached the plant yet */
+        ln->ring[k % DOUBLE_INTEGRATOR_SIM_RING] = u;
+        if (k >= ln->delay) {
+            ln->hold = ln->gain * ln->ring[(k - ln->delay) % DOUBLE_INTEGRATOR_SIM_RING] + ln->bias;
+        } else {
+            ln->hold = 0.0; /* no computed u has reached the plant yet */
+        }
     }
     ln->bad_rc += (rc != DOUBLE_INTEGRATOR_OK) ? 1u : 0u;
     ln->u_peak = fabs(u) > ln->u_peak ? fabs(u) : ln->u_peak;
@@ -366,18 +429,22 @@ static void double_integrator_sim_finish(const double_integrator_sim_lane *ln, c
     }
 }
 
-/* Up to LANES runs from row 0 of each array, in lockstep. */
-static void double_integrator_sim_group(const double_integrator_sim_config *cfg, size_t lanes, const double *gains,
-                      const double *p, const double *s, const int *exact, const uint64_t *seeds,
+/* Runs idx[0..lanes-1] of the batch's arrays, all of one variant (exact: slots s), in lockstep. */
+static void double_integrator_sim_group(const double_integrator_sim_config *cfg, const size_t *idx, size_t lanes, int exact,
+                      const double *gains, const double *p, const double *s, const uint64_t *seeds,
                       double *metrics, double *trace)
 {
     double_integrator_sim_lane lane[DOUBLE_INTEGRATOR_SIM_LANES];
+    double_integrator_sim_rows g;
     size_t l, k;
     for (l = 0; l < lanes; ++l) {
-        double_integrator_sim_start(&lane[l], cfg, gains + l * DOUBLE_INTEGRATOR_SIM_NG, p + l * DOUBLE_INTEGRATOR_SIM_NP,
-                      exact[l] ? s + l * DOUBLE_INTEGRATOR_SIM_NS : NULL, seeds[l], metrics + l * DOUBLE_INTEGRATOR_SIM_NM,
-                      trace != NULL ? trace + l * cfg->ticks * DOUBLE_INTEGRATOR_SIM_NT : NULL);
+        const size_t j = idx[l];
+        const double *row = p + j * DOUBLE_INTEGRATOR_SIM_NP, *slots = exact ? s + j * DOUBLE_INTEGRATOR_SIM_NS : NULL;
+        double_integrator_sim_start(&lane[l], cfg, gains + j * DOUBLE_INTEGRATOR_SIM_NG, row, seeds[j],
+                      metrics + j * DOUBLE_INTEGRATOR_SIM_NM, trace != NULL ? trace + j * cfg->ticks * DOUBLE_INTEGRATOR_SIM_NT : NULL);
+        double_integrator_sim_rows_set(&g, l, row, slots);
     }
+    double_integrator_sim_rows_pad(&g, lanes);
     for (k = 0; k < cfg->ticks; ++k) {
         for (l = 0; l < lanes; ++l) {
             if (lane[l].live) {
@@ -387,7 +454,7 @@ static void double_integrator_sim_group(const double_integrator_sim_config *cfg,
         if (k + 1u == cfg->ticks) {
             break; /* the state after the last tick is never looked at */
         }
-        double_integrator_sim_advance(lane, lanes);
+        double_integrator_sim_advance(&g, lane, lanes, exact);
         for (l = 0; l < lanes; ++l) {
             if (lane[l].live) {
                 double_integrator_sim_check(&lane[l], cfg, k);
@@ -402,20 +469,29 @@ static void double_integrator_sim_group(const double_integrator_sim_config *cfg,
 int double_integrator_sim_run(const double_integrator_sim_config *cfg, const double *gains, const double *p,
                  const double *s, uint64_t seed, double *metrics, double *trace)
 {
-    const int exact = s != NULL;
-    double_integrator_sim_group(cfg, 1u, gains, p, s, &exact, &seed, metrics, trace);
+    const size_t idx = 0u;
+    double_integrator_sim_group(cfg, &idx, 1u, s != NULL, gains, p, s, &seed, metrics, trace);
     return (int)metrics[DOUBLE_INTEGRATOR_SIM_M_STATUS];
 }
 
+/* Runs are grouped by variant in the order given (a run's numbers never depend on its group). */
 void double_integrator_sim_batch(const double_integrator_sim_config *cfg, size_t count, const double *gains,
                     const double *p, const double *s, const int *exact, const uint64_t *seeds,
                     double *metrics, double *trace)
 {
-    size_t j;
-    for (j = 0; j < count; j += DOUBLE_INTEGRATOR_SIM_LANES) {
-        const size_t lanes = count - j < DOUBLE_INTEGRATOR_SIM_LANES ? count - j : DOUBLE_INTEGRATOR_SIM_LANES;
-        double_integrator_sim_group(cfg, lanes, gains + j * DOUBLE_INTEGRATOR_SIM_NG, p + j * DOUBLE_INTEGRATOR_SIM_NP,
-                      s + j * DOUBLE_INTEGRATOR_SIM_NS, exact + j, seeds + j, metrics + j * DOUBLE_INTEGRATOR_SIM_NM,
-                      trace != NULL ? trace + j * cfg->ticks * DOUBLE_INTEGRATOR_SIM_NT : NULL);
+    size_t idx[2][DOUBLE_INTEGRATOR_SIM_LANES], fill[2] = {0u, 0u}, j;
+    int v;
+    for (j = 0; j < count; ++j) {
+        v = exact[j] != 0;
+        idx[v][fill[v]++] = j;
+        if (fill[v] == DOUBLE_INTEGRATOR_SIM_LANES) {
+            double_integrator_sim_group(cfg, idx[v], fill[v], v, gains, p, s, seeds, metrics, trace);
+            fill[v] = 0u;
+        }
+    }
+    for (v = 0; v < 2; ++v) {
+        if (fill[v] > 0u) {
+            double_integrator_sim_group(cfg, idx[v], fill[v], v, gains, p, s, seeds, metrics, trace);
+        }
     }
 }

@@ -23,6 +23,7 @@ typedef struct {
     double prev[PURE_CHAIN3_N]; /* last raw measurement (quantised, noisy) */
     double filt[PURE_CHAIN3_N]; /* low-pass state of each velocity estimate */
     const double *sd; /* noise standard deviation per state, from the run's row (0: no draw) */
+    int noisy; /* some sd is not 0 (decided once per run) */
     int first;
     pure_chain3_sim_rng rng;
 } pure_chain3_sim_sensors;
@@ -63,13 +64,24 @@ double pure_chain3_sim_gauss(pure_chain3_sim_rng *r)
     return a * q;
 }
 
-/* The true plant of one run: NumPy's folded expression (exact) or run-time parameters (generic). */
+/* Runs advance in groups of PURE_CHAIN3_SIM_LANES of one variant (exact or generic): RK4 on one
+ * run is a chain of dependent operations, libm calls included, so integrating independent
+ * runs side by side lets the CPU overlap them. Every number is kept per lane ([...][l]);
+ * the call-free arithmetic then compiles to SIMD code, each lane's operations unchanged.
+ * A lane without a run repeats lane 0's numbers and skips the calls. */
+#define PURE_CHAIN3_SIM_LANES 8
+
 typedef struct {
-    const double *s; /* exact: the float literals NumPy evaluates, in its order */
-    const double *p; /* generic: true parameter values                       */
-    double c[PURE_CHAIN3_SIM_NC]; /* generic: parameter-only subexpressions, once per run */
-    int exact;
-} pure_chain3_sim_plant;
+    double v[PURE_CHAIN3_N][PURE_CHAIN3_SIM_LANES];
+} pure_chain3_sim_vec; /* one state vector per lane */
+
+/* What the right-hand side reads besides x: each run's numbers, fixed for the run or the tick. */
+typedef struct {
+    double u[PURE_CHAIN3_SIM_LANES]; /* plant input held over this tick */
+    double s[PURE_CHAIN3_SIM_NS][PURE_CHAIN3_SIM_LANES]; /* exact: the float literals NumPy evaluates, in its order */
+    double p[3][PURE_CHAIN3_SIM_LANES]; /* generic: true values and disturbance scales */
+    double c[PURE_CHAIN3_SIM_NC][PURE_CHAIN3_SIM_LANES]; /* generic: parameter-only subexpressions, once per run */
+} pure_chain3_sim_rows;
 
 static void pure_chain3_sim_constants(const double *p, double c[PURE_CHAIN3_SIM_NC])
 {
@@ -77,54 +89,94 @@ static void pure_chain3_sim_constants(const double *p, double c[PURE_CHAIN3_SIM_
     (void)p;
 }
 
-/* dx = f(x, u) as lambdify prints it for this run's true values (model dynamics + disturbance). */
-static void pure_chain3_sim_f_exact(const double *s, const double x[PURE_CHAIN3_N], double u,
-                        double dx[PURE_CHAIN3_N])
+/* Lane l of a group: run row p (and slots s, exact) as the right-hand side reads them. */
+static void pure_chain3_sim_rows_set(pure_chain3_sim_rows *g, size_t l, const double *p, const double *s)
 {
-    dx[0] = s[0]*x[1];
-    dx[1] = s[1]*x[2];
-    dx[2] = s[2]*u;
-    (void)s;
+    double c[PURE_CHAIN3_SIM_NC];
+    int j;
+    pure_chain3_sim_constants(p, c);
+    for (j = 0; j < PURE_CHAIN3_SIM_NC; ++j) {
+        g->c[j][l] = c[j];
+    }
+    for (j = 0; j < 3; ++j) {
+        g->p[j][l] = p[j];
+    }
+    for (j = 0; j < PURE_CHAIN3_SIM_NS; ++j) {
+        g->s[j][l] = s != NULL ? s[j] : 0.0;
+    }
+}
+
+/* Lanes from..LANES-1 hold no run: they repeat lane 0's numbers (finite, never read back). */
+static void pure_chain3_sim_rows_pad(pure_chain3_sim_rows *g, size_t from)
+{
+    size_t l;
+    int j;
+    for (l = from; l < PURE_CHAIN3_SIM_LANES; ++l) {
+        for (j = 0; j < PURE_CHAIN3_SIM_NC; ++j) {
+            g->c[j][l] = g->c[j][0];
+        }
+        for (j = 0; j < 3; ++j) {
+            g->p[j][l] = g->p[j][0];
+        }
+        for (j = 0; j < PURE_CHAIN3_SIM_NS; ++j) {
+            g->s[j][l] = g->s[j][0];
+        }
+    }
+}
+
+/* dx = f(x, u) in every lane as lambdify prints it for each run's true values (model
+ * dynamics + disturbance); the calls only in the first `lanes` lanes. */
+static inline void pure_chain3_sim_f_exact(const pure_chain3_sim_rows *restrict g, const pure_chain3_sim_vec *restrict x,
+                        pure_chain3_sim_vec *restrict dx, size_t lanes)
+{
+    size_t l;
+    for (l = 0; l < PURE_CHAIN3_SIM_LANES; ++l) {
+        dx->v[0][l] = g->s[0][l]*x->v[1][l];
+        dx->v[1][l] = g->s[1][l]*x->v[2][l];
+        dx->v[2][l] = g->s[2][l]*g->u[l];
+    }
+    (void)g;
     (void)x;
-    (void)u;
+    (void)lanes;
 }
 
 /* The same f with run-time parameters p and per-run constants c. */
-static void pure_chain3_sim_f_generic(const double *p, const double c[PURE_CHAIN3_SIM_NC],
-                          const double x[PURE_CHAIN3_N], double u, double dx[PURE_CHAIN3_N])
+static inline void pure_chain3_sim_f_generic(const pure_chain3_sim_rows *restrict g, const pure_chain3_sim_vec *restrict x,
+                          pure_chain3_sim_vec *restrict dx, size_t lanes)
 {
-    dx[0] = p[0]*x[1];
-    dx[1] = p[1]*x[2];
-    dx[2] = p[2]*u;
-    (void)p;
-    (void)c;
-    (void)x;
-    (void)u;
-}
-
-static void pure_chain3_sim_plant_init(pure_chain3_sim_plant *pl, const double *p, const double *s)
-{
-    pl->p = p;
-    pl->s = s;
-    pl->exact = s != NULL;
-    pure_chain3_sim_constants(p, pl->c);
-}
-
-static void pure_chain3_sim_f(const pure_chain3_sim_plant *pl, const double x[PURE_CHAIN3_N], double u,
-                  double dx[PURE_CHAIN3_N])
-{
-    if (pl->exact) {
-        pure_chain3_sim_f_exact(pl->s, x, u, dx);
-    } else {
-        pure_chain3_sim_f_generic(pl->p, pl->c, x, u, dx);
+    size_t l;
+    for (l = 0; l < PURE_CHAIN3_SIM_LANES; ++l) {
+        dx->v[0][l] = g->p[0][l]*x->v[1][l];
+        dx->v[1][l] = g->p[1][l]*x->v[2][l];
+        dx->v[2][l] = g->p[2][l]*g->u[l];
     }
+    (void)g;
+    (void)x;
+    (void)lanes;
 }
 
 void pure_chain3_sim_rhs(const double *p, const double *s, const double *x, double u, double *dx)
 {
-    pure_chain3_sim_plant pl;
-    pure_chain3_sim_plant_init(&pl, p, s);
-    pure_chain3_sim_f(&pl, x, u, dx);
+    pure_chain3_sim_rows g;
+    pure_chain3_sim_vec xv, dv;
+    size_t l;
+    int i;
+    pure_chain3_sim_rows_set(&g, 0u, p, s);
+    pure_chain3_sim_rows_pad(&g, 1u);
+    for (l = 0; l < PURE_CHAIN3_SIM_LANES; ++l) {
+        g.u[l] = u;
+        for (i = 0; i < PURE_CHAIN3_N; ++i) {
+            xv.v[i][l] = x[i];
+        }
+    }
+    if (s != NULL) {
+        pure_chain3_sim_f_exact(&g, &xv, &dv, 1u);
+    } else {
+        pure_chain3_sim_f_generic(&g, &xv, &dv, 1u);
+    }
+    for (i = 0; i < PURE_CHAIN3_N; ++i) {
+        dx[i] = dv.v[i][0];
+    }
 }
 
 /* Measure the true x: noise, quantisation, then velocity estimates from the raw
@@ -137,9 +189,11 @@ static void pure_chain3_sim_measure(pure_chain3_sim_sensors *s, const double x[P
     for (i = 0; i < PURE_CHAIN3_N; ++i) {
         raw[i] = x[i];
     }
-    if (s->sd[0] != 0.0) { raw[0] += s->sd[0] * pure_chain3_sim_gauss(&s->rng); }
-    if (s->sd[1] != 0.0) { raw[1] += s->sd[1] * pure_chain3_sim_gauss(&s->rng); }
-    if (s->sd[2] != 0.0) { raw[2] += s->sd[2] * pure_chain3_sim_gauss(&s->rng); }
+    if (s->noisy) {
+        if (s->sd[0] != 0.0) { raw[0] += s->sd[0] * pure_chain3_sim_gauss(&s->rng); }
+        if (s->sd[1] != 0.0) { raw[1] += s->sd[1] * pure_chain3_sim_gauss(&s->rng); }
+        if (s->sd[2] != 0.0) { raw[2] += s->sd[2] * pure_chain3_sim_gauss(&s->rng); }
+    }
     for (i = 0; i < PURE_CHAIN3_N; ++i) {
         m[i] = raw[i];
     }
@@ -152,13 +206,10 @@ static void pure_chain3_sim_measure(pure_chain3_sim_sensors *s, const double x[P
     }
 }
 
-/* One run's whole state. Runs advance in groups of PURE_CHAIN3_SIM_LANES: RK4 on one run
- * is a chain of dependent operations (latency bound), so integrating independent
- * runs side by side lets the CPU overlap them; each run's arithmetic is unchanged. */
+/* One run's whole state (its plant numbers are lane l of the group's rows). */
 typedef struct {
     pure_chain3_ctrl ctrl;
     pure_chain3_sim_sensors sens;
-    pure_chain3_sim_plant pl;
     double x[PURE_CHAIN3_N]; /* true state at the current tick */
     double hold; /* plant input held over the coming period: gain * (u of tick k - delay) + bias, or 0 */
     double gain, bias; /* the true actuator of this run */
@@ -171,43 +222,49 @@ typedef struct {
     int entered; /* the output has been in the settling band (set-point ISE) */
 } pure_chain3_sim_lane;
 
-#define PURE_CHAIN3_SIM_LANES 4
+/* RK4 stage j evaluates f at x + step[j] * k_(j-1) (stage 0 at x itself), as NumPy forms 0.5 * h and h. */
+static const double pure_chain3_sim_step[4] = { 0.0, 6.25e-05, 6.25e-05, 0.000125 };
 
-static void pure_chain3_sim_advance(pure_chain3_sim_lane *lane, size_t lanes)
+static void pure_chain3_sim_advance(pure_chain3_sim_rows *g, pure_chain3_sim_lane *lane, size_t lanes, int exact)
 {
-    double k1[PURE_CHAIN3_SIM_LANES][PURE_CHAIN3_N], k2[PURE_CHAIN3_SIM_LANES][PURE_CHAIN3_N];
-    double k3[PURE_CHAIN3_SIM_LANES][PURE_CHAIN3_N], k4[PURE_CHAIN3_SIM_LANES][PURE_CHAIN3_N];
-    double xt[PURE_CHAIN3_SIM_LANES][PURE_CHAIN3_N];
+    pure_chain3_sim_vec x, xt, k[4];
     size_t l;
-    int s, i;
+    int s, j, i;
+    for (l = 0; l < PURE_CHAIN3_SIM_LANES; ++l) {
+        const pure_chain3_sim_lane *ln = &lane[l < lanes ? l : 0u];
+        for (i = 0; i < PURE_CHAIN3_N; ++i) {
+            x.v[i][l] = ln->x[i];
+        }
+        g->u[l] = ln->hold;
+    }
     /* 8 classical RK4 substeps with u held, the update written as NumPy
      * evaluates x + (h / 6) * (k1 + 2 k2 + 2 k3 + k4). */
     for (s = 0; s < 8; ++s) {
-        for (l = 0; l < lanes; ++l) {
-            pure_chain3_sim_f(&lane[l].pl, lane[l].x, lane[l].hold, k1[l]);
-        }
-        for (l = 0; l < lanes; ++l) {
-            for (i = 0; i < PURE_CHAIN3_N; ++i) {
-                xt[l][i] = lane[l].x[i] + 6.25e-05 * k1[l][i];
+        for (j = 0; j < 4; ++j) {
+            const pure_chain3_sim_vec *at = &x;
+            if (j > 0) {
+                for (i = 0; i < PURE_CHAIN3_N; ++i) {
+                    for (l = 0; l < PURE_CHAIN3_SIM_LANES; ++l) {
+                        xt.v[i][l] = x.v[i][l] + pure_chain3_sim_step[j] * k[j - 1].v[i][l];
+                    }
+                }
+                at = &xt;
             }
-            pure_chain3_sim_f(&lane[l].pl, xt[l], lane[l].hold, k2[l]);
-        }
-        for (l = 0; l < lanes; ++l) {
-            for (i = 0; i < PURE_CHAIN3_N; ++i) {
-                xt[l][i] = lane[l].x[i] + 6.25e-05 * k2[l][i];
+            if (exact) {
+                pure_chain3_sim_f_exact(g, at, &k[j], lanes);
+            } else {
+                pure_chain3_sim_f_generic(g, at, &k[j], lanes);
             }
-            pure_chain3_sim_f(&lane[l].pl, xt[l], lane[l].hold, k3[l]);
         }
-        for (l = 0; l < lanes; ++l) {
-            for (i = 0; i < PURE_CHAIN3_N; ++i) {
-                xt[l][i] = lane[l].x[i] + 0.000125 * k3[l][i];
+        for (i = 0; i < PURE_CHAIN3_N; ++i) {
+            for (l = 0; l < PURE_CHAIN3_SIM_LANES; ++l) {
+                x.v[i][l] = x.v[i][l] + 2.0833333333333333e-05 * (k[0].v[i][l] + 2.0 * k[1].v[i][l] + 2.0 * k[2].v[i][l] + k[3].v[i][l]);
             }
-            pure_chain3_sim_f(&lane[l].pl, xt[l], lane[l].hold, k4[l]);
         }
-        for (l = 0; l < lanes; ++l) {
-            for (i = 0; i < PURE_CHAIN3_N; ++i) {
-                lane[l].x[i] = lane[l].x[i] + 2.0833333333333333e-05 * (k1[l][i] + 2.0 * k2[l][i] + 2.0 * k3[l][i] + k4[l][i]);
-            }
+    }
+    for (l = 0; l < lanes; ++l) {
+        for (i = 0; i < PURE_CHAIN3_N; ++i) {
+            lane[l].x[i] = x.v[i][l];
         }
     }
 }
@@ -221,8 +278,7 @@ static void pure_chain3_sim_nan_rows(double *trace, size_t from, size_t ticks)
 }
 
 static void pure_chain3_sim_start(pure_chain3_sim_lane *ln, const pure_chain3_sim_config *cfg,
-                      const double *gains, const double *p, const double *s, uint64_t seed,
-                      double *metrics, double *trace)
+                      const double *gains, const double *p, uint64_t seed, double *metrics, double *trace)
 {
     pure_chain3_params prm;
     int i;
@@ -231,13 +287,16 @@ static void pure_chain3_sim_start(pure_chain3_sim_lane *ln, const pure_chain3_si
     }
     ln->metrics = metrics;
     ln->trace = trace;
-    pure_chain3_sim_plant_init(&ln->pl, p, s);
     for (i = 0; i < PURE_CHAIN3_N; ++i) {
         ln->x[i] = pure_chain3_sim_x0[i];
         ln->sens.prev[i] = 0.0;
         ln->sens.filt[i] = 0.0;
     }
     ln->sens.sd = p + 6;
+    ln->sens.noisy = 0;
+    for (i = 0; i < PURE_CHAIN3_N; ++i) {
+        ln->sens.noisy = ln->sens.noisy || ln->sens.sd[i] != 0.0;
+    }
     ln->sens.first = 1;
     ln->gain = p[3];
     ln->bias = p[4];
@@ -291,11 +350,15 @@ static void pure_chain3_sim_tick(pure_chain3_sim_lane *ln, const pure_chain3_sim
     }
     rc = pure_chain3_step(&ln->ctrl, xm, &uc);
     u = (double)uc;
-    ln->ring[k % PURE_CHAIN3_SIM_RING] = u;
-    if (k >= ln->delay) {
-        ln->hold = ln->gain * ln->ring[(k - ln->delay) % PURE_CHAIN3_SIM_RING] + ln->bias;
+    if (ln->delay == 0u) {
+        ln->hold = ln->gain * u + ln->bias; /* no delay: the ring is not needed */
     } else {
-        ln->hold = 0.0; /* no computed u has reached the plant yet */
+        ln->ring[k % PURE_CHAIN3_SIM_RING] = u;
+        if (k >= ln->delay) {
+            ln->hold = ln->gain * ln->ring[(k - ln->delay) % PURE_CHAIN3_SIM_RING] + ln->bias;
+        } else {
+            ln->hold = 0.0; /* no computed u has reached the plant yet */
+        }
     }
     ln->bad_rc += (rc != PURE_CHAIN3_OK) ? 1u : 0u;
     ln->u_peak = fabs(u) > ln->u_peak ? fabs(u) : ln->u_peak;
@@ -369,18 +432,22 @@ static void pure_chain3_sim_finish(const pure_chain3_sim_lane *ln, const pure_ch
     }
 }
 
-/* Up to LANES runs from row 0 of each array, in lockstep. */
-static void pure_chain3_sim_group(const pure_chain3_sim_config *cfg, size_t lanes, const double *gains,
-                      const double *p, const double *s, const int *exact, const uint64_t *seeds,
+/* Runs idx[0..lanes-1] of the batch's arrays, all of one variant (exact: slots s), in lockstep. */
+static void pure_chain3_sim_group(const pure_chain3_sim_config *cfg, const size_t *idx, size_t lanes, int exact,
+                      const double *gains, const double *p, const double *s, const uint64_t *seeds,
                       double *metrics, double *trace)
 {
     pure_chain3_sim_lane lane[PURE_CHAIN3_SIM_LANES];
+    pure_chain3_sim_rows g;
     size_t l, k;
     for (l = 0; l < lanes; ++l) {
-        pure_chain3_sim_start(&lane[l], cfg, gains + l * PURE_CHAIN3_SIM_NG, p + l * PURE_CHAIN3_SIM_NP,
-                      exact[l] ? s + l * PURE_CHAIN3_SIM_NS : NULL, seeds[l], metrics + l * PURE_CHAIN3_SIM_NM,
-                      trace != NULL ? trace + l * cfg->ticks * PURE_CHAIN3_SIM_NT : NULL);
+        const size_t j = idx[l];
+        const double *row = p + j * PURE_CHAIN3_SIM_NP, *slots = exact ? s + j * PURE_CHAIN3_SIM_NS : NULL;
+        pure_chain3_sim_start(&lane[l], cfg, gains + j * PURE_CHAIN3_SIM_NG, row, seeds[j],
+                      metrics + j * PURE_CHAIN3_SIM_NM, trace != NULL ? trace + j * cfg->ticks * PURE_CHAIN3_SIM_NT : NULL);
+        pure_chain3_sim_rows_set(&g, l, row, slots);
     }
+    pure_chain3_sim_rows_pad(&g, lanes);
     for (k = 0; k < cfg->ticks; ++k) {
         for (l = 0; l < lanes; ++l) {
             if (lane[l].live) {
@@ -390,7 +457,7 @@ static void pure_chain3_sim_group(const pure_chain3_sim_config *cfg, size_t lane
         if (k + 1u == cfg->ticks) {
             break; /* the state after the last tick is never looked at */
         }
-        pure_chain3_sim_advance(lane, lanes);
+        pure_chain3_sim_advance(&g, lane, lanes, exact);
         for (l = 0; l < lanes; ++l) {
             if (lane[l].live) {
                 pure_chain3_sim_check(&lane[l], cfg, k);
@@ -405,20 +472,29 @@ static void pure_chain3_sim_group(const pure_chain3_sim_config *cfg, size_t lane
 int pure_chain3_sim_run(const pure_chain3_sim_config *cfg, const double *gains, const double *p,
                  const double *s, uint64_t seed, double *metrics, double *trace)
 {
-    const int exact = s != NULL;
-    pure_chain3_sim_group(cfg, 1u, gains, p, s, &exact, &seed, metrics, trace);
+    const size_t idx = 0u;
+    pure_chain3_sim_group(cfg, &idx, 1u, s != NULL, gains, p, s, &seed, metrics, trace);
     return (int)metrics[PURE_CHAIN3_SIM_M_STATUS];
 }
 
+/* Runs are grouped by variant in the order given (a run's numbers never depend on its group). */
 void pure_chain3_sim_batch(const pure_chain3_sim_config *cfg, size_t count, const double *gains,
                     const double *p, const double *s, const int *exact, const uint64_t *seeds,
                     double *metrics, double *trace)
 {
-    size_t j;
-    for (j = 0; j < count; j += PURE_CHAIN3_SIM_LANES) {
-        const size_t lanes = count - j < PURE_CHAIN3_SIM_LANES ? count - j : PURE_CHAIN3_SIM_LANES;
-        pure_chain3_sim_group(cfg, lanes, gains + j * PURE_CHAIN3_SIM_NG, p + j * PURE_CHAIN3_SIM_NP,
-                      s + j * PURE_CHAIN3_SIM_NS, exact + j, seeds + j, metrics + j * PURE_CHAIN3_SIM_NM,
-                      trace != NULL ? trace + j * cfg->ticks * PURE_CHAIN3_SIM_NT : NULL);
+    size_t idx[2][PURE_CHAIN3_SIM_LANES], fill[2] = {0u, 0u}, j;
+    int v;
+    for (j = 0; j < count; ++j) {
+        v = exact[j] != 0;
+        idx[v][fill[v]++] = j;
+        if (fill[v] == PURE_CHAIN3_SIM_LANES) {
+            pure_chain3_sim_group(cfg, idx[v], fill[v], v, gains, p, s, seeds, metrics, trace);
+            fill[v] = 0u;
+        }
+    }
+    for (v = 0; v < 2; ++v) {
+        if (fill[v] > 0u) {
+            pure_chain3_sim_group(cfg, idx[v], fill[v], v, gains, p, s, seeds, metrics, trace);
+        }
     }
 }

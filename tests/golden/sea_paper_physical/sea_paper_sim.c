@@ -25,6 +25,7 @@ typedef struct {
     double prev[SEA_PAPER_N]; /* last raw measurement (quantised, noisy) */
     double filt[SEA_PAPER_N]; /* low-pass state of each velocity estimate */
     const double *sd; /* noise standard deviation per state, from the run's row (0: no draw) */
+    int noisy; /* some sd is not 0 (decided once per run) */
     int first;
     sea_paper_sim_rng rng;
 } sea_paper_sim_sensors;
@@ -65,13 +66,24 @@ double sea_paper_sim_gauss(sea_paper_sim_rng *r)
     return a * q;
 }
 
-/* The true plant of one run: NumPy's folded expression (exact) or run-time parameters (generic). */
+/* Runs advance in groups of SEA_PAPER_SIM_LANES of one variant (exact or generic): RK4 on one
+ * run is a chain of dependent operations, libm calls included, so integrating independent
+ * runs side by side lets the CPU overlap them. Every number is kept per lane ([...][l]);
+ * the call-free arithmetic then compiles to SIMD code, each lane's operations unchanged.
+ * A lane without a run repeats lane 0's numbers and skips the calls. */
+#define SEA_PAPER_SIM_LANES 8
+
 typedef struct {
-    const double *s; /* exact: the float literals NumPy evaluates, in its order */
-    const double *p; /* generic: true parameter values                       */
-    double c[SEA_PAPER_SIM_NC]; /* generic: parameter-only subexpressions, once per run */
-    int exact;
-} sea_paper_sim_plant;
+    double v[SEA_PAPER_N][SEA_PAPER_SIM_LANES];
+} sea_paper_sim_vec; /* one state vector per lane */
+
+/* What the right-hand side reads besides x: each run's numbers, fixed for the run or the tick. */
+typedef struct {
+    double u[SEA_PAPER_SIM_LANES]; /* plant input held over this tick */
+    double s[SEA_PAPER_SIM_NS][SEA_PAPER_SIM_LANES]; /* exact: the float literals NumPy evaluates, in its order */
+    double p[5][SEA_PAPER_SIM_LANES]; /* generic: true values and disturbance scales */
+    double c[SEA_PAPER_SIM_NC][SEA_PAPER_SIM_LANES]; /* generic: parameter-only subexpressions, once per run */
+} sea_paper_sim_rows;
 
 static void sea_paper_sim_constants(const double *p, double c[SEA_PAPER_SIM_NC])
 {
@@ -84,57 +96,98 @@ static void sea_paper_sim_constants(const double *p, double c[SEA_PAPER_SIM_NC])
     (void)p;
 }
 
-/* dx = f(x, u) as lambdify prints it for this run's true values (model dynamics + disturbance). */
-static void sea_paper_sim_f_exact(const double *s, const double x[SEA_PAPER_N], double u,
-                        double dx[SEA_PAPER_N])
+/* Lane l of a group: run row p (and slots s, exact) as the right-hand side reads them. */
+static void sea_paper_sim_rows_set(sea_paper_sim_rows *g, size_t l, const double *p, const double *s)
 {
-    dx[0] = x[1];
-    dx[1] = -s[0]*x[1] - s[1]*x[0] + s[2]*x[2];
-    dx[2] = x[3];
-    dx[3] = s[3]*u - s[4]*x[3] + s[5]*x[0] - s[6]*x[2];
-    (void)s;
+    double c[SEA_PAPER_SIM_NC];
+    int j;
+    sea_paper_sim_constants(p, c);
+    for (j = 0; j < SEA_PAPER_SIM_NC; ++j) {
+        g->c[j][l] = c[j];
+    }
+    for (j = 0; j < 5; ++j) {
+        g->p[j][l] = p[j];
+    }
+    for (j = 0; j < SEA_PAPER_SIM_NS; ++j) {
+        g->s[j][l] = s != NULL ? s[j] : 0.0;
+    }
+}
+
+/* Lanes from..LANES-1 hold no run: they repeat lane 0's numbers (finite, never read back). */
+static void sea_paper_sim_rows_pad(sea_paper_sim_rows *g, size_t from)
+{
+    size_t l;
+    int j;
+    for (l = from; l < SEA_PAPER_SIM_LANES; ++l) {
+        for (j = 0; j < SEA_PAPER_SIM_NC; ++j) {
+            g->c[j][l] = g->c[j][0];
+        }
+        for (j = 0; j < 5; ++j) {
+            g->p[j][l] = g->p[j][0];
+        }
+        for (j = 0; j < SEA_PAPER_SIM_NS; ++j) {
+            g->s[j][l] = g->s[j][0];
+        }
+    }
+}
+
+/* dx = f(x, u) in every lane as lambdify prints it for each run's true values (model
+ * dynamics + disturbance); the calls only in the first `lanes` lanes. */
+static inline void sea_paper_sim_f_exact(const sea_paper_sim_rows *restrict g, const sea_paper_sim_vec *restrict x,
+                        sea_paper_sim_vec *restrict dx, size_t lanes)
+{
+    size_t l;
+    for (l = 0; l < SEA_PAPER_SIM_LANES; ++l) {
+        dx->v[0][l] = x->v[1][l];
+        dx->v[1][l] = -g->s[0][l]*x->v[1][l] - g->s[1][l]*x->v[0][l] + g->s[2][l]*x->v[2][l];
+        dx->v[2][l] = x->v[3][l];
+        dx->v[3][l] = g->s[3][l]*g->u[l] - g->s[4][l]*x->v[3][l] + g->s[5][l]*x->v[0][l] - g->s[6][l]*x->v[2][l];
+    }
+    (void)g;
     (void)x;
-    (void)u;
+    (void)lanes;
 }
 
 /* The same f with run-time parameters p and per-run constants c. */
-static void sea_paper_sim_f_generic(const double *p, const double c[SEA_PAPER_SIM_NC],
-                          const double x[SEA_PAPER_N], double u, double dx[SEA_PAPER_N])
+static inline void sea_paper_sim_f_generic(const sea_paper_sim_rows *restrict g, const sea_paper_sim_vec *restrict x,
+                          sea_paper_sim_vec *restrict dx, size_t lanes)
 {
-    const double t0 = -x[0] + x[2];
-    dx[0] = x[1];
-    dx[1] = t0*c[0] + x[1]*c[1];
-    dx[2] = x[3];
-    dx[3] = c[4]*(u + t0*c[3] + x[3]*c[2]);
-    (void)p;
-    (void)c;
-    (void)x;
-    (void)u;
-}
-
-static void sea_paper_sim_plant_init(sea_paper_sim_plant *pl, const double *p, const double *s)
-{
-    pl->p = p;
-    pl->s = s;
-    pl->exact = s != NULL;
-    sea_paper_sim_constants(p, pl->c);
-}
-
-static void sea_paper_sim_f(const sea_paper_sim_plant *pl, const double x[SEA_PAPER_N], double u,
-                  double dx[SEA_PAPER_N])
-{
-    if (pl->exact) {
-        sea_paper_sim_f_exact(pl->s, x, u, dx);
-    } else {
-        sea_paper_sim_f_generic(pl->p, pl->c, x, u, dx);
+    double t0[SEA_PAPER_SIM_LANES];
+    size_t l;
+    for (l = 0; l < SEA_PAPER_SIM_LANES; ++l) {
+        t0[l] = -x->v[0][l] + x->v[2][l];
+        dx->v[0][l] = x->v[1][l];
+        dx->v[1][l] = t0[l]*g->c[0][l] + x->v[1][l]*g->c[1][l];
+        dx->v[2][l] = x->v[3][l];
+        dx->v[3][l] = g->c[4][l]*(g->u[l] + t0[l]*g->c[3][l] + x->v[3][l]*g->c[2][l]);
     }
+    (void)g;
+    (void)x;
+    (void)lanes;
 }
 
 void sea_paper_sim_rhs(const double *p, const double *s, const double *x, double u, double *dx)
 {
-    sea_paper_sim_plant pl;
-    sea_paper_sim_plant_init(&pl, p, s);
-    sea_paper_sim_f(&pl, x, u, dx);
+    sea_paper_sim_rows g;
+    sea_paper_sim_vec xv, dv;
+    size_t l;
+    int i;
+    sea_paper_sim_rows_set(&g, 0u, p, s);
+    sea_paper_sim_rows_pad(&g, 1u);
+    for (l = 0; l < SEA_PAPER_SIM_LANES; ++l) {
+        g.u[l] = u;
+        for (i = 0; i < SEA_PAPER_N; ++i) {
+            xv.v[i][l] = x[i];
+        }
+    }
+    if (s != NULL) {
+        sea_paper_sim_f_exact(&g, &xv, &dv, 1u);
+    } else {
+        sea_paper_sim_f_generic(&g, &xv, &dv, 1u);
+    }
+    for (i = 0; i < SEA_PAPER_N; ++i) {
+        dx[i] = dv.v[i][0];
+    }
 }
 
 /* Measure the true x: noise, quantisation, then velocity estimates from the raw
@@ -147,10 +200,12 @@ static void sea_paper_sim_measure(sea_paper_sim_sensors *s, const double x[SEA_P
     for (i = 0; i < SEA_PAPER_N; ++i) {
         raw[i] = x[i];
     }
-    if (s->sd[0] != 0.0) { raw[0] += s->sd[0] * sea_paper_sim_gauss(&s->rng); }
-    if (s->sd[1] != 0.0) { raw[1] += s->sd[1] * sea_paper_sim_gauss(&s->rng); }
-    if (s->sd[2] != 0.0) { raw[2] += s->sd[2] * sea_paper_sim_gauss(&s->rng); }
-    if (s->sd[3] != 0.0) { raw[3] += s->sd[3] * sea_paper_sim_gauss(&s->rng); }
+    if (s->noisy) {
+        if (s->sd[0] != 0.0) { raw[0] += s->sd[0] * sea_paper_sim_gauss(&s->rng); }
+        if (s->sd[1] != 0.0) { raw[1] += s->sd[1] * sea_paper_sim_gauss(&s->rng); }
+        if (s->sd[2] != 0.0) { raw[2] += s->sd[2] * sea_paper_sim_gauss(&s->rng); }
+        if (s->sd[3] != 0.0) { raw[3] += s->sd[3] * sea_paper_sim_gauss(&s->rng); }
+    }
     for (i = 0; i < SEA_PAPER_N; ++i) {
         m[i] = raw[i];
     }
@@ -163,13 +218,10 @@ static void sea_paper_sim_measure(sea_paper_sim_sensors *s, const double x[SEA_P
     }
 }
 
-/* One run's whole state. Runs advance in groups of SEA_PAPER_SIM_LANES: RK4 on one run
- * is a chain of dependent operations (latency bound), so integrating independent
- * runs side by side lets the CPU overlap them; each run's arithmetic is unchanged. */
+/* One run's whole state (its plant numbers are lane l of the group's rows). */
 typedef struct {
     sea_paper_ctrl ctrl;
     sea_paper_sim_sensors sens;
-    sea_paper_sim_plant pl;
     double x[SEA_PAPER_N]; /* true state at the current tick */
     double hold; /* plant input held over the coming period: gain * (u of tick k - delay) + bias, or 0 */
     double gain, bias; /* the true actuator of this run */
@@ -182,43 +234,49 @@ typedef struct {
     int entered; /* the output has been in the settling band (set-point ISE) */
 } sea_paper_sim_lane;
 
-#define SEA_PAPER_SIM_LANES 4
+/* RK4 stage j evaluates f at x + step[j] * k_(j-1) (stage 0 at x itself), as NumPy forms 0.5 * h and h. */
+static const double sea_paper_sim_step[4] = { 0.0, 6.25e-05, 6.25e-05, 0.000125 };
 
-static void sea_paper_sim_advance(sea_paper_sim_lane *lane, size_t lanes)
+static void sea_paper_sim_advance(sea_paper_sim_rows *g, sea_paper_sim_lane *lane, size_t lanes, int exact)
 {
-    double k1[SEA_PAPER_SIM_LANES][SEA_PAPER_N], k2[SEA_PAPER_SIM_LANES][SEA_PAPER_N];
-    double k3[SEA_PAPER_SIM_LANES][SEA_PAPER_N], k4[SEA_PAPER_SIM_LANES][SEA_PAPER_N];
-    double xt[SEA_PAPER_SIM_LANES][SEA_PAPER_N];
+    sea_paper_sim_vec x, xt, k[4];
     size_t l;
-    int s, i;
+    int s, j, i;
+    for (l = 0; l < SEA_PAPER_SIM_LANES; ++l) {
+        const sea_paper_sim_lane *ln = &lane[l < lanes ? l : 0u];
+        for (i = 0; i < SEA_PAPER_N; ++i) {
+            x.v[i][l] = ln->x[i];
+        }
+        g->u[l] = ln->hold;
+    }
     /* 8 classical RK4 substeps with u held, the update written as NumPy
      * evaluates x + (h / 6) * (k1 + 2 k2 + 2 k3 + k4). */
     for (s = 0; s < 8; ++s) {
-        for (l = 0; l < lanes; ++l) {
-            sea_paper_sim_f(&lane[l].pl, lane[l].x, lane[l].hold, k1[l]);
-        }
-        for (l = 0; l < lanes; ++l) {
-            for (i = 0; i < SEA_PAPER_N; ++i) {
-                xt[l][i] = lane[l].x[i] + 6.25e-05 * k1[l][i];
+        for (j = 0; j < 4; ++j) {
+            const sea_paper_sim_vec *at = &x;
+            if (j > 0) {
+                for (i = 0; i < SEA_PAPER_N; ++i) {
+                    for (l = 0; l < SEA_PAPER_SIM_LANES; ++l) {
+                        xt.v[i][l] = x.v[i][l] + sea_paper_sim_step[j] * k[j - 1].v[i][l];
+                    }
+                }
+                at = &xt;
             }
-            sea_paper_sim_f(&lane[l].pl, xt[l], lane[l].hold, k2[l]);
-        }
-        for (l = 0; l < lanes; ++l) {
-            for (i = 0; i < SEA_PAPER_N; ++i) {
-                xt[l][i] = lane[l].x[i] + 6.25e-05 * k2[l][i];
+            if (exact) {
+                sea_paper_sim_f_exact(g, at, &k[j], lanes);
+            } else {
+                sea_paper_sim_f_generic(g, at, &k[j], lanes);
             }
-            sea_paper_sim_f(&lane[l].pl, xt[l], lane[l].hold, k3[l]);
         }
-        for (l = 0; l < lanes; ++l) {
-            for (i = 0; i < SEA_PAPER_N; ++i) {
-                xt[l][i] = lane[l].x[i] + 0.000125 * k3[l][i];
+        for (i = 0; i < SEA_PAPER_N; ++i) {
+            for (l = 0; l < SEA_PAPER_SIM_LANES; ++l) {
+                x.v[i][l] = x.v[i][l] + 2.0833333333333333e-05 * (k[0].v[i][l] + 2.0 * k[1].v[i][l] + 2.0 * k[2].v[i][l] + k[3].v[i][l]);
             }
-            sea_paper_sim_f(&lane[l].pl, xt[l], lane[l].hold, k4[l]);
         }
-        for (l = 0; l < lanes; ++l) {
-            for (i = 0; i < SEA_PAPER_N; ++i) {
-                lane[l].x[i] = lane[l].x[i] + 2.0833333333333333e-05 * (k1[l][i] + 2.0 * k2[l][i] + 2.0 * k3[l][i] + k4[l][i]);
-            }
+    }
+    for (l = 0; l < lanes; ++l) {
+        for (i = 0; i < SEA_PAPER_N; ++i) {
+            lane[l].x[i] = x.v[i][l];
         }
     }
 }
@@ -232,8 +290,7 @@ static void sea_paper_sim_nan_rows(double *trace, size_t from, size_t ticks)
 }
 
 static void sea_paper_sim_start(sea_paper_sim_lane *ln, const sea_paper_sim_config *cfg,
-                      const double *gains, const double *p, const double *s, uint64_t seed,
-                      double *metrics, double *trace)
+                      const double *gains, const double *p, uint64_t seed, double *metrics, double *trace)
 {
     sea_paper_params prm;
     int i;
@@ -242,13 +299,16 @@ static void sea_paper_sim_start(sea_paper_sim_lane *ln, const sea_paper_sim_conf
     }
     ln->metrics = metrics;
     ln->trace = trace;
-    sea_paper_sim_plant_init(&ln->pl, p, s);
     for (i = 0; i < SEA_PAPER_N; ++i) {
         ln->x[i] = sea_paper_sim_x0[i];
         ln->sens.prev[i] = 0.0;
         ln->sens.filt[i] = 0.0;
     }
     ln->sens.sd = p + 8;
+    ln->sens.noisy = 0;
+    for (i = 0; i < SEA_PAPER_N; ++i) {
+        ln->sens.noisy = ln->sens.noisy || ln->sens.sd[i] != 0.0;
+    }
     ln->sens.first = 1;
     ln->gain = p[5];
     ln->bias = p[6];
@@ -302,11 +362,15 @@ static void sea_paper_sim_tick(sea_paper_sim_lane *ln, const sea_paper_sim_confi
     }
     rc = sea_paper_step(&ln->ctrl, xm, &uc);
     u = (double)uc;
-    ln->ring[k % SEA_PAPER_SIM_RING] = u;
-    if (k >= ln->delay) {
-        ln->hold = ln->gain * ln->ring[(k - ln->delay) % SEA_PAPER_SIM_RING] + ln->bias;
+    if (ln->delay == 0u) {
+        ln->hold = ln->gain * u + ln->bias; /* no delay: the ring is not needed */
     } else {
-        ln->hold = 0.0; /* no computed u has reached the plant yet */
+        ln->ring[k % SEA_PAPER_SIM_RING] = u;
+        if (k >= ln->delay) {
+            ln->hold = ln->gain * ln->ring[(k - ln->delay) % SEA_PAPER_SIM_RING] + ln->bias;
+        } else {
+            ln->hold = 0.0; /* no computed u has reached the plant yet */
+        }
     }
     ln->bad_rc += (rc != SEA_PAPER_OK) ? 1u : 0u;
     ln->u_peak = fabs(u) > ln->u_peak ? fabs(u) : ln->u_peak;
@@ -380,18 +444,22 @@ static void sea_paper_sim_finish(const sea_paper_sim_lane *ln, const sea_paper_s
     }
 }
 
-/* Up to LANES runs from row 0 of each array, in lockstep. */
-static void sea_paper_sim_group(const sea_paper_sim_config *cfg, size_t lanes, const double *gains,
-                      const double *p, const double *s, const int *exact, const uint64_t *seeds,
+/* Runs idx[0..lanes-1] of the batch's arrays, all of one variant (exact: slots s), in lockstep. */
+static void sea_paper_sim_group(const sea_paper_sim_config *cfg, const size_t *idx, size_t lanes, int exact,
+                      const double *gains, const double *p, const double *s, const uint64_t *seeds,
                       double *metrics, double *trace)
 {
     sea_paper_sim_lane lane[SEA_PAPER_SIM_LANES];
+    sea_paper_sim_rows g;
     size_t l, k;
     for (l = 0; l < lanes; ++l) {
-        sea_paper_sim_start(&lane[l], cfg, gains + l * SEA_PAPER_SIM_NG, p + l * SEA_PAPER_SIM_NP,
-                      exact[l] ? s + l * SEA_PAPER_SIM_NS : NULL, seeds[l], metrics + l * SEA_PAPER_SIM_NM,
-                      trace != NULL ? trace + l * cfg->ticks * SEA_PAPER_SIM_NT : NULL);
+        const size_t j = idx[l];
+        const double *row = p + j * SEA_PAPER_SIM_NP, *slots = exact ? s + j * SEA_PAPER_SIM_NS : NULL;
+        sea_paper_sim_start(&lane[l], cfg, gains + j * SEA_PAPER_SIM_NG, row, seeds[j],
+                      metrics + j * SEA_PAPER_SIM_NM, trace != NULL ? trace + j * cfg->ticks * SEA_PAPER_SIM_NT : NULL);
+        sea_paper_sim_rows_set(&g, l, row, slots);
     }
+    sea_paper_sim_rows_pad(&g, lanes);
     for (k = 0; k < cfg->ticks; ++k) {
         for (l = 0; l < lanes; ++l) {
             if (lane[l].live) {
@@ -401,7 +469,7 @@ static void sea_paper_sim_group(const sea_paper_sim_config *cfg, size_t lanes, c
         if (k + 1u == cfg->ticks) {
             break; /* the state after the last tick is never looked at */
         }
-        sea_paper_sim_advance(lane, lanes);
+        sea_paper_sim_advance(&g, lane, lanes, exact);
         for (l = 0; l < lanes; ++l) {
             if (lane[l].live) {
                 sea_paper_sim_check(&lane[l], cfg, k);
@@ -416,20 +484,29 @@ static void sea_paper_sim_group(const sea_paper_sim_config *cfg, size_t lanes, c
 int sea_paper_sim_run(const sea_paper_sim_config *cfg, const double *gains, const double *p,
                  const double *s, uint64_t seed, double *metrics, double *trace)
 {
-    const int exact = s != NULL;
-    sea_paper_sim_group(cfg, 1u, gains, p, s, &exact, &seed, metrics, trace);
+    const size_t idx = 0u;
+    sea_paper_sim_group(cfg, &idx, 1u, s != NULL, gains, p, s, &seed, metrics, trace);
     return (int)metrics[SEA_PAPER_SIM_M_STATUS];
 }
 
+/* Runs are grouped by variant in the order given (a run's numbers never depend on its group). */
 void sea_paper_sim_batch(const sea_paper_sim_config *cfg, size_t count, const double *gains,
                     const double *p, const double *s, const int *exact, const uint64_t *seeds,
                     double *metrics, double *trace)
 {
-    size_t j;
-    for (j = 0; j < count; j += SEA_PAPER_SIM_LANES) {
-        const size_t lanes = count - j < SEA_PAPER_SIM_LANES ? count - j : SEA_PAPER_SIM_LANES;
-        sea_paper_sim_group(cfg, lanes, gains + j * SEA_PAPER_SIM_NG, p + j * SEA_PAPER_SIM_NP,
-                      s + j * SEA_PAPER_SIM_NS, exact + j, seeds + j, metrics + j * SEA_PAPER_SIM_NM,
-                      trace != NULL ? trace + j * cfg->ticks * SEA_PAPER_SIM_NT : NULL);
+    size_t idx[2][SEA_PAPER_SIM_LANES], fill[2] = {0u, 0u}, j;
+    int v;
+    for (j = 0; j < count; ++j) {
+        v = exact[j] != 0;
+        idx[v][fill[v]++] = j;
+        if (fill[v] == SEA_PAPER_SIM_LANES) {
+            sea_paper_sim_group(cfg, idx[v], fill[v], v, gains, p, s, seeds, metrics, trace);
+            fill[v] = 0u;
+        }
+    }
+    for (v = 0; v < 2; ++v) {
+        if (fill[v] > 0u) {
+            sea_paper_sim_group(cfg, idx[v], fill[v], v, gains, p, s, seeds, metrics, trace);
+        }
     }
 }
