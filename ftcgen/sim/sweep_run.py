@@ -22,7 +22,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from ftcgen.codegen.lower_plant import SIM_METRICS, SIM_STATUS
+from ftcgen.codegen.lower_plant import LANES, SIM_METRICS, SIM_STATUS
 from ftcgen.codegen.writer import SignalRecord, signals_to
 from ftcgen.errors import InputError, stage
 from ftcgen.frontend.parse import apply_overrides, read_tree
@@ -74,8 +74,9 @@ def run_cases(batch: Batch, config: SimConfig, cases: Cases, jobs: int = 1,
     (``imap`` keeps their order), shorter than ``cases`` when interrupted.
     """
     count = len(cases)
-    # Chunks of a few lane groups: small enough for a live progress bar and load balance.
-    chunk = max(4, min(64, 4 * math.ceil(count / (4 * 8 * max(jobs, 1)))))
+    # Chunks of whole lane groups (the C runs LANES side by side; a short group wastes its empty
+    # lanes' arithmetic and overlaps fewer libm calls): small enough for a live progress bar and load balance.
+    chunk = max(LANES, min(8 * LANES, LANES * math.ceil(count / (LANES * 8 * max(jobs, 1)))))
     tasks = [(config, cases.part(i, min(i + chunk, count))) for i in range(0, count, chunk)]
     parts: list[np.ndarray] = []
     stopped = (lambda: stop.signum is not None) if stop is not None else (lambda: False)
