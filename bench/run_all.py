@@ -219,6 +219,15 @@ def goal_sim(sim: dict[str, Any], key: str, text: str) -> list[str]:
     return ["**met**" if goal["met"] else "**missed**", text.format(goal["value"]) + " (simulation-speed section)"]
 
 
+def runs_text(goal: dict[str, Any], where: str) -> str:
+    """The runs/s goal as measured: at the goal's substeps, the file's auto count beside it (older JSON: one count)."""
+    head = " ".join([f"{goal['value']:,.0f} runs/s", *([where] if where else [])])
+    if "value_auto_substeps" not in goal:
+        return head
+    return (f"{head} at {goal['substeps']} RK4 substeps per tick (the goal's condition); "
+            f"{goal['value_auto_substeps']:,.0f} at the file's `substeps: auto` ({goal['auto_substeps']})")
+
+
 def simulation_section(sim: dict[str, Any], cmd: str) -> str:
     """Item 5: C plant + batch runner against the NumPy bench and a plain solve_ivp loop."""
     goals = sim["goals"]
@@ -229,20 +238,24 @@ def simulation_section(sim: dict[str, Any], cmd: str) -> str:
 
     c_batch, ivp = sim["c_batch"], sim["solve_ivp_loop"]
     L = ["", "## Simulation speed (item 5): C plant + batch runner", "",
-         f"Reproduce: `{cmd}`. Four-second full-state SEA closed loops at 1 kHz, {sim.get('substeps', '?')} RK4 substeps per tick; the C batch "
+         f"Reproduce: `{cmd}`. Four-second full-state SEA closed loops at 1 kHz, {sim.get('substeps', '?')} RK4 substeps per tick "
+         f"(the file's `substeps: auto`; the C batch also at {sim.get('goal_substeps', '?')}, the runs/s goal's condition); the C batch "
          "(`ftcgen/sim/batch.py`, the plant emitted by `ftcgen/codegen/lower_plant.py`) on one core, the NumPy bench "
          "(`ftcgen.sim.closedloop.run`) and a plain Python loop calling `scipy.integrate.solve_ivp` once per "
          "1 ms tick with the same compiled controller, measured side by side in one run. The C trace is "
          f"bit-identical to the NumPy bench: {sim.get('c_identical_to_numpy_bench')}.", ""]
     L += table(["goal", "status", "measured"], [
-        [">= 300 runs per second per core", status(runs), f"{runs['value']:,.0f} runs/s"],
+        [">= 300 runs per second per core (10 RK4 substeps per tick)", status(runs), runs_text(runs, "")],
         [">= 200x the solve_ivp loop", status(ratio), f"{ratio['value']:,.0f}x (the smaller of the with- and "
          "without-friction ratios)"],
     ], "lll")
-    L += ["", *table(["", "C batch runs/s", "solve_ivp loop s/run", "ratio"], [
-        [plant, f"{c_batch[plant]['runs_per_s']:,.0f}", f"{ivp[plant]['seconds_per_run']:.3g}",
-         f"{sim['ratio_c_vs_solve_ivp'][plant]:,.0f}x"] for plant in ("friction", "no_friction")
-    ], "lrrr"), "", f"NumPy bench: {sim['numpy_bench']['seconds_per_run']:.3g} s per run.", ""]
+    auto = sim.get("substeps", "?")
+    L += ["", *table(["", "substeps", "C batch runs/s", "solve_ivp loop s/run", "ratio"], [
+        [plant.replace("_goal_substeps", ""), str(c_batch[plant].get("substeps", auto)), f"{c_batch[plant]['runs_per_s']:,.0f}",
+         f"{ivp[key]['seconds_per_run']:.3g}", f"{c_batch[plant]['runs_per_s'] / ivp[key]['runs_per_s']:,.0f}x"]
+        for plant, key in (("friction_goal_substeps", "friction"), ("friction", "friction"), ("no_friction", "no_friction"))
+        if plant in c_batch
+    ], "lrrrr"), "", f"NumPy bench: {sim['numpy_bench']['seconds_per_run']:.3g} s per run.", ""]
     return "\n".join(L)
 
 
@@ -278,8 +291,8 @@ def render(sc: dict[str, Any], sc_cmd: str, rows: list[dict[str, Any]], sl_cmd: 
          "**met**", "`tests/sim/test_closed_loop.py::test_lean_options_stay_within_tolerance` "
          "(sea and the n = 6 chain, float 1e-4, double 1e-12, every tick)"],
         ["4", "periodic reference without trigonometry per tick, error bound over 30 days", *goal_recurrence(sc)],
-        ["5", ">= 300 four-second SEA runs per second per core (C plant, batch runner)",
-         *goal_sim(sim, "runs_per_s_per_core", "{:,.0f} runs/s on one core")],
+        ["5", ">= 300 four-second SEA runs per second per core, 10 RK4 substeps per tick (C plant, batch runner)",
+         *goal_sim(sim, "runs_per_s_per_core", runs_text(sim["goals"]["runs_per_s_per_core"], "on one core"))],
         ["5", ">= 200x the `solve_ivp` loop, side by side in one run",
          *goal_sim(sim, "ratio_vs_solve_ivp", "{:,.0f}x (the smaller of the with- and without-friction ratios)")],
         ["6", f"n = {max_n} chain generates in under 10 s",

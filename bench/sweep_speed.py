@@ -1,12 +1,14 @@
 #!/usr/bin/env python3
 """Closed-loop simulation speed (issue 5, item 5): the C batch against the Python loops, in one run.
 
-Three ways to run the 4-second SEA closed loop of ``sea.yaml`` (1 kHz, full state, the RK4
-substeps per tick that ``substeps: auto`` resolves, 16; tanh friction on the motor), each with
-the same generated C controller:
+Three ways to run the 4-second SEA closed loop of ``sea.yaml`` (1 kHz, full state, tanh
+friction on the motor), each with the same generated C controller:
 
 * ``c_batch``: ``ftcgen.sim.batch`` -- the generated true plant and batch runner in C
   (what ``ftcgen sweep`` runs), a tau x ell grid of runs in one process: runs/s per core.
+  Timed at two substep counts: 10 RK4 substeps per tick, the condition of issue 5's goal
+  (>= 300 runs/s per core, judged there: ``goals.runs_per_s_per_core``), and the count that
+  the file's ``substeps: auto`` resolves (16 for sea.yaml), which the other rows use.
 * ``numpy_bench``: ``ftcgen.sim.closedloop.run``, the NumPy RK4 plant the C batch is
   tested against (bit-identical traces, checked here too).
 * ``solve_ivp_loop``: the baseline of the issue, written plainly: a Python loop over the
@@ -17,7 +19,8 @@ the same generated C controller:
   too, and the goal ratio is the smaller of the two same-plant ratios.
 
 Wall times are noisy, so the ratios are what counts: all three are measured in the same
-process, one after the other, and the C batch takes the median of ``--repeat`` passes.
+process, one after the other, and the C batch takes the median of ``--repeat`` passes
+(the two substep counts alternate pass by pass, so a slow phase of the machine hits both).
 
     python bench/sweep_speed.py [--model sea.yaml] [--runs 400] [--repeat 3] [--json OUT]
 
@@ -52,28 +55,40 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 GOAL_RUNS_PER_S = 300.0
+GOAL_SUBSTEPS = 10  # issue 5: ">= 300 four-second SEA runs per second per core (10 RK4 substeps per tick)"
 GOAL_RATIO = 200.0
 
 
-def c_batch(model: Model, workdir: Path, runs: int, repeat: int) -> dict[str, Any]:
-    """Runs/s of the C batch on one core over a tau x ell grid (sweep-like work)."""
-    batch = build_batch(model, workdir)
-    g, p, seed = default_rows(model)
-    side = max(1, round(math.sqrt(runs)))
-    taus, ells = np.linspace(-0.15, 0.0, side), np.linspace(100.0, 300.0, math.ceil(runs / side))
-    gains = np.array([[*g[: model.n], tau, ell, *g[model.n + 2:]] for tau in taus for ell in ells])[:runs]
-    cases = make_cases(model, batch.spec, gains, np.tile(p, (len(gains), 1)), np.full(len(gains), seed, dtype=np.uint64))
-    config = sim_config(model)
-    times = []
+def c_batch(models: dict[str, Model], workdir: Path, runs: int, repeat: int) -> dict[str, dict[str, Any]]:
+    """Runs/s of the C batch on one core over a tau x ell grid (sweep-like work), per model.
+
+    The passes alternate between the models, so each model's median sees the same machine.
+    """
+    jobs = {}
+    for key, model in models.items():
+        batch = build_batch(model, workdir / key)
+        g, p, seed = default_rows(model)
+        side = max(1, round(math.sqrt(runs)))
+        taus, ells = np.linspace(-0.15, 0.0, side), np.linspace(100.0, 300.0, math.ceil(runs / side))
+        gains = np.array([[*g[: model.n], tau, ell, *g[model.n + 2:]] for tau in taus for ell in ells])[:runs]
+        cases = make_cases(model, batch.spec, gains, np.tile(p, (len(gains), 1)),
+                           np.full(len(gains), seed, dtype=np.uint64))
+        own = make_cases(model, batch.spec, g[None], p[None], np.array([seed], dtype=np.uint64))
+        jobs[key] = (model, batch, cases, own, sim_config(model))
+    times: dict[str, list[float]] = {key: [] for key in jobs}
     for _ in range(repeat):
-        start = time.perf_counter()
-        batch.run(config, cases)
-        times.append(time.perf_counter() - start)
-    own = make_cases(model, batch.spec, g[None], p[None], np.array([seed], dtype=np.uint64))
-    result = batch.run(config, own, record=True)
-    seconds = statistics.median(times)
-    return {"runs": len(gains), "seconds": seconds, "times": times, "runs_per_s": len(gains) / seconds,
-            "ise": summarize(model, config, result.metrics[0])["ise"], "trace": result.trace[0] if result.trace is not None else None}
+        for key, (_, batch, cases, _, config) in jobs.items():
+            start = time.perf_counter()
+            batch.run(config, cases)
+            times[key].append(time.perf_counter() - start)
+    out = {}
+    for key, (model, batch, cases, own, config) in jobs.items():
+        result = batch.run(config, own, record=True)
+        seconds = statistics.median(times[key])
+        out[key] = {"runs": len(cases), "substeps": model.simulation.substeps, "seconds": seconds, "times": times[key],
+                    "runs_per_s": len(cases) / seconds, "ise": summarize(model, config, result.metrics[0])["ise"],
+                    "trace": result.trace[0] if result.trace is not None else None}
+    return out
 
 
 def numpy_bench(model: Model, ctrl_factory: Any, runs: int) -> dict[str, Any]:
@@ -130,6 +145,8 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     # Full state (sensors=null): issue 5's loop; substeps resolved by the stiffness guard (16 for sea.yaml).
     model = resolved(load_model(args.model, ["sensors=null"]))
+    # The goal's condition: the same loop at 10 RK4 substeps per tick.
+    goal = resolved(load_model(args.model, ["sensors=null", f"simulation.substeps={GOAL_SUBSTEPS}"]))
     # The same comparison on the plant without friction: the issue's 0.9 s baseline, and
     # the C batch on that same plant, so each ratio compares equal work.
     smooth = resolved(load_model(args.model, ["sensors=null", "simulation.disturbance=null",
@@ -139,46 +156,57 @@ def main(argv: list[str] | None = None) -> int:
         module = compile_unit(unit, files, Path(tmp) / "ctrl")
         ivp = {"friction": solve_ivp_loop(model, module.new()),
                "no_friction": solve_ivp_loop(model, module.new(), friction_nm=0.0)}
-        c = {"friction": c_batch(model, Path(tmp) / "batch", args.runs, args.repeat),
-             "no_friction": c_batch(smooth, Path(tmp) / "batch_smooth", args.runs, args.repeat)}
+        c = c_batch({"friction": model, "no_friction": smooth, "friction_goal_substeps": goal}, Path(tmp) / "batch",
+                    args.runs, args.repeat)
         npb = numpy_bench(model, module.new, args.numpy_runs)
+        ref_goal = run(goal, module.new())
     n = model.n
     ref = npb.pop("trace")
     traces = {k: v.pop("trace") for k, v in c.items()}
-    identical = bool(np.array_equal(traces["friction"][:, :n], ref.x) and np.array_equal(traces["friction"][:, 2 * n], ref.u))
-    ratios = {k: c[k]["runs_per_s"] / ivp[k]["runs_per_s"] for k in c}
+
+    def same(trace: np.ndarray, reference: Any) -> bool:
+        return bool(np.array_equal(trace[:, :n], reference.x) and np.array_equal(trace[:, 2 * n], reference.u))
+
+    identical = {"auto_substeps": same(traces["friction"], ref), "goal_substeps": same(traces["friction_goal_substeps"], ref_goal)}
+    ratios = {k: c[k]["runs_per_s"] / ivp[k]["runs_per_s"] for k in ivp}
     ratio = min(ratios.values())
-    rate = c["friction"]["runs_per_s"]
+    rate, rate_auto = c["friction_goal_substeps"]["runs_per_s"], c["friction"]["runs_per_s"]
+    auto = model.simulation.substeps
     report = {
         "model": str(args.model), "duration_s": model.simulation.duration, "rate_hz": model.controller.rate_hz,
-        "substeps": model.simulation.substeps, "machine": platform.machine(),
+        "substeps": auto, "goal_substeps": GOAL_SUBSTEPS, "machine": platform.machine(),
         "c_batch": c, "numpy_bench": npb, "solve_ivp_loop": ivp,
-        "ratio_c_vs_solve_ivp": ratios, "ratio_c_vs_numpy_bench": rate / npb["runs_per_s"],
-        "c_identical_to_numpy_bench": identical,
-        "goals": {"runs_per_s_per_core": {"goal": GOAL_RUNS_PER_S, "value": rate, "met": rate >= GOAL_RUNS_PER_S},
-                  "ratio_vs_solve_ivp": {"goal": GOAL_RATIO, "value": ratio, "met": ratio >= GOAL_RATIO}},
+        "ratio_c_vs_solve_ivp": ratios, "ratio_c_vs_numpy_bench": rate_auto / npb["runs_per_s"],
+        "c_identical_to_numpy_bench": all(identical.values()), "c_identical_by_substeps": identical,
+        "goals": {"runs_per_s_per_core": {"goal": GOAL_RUNS_PER_S, "substeps": GOAL_SUBSTEPS, "value": rate,
+                                          "met": rate >= GOAL_RUNS_PER_S,
+                                          "auto_substeps": auto, "value_auto_substeps": rate_auto},
+                  "ratio_vs_solve_ivp": {"goal": GOAL_RATIO, "substeps": auto, "value": ratio, "met": ratio >= GOAL_RATIO}},
         "command": "python bench/sweep_speed.py" + (f" --json {args.json}" if args.json else ""),
     }
     rows = [
-        ("C batch (`ftcgen.sim.batch`), 1 core", "friction", c["friction"]),
-        ("C batch (`ftcgen.sim.batch`), 1 core", "no friction", c["no_friction"]),
-        ("NumPy bench (`closedloop.run`)", "friction", npb),
-        ("Python loop, `solve_ivp` per 1 ms tick", "friction", ivp["friction"]),
-        ("Python loop, `solve_ivp` per 1 ms tick", "no friction", ivp["no_friction"]),
+        ("C batch (`ftcgen.sim.batch`), 1 core", "friction", GOAL_SUBSTEPS, c["friction_goal_substeps"], "friction"),
+        ("C batch (`ftcgen.sim.batch`), 1 core", "friction", auto, c["friction"], "friction"),
+        ("C batch (`ftcgen.sim.batch`), 1 core", "no friction", auto, c["no_friction"], "no_friction"),
+        ("NumPy bench (`closedloop.run`)", "friction", auto, npb, "friction"),
+        ("Python loop, `solve_ivp` per 1 ms tick", "friction", "RK45", ivp["friction"], "friction"),
+        ("Python loop, `solve_ivp` per 1 ms tick", "no friction", "RK45", ivp["no_friction"], "no_friction"),
     ]
-    print(f"{model.simulation.duration:g} s {model.name} closed loop at {model.controller.rate_hz} Hz, "
-          f"{model.simulation.substeps} RK4 substeps per tick, the generated C controller in every row\n")
-    print("| path | plant | runs timed | s per run | runs/s | vs solve_ivp loop, same plant | ISE |")
-    print("|---|---|---:|---:|---:|---:|---:|")
-    for label, plant, d in rows:
-        key = plant.replace(" ", "_")
+    print(f"{model.simulation.duration:g} s {model.name} closed loop at {model.controller.rate_hz} Hz, the generated C "
+          f"controller in every row; RK4 substeps per tick: {GOAL_SUBSTEPS} (issue 5's goal condition) and "
+          f"{auto} (the file's substeps: auto)\n")
+    print("| path | plant | substeps | runs timed | s per run | runs/s | vs solve_ivp loop, same plant | ISE |")
+    print("|---|---|---:|---:|---:|---:|---:|---:|")
+    for label, plant, sub, d, key in rows:
         per_run = d.get("seconds_per_run", d.get("seconds", 0.0) / d["runs"])
-        print(f"| {label} | {plant} | {d['runs']} | {per_run:.3g} | {d['runs_per_s']:,.1f} | "
+        print(f"| {label} | {plant} | {sub} | {d['runs']} | {per_run:.3g} | {d['runs_per_s']:,.1f} | "
               f"{_times(d['runs_per_s'] / ivp[key]['runs_per_s'])} | {d['ise']:.3g} |")
-    print(f"\nC batch vs solve_ivp loop: {ratios['friction']:,.0f}x with friction, {ratios['no_friction']:,.0f}x without "
-          f"(goal >= {GOAL_RATIO:.0f}x: {'met' if ratio >= GOAL_RATIO else 'missed'}); {rate:,.0f} runs/s per core "
-          f"(goal >= {GOAL_RUNS_PER_S:.0f}: {'met' if rate >= GOAL_RUNS_PER_S else 'missed'}); "
-          f"C trace bit-identical to the NumPy bench: {identical}")
+    print(f"\nC batch: {rate:,.0f} runs/s per core at {GOAL_SUBSTEPS} substeps (goal >= {GOAL_RUNS_PER_S:.0f} at "
+          f"{GOAL_SUBSTEPS}: {'met' if rate >= GOAL_RUNS_PER_S else 'missed'}), {rate_auto:,.0f} at the file's {auto}; "
+          f"vs solve_ivp loop at {auto} substeps: {ratios['friction']:,.0f}x with friction, "
+          f"{ratios['no_friction']:,.0f}x without (goal >= {GOAL_RATIO:.0f}x: {'met' if ratio >= GOAL_RATIO else 'missed'}); "
+          f"C traces bit-identical to the NumPy bench: {identical['goal_substeps']} at {GOAL_SUBSTEPS} substeps, "
+          f"{identical['auto_substeps']} at {auto}")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
