@@ -104,7 +104,7 @@ static void chain6_sim_rows_set(chain6_sim_rows *g, size_t l, const double *p, c
         g->c[j][l] = c[j];
     }
     for (j = 0; j < 5; ++j) {
-        g->p[j][l] = p[j];
+        g->p[j][l] = j < 5 ? p[j] : 0.0; /* (>= 1 row: a model may fold no value) */
     }
     for (j = 0; j < CHAIN6_SIM_NS; ++j) {
         g->s[j][l] = s != NULL ? s[j] : 0.0;

@@ -99,7 +99,7 @@ static void double_integrator_sim_rows_set(double_integrator_sim_rows *g, size_t
         g->c[j][l] = c[j];
     }
     for (j = 0; j < 1; ++j) {
-        g->p[j][l] = p[j];
+        g->p[j][l] = j < 1 ? p[j] : 0.0; /* (>= 1 row: a model may fold no value) */
     }
     for (j = 0; j < DOUBLE_INTEGRATOR_SIM_NS; ++j) {
         g->s[j][l] = s != NULL ? s[j] : 0.0;

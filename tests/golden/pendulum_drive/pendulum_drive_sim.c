@@ -105,7 +105,7 @@ static void pendulum_drive_sim_rows_set(pendulum_drive_sim_rows *g, size_t l, co
         g->c[j][l] = c[j];
     }
     for (j = 0; j < 7; ++j) {
-        g->p[j][l] = p[j];
+        g->p[j][l] = j < 7 ? p[j] : 0.0; /* (>= 1 row: a model may fold no value) */
     }
     for (j = 0; j < PENDULUM_DRIVE_SIM_NS; ++j) {
         g->s[j][l] = s != NULL ? s[j] : 0.0;

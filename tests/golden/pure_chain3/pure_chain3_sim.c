@@ -99,7 +99,7 @@ static void pure_chain3_sim_rows_set(pure_chain3_sim_rows *g, size_t l, const do
         g->c[j][l] = c[j];
     }
     for (j = 0; j < 3; ++j) {
-        g->p[j][l] = p[j];
+        g->p[j][l] = j < 3 ? p[j] : 0.0; /* (>= 1 row: a model may fold no value) */
     }
     for (j = 0; j < PURE_CHAIN3_SIM_NS; ++j) {
         g->s[j][l] = s != NULL ? s[j] : 0.0;

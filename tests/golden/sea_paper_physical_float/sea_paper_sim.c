@@ -106,7 +106,7 @@ static void sea_paper_sim_rows_set(sea_paper_sim_rows *g, size_t l, const double
         g->c[j][l] = c[j];
     }
     for (j = 0; j < 5; ++j) {
-        g->p[j][l] = p[j];
+        g->p[j][l] = j < 5 ? p[j] : 0.0; /* (>= 1 row: a model may fold no value) */
     }
     for (j = 0; j < SEA_PAPER_SIM_NS; ++j) {
         g->s[j][l] = s != NULL ? s[j] : 0.0;

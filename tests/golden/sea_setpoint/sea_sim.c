@@ -108,7 +108,7 @@ static void sea_sim_rows_set(sea_sim_rows *g, size_t l, const double *p, const d
         g->c[j][l] = c[j];
     }
     for (j = 0; j < 6; ++j) {
-        g->p[j][l] = p[j];
+        g->p[j][l] = j < 6 ? p[j] : 0.0; /* (>= 1 row: a model may fold no value) */
     }
     for (j = 0; j < SEA_SIM_NS; ++j) {
         g->s[j][l] = s != NULL ? s[j] : 0.0;
