@@ -230,6 +230,15 @@ def runs_text(goal: dict[str, Any], where: str) -> str:
             f"{goal['value_auto_substeps']:,.0f} at the file's `substeps: auto` ({goal['auto_substeps']})")
 
 
+def ratio_text(goal: dict[str, Any]) -> str:
+    """The solve_ivp ratio: the smaller of the with- and without-friction ratios, at the goal's substeps and the file's."""
+    head = f"{goal['value']:,.0f}x (the smaller of the with- and without-friction ratios)"
+    if "value_auto_substeps" not in goal:  # an older sweep_speed JSON: one count only
+        return head
+    return (f"{head} at {goal['substeps']} RK4 substeps per tick (the goal's condition); "
+            f"{goal['value_auto_substeps']:,.0f}x at the file's `substeps: auto` ({goal['auto_substeps']})")
+
+
 def simulation_section(sim: dict[str, Any], cmd: str) -> str:
     """Item 5: C plant + batch runner against the NumPy bench and a plain solve_ivp loop."""
     goals = sim["goals"]
@@ -248,14 +257,14 @@ def simulation_section(sim: dict[str, Any], cmd: str) -> str:
          f"bit-identical to the NumPy bench: {sim.get('c_identical_to_numpy_bench')}.", ""]
     L += table(["goal", "status", "measured"], [
         [">= 300 runs per second per core (10 RK4 substeps per tick)", status(runs), runs_text(runs, "")],
-        [">= 200x the solve_ivp loop", status(ratio), f"{ratio['value']:,.0f}x (the smaller of the with- and "
-         "without-friction ratios)"],
+        [">= 200x the solve_ivp loop (10 RK4 substeps per tick)", status(ratio), ratio_text(ratio)],
     ], "lll")
     auto = sim.get("substeps", "?")
     L += ["", *table(["", "substeps", "C batch runs/s", "solve_ivp loop s/run", "ratio"], [
         [plant.replace("_goal_substeps", ""), str(c_batch[plant].get("substeps", auto)), f"{c_batch[plant]['runs_per_s']:,.0f}",
          f"{ivp[key]['seconds_per_run']:.3g}", f"{c_batch[plant]['runs_per_s'] / ivp[key]['runs_per_s']:,.0f}x"]
-        for plant, key in (("friction_goal_substeps", "friction"), ("friction", "friction"), ("no_friction", "no_friction"))
+        for plant, key in (("friction_goal_substeps", "friction"), ("friction", "friction"),
+                           ("no_friction_goal_substeps", "no_friction"), ("no_friction", "no_friction"))
         if plant in c_batch
     ], "lrrrr"), "", f"NumPy bench: {sim['numpy_bench']['seconds_per_run']:.3g} s per run.", ""]
     return "\n".join(L)
@@ -296,7 +305,7 @@ def render(sc: dict[str, Any], sc_cmd: str, rows: list[dict[str, Any]], sl_cmd: 
         ["5", ">= 300 four-second SEA runs per second per core, 10 RK4 substeps per tick (C plant, batch runner)",
          *goal_sim(sim, "runs_per_s_per_core", runs_text(sim["goals"]["runs_per_s_per_core"], "on one core"))],
         ["5", ">= 200x the `solve_ivp` loop, side by side in one run",
-         *goal_sim(sim, "ratio_vs_solve_ivp", "{:,.0f}x (the smaller of the with- and without-friction ratios)")],
+         *goal_sim(sim, "ratio_vs_solve_ivp", ratio_text(sim["goals"]["ratio_vs_solve_ivp"]))],
         ["6", f"n = {max_n} chain generates in under 10 s",
          "**met**" if t_ok else "**missed**",
          f"{last['seconds']:.2f} s (pipeline, in process)" if last else "not measured"],

@@ -16,7 +16,8 @@ friction on the motor), each with the same generated C controller:
   RK45 and tolerances) over each 1 ms with u held, the SEA equations written by hand.
   Timed twice: with the file's friction (stiff, so RK45 takes many small steps) and
   without it (the issue's "about 0.9 s" baseline). The C batch is timed on both plants
-  too, and the goal ratio is the smaller of the two same-plant ratios.
+  too, and the goal ratio is the smaller of the two same-plant ratios at the goal's 10 substeps
+  (both plants are timed at 10 and at the file's count).
 
 Wall times are noisy, so the ratios are what counts: all three are measured in the same
 process, one after the other, and the C batch takes the median of ``--repeat`` passes
@@ -151,13 +152,15 @@ def main(argv: list[str] | None = None) -> int:
     # the C batch on that same plant, so each ratio compares equal work.
     smooth = resolved(load_model(args.model, ["sensors=null", "simulation.disturbance=null",
                                               f"simulation.substeps={model.simulation.substeps}"]))
+    smooth_goal = resolved(load_model(args.model, ["sensors=null", "simulation.disturbance=null",
+                                                   f"simulation.substeps={GOAL_SUBSTEPS}"]))
     with tempfile.TemporaryDirectory(prefix="ftcgen-sweep-speed-") as tmp:
         _, unit, files = generate_sources(model)
         module = compile_unit(unit, files, Path(tmp) / "ctrl")
         ivp = {"friction": solve_ivp_loop(model, module.new()),
                "no_friction": solve_ivp_loop(model, module.new(), friction_nm=0.0)}
-        c = c_batch({"friction": model, "no_friction": smooth, "friction_goal_substeps": goal}, Path(tmp) / "batch",
-                    args.runs, args.repeat)
+        c = c_batch({"friction": model, "no_friction": smooth, "friction_goal_substeps": goal,
+                     "no_friction_goal_substeps": smooth_goal}, Path(tmp) / "batch", args.runs, args.repeat)
         npb = numpy_bench(model, module.new, args.numpy_runs)
         ref_goal = run(goal, module.new())
     n = model.n
@@ -169,24 +172,29 @@ def main(argv: list[str] | None = None) -> int:
 
     identical = {"auto_substeps": same(traces["friction"], ref), "goal_substeps": same(traces["friction_goal_substeps"], ref_goal)}
     ratios = {k: c[k]["runs_per_s"] / ivp[k]["runs_per_s"] for k in ivp}
-    ratio = min(ratios.values())
+    # The goal's condition (10 substeps) for both plants, as for the runs/s goal; the file's auto count beside it.
+    ratios_goal = {k: c[f"{k}_goal_substeps"]["runs_per_s"] / ivp[k]["runs_per_s"] for k in ivp}
+    ratio, ratio_auto = min(ratios_goal.values()), min(ratios.values())
     rate, rate_auto = c["friction_goal_substeps"]["runs_per_s"], c["friction"]["runs_per_s"]
     auto = model.simulation.substeps
     report = {
         "model": str(args.model), "duration_s": model.simulation.duration, "rate_hz": model.controller.rate_hz,
         "substeps": auto, "goal_substeps": GOAL_SUBSTEPS, "machine": platform.machine(),
         "c_batch": c, "numpy_bench": npb, "solve_ivp_loop": ivp,
-        "ratio_c_vs_solve_ivp": ratios, "ratio_c_vs_numpy_bench": rate_auto / npb["runs_per_s"],
+        "ratio_c_vs_solve_ivp": ratios, "ratio_c_vs_solve_ivp_goal_substeps": ratios_goal, "ratio_c_vs_numpy_bench": rate_auto / npb["runs_per_s"],
         "c_identical_to_numpy_bench": all(identical.values()), "c_identical_by_substeps": identical,
         "goals": {"runs_per_s_per_core": {"goal": GOAL_RUNS_PER_S, "substeps": GOAL_SUBSTEPS, "value": rate,
                                           "met": rate >= GOAL_RUNS_PER_S,
                                           "auto_substeps": auto, "value_auto_substeps": rate_auto},
-                  "ratio_vs_solve_ivp": {"goal": GOAL_RATIO, "substeps": auto, "value": ratio, "met": ratio >= GOAL_RATIO}},
+                  "ratio_vs_solve_ivp": {"goal": GOAL_RATIO, "substeps": GOAL_SUBSTEPS, "value": ratio,
+                                         "met": ratio >= GOAL_RATIO, "auto_substeps": auto,
+                                         "value_auto_substeps": ratio_auto}},
         "command": "python bench/sweep_speed.py" + (f" --json {args.json}" if args.json else ""),
     }
     rows = [
         ("C batch (`ftcgen.sim.batch`), 1 core", "friction", GOAL_SUBSTEPS, c["friction_goal_substeps"], "friction"),
         ("C batch (`ftcgen.sim.batch`), 1 core", "friction", auto, c["friction"], "friction"),
+        ("C batch (`ftcgen.sim.batch`), 1 core", "no friction", GOAL_SUBSTEPS, c["no_friction_goal_substeps"], "no_friction"),
         ("C batch (`ftcgen.sim.batch`), 1 core", "no friction", auto, c["no_friction"], "no_friction"),
         ("NumPy bench (`closedloop.run`)", "friction", auto, npb, "friction"),
         ("Python loop, `solve_ivp` per 1 ms tick", "friction", "RK45", ivp["friction"], "friction"),
@@ -203,8 +211,10 @@ def main(argv: list[str] | None = None) -> int:
               f"{_times(d['runs_per_s'] / ivp[key]['runs_per_s'])} | {d['ise']:.3g} |")
     print(f"\nC batch: {rate:,.0f} runs/s per core at {GOAL_SUBSTEPS} substeps (goal >= {GOAL_RUNS_PER_S:.0f} at "
           f"{GOAL_SUBSTEPS}: {'met' if rate >= GOAL_RUNS_PER_S else 'missed'}), {rate_auto:,.0f} at the file's {auto}; "
-          f"vs solve_ivp loop at {auto} substeps: {ratios['friction']:,.0f}x with friction, "
-          f"{ratios['no_friction']:,.0f}x without (goal >= {GOAL_RATIO:.0f}x: {'met' if ratio >= GOAL_RATIO else 'missed'}); "
+          f"vs solve_ivp loop at {GOAL_SUBSTEPS} substeps: {ratios_goal['friction']:,.0f}x with friction, "
+          f"{ratios_goal['no_friction']:,.0f}x without (goal >= {GOAL_RATIO:.0f}x at {GOAL_SUBSTEPS}: "
+          f"{'met' if ratio >= GOAL_RATIO else 'missed'}), {ratios['friction']:,.0f}x / {ratios['no_friction']:,.0f}x "
+          f"at {auto}; "
           f"C traces bit-identical to the NumPy bench: {identical['goal_substeps']} at {GOAL_SUBSTEPS} substeps, "
           f"{identical['auto_substeps']} at {auto}")
     if args.json:
