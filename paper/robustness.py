@@ -59,7 +59,7 @@ def designs(gain: float, oc2_horizon: float) -> list[McDesign]:
 
 
 def base_sets() -> list[str]:
-    return [f"controller.rate_hz=1000", "simulation.delay_ticks=0", f"reference={SETPOINT}",
+    return ["controller.rate_hz=1000", "simulation.delay_ticks=0", f"reference={SETPOINT}",
             f"simulation.duration={DURATION[SETPOINT]}", *sensor_overrides(F_C_MAX)]
 
 

@@ -6,7 +6,6 @@ The templates only loop over the fields of the unit; they decide nothing.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 from ftcgen.version import __version__
 from ftcgen.codegen.printer import LiteralRangeError, ScalarCPrinter, statements

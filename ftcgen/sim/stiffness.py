@@ -142,22 +142,38 @@ def recheck(model: Model, x: np.ndarray, acting: np.ndarray) -> str | None:
 
 def resolve(model: Model) -> tuple[Model, str | None]:
     """The model with its substeps resolved, and the one line to tell (a cap note, a warning) or None."""
+    s = stiffness(model)
+    return _settle(model, s, _where(s))
+
+
+def _where(s: Stiffness) -> str:
+    return f"the {s.state} equation, " + ("at x0" if s.t is None else f"along the reference at t = {s.t:.4g} s")
+
+
+def _settle(model: Model, s: Stiffness, where: str, what: str | None = None, scope: str = "") -> tuple[Model, str | None]:
+    """``auto`` resolved for ``s`` (or an explicit count checked against it) and the line to tell, or None.
+
+    ``what``: None for the file's own run; else what one run of a batch is called ("grid point", "run"),
+    whose stiffest is ``s``: the lines say so, and a note tells when that needs more than the file's run."""
     sim = model.simulation
     dt = 1.0 / model.controller.rate_hz
-    s = stiffness(model)
     needed = s.needed(dt)
-    where = f"the {s.state} equation, " + ("at x0" if s.t is None else f"along the reference at t = {s.t:.4g} s")
+    stiffest = f" in the stiffest {what}" if what is not None else ""
     if sim.substeps is None:
         chosen = auto_substeps(needed)
+        own = auto_substeps(stiffness(model).needed(dt)) if what is not None else chosen
         line = None
         if needed > CAP:
-            line = (f"simulation.substeps: note: auto capped at {CAP}; h |lambda|max <= {BOUND:g} needs {needed} "
-                    f"(|lambda|max = {s.lam:.4g} 1/s, {where}); RK4 may be unstable there")
+            line = (f"simulation.substeps: note: auto capped at {CAP}; h |lambda|max <= {BOUND:g} needs {needed}"
+                    f"{stiffest} (|lambda|max = {s.lam:.4g} 1/s, {where}){scope}; RK4 may be unstable there")
+        elif chosen > own:
+            line = (f"simulation.substeps: note: auto gives {chosen} for every {what}, for the stiffest ({where}, "
+                    f"|lambda|max = {s.lam:.4g} 1/s){scope}; the file's own run needs {own}")
         return dataclasses.replace(model, simulation=dataclasses.replace(sim, substeps=chosen)), line
     if needed > sim.substeps:
         return model, (f"simulation.substeps: warning: {sim.substeps} substeps give h |lambda|max = "
-                       f"{dt / sim.substeps * s.lam:.3g} > {BOUND:g} ({where}, |lambda|max = {s.lam:.4g} 1/s); "
-                       f"needs {needed} substeps (or auto)")
+                       f"{dt / sim.substeps * s.lam:.3g} > {BOUND:g}{stiffest} ({where}, |lambda|max = "
+                       f"{s.lam:.4g} 1/s){scope}; needs {needed} substeps (or auto)")
     return model, None
 
 
@@ -237,28 +253,9 @@ def resolve_runs(model: Model, folded: NDArray[np.float64], what: str = "run") -
 
     ``folded``: each run's folded values (the first columns of its plant row, ``codegen.plant_row``).
     The line says which run (0-based, in the batch's order) needed the most."""
-    sim = model.simulation
-    dt = 1.0 / model.controller.rate_hz
     s, run, every = runs_stiffness(model, folded)
-    needed = s.needed(dt)
     scope = "" if every else f" (checked on {RUNS_CHECKED} of the {len(folded)} runs and the extremes of every value)"
-    where = f"{what} {run}, the {s.state} equation, " + ("at x0" if s.t is None else f"along the reference at t = {s.t:.4g} s")
-    if sim.substeps is None:
-        chosen = auto_substeps(needed)
-        own = auto_substeps(stiffness(model).needed(dt))
-        line = None
-        if needed > CAP:
-            line = (f"simulation.substeps: note: auto capped at {CAP}; h |lambda|max <= {BOUND:g} needs {needed} in the "
-                    f"stiffest {what} (|lambda|max = {s.lam:.4g} 1/s, {where}){scope}; RK4 may be unstable there")
-        elif chosen > own:
-            line = (f"simulation.substeps: note: auto gives {chosen} for every {what}, for the stiffest ({where}, "
-                    f"|lambda|max = {s.lam:.4g} 1/s){scope}; the file's own run needs {own}")
-        return dataclasses.replace(model, simulation=dataclasses.replace(sim, substeps=chosen)), line
-    if needed > sim.substeps:
-        return model, (f"simulation.substeps: warning: {sim.substeps} substeps give h |lambda|max = "
-                       f"{dt / sim.substeps * s.lam:.3g} > {BOUND:g} in the stiffest {what} ({where}, |lambda|max = "
-                       f"{s.lam:.4g} 1/s){scope}; needs {needed} substeps (or auto)")
-    return model, None
+    return _settle(model, s, f"{what} {run}, {_where(s)}", what, scope)
 
 
 def resolved(model: Model) -> Model:
