@@ -21,7 +21,7 @@ controller:
   rate_hz: 1000
   scalar: double
   u_limits: [-1.0, 1.0]
-sensors:                    # the paper's rig: two encoders, nothing else (SPEC Sec. 9)
+sensors:                    # the paper's rig: two encoders, nothing else (docs/mathematics.md, the estimator)
   measured: [q_l, q_m]      # y[0] = q_l, y[1] = q_m of sea_step_meas
   estimator: difference     # the table of BENCHMARKS.md "Encoder-only velocity estimators"
   cutoff_hz: 50             # low-pass: a third less chattering at tau = -0.15, 5x less at tau = 0

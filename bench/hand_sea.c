@@ -3,7 +3,7 @@
  * What a firmware engineer writes from the paper: the reference and its four
  * derivatives from one sin/cos pair of t = tick / rate (the obvious way: it loses
  * precision after hours in float, unlike the generated exact phase), the SEA
- * closed forms of SPEC Sec. 2 for x* and F*, the chain-coordinate errors, four
+ * closed forms of the generators (docs/mathematics.md) for x* and F*, the chain-coordinate errors, four
  * signed powers through libm pow, and the output clamp. No parameter struct and
  * no non-finite input check: every constant is a compile-time literal.
  */
@@ -25,7 +25,7 @@ typedef hand_sea_real real;
 #define POW pow
 #endif
 
-/* Plant (SPEC Sec. 5, nominal). */
+/* Plant (the paper's SEA, nominal; docs/mathematics.md, stability). */
 #define M_M R(2.2e-6)
 #define M_L R(4.0e-6)
 #define K_S R(0.14)
@@ -146,14 +146,14 @@ int hand_sea_step(hand_sea_ctrl *c, const real x[HAND_SEA_N], real *u)
     const real r2 = R(-12.5) * s;
     const real r3 = R(-62.5) * co;
     const real r4 = R(312.5) * s;
-    /* SPEC Sec. 2, SEA closed forms */
+    /* docs/mathematics.md, the generators, SEA closed forms */
     const real xs1 = r0;
     const real xs2 = r1;
     const real xs3 = (M_L / K_S) * (r2 + (K_S / M_L) * r0 + (B_L / M_L) * r1);
     const real xs4 = (M_L / K_S) * (r3 + (K_S / M_L) * r1 + (B_L / M_L) * r2);
     const real dxs4 = (M_L / K_S) * (r4 + (K_S / M_L) * r2 + (B_L / M_L) * r3);
     const real fs = M_M * (dxs4 + (K_S / M_M) * (xs3 - xs1) + (B_M / M_M) * xs4);
-    /* SPEC Sec. 3 */
+    /* docs/mathematics.md, the law */
     const real v = -(PK(0) * spow(PW(0) * (x[0] - xs1), PP(0)) + PK(1) * spow(PW(1) * (x[1] - xs2), PP(1))
                      + PK(2) * spow(PW(2) * (x[2] - xs3), PP(2)) + PK(3) * spow(PW(3) * (x[3] - xs4), PP(3)));
     out = PGAIN * v + fs;

@@ -2,7 +2,7 @@
  *
  * Exactly the law the generator emits for sea.yaml (chain coordinates, poles -1,
  * tau -0.1, ell 200, 1 kHz, u in [-1, 1], reference 0.5 sin(5 t)), written from
- * SPEC Sec. 2-3 by hand, with the constants of the YAML fixed at compile time.
+ * docs/mathematics.md (the generators and the law) by hand, with the constants of the YAML fixed at compile time.
  * Same API shape as the generated sea.h so the same harnesses drive it:
  * hand_sea_init, hand_sea_set_tick, hand_sea_step.
  *

@@ -477,7 +477,7 @@ def step_notes(sc: dict[str, Any]) -> list[str]:
                        f"weights, gain and limits from the instance (run-time tunable through "
                        f"`sea_set_params`) {parts[1]:+,.0f}, and the remaining {parts[2]:+,.0f} is the "
                        "code's shape: the exact reference phase in 64-bit integer arithmetic "
-                       "(`sea_mulhi64`, SPEC Sec. 4; the hand-written `tick * 0.001` drifts in float "
+                       "(`sea_mulhi64`, docs/mathematics.md, the time base; the hand-written `tick * 0.001` drifts in float "
                        "after hours), the `p == 1` test that keeps tau = 0 bit-exact linear, and x* "
                        "passed through arrays between the (inlined) reference, generator and law "
                        "functions; the generated law is unrolled and tests only its output for "

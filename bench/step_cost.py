@@ -5,7 +5,7 @@ Variants, each in double and float, all exposing ``<name>_init``, ``<name>_set_t
 and ``<name>_step`` so that one harness (``firmware/pil_main.c``) drives them all:
 
 * ``generated``   -- ``ftcgen`` output for the model (``sea.c``).
-* ``hand``        -- ``bench/hand_sea.c``, written by hand from SPEC Sec. 2-3 (SEA only).
+* ``hand``        -- ``bench/hand_sea.c``, written by hand from docs/mathematics.md, the generators and the law (SEA only).
 * ``sympy_plain`` -- x*_1..x*_n, u* as closed forms (``ftcgen.sim.reference.naive_generators``
   with the reference derivatives substituted), printed by ``sympy.ccode`` without CSE,
   wrapped in the same law (signed powers, chain weights, clamp) with literal constants.

@@ -2,7 +2,7 @@
 # sensor): angle, rate, current, input voltage (n = 3). The encoder gives the angle
 # and a tachometer the rate; the C estimates the current from the derivative of the
 # rate, (D_rate - phi_2(angle, rate)) / g_2, and phi_2 holds the gravity term sin(th):
-# the estimate goes through a nonlinear phi (SPEC Sec. 9).
+# the estimate goes through a nonlinear phi (docs/mathematics.md, the estimator).
 name: pendulum_drive
 description: Motor-driven pendulum, voltage drive, current estimated from the measured motion
 parameters: {J: 0.01, mgl: 0.981, b: 0.01, kt: 0.05, ke: 0.05, R: 1.0, Lm: 0.01}

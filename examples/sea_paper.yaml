@@ -1,6 +1,6 @@
 # The paper's literal eq. (15) design: K = [0.5, 0.01, 0.1, 0.01], ell = 1, in
 # physical coordinates. At 1 kHz with the nominal SEA this loop is NOT stable
-# (SPEC Sec. 5: ZOH spectral radius about 3); `ftcgen check` says so. The output
+# (docs/mathematics.md, stability: ZOH spectral radius about 3); `ftcgen check` says so. The output
 # limit keeps the simulated loop bounded.
 name: sea_paper
 description: SEA with the paper's printed gains (physical coordinates, eq. 15)

@@ -1,4 +1,4 @@
-/* Seeded host fuzz driver for an ftcgen controller (SPEC Sec. 7), meant to be built with
+/* Seeded host fuzz driver for an ftcgen controller (docs/c-api.md), meant to be built with
  * -fsanitize=address,undefined -fno-sanitize-recover=all:
  *
  *   cc -std=c99 -O1 -g <sanitizer flags> -DFUZZ_HEADER='"sea.h"' -DFUZZ_PREFIX=sea \

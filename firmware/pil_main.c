@@ -1,4 +1,4 @@
-/* Processor-in-the-loop harness for an ftcgen controller (SPEC Sec. 7).
+/* Processor-in-the-loop harness for an ftcgen controller (docs/c-api.md).
  *
  * Build with, e.g.
  *   -DPIL_HEADER='"sea.h"' -DPIL_PREFIX=sea -DPIL_N=SEA_N

@@ -42,7 +42,7 @@ def load(path: str | Path, set: Sequence[str] = ()) -> Model:  # noqa: A002 - th
     Parameters
     ----------
     path : str or Path
-        The YAML model file (SPEC Sec. 6).
+        The YAML model file (docs/model-format.md).
     set : sequence of str, optional
         ``key.path=value`` overrides, as ``--set`` of the CLI (``value`` read as YAML,
         ``null`` removes the key).
@@ -112,7 +112,7 @@ class Simulation:
     measured : (N, n) ndarray
         What the controller was given (after quantisation, noise, velocity estimates).
     metrics : dict
-        overshoot_pct, offset, offset_pct, ise, settling_time, u_peak (SPEC Sec. 8).
+        overshoot_pct, offset, offset_pct, ise, settling_time, u_peak (docs/simulation.md, metrics).
     """
 
     t: np.ndarray

@@ -86,7 +86,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_montecarlo_parser(sub)
     dsg = sub.add_parser("design", help="gains from closed-loop poles or a pole pattern; prints the controller: block",
                          description="Compute K so that the tau = 0 law, linearised where `check` linearises, has the "
-                                     "given closed-loop poles (SPEC Sec. 10). -o writes the whole model file with the "
+                                     "given closed-loop poles (docs/design-and-checks.md, pole placement). -o writes the whole model file with the "
                                      "new K (YAML comments of the input are not kept).")
     dsg.add_argument("file", type=Path)
     dsg.add_argument("--closed-loop-poles", metavar="LIST", help="YAML list, e.g. '[-20, [-15, 5], [-15, -5]]' (rad/s)")

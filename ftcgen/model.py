@@ -16,7 +16,7 @@ import sympy as sp
 
 
 class Coordinates(enum.Enum):
-    """Where the tracking error is measured (SPEC Sec. 3)."""
+    """Where the tracking error is measured (docs/mathematics.md, the law)."""
 
     PHYSICAL = "physical"  # the paper's eq. 15 as printed: c_i = 1, G = 1
     CHAIN = "chain"  # chain-of-integrators coordinates of form (1)
@@ -30,7 +30,7 @@ class Scalar(enum.Enum):
 
 
 class Law(enum.Enum):
-    """Which controller the bench runs; the emitted C is always the FTC (SPEC Sec. 5)."""
+    """Which controller the bench runs; the emitted C is always the FTC (docs/simulation.md, baselines)."""
 
     FTC = "ftc"
     PD = "pd"  # u = kp (y_r - x1) + kd (y_r' - x2), the paper's PD
@@ -52,11 +52,11 @@ class Trig(enum.Enum):
 
 
 class GainSource(enum.Enum):
-    """Which key of ``controller:`` gave K (SPEC Sec. 3)."""
+    """Which key of ``controller:`` gave K (docs/mathematics.md, the law)."""
 
     K = "K"  # the coefficients themselves
     POLES = "poles"  # the roots of the K polynomial
-    CLOSED_LOOP_POLES = "closed_loop_poles"  # the poles of the linearised tau = 0 loop (SPEC Sec. 10)
+    CLOSED_LOOP_POLES = "closed_loop_poles"  # the poles of the linearised tau = 0 loop (docs/design-and-checks.md, pole placement)
 
 
 class ReferenceKind(enum.Enum):
@@ -87,7 +87,7 @@ class Reference:
 
 @dataclass(frozen=True)
 class Controller:
-    """The law's own settings: what the C's ``<name>_params`` and tick rate hold (SPEC Sec. 3)."""
+    """The law's own settings: what the C's ``<name>_params`` and tick rate hold (docs/mathematics.md, the law)."""
 
     coordinates: Coordinates
     K: tuple[float, ...]  # k1 (constant term) .. kn; () until ``symbolic.admission`` resolves ``poles``
@@ -136,13 +136,13 @@ class VelocityEstimate:
 
 
 class Estimator(enum.Enum):
-    """How the C forms the derivative D_i of a measured state (SPEC Sec. 9)."""
+    """How the C forms the derivative D_i of a measured state (docs/mathematics.md, the estimator)."""
 
     DIFFERENCE = "difference"  # backward difference, optional first-order low-pass
     LEVANT = "levant"  # first-order robust exact differentiator, implicit discretisation
 
 
-LEVANT_LAMBDA1 = 1.5  # SPEC Sec. 9: the differentiator's fixed gains
+LEVANT_LAMBDA1 = 1.5  # docs/mathematics.md, the estimator: the differentiator's fixed gains
 LEVANT_LAMBDA0 = 1.1
 
 
@@ -179,7 +179,7 @@ class SensorSpec:
 
 @dataclass(frozen=True)
 class Simulation:
-    """The true plant and its sensors, for the bench only (SPEC Sec. 6)."""
+    """The true plant and its sensors, for the bench only (docs/model-format.md)."""
 
     duration: float = 4.0
     x0: tuple[float, ...] | None = None
@@ -226,7 +226,7 @@ class Units:
 
 @dataclass(frozen=True)
 class Model:
-    """A plant in the class of SPEC Sec. 1 plus its reference and controller.
+    """A plant in the class of docs/mathematics.md (the plant class) plus its reference and controller.
 
     ``gains[i]`` and ``phis[i]`` split ``dynamics[i]`` as
     ``g_i * x_{i+1} + phi_i(x_1..x_i)`` (x_{n+1} is the input).

@@ -98,7 +98,7 @@ def literal_model(design: Design, extra: Sequence[str] = ()) -> Model:
 
 
 def initial_torque(model: Model) -> float:
-    """u at tick 0 from the file's x0 (at rest) with the set-point, unsaturated (NumPy law of SPEC Sec. 3)."""
+    """u at tick 0 from the file's x0 (at rest) with the set-point, unsaturated (NumPy law of docs/mathematics.md, the law)."""
     law = ReferenceLaw(model)
     x0 = np.zeros(model.n) if model.simulation.x0 is None else np.asarray(model.simulation.x0, dtype=np.float64)
     gains = Gains.of(model)

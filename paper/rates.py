@@ -109,7 +109,7 @@ def cycle_text(runs: dict[Task, Run], setpoint: str) -> str:
             f"at {cycle_hz(run):.3g} Hz. The cycle belongs to the continuous-time homogeneous loop (its size is "
             "the same from 500 Hz to 5 kHz and without sensors), not to sampling or quantisation: the linear "
             "check speaks for τ = 0 only, and a Hurwitz (here: stable τ = 0) design is finite-time stable only "
-            "for τ close enough to 0 (SPEC Sec. 5).")
+            "for τ close enough to 0 (docs/mathematics.md, stability).")
 
 
 def table(runs: dict[Task, Run], setpoint: str, trajectory: str) -> list[str]:

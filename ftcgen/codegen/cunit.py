@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class EstimatorUnit:
-    """The estimator's statements for ``templates/estimator.c.jinja`` (SPEC Sec. 9)."""
+    """The estimator's statements for ``templates/estimator.c.jinja`` (docs/mathematics.md, the estimator)."""
 
     name: str
     NAME: str

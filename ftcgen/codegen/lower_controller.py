@@ -123,7 +123,7 @@ def lower(system: SymbolicSystem) -> CUnit:
 
 
 def _status_macros(NAME: str, n: int) -> tuple[tuple[str, str, str], ...]:
-    """(macro, value, comment) of every ``_status`` bit (SPEC Sec. 7): x_i, r, overflow, saturation."""
+    """(macro, value, comment) of every ``_status`` bit (docs/c-api.md): x_i, r, overflow, saturation."""
     bits = [(f"{NAME}_S_X{i}", i, f"x[{i}] was not finite") for i in range(n)]
     bits += [(f"{NAME}_S_R", n, "r was not finite (_step_ref)"),
              (f"{NAME}_S_OVERFLOW", n + 1, "the result overflowed from finite inputs"),

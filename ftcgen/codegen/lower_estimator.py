@@ -1,4 +1,4 @@
-"""Lower the ``sensors:`` section to the C of the estimator (SPEC Sec. 9).
+"""Lower the ``sensors:`` section to the C of the estimator (docs/mathematics.md, the estimator).
 
 Every C string of the estimator is made here: the per-state updates are unrolled, their
 settings read from the accepted parameter set (``lower_tuning``: run-time members of
@@ -142,7 +142,7 @@ def _difference_update(printer: ScalarCPrinter, j: int, y: str, rate_hz: int) ->
 
 
 def _levant_update(printer: ScalarCPrinter, j: int, y: str, rate_hz: int, name: str) -> list[str]:
-    """The implicit first-order differentiator of SPEC Sec. 9, s without cancellation.
+    """The implicit first-order differentiator (docs/mathematics.md, the estimator), s without cancellation.
 
     Its L-dependent constants are the run-time d->lc .. d->lstep (``lower_tuning``).
     """

@@ -1,4 +1,4 @@
-"""Lower the reference jet r_0..r_n (SPEC Sec. 4 time base) to C statements.
+"""Lower the reference jet r_0..r_n (docs/mathematics.md, the time base) to C statements.
 
 Every sin/cos argument ``omega t + b`` is a phase in turns, kept in the instance as a
 fixed-point fraction (``c->ph[k]`` the top 64 bits, ``c->phl[k]`` 64 more in double,

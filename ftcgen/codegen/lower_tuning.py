@@ -1,4 +1,4 @@
-"""Lower the estimator's settings to run-time fields of ``<name>_params`` (SPEC Sec. 9).
+"""Lower the estimator's settings to run-time fields of ``<name>_params`` (docs/mathematics.md, the estimator).
 
 ``cutoff_hz`` (difference) or ``lipschitz`` (levant), one entry per differentiated
 state, are members of ``<name>_params`` with the file's values as defaults, so the

@@ -1,10 +1,10 @@
 """`ftcgen check`: validation plus a design analysis of the tau = 0 counterpart.
 
 The loop is linearised at the reference's equilibrium (the origin for a moving
-reference), closed with u = -Kx x (Kx of SPEC Sec. 10, the tau = 0 law),
+reference), closed with u = -Kx x (Kx of the tau = 0 law, docs/design-and-checks.md, pole placement),
 discretised with zero-order hold at rate_hz; the finite-time check simulates the
 nominal chain with the pair (K, tau), since a Hurwitz K alone does not guarantee
-it (SPEC Sec. 5). Poles are closed-loop poles in rad/s, as ``control.poles`` of
+it (docs/mathematics.md, stability). Poles are closed-loop poles in rad/s, as ``control.poles`` of
 ``feedback(ss(A, B, I, 0), Kx)`` gives them.
 """
 
@@ -41,7 +41,7 @@ class PoleInfo:
 
 @dataclass(frozen=True)
 class DesignReport:
-    """The verdict of ``ftcgen check`` and the numbers behind it (SPEC Sec. 8).
+    """The verdict of ``ftcgen check`` and the numbers behind it (docs/design-and-checks.md).
 
     ``A``, ``B`` are the linearisation, ``Kx`` the state-feedback gain of the tau = 0
     law in physical states (u = u* - Kx (x - x*)), ``Ad``, ``Bd`` the ZOH

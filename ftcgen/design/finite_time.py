@@ -1,10 +1,10 @@
-"""Finite-time convergence of the nominal homogeneous loop behind ``ftcgen check`` (SPEC Sec. 3, 5).
+"""Finite-time convergence of the nominal homogeneous loop behind ``ftcgen check`` (docs/mathematics.md, the law and stability).
 
 Whether the nominal finite-time loop (a chain of integrators closed by
 ``v = -sum k_i sig(z_i)^p_i``) really converges for the pair (K, tau): a Hurwitz K
 is necessary but, for tau < 0, not enough. NumPy/SciPy only.
 
-Conventions follow SPEC Sec. 3: ``K = [k1, ..., kn]`` are the coefficients of
+Conventions follow docs/mathematics.md, the law: ``K = [k1, ..., kn]`` are the coefficients of
 ``s^n + k_n s^(n-1) + ... + k_2 s + k_1`` (k1 is the constant term).
 """
 
@@ -157,7 +157,7 @@ def finite_time_settling(
 ) -> float:
     """Worst settling time of the nominal finite-time loop from the unit sphere.
 
-    Simulates the closed-loop chain of integrators of SPEC Sec. 3 with ell = 1,
+    Simulates the closed-loop chain of integrators (docs/mathematics.md, the law) with ell = 1,
 
         z_i' = z_{i+1},  z_n' = v,  v = -sum_i k_i sig(z_i)^p_i,
         p_i = (1 + n tau) / (1 + (i-1) tau),
@@ -237,7 +237,7 @@ def finite_time_converges(K: ArrayLike, tau: float, **options: Any) -> bool:
     without an extreme transient (the default horizon is about 50 times the
     linear settling time).
 
-    A Hurwitz K is not enough for tau < 0 (SPEC Sec. 5), and for some K the
+    A Hurwitz K is not enough for tau < 0 (docs/mathematics.md, stability), and for some K the
     answer depends on how long one is prepared to wait. For K = [1, 4, 6, 4]
     ((s+1)^4) the worst settling time from the unit sphere (tol = 1e-6) is
 

@@ -1,6 +1,6 @@
 """How far the actuator gain may be off: the largest ``simulation.input_gain`` the gains stand at ``rate_hz``.
 
-``check``'s loop (SPEC Sec. 8: the tau = 0 counterpart linearised at the
+``check``'s loop (docs/design-and-checks.md: the tau = 0 counterpart linearised at the
 reference's equilibrium, closed with ``u = -Kx x``, zero-order hold at
 ``rate_hz``), with two changes that make it the *true* plant's loop: the
 linearisation uses the true parameters (``simulation.parameters`` overriding the

@@ -1,4 +1,4 @@
-"""The linear loop behind ``ftcgen check``: continuous and zero-order-hold closed loops (SPEC Sec. 3, 8).
+"""The linear loop behind ``ftcgen check``: continuous and zero-order-hold closed loops (docs/mathematics.md, the law; docs/design-and-checks.md).
 
 NumPy/SciPy only, one design in isolation:
 
@@ -113,7 +113,7 @@ def zoh_closed_loop_matrix(
     """Sampled-data loop matrix ``Phi - Gamma F`` at ``rate_hz``.
 
     The controller measures ``x_k = x(t_k)`` and holds ``u_k = -F x_k`` over
-    ``[t_k, t_k + 1/rate_hz)`` (SPEC Sec. 4), so ``x_{k+1} = (Phi - Gamma F) x_k``.
+    ``[t_k, t_k + 1/rate_hz)`` (docs/mathematics.md, the time base), so ``x_{k+1} = (Phi - Gamma F) x_k``.
 
     Parameters
     ----------

@@ -84,7 +84,7 @@ def pattern_poles(pattern: Pattern, n: int, bandwidth: float) -> tuple[complex, 
 
 
 def design(model: Model, poles: Sequence[complex]) -> Design:
-    """K at the model's ell that gives ``poles`` (SPEC Sec. 10); InputError if the Hurwitz rule refuses it."""
+    """K at the model's ell that gives ``poles`` (docs/design-and-checks.md, pole placement); InputError if the Hurwitz rule refuses it."""
     c = model.controller
     K = gains_for_closed_loop_poles(model, poles, c.ell)
     designed = dataclasses.replace(model, controller=dataclasses.replace(c, K=K, gain_source=GainSource.K, poles=()))
@@ -132,7 +132,7 @@ def fastest_design(model: Model, pattern: Pattern, max_radius: float = DEFAULT_M
 def design_gains(model: Model, closed_loop_poles: Sequence[complex | Sequence[float]] | None = None,
            pattern: str | None = None, bandwidth: float | str | None = None,
            max_radius: float = DEFAULT_MAX_RADIUS) -> Design:
-    """Gains K that place the closed-loop poles of the tau = 0 law (SPEC Sec. 10).
+    """Gains K that place the closed-loop poles of the tau = 0 law (docs/design-and-checks.md, pole placement).
 
     Parameters
     ----------

@@ -1,4 +1,4 @@
-"""Cortex-M4F cost of the estimator (SPEC Sec. 9): instructions per ``_step_meas`` and flash.
+"""Cortex-M4F cost of the estimator (docs/mathematics.md, the estimator): instructions per ``_step_meas`` and flash.
 
 The encoder-only closed loop is recorded on the host bench for one reference period;
 its samples y are replayed through ``_step_meas`` on QEMU, and the estimates it used
@@ -92,7 +92,7 @@ def render(name: str, costs: Sequence[MeasCost], clock_mhz: float = DEFAULT_CLOC
         ["the same without `sensors:` (B)", *(c.flash_full for c in costs)],
         ["**flash of the estimator (B)**", *(f"**{c.flash - c.flash_full}**" for c in costs)],
     ]
-    return [f"## Encoder-only step `{name}_step_meas` (SPEC Sec. 9)", "",
+    return [f"## Encoder-only step `{name}_step_meas` (docs/mathematics.md, the estimator)", "",
             f"The encoder-only loop recorded on the host for one reference period ({costs[0].ticks} ticks), its "
             f"samples replayed through `{name}_step_meas` on QEMU and the estimates it used through `{name}_step` "
             "(same build, same law work per tick): the difference is the estimator's cost.", "",

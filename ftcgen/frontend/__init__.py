@@ -4,5 +4,5 @@ duplicate-rejecting loader, parses every expression through a whitelist over Pyt
 ``ast`` (a file can never run code), and validates every key, type and range, raising
 :class:`ftcgen.errors.InputError` with the key path on the first problem. It knows no
 algebra beyond building SymPy trees: rules that need the linearisation (the Hurwitz
-rule of SPEC Sec. 3) are applied by :mod:`ftcgen.symbolic` in ``pipeline.load_model``.
+rule of docs/mathematics.md, the law) are applied by :mod:`ftcgen.symbolic` in ``pipeline.load_model``.
 """

@@ -1,4 +1,4 @@
-"""Names a model ``name`` must not take, because of C and of what ftcgen emits (SPEC Sec. 7).
+"""Names a model ``name`` must not take, because of C and of what ftcgen emits (docs/c-api.md).
 
 The data of the model-name rule in ``readers.model_name``: the C keywords, the
 lowercase identifiers of the C99 standard library (functions, macros, types; C11
@@ -86,7 +86,7 @@ SUFFIX_WORDS = frozenset(
     # controller.c: static tables and helpers
     "weight inv spow fast hurwitz kind finite normal derive copy ready check law anchor advance generators "
     "mulhi64 rot sine cosine "
-    # controller: the estimator of sensors: (SPEC Sec. 9), its macro <NAME>_M and entry points
+    # controller: the estimator of sensors: (docs/mathematics.md, the estimator), its macro <NAME>_M and entry points
     "m estimator estimate reset "
     # sim plant (bench), Make fragment variables
     "sim dir srcs hdrs objs inc cppflags cflags ldlibs".split()

@@ -13,7 +13,7 @@ MAX_RATE_HZ = 10_000_000
 CONTROLLER_KEYS = (
     "coordinates", "K", "poles", "closed_loop_poles", "tau", "ell", "rate_hz", "scalar", "u_limits", "law", "kp", "kd", "horizon", "spow", "trig", "reanchor_ticks",
 )
-MAX_PREDICTIVE_ORDER = 4  # SPEC Sec. 5: the r = 0 predictive law is stable only up to rho = 4
+MAX_PREDICTIVE_ORDER = 4  # docs/simulation.md, baselines: the r = 0 predictive law is stable only up to rho = 4
 LAW_KEYS = {Law.PD: ("kp", "kd"), Law.PREDICTIVE: ("horizon",), Law.FTC: ()}  # required by that law
 
 

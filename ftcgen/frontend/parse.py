@@ -151,7 +151,7 @@ def _dynamics(value: Any, states: Sequence[str], names: Mapping[str, sp.Expr]) -
 def _split_triangular(
     dynamics: Sequence[sp.Expr], states: Sequence[str], input_name: str, parameters: Mapping[str, float]
 ) -> tuple[tuple[sp.Expr, ...], tuple[sp.Expr, ...]]:
-    """Split each equation into ``g_i x_{i+1} + phi_i(x_1..x_i)`` or name what breaks SPEC Sec. 1.
+    """Split each equation into ``g_i x_{i+1} + phi_i(x_1..x_i)`` or name what breaks the plant class of docs/mathematics.md.
 
     ``g`` must be a nonzero constant: an exact one such as ``sqrt(2)`` or ``k/m_l`` counts
     (its value is taken in floating point). ``phi`` is ``f - g x_{i+1}`` tidied by

@@ -146,7 +146,7 @@ _MODEL_NAME = re.compile(r"[a-z][a-z0-9]*(?:_[a-z0-9]+)*\Z")
 
 
 def model_name(value: Any, path: str) -> str:
-    """The model ``name``: the prefix of every emitted symbol, macro, include guard and file (SPEC Sec. 7).
+    """The model ``name``: the prefix of every emitted symbol, macro, include guard and file (docs/c-api.md).
 
     The rule (README "The model file"), so that no model's output can clash with C or
     with another model's output in one firmware:

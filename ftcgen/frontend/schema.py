@@ -1,4 +1,4 @@
-"""The JSON Schema of the model file (SPEC Sec. 6), from one Python definition.
+"""The JSON Schema of the model file (docs/model-format.md), from one Python definition.
 
 ``model_schema()`` is what ``ftcgen schema`` prints and what editors use (the first
 line ``# yaml-language-server: $schema=...`` that ``ftcgen init`` writes points to
@@ -9,7 +9,7 @@ two never disagree.
 The schema checks structure, types, allowed values and the ranges that do not depend
 on the model (``tau`` in (-1/n, 0] is checked as (-1, 0]; the parser checks the rest,
 and everything the schema cannot express: names declared before use, the model class
-of SPEC Sec. 1, the Hurwitz rule). A value the parser accepts is never refused by the
+of docs/mathematics.md, the Hurwitz rule). A value the parser accepts is never refused by the
 schema: numbers may be written as constant expressions (``"1e-3"``, ``"sqrt(2)/2"``).
 
     python -m ftcgen.frontend.schema [-o ftcgen/frontend/model.schema.json]   # make regen
@@ -87,7 +87,7 @@ CONTROLLER: Schema = {
     "K": _ref("reals", "gains [k1, ..., kn] of s^n + k_n s^(n-1) + ... + k1; give one of K, poles, closed_loop_poles"),
     "poles": _ref("poles", "roots of the K polynomial (left half-plane; a complex pole is [re, im])"),
     "closed_loop_poles": _ref("poles", "rad/s: poles of the tau = 0 loop linearised where `check` linearises; "
-                                       "K is solved for them (SPEC Sec. 10)"),
+                                       "K is solved for them (docs/design-and-checks.md, pole placement)"),
     "tau": _real("finite-time exponent in (-1/n, 0]; 0 is linear state feedback", exclusiveMinimum=-1, maximum=0),
     "ell": _real("gain scaling ell >= 1: the loop is about ell times faster than the roots of K", minimum=1),
     "rate_hz": _whole("control rate in Hz, a positive whole number", 1, 10_000_000, default=1000),
@@ -107,7 +107,7 @@ CONTROLLER: Schema = {
     "horizon": _real("predictive: horizon T in s, > 0 (relative degree <= 4)", exclusiveMinimum=0),
 }
 
-# The simulation: section (bench only; never in the C), in the order of SPEC Sec. 6.
+# The simulation: section (bench only; never in the C), in the order of docs/model-format.md.
 SIMULATION: Schema = {
     "duration": _real("s", exclusiveMinimum=0, default=4.0),
     "x0": _ref("reals", "true initial state, one value per state (default zeros)"),
@@ -142,7 +142,7 @@ def _scalar_or_per_state(description: str, number: Schema) -> Schema:
                                "additionalProperties": number}]}
 
 
-# The sensors: section (SPEC Sec. 9): what the firmware measures; the C estimates the rest.
+# The sensors: section (docs/mathematics.md, the estimator): what the firmware measures; the C estimates the rest.
 SENSORS: Schema = {
     "measured": {"description": "the measured states, in the order of y[] of _step_meas; x1 must be measured, "
                                 "never two unmeasured states in a row",
@@ -156,7 +156,7 @@ SENSORS: Schema = {
                                       "(number or {state: L})", _real("L", exclusiveMinimum=0)),
 }
 
-# The top level, in the order of SPEC Sec. 6.
+# The top level, in the order of docs/model-format.md.
 TOP: Schema = {
     "name": {"description": "lowercase C identifier, the prefix of every emitted symbol and file",
              "type": "string", "pattern": "^[a-z][a-z0-9]*(_[a-z0-9]+)*$", "maxLength": 40},
@@ -208,7 +208,7 @@ def model_schema() -> Schema:
         "$schema": "https://json-schema.org/draft/2020-12/schema",
         "$id": SCHEMA_ID,
         "title": "ftcgen model file",
-        "description": "A plant model, a reference and a finite-time tracking controller (ftcgen, SPEC Sec. 6)",
+        "description": "A plant model, a reference and a finite-time tracking controller (ftcgen, docs/model-format.md)",
         "type": "object",
         "properties": TOP,
         "required": list(REQUIRED),

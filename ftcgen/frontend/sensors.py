@@ -1,4 +1,4 @@
-"""Validation of the ``sensors:`` section (SPEC Sec. 9): what the firmware measures.
+"""Validation of the ``sensors:`` section (docs/mathematics.md, the estimator): what the firmware measures.
 
 The rest of the state is estimated in the C: for every measured x_i whose successor
 is not measured, from a derivative estimate of x_i. So x1 must be measured and no two

@@ -1,4 +1,4 @@
-"""Baseline controllers of the paper's comparison, in NumPy (SPEC Sec. 5).
+"""Baseline controllers of the paper's comparison, in NumPy (docs/simulation.md, baselines).
 
 They share the step interface of the compiled C controller so the same closed
 loop runs them: PD on x1 and x2, and the Chen-Ballance-Gawthrop predictive law

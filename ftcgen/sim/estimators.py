@@ -1,6 +1,6 @@
-"""The encoder-only bench (SPEC Sec. 9): the C's ``_step_meas`` in the loop, and a NumPy estimator to check it.
+"""The encoder-only bench (docs/mathematics.md, the estimator): the C's ``_step_meas`` in the loop, and a NumPy estimator to check it.
 
-:class:`EstimatorReference` is written from the text of SPEC Sec. 9 alone, in float64:
+:class:`EstimatorReference` is written from the text of docs/mathematics.md (the estimator) alone, in float64:
 it shares no code with ``codegen.lower_estimator`` (its own list of differentiated
 states, its own split of each equation into g_i x_{i+1} + phi_i, its own constants).
 :class:`MeasuredController` drives a compiled controller as encoder-only firmware
@@ -21,11 +21,11 @@ from ftcgen.sim.baselines import StepController
 from ftcgen.sim.cbuild import Controller
 from ftcgen.sim.reference import numeric
 
-LAMBDA1, LAMBDA0 = 1.5, 1.1  # SPEC Sec. 9
+LAMBDA1, LAMBDA0 = 1.5, 1.1  # docs/mathematics.md, the estimator
 
 
 class EstimatorReference:
-    """xhat from the samples y_k, tick by tick, per SPEC Sec. 9."""
+    """xhat from the samples y_k, tick by tick, per docs/mathematics.md, the estimator."""
 
     def __init__(self, model: Model) -> None:
         spec = model.sensors

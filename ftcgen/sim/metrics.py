@@ -1,4 +1,4 @@
-"""Closed-loop performance indexes from sampled signals (SPEC Sec. 5 and 8).
+"""Closed-loop performance indexes from sampled signals (docs/simulation.md, metrics).
 
 The signals are what ``ftcgen simulate`` records, one sample per control tick
 ``t_k = t_0 + k dt``: the output y, the reference r and the control u. The

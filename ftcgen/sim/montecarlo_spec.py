@@ -7,7 +7,7 @@ constant expressions as in the file (``1e-3``, ``sqrt(2)/2``). The keys are
 restricted to one number per key (``controller.K[i]``, not ``controller.K``);
 ``simulation.parameters.*`` stands for every true-plant parameter not varied by name.
 
-Sample i of seed S (SPEC Sec. 11) takes ``rng = numpy.random.default_rng([S, i])``,
+Sample i of seed S (docs/montecarlo.md) takes ``rng = numpy.random.default_rng([S, i])``,
 draws its measurement-noise seed first (``rng.integers(2**64)``), then one value per
 key in the order of ``--vary``; so a sample never depends on how samples are split.
 With ``--grid``, every design point runs the same samples (common random numbers).

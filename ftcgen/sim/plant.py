@@ -2,7 +2,7 @@
 
 RK4 with substeps under zero-order hold integrates the plant between ticks;
 sensors quantise, add seeded Gaussian noise and estimate velocities by
-backward difference with an optional first-order low-pass (SPEC Sec. 6).
+backward difference with an optional first-order low-pass (docs/model-format.md).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""An independent NumPy implementation of the law, written from SPEC Sec. 2-3.
+"""An independent NumPy implementation of the law, written from docs/mathematics.md, the generators and the law.
 
 It shares nothing with the generator beyond the parsed model and the one definition
 of the chain weights c_i, G (``ftcgen.symbolic.weights``, evaluated at the nominal
@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike
 import sympy as sp
 
 from ftcgen.model import T, Model, ReferenceKind
-from ftcgen.symbolic.weights import nominal_chain_weights as chain_weights  # c_i, G of SPEC Sec. 3
+from ftcgen.symbolic.weights import nominal_chain_weights as chain_weights  # c_i, G of docs/mathematics.md, the law
 
 
 def numeric(model: Model, expr: sp.Expr) -> sp.Expr:
@@ -71,7 +71,7 @@ class Gains:
 
 
 class ReferenceLaw:
-    """x*(tick) and u(x, x*) per SPEC Sec. 3, in float64 (or mpmath for the time base)."""
+    """x*(tick) and u(x, x*) per docs/mathematics.md, the law, in float64 (or mpmath for the time base)."""
 
     def __init__(self, model: Model) -> None:
         self.model = model

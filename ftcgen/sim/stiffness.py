@@ -1,4 +1,4 @@
-"""The simulator's stiffness guard: how many RK4 substeps the true plant needs (SPEC Sec. 8, issue 14 item 6).
+"""The simulator's stiffness guard: how many RK4 substeps the true plant needs (docs/simulation.md, substeps).
 
 Classical RK4 is stable for h lambda on the real axis down to about -2.79; we ask
 h |lambda|max <= 2 (a margin for complex pairs and for the nonlinearity) of the
@@ -266,7 +266,7 @@ def resolved(model: Model) -> Model:
 def tell(line: str | None, source: str) -> None:
     """The line of :func:`resolve` on stderr (``ftcgen: <file>: ...``), once all input is validated.
 
-    Bad input is exactly one line (SPEC Sec. 8), so callers tell only when the run starts.
+    Bad input is exactly one line (docs/cli.md, exit codes), so callers tell only when the run starts.
     """
     if line is not None:
         print(f"ftcgen: {source}: {line}", file=sys.stderr)

@@ -1,4 +1,4 @@
-"""The C ``_set_params`` acceptance rule, evaluated in Python in the scalar type (SPEC Sec. 7).
+"""The C ``_set_params`` acceptance rule, evaluated in Python in the scalar type (docs/c-api.md).
 
 ``ftcgen generate`` (and every load) refuses a model whose defaults ``<name>_init``
 would refuse, and every constant that does not fit the scalar type, so that a

@@ -1,4 +1,4 @@
-"""Admit a parsed model: resolve its gains to K and apply the Hurwitz rule (SPEC Sec. 3).
+"""Admit a parsed model: resolve its gains to K and apply the Hurwitz rule (docs/mathematics.md, the law).
 
 The front end validates keys, types and ranges; what needs the model's algebra
 (the roots of K, the linearised closed loop of physical coordinates) is decided

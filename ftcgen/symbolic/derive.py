@@ -1,6 +1,6 @@
 """Derive the symbolic system: steady-state generators x*_i, u* and the reference jet.
 
-SPEC Sec. 2: x*_1 = y_r, x*_{i+1} = (d/dt x*_i - phi_i(x*_1..x*_i)) / g_i, u* = x*_{n+1}.
+docs/mathematics.md, the generators: x*_1 = y_r, x*_{i+1} = (d/dt x*_i - phi_i(x*_1..x*_i)) / g_i, u* = x*_{n+1}.
 The generators are written in terms of r_0..r_n (y_r and its derivatives), so the
 same code serves a reference from the YAML and one passed in at run time.
 """
@@ -51,7 +51,7 @@ def reference_symbols(n: int) -> tuple[sp.Symbol, ...]:
 
 
 def derive(model: Model, budget: Budget | None = None) -> SymbolicSystem:
-    """Run the derivation of SPEC Sec. 2-3 for ``model``.
+    """Run the derivation (docs/mathematics.md: the generators and the law) for ``model``.
 
     Its work (every jet coefficient, weighted by its operands) is counted against
     ``budget`` (default: ``limit("derive_ops")``); past it the derivation stops with

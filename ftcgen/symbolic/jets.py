@@ -1,7 +1,7 @@
 """Derivative jets: a value and its first m time derivatives, as SymPy expressions.
 
 Differentiating closed-form generators again and again swells exponentially
-(SPEC Sec. 2). Instead every operation here propagates whole jets with the
+(docs/mathematics.md, the generators). Instead every operation here propagates whole jets with the
 Leibniz rule and the chain rule of each function, and every non-trivial
 coefficient is given a name by a :class:`Namer`, so both the derivation work and
 the emitted code grow polynomially in the order.

@@ -54,7 +54,7 @@ def feedback_row(model: Model, K: Sequence[float], ell: float) -> np.ndarray:
 def admissibility_polynomial(model: Model, K: Sequence[float], ell: float) -> np.ndarray:
     """Coefficients (s^0 .. s^(n-1), monic) that must be Hurwitz for ``K`` to be accepted.
 
-    Chain coordinates: the K polynomial itself (SPEC Sec. 3). Physical coordinates:
+    Chain coordinates: the K polynomial itself (docs/mathematics.md, the law). Physical coordinates:
     the K polynomial is not the closed-loop one (the paper's printed gains are not
     Hurwitz as a polynomial), so the linearised tau = 0 closed loop is tested instead.
     """

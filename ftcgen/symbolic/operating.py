@@ -1,7 +1,7 @@
-"""The operating point of ``ftcgen check`` (SPEC Sec. 8): where the loop is linearised.
+"""The operating point of ``ftcgen check`` (docs/design-and-checks.md): where the loop is linearised.
 
 For a constant reference every x*_i is constant, so d/dt x*_i = 0 and the
-generators of SPEC Sec. 2 reduce to x*_1 = y_r, x*_{i+1} = -phi_i(x*_1..x*_i) / g_i;
+generators (docs/mathematics.md) reduce to x*_1 = y_r, x*_{i+1} = -phi_i(x*_1..x*_i) / g_i;
 u* is x*_{n+1}. A moving reference is linearised at the origin.
 """
 

@@ -1,4 +1,4 @@
-"""Closed-loop pole placement for the tau = 0 law (SPEC Sec. 10).
+"""Closed-loop pole placement for the tau = 0 law (docs/design-and-checks.md, pole placement).
 
 The tau = 0 law is the state feedback u = u* - Kx (x - x*) with
 
@@ -86,7 +86,7 @@ def gains_for_closed_loop_poles(model: Model, poles: Sequence[complex], ell: flo
     ------
     InputError
         ``controller.closed_loop_poles`` when the plant is not controllable there, or
-        when that K breaks the Hurwitz rule of the coordinates (SPEC Sec. 10).
+        when that K breaks the Hurwitz rule of the coordinates (docs/design-and-checks.md, pole placement).
     """
     A, B = linearize(model, operating_point(model))
     try:

@@ -1,4 +1,4 @@
-"""The chain weights c_1..c_n and G of SPEC Sec. 3: one definition, symbolic and at the nominal values.
+"""The chain weights c_1..c_n and G of docs/mathematics.md, the law: one definition, symbolic and at the nominal values.
 
 Chain coordinates: c_1 = 1, c_{i+1} = c_i g_i, G = c_{n+1} = g_1 ... g_n.
 Physical coordinates (the paper's eq. 15 as printed): every c_i = 1, G = 1.

@@ -1,4 +1,4 @@
-"""The C API of SPEC Sec. 7 on the compiled sea.yaml controller, double and float.
+"""The C API (docs/c-api.md) on the compiled sea.yaml controller, double and float.
 
 tests/codegen/test_c_safety.py has the amended guarantees (never silently dead,
 u_safe, _status bits); test_acceptance.py the acceptance rule against Python.
@@ -130,7 +130,7 @@ CHAIN6 = ROOT / "tests" / "models" / "chain6.yaml"
 
 @pytest.mark.parametrize("start", [2**32 - 3, THIRTY_DAYS, THIRTY_DAYS + 2**32 + 17, 10 * THIRTY_DAYS])
 def test_reference_stays_exact_over_long_runs(sea, start: int) -> None:
-    """SPEC Sec. 4: 30 days at 1 kHz in float, no jump at tick 2^32."""
+    """docs/mathematics.md, the time base: 30 days at 1 kHz in float, no jump at tick 2^32."""
     model, module = sea
     ctrl = module.new()
     law = ReferenceLaw(model)

@@ -1,4 +1,4 @@
-"""SPEC Sec. 7 amended, on the compiled sea.yaml controller in double and float.
+"""The safety promises of docs/c-api.md, on the compiled sea.yaml controller in double and float.
 
 Never silently dead (zero-filled, garbage and refused-defaults instances), u_safe,
 and every _status bit: x_i and r non-finite, overflow from finite inputs (saturated

@@ -1,4 +1,4 @@
-"""The estimator's C API (SPEC Sec. 9): _step_meas, _step_meas_ref, _estimate, _reset_estimator.
+"""The estimator's C API (docs/mathematics.md, the estimator): _step_meas, _step_meas_ref, _estimate, _reset_estimator.
 
 On compiled controllers with ``sensors:`` (sea's two encoders, both estimators; the
 pendulum's current estimated through a nonlinear phi), in double and float, with

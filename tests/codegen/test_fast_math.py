@@ -1,4 +1,4 @@
-"""Finite-math proof (SPEC Sec. 7 amended): the promises hold under -ffast-math.
+"""Finite-math proof (docs/c-api.md): the promises hold under -ffast-math.
 
 Every non-finite test of the emitted C looks at the bit pattern (memcpy into an
 unsigned integer, exponent field all ones), so no flag can fold it away. A small C
@@ -136,7 +136,7 @@ int main(void)
         }
     }
 #ifdef MEAS
-    /* Encoder-only (SPEC Sec. 9): a non-finite y is EINPUT with the safe value, an x bit, and
+    /* Encoder-only (docs/mathematics.md, the estimator): a non-finite y is EINPUT with the safe value, an x bit, and
      * the estimator byte for byte as it was; a non-finite r with a finite y is EINPUT with S_R. */
     {
         real y[M(_M)];

@@ -1,4 +1,4 @@
-"""Generated names that cannot collide, and nothing emitted that is dead (SPEC Sec. 7 amended).
+"""Generated names that cannot collide, and nothing emitted that is dead (docs/c-api.md).
 
 The model-name rule (``frontend.readers.model_name``, data in ``frontend.cnames``)
 refuses C keywords, standard library names, standard headers, reserved prefixes,

@@ -1,4 +1,4 @@
-"""Numerics of the emitted expressions: defined wherever the mathematics is (SPEC Sec. 2-3).
+"""Numerics of the emitted expressions: defined wherever the mathematics is (docs/mathematics.md, the generators and the law).
 
 Tick 0 is where a reference like 0.3 sin(2t) is 0 and a set-point loop starts at zero
 error: a printed form such as x^9 = x^10 (1/x), or a division by an expression that

@@ -1,4 +1,4 @@
-"""Torn-free parameter updates (SPEC Sec. 7 amended), on the host with a real interrupt.
+"""Torn-free parameter updates (docs/c-api.md), on the host with a real interrupt.
 
 A POSIX interval timer (setitimer, ITIMER_REAL) raises SIGALRM as fast as the kernel
 delivers it; the handler calls sea_step_ref with a fixed x and r, as a timer ISR would,

@@ -44,7 +44,7 @@ def test_shapes_are_checked() -> None:
 
 
 def test_paper_gains_in_physical_coordinates() -> None:
-    """SPEC Sec. 5: a pole near -4985 rad/s and a ZOH spectral radius of about 3 at 1 kHz."""
+    """docs/mathematics.md, stability: a pole near -4985 rad/s and a ZOH spectral radius of about 3 at 1 kHz."""
     m_m, m_l, k, b_m, b_l = 2.2e-6, 4e-6, 0.14, 1e-3, 1e-3
     A = np.array(
         [
@@ -183,7 +183,7 @@ def test_converges_near_zero_tau() -> None:
 
 
 def test_boundary_for_s_plus_1_to_the_4() -> None:
-    """SPEC Sec. 5: tau = -0.2 barely converges; just beyond it the check fails."""
+    """docs/mathematics.md, stability: tau = -0.2 barely converges; just beyond it the check fails."""
     t = finite_time_settling(K4, -0.2)
     assert 500 < t < 1000  # default horizon 1000 / min|Re pole| = 1000
     assert not finite_time_converges(K4, -0.21)

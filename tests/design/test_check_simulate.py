@@ -21,7 +21,7 @@ def test_check_passes_sea(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_check_flags_the_papers_literal_gains(capsys: pytest.CaptureFixture[str]) -> None:
-    """SPEC Sec. 5: the linear loop has a pole near -4985 rad/s and a ZOH spectral radius about 3."""
+    """docs/mathematics.md, stability: the linear loop has a pole near -4985 rad/s and a ZOH spectral radius about 3."""
     assert main(["check", str(ROOT / "examples/sea_paper.yaml"), "--json"]) == 1
     report = json.loads(capsys.readouterr().out)
     assert report["ok"] is False

@@ -1,4 +1,4 @@
-"""Closed-loop pole placement (SPEC Sec. 10): what `check` reports is what was asked for.
+"""Closed-loop pole placement (docs/design-and-checks.md, pole placement): what `check` reports is what was asked for.
 
 Checked on every example and on random plants of the model class (n = 2..6,
 nonlinear phi, gains of either sign, set-points away from the origin), and

@@ -1,6 +1,6 @@
 """Every example's generated C cross-compiles for Cortex-M4F with the strict flags (-Werror).
 
-Also what the object needs at link time: no mutable static data (SPEC Sec. 7), only
+Also what the object needs at link time: no mutable static data (docs/c-api.md), only
 libm, libgcc helpers and memset/memcpy, and in float mode no double arithmetic at all.
 """
 
@@ -43,7 +43,7 @@ def test_cross_compiles_strict(path: Path, scalar: str, overrides: tuple[str, ..
 
 
 def test_several_controllers_link_into_one_firmware(gen: Path, tmp_path: Path) -> None:
-    """SPEC Sec. 7: one instance struct per controller, no clashing external symbols."""
+    """docs/c-api.md: one instance struct per controller, no clashing external symbols."""
     need(CROSS, newlib=True)
     objs = []
     for path in EXAMPLES:

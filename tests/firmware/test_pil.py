@@ -114,7 +114,7 @@ def test_adversarial_inputs_on_target_match_host(scalar: str, gen: Path, tmp_pat
 PENDULUM = ROOT / "examples" / "pendulum_drive.yaml"
 LEVANT = ("sensors.estimator=levant", "sensors.cutoff_hz=null", "sensors.lipschitz={q_l: 1000, q_m: 10000}")
 MEAS_CASES = [
-    # (model, scalar, overrides, use _step_meas_ref): encoder-only, the rows are y (SPEC Sec. 9)
+    # (model, scalar, overrides, use _step_meas_ref): encoder-only, the rows are y (docs/mathematics.md, the estimator)
     (SEA, "float", (), False),
     (SEA, "double", (), False),
     (SEA, "float", (), True),

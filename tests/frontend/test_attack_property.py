@@ -1,4 +1,4 @@
-"""Property test over a grammar of hostile model files: every promise of SPEC Sec. 8 at once.
+"""Property test over a grammar of hostile model files: every promise of docs/cli.md (exit codes) at once.
 
 Documents are built from sea.yaml: any value may be replaced by a fragment of the
 grammar below (numbers of every range, expression trees over the whitelist and

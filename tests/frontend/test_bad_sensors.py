@@ -1,4 +1,4 @@
-"""Bad ``sensors:`` sections (SPEC Sec. 9): exit code 2, one line naming the key path, nothing written.
+"""Bad ``sensors:`` sections (docs/mathematics.md, the estimator): exit code 2, one line naming the key path, nothing written.
 
 The schema refuses the same files (where it can express the rule), so an editor
 flags them before ftcgen runs.

@@ -21,7 +21,7 @@ def test_kappa_for_rho_4_matches_spec() -> None:
 
 
 def test_predictive_equals_tau0_chain_law_when_phi_is_zero(build: Callable, tmp_path: Path) -> None:
-    """SPEC Sec. 5: with phi cancelled, predictive = tau = 0 chain law, ell = 1/T, K = kappa."""
+    """docs/simulation.md, baselines: with phi cancelled, predictive = tau = 0 chain law, ell = 1/T, K = kappa."""
     T = 0.5
     kappa = predictive_kappa(3)
     gains = f"controller.K=[{', '.join(map(str, kappa))}]"

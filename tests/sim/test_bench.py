@@ -1,4 +1,4 @@
-"""The bench itself: the RK4 plant against scipy, sensors, and SPEC Sec. 5's bias law."""
+"""The bench itself: the RK4 plant against scipy, sensors, and the steady-error law of docs/mathematics.md."""
 
 from __future__ import annotations
 
@@ -54,7 +54,7 @@ def test_sensors_quantise_and_differentiate() -> None:
 
 @pytest.mark.parametrize("tau, ell", [(0.0, 2.0), (-0.1, 3.0), (-0.2, 5.0)])
 def test_constant_input_bias_gives_the_homogeneous_steady_error(tau: float, ell: float, build: Callable) -> None:
-    """SPEC Sec. 5: e1 = sign(d) (|d| / (k1 ell^n))^(1 / (1 + n tau)) on a pure chain."""
+    """docs/mathematics.md, stability: e1 = sign(d) (|d| / (k1 ell^n))^(1 / (1 + n tau)) on a pure chain."""
     d = 0.5
     model, module = build(ROOT / "examples/double_integrator.yaml",
                           [f"controller.tau={tau}", f"controller.ell={ell}", f"simulation.input_bias={d}",

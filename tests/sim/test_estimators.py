@@ -1,4 +1,4 @@
-"""Encoder-only closed loop (SPEC Sec. 9): the C's _step_meas against the independent NumPy estimator.
+"""Encoder-only closed loop (docs/mathematics.md, the estimator): the C's _step_meas against the independent NumPy estimator.
 
 For every example with ``sensors:``, each estimator, each scalar type: the plant
 runs in NumPy, the C sees only the measured (quantised) states, and at every tick

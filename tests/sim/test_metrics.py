@@ -62,7 +62,7 @@ def test_settling_edge_cases() -> None:
 
 def test_ise_over_one_period_of_a_sine_error() -> None:
     zeros = np.zeros_like(T)
-    period = 2 * math.pi / 5  # SPEC Sec. 5 trajectory: 1256.6 ticks, rounded to 1257
+    period = 2 * math.pi / 5  # the paper's trajectory (docs/mathematics.md, stability): 1256.6 ticks, rounded to 1257
     e = 0.01 * np.sin(5 * T + 0.3)
     assert metrics.ise(T, zeros, e, period) == pytest.approx(0.01**2 * period / 2, rel=1e-3)
     # A whole number of ticks per period: the rectangle sum of sin^2 is exact.

@@ -1,4 +1,4 @@
-"""Negative constant gains g_i (SPEC Sec. 3 "Signs"): generated, checked, accepted by the C, closed loop.
+"""Negative constant gains g_i (docs/mathematics.md, the signs): generated, checked, accepted by the C, closed loop.
 
 tests/models/neg_input.yaml has g_4 < 0 (dq_m' = (-F_m - ...)/m_m), neg_chain.yaml
 g_1 < 0 (q_l' = -dq_l): G and the chain weights carry the sign, the law is the same

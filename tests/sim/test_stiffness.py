@@ -93,7 +93,7 @@ def test_numpy_and_c_use_the_resolved_substeps(tmp_path: Path, build: Callable) 
 @pytest.mark.parametrize("sets, words", [
     ([*STIFF, "simulation.substeps=10"], ["warning: 10 substeps", "dq_m equation", "needs 228 substeps"]),
     (["simulation.disturbance={dq_m: -0.005*tanh(dq_m/0.001)/m_m}", "simulation.substeps=auto"],
-     [f"note: auto capped at {CAP}", "dq_m equation", "needs 1137"]),  # the SPEC's example band on this motor
+     [f"note: auto capped at {CAP}", "dq_m equation", "needs 1137"]),  # the example band on this motor
 ])
 def test_one_line_names_the_term_and_the_substeps(sets: list[str], words: list[str],
                                                   capsys: pytest.CaptureFixture[str]) -> None:

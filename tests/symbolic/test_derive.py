@@ -73,7 +73,7 @@ def _numeric_identity_residuals(system: SymbolicSystem, rng: np.random.Generator
 
 @pytest.mark.parametrize("path", ALL, ids=[p.stem for p in ALL])
 def test_xstar_is_a_plant_trajectory_under_ustar(path: Path) -> None:
-    """SPEC Sec. 2: dx*_i/dt = f_i(x*, u*) for every i, at random reference jets."""
+    """docs/mathematics.md, the generators: dx*_i/dt = f_i(x*, u*) for every i, at random reference jets."""
     system = derive(load_model(path))
     rng = np.random.default_rng(7)
     for _ in range(3):
@@ -98,7 +98,7 @@ def test_identity_on_an_actual_reference_in_t() -> None:
 
 
 def test_chain6_generation_is_polynomial_and_fast() -> None:
-    """n = 6 with nonlinear phi: jets + CSE keep the emitted code small (SPEC Sec. 2 cost)."""
+    """n = 6 with nonlinear phi: jets + CSE keep the emitted code small (docs/mathematics.md, the generators: their cost)."""
     from ftcgen.pipeline import generate_sources
 
     start = time.perf_counter()

@@ -344,7 +344,7 @@ static inline int pendulum_drive_law(const pendulum_drive_derived *d, const pend
     return rc;
 }
 
-/* ---- Estimator (SPEC Sec. 9): the measured states y, the rest from derivative estimates. ---- */
+/* ---- Estimator (docs/mathematics.md, the estimator): the measured states y, the rest from derivative estimates. ---- */
 
 /* The next sample is k = 0 of every derivative estimate. */
 static void pendulum_drive_estimator_restart(pendulum_drive_estimator *e)

@@ -295,7 +295,7 @@ static inline int sea_law(const sea_derived *d, const sea_real x[SEA_N],
     return rc;
 }
 
-/* ---- Estimator (SPEC Sec. 9): the measured states y, the rest from derivative estimates. ---- */
+/* ---- Estimator (docs/mathematics.md, the estimator): the measured states y, the rest from derivative estimates. ---- */
 
 /* The next sample is k = 0 of every derivative estimate. */
 static void sea_estimator_restart(sea_estimator *e)
