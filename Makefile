@@ -5,12 +5,12 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 CFLAGS_STRICT = $(shell $(BIN)/python -m ftcgen.codegen.cflags) -O2
 
-.PHONY: demo test firmware-check regen paper bench clean
+.PHONY: demo test firmware-check regen paper bench docs clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test,plot,control,distributed]'
+	$(BIN)/python -m pip install --quiet -e '.[test,plot,control,distributed,docs]'
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -55,5 +55,9 @@ bench: $(STAMP)
 	$(BIN)/python bench/montecarlo_speed.py --markdown BENCHMARKS.md  # its own section, after run_all's
 	$(BIN)/python bench/estimators.py --markdown BENCHMARKS.md        # issue 11: estimator table and cost
 
+# The documentation site (Sphinx + myst-parser), warnings as errors; open docs/_build/html/index.html.
+docs: $(STAMP)
+	$(BIN)/python -m sphinx -W --keep-going -b html docs docs/_build/html
+
 clean:
-	rm -rf $(VENV) build dist *.egg-info .pytest_cache
+	rm -rf $(VENV) build dist *.egg-info .pytest_cache docs/_build docs/_generated
