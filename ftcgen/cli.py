@@ -24,7 +24,7 @@ from ftcgen.errors import MAX_SOURCE_CHARS, CheckFailed, InputError, clean, rese
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 PRINTED_PATH_CHARS = 4096
-LIMIT_HELP = "raise a budget, e.g. derive_ops=10000000 (README \"Limits\"; also FTCGEN_MAX_<NAME>)"
+LIMIT_HELP = "raise a budget, e.g. derive_ops=10000000 (docs/cli.md, \"Limits\"; also FTCGEN_MAX_<NAME>)"
 COMMANDS = ("generate", "check", "simulate", "report", "sweep", "montecarlo", "design", "init", "schema")
 
 

@@ -9,7 +9,7 @@ truncated, never expanded beyond a few entries, never converting a huge integer)
 
 The budgets (:data:`LIMITS`) bound the work one input may cause; each has a default,
 an environment variable ``FTCGEN_MAX_<NAME>`` and the CLI option ``--limit name=N``
-(README "Limits"). :func:`limit` reads the one in force, :func:`over_limit` builds the
+(docs/cli.md, "Limits"). :func:`limit` reads the one in force, :func:`over_limit` builds the
 error that names it and how to raise it.
 """
 

@@ -62,7 +62,10 @@ def test_docs_build_without_warnings_and_list_every_key(tmp_path: Path) -> None:
     assert not missing, f"docs/model-format.md lacks keys: {missing}"
 
 
+OUTSIDE = "SP" "EC"  # the outside document's name, in two parts so that grepping the tree finds only citations
+
+
 def test_no_page_cites_an_outside_specification() -> None:
     cited = [str(p.relative_to(ROOT)) for p in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
-             if "SPEC" in p.read_text(encoding="utf-8")]
+             if OUTSIDE in p.read_text(encoding="utf-8")]
     assert not cited, f"pages citing a document outside the repository: {cited}"

@@ -1,6 +1,6 @@
 """Write output files all-or-nothing: stage every file, then rename them into place.
 
-What a run promises (README "Limits" and "Use"):
+What a run promises (docs/cli.md, "Nothing half-written" and "Limits"):
 
 * Only a regular file, or nothing, is ever replaced: a directory, FIFO, device or
   symbolic link at a target is refused (``os.lstat``) before anything is written.

@@ -148,7 +148,7 @@ _MODEL_NAME = re.compile(r"[a-z][a-z0-9]*(?:_[a-z0-9]+)*\Z")
 def model_name(value: Any, path: str) -> str:
     """The model ``name``: the prefix of every emitted symbol, macro, include guard and file (docs/c-api.md).
 
-    The rule (README "The model file"), so that no model's output can clash with C or
+    The rule (docs/model-format.md, the `name` rule), so that no model's output can clash with C or
     with another model's output in one firmware:
     - lowercase letters, digits and single underscores between them, starting with a
       letter: the upper-case macro prefix is then a one-to-one image of the name;

@@ -177,7 +177,7 @@ def c_api(header: str, name: str) -> list[str]:
 
 
 def main_loop(model: Model, header: str = "") -> str:
-    """A bare-metal main loop at the model's rate around ``<name>_step`` (as in the README)."""
+    """A bare-metal main loop at the model's rate around ``<name>_step`` (as in docs/c-api.md)."""
     name, up = model.name, model.name.upper()
     init = (f"    if ({name}_init(&ctrl) != {up}_OK) {{ /* defaults refused: cannot happen for a generated file */ }}"
             if f"int {name}_init(" in header else f"    {name}_init(&ctrl);")
