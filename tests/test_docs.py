@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 import json
+import re
+import shutil
 import subprocess
 import sys
 from html.parser import HTMLParser
 from pathlib import Path
 from typing import Any
+
+import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 SCHEMA = ROOT / "ftcgen" / "frontend" / "model.schema.json"
@@ -69,3 +73,20 @@ def test_no_page_cites_an_outside_specification() -> None:
     cited = [str(p.relative_to(ROOT)) for p in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
              if OUTSIDE in p.read_text(encoding="utf-8")]
     assert not cited, f"pages citing a document outside the repository: {cited}"
+
+
+def _python_blocks(page: Path) -> list[str]:
+    """The fenced Python code blocks of a Markdown page, in order."""
+    return re.findall(r"^```python\n(.*?)^```", page.read_text(encoding="utf-8"), flags=re.S | re.M)
+
+
+@pytest.mark.parametrize("page", ["README.md", "docs/python-api.md"])
+def test_python_tour_runs(page: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The Python examples run as printed, on a copy of sea.yaml in an empty directory."""
+    blocks = _python_blocks(ROOT / page)
+    assert blocks, f"{page} has no Python block"
+    shutil.copy(ROOT / "sea.yaml", tmp_path / "sea.yaml")
+    monkeypatch.chdir(tmp_path)  # generate() writes ./generated, never the checked-in one
+    for block in blocks:
+        exec(compile(block, page, "exec"), {})  # noqa: S102 - the page's own code, the point of the test
+    assert sorted(p.name for p in (tmp_path / "generated").iterdir()) == ["sea.c", "sea.cmake", "sea.h", "sea.mk"]
