@@ -13,6 +13,9 @@ from typing import Any
 
 import pytest
 
+import ftcgen
+from ftcgen.codegen.cflags import STRICT_FLAGS
+
 ROOT = Path(__file__).resolve().parent.parent
 SCHEMA = ROOT / "ftcgen" / "frontend" / "model.schema.json"
 
@@ -75,18 +78,54 @@ def test_no_page_cites_an_outside_specification() -> None:
     assert not cited, f"pages citing a document outside the repository: {cited}"
 
 
-def _python_blocks(page: Path) -> list[str]:
-    """The fenced Python code blocks of a Markdown page, in order."""
-    return re.findall(r"^```python\n(.*?)^```", page.read_text(encoding="utf-8"), flags=re.S | re.M)
-
-
 @pytest.mark.parametrize("page", ["README.md", "docs/python-api.md"])
 def test_python_tour_runs(page: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """The Python examples run as printed, on a copy of sea.yaml in an empty directory."""
-    blocks = _python_blocks(ROOT / page)
+    blocks = _blocks(ROOT / page, "python")
     assert blocks, f"{page} has no Python block"
     shutil.copy(ROOT / "sea.yaml", tmp_path / "sea.yaml")
     monkeypatch.chdir(tmp_path)  # generate() writes ./generated, never the checked-in one
     for block in blocks:
         exec(compile(block, page, "exec"), {})  # noqa: S102 - the page's own code, the point of the test
     assert sorted(p.name for p in (tmp_path / "generated").iterdir()) == ["sea.c", "sea.cmake", "sea.h", "sea.mk"]
+
+
+def _blocks(page: Path, language: str) -> list[str]:
+    """The fenced code blocks of one language on a Markdown page, in order."""
+    return re.findall(rf"^```{language}\n(.*?)^```", page.read_text(encoding="utf-8"), flags=re.S | re.M)
+
+
+def test_annotated_model_file_loads() -> None:
+    """The annotated file of docs/model-format.md is a valid model, not a sketch of one."""
+    model = ftcgen.loads(_blocks(ROOT / "docs" / "model-format.md", "yaml")[0], source="model-format.md")
+    assert model.name == "sea"
+
+
+# What the main loops of the pages leave to the user's board support (prototypes only: the
+# loops are compiled, so a wrong call into the controller's API fails, not the HAL).
+HAL = """#include "sea.h"
+void fault_halt(void);
+void timer_start_hz(int hz);
+void wait_for_tick(void);
+void TIM2_IRQHandler(void);
+sea_real encoder_link_rad(void);
+sea_real encoder_motor_rad(void);
+void read_encoders_and_velocities(sea_real x[SEA_N]);
+int encoder_fault_cleared(void);
+void motor_torque(sea_real u);
+"""
+
+
+@pytest.mark.parametrize("page", ["README.md", "docs/c-api.md"])
+def test_main_loops_compile_against_the_generated_header(page: str, tmp_path: Path) -> None:
+    """Every C main loop of a page compiles warning-free (strict flags) against generated/sea.h."""
+    loops = [block for block in _blocks(ROOT / page, "c") if "int main(void)" in block]
+    assert loops, f"{page} shows no main loop"
+    (tmp_path / "hal.h").write_text(HAL, encoding="utf-8")
+    for i, loop in enumerate(loops):
+        source = tmp_path / f"loop{i}.c"
+        source.write_text(loop, encoding="utf-8")
+        done = subprocess.run(["gcc", *STRICT_FLAGS, "-O2", f"-I{ROOT / 'generated'}", "-include",
+                               str(tmp_path / "hal.h"), "-c", str(source), "-o", str(tmp_path / f"loop{i}.o")],
+                              capture_output=True, text=True, timeout=120)
+        assert done.returncode == 0, f"{page}, main loop {i + 1}:\n{done.stderr}"
