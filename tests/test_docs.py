@@ -1,4 +1,5 @@
-"""The documentation builds with warnings as errors, and its key table covers the whole model file."""
+"""The documentation: it builds with warnings as errors, lists every key of the model file, cites nothing outside the
+repository, and its examples (the Python tour, the annotated model file, the C main loops) run or compile as printed."""
 
 from __future__ import annotations
 
