@@ -242,7 +242,7 @@ def montecarlo(path: Path, vary: Sequence[str], samples: int, seed: int = 0, set
                workers: int | None = None, chunk: int | None = None, exact_plant: bool = False,
                progress: bool = True, client: Any = None, on_chunk: Any = None) -> Result:
     """Validate, compile once on this host (strict check, admissibility probe), run everywhere, collect."""
-    check_scheduler(scheduler)
+    check_scheduler(scheduler, reach=client is None)  # a wrong or dead scheduler: exit 2 before any compile
     if workers is not None and workers < 1:
         raise InputError("--workers", f"must be >= 1, got {workers}")
     if chunk is not None and chunk < 1:

@@ -21,7 +21,6 @@ from __future__ import annotations
 import logging
 import math
 import multiprocessing
-import os
 import shutil
 import signal
 import sys
@@ -42,6 +41,8 @@ from ftcgen.codegen.writer import SignalRecord, signals_to
 from ftcgen.errors import InputError, shown
 from ftcgen.model import Model
 from ftcgen.sim.batch import Batch, BatchSource, Cases, SimConfig, compile_batch, make_cases
+from ftcgen.sim.parallel import (CONNECT_S, WORKERS_S, cap_workers, check_address, reach_scheduler,
+                                 scratch_directory, usable_cores)
 from ftcgen.sim.progress import advance, bar as progress_bar
 
 STEPS_PER_CHUNK = 20_000_000  # RK4 steps (runs x ticks x substeps) a chunk aims at: about a second of C
@@ -149,19 +150,36 @@ def _client(stack: ExitStack, scheduler: str, workers: int) -> tuple[Any, str, i
 
     stack.callback(_quiet_teardown)  # runs last: after the client and the cluster are closed
     if scheduler == "local":
+        import dask
+
+        scratch = stack.enter_context(scratch_directory())  # removed after the cluster has closed
+        # the scheduler (in this process) puts its own dask-scratch-space/ under temporary-directory
+        stack.enter_context(dask.config.set({"temporary-directory": str(scratch)}))
         with _sigint_ignored():  # inherited by the worker processes: Ctrl-C is the client's to handle
             cluster = stack.enter_context(LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                                       dashboard_address=":0", silence_logs=logging.CRITICAL))
+                                                       dashboard_address=":0", silence_logs=logging.CRITICAL,
+                                                       local_directory=str(scratch)))
         client = stack.enter_context(Client(cluster))
         stack.callback(_quiet_teardown, True)  # runs first
         return client, f"dask LocalCluster, {workers} worker process(es)", workers
+    identity = reach_scheduler(scheduler)  # bounded: Client() itself waits on a silent server forever
     try:
-        client = stack.enter_context(Client(scheduler, timeout="10s"))
+        client = stack.enter_context(Client(scheduler, timeout=f"{CONNECT_S:g}s"))
     except (OSError, TimeoutError) as exc:
         raise InputError("--scheduler", f"cannot connect to {shown(scheduler)}: {exc}") from None
     stack.callback(_quiet_teardown, True)
+    if not identity.get("n_workers"):
+        _wait_for_workers(client, scheduler)
     count = max(1, sum(w.get("nthreads", 1) for w in client.scheduler_info().get("workers", {}).values()))
     return client, f"dask scheduler {scheduler}, {count} worker thread(s)", count
+
+
+def _wait_for_workers(client: Any, scheduler: str) -> None:
+    """A scheduler without workers would queue the tasks forever: one has :data:`WORKERS_S` to join."""
+    try:
+        client.wait_for_workers(1, timeout=WORKERS_S)
+    except (OSError, TimeoutError):
+        raise InputError("--scheduler", f"{shown(scheduler)} has no workers (none joined within {WORKERS_S:g} s)") from None
 
 
 _LOG_LEVELS: dict[str, int] = {}
@@ -200,20 +218,25 @@ def _sigint_ignored() -> Iterator[None]:
         signal.signal(signal.SIGINT, previous)
 
 
-def check_scheduler(scheduler: str) -> None:
-    """``local`` or ``tcp://HOST:PORT``; a remote scheduler needs dask installed."""
+def check_scheduler(scheduler: str, reach: bool = False) -> None:
+    """``local`` or ``tcp://HOST:PORT``; a remote scheduler needs dask installed.
+
+    ``reach``: also ask the scheduler who it is (at most :data:`CONNECT_S` seconds), so a
+    wrong address is bad input before anything is compiled.
+    """
+    check_address(scheduler)
     if scheduler == "local":
         return
-    if not scheduler.startswith("tcp://") or ":" not in scheduler[len("tcp://"):]:
-        raise InputError("--scheduler", f"expected local or tcp://HOST:PORT, got {shown(scheduler)}")
     if not have_dask():
         raise InputError("--scheduler", "a remote scheduler needs dask: pip install 'ftcgen[distributed]'")
+    if reach:
+        reach_scheduler(scheduler)
 
 
 def run_distributed(source: BatchSource, config: SimConfig, model: Model, runs: int, rows: RowSource,
                     exact_all: bool = False, scheduler: str = "local", workers: int | None = None,
                     chunk: int | None = None, progress: bool = True, client: Any = None,
-                    on_chunk: Callable[[int], None] | None = None) -> Outcome:
+                    on_chunk: Callable[[int], None] | None = None, option: str = "--workers") -> Outcome:
     """Every run's metrics, in run order; ``rows(start, stop)`` gives a chunk's rows (see :data:`Rows`).
 
     ``client``: an existing dask Client to use (the benchmark, tests). SIGINT (Ctrl-C) or
@@ -223,9 +246,14 @@ def run_distributed(source: BatchSource, config: SimConfig, model: Model, runs: 
     swallows it (dask runs some from the garbage collector), and the interrupt would be lost.
     """
     check_scheduler(scheduler)
-    workers = workers if workers is not None else (os.cpu_count() or 1)
-    if workers < 1:
-        raise InputError("--workers", f"must be >= 1, got {workers}")
+    # ``option``: the flag the count came from (``sweep --scheduler local`` passes ``--jobs``); a
+    # remote scheduler's workers are its own, so only local ones are capped
+    if workers is None:
+        workers = cap_workers(usable_cores(), option, say=False)
+    elif scheduler == "local" and client is None:
+        workers = cap_workers(workers, option)
+    elif workers < 1:
+        raise InputError(option, f"must be >= 1, got {workers}")
     steps = config.ticks * max(1, model.simulation.substeps or 1)
     metrics = np.full((runs, len(SIM_METRICS)), np.nan)
     done = np.zeros(runs, dtype=bool)

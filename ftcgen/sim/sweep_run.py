@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import math
 import multiprocessing
-import os
 import signal
 import tempfile
 import time
@@ -31,7 +30,8 @@ from ftcgen.model import Model
 from ftcgen.pipeline import model_from_tree
 from ftcgen.sim.progress import Progress
 from ftcgen.sim.batch import Batch, BatchSpec, Cases, SimConfig, build_batch, make_cases, sim_config, summarize
-from ftcgen.sim.montecarlo_run import POLL_S
+from ftcgen.sim.montecarlo_run import POLL_S, check_scheduler
+from ftcgen.sim.parallel import cap_workers
 from ftcgen.sim.simulate import run_ticks
 from ftcgen.sim.stiffness import resolve, resolve_runs, tell
 from ftcgen.sim.sweep_grid import Axis, Grid, build_grid, point_label
@@ -103,9 +103,9 @@ def run_cases(batch: Batch, config: SimConfig, cases: Cases, jobs: int = 1,
     return np.concatenate(parts) if parts else np.zeros((0, len(SIM_METRICS)))
 
 
-def worker_count(jobs: int, points: int) -> int:
-    """``--jobs`` as used: never more workers than points or CPUs."""
-    return max(1, min(jobs, points, os.cpu_count() or 1))
+def worker_count(jobs: int, points: int, say: bool = True) -> int:
+    """``--jobs`` as used: never more workers than points, usable cores or memory (a line when the last two bind)."""
+    return cap_workers(max(1, min(jobs, points)), "--jobs", say=say)
 
 
 def sweep(path: Path, grid: Sequence[str], sets: Sequence[str] = (), jobs: int = 1,
@@ -119,6 +119,8 @@ def sweep(path: Path, grid: Sequence[str], sets: Sequence[str] = (), jobs: int =
         raise InputError("--jobs", f"must be >= 1, got {jobs}")
     if not grid:
         raise InputError("--grid", "give at least one --grid key=values")
+    if scheduler is not None:
+        check_scheduler(scheduler, reach=True)  # a wrong or dead scheduler: exit 2 before any compile
     tree = read_tree(path)
     raw = model_from_tree(apply_overrides(tree, sets), str(path))
     with stage("", str(path)):
@@ -135,7 +137,7 @@ def sweep(path: Path, grid: Sequence[str], sets: Sequence[str] = (), jobs: int =
     budget(len(built.points))
     with stage("", str(path)):
         config = sim_config(base)
-    jobs = worker_count(jobs, len(built.points))
+    jobs = worker_count(jobs, len(built.points), say=scheduler in (None, "local"))
     with tempfile.TemporaryDirectory(prefix="ftcgen-sweep-") as tmp:
         batch = build_batch(base, workdir or Path(tmp))
         cases = make_cases(base, batch.spec, gains, plant, seeds)
@@ -173,7 +175,7 @@ def _run_on(scheduler: str, batch: Batch, config: SimConfig, model: Model, cases
 
     assert batch.source is not None
     outcome = run_distributed(batch.source, config, model, len(cases), cases.part, scheduler=scheduler,
-                              workers=jobs, progress=progress)
+                              workers=jobs, progress=progress, option="--jobs")
     return outcome.metrics, outcome.done, outcome.signum if outcome.partial else None
 
 
