@@ -65,22 +65,23 @@ def _meminfo_available() -> int | None:
     return None
 
 
-def cap_workers(requested: int, option: str, cores: int | None = None, memory: int | None = None,
-                say: bool = True) -> int:
-    """``requested`` worker processes capped by the usable cores and the available memory.
+def cap_workers(requested: int, option: str, work: int | None = None, say: bool = True,
+                cores: int | None = None, memory: int | None = None) -> int:
+    """``requested`` worker processes, no more than ``work`` (tasks to run), the usable cores or the memory.
 
-    Says so in one line on stderr when a cap binds (``say``: the count was the user's).
-    ``cores``/``memory``: for tests (default: this machine's).
+    One line on stderr when the cores or the memory bind (``say``: the count was the user's);
+    fewer workers than tasks is not worth a line. ``cores``/``memory``: for tests (default: this machine's).
     """
     if requested < 1:
         raise InputError(option, f"must be >= 1, got {requested}")
+    wanted = max(1, min(requested, work)) if work is not None else requested
     cores = usable_cores() if cores is None else cores
     memory = available_memory() if memory is None else memory
-    by_memory = max(1, memory // WORKER_BYTES) if memory is not None else requested
-    allowed = max(1, min(requested, cores, by_memory))
-    if allowed < requested and say:
+    by_memory = max(1, memory // WORKER_BYTES) if memory is not None else wanted
+    allowed = max(1, min(wanted, cores, by_memory))
+    if allowed < wanted and say:
         reasons = [f"{cores} usable CPU core(s)"]
-        if by_memory < requested:
+        if by_memory < wanted:
             reasons.append(f"memory for {by_memory} at {WORKER_BYTES // 2**20} MiB each")
         print(f"ftcgen: {option} {requested}: using {allowed} worker process(es) ({', '.join(reasons)})",
               file=sys.stderr)

@@ -105,7 +105,7 @@ def run_cases(batch: Batch, config: SimConfig, cases: Cases, jobs: int = 1,
 
 def worker_count(jobs: int, points: int, say: bool = True) -> int:
     """``--jobs`` as used: never more workers than points, usable cores or memory (a line when the last two bind)."""
-    return cap_workers(max(1, min(jobs, points)), "--jobs", say=say)
+    return cap_workers(jobs, "--jobs", work=points, say=say)
 
 
 def sweep(path: Path, grid: Sequence[str], sets: Sequence[str] = (), jobs: int = 1,
