@@ -41,7 +41,8 @@ def add_montecarlo_parser(sub: Any) -> argparse.ArgumentParser:
     mc.add_argument("--scheduler", default="local", metavar="local|tcp://HOST:PORT",
                     help="local (default): a dask LocalCluster of --workers processes (a process pool without "
                          "dask); tcp://...: a running `dask scheduler` and its workers")
-    mc.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: CPU count)")
+    mc.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: the usable CPU cores; never more than those "
+                         "or the memory allows, said in one line when capped)")
     mc.add_argument("--chunk", type=int, metavar="RUNS", help="runs per task (default: about 1 s of C, "
                                                                ">= 4 tasks per worker)")
     mc.add_argument("--fail-if", action="append", default=[], metavar="'METRIC>X'",

@@ -246,14 +246,7 @@ def run_distributed(source: BatchSource, config: SimConfig, model: Model, runs: 
     swallows it (dask runs some from the garbage collector), and the interrupt would be lost.
     """
     check_scheduler(scheduler)
-    # ``option``: the flag the count came from (``sweep --scheduler local`` passes ``--jobs``); a
-    # remote scheduler's workers are its own, so only local ones are capped
-    if workers is None:
-        workers = cap_workers(usable_cores(), option, say=False)
-    elif scheduler == "local" and client is None:
-        workers = cap_workers(workers, option)
-    elif workers < 1:
-        raise InputError(option, f"must be >= 1, got {workers}")
+    workers = _worker_count(workers, scheduler == "local" and client is None, option)
     steps = config.ticks * max(1, model.simulation.substeps or 1)
     metrics = np.full((runs, len(SIM_METRICS)), np.nan)
     done = np.zeros(runs, dtype=bool)
@@ -299,6 +292,21 @@ def run_distributed(source: BatchSource, config: SimConfig, model: Model, runs: 
                 bar.close()
         seconds = time.perf_counter() - start - startup
     return Outcome(metrics, done, stop.signum is not None, stop.signum, seconds, startup, engine, count)
+
+
+def _worker_count(workers: int | None, local: bool, option: str) -> int:
+    """Local worker processes: the usable cores by default, else ``workers`` capped (``parallel.cap_workers``).
+
+    ``option``: the flag the count came from (``sweep --scheduler local`` passes ``--jobs``).
+    A remote scheduler's workers are its own: the count is only checked.
+    """
+    if workers is None:
+        return cap_workers(usable_cores(), option, say=False)
+    if local:
+        return cap_workers(workers, option)
+    if workers < 1:
+        raise InputError(option, f"must be >= 1, got {workers}")
+    return workers
 
 
 def _warm_all(client: Any) -> Callable[..., Any]:
