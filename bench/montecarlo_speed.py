@@ -43,6 +43,7 @@ from ftcgen.codegen.lower_plant import SIM_METRICS
 from ftcgen.sim.batch import build_batch, make_cases
 from ftcgen.sim.montecarlo_run import run_distributed, warm
 from ftcgen.sim.montecarlo_spec import plan
+from ftcgen.sim.parallel import scratch_directory
 from mdsection import put_section
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -83,6 +84,7 @@ class _Path:
 def measure(samples: int, model: Path, rounds: int) -> dict[str, Any]:
     """``rounds`` slices of the samples; each slice runs in-process, on 1 worker and on 2 workers, the
     order rotated from round to round, so that a change of the machine's load hits all three alike."""
+    import dask
     from distributed import Client, LocalCluster
 
     p = plan(model, VARY, samples, 0)
@@ -91,12 +93,15 @@ def measure(samples: int, model: Path, rounds: int) -> dict[str, Any]:
              "dask_2": _Path("dask_2", 2, p.runs)}
     with contextlib.ExitStack() as stack:
         tmp = stack.enter_context(tempfile.TemporaryDirectory(prefix="ftcgen-mc-speed-"))
+        scratch = str(stack.enter_context(scratch_directory()))  # no dask-scratch-space/ left behind
+        stack.enter_context(dask.config.set({"temporary-directory": scratch}))
         batch = build_batch(p.model, Path(tmp))
         clients = {}
         for key, workers in (("dask_1", 1), ("dask_2", 2)):
             t0 = time.perf_counter()
             cluster = stack.enter_context(LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                                       dashboard_address=":0", silence_logs=logging.ERROR))
+                                                       dashboard_address=":0", silence_logs=logging.ERROR,
+                                                       local_directory=scratch))
             clients[key] = stack.enter_context(Client(cluster))
             clients[key].run(warm, batch.source)  # every worker compiles before any clock starts
             paths[key].startup = time.perf_counter() - t0

@@ -202,6 +202,14 @@ def test_addresses_are_accepted_exactly_when_well_formed(host: str, port: str, b
         assert info.value.path == "--scheduler" and "\n" not in info.value.problem
 
 
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(command=st.sampled_from(["montecarlo", "sweep"]), host=_HOSTS, bad_port=_BAD_PORTS, scheme=_BAD_SCHEMES)
+def test_cli_refuses_malformed_addresses_in_one_line(command: str, host: str, bad_port: str, scheme: str,
+                                                     capsys: pytest.CaptureFixture[str]) -> None:
+    for wrong in (f"tcp://{host}:{bad_port}", f"{scheme}{host}:8786"):
+        _one_line_exit_2(_argv(command, wrong), capsys, "--scheduler: expected local or tcp://HOST:PORT")
+
+
 @settings(max_examples=300, deadline=None)
 @given(st.text(max_size=40))
 def test_any_text_is_accepted_or_one_clear_error(text: str) -> None:
