@@ -311,3 +311,15 @@ def test_failed_run_leaves_no_scratch(isolated: tuple[Path, Path]) -> None:
     with pytest.raises(RuntimeError, match="stop here"):
         montecarlo(SEA, [VARY], 4, 0, [SHORT], workers=1, chunk=1, progress=False, on_chunk=fail)
     assert _scratch_left(*isolated) == []
+
+
+def test_an_affinity_mask_of_one_core_caps_jobs_to_one() -> None:
+    """As `taskset -c 0 ftcgen sweep --jobs 2` would run: the mask, not the machine's CPU count, is the cap."""
+    code = ("import os, sys; os.sched_setaffinity(0, {min(os.sched_getaffinity(0))}); from ftcgen.cli import main; "
+            "sys.exit(main(sys.argv[1:]))")
+    argv = ["sweep", str(SEA), "--grid", "controller.tau=-0.1,-0.05,0", "--set", SHORT, "--jobs", "2"]
+    proc = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    lines = [line for line in proc.stderr.splitlines() if line.startswith("ftcgen: --jobs")]
+    assert lines == ["ftcgen: --jobs 2: using 1 worker process(es) (1 usable CPU core(s))"]
+    assert "1 job(s)" in proc.stderr

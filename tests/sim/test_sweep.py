@@ -325,11 +325,10 @@ def test_each_distinct_value_is_validated_once(monkeypatch) -> None:
 
 
 def test_jobs_are_capped_by_points_and_cpus() -> None:
-    import os
-
+    from ftcgen.sim.parallel import usable_cores
     from ftcgen.sim.sweep_run import worker_count
 
-    cpus = os.cpu_count() or 1
+    cpus = usable_cores()  # the affinity mask, not every CPU of the machine
     assert worker_count(10**9, 3) == min(3, cpus)
     assert worker_count(10**9, 10**6) == cpus
     assert worker_count(4, 1) == 1
