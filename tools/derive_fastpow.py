@@ -131,12 +131,14 @@ def remez(f, w, powers, lo, hi, grid=40001, iters=60):
     for _ in range(max(powers)):
         xp.append(xp[-1] * x)
     vander = np.stack([xp[k] for k in powers], axis=1)
-    # Initial reference: alternation points of a weighted least-squares fit (float64 is
-    # plenty for a starting guess).  Unlike plain Chebyshev extrema these stay away from
-    # zeros of the weight, where a reference point would force the level to 0.
-    a64 = (wx[:, None] * vander).astype(np.float64)
-    c0, *_ = np.linalg.lstsq(a64, (wx * fx).astype(np.float64), rcond=None)
-    ref = _alternating_extrema(wx * (fx - vander @ c0.astype(LD)), n + 1)
+    # Initial reference: alternation points of a weighted least-squares fit.  Unlike plain
+    # Chebyshev extrema these stay away from zeros of the weight, where a reference point
+    # would force the level to 0.  The fit solves the normal equations in longdouble with
+    # our own elimination: LAPACK's lstsq gives last-bit differences between OpenBLAS kernels
+    # (OPENBLAS_CORETYPE), which Remez carries into the printed coefficients.
+    wv = wx[:, None] * vander
+    c0 = solve_ld(wv.T @ wv, wv.T @ (wx * fx))
+    ref = _alternating_extrema(wx * (fx - vander @ c0), n + 1)
     if len(ref) < n + 1:  # fall back to Chebyshev extrema
         ref = np.clip(np.searchsorted(u, -np.cos(np.pi * np.arange(n + 1) / n)), 0, grid - 1)
     best = None

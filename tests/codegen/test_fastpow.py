@@ -25,7 +25,6 @@ and also re-derives the double coefficients; FTCGEN_FASTPOW_QUICK=1 samples ever
 
 from __future__ import annotations
 
-import importlib.util
 import os
 import re
 import shutil
@@ -40,6 +39,7 @@ import pytest
 
 from ftcgen.codegen.cflags import STRICT_FLAGS
 from ftcgen.sim.cbuild import build_module, load_module, write_sources
+from goldens import fastpow_literals
 
 ROOT = Path(__file__).resolve().parents[2]
 TEMPLATES = ROOT / "templates"
@@ -309,10 +309,7 @@ def test_coefficients_reproducible(variant):
     """tools/derive_fastpow.py prints exactly the coefficients (and float table) in the fragment."""
     if np.finfo(np.longdouble).nmant != 63:
         pytest.skip("derivation is pinned to x87 80-bit longdouble (x86-64)")
-    spec = importlib.util.spec_from_file_location("derive_fastpow", ROOT / "tools" / "derive_fastpow.py")
-    derive = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(derive)
-    lits = derive.derive(variant, verbose=False)
+    lits = fastpow_literals(variant)
     if variant == "float":
         src = FLOAT_INC.read_text()
         assert _table_rows(src) == lits["table"]

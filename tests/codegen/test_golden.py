@@ -8,29 +8,9 @@ the emitted C is always a reviewed change of a checked-in file.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
-import yaml
 
-from conftest import ROOT
-from ftcgen.errors import InputError
-from ftcgen.pipeline import generate_sources, load_model
-from ftcgen.sim.batch import plant_sources
-
-GOLDEN = ROOT / "tests" / "golden"
-VARIANTS: dict[str, dict[str, object]] = yaml.safe_load((GOLDEN / "variants.yaml").read_text(encoding="utf-8"))
-
-
-def emitted(variant: dict[str, object]) -> dict[str, str]:
-    """Every file the pipeline emits for one variant: the controller, and its true plant if it has one."""
-    model = load_model(ROOT / str(variant["model"]), [str(s) for s in variant["set"]])  # type: ignore[attr-defined]
-    files = dict(generate_sources(model)[2])
-    try:
-        files.update(plant_sources(model)[1])
-    except InputError:
-        pass  # reference: external has no closed-loop run, hence no plant
-    return files
+from goldens import GOLDEN, VARIANTS, emitted
 
 
 @pytest.mark.parametrize("name", sorted(VARIANTS))

@@ -330,7 +330,7 @@ static inline int flexible_joint_law(const flexible_joint_derived *d, const flex
 void flexible_joint_default_params(flexible_joint_params *p)
 {
     static const flexible_joint_params defaults = {
-        { 1165.0393280625, 2349.5129999999995, 425.26425, 36.00000000000001 },
+        { 1165.0393280624999, 2349.513, 425.26425, 36.0 },
         -0.1, 10.0, -20.0, 20.0, 0.0
     };
     *p = defaults;

@@ -484,7 +484,7 @@ void pendulum_drive_reset_estimator(pendulum_drive_ctrl *c)
 void pendulum_drive_default_params(pendulum_drive_params *p)
 {
     static const pendulum_drive_params defaults = {
-        { 668706.1000000001, 27057.9, 219.0 },
+        { 668706.1, 27057.9, 219.0 },
         -0.1, 1.0, -24.0, 24.0, 0.0, { 20000.0 }
     };
     *p = defaults;

@@ -162,13 +162,13 @@ static inline double sea_fast_spow_prepared(double a, double p, double ph, doubl
     nf = s - 0x1.8p52;
     f = (y1 - nf) + q;                        /* y1 - nf exact; |f| <= 1/2 + tiny */
 
-    /* 2^f = 1 + f*G(f), relative error <= 1.5e-14 on [-1/2, 1/2] */
-    r = 0x1.b3de1a417b71ep-24;
-    r = r * f + 0x1.63e6a8ac9af6fp-20;
-    r = r * f + 0x1.ffce30083b21bp-17;
-    r = r * f + 0x1.430897e3effd9p-13;
-    r = r * f + 0x1.5d87fd935d3acp-10;
-    r = r * f + 0x1.3b2ab72419a67p-7;
+    /* 2^f = 1 + f*G(f), relative error <= 1.52e-14 on [-1/2, 1/2] */
+    r = 0x1.b3de1a34b7f68p-24;
+    r = r * f + 0x1.63e6a8ac22d94p-20;
+    r = r * f + 0x1.ffce30084e24dp-17;
+    r = r * f + 0x1.430897e3f063fp-13;
+    r = r * f + 0x1.5d87fd935d34fp-10;
+    r = r * f + 0x1.3b2ab72419a64p-7;
     r = r * f + 0x1.c6b08d70c8a0bp-5;
     r = r * f + 0x1.ebfbdff81bdc4p-3;
     r = r * f + 0x1.62e42fefa37d1p-1;
