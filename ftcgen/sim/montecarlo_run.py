@@ -11,7 +11,9 @@ Dask's to handle: its chunks are recomputed elsewhere (and a task that raised is
 retried), so the result is still complete and the same.
 
 ``scheduler="local"`` starts a ``LocalCluster`` of ``workers`` processes (one thread
-each); ``tcp://host:port`` connects to a running ``dask scheduler``. Without dask
+each, no more than the cores and the memory allow, its scratch space in a temporary
+directory removed after the run: ``parallel``); ``tcp://host:port`` connects to a running
+``dask scheduler``, under a deadline (``parallel.reach_scheduler``). Without dask
 installed, ``local`` falls back to a ``multiprocessing`` pool running the same tasks
 (the same results), and says so once on stderr.
 """
