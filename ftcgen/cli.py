@@ -24,7 +24,7 @@ from ftcgen.errors import MAX_SOURCE_CHARS, CheckFailed, InputError, clean, rese
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 PRINTED_PATH_CHARS = 4096
-LIMIT_HELP = "raise a budget, e.g. derive_ops=10000000 (README \"Limits\"; also FTCGEN_MAX_<NAME>)"
+LIMIT_HELP = "raise a budget, e.g. derive_ops=10000000 (docs/cli.md, \"Limits\"; also FTCGEN_MAX_<NAME>)"
 COMMANDS = ("generate", "check", "simulate", "report", "sweep", "montecarlo", "design", "init", "schema")
 
 
@@ -86,7 +86,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_montecarlo_parser(sub)
     dsg = sub.add_parser("design", help="gains from closed-loop poles or a pole pattern; prints the controller: block",
                          description="Compute K so that the tau = 0 law, linearised where `check` linearises, has the "
-                                     "given closed-loop poles (SPEC Sec. 10). -o writes the whole model file with the "
+                                     "given closed-loop poles (docs/design-and-checks.md, pole placement). -o writes the whole model file with the "
                                      "new K (YAML comments of the input are not kept).")
     dsg.add_argument("file", type=Path)
     dsg.add_argument("--closed-loop-poles", metavar="LIST", help="YAML list, e.g. '[-20, [-15, 5], [-15, -5]]' (rad/s)")
