@@ -11,14 +11,14 @@ from __future__ import annotations
 import argparse
 import errno
 import os
-import shutil
 import signal
 import sys
 import warnings
 from pathlib import Path
-from typing import NoReturn, Sequence
+from dataclasses import dataclass
+from typing import Any, NoReturn, Sequence, TextIO
 
-from ftcgen.codegen.writer import Interrupted, check_directory, check_target, signals_raise
+from ftcgen.codegen.writer import Interrupted, check_directory, check_target, disarm_signals, signals_raise
 from ftcgen.firmware.clock import DEFAULT_CLOCK_MHZ, checked_clock
 from ftcgen.errors import MAX_SOURCE_CHARS, CheckFailed, InputError, clean, reset_limits, resource_error, set_limit
 
@@ -131,10 +131,12 @@ def _check(args: argparse.Namespace) -> int:
 
 
 def _require_compiler(command: str) -> None:
-    """The bench compiles C: a missing compiler is one line naming it, before any work."""
-    cc = (os.environ.get("CC") or "gcc").split()[0]
-    if shutil.which(cc) is None:
-        raise InputError(command, f"needs a C compiler: {cc} not found on PATH (apt-get install gcc, or set CC)")
+    """The bench compiles C: a blank, missing or failing compiler (or TMPDIR) is one line, before any work."""
+    from ftcgen.sim.compiler import compiler_problem
+
+    problem = compiler_problem()
+    if problem is not None:
+        raise InputError(command, problem)
 
 
 def _simulate(args: argparse.Namespace) -> int:
@@ -152,9 +154,9 @@ def _simulate(args: argparse.Namespace) -> int:
     if args.plot_states and args.plot is None:
         raise InputError("--plot-states", "draws panels of --plot: give --plot OUT.png too")
     if args.plot is not None:
-        from ftcgen.sim.plots import pyplot
+        from ftcgen.sim.plots import check_plot_target
 
-        pyplot()  # a missing matplotlib is bad input before, not after, the run
+        check_plot_target(args.plot)  # a missing matplotlib or an unknown format: bad input before, not after, the run
     model = load_model(args.file, args.set)
     if model.baseline.law is Law.FTC:
         _require_compiler("simulate")
@@ -238,41 +240,133 @@ HANDLERS = {"generate": _generate, "check": _check, "simulate": _simulate, "repo
             "init": _init, "schema": _schema}
 
 
+class OutputFailed(Exception):
+    """A write to standard output failed (a full device, a closed pipe): told apart from the files' errors."""
+
+    def __init__(self, exc: OSError) -> None:
+        super().__init__(exc.errno, exc.strerror)
+        self.errno, self.strerror = exc.errno, exc.strerror or str(exc)
+
+
+class _Stdout:
+    """``sys.stdout`` during a command: its failures raise :class:`OutputFailed`, unencodable text is escaped.
+
+    An ASCII-only stdout (``PYTHONIOENCODING=ascii``, a unit "°") gets ``\\xb0`` as stderr
+    does, rather than losing the run; a failed write is the run's error, not silence.
+    """
+
+    def __init__(self, stream: TextIO) -> None:
+        self._stream = stream
+
+    def write(self, text: str) -> int:
+        try:
+            try:
+                return self._stream.write(text)
+            except UnicodeEncodeError:  # nothing was written: TextIOWrapper encodes before it buffers
+                encoding = getattr(self._stream, "encoding", None) or "ascii"
+                return self._stream.write(text.encode(encoding, "backslashreplace").decode(encoding))
+        except OSError as exc:
+            raise OutputFailed(exc) from None
+
+    def flush(self) -> None:
+        try:
+            self._stream.flush()
+        except OSError as exc:
+            raise OutputFailed(exc) from None
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._stream, name)
+
+
+@dataclass
+class _Run:
+    """What the outcome's line needs to know: the file and the command, once parsed."""
+
+    source: str = ""
+    command: str = "ftcgen"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run one command; every outcome is an exit code and, unless 0, exactly one line on stderr."""
+    """Run one command; every outcome is an exit code and, unless 0, exactly one line on stderr.
+
+    Without ``argv`` this is the process itself (the console script, ``python -m ftcgen``):
+    from the moment it starts to the exit, SIGINT and SIGTERM give the promised line and
+    128 + the signal, or, once the outcome is decided, are ignored (see docs/cli.md).
+    """
+    process = argv is None
     args_list = list(sys.argv[1:] if argv is None else argv)
     if args_list and args_list[0] not in COMMANDS and not args_list[0].startswith("-"):
         args_list.insert(0, "generate")
     reset_limits()
-    source, command = "", "ftcgen"
+    run, stdout = _Run(), sys.stdout
+    sys.stdout = _Stdout(stdout)  # type: ignore[assignment]
     try:
-        with signals_raise(), warnings.catch_warnings():
+        with signals_raise(for_process=process):
+            try:
+                code, lines = _outcome(args_list, run)
+                disarm_signals()  # decided: a signal from here on is ignored, not a traceback
+            except KeyboardInterrupt as exc:  # the one signal arrived after the command, before the decision
+                code, lines = _interrupted(exc, run)
+            for line in lines:
+                _say(line)
+            _settle(stdout, process)
+        return code
+    finally:
+        sys.stdout = stdout
+        reset_limits()  # a --limit is this command's: an API call after main() in the same process has the defaults
+
+
+def _outcome(args_list: list[str], run: _Run) -> tuple[int, list[str]]:
+    """The exit code of the command and its lines for stderr (none for 0)."""
+    try:
+        with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # library warnings would break the one-line promise
-            args = build_parser().parse_args(args_list)
-            source, command = str(getattr(args, "file", "") or ""), args.command
+            try:
+                args = build_parser().parse_args(args_list)
+            except SystemExit as exc:  # --help, --version: printed, then argparse exits
+                sys.stdout.flush()
+                return (exc.code if isinstance(exc.code, int) else EXIT_OK), []
+            run.source, run.command = str(getattr(args, "file", "") or ""), args.command
             for item in getattr(args, "limit", None) or []:
                 set_limit(item)
-            return HANDLERS[args.command](args)
+            code = HANDLERS[args.command](args)
+            sys.stdout.flush()  # a full device or a closed pipe is this command's failure, not lost at exit
+            return code, []
+    except OutputFailed as exc:
+        if exc.errno == errno.EPIPE:  # the reader is gone (`| head`): quiet, as a GNU tool killed by SIGPIPE
+            return 128 + signal.SIGPIPE, []
+        return EXIT_BAD_INPUT, [f"ftcgen: standard output: write failed: {exc.strerror}"]
     except CheckFailed as exc:
-        _say(exc.at(source).line())
-        return EXIT_CHECK_FAILED
-    except InputError as exc:
-        for line in exc.at(source).lines() if source else [f"ftcgen: {line}" for line in exc.lines()]:
-            _say(line)  # one line per problem: InputErrors collects every missing and unknown key
-        return EXIT_BAD_INPUT
+        return EXIT_CHECK_FAILED, [exc.at(run.source).line()]
+    except InputError as exc:  # one line per problem: InputErrors collects every missing and unknown key
+        return EXIT_BAD_INPUT, exc.at(run.source).lines() if run.source else [f"ftcgen: {line}" for line in exc.lines()]
     except KeyboardInterrupt as exc:
-        signum = exc.signum if isinstance(exc, Interrupted) else signal.SIGINT
-        _say(f"{clean(source, MAX_SOURCE_CHARS) or 'ftcgen'}: interrupted ({signal.Signals(signum).name})")
-        return 128 + signum
+        return _interrupted(exc, run)
     except Exception as exc:
-        mapped = environment_error(exc, command)
+        mapped = environment_error(exc, run.command)
         if mapped is not None:
-            _say(mapped.at(source).line() if source else f"ftcgen: {mapped.line()}")
-            return EXIT_BAD_INPUT
-        _say(f"ftcgen: internal error ({type(exc).__name__}: {clean(str(exc), 200)}); please report it")
-        return EXIT_INTERNAL
-    finally:
-        reset_limits()  # a --limit is this command's: an API call after main() in the same process has the defaults
+            return EXIT_BAD_INPUT, [mapped.at(run.source).line() if run.source else f"ftcgen: {mapped.line()}"]
+        return EXIT_INTERNAL, [f"ftcgen: internal error ({type(exc).__name__}: {clean(str(exc), 200)}); please report it"]
+
+
+def _interrupted(exc: KeyboardInterrupt, run: _Run) -> tuple[int, list[str]]:
+    signum = exc.signum if isinstance(exc, Interrupted) else signal.SIGINT
+    return 128 + signum, [f"{clean(run.source, MAX_SOURCE_CHARS) or 'ftcgen'}: interrupted ({signal.Signals(signum).name})"]
+
+
+def _settle(stdout: TextIO, process: bool) -> None:
+    """After a failed stdout, the interpreter's own last flush must not fail again ("Exception ignored")."""
+    if not process:
+        return
+    try:
+        stdout.flush()
+    except (OSError, ValueError):
+        try:
+            null = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(null, stdout.fileno())
+            os.close(null)
+        except (OSError, ValueError):
+            pass
 
 
 def environment_error(exc: BaseException, command: str) -> InputError | None:

@@ -32,6 +32,8 @@ from typing import ContextManager, Iterator, Mapping
 
 from ftcgen.errors import InputError
 
+_SIGNALS = (signal.SIGINT, signal.SIGTERM)  # what a run turns into Interrupted (Ctrl-C, kill)
+
 
 class Interrupted(KeyboardInterrupt):
     """SIGINT or SIGTERM arrived; ``signum`` says which (the CLI exits 128 + signum)."""
@@ -46,7 +48,7 @@ def signals_to(handler: object) -> Iterator[None]:
     """SIGINT and SIGTERM go to ``handler`` inside; the previous handlers are restored after."""
     previous = {}
     try:
-        for sig in (signal.SIGINT, signal.SIGTERM):
+        for sig in _SIGNALS:
             previous[sig] = signal.signal(sig, handler)  # type: ignore[arg-type]
     except ValueError:  # not the main thread: signals cannot be handled here
         pass
@@ -55,6 +57,32 @@ def signals_to(handler: object) -> Iterator[None]:
     finally:
         for sig, old in previous.items():
             signal.signal(sig, old)
+
+
+class _RaiseOnce:
+    """The handler of :func:`signals_raise`: the first signal raises :class:`Interrupted`, later ones are ignored.
+
+    A second Ctrl-C (or a SIGTERM after it) would otherwise land in the code that is
+    already unwinding for the first one (removing temporary files, printing its line)
+    and end the process with a traceback instead of the promised line.
+    """
+
+    def __init__(self) -> None:
+        self.armed = True
+        self.depth = 0  # nested signals_raise: only the outermost arms it again
+
+    def __call__(self, signum: int, frame: FrameType | None) -> None:
+        if self.armed:
+            self.armed = False
+            raise Interrupted(signum)
+
+
+_RAISE = _RaiseOnce()
+
+
+def disarm_signals() -> None:
+    """From now on, inside :func:`signals_raise`, SIGINT and SIGTERM are ignored (the outcome is decided)."""
+    _RAISE.armed = False
 
 
 class SignalRecord:
@@ -68,16 +96,39 @@ class SignalRecord:
         self.signum: int | None = None
 
     def __call__(self, signum: int, frame: object) -> None:
-        self.signum = signum
+        if self.signum is None:
+            self.signum = signum  # the first one names the interruption
+        disarm_signals()  # the run stops and writes what finished; a further signal must not abort that
 
 
-def _raise_interrupted(signum: int, frame: FrameType | None) -> None:
-    raise Interrupted(signum)
+@contextmanager
+def signals_raise(for_process: bool = False) -> Iterator[None]:
+    """Inside: the first SIGINT or SIGTERM raises :class:`Interrupted` (so ``finally`` blocks run), later ones
+    are ignored; the previous handlers are restored after.
 
-
-def signals_raise() -> ContextManager[None]:
-    """Inside: SIGINT and SIGTERM raise :class:`Interrupted` (so ``finally`` blocks run); restored after."""
-    return signals_to(_raise_interrupted)
+    ``for_process``: the command line's own run. Nothing is restored after: both signals
+    stay ignored until the process exits, because the interpreter's handlers would end
+    it with a traceback (SIGINT) or with no line at all (SIGTERM) after the outcome and
+    its line are decided.
+    """
+    if _RAISE.depth == 0:
+        _RAISE.armed = True
+    _RAISE.depth += 1
+    try:
+        if not for_process:
+            with signals_to(_RAISE):
+                yield
+            return
+        for sig in _SIGNALS:
+            signal.signal(sig, _RAISE)
+        try:
+            yield
+        finally:
+            _RAISE.armed = False
+            for sig in _SIGNALS:
+                signal.signal(sig, signal.SIG_IGN)
+    finally:
+        _RAISE.depth -= 1
 
 
 def _kind(mode: int) -> str:

@@ -276,9 +276,9 @@ def montecarlo_main(args: Any) -> int:
         except ImportError:
             raise InputError("--out", "Parquet needs pyarrow: pip install 'ftcgen[distributed]'") from None
     if plot is not None:
-        from ftcgen.sim.plots import pyplot
+        from ftcgen.sim.plots import check_plot_target
 
-        pyplot()  # a missing matplotlib is bad input before, not after, the runs
+        check_plot_target(plot)  # a missing matplotlib or an unknown format: bad input before, not after, the runs
     start = time.perf_counter()
     result = montecarlo(args.file, args.vary, args.samples, args.seed, args.set, args.grid, args.fail_if,
                         args.scheduler, args.workers, args.chunk, args.exact_plant)

@@ -11,17 +11,27 @@ Heatmap (:func:`heatmap_figure`): a figure whose size is capped whatever the gri
 (about 5.5 x 3.9 to 11 x 8.8 inches), the value written in each cell when cells are big
 enough to hold it, tick labels thinned to stay legible, and cells without a value (the
 metric is undefined there, or the run did not finish) drawn grey and named in a legend.
+
+Formats (:func:`check_plot_target`, :func:`save_figure`): any format this matplotlib
+writes, picked by the file's suffix and checked before a run starts; the bytes depend
+on the figure only (no creation date, no tool version, fixed SVG ids, gzip without a
+time stamp), so the same run gives the same file.
 """
 
 from __future__ import annotations
 
+import gzip
+import io
 import math
+import os
+import shutil
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Iterator, Mapping, Sequence
 
 import numpy as np
 
-from ftcgen.errors import InputError
+from ftcgen.errors import InputError, clean
 from ftcgen.model import Law, Model
 from ftcgen.sim.closedloop import Trace
 from ftcgen.sim.metric_table import metric_label, value_text
@@ -59,13 +69,76 @@ def law_label(model: Model) -> str:
     return f"ftc tau={c.tau:g} ell={c.ell:g}"
 
 
-def _save(fig: Any, out: Path) -> Path:
-    if not out.parent.is_dir():
+# What each format would stamp with the date or the tool's version, switched off (None drops the key).
+_NO_STAMP: dict[str, dict[str, None]] = {
+    "png": {"Software": None},
+    "pdf": {"Creator": None, "Producer": None, "CreationDate": None},
+    "svg": {"Creator": None, "Date": None},
+    "ps": {"Creator": None},
+    "eps": {"Creator": None},
+}
+
+
+def plot_formats() -> dict[str, str]:
+    """Suffix (no dot) -> description of every format this matplotlib can write."""
+    pyplot()
+    from matplotlib.figure import Figure
+
+    return dict(Figure().canvas.get_supported_filetypes())
+
+
+def check_plot_target(target: Path, flag: str = "--plot") -> str:
+    """The format of ``target`` from its suffix, or bad input at ``flag`` (before any run); needs matplotlib."""
+    formats = plot_formats()
+    fmt = target.suffix[1:].lower()
+    if fmt not in formats:
+        what = f"the suffix .{clean(fmt, 20)}" if fmt else "no suffix"
+        raise InputError(flag, f"{clean(target.name)} has {what}; the image format is one of {', '.join(sorted(formats))}")
+    if fmt == "pgf":
+        tex = str(pyplot().rcParams["pgf.texsystem"])
+        if shutil.which(tex) is None:
+            raise InputError(flag, f".pgf needs {tex} (LaTeX) on PATH: apt-get install texlive-xetex, or use .pdf or .svg")
+    return fmt
+
+
+@contextmanager
+def _source_date() -> Iterator[None]:
+    """PostScript takes its creation date from SOURCE_DATE_EPOCH only: a fixed one while saving."""
+    old = os.environ.get("SOURCE_DATE_EPOCH")
+    os.environ["SOURCE_DATE_EPOCH"] = "0"
+    try:
+        yield
+    finally:
+        if old is None:
+            del os.environ["SOURCE_DATE_EPOCH"]
+        else:
+            os.environ["SOURCE_DATE_EPOCH"] = old
+
+
+def save_figure(fig: Any, out: Path, dpi: int = DPI) -> Path:
+    """Write ``fig`` to ``out`` in the format of its suffix, without time stamps; closes the figure."""
+    try:
+        if not out.parent.is_dir():
+            raise InputError("--plot", f"directory {out.parent} does not exist")
+        fmt = check_plot_target(out)
+        stamp = _NO_STAMP.get("svg" if fmt == "svgz" else fmt)
+        options: dict[str, Any] = {"dpi": dpi, "format": "svg" if fmt == "svgz" else fmt}
+        if stamp is not None:
+            options["metadata"] = stamp
+        with _source_date(), pyplot().rc_context({"svg.hashsalt": "ftcgen"}):
+            if fmt == "svgz":  # matplotlib's gzip carries the time: compress here with none
+                buffer = io.BytesIO()
+                fig.savefig(buffer, **options)
+                out.write_bytes(gzip.compress(buffer.getvalue(), mtime=0))
+            else:
+                fig.savefig(out, **options)
+    finally:
         pyplot().close(fig)
-        raise InputError("--plot", f"directory {out.parent} does not exist")
-    fig.savefig(out, dpi=DPI, metadata={"Software": None})
-    pyplot().close(fig)
     return out
+
+
+def _save(fig: Any, out: Path) -> Path:
+    return save_figure(fig, out)
 
 
 def closed_loop_figure(runs: Sequence[tuple[str, Trace]], model: Model | None = None, title: str = "",
@@ -236,6 +309,4 @@ def plot_histograms(values: Mapping[str, np.ndarray], out: Path, title: str = ""
     if title:
         fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(out, dpi=100)
-    plt.close(fig)
-    return out
+    return save_figure(fig, out, dpi=100)

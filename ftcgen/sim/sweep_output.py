@@ -29,7 +29,7 @@ from ftcgen.codegen.writer import check_target, commit_files
 from ftcgen.errors import InputError, check_limit, clean, shown
 from ftcgen.sim.batch import SUMMARY_COLUMNS
 from ftcgen.sim.metric_table import metric_unit
-from ftcgen.sim.plots import plot_heatmap, pyplot
+from ftcgen.sim.plots import check_plot_target, plot_heatmap
 from ftcgen.sim.sweep_grid import parse_grid, point_label
 from ftcgen.sim.sweep_run import SweepResult, sweep
 
@@ -80,7 +80,7 @@ def sweep_main(path: Path, grid: Sequence[str], sets: Sequence[str], jobs: int, 
         if target is not None:
             check_target(target, flag)
     if plot is not None:
-        pyplot()  # a missing matplotlib is bad input before, not after, the runs
+        check_plot_target(plot)  # a missing matplotlib or an unknown format: bad input before, not after, the runs
         if len(grid) != 2:
             raise InputError("--plot", f"a heatmap needs exactly two --grid keys, got {len(grid)}")
         for item in grid:
