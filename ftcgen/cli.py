@@ -3,7 +3,9 @@
 Exit codes: 0 success, 1 a design check failed or a run diverged, 2 bad input, a missing
 tool or an exhausted budget (one line on stderr: ``<file>: <key path>: <problem>``; one
 such line per missing or unknown key, all of a file's at once),
-3 an internal defect (one line too), 128 + signal number when interrupted.
+3 an internal defect (one line too), 128 + signal number when interrupted (130, 143), 141 quietly
+when stdout is a pipe whose reader has gone. docs/cli.md has the table, the environment
+(compiler, TMPDIR, encodings), failed stdout writes and when a signal is acted on.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ import sys
 import warnings
 from pathlib import Path
 from dataclasses import dataclass
-from typing import Any, NoReturn, Sequence, TextIO
+from typing import Any, NoReturn, Sequence, TextIO, cast
 
 from ftcgen.codegen.writer import Interrupted, check_directory, check_target, disarm_signals, signals_raise
 from ftcgen.firmware.clock import DEFAULT_CLOCK_MHZ, checked_clock
@@ -255,10 +257,12 @@ class _Stdout:
     does, rather than losing the run; a failed write is the run's error, not silence.
     """
 
-    def __init__(self, stream: TextIO) -> None:
-        self._stream = stream
+    def __init__(self, stream: TextIO | None) -> None:
+        self._stream = stream  # None when the process started with descriptor 1 closed (`>&-`)
 
     def write(self, text: str) -> int:
+        if self._stream is None:
+            raise OutputFailed(OSError(errno.EBADF, os.strerror(errno.EBADF)))
         try:
             try:
                 return self._stream.write(text)
@@ -269,6 +273,8 @@ class _Stdout:
             raise OutputFailed(exc) from None
 
     def flush(self) -> None:
+        if self._stream is None:
+            return  # nothing can have been written
         try:
             self._stream.flush()
         except OSError as exc:
@@ -298,7 +304,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args_list and args_list[0] not in COMMANDS and not args_list[0].startswith("-"):
         args_list.insert(0, "generate")
     reset_limits()
-    run, stdout = _Run(), sys.stdout
+    run, stdout = _Run(), cast("TextIO | None", sys.stdout)
     sys.stdout = _Stdout(stdout)  # type: ignore[assignment]
     try:
         with signals_raise(for_process=process):
@@ -354,9 +360,9 @@ def _interrupted(exc: KeyboardInterrupt, run: _Run) -> tuple[int, list[str]]:
     return 128 + signum, [f"{clean(run.source, MAX_SOURCE_CHARS) or 'ftcgen'}: interrupted ({signal.Signals(signum).name})"]
 
 
-def _settle(stdout: TextIO, process: bool) -> None:
+def _settle(stdout: TextIO | None, process: bool) -> None:
     """After a failed stdout, the interpreter's own last flush must not fail again ("Exception ignored")."""
-    if not process:
+    if not process or stdout is None:
         return
     try:
         stdout.flush()
@@ -400,6 +406,8 @@ def environment_error(exc: BaseException, command: str) -> InputError | None:
 
 def _say(line: str) -> None:
     """Write one line to stderr, whatever its encoding (the line is already escaped)."""
+    if sys.stderr is None:  # started with descriptor 2 closed: print(file=None) would write to stdout
+        return
     try:
         print(line, file=sys.stderr)
         sys.stderr.flush()
