@@ -307,6 +307,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     run, stdout = _Run(), cast("TextIO | None", sys.stdout)
     sys.stdout = _Stdout(stdout)  # type: ignore[assignment]
     try:
+        return _guarded(args_list, run, stdout, process)
+    finally:
+        sys.stdout = stdout
+        reset_limits()  # a --limit is this command's: an API call after main() in the same process has the defaults
+
+
+def _guarded(args_list: list[str], run: _Run, stdout: TextIO | None, process: bool) -> int:
+    """The command under ``signals_raise``: the one signal it acts on, wherever it lands, is the outcome."""
+    try:
         with signals_raise(for_process=process):
             try:
                 code, lines = _outcome(args_list, run)
@@ -317,9 +326,14 @@ def main(argv: Sequence[str] | None = None) -> int:
                 _say(line)
             _settle(stdout, process)
         return code
-    finally:
-        sys.stdout = stdout
-        reset_limits()  # a --limit is this command's: an API call after main() in the same process has the defaults
+    except KeyboardInterrupt as exc:  # in the instant between installing the handlers and the work
+        code, lines = _interrupted(exc, run)
+        if process:  # the interpreter's exit would put the default handlers back: no line, or a traceback
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                signal.signal(sig, signal.SIG_IGN)
+        for line in lines:
+            _say(line)
+        return code
 
 
 def _outcome(args_list: list[str], run: _Run) -> tuple[int, list[str]]:

@@ -280,5 +280,6 @@ def test_a_signal_at_any_moment_gives_the_promised_line_and_code(after_output: b
         assert err == "" and set(left) == SEA_FILES
     else:
         name = _SIGNAL_NAMES[child.returncode - 128]
-        assert err.splitlines() == [f"{SEA}: interrupted ({name})"], err
+        lines = err.splitlines()  # the file is named once the command line is parsed
+        assert len(lines) == 1 and lines[0] in (f"{SEA}: interrupted ({name})", f"ftcgen: interrupted ({name})"), err
         assert set(left) in (set(), SEA_FILES), left  # all or nothing, no temporary file

@@ -5,7 +5,6 @@ from __future__ import annotations
 import hashlib
 import importlib.util
 import subprocess
-import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping, Sequence
@@ -17,6 +16,7 @@ from numpy.typing import ArrayLike
 from ftcgen.codegen.cflags import STRICT_FLAGS
 from ftcgen.codegen.cunit import CUnit
 from ftcgen.codegen.render import render_template
+from ftcgen.sim.compiler import compiler_argv
 
 
 @dataclass(frozen=True)
@@ -81,8 +81,7 @@ def compile_unit(unit: CUnit, files: Mapping[str, str], workdir: Path, opt: str 
 
 def strict_check(source: Path, workdir: Path, opt: str) -> None:
     """Compile the controller alone with the strict warning set; any warning fails."""
-    cc = os.environ.get("CC", "gcc")
-    cmd = [cc, *STRICT_FLAGS, opt, "-c", str(source), "-o", str(workdir / "strict_check.o")]
+    cmd = [*compiler_argv(), *STRICT_FLAGS, opt, "-c", str(source), "-o", str(workdir / "strict_check.o")]
     done = subprocess.run(cmd, capture_output=True, text=True)
     if done.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed:\n{done.stderr}")

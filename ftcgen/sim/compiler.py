@@ -11,6 +11,7 @@ as the real build does; what fails there would fail there.
 from __future__ import annotations
 
 import os
+import shlex
 import shutil
 import subprocess
 import tempfile
@@ -22,23 +23,27 @@ PROBE_C = "int ftcgen_probe(int x);\nint ftcgen_probe(int x) { return x + 1; }\n
 PROBE_SECONDS = 120  # a compiler that hangs on one line is not one to wait for
 
 
-def compiler_command() -> str:
-    """The compiler the controller is built with: ``CC`` as given (blank included), else gcc."""
-    return os.environ.get("CC", "gcc")
+def compiler_argv() -> list[str]:
+    """The compiler the controller is built with: ``CC`` split as a shell would (``ccache gcc``), else gcc."""
+    return shlex.split(os.environ.get("CC", "gcc"))
 
 
 def compiler_problem() -> str | None:
     """Why the controller's C could not be compiled here, in one line, or None when it can."""
-    cc = compiler_command()
-    if not cc.strip():
+    try:
+        argv = compiler_argv()
+    except ValueError as exc:  # an unbalanced quote
+        return f"CC cannot be split into words: {exc}"
+    if not argv:
         return "CC is set but empty: unset it (gcc is used) or name a C compiler"
+    cc = argv[0]
     if shutil.which(cc) is None:
         return f"needs a C compiler: {cc} not found on PATH (apt-get install gcc, or set CC)"
     try:
         with tempfile.TemporaryDirectory(prefix="ftcgen-cc-") as tmp:
             source = Path(tmp) / "probe.c"
             source.write_text(PROBE_C, encoding="ascii")
-            done = subprocess.run([cc, *STRICT_FLAGS, "-O2", "-c", str(source), "-o", str(Path(tmp) / "probe.o")],
+            done = subprocess.run([*argv, *STRICT_FLAGS, "-O2", "-c", str(source), "-o", str(Path(tmp) / "probe.o")],
                                   capture_output=True, text=True, errors="replace", timeout=PROBE_SECONDS)
     except subprocess.TimeoutExpired:
         return f"the C compiler {cc} (CC) did not finish a one-line C file in {PROBE_SECONDS} s"

@@ -31,9 +31,7 @@ def _fill(text: str, equations: dict[str, str], parameters: str = "{}") -> str:
 
 
 def test_version(capsys: pytest.CaptureFixture[str]) -> None:
-    with pytest.raises(SystemExit) as exit_:
-        main(["--version"])
-    assert exit_.value.code == 0
+    assert main(["--version"]) == 0  # an exit code like every other outcome (the stdout write is checked)
     assert capsys.readouterr().out.strip() == f"ftcgen {__version__}"
     done = subprocess.run([sys.executable, "-m", "ftcgen", "--version"], capture_output=True, text=True)
     assert done.returncode == 0 and done.stdout.strip() == f"ftcgen {__version__}"
