@@ -283,3 +283,35 @@ def test_a_signal_at_any_moment_gives_the_promised_line_and_code(after_output: b
         lines = err.splitlines()  # the file is named once the command line is parsed
         assert len(lines) == 1 and lines[0] in (f"{SEA}: interrupted ({name})", f"ftcgen: interrupted ({name})"), err
         assert set(left) in (set(), SEA_FILES), left  # all or nothing, no temporary file
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(delay=st.floats(0.0, 6.0), gap=st.floats(0.0, 0.3), sigs=st.lists(st.sampled_from([signal.SIGINT, signal.SIGTERM]),
+                                                                            min_size=1, max_size=3))
+def test_signals_in_a_sweep_keep_what_finished_or_nothing(delay: float, gap: float, sigs: list[int]) -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        model, csv = Path(tmp, "di.yaml"), Path(tmp, "r.csv")
+        model.write_text(DEGREES, encoding="utf-8")
+        child = _child(["sweep", str(model), "--grid", "controller.tau=-0.1,-0.05,0", "--grid", "controller.ell=100,200",
+                        "--out", str(csv)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=_env())
+        _handlers_installed(child.pid)
+        time.sleep(delay)
+        for sig in sigs:
+            child.send_signal(sig)
+            time.sleep(gap)
+        stdout, stderr = child.communicate(timeout=300)
+        left = sorted(os.listdir(tmp))
+        rows = csv.read_text().splitlines() if csv.exists() else []
+    out, err = stdout.decode(), stderr.decode()
+    _no_traceback(err)
+    assert child.returncode in {0} | {128 + s for s in sigs}, (child.returncode, err)
+    assert set(left) <= {"di.yaml", "r.csv"}, left  # no temporary file
+    if child.returncode == 0:
+        assert len(rows) == 7 and "PARTIAL" not in out, (rows, out)
+        return
+    name = _SIGNAL_NAMES[child.returncode - 128]
+    if f"PARTIAL: interrupted by {name}" in out:  # stopped between chunks: what finished is written
+        assert rows and rows[0].startswith("controller.tau,controller.ell,status"), rows
+    else:  # interrupted outside the runs: the line, and no CSV
+        assert err.splitlines()[-1] in (f"{model}: interrupted ({name})", f"ftcgen: interrupted ({name})"), err
+        assert rows == [], rows
