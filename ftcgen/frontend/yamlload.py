@@ -2,13 +2,16 @@
 
 * The file: only a regular file is read (a directory, device or FIFO is refused without
   blocking on it), at most ``limit("file_bytes")`` bytes, strictly UTF-8.
-* The YAML: a SafeLoader (no tag constructs an object) whose composer counts nesting
-  depth as it goes (``yaml_depth``: refused before Python's recursion limit is near).
-  The composed node graph is then checked *before* anything is constructed, walked
-  without recursion: its size with every alias expanded (``yaml_nodes``: a
-  "billion laughs" file is refused without being expanded), no recursive alias, no
-  complex (non-scalar) key, no duplicate key, no integer too long to convert, and every
-  scalar constructible. Each problem names the full key path.
+* The YAML: a SafeLoader (no tag constructs an object or runs code) whose composer
+  counts as it builds: nesting depth (``yaml_depth``: refused before Python's recursion
+  limit is near) and nodes with every alias expanded (``yaml_nodes``: a file of a million
+  scalars or a "billion laughs" is refused after the budget's nodes, never expanded or
+  composed whole); an alias to a value still being composed is a recursive alias. The
+  composed graph is then checked *before* anything is constructed, walked without
+  recursion: no complex (non-scalar) key, no duplicate key, no integer too long to
+  convert, and every scalar constructible whatever its tag (``!!bool maybe`` is one
+  line naming the key). Merge keys (``<<: *base``) are YAML 1.1's: the explicit keys
+  of the mapping win over the merged ones. Each problem names the full key path.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ from typing import Any
 
 import yaml
 
-from ftcgen.errors import InputError, check_limit, limit, over_limit
+from ftcgen.errors import InputError, check_limit, clean, limit, over_limit, shown
 
 MAX_INT_CHARS = 100  # longer integer literals are never a valid value, and int() of them is slow
 
@@ -70,22 +73,50 @@ def _file_kind(mode: int) -> str:
 
 
 class _BoundedLoader(yaml.SafeLoader):
-    """SafeLoader whose composer refuses nesting deeper than ``limit("yaml_depth")``."""
+    """SafeLoader whose composer enforces the depth and node budgets as it builds each node.
+
+    Every node composed counts one, every alias the size of its anchor's value with
+    aliases expanded: the count stops the composer at the budget, so a file of a million
+    scalars or a "billion laughs" costs the budget's time and memory, never the file's.
+    An alias to a node still being composed is a value containing itself: refused here.
+    """
 
     def __init__(self, stream: str) -> None:
         super().__init__(stream)
         self._depth = 0
         self._max_depth = limit("yaml_depth")
+        self._count = 0
+        self._max_nodes = limit("yaml_nodes")
+        self._sizes: dict[int, int] = {}  # expanded size of each finished anchored node
 
     def compose_node(self, parent: Any, index: Any) -> Any:
+        event = self.peek_event()
+        mark = event.start_mark
+        at = f" at line {mark.line + 1}, column {mark.column + 1}"
+        if isinstance(event, yaml.AliasEvent):
+            target = self.anchors.get(event.anchor)
+            if target is not None:  # an undefined alias: the composer's own error below
+                if id(target) not in self._sizes:
+                    raise InputError("", f"recursive alias *{clean(str(event.anchor))} (a value that contains itself){at}")
+                self._add(self._sizes[id(target)], at)
+            return super().compose_node(parent, index)  # type: ignore[no-untyped-call]
         self._depth += 1
         try:
             if self._depth > self._max_depth:
-                mark = self.peek_event().start_mark
-                raise over_limit("yaml_depth", "", self._depth, f" at line {mark.line + 1}, column {mark.column + 1}")
-            return super().compose_node(parent, index)  # type: ignore[no-untyped-call]
+                raise over_limit("yaml_depth", "", self._depth, at)
+            before = self._count
+            self._add(1, at)
+            node = super().compose_node(parent, index)  # type: ignore[no-untyped-call]
+            if getattr(event, "anchor", None) is not None:
+                self._sizes[id(node)] = self._count - before
+            return node
         finally:
             self._depth -= 1
+
+    def _add(self, nodes: int, at: str) -> None:
+        self._count += nodes
+        if self._count > self._max_nodes:
+            raise over_limit("yaml_nodes", "", None, at)
 
 
 def load_yaml(text: str, where: str = "") -> Any:
@@ -180,16 +211,16 @@ def _children(loader: _BoundedLoader, node: yaml.Node, path: _Path | None) -> li
         line = key_node.start_mark.line + 1
         if not isinstance(key_node, yaml.ScalarNode):
             raise InputError(_path_text(path), f"complex (non-scalar) mapping key at line {line}; keys must be names")
-        if key_node.tag == _MERGE_TAG:
-            key: Any = "<<"
-        else:
-            key = _construct_scalar(loader, key_node, path)
-            try:
-                if key in seen:
-                    raise InputError(_path_text((path, key)), f"duplicate key (line {line}), first at line {seen[key]}")
-                seen[key] = line
-            except TypeError:  # unhashable: construction refuses it with its own message
-                pass
+        if key_node.tag == _MERGE_TAG:  # a merge: its value is spliced in at construction (PyYAML's flatten_mapping)
+            children.append((value_node, (path, "<<")))
+            continue
+        key = _construct_scalar(loader, key_node, path)
+        try:
+            if key in seen:
+                raise InputError(_path_text((path, key)), f"duplicate key (line {line}), first at line {seen[key]}")
+            seen[key] = line
+        except TypeError:  # unhashable: construction refuses it with its own message
+            pass
         children += [(key_node, (path, key)), (value_node, (path, key))]
     return children
 
@@ -199,9 +230,19 @@ def _construct_scalar(loader: _BoundedLoader, node: yaml.ScalarNode, path: _Path
     line = node.start_mark.line + 1
     if node.tag == _INT_TAG and len(node.value) > MAX_INT_CHARS:
         raise InputError(_path_text(path), f"integer of {len(node.value):,} characters is too large (line {line})")
+    if node.tag == _MERGE_TAG:
+        raise InputError(_path_text(path), f"a merge (<< or !!merge) is allowed only as a mapping key whose "
+                                           f"value is a mapping or a list of mappings (line {line})")
     try:
         return loader.construct_object(node, deep=True)  # type: ignore[no-untyped-call]
     except yaml.YAMLError:
         raise
-    except (ValueError, OverflowError, TypeError) as exc:
-        raise InputError(_path_text(path), f"cannot read the value at line {line}: {exc}") from None
+    except Exception as exc:  # noqa: BLE001 - PyYAML's constructors fail on bad text with any type
+        raise InputError(_path_text(path), _bad_scalar(node, line, exc)) from None
+
+
+def _bad_scalar(node: yaml.ScalarNode, line: int, exc: Exception) -> str:
+    """Why a tagged scalar has no value: ``'maybe' is not a valid !!bool`` (and the reason, if it has one)."""
+    tag = node.tag.replace("tag:yaml.org,2002:", "!!")
+    reason = f": {exc}" if isinstance(exc, (ValueError, OverflowError)) and str(exc) else ""
+    return f"cannot read the value at line {line}: {shown(node.value)} is not a valid {clean(tag)}{reason}"
