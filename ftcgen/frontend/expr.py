@@ -100,6 +100,7 @@ def parse_expression(text: object, names: Mapping[str, sp.Expr], path: str) -> s
         raise InputError(path, "empty expression")
     if len(source) > MAX_LENGTH:
         raise InputError(path, f"expression longer than {MAX_LENGTH} characters")
+    _check_ascii(source, path)
     try:
         tree = ast.parse(source, mode="eval")
     except SyntaxError as exc:
@@ -111,6 +112,19 @@ def parse_expression(text: object, names: Mapping[str, sp.Expr], path: str) -> s
     if count > limit("expr_nodes"):
         raise over_limit("expr_nodes", path, count)
     return _Converter(names, path).convert(tree.body, 0)
+
+
+def _check_ascii(source: str, path: str) -> None:
+    """Refuse any character outside ASCII, before Python's tokenizer sees it.
+
+    The tokenizer NFKC-normalises identifiers, so a look-alike (fullwidth ``ｘ2``,
+    mathematical bold ``𝐬𝐢𝐧``) would silently become another name or a function.
+    """
+    if source.isascii():
+        return
+    column, char = next((i, c) for i, c in enumerate(source, 1) if not c.isascii())
+    raise InputError(path, f"non-ASCII character {shown(char)} (U+{ord(char):04X}) at column {column} of "
+                           f"expression {shown(source)}: names, numbers and operators are ASCII")
 
 
 def _number(value: int | float, path: str) -> sp.Expr:

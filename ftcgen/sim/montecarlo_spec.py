@@ -289,7 +289,11 @@ def _varied(items: Sequence[str], base: Model, grid: Grid | None) -> tuple[Varie
     out = []
     for key, text in expanded:
         where = f"--vary {key}"
-        binding = bind_key(key, base)
+        try:
+            binding = bind_key(key, base)
+        except InputError as exc:  # the key tables are the sweep's: name the option this user typed
+            path = "--vary" + exc.path[len("--grid"):] if exc.path.startswith("--grid") else exc.path
+            raise InputError(path, exc.problem, exc.source) from None
         if not binding.scalar:
             raise InputError(where, "vary one number per key (controller.K[i], controller.u_limits[i])")
         for slot in ((binding.target, c) for c in binding.columns):
