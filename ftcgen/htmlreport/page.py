@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import base64
+import os
+import re
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -11,7 +13,7 @@ from markupsafe import Markup
 
 from ftcgen.codegen.resources import template_dir
 from ftcgen.codegen.writer import check_target, commit_files
-from ftcgen.errors import InputError
+from ftcgen.errors import MAX_SOURCE_CHARS, InputError, clean
 from ftcgen.htmlreport import sections
 from ftcgen.htmlreport.firmware_table import clock as firmware_clock, firmware_section
 from ftcgen.pipeline import generate_sources, load_model
@@ -56,7 +58,7 @@ def build_page(model_path: str | Path, overrides: Sequence[str] = (), firmware: 
         "title": f"{model.name}: ftcgen report",
         "name": model.name,
         "description": model.description,
-        "source": str(model_path),
+        "source": display_path(model_path),
         "overrides": list(overrides),
         "generated": f"ftcgen {__version__}",
         "verdict": sections.stability_badge(design["ok"]),
@@ -69,7 +71,25 @@ def build_page(model_path: str | Path, overrides: Sequence[str] = (), firmware: 
         "images": {key: [uri] if uri else [] for key, uri in images.items()},
         "script": Markup(PAGE_SCRIPT),
     }
-    return _environment().get_template(TEMPLATE).render(context), context
+    return unicode_safe(_environment().get_template(TEMPLATE).render(context)), context
+
+
+_SURROGATE = re.compile("[\ud800-\udfff]")
+
+
+def unicode_safe(text: str) -> str:
+    """``text`` with every lone surrogate written as a visible ``\\ud800`` escape.
+
+    A YAML double-quoted string may hold one (``"\\ud800"``) and a file name's undecodable
+    bytes become them (surrogateescape); UTF-8 cannot encode them, so the page shows
+    the escape instead. Every other character is kept (the page is UTF-8).
+    """
+    return _SURROGATE.sub(lambda m: f"\\u{ord(m.group()):04x}", text)
+
+
+def display_path(path: str | Path) -> str:
+    """A file name as the page shows it: undecodable bytes as ``\\xff`` (not as surrogates)."""
+    return os.fsencode(path).decode("utf-8", "backslashreplace")
 
 
 # Sets data-images-decoded / data-images-total on <body> once every <img> has loaded with a
@@ -106,6 +126,6 @@ def write_html_report(model_path: str | Path, out: str | Path, overrides: Sequen
 def html_report_command(model_path: Path, out: Path, clock_mhz: float | None = None) -> str:
     """``ftcgen report FILE --html OUT``: write the page; the lines to print (the path, and any firmware problem)."""
     path, context = write_html_report(model_path, out, clock_mhz=clock_mhz)
-    lines = [str(path)]
+    lines = [clean(display_path(path), MAX_SOURCE_CHARS)]  # printable, and encodable on any stdout
     lines += [f"note: firmware section: {note}" for note in context["firmware"]["notes"]]
     return "\n".join(lines)
