@@ -114,9 +114,12 @@ def _generate(args: argparse.Namespace) -> int:
     from ftcgen.codegen.writer import write_files
 
     check_directory(args.output, "-o")
-    files = generate_file(args.file, args.set)
+    notes: list[str] = []
+    files = generate_file(args.file, args.set, notes)
     for path in write_files(args.output, files):
         print(clean(str(path), PRINTED_PATH_CHARS))  # a path with control characters is shown escaped
+    for note in notes:  # after the writes: a failed write is then its one line alone
+        _say(f"ftcgen: {clean(str(args.file), MAX_SOURCE_CHARS)}: {note}")
     return EXIT_OK
 
 
@@ -218,7 +221,7 @@ def _init(args: argparse.Namespace) -> int:
     if target.exists() and not args.force:
         raise InputError("-o", f"{target} exists; --force replaces it")
     commit_files({target: text}, "-o")
-    print(target)
+    print(clean(str(target), PRINTED_PATH_CHARS))
     print(next_steps(target, args.name))
     return EXIT_OK
 

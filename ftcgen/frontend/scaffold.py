@@ -16,7 +16,7 @@ from typing import Any, Sequence
 
 import yaml
 
-from ftcgen.errors import InputError
+from ftcgen.errors import InputError, clean, shown
 from ftcgen.frontend.parse import parse_model
 from ftcgen.frontend.readers import identifier, model_name
 from ftcgen.frontend.schema import CONTROLLER, SENSORS, SIMULATION, TOP, schema_path
@@ -25,6 +25,7 @@ from ftcgen.version import __version__
 
 COMMENT_COLUMN = 34
 MAX_STATES = 12
+MAX_FILE_CHARS = 400  # a file name in the suggested commands: cut only when absurd
 
 
 def _plain(value: str) -> str:
@@ -65,7 +66,7 @@ def starter_values(states: Sequence[str], input_name: str) -> dict[str, dict[str
     return {
         "controller": {"K": ([1.0] * n, True), "poles": ([-1] * n, False),
                        "closed_loop_poles": ([-10] * n, True), "tau": (tau, False), "ell": (10, False),
-                       "u_limits": ([-1.0, 1.0], True), "kp": (100.0, True), "kd": (20.0, True),
+                       "u_limits": ([-1.0, 1.0], False), "kp": (100.0, True), "kd": (20.0, True),
                        "horizon": (0.1, True)},
         "simulation": {"x0": ([0] * n, False),
                        "estimate_velocity": ({states[1]: {"of": states[0], "cutoff_hz": 0}} if n > 1 else {}, True),
@@ -107,8 +108,8 @@ def init_text(name: str, states: Sequence[str], input_name: str, schema_ref: str
     for i, s in enumerate(names):
         if s in names[:i]:
             raise InputError("--input" if i == len(states) else f"--states[{i}]", f"duplicate name {s!r}")
-    ref = schema_ref if schema_ref is not None else str(schema_path())
-    out = file_name or f"{name}.yaml"
+    ref = _one_line(schema_ref, "--schema") if schema_ref is not None else str(schema_path())
+    out = clean(file_name or f"{name}.yaml", MAX_FILE_CHARS)  # only ever in comments: shown escaped
     n = len(states)
     lines = [
         f"# yaml-language-server: $schema={ref}",
@@ -155,6 +156,20 @@ def _sensors_example(states: Sequence[str]) -> list[str]:
             _line(2, "cutoff_hz", 0, _comment(SENSORS["cutoff_hz"]), commented=True)]
 
 
+def _one_line(value: str, flag: str) -> str:
+    """``value`` for a comment line, refused if it holds a character that could end the line.
+
+    YAML ends a comment at any line break (LF, CR, NEL, U+2028, U+2029): a value written
+    after ``#`` must not carry one, or what follows it would be read as live keys.
+    Every non-printable character is refused, so the line is also what the user sees.
+    """
+    bad = next((c for c in value if not c.isprintable()), None)
+    if bad is not None:
+        raise InputError(flag, f"{shown(bad)} (U+{ord(bad):04X}) at position {value.index(bad)}: "
+                               "a path or URL on one line, with printable characters only")
+    return value
+
+
 def _commands(file_name: str, name: str) -> list[str]:
     width = len(f"ftcgen simulate {file_name} --plot {name}.png")
     return [f"{cmd.ljust(width)}  # {what}" for cmd, what in (
@@ -166,5 +181,6 @@ def _commands(file_name: str, name: str) -> list[str]:
 
 def next_steps(path: Path, name: str) -> str:
     """What ``ftcgen init`` prints after the file name."""
-    return "\n".join([f"next: fill in the dynamics (FILL IN) in {path}, then",
-                      *(f"  {line}" for line in _commands(str(path), name))])
+    shown_path = clean(str(path), MAX_FILE_CHARS)  # escaped: printable, and encodable on any stdout
+    return "\n".join([f"next: fill in the dynamics (FILL IN) in {shown_path}, then",
+                      *(f"  {line}" for line in _commands(shown_path, name))])
