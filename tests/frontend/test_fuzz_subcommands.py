@@ -196,8 +196,8 @@ def _command_test(command: str) -> Any:
                 patch.setenv("PATH", no_cross_tools)
             outcome = run(argv)
         _assert_promise(outcome)
-        if command == "report" and outcome.rc == 2 and "needs" in outcome.err:
-            assert "arm-none-eabi" in outcome.err or "qemu" in outcome.err, outcome.err  # the tool it lacks
+        if command == "report" and outcome.rc == 2 and ": report: missing" in outcome.err:
+            assert "gcc-arm-none-eabi" in outcome.err, outcome.err  # an accepted model: the packages it lacks
 
     test.__name__ = f"test_fuzz_{command}"
     return test
