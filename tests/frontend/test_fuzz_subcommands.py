@@ -92,8 +92,9 @@ _PATHS = _paths(BASE) + [("controller", k) for k in ("spow", "trig", "law", "K",
     [("sensors",), ("sensors", "measured"), ("simulation", "substeps"), ("simulation", "x0"), ("codegen",)]
 _TAGS = ["!!timestamp", "!!bool", "!!binary", "!!set", "!!omap", "!!pairs", "!!merge", "!!float", "!!int", "!!str",
          "!!null", "!foo"]
-_tagged = st.tuples(st.sampled_from(_TAGS), st.sampled_from(["notadate", "maybe", "'-'", "1.5", "[1]", "{a: 1}",
-                                                             "aGk=", "2001-01-01", "''", "x2"]))
+_tagged = st.tuples(st.sampled_from(["", *_TAGS]), st.sampled_from([
+    "notadate", "maybe", "'-'", "1.5", "[1]", "{a: 1}", "aGk=", "2001-01-01", "''", "x2",
+    '"\\ud800 ??/ \\u00e9 */"', '"tail ??/"', "{<<: {a: 1}}"]))  # a lone surrogate, trigraphs, a merge
 
 
 def _set(doc: Any, path: tuple[Any, ...], value: Any) -> None:
@@ -130,7 +131,7 @@ def documents(draw: st.DrawFn) -> str:
         key, sep, _ = lines[i].partition(": ")
         if sep:
             tag, value = draw(_tagged)
-            lines[i] = f"{key}: {tag} {value}"
+            lines[i] = f"{key}: {tag} {value}" if tag else f"{key}: {value}"
         text = "\n".join(lines) + "\n"
     return text
 
@@ -148,8 +149,8 @@ def _assert_promise(outcome: Outcome) -> None:
         assert lines[-1] and lines[-1].isprintable(), outcome.err  # the one line saying why, last
 
 
-def _write(tmp_path_factory: pytest.TempPathFactory, text: str) -> Path:
-    src = tmp_path_factory.mktemp("fuzz") / "model.yaml"
+def _write(tmp_path_factory: pytest.TempPathFactory, text: str, name: str = "model.yaml") -> Path:
+    src = tmp_path_factory.mktemp("fuzz") / name
     src.write_text(text, encoding="utf-8")
     return src
 
@@ -182,14 +183,17 @@ def no_cross_tools(tmp_path_factory: pytest.TempPathFactory) -> str:
     return str(bin_dir)
 
 
+_UNDECODABLE = os.fsdecode(b"m\xff\xfe.yaml")  # a file name that is not UTF-8
+
+
 def _command_test(command: str) -> Any:
     examples, options = COMMANDS[command]
 
     @_settings(examples)
-    @given(text=documents(), extra=options)
+    @given(text=documents(), extra=options, name=st.sampled_from(["model.yaml", "\u00e9 x.yaml", _UNDECODABLE]))
     def test(tmp_path_factory: pytest.TempPathFactory, monkeypatch: pytest.MonkeyPatch, no_cross_tools: str,
-             text: str, extra: list[str]) -> None:
-        src = _write(tmp_path_factory, text)
+             text: str, extra: list[str], name: str) -> None:
+        src = _write(tmp_path_factory, text, name)
         argv = [command, str(src), *(a.replace("{dir}", str(src.parent)) for a in extra)]
         with monkeypatch.context() as patch:
             if command == "report":
