@@ -15,10 +15,12 @@ from ftcgen.symbolic.acceptance import admit_c
 from ftcgen.symbolic.linearize import admissibility_polynomial
 from ftcgen.symbolic.placement import gains_for_closed_loop_poles
 from ftcgen.symbolic.poly import K_from_poles, is_hurwitz
+from ftcgen.symbolic.values import check_model_values
 
 
 def admit(model: Model) -> Model:
     """``model`` with K resolved from its gain source, or InputError if the rule refuses it."""
+    check_model_values(model)  # first: the linearisation below would meet zoo, I or AccumBounds
     c = model.controller
     if c.gain_source is GainSource.POLES:
         K = tuple(float(k) for k in K_from_poles(c.poles))

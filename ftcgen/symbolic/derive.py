@@ -9,11 +9,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 import sympy as sp
 
 from ftcgen.errors import Budget, InputError
 from ftcgen.symbolic.jets import Jet, JetEvaluator, Namer, NotSmooth, constant
 from ftcgen.model import T, Model, ReferenceKind
+from ftcgen.symbolic.values import chained, first_bad, sample_times
 from ftcgen.symbolic.weights import chain_weights
 
 
@@ -65,7 +68,7 @@ def derive(model: Model, budget: Budget | None = None) -> SymbolicSystem:
     ref_namer = Namer("v", budget)
     reference, phases = _reference_jet(model, ref_namer)
     weights, G = chain_weights(model)
-    return SymbolicSystem(
+    system = SymbolicSystem(
         model=model,
         r=r,
         generator_defs=tuple(gen_namer.defs),
@@ -76,6 +79,40 @@ def derive(model: Model, budget: Budget | None = None) -> SymbolicSystem:
         weights=weights,
         G=G,
     )
+    check_generators(system)
+    return system
+
+
+def check_generators(system: SymbolicSystem) -> None:
+    """InputError when y_r^(k) or a generator x*_i, u* is not a finite real number at a tick of the run.
+
+    The reference jet and the generators are evaluated, at the nominal parameters, at
+    every controller tick over ``simulation.duration`` (``values.sample_times``): what
+    the C computes there, and what the simulation's linearisation and law use.
+    """
+    model = system.model
+    if model.reference.kind is ReferenceKind.EXTERNAL:
+        return
+    values = model.parameter_values
+    t = sample_times(model.simulation.duration, model.controller.rate_hz)
+    phase_defs = [(p.symbol, p.omega * T + p.offset) for p in system.phases]
+    ref_defs = [(s, e.xreplace(values)) for s, e in (*phase_defs, *system.reference_defs)]
+    with np.errstate(all="ignore"):
+        r = chained([T], ref_defs, [e.xreplace(values) for e in system.reference])(t)
+        bad = first_bad(r, t.size)
+        if bad is not None:
+            raise InputError("reference", f"its derivative of order {bad[0]} is not a finite real number at "
+                                          f"t = {t[bad[1]]:g} s (the run lasts {model.simulation.duration:g} s)")
+        gen_defs = [(s, e.xreplace(values)) for s, e in system.generator_defs]
+        rows = [np.broadcast_to(np.asarray(v, dtype=np.float64), t.shape) for v in r]
+        xs = chained([*system.r], gen_defs, [e.xreplace(values) for e in system.xstar])(*rows)
+        bad = first_bad(xs, t.size)
+    if bad is not None:
+        j, k = bad
+        name = "u*" if j == model.n else f"x*_{j + 1}"
+        key = "reference" if j == 0 else f"dynamics.{model.states[j - 1]}"
+        raise InputError(key, f"the steady-state generator {name} is not a finite real number at t = {t[k]:g} s "
+                              f"of the reference (y_r = {float(rows[0][k]):g}); the model is singular there")
 
 
 def _generators(model: Model, r: tuple[sp.Symbol, ...], jets: JetEvaluator) -> tuple[sp.Expr, ...]:

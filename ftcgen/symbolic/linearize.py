@@ -12,21 +12,37 @@ from typing import Sequence
 import numpy as np
 import sympy as sp
 
+from ftcgen.errors import InputError
 from ftcgen.model import Coordinates, Model
+from ftcgen.symbolic.values import why_not_c
 from ftcgen.symbolic.weights import nominal_chain_weights
 
 
 def linearize(model: Model, point: Sequence[float] | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """A = df/dx, B = df/du at ``point`` = (x_1..x_n, u), the origin by default, nominal parameters."""
+    """A = df/dx, B = df/du at ``point`` = (x_1..x_n, u), the origin by default, nominal parameters.
+
+    A jump (Coulomb friction ``sign(w)``, the slope of ``abs``) has no slope of its own:
+    its derivative, SymPy's ``DiracDelta``, is taken as 0, so the friction enters the
+    linear loop not at all and acts on the nonlinear one as a bounded disturbance
+    (docs/model-values.md). A slope that is still not a finite real number (``sqrt(x)``
+    at 0) is refused with one line naming the equation.
+    """
     values = model.parameter_values
     xs = model.state_symbols
     u = model.input_symbol
     where = [0.0] * (model.n + 1) if point is None else list(point)
     at_origin = {s: sp.Float(v) for s, v in zip([*xs, u], where)}
     f = sp.Matrix(model.dynamics).xreplace(values)
-    A = f.jacobian(xs).xreplace(at_origin)
-    B = f.jacobian([u]).xreplace(at_origin)
-    return np.array(A.evalf(), dtype=np.float64), np.array(B.evalf(), dtype=np.float64)
+    J = f.jacobian([*xs, u]).replace(sp.DiracDelta, lambda *args: sp.Integer(0)).xreplace(at_origin)
+    for (i, j), slope in np.ndenumerate(np.array(J.tolist(), dtype=object)):
+        why = why_not_c(slope)
+        if why is not None:
+            at = ", ".join(f"{s} = {v:g}" for s, v in zip([*model.states, model.input], where))
+            name = ([*model.states, model.input])[j]
+            raise InputError(f"dynamics.{model.states[i]}", f"cannot be linearised at ({at}): its slope in {name} "
+                                                            f"is {why} there")
+    M = np.array(J.evalf(), dtype=np.float64)
+    return M[:, : model.n], M[:, model.n :]
 
 
 def charpoly_affine(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
