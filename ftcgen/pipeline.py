@@ -7,6 +7,7 @@ from typing import Any, Sequence
 
 from ftcgen.codegen.cunit import CUnit
 from ftcgen.codegen.lower_controller import lower
+from ftcgen.codegen.printer import NotCError
 from ftcgen.codegen.render import render
 from ftcgen.errors import Budget, InputError, stage
 from ftcgen.frontend.parse import parse_model, read_tree
@@ -30,7 +31,10 @@ def generate_sources(model: Model) -> tuple[SymbolicSystem, CUnit, dict[str, str
     """Derive, lower and render; work past ``limit("derive_ops")`` is bad input at ``derivation``."""
     with stage("derivation"):
         system = derive(model, Budget("derive_ops", "derivation"))
-        unit = lower(system)
+        try:
+            unit = lower(system)
+        except NotCError as exc:  # admission refuses what folds to no C value; this is the printer's own net
+            raise InputError("derivation", f"the C cannot express a derived value: {exc}") from None
         return system, unit, render(unit)
 
 

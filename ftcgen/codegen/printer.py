@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 from typing import Any, Mapping, Sequence
 
+import mpmath
 import sympy as sp
 from sympy.codegen.ast import float32, float64, real
 from sympy.printing.c import C99CodePrinter
@@ -26,6 +27,8 @@ from ftcgen.symbolic.acceptance import c_value, fits
 from ftcgen.symbolic.schedule import Schedule
 
 MAX_MULTIPLY_POWER = 4
+_MANTISSA_BITS = {Scalar.DOUBLE: 53, Scalar.FLOAT: 24}
+_EXACT_DIGITS = 60  # decimal digits an exact constant is evaluated to before its one rounding
 
 
 def _suffix(scalar: Scalar) -> str:
@@ -56,6 +59,24 @@ def real_literal(value: float, scalar: Scalar) -> str:
     return text + _suffix(scalar)
 
 
+class NotCError(ValueError):
+    """A SymPy object with no C99 form (an unknown function, an unevaluated special value)."""
+
+
+def rounded_once(expr: sp.Expr, scalar: Scalar) -> float:
+    """An exact constant (``pi``, ``E``, ``EulerGamma``, ``1/3``) rounded once, to nearest, to the type.
+
+    Evaluated to :data:`_EXACT_DIGITS` digits by SymPy/mpmath, then rounded to the type's
+    mantissa in one step: a float literal is never a double rounded again. The result is
+    exactly a double, so printing it through :func:`real_literal` changes nothing.
+    """
+    value = sp.Float(sp.N(expr, _EXACT_DIGITS), _EXACT_DIGITS) if sp.N(expr, _EXACT_DIGITS).is_Number else None
+    if value is None or not value.is_finite:
+        raise NotCError(f"{expr} is not a finite real constant")
+    with mpmath.workprec(_MANTISSA_BITS[scalar]):
+        return float(+mpmath.mpf(value._mpf_))
+
+
 def hex_literal(value: float, scalar: Scalar) -> str:
     """An exact hexadecimal real literal of ``value``; GCC builtins for infinities and NaN (any payload)."""
     suffix = _suffix(scalar)
@@ -75,7 +96,9 @@ class ScalarCPrinter(C99CodePrinter):
 
     def __init__(self, scalar: Scalar, names: Mapping[sp.Symbol, str]) -> None:
         alias = float32 if scalar is Scalar.FLOAT else float64
-        super().__init__({"type_aliases": {real: alias}, "strict": False})
+        # math_macros {}: SymPy would print pi, E, sqrt(2), log(2), ... as M_PI, M_E, M_SQRT2, M_LN2, which
+        # POSIX defines and C99 does not; they print as literals (NumberSymbol) or as the calls they are.
+        super().__init__({"type_aliases": {real: alias}, "strict": False, "math_macros": {}})
         self.scalar = scalar
         self.names = dict(names)
 
@@ -96,10 +119,28 @@ class ScalarCPrinter(C99CodePrinter):
         return self.literal(float(expr))
 
     def _print_Integer(self, expr: sp.Integer) -> str:
-        return self.literal(float(expr))
+        return self.literal(rounded_once(expr, self.scalar))
 
     def _print_Rational(self, expr: sp.Rational) -> str:
-        return self.literal(float(expr))
+        return self.literal(rounded_once(expr, self.scalar))
+
+    def _print_NumberSymbol(self, expr: sp.NumberSymbol) -> str:  # pi, E, EulerGamma, GoldenRatio, Catalan, ...
+        return self.literal(rounded_once(expr, self.scalar))
+
+    def _print_ImaginaryUnit(self, expr: Any) -> str:
+        raise NotCError("the imaginary unit I has no C99 real form")
+
+    def _print_not_supported(self, expr: Any) -> str:
+        raise NotCError(f"{expr} has no C99 form")
+
+    # SymPy binds these to its own _print_not_supported (a comment in the C) or to macros
+    # (HUGE_VAL, NAN): none is a value the generated C may compute with.
+    _print_ComplexInfinity = _print_not_supported
+    _print_AccumulationBounds = _print_not_supported
+    _print_Infinity = _print_not_supported
+    _print_NegativeInfinity = _print_not_supported
+    _print_NaN = _print_not_supported
+    _print_Basic = _print_not_supported
 
     def _print_Pow(self, expr: sp.Pow) -> str:
         base, exponent = expr.args

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ftcgen.codegen.printer import NotCError
 from ftcgen.codegen.lower_plant import SIM_METRICS, SIM_STATUS, PlantUnit, exact_slots, lower_plant
 from ftcgen.codegen.plant_row import row_values
 from ftcgen.codegen.render import render_template
@@ -234,7 +235,10 @@ def plant_sources(model: Model) -> tuple[PlantUnit, dict[str, str]]:
         raise InputError("reference", "a closed-loop run needs the reference in the file, not external")
     model = resolved(model)
     _, unit, files = generate_sources(model)
-    plant = lower_plant(model, unit)
+    try:
+        plant = lower_plant(model, unit)
+    except NotCError as exc:  # the printer's net behind admission's value check
+        raise InputError("simulation", f"the C plant cannot express a value: {exc}") from None
     sources = {
         unit.header: files[unit.header],
         f"{unit.name}.c": files[f"{unit.name}.c"],
