@@ -23,7 +23,7 @@ from ftcgen.frontend.controller import parse_controller
 from ftcgen.frontend.keys import check_keys
 from ftcgen.frontend.simulation import parse_simulation
 from ftcgen.frontend.sensors import check_simulation, parse_sensors
-from ftcgen.frontend.taylor import taylor_at_zero
+from ftcgen.frontend.reference_check import check_reference
 from ftcgen.frontend.units import parse_units, unit_names
 from ftcgen.frontend.readers import identifier, join, kind, mapping, model_name, real_number
 from ftcgen.frontend.yamlload import load_yaml, read_source
@@ -94,8 +94,8 @@ def parse_model(raw: Any) -> Model:
     dynamics = _dynamics(top["dynamics"], states, {**params, **xs, input_name: u, "t": T})
     gains, phis = _split_triangular(dynamics, states, input_name, parameters)
     controller, codegen, baseline = parse_controller(top["controller"], len(states))
-    reference = _reference(top["reference"], params, parameters, len(states))
     simulation = parse_simulation(top.get("simulation", {}), parameters, states, {**params, **xs, input_name: u, "t": T})
+    reference = _reference(top["reference"], params, parameters, len(states), simulation.duration)
     units = parse_units(top.get("units"), unit_names(states, input_name, list(parameters)))
     sensors = parse_sensors(top["sensors"], states, controller.rate_hz) if "sensors" in top else None
     if sensors is not None:
@@ -197,7 +197,8 @@ def _term_with(f: sp.Expr, sym: sp.Symbol) -> str:
     return shown_expr(sp.Add(*terms) if terms else f)
 
 
-def _reference(value: Any, params: Mapping[str, sp.Symbol], parameters: Mapping[str, float], n: int) -> Reference:
+def _reference(value: Any, params: Mapping[str, sp.Symbol], parameters: Mapping[str, float], n: int,
+               duration: float) -> Reference:
     path = "reference"
     if value == "external":
         return Reference(ReferenceKind.EXTERNAL, sp.Integer(0))
@@ -207,19 +208,5 @@ def _reference(value: Any, params: Mapping[str, sp.Symbol], parameters: Mapping[
         if constant.free_symbols or not math.isfinite(numeric_value(constant)):
             raise InputError(path, f"{shown(value)} is not a number or an expression in t")
         return Reference(ReferenceKind.CONSTANT, expr)
-    _check_differentiable(expr, {params[k]: v for k, v in parameters.items()}, n, path)
+    check_reference(expr, {params[k]: v for k, v in parameters.items()}, n, duration, path)
     return Reference(ReferenceKind.EXPRESSION, expr)
-
-
-def _check_differentiable(expr: sp.Expr, values: Mapping[sp.Symbol, float], n: int, path: str) -> None:
-    """The law needs y_r .. y_r^(n): no kinks or jumps, finite derivatives from t = 0 on.
-
-    The derivatives at t = 0 come from truncated power series in floating point
-    (``frontend.taylor``), whose cost is bounded, never from differentiating n times.
-    """
-    for f in expr.atoms(sp.Abs, sp.sign):
-        if T in f.free_symbols:
-            raise InputError(path, f"not {n} times differentiable: {shown_expr(f)} has a kink or jump where its argument is 0")
-    at_zero = expr.subs(values)
-    if at_zero.free_symbols - {T} or taylor_at_zero(at_zero, T, n) is None:
-        raise InputError(path, f"not {n} times differentiable: a derivative up to order {n} is not finite at t = 0")
