@@ -22,7 +22,12 @@ def true_rhs(model: Model) -> Rhs:
     fn = true_plant(model).function
 
     def rhs(x: np.ndarray, u: float) -> np.ndarray:
-        return np.array(fn(x, u), dtype=np.float64)
+        try:
+            return np.array(fn(x, u), dtype=np.float64)
+        except (ValueError, ZeroDivisionError, OverflowError):
+            # math.sqrt(-1), log(0), 1/0: where the C plant computes NaN or inf, the run is not finite
+            # either; its verdict says so (diverged) instead of a Python exception ending the tool
+            return np.full(len(x), np.nan)
 
     return rhs
 

@@ -112,6 +112,23 @@ def check_model_values(model: Model) -> None:
         if extra is not None:
             check_expression(extra, true, f"simulation.disturbance.{name}")
     check_operating_point(model)
+    check_initial_state(model)
+
+
+def check_initial_state(model: Model) -> None:
+    """The true plant (with its disturbance) at ``simulation.x0`` and u = 0: where the run starts, it must exist."""
+    x0 = model.simulation.x0
+    if x0 is None:
+        return  # the run starts at x*(0), which the generator check covers
+    sim = model.simulation
+    at = {**{symbol(k): sp.Float(v) for k, v in model.true_parameters.items()},
+          **{s: sp.Float(v) for s, v in zip(model.state_symbols, x0)}, model.input_symbol: sp.Integer(0)}
+    for name, f in zip(model.states, model.dynamics):
+        total = f + sim.disturbance[name] if name in sim.disturbance else f
+        why = why_not_c(total.xreplace(at))
+        if why is not None:
+            where = ", ".join(f"{s} = {v:g}" for s, v in zip(model.states, x0))
+            raise InputError("simulation.x0", f"the true plant's {name}' = {total} is {why} at the initial state ({where})")
 
 
 def check_operating_point(model: Model) -> None:

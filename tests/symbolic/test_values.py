@@ -219,3 +219,21 @@ def test_every_model_gives_compiling_c99_or_one_line(expr: str, m: float, tmp_pa
     done = subprocess.run(["gcc", *STRICT_FLAGS, "-O1", "-c", str(out / "double_integrator.c"), "-o", str(tmp / "o.o")],
                           capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
+
+
+# ------------------------------------------------------------------ the true plant where the run starts and where it goes
+
+def test_an_initial_state_outside_the_plant_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    f = model(tmp_path, "sqrt(x1) + x2", "1 + 0.2*sin(t)", simulation={"duration": 1.0, "x0": [-0.5, 0.0]})
+    refused(capsys, ["simulate", str(f)], "simulation.x0: the true plant's x1' = sqrt(x1) + x2 is complex",
+            "(x1 = -0.5, x2 = 0)")
+
+
+def test_a_run_that_leaves_the_plant_s_domain_is_a_divergence_not_a_defect(tmp_path: Path,
+                                                                           capsys: pytest.CaptureFixture[str]) -> None:
+    # x2(0) = -3 drives x1 below 0 within a few ticks, where sqrt(x1) is NaN (in C) or math domain error (Python)
+    f = model(tmp_path, "sqrt(x1) + x2", "1 + 0.2*sin(t)", simulation={"duration": 1.0, "x0": [0.01, -3.0]})
+    rc = main(["simulate", str(f)])
+    err = capsys.readouterr().err
+    assert rc == 1, err
+    assert "diverged" in err and "internal error" not in err and err.count("\n") == 1, err
