@@ -18,6 +18,7 @@ Three steps, cheapest first:
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Mapping
 
 import sympy as sp
@@ -53,6 +54,7 @@ def _what(order: int | None) -> str:
     return "y_r itself" if order == 0 else f"its derivative of order {order}"
 
 
+@lru_cache(maxsize=256)  # a sweep or Monte Carlo loads the same reference once per run
 def _infinite_order_at_zero(y: sp.Expr, n: int) -> int | None:
     """The first order k <= n whose derivative has no finite real limit at t = 0+, or None (all are finite).
 
@@ -78,19 +80,25 @@ def _infinite_order_at_zero(y: sp.Expr, n: int) -> int | None:
 
 def _check_run(y: sp.Expr, duration: float, path: str) -> None:
     """Refuse a y_r with a pole or a non-real stretch inside [0, duration] (when SymPy can tell exactly)."""
+    where = _first_singular_time(y, duration)
+    if where is not None:
+        raise InputError(path, f"is singular or not real at t = {_time(where)} s, inside the run "
+                               f"(simulation.duration = {duration:g} s)")
+
+
+@lru_cache(maxsize=256)
+def _first_singular_time(y: sp.Expr, duration: float) -> sp.Expr | None:
+    """The infimum of the points of [0, duration] where y is not continuous and real, or None (none, or undecided)."""
     if tree_size(y, MAX_EXACT_NODES) > MAX_EXACT_NODES:
-        return
+        return None
     run = sp.Interval(0, sp.nsimplify(duration))
     try:
-        domain = continuous_domain(y, T, run)
-        excluded = sp.Complement(run, domain)
-    except (NotImplementedError, ValueError, TypeError):
-        return
+        excluded = sp.Complement(run, continuous_domain(y, T, run))
+    except (NotImplementedError, ValueError, TypeError, RecursionError):
+        return None
     if excluded.is_empty is not False or excluded.has(sp.ConditionSet):
-        return
-    where = excluded.inf
-    raise InputError(path, f"is singular or not real at t = {_time(where)} s, inside the run "
-                           f"(simulation.duration = {duration:g} s)")
+        return None
+    return excluded.inf
 
 
 def _time(value: sp.Expr) -> str:
