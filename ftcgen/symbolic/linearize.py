@@ -33,16 +33,34 @@ def linearize(model: Model, point: Sequence[float] | None = None) -> tuple[np.nd
     where = [0.0] * (model.n + 1) if point is None else list(point)
     at_origin = {s: sp.Float(v) for s, v in zip([*xs, u], where)}
     f = sp.Matrix(model.dynamics).xreplace(values)
-    J = f.jacobian([*xs, u]).replace(sp.DiracDelta, lambda *args: sp.Integer(0)).xreplace(at_origin)
+    J = f.jacobian([*xs, u])
+    if J.has(sp.DiracDelta):
+        J = J.replace(sp.DiracDelta, lambda *args: sp.Integer(0))
+    J = J.xreplace(at_origin)
+    try:
+        M = np.array(J.evalf(), dtype=np.float64)
+    except TypeError:  # complex, zoo, or an unevaluated object: named below
+        M = np.full((model.n, model.n + 1), np.nan)
+    if not np.isfinite(M).all():
+        _refuse_slope(model, J, where)
+    return M[:, : model.n], M[:, model.n :]
+
+
+def _refuse_slope(model: Model, J: sp.Matrix, where: Sequence[float]) -> None:
+    """InputError naming the first equation whose slope at ``where`` is not a finite real number."""
+    names = [*model.states, model.input]
+    at = ", ".join(f"{s} = {v:g}" for s, v in zip(names, where))
     for (i, j), slope in np.ndenumerate(np.array(J.tolist(), dtype=object)):
         why = why_not_c(slope)
+        if why is None:
+            try:
+                why = None if np.isfinite(float(slope)) else "not finite in double"
+            except (TypeError, ValueError):
+                why = "not a real number"
         if why is not None:
-            at = ", ".join(f"{s} = {v:g}" for s, v in zip([*model.states, model.input], where))
-            name = ([*model.states, model.input])[j]
-            raise InputError(f"dynamics.{model.states[i]}", f"cannot be linearised at ({at}): its slope in {name} "
+            raise InputError(f"dynamics.{model.states[i]}", f"cannot be linearised at ({at}): its slope in {names[j]} "
                                                             f"is {why} there")
-    M = np.array(J.evalf(), dtype=np.float64)
-    return M[:, : model.n], M[:, model.n :]
+    raise InputError("dynamics", f"cannot be linearised at ({at}): a slope is not a finite real number there")
 
 
 def charpoly_affine(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
