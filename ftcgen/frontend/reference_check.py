@@ -71,7 +71,7 @@ def _infinite_order_at_zero(y: sp.Expr, n: int) -> int | None:
             return -1
         try:
             at0 = sp.limit(d, T, 0, "+")
-        except (NotImplementedError, ValueError, TypeError, ZeroDivisionError):
+        except Exception:  # noqa: BLE001 - any failure of SymPy's limit: undecided, refused as before
             return -1
         if not (at0.is_finite and at0.is_extended_real):
             return k
@@ -89,16 +89,43 @@ def _check_run(y: sp.Expr, duration: float, path: str) -> None:
 @lru_cache(maxsize=256)
 def _first_singular_time(y: sp.Expr, duration: float) -> sp.Expr | None:
     """The infimum of the points of [0, duration] where y is not continuous and real, or None (none, or undecided)."""
-    if tree_size(y, MAX_EXACT_NODES) > MAX_EXACT_NODES:
+    if tree_size(y, MAX_EXACT_NODES) > MAX_EXACT_NODES or not _tractable(y):
         return None
     run = sp.Interval(0, sp.nsimplify(duration))
     try:
         excluded = sp.Complement(run, continuous_domain(y, T, run))
-    except (NotImplementedError, ValueError, TypeError, RecursionError):
+    except Exception:  # noqa: BLE001 - SymPy's solvers fail in many ways; undecided, the tick check remains
         return None
     if excluded.is_empty is not False or excluded.has(sp.ConditionSet):
         return None
     return excluded.inf
+
+
+def _tractable(y: sp.Expr) -> bool:
+    """Whether SymPy finds the singular points of ``y`` quickly: where a pole or a branch can be, the
+    argument is a polynomial in t of degree <= 2 (1 inside tan) or sin/cos of a linear one (``tan(t)``, ``1/(t - 1)``,
+    ``sqrt(cos(2 t))``). ``tan(exp(t))`` is not: its poles are an infinite family SymPy takes a minute over.
+    """
+    def simple(arg: sp.Expr, degree: int) -> bool:
+        if arg.is_polynomial(T):
+            return sp.degree(arg, T) <= degree
+        if isinstance(arg, (sp.sin, sp.cos)) or (arg.is_Mul and len(arg.args) == 2 and arg.args[0].is_Number
+                                                 and isinstance(arg.args[1], (sp.sin, sp.cos))):
+            inner = (arg if isinstance(arg, (sp.sin, sp.cos)) else arg.args[1]).args[0]
+            return bool(inner.is_polynomial(T)) and sp.degree(inner, T) <= 1
+        return False
+
+    for node in y.atoms(sp.tan, sp.log, sp.Pow):
+        if isinstance(node, sp.Pow):
+            if node.exp.is_Integer and node.exp >= 0:
+                continue
+            arg = node.base
+        else:
+            arg = node.args[0]
+        # tan(t**2): SymPy takes seconds over its quadratic family of poles, so tan wants a linear argument
+        if T in arg.free_symbols and not simple(arg, 1 if isinstance(node, sp.tan) else 2):
+            return False
+    return True
 
 
 def _time(value: sp.Expr) -> str:
