@@ -27,7 +27,7 @@ from ftcgen.model import T, Model, ReferenceKind, symbol
 MAX_SAMPLES = 200_000  # reference samples the generator check evaluates (vectorised NumPy)
 
 # What SymPy produces where a real value does not exist; any of these in a folded tree is not C.
-_SPECIAL = (sp.AccumBounds, sp.Piecewise, sp.Subs, sp.Derivative, sp.Integral, sp.Limit, sp.Order)
+_UNEVALUATED = (sp.AccumBounds, sp.Piecewise, sp.Subs, sp.Derivative, sp.Integral, sp.Limit, sp.Order)
 
 
 def why_not_c(value: sp.Basic) -> str | None:
@@ -39,7 +39,7 @@ def why_not_c(value: sp.Basic) -> str | None:
         return "infinite"
     if value.has(sp.nan):
         return "not a number (NaN)"
-    for special in _SPECIAL:
+    for special in _UNEVALUATED:
         if value.has(special):
             return f"undefined (SymPy leaves an unevaluated {special.__name__})"
     if value.has(sp.I) or value.is_extended_real is False:
