@@ -39,6 +39,9 @@ def check_reference(expr: sp.Expr, values: Mapping[sp.Symbol, float], n: int, du
         if T in f.free_symbols:
             raise InputError(path, f"not {n} times differentiable: {shown_expr(f)} has a kink or jump where its argument is 0")
     y = expr.subs(values)
+    if y.has(sp.zoo, sp.oo, -sp.oo, sp.nan, sp.I, sp.AccumBounds):
+        shown_values = ", ".join(f"{k} = {v:g}" for k, v in values.items() if k in expr.free_symbols)
+        raise InputError(path, f"{shown_values} makes {shown_expr(expr)} infinite or not real ({shown_expr(y)})")
     if y.free_symbols - {T}:
         raise InputError(path, f"not {n} times differentiable: a derivative up to order {n} is not finite at t = 0")
     if taylor_at_zero(y, T, n) is None:

@@ -80,6 +80,12 @@ def test_a_parameter_that_makes_a_value_singular_is_refused(x1: str, why: str, c
     assert not out.exists()
 
 
+def test_a_parameter_that_makes_the_reference_singular_is_refused(tmp_path: Path,
+                                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    refused(capsys, ["generate", str(model(tmp_path, reference="sin(t)/(m - 1)")), "-o", str(tmp_path / "o")],
+            "reference: m = 1 makes sin(t)/(m - 1) infinite or not real (zoo*sin(t))")
+
+
 def test_the_true_parameters_are_checked_too(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     f = model(tmp_path, "x2 + x1/(m - 2)", simulation={"duration": 1.0, "parameters": {"m": 2.0}})
     refused(capsys, ["simulate", str(f)], "dynamics.x1: with simulation.parameters, m = 2 makes")
