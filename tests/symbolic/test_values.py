@@ -213,6 +213,9 @@ def test_every_model_gives_compiling_c99_or_one_line(expr: str, m: float, tmp_pa
     tmp = tmp_path_factory.mktemp("prop")
     f = model(tmp, f"x2 + {expr}", 1.0, parameters={"m": m})
     out = tmp / "out"
+    rc = main(["check", str(f)])  # check linearises: it meets the same values, and may only pass, fail or refuse
+    err = capsys.readouterr().err
+    assert rc in (0, 1, 2) and "internal error" not in err, err
     rc = main(["generate", str(f), "-o", str(out)])
     err = capsys.readouterr().err
     assert rc in (0, 2), err
