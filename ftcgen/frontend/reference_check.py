@@ -74,7 +74,7 @@ def _infinite_order_at_zero(y: sp.Expr, n: int) -> int | None:
             return -1
         try:
             at0 = sp.limit(d, T, 0, "+")
-        except Exception:  # noqa: BLE001 - any failure of SymPy's limit: undecided, refused as before
+        except Exception:  # any failure of SymPy's limit: undecided, refused as before
             return -1
         if not (at0.is_finite and at0.is_extended_real):
             return k
@@ -97,7 +97,7 @@ def _first_singular_time(y: sp.Expr, duration: float) -> sp.Expr | None:
     run = sp.Interval(0, sp.nsimplify(duration))
     try:
         excluded = sp.Complement(run, continuous_domain(y, T, run))
-    except Exception:  # noqa: BLE001 - SymPy's solvers fail in many ways; undecided, the tick check remains
+    except Exception:  # SymPy's solvers fail in many ways; undecided, the tick check remains
         return None
     if excluded.is_empty is not False or excluded.has(sp.ConditionSet):
         return None
