@@ -178,6 +178,20 @@ class SensorSpec:
 
 
 @dataclass(frozen=True)
+class VerdictThresholds:
+    """How ``ftcgen.sim.verdict`` classifies a closed-loop run (``simulation.verdict:``; docs/verdicts.md).
+
+    Every window is the run's tail, the last 10 % of its ticks (the offset's window).
+    """
+
+    tolerance: float | None = None  # output units: the largest tail error that is ok; None: tolerance_pct of the size
+    tolerance_pct: float = 2.0  # % of the reference's size S (the 2 % settling band of a step) when tolerance is None
+    diverge_factor: float = 10.0  # diverged: a tail error above this many times max(S, tolerance)
+    limit_fraction: float = 0.5  # limit-cycle: u at a limit for more than this fraction of the tail
+    swings: int = 4  # limit-cycle: at least this many reversals of e by more than 2 x tolerance in the tail
+
+
+@dataclass(frozen=True)
 class Simulation:
     """The true plant and its sensors, for the bench only (SPEC Sec. 6)."""
 
@@ -194,6 +208,7 @@ class Simulation:
     estimate_velocity: Mapping[str, VelocityEstimate] = field(default_factory=dict)
     noise: Mapping[str, float] = field(default_factory=dict)
     seed: int = 0
+    verdict: VerdictThresholds = field(default_factory=VerdictThresholds)
 
 
 @dataclass(frozen=True)

@@ -33,6 +33,7 @@ class Trace:
     xstar_ref: np.ndarray
     acting: np.ndarray  # the plant input over tick k: input_gain * u_(k - delay) + input_bias, or 0
     diverged_at: int | None = None  # first tick whose true state is not finite (the run stops there)
+    u_limits: tuple[float, float] | None = None  # the controller's, for the verdict (ftcgen.sim.verdict)
 
     @property
     def y(self) -> np.ndarray:
@@ -101,4 +102,4 @@ def run(
             on_tick(k + 1)
     arrays: dict[str, Any] = {k: np.array(v) for k, v in out.items()}
     rows = len(out["x"])
-    return Trace(t=(start + np.arange(rows)) * dt, **arrays, diverged_at=diverged_at)
+    return Trace(t=(start + np.arange(rows)) * dt, **arrays, diverged_at=diverged_at, u_limits=model.controller.u_limits)
