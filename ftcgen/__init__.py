@@ -16,7 +16,7 @@ from typing import Any
 
 from ftcgen.version import __version__
 
-_API = ("InputError", "Model", "DesignReport", "Design", "Simulation", "LinearSystem", "load", "loads", "from_dict",
+_API = ("InputError", "Model", "DesignReport", "Design", "Simulation", "LinearSystem", "Verdict", "load", "loads", "from_dict",
         "generate", "check", "simulate", "design", "linearize", "sweep")
 __all__ = ["__version__", *_API]
 

@@ -28,11 +28,12 @@ from ftcgen.frontend.parse import apply_override
 from ftcgen.frontend.yamlload import load_yaml
 from ftcgen.model import Model
 from ftcgen.pipeline import generate_sources, load_model, model_from_tree
-from ftcgen.sim.simulate import simulate_model, trace_metrics
+from ftcgen.sim.simulate import run_judgement, simulate_model, trace_metrics
+from ftcgen.sim.verdict import Verdict
 from ftcgen.sim.sweep_run import SweepResult
 from ftcgen.sim.sweep_run import sweep as _sweep
 
-__all__ = ["InputError", "Model", "DesignReport", "Design", "Simulation", "LinearSystem", "load", "loads",
+__all__ = ["InputError", "Model", "DesignReport", "Design", "Simulation", "LinearSystem", "Verdict", "load", "loads",
            "from_dict", "generate", "check", "simulate", "design", "linearize", "sweep"]
 
 
@@ -113,6 +114,11 @@ class Simulation:
         What the controller was given (after quantisation, noise, velocity estimates).
     metrics : dict
         overshoot_pct, offset, offset_pct, ise, settling_time, u_peak (SPEC Sec. 8).
+    verdict : Verdict
+        ok, diverged, limit-cycle or offset (``ftcgen.sim.verdict``, docs/verdicts.md);
+        a run that diverged ends at the tick its state stopped being finite.
+    reason : str
+        One line with the numbers that decided the verdict.
     """
 
     t: np.ndarray
@@ -123,6 +129,12 @@ class Simulation:
     xstar: np.ndarray
     measured: np.ndarray
     metrics: dict[str, Any]
+    verdict: Verdict
+    reason: str
+
+    @property
+    def ok(self) -> bool:
+        return self.verdict is Verdict.OK
 
 
 def simulate(model: Model) -> Simulation:
@@ -140,8 +152,9 @@ def simulate(model: Model) -> Simulation:
         Per-tick arrays and the metrics ``ftcgen simulate`` prints.
     """
     trace = simulate_model(model)
+    judgement = run_judgement(model, trace)
     return Simulation(trace.t, trace.x, trace.y, trace.u, trace.xstar[:, 0], trace.xstar, trace.measured,
-                      trace_metrics(model, trace))
+                      trace_metrics(model, trace), judgement.verdict, judgement.reason)
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ import signal
 import sys
 import warnings
 from pathlib import Path
-from typing import NoReturn, Sequence
+from typing import Any, NoReturn, Sequence
 
 from ftcgen.codegen.writer import Interrupted, check_directory, check_target, signals_raise
 from ftcgen.firmware.clock import DEFAULT_CLOCK_MHZ, checked_clock
@@ -144,7 +144,8 @@ def _simulate(args: argparse.Namespace) -> int:
     from ftcgen.model import Law
     from ftcgen.pipeline import load_model
     from ftcgen.sim.metric_table import metric_table
-    from ftcgen.sim.simulate import json_text, result_json, simulate_model
+    from ftcgen.sim.simulate import json_text, result_json, run_judgement, simulate_run, verdict_failure
+    from ftcgen.sim.stiffness import tell
 
     for flag, target in (("--json", args.json), ("--plot", args.plot)):
         if target is not None:
@@ -158,7 +159,8 @@ def _simulate(args: argparse.Namespace) -> int:
     model = load_model(args.file, args.set)
     if model.baseline.law is Law.FTC:
         _require_compiler("simulate")
-    trace = simulate_model(model, str(args.file), progress=True)
+    trace, line = simulate_run(model, progress=True)
+    judgement = run_judgement(model, trace)
     data = result_json(model, trace, args.set)
     outputs: dict[Path, str | bytes] = {}
     if args.json:
@@ -171,7 +173,11 @@ def _simulate(args: argparse.Namespace) -> int:
             plot_runs([(law_label(model), trace)], staged, title=model.name, model=model, states=args.plot_states)
             outputs[args.plot] = staged.read_bytes()
     commit_files(outputs, "--json" if args.json else "--plot")
+    print(judgement.line())  # first: the metrics below mean little for a run that is not ok
     print(metric_table(model, data["metrics"]))
+    if not judgement.ok:
+        raise verdict_failure("simulate", judgement, line)  # exit 1, one line on stderr
+    tell(line, str(args.file))
     return EXIT_OK
 
 
@@ -183,14 +189,37 @@ def _report(args: argparse.Namespace) -> int:
     if args.html is not None:
         from ftcgen.htmlreport import html_report_command
 
-        print(html_report_command(args.file, args.html, clock_mhz=args.clock_mhz))
+        lines, banner = html_report_command(args.file, args.html, clock_mhz=args.clock_mhz)
+        print(lines)
+        if not banner["ok"]:  # the page is written, its first line in red; exit 1 with one line
+            raise CheckFailed("report", banner["text"])
         return EXIT_OK
     clock = checked_clock(args.clock_mhz)
-    load_model(args.file)  # bad input is reported as such before any tool runs
+    model = load_model(args.file)  # bad input is reported as such before any tool runs
     try:
-        print(report_text(str(args.file), clock))
+        text = report_text(str(args.file), clock)
     except FirmwareError as exc:
         raise InputError("report", str(exc).splitlines()[0]) from None
+    return _print_with_verdict(model, text, str(args.file))
+
+
+def _print_with_verdict(model: Any, text: str, source: str) -> int:
+    """The text report after the closed-loop verdict of the file's run (none for an external reference)."""
+    from ftcgen.model import ReferenceKind
+    from ftcgen.sim.simulate import run_judgement, simulate_run, verdict_failure
+    from ftcgen.sim.stiffness import tell
+
+    if model.reference.kind is ReferenceKind.EXTERNAL:
+        print("closed-loop verdict: no run (the reference is external)")
+        print(text)
+        return EXIT_OK
+    trace, line = simulate_run(model)
+    judgement = run_judgement(model, trace)
+    print(f"closed-loop {judgement.line()}")
+    print(text)
+    if not judgement.ok:
+        raise verdict_failure("report", judgement, line)
+    tell(line, source)
     return EXIT_OK
 
 

@@ -70,7 +70,8 @@ def starter_values(states: Sequence[str], input_name: str) -> dict[str, dict[str
         "simulation": {"x0": ([0] * n, False),
                        "estimate_velocity": ({states[1]: {"of": states[0], "cutoff_hz": 0}} if n > 1 else {}, True),
                        "quantize": ({states[0]: 1.0e-3}, True), "noise": ({states[0]: 1.0e-4}, True),
-                       "parameters": ({"m": 1.1}, True), "disturbance": ({states[-1]: f"-0.1*{states[-1]}"}, True)},
+                       "parameters": ({"m": 1.1}, True), "disturbance": ({states[-1]: f"-0.1*{states[-1]}"}, True),
+                       "tolerance": (1.0e-3, True)},
     }
 
 

@@ -133,6 +133,17 @@ SIMULATION: Schema = {
                         "cutoff_hz": _real("first-order low-pass corner, 0: none", minimum=0, default=0)}}),
     "noise": _per_state("Gaussian standard deviation per measured state, >= 0", _real("std", minimum=0)),
     "seed": _whole("seed of the noise generator", 0, 2**64 - 1, default=0),
+    # The verdict of every run (docs/verdicts.md); the tail is the last 10 % of the ticks.
+    "tolerance": _real("verdict: largest tail |r - y| that is ok, in the output's unit (default: tolerance_pct "
+                       "of the reference's size)", exclusiveMinimum=0),
+    "tolerance_pct": _real("verdict: the tolerance in % of the size max(range of r, |r - y| at t = 0)",
+                           exclusiveMinimum=0, default=2.0),
+    "diverge_factor": _real("verdict: diverged once the tail |r - y| exceeds this times max(size, tolerance)",
+                            minimum=1, default=10.0),
+    "limit_fraction": _real("verdict: limit-cycle once u sits at a limit for more than this fraction of the tail",
+                            exclusiveMinimum=0, maximum=1, default=0.5),
+    "swings": _whole("verdict: limit-cycle once r - y reverses by more than 2 x tolerance this many times in the "
+                     "tail", 1, 1_000_000, default=4),
 }
 
 

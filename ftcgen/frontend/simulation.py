@@ -8,14 +8,17 @@ import sympy as sp
 
 from ftcgen.errors import InputError, raise_all, shown
 from ftcgen.frontend.expr import parse_expression
-from ftcgen.model import Simulation, VelocityEstimate
+from ftcgen.model import Simulation, VelocityEstimate, VerdictThresholds
 from ftcgen.frontend.readers import join, key_problems, kind, mapping, number_list, real_number, whole_number
 
 MAX_SUBSTEPS = 10_000
 MAX_DELAY_TICKS = 64  # the C plant twin holds a fixed ring of computed u per run (heap-free)
+MAX_SWINGS = 1_000_000
+VERDICT_KEYS = ("tolerance", "tolerance_pct", "diverge_factor", "limit_fraction", "swings")  # VerdictThresholds
 SIMULATION_KEYS = (
     "duration", "x0", "substeps", "parameters", "disturbance", "disturbance_scale", "input_bias",
     "input_gain", "delay_ticks", "quantize", "estimate_velocity", "noise", "seed",
+    *VERDICT_KEYS,
 )
 STATE_MAPS = ("disturbance", "quantize", "estimate_velocity", "noise")  # keyed by state names
 VELOCITY_KEYS = (("of",), ("cutoff_hz",))  # required, optional keys of one estimate_velocity entry
@@ -77,7 +80,35 @@ def parse_simulation(value: Any, parameters: Mapping[str, float], states: Sequen
         estimate_velocity=_velocity(s.get("estimate_velocity"), states),
         noise=_positive_map(s.get("noise"), "simulation.noise", states, strict=False),
         seed=seed,
+        verdict=_verdict(s),
     )
+
+
+def _verdict(s: Mapping[str, Any]) -> VerdictThresholds:
+    """The thresholds of the run's verdict (``ftcgen.sim.verdict``); a key left out keeps its default."""
+    d = VerdictThresholds()
+    return VerdictThresholds(
+        tolerance=_bounded(s, "tolerance", 0.0, 0.0, None) if "tolerance" in s else None,
+        tolerance_pct=_bounded(s, "tolerance_pct", d.tolerance_pct, 0.0, None),
+        diverge_factor=_bounded(s, "diverge_factor", d.diverge_factor, 1.0, None, closed=True),
+        limit_fraction=_bounded(s, "limit_fraction", d.limit_fraction, 0.0, 1.0),
+        swings=whole_number(s.get("swings", d.swings), "simulation.swings", 1, MAX_SWINGS,
+                            f"a whole number in 1..{MAX_SWINGS}"),
+    )
+
+
+def _bounded(s: Mapping[str, Any], key: str, default: float, low: float, high: float | None,
+             closed: bool = False) -> float:
+    """``simulation.<key>`` as a number above ``low`` (at least, if ``closed``) and at most ``high``."""
+    if key not in s:
+        return default
+    path = f"simulation.{key}"
+    number = real_number(s[key], path)
+    if number < low or (number == low and not closed):
+        raise InputError(path, f"must be {'>=' if closed else '>'} {low:g}, got {number:g}")
+    if high is not None and number > high:
+        raise InputError(path, f"must be <= {high:g}, got {number:g}")
+    return number
 
 
 def _substeps(value: Any) -> int | None:

@@ -60,6 +60,7 @@ def build_page(model_path: str | Path, overrides: Sequence[str] = (), firmware: 
         "overrides": list(overrides),
         "generated": f"ftcgen {__version__}",
         "verdict": sections.stability_badge(design["ok"]),
+        "run_verdict": sections.verdict_banner(simulation["judgements"], simulation["problems"]),
         "model": sections.model_section(model),
         "generators": sections.generator_section(system),
         "design": design,
@@ -103,9 +104,10 @@ def write_html_report(model_path: str | Path, out: str | Path, overrides: Sequen
     return out, context
 
 
-def html_report_command(model_path: Path, out: Path, clock_mhz: float | None = None) -> str:
-    """``ftcgen report FILE --html OUT``: write the page; the lines to print (the path, and any firmware problem)."""
+def html_report_command(model_path: Path, out: Path, clock_mhz: float | None = None) -> tuple[str, dict[str, Any]]:
+    """``ftcgen report FILE --html OUT``: write the page; the lines to print (the path, the closed-loop
+    verdict and any firmware problem) and the verdict banner (``ok``, ``text``: exit 1 unless ok)."""
     path, context = write_html_report(model_path, out, clock_mhz=clock_mhz)
-    lines = [str(path)]
+    lines = [str(path), context["run_verdict"]["text"]]
     lines += [f"note: firmware section: {note}" for note in context["firmware"]["notes"]]
-    return "\n".join(lines)
+    return "\n".join(lines), context["run_verdict"]

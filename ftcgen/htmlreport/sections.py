@@ -19,7 +19,8 @@ from ftcgen.model import Law, Model, ReferenceKind, Simulation
 from ftcgen.sim.closedloop import Trace
 from ftcgen.sim.metric_table import metric_label
 from ftcgen.sim.plots import law_label
-from ftcgen.sim.simulate import simulate_model, trace_metrics
+from ftcgen.sim.simulate import run_judgement, simulate_model, trace_metrics
+from ftcgen.sim.verdict import Judgement
 from ftcgen.sim.stiffness import resolved
 from ftcgen.symbolic.derive import SymbolicSystem
 
@@ -93,7 +94,7 @@ def nominal(model: Model) -> Model:
     """The model with the nominal true plant: no mismatch, disturbance, bias or sensor effects."""
     s = model.simulation
     return dataclasses.replace(model, simulation=Simulation(duration=s.duration, x0=s.x0, substeps=s.substeps,
-                                                            seed=s.seed))
+                                                            seed=s.seed, verdict=s.verdict))
 
 
 def _perturbations(model: Model) -> list[str]:
@@ -106,7 +107,7 @@ def _perturbations(model: Model) -> list[str]:
              f"noise on {', '.join(s.noise)}" if s.noise else ""]
     extra = [f.name for f in dataclasses.fields(s) if f.name not in {
         "duration", "x0", "substeps", "parameters", "disturbance", "input_bias", "quantize", "estimate_velocity",
-        "noise", "seed"} and getattr(s, f.name) != getattr(Simulation(), f.name)]
+        "noise", "seed", "verdict"} and getattr(s, f.name) != getattr(Simulation(), f.name)]
     return [item for item in found if item] + [f"{name} {getattr(s, name)}" for name in extra]
 
 
@@ -114,7 +115,7 @@ def simulation_section(model: Model) -> dict[str, Any]:
     """A nominal run and, if ``simulation:`` perturbs the plant or the sensors, the run it describes."""
     if model.reference.kind is ReferenceKind.EXTERNAL:
         return {"note": "The reference is external (given at run time): there is no run to show.", "png": None,
-                "problems": [], "perturbations": [], "header": [], "metrics": []}
+                "problems": [], "perturbations": [], "header": [], "metrics": [], "judgements": []}
     model = resolved(model)  # both runs integrate with the file's substeps (auto: the file's true plant decides)
     runs: list[tuple[str, Model]] = [("nominal", nominal(model))]
     perturbations = _perturbations(model)
@@ -123,6 +124,7 @@ def simulation_section(model: Model) -> dict[str, Any]:
     traces: list[tuple[str, Trace]] = []
     metrics: list[Row] = []
     notes = []
+    judgements: list[tuple[str, Judgement]] = []
     for label, m in runs:
         try:
             trace = simulate_model(m)
@@ -131,7 +133,9 @@ def simulation_section(model: Model) -> dict[str, Any]:
             continue
         traces.append((f"{label}: {law_label(m)}", trace))
         values = trace_metrics(m, trace)
-        metrics.append([label, *(_g(values.get(key)) for key in METRICS)])
+        judgement = run_judgement(m, trace)
+        judgements.append((label, judgement))
+        metrics.append([label, judgement.verdict.value, *(_g(values.get(key)) for key in METRICS)])
     law = model.baseline.law
     what = "the generated C compiled on this machine" if law is Law.FTC else f"the NumPy {law.value} baseline"
     return {
@@ -140,8 +144,9 @@ def simulation_section(model: Model) -> dict[str, Any]:
         "problems": notes,
         "perturbations": [f"The run of the file's simulation: section adds {'; '.join(perturbations)}."]
                          if perturbations else [],
-        "header": ["run", *(metric_label(key, model) for key in METRICS)],
+        "header": ["run", "verdict", *(metric_label(key, model) for key in METRICS)],
         "metrics": metrics,
+        "judgements": judgements,
         "png": figures.closed_loop(traces, model) if traces else None,
     }
 
@@ -213,6 +218,15 @@ def api_section(model: Model, files: dict[str, str]) -> dict[str, Any]:
     return {"defines": "\n".join(defines), "prototypes": "\n\n".join(c_api(header, model.name)),
             "main_loop": main_loop(model, header),
             "files": ", ".join(sorted(files))}
+
+
+def verdict_banner(judgements: list[tuple[str, Judgement]], problems: list[str]) -> dict[str, Any]:
+    """The page's first line: every run's verdict; ``ok`` only when each run ran and is ok (then green, else red)."""
+    if not judgements and not problems:
+        return {"ok": True, "text": "closed-loop verdict: no run (the reference is external)"}
+    parts = [f"{label}: {j.verdict.value} ({j.reason})" for label, j in judgements]
+    ok = not problems and all(j.ok for _, j in judgements)
+    return {"ok": ok, "text": "closed-loop verdict: " + "; ".join(parts + problems)}
 
 
 def stability_badge(ok: bool) -> Markup:

@@ -19,17 +19,19 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import sympy as sp
 from numpy.typing import NDArray
 
 from ftcgen.codegen.lower_plant import SIM_METRICS, SIM_STATUS, PlantUnit, exact_slots, lower_plant
 from ftcgen.codegen.plant_row import row_values
 from ftcgen.codegen.render import render_template
 from ftcgen.errors import InputError
-from ftcgen.model import Law, Model, ReferenceKind
+from ftcgen.model import T, Law, Model, ReferenceKind
 from ftcgen.pipeline import generate_sources
 from ftcgen.sim import metrics
 from ftcgen.sim.cbuild import build_module, load_module, strict_check, write_sources
 from ftcgen.sim.stiffness import resolved
+from ftcgen.sim.verdict import LIMIT_SLACK, Judgement, RunSummary, classify, reference_size, tolerance_of
 
 # Plant and controller are compiled as the bench compiles the controller alone
 # (cbuild: -O2 -std=c99), so _step behaves bit for bit as in closedloop.run; no
@@ -47,6 +49,16 @@ class SimConfig:
     tail_ticks: int
     band: float = metrics.SETTLING_BAND
     ise_from_band: bool = False  # set-point: ISE from the first tick in the band (metrics.ise_setpoint)
+    # The verdict (ftcgen.sim.verdict): the same reference and x0 for every run, so one size and tolerance
+    size: float = math.nan
+    tolerance: float = math.nan
+    stopped: str | None = None  # the reference itself is not finite at a tick: every run is diverged
+    slack: float = LIMIT_SLACK
+
+    @property
+    def swing(self) -> float:
+        """The swing count's hysteresis: twice the tolerance (0 before one is known)."""
+        return 2 * self.tolerance if math.isfinite(self.tolerance) else 0.0
 
 
 def sim_config(model: Model) -> SimConfig:
@@ -60,7 +72,22 @@ def sim_config(model: Model) -> SimConfig:
     # A set-point needs y_r at every tick (settling time); a trajectory only in the windows.
     setpoint = model.reference.kind is ReferenceKind.CONSTANT
     r_from = 0 if setpoint else ticks - max(ise_ticks, tail_ticks)
-    return SimConfig(ticks, r_from, ise_ticks, tail_ticks, ise_from_band=setpoint)
+    r = reference_samples(model, ticks)
+    x0 = model.simulation.x0
+    size = reference_size(r, float(r[0]) - (x0[0] if x0 is not None else 0.0))
+    bad = np.nonzero(~np.isfinite(r))[0]
+    stopped = f"the reference is not finite at tick {int(bad[0])}" if bad.size else None
+    return SimConfig(ticks, r_from, ise_ticks, tail_ticks, ise_from_band=setpoint, size=size,
+                     tolerance=tolerance_of(model.simulation.verdict, size), stopped=stopped)
+
+
+def reference_samples(model: Model, ticks: int) -> NDArray[np.float64]:
+    """y_r at every tick t_k = k / rate_hz, from the file's expression (the verdict's size)."""
+    t = np.arange(ticks) / model.controller.rate_hz
+    expr = model.reference.expr.xreplace(model.parameter_values)
+    with np.errstate(all="ignore"):  # exp(1000 t) overflows: the verdict reads inf as not finite
+        values = sp.lambdify(T, expr, modules="numpy")(t)
+    return np.broadcast_to(np.asarray(values, dtype=np.float64), t.shape).copy()
 
 
 @dataclass(frozen=True)
@@ -188,6 +215,7 @@ class Batch:
         cfg.ticks, cfg.r_from, cfg.ise_ticks, cfg.tail_ticks, cfg.band = (
             config.ticks, config.r_from, config.ise_ticks, config.tail_ticks, config.band)
         cfg.ise_from_band = int(config.ise_from_band)
+        cfg.swing, cfg.slack = config.swing, config.slack
         if count:
             buf = self.ffi.from_buffer
             self._batch(cfg, count, buf("double[]", cases.gains), buf("double[]", cases.plant),
@@ -290,8 +318,25 @@ def summarize(model: Model, config: SimConfig, row: NDArray[np.float64]) -> dict
                        ("overshoot_pct", overshoot), ("settling_time", settle)):
         out[key] = value if value is not None and math.isfinite(value) else None
     out["bad_rc"] = m["bad_rc"] if math.isfinite(m["bad_rc"]) else None
+    out["verdict"] = row_judgement(model, config, row).verdict.value
     return out
 
 
-SUMMARY_COLUMNS = ("status", "ise", "offset", "offset_pct", "e_final", "e_tail_max", "u_peak",
-                   "overshoot_pct", "settling_time", "bad_rc")
+def row_judgement(model: Model, config: SimConfig, row: NDArray[np.float64]) -> Judgement:
+    """The verdict of one result row: the C's reductions of the tail, judged as ``verdict.judge`` judges a trace."""
+    m = dict(zip(SIM_METRICS, (float(v) for v in row)))
+    stopped = config.stopped
+    if int(m["status"]) == SIM_STATUS["DIVERGED"]:
+        stopped = "the true state became non-finite"
+    elif int(m["status"]) != SIM_STATUS["OK"]:
+        stopped = "the controller rejected its parameters"
+    if stopped is not None:
+        return classify(RunSummary(stopped, math.nan, math.nan, math.nan, 0.0, 0), model.simulation.verdict)
+    tail = config.tail_ticks
+    return classify(RunSummary(None, config.size, config.tolerance, m["e_tail_max"], m["at_limit"] / tail,
+                               int(m["swings"])), model.simulation.verdict)
+
+
+METRIC_COLUMNS = ("ise", "offset", "offset_pct", "e_final", "e_tail_max", "u_peak",
+                  "overshoot_pct", "settling_time", "bad_rc")  # the numbers of a run
+SUMMARY_COLUMNS = ("status", "verdict", *METRIC_COLUMNS)

@@ -25,7 +25,8 @@ Rows whose true parameters differ from the file's run the C plant's generic vari
 with `ftcgen simulate` to rounding); --exact-plant folds each sample as `simulate` does
 (SymPy per sample, slower) so every noise-free row reproduces bit for bit.
 
-Exit 0; 1 when --fail-if is given and a run fails (diverged, or beyond a rule); 2 bad input;
+Exit 0; 1 when a run fails (its verdict is not ok, docs/verdicts.md, or it is beyond a --fail-if
+rule); 2 bad input;
 128 + signal when interrupted (what finished is written, marked partial)."""
 
 

@@ -5,11 +5,11 @@
         [--out runs.csv|runs.parquet] [--json summary.json] [--plot hist.png] [--fail-if 'ise>1e-4']
 
 One row per run: the design point's grid values, the sample index, the varied values,
-the metrics of ``batch.summarize`` and ``diverged`` (and ``failed`` with ``--fail-if``).
+the metrics of ``batch.summarize`` (its ``verdict`` too) and ``diverged`` (and ``failed`` with ``--fail-if``).
 The summary, per design point: for each metric mean, std, p5/p50/p95/p99 over the
 runs where it is defined and the worst run with the ``ftcgen simulate`` line that
-reproduces it; the failure fraction (diverged, or beyond a ``--fail-if`` rule) with
-its 95 % Wilson score interval. Exit 1 when ``--fail-if`` is given and a run fails;
+reproduces it; the runs of each verdict; the failure fraction (a verdict other than ok,
+or beyond a ``--fail-if`` rule) with its 95 % Wilson score interval. Exit 1 when a run fails;
 interrupted (Ctrl-C), what finished is written, marked partial, and the exit is 128 + signal.
 """
 
@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 
 from ftcgen.codegen.lower_plant import SIM_METRICS, SIM_STATUS
 from ftcgen.codegen.writer import check_target, commit_files
-from ftcgen.errors import InputError
+from ftcgen.errors import CheckFailed, InputError
 from ftcgen.sim.batch import SimConfig, build_batch, make_cases, summarize
 from ftcgen.sim.metric_table import metric_label, metric_unit
 from ftcgen.sim.montecarlo_run import Outcome, check_scheduler, run_distributed
@@ -37,6 +37,7 @@ from ftcgen.sim.stiffness import tell
 from ftcgen.sim.montecarlo_spec import FAIL_METRICS, Plan, plan
 from ftcgen.sim.simulate import json_text
 from ftcgen.sim.sweep_grid import point_label
+from ftcgen.sim.verdict import Verdict
 
 Z95 = 1.959963984540054  # the 97.5 % point of the standard normal
 WORST_BY_MAGNITUDE = ("offset", "offset_pct", "e_final")  # signed: the worst is the largest |value|
@@ -63,25 +64,27 @@ class Result:
     outcome: Outcome
     table: dict[str, NDArray[np.float64]]  # metric -> value per run (NaN: undefined or not run)
     diverged: NDArray[np.bool_]
-    failed: NDArray[np.bool_]
+    failed: NDArray[np.bool_]  # the verdict is not ok, or a --fail-if rule holds
     exact_plant: bool
+    verdicts: NDArray[np.str_] | None = None  # per run: ftcgen.sim.verdict's value ('' for a run not finished)
 
 
 def collect(p: Plan, outcome: Outcome, exact_plant: bool = False) -> Result:
-    """``summarize`` of every finished run, as columns; diverged and failed flags."""
+    """``summarize`` of every finished run, as columns; its verdict, diverged and failed flags."""
     table = {m: np.full(p.runs, np.nan) for m in FAIL_METRICS}
-    status = outcome.metrics[:, SIM_METRICS.index("status")]
+    verdicts = np.full(p.runs, "", dtype=object)
     for r in np.nonzero(outcome.done)[0]:
         row = summarize(p.model, p.config, outcome.metrics[r])
+        verdicts[r] = row["verdict"]
         for m in FAIL_METRICS:
             value = row[m]
             if isinstance(value, float):
                 table[m][r] = value
-    diverged = outcome.done & (status == SIM_STATUS["DIVERGED"])
-    failed = diverged.copy()
+    diverged = outcome.done & (verdicts == Verdict.DIVERGED.value)
+    failed = outcome.done & (verdicts != Verdict.OK.value)
     for rule in p.rules:
         failed |= outcome.done & rule.fails(table[rule.metric])
-    return Result(p, outcome, table, diverged, failed, exact_plant)
+    return Result(p, outcome, table, diverged, failed, exact_plant, verdicts.astype(str))
 
 
 def _stats(result: Result, runs: NDArray[np.int64], metric: str) -> dict[str, Any] | None:
@@ -101,6 +104,12 @@ def _stats(result: Result, runs: NDArray[np.int64], metric: str) -> dict[str, An
     return out
 
 
+def _counts(result: Result, runs: NDArray[np.int64]) -> dict[str, int]:
+    """Runs of each verdict among ``runs`` (every verdict named)."""
+    found = result.verdicts[runs] if result.verdicts is not None else np.array([], dtype=str)
+    return {v.value: int(np.sum(found == v.value)) for v in Verdict}
+
+
 def summary(result: Result) -> dict[str, Any]:
     """The JSON summary: the set-up, then per design point the failure fraction and every metric's statistics."""
     p, o = result.plan, result.outcome
@@ -112,7 +121,7 @@ def summary(result: Result) -> dict[str, Any]:
         point = {} if p.grid is None else {a.key: a.labels[i] for a, i in zip(p.grid.axes, p.grid.points[d])}
         metrics = {m: s for m in FAIL_METRICS if (s := _stats(result, runs, m)) is not None}
         designs.append({"point": point, "runs": int(runs.size), "diverged": int(result.diverged[runs].sum()),
-                        "failures": failures, "failure_fraction": failures / runs.size if runs.size else None,
+                        "verdicts": _counts(result, runs), "failures": failures, "failure_fraction": failures / runs.size if runs.size else None,
                         "wilson95": list(wilson(failures, int(runs.size))), "metrics": metrics})
     return {
         "file": str(p.path), "set": list(p.sets), "samples": p.samples, "seed": p.seed, "designs_count": p.points,
@@ -139,9 +148,11 @@ def summary_text(s: dict[str, Any]) -> str:
         head = f"design {', '.join(f'{k}={v}' for k, v in d['point'].items())}: " if d["point"] else ""
         lo, hi = d["wilson95"]
         frac = "n/a" if d["failure_fraction"] is None else f"{100 * d['failure_fraction']:.3g}%"
-        rules = f", {d['failures'] - d['diverged']} beyond {' or '.join(s['fail_if'])}" if s["fail_if"] else ""
+        counts = d.get("verdicts") or {"diverged": d["diverged"]}
+        not_ok = sum(n for name, n in counts.items() if name != Verdict.OK.value)
+        rules = f", {d['failures'] - not_ok} more beyond {' or '.join(s['fail_if'])}" if s["fail_if"] else ""
         lines.append(f"{head}failures {d['failures']} of {d['runs']} ({frac}; 95% Wilson {100 * lo:.3g}%..{100 * hi:.3g}%): "
-                     f"{d['diverged']} diverged{rules}")
+                     + ", ".join(f"{n} {name}" for name, n in counts.items() if name != Verdict.OK.value) + rules)
         if s["designs_count"] > 1 or not d["metrics"]:
             continue
         units = s.get("units", {})
@@ -174,6 +185,8 @@ def columns(result: Result) -> dict[str, list[Any]]:
         cols["noise_seed"] = [int(p.noise_seeds[int(r) % p.samples]) for r in runs]
     status = {v: k.lower() for k, v in SIM_STATUS.items()}
     cols["status"] = [status.get(int(o.metrics[r, 0]), "?") for r in runs]
+    if result.verdicts is not None:
+        cols["verdict"] = [str(result.verdicts[r]) for r in runs]
     for m in FAIL_METRICS:
         cols[m] = [None if math.isnan(x) else float(x) for x in result.table[m][runs]]
     cols["diverged"] = [bool(x) for x in result.diverged[runs]]
@@ -300,4 +313,9 @@ def montecarlo_main(args: Any) -> int:
         print(target)
     if result.outcome.partial:
         return 128 + (result.outcome.signum or 2)
-    return 1 if result.plan.rules and bool(result.failed.any()) else 0
+    failures = int(result.failed.sum())
+    if failures:  # exit 1, one line: the counts are in the summary above
+        counts = _counts(result, np.nonzero(result.outcome.done)[0])
+        raise CheckFailed("montecarlo", f"{failures} of {int(result.outcome.done.sum())} runs failed ("
+                                        + ", ".join(f"{n} {k}" for k, n in counts.items()) + ")")
+    return 0

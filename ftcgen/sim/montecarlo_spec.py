@@ -40,7 +40,7 @@ from ftcgen.frontend.parse import apply_overrides, read_tree
 from ftcgen.frontend.readers import real_number
 from ftcgen.model import Model, ReferenceKind
 from ftcgen.pipeline import model_from_tree
-from ftcgen.sim.batch import SUMMARY_COLUMNS, SimConfig, default_rows, sim_config
+from ftcgen.sim.batch import METRIC_COLUMNS, SimConfig, default_rows, sim_config
 from ftcgen.sim.simulate import run_ticks
 from ftcgen.sim.stiffness import resolve, resolve_runs
 from ftcgen.sim.sweep_grid import Binding, Grid, bind_key, build_grid, plant_key
@@ -57,7 +57,7 @@ NOT_PER_RUN = (
      "the same for every run (compiled into the C plant, or the run's length)"),
 )
 ALL_PARAMETERS = "simulation.parameters.*"
-FAIL_METRICS = tuple(c for c in SUMMARY_COLUMNS if c != "status")
+FAIL_METRICS = METRIC_COLUMNS
 SETPOINT_METRICS = ("overshoot_pct", "settling_time", "offset_pct")
 _RULE = re.compile(r"\s*([a-z_]+)\s*(>=|<=|>|<)\s*(.+?)\s*\Z")
 

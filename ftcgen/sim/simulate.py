@@ -22,6 +22,7 @@ from ftcgen.sim.closedloop import Trace, run
 from ftcgen.sim.metric_table import metric_unit
 from ftcgen.sim.progress import TickProgress
 from ftcgen.sim.stiffness import MIN_AUTO, recheck, resolve, tell
+from ftcgen.sim.verdict import Judgement, judge
 from ftcgen.sim.estimators import firmware_controller
 
 
@@ -51,13 +52,19 @@ def _count(steps: float) -> str:
 def simulate_model(model: Model, source: str = "", progress: bool = False) -> Trace:
     """Run the model's ``simulation:`` section with the controller its ``law`` selects.
 
-    Within the budget of :func:`run_ticks`; a run that diverges (the true state is no
-    longer finite) is :class:`CheckFailed` naming the tick, never NaN in the output.
-    The substeps are resolved first (``ftcgen.sim.stiffness``); its note or warning goes
-    to stderr (naming ``source``) after a run that succeeded, or into the divergence message.
-    ``progress``: a bar with ETA on a terminal's stderr once the run is projected past
-    two seconds (``sim.progress.TickProgress``).
+    Within the budget of :func:`run_ticks`. A run whose true state stops being finite
+    ends there (``Trace.diverged_at``; its verdict is diverged, ``ftcgen.sim.verdict``),
+    never with NaN in the output. The substeps are resolved first (``ftcgen.sim.stiffness``);
+    its note or warning goes to stderr (naming ``source``). ``progress``: a bar with ETA
+    on a terminal's stderr once the run is projected past two seconds (``sim.progress.TickProgress``).
     """
+    trace, line = simulate_run(model, progress)
+    tell(line, source or model.name)
+    return trace
+
+
+def simulate_run(model: Model, progress: bool = False) -> tuple[Trace, str | None]:
+    """:func:`simulate_model` without telling: the run and the stiffness guard's line (or None)."""
     if model.reference.kind is ReferenceKind.EXTERNAL:
         raise InputError("reference", "simulate needs the reference in the file, not external")
     run_ticks(model)
@@ -75,19 +82,26 @@ def simulate_model(model: Model, source: str = "", progress: bool = False) -> Tr
     finally:
         if bar is not None:
             bar.close()
-    if line is None:  # the states the run visited, which neither x0 nor x*(t) may have touched
+    if line is None and len(trace.x):  # the states the run visited, which neither x0 nor x*(t) may have touched
         line = recheck(model, trace.x, trace.acting)
-    if trace.diverged_at is not None:
-        k = trace.diverged_at
-        hint = "" if line is None else f" ({line})"  # a failure is one line: the guard's goes with it
-        raise CheckFailed("simulate", f"the closed loop diverged at tick {k} (t = {k / model.controller.rate_hz:g} s): "
-                                      f"the true state is no longer finite{hint}")
-    tell(line, source or model.name)
-    return trace
+    return trace, line
+
+
+def run_judgement(model: Model, trace: Trace) -> Judgement:
+    """The verdict of a run of ``model`` with the thresholds of its ``simulation:`` section."""
+    return judge(trace, model.simulation.verdict)
+
+
+def verdict_failure(command: str, judgement: Judgement, line: str | None = None) -> CheckFailed:
+    """The one-line failure (exit 1) of a run whose verdict is not ok; the stiffness guard's line goes with it."""
+    hint = "" if line is None else f" ({line})"
+    return CheckFailed(command, f"verdict {judgement.verdict.value}: {judgement.reason}{hint}")
 
 
 def trace_metrics(model: Model, trace: Trace) -> dict[str, Any]:
-    """The indexes of ``ftcgen.sim.metrics`` of a recorded run, by name."""
+    """The indexes of ``ftcgen.sim.metrics`` of a recorded run, by name (None for a run of fewer than 2 ticks)."""
+    if len(trace.t) < 2:  # diverged at once: no index has a number
+        return {k: None for k in metrics.Metrics.__dataclass_fields__}
     setpoint = float(trace.xstar[-1, 0]) if model.reference.kind is ReferenceKind.CONSTANT else None
     result = metrics.compute(trace.t, trace.y, trace.xstar[:, 0], trace.u, setpoint=setpoint,
                              period=metrics.reference_period(model))
@@ -104,6 +118,7 @@ def result_json(model: Model, trace: Trace, overrides: Sequence[str]) -> dict[st
                    "units": {"metrics": {k: metric_unit(k, model) for k in metrics.Metrics.__dataclass_fields__},
                              "t": model.units.time, "y": model.units.unit(model.states[0]),
                              "u": model.units.unit(model.input)}},
+        "verdict": run_judgement(model, trace).as_dict(),
         "metrics": trace_metrics(model, trace),
         "t": trace.t.tolist(),
         "y": trace.y.tolist(),

@@ -4,11 +4,13 @@
                  [--jobs N] [--out results.csv] [--plot heatmap.png] [--metric ise] [--set key=value ...]
 
 The grid syntax and its keys are ``sweep_grid``'s, the runs ``sweep_run``'s. This is
-the output: the CSV has the grid keys, then ``SUMMARY_COLUMNS`` (status, ISE over the
+the output: the CSV has the grid keys, then ``SUMMARY_COLUMNS`` (status, the run's verdict
+(``ftcgen.sim.verdict``: ok, diverged, limit-cycle or offset), ISE over the
 last period or second, offset = mean error over the last 10 %, final and peak error
 there, peak |u|, and overshoot / settling time for a set-point; the definitions of
-``ftcgen.sim.metrics``), one row per point, first key slowest; a summary line names
-the point with the lowest ``--metric``, and ``--plot`` draws it over a 2-D grid.
+``ftcgen.sim.metrics``), one row per point, first key slowest; a summary line counts
+the points of each verdict and names the ok point with the lowest ``--metric``, and
+``--plot`` draws it over a 2-D grid. Exit 1 when a point's verdict is not ok.
 
 Interrupted (Ctrl-C, SIGTERM), the runs that finished are written as on success (the
 CSV holds their rows only, the heatmap shows the rest as not run) and the summary line
@@ -23,15 +25,16 @@ import signal
 import sys
 import tempfile
 from pathlib import Path
-from typing import Sequence
+from typing import Mapping, Sequence
 
 from ftcgen.codegen.writer import check_target, commit_files
-from ftcgen.errors import InputError, check_limit, clean, shown
-from ftcgen.sim.batch import SUMMARY_COLUMNS
+from ftcgen.errors import CheckFailed, InputError, check_limit, clean, shown
+from ftcgen.sim.batch import METRIC_COLUMNS, SUMMARY_COLUMNS
 from ftcgen.sim.metric_table import metric_unit
 from ftcgen.sim.plots import plot_heatmap, pyplot
 from ftcgen.sim.sweep_grid import parse_grid, point_label
 from ftcgen.sim.sweep_run import SweepResult, sweep
+from ftcgen.sim.verdict import Verdict
 
 
 def csv_text(result: SweepResult) -> str:
@@ -50,19 +53,29 @@ def _cell(value: float | str | None) -> str:
 
 
 def best_line(result: SweepResult, metric: str) -> str:
-    scored = [(v, k) for k, r in enumerate(result.rows) if isinstance(v := r[metric], float)]
+    """The point with the lowest ``metric`` among those whose verdict is ok (a diverged run ranks nothing)."""
+    scored = [(v, k) for k, r in enumerate(result.rows) if isinstance(v := r[metric], float) and r["verdict"] == "ok"]
     if not scored:
-        return f"no run has a finite {metric}"
+        return f"no ok run has a finite {metric}"
     value, k = min(scored)
     unit = metric_unit(metric, result.model)
     return f"lowest {metric}: {value:.6g}{' ' + unit if unit else ''} at {point_label(result.axes, result.points[k])}"
+
+
+def verdict_counts(rows: Sequence[Mapping[str, object]]) -> dict[str, int]:
+    """Runs per verdict, every verdict named (0 included), in the order of ``Verdict``."""
+    return {v.value: sum(1 for r in rows if r["verdict"] == v.value) for v in Verdict}
+
+
+def verdict_counts_text(counts: Mapping[str, int]) -> str:
+    return "verdicts: " + ", ".join(f"{n} {name}" for name, n in counts.items())
 
 
 def summary_line(result: SweepResult, metric: str) -> str:
     """Runs, time, rate and the best point; ``PARTIAL: ...`` first when interrupted."""
     runs = len(result.rows)
     line = (f"{runs} runs in {result.seconds:.2f} s ({runs / max(result.seconds, 1e-9):,.0f} runs/s, "
-            f"{result.jobs} job(s)); {best_line(result, metric)}")
+            f"{result.jobs} job(s)); {verdict_counts_text(verdict_counts(result.rows))}; {best_line(result, metric)}")
     if not result.partial:
         return line
     name = signal.Signals(result.signum).name if result.signum else "a signal"
@@ -74,8 +87,8 @@ def sweep_main(path: Path, grid: Sequence[str], sets: Sequence[str], jobs: int, 
                plot: Path | None, metric: str, scheduler: str | None = None) -> int:
     """The CLI; the exit code (0, or 128 + signal when interrupted: the finished rows are written)."""
     # Outputs are checked first, then the runs, then the CSV (file or stdout) and the heatmap as one transaction.
-    if metric not in SUMMARY_COLUMNS or metric == "status":
-        raise InputError("--metric", f"must be one of {', '.join(c for c in SUMMARY_COLUMNS if c != 'status')}, got {shown(metric)}")
+    if metric not in METRIC_COLUMNS:
+        raise InputError("--metric", f"must be one of {', '.join(METRIC_COLUMNS)}, got {shown(metric)}")
     for flag, target in (("--out", out), ("--plot", plot)):
         if target is not None:
             check_target(target, flag)
@@ -97,12 +110,18 @@ def sweep_main(path: Path, grid: Sequence[str], sets: Sequence[str], jobs: int, 
             plot_heatmap(result, metric, staged)
             outputs[plot] = staged.read_bytes()
     commit_files(outputs, "--out" if out is not None else "--plot")
+    failing = not result.partial and any(r["verdict"] != Verdict.OK.value for r in result.rows)
     if out is not None:
         print(clean(str(out), 4096))
         print(summary)
     else:
         sys.stdout.write(text)
-        print(summary, file=sys.stderr)
+        if not failing:  # else the summary is the failure's one line
+            print(summary, file=sys.stderr)
     if plot is not None:
         print(clean(str(plot), 4096))
-    return 128 + result.signum if result.partial and result.signum else 0
+    if result.partial and result.signum:
+        return 128 + result.signum
+    if failing:  # exit 1: some point ran, but not ok
+        raise CheckFailed("sweep", f"not every point is ok: {summary}")
+    return 0

@@ -289,7 +289,10 @@ typedef struct {
     size_t delay; /* ticks from a computed u to the period it acts on */
     double ring[CHAIN6_SIM_RING]; /* u of tick k at k % RING */
     double y0, y_min, y_max, r, e, last_outside, sum_e2, sum_e, e_max, u_peak;
-    size_t bad_rc;
+    double u_lo, u_hi; /* the run's u_limits (at_limit) */
+    double sw_lo, sw_hi, sw_ext; /* the swing count's extremes (ftcgen.sim.verdict.count_swings) */
+    int sw_dir; /* 0 until the first move past cfg->swing, then +1 rising or -1 falling */
+    size_t bad_rc, at_limit, swings;
     double *metrics, *trace;
     int status, live; /* live: gains accepted and the state still finite */
     int entered; /* the output has been in the settling band (set-point ISE) */
@@ -386,7 +389,11 @@ static void chain6_sim_start(chain6_sim_lane *ln, const chain6_sim_config *cfg,
     ln->last_outside = -1.0;
     ln->entered = 0;
     ln->sum_e2 = ln->sum_e = ln->e_max = ln->u_peak = 0.0;
-    ln->bad_rc = 0u;
+    ln->bad_rc = ln->at_limit = ln->swings = 0u;
+    ln->u_lo = gains[CHAIN6_N + 2];
+    ln->u_hi = gains[CHAIN6_N + 3];
+    ln->sw_lo = ln->sw_hi = ln->sw_ext = 0.0;
+    ln->sw_dir = 0;
     ln->status = CHAIN6_SIM_OK;
     ln->live = 1;
     (void)chain6_init(&ln->ctrl); /* the grid point's set below decides */
@@ -402,6 +409,39 @@ static void chain6_sim_start(chain6_sim_lane *ln, const chain6_sim_config *cfg,
         ln->status = CHAIN6_SIM_EPARAM;
         ln->live = 0;
         chain6_sim_nan_rows(trace, 0u, cfg->ticks);
+    }
+}
+
+/* u sits at a finite limit (ftcgen.sim.verdict.at_limit); an infinite one is never met. */
+static int chain6_sim_at_limit(const chain6_sim_lane *ln, const chain6_sim_config *cfg, double u)
+{
+    return (isfinite(ln->u_hi) && u >= ln->u_hi - cfg->slack * fabs(ln->u_hi))
+        || (isfinite(ln->u_lo) && u <= ln->u_lo + cfg->slack * fabs(ln->u_lo));
+}
+
+/* One tail sample of the swing count: ftcgen.sim.verdict.count_swings, one step at a time. */
+static void chain6_sim_swing(chain6_sim_lane *ln, const chain6_sim_config *cfg, int first)
+{
+    const double e = ln->e;
+    if (first) {
+        ln->sw_lo = ln->sw_hi = ln->sw_ext = e;
+        ln->sw_dir = 0;
+    } else if (ln->sw_dir == 0) {
+        ln->sw_lo = e < ln->sw_lo ? e : ln->sw_lo;
+        ln->sw_hi = e > ln->sw_hi ? e : ln->sw_hi;
+        if (e - ln->sw_lo > cfg->swing) {
+            ln->sw_dir = 1;
+            ln->sw_ext = e;
+        } else if (ln->sw_hi - e > cfg->swing) {
+            ln->sw_dir = -1;
+            ln->sw_ext = e;
+        }
+    } else if ((double)ln->sw_dir * (e - ln->sw_ext) > 0.0) {
+        ln->sw_ext = e;
+    } else if ((double)ln->sw_dir * (ln->sw_ext - e) > cfg->swing) {
+        ln->sw_dir = -ln->sw_dir;
+        ln->sw_ext = e;
+        ++ln->swings;
     }
 }
 
@@ -452,6 +492,8 @@ static void chain6_sim_tick(chain6_sim_lane *ln, const chain6_sim_config *cfg, s
     if (k >= cfg->ticks - cfg->tail_ticks) {
         ln->sum_e += ln->e;
         ln->e_max = fabs(ln->e) > ln->e_max ? fabs(ln->e) : ln->e_max;
+        ln->at_limit += chain6_sim_at_limit(ln, cfg, u) ? 1u : 0u;
+        chain6_sim_swing(ln, cfg, k == cfg->ticks - cfg->tail_ticks);
     }
     if (ln->trace != NULL) {
         double *row = ln->trace + k * CHAIN6_SIM_NT;
@@ -502,6 +544,8 @@ static void chain6_sim_finish(const chain6_sim_lane *ln, const chain6_sim_config
         metrics[CHAIN6_SIM_M_E_FINAL] = ln->e;
         metrics[CHAIN6_SIM_M_E_TAIL_MAX] = ln->e_max;
         metrics[CHAIN6_SIM_M_LAST_OUTSIDE] = ln->last_outside;
+        metrics[CHAIN6_SIM_M_AT_LIMIT] = (double)ln->at_limit;
+        metrics[CHAIN6_SIM_M_SWINGS] = (double)ln->swings;
     }
 }
 

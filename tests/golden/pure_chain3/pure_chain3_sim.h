@@ -16,7 +16,7 @@
 #define PURE_CHAIN3_SIM_NP 9 /* plant row per run: true values, disturbance scales, input gain, bias, delay, noise sd per state */
 #define PURE_CHAIN3_SIM_NS 3 /* float literals of the exact right-hand side per run */
 #define PURE_CHAIN3_SIM_NG (PURE_CHAIN3_N + 4) /* gains per run: k1..kn, tau, ell, u_min, u_max */
-#define PURE_CHAIN3_SIM_NM 12 /* result slots per run */
+#define PURE_CHAIN3_SIM_NM 14 /* result slots per run */
 #define PURE_CHAIN3_SIM_NT (2 * PURE_CHAIN3_N + 3) /* trace columns per tick: x, measured, u, r, rc */
 #define PURE_CHAIN3_SIM_M_STATUS 0
 #define PURE_CHAIN3_SIM_M_BAD_RC 1
@@ -30,6 +30,8 @@
 #define PURE_CHAIN3_SIM_M_E_TAIL_MAX 9
 #define PURE_CHAIN3_SIM_M_U_PEAK 10
 #define PURE_CHAIN3_SIM_M_LAST_OUTSIDE 11
+#define PURE_CHAIN3_SIM_M_AT_LIMIT 12
+#define PURE_CHAIN3_SIM_M_SWINGS 13
 #define PURE_CHAIN3_SIM_OK 0
 #define PURE_CHAIN3_SIM_EPARAM 1
 #define PURE_CHAIN3_SIM_DIVERGED 2
@@ -40,6 +42,8 @@ typedef struct {
     size_t ise_ticks;  /* ISE over the last ise_ticks ticks (1 <= . <= ticks)        */
     size_t tail_ticks; /* offset and e_tail_max over the last tail_ticks ticks       */
     double band;       /* settling band as a fraction of |r - y0|                    */
+    double swing;      /* verdict: a reversal of r - y by more than this is a swing  */
+    double slack;      /* verdict: u within slack * |limit| of a limit sits at it   */
     int ise_from_band; /* set-point: ISE from the first tick in the band instead    */
 } pure_chain3_sim_config;
 
