@@ -113,13 +113,19 @@ def test_an_internal_defect_is_exit_3_and_one_line(capsys, monkeypatch, tmp_path
     assert not (tmp_path / "o").exists()
 
 
-def test_a_diverging_simulation_is_exit_1_and_writes_nothing(tmp_path: Path, capsys) -> None:
+def test_a_diverging_simulation_is_exit_1_with_its_verdict(tmp_path: Path, capsys) -> None:
+    """A run whose state overflows is a result, not bad input: the JSON holds it up to there, with its verdict."""
+    import json
+
     out = tmp_path / "run.json"
     rc = main(["simulate", str(ROOT / "sea.yaml"), "--json", str(out), "--set", "controller.u_limits=null",
                "--set", "controller.rate_hz=20", "--set", "controller.law=pd", "--set", "controller.kp=1e6",
                "--set", "controller.kd=1e3", "--set", "sensors=null"])  # 50 Hz low-pass: above 20 Hz's Nyquist
-    _one_line(capsys, 1, rc, "sea.yaml: simulate: the closed loop diverged at tick ", "(t = ")
-    assert not out.exists()
+    err = _one_line(capsys, 1, rc, "sea.yaml: simulate: verdict diverged: the true state is not finite at tick ", "(t = ")
+    tick = int(err.split("at tick ")[1].split()[0])
+    data = json.loads(out.read_text())
+    assert data["verdict"]["verdict"] == "diverged" and f"tick {tick}" in data["verdict"]["reason"]
+    assert len(data["t"]) == tick and all(v is None or abs(v) < float("inf") for v in data["y"])
 
 
 def test_json_is_strict(tmp_path: Path, capsys) -> None:

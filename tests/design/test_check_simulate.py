@@ -44,7 +44,8 @@ def test_simulate_json_and_plot(tmp_path: Path, capsys: pytest.CaptureFixture[st
                "--set", "simulation.duration=1.0"])
     assert rc == 0, capsys.readouterr().err
     data = json.loads(out.read_text())
-    assert set(data) == {"config", "metrics", "t", "y", "u", "r"}
+    assert set(data) == {"config", "verdict", "metrics", "t", "y", "u", "r"}
+    assert data["verdict"]["verdict"] == "ok" and "tolerance" in data["verdict"]["reason"]
     assert len(data["t"]) == len(data["y"]) == len(data["u"]) == len(data["r"]) == 1000
     assert data["t"][1] == pytest.approx(1e-3)
     m = data["metrics"]
@@ -57,7 +58,10 @@ def test_simulate_baseline_and_setpoint_metrics(capsys: pytest.CaptureFixture[st
     out = tmp_path / "pd.json"
     rc = main(["simulate", str(ROOT / "examples/sea_paper.yaml"), "--json", str(out), "--set", "controller.law=pd",
                "--set", "controller.kp=0.5", "--set", "controller.kd=0.01"])
-    assert rc == 0
+    # this PD rings against u_limits (68 % overshoot, never in the 2 % band): a result, written, but not ok
+    verdict = json.loads(out.read_text())["verdict"]
+    assert rc == 1 and verdict["verdict"] != "ok"
+    assert f"verdict {verdict['verdict']}: {verdict['reason']}" in capsys.readouterr().err
     m = json.loads(out.read_text())["metrics"]
     assert m["overshoot_pct"] is not None and m["offset_pct"] is not None
     assert json.loads(out.read_text())["config"]["law"] == "pd"

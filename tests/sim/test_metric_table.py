@@ -21,7 +21,10 @@ def run_simulate(tmp_path: Path, capsys: pytest.CaptureFixture[str], *sets: str)
     for item in sets:
         args += ["--set", item]
     assert main(args) == 0
-    return capsys.readouterr().out.splitlines(), json.loads(out.read_text())
+    lines = capsys.readouterr().out.splitlines()
+    data = json.loads(out.read_text())
+    assert lines[0] == f"verdict: ok ({data['verdict']['reason']})"  # the verdict first, then the table
+    return lines[1:], data
 
 
 def test_simulate_prints_every_metric_aligned_with_its_unit(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -83,6 +86,7 @@ def test_monte_carlo_and_sweep_summaries_carry_units() -> None:
     column = header.index("unit")
     assert next(line for line in lines if line.strip().startswith("ise "))[column:].startswith("rad^2 s")
     assert next(line for line in lines if line.strip().startswith("u_peak "))[column:].startswith("N m")
-    axis = Axis("controller.ell", ("150", "200"), "gains", (5,), ((150.0,), (200.0,)))
-    result = SweepResult(model, (axis,), ((0,), (1,)), ({"ise": 3e-6}, {"ise": 2e-6}), 1.0, 1)
-    assert best_line(result, "ise") == "lowest ise: 2e-06 rad^2 s at controller.ell=200"
+    axis = Axis("controller.ell", ("150", "200", "250"), "gains", (5,), ((150.0,), (200.0,), (250.0,)))
+    rows = ({"ise": 3e-6, "verdict": "ok"}, {"ise": 2e-6, "verdict": "ok"}, {"ise": 1e-9, "verdict": "limit-cycle"})
+    result = SweepResult(model, (axis,), ((0,), (1,), (2,)), rows, 1.0, 1)
+    assert best_line(result, "ise") == "lowest ise: 2e-06 rad^2 s at controller.ell=200"  # only an ok run ranks

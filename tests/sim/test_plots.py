@@ -68,7 +68,8 @@ def test_legends_name_each_law_s_own_parameters() -> None:
 
 def test_simulate_plot_states_writes_the_png(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     png = tmp_path / "run.png"
-    assert main(["simulate", str(DI), "--plot", str(png), "--plot-states", *sum((["--set", s] for s in PD), [])]) == 0
+    settled = [*PD, "simulation.duration=4"]  # at 3 s this PD is still 2.5 % short: verdict offset, exit 1
+    assert main(["simulate", str(DI), "--plot", str(png), "--plot-states", *sum((["--set", s] for s in settled), [])]) == 0
     image = matplotlib.image.imread(png)
     assert image.shape[0] > image.shape[1] > 0  # a tall figure: four panels
     capsys.readouterr()

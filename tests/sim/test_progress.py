@@ -51,7 +51,8 @@ def test_no_bar_when_stderr_is_not_a_terminal() -> None:
     done = subprocess.run([sys.executable, "-m", "ftcgen", "simulate", str(SEA), "--set", "simulation.duration=12"],
                           capture_output=True, text=True, cwd=ROOT)
     assert done.returncode == 0 and done.stderr == ""
-    assert done.stdout.splitlines()[0].split() == ["metric", "value", "unit"]
+    assert done.stdout.splitlines()[0].startswith("verdict: ok (")  # the verdict first, then the table
+    assert done.stdout.splitlines()[1].split() == ["metric", "value", "unit"]
 
 
 def _in_pty(argv: list[str]) -> bytes:

@@ -90,6 +90,10 @@ def test_numpy_and_c_use_the_resolved_substeps(tmp_path: Path, build: Callable) 
     assert not np.array_equal(run(explicit, module.new()).x, ref.x)  # type: ignore[attr-defined]
 
 
+# 10-20 ms runs: the loop is still converging (tail |e| ~2e-3 rad), so their verdict would be offset;
+# these tests are about the stiffness line, so the tolerance is the run's, set wide.
+SHORT_RUN_TOLERANCE = "simulation.tolerance=0.01"
+
 @pytest.mark.parametrize("sets, words", [
     ([*STIFF, "simulation.substeps=10"], ["warning: 10 substeps", "dq_m equation", "needs 228 substeps"]),
     (["simulation.disturbance={dq_m: -0.005*tanh(dq_m/0.001)/m_m}", "simulation.substeps=auto"],
@@ -97,7 +101,7 @@ def test_numpy_and_c_use_the_resolved_substeps(tmp_path: Path, build: Callable) 
 ])
 def test_one_line_names_the_term_and_the_substeps(sets: list[str], words: list[str],
                                                   capsys: pytest.CaptureFixture[str]) -> None:
-    sets = [*sets, "simulation.duration=0.02"]
+    sets = [*sets, "simulation.duration=0.02", SHORT_RUN_TOLERANCE]
     assert main(["simulate", str(SEA), *(x for s in sets for x in ("--set", s))]) == 0
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith(f"ftcgen: {SEA}: simulation.substeps:"), err
@@ -105,7 +109,7 @@ def test_one_line_names_the_term_and_the_substeps(sets: list[str], words: list[s
 
 
 def test_a_safe_count_says_nothing(capsys: pytest.CaptureFixture[str]) -> None:
-    sets = [*STIFF, "simulation.substeps=256", "simulation.duration=0.01"]
+    sets = [*STIFF, "simulation.substeps=256", "simulation.duration=0.01", SHORT_RUN_TOLERANCE]
     assert main(["simulate", str(SEA), *(x for s in sets for x in ("--set", s))]) == 0
     assert capsys.readouterr().err == ""
 
