@@ -232,9 +232,10 @@ def test_cli_outputs_grid_and_fail_if(cluster: str, tmp_path: Path, capsys: pyte
 def test_sweep_scheduler_matches_sweep(cluster: str, capsys: pytest.CaptureFixture[str]) -> None:
     argv = ["sweep", str(SEA), "--grid", "controller.tau=-0.1,0", "--grid", "simulation.parameters.k=0.13,0.15",
             "--set", SHORT[0]]
-    assert main(argv) == 0
+    rc = main(argv)  # 0.2 s runs: a point may not have converged yet (verdict offset, exit 1); the same on Dask
+    assert rc in (0, 1)
     plain = capsys.readouterr().out
-    assert main([*argv, "--scheduler", cluster]) == 0
+    assert main([*argv, "--scheduler", cluster]) == rc
     assert capsys.readouterr().out == plain
 
 
