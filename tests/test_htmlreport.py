@@ -196,3 +196,49 @@ def test_bad_targets_and_bad_models_are_one_line_and_write_nothing(tmp_path: Pat
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "controller.tau: must be in" in err
     assert not (tmp_path / "r.html").exists()
+
+
+def _first_in_body(html: str) -> str:
+    body = html[html.index("<body"):]
+    return body[body.index(">") + 1:].lstrip().split("\n", 1)[0]
+
+
+def test_the_closed_loop_verdict_comes_first(page: tuple[Path, str]) -> None:
+    _, html = page
+    first = _first_in_body(html)
+    assert first.startswith('<p id="run-verdict" class="banner ok">closed-loop verdict: nominal: ok (tail |e| ')
+    assert ".ok { color: #0b7a31;" in html
+
+
+def _biased(tmp_path: Path) -> Path:
+    """A bias the finite-time law cannot hold off (no integrator): the file's run ends 7 % of the step short."""
+    model = tmp_path / "biased.yaml"
+    model.write_text((ROOT / "examples" / "double_integrator.yaml").read_text()
+                     .replace("  duration: 5.0", "  duration: 5.0\n  input_bias: 5"))
+    return model
+
+
+def test_a_run_that_is_not_ok_is_red_and_first(tmp_path: Path) -> None:
+    html, context = build_page(_biased(tmp_path), firmware=False)  # the firmware section is not what this checks
+    assert context["run_verdict"]["ok"] is False
+    first = _first_in_body(html)
+    assert first.startswith('<p id="run-verdict" class="banner bad">closed-loop verdict: nominal: ok (')
+    assert "; as in the file: offset (tail |e| " in first and ".bad { color: #b3261e;" in html
+    assert re.search(r"<td class=\"num\">as in the file</td><td class=\"num\">offset</td>", html)
+    assert re.search(r"<td class=\"num\">nominal</td><td class=\"num\">ok</td>", html)
+
+
+def test_the_text_report_starts_with_the_verdict_and_fails_unless_ok(tmp_path: Path,
+                                                                     capsys: pytest.CaptureFixture[str]) -> None:
+    """What `ftcgen report FILE` prints around the firmware's markdown (measured in tests/firmware)."""
+    from ftcgen.cli import _print_with_verdict
+    from ftcgen.errors import CheckFailed
+    from ftcgen.pipeline import load_model
+
+    with pytest.raises(CheckFailed) as failed:
+        _print_with_verdict(load_model(_biased(tmp_path)), "# the report", "biased.yaml")
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("closed-loop verdict: offset (tail |e| ") and out[1] == "# the report"
+    assert failed.value.line().startswith("report: verdict offset: tail |e| ")
+    assert _print_with_verdict(load_model(ROOT / "examples" / "double_integrator.yaml"), "# ok", "di.yaml") == 0
+    assert capsys.readouterr().out.startswith("closed-loop verdict: ok (tail |e| ")

@@ -7,6 +7,8 @@ run, and the classifier's properties hold on synthetic traces.
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import math
 from pathlib import Path
@@ -224,3 +226,39 @@ def test_swing_count_is_symmetric_and_falls_with_the_band(e: list[float], band: 
     assert count_swings(a, band + 1.0) <= n <= max(0, len(e) - 2)  # a turn needs a sample after the first leg
     whole = np.round(a)  # integers: shifting them is exact, so the count must not change
     assert count_swings(whole + round(shift), band) == count_swings(whole, band)
+
+
+# ---------------------------------------------------------------- sweeps and Monte Carlo count every verdict
+
+def test_sweep_counts_each_verdict_and_ranks_only_ok_points(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "grid.csv"
+    rc = main(["sweep", str(DI), "--grid", "simulation.input_gain=1,-1", "--grid", "simulation.input_bias=0,5",
+               "--out", str(out)])
+    captured = capsys.readouterr()
+    rows = list(csv.DictReader(io.StringIO(out.read_text())))
+    verdicts = [r["verdict"] for r in rows]
+    assert verdicts[:2] == ["ok", "offset"] and verdicts[2:] == ["diverged", "diverged"]  # the sign flipped: both
+    counts = {v.value: verdicts.count(v.value) for v in Verdict}
+    line = "verdicts: " + ", ".join(f"{n} {k}" for k, n in counts.items())
+    assert rc == 1 and line in captured.out
+    assert captured.err.count("\n") == 1 and "sweep: not every point is ok: " in captured.err and line in captured.err
+    best = min(float(r["ise"]) for r in rows if r["verdict"] == "ok")
+    assert f"lowest ise: {best:.6g}" in captured.out  # a diverged point's ISE is larger anyway; an offset one's too
+
+
+def test_montecarlo_counts_each_verdict_per_design(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out, js = tmp_path / "runs.csv", tmp_path / "summary.json"
+    rc = main(["montecarlo", str(DI), "--samples", "4", "--vary", "simulation.parameters.m=rel(0.2)",
+               "--grid", "simulation.input_gain=1,-1", "--workers", "1", "--out", str(out), "--json", str(js)])
+    captured = capsys.readouterr()
+    rows = list(csv.DictReader(io.StringIO(out.read_text())))
+    designs = json.loads(js.read_text())["designs"]
+    for design in designs:
+        mine = [r for r in rows if r["simulation.input_gain"] == design["point"]["simulation.input_gain"]]
+        found = {v.value: sum(r["verdict"] == v.value for r in mine) for v in Verdict}
+        assert design["verdicts"] == found and sum(found.values()) == len(mine) == 4
+        assert design["failures"] == 4 - found["ok"] and design["diverged"] == found["diverged"]
+    # the actuator's sign flipped: every sample runs away (a failure without any --fail-if)
+    assert designs[0]["verdicts"]["ok"] == 4 and designs[1]["verdicts"]["diverged"] == 4
+    assert rc == 1 and captured.err.count("\n") == 1 and "montecarlo: 4 of 8 runs failed (4 ok, 4 diverged" in captured.err
+    assert "failures 4 of 4 (100%; 95% Wilson" in captured.out and ": 4 diverged, 0 limit-cycle, 0 offset" in captured.out
