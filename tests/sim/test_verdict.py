@@ -241,7 +241,8 @@ def test_sweep_counts_each_verdict_and_ranks_only_ok_points(tmp_path: Path, caps
     counts = {v.value: verdicts.count(v.value) for v in Verdict}
     line = "verdicts: " + ", ".join(f"{n} {k}" for k, n in counts.items())
     assert rc == 1 and line in captured.out
-    assert captured.err.count("\n") == 1 and "sweep: not every point is ok: " in captured.err and line in captured.err
+    last = captured.err.splitlines()[-1]  # after the progress bar: one line, the failure
+    assert "sweep: not every point is ok: " in last and line in last
     best = min(float(r["ise"]) for r in rows if r["verdict"] == "ok")
     assert f"lowest ise: {best:.6g}" in captured.out  # a diverged point's ISE is larger anyway; an offset one's too
 
@@ -260,5 +261,5 @@ def test_montecarlo_counts_each_verdict_per_design(tmp_path: Path, capsys: pytes
         assert design["failures"] == 4 - found["ok"] and design["diverged"] == found["diverged"]
     # the actuator's sign flipped: every sample runs away (a failure without any --fail-if)
     assert designs[0]["verdicts"]["ok"] == 4 and designs[1]["verdicts"]["diverged"] == 4
-    assert rc == 1 and captured.err.count("\n") == 1 and "montecarlo: 4 of 8 runs failed (4 ok, 4 diverged" in captured.err
+    assert rc == 1 and "montecarlo: 4 of 8 runs failed (4 ok, 4 diverged" in captured.err.splitlines()[-1]
     assert "failures 4 of 4 (100%; 95% Wilson" in captured.out and ": 4 diverged, 0 limit-cycle, 0 offset" in captured.out
