@@ -344,7 +344,7 @@ static inline int pendulum_drive_law(const pendulum_drive_derived *d, const pend
     return rc;
 }
 
-/* ---- Estimator (SPEC Sec. 9): the measured states y, the rest from derivative estimates. ---- */
+/* ---- Estimator (docs/mathematics.md, the estimator): the measured states y, the rest from derivative estimates. ---- */
 
 /* The next sample is k = 0 of every derivative estimate. */
 static void pendulum_drive_estimator_restart(pendulum_drive_estimator *e)
@@ -484,7 +484,7 @@ void pendulum_drive_reset_estimator(pendulum_drive_ctrl *c)
 void pendulum_drive_default_params(pendulum_drive_params *p)
 {
     static const pendulum_drive_params defaults = {
-        { 668706.1000000001, 27057.9, 219.0 },
+        { 668706.1, 27057.9, 219.0 },
         -0.1, 1.0, -24.0, 24.0, 0.0, { 20000.0 }
     };
     *p = defaults;
