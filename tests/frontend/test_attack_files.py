@@ -71,7 +71,7 @@ def test_simulate_targets_are_checked_before_the_run(flag: str, kind: str, tmp_p
     def no_run(*args: object) -> None:
         raise AssertionError("the long work started before the target was checked")
 
-    monkeypatch.setattr("ftcgen.sim.simulate.simulate_model", no_run)
+    monkeypatch.setattr("ftcgen.sim.simulate.simulate_run", no_run)  # what `simulate` runs
     before = snapshot(tmp_path)
     assert_one_line(run(["simulate", str(SEA), flag, str(target)]), SEA, 2, f": {flag}: ")
     assert snapshot(tmp_path) == before
