@@ -26,6 +26,7 @@ from ftcgen.design.synthesis import Design, design_gains as design
 from ftcgen.errors import InputError
 from ftcgen.frontend.parse import apply_override
 from ftcgen.frontend.yamlload import load_yaml
+from ftcgen.loopcheck import checked
 from ftcgen.model import Model
 from ftcgen.pipeline import generate_sources, load_model, model_from_tree
 from ftcgen.sim.simulate import simulate_model, trace_metrics
@@ -79,8 +80,12 @@ def generate(model: Model, directory: str | Path = "generated") -> list[Path]:
     return write_files(Path(directory), generate_sources(model)[2])
 
 
-def check(model: Model) -> DesignReport:
-    """The design analysis of ``ftcgen check``: poles, ZOH radius, lowest rate, finite time.
+def check(model: Model, run: bool = True) -> DesignReport:
+    """The design analysis of ``ftcgen check``: poles, ZOH radius, lowest rate, finite time,
+    the loop as run (estimators, delay, input gain) and a closed-loop run of the file.
+
+    ``run=False`` leaves the closed-loop run out (no C compiler needed); ``ok`` is then
+    the linear checks alone and ``report.run`` is None (docs/checks.md).
 
     Returns
     -------
@@ -88,7 +93,7 @@ def check(model: Model) -> DesignReport:
         ``ok`` is False when the CLI would exit with 1; ``continuous_poles`` are the
         closed-loop poles (rad/s) of ``feedback(ss(A, B, I, 0), Kx)``.
     """
-    return check_design(model)
+    return checked(model) if run else check_design(model)
 
 
 @dataclass(frozen=True)

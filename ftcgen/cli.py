@@ -103,9 +103,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _design(args: argparse.Namespace) -> int:
     from ftcgen.design.synthesis import design_command
+    from ftcgen.loopcheck import run_judgement
 
+    _require_compiler("design")  # every candidate is judged by its closed-loop run of the C
     print(design_command(args.file, args.set, args.closed_loop_poles, args.pattern, args.bandwidth,
-                         args.max_radius, args.output))
+                         args.max_radius, args.output, judge=run_judgement))
     return EXIT_OK
 
 
@@ -121,11 +123,15 @@ def _generate(args: argparse.Namespace) -> int:
 
 
 def _check(args: argparse.Namespace) -> int:
-    from ftcgen.design.check import check_design
+    from ftcgen.loopcheck import checked
+    from ftcgen.model import ReferenceKind
     from ftcgen.pipeline import load_model
     from ftcgen.sim.simulate import json_text
 
-    report = check_design(load_model(args.file, args.set))
+    model = load_model(args.file, args.set)
+    if model.reference.kind is not ReferenceKind.EXTERNAL:
+        _require_compiler("check")  # "passed" needs the closed-loop run of the C
+    report = checked(model)
     print(json_text(report.as_dict(), indent=2) if args.json else report.text())
     return EXIT_OK if report.ok else EXIT_CHECK_FAILED
 

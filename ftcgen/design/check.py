@@ -18,6 +18,7 @@ import numpy as np
 
 from ftcgen.design.finite_time import finite_time_converges
 from ftcgen.design.linear import continuous_closed_loop, min_stable_rate_hz, zoh_closed_loop_matrix, zoh_discretize
+from ftcgen.design.loop import min_stable_rate, run_loop
 from ftcgen.model import Model
 from ftcgen.symbolic.linearize import feedback_row, linearize
 from ftcgen.symbolic.operating import operating_point
@@ -62,6 +63,13 @@ class DesignReport:
     Ad: list[list[float]]
     Bd: list[list[float]]
     messages: list[str] = field(default_factory=list)
+    # the sampled loop as the bench and the firmware run it (ftcgen.design.loop): estimators, delay, input gain
+    run_loop: str = ""
+    run_spectral_radius: float = math.nan
+    run_min_stable_rate_hz: float = math.nan
+    # ``ok`` is ``linear_ok`` until ftcgen.loopcheck adds the short nonlinear run and ANDs its verdict in
+    linear_ok: bool = True
+    run: dict[str, Any] | None = None  # that run: duration, verdict, reason; None while not run
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -75,6 +83,11 @@ class DesignReport:
             "discrete_poles": self.discrete_poles,
             "rate_ratio": self.rate_ratio,
             "A": self.A, "B": self.B, "Kx": self.Kx, "Ad": self.Ad, "Bd": self.Bd,
+            "linear_ok": self.linear_ok,
+            "run_loop": self.run_loop,
+            "run_spectral_radius": self.run_spectral_radius,
+            "run_min_stable_rate_hz": self.run_min_stable_rate_hz,
+            "run": self.run,
         }
 
     def text(self) -> str:
@@ -88,13 +101,21 @@ class DesignReport:
         lines += [
             f"discrete poles (ZOH): {discrete}",
             f"rate / fastest pole frequency: {'-' if self.rate_ratio is None else f'{self.rate_ratio:.3g}'}",
-            f"ZOH spectral radius: {self.zoh_spectral_radius:.4g}",
-            f"lowest stable rate: {self.min_stable_rate_hz:.4g} Hz",
+            f"ZOH spectral radius (ideal loop: exact states, no delay): {self.zoh_spectral_radius:.4g}",
+            f"lowest stable rate (ideal loop): {self.min_stable_rate_hz:.4g} Hz",
+            f"{self.run_loop}",
+            f"  spectral radius: {self.run_spectral_radius:.4g}, lowest stable rate: {self.run_min_stable_rate_hz:.4g} Hz",
             f"finite-time convergence of (K, tau): {'yes' if self.finite_time else 'no'}",
+            self._run_line(),
             *self.messages,
             "design check passed" if self.ok else "design check FAILED",
         ]
         return "\n".join(lines)
+
+    def _run_line(self) -> str:
+        if self.run is None:
+            return "closed-loop run: not run (the linear checks alone)"
+        return f"closed-loop run of the file ({self.run['duration']:g} s): {self.run['verdict']} ({self.run['reason']})"
 
 
 def loop_matrices(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -114,25 +135,30 @@ def check_design(model: Model) -> DesignReport:
     discrete = np.linalg.eigvals(zoh_closed_loop_matrix(A, B, F, c.rate_hz))
     radius = float(np.max(np.abs(discrete)))
     min_rate = float(min_stable_rate_hz(A, B, F))
+    running = run_loop(model)  # what "stable" must be judged on: the loop the bench and the firmware run
+    run_radius = running.radius(c.rate_hz)
+    run_min_rate = float(min_stable_rate(running)) if continuous_ok_of(poles) else math.inf
     finite = bool(finite_time_converges(c.K, c.tau))
     infos = [_pole_info(p) for p in poles]
     fastest = max(p.natural_frequency for p in infos)
     messages = []
-    continuous_ok = bool(np.all(np.real(poles) < 0))
+    continuous_ok = continuous_ok_of(poles)
     if not continuous_ok:
         messages.append("the linearised continuous loop is unstable: change K (or use chain coordinates)")
-    if radius >= 1.0:
+    if run_radius >= 1.0:
+        what = "ZOH spectral radius" if running.ideal else "spectral radius of the loop as run"
         messages.append(
-            f"unstable at {c.rate_hz} Hz (ZOH spectral radius {radius:.3g} >= 1): the fastest pole is "
-            f"{np.min(np.real(poles)):.4g} rad/s; run at >= {min_rate:.4g} Hz, or lower ell / the gains"
+            f"unstable at {c.rate_hz} Hz ({what} {run_radius:.3g} >= 1): the fastest pole is "
+            f"{np.min(np.real(poles)):.4g} rad/s; run at >= {run_min_rate:.4g} Hz, or lower ell / the gains"
         )
     if not finite and not is_hurwitz(c.K):
         messages.append(f"K = {list(c.K)} is not Hurwitz as the chain polynomial s^n + k_n s^(n-1) + ... + k1, "
                         "so the nominal chain cannot converge for any tau: choose K from poles")
     elif not finite:
         messages.append(f"(K, tau = {c.tau:g}) does not converge in finite time from the unit sphere: move tau towards 0")
+    linear_ok = continuous_ok and run_radius < 1.0 and finite
     return DesignReport(
-        ok=continuous_ok and radius < 1.0 and finite,
+        ok=linear_ok,
         continuous_poles=[[float(p.real), float(p.imag)] for p in poles],
         zoh_spectral_radius=radius,
         min_stable_rate_hz=min_rate,
@@ -142,7 +168,14 @@ def check_design(model: Model) -> DesignReport:
         rate_ratio=float(c.rate_hz / (fastest / (2 * math.pi))) if fastest > 0 else None,
         A=A.tolist(), B=B.tolist(), Kx=Kx.tolist(), Ad=Ad.tolist(), Bd=Bd.tolist(),
         messages=messages,
+        run_loop=running.describe(), run_spectral_radius=run_radius, run_min_stable_rate_hz=run_min_rate,
+        linear_ok=linear_ok,
     )
+
+
+def continuous_ok_of(poles: np.ndarray) -> bool:
+    """Every continuous closed-loop pole strictly in the left half-plane."""
+    return bool(np.all(np.real(poles) < 0))
 
 
 def _pole_info(p: complex) -> PoleInfo:

@@ -12,9 +12,10 @@ from typing import Any
 
 from markupsafe import Markup
 
-from ftcgen.design.check import DesignReport, check_design, loop_matrices
+from ftcgen.design.check import DesignReport, loop_matrices
 from ftcgen.errors import CheckFailed
 from ftcgen.htmlreport import figures, mathml
+from ftcgen.loopcheck import checked
 from ftcgen.model import Law, Model, ReferenceKind, Simulation
 from ftcgen.sim.closedloop import Trace
 from ftcgen.sim.metric_table import metric_label
@@ -71,15 +72,19 @@ def generator_section(system: SymbolicSystem) -> dict[str, Any]:
 
 
 def design_section(model: Model) -> dict[str, Any]:
-    report: DesignReport = check_design(model)
+    report: DesignReport = checked(model)  # "passed" needs the loop as run and a closed-loop run with verdict ok
     A, B, Kx = loop_matrices(model)
     rate = model.controller.rate_hz
     poles = [[_complex(p.re, p.im), f"{p.natural_frequency:.4g}", f"{p.damping:.3f}", _g(p.time_constant, 3)]
              for p in report.poles]
     summary = [
         ["verdict", "design check passed" if report.ok else "design check FAILED"],
-        ["ZOH spectral radius at rate_hz", f"{report.zoh_spectral_radius:.4g} (stable below 1)"],
-        ["lowest stable rate", f"{report.min_stable_rate_hz:.4g} Hz"],
+        ["closed-loop run of the file", "not run (external reference)" if report.run is None else
+         f"{report.run['verdict']} ({report.run['reason']})"],
+        [report.run_loop, f"spectral radius {report.run_spectral_radius:.4g} (stable below 1), lowest stable rate "
+                          f"{report.run_min_stable_rate_hz:.4g} Hz"],
+        ["ZOH spectral radius at rate_hz (ideal loop)", f"{report.zoh_spectral_radius:.4g} (stable below 1)"],
+        ["lowest stable rate (ideal loop)", f"{report.min_stable_rate_hz:.4g} Hz"],
         ["rate / fastest pole frequency", _g(report.rate_ratio, 3)],
         ["finite-time convergence of (K, tau)", "yes" if report.finite_time else "no"],
         ["discrete poles (ZOH)", ", ".join(_complex(re_, im) for re_, im in report.discrete_poles)],

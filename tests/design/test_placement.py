@@ -69,11 +69,11 @@ def _random_plant(rng: np.random.Generator, n: int) -> dict[str, object]:
 @pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: Path(p).stem)
 def test_examples_get_the_requested_closed_loop_poles(path: Path) -> None:
     base = ftcgen.load(path)
-    fastest = max(abs(p[0] + 1j * p[1]) for p in ftcgen.check(base).continuous_poles)
+    fastest = max(abs(p[0] + 1j * p[1]) for p in ftcgen.check(base, run=False).continuous_poles)
     poles = _distinct_poles(np.random.default_rng(len(str(path))), base.n, 2.0 * fastest)
     model = ftcgen.load(path, set=["controller.K=null", "controller.poles=null", "controller.closed_loop_poles=null",
                                    f"controller.closed_loop_poles={_yaml_poles(poles)}"])
-    _assert_poles(ftcgen.check(model).continuous_poles, poles)
+    _assert_poles(ftcgen.check(model, run=False).continuous_poles, poles)
 
 
 @pytest.mark.parametrize("seed", range(15))
@@ -84,7 +84,7 @@ def test_random_plants_get_the_requested_closed_loop_poles(seed: int) -> None:
     poles = _distinct_poles(rng, n, 30.0)
     tree["controller"]["closed_loop_poles"] = _yaml_poles(poles)  # type: ignore[index]
     model = ftcgen.from_dict(tree)
-    _assert_poles(ftcgen.check(model).continuous_poles, poles)
+    _assert_poles(ftcgen.check(model, run=False).continuous_poles, poles)
 
 
 def test_repeated_poles_match_in_the_characteristic_polynomial() -> None:
@@ -98,7 +98,7 @@ def test_repeated_poles_match_in_the_characteristic_polynomial() -> None:
     lin = ftcgen.linearize(model)
     closed = np.real(np.poly(lin.A - lin.B @ lin.Kx[None, :]))
     assert np.allclose(closed, np.poly([-20, -20, -20]), rtol=1e-9)
-    for re, im in ftcgen.check(model).continuous_poles:
+    for re, im in ftcgen.check(model, run=False).continuous_poles:
         assert abs(complex(re, im) + 20) < 20 * 1e-4
 
 
@@ -115,7 +115,7 @@ def test_slow_poles_are_refused_with_the_reason() -> None:
 def test_python_control_agrees(path: Path) -> None:
     model = ftcgen.load(path)
     lin = ftcgen.linearize(model)
-    report = ftcgen.check(model)
+    report = ftcgen.check(model, run=False)
     n = model.n
     loop = control.feedback(control.ss(lin.A, lin.B, np.eye(n), np.zeros((n, 1))), lin.Kx[None, :])
     _assert_poles(report.continuous_poles, list(control.poles(loop)))
@@ -134,14 +134,15 @@ def test_python_control_agrees(path: Path) -> None:
 def test_bandwidth_max_is_stable_at_the_rate_with_the_stated_radius(pattern: Pattern) -> None:
     model = ftcgen.load(ROOT / "sea.yaml")
     best = fastest_design(model, pattern, max_radius=0.9)
-    report = ftcgen.check(best.model)
-    assert report.zoh_spectral_radius <= 0.9 + 1e-12
-    assert report.zoh_spectral_radius > 0.9 - 1e-3  # the search ends at the boundary, not anywhere below it
+    report = ftcgen.check(best.model, run=False)
+    # --max-radius bounds the loop as run (sea.yaml: the C's difference estimator with its 50 Hz low-pass)
+    assert report.run_spectral_radius <= 0.9 + 1e-12
+    assert report.run_spectral_radius > 0.9 - 1e-3  # the search ends at the boundary, not anywhere below it
     lin = ftcgen.linearize(best.model)
     closed = np.real(np.poly(lin.A - lin.B @ lin.Kx[None, :]))
     assert np.allclose(closed, np.real(np.poly(best.poles)), rtol=1e-8)  # repeated poles: compare polynomials
     faster = [p * 1.05 for p in best.poles]
-    assert ftcgen.check(ftcgen.design(model, closed_loop_poles=faster).model).zoh_spectral_radius > 0.9
+    assert ftcgen.check(ftcgen.design(model, closed_loop_poles=faster).model, run=False).run_spectral_radius > 0.9
 
 
 def test_patterns_are_what_their_names_say() -> None:
