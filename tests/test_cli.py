@@ -74,7 +74,8 @@ def _one_line(capsys, rc_expected: int, rc: int, *needles: str) -> str:
     return err
 
 
-@pytest.mark.parametrize("command", [["simulate"], ["sweep", "--grid", "controller.tau=-0.1,0"]])
+@pytest.mark.parametrize("command", [["simulate"], ["sweep", "--grid", "controller.tau=-0.1,0"], ["check"],
+                                     ["design", "--pattern", "bessel", "--bandwidth", "max"]])
 def test_missing_c_compiler_is_one_line(command: list[str], tmp_path: Path, capsys, monkeypatch) -> None:
     monkeypatch.setenv("PATH", str(tmp_path))  # an empty directory: no gcc anywhere
     rc = main([command[0], str(ROOT / "sea.yaml"), *command[1:]])
@@ -159,7 +160,7 @@ def test_a_missing_python_package_is_one_line(capsys, monkeypatch) -> None:
     for name in [m for m in sys.modules if m == "scipy" or m.startswith("scipy.")]:
         monkeypatch.delitem(sys.modules, name)
     monkeypatch.setitem(sys.modules, "scipy", None)  # import scipy -> ModuleNotFoundError
-    for name in [m for m in sys.modules if m.startswith("ftcgen.design")]:
+    for name in [m for m in sys.modules if m.startswith(("ftcgen.design", "ftcgen.loopcheck"))]:
         monkeypatch.delitem(sys.modules, name)
     rc = main(["check", str(ROOT / "sea.yaml")])
     _one_line(capsys, 2, rc, "sea.yaml: check: needs the Python package scipy")
