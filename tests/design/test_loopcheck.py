@@ -27,7 +27,7 @@ def test_check_fails_a_run_that_limit_cycles_although_the_ideal_loop_is_stable(
     assert main(["check", str(PENDULUM), "--set", FASTEST]) == 1
     text = capsys.readouterr().out
     assert "design check passed" not in text and text.rstrip().endswith("design check FAILED")
-    assert "closed-loop run of the file (2 s): limit-cycle" in text
+    assert "closed-loop run of the file (1 s): limit-cycle" in text
 
 
 def test_check_passes_when_the_run_is_ok(capsys: pytest.CaptureFixture[str]) -> None:

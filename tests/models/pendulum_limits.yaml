@@ -17,4 +17,4 @@ controller:
   rate_hz: 1000
   u_limits: [-2, 2]
 simulation:
-  duration: 2.0
+  duration: 1.0
