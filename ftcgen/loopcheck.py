@@ -58,7 +58,7 @@ def checked(model: Model) -> DesignReport:
     report = check_design(model)
     run = closed_loop_run(model)
     if run is None:
-        messages = [*report.messages, "no closed-loop run: the reference is external (the linear checks alone)"]
+        messages = [*report.messages, "the reference is external, so there is no closed-loop run to judge"]
         return dataclasses.replace(report, messages=messages)
     messages = list(report.messages)
     if not run["ok"]:

@@ -114,7 +114,7 @@ class DesignReport:
 
     def _run_line(self) -> str:
         if self.run is None:
-            return "closed-loop run: not run (the linear checks alone)"
+            return "closed-loop run: none (passed covers the linear checks alone)"
         return f"closed-loop run of the file ({self.run['duration']:g} s): {self.run['verdict']} ({self.run['reason']})"
 
 

@@ -36,6 +36,13 @@ def test_check_passes_when_the_run_is_ok(capsys: pytest.CaptureFixture[str]) -> 
     assert report["ok"] is True and report["run"]["verdict"] == "ok"
 
 
+def test_check_of_an_external_reference_says_there_is_no_run(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["check", str(PENDULUM), "--set", "reference=external", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["run"] is None and report["linear_ok"] is True
+    assert any("no closed-loop run" in m for m in report["messages"])
+
+
 def test_check_judges_the_loop_with_the_files_estimators(capsys: pytest.CaptureFixture[str]) -> None:
     """Backward-difference velocities make the paper's loop radius 1.31, and check prints that loop."""
     sets = ["--set", "simulation.estimate_velocity={dq_l: {of: q_l}, dq_m: {of: q_m}}"]
