@@ -18,10 +18,8 @@ import dataclasses
 from typing import Any
 
 from ftcgen.design.check import DesignReport, check_design
-from ftcgen.errors import CheckFailed
 from ftcgen.model import Law, Model, ReferenceKind
-from ftcgen.sim.simulate import simulate_model
-from ftcgen.sim.verdict import Verdict, judge
+from ftcgen.sim.simulate import run_judgement as judged_trace, simulate_model
 
 __all__ = ["closed_loop_run", "checked", "run_judgement"]
 
@@ -36,20 +34,14 @@ def _ftc(model: Model) -> Model:
 def closed_loop_run(model: Model) -> dict[str, Any] | None:
     """The verdict of the file's closed loop as ``simulate`` runs it (the FTC), or None without a reference.
 
-    A run stopped because the true state stopped being finite (``CheckFailed`` from
-    ``simulate_model``) is ``diverged`` with that line as its reason.
+    A run whose true state stops being finite ends there and is ``diverged``
+    (``ftcgen.sim.verdict``), like any other verdict: a value, not an exception.
     """
     if model.reference.kind is ReferenceKind.EXTERNAL:
         return None  # nothing to run: the reference arrives at run time
     model = _ftc(model)
     duration = model.simulation.duration
-    try:
-        trace = simulate_model(model)
-    except CheckFailed as exc:
-        if "diverged" not in exc.problem:
-            raise
-        return {"duration": duration, "verdict": Verdict.DIVERGED.value, "reason": exc.problem, "ok": False}
-    found = judge(trace, model.simulation.verdict)
+    found = judged_trace(model, simulate_model(model))
     return {"duration": duration, "verdict": found.verdict.value, "reason": found.reason, "ok": found.ok}
 
 

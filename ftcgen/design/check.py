@@ -6,6 +6,11 @@ discretised with zero-order hold at rate_hz; the finite-time check simulates the
 nominal chain with the pair (K, tau), since a Hurwitz K alone does not guarantee
 it (docs/mathematics.md, stability). Poles are closed-loop poles in rad/s, as ``control.poles`` of
 ``feedback(ss(A, B, I, 0), Kx)`` gives them.
+
+Stability at the rate is judged on the loop as it runs (``ftcgen.design.loop``: the
+file's estimators, measurement delay and input gain); the ideal ZOH loop's radius is
+reported beside it. ``ftcgen.loopcheck`` adds the closed-loop run that "passed" also
+needs (docs/checks.md).
 """
 
 from __future__ import annotations
