@@ -85,3 +85,30 @@ def test_lowest_stable_rate_of_the_loop_as_run() -> None:
     delayed = min_stable_rate(run_loop(load_model(PAPER, ["simulation.delay_ticks=1"])))
     assert 1000 < ideal < delayed < math.inf
     assert run_loop(load_model(PAPER)).radius(ideal * 1.01) < 1 <= run_loop(load_model(PAPER)).radius(ideal * 0.99)
+
+
+LINEAR_SEA = ["controller.tau=0", "controller.u_limits=null", "simulation.disturbance=null", "reference=0",
+              "simulation.x0=[1e-3, 0, 1e-3, 0]", "simulation.duration=0.5"]  # tau = 0: the law is linear
+
+
+@pytest.mark.parametrize("sets", [
+    ["controller.rate_hz=300"],  # the C's difference estimator, 50 Hz low-pass: stable, the ideal loop is not
+    ["sensors=null", "simulation.delay_ticks=1", "controller.rate_hz=600"],  # unstable, the ideal loop is stable
+    ["sensors=null", "simulation.estimate_velocity={dq_l: {of: q_l, cutoff_hz: 100}, dq_m: {of: q_m}}",
+     "simulation.input_gain=1.3", "controller.rate_hz=500"],
+], ids=["c-estimator", "delay", "bench-estimates-and-gain"])
+def test_the_simulated_c_loop_moves_at_the_radius_of_the_loop_as_run(sets: list[str]) -> None:
+    """The compiled C against the plant (tau = 0, no limits): its per-tick growth is the radius of the loop as run."""
+    from ftcgen.sim.simulate import simulate_model
+
+    model = load_model(ROOT / "sea.yaml", [*LINEAR_SEA, *sets])
+    rate = model.controller.rate_hz
+    loop = run_loop(model)
+    trace = simulate_model(model)
+    size = np.abs(trace.x).max(axis=1)
+    k = len(size)
+    early, late = size[k // 2:k // 2 + 20].max(), size[-20:].max()
+    growth = (late / early) ** (1.0 / (k - 20 - k // 2))
+    assert growth == pytest.approx(loop.radius(rate), rel=3e-3)
+    ideal = zoh_spectral_radius(loop.A, loop.B, loop.Kx, rate)
+    assert (ideal < 1) != (loop.radius(rate) < 1) or abs(ideal - growth) > 0.1
