@@ -96,7 +96,9 @@ LINEAR_SEA = ["controller.tau=0", "controller.u_limits=null", "simulation.distur
     ["sensors=null", "simulation.delay_ticks=1", "controller.rate_hz=600"],  # unstable, the ideal loop is stable
     ["sensors=null", "simulation.estimate_velocity={dq_l: {of: q_l, cutoff_hz: 100}, dq_m: {of: q_m}}",
      "simulation.input_gain=1.3", "controller.rate_hz=500"],
-], ids=["c-estimator", "delay", "bench-estimates-and-gain"])
+    # Levant inside its boundary layer |w| <= h^2 1.1 L (a wide one: L = 1e6) is the plain backward difference
+    ["sensors.estimator=levant", "sensors.cutoff_hz=null", "sensors.lipschitz=1e6", "controller.rate_hz=300"],
+], ids=["c-estimator", "delay", "bench-estimates-and-gain", "c-levant"])
 def test_the_simulated_c_loop_moves_at_the_radius_of_the_loop_as_run(sets: list[str]) -> None:
     """The compiled C against the plant (tau = 0, no limits): its per-tick growth is the radius of the loop as run."""
     from ftcgen.sim.simulate import simulate_model
