@@ -46,28 +46,34 @@
 #error "ftc_fast_spow (double) needs IEEE-754 binary64 double"
 #endif
 
-/* The parts of an exponent p that ftc_fast_spow_prepared takes: hi = p's top 26 significant
- * bits, lo = p - hi (exact, at most 27 significant bits), so that hi * e and lo * e are exact
- * for any exponent e of a double; and lim, the bound of the fast path: 0x7fe0000000000000
- * when 0 < p < 1 (the bits of p in [1, 0x3fefffffffffffff]), else 0, so that every a takes
- * the rare path. */
+/* The parts of an exponent p that ftc_fast_spow_prepared takes: hi = p cut to a multiple of
+ * 2^-26 when |p| < 1 (at most 26 significant bits; 0 for |p| < 2^-26), else p's top 26
+ * significant bits, so that hi * 2^26 is an integer; lo = p - hi (exact); and lim, the bound
+ * of the fast path: 0x7fe0000000000000 when 0 < p < 1 (the bits of p in
+ * [1, 0x3fefffffffffffff]), else 0, so that every a takes the rare path.  The cut is an
+ * integer conversion, which no floating-point optimisation may fold. */
 static void ftc_fast_spow_prepare(double p, double *hi, double *lo, uint64_t *lim)
 {
     uint64_t pb;
     (void)memcpy(&pb, &p, sizeof pb);
     *lim = ((pb - 1u) < 0x3fefffffffffffffu) ? 0x7fe0000000000000u : 0u;
-    pb &= 0xfffffffff8000000u;
-    (void)memcpy(hi, &pb, sizeof pb);
+    if ((pb & 0x7fffffffffffffffu) < 0x3ff0000000000000u) {
+        *hi = (double)(int64_t)(p * 0x1p26) * 0x1p-26; /* |p * 2^26| < 2^26: exact, defined */
+    } else {
+        pb &= 0xfffffffff8000000u;
+        (void)memcpy(hi, &pb, sizeof pb);
+    }
     *lo = p - *hi;
 }
 
 /* sig(a)^p for p prepared by ftc_fast_spow_prepare(p, &ph, &pl, &lim). */
 static inline double ftc_fast_spow_prepared(double a, double p, double ph, double pl, uint64_t lim)
 {
-    uint64_t ua, ax, sgn, k, mb, wb, rb;
+    uint64_t ua, ax, sgn, k, mb, rb, pb;
+    int64_t ph26, y1, yt, n;
     int32_t e;
     int slow = 0;
-    double m, t, r, l, fe, y1, q, s, nf, f;
+    double m, t, r, l, fe, q, s, f;
 
     (void)memcpy(&ua, &a, sizeof ua);
     ax = ua & 0x7fffffffffffffffu;
@@ -75,7 +81,7 @@ static inline double ftc_fast_spow_prepared(double a, double p, double ph, doubl
 
     /* Rare cases: a zero, subnormal, inf or NaN; or p outside (0, 1) (lim == 0). */
     if ((ax - 0x0010000000000000u) >= lim) {
-        uint64_t pb, pa;
+        uint64_t pa;
         (void)memcpy(&pb, &p, sizeof pb);
         pa = pb & 0x7fffffffffffffffu;
         if ((ax > 0x7ff0000000000000u) || (pa > 0x7ff0000000000000u)) {
@@ -95,11 +101,13 @@ static inline double ftc_fast_spow_prepared(double a, double p, double ph, doubl
             return r;
         }
         if (ax < 0x0010000000000000u) {
-            /* subnormal: the bits of |a| * 2^54 less 54 in the exponent field
-             * (mod 2^64), which the offset below turns back into the right e */
-            m = a * 0x1p54;
+            /* subnormal: |a| = ax * 2^-1074, and ax as a double is exact and normal (an
+             * integer conversion: no flush-to-zero or denormals-are-zero mode touches it);
+             * its bits less 1074 in the exponent field (mod 2^64), which the offset below
+             * turns back into the right e */
+            m = (double)(int64_t)ax;
             (void)memcpy(&ax, &m, sizeof ax);
-            ax = (ax & 0x7fffffffffffffffu) - 0x0360000000000000u;
+            ax -= 0x4320000000000000u;
         }
         slow = 1;
     }
@@ -131,16 +139,32 @@ static inline double ftc_fast_spow_prepared(double a, double p, double ph, doubl
     r = r * t + 0x1.c551d94ae3394p-2;
     l = t + t * r;
 
-    /* y = p*(e + l) = y1 + q with y1 = ph*e exact and q = p*l + pl*e (pl*e exact). */
+    /* y = p*(e + l) = Y1 / 2^26 + q with Y1 = ph26 * e (an integer: hi * e exactly) and
+     * q = p*l + pl*e.  The integer part of y is split off in integer arithmetic, so that no
+     * reassociation or contraction a compiler may do under -ffast-math or
+     * -fassociative-math can change it: n = round((Y1 + trunc(q * 2^26)) / 2^26) and
+     * f = y - n = (Y1 - n 2^26) / 2^26 + q, one addition of two values of the same size
+     * (exact when they nearly cancel), |f| <= 1/2 + 2^-26. */
     fe = (double)e;
-    y1 = ph * fe;                             /* exact: 26 bits * 11 bits */
+    if (slow != 0) {
+        s = p * (fe + l);                     /* rough y, for the saturation only */
+        if ((s > 1100.0) || (s < -1100.0)) {
+            rb = (s > 0.0) ? (sgn | 0x7ff0000000000000u) : sgn;
+            (void)memcpy(&r, &rb, sizeof r);
+            return r;
+        }
+        /* |p| > 4096 with |y| <= 1100 means e == 0 (|e + l| >= 1/2 otherwise), where
+         * hi * e = 0: so |ph26| <= 2^38 and every integer below stays far from overflow */
+        ph26 = ((pb & 0x7fffffffffffffffu) > 0x40b0000000000000u) ? 0 : (int64_t)(ph * 0x1p26);
+    } else {
+        ph26 = (int64_t)(ph * 0x1p26);
+    }
     q = p * l + pl * fe;
-
-    /* n = round(y) by the 1.5*2^52 trick: the low bits of s then hold n. */
-    s = (y1 + q) + 0x1.8p52;
-    (void)memcpy(&wb, &s, sizeof wb);
-    nf = s - 0x1.8p52;
-    f = (y1 - nf) + q;                        /* y1 - nf exact; |f| <= 1/2 + tiny */
+    y1 = ph26 * (int64_t)e;
+    yt = y1 + (int64_t)(q * 0x1p26);
+    /* floor((yt + 2^25) / 2^26) without shifting a negative value: |yt| < 2^62 */
+    n = (int64_t)(((uint64_t)yt + 0x4000000002000000u) >> 26) - 0x1000000000;
+    f = (double)(y1 - n * 0x4000000) * 0x1p-26 + q;
 
     /* 2^f = 1 + f*G(f), relative error <= 1.5e-14 on [-1/2, 1/2] */
     r = 0x1.b3de1a417b71ep-24;
@@ -156,41 +180,25 @@ static inline double ftc_fast_spow_prepared(double a, double p, double ph, doubl
 
     if (slow == 0) {
         /* 2^f * 2^n: add n to the exponent field.  For a normal and 0 < p < 1,
-         * y is in (-1022, 1024) and the field stays in [1, 2046]; wb << 52 is
-         * n << 52 (mod 2^64) because 0x4338000000000000 << 52 == 0 (mod 2^64). */
+         * y is in (-1022, 1024) and the field stays in [1, 2046]. */
         (void)memcpy(&rb, &r, sizeof rb);
-        rb = (rb + (wb << 52)) | sgn;
+        rb = (rb + ((uint64_t)n << 52)) | sgn;
     } else {
-        /* p outside (0, 1) or subnormal a: saturate on a rough y (only here is n
-         * converted to int, so a huge y above was harmless), then scale in two
-         * exact-range steps so that a subnormal result is rounded once. */
-        int32_t n, n1;
+        /* p outside (0, 1) or subnormal a, |n| <= 1101: scale in two exact-range steps,
+         * so that a subnormal result is rounded once. */
+        int32_t n1, b1, b2, m2;
         double s1, s2;
-        s = p * (fe + l);
-        if (s > 1100.0) {
-            rb = sgn | 0x7ff0000000000000u;
-        } else if (s < -1100.0) {
-            rb = sgn;
-        } else {
-            int32_t b1, b2;
-            n = (int32_t)nf;                  /* |nf| <= 1101: exact, defined */
-            if (n > 1030) {
-                n = 1030;
-            }
-            if (n < -1080) {
-                n = -1080;
-            }
-            n1 = n / 2;
-            b1 = n1 + 1023;
-            b2 = (n - n1) + 1023;
-            rb = (uint64_t)b1 << 52;
-            (void)memcpy(&s1, &rb, sizeof s1);
-            rb = (uint64_t)b2 << 52;
-            (void)memcpy(&s2, &rb, sizeof s2);
-            r = (r * s1) * s2;
-            (void)memcpy(&rb, &r, sizeof rb);
-            rb |= sgn;
-        }
+        m2 = (n > 1030) ? 1030 : ((n < -1080) ? -1080 : (int32_t)n);
+        n1 = m2 / 2;
+        b1 = n1 + 1023;
+        b2 = (m2 - n1) + 1023;
+        rb = (uint64_t)b1 << 52;
+        (void)memcpy(&s1, &rb, sizeof s1);
+        rb = (uint64_t)b2 << 52;
+        (void)memcpy(&s2, &rb, sizeof s2);
+        r = (r * s1) * s2;
+        (void)memcpy(&rb, &r, sizeof rb);
+        rb |= sgn;
     }
     (void)memcpy(&r, &rb, sizeof r);
     return r;

@@ -96,32 +96,35 @@ static const float ftc_fast_spow_log2_table[32][3] = {
     {0x1.6201a4p+0f, 0x1.7240dp-1f, 0x1.dedad6p-2f}
 };
 
-/* The parts of an exponent p that ftc_fast_spow_prepared takes: hi = p's top 12 significant
- * bits, lo = p - hi (exact, at most 12 significant bits), so that hi * e and lo * e are exact
- * for any exponent e of a float; and lim, the bound of the fast path: 0x7f000000 when
- * 0 < p < 1 (the bits of p in [1, 0x3f7fffff]), else 0, so that every a takes the rare path. */
+/* The parts of an exponent p that ftc_fast_spow_prepared takes: hi = p cut to a multiple of
+ * 2^-12 when |p| < 1 (at most 12 significant bits; 0 for |p| < 2^-12), else p's top 12
+ * significant bits, so that hi * 2^12 is an integer; lo = p - hi (exact); and lim, the bound
+ * of the fast path: 0x7f000000 when 0 < p < 1 (the bits of p in [1, 0x3f7fffff]), else 0, so
+ * that every a takes the rare path.  The cut is an integer conversion, which no
+ * floating-point optimisation may fold. */
 static void ftc_fast_spow_prepare(float p, float *hi, float *lo, uint32_t *lim)
 {
     uint32_t pb;
     (void)memcpy(&pb, &p, sizeof pb);
     *lim = ((pb - 1u) < 0x3f7fffffu) ? 0x7f000000u : 0u;
-    pb &= 0xfffff000u;
-    (void)memcpy(hi, &pb, sizeof pb);
+    if ((pb & 0x7fffffffu) < 0x3f800000u) {
+        *hi = (float)(int32_t)(p * 0x1p12f) * 0x1p-12f; /* |p * 2^12| < 2^12: exact, defined */
+    } else {
+        pb &= 0xfffff000u;
+        (void)memcpy(hi, &pb, sizeof pb);
+    }
     *lo = p - *hi;
 }
 
-/* 2^y = r * 2^n for y = p * (log2(bits ax as a float) + eadd), ax a positive normal, p finite
- * and ph, pl its split (ftc_fast_spow_prepare).  Returns r in [sqrt(1/2), sqrt(2)]; *s holds
- * n in its low bits (s = n + 1.5*2^23 when |y| < 2^22) and *y a rough y for range checks. */
-static inline float ftc_fast_spow_exp2_log2(uint32_t ax, int32_t eadd, float p, float ph, float pl,
-                                            float *s, float *y)
+/* log2 of the positive normal float with the bits ax, less eadd: returns l in [-0.52, 0.5]
+ * and sets *e so that log2(ax as a float) + eadd = *e + l. */
+static inline float ftc_fast_spow_log2(uint32_t ax, int32_t eadd, int32_t *e)
 {
     const uint32_t k = ax + 0x40cd0000u;      /* = ax - 0x3f330000 + 2^31: no wrap, e + 256 on top */
     const uint32_t row = (k >> 18) & 31u;
     const uint32_t zb = (k & 0x007fffffu) + 0x3f330000u;
     const float *const t = ftc_fast_spow_log2_table[row];
-    int32_t e;
-    float z, r, a, l, fe, y1, q, nf, f, g;
+    float z, r, a, l;
 
     (void)memcpy(&z, &zb, sizeof z);
     r = (z - t[0]) * t[1];                    /* z - c exact (Sterbenz); |r| <= 0.0151 */
@@ -131,19 +134,30 @@ static inline float ftc_fast_spow_exp2_log2(uint32_t ax, int32_t eadd, float p, 
     a = a * r - 0x1.715d5cp-1f;
     a = a * r + 0x1.715476p+0f;
     l = t[2] + r * a;
+    *e = ((int32_t)(k >> 23) - 256) + eadd;
+    return l;
+}
 
-    /* y = p*(e + l) = y1 + q with y1 = ph*e exact and q = p*l + pl*e (pl*e exact). */
-    e = ((int32_t)(k >> 23) - 256) + eadd;
-    fe = (float)e;
-    y1 = ph * fe;                             /* exact: 12 bits * 9 bits */
-    q = p * l + pl * fe;
-    *y = p * (fe + l);
+/* 2^y = r * 2^n for y = p * (e + l), |y| <= 200 (or e == 0), and ph12 = hi * 2^12 (an
+ * integer, |ph12| <= 2^22), lo = p - hi.  Returns r in [sqrt(1/2), sqrt(2)] (to rounding),
+ * sets *n.
+ * The integer part of y is split off in integer arithmetic, so that no reassociation or
+ * contraction a compiler may do under -ffast-math or -fassociative-math can change it:
+ * y = Y1 / 2^12 + q with Y1 = ph12 * e (an integer: hi * e exactly) and q = p*l + lo*e
+ * (small where the fast path runs); n = round((Y1 + trunc(q * 2^12)) / 2^12) and f = y - n
+ * = (Y1 - n 2^12) / 2^12 + q, one float addition of two values of the same size (exact when
+ * they nearly cancel), |f| <= 1/2 + 2^-12. */
+static inline float ftc_fast_spow_exp2(int32_t e, float l, float p, int32_t ph12, float lo, int32_t *n)
+{
+    const float q = p * l + lo * (float)e;
+    const int32_t y1 = ph12 * e;
+    const int32_t yt = y1 + (int32_t)(q * 0x1p12f);
+    /* floor((yt + 2^11) / 2^12) without shifting a negative value: |yt| < 2^30 */
+    const int32_t nn = (int32_t)(((uint32_t)yt + 0x40000800u) >> 12) - 0x40000;
+    const float f = (float)(y1 - nn * 4096) * 0x1p-12f + q;
+    float g;
 
-    /* n = round(y) by the 1.5*2^23 trick: the low bits of s then hold n. */
-    *s = (y1 + q) + 0x1.8p23f;
-    nf = *s - 0x1.8p23f;
-    f = (y1 - nf) + q;                        /* y1 - nf exact; |f| <= 1/2 + tiny */
-
+    *n = nn;
     /* 2^f = 1 + f*G(f), relative error <= 3.4e-9 on [-1/2, 1/2] */
     g = 0x1.41bd96p-13f;
     g = g * f + 0x1.5f071ap-10f;
@@ -154,13 +168,47 @@ static inline float ftc_fast_spow_exp2_log2(uint32_t ax, int32_t eadd, float p, 
     return 1.0f + f * g;
 }
 
-/* Everything but a normal a with 0 < p < 1 (see the table of special values above);
- * ph, pl: p's split. */
-static float ftc_fast_spow_rare(float a, float p, float ph, float pl)
+/* r * 2^n with the sign bits sgn, r in [sqrt(1/2), sqrt(2)], |n| <= 201: a normal result by
+ * its exponent field; else in two exact-range steps, so that a subnormal result is rounded
+ * once; overflow to inf and underflow to 0 by saturation. */
+static float ftc_fast_spow_scale(float r, int32_t n, uint32_t sgn)
 {
-    uint32_t ua, pb, ax, pa, sgn, rb, wb;
-    int32_t eadd = 0;
-    float r, s, y, m;
+    uint32_t rb, wb;
+    int32_t n1, b1, b2, m = n;
+    float s1, s2, v = r;
+
+    if ((m >= -125) && (m <= 127)) {
+        (void)memcpy(&rb, &v, sizeof rb);
+        rb = (rb + ((uint32_t)m << 23)) | sgn;
+    } else {
+        if (m > 130) {
+            m = 130;
+        }
+        if (m < -152) {
+            m = -152;
+        }
+        n1 = m / 2;
+        b1 = n1 + 127;
+        b2 = (m - n1) + 127;
+        wb = (uint32_t)b1 << 23;
+        (void)memcpy(&s1, &wb, sizeof s1);
+        wb = (uint32_t)b2 << 23;
+        (void)memcpy(&s2, &wb, sizeof s2);
+        v = (v * s1) * s2;
+        (void)memcpy(&rb, &v, sizeof rb);
+        rb |= sgn;
+    }
+    (void)memcpy(&v, &rb, sizeof v);
+    return v;
+}
+
+/* Everything but a normal a with 0 < p < 1 (see the table of special values above);
+ * hi, lo: p's split. */
+static float ftc_fast_spow_rare(float a, float p, float hi, float lo)
+{
+    uint32_t ua, pb, ax, pa, sgn, rb;
+    int32_t eadd = 0, e, n, ph12;
+    float r, l, y;
 
     (void)memcpy(&ua, &a, sizeof ua);
     (void)memcpy(&pb, &p, sizeof pb);
@@ -179,46 +227,26 @@ static float ftc_fast_spow_rare(float a, float p, float ph, float pl)
         (void)memcpy(&r, &rb, sizeof r);
     } else {
         if (ax < 0x00800000u) {
-            /* subnormal: |a| * 2^24 is normal, its exponent 24 too high */
-            m = a * 0x1p24f;
-            (void)memcpy(&ax, &m, sizeof ax);
-            ax &= 0x7fffffffu;
-            eadd = -24;
+            /* subnormal: |a| = ax * 2^-149, and ax as a float is exact and normal (an integer
+             * conversion: no flush-to-zero or denormals-are-zero mode touches it) */
+            r = (float)(int32_t)ax;
+            (void)memcpy(&ax, &r, sizeof ax);
+            eadd = -149;
         }
-        r = ftc_fast_spow_exp2_log2(ax, eadd, p, ph, pl, &s, &y);
-        (void)memcpy(&rb, &r, sizeof rb);
-        if (y > 200.0f) {                     /* saturate on the rough y: only then is n */
-            rb = sgn | 0x7f800000u;           /* converted, so a huge y was harmless    */
+        l = ftc_fast_spow_log2(ax, eadd, &e);
+        y = p * ((float)e + l);               /* rough y, for the saturation only */
+        if (y > 200.0f) {
+            rb = sgn | 0x7f800000u;
+            (void)memcpy(&r, &rb, sizeof r);
         } else if (y < -200.0f) {
-            rb = sgn;
+            (void)memcpy(&r, &sgn, sizeof r);  /* +-0 */
         } else {
-            int32_t n = (int32_t)(s - 0x1.8p23f); /* |n| <= 201: exact, defined */
-            if ((n >= -125) && (n <= 127)) {
-                (void)memcpy(&wb, &s, sizeof wb);
-                rb = (rb + (wb << 23)) | sgn; /* a normal result: as on the fast path */
-            } else {
-                /* scale in two exact-range steps, so that a subnormal result is rounded once */
-                int32_t n1, b1, b2;
-                float s1, s2;
-                if (n > 130) {
-                    n = 130;
-                }
-                if (n < -152) {
-                    n = -152;
-                }
-                n1 = n / 2;
-                b1 = n1 + 127;
-                b2 = (n - n1) + 127;
-                wb = (uint32_t)b1 << 23;
-                (void)memcpy(&s1, &wb, sizeof s1);
-                wb = (uint32_t)b2 << 23;
-                (void)memcpy(&s2, &wb, sizeof s2);
-                r = (r * s1) * s2;
-                (void)memcpy(&rb, &r, sizeof rb);
-                rb |= sgn;
-            }
+            /* |p| > 1024 with |y| <= 200 means e == 0 (|e + l| >= 0.48 otherwise), where
+             * hi * e = 0: so |ph12| <= 2^22 and every integer below stays far from overflow */
+            ph12 = (pa > 0x44800000u) ? 0 : (int32_t)(hi * 0x1p12f);
+            r = ftc_fast_spow_exp2(e, l, p, ph12, lo, &n);
+            r = ftc_fast_spow_scale(r, n, sgn);
         }
-        (void)memcpy(&r, &rb, sizeof r);
     }
     return r;
 }
@@ -226,8 +254,9 @@ static float ftc_fast_spow_rare(float a, float p, float ph, float pl)
 /* sig(a)^p for p prepared by ftc_fast_spow_prepare(p, &hi, &lo, &lim). */
 static inline float ftc_fast_spow_prepared(float a, float p, float hi, float lo, uint32_t lim)
 {
-    uint32_t ua, ax, rb, wb;
-    float r, s, y;
+    uint32_t ua, ax, rb;
+    int32_t e, n;
+    float r, l;
 
     (void)memcpy(&ua, &a, sizeof ua);
     ax = ua & 0x7fffffffu;
@@ -236,13 +265,12 @@ static inline float ftc_fast_spow_prepared(float a, float p, float hi, float lo,
     if ((ax - 0x00800000u) >= lim) {
         return ftc_fast_spow_rare(a, p, hi, lo);
     }
-    r = ftc_fast_spow_exp2_log2(ax, 0, p, hi, lo, &s, &y);
+    l = ftc_fast_spow_log2(ax, 0, &e);
+    r = ftc_fast_spow_exp2(e, l, p, (int32_t)(hi * 0x1p12f), lo, &n);
     /* 2^f * 2^n: add n to the exponent field.  For a normal and 0 < p < 1, y is in
-     * (-126, 128) and the field stays in [1, 254]; wb << 23 is n << 23 (mod 2^32)
-     * because 0x4b400000 << 23 == 0 (mod 2^32). */
+     * (-126, 128) and the field stays in [1, 254]. */
     (void)memcpy(&rb, &r, sizeof rb);
-    (void)memcpy(&wb, &s, sizeof wb);
-    rb = (rb + (wb << 23)) | (ua ^ ax);
+    rb = (rb + ((uint32_t)n << 23)) | (ua ^ ax);
     (void)memcpy(&r, &rb, sizeof r);
     return r;
 }

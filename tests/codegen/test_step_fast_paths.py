@@ -20,7 +20,7 @@ from conftest import EXAMPLES
 
 OK, EINPUT = 0, 2
 GOOD = dict(K=[1.0, 4.0, 6.0, 4.0], ell=200.0, u_min=-1.0, u_max=1.0)
-SPLIT_BITS = {"float": 12, "double": 26}  # significant bits of expo_hi (fastpow_*.c.inc)
+SPLIT_BITS = {"float": 12, "double": 26}  # expo_hi: on the 2^-bits grid (fastpow_*.c.inc)
 S_OVERFLOW = 1 << 5  # SEA_S_OVERFLOW: bit n + 1
 PACK = {"float": ("<f", "<I"), "double": ("<d", "<Q")}
 
@@ -48,8 +48,10 @@ def test_prepared_exponents_are_an_exact_split(fast, tau: float) -> None:
     act = ctrl.c.act
     for i in range(4):
         p, hi, lo, lim = act.expo[i], act.expo_hi[i], act.expo_lo[i], act.expo_lim[i]
-        assert hi + lo == p and abs(lo) <= abs(p) * 2.0 ** (1 - SPLIT_BITS[scalar])
-        assert _significant_bits(hi, scalar) <= SPLIT_BITS[scalar]
+        bits = SPLIT_BITS[scalar]
+        assert hi + lo == p and _significant_bits(hi, scalar) <= bits
+        # hi on the 2^-bits grid (its integer part is what the power's integer arithmetic takes)
+        assert (hi * 2.0 ** bits).is_integer() and abs(lo) < (2.0 ** -bits if p < 1.0 else p * 2.0 ** (1 - bits))
         assert (lim != 0) == (0.0 < p < 1.0)  # p == 1 takes the identity (rare) path
 
 
