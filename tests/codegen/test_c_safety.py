@@ -69,17 +69,40 @@ def _dead(module, c) -> None:
     assert lib.sea_status(c) == bits(module)["NO_PARAMS"]
 
 
-def test_zero_filled_instance_is_not_silently_dead(sea) -> None:
+def _woken_like_init(module, c) -> None:
+    """After an accepted _set_params, c steps from tick 0 exactly as an instance that ran _init first."""
+    ffi, lib = module.ffi, module.lib
+    ref = module.new()
+    assert ref.init_rc == OK
+    fresh = ref.params(**GOOD)
+    assert lib.sea_set_params(c, fresh) == OK and lib.sea_set_params(ref.c, fresh) == OK
+    x, u, ur = ffi.new("sea_real[4]"), ffi.new("sea_real *"), ffi.new("sea_real *")
+    rng = np.random.default_rng(5)
+    for k in range(20):
+        for i, v in enumerate(rng.normal(0.0, 0.05, 4)):
+            x[i] = float(v)
+        assert lib.sea_step(c, x, u) == OK == lib.sea_step(ref.c, x, ur), k
+        assert u[0] == ur[0] and u[0] != 0.0, k  # the accepted set from the first step on
+        assert lib.sea_status(c) == lib.sea_status(ref.c) and c.tick == ref.c.tick == k + 1
+
+
+def test_zero_filled_instance_works_after_set_params(sea) -> None:
+    """Dead only while no _set_params succeeded: a zero-filled (static) instance needs no _init."""
     _, module = sea
     c = _raw(module)
     _dead(module, c)
-    ctrl = module.new()  # a set accepted into a never-initialised instance does not wake it
-    p = ctrl.params(**GOOD)
-    assert module.lib.sea_set_params(c, p) == OK
+    ctrl = module.new()
+    assert module.lib.sea_set_params(c, ctrl.params(**{**GOOD, "ell": -1.0})) == EPARAM  # refused: still dead
     _dead(module, c)
-    assert module.lib.sea_init(c) == OK  # _init makes it a controller
-    u = module.ffi.new("sea_real *")
-    assert module.lib.sea_step(c, module.ffi.new("sea_real[4]"), u) == OK
+    _woken_like_init(module, c)
+
+
+def test_garbage_instance_works_after_set_params(sea) -> None:
+    _, module = sea
+    for fill in (np.random.default_rng(11).bytes(64), bytes([0xFF])):
+        c = _raw(module, fill)
+        _dead(module, c)
+        _woken_like_init(module, c)
 
 
 @pytest.mark.parametrize("seed", range(8))
