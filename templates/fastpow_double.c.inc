@@ -1,7 +1,7 @@
 /* ftc_fast_spow, double variant: signed power sig(a)^p = sign(a) * |a|^p.
  *
- * Interface: an exponent is prepared once (ftc_fast_spow_prepare: p's exact 26/27-bit
- * split and the bound of the fast path), then ftc_fast_spow_prepared(a, p, hi, lo, lim)
+ * Interface: an exponent is prepared once (ftc_fast_spow_prepare: p's exact split on the
+ * 2^-26 grid and the bound of the fast path), then ftc_fast_spow_prepared(a, p, hi, lo, lim)
  * is sig(a)^p.  A controller prepares its exponents when a parameter set is accepted,
  * so a step neither splits p nor tests its range.
  *
@@ -10,23 +10,30 @@
  *   sample) on 2.2e6 random doubles over the whole range incl. subnormal a (|a| =
  *   m 2^e, e uniform in [-1074, 1024)), p in {1, .9, .8, .75, .6, .5, .4, .3, .25, .1}
  *   and random in (0, 1]; the same with FMA contraction.  p == 1 is exact.
- * Cost: x86-64 ~111 instructions per call (callgrind; glibc pow + copysign: ~140).
+ * Cost: x86-64 gcc 12 -O2, 116 instructions per iteration of a loop of prepared calls
+ *   (callgrind, the loop included; 108 with the former rounding trick, which -ffast-math
+ *   folds).
  *
  * Method: |a|^p = 2^(p * log2|a|), as in the float variant with more terms.
  *   log2|a| = e + log2(m), m in [sqrt(1/2), sqrt(2)), from the exponent bits
  *             (memcpy, no type punning); t = m - 1 is exact and
  *             log2(1 + t) ~= t + t*R(t), R of degree 15 (minimax, absolute error).
- *   y = p*e + p*log2(m) is kept as y1 + q: p is split into 26/27-bit halves so
- *             that p*e = ph*e + pl*e exactly; the integer part n = round(y) comes
- *             from the 1.5*2^52 trick and f = (y1 - n) + q in [-1/2, 1/2].
+ *   y = p*e + p*log2(m) is kept as Y1/2^26 + q: p = ph + pl with ph on the 2^-26
+ *             grid, so Y1 = (ph*2^26)*e is an integer (64-bit) product; n = round(y)
+ *             comes from integer additions and a shift, and f = (Y1 - n*2^26)/2^26 + q,
+ *             |f| <= 1/2 + 2^-26.
  *   2^f ~= 1 + f*G(f), G of degree 8 (minimax, relative error), and n is added
  *             straight into the exponent bits.
  * Coefficients: tools/derive_fastpow.py double.  No libm, no division, no tables,
  * no global state.  Products that must be exact are exact in any case, so the
  * accuracy does not depend on FMA contraction (-ffp-contract; the last bit may
  * differ).  Needs IEEE-754 binary64 with round-to-nearest and FLT_EVAL_METHOD 0
- * (x86-64, AArch64, ...); not valid under -ffast-math (it would fold the rounding
- * trick).  NaN, zero, infinity and the ranges are told apart by the bit patterns.
+ * (x86-64, AArch64, ...).  Every step that must be exact is an integer or bit operation
+ * (the split of p, n, the exponent fields, a subnormal a's normalisation), so no
+ * value-changing flag can fold it: a controller's u stays the law's under -ffast-math,
+ * -Ofast, -fassociative-math, -freciprocal-math, -ffinite-math-only and -fno-signed-zeros
+ * (tests/codegen/test_fast_math_steps.py, tests/firmware/test_fast_math_m4f.py).  NaN,
+ * zero, infinity and the ranges are told apart by the bit patterns.
  *
  * Domain and special values (p is meant to be in (0, 1]):
  *   p == 1             -> a, exactly (also -0, inf, NaN)
@@ -34,7 +41,8 @@
  *   a == +-0           -> a (sig(0)^p = 0, the sign of zero is kept)
  *   a == +-inf         -> +-inf for p > 0, +-1 for p == 0, +-0 for p < 0
  *   p == 0, a finite   -> +-1
- *   subnormal a        -> handled (scaled by 2^54); subnormal results are rounded once
+ *   subnormal a        -> handled (normalised by converting its bits, an integer); subnormal
+ *                         results are rounded once
  *   p < 0 or p > 1     -> sign(a)*|a|^p with overflow to +-inf and underflow to +-0
  * The result is odd in a bit for bit: spow(-a, p) == -spow(a, p).
  */

@@ -1,24 +1,23 @@
 /* ftc_fast_spow, float variant: signed power sig(a)^p = sign(a) * |a|^p.
  *
- * Interface: an exponent is prepared once (ftc_fast_spow_prepare: p's exact 12-bit
- * split and the bound of the fast path), then ftc_fast_spow_prepared(a, p, hi, lo, lim)
+ * Interface: an exponent is prepared once (ftc_fast_spow_prepare: p's exact split on the
+ * 2^-12 grid and the bound of the fast path), then ftc_fast_spow_prepared(a, p, hi, lo, lim)
  * is sig(a)^p.  A controller prepares its exponents when a parameter set is accepted,
  * so a step neither splits p nor tests its range.
  *
  * Measured (tests/codegen/test_fastpow.py, x86-64 gcc 12 -std=c99 -O2, bit-identical at -O0):
- *   every float |a| in [2^-40, 2^40], exhaustively, p in {.9, .8, .75, .6, .5, .4, .3, .25,
- *   .1} (FTCGEN_FASTPOW_FULL=1; by default .9, .5, .1) and {.999, 1-2^-24, .6666667,
- *   .8571429, .001}: max error 1.58 ulp against the exact value (p = .999; 1.39 at
- *   p = .9, 1.20 at p = .5 and .1), i.e. at most 2 ulp from the correctly rounded result
- *   (1 ulp for every p of the first set); random p in (0, 1], all finite |a| incl.
- *   subnormal (sampled): <= 2 ulp; with FMA contraction (-ffp-contract=fast) <= 1.1 ulp.
- *   p == 1 is exact.
- * Cost: Cortex-M4F, arm-none-eabi-gcc 12 -O2 -std=c99, QEMU instruction trace: inlined in
- *   the law's loop over its terms, a prepared power of a normal |a| with 0 < p < 1 takes
- *   about 64 instructions per term (78 with the term's loads and arithmetic; the constants
- *   are loaded once per step); as a called function with p split on every call, 82.  About
- *   45 more for a subnormal |a| (out of line), fewer for 0, inf, NaN; newlib powf +
- *   copysignf: 261.
+ *   every float |a| in [2^-40, 2^40], exhaustively, for p = .9, .5, .1: max error 1.48,
+ *   1.24, 1.30 ulp against the exact value, i.e. at most 1 ulp from the correctly rounded
+ *   result; every 61st mantissa for p = .8, .75, .6, .4, .3, .25: <= 1.30 ulp (1 ulp from
+ *   the correctly rounded result); random p in (0, 1] and p near 0 and 1 (sampled): 1 ulp
+ *   from the correctly rounded result; all finite |a| incl. subnormal (sampled): <= 4 ulp
+ *   (the test's bound); with FMA contraction (-ffp-contract=fast) <= 1.21 ulp.  p == 1 is
+ *   exact.
+ * Cost: Cortex-M4F, arm-none-eabi-gcc 12 -O2 -std=c99, QEMU instruction trace
+ *   (bench/worst_case.py): the float sea.yaml step with spow: fast, four prepared powers
+ *   inlined in the law's loop, takes 590 instructions (median over a reference period;
+ *   548 with the former rounding trick (y + 1.5*2^23) - 1.5*2^23, which -ffast-math
+ *   folds), 521 with trig: recurrence too.
  *
  * Method: |a|^p = 2^(p * log2|a|).
  *   log2|a| = e + log2(z), z in [0.699, 1.398), from the exponent bits (memcpy, no type
@@ -27,9 +26,9 @@
  *             log2 is within 4e-11 of a float (an "accurate table"), so z - c is exact
  *             (Sterbenz), r = (z - c)/c is within 0.0151 of 0 and
  *             log2(z) = log2 c + r*A(r), A of degree 2 (minimax, absolute error 3.3e-9).
- *   y = p*e + p*log2(z) is kept as y1 + q: p is split into 12-bit halves so that
- *             p*e = ph*e + pl*e exactly; the integer part n = round(y) comes from
- *             the 1.5*2^23 trick and f = (y1 - n) + q in [-1/2, 1/2] (y1 - n exact).
+ *   y = p*e + p*log2(z) is kept as Y1/2^12 + q: p = hi + lo with hi on the 2^-12
+ *             grid, so Y1 = (hi*2^12)*e is an integer product; n = round(y) comes from
+ *             integer additions and a shift, and f = (Y1 - n*2^12)/2^12 + q, |f| <= 1/2 + 2^-12.
  *   2^f ~= 1 + f*G(f), G of degree 5 (minimax, relative error 3.3e-9), and n is added
  *             straight into the exponent bits.
  * Coefficients and table: tools/derive_fastpow.py float.  Single precision only: every
@@ -39,8 +38,12 @@
  * (-ffp-contract; the last bit may differ).  On Cortex-M4F plain -std=c99 (no
  * contraction) is the faster build: VMUL + VADD take 2 cycles, a fused VFMA 3.  Needs
  * IEEE-754 binary32 with round-to-nearest and FLT_EVAL_METHOD 0 (as on Cortex-M4F and
- * x86-64); not valid under -ffast-math (it would fold the rounding trick).  NaN, zero,
- * infinity and the ranges are told apart by the bit patterns.
+ * x86-64).  Every step that must be exact is an integer or bit operation (the split of p,
+ * n, the exponent fields, a subnormal a's normalisation), so no value-changing flag can
+ * fold it: a controller's u stays the law's under -ffast-math, -Ofast,
+ * -fassociative-math, -freciprocal-math, -ffinite-math-only and -fno-signed-zeros
+ * (tests/codegen/test_fast_math_steps.py, tests/firmware/test_fast_math_m4f.py).  NaN,
+ * zero, infinity and the ranges are told apart by the bit patterns.
  *
  * Domain and special values (p is meant to be in (0, 1]):
  *   p == 1             -> a, exactly (also -0, inf, NaN)
@@ -48,7 +51,8 @@
  *   a == +-0           -> a (sig(0)^p = 0, the sign of zero is kept)
  *   a == +-inf         -> +-inf for p > 0, +-1 for p == 0, +-0 for p < 0
  *   p == 0, a finite   -> +-1
- *   subnormal a        -> handled (scaled by 2^24); subnormal results are rounded once
+ *   subnormal a        -> handled (normalised by converting its bits, an integer); subnormal
+ *                         results are rounded once
  *   p < 0 or p > 1     -> sign(a)*|a|^p with overflow to +-inf and underflow to +-0
  * The result is odd in a bit for bit: spow(-a, p) == -spow(a, p).
  */
