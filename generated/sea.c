@@ -481,11 +481,10 @@ void sea_default_params(sea_params *p)
     *p = defaults;
 }
 
-int sea_init(sea_ctrl *c)
+/* Everything _init sets but the parameter set: tick 0 and its reference state, the
+ * estimator, the sequence words and the status. */
+static void sea_reset_state(sea_ctrl *c)
 {
-    sea_params p;
-    sea_derived d;
-    int rc;
     {
         int i;
         for (i = 0; i < 2; ++i) {
@@ -502,6 +501,14 @@ int sea_init(sea_ctrl *c)
     c->seq = 0u;
     c->seen = 0u;
     c->status = 0u;
+}
+
+int sea_init(sea_ctrl *c)
+{
+    sea_params p;
+    sea_derived d;
+    int rc;
+    sea_reset_state(c);
     sea_default_params(&p);
     rc = sea_derive(&p, &d);
     if (rc == SEA_OK) {
@@ -518,7 +525,14 @@ int sea_set_params(sea_ctrl *c, const sea_params *p)
     sea_derived d;
     const int rc = sea_derive(p, &d);
     if (rc == SEA_OK) {
-        const uint32_t s = (c->seq + 2u) & ~1u; /* the next even value */
+        uint32_t s;
+        if (c->valid != SEA_READY && c->valid != SEA_WAITING) {
+            /* never initialised (zero-filled, garbage): this accepted set stands in for
+             * _init's, so the instance starts at tick 0 as after _init */
+            sea_reset_state(c);
+            c->valid = SEA_WAITING;
+        }
+        s = (c->seq + 2u) & ~1u; /* the next even value */
         c->seq = s - 1u; /* odd: a step now keeps its set */
         sea_copy(&c->next, &d);
         c->seq = s; /* even and new: the next step adopts it */

@@ -463,16 +463,23 @@ void chain6_default_params(chain6_params *p)
     *p = defaults;
 }
 
-int chain6_init(chain6_ctrl *c)
+/* Everything _init sets but the parameter set: tick 0 and its reference state, the
+ * estimator, the sequence words and the status. */
+static void chain6_reset_state(chain6_ctrl *c)
 {
-    chain6_params p;
-    chain6_derived d;
-    int rc;
     c->tick = 0u;
     chain6_anchor(c);
     c->seq = 0u;
     c->seen = 0u;
     c->status = 0u;
+}
+
+int chain6_init(chain6_ctrl *c)
+{
+    chain6_params p;
+    chain6_derived d;
+    int rc;
+    chain6_reset_state(c);
     chain6_default_params(&p);
     rc = chain6_derive(&p, &d);
     if (rc == CHAIN6_OK) {
@@ -489,7 +496,14 @@ int chain6_set_params(chain6_ctrl *c, const chain6_params *p)
     chain6_derived d;
     const int rc = chain6_derive(p, &d);
     if (rc == CHAIN6_OK) {
-        const uint32_t s = (c->seq + 2u) & ~1u; /* the next even value */
+        uint32_t s;
+        if (c->valid != CHAIN6_READY && c->valid != CHAIN6_WAITING) {
+            /* never initialised (zero-filled, garbage): this accepted set stands in for
+             * _init's, so the instance starts at tick 0 as after _init */
+            chain6_reset_state(c);
+            c->valid = CHAIN6_WAITING;
+        }
+        s = (c->seq + 2u) & ~1u; /* the next even value */
         c->seq = s - 1u; /* odd: a step now keeps its set */
         chain6_copy(&c->next, &d);
         c->seq = s; /* even and new: the next step adopts it */

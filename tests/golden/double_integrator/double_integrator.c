@@ -276,15 +276,22 @@ void double_integrator_default_params(double_integrator_params *p)
     *p = defaults;
 }
 
+/* Everything _init sets but the parameter set: tick 0 and its reference state, the
+ * estimator, the sequence words and the status. */
+static void double_integrator_reset_state(double_integrator_ctrl *c)
+{
+    c->tick = 0u;
+    c->seq = 0u;
+    c->seen = 0u;
+    c->status = 0u;
+}
+
 int double_integrator_init(double_integrator_ctrl *c)
 {
     double_integrator_params p;
     double_integrator_derived d;
     int rc;
-    c->tick = 0u;
-    c->seq = 0u;
-    c->seen = 0u;
-    c->status = 0u;
+    double_integrator_reset_state(c);
     double_integrator_default_params(&p);
     rc = double_integrator_derive(&p, &d);
     if (rc == DOUBLE_INTEGRATOR_OK) {
@@ -301,7 +308,14 @@ int double_integrator_set_params(double_integrator_ctrl *c, const double_integra
     double_integrator_derived d;
     const int rc = double_integrator_derive(p, &d);
     if (rc == DOUBLE_INTEGRATOR_OK) {
-        const uint32_t s = (c->seq + 2u) & ~1u; /* the next even value */
+        uint32_t s;
+        if (c->valid != DOUBLE_INTEGRATOR_READY && c->valid != DOUBLE_INTEGRATOR_WAITING) {
+            /* never initialised (zero-filled, garbage): this accepted set stands in for
+             * _init's, so the instance starts at tick 0 as after _init */
+            double_integrator_reset_state(c);
+            c->valid = DOUBLE_INTEGRATOR_WAITING;
+        }
+        s = (c->seq + 2u) & ~1u; /* the next even value */
         c->seq = s - 1u; /* odd: a step now keeps its set */
         double_integrator_copy(&c->next, &d);
         c->seq = s; /* even and new: the next step adopts it */

@@ -336,16 +336,23 @@ void flexible_joint_default_params(flexible_joint_params *p)
     *p = defaults;
 }
 
-int flexible_joint_init(flexible_joint_ctrl *c)
+/* Everything _init sets but the parameter set: tick 0 and its reference state, the
+ * estimator, the sequence words and the status. */
+static void flexible_joint_reset_state(flexible_joint_ctrl *c)
 {
-    flexible_joint_params p;
-    flexible_joint_derived d;
-    int rc;
     c->tick = 0u;
     flexible_joint_anchor(c);
     c->seq = 0u;
     c->seen = 0u;
     c->status = 0u;
+}
+
+int flexible_joint_init(flexible_joint_ctrl *c)
+{
+    flexible_joint_params p;
+    flexible_joint_derived d;
+    int rc;
+    flexible_joint_reset_state(c);
     flexible_joint_default_params(&p);
     rc = flexible_joint_derive(&p, &d);
     if (rc == FLEXIBLE_JOINT_OK) {
@@ -362,7 +369,14 @@ int flexible_joint_set_params(flexible_joint_ctrl *c, const flexible_joint_param
     flexible_joint_derived d;
     const int rc = flexible_joint_derive(p, &d);
     if (rc == FLEXIBLE_JOINT_OK) {
-        const uint32_t s = (c->seq + 2u) & ~1u; /* the next even value */
+        uint32_t s;
+        if (c->valid != FLEXIBLE_JOINT_READY && c->valid != FLEXIBLE_JOINT_WAITING) {
+            /* never initialised (zero-filled, garbage): this accepted set stands in for
+             * _init's, so the instance starts at tick 0 as after _init */
+            flexible_joint_reset_state(c);
+            c->valid = FLEXIBLE_JOINT_WAITING;
+        }
+        s = (c->seq + 2u) & ~1u; /* the next even value */
         c->seq = s - 1u; /* odd: a step now keeps its set */
         flexible_joint_copy(&c->next, &d);
         c->seq = s; /* even and new: the next step adopts it */

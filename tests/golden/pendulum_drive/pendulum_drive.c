@@ -490,11 +490,10 @@ void pendulum_drive_default_params(pendulum_drive_params *p)
     *p = defaults;
 }
 
-int pendulum_drive_init(pendulum_drive_ctrl *c)
+/* Everything _init sets but the parameter set: tick 0 and its reference state, the
+ * estimator, the sequence words and the status. */
+static void pendulum_drive_reset_state(pendulum_drive_ctrl *c)
 {
-    pendulum_drive_params p;
-    pendulum_drive_derived d;
-    int rc;
     {
         int i;
         for (i = 0; i < 1; ++i) {
@@ -511,6 +510,14 @@ int pendulum_drive_init(pendulum_drive_ctrl *c)
     c->seq = 0u;
     c->seen = 0u;
     c->status = 0u;
+}
+
+int pendulum_drive_init(pendulum_drive_ctrl *c)
+{
+    pendulum_drive_params p;
+    pendulum_drive_derived d;
+    int rc;
+    pendulum_drive_reset_state(c);
     pendulum_drive_default_params(&p);
     rc = pendulum_drive_derive(&p, &d);
     if (rc == PENDULUM_DRIVE_OK) {
@@ -527,7 +534,14 @@ int pendulum_drive_set_params(pendulum_drive_ctrl *c, const pendulum_drive_param
     pendulum_drive_derived d;
     const int rc = pendulum_drive_derive(p, &d);
     if (rc == PENDULUM_DRIVE_OK) {
-        const uint32_t s = (c->seq + 2u) & ~1u; /* the next even value */
+        uint32_t s;
+        if (c->valid != PENDULUM_DRIVE_READY && c->valid != PENDULUM_DRIVE_WAITING) {
+            /* never initialised (zero-filled, garbage): this accepted set stands in for
+             * _init's, so the instance starts at tick 0 as after _init */
+            pendulum_drive_reset_state(c);
+            c->valid = PENDULUM_DRIVE_WAITING;
+        }
+        s = (c->seq + 2u) & ~1u; /* the next even value */
         c->seq = s - 1u; /* odd: a step now keeps its set */
         pendulum_drive_copy(&c->next, &d);
         c->seq = s; /* even and new: the next step adopts it */

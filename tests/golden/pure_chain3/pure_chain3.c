@@ -283,15 +283,22 @@ void pure_chain3_default_params(pure_chain3_params *p)
     *p = defaults;
 }
 
+/* Everything _init sets but the parameter set: tick 0 and its reference state, the
+ * estimator, the sequence words and the status. */
+static void pure_chain3_reset_state(pure_chain3_ctrl *c)
+{
+    c->tick = 0u;
+    c->seq = 0u;
+    c->seen = 0u;
+    c->status = 0u;
+}
+
 int pure_chain3_init(pure_chain3_ctrl *c)
 {
     pure_chain3_params p;
     pure_chain3_derived d;
     int rc;
-    c->tick = 0u;
-    c->seq = 0u;
-    c->seen = 0u;
-    c->status = 0u;
+    pure_chain3_reset_state(c);
     pure_chain3_default_params(&p);
     rc = pure_chain3_derive(&p, &d);
     if (rc == PURE_CHAIN3_OK) {
@@ -308,7 +315,14 @@ int pure_chain3_set_params(pure_chain3_ctrl *c, const pure_chain3_params *p)
     pure_chain3_derived d;
     const int rc = pure_chain3_derive(p, &d);
     if (rc == PURE_CHAIN3_OK) {
-        const uint32_t s = (c->seq + 2u) & ~1u; /* the next even value */
+        uint32_t s;
+        if (c->valid != PURE_CHAIN3_READY && c->valid != PURE_CHAIN3_WAITING) {
+            /* never initialised (zero-filled, garbage): this accepted set stands in for
+             * _init's, so the instance starts at tick 0 as after _init */
+            pure_chain3_reset_state(c);
+            c->valid = PURE_CHAIN3_WAITING;
+        }
+        s = (c->seq + 2u) & ~1u; /* the next even value */
         c->seq = s - 1u; /* odd: a step now keeps its set */
         pure_chain3_copy(&c->next, &d);
         c->seq = s; /* even and new: the next step adopts it */

@@ -23,8 +23,8 @@ static const sea_real sea_inv_G = 6.285714285714286e-11;
 
 /* sea_fast_spow, double variant: signed power sig(a)^p = sign(a) * |a|^p.
  *
- * Interface: an exponent is prepared once (sea_fast_spow_prepare: p's exact 26/27-bit
- * split and the bound of the fast path), then sea_fast_spow_prepared(a, p, hi, lo, lim)
+ * Interface: an exponent is prepared once (sea_fast_spow_prepare: p's exact split on the
+ * 2^-26 grid and the bound of the fast path), then sea_fast_spow_prepared(a, p, hi, lo, lim)
  * is sig(a)^p.  A controller prepares its exponents when a parameter set is accepted,
  * so a step neither splits p nor tests its range.
  *
@@ -33,23 +33,30 @@ static const sea_real sea_inv_G = 6.285714285714286e-11;
  *   sample) on 2.2e6 random doubles over the whole range incl. subnormal a (|a| =
  *   m 2^e, e uniform in [-1074, 1024)), p in {1, .9, .8, .75, .6, .5, .4, .3, .25, .1}
  *   and random in (0, 1]; the same with FMA contraction.  p == 1 is exact.
- * Cost: x86-64 ~111 instructions per call (callgrind; glibc pow + copysign: ~140).
+ * Cost: x86-64 gcc 12 -O2, 116 instructions per iteration of a loop of prepared calls
+ *   (callgrind, the loop included; 108 with the former rounding trick, which -ffast-math
+ *   folds).
  *
  * Method: |a|^p = 2^(p * log2|a|), as in the float variant with more terms.
  *   log2|a| = e + log2(m), m in [sqrt(1/2), sqrt(2)), from the exponent bits
  *             (memcpy, no type punning); t = m - 1 is exact and
  *             log2(1 + t) ~= t + t*R(t), R of degree 15 (minimax, absolute error).
- *   y = p*e + p*log2(m) is kept as y1 + q: p is split into 26/27-bit halves so
- *             that p*e = ph*e + pl*e exactly; the integer part n = round(y) comes
- *             from the 1.5*2^52 trick and f = (y1 - n) + q in [-1/2, 1/2].
+ *   y = p*e + p*log2(m) is kept as Y1/2^26 + q: p = ph + pl with ph on the 2^-26
+ *             grid, so Y1 = (ph*2^26)*e is an integer (64-bit) product; n = round(y)
+ *             comes from integer additions and a shift, and f = (Y1 - n*2^26)/2^26 + q,
+ *             |f| <= 1/2 + 2^-26.
  *   2^f ~= 1 + f*G(f), G of degree 8 (minimax, relative error), and n is added
  *             straight into the exponent bits.
  * Coefficients: tools/derive_fastpow.py double.  No libm, no division, no tables,
  * no global state.  Products that must be exact are exact in any case, so the
  * accuracy does not depend on FMA contraction (-ffp-contract; the last bit may
  * differ).  Needs IEEE-754 binary64 with round-to-nearest and FLT_EVAL_METHOD 0
- * (x86-64, AArch64, ...); not valid under -ffast-math (it would fold the rounding
- * trick).  NaN, zero, infinity and the ranges are told apart by the bit patterns.
+ * (x86-64, AArch64, ...).  Every step that must be exact is an integer or bit operation
+ * (the split of p, n, the exponent fields, a subnormal a's normalisation), so no
+ * value-changing flag can fold it: a controller's u stays the law's under -ffast-math,
+ * -Ofast, -fassociative-math, -freciprocal-math, -ffinite-math-only and -fno-signed-zeros
+ * (tests/codegen/test_fast_math_steps.py, tests/firmware/test_fast_math_m4f.py).  NaN,
+ * zero, infinity and the ranges are told apart by the bit patterns.
  *
  * Domain and special values (p is meant to be in (0, 1]):
  *   p == 1             -> a, exactly (also -0, inf, NaN)
@@ -57,7 +64,8 @@ static const sea_real sea_inv_G = 6.285714285714286e-11;
  *   a == +-0           -> a (sig(0)^p = 0, the sign of zero is kept)
  *   a == +-inf         -> +-inf for p > 0, +-1 for p == 0, +-0 for p < 0
  *   p == 0, a finite   -> +-1
- *   subnormal a        -> handled (scaled by 2^54); subnormal results are rounded once
+ *   subnormal a        -> handled (normalised by converting its bits, an integer); subnormal
+ *                         results are rounded once
  *   p < 0 or p > 1     -> sign(a)*|a|^p with overflow to +-inf and underflow to +-0
  * The result is odd in a bit for bit: spow(-a, p) == -spow(a, p).
  */
@@ -66,28 +74,34 @@ static const sea_real sea_inv_G = 6.285714285714286e-11;
 #error "sea_fast_spow (double) needs IEEE-754 binary64 double"
 #endif
 
-/* The parts of an exponent p that sea_fast_spow_prepared takes: hi = p's top 26 significant
- * bits, lo = p - hi (exact, at most 27 significant bits), so that hi * e and lo * e are exact
- * for any exponent e of a double; and lim, the bound of the fast path: 0x7fe0000000000000
- * when 0 < p < 1 (the bits of p in [1, 0x3fefffffffffffff]), else 0, so that every a takes
- * the rare path. */
+/* The parts of an exponent p that sea_fast_spow_prepared takes: hi = p cut to a multiple of
+ * 2^-26 when |p| < 1 (at most 26 significant bits; 0 for |p| < 2^-26), else p's top 26
+ * significant bits, so that hi * 2^26 is an integer; lo = p - hi (exact); and lim, the bound
+ * of the fast path: 0x7fe0000000000000 when 0 < p < 1 (the bits of p in
+ * [1, 0x3fefffffffffffff]), else 0, so that every a takes the rare path.  The cut is an
+ * integer conversion, which no floating-point optimisation may fold. */
 static void sea_fast_spow_prepare(double p, double *hi, double *lo, uint64_t *lim)
 {
     uint64_t pb;
     (void)memcpy(&pb, &p, sizeof pb);
     *lim = ((pb - 1u) < 0x3fefffffffffffffu) ? 0x7fe0000000000000u : 0u;
-    pb &= 0xfffffffff8000000u;
-    (void)memcpy(hi, &pb, sizeof pb);
+    if ((pb & 0x7fffffffffffffffu) < 0x3ff0000000000000u) {
+        *hi = (double)(int64_t)(p * 0x1p26) * 0x1p-26; /* |p * 2^26| < 2^26: exact, defined */
+    } else {
+        pb &= 0xfffffffff8000000u;
+        (void)memcpy(hi, &pb, sizeof pb);
+    }
     *lo = p - *hi;
 }
 
 /* sig(a)^p for p prepared by sea_fast_spow_prepare(p, &ph, &pl, &lim). */
 static inline double sea_fast_spow_prepared(double a, double p, double ph, double pl, uint64_t lim)
 {
-    uint64_t ua, ax, sgn, k, mb, wb, rb;
+    uint64_t ua, ax, sgn, k, mb, rb, pb;
+    int64_t ph26, y1, yt, n;
     int32_t e;
     int slow = 0;
-    double m, t, r, l, fe, y1, q, s, nf, f;
+    double m, t, r, l, fe, q, s, f;
 
     (void)memcpy(&ua, &a, sizeof ua);
     ax = ua & 0x7fffffffffffffffu;
@@ -95,7 +109,7 @@ static inline double sea_fast_spow_prepared(double a, double p, double ph, doubl
 
     /* Rare cases: a zero, subnormal, inf or NaN; or p outside (0, 1) (lim == 0). */
     if ((ax - 0x0010000000000000u) >= lim) {
-        uint64_t pb, pa;
+        uint64_t pa;
         (void)memcpy(&pb, &p, sizeof pb);
         pa = pb & 0x7fffffffffffffffu;
         if ((ax > 0x7ff0000000000000u) || (pa > 0x7ff0000000000000u)) {
@@ -115,11 +129,13 @@ static inline double sea_fast_spow_prepared(double a, double p, double ph, doubl
             return r;
         }
         if (ax < 0x0010000000000000u) {
-            /* subnormal: the bits of |a| * 2^54 less 54 in the exponent field
-             * (mod 2^64), which the offset below turns back into the right e */
-            m = a * 0x1p54;
+            /* subnormal: |a| = ax * 2^-1074, and ax as a double is exact and normal (an
+             * integer conversion: no flush-to-zero or denormals-are-zero mode touches it);
+             * its bits less 1074 in the exponent field (mod 2^64), which the offset below
+             * turns back into the right e */
+            m = (double)(int64_t)ax;
             (void)memcpy(&ax, &m, sizeof ax);
-            ax = (ax & 0x7fffffffffffffffu) - 0x0360000000000000u;
+            ax -= 0x4320000000000000u;
         }
         slow = 1;
     }
@@ -151,16 +167,32 @@ static inline double sea_fast_spow_prepared(double a, double p, double ph, doubl
     r = r * t + 0x1.c551d94ae3394p-2;
     l = t + t * r;
 
-    /* y = p*(e + l) = y1 + q with y1 = ph*e exact and q = p*l + pl*e (pl*e exact). */
+    /* y = p*(e + l) = Y1 / 2^26 + q with Y1 = ph26 * e (an integer: hi * e exactly) and
+     * q = p*l + pl*e.  The integer part of y is split off in integer arithmetic, so that no
+     * reassociation or contraction a compiler may do under -ffast-math or
+     * -fassociative-math can change it: n = round((Y1 + trunc(q * 2^26)) / 2^26) and
+     * f = y - n = (Y1 - n 2^26) / 2^26 + q, one addition of two values of the same size
+     * (exact when they nearly cancel), |f| <= 1/2 + 2^-26. */
     fe = (double)e;
-    y1 = ph * fe;                             /* exact: 26 bits * 11 bits */
+    if (slow != 0) {
+        s = p * (fe + l);                     /* rough y, for the saturation only */
+        if ((s > 1100.0) || (s < -1100.0)) {
+            rb = (s > 0.0) ? (sgn | 0x7ff0000000000000u) : sgn;
+            (void)memcpy(&r, &rb, sizeof r);
+            return r;
+        }
+        /* |p| > 4096 with |y| <= 1100 means e == 0 (|e + l| >= 1/2 otherwise), where
+         * hi * e = 0: so |ph26| <= 2^38 and every integer below stays far from overflow */
+        ph26 = ((pb & 0x7fffffffffffffffu) > 0x40b0000000000000u) ? 0 : (int64_t)(ph * 0x1p26);
+    } else {
+        ph26 = (int64_t)(ph * 0x1p26);
+    }
     q = p * l + pl * fe;
-
-    /* n = round(y) by the 1.5*2^52 trick: the low bits of s then hold n. */
-    s = (y1 + q) + 0x1.8p52;
-    (void)memcpy(&wb, &s, sizeof wb);
-    nf = s - 0x1.8p52;
-    f = (y1 - nf) + q;                        /* y1 - nf exact; |f| <= 1/2 + tiny */
+    y1 = ph26 * (int64_t)e;
+    yt = y1 + (int64_t)(q * 0x1p26);
+    /* floor((yt + 2^25) / 2^26) without shifting a negative value: |yt| < 2^62 */
+    n = (int64_t)(((uint64_t)yt + 0x4000000002000000u) >> 26) - 0x1000000000;
+    f = (double)(y1 - n * 0x4000000) * 0x1p-26 + q;
 
     /* 2^f = 1 + f*G(f), relative error <= 1.52e-14 on [-1/2, 1/2] */
     r = 0x1.b3de1a34b7f68p-24;
@@ -176,41 +208,25 @@ static inline double sea_fast_spow_prepared(double a, double p, double ph, doubl
 
     if (slow == 0) {
         /* 2^f * 2^n: add n to the exponent field.  For a normal and 0 < p < 1,
-         * y is in (-1022, 1024) and the field stays in [1, 2046]; wb << 52 is
-         * n << 52 (mod 2^64) because 0x4338000000000000 << 52 == 0 (mod 2^64). */
+         * y is in (-1022, 1024) and the field stays in [1, 2046]. */
         (void)memcpy(&rb, &r, sizeof rb);
-        rb = (rb + (wb << 52)) | sgn;
+        rb = (rb + ((uint64_t)n << 52)) | sgn;
     } else {
-        /* p outside (0, 1) or subnormal a: saturate on a rough y (only here is n
-         * converted to int, so a huge y above was harmless), then scale in two
-         * exact-range steps so that a subnormal result is rounded once. */
-        int32_t n, n1;
+        /* p outside (0, 1) or subnormal a, |n| <= 1101: scale in two exact-range steps,
+         * so that a subnormal result is rounded once. */
+        int32_t n1, b1, b2, m2;
         double s1, s2;
-        s = p * (fe + l);
-        if (s > 1100.0) {
-            rb = sgn | 0x7ff0000000000000u;
-        } else if (s < -1100.0) {
-            rb = sgn;
-        } else {
-            int32_t b1, b2;
-            n = (int32_t)nf;                  /* |nf| <= 1101: exact, defined */
-            if (n > 1030) {
-                n = 1030;
-            }
-            if (n < -1080) {
-                n = -1080;
-            }
-            n1 = n / 2;
-            b1 = n1 + 1023;
-            b2 = (n - n1) + 1023;
-            rb = (uint64_t)b1 << 52;
-            (void)memcpy(&s1, &rb, sizeof s1);
-            rb = (uint64_t)b2 << 52;
-            (void)memcpy(&s2, &rb, sizeof s2);
-            r = (r * s1) * s2;
-            (void)memcpy(&rb, &r, sizeof rb);
-            rb |= sgn;
-        }
+        m2 = (n > 1030) ? 1030 : ((n < -1080) ? -1080 : (int32_t)n);
+        n1 = m2 / 2;
+        b1 = n1 + 1023;
+        b2 = (m2 - n1) + 1023;
+        rb = (uint64_t)b1 << 52;
+        (void)memcpy(&s1, &rb, sizeof s1);
+        rb = (uint64_t)b2 << 52;
+        (void)memcpy(&s2, &rb, sizeof s2);
+        r = (r * s1) * s2;
+        (void)memcpy(&rb, &r, sizeof rb);
+        rb |= sgn;
     }
     (void)memcpy(&r, &rb, sizeof r);
     return r;
@@ -671,11 +687,10 @@ void sea_default_params(sea_params *p)
     *p = defaults;
 }
 
-int sea_init(sea_ctrl *c)
+/* Everything _init sets but the parameter set: tick 0 and its reference state, the
+ * estimator, the sequence words and the status. */
+static void sea_reset_state(sea_ctrl *c)
 {
-    sea_params p;
-    sea_derived d;
-    int rc;
     {
         int i;
         for (i = 0; i < 2; ++i) {
@@ -692,6 +707,14 @@ int sea_init(sea_ctrl *c)
     c->seq = 0u;
     c->seen = 0u;
     c->status = 0u;
+}
+
+int sea_init(sea_ctrl *c)
+{
+    sea_params p;
+    sea_derived d;
+    int rc;
+    sea_reset_state(c);
     sea_default_params(&p);
     rc = sea_derive(&p, &d);
     if (rc == SEA_OK) {
@@ -708,7 +731,14 @@ int sea_set_params(sea_ctrl *c, const sea_params *p)
     sea_derived d;
     const int rc = sea_derive(p, &d);
     if (rc == SEA_OK) {
-        const uint32_t s = (c->seq + 2u) & ~1u; /* the next even value */
+        uint32_t s;
+        if (c->valid != SEA_READY && c->valid != SEA_WAITING) {
+            /* never initialised (zero-filled, garbage): this accepted set stands in for
+             * _init's, so the instance starts at tick 0 as after _init */
+            sea_reset_state(c);
+            c->valid = SEA_WAITING;
+        }
+        s = (c->seq + 2u) & ~1u; /* the next even value */
         c->seq = s - 1u; /* odd: a step now keeps its set */
         sea_copy(&c->next, &d);
         c->seq = s; /* even and new: the next step adopts it */

@@ -11,6 +11,10 @@
  * were never accepted (never initialised, zero-filled, garbage, or _init returned
  * SEA_EPARAM and no later _set_params succeeded) makes both steps return
  * SEA_EPARAM with u = 0 and change nothing: it is never silently dead.
+ * It is dead only while no _set_params succeeded: a never-initialised instance (e.g. a
+ * zero-filled static one) may skip _init, and its first accepted _set_params initialises
+ * it as _init would (tick 0) with that set; that first call, like _init, must not overlap
+ * a step.
  *
  * Interrupts: _set_params validates at once and returns its verdict; an accepted set
  * is stored as the pending set under a sequence word and adopted whole at the start
@@ -22,7 +26,11 @@
  * _init runs before either starts. Not for two cores (no memory barriers).
  *
  * Floating point: every non-finite test looks at the bit pattern (exponent all ones),
- * so the promises hold under -ffast-math or -ffinite-math-only too. The acceptance
+ * so the promises hold under -ffast-math or -ffinite-math-only too. With spow: fast and
+ * trig: recurrence the finite u is the law's, to the same tolerance, also under
+ * -ffast-math, -Ofast, -fassociative-math, -freciprocal-math, -ffinite-math-only and
+ * -fno-signed-zeros (tested: gcc 12 and clang 14 on x86-64, arm-none-eabi-gcc 12 on
+ * Cortex-M4F); the fast power's exact steps are integer operations. The acceptance
  * rule of _set_params is decided exactly as ftcgen decides it at generation time when
  * the C is built in ISO mode (-std=c99: no fused multiply-add contraction).
  */

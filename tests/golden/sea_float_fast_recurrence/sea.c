@@ -23,25 +23,24 @@ static const sea_real sea_inv_G = 6.285714e-11f;
 
 /* sea_fast_spow, float variant: signed power sig(a)^p = sign(a) * |a|^p.
  *
- * Interface: an exponent is prepared once (sea_fast_spow_prepare: p's exact 12-bit
- * split and the bound of the fast path), then sea_fast_spow_prepared(a, p, hi, lo, lim)
+ * Interface: an exponent is prepared once (sea_fast_spow_prepare: p's exact split on the
+ * 2^-12 grid and the bound of the fast path), then sea_fast_spow_prepared(a, p, hi, lo, lim)
  * is sig(a)^p.  A controller prepares its exponents when a parameter set is accepted,
  * so a step neither splits p nor tests its range.
  *
  * Measured (tests/codegen/test_fastpow.py, x86-64 gcc 12 -std=c99 -O2, bit-identical at -O0):
- *   every float |a| in [2^-40, 2^40], exhaustively, p in {.9, .8, .75, .6, .5, .4, .3, .25,
- *   .1} (FTCGEN_FASTPOW_FULL=1; by default .9, .5, .1) and {.999, 1-2^-24, .6666667,
- *   .8571429, .001}: max error 1.58 ulp against the exact value (p = .999; 1.39 at
- *   p = .9, 1.20 at p = .5 and .1), i.e. at most 2 ulp from the correctly rounded result
- *   (1 ulp for every p of the first set); random p in (0, 1], all finite |a| incl.
- *   subnormal (sampled): <= 2 ulp; with FMA contraction (-ffp-contract=fast) <= 1.1 ulp.
- *   p == 1 is exact.
- * Cost: Cortex-M4F, arm-none-eabi-gcc 12 -O2 -std=c99, QEMU instruction trace: inlined in
- *   the law's loop over its terms, a prepared power of a normal |a| with 0 < p < 1 takes
- *   about 64 instructions per term (78 with the term's loads and arithmetic; the constants
- *   are loaded once per step); as a called function with p split on every call, 82.  About
- *   45 more for a subnormal |a| (out of line), fewer for 0, inf, NaN; newlib powf +
- *   copysignf: 261.
+ *   every float |a| in [2^-40, 2^40], exhaustively, for p = .9, .5, .1: max error 1.48,
+ *   1.24, 1.30 ulp against the exact value, i.e. at most 1 ulp from the correctly rounded
+ *   result; every 61st mantissa for p = .8, .75, .6, .4, .3, .25: <= 1.30 ulp (1 ulp from
+ *   the correctly rounded result); random p in (0, 1] and p near 0 and 1 (sampled): 1 ulp
+ *   from the correctly rounded result; all finite |a| incl. subnormal (sampled): <= 4 ulp
+ *   (the test's bound); with FMA contraction (-ffp-contract=fast) <= 1.21 ulp.  p == 1 is
+ *   exact.
+ * Cost: Cortex-M4F, arm-none-eabi-gcc 12 -O2 -std=c99, QEMU instruction trace
+ *   (bench/worst_case.py): the float sea.yaml step with spow: fast, four prepared powers
+ *   inlined in the law's loop, takes 590 instructions (median over a reference period;
+ *   548 with the former rounding trick (y + 1.5*2^23) - 1.5*2^23, which -ffast-math
+ *   folds), 521 with trig: recurrence too.
  *
  * Method: |a|^p = 2^(p * log2|a|).
  *   log2|a| = e + log2(z), z in [0.699, 1.398), from the exponent bits (memcpy, no type
@@ -50,9 +49,9 @@ static const sea_real sea_inv_G = 6.285714e-11f;
  *             log2 is within 4e-11 of a float (an "accurate table"), so z - c is exact
  *             (Sterbenz), r = (z - c)/c is within 0.0151 of 0 and
  *             log2(z) = log2 c + r*A(r), A of degree 2 (minimax, absolute error 3.3e-9).
- *   y = p*e + p*log2(z) is kept as y1 + q: p is split into 12-bit halves so that
- *             p*e = ph*e + pl*e exactly; the integer part n = round(y) comes from
- *             the 1.5*2^23 trick and f = (y1 - n) + q in [-1/2, 1/2] (y1 - n exact).
+ *   y = p*e + p*log2(z) is kept as Y1/2^12 + q: p = hi + lo with hi on the 2^-12
+ *             grid, so Y1 = (hi*2^12)*e is an integer product; n = round(y) comes from
+ *             integer additions and a shift, and f = (Y1 - n*2^12)/2^12 + q, |f| <= 1/2 + 2^-12.
  *   2^f ~= 1 + f*G(f), G of degree 5 (minimax, relative error 3.3e-9), and n is added
  *             straight into the exponent bits.
  * Coefficients and table: tools/derive_fastpow.py float.  Single precision only: every
@@ -62,8 +61,12 @@ static const sea_real sea_inv_G = 6.285714e-11f;
  * (-ffp-contract; the last bit may differ).  On Cortex-M4F plain -std=c99 (no
  * contraction) is the faster build: VMUL + VADD take 2 cycles, a fused VFMA 3.  Needs
  * IEEE-754 binary32 with round-to-nearest and FLT_EVAL_METHOD 0 (as on Cortex-M4F and
- * x86-64); not valid under -ffast-math (it would fold the rounding trick).  NaN, zero,
- * infinity and the ranges are told apart by the bit patterns.
+ * x86-64).  Every step that must be exact is an integer or bit operation (the split of p,
+ * n, the exponent fields, a subnormal a's normalisation), so no value-changing flag can
+ * fold it: a controller's u stays the law's under -ffast-math, -Ofast,
+ * -fassociative-math, -freciprocal-math, -ffinite-math-only and -fno-signed-zeros
+ * (tests/codegen/test_fast_math_steps.py, tests/firmware/test_fast_math_m4f.py).  NaN,
+ * zero, infinity and the ranges are told apart by the bit patterns.
  *
  * Domain and special values (p is meant to be in (0, 1]):
  *   p == 1             -> a, exactly (also -0, inf, NaN)
@@ -71,7 +74,8 @@ static const sea_real sea_inv_G = 6.285714e-11f;
  *   a == +-0           -> a (sig(0)^p = 0, the sign of zero is kept)
  *   a == +-inf         -> +-inf for p > 0, +-1 for p == 0, +-0 for p < 0
  *   p == 0, a finite   -> +-1
- *   subnormal a        -> handled (scaled by 2^24); subnormal results are rounded once
+ *   subnormal a        -> handled (normalised by converting its bits, an integer); subnormal
+ *                         results are rounded once
  *   p < 0 or p > 1     -> sign(a)*|a|^p with overflow to +-inf and underflow to +-0
  * The result is odd in a bit for bit: spow(-a, p) == -spow(a, p).
  */
@@ -116,32 +120,35 @@ static const float sea_fast_spow_log2_table[32][3] = {
     {0x1.6201a4p+0f, 0x1.7240dp-1f, 0x1.dedad6p-2f}
 };
 
-/* The parts of an exponent p that sea_fast_spow_prepared takes: hi = p's top 12 significant
- * bits, lo = p - hi (exact, at most 12 significant bits), so that hi * e and lo * e are exact
- * for any exponent e of a float; and lim, the bound of the fast path: 0x7f000000 when
- * 0 < p < 1 (the bits of p in [1, 0x3f7fffff]), else 0, so that every a takes the rare path. */
+/* The parts of an exponent p that sea_fast_spow_prepared takes: hi = p cut to a multiple of
+ * 2^-12 when |p| < 1 (at most 12 significant bits; 0 for |p| < 2^-12), else p's top 12
+ * significant bits, so that hi * 2^12 is an integer; lo = p - hi (exact); and lim, the bound
+ * of the fast path: 0x7f000000 when 0 < p < 1 (the bits of p in [1, 0x3f7fffff]), else 0, so
+ * that every a takes the rare path.  The cut is an integer conversion, which no
+ * floating-point optimisation may fold. */
 static void sea_fast_spow_prepare(float p, float *hi, float *lo, uint32_t *lim)
 {
     uint32_t pb;
     (void)memcpy(&pb, &p, sizeof pb);
     *lim = ((pb - 1u) < 0x3f7fffffu) ? 0x7f000000u : 0u;
-    pb &= 0xfffff000u;
-    (void)memcpy(hi, &pb, sizeof pb);
+    if ((pb & 0x7fffffffu) < 0x3f800000u) {
+        *hi = (float)(int32_t)(p * 0x1p12f) * 0x1p-12f; /* |p * 2^12| < 2^12: exact, defined */
+    } else {
+        pb &= 0xfffff000u;
+        (void)memcpy(hi, &pb, sizeof pb);
+    }
     *lo = p - *hi;
 }
 
-/* 2^y = r * 2^n for y = p * (log2(bits ax as a float) + eadd), ax a positive normal, p finite
- * and ph, pl its split (sea_fast_spow_prepare).  Returns r in [sqrt(1/2), sqrt(2)]; *s holds
- * n in its low bits (s = n + 1.5*2^23 when |y| < 2^22) and *y a rough y for range checks. */
-static inline float sea_fast_spow_exp2_log2(uint32_t ax, int32_t eadd, float p, float ph, float pl,
-                                            float *s, float *y)
+/* log2 of the positive normal float with the bits ax, less eadd: returns l in [-0.52, 0.5]
+ * and sets *e so that log2(ax as a float) + eadd = *e + l. */
+static inline float sea_fast_spow_log2(uint32_t ax, int32_t eadd, int32_t *e)
 {
     const uint32_t k = ax + 0x40cd0000u;      /* = ax - 0x3f330000 + 2^31: no wrap, e + 256 on top */
     const uint32_t row = (k >> 18) & 31u;
     const uint32_t zb = (k & 0x007fffffu) + 0x3f330000u;
     const float *const t = sea_fast_spow_log2_table[row];
-    int32_t e;
-    float z, r, a, l, fe, y1, q, nf, f, g;
+    float z, r, a, l;
 
     (void)memcpy(&z, &zb, sizeof z);
     r = (z - t[0]) * t[1];                    /* z - c exact (Sterbenz); |r| <= 0.0151 */
@@ -151,19 +158,30 @@ static inline float sea_fast_spow_exp2_log2(uint32_t ax, int32_t eadd, float p, 
     a = a * r - 0x1.715d5cp-1f;
     a = a * r + 0x1.715476p+0f;
     l = t[2] + r * a;
+    *e = ((int32_t)(k >> 23) - 256) + eadd;
+    return l;
+}
 
-    /* y = p*(e + l) = y1 + q with y1 = ph*e exact and q = p*l + pl*e (pl*e exact). */
-    e = ((int32_t)(k >> 23) - 256) + eadd;
-    fe = (float)e;
-    y1 = ph * fe;                             /* exact: 12 bits * 9 bits */
-    q = p * l + pl * fe;
-    *y = p * (fe + l);
+/* 2^y = r * 2^n for y = p * (e + l), |y| <= 200 (or e == 0), and ph12 = hi * 2^12 (an
+ * integer, |ph12| <= 2^22), lo = p - hi.  Returns r in [sqrt(1/2), sqrt(2)] (to rounding),
+ * sets *n.
+ * The integer part of y is split off in integer arithmetic, so that no reassociation or
+ * contraction a compiler may do under -ffast-math or -fassociative-math can change it:
+ * y = Y1 / 2^12 + q with Y1 = ph12 * e (an integer: hi * e exactly) and q = p*l + lo*e
+ * (small where the fast path runs); n = round((Y1 + trunc(q * 2^12)) / 2^12) and f = y - n
+ * = (Y1 - n 2^12) / 2^12 + q, one float addition of two values of the same size (exact when
+ * they nearly cancel), |f| <= 1/2 + 2^-12. */
+static inline float sea_fast_spow_exp2(int32_t e, float l, float p, int32_t ph12, float lo, int32_t *n)
+{
+    const float q = p * l + lo * (float)e;
+    const int32_t y1 = ph12 * e;
+    const int32_t yt = y1 + (int32_t)(q * 0x1p12f);
+    /* floor((yt + 2^11) / 2^12) without shifting a negative value: |yt| < 2^30 */
+    const int32_t nn = (int32_t)(((uint32_t)yt + 0x40000800u) >> 12) - 0x40000;
+    const float f = (float)(y1 - nn * 4096) * 0x1p-12f + q;
+    float g;
 
-    /* n = round(y) by the 1.5*2^23 trick: the low bits of s then hold n. */
-    *s = (y1 + q) + 0x1.8p23f;
-    nf = *s - 0x1.8p23f;
-    f = (y1 - nf) + q;                        /* y1 - nf exact; |f| <= 1/2 + tiny */
-
+    *n = nn;
     /* 2^f = 1 + f*G(f), relative error <= 3.4e-9 on [-1/2, 1/2] */
     g = 0x1.41bd96p-13f;
     g = g * f + 0x1.5f071ap-10f;
@@ -174,13 +192,47 @@ static inline float sea_fast_spow_exp2_log2(uint32_t ax, int32_t eadd, float p, 
     return 1.0f + f * g;
 }
 
-/* Everything but a normal a with 0 < p < 1 (see the table of special values above);
- * ph, pl: p's split. */
-static float sea_fast_spow_rare(float a, float p, float ph, float pl)
+/* r * 2^n with the sign bits sgn, r in [sqrt(1/2), sqrt(2)], |n| <= 201: a normal result by
+ * its exponent field; else in two exact-range steps, so that a subnormal result is rounded
+ * once; overflow to inf and underflow to 0 by saturation. */
+static float sea_fast_spow_scale(float r, int32_t n, uint32_t sgn)
 {
-    uint32_t ua, pb, ax, pa, sgn, rb, wb;
-    int32_t eadd = 0;
-    float r, s, y, m;
+    uint32_t rb, wb;
+    int32_t n1, b1, b2, m = n;
+    float s1, s2, v = r;
+
+    if ((m >= -125) && (m <= 127)) {
+        (void)memcpy(&rb, &v, sizeof rb);
+        rb = (rb + ((uint32_t)m << 23)) | sgn;
+    } else {
+        if (m > 130) {
+            m = 130;
+        }
+        if (m < -152) {
+            m = -152;
+        }
+        n1 = m / 2;
+        b1 = n1 + 127;
+        b2 = (m - n1) + 127;
+        wb = (uint32_t)b1 << 23;
+        (void)memcpy(&s1, &wb, sizeof s1);
+        wb = (uint32_t)b2 << 23;
+        (void)memcpy(&s2, &wb, sizeof s2);
+        v = (v * s1) * s2;
+        (void)memcpy(&rb, &v, sizeof rb);
+        rb |= sgn;
+    }
+    (void)memcpy(&v, &rb, sizeof v);
+    return v;
+}
+
+/* Everything but a normal a with 0 < p < 1 (see the table of special values above);
+ * hi, lo: p's split. */
+static float sea_fast_spow_rare(float a, float p, float hi, float lo)
+{
+    uint32_t ua, pb, ax, pa, sgn, rb;
+    int32_t eadd = 0, e, n, ph12;
+    float r, l, y;
 
     (void)memcpy(&ua, &a, sizeof ua);
     (void)memcpy(&pb, &p, sizeof pb);
@@ -199,46 +251,26 @@ static float sea_fast_spow_rare(float a, float p, float ph, float pl)
         (void)memcpy(&r, &rb, sizeof r);
     } else {
         if (ax < 0x00800000u) {
-            /* subnormal: |a| * 2^24 is normal, its exponent 24 too high */
-            m = a * 0x1p24f;
-            (void)memcpy(&ax, &m, sizeof ax);
-            ax &= 0x7fffffffu;
-            eadd = -24;
+            /* subnormal: |a| = ax * 2^-149, and ax as a float is exact and normal (an integer
+             * conversion: no flush-to-zero or denormals-are-zero mode touches it) */
+            r = (float)(int32_t)ax;
+            (void)memcpy(&ax, &r, sizeof ax);
+            eadd = -149;
         }
-        r = sea_fast_spow_exp2_log2(ax, eadd, p, ph, pl, &s, &y);
-        (void)memcpy(&rb, &r, sizeof rb);
-        if (y > 200.0f) {                     /* saturate on the rough y: only then is n */
-            rb = sgn | 0x7f800000u;           /* converted, so a huge y was harmless    */
+        l = sea_fast_spow_log2(ax, eadd, &e);
+        y = p * ((float)e + l);               /* rough y, for the saturation only */
+        if (y > 200.0f) {
+            rb = sgn | 0x7f800000u;
+            (void)memcpy(&r, &rb, sizeof r);
         } else if (y < -200.0f) {
-            rb = sgn;
+            (void)memcpy(&r, &sgn, sizeof r);  /* +-0 */
         } else {
-            int32_t n = (int32_t)(s - 0x1.8p23f); /* |n| <= 201: exact, defined */
-            if ((n >= -125) && (n <= 127)) {
-                (void)memcpy(&wb, &s, sizeof wb);
-                rb = (rb + (wb << 23)) | sgn; /* a normal result: as on the fast path */
-            } else {
-                /* scale in two exact-range steps, so that a subnormal result is rounded once */
-                int32_t n1, b1, b2;
-                float s1, s2;
-                if (n > 130) {
-                    n = 130;
-                }
-                if (n < -152) {
-                    n = -152;
-                }
-                n1 = n / 2;
-                b1 = n1 + 127;
-                b2 = (n - n1) + 127;
-                wb = (uint32_t)b1 << 23;
-                (void)memcpy(&s1, &wb, sizeof s1);
-                wb = (uint32_t)b2 << 23;
-                (void)memcpy(&s2, &wb, sizeof s2);
-                r = (r * s1) * s2;
-                (void)memcpy(&rb, &r, sizeof rb);
-                rb |= sgn;
-            }
+            /* |p| > 1024 with |y| <= 200 means e == 0 (|e + l| >= 0.48 otherwise), where
+             * hi * e = 0: so |ph12| <= 2^22 and every integer below stays far from overflow */
+            ph12 = (pa > 0x44800000u) ? 0 : (int32_t)(hi * 0x1p12f);
+            r = sea_fast_spow_exp2(e, l, p, ph12, lo, &n);
+            r = sea_fast_spow_scale(r, n, sgn);
         }
-        (void)memcpy(&r, &rb, sizeof r);
     }
     return r;
 }
@@ -246,8 +278,9 @@ static float sea_fast_spow_rare(float a, float p, float ph, float pl)
 /* sig(a)^p for p prepared by sea_fast_spow_prepare(p, &hi, &lo, &lim). */
 static inline float sea_fast_spow_prepared(float a, float p, float hi, float lo, uint32_t lim)
 {
-    uint32_t ua, ax, rb, wb;
-    float r, s, y;
+    uint32_t ua, ax, rb;
+    int32_t e, n;
+    float r, l;
 
     (void)memcpy(&ua, &a, sizeof ua);
     ax = ua & 0x7fffffffu;
@@ -256,13 +289,12 @@ static inline float sea_fast_spow_prepared(float a, float p, float hi, float lo,
     if ((ax - 0x00800000u) >= lim) {
         return sea_fast_spow_rare(a, p, hi, lo);
     }
-    r = sea_fast_spow_exp2_log2(ax, 0, p, hi, lo, &s, &y);
+    l = sea_fast_spow_log2(ax, 0, &e);
+    r = sea_fast_spow_exp2(e, l, p, (int32_t)(hi * 0x1p12f), lo, &n);
     /* 2^f * 2^n: add n to the exponent field.  For a normal and 0 < p < 1, y is in
-     * (-126, 128) and the field stays in [1, 254]; wb << 23 is n << 23 (mod 2^32)
-     * because 0x4b400000 << 23 == 0 (mod 2^32). */
+     * (-126, 128) and the field stays in [1, 254]. */
     (void)memcpy(&rb, &r, sizeof rb);
-    (void)memcpy(&wb, &s, sizeof wb);
-    rb = (rb + (wb << 23)) | (ua ^ ax);
+    rb = (rb + ((uint32_t)n << 23)) | (ua ^ ax);
     (void)memcpy(&r, &rb, sizeof r);
     return r;
 }
@@ -777,11 +809,10 @@ void sea_default_params(sea_params *p)
     *p = defaults;
 }
 
-int sea_init(sea_ctrl *c)
+/* Everything _init sets but the parameter set: tick 0 and its reference state, the
+ * estimator, the sequence words and the status. */
+static void sea_reset_state(sea_ctrl *c)
 {
-    sea_params p;
-    sea_derived d;
-    int rc;
     {
         int i;
         for (i = 0; i < 2; ++i) {
@@ -798,6 +829,14 @@ int sea_init(sea_ctrl *c)
     c->seq = 0u;
     c->seen = 0u;
     c->status = 0u;
+}
+
+int sea_init(sea_ctrl *c)
+{
+    sea_params p;
+    sea_derived d;
+    int rc;
+    sea_reset_state(c);
     sea_default_params(&p);
     rc = sea_derive(&p, &d);
     if (rc == SEA_OK) {
@@ -814,7 +853,14 @@ int sea_set_params(sea_ctrl *c, const sea_params *p)
     sea_derived d;
     const int rc = sea_derive(p, &d);
     if (rc == SEA_OK) {
-        const uint32_t s = (c->seq + 2u) & ~1u; /* the next even value */
+        uint32_t s;
+        if (c->valid != SEA_READY && c->valid != SEA_WAITING) {
+            /* never initialised (zero-filled, garbage): this accepted set stands in for
+             * _init's, so the instance starts at tick 0 as after _init */
+            sea_reset_state(c);
+            c->valid = SEA_WAITING;
+        }
+        s = (c->seq + 2u) & ~1u; /* the next even value */
         c->seq = s - 1u; /* odd: a step now keeps its set */
         sea_copy(&c->next, &d);
         c->seq = s; /* even and new: the next step adopts it */

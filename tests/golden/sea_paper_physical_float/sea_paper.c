@@ -294,15 +294,22 @@ void sea_paper_default_params(sea_paper_params *p)
     *p = defaults;
 }
 
+/* Everything _init sets but the parameter set: tick 0 and its reference state, the
+ * estimator, the sequence words and the status. */
+static void sea_paper_reset_state(sea_paper_ctrl *c)
+{
+    c->tick = 0u;
+    c->seq = 0u;
+    c->seen = 0u;
+    c->status = 0u;
+}
+
 int sea_paper_init(sea_paper_ctrl *c)
 {
     sea_paper_params p;
     sea_paper_derived d;
     int rc;
-    c->tick = 0u;
-    c->seq = 0u;
-    c->seen = 0u;
-    c->status = 0u;
+    sea_paper_reset_state(c);
     sea_paper_default_params(&p);
     rc = sea_paper_derive(&p, &d);
     if (rc == SEA_PAPER_OK) {
@@ -319,7 +326,14 @@ int sea_paper_set_params(sea_paper_ctrl *c, const sea_paper_params *p)
     sea_paper_derived d;
     const int rc = sea_paper_derive(p, &d);
     if (rc == SEA_PAPER_OK) {
-        const uint32_t s = (c->seq + 2u) & ~1u; /* the next even value */
+        uint32_t s;
+        if (c->valid != SEA_PAPER_READY && c->valid != SEA_PAPER_WAITING) {
+            /* never initialised (zero-filled, garbage): this accepted set stands in for
+             * _init's, so the instance starts at tick 0 as after _init */
+            sea_paper_reset_state(c);
+            c->valid = SEA_PAPER_WAITING;
+        }
+        s = (c->seq + 2u) & ~1u; /* the next even value */
         c->seq = s - 1u; /* odd: a step now keeps its set */
         sea_paper_copy(&c->next, &d);
         c->seq = s; /* even and new: the next step adopts it */
