@@ -81,7 +81,7 @@ static inline double ftc_fast_spow_prepared(double a, double p, double ph, doubl
     int64_t ph26, y1, yt, n;
     int32_t e;
     int slow = 0;
-    double m, t, r, l, fe, q, s, f;
+    double m, t, r, l, fe, q, f;
 
     (void)memcpy(&ua, &a, sizeof ua);
     ax = ua & 0x7fffffffffffffffu;
@@ -155,7 +155,7 @@ static inline double ftc_fast_spow_prepared(double a, double p, double ph, doubl
      * (exact when they nearly cancel), |f| <= 1/2 + 2^-26. */
     fe = (double)e;
     if (slow != 0) {
-        s = p * (fe + l);                     /* rough y, for the saturation only */
+        const double s = p * (fe + l);        /* rough y, for the saturation only */
         if ((s > 1100.0) || (s < -1100.0)) {
             rb = (s > 0.0) ? (sgn | 0x7ff0000000000000u) : sgn;
             (void)memcpy(&r, &rb, sizeof r);
@@ -172,7 +172,8 @@ static inline double ftc_fast_spow_prepared(double a, double p, double ph, doubl
     yt = y1 + (int64_t)(q * 0x1p26);
     /* floor((yt + 2^25) / 2^26) without shifting a negative value: |yt| < 2^62 */
     n = (int64_t)(((uint64_t)yt + 0x4000000002000000u) >> 26) - 0x1000000000;
-    f = (double)(y1 - n * 0x4000000) * 0x1p-26 + q;
+    y1 -= n * 0x4000000;                      /* (y - n) * 2^26 less q's part, exact */
+    f = (double)y1 * 0x1p-26 + q;
 
     /* 2^f = 1 + f*G(f), relative error <= 1.52e-14 on [-1/2, 1/2] */
     r = 0x1.b3de1a34b7f68p-24;
@@ -196,7 +197,13 @@ static inline double ftc_fast_spow_prepared(double a, double p, double ph, doubl
          * so that a subnormal result is rounded once. */
         int32_t n1, b1, b2, m2;
         double s1, s2;
-        m2 = (n > 1030) ? 1030 : ((n < -1080) ? -1080 : (int32_t)n);
+        m2 = (int32_t)n;                      /* |n| <= 1101 here: exact */
+        if (m2 > 1030) {
+            m2 = 1030;
+        }
+        if (m2 < -1080) {
+            m2 = -1080;
+        }
         n1 = m2 / 2;
         b1 = n1 + 1023;
         b2 = (m2 - n1) + 1023;

@@ -158,7 +158,8 @@ static inline float ftc_fast_spow_exp2(int32_t e, float l, float p, int32_t ph12
     const int32_t yt = y1 + (int32_t)(q * 0x1p12f);
     /* floor((yt + 2^11) / 2^12) without shifting a negative value: |yt| < 2^30 */
     const int32_t nn = (int32_t)(((uint32_t)yt + 0x40000800u) >> 12) - 0x40000;
-    const float f = (float)(y1 - nn * 4096) * 0x1p-12f + q;
+    const int32_t fr = y1 - nn * 4096;       /* (y - n) * 2^12 less q's part, exact */
+    const float f = (float)fr * 0x1p-12f + q;
     float g;
 
     *n = nn;
@@ -177,14 +178,17 @@ static inline float ftc_fast_spow_exp2(int32_t e, float l, float p, int32_t ph12
  * once; overflow to inf and underflow to 0 by saturation. */
 static float ftc_fast_spow_scale(float r, int32_t n, uint32_t sgn)
 {
-    uint32_t rb, wb;
-    int32_t n1, b1, b2, m = n;
-    float s1, s2, v = r;
+    uint32_t rb;
+    int32_t m = n;
+    float v = r;
 
     if ((m >= -125) && (m <= 127)) {
         (void)memcpy(&rb, &v, sizeof rb);
         rb = (rb + ((uint32_t)m << 23)) | sgn;
     } else {
+        uint32_t wb;
+        int32_t n1, b1, b2;
+        float s1, s2;
         if (m > 130) {
             m = 130;
         }
