@@ -60,6 +60,8 @@ def _build(path: Path, overrides: tuple[str, ...], cc: str, flags: list[str], tm
     tag = hashlib.sha256(f"{cc} {flags}".encode()).hexdigest()[:6]
     modname, so_path = build_module(f"_ftcfm{tag}_{unit.name}", render_template("cffi_cdef.h.jinja", unit=unit),
                                     f'#include "{unit.header}"', files, [source.name], tmp, [*flags, "-std=c99"])
+    # the compiler really was cc: clang stamps its version into the object's .comment section
+    assert (b"clang version" in Path(so_path).read_bytes()) == ("clang" in Path(cc).name)
     module = load_module(modname, so_path)
     return model, CompiledModule(unit, module.ffi, module.lib)
 
