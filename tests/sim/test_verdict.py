@@ -81,17 +81,24 @@ def _simulate(path: Path, sets: list[str], tmp_path: Path, capsys: pytest.Captur
     (SEA, ["simulation.input_gain=-1", "simulation.duration=1"], "diverged", "tail |e|"),  # the actuator's sign flipped
     (SEA, ["reference=0.5", "controller.rate_hz=100", "sensors=null", "controller.u_limits=null"], "diverged",
      "tail |e|"),  # a rate too low: overshoot 1.7e4 %, still finite
-    (SEA, ["reference=exp(1000*t)", "simulation.duration=0.8"], "diverged", "the reference is not finite at tick 710"),
     (SEA, ["controller.law=pd", "controller.kp=1e6", "controller.kd=1e3", "controller.u_limits=null",
            "controller.rate_hz=20", "sensors=null"], "diverged", "the true state is not finite"),
     (SEA, ["simulation.x0=[1e300, 0, 0, 0]", "simulation.duration=0.5"], "limit-cycle", "u at a limit"),
     (DI, ["simulation.input_bias=5"], "offset", "> tolerance"),  # the finite-time law has no integrator
     (DI, [], "ok", "<= tolerance"),
-], ids=["input-gain-flipped", "rate-too-low", "exp-reference", "state-overflows", "x0-1e300", "bias", "ok"])
+], ids=["input-gain-flipped", "rate-too-low", "state-overflows", "x0-1e300", "bias", "ok"])
 def test_each_verdict_through_the_cli(path: Path, sets: list[str], expected: str, needle: str, tmp_path: Path,
                                       capsys: pytest.CaptureFixture[str]) -> None:
     _, data = _simulate(path, sets, tmp_path, capsys)
     assert data["verdict"]["verdict"] == expected and needle in data["verdict"]["reason"], data["verdict"]
+
+
+def test_a_reference_that_overflows_in_the_run_is_refused_before_it(capsys: pytest.CaptureFixture[str]) -> None:
+    # exp(1000 t) leaves the doubles inside 0.8 s: no C value along the run, so the file is refused (exit 2)
+    # at load (docs/model-values.md), before any run could be judged
+    assert main(["simulate", str(SEA), "--set", "reference=exp(1000*t)", "--set", "simulation.duration=0.8"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "reference: its derivative of order 4 is not a finite real number at t = 0.683 s" in err, err
 
 
 def test_the_pendulum_faster_than_its_actuator_is_a_limit_cycle(pendulum: Path, tmp_path: Path,
@@ -125,11 +132,11 @@ def test_bad_thresholds_are_one_line(key: str, value: str, problem: str, capsys:
 
 # ---------------------------------------------------------------- the C batch judges a run as the trace does
 
-@pytest.mark.parametrize("case", ["pendulum", "pendulum-free", "flipped", "ok", "exp"])
+@pytest.mark.parametrize("case", ["pendulum", "pendulum-free", "flipped", "ok"])
 def test_batch_reductions_give_the_traces_verdict(case: str, pendulum: Path, tmp_path: Path) -> None:
     path, sets = {"pendulum": (pendulum, []), "pendulum-free": (pendulum, ["controller.u_limits=null"]),
                   "flipped": (SEA, ["simulation.input_gain=-1", "simulation.duration=0.5"]),
-                  "ok": (DI, []), "exp": (SEA, ["reference=exp(1000*t)", "simulation.duration=0.8"])}[case]
+                  "ok": (DI, [])}[case]
     model, _ = resolve(load_model(path, sets))
     trace, _ = simulate_run(model)
     want = judge(trace, model.simulation.verdict)
