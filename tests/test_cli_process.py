@@ -36,7 +36,7 @@ input: u
 dynamics: {x1: x2, x2: u}
 reference: 0.5*sin(2*t)
 units: {x1: "°", x2: "°/s", u: "°/s^2"}
-controller: {poles: [-5, -5], tau: -0.1, ell: 100, rate_hz: 1000, u_limits: [-100, 100]}
+controller: {poles: [-5, -5], tau: -0.1, ell: 4, rate_hz: 1000, u_limits: [-1000, 1000]}  # no verdict: u never at a limit
 simulation: {duration: 0.2}
 """
 SLOW = settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow],
