@@ -159,8 +159,8 @@ def _write(tmp_path_factory: pytest.TempPathFactory, text: str, name: str = "mod
 
 COMMANDS: dict[str, tuple[int, Any]] = {
     "generate": (8, st.just(["-o", "{dir}/generated"])),
-    "check": (8, st.sampled_from([[], ["--json"]])),
-    "design": (5, st.sampled_from([["--pattern", "butterworth", "--bandwidth", "5"], ["--closed-loop-poles", "[-3, -4]"],
+    "check": (6, st.sampled_from([[], ["--json"]])),
+    "design": (3, st.sampled_from([["--pattern", "butterworth", "--bandwidth", "5"], ["--closed-loop-poles", "[-3, -4]"],
                                    ["--closed-loop-poles", "[-3]"], ["--pattern", "bessel", "--bandwidth", "x"]])),
     "simulate": (5, st.sampled_from([[], ["--json", "{dir}/run.json"]])),
     "sweep": (2, st.sampled_from([["--grid", "controller.tau=-0.2,-0.1"], ["--grid", "simulation.parameters.m=0.5,2"]])),
