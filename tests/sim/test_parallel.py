@@ -36,6 +36,8 @@ psutil = pytest.importorskip("psutil")
 SEA = ROOT / "sea.yaml"
 VARY = "controller.tau=uniform(-0.1, 0)"
 SHORT = "simulation.duration=0.05"
+# 50 ms runs end inside the transient (verdict offset, exit 1); where only the worker cap is checked, a wide tolerance
+WIDE = "simulation.tolerance=0.1"
 BOUND_S = 30.0  # the documented promise; the deadline itself is CONNECT_S
 
 
@@ -265,7 +267,7 @@ def test_usable_cores_follow_the_affinity_mask() -> None:
 def test_sweep_jobs_beyond_the_cores_say_so_once(capsys: pytest.CaptureFixture[str]) -> None:
     cores = parallel.usable_cores()
     grid = "controller.tau=" + ",".join(f"-{0.01 * (k + 1):.2f}" for k in range(cores + 2))
-    assert main(["sweep", str(SEA), "--grid", grid, "--set", SHORT, "--jobs", "1000000000000"]) == 0
+    assert main(["sweep", str(SEA), "--grid", grid, "--set", SHORT, "--set", WIDE, "--jobs", "1000000000000"]) == 0
     err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("ftcgen: --jobs")]
     assert err == [f"ftcgen: --jobs 1000000000000: using {cores} worker process(es) ({cores} usable CPU core(s))"]
 
@@ -317,7 +319,7 @@ def test_an_affinity_mask_of_one_core_caps_jobs_to_one() -> None:
     """As `taskset -c 0 ftcgen sweep --jobs 2` would run: the mask, not the machine's CPU count, is the cap."""
     code = ("import os, sys; os.sched_setaffinity(0, {min(os.sched_getaffinity(0))}); from ftcgen.cli import main; "
             "sys.exit(main(sys.argv[1:]))")
-    argv = ["sweep", str(SEA), "--grid", "controller.tau=-0.1,-0.05,0", "--set", SHORT, "--jobs", "2"]
+    argv = ["sweep", str(SEA), "--grid", "controller.tau=-0.1,-0.05,0", "--set", SHORT, "--set", WIDE, "--jobs", "2"]
     proc = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     lines = [line for line in proc.stderr.splitlines() if line.startswith("ftcgen: --jobs")]
