@@ -81,13 +81,16 @@ def _simulate(path: Path, sets: list[str], tmp_path: Path, capsys: pytest.Captur
     (SEA, ["simulation.input_gain=-1", "simulation.duration=1"], "diverged", "tail |e|"),  # the actuator's sign flipped
     (SEA, ["reference=0.5", "controller.rate_hz=100", "sensors=null", "controller.u_limits=null"], "diverged",
      "tail |e|"),  # a rate too low: overshoot 1.7e4 %, still finite
-    (SEA, ["reference=exp(1000*t)", "simulation.duration=0.8"], "diverged", "the reference is not finite at tick 710"),
+    # exp(1000 t) overflows within the run and is refused when the file is read; exp(100 t) reaches 5e34
+    (SEA, ["reference=exp(100*t)", "simulation.duration=0.8"], "limit-cycle", "u at a limit"),
+    (SEA, ["reference=exp(100*t)", "simulation.duration=0.8", "controller.u_limits=null"], "offset", "> tolerance 1e+33"),
     (SEA, ["controller.law=pd", "controller.kp=1e6", "controller.kd=1e3", "controller.u_limits=null",
            "controller.rate_hz=20", "sensors=null"], "diverged", "the true state is not finite"),
     (SEA, ["simulation.x0=[1e300, 0, 0, 0]", "simulation.duration=0.5"], "limit-cycle", "u at a limit"),
     (DI, ["simulation.input_bias=5"], "offset", "> tolerance"),  # the finite-time law has no integrator
     (DI, [], "ok", "<= tolerance"),
-], ids=["input-gain-flipped", "rate-too-low", "exp-reference", "state-overflows", "x0-1e300", "bias", "ok"])
+], ids=["input-gain-flipped", "rate-too-low", "exp-reference", "exp-reference-unlimited", "state-overflows", "x0-1e300",
+        "bias", "ok"])
 def test_each_verdict_through_the_cli(path: Path, sets: list[str], expected: str, needle: str, tmp_path: Path,
                                       capsys: pytest.CaptureFixture[str]) -> None:
     _, data = _simulate(path, sets, tmp_path, capsys)
@@ -129,7 +132,7 @@ def test_bad_thresholds_are_one_line(key: str, value: str, problem: str, capsys:
 def test_batch_reductions_give_the_traces_verdict(case: str, pendulum: Path, tmp_path: Path) -> None:
     path, sets = {"pendulum": (pendulum, []), "pendulum-free": (pendulum, ["controller.u_limits=null"]),
                   "flipped": (SEA, ["simulation.input_gain=-1", "simulation.duration=0.5"]),
-                  "ok": (DI, []), "exp": (SEA, ["reference=exp(1000*t)", "simulation.duration=0.8"])}[case]
+                  "ok": (DI, []), "exp": (SEA, ["reference=exp(100*t)", "simulation.duration=0.8", "controller.u_limits=null"])}[case]
     model, _ = resolve(load_model(path, sets))
     trace, _ = simulate_run(model)
     want = judge(trace, model.simulation.verdict)
