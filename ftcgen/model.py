@@ -79,6 +79,22 @@ def symbol_values(values: Mapping[str, float]) -> dict[sp.Symbol, sp.Float]:
     return {symbol(k): sp.Float(v) for k, v in values.items()}
 
 
+def postorder(expr: sp.Basic) -> list[sp.Basic]:
+    """Distinct subexpressions of ``expr``, each after its arguments (iterative: a deep tree cannot recurse)."""
+    seen: set[sp.Basic] = set()
+    order: list[sp.Basic] = []
+    stack: list[tuple[sp.Basic, bool]] = [(expr, False)]
+    while stack:
+        node, done = stack.pop()
+        if done:
+            order.append(node)
+        elif node not in seen:
+            seen.add(node)
+            stack.append((node, True))
+            stack.extend((a, False) for a in node.args if a not in seen)
+    return order
+
+
 @dataclass(frozen=True)
 class Reference:
     kind: ReferenceKind

@@ -17,6 +17,7 @@ from typing import Callable, Mapping
 import sympy as sp
 
 from ftcgen.frontend.expr import numeric_value
+from ftcgen.model import postorder
 
 Series = list[float]  # c_0..c_n of a(t) = sum c_k t^k
 
@@ -29,31 +30,13 @@ def taylor_at_zero(expr: sp.Expr, t: sp.Symbol, n: int) -> Series | None:
     """The coefficients c_0..c_n of ``expr`` (constants substituted, only ``t`` free) at t = 0, or None."""
     memo: dict[sp.Basic, Series] = {}
     try:
-        order = _postorder(expr)
+        order = postorder(expr)
         for node in order:
             memo[node] = _series(node, [memo[a] for a in node.args], t, n)
         result = memo[expr]
     except (_NotFinite, OverflowError, ValueError, ZeroDivisionError):
         return None
     return result if all(math.isfinite(c) for c in result) else None
-
-
-def _postorder(expr: sp.Basic) -> list[sp.Basic]:
-    """Distinct subexpressions, each after its arguments (no recursion)."""
-    seen: set[sp.Basic] = set()
-    order: list[sp.Basic] = []
-    stack: list[tuple[sp.Basic, bool]] = [(expr, False)]
-    while stack:
-        node, done = stack.pop()
-        if done:
-            order.append(node)
-            continue
-        if node in seen:
-            continue
-        seen.add(node)
-        stack.append((node, True))
-        stack.extend((a, False) for a in node.args if a not in seen)
-    return order
 
 
 def _check(c: float) -> float:

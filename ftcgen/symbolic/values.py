@@ -22,7 +22,7 @@ import numpy as np
 import sympy as sp
 
 from ftcgen.errors import InputError
-from ftcgen.model import T, Model, ReferenceKind, symbol
+from ftcgen.model import T, Model, ReferenceKind, postorder, symbol
 
 MAX_SAMPLES = 200_000  # reference samples the generator check evaluates (vectorised NumPy)
 
@@ -56,22 +56,6 @@ def why_not_c(value: sp.Basic) -> str | None:
     return None
 
 
-def _postorder(expr: sp.Basic) -> list[sp.Basic]:
-    """Distinct subexpressions, each after its arguments (iterative: a deep tree cannot recurse)."""
-    seen: set[sp.Basic] = set()
-    order: list[sp.Basic] = []
-    stack: list[tuple[sp.Basic, bool]] = [(expr, False)]
-    while stack:
-        node, done = stack.pop()
-        if done:
-            order.append(node)
-        elif node not in seen:
-            seen.add(node)
-            stack.append((node, True))
-            stack.extend((a, False) for a in node.args if a not in seen)
-    return order
-
-
 def _shown_values(names: Iterable[sp.Symbol], values: Mapping[sp.Symbol, sp.Expr]) -> str:
     return ", ".join(f"{s} = {float(values[s]):g}" for s in sorted(names, key=str))
 
@@ -84,7 +68,7 @@ def check_expression(expr: sp.Expr, values: Mapping[sp.Symbol, sp.Expr], key: st
     ``what`` qualifies the values ("the true " for ``simulation.parameters``).
     """
     folded_names = set(values)
-    for node in _postorder(expr):
+    for node in postorder(expr):
         used = node.free_symbols & folded_names
         if not used or node.is_Symbol:
             continue

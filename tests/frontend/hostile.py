@@ -9,6 +9,7 @@ import stat
 import subprocess
 import sys
 import time
+from typing import Any
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
@@ -111,3 +112,15 @@ def snapshot(root: Path) -> dict[str, tuple[str, int, bytes]]:
             data = path.read_bytes() if kind == "file" else os.readlink(path).encode() if kind == "link" else b""
             found[str(path.relative_to(root))] = (kind, stat.S_IMODE(info.st_mode), data)
     return found
+
+
+def yaml_paths(node: Any, prefix: tuple[Any, ...] = ()) -> list[tuple[Any, ...]]:
+    """Every key path of a loaded YAML document (mapping keys and list indices), parents first."""
+    out = [prefix] if prefix else []
+    if isinstance(node, dict):
+        for k, v in node.items():
+            out += yaml_paths(v, (*prefix, k))
+    elif isinstance(node, list):
+        for i, v in enumerate(node):
+            out += yaml_paths(v, (*prefix, i))
+    return out

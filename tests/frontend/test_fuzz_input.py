@@ -12,7 +12,7 @@ import pytest
 import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from hostile import KEY_PRESENCE
+from hostile import KEY_PRESENCE, yaml_paths
 
 from ftcgen.cli import main
 
@@ -28,18 +28,7 @@ junk = st.one_of(
 )
 
 
-def _paths(node: Any, prefix: tuple[Any, ...] = ()) -> list[tuple[Any, ...]]:
-    out = [prefix] if prefix else []
-    if isinstance(node, dict):
-        for k, v in node.items():
-            out += _paths(v, (*prefix, k))
-    elif isinstance(node, list):
-        for i, v in enumerate(node):
-            out += _paths(v, (*prefix, i))
-    return out
-
-
-PATHS = _paths(SEA)
+PATHS = yaml_paths(SEA)
 
 
 def _set(doc: Any, path: tuple[Any, ...], value: Any) -> None:

@@ -26,7 +26,7 @@ import pytest
 import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from hostile import Outcome, run
+from hostile import Outcome, run, yaml_paths
 
 ROOT = Path(__file__).resolve().parents[2]
 BASE = yaml.safe_load((ROOT / "examples" / "double_integrator.yaml").read_text())
@@ -77,18 +77,7 @@ _EXPRESSION_PATHS = [("dynamics", "x1"), ("dynamics", "x2"), ("reference",), ("s
                      ("simulation", "parameters", "m"), ("controller", "tau"), ("controller", "u_limits", 0)]
 
 
-def _paths(node: Any, prefix: tuple[Any, ...] = ()) -> list[tuple[Any, ...]]:
-    out = [prefix] if prefix else []
-    if isinstance(node, dict):
-        for k, v in node.items():
-            out += _paths(v, (*prefix, k))
-    elif isinstance(node, list):
-        for i, v in enumerate(node):
-            out += _paths(v, (*prefix, i))
-    return out
-
-
-_PATHS = _paths(BASE) + [("controller", k) for k in ("spow", "trig", "law", "K", "closed_loop_poles")] + \
+_PATHS = yaml_paths(BASE) + [("controller", k) for k in ("spow", "trig", "law", "K", "closed_loop_poles")] + \
     [("sensors",), ("sensors", "measured"), ("simulation", "substeps"), ("simulation", "x0"), ("codegen",)]
 _TAGS = ["!!timestamp", "!!bool", "!!binary", "!!set", "!!omap", "!!pairs", "!!merge", "!!float", "!!int", "!!str",
          "!!null", "!foo"]
