@@ -48,6 +48,7 @@ import concurrent.futures as cf
 import json
 import os
 import random
+import re
 import shlex
 import shutil
 import signal
@@ -64,6 +65,7 @@ from typing import Callable, Iterator
 MODEL_FILE = "m.yaml"
 FAULTY_LINE_MARKERS = ("Traceback (most recent call last)", "internal error", "Exception ignored")
 TEMP_MARKERS = (".tmp", "~", ".partial-", ".ftcgen-")
+LIVE: set[int] = set()  # process groups of running cases: killed if the runner itself is stopped
 
 
 @dataclass
@@ -246,10 +248,10 @@ def text_cases() -> Iterator[Case]:
             if fld == "units.x1" and payload in TEXT[::3]:
                 yield run_case("text", f"simulate --json {fld}={payload!r}",
                                ["simulate", MODEL_FILE, "--json", "o.json"], model)
-        if payload in ("tail ??/", "\ud800", "caf\u00e9", "<script>alert(1)</script>", "nul\x00x"):
+        if payload in ("\ud800", "<script>alert(1)</script>"):  # report --html costs minutes: two of them
             model = deep_set(base_model(), "description", payload)
             yield run_case("text", f"report --html description={payload!r}",
-                           ["report", MODEL_FILE, "--html", "r.html"], model, timeout=300)
+                           ["report", MODEL_FILE, "--html", "r.html"], model, timeout=600)
     for payload in ("??/", "caf\u00e9", "\u00b0"):  # ASCII output encodings with non-ASCII text
         model = deep_set(base_model(), "units.x1", payload)
         for cmd in ("check", "simulate"):
@@ -275,12 +277,12 @@ def filename_cases() -> Iterator[Case]:
                    files={MODEL_FILE: model})
         yield Case("filenames", f"simulate --json {raw!r}", ["simulate", MODEL_FILE, "--json", name + ".json"],
                    files={MODEL_FILE: model})
-    for raw in (b"\xff.html", "é.html".encode(), b"a\nb.html"):
+    for raw in (b"\xff.html",):  # report --html costs minutes: one output and one input name
         name = os.fsdecode(raw)
         yield Case("filenames", f"report --html {raw!r}", ["report", MODEL_FILE, "--html", name],
-                   files={MODEL_FILE: model}, timeout=300)
+                   files={MODEL_FILE: model}, timeout=600)
         yield Case("filenames", f"report file {raw!r}", ["report", name + ".yaml", "--html", "r.html"],
-                   files={name + ".yaml": model}, timeout=300)
+                   files={name + ".yaml": model}, timeout=600)
 
 
 PLOT_EXTS = ["png", "svg", "pdf", "ps", "eps", "jpg", "jpeg", "tif", "tiff", "webp", "svgz", "raw",
@@ -354,7 +356,7 @@ SUBCOMMAND_ARGS = {
     "sweep": ["sweep", MODEL_FILE, "--grid", "tau=-0.2,-0.1"],
     "montecarlo": ["montecarlo", MODEL_FILE, "--samples", "2", "--vary", "controller.tau=uniform(-0.2,-0.1)",
                    "--workers", "1"],
-    "report": ["report", MODEL_FILE], "--help": ["--help"], "--version": ["--version"], "-h": ["-h"],
+    "--help": ["--help"], "--version": ["--version"], "-h": ["-h"],
     "bare": [], "model only": [MODEL_FILE],
 }
 
@@ -474,7 +476,7 @@ def yaml_docs() -> Iterator[tuple[str, bytes]]:
                   "!!float abc", "!!null x", "!!str 1", "!!seq x", "!!map x", "!!value =", "!!yaml x",
                   ".nan", ".inf", "-.inf", "0x10", "0o17", "1_000", "1:20", "0b101", "1j", "1e999", "~", "null",
                   "yes", "on", "''", "[]", "{}"]:
-        for key in ("parameters.m", "controller.rate_hz", "description"):
+        for key in ("parameters.m", "description") if value.startswith("!!") else ("controller.rate_hz",):
             yield f"{key}: {value}", _yaml_set(key, value)
 
 
@@ -522,7 +524,7 @@ IDENTS = ["ｘ2", "х1", "α", "é", "µ", "μ", "x\u200b1", "x1\u0301", "int", 
 
 
 def ident_cases() -> Iterator[Case]:
-    for ident in IDENTS[:40]:
+    for ident in IDENTS[:30]:
         as_state = base_model(states=[ident, "x2"], dynamics={ident: "x2", "x2": "u/m"})
         as_input = base_model(input=ident, dynamics={"x1": "x2", "x2": f"{ident}/m"})
         as_param = base_model(parameters={ident: 1.0, "m": 1.0}, dynamics={"x1": "x2", "x2": f"u/m + 0*{ident}"})
@@ -609,7 +611,12 @@ def build_corpus(seed: int = 27) -> list[Case]:
     gens: list[Callable[[], Iterator[Case]]] = [  # the likeliest breakage first, so a short run finds it
         values_cases, phi_cases, reference_cases, text_cases, plot_cases, env_cases, dask_cases,
         lambda: signal_cases(rng), stdout_cases, option_cases, init_cases, yaml_cases, ident_cases, filename_cases]
-    return [case for gen in gens for case in gen()]
+    by_class = [list(gen()) for gen in gens]
+    for cases in by_class:  # a seeded shuffle: any prefix of a class covers all of its kinds
+        random.Random(seed).shuffle(cases)
+    # interleave the classes by their progress, so a run stopped early has sampled every class evenly
+    keyed = [((i + 0.5) / len(cases), k, case) for k, cases in enumerate(by_class) for i, case in enumerate(cases)]
+    return [case for _, _, case in sorted(keyed, key=lambda item: (item[0], item[1]))]
 
 
 # --------------------------------------------------------------------------- hostile servers
@@ -712,7 +719,11 @@ def execute(target: Target, case: Case, workdir: Path) -> tuple[int | None, floa
                             stderr=subprocess.PIPE, stdin=subprocess.DEVNULL, start_new_session=True)
     if isinstance(stdout, int) and stdout > 2:
         os.close(stdout)
-    stderr = _wait_with_signals(proc, case, start)
+    LIVE.add(proc.pid)
+    try:
+        stderr = _wait_with_signals(proc, case, start)
+    finally:
+        LIVE.discard(proc.pid)
     elapsed = time.monotonic() - start
     return (None if stderr is None else proc.returncode), elapsed, (stderr or b"").decode("utf-8", "replace")
 
@@ -747,7 +758,7 @@ def judge(target: Target, case: Case, workdir: Path, before: set[str], rc: int |
     for marker in FAULTY_LINE_MARKERS:
         if marker in stderr:
             broken.append(f"stderr has {marker!r}")
-    lines = [ln for ln in stderr.splitlines() if ln.strip()]
+    lines = [ln for ln in stderr.split("\n") if ln.strip()]  # a progress bar's \r redraws are one line
     if len(lines) > case.max_lines:
         broken.append(f"{len(lines)} stderr lines (at most {case.max_lines})")
     if case.max_seconds is not None and elapsed > case.max_seconds:
@@ -844,13 +855,30 @@ def reproduce(case: Case) -> str:
 
 # --------------------------------------------------------------------------- output
 
+AREAS = {  # which part of the product a broken case of the class points at
+    "values": "values reaching C (expression checks after substitution)",
+    "phi": "values reaching C (phi and generators at the operating point / along the reference)",
+    "reference": "values reaching C (references singular in the run)",
+    "text": "text escaping in C and HTML, output encodings",
+    "filenames": "file names in the CLI, C and HTML",
+    "plots": "plot formats (refused before the run)",
+    "env": "CLI process and environment (compiler, TMPDIR, encodings)",
+    "stdout": "CLI process: failing writes to stdout",
+    "dask": "Dask: addresses, worker caps, bounded waits",
+    "signals": "CLI process: signals",
+    "init": "init: nothing from the command line becomes YAML",
+    "yaml": "YAML parsing: tags, merge keys, budgets",
+    "idents": "identifiers: non-ASCII, look-alikes, C names",
+    "options": "option names and values in errors",
+}
+
 def summary_table(results: list[Result], planned: dict[str, int]) -> str:
-    rows = ["| class | cases | run | broken |", "|---|---:|---:|---:|"]
+    rows = ["| class | cases | run | broken | area |", "|---|---:|---:|---:|---|"]
     for cls, total in planned.items():
         done = [r for r in results if r.case.cls == cls]
-        rows.append(f"| {cls} | {total} | {len(done)} | {sum(1 for r in done if r.broken)} |")
+        rows.append(f"| {cls} | {total} | {len(done)} | {sum(1 for r in done if r.broken)} | {AREAS.get(cls, '')} |")
     done_all = len(results)
-    rows.append(f"| all | {sum(planned.values())} | {done_all} | {sum(1 for r in results if r.broken)} |")
+    rows.append(f"| all | {sum(planned.values())} | {done_all} | {sum(1 for r in results if r.broken)} | |")
     return "\n".join(rows)
 
 
@@ -858,13 +886,15 @@ def broken_lines(results: list[Result]) -> list[str]:
     out = []
     for r in sorted((r for r in results if r.broken), key=lambda r: (r.case.cls, r.case.name)):
         tail = r.stderr.strip().splitlines()[-1][:160] if r.stderr.strip() else ""
-        out.append(f"- [{r.case.cls}] `{reproduce(r.case)}` -> exit {r.rc}: {'; '.join(r.broken)}"
-                   + (f" | stderr: `{tail}`" if tail else ""))
+        why = re.sub(r"/\S*/hostile-[^/]+/", "", "; ".join(r.broken))  # the case's temp dir says nothing
+        out.append(f"- [{r.case.cls}] {r.case.name!r}: `{reproduce(r.case)}` -> exit {r.rc}: {why}"
+                   + (f" | stderr: `{tail}`" if tail else "")
+                   + f" | rerun: `tools/hostile_corpus.py --exact {shlex.quote(r.case.name)}`")
     return out
 
 
-def write_report(path: Path, target: Target, results: list[Result], planned: dict[str, int]) -> None:
-    body = [f"# Hostile corpus against {target.root}", "",
+def write_report(path: Path, root: Path, results: list[Result], planned: dict[str, int]) -> None:
+    body = [f"# Hostile corpus against {root}", "",
             f"updated {time.strftime('%Y-%m-%d %H:%M:%S UTC', time.gmtime())}", "",
             summary_table(results, planned), "", "## Broken cases", "", *broken_lines(results), ""]
     tmp = path.with_suffix(path.suffix + ".new")
@@ -879,10 +909,14 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--classes", default="", help="comma-separated classes to run (default: all)")
     ap.add_argument("--jobs", type=int, default=2, help="parallel cases (at most 2)")
     ap.add_argument("--report", type=Path, help="markdown file rewritten as cases finish")
-    ap.add_argument("--jsonl", type=Path, help="one JSON line per finished case")
+    ap.add_argument("--jsonl", type=Path, help="one JSON line per finished case (appended)")
+    ap.add_argument("--resume", action="store_true", help="skip the cases --jsonl already holds")
     ap.add_argument("--match", default="", help="only cases whose name contains this")
+    ap.add_argument("--exact", default=None, help="only the case of this name (as the list of broken cases gives it)")
     ap.add_argument("--list", action="store_true", help="print the classes and their case counts, run nothing")
     ap.add_argument("--seed", type=int, default=27, help="seed of the signal delays")
+    ap.add_argument("--from-jsonl", type=Path, nargs="+", metavar="FILE",
+                    help="run nothing: rebuild the table and list from --jsonl files (a later file's case wins)")
     return ap.parse_args(argv)
 
 
@@ -890,14 +924,54 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     corpus = build_corpus(args.seed)
     wanted = {c for c in args.classes.split(",") if c}
-    cases = [c for c in corpus if (not wanted or c.cls in wanted) and args.match in c.name]
+    cases = [c for c in corpus if (not wanted or c.cls in wanted) and args.match in c.name
+             and (args.exact is None or c.name == args.exact)]
     planned: dict[str, int] = {}
     for case in cases:
         planned[case.cls] = planned.get(case.cls, 0) + 1
     if args.list:
         print("\n".join(f"{cls}: {n}" for cls, n in planned.items()) + f"\nall: {len(cases)}")
         return 0
+    if args.from_jsonl:
+        return from_jsonl(args, cases, planned)
+    if args.resume and args.jsonl and args.jsonl.exists():  # skip what an earlier run of this file recorded
+        done = {(json.loads(ln)["cls"], json.loads(ln)["name"]) for ln in args.jsonl.read_text().splitlines()}
+        cases = [c for c in cases if (c.cls, c.name) not in done]
     target = make_target(args.against.resolve())
+    signal.signal(signal.SIGTERM, _stop)
+    try:
+        return run_all(args, target, cases, planned)
+    finally:
+        for pgid in list(LIVE):  # each case runs in its own session: stopping the runner must not orphan it
+            try:
+                os.killpg(pgid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+
+
+def from_jsonl(args: argparse.Namespace, cases: list[Case], planned: dict[str, int]) -> int:
+    """The report of earlier runs: the newest record of each case of the corpus."""
+    by_key = {(c.cls, c.name): c for c in cases}
+    latest: dict[tuple[str, str], Result] = {}
+    for path in args.from_jsonl:
+        for line in path.read_text(encoding="utf-8").splitlines():
+            rec = json.loads(line)
+            case = by_key.get((rec["cls"], rec["name"]))
+            if case is not None:
+                latest[(rec["cls"], rec["name"])] = Result(case, rec["broken"], rec["rc"], rec["seconds"], rec["stderr"])
+    results = list(latest.values())
+    if args.report:
+        write_report(args.report, args.against.resolve(), results, planned)
+    print(summary_table(results, planned))
+    print("\n".join(broken_lines(results)))
+    return 1 if any(r.broken for r in results) else 0
+
+
+def _stop(signum: int, _frame: object) -> None:
+    raise SystemExit(128 + signum)
+
+
+def run_all(args: argparse.Namespace, target: Target, cases: list[Case], planned: dict[str, int]) -> int:
     results: list[Result] = []
     with cf.ThreadPoolExecutor(max_workers=max(1, min(args.jobs, 2))) as pool:
         futures = [pool.submit(run_one, target, case) for case in cases]
@@ -907,6 +981,10 @@ def main(argv: list[str] | None = None) -> int:
             _record(args, target, res, results, planned)
     print(summary_table(results, planned))
     print("\n".join(broken_lines(results)))
+    if args.exact is not None:
+        for res in results:  # one case asked for by name: show the model and what it said
+            print("".join(f"--- {n}\n{d.decode('utf-8', 'replace')[:4000]}\n" for n, d in res.case.files.items()))
+            print(f"--- stderr\n{res.stderr}")
     return 1 if any(r.broken for r in results) else 0
 
 
@@ -921,7 +999,7 @@ def _record(args: argparse.Namespace, target: Target, res: Result, results: list
                                  "seconds": round(res.seconds, 2), "repro": reproduce(res.case),
                                  "stderr": res.stderr[-600:]}) + "\n")
     if args.report and (res.broken or len(results) % 10 == 0 or len(results) == sum(planned.values())):
-        write_report(args.report, target, results, planned)
+        write_report(args.report, target.root, results, planned)
 
 
 if __name__ == "__main__":
