@@ -141,7 +141,7 @@ COMMANDS_SHORT = {
     "generate": ["generate", MODEL_FILE, "-o", "out"],
     "check": ["check", MODEL_FILE],
     "simulate": ["simulate", MODEL_FILE],
-    "design": ["design", MODEL_FILE, "--bandwidth", "20"],
+    "design": ["design", MODEL_FILE, "--pattern", "butterworth", "--bandwidth", "20"],
 }
 
 
@@ -352,7 +352,7 @@ SUBCOMMAND_ARGS = {
     "generate": ["generate", MODEL_FILE, "-o", "out"], "check": ["check", MODEL_FILE],
     "check --json": ["check", "--json", MODEL_FILE], "simulate": ["simulate", MODEL_FILE],
     "schema": ["schema"], "init": ["init", "zz", "--states", "a,b", "--input", "u"],
-    "design": ["design", MODEL_FILE, "--bandwidth", "20"],
+    "design": ["design", MODEL_FILE, "--pattern", "butterworth", "--bandwidth", "20"],
     "sweep": ["sweep", MODEL_FILE, "--grid", "tau=-0.2,-0.1"],
     "montecarlo": ["montecarlo", MODEL_FILE, "--samples", "2", "--vary", "controller.tau=uniform(-0.2,-0.1)",
                    "--workers", "1"],
@@ -404,7 +404,7 @@ SIGNAL_TARGETS = {
     "montecarlo": ["montecarlo", MODEL_FILE, "--samples", "6", "--vary", "controller.tau=uniform(-0.2,-0.1)",
                    "--workers", "1", "--out", "mc.csv"],
     "generate": ["generate", MODEL_FILE, "-o", "out"], "check": ["check", MODEL_FILE],
-    "design": ["design", MODEL_FILE, "--bandwidth", "20", "-o", "new.yaml"],
+    "design": ["design", MODEL_FILE, "--pattern", "butterworth", "--bandwidth", "20", "-o", "new.yaml"],
 }
 
 
@@ -513,7 +513,7 @@ def yaml_cases() -> Iterator[Case]:
     for name, doc in yaml_docs():
         for cmd in ("generate", "check") if ":" not in name else ("generate",):
             yield run_case("yaml", f"{cmd} {name}", COMMANDS_SHORT[cmd], doc, timeout=60, max_seconds=40.0,
-                           max_lines=12)
+                           max_lines=21)  # one line per problem is the design, shown up to 20 and a count
     yield run_case("yaml", "simulate merge key", COMMANDS_SHORT["simulate"], next(iter(yaml_docs()))[1])
 
 
@@ -576,11 +576,11 @@ def option_cases() -> Iterator[Case]:
         (["report", MODEL_FILE, "--clock-mhz", "nan"], ["--clock-mhz"]),
         (["report", MODEL_FILE, "--clock-mhz", "-1"], ["--clock-mhz"]),
         (["report", MODEL_FILE, "--clock-mhz", "inf"], ["--clock-mhz"]),
-        (["design", MODEL_FILE, "--bandwidth", "-1"], ["--bandwidth"]),
-        (["design", MODEL_FILE, "--bandwidth", "max2"], ["--bandwidth"]),
-        (["design", MODEL_FILE, "--bandwidth", "nan"], ["--bandwidth"]),
-        (["design", MODEL_FILE, "--bandwidth", "max", "--max-radius", "nan"], ["--max-radius"]),
-        (["design", MODEL_FILE, "--bandwidth", "max", "--max-radius", "2"], ["--max-radius"]),
+        (["design", MODEL_FILE, "--pattern", "butterworth", "--bandwidth", "-1"], ["--bandwidth"]),
+        (["design", MODEL_FILE, "--pattern", "butterworth", "--bandwidth", "max2"], ["--bandwidth"]),
+        (["design", MODEL_FILE, "--pattern", "butterworth", "--bandwidth", "nan"], ["--bandwidth"]),
+        (["design", MODEL_FILE, "--pattern", "butterworth", "--bandwidth", "max", "--max-radius", "nan"], ["--max-radius"]),
+        (["design", MODEL_FILE, "--pattern", "butterworth", "--bandwidth", "max", "--max-radius", "2"], ["--max-radius"]),
         (["design", MODEL_FILE, "--closed-loop-poles", "[[1,2,3]]"], ["--closed-loop-poles"]),
         (["design", MODEL_FILE, "--closed-loop-poles", "[1, 1]"], ["--closed-loop-poles"]),
         (["design", MODEL_FILE, "--closed-loop-poles", "[-1]"], ["--closed-loop-poles"]),
@@ -973,12 +973,17 @@ def _stop(signum: int, _frame: object) -> None:
 
 def run_all(args: argparse.Namespace, target: Target, cases: list[Case], planned: dict[str, int]) -> int:
     results: list[Result] = []
-    with cf.ThreadPoolExecutor(max_workers=max(1, min(args.jobs, 2))) as pool:
+    pool = cf.ThreadPoolExecutor(max_workers=max(1, min(args.jobs, 2)))
+    try:
         futures = [pool.submit(run_one, target, case) for case in cases]
         for fut in cf.as_completed(futures):
             res = fut.result()
             results.append(res)
             _record(args, target, res, results, planned)
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)  # stopped: no queued case may start
+        raise
+    pool.shutdown()
     print(summary_table(results, planned))
     print("\n".join(broken_lines(results)))
     if args.exact is not None:
