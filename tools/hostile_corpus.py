@@ -912,6 +912,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--jsonl", type=Path, help="one JSON line per finished case (appended)")
     ap.add_argument("--resume", action="store_true", help="skip the cases --jsonl already holds")
     ap.add_argument("--match", default="", help="only cases whose name contains this")
+    ap.add_argument("--quick", action="store_true", help="leave out the cases that take minutes (report --html)")
     ap.add_argument("--exact", default=None, help="only the case of this name (as the list of broken cases gives it)")
     ap.add_argument("--list", action="store_true", help="print the classes and their case counts, run nothing")
     ap.add_argument("--seed", type=int, default=27, help="seed of the signal delays")
@@ -925,7 +926,7 @@ def main(argv: list[str] | None = None) -> int:
     corpus = build_corpus(args.seed)
     wanted = {c for c in args.classes.split(",") if c}
     cases = [c for c in corpus if (not wanted or c.cls in wanted) and args.match in c.name
-             and (args.exact is None or c.name == args.exact)]
+             and (args.exact is None or c.name == args.exact) and not (args.quick and c.timeout > 300)]
     planned: dict[str, int] = {}
     for case in cases:
         planned[case.cls] = planned.get(case.cls, 0) + 1
