@@ -388,8 +388,9 @@ def dask_cases() -> Iterator[Case]:
             yield Case("dask", f"{cmd} --scheduler {addr!r}", argv + ["--scheduler", addr], files={MODEL_FILE: model},
                        allowed=frozenset({2}), max_seconds=55.0 if slow else 40.0, timeout=120)
     for workers in ["0", "-1", "abc", "1e3", "1.5", "99999999999999999999", "", " 2", "0x2", "nan"]:
-        yield Case("dask", f"montecarlo --workers {workers!r}", mc + ["--workers", workers],
-                   files={MODEL_FILE: model}, allowed=frozenset({2}), max_seconds=40.0)
+        capped = frozenset({0, 2}) if workers.strip().isdigit() and workers != "0" else frozenset({2})
+        yield Case("dask", f"montecarlo --workers {workers!r}", mc + ["--workers", workers],  # huge: capped, one line
+                   files={MODEL_FILE: model}, allowed=capped, max_seconds=40.0)
     for jobs in ["0", "-1", "abc", "1e3", "99999999999999999999"]:
         yield Case("dask", f"sweep --jobs {jobs!r}", ["sweep", MODEL_FILE, "--grid", "tau=-0.2,-0.1", "--jobs", jobs],
                    files={MODEL_FILE: model}, allowed=frozenset({2}), max_seconds=40.0)
@@ -538,10 +539,10 @@ def ident_cases() -> Iterator[Case]:
                        allowed=frozenset({2}))
 
 
-def option_cases() -> Iterator[Case]:
-    model = dump(base_model())
+def _bad_options() -> list[tuple[list[str], list[str]]]:
+    """Command lines that must be refused (exit 2), each with the option names its line must give."""
     mc = ["montecarlo", MODEL_FILE, "--samples", "2"]
-    bad: list[tuple[list[str], list[str]]] = [
+    return [
         (["generate", MODEL_FILE, "--ouput", "x"], ["--ouput"]),
         (["sweep", MODEL_FILE, "--grdi", "tau=1"], ["--grdi"]),
         (mc + ["--vary", "controller.nope=uniform(0,1)"], ["--vary"]),
@@ -591,7 +592,11 @@ def option_cases() -> Iterator[Case]:
         (["generate"], []), (["nosuchcommand", "x"], []), (["--nope"], ["--nope"]), (["generate", "missing.yaml"], []),
         (["generate", "/dev/zero"], []), (["generate", "/proc/self/mem"], []), (["generate", "."], []),
     ]
-    for argv, mention in bad:
+
+
+def option_cases() -> Iterator[Case]:
+    model = dump(base_model())
+    for argv, mention in _bad_options():
         yield Case("options", " ".join(argv), argv, files={MODEL_FILE: model}, allowed=frozenset({2}),
                    mention=mention, not_mention=["--grid"] if "--vary" in mention else [], max_lines=3,
                    timeout=60, max_seconds=45.0)
