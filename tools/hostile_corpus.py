@@ -300,7 +300,7 @@ def plot_cases() -> Iterator[Case]:
         yield Case("plots", f"simulate --plot-states --plot {out}",
                    ["simulate", MODEL_FILE, "--plot", out, "--plot-states"], files={MODEL_FILE: model})
         yield Case("plots", f"sweep --plot {out}",
-                   ["sweep", MODEL_FILE, "--grid", "tau=-0.2,-0.1", "--grid", "ell=4,5", "--plot", out,
+                   ["sweep", MODEL_FILE, "--grid", "controller.tau=-0.2,-0.1", "--grid", "controller.ell=4,5", "--plot", out,
                     "--out", "s.csv"], files={MODEL_FILE: model})
         yield Case("plots", f"montecarlo --plot {out}",
                    ["montecarlo", MODEL_FILE, "--samples", "2", "--vary", "controller.tau=uniform(-0.2,-0.1)",
@@ -318,14 +318,14 @@ def env_cases() -> Iterator[Case]:
     for cc in CC_VALUES:
         for cmd in ("simulate", "check"):
             yield Case("env", f"CC={cc!r} {cmd}", COMMANDS_SHORT[cmd], files={MODEL_FILE: model}, env={"CC": cc})
-        yield Case("env", f"CC={cc!r} sweep", ["sweep", MODEL_FILE, "--grid", "tau=-0.2,-0.1", "--out", "s.csv"],
+        yield Case("env", f"CC={cc!r} sweep", ["sweep", MODEL_FILE, "--grid", "controller.tau=-0.2,-0.1", "--out", "s.csv"],
                    files={MODEL_FILE: model}, env={"CC": cc})
     for tmp in TMPDIRS:
         for cmd in ("simulate", "generate", "check"):
             yield Case("env", f"TMPDIR={tmp!r} {cmd}", COMMANDS_SHORT[cmd], files={MODEL_FILE: model},
                        env={"TMPDIR": tmp})
     for cmd in ("simulate", "generate", "check", "sweep"):
-        argv = COMMANDS_SHORT.get(cmd, ["sweep", MODEL_FILE, "--grid", "tau=-0.2,-0.1", "--out", "s.csv"])
+        argv = COMMANDS_SHORT.get(cmd, ["sweep", MODEL_FILE, "--grid", "controller.tau=-0.2,-0.1", "--out", "s.csv"])
         yield Case("env", f"TMPDIR on a full file system: {cmd}", argv, files={MODEL_FILE: model}, wrapper="fullfs")
     yield Case("env", "generate -o onto a full file system", ["generate", MODEL_FILE, "-o", "FULLFS/out"],
                files={MODEL_FILE: model}, wrapper="fullfs")
@@ -353,7 +353,7 @@ SUBCOMMAND_ARGS = {
     "check --json": ["check", "--json", MODEL_FILE], "simulate": ["simulate", MODEL_FILE],
     "schema": ["schema"], "init": ["init", "zz", "--states", "a,b", "--input", "u"],
     "design": ["design", MODEL_FILE, "--pattern", "butterworth", "--bandwidth", "20"],
-    "sweep": ["sweep", MODEL_FILE, "--grid", "tau=-0.2,-0.1"],
+    "sweep": ["sweep", MODEL_FILE, "--grid", "controller.tau=-0.2,-0.1"],
     "montecarlo": ["montecarlo", MODEL_FILE, "--samples", "2", "--vary", "controller.tau=uniform(-0.2,-0.1)",
                    "--workers", "1"],
     "--help": ["--help"], "--version": ["--version"], "-h": ["-h"],
@@ -382,7 +382,7 @@ def dask_cases() -> Iterator[Case]:
                  "tcp://a b:1", "tcp://127.0.0.1:1/path", "tcp://%00:1", "{SILENT}", "{GARBAGE}", "{TRICKLE}"]
     for addr in addresses:
         slow = addr.startswith("{")
-        for cmd, argv in (("montecarlo", mc), ("sweep", ["sweep", MODEL_FILE, "--grid", "tau=-0.2,-0.1"])):
+        for cmd, argv in (("montecarlo", mc), ("sweep", ["sweep", MODEL_FILE, "--grid", "controller.tau=-0.2,-0.1"])):
             if slow and cmd == "sweep" and addr == "{TRICKLE}":
                 continue
             yield Case("dask", f"{cmd} --scheduler {addr!r}", argv + ["--scheduler", addr], files={MODEL_FILE: model},
@@ -392,7 +392,7 @@ def dask_cases() -> Iterator[Case]:
         yield Case("dask", f"montecarlo --workers {workers!r}", mc + ["--workers", workers],  # huge: capped, one line
                    files={MODEL_FILE: model}, allowed=capped, max_seconds=40.0)
     for jobs in ["0", "-1", "abc", "1e3", "99999999999999999999"]:
-        yield Case("dask", f"sweep --jobs {jobs!r}", ["sweep", MODEL_FILE, "--grid", "tau=-0.2,-0.1", "--jobs", jobs],
+        yield Case("dask", f"sweep --jobs {jobs!r}", ["sweep", MODEL_FILE, "--grid", "controller.tau=-0.2,-0.1", "--jobs", jobs],
                    files={MODEL_FILE: model}, allowed=frozenset({2}), max_seconds=40.0)
     for workers in ("100000",):
         yield Case("dask", f"montecarlo --workers {workers} (capped)", mc + ["--workers", workers],
@@ -401,7 +401,7 @@ def dask_cases() -> Iterator[Case]:
 
 SIGNAL_TARGETS = {
     "simulate": ["simulate", "m.yaml", "--json", "o.json", "--plot", "p.png"],
-    "sweep": ["sweep", MODEL_FILE, "--grid", "tau=-0.2,-0.15,-0.1", "--out", "s.csv"],
+    "sweep": ["sweep", MODEL_FILE, "--grid", "controller.tau=-0.2,-0.15,-0.1", "--out", "s.csv"],
     "montecarlo": ["montecarlo", MODEL_FILE, "--samples", "6", "--vary", "controller.tau=uniform(-0.2,-0.1)",
                    "--workers", "1", "--out", "mc.csv"],
     "generate": ["generate", MODEL_FILE, "-o", "out"], "check": ["check", MODEL_FILE],
@@ -544,7 +544,7 @@ def _bad_options() -> list[tuple[list[str], list[str]]]:
     mc = ["montecarlo", MODEL_FILE, "--samples", "2"]
     return [
         (["generate", MODEL_FILE, "--ouput", "x"], ["--ouput"]),
-        (["sweep", MODEL_FILE, "--grdi", "tau=1"], ["--grdi"]),
+        (["sweep", MODEL_FILE, "--grdi", "controller.tau=1"], ["--grdi"]),
         (mc + ["--vary", "controller.nope=uniform(0,1)"], ["--vary"]),
         (mc + ["--vary", "controller.tau=uniform(1)"], ["--vary"]),
         (mc + ["--vary", "controller.tau"], ["--vary"]),
@@ -559,12 +559,12 @@ def _bad_options() -> list[tuple[list[str], list[str]]]:
         (mc + ["--vary", "controller.tau=uniform(0,1)", "--out", "x.txt"], ["--out"]),
         (["montecarlo", MODEL_FILE, "--samples", "-1", "--vary", "controller.tau=uniform(0,1)"], ["--samples"]),
         (["montecarlo", MODEL_FILE, "--samples", "abc", "--vary", "controller.tau=uniform(0,1)"], ["--samples"]),
-        (["sweep", MODEL_FILE, "--grid", "tau="], ["--grid"]),
-        (["sweep", MODEL_FILE, "--grid", "tau=1:0:0"], ["--grid"]),
-        (["sweep", MODEL_FILE, "--grid", "tau=0:1:1e-9"], ["--grid"]),
+        (["sweep", MODEL_FILE, "--grid", "controller.tau="], ["--grid"]),
+        (["sweep", MODEL_FILE, "--grid", "controller.tau=1:0:0"], ["--grid"]),
+        (["sweep", MODEL_FILE, "--grid", "controller.tau=0:1:1e-9"], ["--grid"]),
         (["sweep", MODEL_FILE, "--grid", "nope=1,2"], ["--grid"]),
-        (["sweep", MODEL_FILE, "--grid", "tau=-0.2", "--metric", "nope"], ["--metric"]),
-        (["sweep", MODEL_FILE, "--grid", "tau=-0.2", "--out", "/nonexistent/x.csv"], []),
+        (["sweep", MODEL_FILE, "--grid", "controller.tau=-0.2", "--metric", "nope"], ["--metric"]),
+        (["sweep", MODEL_FILE, "--grid", "controller.tau=-0.2", "--out", "/nonexistent/x.csv"], []),
         (["generate", MODEL_FILE, "--set", "nope"], ["--set"]),
         (["generate", MODEL_FILE, "--set", "controller.nope=1"], ["nope"]),
         (["generate", MODEL_FILE, "--set", "controller.tau=[1"], ["--set"]),
@@ -941,8 +941,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.from_jsonl:
         return from_jsonl(args, cases, planned)
     if args.resume and args.jsonl and args.jsonl.exists():  # skip what an earlier run of this file recorded
-        done = {(json.loads(ln)["cls"], json.loads(ln)["name"]) for ln in args.jsonl.read_text().splitlines()}
-        cases = [c for c in cases if (c.cls, c.name) not in done]
+        done = {(rec["cls"], rec["name"], rec["repro"]) for rec in map(json.loads, args.jsonl.read_text().splitlines())}
+        cases = [c for c in cases if (c.cls, c.name, reproduce(c)) not in done]  # a changed case runs again
     target = make_target(args.against.resolve())
     signal.signal(signal.SIGTERM, _stop)
     try:
@@ -963,7 +963,7 @@ def from_jsonl(args: argparse.Namespace, cases: list[Case], planned: dict[str, i
         for line in path.read_text(encoding="utf-8").splitlines():
             rec = json.loads(line)
             case = by_key.get((rec["cls"], rec["name"]))
-            if case is not None:
+            if case is not None and reproduce(case) == rec["repro"]:  # a record of an older form of the case is stale
                 latest[(rec["cls"], rec["name"])] = Result(case, rec["broken"], rec["rc"], rec["seconds"], rec["stderr"])
     results = list(latest.values())
     if args.report:
