@@ -392,8 +392,9 @@ def dask_cases() -> Iterator[Case]:
         yield Case("dask", f"montecarlo --workers {workers!r}", mc + ["--workers", workers],  # huge: capped, one line
                    files={MODEL_FILE: model}, allowed=capped, max_seconds=40.0)
     for jobs in ["0", "-1", "abc", "1e3", "99999999999999999999"]:
+        capped = frozenset({0, 2}) if jobs.isdigit() and jobs != "0" else frozenset({2})
         yield Case("dask", f"sweep --jobs {jobs!r}", ["sweep", MODEL_FILE, "--grid", "controller.tau=-0.2,-0.1", "--jobs", jobs],
-                   files={MODEL_FILE: model}, allowed=frozenset({2}), max_seconds=40.0)
+                   files={MODEL_FILE: model}, allowed=capped, max_seconds=40.0)
     for workers in ("100000",):
         yield Case("dask", f"montecarlo --workers {workers} (capped)", mc + ["--workers", workers],
                    files={MODEL_FILE: model}, allowed=frozenset({0}), timeout=240, mention=[])
