@@ -308,9 +308,9 @@ def plot_cases() -> Iterator[Case]:
 
 
 CC_VALUES = ["false", "", " ", "nonexistent-cc", "/bin/true", "echo", "gcc -Werror=nope", "gcc -std=c89",
-             "clang", "gcc -O3 -ffast-math", "/nonexistent/gcc", "gcc\n-v", "cc -fsanitize=address",
+             "clang", "gcc -O3 -ffast-math", "/proc/nonexistent/gcc", "gcc\n-v", "cc -fsanitize=address",
              "sh -c 'exit 1'", "gcc -xc++"]
-TMPDIRS = ["/nonexistent", "", "m.yaml", "/proc", "/dev/null", "tmp é", "/", "relative_missing"]
+TMPDIRS = ["/proc/nonexistent", "", "m.yaml", "/proc", "/dev/null", "tmp é", "/", "relative_missing"]
 
 
 def env_cases() -> Iterator[Case]:
@@ -340,7 +340,7 @@ def env_cases() -> Iterator[Case]:
                 ["simulate", MODEL_FILE, "--json", "é.json"]
             yield Case("env", f"LC_ALL={loc} PYTHONUTF8=0 {cmd} non-ASCII path", argv, files={MODEL_FILE: unit},
                        env={"LC_ALL": loc, "LANG": loc, "PYTHONUTF8": "0", "PYTHONIOENCODING": None})
-    for var, val in (("HOME", "/nonexistent"), ("PATH", "/nonexistent"), ("MPLCONFIGDIR", "/proc"),
+    for var, val in (("HOME", "/proc/nonexistent"), ("PATH", "/proc/nonexistent"), ("MPLCONFIGDIR", "/proc"),
                      ("XDG_CACHE_HOME", "/dev/null"), ("OPENBLAS_NUM_THREADS", "abc"), ("MPLBACKEND", "nope"),
                      ("FTCGEN_MAX_DERIVE_OPS", "abc"), ("FTCGEN_MAX_DERIVE_OPS", "-1"), ("COLUMNS", "-5"),
                      ("FTCGEN_MAX_YAML_NODES", "0")):
@@ -565,7 +565,7 @@ def _bad_options() -> list[tuple[list[str], list[str]]]:
         (["sweep", MODEL_FILE, "--grid", "controller.tau=0:1:1e-9"], ["--grid"]),
         (["sweep", MODEL_FILE, "--grid", "nope=1,2"], ["--grid"]),
         (["sweep", MODEL_FILE, "--grid", "controller.tau=-0.2", "--metric", "nope"], ["--metric"]),
-        (["sweep", MODEL_FILE, "--grid", "controller.tau=-0.2", "--out", "/nonexistent/x.csv"], []),
+        (["sweep", MODEL_FILE, "--grid", "controller.tau=-0.2", "--out", "/proc/nonexistent/x.csv"], []),
         (["generate", MODEL_FILE, "--set", "nope"], ["--set"]),
         (["generate", MODEL_FILE, "--set", "controller.nope=1"], ["nope"]),
         (["generate", MODEL_FILE, "--set", "controller.tau=[1"], ["--set"]),
