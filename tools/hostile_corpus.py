@@ -904,7 +904,7 @@ def write_report(path: Path, root: Path, results: list[Result], planned: dict[st
             f"updated {time.strftime('%Y-%m-%d %H:%M:%S UTC', time.gmtime())}", "",
             summary_table(results, planned), "", "## Broken cases", "", *broken_lines(results), ""]
     tmp = path.with_suffix(path.suffix + ".new")
-    tmp.write_text("\n".join(body), encoding="utf-8")
+    tmp.write_text("\n".join(body), encoding="utf-8", errors="backslashreplace")  # names may hold surrogates
     tmp.replace(path)
 
 
@@ -970,7 +970,7 @@ def from_jsonl(args: argparse.Namespace, cases: list[Case], planned: dict[str, i
     if args.report:
         write_report(args.report, args.against.resolve(), results, planned)
     print(summary_table(results, planned))
-    print("\n".join(broken_lines(results)))
+    print("\n".join(broken_lines(results)).encode("utf-8", "backslashreplace").decode("utf-8"))
     return 1 if any(r.broken for r in results) else 0
 
 
@@ -992,7 +992,7 @@ def run_all(args: argparse.Namespace, target: Target, cases: list[Case], planned
         raise
     pool.shutdown()
     print(summary_table(results, planned))
-    print("\n".join(broken_lines(results)))
+    print("\n".join(broken_lines(results)).encode("utf-8", "backslashreplace").decode("utf-8"))
     if args.exact is not None:
         for res in results:  # one case asked for by name: show the model and what it said
             print("".join(f"--- {n}\n{d.decode('utf-8', 'replace')[:4000]}\n" for n, d in res.case.files.items()))
