@@ -26,13 +26,15 @@ from ftcgen.design.synthesis import Design, design_gains as design
 from ftcgen.errors import InputError
 from ftcgen.frontend.parse import apply_override
 from ftcgen.frontend.yamlload import load_yaml
+from ftcgen.loopcheck import checked
 from ftcgen.model import Model
 from ftcgen.pipeline import generate_sources, load_model, model_from_tree
-from ftcgen.sim.simulate import simulate_model, trace_metrics
+from ftcgen.sim.simulate import run_judgement, simulate_model, trace_metrics
+from ftcgen.sim.verdict import Verdict
 from ftcgen.sim.sweep_run import SweepResult
 from ftcgen.sim.sweep_run import sweep as _sweep
 
-__all__ = ["InputError", "Model", "DesignReport", "Design", "Simulation", "LinearSystem", "load", "loads",
+__all__ = ["InputError", "Model", "DesignReport", "Design", "Simulation", "LinearSystem", "Verdict", "load", "loads",
            "from_dict", "generate", "check", "simulate", "design", "linearize", "sweep"]
 
 
@@ -42,7 +44,7 @@ def load(path: str | Path, set: Sequence[str] = ()) -> Model:  # noqa: A002 - th
     Parameters
     ----------
     path : str or Path
-        The YAML model file (SPEC Sec. 6).
+        The YAML model file (docs/model-format.md).
     set : sequence of str, optional
         ``key.path=value`` overrides, as ``--set`` of the CLI (``value`` read as YAML,
         ``null`` removes the key).
@@ -79,8 +81,12 @@ def generate(model: Model, directory: str | Path = "generated") -> list[Path]:
     return write_files(Path(directory), generate_sources(model)[2])
 
 
-def check(model: Model) -> DesignReport:
-    """The design analysis of ``ftcgen check``: poles, ZOH radius, lowest rate, finite time.
+def check(model: Model, run: bool = True) -> DesignReport:
+    """The design analysis of ``ftcgen check``: poles, ZOH radius, lowest rate, finite time,
+    the loop as run (estimators, delay, input gain) and a closed-loop run of the file.
+
+    ``run=False`` leaves the closed-loop run out (no C compiler needed); ``ok`` is then
+    the linear checks alone and ``report.run`` is None (docs/checks.md).
 
     Returns
     -------
@@ -88,7 +94,7 @@ def check(model: Model) -> DesignReport:
         ``ok`` is False when the CLI would exit with 1; ``continuous_poles`` are the
         closed-loop poles (rad/s) of ``feedback(ss(A, B, I, 0), Kx)``.
     """
-    return check_design(model)
+    return checked(model) if run else check_design(model)
 
 
 @dataclass(frozen=True)
@@ -112,7 +118,12 @@ class Simulation:
     measured : (N, n) ndarray
         What the controller was given (after quantisation, noise, velocity estimates).
     metrics : dict
-        overshoot_pct, offset, offset_pct, ise, settling_time, u_peak (SPEC Sec. 8).
+        overshoot_pct, offset, offset_pct, ise, settling_time, u_peak (docs/simulation.md, metrics).
+    verdict : Verdict
+        ok, diverged, limit-cycle or offset (``ftcgen.sim.verdict``, docs/verdicts.md);
+        a run that diverged ends at the tick its state stopped being finite.
+    reason : str
+        One line with the numbers that decided the verdict.
     """
 
     t: np.ndarray
@@ -123,6 +134,12 @@ class Simulation:
     xstar: np.ndarray
     measured: np.ndarray
     metrics: dict[str, Any]
+    verdict: Verdict
+    reason: str
+
+    @property
+    def ok(self) -> bool:
+        return self.verdict is Verdict.OK
 
 
 def simulate(model: Model) -> Simulation:
@@ -140,8 +157,9 @@ def simulate(model: Model) -> Simulation:
         Per-tick arrays and the metrics ``ftcgen simulate`` prints.
     """
     trace = simulate_model(model)
+    judgement = run_judgement(model, trace)
     return Simulation(trace.t, trace.x, trace.y, trace.u, trace.xstar[:, 0], trace.xstar, trace.measured,
-                      trace_metrics(model, trace))
+                      trace_metrics(model, trace), judgement.verdict, judgement.reason)
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ import sympy as sp
 
 
 class Coordinates(enum.Enum):
-    """Where the tracking error is measured (SPEC Sec. 3)."""
+    """Where the tracking error is measured (docs/mathematics.md, the law)."""
 
     PHYSICAL = "physical"  # the paper's eq. 15 as printed: c_i = 1, G = 1
     CHAIN = "chain"  # chain-of-integrators coordinates of form (1)
@@ -30,7 +30,7 @@ class Scalar(enum.Enum):
 
 
 class Law(enum.Enum):
-    """Which controller the bench runs; the emitted C is always the FTC (SPEC Sec. 5)."""
+    """Which controller the bench runs; the emitted C is always the FTC (docs/simulation.md, baselines)."""
 
     FTC = "ftc"
     PD = "pd"  # u = kp (y_r - x1) + kd (y_r' - x2), the paper's PD
@@ -52,11 +52,11 @@ class Trig(enum.Enum):
 
 
 class GainSource(enum.Enum):
-    """Which key of ``controller:`` gave K (SPEC Sec. 3)."""
+    """Which key of ``controller:`` gave K (docs/mathematics.md, the law)."""
 
     K = "K"  # the coefficients themselves
     POLES = "poles"  # the roots of the K polynomial
-    CLOSED_LOOP_POLES = "closed_loop_poles"  # the poles of the linearised tau = 0 loop (SPEC Sec. 10)
+    CLOSED_LOOP_POLES = "closed_loop_poles"  # the poles of the linearised tau = 0 loop (docs/design-and-checks.md, pole placement)
 
 
 class ReferenceKind(enum.Enum):
@@ -87,7 +87,7 @@ class Reference:
 
 @dataclass(frozen=True)
 class Controller:
-    """The law's own settings: what the C's ``<name>_params`` and tick rate hold (SPEC Sec. 3)."""
+    """The law's own settings: what the C's ``<name>_params`` and tick rate hold (docs/mathematics.md, the law)."""
 
     coordinates: Coordinates
     K: tuple[float, ...]  # k1 (constant term) .. kn; () until ``symbolic.admission`` resolves ``poles``
@@ -136,13 +136,13 @@ class VelocityEstimate:
 
 
 class Estimator(enum.Enum):
-    """How the C forms the derivative D_i of a measured state (SPEC Sec. 9)."""
+    """How the C forms the derivative D_i of a measured state (docs/mathematics.md, the estimator)."""
 
     DIFFERENCE = "difference"  # backward difference, optional first-order low-pass
     LEVANT = "levant"  # first-order robust exact differentiator, implicit discretisation
 
 
-LEVANT_LAMBDA1 = 1.5  # SPEC Sec. 9: the differentiator's fixed gains
+LEVANT_LAMBDA1 = 1.5  # docs/mathematics.md, the estimator: the differentiator's fixed gains
 LEVANT_LAMBDA0 = 1.1
 
 
@@ -178,8 +178,22 @@ class SensorSpec:
 
 
 @dataclass(frozen=True)
+class VerdictThresholds:
+    """How ``ftcgen.sim.verdict`` classifies a closed-loop run (``simulation.verdict:``; docs/verdicts.md).
+
+    Every window is the run's tail, the last 10 % of its ticks (the offset's window).
+    """
+
+    tolerance: float | None = None  # output units: the largest tail error that is ok; None: tolerance_pct of the size
+    tolerance_pct: float = 2.0  # % of the reference's size S (the 2 % settling band of a step) when tolerance is None
+    diverge_factor: float = 10.0  # diverged: a tail error above this many times max(S, tolerance)
+    limit_fraction: float = 0.5  # limit-cycle: u at a limit for more than this fraction of the tail
+    swings: int = 4  # limit-cycle: at least this many reversals of e by more than 2 x tolerance in the tail
+
+
+@dataclass(frozen=True)
 class Simulation:
-    """The true plant and its sensors, for the bench only (SPEC Sec. 6)."""
+    """The true plant and its sensors, for the bench only (docs/model-format.md)."""
 
     duration: float = 4.0
     x0: tuple[float, ...] | None = None
@@ -194,6 +208,7 @@ class Simulation:
     estimate_velocity: Mapping[str, VelocityEstimate] = field(default_factory=dict)
     noise: Mapping[str, float] = field(default_factory=dict)
     seed: int = 0
+    verdict: VerdictThresholds = field(default_factory=VerdictThresholds)
 
 
 @dataclass(frozen=True)
@@ -226,7 +241,7 @@ class Units:
 
 @dataclass(frozen=True)
 class Model:
-    """A plant in the class of SPEC Sec. 1 plus its reference and controller.
+    """A plant in the class of docs/mathematics.md (the plant class) plus its reference and controller.
 
     ``gains[i]`` and ``phis[i]`` split ``dynamics[i]`` as
     ``g_i * x_{i+1} + phi_i(x_1..x_i)`` (x_{n+1} is the input).

@@ -74,7 +74,8 @@ def _one_line(capsys, rc_expected: int, rc: int, *needles: str) -> str:
     return err
 
 
-@pytest.mark.parametrize("command", [["simulate"], ["sweep", "--grid", "controller.tau=-0.1,0"]])
+@pytest.mark.parametrize("command", [["simulate"], ["sweep", "--grid", "controller.tau=-0.1,0"], ["check"],
+                                     ["design", "--pattern", "bessel", "--bandwidth", "max"]])
 def test_missing_c_compiler_is_one_line(command: list[str], tmp_path: Path, capsys, monkeypatch) -> None:
     monkeypatch.setenv("PATH", str(tmp_path))  # an empty directory: no gcc anywhere
     rc = main([command[0], str(ROOT / "sea.yaml"), *command[1:]])
@@ -113,13 +114,19 @@ def test_an_internal_defect_is_exit_3_and_one_line(capsys, monkeypatch, tmp_path
     assert not (tmp_path / "o").exists()
 
 
-def test_a_diverging_simulation_is_exit_1_and_writes_nothing(tmp_path: Path, capsys) -> None:
+def test_a_diverging_simulation_is_exit_1_with_its_verdict(tmp_path: Path, capsys) -> None:
+    """A run whose state overflows is a result, not bad input: the JSON holds it up to there, with its verdict."""
+    import json
+
     out = tmp_path / "run.json"
     rc = main(["simulate", str(ROOT / "sea.yaml"), "--json", str(out), "--set", "controller.u_limits=null",
                "--set", "controller.rate_hz=20", "--set", "controller.law=pd", "--set", "controller.kp=1e6",
                "--set", "controller.kd=1e3", "--set", "sensors=null"])  # 50 Hz low-pass: above 20 Hz's Nyquist
-    _one_line(capsys, 1, rc, "sea.yaml: simulate: the closed loop diverged at tick ", "(t = ")
-    assert not out.exists()
+    err = _one_line(capsys, 1, rc, "sea.yaml: simulate: verdict diverged: the true state is not finite at tick ", "(t = ")
+    tick = int(err.split("at tick ")[1].split()[0])
+    data = json.loads(out.read_text())
+    assert data["verdict"]["verdict"] == "diverged" and f"tick {tick}" in data["verdict"]["reason"]
+    assert len(data["t"]) == tick and all(v is None or abs(v) < float("inf") for v in data["y"])
 
 
 def test_json_is_strict(tmp_path: Path, capsys) -> None:
@@ -159,7 +166,7 @@ def test_a_missing_python_package_is_one_line(capsys, monkeypatch) -> None:
     for name in [m for m in sys.modules if m == "scipy" or m.startswith("scipy.")]:
         monkeypatch.delitem(sys.modules, name)
     monkeypatch.setitem(sys.modules, "scipy", None)  # import scipy -> ModuleNotFoundError
-    for name in [m for m in sys.modules if m.startswith("ftcgen.design")]:
+    for name in [m for m in sys.modules if m.startswith(("ftcgen.design", "ftcgen.loopcheck"))]:
         monkeypatch.delitem(sys.modules, name)
     rc = main(["check", str(ROOT / "sea.yaml")])
     _one_line(capsys, 2, rc, "sea.yaml: check: needs the Python package scipy")

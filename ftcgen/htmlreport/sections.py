@@ -12,14 +12,16 @@ from typing import Any
 
 from markupsafe import Markup
 
-from ftcgen.design.check import DesignReport, check_design, loop_matrices
+from ftcgen.design.check import DesignReport, loop_matrices
 from ftcgen.errors import CheckFailed
 from ftcgen.htmlreport import figures, mathml
+from ftcgen.loopcheck import checked
 from ftcgen.model import Law, Model, ReferenceKind, Simulation
 from ftcgen.sim.closedloop import Trace
 from ftcgen.sim.metric_table import metric_label
 from ftcgen.sim.plots import law_label
-from ftcgen.sim.simulate import simulate_model, trace_metrics
+from ftcgen.sim.simulate import run_judgement, simulate_model, trace_metrics
+from ftcgen.sim.verdict import Judgement
 from ftcgen.sim.stiffness import resolved
 from ftcgen.symbolic.derive import SymbolicSystem
 
@@ -71,15 +73,19 @@ def generator_section(system: SymbolicSystem) -> dict[str, Any]:
 
 
 def design_section(model: Model) -> dict[str, Any]:
-    report: DesignReport = check_design(model)
+    report: DesignReport = checked(model)  # "passed" needs the loop as run and a closed-loop run with verdict ok
     A, B, Kx = loop_matrices(model)
     rate = model.controller.rate_hz
     poles = [[_complex(p.re, p.im), f"{p.natural_frequency:.4g}", f"{p.damping:.3f}", _g(p.time_constant, 3)]
              for p in report.poles]
     summary = [
         ["verdict", "design check passed" if report.ok else "design check FAILED"],
-        ["ZOH spectral radius at rate_hz", f"{report.zoh_spectral_radius:.4g} (stable below 1)"],
-        ["lowest stable rate", f"{report.min_stable_rate_hz:.4g} Hz"],
+        ["closed-loop run of the file", "not run (external reference)" if report.run is None else
+         f"{report.run['verdict']} ({report.run['reason']})"],
+        [report.run_loop, f"spectral radius {report.run_spectral_radius:.4g} (stable below 1), lowest stable rate "
+                          f"{report.run_min_stable_rate_hz:.4g} Hz"],
+        ["ZOH spectral radius at rate_hz (ideal loop)", f"{report.zoh_spectral_radius:.4g} (stable below 1)"],
+        ["lowest stable rate (ideal loop)", f"{report.min_stable_rate_hz:.4g} Hz"],
         ["rate / fastest pole frequency", _g(report.rate_ratio, 3)],
         ["finite-time convergence of (K, tau)", "yes" if report.finite_time else "no"],
         ["discrete poles (ZOH)", ", ".join(_complex(re_, im) for re_, im in report.discrete_poles)],
@@ -93,7 +99,7 @@ def nominal(model: Model) -> Model:
     """The model with the nominal true plant: no mismatch, disturbance, bias or sensor effects."""
     s = model.simulation
     return dataclasses.replace(model, simulation=Simulation(duration=s.duration, x0=s.x0, substeps=s.substeps,
-                                                            seed=s.seed))
+                                                            seed=s.seed, verdict=s.verdict))
 
 
 def _perturbations(model: Model) -> list[str]:
@@ -106,7 +112,7 @@ def _perturbations(model: Model) -> list[str]:
              f"noise on {', '.join(s.noise)}" if s.noise else ""]
     extra = [f.name for f in dataclasses.fields(s) if f.name not in {
         "duration", "x0", "substeps", "parameters", "disturbance", "input_bias", "quantize", "estimate_velocity",
-        "noise", "seed"} and getattr(s, f.name) != getattr(Simulation(), f.name)]
+        "noise", "seed", "verdict"} and getattr(s, f.name) != getattr(Simulation(), f.name)]
     return [item for item in found if item] + [f"{name} {getattr(s, name)}" for name in extra]
 
 
@@ -114,7 +120,7 @@ def simulation_section(model: Model) -> dict[str, Any]:
     """A nominal run and, if ``simulation:`` perturbs the plant or the sensors, the run it describes."""
     if model.reference.kind is ReferenceKind.EXTERNAL:
         return {"note": "The reference is external (given at run time): there is no run to show.", "png": None,
-                "problems": [], "perturbations": [], "header": [], "metrics": []}
+                "problems": [], "perturbations": [], "header": [], "metrics": [], "judgements": []}
     model = resolved(model)  # both runs integrate with the file's substeps (auto: the file's true plant decides)
     runs: list[tuple[str, Model]] = [("nominal", nominal(model))]
     perturbations = _perturbations(model)
@@ -123,6 +129,7 @@ def simulation_section(model: Model) -> dict[str, Any]:
     traces: list[tuple[str, Trace]] = []
     metrics: list[Row] = []
     notes = []
+    judgements: list[tuple[str, Judgement]] = []
     for label, m in runs:
         try:
             trace = simulate_model(m)
@@ -131,7 +138,9 @@ def simulation_section(model: Model) -> dict[str, Any]:
             continue
         traces.append((f"{label}: {law_label(m)}", trace))
         values = trace_metrics(m, trace)
-        metrics.append([label, *(_g(values.get(key)) for key in METRICS)])
+        judgement = run_judgement(m, trace)
+        judgements.append((label, judgement))
+        metrics.append([label, judgement.verdict.value, *(_g(values.get(key)) for key in METRICS)])
     law = model.baseline.law
     what = "the generated C compiled on this machine" if law is Law.FTC else f"the NumPy {law.value} baseline"
     return {
@@ -140,8 +149,9 @@ def simulation_section(model: Model) -> dict[str, Any]:
         "problems": notes,
         "perturbations": [f"The run of the file's simulation: section adds {'; '.join(perturbations)}."]
                          if perturbations else [],
-        "header": ["run", *(metric_label(key, model) for key in METRICS)],
+        "header": ["run", "verdict", *(metric_label(key, model) for key in METRICS)],
         "metrics": metrics,
+        "judgements": judgements,
         "png": figures.closed_loop(traces, model) if traces else None,
     }
 
@@ -177,7 +187,7 @@ def c_api(header: str, name: str) -> list[str]:
 
 
 def main_loop(model: Model, header: str = "") -> str:
-    """A bare-metal main loop at the model's rate around ``<name>_step`` (as in the README)."""
+    """A bare-metal main loop at the model's rate around ``<name>_step`` (as in docs/c-api.md)."""
     name, up = model.name, model.name.upper()
     init = (f"    if ({name}_init(&ctrl) != {up}_OK) {{ /* defaults refused: cannot happen for a generated file */ }}"
             if f"int {name}_init(" in header else f"    {name}_init(&ctrl);")
@@ -213,6 +223,15 @@ def api_section(model: Model, files: dict[str, str]) -> dict[str, Any]:
     return {"defines": "\n".join(defines), "prototypes": "\n\n".join(c_api(header, model.name)),
             "main_loop": main_loop(model, header),
             "files": ", ".join(sorted(files))}
+
+
+def verdict_banner(judgements: list[tuple[str, Judgement]], problems: list[str]) -> dict[str, Any]:
+    """The page's first line: every run's verdict; ``ok`` only when each run ran and is ok (then green, else red)."""
+    if not judgements and not problems:
+        return {"ok": True, "text": "closed-loop verdict: no run (the reference is external)"}
+    parts = [f"{label}: {j.verdict.value} ({j.reason})" for label, j in judgements]
+    ok = not problems and all(j.ok for _, j in judgements)
+    return {"ok": ok, "text": "closed-loop verdict: " + "; ".join(parts + problems)}
 
 
 def stability_badge(ok: bool) -> Markup:

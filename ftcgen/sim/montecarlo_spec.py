@@ -7,7 +7,7 @@ constant expressions as in the file (``1e-3``, ``sqrt(2)/2``). The keys are
 restricted to one number per key (``controller.K[i]``, not ``controller.K``);
 ``simulation.parameters.*`` stands for every true-plant parameter not varied by name.
 
-Sample i of seed S (SPEC Sec. 11) takes ``rng = numpy.random.default_rng([S, i])``,
+Sample i of seed S (docs/montecarlo.md) takes ``rng = numpy.random.default_rng([S, i])``,
 draws its measurement-noise seed first (``rng.integers(2**64)``), then one value per
 key in the order of ``--vary``; so a sample never depends on how samples are split.
 With ``--grid``, every design point runs the same samples (common random numbers).
@@ -40,7 +40,7 @@ from ftcgen.frontend.parse import apply_overrides, read_tree
 from ftcgen.frontend.readers import real_number
 from ftcgen.model import Model, ReferenceKind
 from ftcgen.pipeline import model_from_tree
-from ftcgen.sim.batch import SUMMARY_COLUMNS, SimConfig, default_rows, sim_config
+from ftcgen.sim.batch import METRIC_COLUMNS, SimConfig, default_rows, sim_config
 from ftcgen.sim.simulate import run_ticks
 from ftcgen.sim.stiffness import resolve, resolve_runs
 from ftcgen.sim.sweep_grid import Binding, Grid, bind_key, build_grid, plant_key
@@ -57,7 +57,7 @@ NOT_PER_RUN = (
      "the same for every run (compiled into the C plant, or the run's length)"),
 )
 ALL_PARAMETERS = "simulation.parameters.*"
-FAIL_METRICS = tuple(c for c in SUMMARY_COLUMNS if c != "status")
+FAIL_METRICS = METRIC_COLUMNS
 SETPOINT_METRICS = ("overshoot_pct", "settling_time", "offset_pct")
 _RULE = re.compile(r"\s*([a-z_]+)\s*(>=|<=|>|<)\s*(.+?)\s*\Z")
 
@@ -289,7 +289,11 @@ def _varied(items: Sequence[str], base: Model, grid: Grid | None) -> tuple[Varie
     out = []
     for key, text in expanded:
         where = f"--vary {key}"
-        binding = bind_key(key, base)
+        try:
+            binding = bind_key(key, base)
+        except InputError as exc:  # the key tables are the sweep's: name the option this user typed
+            path = "--vary" + exc.path[len("--grid"):] if exc.path.startswith("--grid") else exc.path
+            raise InputError(path, exc.problem, exc.source) from None
         if not binding.scalar:
             raise InputError(where, "vary one number per key (controller.K[i], controller.u_limits[i])")
         for slot in ((binding.target, c) for c in binding.columns):

@@ -12,21 +12,55 @@ from typing import Sequence
 import numpy as np
 import sympy as sp
 
+from ftcgen.errors import InputError
 from ftcgen.model import Coordinates, Model
+from ftcgen.symbolic.values import why_not_c
 from ftcgen.symbolic.weights import nominal_chain_weights
 
 
 def linearize(model: Model, point: Sequence[float] | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """A = df/dx, B = df/du at ``point`` = (x_1..x_n, u), the origin by default, nominal parameters."""
+    """A = df/dx, B = df/du at ``point`` = (x_1..x_n, u), the origin by default, nominal parameters.
+
+    A jump (Coulomb friction ``sign(w)``, the slope of ``abs``) has no slope of its own:
+    its derivative, SymPy's ``DiracDelta``, is taken as 0, so the friction enters the
+    linear loop not at all and acts on the nonlinear one as a bounded disturbance
+    (docs/model-values.md). A slope that is still not a finite real number (``sqrt(x)``
+    at 0) is refused with one line naming the equation.
+    """
     values = model.parameter_values
     xs = model.state_symbols
     u = model.input_symbol
     where = [0.0] * (model.n + 1) if point is None else list(point)
     at_origin = {s: sp.Float(v) for s, v in zip([*xs, u], where)}
     f = sp.Matrix(model.dynamics).xreplace(values)
-    A = f.jacobian(xs).xreplace(at_origin)
-    B = f.jacobian([u]).xreplace(at_origin)
-    return np.array(A.evalf(), dtype=np.float64), np.array(B.evalf(), dtype=np.float64)
+    J = f.jacobian([*xs, u])
+    if J.has(sp.DiracDelta):
+        J = J.replace(sp.DiracDelta, lambda *args: sp.Integer(0))
+    J = J.xreplace(at_origin)
+    try:
+        M = np.array(J.evalf(), dtype=np.float64)
+    except TypeError:  # complex, zoo, or an unevaluated object: named below
+        M = np.full((model.n, model.n + 1), np.nan)
+    if not np.isfinite(M).all():
+        _refuse_slope(model, J, where)
+    return M[:, : model.n], M[:, model.n :]
+
+
+def _refuse_slope(model: Model, J: sp.Matrix, where: Sequence[float]) -> None:
+    """InputError naming the first equation whose slope at ``where`` is not a finite real number."""
+    names = [*model.states, model.input]
+    at = ", ".join(f"{s} = {v:g}" for s, v in zip(names, where))
+    for (i, j), slope in np.ndenumerate(np.array(J.tolist(), dtype=object)):
+        why = why_not_c(slope)
+        if why is None:
+            try:
+                why = None if np.isfinite(float(slope)) else "not finite in double"
+            except (TypeError, ValueError):
+                why = "not a real number"
+        if why is not None:
+            raise InputError(f"dynamics.{model.states[i]}", f"cannot be linearised at ({at}): its slope in {names[j]} "
+                                                            f"is {why} there")
+    raise InputError("dynamics", f"cannot be linearised at ({at}): a slope is not a finite real number there")
 
 
 def charpoly_affine(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -54,7 +88,7 @@ def feedback_row(model: Model, K: Sequence[float], ell: float) -> np.ndarray:
 def admissibility_polynomial(model: Model, K: Sequence[float], ell: float) -> np.ndarray:
     """Coefficients (s^0 .. s^(n-1), monic) that must be Hurwitz for ``K`` to be accepted.
 
-    Chain coordinates: the K polynomial itself (SPEC Sec. 3). Physical coordinates:
+    Chain coordinates: the K polynomial itself (docs/mathematics.md, the law). Physical coordinates:
     the K polynomial is not the closed-loop one (the paper's printed gains are not
     Hurwitz as a polynomial), so the linearised tau = 0 closed loop is tested instead.
     """
