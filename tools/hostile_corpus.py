@@ -388,11 +388,12 @@ def dask_cases() -> Iterator[Case]:
             yield Case("dask", f"{cmd} --scheduler {addr!r}", argv + ["--scheduler", addr], files={MODEL_FILE: model},
                        allowed=frozenset({2}), max_seconds=55.0 if slow else 40.0, timeout=120)
     for workers in ["0", "-1", "abc", "1e3", "1.5", "99999999999999999999", "", " 2", "0x2", "nan"]:
-        capped = frozenset({0, 2}) if workers.strip().isdigit() and workers != "0" else frozenset({2})
+        # huge: capped with one line, and the runs' verdicts may then be exit 1
+        capped = frozenset({0, 1, 2}) if workers.strip().isdigit() and workers != "0" else frozenset({2})
         yield Case("dask", f"montecarlo --workers {workers!r}", mc + ["--workers", workers],  # huge: capped, one line
                    files={MODEL_FILE: model}, allowed=capped, max_seconds=40.0)
     for jobs in ["0", "-1", "abc", "1e3", "99999999999999999999"]:
-        capped = frozenset({0, 2}) if jobs.isdigit() and jobs != "0" else frozenset({2})
+        capped = frozenset({0, 1, 2}) if jobs.isdigit() and jobs != "0" else frozenset({2})
         yield Case("dask", f"sweep --jobs {jobs!r}", ["sweep", MODEL_FILE, "--grid", "controller.tau=-0.2,-0.1", "--jobs", jobs],
                    files={MODEL_FILE: model}, allowed=capped, max_seconds=40.0)
     for workers in ("100000",):
