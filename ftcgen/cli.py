@@ -35,6 +35,35 @@ class _Parser(argparse.ArgumentParser):
         raise InputError("usage", message)
 
 
+def _unknown_options(parser: argparse.ArgumentParser, argv: Sequence[str]) -> list[str]:
+    """The options of ``argv`` that neither ftcgen nor its subcommand knows (nor abbreviate).
+
+    argparse reports a missing required argument before an unknown option, so ``ftcgen --nope``
+    said "the following arguments are required: command"; the option typed is the better news.
+    """
+    subs = next((a for a in parser._actions if isinstance(a, argparse._SubParsersAction)), None)
+    command = next((a for a in argv if not a.startswith("-")), None)
+    parsers = [parser] + ([subs.choices[command]] if subs is not None and command in subs.choices else [])
+    known = [o for p in parsers for a in p._actions for o in a.option_strings]
+    unknown = []
+    for arg in argv:
+        if arg == "--":
+            break
+        name = arg.split("=", 1)[0]
+        if name.startswith("-") and name not in ("-", "") and not _is_number(name) and \
+                not any(o.startswith(name) for o in known if name.startswith("--")) and name not in known:
+            unknown.append(name)
+    return unknown
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
 def build_parser() -> argparse.ArgumentParser:
     from ftcgen.version import __version__
 
@@ -358,6 +387,8 @@ def _guarded(args_list: list[str], run: _Run, stdout: TextIO | None, process: bo
             try:
                 code, lines = _outcome(args_list, run)
                 disarm_signals()  # decided: a signal from here on is ignored, not a traceback
+                if not lines and code in _SIGNAL_EXITS:  # sweep, montecarlo: stopped by a signal, what finished written
+                    lines = [_interrupted_line(run, code - 128)]
             except KeyboardInterrupt as exc:  # the one signal arrived after the command, before the decision
                 code, lines = _interrupted(exc, run)
             for line in lines:
@@ -380,7 +411,13 @@ def _outcome(args_list: list[str], run: _Run) -> tuple[int, list[str]]:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # library warnings would break the one-line promise
             try:
-                args = build_parser().parse_args(args_list)
+                parser = build_parser()
+                args = parser.parse_args(args_list)
+            except InputError as exc:
+                unknown = _unknown_options(parser, args_list)
+                if "required" in str(exc) and unknown:
+                    raise InputError("usage", f"unrecognized arguments: {' '.join(unknown)}") from None
+                raise
             except SystemExit as exc:  # --help, --version: printed, then argparse exits
                 sys.stdout.flush()
                 return (exc.code if isinstance(exc.code, int) else EXIT_OK), []
@@ -407,9 +444,16 @@ def _outcome(args_list: list[str], run: _Run) -> tuple[int, list[str]]:
         return EXIT_INTERNAL, [f"ftcgen: internal error ({type(exc).__name__}: {clean(str(exc), 200)}); please report it"]
 
 
+_SIGNAL_EXITS = {128 + signal.SIGINT, 128 + signal.SIGTERM}
+
+
 def _interrupted(exc: KeyboardInterrupt, run: _Run) -> tuple[int, list[str]]:
     signum = exc.signum if isinstance(exc, Interrupted) else signal.SIGINT
-    return 128 + signum, [f"{clean(run.source, MAX_SOURCE_CHARS) or 'ftcgen'}: interrupted ({signal.Signals(signum).name})"]
+    return 128 + signum, [_interrupted_line(run, signum)]
+
+
+def _interrupted_line(run: _Run, signum: int) -> str:
+    return f"{clean(run.source, MAX_SOURCE_CHARS) or 'ftcgen'}: interrupted ({signal.Signals(signum).name})"
 
 
 def _settle(stdout: TextIO | None, process: bool) -> None:

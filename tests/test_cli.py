@@ -170,3 +170,32 @@ def test_a_missing_python_package_is_one_line(capsys, monkeypatch) -> None:
         monkeypatch.delitem(sys.modules, name)
     rc = main(["check", str(ROOT / "sea.yaml")])
     _one_line(capsys, 2, rc, "sea.yaml: check: needs the Python package scipy")
+
+
+UNKNOWN_OPTIONS = [["--nope"], ["sweep", "sea.yaml", "--grdi", "x=1"], ["montecarlo", "sea.yaml", "--sampels", "3"],
+                   ["check", "--nope", "sea.yaml"], ["design", "sea.yaml", "--bandwith", "max"]]
+
+
+@pytest.mark.parametrize("argv", UNKNOWN_OPTIONS)
+def test_an_unknown_option_is_named_before_a_missing_argument(argv: list[str], capsys: pytest.CaptureFixture[str]) -> None:
+    """argparse reported "the following arguments are required" and never the option the user mistyped."""
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "unrecognized arguments" in err, err
+    assert next(a for a in argv if a.startswith("-")) in err, err
+
+
+def test_a_known_option_still_gets_the_missing_argument_line(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["sweep", str(ROOT / "sea.yaml"), "--jobs", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "required: --grid" in err and "unrecognized" not in err, err
+
+
+@pytest.mark.parametrize("poles", ["!!python/object:x []", "abc", "[1, 2, 3, 4]", "[-1, -2]"])
+def test_design_errors_name_the_closed_loop_poles_option(poles: str, tmp_path: Path,
+                                                         capsys: pytest.CaptureFixture[str]) -> None:
+    """The value becomes an override inside; the line names the option the user typed."""
+    assert main(["design", str(ROOT / "sea.yaml"), "--closed-loop-poles", poles, "-o", str(tmp_path / "d.yaml")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and ": --closed-loop-poles" in err and "--set" not in err, err
+    assert not (tmp_path / "d.yaml").exists()

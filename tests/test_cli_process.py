@@ -144,7 +144,21 @@ def _full_tmpdir_argv(tmp: Path, argv: list[str]) -> list[str]:
 
 
 BROKEN_TOOLS = {"CC=false": {"CC": "false"}, "CC blank": {"CC": ""}, "CC missing": {"CC": "/nonexistent/cc"},
-                "CC fails on flags": {"CC": "sh"}, "TMPDIR full": {}}
+                "CC fails on flags": {"CC": "sh"}, "CC=true": {"CC": "true"}, "CC=echo": {"CC": "echo"},
+                "TMPDIR full": {}}
+
+
+@pytest.mark.parametrize("cc", ["true", "echo", "/bin/true"])
+def test_a_compiler_that_writes_nothing_is_exit_2_before_the_run(cc: str, tmp_path: Path) -> None:
+    """A CC that exits 0 without an object file used to end in an ImportError (exit 3) when the module was loaded."""
+    model = tmp_path / "di.yaml"
+    model.write_text(DEGREES, encoding="utf-8")
+    for command in (["check"], ["simulate"]):
+        done = subprocess.run([sys.executable, "-m", "ftcgen", *command, str(model)], capture_output=True, text=True,
+                              timeout=300, env=_env(CC=cc))
+        _no_traceback(done.stderr)
+        assert done.returncode == 2 and done.stderr.count("\n") == 1, (cc, command, done.stderr)
+        assert "writes no object file" in done.stderr, done.stderr
 
 
 @SLOW
@@ -312,6 +326,27 @@ def test_signals_in_a_sweep_keep_what_finished_or_nothing(delay: float, gap: flo
     name = _SIGNAL_NAMES[child.returncode - 128]
     if f"PARTIAL: interrupted by {name}" in out:  # stopped between chunks: what finished is written
         assert rows and rows[0].startswith("controller.tau,controller.ell,status"), rows
+        assert err.splitlines()[-1] == f"{model}: interrupted ({name})", err
     else:  # interrupted outside the runs: the line, and no CSV
         assert err.splitlines()[-1] in (f"{model}: interrupted ({name})", f"ftcgen: interrupted ({name})"), err
         assert rows == [], rows
+
+
+def test_a_montecarlo_stopped_by_two_signals_says_so_once() -> None:
+    """SIGINT, then SIGTERM while the finished runs are written: exit 130 with the one line (there was none)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        model, csv = Path(tmp, "di.yaml"), Path(tmp, "r.csv")
+        model.write_text(DEGREES, encoding="utf-8")
+        child = _child(["montecarlo", str(model), "--samples", "200000", "--workers", "1",
+                        "--vary", "controller.tau=uniform(-0.1, 0)", "--out", str(csv)],
+                       stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=_env())
+        _handlers_installed(child.pid)
+        time.sleep(8.0)
+        child.send_signal(signal.SIGINT)
+        time.sleep(0.3)
+        child.send_signal(signal.SIGTERM)
+        stdout, stderr = child.communicate(timeout=300)
+    err = stderr.decode()
+    _no_traceback(err)
+    assert child.returncode == 130, (child.returncode, err)
+    assert err.splitlines()[-1] == f"{model}: interrupted (SIGINT)", err

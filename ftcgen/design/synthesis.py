@@ -268,7 +268,13 @@ def design_command(path: Path, sets: Sequence[str], closed_loop_poles: str | Non
     if closed_loop_poles is not None:
         overrides = [*sets, "controller.K=null", "controller.poles=null",
                      f"controller.closed_loop_poles={closed_loop_poles}"]
-        model = load_model(path, overrides)
+        try:
+            model = load_model(path, overrides)
+        except InputError as exc:  # name the option the user typed, not the override it became
+            for typed in ("--set controller.closed_loop_poles", "controller.closed_loop_poles"):
+                if exc.path.startswith(typed):
+                    raise InputError("--closed-loop-poles" + exc.path[len(typed):], exc.problem) from None
+            raise
         result = judged_poles(design(model, model.controller.poles), judge)
     else:
         if bandwidth is None:

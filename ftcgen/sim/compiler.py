@@ -43,8 +43,12 @@ def compiler_problem() -> str | None:
         with tempfile.TemporaryDirectory(prefix="ftcgen-cc-") as tmp:
             source = Path(tmp) / "probe.c"
             source.write_text(PROBE_C, encoding="ascii")
-            done = subprocess.run([*argv, *STRICT_FLAGS, "-O2", "-c", str(source), "-o", str(Path(tmp) / "probe.o")],
+            obj = Path(tmp) / "probe.o"
+            done = subprocess.run([*argv, *STRICT_FLAGS, "-O2", "-c", str(source), "-o", str(obj)],
                                   capture_output=True, text=True, errors="replace", timeout=PROBE_SECONDS)
+            # A "compiler" that exits 0 and writes nothing (CC=true, CC=echo) would only fail later,
+            # when the module it did not build is loaded.
+            wrote = obj.is_file() and obj.stat().st_size > 0
     except subprocess.TimeoutExpired:
         return f"the C compiler {cc} (CC) did not finish a one-line C file in {PROBE_SECONDS} s"
     except OSError as exc:  # the temporary directory itself: TMPDIR full or read-only
@@ -53,4 +57,6 @@ def compiler_problem() -> str | None:
         first = next((line.strip() for line in done.stderr.splitlines() if line.strip()),
                      f"exit status {done.returncode}, no message")
         return f"the C compiler {cc} (CC) fails on a one-line C file: {first}"
+    if not wrote:
+        return f"the C compiler {cc} (CC) exits 0 on a one-line C file but writes no object file"
     return None

@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 import sympy as sp
 
+from ftcgen.errors import InputError
 from ftcgen.model import T, Model, ReferenceKind
 from ftcgen.symbolic.weights import nominal_chain_weights as chain_weights  # c_i, G of docs/mathematics.md, the law
 
@@ -37,6 +38,7 @@ def naive_generators(model: Model) -> tuple[tuple[sp.Symbol, ...], list[sp.Expr]
 
     xs: list[sp.Expr] = [r[0]]
     for i in range(n):
+        _refuse_kinks(model, i, xs[i], r)
         dyn = numeric(model, model.dynamics[i])
         succ = model.input_symbol if i == n - 1 else states[i + 1]
         g = sp.diff(dyn, succ)
@@ -44,6 +46,22 @@ def naive_generators(model: Model) -> tuple[tuple[sp.Symbol, ...], list[sp.Expr]
         phi_at_star = phi.xreplace({states[j]: xs[j] for j in range(i + 1)})
         xs.append((ddt(xs[i]) - phi_at_star) / g)
     return r, xs
+
+
+def _refuse_kinks(model: Model, i: int, x: sp.Expr, r: tuple[sp.Symbol, ...]) -> None:
+    """InputError when x*_(i+1), which is differentiated next, holds a kink or jump along the reference.
+
+    The C's derivation refuses the same model (``dynamics.<state>: must be smooth along the
+    reference``); d/dt of sign or abs would be SymPy's DiracDelta, which no run can evaluate.
+    """
+    if i == 0:
+        return
+    for kink in sorted(x.atoms(sp.Abs, sp.sign), key=sp.default_sort_key):
+        if kink.args[0].free_symbols & set(r):
+            phis = [numeric(model, model.dynamics[j]) for j in range(i)]
+            j = next((j for j, phi in enumerate(phis) if phi.has(kink.func)), i - 1)
+            raise InputError(f"dynamics.{model.states[j]}", f"must be smooth along the reference: {str(kink.func).lower()}() "
+                                                            f"is not differentiable where its argument crosses 0")
 
 
 def reference_derivatives(model: Model) -> list[sp.Expr]:

@@ -177,6 +177,20 @@ def test_friction_in_the_last_equation_is_checked_and_designed(x2: str, command:
         assert "design check passed" in out, out
 
 
+@pytest.mark.parametrize("x1", ["x2 + sign(x1)", "x2 - 0.1*abs(x1)", "x2 + 0.2*sign(x1)*x1**2"])
+@pytest.mark.parametrize("command", ["generate", "check", "design", "simulate"])
+def test_a_kink_before_the_last_equation_is_refused_by_every_command(x1: str, command: str, tmp_path: Path,
+                                                                    capsys: pytest.CaptureFixture[str]) -> None:
+    """The generators differentiate phi_1, so sign/abs there has no derivative along the reference.
+
+    ``generate`` refused it; ``check`` and ``simulate`` met SymPy's DiracDelta and exited 3.
+    """
+    rc = main(COMMANDS[command](model(tmp_path, x1, 0.5), tmp_path))
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    assert err.count("\n") == 1 and "dynamics.x1: must be smooth along the reference" in err, err
+
+
 def test_coulomb_friction_linearises_with_slope_zero_and_simulates_with_the_jump(tmp_path: Path,
                                                                                 capsys: pytest.CaptureFixture[str]) -> None:
     from ftcgen.design.check import loop_matrices
