@@ -148,9 +148,11 @@ BROKEN_TOOLS = {"CC=false": {"CC": "false"}, "CC blank": {"CC": ""}, "CC missing
                 "TMPDIR full": {}}
 
 
-@pytest.mark.parametrize("cc", ["true", "echo", "/bin/true"])
-def test_a_compiler_that_writes_nothing_is_exit_2_before_the_run(cc: str, tmp_path: Path) -> None:
-    """A CC that exits 0 without an object file used to end in an ImportError (exit 3) when the module was loaded."""
+@pytest.mark.parametrize("cc, why", [("true", "writes no object file"), ("echo", "writes no object file"),
+                                     ("/bin/true", "writes no object file"), ("gcc\n-v", "prints messages")])
+def test_a_compiler_that_writes_nothing_is_exit_2_before_the_run(cc: str, why: str, tmp_path: Path) -> None:
+    """A CC that exits 0 without an object file used to end in an ImportError (exit 3) when the module was
+    loaded; one that talks on a clean file (``gcc -v``) poured 90 lines into the one-line promise."""
     model = tmp_path / "di.yaml"
     model.write_text(DEGREES, encoding="utf-8")
     for command in (["check"], ["simulate"]):
@@ -158,7 +160,7 @@ def test_a_compiler_that_writes_nothing_is_exit_2_before_the_run(cc: str, tmp_pa
                               timeout=300, env=_env(CC=cc))
         _no_traceback(done.stderr)
         assert done.returncode == 2 and done.stderr.count("\n") == 1, (cc, command, done.stderr)
-        assert "writes no object file" in done.stderr, done.stderr
+        assert why in done.stderr, done.stderr
 
 
 @SLOW

@@ -59,4 +59,7 @@ def compiler_problem() -> str | None:
         return f"the C compiler {cc} (CC) fails on a one-line C file: {first}"
     if not wrote:
         return f"the C compiler {cc} (CC) exits 0 on a one-line C file but writes no object file"
+    said = next((line.strip() for line in done.stderr.splitlines() if line.strip()), None)
+    if said is not None:  # the file is warning-free: what it prints would flood every build's stderr
+        return f"the C compiler {cc} (CC) prints messages on a warning-free one-line C file: {said}"
     return None
