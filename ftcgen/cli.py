@@ -367,6 +367,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     128 + the signal, or, once the outcome is decided, are ignored (see docs/cli.md).
     """
     process = argv is None
+    if process:  # the command line only writes files: a screen backend (or a misspelt one) is not for it
+        os.environ["MPLBACKEND"] = "agg"
     args_list = list(sys.argv[1:] if argv is None else argv)
     if args_list and args_list[0] not in COMMANDS and not args_list[0].startswith("-"):
         args_list.insert(0, "generate")

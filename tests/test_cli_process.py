@@ -352,3 +352,16 @@ def test_a_montecarlo_stopped_by_two_signals_says_so_once() -> None:
     _no_traceback(err)
     assert child.returncode == 130, (child.returncode, err)
     assert err.splitlines()[-1] == f"{model}: interrupted (SIGINT)", err
+
+
+@pytest.mark.parametrize("backend", ["nope", "TkAgg", "qtagg"])
+def test_the_users_matplotlib_backend_does_not_matter_to_the_command_line(backend: str, tmp_path: Path) -> None:
+    """MPLBACKEND=nope made matplotlib's import raise ValueError (exit 3); the command line only writes files."""
+    model = tmp_path / "di.yaml"
+    model.write_text(DEGREES, encoding="utf-8")
+    env = _env(MPLBACKEND=backend, DISPLAY=None, WAYLAND_DISPLAY=None)
+    done = subprocess.run([sys.executable, "-m", "ftcgen", "simulate", str(model), "--plot", str(tmp_path / "p.png")],
+                          capture_output=True, text=True, timeout=300, env=env)
+    _no_traceback(done.stderr)
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "p.png").read_bytes().startswith(b"\x89PNG")
