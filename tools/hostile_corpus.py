@@ -397,8 +397,9 @@ def dask_cases() -> Iterator[Case]:
         yield Case("dask", f"sweep --jobs {jobs!r}", ["sweep", MODEL_FILE, "--grid", "controller.tau=-0.2,-0.1", "--jobs", jobs],
                    files={MODEL_FILE: model}, allowed=capped, max_seconds=40.0)
     for workers in ("100000",):
+        # capped, then run: exit 1 is the verdict of this model's runs (offset), not the cap
         yield Case("dask", f"montecarlo --workers {workers} (capped)", mc + ["--workers", workers],
-                   files={MODEL_FILE: model}, allowed=frozenset({0}), timeout=240, mention=[])
+                   files={MODEL_FILE: model}, allowed=frozenset({0, 1}), timeout=240, mention=[])
 
 
 SIGNAL_TARGETS = {
