@@ -94,4 +94,4 @@ def test_cli_design_refuses_slow_poles_in_one_line(capsys: pytest.CaptureFixture
     assert main(["design", str(ROOT / "examples" / "flexible_joint.yaml"),
                  "--closed-loop-poles", "[-10, -15, -20, -25]"]) == 2
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "controller.closed_loop_poles" in err and "faster poles" in err
+    assert len(err.splitlines()) == 1 and ": --closed-loop-poles:" in err and "faster poles" in err
