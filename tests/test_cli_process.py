@@ -320,9 +320,10 @@ def test_signals_in_a_sweep_keep_what_finished_or_nothing(delay: float, gap: flo
         rows = csv.read_text().splitlines() if csv.exists() else []
     out, err = stdout.decode(), stderr.decode()
     _no_traceback(err)
-    assert child.returncode in {0} | {128 + s for s in sigs}, (child.returncode, err)
+    # 1: finished before the signal, and some point's verdict is not ok (that is the sweep's result, not the signal's)
+    assert child.returncode in {0, 1} | {128 + s for s in sigs}, (child.returncode, err)
     assert set(left) <= {"di.yaml", "r.csv"}, left  # no temporary file
-    if child.returncode == 0:
+    if child.returncode in (0, 1):
         assert len(rows) == 7 and "PARTIAL" not in out, (rows, out)
         return
     name = _SIGNAL_NAMES[child.returncode - 128]

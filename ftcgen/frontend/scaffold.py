@@ -63,10 +63,13 @@ def starter_values(states: Sequence[str], input_name: str) -> dict[str, dict[str
     """Values for keys without a default (``None``: written commented out, as an example)."""
     n = len(states)
     tau = -0.1 if n <= 5 else -round((0.5 if n <= 10 else 0.25) / n, 3)  # in (-1/n, 0], converging for n <= 12
+    # Active limits that the starter run never meets: the unit step asks u = ell^n k_1 = 10^n at t = 0
+    # (poles all -1, ell 10), so 10 times that; the comment asks for the actuator's own range.
+    u_max = float(10 ** (n + 1))
     return {
         "controller": {"K": ([1.0] * n, True), "poles": ([-1] * n, False),
                        "closed_loop_poles": ([-10] * n, True), "tau": (tau, False), "ell": (10, False),
-                       "u_limits": ([-1.0, 1.0], False), "kp": (100.0, True), "kd": (20.0, True),
+                       "u_limits": ([-u_max, u_max], False), "kp": (100.0, True), "kd": (20.0, True),
                        "horizon": (0.1, True)},
         "simulation": {"x0": ([0] * n, False),
                        "estimate_velocity": ({states[1]: {"of": states[0], "cutoff_hz": 0}} if n > 1 else {}, True),

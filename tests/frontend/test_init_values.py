@@ -63,7 +63,8 @@ def test_any_file_name_stays_in_its_comments(tmp_path_factory: pytest.TempPathFa
 
 
 def test_init_writes_active_limits(plain: object) -> None:
-    assert isinstance(plain, dict) and plain["controller"]["u_limits"] == [-1.0, 1.0]
+    """Written, not commented out, and loose enough that the starter (n = 2, unit step) never meets them."""
+    assert isinstance(plain, dict) and plain["controller"]["u_limits"] == [-1000.0, 1000.0]
 
 
 @settings(max_examples=4, deadline=None)

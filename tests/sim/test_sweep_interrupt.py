@@ -35,7 +35,8 @@ def test_sigint_writes_the_finished_rows_marked_partial(jobs: int, tmp_path: Pat
         stdout, _ = proc.communicate(timeout=120)
     text = err_file.read_text(errors="replace")
     assert proc.returncode == 128 + signal.SIGINT, text[-2000:]
-    assert "Traceback" not in text and "interrupted" not in text  # the run ended as a result, not an error
+    assert "Traceback" not in text  # the run ended as a result, not an error
+    assert text.splitlines()[-1] == f"{SEA}: interrupted (SIGINT)", text[-2000:]  # and says so, as docs/cli.md promises
     summary = stdout.decode().splitlines()[-1]
     rows = list(csv.reader(out.read_text().splitlines()))
     finished = len(rows) - 1
