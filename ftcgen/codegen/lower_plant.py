@@ -62,6 +62,8 @@ SIM_METRICS = (
     "last_outside",  # last tick with |y - r| > band |r - y0| (-1: none); valid when r_from = 0
     "at_limit",      # last tail_ticks ticks whose u sits at a finite limit (ftcgen.sim.verdict)
     "swings",        # reversals of r - y by more than cfg->swing over the last tail_ticks ticks (the verdict's)
+    "x_excess",      # max over ticks and states of (|x_i| - cfg->x_peak[i]) * cfg->x_inverse[i] (ftcgen.sim.excursion)
+    "x_excess_state",  # the state (0-based) that reached x_excess
 )
 SIM_STATUS = {"OK": 0, "EPARAM": 1, "DIVERGED": 2}  # <NAME>_SIM_<KEY>, the first slot of every result
 # Runs integrated side by side. RK4 on one run is a chain of dependent operations, and a libm

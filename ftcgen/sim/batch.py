@@ -30,6 +30,7 @@ from ftcgen.errors import InputError
 from ftcgen.model import T, Law, Model, ReferenceKind
 from ftcgen.pipeline import generate_sources
 from ftcgen.sim import metrics
+from ftcgen.sim.excursion import StateBounds, loop_speed, nominal_generators, state_bounds
 from ftcgen.sim.cbuild import build_module, load_module, strict_check, write_sources
 from ftcgen.sim.stiffness import resolved
 from ftcgen.sim.verdict import LIMIT_SLACK, Judgement, RunSummary, classify, reference_size, tolerance_of
@@ -55,6 +56,7 @@ class SimConfig:
     tolerance: float = math.nan
     stopped: str | None = None  # the reference itself is not finite at a tick: every run is diverged
     slack: float = LIMIT_SLACK
+    bounds: StateBounds = StateBounds()  # every state over the whole run (ftcgen.sim.excursion)
 
     @property
     def swing(self) -> float:
@@ -62,8 +64,12 @@ class SimConfig:
         return 2 * self.tolerance if math.isfinite(self.tolerance) else 0.0
 
 
-def sim_config(model: Model) -> SimConfig:
-    """The windows ``ftcgen.sim.metrics`` uses for this model's run (ISE period or last second, last 10 %)."""
+def sim_config(model: Model, gains: NDArray[np.float64] | None = None) -> SimConfig:
+    """The windows ``ftcgen.sim.metrics`` uses for this model's run (ISE period or last second, last 10 %).
+
+    ``gains``: the rows (k1..kn, tau, ell, ...) the runs will use, for the state bounds'
+    loop speed (the fastest of them); the file's own gains without.
+    """
     rate = model.controller.rate_hz
     ticks = int(round(model.simulation.duration * rate))
     if ticks < 2:
@@ -78,8 +84,22 @@ def sim_config(model: Model) -> SimConfig:
     size = reference_size(r, float(r[0]) - (x0[0] if x0 is not None else 0.0))
     bad = np.nonzero(~np.isfinite(r))[0]
     stopped = f"the reference is not finite at tick {int(bad[0])}" if bad.size else None
+    tolerance = tolerance_of(model.simulation.verdict, size)
     return SimConfig(ticks, r_from, ise_ticks, tail_ticks, ise_from_band=setpoint, size=size,
-                     tolerance=tolerance_of(model.simulation.verdict, size), stopped=stopped)
+                     tolerance=tolerance, stopped=stopped, bounds=run_bounds(model, ticks, size, tolerance, gains))
+
+
+def run_bounds(model: Model, ticks: int, size: float, tolerance: float,
+               gains: NDArray[np.float64] | None = None) -> StateBounds:
+    """The state bounds (``ftcgen.sim.excursion``) of runs of ``model`` with these gains rows (the file's without)."""
+    n = model.n
+    if gains is None:
+        pairs = [(model.controller.K, model.controller.ell)]
+    else:
+        distinct = np.unique(np.asarray(gains, dtype=np.float64).reshape(len(gains), -1)[:, [*range(n), n + 1]], axis=0)
+        pairs = [(tuple(row[:n]), float(row[n])) for row in distinct]
+    x0 = model.simulation.x0 if model.simulation.x0 is not None else (0.0,) * n
+    return state_bounds(nominal_generators(model, ticks), x0, max(size, tolerance), loop_speed(model, pairs))
 
 
 def reference_samples(model: Model, ticks: int) -> NDArray[np.float64]:
@@ -217,6 +237,8 @@ class Batch:
             config.ticks, config.r_from, config.ise_ticks, config.tail_ticks, config.band)
         cfg.ise_from_band = int(config.ise_from_band)
         cfg.swing, cfg.slack = config.swing, config.slack
+        for i, (peak, inverse) in enumerate(zip(config.bounds.peak, config.bounds.inverse)):
+            cfg.x_peak[i], cfg.x_inverse[i] = peak, inverse  # absent (no bound): 0 and 0, no state is bounded
         if count:
             buf = self.ffi.from_buffer
             self._batch(cfg, count, buf("double[]", cases.gains), buf("double[]", cases.plant),
@@ -337,8 +359,9 @@ def row_judgement(model: Model, config: SimConfig, row: NDArray[np.float64]) -> 
     if stopped is not None:
         return classify(RunSummary(stopped, math.nan, math.nan, math.nan, 0.0, 0), model.simulation.verdict)
     tail = config.tail_ticks
+    excess_state = model.states[int(m["x_excess_state"])] if 0 <= m["x_excess_state"] < model.n else ""
     return classify(RunSummary(None, config.size, config.tolerance, m["e_tail_max"], m["at_limit"] / tail,
-                               int(m["swings"])), model.simulation.verdict)
+                               int(m["swings"]), m["x_excess"], excess_state), model.simulation.verdict)
 
 
 METRIC_COLUMNS = ("ise", "offset", "offset_pct", "e_final", "e_tail_max", "u_peak",

@@ -370,4 +370,5 @@ def plan(path: Path, vary: Sequence[str], samples: int, seed: int = 0, sets: Seq
     # one substep count for every run: the stiffest sampled plant's (a lighter motor, more friction)
     base, note = resolve_runs(raw, first.rows()[1][:, :len(plant_row(base).folded)])
     budget(first.points)
-    return replace(first, model=base, config=sim_config(base), note=note)
+    # the state bounds' loop speed (ftcgen.sim.excursion): the fastest gains any run uses
+    return replace(first, model=base, config=sim_config(base, first.rows()[0]), note=note)

@@ -12,6 +12,8 @@ import tempfile
 from pathlib import Path
 from typing import Any, Sequence
 
+import numpy as np
+
 from ftcgen.errors import CheckFailed, InputError, limit, over_limit
 from ftcgen.model import Law, Model, ReferenceKind
 from ftcgen.pipeline import generate_sources
@@ -22,7 +24,8 @@ from ftcgen.sim.closedloop import Trace, run
 from ftcgen.sim.metric_table import metric_unit
 from ftcgen.sim.progress import TickProgress
 from ftcgen.sim.stiffness import MIN_AUTO, recheck, resolve, tell
-from ftcgen.sim.verdict import Judgement, judge
+from ftcgen.sim.batch import reference_samples, run_bounds
+from ftcgen.sim.verdict import Judgement, judge, reference_size, tolerance_of
 from ftcgen.sim.estimators import firmware_controller
 
 
@@ -88,8 +91,19 @@ def simulate_run(model: Model, progress: bool = False) -> tuple[Trace, str | Non
 
 
 def run_judgement(model: Model, trace: Trace) -> Judgement:
-    """The verdict of a run of ``model`` with the thresholds of its ``simulation:`` section."""
-    return judge(trace, model.simulation.verdict)
+    """The verdict of a run of ``model`` with the thresholds of its ``simulation:`` section.
+
+    Its state bounds are the batch runner's (``batch.run_bounds``: the file's reference, x0 and
+    gains), so the run gets the verdict a sweep point or a Monte Carlo sample of it gets.
+    """
+    thresholds = model.simulation.verdict
+    r = reference_samples(model, len(trace.t))
+    if not len(trace.x) or not np.all(np.isfinite(r)):
+        return judge(trace, thresholds)  # not finite: diverged before any bound counts
+    size = reference_size(r, float(r[0]) - (model.simulation.x0[0] if model.simulation.x0 is not None else 0.0))
+    bounds = run_bounds(model, len(trace.t), size, tolerance_of(thresholds, size))
+    value, i = bounds.excess(trace.x)
+    return judge(trace, thresholds, (value, model.states[i]))
 
 
 def verdict_failure(command: str, judgement: Judgement, line: str | None = None) -> CheckFailed:

@@ -136,7 +136,7 @@ def sweep(path: Path, grid: Sequence[str], sets: Sequence[str] = (), jobs: int =
     base, note = resolve_runs(raw, plant[:, :len(plant_row(base).folded)], "grid point")
     budget(len(built.points))
     with stage("", str(path)):
-        config = sim_config(base)
+        config = sim_config(base, gains)  # the state bounds' loop speed: the fastest point's
     jobs = worker_count(jobs, len(built.points), say=scheduler in (None, "local"))
     with tempfile.TemporaryDirectory(prefix="ftcgen-sweep-") as tmp:
         batch = build_batch(base, workdir or Path(tmp))

@@ -11,8 +11,10 @@ thresholds of ``simulation.verdict:`` (:class:`ftcgen.model.VerdictThresholds`):
 
 In that order, the first that holds decides:
 
-1. ``diverged``: a value of the run is not finite (state, u or reference), or the
-   tail's peak ``|e|`` exceeds ``diverge_factor * max(S, tolerance)``;
+1. ``diverged``: a value of the run is not finite (state, u or reference), a state
+   leaves its bound anywhere in the run (``|x_i| > max |x*_i| + diverge_factor * E_i``,
+   :mod:`ftcgen.sim.excursion`), or the tail's peak ``|e|`` exceeds
+   ``diverge_factor * max(S, tolerance)``;
 2. ``limit-cycle``: u sits at a limit for more than ``limit_fraction`` of the tail,
    or e reverses by more than twice the tolerance at least ``swings`` times in it;
 3. ``offset``: the tail's peak ``|e|`` exceeds the tolerance;
@@ -75,7 +77,9 @@ class RunSummary:
 
     ``stopped``: why a value of the run is not finite (then nothing else counts), else None.
     ``tail_peak``: max |e| over the tail; ``at_limit``: fraction of the tail's ticks with u at a
-    limit; ``swings``: reversals of e by more than twice ``tolerance`` in the tail.
+    limit; ``swings``: reversals of e by more than twice ``tolerance`` in the tail;
+    ``excess``: the run's largest ``(|x_i| - max |x*_i|) / E_i`` and ``excess_state`` the state
+    that reached it (:class:`ftcgen.sim.excursion.StateBounds`).
     """
 
     stopped: str | None
@@ -84,6 +88,8 @@ class RunSummary:
     tail_peak: float
     at_limit: float
     swings: int
+    excess: float = -math.inf
+    excess_state: str = ""
 
 
 class Run(Protocol):
@@ -165,6 +171,10 @@ def classify(s: RunSummary, thresholds: VerdictThresholds) -> Judgement:
     """The verdict of a summarised run (the order of the module's docstring)."""
     if s.stopped is not None:
         return Judgement(Verdict.DIVERGED, s.stopped)
+    if not s.excess <= thresholds.diverge_factor and not math.isnan(s.excess):
+        return Judgement(Verdict.DIVERGED, f"{s.excess_state or 'a state'} left its bound: (|{s.excess_state}| - max |"
+                                           f"{s.excess_state}*|) reached {s.excess:.3g} x its error scale "
+                                           f"(> diverge_factor {thresholds.diverge_factor:g})")
     bound = thresholds.diverge_factor * max(s.size, s.tolerance)
     if not s.tail_peak <= bound:  # nan too
         return Judgement(Verdict.DIVERGED, f"tail |e| {s.tail_peak:.3g} > {thresholds.diverge_factor:g} x "
@@ -186,8 +196,9 @@ def _first_bad(values: np.ndarray) -> int | None:
 
 
 def judge_signals(y: ArrayLike, r: ArrayLike, u: ArrayLike, limits: tuple[float, float] | None,
-                  thresholds: VerdictThresholds, stopped: str | None = None) -> Judgement:
-    """The verdict of sampled y, r and u (one sample per tick); ``stopped`` as in :class:`RunSummary`."""
+                  thresholds: VerdictThresholds, stopped: str | None = None,
+                  excess: tuple[float, str] = (-math.inf, "")) -> Judgement:
+    """The verdict of sampled y, r and u (one sample per tick); ``stopped`` and ``excess`` as in :class:`RunSummary`."""
     yy, rr, uu = (np.asarray(a, dtype=float) for a in (y, r, u))
     if not (yy.shape == rr.shape == uu.shape and yy.ndim == 1):
         raise ValueError("y, r and u must be 1-D of one length")
@@ -209,15 +220,15 @@ def judge_signals(y: ArrayLike, r: ArrayLike, u: ArrayLike, limits: tuple[float,
     tail = e[-m:]
     peak = float(np.max(np.abs(tail)))
     return classify(RunSummary(None, size, tol, peak, float(np.mean(at_limit(uu[-m:], limits))),
-                               count_swings(tail, 2 * tol)), thresholds)
+                               count_swings(tail, 2 * tol), *excess), thresholds)
 
 
-def judge(run: Run, thresholds: VerdictThresholds) -> Judgement:
-    """The verdict of a closed-loop run (``ftcgen.sim.closedloop.Trace``)."""
+def judge(run: Run, thresholds: VerdictThresholds, excess: tuple[float, str] = (-math.inf, "")) -> Judgement:
+    """The verdict of a closed-loop run (``ftcgen.sim.closedloop.Trace``); ``excess`` as in :class:`RunSummary`."""
     stopped = None
     if run.diverged_at is not None:
         k = run.diverged_at
         dt = float(run.t[1] - run.t[0]) if len(run.t) > 1 else math.nan
         where = f" (t = {k * dt:g} s)" if math.isfinite(dt) else ""
         stopped = f"the true state is not finite at tick {k}{where}"
-    return judge_signals(run.y, run.xstar[:, 0], run.u, run.u_limits, thresholds, stopped)
+    return judge_signals(run.y, run.xstar[:, 0], run.u, run.u_limits, thresholds, stopped, excess)

@@ -22,9 +22,10 @@ from ftcgen.cli import main
 from ftcgen.codegen.lower_plant import SIM_METRICS
 from ftcgen.model import VerdictThresholds
 from ftcgen.pipeline import load_model
+from ftcgen.sim.excursion import state_bounds
 from ftcgen.sim.batch import build_batch, default_rows, make_cases, row_judgement, sim_config
 from ftcgen.sim.metrics import tail_samples
-from ftcgen.sim.simulate import simulate_run
+from ftcgen.sim.simulate import run_judgement, simulate_run
 from ftcgen.sim.stiffness import resolve
 from ftcgen.sim.verdict import Verdict, at_limit, count_swings, judge, judge_signals, reference_size, tolerance_of
 
@@ -78,9 +79,10 @@ def _simulate(path: Path, sets: list[str], tmp_path: Path, capsys: pytest.Captur
 # ---------------------------------------------------------------- each verdict, through the CLI
 
 @pytest.mark.parametrize("path, sets, expected, needle", [
-    (SEA, ["simulation.input_gain=-1", "simulation.duration=1"], "diverged", "tail |e|"),  # the actuator's sign flipped
+    # the actuator's sign flipped: q_l runs away, finite; the whole-run state bound says so first
+    (SEA, ["simulation.input_gain=-1", "simulation.duration=1"], "diverged", "q_l left its bound"),
     (SEA, ["reference=0.5", "controller.rate_hz=100", "sensors=null", "controller.u_limits=null"], "diverged",
-     "tail |e|"),  # a rate too low: overshoot 1.7e4 %, still finite
+     "q_l left its bound"),  # a rate too low: overshoot 1.7e4 %, still finite
     # exp(1000 t) overflows within the run and is refused when the file is read; exp(100 t) reaches 5e34
     (SEA, ["reference=exp(100*t)", "simulation.duration=0.8"], "limit-cycle", "u at a limit"),
     (SEA, ["reference=exp(100*t)", "simulation.duration=0.8", "controller.u_limits=null"], "offset", "> tolerance 1e+33"),
@@ -143,7 +145,7 @@ def test_batch_reductions_give_the_traces_verdict(case: str, pendulum: Path, tmp
                   "ok": (DI, []), "exp": (SEA, ["reference=exp(100*t)", "simulation.duration=0.8", "controller.u_limits=null"])}[case]
     model, _ = resolve(load_model(path, sets))
     trace, _ = simulate_run(model)
-    want = judge(trace, model.simulation.verdict)
+    want = run_judgement(model, trace)
     batch = build_batch(model, tmp_path)
     g, p, seed = default_rows(model)
     config = sim_config(model)
@@ -159,6 +161,9 @@ def test_batch_reductions_give_the_traces_verdict(case: str, pendulum: Path, tmp
     assert row[SIM_METRICS.index("at_limit")] == int(np.sum(at_limit(trace.u[-m:], trace.u_limits)))
     assert row[SIM_METRICS.index("swings")] == count_swings(e, 2 * tol)
     assert config.tolerance == pytest.approx(tol, rel=1e-12)
+    excess, state = config.bounds.excess(trace.x)  # the C's whole-run reduction is the trace's, state and all
+    assert row[SIM_METRICS.index("x_excess")] == pytest.approx(excess, rel=1e-9, abs=1e-12)
+    assert row[SIM_METRICS.index("x_excess_state")] == state
 
 
 # ---------------------------------------------------------------- the classifier on synthetic traces
@@ -274,3 +279,42 @@ def test_montecarlo_counts_each_verdict_per_design(tmp_path: Path, capsys: pytes
     assert designs[0]["verdicts"]["ok"] == 4 and designs[1]["verdicts"]["diverged"] == 4
     assert rc == 1 and "montecarlo: 4 of 8 runs failed (4 ok, 4 diverged" in captured.err.splitlines()[-1]
     assert "failures 4 of 4 (100%; 95% Wilson" in captured.out and ": 4 diverged, 0 limit-cycle, 0 offset" in captured.out
+
+
+# ---------------------------------------------------------------- the whole-run state bound (ftcgen.sim.excursion)
+
+@settings(max_examples=60, deadline=None)
+@given(amplitude=st.floats(0.01, 100), speed=st.floats(0.1, 1e3), where=st.floats(0.05, 0.85),
+       over=st.floats(1.01, 1e6), state=st.integers(0, 2))
+def test_a_state_that_leaves_its_bound_inside_the_run_is_diverged(amplitude: float, speed: float, where: float,
+                                                                  over: float, state: int) -> None:
+    # a set-point step that settles exactly, with one excursion in the middle that the tail never sees
+    r = np.full(N, amplitude)
+    xstar = np.zeros((N, 3))
+    xstar[:, 0] = amplitude
+    bounds = state_bounds(xstar, (0.0, 0.0, 0.0), amplitude, speed)
+    x = np.array(xstar)
+    k = int(where * N)
+    limit = bounds.peak[state] + TH.diverge_factor / bounds.inverse[state]
+    x[k, state] = limit * 0.999  # inside its bound: nothing but the tail decides
+    inside = judge_signals(x[:, 0], r, np.zeros(N), None, TH, excess=(bounds.excess(x)[0], "x"))
+    assert inside.verdict is Verdict.OK
+    x[k, state] = -(bounds.peak[state] + TH.diverge_factor * over / bounds.inverse[state])  # outside, either side
+    value, i = bounds.excess(x)
+    assert i == state and value == pytest.approx(TH.diverge_factor * over, rel=1e-6)
+    tail_only = judge_signals(x[:, 0], r, np.zeros(N), None, TH)
+    assert tail_only.verdict is Verdict.OK  # what the verdict said before the bound existed
+    judged = judge_signals(x[:, 0], r, np.zeros(N), None, TH, excess=(value, f"x{i + 1}"))
+    assert judged.verdict is Verdict.DIVERGED and judged.reason.startswith(f"x{i + 1} left its bound")
+
+
+def test_the_error_scale_of_a_state_grows_with_the_loop_speed_and_the_initial_error() -> None:
+    xstar = np.zeros((10, 3))
+    slow, fast = state_bounds(xstar, (0.0, 0.0, 0.0), 2.0, 10.0), state_bounds(xstar, (0.0, 0.0, 0.0), 2.0, 100.0)
+    assert [1 / v for v in slow.inverse] == pytest.approx([2.0, 20.0, 200.0])
+    assert [1 / v for v in fast.inverse] == pytest.approx([2.0, 200.0, 20000.0])
+    started = state_bounds(xstar, (0.0, 5e3, 0.0), 2.0, 10.0)  # an initial velocity error of 5e3 is allowed for
+    assert 1 / started.inverse[1] == pytest.approx(5e3)
+    # past the doubles (x0 = 1e300 and a fast loop) a state is left unbounded rather than bounded by 0
+    huge = state_bounds(xstar, (1e300, 0.0, 0.0), 1e300, 1e10)
+    assert huge.inverse[1] == 0.0 and huge.inverse[2] == 0.0
