@@ -16,7 +16,7 @@
 #define PURE_CHAIN3_SIM_NP 9 /* plant row per run: true values, disturbance scales, input gain, bias, delay, noise sd per state */
 #define PURE_CHAIN3_SIM_NS 3 /* float literals of the exact right-hand side per run */
 #define PURE_CHAIN3_SIM_NG (PURE_CHAIN3_N + 4) /* gains per run: k1..kn, tau, ell, u_min, u_max */
-#define PURE_CHAIN3_SIM_NM 14 /* result slots per run */
+#define PURE_CHAIN3_SIM_NM 16 /* result slots per run */
 #define PURE_CHAIN3_SIM_NT (2 * PURE_CHAIN3_N + 3) /* trace columns per tick: x, measured, u, r, rc */
 #define PURE_CHAIN3_SIM_M_STATUS 0
 #define PURE_CHAIN3_SIM_M_BAD_RC 1
@@ -32,6 +32,8 @@
 #define PURE_CHAIN3_SIM_M_LAST_OUTSIDE 11
 #define PURE_CHAIN3_SIM_M_AT_LIMIT 12
 #define PURE_CHAIN3_SIM_M_SWINGS 13
+#define PURE_CHAIN3_SIM_M_X_EXCESS 14
+#define PURE_CHAIN3_SIM_M_X_EXCESS_STATE 15
 #define PURE_CHAIN3_SIM_OK 0
 #define PURE_CHAIN3_SIM_EPARAM 1
 #define PURE_CHAIN3_SIM_DIVERGED 2
@@ -45,6 +47,8 @@ typedef struct {
     double swing;      /* verdict: a reversal of r - y by more than this is a swing  */
     double slack;      /* verdict: u within slack * |limit| of a limit sits at it   */
     int ise_from_band; /* set-point: ISE from the first tick in the band instead    */
+    double x_peak[PURE_CHAIN3_N];    /* verdict: max |x*_i| over the run (ftcgen.sim.excursion) */
+    double x_inverse[PURE_CHAIN3_N]; /* verdict: 1 / the error scale of state i (0: unbounded)  */
 } pure_chain3_sim_config;
 
 /* Our own Gaussian generator (splitmix64 + Marsaglia polar): small, seeded,

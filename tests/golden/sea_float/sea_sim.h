@@ -17,7 +17,7 @@
 #define SEA_SIM_NP 13 /* plant row per run: true values, disturbance scales, input gain, bias, delay, noise sd per state */
 #define SEA_SIM_NS 9 /* float literals of the exact right-hand side per run */
 #define SEA_SIM_NG (SEA_N + 6) /* gains per run: k1..kn, tau, ell, u_min, u_max, cutoff_hz[0..1] */
-#define SEA_SIM_NM 14 /* result slots per run */
+#define SEA_SIM_NM 16 /* result slots per run */
 #define SEA_SIM_NT (2 * SEA_N + 3) /* trace columns per tick: x, measured, u, r, rc */
 #define SEA_SIM_M_STATUS 0
 #define SEA_SIM_M_BAD_RC 1
@@ -33,6 +33,8 @@
 #define SEA_SIM_M_LAST_OUTSIDE 11
 #define SEA_SIM_M_AT_LIMIT 12
 #define SEA_SIM_M_SWINGS 13
+#define SEA_SIM_M_X_EXCESS 14
+#define SEA_SIM_M_X_EXCESS_STATE 15
 #define SEA_SIM_OK 0
 #define SEA_SIM_EPARAM 1
 #define SEA_SIM_DIVERGED 2
@@ -46,6 +48,8 @@ typedef struct {
     double swing;      /* verdict: a reversal of r - y by more than this is a swing  */
     double slack;      /* verdict: u within slack * |limit| of a limit sits at it   */
     int ise_from_band; /* set-point: ISE from the first tick in the band instead    */
+    double x_peak[SEA_N];    /* verdict: max |x*_i| over the run (ftcgen.sim.excursion) */
+    double x_inverse[SEA_N]; /* verdict: 1 / the error scale of state i (0: unbounded)  */
 } sea_sim_config;
 
 /* Our own Gaussian generator (splitmix64 + Marsaglia polar): small, seeded,

@@ -229,6 +229,8 @@ typedef struct {
     double ring[SEA_PAPER_SIM_RING]; /* u of tick k at k % RING */
     double y0, y_min, y_max, r, e, last_outside, sum_e2, sum_e, e_max, u_peak;
     double u_lo, u_hi; /* the run's u_limits (at_limit) */
+    double x_excess; /* max of (|x_i| - x_peak[i]) * x_inverse[i] so far (ftcgen.sim.excursion) */
+    int x_excess_state;
     double sw_lo, sw_hi, sw_ext; /* the swing count's extremes (ftcgen.sim.verdict.count_swings) */
     int sw_dir; /* 0 until the first move past cfg->swing, then +1 rising or -1 falling */
     size_t bad_rc, at_limit, swings;
@@ -333,6 +335,8 @@ static void sea_paper_sim_start(sea_paper_sim_lane *ln, const sea_paper_sim_conf
     ln->u_hi = gains[SEA_PAPER_N + 3];
     ln->sw_lo = ln->sw_hi = ln->sw_ext = 0.0;
     ln->sw_dir = 0;
+    ln->x_excess = -HUGE_VAL;
+    ln->x_excess_state = 0;
     ln->status = SEA_PAPER_SIM_OK;
     ln->live = 1;
     (void)sea_paper_init(&ln->ctrl); /* the grid point's set below decides */
@@ -416,6 +420,13 @@ static void sea_paper_sim_tick(sea_paper_sim_lane *ln, const sea_paper_sim_confi
     ln->u_peak = fabs(u) > ln->u_peak ? fabs(u) : ln->u_peak;
     ln->y_min = y < ln->y_min ? y : ln->y_min;
     ln->y_max = y > ln->y_max ? y : ln->y_max;
+    for (i = 0; i < SEA_PAPER_N; ++i) {
+        const double excess = (fabs(ln->x[i]) - cfg->x_peak[i]) * cfg->x_inverse[i];
+        if (excess > ln->x_excess) {
+            ln->x_excess = excess;
+            ln->x_excess_state = i;
+        }
+    }
     ln->e = ln->r - y;
     if (k >= cfg->r_from && fabs(y - ln->r) > cfg->band * fabs(ln->r - ln->y0)) {
         ln->last_outside = (double)k;
@@ -476,6 +487,8 @@ static void sea_paper_sim_finish(const sea_paper_sim_lane *ln, const sea_paper_s
     metrics[SEA_PAPER_SIM_M_Y_MIN] = ln->y_min;
     metrics[SEA_PAPER_SIM_M_Y_MAX] = ln->y_max;
     metrics[SEA_PAPER_SIM_M_U_PEAK] = ln->u_peak;
+    metrics[SEA_PAPER_SIM_M_X_EXCESS] = ln->x_excess;
+    metrics[SEA_PAPER_SIM_M_X_EXCESS_STATE] = (double)ln->x_excess_state;
     if (ln->status == SEA_PAPER_SIM_OK) {
         metrics[SEA_PAPER_SIM_M_R_LAST] = ln->r;
         metrics[SEA_PAPER_SIM_M_ISE] = (!cfg->ise_from_band || ln->entered) ? 0.001 * ln->sum_e2 : (double)NAN;

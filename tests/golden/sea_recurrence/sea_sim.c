@@ -250,6 +250,8 @@ typedef struct {
     double ring[SEA_SIM_RING]; /* u of tick k at k % RING */
     double y0, y_min, y_max, r, e, last_outside, sum_e2, sum_e, e_max, u_peak;
     double u_lo, u_hi; /* the run's u_limits (at_limit) */
+    double x_excess; /* max of (|x_i| - x_peak[i]) * x_inverse[i] so far (ftcgen.sim.excursion) */
+    int x_excess_state;
     double sw_lo, sw_hi, sw_ext; /* the swing count's extremes (ftcgen.sim.verdict.count_swings) */
     int sw_dir; /* 0 until the first move past cfg->swing, then +1 rising or -1 falling */
     size_t bad_rc, at_limit, swings;
@@ -354,6 +356,8 @@ static void sea_sim_start(sea_sim_lane *ln, const sea_sim_config *cfg,
     ln->u_hi = gains[SEA_N + 3];
     ln->sw_lo = ln->sw_hi = ln->sw_ext = 0.0;
     ln->sw_dir = 0;
+    ln->x_excess = -HUGE_VAL;
+    ln->x_excess_state = 0;
     ln->status = SEA_SIM_OK;
     ln->live = 1;
     (void)sea_init(&ln->ctrl); /* the grid point's set below decides */
@@ -444,6 +448,13 @@ static void sea_sim_tick(sea_sim_lane *ln, const sea_sim_config *cfg, size_t k)
     ln->u_peak = fabs(u) > ln->u_peak ? fabs(u) : ln->u_peak;
     ln->y_min = y < ln->y_min ? y : ln->y_min;
     ln->y_max = y > ln->y_max ? y : ln->y_max;
+    for (i = 0; i < SEA_N; ++i) {
+        const double excess = (fabs(ln->x[i]) - cfg->x_peak[i]) * cfg->x_inverse[i];
+        if (excess > ln->x_excess) {
+            ln->x_excess = excess;
+            ln->x_excess_state = i;
+        }
+    }
     ln->e = ln->r - y;
     if (k >= cfg->r_from && fabs(y - ln->r) > cfg->band * fabs(ln->r - ln->y0)) {
         ln->last_outside = (double)k;
@@ -504,6 +515,8 @@ static void sea_sim_finish(const sea_sim_lane *ln, const sea_sim_config *cfg)
     metrics[SEA_SIM_M_Y_MIN] = ln->y_min;
     metrics[SEA_SIM_M_Y_MAX] = ln->y_max;
     metrics[SEA_SIM_M_U_PEAK] = ln->u_peak;
+    metrics[SEA_SIM_M_X_EXCESS] = ln->x_excess;
+    metrics[SEA_SIM_M_X_EXCESS_STATE] = (double)ln->x_excess_state;
     if (ln->status == SEA_SIM_OK) {
         metrics[SEA_SIM_M_R_LAST] = ln->r;
         metrics[SEA_SIM_M_ISE] = (!cfg->ise_from_band || ln->entered) ? 0.001 * ln->sum_e2 : (double)NAN;
