@@ -24,9 +24,17 @@ demo: $(STAMP)
 	@echo "  ftcgen report sea.yaml --html report.html    # model, design, simulation, firmware, C API on one page"
 	@echo "  ftcgen init my_plant --states x,v --input u  # your own model, then fill in its dynamics"
 
+# The lowest versions pyproject.toml allows of SymPy, mpmath, NumPy, SciPy and Jinja2, beside the
+# venv's, for tests/codegen/test_version_independence.py (every golden byte under both sets).
+MINPINS := $(VENV)/minpins
+$(MINPINS)/.stamp: pyproject.toml tools/min_pins.py $(STAMP)
+	rm -rf $(MINPINS)
+	$(BIN)/python tools/min_pins.py $(MINPINS)
+	touch $@
+
 # The firmware tests first (they install the Cortex-M4F toolchain, QEMU and cppcheck
 # when run as root), then everything else.
-test: firmware-check
+test: firmware-check $(MINPINS)/.stamp
 	$(BIN)/lint-imports
 	$(BIN)/mypy
 	$(BIN)/python -m pytest --ignore=tests/firmware

@@ -14,6 +14,7 @@ round-trip decimal, exact hexadecimal); :func:`statements` turns a
 from __future__ import annotations
 
 import math
+import struct
 from typing import Any, Mapping, Sequence
 
 import mpmath
@@ -53,10 +54,40 @@ def real_literal(value: float, scalar: Scalar) -> str:
     v = float(value)
     if not fits(v, scalar):
         raise LiteralRangeError(v, scalar)
-    text = repr(v) if scalar is Scalar.DOUBLE else str(c_value(v, scalar))
+    text = repr(v) if scalar is Scalar.DOUBLE else float32_text(float(c_value(v, scalar)))
     if "." not in text and "e" not in text:
         text += ".0"
     return text + _suffix(scalar)
+
+
+def _binary32(v: float) -> float:
+    """``v`` rounded to nearest binary32 and back (struct: no NumPy, so no NumPy version in the digits)."""
+    return float(struct.unpack("<f", struct.pack("<f", v))[0])
+
+
+def float32_text(v: float) -> str:
+    """The shortest decimal that reads back as the binary32 ``v``, in one fixed layout.
+
+    The digits are the fewest (1 to 9) whose correctly rounded decimal reads back as ``v``;
+    with several of that length, the nearest (``%e`` rounds the exact value). The layout is
+    positional for 1e-4 <= |v| < 1e6 and scientific otherwise, with a signed exponent of at
+    least two digits (``1.5909091e+10``, ``1e-04``). It is the layout NumPy 2 prints a
+    float32 in, written here so that no NumPy version (1.24 prints ``15909091000.0``)
+    changes an emitted byte.
+    """
+    if v == 0.0:
+        return "-0.0" if math.copysign(1.0, v) < 0 else "0.0"
+    p = next(p for p in range(1, 10) if _binary32(float(f"{v:.{p - 1}e}")) == v)
+    mantissa, exponent = f"{abs(v):.{p - 1}e}".split("e")
+    digits, e = mantissa.replace(".", ""), int(exponent)
+    sign = "-" if v < 0 else ""
+    if not 1e-4 <= abs(v) < 1e6:
+        rest = f".{digits[1:]}" if len(digits) > 1 else ""
+        return f"{sign}{digits[0]}{rest}e{'-' if e < 0 else '+'}{abs(e):02d}"
+    if e < 0:
+        return f"{sign}0.{'0' * (-e - 1)}{digits}"
+    whole, frac = digits[: e + 1].ljust(e + 1, "0"), digits[e + 1:]
+    return f"{sign}{whole}.{frac or '0'}"
 
 
 class NotCError(ValueError):
