@@ -34,18 +34,19 @@ from __future__ import annotations
 import io
 import tokenize
 from dataclasses import dataclass
-from typing import Mapping
+from typing import Any, Mapping, Sequence
 
 import sympy as sp
 
 from ftcgen.codegen.cunit import CUnit
 from ftcgen.codegen.lane_form import lane_block
 from ftcgen.codegen.plant_row import plant_row, row_values
-from ftcgen.codegen.printer import ExactPrinter, ScalarCPrinter, statements
+from ftcgen.codegen.printer import (Assign, Block, Declare, ExactPrinter, If, LaneCalls, LanePrinter, ScalarCPrinter, Stmt,
+                                    statements)
 from ftcgen.frontend.simulation import MAX_DELAY_TICKS
 from ftcgen.model import Model, Scalar, symbol
 from ftcgen.symbolic.plant import true_dynamics, true_plant
-from ftcgen.symbolic.schedule import Schedule, schedule
+from ftcgen.symbolic.schedule import schedule
 
 # Per-run result slots of <name>_sim_run, in this order (``<NAME>_SIM_M_<KEY>`` in C).
 SIM_METRICS = (
@@ -128,57 +129,24 @@ def lower_plant(model: Model, unit: CUnit) -> PlantUnit:
     sim = model.simulation
     if sim.substeps is None:
         raise ValueError("simulation.substeps is auto: resolve it first (ftcgen.sim.stiffness.resolved)")
-    n = model.n
+    n, name, NAME = model.n, model.name, model.name.upper()
     row = plant_row(model)
-    names = list(row.folded)
-    lanes, active = f"{model.name.upper()}_SIM_LANES", "lanes"
-    params = {symbol(p): f"p[{j}]" for j, p in enumerate(names)}
-    states = {s: f"x->v[{i}][l]" for i, s in enumerate(model.state_symbols)}
-    consts: dict[sp.Expr, sp.Symbol] = {}
-    hoisted = [_hoist(e, set(params), consts) for e in true_dynamics(model)]
-    const_syms = {sym: f"c[{j}]" for j, sym in enumerate(consts.values())}
-    printer = ScalarCPrinter(Scalar.DOUBLE, params)
-    const_sched = schedule((), list(consts), {}, model.codegen.cse)
-    constants_body = statements(const_sched, printer, list(const_syms.values()), "double") or ("c[0] = 0.0; /* none */",)
-    lane_params = {sym: f"g->{name}[l]" for sym, name in {**params, **const_syms}.items()}
-    printer = ScalarCPrinter(Scalar.DOUBLE, {**lane_params, **states, model.input_symbol: "g->u[l]"})
-    rhs_sched = schedule((), hoisted, {}, model.codegen.cse)
-    generic_lanes = lane_block(_lane_assignments(rhs_sched, printer, n), lanes, active)
-    # No CSE on the exact variant: CSE regroups sums, which would round differently from NumPy.
-    exact = _LaneExactPrinter({**states, model.input_symbol: "g->u[l]"})
-    plant = true_plant(model)
-    exact_lanes = lane_block([(f"dx->v[{i}][l]", exact.doprint(e)) for i, e in enumerate(plant.exprs)], lanes, active)
-    shape, slots = float_literals(plant.source)
-    template: str | None = shape
-    if len(slots) != len(exact.slots) or any(abs(a - b) > 1e-14 * abs(b) for a, b in zip(exact.slots, slots)):
-        template = None  # the printers disagree on the order of literals: use the generic variant only
-    lit = printer.literal
+    rhs = _right_hand_side(model, row.folded)
+    lit = ScalarCPrinter(Scalar.DOUBLE, {}).literal
     dt = 1.0 / model.controller.rate_hz  # exactly as the NumPy bench forms dt, h, 0.5 h, h / 6
     h = dt / sim.substeps
-    index = {s: i for i, s in enumerate(model.states)}
     return PlantUnit(
-        name=model.name,
-        NAME=model.name.upper(),
-        header=unit.header,
-        sim_header=f"{model.name}_sim.h",
-        banner=unit.banner,
-        real=unit.real,
+        name=name, NAME=NAME, header=unit.header, sim_header=f"{name}_sim.h", banner=unit.banner, real=unit.real,
         n=n,
-        n_params=len(names),
+        n_params=len(row.folded),
         p_stride=row.width,
-        n_const_alloc=max(1, len(consts)),
-        n_folded_alloc=max(1, len(names)),
+        n_folded_alloc=max(1, len(row.folded)),
         lanes=LANES,
         param_names=row.names,
-        n_folded=len(names),
+        n_folded=len(row.folded),
         default_params=row_values(model),
         x0=tuple(lit(v) for v in (sim.x0 if sim.x0 is not None else (0.0,) * n)),
-        constants_body=constants_body,
-        generic_lanes=generic_lanes,
-        exact_lanes=exact_lanes,
-        n_slots_alloc=max(1, len(slots)),
-        exact_template=template,
-        nominal_slots=slots,
+        **rhs,
         substeps=sim.substeps,
         h=lit(h),
         half_h=lit(0.5 * h),
@@ -186,67 +154,95 @@ def lower_plant(model: Model, unit: CUnit) -> PlantUnit:
         dt=lit(dt),
         gain_index=row.gain,
         n_gains=n + 4 + unit.tuning_count,
-        n_gains_c=f"({model.name.upper()}_N + {4 + unit.tuning_count})",
+        n_gains_c=f"({NAME}_N + {4 + unit.tuning_count})",
         gains_doc="k1..kn, tau, ell, u_min, u_max" + (f", {unit.tuning_field}[0..{unit.tuning_count - 1}]"
                                                      if unit.tuning_count else ""),
-        tuning_gains=tuple(f"prm.{unit.tuning_field}[{j}] = ({model.name}_real)gains[{n + 4 + j}];"
-                           for j in range(unit.tuning_count)),
+        tuning_gains=_PRINT.lines([Assign(f"prm.{unit.tuning_field}[{j}]", f"({name}_real)gains[{n + 4 + j}]")
+                                   for j in range(unit.tuning_count)]),
         bias_index=row.bias,
         delay_index=row.delay,
         noise_index=row.noise,
         ring=MAX_DELAY_TICKS + 1,
         zero=lit(0.0),
-        noise_body=tuple(
-            f"if (s->sd[{i}] != {lit(0.0)}) {{ raw[{i}] += s->sd[{i}] * {model.name}_sim_gauss(&s->rng); }}"
-            for i in range(n)
-        ),
-        quantize_body=tuple(
-            f"raw[{index[k]}] = {lit(q)} * rint(raw[{index[k]}] / {lit(q)});" for k, q in sim.quantize.items()
-        ),
-        velocity_first=tuple(
-            line
-            for k in sim.estimate_velocity
-            for line in (f"m[{index[k]}] = x[{index[k]}];", f"s->filt[{index[k]}] = x[{index[k]}];")
-        ),
-        velocity_update=tuple(
-            line
-            for k, v in sim.estimate_velocity.items()
-            for line in (
-                f"s->filt[{index[k]}] += {lit(v.alpha(dt))} * "
-                f"((raw[{index[v.of]}] - s->prev[{index[v.of]}]) / {lit(dt)} - s->filt[{index[k]}]);",
-                f"m[{index[k]}] = s->filt[{index[k]}];",
-            )
-        ),
-        step_call=_step_call(model.name, unit.measured),
-        metric_defines=tuple(f"{model.name.upper()}_SIM_M_{m.upper()} {j}" for j, m in enumerate(SIM_METRICS)),
-        status_defines=tuple(f"{model.name.upper()}_SIM_{k} {v}" for k, v in SIM_STATUS.items()),
+        **_sensors(model, dt),
+        step_call=_step_call(name, unit.measured),
+        metric_defines=tuple(f"{NAME}_SIM_M_{m.upper()} {j}" for j, m in enumerate(SIM_METRICS)),
+        status_defines=tuple(f"{NAME}_SIM_{k} {v}" for k, v in SIM_STATUS.items()),
         metrics=SIM_METRICS,
-        operation_count=const_sched.operation_count() + rhs_sched.operation_count(),
     )
 
 
-class _LaneExactPrinter(ExactPrinter):
+_PRINT = ScalarCPrinter(Scalar.DOUBLE, {})  # statements whose expressions the lowering composed (no SymPy tree)
+
+
+def _right_hand_side(model: Model, folded: Sequence[str]) -> dict[str, Any]:
+    """The PlantUnit fields of the two variants of the right-hand side, in lane form."""
+    lanes, active = f"{model.name.upper()}_SIM_LANES", "lanes"
+    params = {symbol(p): f"p[{j}]" for j, p in enumerate(folded)}
+    states = {s: f"x->v[{i}][l]" for i, s in enumerate(model.state_symbols)}
+    consts: dict[sp.Expr, sp.Symbol] = {}
+    hoisted = [_hoist(e, set(params), consts) for e in true_dynamics(model)]
+    const_syms = {sym: f"c[{j}]" for j, sym in enumerate(consts.values())}
+    printer = ScalarCPrinter(Scalar.DOUBLE, params)
+    const_sched = schedule((), list(consts), {}, model.codegen.cse)
+    constants_body = (statements(const_sched, printer, list(const_syms.values()), "double")
+                      or printer.lines([Assign("c[0]", sp.Float(0.0), comment="none")]))
+    lane_params = {sym: f"g->{name}[l]" for sym, name in {**params, **const_syms}.items()}
+    generic = LanePrinter({**lane_params, **states, model.input_symbol: "g->u[l]"})
+    rhs_sched = schedule((), hoisted, {}, model.codegen.cse)
+    for k, (sym, expr) in enumerate(rhs_sched.assignments):
+        generic.assign(f"t{k}[l]", expr, generic.temp(sym, k))
+    for i, expr in enumerate(rhs_sched.outputs[:model.n]):
+        generic.assign(f"dx->v[{i}][l]", expr)
+    # No CSE on the exact variant: CSE regroups sums, which would round differently from NumPy.
+    exact = _LaneExactPrinter({**states, model.input_symbol: "g->u[l]"})
+    plant = true_plant(model)
+    for i, expr in enumerate(plant.exprs):
+        exact.assign(f"dx->v[{i}][l]", expr)
+    shape, slots = float_literals(plant.source)
+    template: str | None = shape
+    if len(slots) != len(exact.slots) or any(abs(a - b) > 1e-14 * abs(b) for a, b in zip(exact.slots, slots)):
+        template = None  # the printers disagree on the order of literals: use the generic variant only
+    return dict(n_const_alloc=max(1, len(consts)), constants_body=constants_body,
+                generic_lanes=lane_block(generic, lanes, active), exact_lanes=lane_block(exact, lanes, active),
+                n_slots_alloc=max(1, len(slots)), exact_template=template, nominal_slots=slots,
+                operation_count=const_sched.operation_count() + rhs_sched.operation_count())
+
+
+def _sensors(model: Model, dt: float) -> dict[str, Any]:
+    """The sensor statements of the bench: noise, quantisation, velocity estimates (as NumPy orders them)."""
+    sim, name, lit = model.simulation, model.name, _PRINT.literal
+    index = {s: i for i, s in enumerate(model.states)}
+    noise = [If(f"s->sd[{i}] != {lit(0.0)}", (Assign(f"raw[{i}]", f"s->sd[{i}] * {name}_sim_gauss(&s->rng)", "+="),),
+                inline=True) for i in range(model.n)]
+    quantize = [Assign(f"raw[{index[k]}]", f"{lit(q)} * rint(raw[{index[k]}] / {lit(q)})")
+                for k, q in sim.quantize.items()]
+    first: list[Stmt] = []
+    update: list[Stmt] = []
+    for k, v in sim.estimate_velocity.items():
+        i, j = index[k], index[v.of]
+        first += [Assign(f"m[{i}]", f"x[{i}]"), Assign(f"s->filt[{i}]", f"x[{i}]")]
+        update += [Assign(f"s->filt[{i}]", f"{lit(v.alpha(dt))} * ((raw[{j}] - s->prev[{j}]) / {lit(dt)} - s->filt[{i}])",
+                          "+="),
+                   Assign(f"m[{i}]", f"s->filt[{i}]")]
+    return dict(noise_body=_PRINT.lines(noise), quantize_body=_PRINT.lines(quantize),
+                velocity_first=_PRINT.lines(first), velocity_update=_PRINT.lines(update))
+
+
+class _LaneExactPrinter(LaneCalls, ExactPrinter):
     """The exact variant with each run's slots in its lane: ``g->s[j][l]``."""
 
     def _slot(self, value: float) -> str:
         return f"g->{super()._slot(value)}[l]"
 
 
-def _lane_assignments(sched: Schedule, printer: ScalarCPrinter, n: int) -> list[tuple[str, str]]:
-    """(target, expression) of ``sched`` in lane form: temporaries ``tK[l]``, outputs ``dx->v[i][l]``."""
-    out = []
-    for k, (sym, expr) in enumerate(sched.assignments):
-        printer.names[sym] = f"t{k}[l]"
-        out.append((f"t{k}[l]", printer.doprint(expr)))
-    return out + [(f"dx->v[{i}][l]", printer.doprint(e)) for i, e in zip(range(n), sched.outputs)]
-
-
 def _step_call(name: str, measured: tuple[int, ...]) -> tuple[str, ...]:
     """The firmware's call: the full state to _step, or (sensors:) the measured entries to _step_meas."""
     if not measured:
-        return (f"rc = {name}_step(&ln->ctrl, xm, &uc);",)
-    gather = tuple(f"    ym[{k}] = xm[{i}];" for k, i in enumerate(measured))
-    return ("{", f"    {name}_real ym[{name.upper()}_M];", *gather, f"    rc = {name}_step_meas(&ln->ctrl, ym, &uc);", "}")
+        return _PRINT.lines([Assign("rc", f"{name}_step(&ln->ctrl, xm, &uc)")])
+    gather = [Assign(f"ym[{k}]", f"xm[{i}]") for k, i in enumerate(measured)]
+    return _PRINT.lines([Block((Declare(f"{name}_real", (f"ym[{name.upper()}_M]",)), *gather,
+                                Assign("rc", f"{name}_step_meas(&ln->ctrl, ym, &uc)")))])
 
 
 def _hoist(e: sp.Expr, params: set[sp.Symbol], consts: dict[sp.Expr, sp.Symbol]) -> sp.Expr:

@@ -14,7 +14,9 @@ round-trip decimal, exact hexadecimal); :func:`statements` turns a
 from __future__ import annotations
 
 import math
-from typing import Any, Mapping, Sequence
+import re
+from dataclasses import dataclass
+from typing import Any, Mapping, Sequence, Union
 
 import mpmath
 import sympy as sp
@@ -91,7 +93,239 @@ def hex_literal(value: float, scalar: Scalar) -> str:
     return ("-" if math.copysign(1.0, v) < 0 else "") + text
 
 
-class ScalarCPrinter(C99CodePrinter):
+# ------------------------------------------------------------------ statements
+#
+# The lowering builds C statements as these nodes; ScalarCPrinter.lines writes them, so
+# every ``;``, brace, indent and comment delimiter of the emitted code comes from here.
+# An expression is a SymPy tree (printed in the printer's type, through its name table)
+# or a C expression the lowering composed from names, casts and integer operations.
+
+CExpr = Union[str, sp.Basic]
+INDENT = "    "
+
+
+def comment_text(line: str) -> str:
+    """User text made safe inside a C comment (and the ``#`` comments of the build snippets).
+
+    Printable ASCII only: other characters are written ``<U+00E9>`` (a source character
+    set the C standard does not promise, and no ``?`` that could pair up); nothing can
+    close or open a comment (``*/``, ``/*``), continue the line (``\\``) or form a
+    trigraph (``??/`` is a backslash under ``-trigraphs``; ``-Wtrigraphs`` warns on every
+    one), so a description compiles under every strict flag set.
+    """
+    safe = "".join(ch if 32 <= ord(ch) < 127 else f"<U+{ord(ch):04X}>" for ch in line)
+    safe = safe.replace("\\", "/").replace("*/", "* /").replace("/*", "/ *")
+    return re.sub(r"\?(?=\?)", "? ", safe)  # no two question marks in a row: no trigraph
+
+
+@dataclass(frozen=True)
+class Assign:
+    """``target op value;`` (op ``=``, ``+=``, ``-=``, ``|=``)."""
+
+    target: str
+    value: CExpr
+    op: str = "="
+    comment: str = ""
+
+
+@dataclass(frozen=True)
+class Declare:
+    """``[static] [const] ctype d1, d2 [= value];``; each declarator may carry its array bounds."""
+
+    ctype: str
+    names: tuple[str, ...]
+    value: CExpr | None = None
+    const: bool = False
+    comment: str = ""
+    align: int = 0  # the statement padded to this width before its comment (aligned members)
+
+
+@dataclass(frozen=True)
+class Eval:
+    """An expression evaluated for its effect: a call, or ``(void)x`` for an unused one."""
+
+    expr: str
+    comment: str = ""
+    align: int = 0
+
+
+@dataclass(frozen=True)
+class Return:
+    value: CExpr
+    comment: str = ""
+
+
+@dataclass(frozen=True)
+class If:
+    """``if (cond) { body } [else { orelse }]``; ``inline`` writes a one-statement body on one line."""
+
+    cond: CExpr
+    body: tuple["Stmt", ...]
+    orelse: tuple["Stmt", ...] | None = None
+    comment: str = ""
+    inline: bool = False
+
+
+@dataclass(frozen=True)
+class For:
+    """``for (var = start; var < stop; ++var) { body }`` (``<=`` when inclusive)."""
+
+    var: str
+    start: CExpr
+    stop: CExpr
+    body: tuple["Stmt", ...]
+    inclusive: bool = False
+    comment: str = ""
+
+
+@dataclass(frozen=True)
+class Block:
+    """``{ body }``: a scope for local declarations."""
+
+    body: tuple["Stmt", ...]
+
+
+@dataclass(frozen=True)
+class Comment:
+    """A comment on its own; several lines make one ``/* ... * ... */`` comment."""
+
+    lines: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class Function:
+    """A function definition: its comment, signature line and body."""
+
+    signature: str
+    body: tuple["Stmt", ...]
+    comment: str = ""
+
+
+@dataclass(frozen=True)
+class Prototype:
+    """``signature;``: a function declaration."""
+
+    signature: str
+    comment: str = ""
+
+
+@dataclass(frozen=True)
+class Define:
+    """``#define name value /* comment */``."""
+
+    name: str
+    value: str
+    comment: str = ""
+
+
+@dataclass(frozen=True)
+class Struct:
+    """``typedef struct { members } name;``."""
+
+    name: str
+    members: tuple["Stmt", ...]
+
+
+@dataclass(frozen=True)
+class Table:
+    """``static const ctype name[len(rows)][width] = { {a, b}, ... };``."""
+
+    ctype: str
+    name: str
+    rows: tuple[tuple[str, ...], ...]
+
+
+@dataclass(frozen=True)
+class Blank:
+    """An empty line between declarations."""
+
+
+Stmt = Union[Assign, Declare, Eval, Return, If, For, Block, Comment, Function, Prototype, Define, Struct, Table, Blank]
+
+
+def _trailing(text: str, comment: str, align: int = 0) -> str:
+    return f"{text.ljust(align)} /* {comment_text(comment)} */" if comment else text
+
+
+def _comment_lines(lines: Sequence[str]) -> list[str]:
+    safe = [comment_text(line) for line in lines]
+    if len(safe) == 1:
+        return [f"/* {safe[0]} */"]
+    return [f"/* {safe[0]}", *(f" * {line}" for line in safe[1:-1]), f" * {safe[-1]} */"]
+
+
+class StatementPrinter:
+    """Writes :data:`Stmt` nodes as C lines; expressions go through :meth:`expr`."""
+
+    def expr(self, value: CExpr) -> str:
+        return value if isinstance(value, str) else self.doprint(value)
+
+    def doprint(self, expr: Any, assign_to: Any = None) -> str:
+        raise NotImplementedError
+
+    def lines(self, nodes: Sequence[Stmt]) -> tuple[str, ...]:
+        """The C lines of ``nodes``, at the outermost indent (the templates indent them further)."""
+        return tuple(line for node in nodes for line in self.stmt(node))
+
+    def _indented(self, nodes: Sequence[Stmt]) -> list[str]:
+        return [INDENT + line if line else line for line in self.lines(nodes)]
+
+    def _braced(self, head: str, body: Sequence[Stmt], comment: str = "") -> list[str]:
+        return [_trailing(head + " {", comment), *self._indented(body), "}"]
+
+    def stmt(self, node: Stmt) -> list[str]:  # noqa: C901 - one branch per node kind
+        if isinstance(node, Assign):
+            return [_trailing(f"{node.target} {node.op} {self.expr(node.value)};", node.comment)]
+        if isinstance(node, Declare):
+            head = ("const " if node.const else "") + f"{node.ctype} {', '.join(node.names)}"
+            init = "" if node.value is None else f" = {self.expr(node.value)}"
+            return [_trailing(f"{head}{init};", node.comment, node.align)]
+        if isinstance(node, Eval):
+            return [_trailing(f"{node.expr};", node.comment, node.align)]
+        if isinstance(node, Return):
+            return [_trailing(f"return {self.expr(node.value)};", node.comment)]
+        if isinstance(node, If):
+            return self._if(node)
+        if isinstance(node, For):
+            cmp = "<=" if node.inclusive else "<"
+            head = f"for ({node.var} = {self.expr(node.start)}; {node.var} {cmp} {self.expr(node.stop)}; ++{node.var})"
+            return self._braced(head, node.body, node.comment)
+        if isinstance(node, Block):
+            return ["{", *self._indented(node.body), "}"]
+        if isinstance(node, Comment):
+            return _comment_lines(node.lines)
+        return self._declaration(node)
+
+    def _if(self, node: If) -> list[str]:
+        head = f"if ({self.expr(node.cond)})"
+        if node.inline:
+            (only,) = self.lines(node.body)
+            return [f"{head} {{ {only} }}"]
+        out = self._braced(head, node.body, node.comment)
+        if node.orelse is not None:
+            out[-1:] = ["} else {", *self._indented(node.orelse), "}"]
+        return out
+
+    def _declaration(self, node: Stmt) -> list[str]:
+        if isinstance(node, Function):
+            return [*(_comment_lines([node.comment]) if node.comment else []), node.signature,
+                    "{", *self._indented(node.body), "}"]
+        if isinstance(node, Prototype):
+            return [*(_comment_lines([node.comment]) if node.comment else []), f"{node.signature};"]
+        if isinstance(node, Define):
+            return [_trailing(f"#define {node.name} {node.value}", node.comment)]
+        if isinstance(node, Struct):
+            return ["typedef struct {", *self._indented(node.members), f"}} {node.name};"]
+        if isinstance(node, Table):
+            width = len(node.rows[0]) if node.rows else 0
+            return [f"static const {node.ctype} {node.name}[{len(node.rows)}][{width}] = {{",
+                    *(INDENT + "{" + ", ".join(row) + "}," for row in node.rows), "};"]
+        if isinstance(node, Blank):
+            return [""]
+        raise TypeError(f"not a C statement node: {node!r}")
+
+
+class ScalarCPrinter(C99CodePrinter, StatementPrinter):
     """C99 printer for one scalar type with a fixed symbol-to-C table."""
 
     def __init__(self, scalar: Scalar, names: Mapping[sp.Symbol, str]) -> None:
@@ -142,6 +376,17 @@ class ScalarCPrinter(C99CodePrinter):
     _print_NaN = _print_not_supported
     _print_Basic = _print_not_supported
 
+    def call(self, function: str, args: Sequence[sp.Basic]) -> str:
+        """``function(args)``: every libm call of an expression is printed here (see :class:`LanePrinter`)."""
+        return f"{function}({', '.join(self._print(a) for a in args)})"
+
+    def _print_math_func(self, expr: Any, nest: bool = False, known: Any = None) -> str:
+        name = self.known_functions.get(type(expr).__name__) if known is None else known
+        if nest or not isinstance(name, str):
+            return str(super()._print_math_func(expr, nest=nest, known=known))
+        suffix = self._get_func_suffix(real) if self._ns + name in self._prec_funcs else ""
+        return self.call(f"{self._ns}{name}{suffix}", expr.args)
+
     def _print_Pow(self, expr: sp.Pow) -> str:
         base, exponent = expr.args
         b = self.parenthesize(base, precedence(expr))
@@ -151,10 +396,10 @@ class ScalarCPrinter(C99CodePrinter):
                 return product if int(exponent) == 1 else f"({product})"
             return f"{self.literal(1.0)}/({product})"
         if exponent == sp.Rational(1, 2):
-            return f"{self.func('sqrt')}({self._print(base)})"
+            return self.call(self.func('sqrt'), [base])
         if exponent == sp.Rational(-1, 2):
-            return f"{self.literal(1.0)}/{self.func('sqrt')}({self._print(base)})"
-        return f"{self.func('pow')}({self._print(base)}, {self._print(exponent)})"
+            return f"{self.literal(1.0)}/{self.call(self.func('sqrt'), [base])}"
+        return self.call(self.func('pow'), [base, exponent])
 
     def _print_sign(self, expr: sp.sign) -> str:
         a = self._print(expr.args[0])
@@ -162,11 +407,19 @@ class ScalarCPrinter(C99CodePrinter):
         return f"(({a}) > {zero} ? {one} : (({a}) < {zero} ? -{one} : {zero}))"
 
     def _print_Abs(self, expr: sp.Abs) -> str:
-        return f"{self.func('fabs')}({self._print(expr.args[0])})"
+        return self.call(self.func('fabs'), expr.args)
 
     def doprint(self, expr: Any, assign_to: Any = None) -> str:
         return str(super().doprint(expr, assign_to))
 
+
+
+# C99CodePrinter binds each libm function's printer to its own _print_math_func; these route
+# them through ScalarCPrinter.call, so a lane printer sees every call as a call, not as text.
+for _name in ("exp exp2 expm1 log log10 log2 log1p Cbrt hypot fma loggamma sin cos tan asin acos atan atan2 "
+              "sinh cosh tanh asinh acosh atanh erf erfc gamma ceiling floor").split():
+    if f"_print_{_name}" not in ScalarCPrinter.__dict__:
+        setattr(ScalarCPrinter, f"_print_{_name}", ScalarCPrinter._print_math_func)
 
 class ExactPrinter(ScalarCPrinter):
     """Print a folded tree as lambdify's Python evaluates it: Floats as slots s[j], powers as ``pow``.
@@ -191,13 +444,13 @@ class ExactPrinter(ScalarCPrinter):
     def _print_Pow(self, expr: sp.Pow) -> str:  # PythonCodePrinter._hprint_Pow, rational=False
         prec = precedence(expr)
         if expr.exp == sp.S.Half:
-            return f"sqrt({self._print(expr.base)})"
+            return self.call("sqrt", [expr.base])
         if expr.is_commutative:
             if -expr.exp is sp.S.Half:
-                return f"1.0/sqrt({self._print(expr.base)})"
+                return f"1.0/{self.call('sqrt', [expr.base])}"
             if expr.exp is sp.S.NegativeOne:
                 return f"1.0/{self.parenthesize(expr.base, prec, strict=False)}"
-        return f"pow({self._print(expr.base)}, {self._print(expr.exp)})"  # Python's ** on floats is libm pow
+        return self.call("pow", [expr.base, expr.exp])  # Python's ** on floats is libm pow
 
     def _print_sign(self, expr: Any) -> str:  # Python: (0.0 if e == 0 else copysign(1, e)), e printed twice
         zero = self._slot(0.0)
@@ -205,15 +458,123 @@ class ExactPrinter(ScalarCPrinter):
         return f"(({first}) == 0.0 ? {zero} : copysign(1.0, {second}))"
 
 
-def statements(sched: Schedule, printer: ScalarCPrinter, targets: Sequence[str], ctype: str) -> tuple[str, ...]:
+INLINE_CALLS = frozenset({"fabs", "copysign"})  # compiled to bit operations: they stay in the loop
+
+
+@dataclass(frozen=True, order=True)
+class Temp:
+    """A per-lane temporary: ``t<k>`` (a scheduled subexpression), ``fc<k>`` (call k's result),
+    ``fa<k>_<i>`` (its argument i)."""
+
+    prefix: str
+    k: int
+    i: int = 0
+
+    @property
+    def name(self) -> str:
+        return f"{self.prefix}{self.k}_{self.i}" if self.prefix == "fa" else f"{self.prefix}{self.k}"
+
+
+@dataclass(frozen=True)
+class LaneItem:
+    """One assignment of a lane block: ``target = rhs`` for every lane, a libm call (``call``) or not."""
+
+    call: bool
+    target: str  # e.g. "fc0[l]", "t3[l]", "dx->v[1][l]"
+    rhs: str
+    reads: frozenset[Temp]
+    writes: Temp | None = None
+    pad: str = ""  # call items: what a lane without a run stores instead (the first argument)
+
+
+class LaneCalls(StatementPrinter):
+    """Mixin of a :class:`ScalarCPrinter` (or :class:`ExactPrinter`) whose names are lane-indexed.
+
+    Printing an expression through :meth:`assign` takes every libm call out of it, innermost
+    first in print order, into its own :class:`LaneItem`, an argument that is not a single
+    load or literal into a temporary of its own; the call's place then reads ``fc<k>[l]``.
+    Which temporaries an item reads is recorded as its expression is printed.
+    """
+
+    names: dict[sp.Symbol, str]
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.temps: dict[sp.Symbol, Temp] = {}
+        self.items: list[LaneItem] = []
+        self._reads: list[set[Temp]] = []
+        self._results: set[str] = set()
+        self._calls = 0
+
+    def temp(self, sym: sp.Symbol, k: int) -> Temp:
+        """Enter ``sym`` as the scheduled temporary ``t<k>[l]``."""
+        self.temps[sym] = Temp("t", k)
+        self.names[sym] = f"t{k}[l]"
+        return self.temps[sym]
+
+    def _printed(self, expr: Any) -> tuple[str, set[Temp]]:
+        self._reads.append(set())
+        text = self._print(expr)  # type: ignore[attr-defined]
+        return text, self._reads.pop()
+
+    def assign(self, target: str, expr: sp.Basic, writes: Temp | None = None) -> None:
+        """Append the items of ``target = expr``: its calls' items, then its own."""
+        self._reads.append(set())
+        rhs = self.doprint(expr)  # type: ignore[attr-defined]
+        self.items.append(LaneItem(False, target, rhs, frozenset(self._reads.pop()), writes))
+
+    def _print_Symbol(self, expr: sp.Symbol) -> str:
+        if expr in self.temps and self._reads:
+            self._reads[-1].add(self.temps[expr])
+        return super()._print_Symbol(expr)  # type: ignore[misc]
+
+    def call(self, function: str, args: Sequence[sp.Basic]) -> str:
+        if function in INLINE_CALLS:
+            return super().call(function, args)  # type: ignore[misc]
+        printed = [self._printed(a) for a in args]
+        k = self._calls
+        self._calls += 1
+        texts, reads = [], set()
+        for i, (arg, (text, used)) in enumerate(zip(args, printed)):
+            if arg.is_Atom or text in self._results:  # a load, a literal or a call's result: stays an argument
+                texts.append(text)
+                reads |= used
+                continue
+            temp = Temp("fa", k, i)
+            self.items.append(LaneItem(False, f"{temp.name}[l]", text, frozenset(used), temp))
+            texts.append(f"{temp.name}[l]")
+            reads.add(temp)
+        result = Temp("fc", k)
+        self.items.append(LaneItem(True, f"{result.name}[l]", f"{function}({', '.join(texts)})",
+                                   frozenset(reads), result, texts[0]))
+        if self._reads:
+            self._reads[-1].add(result)
+        self._results.add(f"{result.name}[l]")
+        return f"{result.name}[l]"
+
+
+def schedule_nodes(sched: Schedule, printer: ScalarCPrinter, targets: Sequence[str], ctype: str) -> tuple[Stmt, ...]:
     """``const <ctype> tK = ...;`` for each assignment of ``sched``, then ``<target> = ...;`` for each output.
 
     Each assigned symbol is entered in ``printer.names`` as ``tK``, so later
-    statements (and later uses of the printer) refer to it by that name.
+    statements (and later uses of the printer) refer to it by that name. The
+    expressions are printed here, in order, as each name becomes known.
     """
-    lines = []
+    nodes: list[Stmt] = []
     for i, (sym, expr) in enumerate(sched.assignments):
         printer.names[sym] = f"t{i}"
-        lines.append(f"const {ctype} t{i} = {printer.doprint(expr)};")
-    lines += [f"{target} = {printer.doprint(expr)};" for target, expr in zip(targets, sched.outputs)]
-    return tuple(lines)
+        nodes.append(Declare(ctype, (f"t{i}",), printer.doprint(expr), const=True))
+    nodes += [Assign(target, printer.doprint(expr)) for target, expr in zip(targets, sched.outputs)]
+    return tuple(nodes)
+
+
+def statements(sched: Schedule, printer: ScalarCPrinter, targets: Sequence[str], ctype: str) -> tuple[str, ...]:
+    """The lines of :func:`schedule_nodes`."""
+    return printer.lines(schedule_nodes(sched, printer, targets, ctype))
+
+
+class LanePrinter(LaneCalls, ScalarCPrinter):
+    """:class:`ScalarCPrinter` (``double``) in lane form."""
+
+    def __init__(self, names: Mapping[sp.Symbol, str]) -> None:
+        super().__init__(Scalar.DOUBLE, names)

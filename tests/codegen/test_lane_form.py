@@ -1,16 +1,30 @@
-"""Lane form of the plant's right-hand side: calls apart, the rest in loops over every lane."""
+"""Lane form of the plant's right-hand side: calls apart, the rest in loops over every lane.
+
+The calls are taken out of SymPy expressions while they are printed (``LaneCalls``);
+these tests feed trees and read the printed loops.
+"""
 
 from __future__ import annotations
 
 import pytest
+import sympy as sp
 
 from ftcgen.codegen.lane_form import lane_block
+from ftcgen.codegen.printer import LaneItem, LanePrinter, Temp
+
+x0, x1, s0, s1, u = sp.symbols("x0 x1 s0 s1 u")
+NAMES = {x0: "x->v[0][l]", x1: "x->v[1][l]", s0: "g->s[0][l]", s1: "g->s[1][l]", u: "g->u[l]"}
+
+
+def _printer() -> LanePrinter:
+    return LanePrinter(dict(NAMES))
 
 
 def test_calls_leave_their_expression_innermost_first() -> None:
-    lines = lane_block([("dx->v[0][l]", "g->s[0][l]*exp(-pow(x->v[0][l], 2.0)) + fabs(x->v[1][l])")], "L", "lanes")
-    text = "\n".join(lines)
-    assert "fc0[l] = pow(x->v[0][l], 2.0);" in text  # a load and a literal stay arguments
+    p = _printer()
+    p.assign("dx->v[0][l]", s0 * sp.exp(-x0 ** sp.Float(2.5)) + sp.Abs(x1))
+    text = "\n".join(lane_block(p, "L", "lanes"))
+    assert "fc0[l] = pow(x->v[0][l], 2.5);" in text  # a load and a literal stay arguments
     assert "fa1_0[l] = -fc0[l];" in text
     assert "fc1[l] = exp(fa1_0[l]);" in text
     assert "dx->v[0][l] = g->s[0][l]*fc1[l] + fabs(x->v[1][l]);" in text  # fabs compiles inline: kept
@@ -18,7 +32,9 @@ def test_calls_leave_their_expression_innermost_first() -> None:
 
 
 def test_calls_run_only_in_lanes_with_a_run() -> None:
-    lines = lane_block([("dx->v[0][l]", "tanh(g->s[1][l]*x->v[0][l])")], "L", "lanes")
+    p = _printer()
+    p.assign("dx->v[0][l]", sp.tanh(s1 * x0))
+    lines = lane_block(p, "L", "lanes")
     assert lines[0] == "double fa0_0[L], fc0[L];"
     call = lines.index("for (l = 0; l < lanes; ++l) {")
     assert lines[call + 1].strip() == "fc0[l] = tanh(fa0_0[l]);"
@@ -28,17 +44,34 @@ def test_calls_run_only_in_lanes_with_a_run() -> None:
 
 def test_independent_work_shares_blocks() -> None:
     """Two calls of two statements run in one call loop; the statements in one loop after it."""
-    lines = lane_block([("t0[l]", "sin(x->v[0][l])*2.0"), ("dx->v[0][l]", "cos(x->v[1][l]) + t0[l]")], "L", "lanes")
+    t0 = sp.Symbol("t0")
+    p = _printer()
+    p.assign("t0[l]", sp.sin(x0) * 2, p.temp(t0, 0))
+    p.assign("dx->v[0][l]", sp.cos(x1) + t0)
+    lines = lane_block(p, "L", "lanes")
     loops = [line for line in lines if line.startswith("for (l = 0;")]
     assert loops == ["for (l = 0; l < lanes; ++l) {", "for (l = 0; l < L; ++l) {"]
+    assert lines[0] == "double fc0[L], fc1[L], t0[L];"
+
+
+def test_nested_calls_number_in_print_order() -> None:
+    p = _printer()
+    p.assign("dx->v[0][l]", sp.cos(u) + sp.tanh(sp.sin(x0)))
+    calls = [it.rhs for it in p.items if it.call]
+    assert calls == ["cos(g->u[l])", "sin(x->v[0][l])", "tanh(fc1[l])"]
+    assert p.items[-1].reads == frozenset({Temp("fc", 0), Temp("fc", 2)})
 
 
 def test_no_call_is_one_loop() -> None:
-    lines = lane_block([("dx->v[0][l]", "x->v[1][l]"), ("dx->v[1][l]", "g->s[0][l]*g->u[l]")], "L", "lanes")
-    assert lines == ("size_t l;", "for (l = 0; l < L; ++l) {", "    dx->v[0][l] = x->v[1][l];",
-                     "    dx->v[1][l] = g->s[0][l]*g->u[l];", "}")
+    p = _printer()
+    p.assign("dx->v[0][l]", x1)
+    p.assign("dx->v[1][l]", s0 * u)
+    assert lane_block(p, "L", "lanes") == ("size_t l;", "for (l = 0; l < L; ++l) {", "    dx->v[0][l] = x->v[1][l];",
+                                          "    dx->v[1][l] = g->s[0][l]*g->u[l];", "}")
 
 
 def test_a_temporary_nothing_writes_is_refused() -> None:
+    p = _printer()
+    p.items.append(LaneItem(False, "dx->v[0][l]", "t7[l] + 1.0", frozenset({Temp("t", 7)})))
     with pytest.raises(ValueError, match="nothing writes"):
-        lane_block([("dx->v[0][l]", "t7[l] + 1.0")], "L", "lanes")
+        lane_block(p, "L", "lanes")
