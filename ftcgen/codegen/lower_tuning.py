@@ -14,9 +14,9 @@ constants (``acceptance.tuning_constants``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
-from ftcgen.codegen.printer import ScalarCPrinter
+from ftcgen.codegen.printer import Assign, Declare, For, If, Return, ScalarCPrinter, Stmt
 from ftcgen.model import Estimator, Model
 from ftcgen.symbolic.acceptance import LEVANT_FIELDS, tuning_constants
 
@@ -51,53 +51,68 @@ def lower_tuning(model: Model, printer: ScalarCPrinter) -> TuningFragments:
     values = spec.values(model.states) if spec is not None else ()
     if spec is None or not values:
         return TuningFragments()
-    name, NAME, real, lit = model.name, model.name.upper(), f"{model.name}_real", printer.literal
+    real, lit = f"{model.name}_real", printer.literal
     field, count = spec.field, len(values)
     states = ", ".join(f"x[{i}]" for i in spec.differentiated(model.states))
-    k = lit(0.0)
     const = {key: lit(v) for key, v in tuning_constants(model.controller.rate_hz).items()}
-    loop = f"for (i = 0; i < {count}; ++i) {{"
-    if spec.estimator is Estimator.LEVANT:
-        what = f"levant: L, a bound on |x_i''|, > 0 and finite; one per differentiated state ({states})"
-        derived = (f"{real} {', '.join(f'{f}[{count}]' for f in LEVANT_FIELDS)}; /* levant: h^2 l0 L, h l1 sqrt(L), "
-                   "h^2 l1^2 L, h l0 L */",)
-        check = [loop, f"    if (!({name}_finite(p->{field}[i]) && p->{field}[i] > {k})) {{",
-                 f"        return {NAME}_EPARAM;", "    }",
-                 f"    lc[i] = {const['lc']} * p->{field}[i];",
-                 f"    lb[i] = {const['lb']} * {printer.func('sqrt')}(p->{field}[i]);",
-                 f"    lb2[i] = {const['lb2']} * p->{field}[i];",
-                 f"    lstep[i] = {const['lstep']} * p->{field}[i];",
-                 f"    if (!({name}_normal(lc[i]) && {name}_normal(lb[i]) && {name}_normal(lb2[i]) && "
-                 f"{name}_normal(lstep[i]))) {{",
-                 f"        return {NAME}_EPARAM; /* L so small or so large that a constant is not a normal number */",
-                 "    }", "}"]
-        fill = [loop, *(f"    d->{f}[i] = {f}[i];" for f in LEVANT_FIELDS), "}"]
-        copy = [loop, *(f"    dst->{f}[i] = src->{f}[i];" for f in LEVANT_FIELDS), "}"]
-        locals_ = f"{real} {', '.join(f'{f}[{count}]' for f in LEVANT_FIELDS)};"
-    else:
-        what = f"difference: low-pass corner in Hz, 0 (none) <= . < {NAME}_RATE_HZ / 2; one per differentiated " \
-               f"state ({states})"
-        derived = (f"{real} a[{count}]; /* difference: 1 - exp(-2 pi cutoff_hz h), 1 without low-pass */",)
-        check = [loop, f"    if (!({name}_finite(p->{field}[i]) && p->{field}[i] >= {k} && "
-                       f"p->{field}[i] < {const['nyquist']})) {{",
-                 f"        return {NAME}_EPARAM;", "    }", "}"]
-        fill = [loop, f"    d->a[i] = (p->{field}[i] == {k}) ? {lit(1.0)} : "
-                      f"{lit(1.0)} - {printer.func('exp')}({const['minus_2pi_h']} * p->{field}[i]);", "}"]
-        copy = [loop, "    dst->a[i] = src->a[i];", "}"]
-        locals_ = ""
+    rule = _levant if spec.estimator is Estimator.LEVANT else _difference
+    what, derived, check, fill, copy, locals_ = rule(model, printer, field, count, states, const)
+
+    def loop(body: tuple[Stmt, ...]) -> tuple[str, ...]:
+        return printer.lines([For("i", "0", str(count), body)])
+
     return TuningFragments(
         field=field, count=count,
-        params_fields=(f"{real} {field}[{count}]; /* {what} */",),
-        derived_fields=derived,
+        params_fields=printer.lines([Declare(real, (f"{field}[{count}]",), comment=what)]),
+        derived_fields=printer.lines([derived]),
         default_init=f", {{ {', '.join(lit(v) for v in values)} }}",
-        derive_locals=(locals_,) if locals_ else (),
-        check_body=tuple(check),
-        fill_body=tuple(fill),
-        copy_body=tuple(copy),
+        derive_locals=printer.lines(locals_),
+        check_body=loop(check),
+        fill_body=loop(fill),
+        copy_body=loop(copy),
         params_doc=("takes effect at the start of the next step. Also required: the estimator's settings",
                     "(cutoff_hz finite in [0, RATE_HZ / 2); lipschitz finite and > 0, with h^2 lambda0 L,",
                     "h lambda1 sqrt(L), h^2 lambda1^2 L and h lambda0 L normal numbers); a new setting takes",
                     "effect with the set and keeps the estimator's state (no restart). */"),
-        cdef_params=(f"{real} {field}[{count}];",),
-        cdef_derived=(derived[0].split(" /*")[0],),
+        cdef_params=printer.lines([Declare(real, (f"{field}[{count}]",))]),
+        cdef_derived=printer.lines([replace(derived, comment="")]),
     )
+
+
+_Rule = tuple[str, Declare, tuple[Stmt, ...], tuple[Stmt, ...], tuple[Stmt, ...], tuple[Stmt, ...]]
+
+
+def _levant(model: Model, printer: ScalarCPrinter, field: str, count: int, states: str,
+            const: dict[str, str]) -> _Rule:
+    """Levant's L: > 0 and finite, its four constants normal numbers."""
+    name, NAME, real = model.name, model.name.upper(), f"{model.name}_real"
+    p = f"p->{field}[i]"
+    arrays = tuple(f"{f}[{count}]" for f in LEVANT_FIELDS)
+    normal = " && ".join(f"{name}_normal({f}[i])" for f in LEVANT_FIELDS)
+    check = (If(f"!({name}_finite({p}) && {p} > {printer.literal(0.0)})", (Return(f"{NAME}_EPARAM"),)),
+             Assign("lc[i]", f"{const['lc']} * {p}"),
+             Assign("lb[i]", f"{const['lb']} * {printer.func('sqrt')}({p})"),
+             Assign("lb2[i]", f"{const['lb2']} * {p}"),
+             Assign("lstep[i]", f"{const['lstep']} * {p}"),
+             If(f"!({normal})", (Return(f"{NAME}_EPARAM",
+                                        comment="L so small or so large that a constant is not a normal number"),)))
+    return (f"levant: L, a bound on |x_i''|, > 0 and finite; one per differentiated state ({states})",
+            Declare(real, arrays, comment="levant: h^2 l0 L, h l1 sqrt(L), h^2 l1^2 L, h l0 L"),
+            check,
+            tuple(Assign(f"d->{f}[i]", f"{f}[i]") for f in LEVANT_FIELDS),
+            tuple(Assign(f"dst->{f}[i]", f"src->{f}[i]") for f in LEVANT_FIELDS),
+            (Declare(real, arrays),))
+
+
+def _difference(model: Model, printer: ScalarCPrinter, field: str, count: int, states: str,
+                const: dict[str, str]) -> _Rule:
+    """The difference's low-pass corner: finite, in [0, rate / 2); its coefficient a (1: no low-pass)."""
+    NAME, real, lit = model.name.upper(), f"{model.name}_real", printer.literal
+    p, zero, one = f"p->{field}[i]", lit(0.0), lit(1.0)
+    check = (If(f"!({model.name}_finite({p}) && {p} >= {zero} && {p} < {const['nyquist']})",
+                (Return(f"{NAME}_EPARAM"),)),)
+    fill = (Assign("d->a[i]", f"({p} == {zero}) ? {one} : {one} - {printer.func('exp')}({const['minus_2pi_h']} * {p})"),)
+    return (f"difference: low-pass corner in Hz, 0 (none) <= . < {NAME}_RATE_HZ / 2; one per differentiated "
+            f"state ({states})",
+            Declare(real, (f"a[{count}]",), comment="difference: 1 - exp(-2 pi cutoff_hz h), 1 without low-pass"),
+            check, fill, (Assign("dst->a[i]", "src->a[i]"),), ())
