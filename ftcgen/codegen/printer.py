@@ -311,7 +311,7 @@ class StatementPrinter:
             return [*(_comment_lines([node.comment]) if node.comment else []), node.signature,
                     "{", *self._indented(node.body), "}"]
         if isinstance(node, Prototype):
-            return [*(_comment_lines([node.comment]) if node.comment else []), f"{node.signature};"]
+            return [*(_comment_lines([node.comment]) if node.comment else []), *f"{node.signature};".split("\n")]
         if isinstance(node, Define):
             return [_trailing(f"#define {node.name} {node.value}", node.comment)]
         if isinstance(node, Struct):
