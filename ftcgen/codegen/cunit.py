@@ -1,4 +1,4 @@
-"""The lowered controller: C fragments only, ready for the templates (no SymPy here)."""
+"""The lowered controller: printed C fragments only, ready for the templates (no SymPy here)."""
 
 from __future__ import annotations
 
@@ -17,6 +17,52 @@ class EstimatorUnit:
     observe_body: tuple[str, ...]  # derivative estimates, xhat, finiteness checks
     advance_call: tuple[str, ...]  # the reference state one tick on, as in _step
     store_r: tuple[str, ...]  # keep a finite r (external reference), as in _step_ref
+
+
+@dataclass(frozen=True)
+class PowerFragments:
+    """The C of the law's signed powers (``lower_power``)."""
+
+    includes: tuple[str, ...]  # system headers the fast fragment needs
+    support: tuple[str, ...]  # the fast fragment (static functions), or ()
+    spow_function: tuple[str, ...]  # the static <name>_spow(a, p) through libm, or ()
+    law_locals: tuple[str, ...]  # declarations the law's statements need
+    law_body: tuple[str, ...]  # v -= k_i sig(scale_i (x_i - x*_i))^p_i over i
+    derived_fields: tuple[str, ...]  # members of <name>_derived: the prepared exponents
+    cdef_derived: tuple[str, ...]  # the same for the bench's cffi declaration
+    fill_body: tuple[str, ...]  # _derive: prepare d->expo[i] (after it is set)
+    copy_body: tuple[str, ...]  # _copy: the prepared exponents, member by member
+
+
+@dataclass(frozen=True)
+class TuningFragments:
+    """The C of the run-time estimator settings (``lower_tuning``); all empty without one."""
+
+    field: str = ""  # the <name>_params member: "cutoff_hz" or "lipschitz"
+    count: int = 0  # its entries: one per differentiated state, in state order
+    params_fields: tuple[str, ...] = ()  # members of <name>_params
+    derived_fields: tuple[str, ...] = ()  # members of <name>_derived
+    default_init: str = ""  # appended to the initializer of the defaults: ", { v1, v2 }"
+    derive_locals: tuple[str, ...] = ()  # _derive: declarations of the constants being checked
+    check_body: tuple[str, ...] = ()  # _derive: return EPARAM unless the settings are admissible
+    fill_body: tuple[str, ...] = ()  # _derive: the derived constants into d
+    copy_body: tuple[str, ...] = ()  # _copy: the derived constants, member by member
+    params_doc: tuple[str, ...] = ("takes effect at the start of the next step. */",)  # end of _set_params' comment
+    cdef_params: tuple[str, ...] = ()  # the bench's cffi declaration of the params member
+    cdef_derived: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class EstimatorFragments:
+    """The estimator's C, by where it goes in the controller's files (``lower_estimator``)."""
+
+    measured: tuple[int, ...] = ()  # index in x of each y[k]; () without sensors
+    types: tuple[str, ...] = ()  # header: <NAME>_M and the estimator's state struct
+    fields: tuple[str, ...] = ()  # members of <name>_ctrl
+    init: tuple[str, ...] = ()  # statements of _init
+    units: tuple[EstimatorUnit, ...] = ()  # what templates/estimator.c.jinja renders: () or one
+    api: tuple[str, ...] = ()  # header prototypes
+    cdef: tuple[str, ...] = ()  # the bench's cffi declarations
 
 
 @dataclass(frozen=True)
@@ -43,7 +89,6 @@ class CUnit:
     inv_G: str
     one: str
     zero: str
-    spow_function: tuple[str, ...]  # static <name>_spow(a, p) through libm, or () (spow: fast)
     includes: tuple[str, ...]  # extra system headers, e.g. "<string.h>"
     bits_type: str  # unsigned integer type of the scalar's bit pattern (non-finite tests)
     sign_mask: str  # IEEE 754 masks of that pattern, as C constants
@@ -60,27 +105,22 @@ class CUnit:
     reference_body: tuple[str, ...]  # statements filling r[0..n] at c->tick
     generator_body: tuple[str, ...]  # statements filling xs[0..n] from r[0..n]
     admissible_body: tuple[str, ...]  # statements filling poly[0..n-1], which must be Hurwitz
-    law_locals: tuple[str, ...]  # declarations of the law's statements
-    law_body: tuple[str, ...]  # v -= k_i sig(z_i)^p_i over i
-    power_fill: tuple[str, ...]  # _derive: the prepared exponents of the fast power into d
-    power_copy: tuple[str, ...]  # _copy: those members
-    measured: tuple[int, ...]  # sensors: index in x of each y[k] of _step_meas; () without sensors
-    estimator_types: tuple[str, ...]  # header: <NAME>_M, the estimator's state struct (lower_estimator)
-    estimator_fields: tuple[str, ...]  # members of <name>_ctrl
-    estimator_init: tuple[str, ...]  # statements of _init
-    estimators: tuple[EstimatorUnit, ...]  # () or one: _step_meas, _step_meas_ref, _estimate, _reset_estimator
-    estimator_api: tuple[str, ...]  # their prototypes
-    estimator_cdef: tuple[str, ...]  # their cffi declarations (bench)
-    tuning_field: str  # the estimator's <name>_params member (cutoff_hz, lipschitz), "" without one
-    tuning_count: int  # its entries (one per differentiated state)
-    params_fields: tuple[str, ...]  # further members of <name>_params (lower_tuning)
-    derived_fields: tuple[str, ...]  # further members of <name>_derived
-    default_tuning: str  # their part of the defaults' initializer: "" or ", { ... }"
-    derive_locals: tuple[str, ...]  # _derive: declarations of the settings' constants
-    tuning_check: tuple[str, ...]  # _derive: EPARAM unless the settings are admissible
-    tuning_fill: tuple[str, ...]  # _derive: their constants into d
-    tuning_copy: tuple[str, ...]  # _copy: their constants
-    params_doc: tuple[str, ...]  # the end of _set_params' header comment (the settings' rule with sensors:)
-    cdef_params: tuple[str, ...]  # cffi: the members above
-    cdef_derived: tuple[str, ...]
+    power: PowerFragments
+    tuning: TuningFragments
+    estimator: EstimatorFragments
     operation_count: int
+
+    @property
+    def measured(self) -> tuple[int, ...]:
+        """Sensors: the index in x of each y[k] of _step_meas; () without sensors."""
+        return self.estimator.measured
+
+    @property
+    def tuning_field(self) -> str:
+        """The estimator's <name>_params member (cutoff_hz, lipschitz), "" without one."""
+        return self.tuning.field
+
+    @property
+    def tuning_count(self) -> int:
+        """Its entries (one per differentiated state)."""
+        return self.tuning.count

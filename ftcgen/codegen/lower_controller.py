@@ -1,21 +1,21 @@
-"""Lower a :class:`SymbolicSystem` to a :class:`CUnit`: every C string is made here.
+"""Lower a :class:`SymbolicSystem` to a :class:`CUnit`: statement nodes, written by the one printer.
 
-The templates only loop over the fields of the unit; they decide nothing.
+The templates only loop over the printed lines of the unit; they decide nothing.
 """
 
 from __future__ import annotations
 
 import math
-import re
 
 from ftcgen.version import __version__
-from ftcgen.codegen.printer import LiteralRangeError, ScalarCPrinter, statements
+from ftcgen.codegen.printer import (Assign, Blank, Block, Declare, Eval, For, Function, If, LiteralRangeError, Return,
+                                    ScalarCPrinter, Stmt, comment_text, statements)
 from ftcgen.codegen.cunit import CUnit
 from ftcgen.errors import InputError
 from ftcgen.symbolic.acceptance import law_constants, physical_polynomial
 from ftcgen.symbolic.derive import SymbolicSystem
 from ftcgen.model import Coordinates, Model, ReferenceKind, Scalar
-from ftcgen.codegen.lower_reference import lower_reference
+from ftcgen.codegen.lower_reference import ReferenceC, lower_reference
 from ftcgen.codegen.lower_estimator import lower_estimator
 from ftcgen.codegen.lower_tuning import lower_tuning
 from ftcgen.codegen.lower_power import lower_power
@@ -31,44 +31,23 @@ _BITS = {Scalar.DOUBLE: ("uint64_t", 64, 52), Scalar.FLOAT: ("uint32_t", 32, 23)
 def lower(system: SymbolicSystem) -> CUnit:
     """Print the C for ``system`` in the model's scalar type."""
     model = system.model
-    options = model.codegen
-    scalar = options.scalar
-    values = model.parameter_values
+    scalar = model.codegen.scalar
     printer = ScalarCPrinter(scalar, {})
     lit = printer.literal
-    try:
-        gen = schedule(system.generator_defs, system.xstar, values, options.cse)
-        gen_body = _generator_body(system, gen, scalar)
-    except LiteralRangeError as exc:
-        raise InputError("parameters", f"a constant of the steady-state generators, {exc.value:.9g}, does not fit "
-                                       f"{scalar.value} (overflow, or below the normal range); rescale the units") from None
-    try:
-        ref = lower_reference(system, values)
-    except LiteralRangeError as exc:
-        raise InputError("reference", f"a constant of the reference, {exc.value:.9g}, does not fit {scalar.value}") from None
+    gen, gen_body, ref = _schedules(system)
     c = model.controller
-    name, n = model.name, model.n
+    name, NAME, n = model.name, model.name.upper(), model.n
     lo, hi = c.u_limits if c.u_limits is not None else (-math.inf, math.inf)
     huge = "HUGE_VALF" if scalar is Scalar.FLOAT else "HUGE_VAL"
     power = lower_power(model, printer)
     weights, inv_G = law_constants(model)
     external = model.reference.kind is ReferenceKind.EXTERNAL
     rotating = bool(ref.fields)  # the reference keeps state (trig: recurrence): anchor and advance it
-    r_field = (f"{name}_real r[{name.upper()}_N + 1]; /* the r last passed to _step_ref */",) if external else ()
-    advance_call = (f"{name}_advance(c);",) if rotating else ()
-    store_r = (f"if ((status & {name.upper()}_S_R) == 0u) {{ /* keep r when it is finite */",
-               f"    for (i = 0; i <= {name.upper()}_N; ++i) {{", "        c->r[i] = r[i];", "    }", "}") if external else ()
-    est = lower_estimator(model, printer, advance_call, store_r)
-    tuning = lower_tuning(model, printer)
+    advance_call = printer.lines([Eval(f"{name}_advance(c)")] if rotating else [])
+    store_r = printer.lines([_store_r(NAME)] if external else [])
     return CUnit(
-        name=name,
-        NAME=name.upper(),
-        header=f"{name}.h",
-        banner=_banner(model),
-        real=scalar.value,
-        n=n,
-        rate_hz=c.rate_hz,
-        status_macros=_status_macros(name.upper(), n),
+        name=name, NAME=NAME, header=f"{name}.h", banner=_banner(model), real=scalar.value, n=n, rate_hz=c.rate_hz,
+        status_macros=_status_macros(NAME, n),
         valid_ready=VALID_READY,
         valid_waiting=VALID_WAITING,
         default_k=", ".join(lit(k) for k in c.K),
@@ -81,46 +60,56 @@ def lower(system: SymbolicSystem) -> CUnit:
         inv_G=lit(inv_G),
         one=lit(1.0),
         zero=lit(0.0),
-        spow_function=power.spow_function,
         includes=tuple(dict.fromkeys(("<string.h>", *power.includes))),
         **_bit_masks(scalar),
-        check_all=_check_all(scalar, n),
+        check_all=printer.lines(_check_all(scalar, n)),
         support=power.support + ref.support,
-        state_fields=r_field + ref.fields,
-        state_functions=_state_functions(name, ref.anchor, ref.advance) if rotating else (),
-        anchor_call=(f"{name}_anchor(c);",) if rotating else (),
+        state_fields=printer.lines(_r_field(name) if external else ()) + ref.fields,
+        state_functions=printer.lines(_state_functions(name, ref.anchor, ref.advance) if rotating else ()),
+        anchor_call=printer.lines([Eval(f"{name}_anchor(c)")] if rotating else []),
         advance_call=advance_call,
-        init_r=("{", "    int i;", f"    for (i = 0; i <= {name.upper()}_N; ++i) {{", f"        c->r[i] = {lit(0.0)};",
-                "    }", "}") if external else (),
+        init_r=printer.lines([_init_r(NAME, lit(0.0))] if external else []),
         store_r=store_r,
         reference_body=ref.body,
         generator_body=gen_body,
-        admissible_body=_admissible_body(model, printer),
-        law_locals=power.law_locals,
-        law_body=power.law_body,
-        power_fill=power.fill_body,
-        power_copy=power.copy_body,
-        measured=est.measured,
-        estimator_types=est.types,
-        estimator_fields=est.fields,
-        estimator_init=est.init,
-        estimators=est.units,
-        estimator_api=est.api,
-        estimator_cdef=est.cdef,
-        tuning_field=tuning.field,
-        tuning_count=tuning.count,
-        params_fields=tuning.params_fields,
-        derived_fields=tuning.derived_fields + power.derived_fields,
-        default_tuning=tuning.default_init,
-        derive_locals=tuning.derive_locals,
-        tuning_check=tuning.check_body,
-        tuning_fill=tuning.fill_body,
-        tuning_copy=tuning.copy_body,
-        params_doc=tuning.params_doc,
-        cdef_params=tuning.cdef_params,
-        cdef_derived=tuning.cdef_derived + power.cdef_derived,
+        admissible_body=printer.lines(_admissible_body(model, printer)),
+        power=power,
+        tuning=lower_tuning(model, printer),
+        estimator=lower_estimator(model, printer, advance_call, store_r),
         operation_count=gen.operation_count() + ref.operation_count,
     )
+
+
+def _schedules(system: SymbolicSystem) -> tuple[Schedule, tuple[str, ...], ReferenceC]:
+    """The generators' schedule and statements, and the reference's C; a constant the type cannot hold is an InputError."""
+    model = system.model
+    values, scalar = model.parameter_values, model.codegen.scalar
+    try:
+        gen = schedule(system.generator_defs, system.xstar, values, model.codegen.cse)
+        gen_body = _generator_body(system, gen, scalar)
+    except LiteralRangeError as exc:
+        raise InputError("parameters", f"a constant of the steady-state generators, {exc.value:.9g}, does not fit "
+                                       f"{scalar.value} (overflow, or below the normal range); rescale the units") from None
+    try:
+        ref = lower_reference(system, values)
+    except LiteralRangeError as exc:
+        raise InputError("reference", f"a constant of the reference, {exc.value:.9g}, does not fit {scalar.value}") from None
+    return gen, gen_body, ref
+
+
+def _r_field(name: str) -> tuple[Stmt, ...]:
+    return (Declare(f"{name}_real", (f"r[{name.upper()}_N + 1]",), comment="the r last passed to _step_ref"),)
+
+
+def _store_r(NAME: str) -> Stmt:
+    """_step_ref (external reference): keep the r passed in when it is finite."""
+    return If(f"(status & {NAME}_S_R) == 0u", (For("i", "0", f"{NAME}_N", (Assign("c->r[i]", "r[i]"),), inclusive=True),),
+              comment="keep r when it is finite")
+
+
+def _init_r(NAME: str, zero: str) -> Stmt:
+    """_init (external reference): r = 0."""
+    return Block((Declare("int", ("i",)), For("i", "0", f"{NAME}_N", (Assign("c->r[i]", zero),), inclusive=True)))
 
 
 def _status_macros(NAME: str, n: int) -> tuple[tuple[str, str, str], ...]:
@@ -142,7 +131,7 @@ def _bit_masks(scalar: Scalar) -> dict[str, str]:
             "exp_mask": wrap(((1 << (width - 1 - mant)) - 1) << mant), "mant_mask": wrap((1 << mant) - 1)}
 
 
-def _check_all(scalar: Scalar, n: int) -> tuple[str, ...]:
+def _check_all(scalar: Scalar, n: int) -> tuple[Stmt, ...]:
     """Statements returning nonzero iff some x[i] is inf or NaN: the OR over i of
     (exp_mask & ~bits(x[i])) - 1 has its sign bit set exactly then.
 
@@ -150,36 +139,36 @@ def _check_all(scalar: Scalar, n: int) -> tuple[str, ...]:
     unrolls the loop nor keeps a copied array in registers."""
     masks = _bit_masks(scalar)
     exp, sign, utype = masks["exp_mask"], masks["sign_mask"], masks["bits_type"]
-    names = [f"b{i}" for i in range(n)]
+    names = tuple(f"b{i}" for i in range(n))
     acc = " | ".join(f"(({exp} & ~{b}) - 1u)" for b in names)
-    return (f"{utype} {', '.join(names)};", *(f"(void)memcpy(&{b}, &x[{i}], sizeof {b});" for i, b in enumerate(names)),
-            f"return (({acc}) & {sign}) != 0u;")
+    return (Declare(utype, names), *(Eval(f"(void)memcpy(&{b}, &x[{i}], sizeof {b})") for i, b in enumerate(names)),
+            Return(f"(({acc}) & {sign}) != 0u"))
 
 
-def _state_functions(name: str, anchor: tuple[str, ...], advance: tuple[str, ...]) -> tuple[str, ...]:
+def _state_functions(name: str, anchor: tuple[Stmt, ...], advance: tuple[Stmt, ...]) -> tuple[Stmt, ...]:
     """The static functions that set the reference state from the tick and move it one tick on."""
-    lines = ["/* Reference state at c->tick from the tick alone (after _init and _set_tick). */",
-             f"static void {name}_anchor({name}_ctrl *c)", "{", *("    " + a for a in anchor), "}", "",
-             "/* Reference state one tick on (after each step). */",
-             f"static inline void {name}_advance({name}_ctrl *c)", "{", *("    " + a for a in advance), "}"]
-    return tuple(lines)
+    return (Function(f"static void {name}_anchor({name}_ctrl *c)", anchor,
+                     comment="Reference state at c->tick from the tick alone (after _init and _set_tick)."),
+            Blank(),
+            Function(f"static inline void {name}_advance({name}_ctrl *c)", advance,
+                     comment="Reference state one tick on (after each step)."))
 
 
-def _admissible_body(model: Model, printer: ScalarCPrinter) -> tuple[str, ...]:
+def _admissible_body(model: Model, printer: ScalarCPrinter) -> tuple[Stmt, ...]:
     """C for the polynomial _set_params tests: K (chain) or the linearised closed loop (physical).
 
     The numbers and the order of the terms are those of ``acceptance.SetParamsRule``.
     """
     n = model.n
     if model.controller.coordinates is Coordinates.CHAIN:
-        return tuple(f"poly[{i}] = p->k[{i}];" for i in range(n))
+        return tuple(Assign(f"poly[{i}]", f"p->k[{i}]") for i in range(n))
     a0, M = physical_polynomial(model)
-    lines = []
+    nodes = []
     for i in range(n):
         terms = [printer.literal(a0[i])]
         terms += [f"{printer.literal(M[i, j])} * (gain * p->k[{j}] * scale[{j}])" for j in range(n) if M[i, j] != 0]
-        lines.append(f"poly[{i}] = {' + '.join(terms)};")
-    return tuple(lines)
+        nodes.append(Assign(f"poly[{i}]", " + ".join(terms)))
+    return tuple(nodes)
 
 
 def _banner(model: Model) -> tuple[str, ...]:
@@ -189,20 +178,6 @@ def _banner(model: Model) -> tuple[str, ...]:
         if safe.strip():
             lines.append("Model: " + safe.strip())
     return tuple(lines)
-
-
-def comment_text(line: str) -> str:
-    """User text made safe inside a C comment (and the ``#`` comments of the build snippets).
-
-    Printable ASCII only: other characters are written ``<U+00E9>`` (a source character
-    set the C standard does not promise, and no ``?`` that could pair up); nothing can
-    close or open a comment (``*/``, ``/*``), continue the line (``\\``) or form a
-    trigraph (``??/`` is a backslash under ``-trigraphs``; ``-Wtrigraphs`` warns on every
-    one), so a description compiles under every strict flag set.
-    """
-    safe = "".join(ch if 32 <= ord(ch) < 127 else f"<U+{ord(ch):04X}>" for ch in line)
-    safe = safe.replace("\\", "/").replace("*/", "* /").replace("/*", "/ *")
-    return re.sub(r"\?(?=\?)", "? ", safe)  # no two question marks in a row: no trigraph
 
 
 def _generator_body(system: SymbolicSystem, gen: Schedule, scalar: Scalar) -> tuple[str, ...]:

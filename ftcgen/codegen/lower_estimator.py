@@ -9,29 +9,17 @@ lowers to empty fragments, so its C is the full-state controller alone.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import sympy as sp
 
-from ftcgen.codegen.cunit import EstimatorUnit
+
+from ftcgen.codegen.cunit import EstimatorFragments, EstimatorUnit
 from ftcgen.codegen.printer import (Assign, Blank, Block, Comment, Declare, Define, Eval, For, If, LiteralRangeError,
-                                    Prototype, ScalarCPrinter, Stmt, Struct)
+                                    Function, ScalarCPrinter, Stmt, Struct)
 from ftcgen.errors import InputError
 from ftcgen.codegen.lower_tuning import LEVANT_FIELDS, tuning_field
 from ftcgen.model import Estimator, Model
-
-
-@dataclass(frozen=True)
-class EstimatorFragments:
-    """The estimator's C, by where it goes in the controller's files."""
-
-    measured: tuple[int, ...] = ()  # index in x of each y[k]; () without sensors
-    types: tuple[str, ...] = ()  # header: <NAME>_M and the estimator's state struct
-    fields: tuple[str, ...] = ()  # members of <name>_ctrl
-    init: tuple[str, ...] = ()  # statements of _init
-    units: tuple[EstimatorUnit, ...] = ()  # what templates/estimator.c.jinja renders: () or one
-    api: tuple[str, ...] = ()  # header prototypes
-    cdef: tuple[str, ...] = ()  # the bench's cffi declarations
 
 
 def lower_estimator(model: Model, printer: ScalarCPrinter, advance_call: tuple[str, ...],
@@ -75,10 +63,10 @@ def lower_estimator(model: Model, printer: ScalarCPrinter, advance_call: tuple[s
                   For("i", "0", f"{NAME}_N", (Assign("c->est.xhat[i]", zero),)),
                   Assign("c->est.started", "0u")))
     m = len(measured)
-    cdef = (Prototype(f"int {name}_step_meas({name}_ctrl *c, const {real} y[{m}], {real} *u)"),
-            Prototype(f"int {name}_step_meas_ref({name}_ctrl *c, const {real} y[{m}], const {real} r[{n + 1}], {real} *u)"),
-            Prototype(f"void {name}_estimate(const {name}_ctrl *c, {real} xhat[{n}])"),
-            Prototype(f"void {name}_reset_estimator({name}_ctrl *c)"))
+    cdef = (Function(f"int {name}_step_meas({name}_ctrl *c, const {real} y[{m}], {real} *u)"),
+            Function(f"int {name}_step_meas_ref({name}_ctrl *c, const {real} y[{m}], const {real} r[{n + 1}], {real} *u)"),
+            Function(f"void {name}_estimate(const {name}_ctrl *c, {real} xhat[{n}])"),
+            Function(f"void {name}_reset_estimator({name}_ctrl *c)"))
     return EstimatorFragments(
         measured=measured,
         types=printer.lines(types),
@@ -97,14 +85,14 @@ def _api(name: str, NAME: str) -> tuple[Stmt, ...]:
                  "estimator forms xhat (measured states as given, the others from derivative estimates),",
                  f"then the step is exactly _step with xhat. A non-finite y: {NAME}_EINPUT with the safe value,",
                  "the estimator unchanged.")),
-        Prototype(f"int {name}_step_meas({name}_ctrl *c, const {real} y[{NAME}_M], {real} *u)"),
+        Function(f"int {name}_step_meas({name}_ctrl *c, const {real} y[{NAME}_M], {real} *u)"),
         Comment(("As _step_ref, from the measured states only (a finite y advances the estimator even when r",
                  "is not finite).")),
-        Prototype(f"int {name}_step_meas_ref({name}_ctrl *c, const {real} y[{NAME}_M],\n"
+        Function(f"int {name}_step_meas_ref({name}_ctrl *c, const {real} y[{NAME}_M],\n"
                   f"                      const {real} r[{NAME}_N + 1], {real} *u)"),
-        Prototype(f"void {name}_estimate(const {name}_ctrl *c, {real} xhat[{NAME}_N])",
+        Function(f"void {name}_estimate(const {name}_ctrl *c, {real} xhat[{NAME}_N])",
                   comment="The estimate xhat the last _step_meas / _step_meas_ref used (zeros after _init)."),
-        Prototype(f"void {name}_reset_estimator({name}_ctrl *c)",
+        Function(f"void {name}_reset_estimator({name}_ctrl *c)",
                   comment="The next sample is k = 0 again (e.g. after an encoder fault); call it from the steps' context."),
     )
 

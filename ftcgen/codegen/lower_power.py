@@ -9,29 +9,15 @@ terms (``templates/fastpow_<scalar>.c.inc``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
+from ftcgen.codegen.cunit import PowerFragments
 from ftcgen.codegen.printer import Assign, Declare, Eval, For, Function, If, Return, ScalarCPrinter, Stmt
 from ftcgen.codegen.resources import template_dir
 from ftcgen.model import Model, Scalar, Spow
 
 FRAGMENT_PREFIX = "ftc_fast_spow"  # the fragment's own function prefix, renamed after the model
 _PREPARED = ("expo_hi", "expo_lo", "expo_lim")
-
-
-@dataclass(frozen=True)
-class PowerFragments:
-    """The C of the law's signed powers."""
-
-    includes: tuple[str, ...]  # system headers the fast fragment needs
-    support: tuple[str, ...]  # the fast fragment (static functions), or ()
-    spow_function: tuple[str, ...]  # the static <name>_spow(a, p) through libm, or ()
-    law_locals: tuple[str, ...]  # declarations the law's statements need
-    law_body: tuple[str, ...]  # v -= k_i sig(scale_i (x_i - x*_i))^p_i over i
-    derived_fields: tuple[str, ...]  # members of <name>_derived: the prepared exponents
-    cdef_derived: tuple[str, ...]  # the same for the bench's cffi declaration
-    fill_body: tuple[str, ...]  # _derive: prepare d->expo[i] (after it is set)
-    copy_body: tuple[str, ...]  # _copy: the prepared exponents, member by member
 
 
 def lower_power(model: Model, printer: ScalarCPrinter) -> PowerFragments:

@@ -23,11 +23,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Callable
 
 import mpmath
 import sympy as sp
 
-from ftcgen.codegen.printer import ScalarCPrinter, hex_literal, statements
+from ftcgen.codegen.printer import (Assign, Comment, Declare, Eval, Function, Return, ScalarCPrinter, Stmt, Table,
+                                    hex_literal, schedule_nodes)
 from ftcgen.symbolic.derive import Phase, SymbolicSystem
 from ftcgen.model import T, ReferenceKind, Scalar, Trig
 from ftcgen.symbolic.schedule import schedule
@@ -40,22 +42,24 @@ class ReferenceC:
     body: tuple[str, ...]  # fills r[0..n] from c (tick and phase state)
     support: tuple[str, ...]  # static helpers and tables the phase needs
     fields: tuple[str, ...]  # extra members of <name>_ctrl (the phase state)
-    anchor: tuple[str, ...]  # sets the phase state from c->tick exactly
-    advance: tuple[str, ...]  # moves the phase state one tick on
+    anchor: tuple[Stmt, ...]  # sets the phase state from c->tick exactly
+    advance: tuple[Stmt, ...]  # moves the phase state one tick on
     operation_count: int
+
+
+_UNUSED_C = (Eval("(void)c"),)
 
 
 def lower_reference(system: SymbolicSystem, values: dict[sp.Symbol, sp.Float]) -> ReferenceC:
     model = system.model
-    c = model.controller
     options = model.codegen
     scalar, name, n = options.scalar, model.name, model.n
     ctype = f"{name}_real"
     targets = [f"r[{j}]" for j in range(n + 1)]
-    if model.reference.kind is ReferenceKind.EXTERNAL:
-        body = tuple(f"{t} = c->r[{j}];" for j, t in enumerate(targets))
-        return ReferenceC(body, (), (), ("(void)c;",), ("(void)c;",), 0)
     printer = ScalarCPrinter(scalar, {T: "t"})
+    if model.reference.kind is ReferenceKind.EXTERNAL:
+        body = printer.lines([Assign(t, f"c->r[{j}]") for j, t in enumerate(targets)])
+        return ReferenceC(body, (), (), _UNUSED_C, _UNUSED_C, 0)
     carried = {}
     for k, ph in enumerate(system.phases):
         s_k, c_k = sp.Symbol(f"ref_s{k}"), sp.Symbol(f"ref_c{k}")
@@ -65,38 +69,34 @@ def lower_reference(system: SymbolicSystem, values: dict[sp.Symbol, sp.Float]) -
     outputs = tuple(e.xreplace(carried) for e in system.reference)
     sched = schedule(defs, outputs, values, options.cse)
     used = set().union(*(e.free_symbols for _, e in sched.assignments), *(e.free_symbols for e in sched.outputs))
-    lines: list[str] = []
-    if T in used:
-        rate = c.rate_hz
-        # Whole seconds and the tick within the second, each exact, then converted (MISRA 10.8).
-        lines += [
-            "const uint64_t tick = c->tick;",
-            f"const uint64_t seconds = tick / {rate}u;",
-            f"const uint64_t within = tick % {rate}u;",
-            f"const {ctype} t = ({ctype})seconds + ({ctype})within * {printer.literal(1.0 / rate)};",
-        ]
     phases = system.phases
+    nodes: list[Stmt] = _time_nodes(model.controller.rate_hz, printer, ctype) if T in used else []
     if not phases and T not in used:
-        lines.append("(void)c;  /* constant reference */")
+        nodes.append(Eval("(void)c", comment="constant reference", align=9))
     table = options.trig is Trig.RECURRENCE
-    support: list[str] = []
-    if table and phases:
-        support += _sine_table(name, options.reanchor_ticks, scalar, ctype)
     for k in range(len(phases)):
         pair = [sp.Symbol(f"ref_s{k}") in used, sp.Symbol(f"ref_c{k}") in used]
         if not any(pair):
             continue
-        if table:
-            lines += _table_lines(k, name, printer, ctype, options.reanchor_ticks)
-        else:
-            lines += _quadrant_lines(k, printer, ctype)
-        lines += [f"(void){var}{k}; /* unused by this reference */" for var, u in zip(("sn", "cs"), pair) if not u]
-    lines.extend(statements(sched, printer, targets, ctype))
+        nodes += _table_nodes(k, name, printer, ctype, options.reanchor_ticks) if table else \
+            _quadrant_nodes(k, printer, ctype)
+        nodes += [Eval(f"(void){var}{k}", comment="unused by this reference") for var, u in zip(("sn", "cs"), pair)
+                  if not u]
+    body = printer.lines(nodes) + printer.lines(schedule_nodes(sched, printer, targets, ctype))
     if not phases:
-        return ReferenceC(tuple(lines), (), (), ("(void)c;",), ("(void)c;",), sched.operation_count())
-    fields, anchor, advance = _phase_state(phases, values, c.rate_hz, name, scalar)
-    helpers = _mulhi64(name) if scalar is Scalar.DOUBLE else ()
-    return ReferenceC(tuple(lines), (*helpers, *support), fields, anchor, advance, sched.operation_count())
+        return ReferenceC(body, (), (), _UNUSED_C, _UNUSED_C, sched.operation_count())
+    fields, anchor, advance = _phase_state(phases, values, model.controller.rate_hz, name, scalar)
+    support = (*(_mulhi64(name) if scalar is Scalar.DOUBLE else ()),
+               *(_sine_table(name, options.reanchor_ticks, scalar, ctype) if table else ()))
+    return ReferenceC(body, printer.lines(support), printer.lines(fields), anchor, advance, sched.operation_count())
+
+
+def _time_nodes(rate: int, printer: ScalarCPrinter, ctype: str) -> list[Stmt]:
+    """t from the tick: whole seconds and the tick within the second, each exact, then converted (MISRA 10.8)."""
+    return [Declare("uint64_t", ("tick",), "c->tick", const=True),
+            Declare("uint64_t", ("seconds",), f"tick / {rate}u", const=True),
+            Declare("uint64_t", ("within",), f"tick % {rate}u", const=True),
+            Declare(ctype, ("t",), f"({ctype})seconds + ({ctype})within * {printer.literal(1.0 / rate)}", const=True)]
 
 
 # ------------------------------------------------------------------ phase state
@@ -110,8 +110,16 @@ def _u64(v: int) -> str:
     return f"UINT64_C(0x{v:016x})"
 
 
+def _u32(v: int) -> str:
+    return f"0x{v:08x}u"
+
+
+def _let(ctype: str, name: str, value: str, comment: str = "") -> Declare:
+    return Declare(ctype, (name,), value, const=True, comment=comment)
+
+
 def _phase_state(phases: tuple[Phase, ...], values: dict[sp.Symbol, sp.Float], rate: int, name: str,
-                 scalar: Scalar) -> tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]]:
+                 scalar: Scalar) -> tuple[tuple[Stmt, ...], tuple[Stmt, ...], tuple[Stmt, ...]]:
     """Fields, anchor (phase = tick * increment + offset) and advance (phase += increment).
 
     double keeps 128 bits (ph: top 64, phl: low 64); float 96 (phl: low 32), whose
@@ -120,11 +128,13 @@ def _phase_state(phases: tuple[Phase, ...], values: dict[sp.Symbol, sp.Float], r
     """
     count = len(phases)
     low_bits = 64 if scalar is Scalar.DOUBLE else 32
-    word, fmt = ("uint64_t", _u64) if low_bits == 64 else ("uint32_t", lambda v: f"0x{v:08x}u")
-    fields = (f"uint64_t ph[{count}]; /* reference phases in turns: top 64 bits of the fraction */",
-              f"{word} phl[{count}]; /* and the {low_bits} below them */")
-    anchor, anchor_set = ["const uint64_t tick = c->tick;"], []  # declarations, then the stores
-    advance, advance_set = [], []
+    word, fmt = ("uint64_t", _u64) if low_bits == 64 else ("uint32_t", _u32)
+    fields = (Declare("uint64_t", (f"ph[{count}]",), comment="reference phases in turns: top 64 bits of the fraction"),
+              Declare(word, (f"phl[{count}]",), comment=f"and the {low_bits} below them"))
+    anchor: list[Stmt] = [_let("uint64_t", "tick", "c->tick")]  # declarations, then the stores
+    anchor_set: list[Stmt] = []
+    advance: list[Stmt] = []
+    advance_set: list[Stmt] = []
     for k, ph in enumerate(phases):
         with mpmath.workdps(80):
             omega = mpmath.mpf(float(ph.omega.xreplace(values)))
@@ -139,46 +149,43 @@ def _phase_state(phases: tuple[Phase, ...], values: dict[sp.Symbol, sp.Float], r
         else:
             # tick * (hi 2^32 + lo) mod 2^96, tick = th 2^32 + tl: the top 64 bits are
             # tick hi + th lo + (tl lo >> 32), the low 32 bits (tl lo) mod 2^32
-            anchor.append(f"const uint64_t tl{k} = (tick & 0xffffffffu) * {fmt(lo)};")
+            anchor.append(_let("uint64_t", f"tl{k}", f"(tick & 0xffffffffu) * {fmt(lo)}"))
             low = f"(uint32_t)(tl{k} & 0xffffffffu)"
             top = f"tick * {_u64(hi)} + (tick >> 32) * {fmt(lo)} + (tl{k} >> 32)"
         if off == 0:
-            anchor_set += [f"c->phl[{k}] = {low};", f"c->ph[{k}] = {top};"]
+            anchor_set += [Assign(f"c->phl[{k}]", low), Assign(f"c->ph[{k}]", top)]
         else:
-            anchor += [f"const {word} low{k} = {low};",
-                       f"const {word} sum{k} = low{k} + {fmt(olo)}; /* + the offset b / (2 pi) */"]
-            anchor_set += [f"c->phl[{k}] = sum{k};",
-                           f"c->ph[{k}] = ({top}) + ({_u64(ohi)} + ((sum{k} < low{k}) ? UINT64_C(1) : UINT64_C(0)));"]
+            anchor += [_let(word, f"low{k}", low),
+                       _let(word, f"sum{k}", f"low{k} + {fmt(olo)}", comment="+ the offset b / (2 pi)")]
+            anchor_set += [Assign(f"c->phl[{k}]", f"sum{k}"),
+                           Assign(f"c->ph[{k}]", f"({top}) + ({_u64(ohi)} + ((sum{k} < low{k}) ? UINT64_C(1) : UINT64_C(0)))")]
         if low_bits == 64:
-            advance.append(f"const uint64_t low{k} = c->phl[{k}] + {fmt(lo)}; /* + one tick of omega / (2 pi rate) */")
-            advance_set += [f"c->phl[{k}] = low{k};",
-                            f"c->ph[{k}] += {_u64(hi)} + ((low{k} < {fmt(lo)}) ? UINT64_C(1) : UINT64_C(0));"]
+            advance.append(_let("uint64_t", f"low{k}", f"c->phl[{k}] + {fmt(lo)}",
+                                comment="+ one tick of omega / (2 pi rate)"))
+            advance_set += [Assign(f"c->phl[{k}]", f"low{k}"),
+                            Assign(f"c->ph[{k}]", f"{_u64(hi)} + ((low{k} < {fmt(lo)}) ? UINT64_C(1) : UINT64_C(0))", "+=")]
         else:  # the 32-bit low word's carry from a 64-bit sum
-            advance.append(f"const uint64_t low{k} = (uint64_t)c->phl[{k}] + {fmt(lo)}; /* + one tick of omega / (2 pi rate) */")
-            advance_set += [f"c->phl[{k}] = (uint32_t)(low{k} & 0xffffffffu);",
-                            f"c->ph[{k}] += {_u64(hi)} + (low{k} >> 32);"]
-    anchor, advance = anchor + anchor_set, advance + advance_set
-    return fields, tuple(anchor), tuple(advance)
+            advance.append(_let("uint64_t", f"low{k}", f"(uint64_t)c->phl[{k}] + {fmt(lo)}",
+                                comment="+ one tick of omega / (2 pi rate)"))
+            advance_set += [Assign(f"c->phl[{k}]", f"(uint32_t)(low{k} & 0xffffffffu)"),
+                            Assign(f"c->ph[{k}]", f"{_u64(hi)} + (low{k} >> 32)", "+=")]
+    return fields, (*anchor, *anchor_set), (*advance, *advance_set)
 
 
-def _mulhi64(prefix: str) -> tuple[str, ...]:
-    return (
-        "/* High 64 bits of the 128-bit product a * b, in portable C99 (_init and _set_tick only). */",
-        f"static uint64_t {prefix}_mulhi64(uint64_t a, uint64_t b)",
-        "{",
-        "    const uint64_t a_lo = a & 0xffffffffu, a_hi = a >> 32;",
-        "    const uint64_t b_lo = b & 0xffffffffu, b_hi = b >> 32;",
-        "    const uint64_t lo_lo = a_lo * b_lo, hi_lo = a_hi * b_lo;",
-        "    const uint64_t lo_hi = a_lo * b_hi, hi_hi = a_hi * b_hi;",
-        "    const uint64_t cross = (lo_lo >> 32) + (hi_lo & 0xffffffffu) + lo_hi; /* < 2^64 */",
-        "    return hi_hi + (hi_lo >> 32) + (cross >> 32);",
-        "}",
-    )
+def _mulhi64(prefix: str) -> tuple[Stmt, ...]:
+    return (Function(f"static uint64_t {prefix}_mulhi64(uint64_t a, uint64_t b)", (
+        Declare("uint64_t", ("a_lo", "a_hi"), const=True, inits=("a & 0xffffffffu", "a >> 32")),
+        Declare("uint64_t", ("b_lo", "b_hi"), const=True, inits=("b & 0xffffffffu", "b >> 32")),
+        Declare("uint64_t", ("lo_lo", "hi_lo"), const=True, inits=("a_lo * b_lo", "a_hi * b_lo")),
+        Declare("uint64_t", ("lo_hi", "hi_hi"), const=True, inits=("a_lo * b_hi", "a_hi * b_hi")),
+        _let("uint64_t", "cross", "(lo_lo >> 32) + (hi_lo & 0xffffffffu) + lo_hi", comment="< 2^64"),
+        Return("hi_hi + (hi_lo >> 32) + (cross >> 32)")),
+        comment="High 64 bits of the 128-bit product a * b, in portable C99 (_init and _set_tick only)."),)
 
 
 # ------------------------------------------------------------- trig: exact
 
-def _quadrant_lines(k: int, printer: ScalarCPrinter, ctype: str) -> list[str]:
+def _quadrant_nodes(k: int, printer: ScalarCPrinter, ctype: str) -> list[Stmt]:
     """sn<k>, cs<k> = sin, cos of phase k: nearest quarter turn, libm on |angle| <= pi/4, quadrant fix-up.
 
     float reads the top 32 bits of the phase (2^-32 turn: below float resolution), double
@@ -188,71 +195,69 @@ def _quadrant_lines(k: int, printer: ScalarCPrinter, ctype: str) -> list[str]:
     sin_f, cos_f = printer.func("sin"), printer.func("cos")
     if printer.scalar is Scalar.FLOAT:
         lit = printer.literal(2 * math.pi / 2**32)
-        lines = [f"const uint32_t h{k} = (uint32_t)(c->ph[{k}] >> 32) + 0x20000000u; /* + 1/8 turn */",
-                 f"const uint32_t q{k} = h{k} >> 30; /* nearest quarter turn */",
-                 f"const uint32_t w{k} = h{k} & 0x3fffffffu; /* 1/8 turn + the angle from it */",
-                 f"const uint32_t n{k} = (w{k} >> 29) ^ 1u; /* 1: the angle is negative */",
-                 f"const uint32_t m{k} = (n{k} != 0u) ? (0x20000000u - w{k}) : (w{k} - 0x20000000u);"]
+        nodes: list[Stmt] = [
+            _let("uint32_t", f"h{k}", f"(uint32_t)(c->ph[{k}] >> 32) + 0x20000000u", "+ 1/8 turn"),
+            _let("uint32_t", f"q{k}", f"h{k} >> 30", "nearest quarter turn"),
+            _let("uint32_t", f"w{k}", f"h{k} & 0x3fffffffu", "1/8 turn + the angle from it"),
+            _let("uint32_t", f"n{k}", f"(w{k} >> 29) ^ 1u", "1: the angle is negative"),
+            _let("uint32_t", f"m{k}", f"(n{k} != 0u) ? (0x20000000u - w{k}) : (w{k} - 0x20000000u)")]
     else:
         lit = printer.literal(2 * math.pi / 2**64)
         e = _u64(EIGHTH)
-        lines = [f"const uint64_t h{k} = c->ph[{k}] + {e}; /* + 1/8 turn */",
-                 f"const uint32_t q{k} = (uint32_t)(h{k} >> 62); /* nearest quarter turn */",
-                 f"const uint64_t w{k} = h{k} & {_u64(2**62 - 1)}; /* 1/8 turn + the angle from it */",
-                 f"const uint32_t n{k} = (uint32_t)(w{k} >> 61) ^ 1u; /* 1: the angle is negative */",
-                 f"const uint64_t m{k} = (n{k} != 0u) ? ({e} - w{k}) : (w{k} - {e});"]
-    return lines + [
-        f"const {ctype} x{k} = ({ctype})m{k} * {lit}; /* |angle| in [0, pi/4] */",
-        f"const {ctype} sa{k} = {sin_f}(x{k});",
-        f"const {ctype} ca{k} = {cos_f}(x{k});",
-        f"const {ctype} sv{k} = ((q{k} & 1u) != 0u) ? ca{k} : sa{k};",
-        f"const {ctype} cv{k} = ((q{k} & 1u) != 0u) ? sa{k} : ca{k};",
+        nodes = [_let("uint64_t", f"h{k}", f"c->ph[{k}] + {e}", "+ 1/8 turn"),
+                 _let("uint32_t", f"q{k}", f"(uint32_t)(h{k} >> 62)", "nearest quarter turn"),
+                 _let("uint64_t", f"w{k}", f"h{k} & {_u64(2**62 - 1)}", "1/8 turn + the angle from it"),
+                 _let("uint32_t", f"n{k}", f"(uint32_t)(w{k} >> 61) ^ 1u", "1: the angle is negative"),
+                 _let("uint64_t", f"m{k}", f"(n{k} != 0u) ? ({e} - w{k}) : (w{k} - {e})")]
+    return nodes + [
+        _let(ctype, f"x{k}", f"({ctype})m{k} * {lit}", "|angle| in [0, pi/4]"),
+        _let(ctype, f"sa{k}", f"{sin_f}(x{k})"),
+        _let(ctype, f"ca{k}", f"{cos_f}(x{k})"),
+        _let(ctype, f"sv{k}", f"((q{k} & 1u) != 0u) ? ca{k} : sa{k}"),
+        _let(ctype, f"cv{k}", f"((q{k} & 1u) != 0u) ? sa{k} : ca{k}"),
         # sin < 0: quadrant 2 or 3, xor a negative angle in an even quadrant;
         # cos < 0: quadrant 1 or 2, xor a negative angle in an odd quadrant.
-        f"const uint32_t ns{k} = ((q{k} >> 1) ^ (n{k} & ~q{k})) & 1u;",
-        f"const uint32_t nc{k} = (((q{k} + 1u) >> 1) ^ (n{k} & q{k})) & 1u;",
-        f"const {ctype} sn{k} = (ns{k} != 0u) ? -sv{k} : sv{k};",
-        f"const {ctype} cs{k} = (nc{k} != 0u) ? -cv{k} : cv{k};",
+        _let("uint32_t", f"ns{k}", f"((q{k} >> 1) ^ (n{k} & ~q{k})) & 1u"),
+        _let("uint32_t", f"nc{k}", f"(((q{k} + 1u) >> 1) ^ (n{k} & q{k})) & 1u"),
+        _let(ctype, f"sn{k}", f"(ns{k} != 0u) ? -sv{k} : sv{k}"),
+        _let(ctype, f"cs{k}", f"(nc{k} != 0u) ? -cv{k} : cv{k}"),
     ]
 
 
 # -------------------------------------------------------- trig: recurrence
 
-def _table_lines(k: int, name: str, printer: ScalarCPrinter, ctype: str, rows: int) -> list[str]:
+def _table_nodes(k: int, name: str, printer: ScalarCPrinter, ctype: str, rows: int) -> list[Stmt]:
     """sn<k>, cs<k> from the table row of the phase's top bits and Taylor polynomials of the rest."""
     bits = rows.bit_length() - 1
     scalar, lit = printer.scalar, printer.literal
     if scalar is Scalar.FLOAT:
         width, word, read = 32, "uint32_t", f"(uint32_t)(c->ph[{k}] >> 32)"
-        half, mask = (1 << (31 - bits)), (1 << (32 - bits)) - 1
-        fmt = lambda v: f"0x{v:08x}u"  # noqa: E731
+        half, mask, fmt = (1 << (31 - bits)), (1 << (32 - bits)) - 1, _u32
     else:
         width, word, read = 64, "uint64_t", f"c->ph[{k}]"
-        half, mask = (1 << (63 - bits)), (1 << (64 - bits)) - 1
-        fmt = _u64
-    lines = [f"const {word} h{k} = {read} + {fmt(half)}; /* + half a row: the nearest row */"]
+        half, mask, fmt = (1 << (63 - bits)), (1 << (64 - bits)) - 1, _u64
     row = (f"h{k} >> {width - bits}" if word == "uint32_t" else f"(uint32_t)(h{k} >> {width - bits})") \
         if bits else "0u"
-    lines += [f"const uint32_t i{k} = {row}; /* the row */",
-              f"const {word} w{k} = h{k} & {fmt(mask)};",
-              f"const {ctype} x{k} = (({ctype})w{k} - {lit(float(half))}) * {lit(2 * math.pi / 2**width)};"
-              f" /* |x| <= pi/{rows} */",
-              f"const {ctype} xx{k} = x{k} * x{k};"]
     sin_terms, cos_terms = _taylor_terms(math.pi / rows, scalar)
     # sin x = x - x^3/3! + ...  as  x - x*xx*(1/3! - xx*(1/5! - ...));
     # 1 - cos x = xx*(1/2! - xx*(1/4! - ...)), kept apart so that the angle addition
     # adds small corrections to the table's exact-to-rounding values.
-    lines.append(f"const {ctype} sx{k} = x{k} - x{k} * xx{k} * {_horner(sin_terms, f'xx{k}', lit)};"
-                 if sin_terms else f"const {ctype} sx{k} = x{k};")
-    lines.append(f"const {ctype} cm{k} = xx{k} * {_horner(cos_terms, f'xx{k}', lit)};")
-    lines += [f"const {ctype} ts{k} = {name}_sine_table[i{k}][0];",
-              f"const {ctype} tc{k} = {name}_sine_table[i{k}][1];",
-              f"const {ctype} sn{k} = ts{k} + (tc{k} * sx{k} - ts{k} * cm{k});",
-              f"const {ctype} cs{k} = tc{k} - (ts{k} * sx{k} + tc{k} * cm{k});"]
-    return lines
+    sx = f"x{k} - x{k} * xx{k} * {_horner(sin_terms, f'xx{k}', lit)}" if sin_terms else f"x{k}"
+    return [_let(word, f"h{k}", f"{read} + {fmt(half)}", "+ half a row: the nearest row"),
+            _let("uint32_t", f"i{k}", row, "the row"),
+            _let(word, f"w{k}", f"h{k} & {fmt(mask)}"),
+            _let(ctype, f"x{k}", f"(({ctype})w{k} - {lit(float(half))}) * {lit(2 * math.pi / 2**width)}",
+                 f"|x| <= pi/{rows}"),
+            _let(ctype, f"xx{k}", f"x{k} * x{k}"),
+            _let(ctype, f"sx{k}", sx),
+            _let(ctype, f"cm{k}", f"xx{k} * {_horner(cos_terms, f'xx{k}', lit)}"),
+            _let(ctype, f"ts{k}", f"{name}_sine_table[i{k}][0]"),
+            _let(ctype, f"tc{k}", f"{name}_sine_table[i{k}][1]"),
+            _let(ctype, f"sn{k}", f"ts{k} + (tc{k} * sx{k} - ts{k} * cm{k})"),
+            _let(ctype, f"cs{k}", f"tc{k} - (ts{k} * sx{k} + tc{k} * cm{k})")]
 
 
-def _horner(coeffs: list[float], var: str, lit) -> str:
+def _horner(coeffs: list[float], var: str, lit: Callable[[float], str]) -> str:
     """c0 - var*(c1 - var*(c2 - ...)) for the alternating Taylor series (coefficients > 0)."""
     text = lit(coeffs[-1])
     for cf in reversed(coeffs[:-1]):
@@ -277,11 +282,10 @@ def _taylor_terms(xmax: float, scalar: Scalar) -> tuple[list[float], list[float]
     return sin_c, cos_c
 
 
-def _sine_table(name: str, rows: int, scalar: Scalar, ctype: str) -> list[str]:
+def _sine_table(name: str, rows: int, scalar: Scalar, ctype: str) -> tuple[Stmt, ...]:
     """static const <real> <name>_sine_table[rows][2] = {{sin, cos}(2 pi i / rows), ...}."""
-    out = [f"/* {{sin, cos}}(2 pi i / {rows}): the rows of trig: recurrence (correctly rounded). */",
-           f"static const {ctype} {name}_sine_table[{rows}][2] = {{"]
     digits = 24 if scalar is Scalar.FLOAT else 53
+    table = []
     for i in range(rows):
         pair = []
         for fn in (mpmath.sin, mpmath.cos):
@@ -290,6 +294,6 @@ def _sine_table(name: str, rows: int, scalar: Scalar, ctype: str) -> list[str]:
             with mpmath.workprec(digits):
                 v = +v  # rounded once to the type
             pair.append(0.0 if abs(v) < 1e-30 else float(v))  # exact zeros at multiples of pi/2
-        out.append(f"    {{{hex_literal(pair[0], scalar)}, {hex_literal(pair[1], scalar)}}},")
-    out.append("};")
-    return out
+        table.append((hex_literal(pair[0], scalar), hex_literal(pair[1], scalar)))
+    return (Comment((f"{{sin, cos}}(2 pi i / {rows}): the rows of trig: recurrence (correctly rounded).",)),
+            Table(ctype, f"{name}_sine_table", tuple(table)))

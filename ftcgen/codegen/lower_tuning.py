@@ -14,29 +14,12 @@ constants (``acceptance.tuning_constants``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
+from ftcgen.codegen.cunit import TuningFragments
 from ftcgen.codegen.printer import Assign, Declare, For, If, Return, ScalarCPrinter, Stmt
 from ftcgen.model import Estimator, Model
 from ftcgen.symbolic.acceptance import LEVANT_FIELDS, tuning_constants
-
-
-@dataclass(frozen=True)
-class TuningFragments:
-    """The C of the run-time estimator settings; all empty without one (no sensors, or nothing differentiated)."""
-
-    field: str = ""  # the <name>_params member: "cutoff_hz" or "lipschitz"
-    count: int = 0  # its entries: one per differentiated state, in state order
-    params_fields: tuple[str, ...] = ()  # members of <name>_params
-    derived_fields: tuple[str, ...] = ()  # members of <name>_derived
-    default_init: str = ""  # appended to the initializer of the defaults: ", { v1, v2 }"
-    derive_locals: tuple[str, ...] = ()  # _derive: declarations of the constants being checked
-    check_body: tuple[str, ...] = ()  # _derive: return EPARAM unless the settings are admissible
-    fill_body: tuple[str, ...] = ()  # _derive: the derived constants into d
-    copy_body: tuple[str, ...] = ()  # _copy: the derived constants, member by member
-    params_doc: tuple[str, ...] = ("takes effect at the start of the next step. */",)  # end of _set_params' comment
-    cdef_params: tuple[str, ...] = ()  # the bench's cffi declaration of the params member
-    cdef_derived: tuple[str, ...] = ()
 
 
 def tuning_field(model: Model) -> str:

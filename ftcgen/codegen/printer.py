@@ -118,56 +118,62 @@ def comment_text(line: str) -> str:
     return re.sub(r"\?(?=\?)", "? ", safe)  # no two question marks in a row: no trigraph
 
 
+@dataclass(frozen=True, kw_only=True)
+class _Commented:
+    """A node that may end in a comment (``/* comment */`` after it, or above a function)."""
+
+    comment: str = ""
+
+
 @dataclass(frozen=True)
-class Assign:
+class Assign(_Commented):
     """``target op value;`` (op ``=``, ``+=``, ``-=``, ``|=``)."""
 
     target: str
     value: CExpr
     op: str = "="
-    comment: str = ""
 
 
 @dataclass(frozen=True)
-class Declare:
+class Declare(_Commented):
     """``[static] [const] ctype d1, d2 [= value];``; each declarator may carry its array bounds."""
 
     ctype: str
     names: tuple[str, ...]
     value: CExpr | None = None
     const: bool = False
-    comment: str = ""
     align: int = 0  # the statement padded to this width before its comment (aligned members)
+    inits: tuple[CExpr, ...] = ()  # one initializer per name (several declarators), instead of value
+    static: bool = False
 
 
 @dataclass(frozen=True)
-class Eval:
+class Eval(_Commented):
     """An expression evaluated for its effect: a call, or ``(void)x`` for an unused one."""
 
     expr: str
-    comment: str = ""
     align: int = 0
 
 
 @dataclass(frozen=True)
-class Return:
+class Return(_Commented):
+    """``return value;``."""
+
     value: CExpr
-    comment: str = ""
 
 
 @dataclass(frozen=True)
-class If:
+class If(_Commented):
     """``if (cond) { body } [else { orelse }]``; ``inline`` writes a one-statement body on one line."""
 
     cond: CExpr
     body: tuple["Stmt", ...]
     orelse: tuple["Stmt", ...] | None = None
-    comment: str = ""
     inline: bool = False
 
 
 @dataclass(frozen=True)
-class For:
+class For(_Commented):
     """``for (var = start; var < stop; ++var) { body }`` (``<=`` when inclusive)."""
 
     var: str
@@ -175,7 +181,6 @@ class For:
     stop: CExpr
     body: tuple["Stmt", ...]
     inclusive: bool = False
-    comment: str = ""
 
 
 @dataclass(frozen=True)
@@ -193,29 +198,19 @@ class Comment:
 
 
 @dataclass(frozen=True)
-class Function:
-    """A function definition: its comment, signature line and body."""
+class Function(_Commented):
+    """A function: its comment, signature line(s) and body; without a body, its declaration ``signature;``."""
 
     signature: str
-    body: tuple["Stmt", ...]
-    comment: str = ""
+    body: tuple["Stmt", ...] | None = None
 
 
 @dataclass(frozen=True)
-class Prototype:
-    """``signature;``: a function declaration."""
-
-    signature: str
-    comment: str = ""
-
-
-@dataclass(frozen=True)
-class Define:
+class Define(_Commented):
     """``#define name value /* comment */``."""
 
     name: str
     value: str
-    comment: str = ""
 
 
 @dataclass(frozen=True)
@@ -239,8 +234,7 @@ class Table:
 class Blank:
     """An empty line between declarations."""
 
-
-Stmt = Union[Assign, Declare, Eval, Return, If, For, Block, Comment, Function, Prototype, Define, Struct, Table, Blank]
+Stmt = Union[Assign, Declare, Eval, Return, If, For, Block, Comment, Function, Define, Struct, Table, Blank]
 
 
 def _trailing(text: str, comment: str, align: int = 0) -> str:
@@ -277,7 +271,9 @@ class StatementPrinter:
         if isinstance(node, Assign):
             return [_trailing(f"{node.target} {node.op} {self.expr(node.value)};", node.comment)]
         if isinstance(node, Declare):
-            head = ("const " if node.const else "") + f"{node.ctype} {', '.join(node.names)}"
+            names = [f"{n} = {self.expr(v)}" for n, v in zip(node.names, node.inits)] if node.inits else node.names
+            head = ("static " if node.static else "") + ("const " if node.const else "") + \
+                f"{node.ctype} {', '.join(names)}"
             init = "" if node.value is None else f" = {self.expr(node.value)}"
             return [_trailing(f"{head}{init};", node.comment, node.align)]
         if isinstance(node, Eval):
@@ -308,10 +304,10 @@ class StatementPrinter:
 
     def _declaration(self, node: Stmt) -> list[str]:
         if isinstance(node, Function):
-            return [*(_comment_lines([node.comment]) if node.comment else []), node.signature,
-                    "{", *self._indented(node.body), "}"]
-        if isinstance(node, Prototype):
-            return [*(_comment_lines([node.comment]) if node.comment else []), *f"{node.signature};".split("\n")]
+            above = _comment_lines([node.comment]) if node.comment else []
+            if node.body is None:
+                return [*above, *f"{node.signature};".split("\n")]
+            return [*above, node.signature, "{", *self._indented(node.body), "}"]
         if isinstance(node, Define):
             return [_trailing(f"#define {node.name} {node.value}", node.comment)]
         if isinstance(node, Struct):

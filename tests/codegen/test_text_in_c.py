@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 
 from conftest import ROOT
 from ftcgen.codegen.cflags import STRICT_FLAGS
-from ftcgen.codegen.lower_controller import comment_text
+from ftcgen.codegen.printer import comment_text
 from ftcgen.htmlreport.page import display_path, unicode_safe
 from ftcgen.pipeline import generate_sources, load_model
 
