@@ -47,7 +47,7 @@ class TuningFragments:
     check_body: tuple[str, ...] = ()  # _derive: return EPARAM unless the settings are admissible
     fill_body: tuple[str, ...] = ()  # _derive: the derived constants into d
     copy_body: tuple[str, ...] = ()  # _copy: the derived constants, member by member
-    params_doc: tuple[str, ...] = ("takes effect at the start of the next step. */",)  # end of _set_params' comment
+    params_doc: tuple[str, ...] = ("takes effect at the start of the next step.",)  # end of _set_params' comment
     cdef_params: tuple[str, ...] = ()  # the bench's cffi declaration of the params member
     cdef_derived: tuple[str, ...] = ()
 
@@ -77,6 +77,7 @@ class CUnit:
     n: int
     rate_hz: int
     status_macros: tuple[tuple[str, str, str], ...]  # (macro, value, comment) of each _status bit
+    status_defines: tuple[str, ...]  # their #define lines
     valid_ready: str  # magic word of an instance with an accepted set (member valid)
     valid_waiting: str  # magic word of an initialised instance without one
     default_k: str  # initializer of k[]: "k1, k2, ..."

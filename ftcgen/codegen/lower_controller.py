@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 
 from ftcgen.version import __version__
-from ftcgen.codegen.printer import (Assign, Blank, Block, Declare, Eval, For, Function, If, LiteralRangeError, Return,
+from ftcgen.codegen.printer import (Assign, Blank, Block, Declare, Define, Eval, For, Function, If, LiteralRangeError, Return,
                                     ScalarCPrinter, Stmt, comment_text, statements)
 from ftcgen.codegen.cunit import CUnit
 from ftcgen.errors import InputError
@@ -48,6 +48,7 @@ def lower(system: SymbolicSystem) -> CUnit:
     return CUnit(
         name=name, NAME=NAME, header=f"{name}.h", banner=_banner(model), real=scalar.value, n=n, rate_hz=c.rate_hz,
         status_macros=_status_macros(NAME, n),
+        status_defines=printer.lines([Define(m, v, comment=text) for m, v, text in _status_macros(NAME, n)]),
         valid_ready=VALID_READY,
         valid_waiting=VALID_WAITING,
         default_k=", ".join(lit(k) for k in c.K),

@@ -41,7 +41,7 @@ import sympy as sp
 from ftcgen.codegen.cunit import CUnit
 from ftcgen.codegen.lane_form import lane_block
 from ftcgen.codegen.plant_row import plant_row, row_values
-from ftcgen.codegen.printer import (Assign, Block, Declare, ExactPrinter, If, LaneCalls, LanePrinter, ScalarCPrinter, Stmt,
+from ftcgen.codegen.printer import (Assign, Block, Declare, Define, ExactPrinter, If, LaneCalls, LanePrinter, ScalarCPrinter, Stmt,
                                     statements)
 from ftcgen.frontend.simulation import MAX_DELAY_TICKS
 from ftcgen.model import Model, Scalar, symbol
@@ -118,8 +118,7 @@ class PlantUnit:
     velocity_first: tuple[str, ...]  # tick 0: the estimate is the true value
     velocity_update: tuple[str, ...]  # backward difference and low-pass
     step_call: tuple[str, ...]  # rc = the controller's step on xm: _step, or _step_meas on the measured states
-    metric_defines: tuple[str, ...]
-    status_defines: tuple[str, ...]
+    defines: tuple[str, ...]  # #define <NAME>_SIM_M_<metric> j, then <NAME>_SIM_<status> v
     metrics: tuple[str, ...]
     operation_count: int
 
@@ -166,8 +165,8 @@ def lower_plant(model: Model, unit: CUnit) -> PlantUnit:
         zero=lit(0.0),
         **_sensors(model, dt),
         step_call=_step_call(name, unit.measured),
-        metric_defines=tuple(f"{NAME}_SIM_M_{m.upper()} {j}" for j, m in enumerate(SIM_METRICS)),
-        status_defines=tuple(f"{NAME}_SIM_{k} {v}" for k, v in SIM_STATUS.items()),
+        defines=_PRINT.lines([*(Define(f"{NAME}_SIM_M_{m.upper()}", str(j)) for j, m in enumerate(SIM_METRICS)),
+                              *(Define(f"{NAME}_SIM_{k}", str(v)) for k, v in SIM_STATUS.items())]),
         metrics=SIM_METRICS,
     )
 

@@ -56,7 +56,7 @@ def lower_tuning(model: Model, printer: ScalarCPrinter) -> TuningFragments:
         params_doc=("takes effect at the start of the next step. Also required: the estimator's settings",
                     "(cutoff_hz finite in [0, RATE_HZ / 2); lipschitz finite and > 0, with h^2 lambda0 L,",
                     "h lambda1 sqrt(L), h^2 lambda1^2 L and h lambda0 L normal numbers); a new setting takes",
-                    "effect with the set and keeps the estimator's state (no restart). */"),
+                    "effect with the set and keeps the estimator's state (no restart)."),
         cdef_params=printer.lines([Declare(real, (f"{field}[{count}]",))]),
         cdef_derived=printer.lines([replace(derived, comment="")]),
     )

@@ -75,3 +75,16 @@ def test_a_temporary_nothing_writes_is_refused() -> None:
     p.items.append(LaneItem(False, "dx->v[0][l]", "t7[l] + 1.0", frozenset({Temp("t", 7)})))
     with pytest.raises(ValueError, match="nothing writes"):
         lane_block(p, "L", "lanes")
+
+
+def test_lane_form_reads_no_printed_text() -> None:
+    """The lane form works on trees: its module has no regular expressions to lift calls out of C text."""
+    import ast
+    from pathlib import Path
+
+    import ftcgen.codegen.lane_form as module
+
+    tree = ast.parse(Path(module.__file__).read_text(encoding="utf-8"))
+    imported = {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+    imported |= {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module}
+    assert "re" not in imported
