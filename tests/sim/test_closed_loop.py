@@ -91,7 +91,7 @@ def test_six_state_nonlinear_chain(scalar: str, build: Callable) -> None:
 def test_lean_options_stay_within_tolerance(path: Path, scalar: str, options: list[str], build: Callable) -> None:
     """spow: fast and trig: recurrence keep the closed loop within the core bench tolerance."""
     model, module = build(path, [f"controller.scalar={scalar}", *options])
-    assert any("fast_spow_prepared" in line for line in module.unit.law_body) == ("controller.spow=fast" in options)
+    assert any("fast_spow_prepared" in line for line in module.unit.power.law_body) == ("controller.spow=fast" in options)
     # recurrence: sin/cos from the table of the phase's top bits, no libm sin/cos per tick
     assert ("_sine_table[" in "\n".join(module.unit.reference_body)) == ("controller.trig=recurrence" in options)
     law = ReferenceLaw(model)
