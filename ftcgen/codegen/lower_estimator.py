@@ -1,6 +1,6 @@
 """Lower the ``sensors:`` section to the C of the estimator (docs/mathematics.md, the estimator).
 
-Every C string of the estimator is made here: the per-state updates are unrolled, their
+Every C statement of the estimator is built here (printer nodes): the per-state updates are unrolled, their
 settings read from the accepted parameter set (``lower_tuning``: run-time members of
 ``<name>_params``); ``templates/estimator.c.jinja``
 puts the functions around them. A model without ``sensors:``

@@ -26,7 +26,7 @@ Both are printed in lane form (``ftcgen.codegen.lane_form``): the runner integra
 call-free arithmetic becomes SIMD code and the libm calls of independent runs
 overlap; each lane's operations are the scalar ones, in the same order.
 
-Every C string is produced here; ``templates/plant.*.jinja`` only loop over them.
+Every C statement is built here as printer nodes; ``templates/plant.*.jinja`` only loop over the printed lines.
 """
 
 from __future__ import annotations

@@ -7,8 +7,15 @@ integer powers become multiplications, and symbols print through an explicit
 table so no name from the YAML reaches the C. :class:`ExactPrinter` prints a
 folded tree as lambdify's Python evaluates it (the true plant's exact variant).
 :func:`real_literal` and :func:`hex_literal` are the two literal forms (shortest
-round-trip decimal, exact hexadecimal); :func:`statements` turns a
-:class:`~ftcgen.symbolic.schedule.Schedule` into C statements.
+round-trip decimal, exact hexadecimal).
+
+The lowering describes C statements as small typed nodes (:class:`Assign`,
+:class:`Declare`, :class:`If`, :class:`For`, :class:`Function`, ...) and the printers
+write them (:meth:`StatementPrinter.lines`): no other module formats a ``;``, a block
+brace or a comment delimiter (``tests/codegen/test_one_printer.py``).
+:func:`schedule_nodes` turns a :class:`~ftcgen.symbolic.schedule.Schedule` into nodes.
+:class:`LaneCalls` prints the plant twin's lane form, taking every libm call out of the
+SymPy tree as it prints it (``lane_form`` orders the result into loops).
 """
 
 from __future__ import annotations
@@ -136,7 +143,7 @@ class Assign(_Commented):
 
 @dataclass(frozen=True)
 class Declare(_Commented):
-    """``[static] [const] ctype d1, d2 [= value];``; each declarator may carry its array bounds."""
+    """``[const] ctype d1, d2 [= value];``; each declarator may carry its array bounds."""
 
     ctype: str
     names: tuple[str, ...]
@@ -144,7 +151,6 @@ class Declare(_Commented):
     const: bool = False
     align: int = 0  # the statement padded to this width before its comment (aligned members)
     inits: tuple[CExpr, ...] = ()  # one initializer per name (several declarators), instead of value
-    static: bool = False
 
 
 @dataclass(frozen=True)
@@ -272,8 +278,7 @@ class StatementPrinter:
             return [_trailing(f"{node.target} {node.op} {self.expr(node.value)};", node.comment)]
         if isinstance(node, Declare):
             names = [f"{n} = {self.expr(v)}" for n, v in zip(node.names, node.inits)] if node.inits else node.names
-            head = ("static " if node.static else "") + ("const " if node.const else "") + \
-                f"{node.ctype} {', '.join(names)}"
+            head = ("const " if node.const else "") + f"{node.ctype} {', '.join(names)}"
             init = "" if node.value is None else f" = {self.expr(node.value)}"
             return [_trailing(f"{head}{init};", node.comment, node.align)]
         if isinstance(node, Eval):
@@ -516,7 +521,7 @@ class LaneCalls(StatementPrinter):
     def assign(self, target: str, expr: sp.Basic, writes: Temp | None = None) -> None:
         """Append the items of ``target = expr``: its calls' items, then its own."""
         self._reads.append(set())
-        rhs = self.doprint(expr)  # type: ignore[attr-defined]
+        rhs = self.doprint(expr)
         self.items.append(LaneItem(False, target, rhs, frozenset(self._reads.pop()), writes))
 
     def _print_Symbol(self, expr: sp.Symbol) -> str:
