@@ -8,9 +8,12 @@ from __future__ import annotations
 
 import pytest
 import sympy as sp
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from ftcgen.codegen.lane_form import lane_block
-from ftcgen.codegen.printer import LaneItem, LanePrinter, Temp
+from ftcgen.codegen.printer import LaneItem, LanePrinter, ScalarCPrinter, Temp
+from ftcgen.model import Scalar
 
 x0, x1, s0, s1, u = sp.symbols("x0 x1 s0 s1 u")
 NAMES = {x0: "x->v[0][l]", x1: "x->v[1][l]", s0: "g->s[0][l]", s1: "g->s[1][l]", u: "g->u[l]"}
@@ -88,3 +91,43 @@ def test_lane_form_reads_no_printed_text() -> None:
     imported = {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
     imported |= {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module}
     assert "re" not in imported
+
+
+_LEAVES = st.sampled_from([x0, x1, s0, s1, u, sp.Float(2.5), sp.Float(-0.75), sp.Integer(3)])
+
+
+def _trees() -> st.SearchStrategy[sp.Expr]:
+    unary = [sp.sin, sp.tanh, sp.exp, sp.Abs, sp.sqrt, lambda a: -a, lambda a: a ** sp.Float(1.5)]
+    binary = [lambda a, b: a + b, lambda a, b: a * b, lambda a, b: a - b, lambda a, b: sp.atan2(a, b)]
+    return st.recursive(_LEAVES, lambda inner: st.one_of(
+        st.builds(lambda f, a: f(a), st.sampled_from(unary), inner),
+        st.builds(lambda f, a, b: f(a, b), st.sampled_from(binary), inner, inner)), max_leaves=8).filter(
+            lambda e: not e.has(sp.I, sp.zoo, sp.nan, sp.oo, -sp.oo))  # values with no C99 real form
+
+
+def _inlined(items: list[LaneItem]) -> str:
+    """The last item's text with every temporary replaced by what it holds, innermost last."""
+    held = {it.target: it.rhs for it in items[:-1]}
+    text = items[-1].rhs
+    while any(t in text for t in held):
+        for target, rhs in held.items():
+            text = text.replace(target, rhs)
+    return text
+
+
+@settings(max_examples=100, deadline=None)
+@given(_trees())
+def test_taking_calls_out_changes_no_operation(expr: sp.Expr) -> None:
+    """Put back, the items of an expression are exactly the scalar printer's text of it, and each
+    item reads only temporaries written before it (so the blocks can be ordered)."""
+    p = _printer()
+    p.assign("dx->v[0][l]", expr)
+    assert _inlined(p.items) == ScalarCPrinter(Scalar.DOUBLE, NAMES).doprint(expr)
+    written: set[Temp] = set()
+    for it in p.items:
+        assert it.reads <= written
+        if it.writes is not None:
+            written.add(it.writes)
+    calls = [it for it in p.items if it.call]
+    assert all("(" in it.rhs and not any(f"{c.target}" == it.target for c in calls if c is not it) for it in calls)
+    lane_block(p, "L", "lanes")  # every temporary is written: no error
