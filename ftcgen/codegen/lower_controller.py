@@ -8,8 +8,8 @@ from __future__ import annotations
 import math
 
 from ftcgen.version import __version__
-from ftcgen.codegen.printer import (Assign, Blank, Block, Declare, Define, Eval, For, Function, If, LiteralRangeError, Return,
-                                    ScalarCPrinter, Stmt, comment_text, statements)
+from ftcgen.codegen.printer import (Assign, Blank, Block, Declare, Define, Eval, For, Function, If, LiteralRangeError,
+                                    Return, ScalarCPrinter, Stmt, comment_text, statements)
 from ftcgen.codegen.cunit import CUnit
 from ftcgen.errors import InputError
 from ftcgen.symbolic.acceptance import law_constants, physical_polynomial
@@ -82,7 +82,9 @@ def lower(system: SymbolicSystem) -> CUnit:
 
 
 def _schedules(system: SymbolicSystem) -> tuple[Schedule, tuple[str, ...], ReferenceC]:
-    """The generators' schedule and statements, and the reference's C; a constant the type cannot hold is an InputError."""
+    """The generators' schedule and statements, and the reference's C.
+
+    A constant the scalar type cannot hold is an InputError naming the section."""
     model = system.model
     values, scalar = model.parameter_values, model.codegen.scalar
     try:
@@ -104,8 +106,8 @@ def _r_field(name: str) -> tuple[Stmt, ...]:
 
 def _store_r(NAME: str) -> Stmt:
     """_step_ref (external reference): keep the r passed in when it is finite."""
-    return If(f"(status & {NAME}_S_R) == 0u", (For("i", "0", f"{NAME}_N", (Assign("c->r[i]", "r[i]"),), inclusive=True),),
-              comment="keep r when it is finite")
+    copy = For("i", "0", f"{NAME}_N", (Assign("c->r[i]", "r[i]"),), inclusive=True)
+    return If(f"(status & {NAME}_S_R) == 0u", (copy,), comment="keep r when it is finite")
 
 
 def _init_r(NAME: str, zero: str) -> Stmt:

@@ -49,9 +49,11 @@ def lower_estimator(model: Model, printer: ScalarCPrinter, advance_call: tuple[s
         store_r=store_r,
     )
     zero = printer.literal(0.0)
-    what = "Levant differentiator (z0, z1)" if spec.estimator is Estimator.LEVANT else "last sample, filtered difference"
+    levant = spec.estimator is Estimator.LEVANT
+    what = "Levant differentiator (z0, z1)" if levant else "last sample, filtered difference"
     started = Declare("uint32_t", ("started",))
-    types = (Define(f"{NAME}_M", str(len(measured)), comment="measured states: the length of y[] of _step_meas"), Blank(),
+    types = (Define(f"{NAME}_M", str(len(measured)), comment="measured states: the length of y[] of _step_meas"),
+             Blank(),
              Comment(("Estimator state (internal): per differentiated state, " + what + ".",)),
              Struct(f"{name}_estimator", (
                  Declare(real, (f"{arrays[0]}[{nd}]", f"{arrays[1]}[{nd}]")),
@@ -59,12 +61,13 @@ def lower_estimator(model: Model, printer: ScalarCPrinter, advance_call: tuple[s
                  replace(started, comment="0: the next sample is k = 0", align=len(printer.lines([started])[0]) + 4))),
              Blank())
     init = Block((Declare("int", ("i",)),
-                  For("i", "0", str(nd), (Assign(f"c->est.{arrays[0]}[i]", zero), Assign(f"c->est.{arrays[1]}[i]", zero))),
+                  For("i", "0", str(nd), tuple(Assign(f"c->est.{a}[i]", zero) for a in arrays)),
                   For("i", "0", f"{NAME}_N", (Assign("c->est.xhat[i]", zero),)),
                   Assign("c->est.started", "0u")))
     m = len(measured)
     cdef = (Function(f"int {name}_step_meas({name}_ctrl *c, const {real} y[{m}], {real} *u)"),
-            Function(f"int {name}_step_meas_ref({name}_ctrl *c, const {real} y[{m}], const {real} r[{n + 1}], {real} *u)"),
+            Function(f"int {name}_step_meas_ref({name}_ctrl *c, const {real} y[{m}], const {real} r[{n + 1}], "
+                     f"{real} *u)"),
             Function(f"void {name}_estimate(const {name}_ctrl *c, {real} xhat[{n}])"),
             Function(f"void {name}_reset_estimator({name}_ctrl *c)"))
     return EstimatorFragments(
@@ -93,7 +96,8 @@ def _api(name: str, NAME: str) -> tuple[Stmt, ...]:
         Function(f"void {name}_estimate(const {name}_ctrl *c, {real} xhat[{NAME}_N])",
                   comment="The estimate xhat the last _step_meas / _step_meas_ref used (zeros after _init)."),
         Function(f"void {name}_reset_estimator({name}_ctrl *c)",
-                  comment="The next sample is k = 0 again (e.g. after an encoder fault); call it from the steps' context."),
+                  comment="The next sample is k = 0 again (e.g. after an encoder fault); "
+                          "call it from the steps' context."),
     )
 
 
@@ -121,7 +125,8 @@ def _observe_body(model: Model, printer: ScalarCPrinter, measured: tuple[int, ..
     checks = [f"e->xhat[{i}]" for i in range(model.n) if i not in source]
     checks += [f"e->z0[{j}]" for j in range(len(diffs))] if levant else []
     for value in checks:  # a finite y can still overflow (|y| near the top of the type)
-        nodes.append(If(f"!{model.name}_finite({value})", (Assign("status", f"{model.name.upper()}_S_OVERFLOW", "|="),)))
+        overflow = Assign("status", f"{model.name.upper()}_S_OVERFLOW", "|=")
+        nodes.append(If(f"!{model.name}_finite({value})", (overflow,)))
     return printer.lines(nodes)
 
 

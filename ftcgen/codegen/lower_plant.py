@@ -41,8 +41,8 @@ import sympy as sp
 from ftcgen.codegen.cunit import CUnit
 from ftcgen.codegen.lane_form import lane_block
 from ftcgen.codegen.plant_row import plant_row, row_values
-from ftcgen.codegen.printer import (Assign, Block, Declare, Define, ExactPrinter, If, LaneCalls, LanePrinter, ScalarCPrinter, Stmt,
-                                    statements)
+from ftcgen.codegen.printer import (Assign, Block, Declare, Define, ExactPrinter, If, LaneCalls, LanePrinter,
+                                    ScalarCPrinter, Stmt, statements)
 from ftcgen.frontend.simulation import MAX_DELAY_TICKS
 from ftcgen.model import Model, Scalar, symbol
 from ftcgen.symbolic.plant import true_dynamics, true_plant
@@ -221,8 +221,8 @@ def _sensors(model: Model, dt: float) -> dict[str, Any]:
     for k, v in sim.estimate_velocity.items():
         i, j = index[k], index[v.of]
         first += [Assign(f"m[{i}]", f"x[{i}]"), Assign(f"s->filt[{i}]", f"x[{i}]")]
-        update += [Assign(f"s->filt[{i}]", f"{lit(v.alpha(dt))} * ((raw[{j}] - s->prev[{j}]) / {lit(dt)} - s->filt[{i}])",
-                          "+="),
+        rate = f"(raw[{j}] - s->prev[{j}]) / {lit(dt)}"
+        update += [Assign(f"s->filt[{i}]", f"{lit(v.alpha(dt))} * ({rate} - s->filt[{i}])", "+="),
                    Assign(f"m[{i}]", f"s->filt[{i}]")]
     return dict(noise_body=_PRINT.lines(noise), quantize_body=_PRINT.lines(quantize),
                 velocity_first=_PRINT.lines(first), velocity_update=_PRINT.lines(update))

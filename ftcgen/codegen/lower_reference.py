@@ -114,6 +114,11 @@ def _u32(v: int) -> str:
     return f"0x{v:08x}u"
 
 
+def _carry(wrapped: str) -> str:
+    """1 or 0 as a uint64_t: the carry out of a low word that ``wrapped`` detects."""
+    return f"(({wrapped}) ? UINT64_C(1) : UINT64_C(0))"
+
+
 def _let(ctype: str, name: str, value: str, comment: str = "") -> Declare:
     return Declare(ctype, (name,), value, const=True, comment=comment)
 
@@ -158,12 +163,12 @@ def _phase_state(phases: tuple[Phase, ...], values: dict[sp.Symbol, sp.Float], r
             anchor += [_let(word, f"low{k}", low),
                        _let(word, f"sum{k}", f"low{k} + {fmt(olo)}", comment="+ the offset b / (2 pi)")]
             anchor_set += [Assign(f"c->phl[{k}]", f"sum{k}"),
-                           Assign(f"c->ph[{k}]", f"({top}) + ({_u64(ohi)} + ((sum{k} < low{k}) ? UINT64_C(1) : UINT64_C(0)))")]
+                           Assign(f"c->ph[{k}]", f"({top}) + ({_u64(ohi)} + {_carry(f'sum{k} < low{k}')})")]
         if low_bits == 64:
             advance.append(_let("uint64_t", f"low{k}", f"c->phl[{k}] + {fmt(lo)}",
                                 comment="+ one tick of omega / (2 pi rate)"))
             advance_set += [Assign(f"c->phl[{k}]", f"low{k}"),
-                            Assign(f"c->ph[{k}]", f"{_u64(hi)} + ((low{k} < {fmt(lo)}) ? UINT64_C(1) : UINT64_C(0))", "+=")]
+                            Assign(f"c->ph[{k}]", f"{_u64(hi)} + {_carry(f'low{k} < {fmt(lo)}')}", "+=")]
         else:  # the 32-bit low word's carry from a 64-bit sum
             advance.append(_let("uint64_t", f"low{k}", f"(uint64_t)c->phl[{k}] + {fmt(lo)}",
                                 comment="+ one tick of omega / (2 pi rate)"))

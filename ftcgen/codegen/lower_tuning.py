@@ -94,7 +94,8 @@ def _difference(model: Model, printer: ScalarCPrinter, field: str, count: int, s
     p, zero, one = f"p->{field}[i]", lit(0.0), lit(1.0)
     check = (If(f"!({model.name}_finite({p}) && {p} >= {zero} && {p} < {const['nyquist']})",
                 (Return(f"{NAME}_EPARAM"),)),)
-    fill = (Assign("d->a[i]", f"({p} == {zero}) ? {one} : {one} - {printer.func('exp')}({const['minus_2pi_h']} * {p})"),)
+    low_pass = f"{one} - {printer.func('exp')}({const['minus_2pi_h']} * {p})"
+    fill = (Assign("d->a[i]", f"({p} == {zero}) ? {one} : {low_pass}"),)
     return (f"difference: low-pass corner in Hz, 0 (none) <= . < {NAME}_RATE_HZ / 2; one per differentiated "
             f"state ({states})",
             Declare(real, (f"a[{count}]",), comment="difference: 1 - exp(-2 pi cutoff_hz h), 1 without low-pass"),

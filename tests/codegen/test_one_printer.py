@@ -54,7 +54,8 @@ def _text(node: ast.AST) -> str | None:
 
 def _format_strings(tree: ast.AST) -> list[ast.AST]:
     """Every string literal and f-string that is not inside another f-string."""
-    inner = {id(v) for node in ast.walk(tree) if isinstance(node, ast.JoinedStr) for v in ast.walk(node) if v is not node}
+    joined = [node for node in ast.walk(tree) if isinstance(node, ast.JoinedStr)]
+    inner = {id(v) for node in joined for v in ast.walk(node) if v is not node}
     return [n for n in ast.walk(tree) if _text(n) is not None and id(n) not in inner]
 
 
