@@ -91,7 +91,7 @@ def cost() -> list[meas_cost.MeasCost]:
                                 ("levant", ("sensors.estimator=levant", "sensors.cutoff_hz=null",
                                             "sensors.lipschitz={q_l: 1000, q_m: 10000}"))):
             for scalar in ("float", "double"):
-                out.append(meas_cost.measure_meas(SEA, scalar, Path(tmp) / f"{name}_{scalar}", overrides))
+                out.append(meas_cost.measure_meas(load_model(SEA, overrides), scalar, Path(tmp) / f"{name}_{scalar}"))
     return out
 
 

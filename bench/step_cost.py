@@ -53,7 +53,8 @@ import sympy as sp
 from ftcgen.firmware import footprint, pil, toolchain, worstcase
 from ftcgen.firmware import report as fw_report
 from ftcgen.model import Model, ReferenceKind, Spow, Trig
-from ftcgen.pipeline import generate_sources
+from ftcgen.codegen.writer import write_scratch
+from ftcgen.pipeline import emit, load_model
 from ftcgen.sim.reference import Gains, chain_weights, naive_generators, reference_derivatives
 
 BENCH = Path(__file__).resolve().parent
@@ -146,9 +147,9 @@ def _check_model(model: Model) -> None:
         raise Skip("the bench variants need a reference expression in t")
 
 
-def prepare_generated(model_path: Path, scalar: str, work: Path) -> tuple[Variant, Model, Any, Path]:
-    model, unit, c_file = fw_report.generate_c(model_path, scalar, work / "generated")
-    return Variant("generated", unit.name, [c_file]), model, unit, c_file
+def prepare_generated(model_path: Path, scalar: str, work: Path) -> tuple[Variant, fw_report.Generated]:
+    g = fw_report.generate_system(load_model(model_path), scalar, work / "generated")
+    return Variant("generated", g.unit.name, [g.c_file]), g
 
 
 def prepare_hand(model: Model, scalar: str, work: Path, key: str = "hand",
@@ -427,21 +428,18 @@ def measure_m4f(v: Variant, x: np.ndarray, work: Path) -> dict[str, Any]:
 
 def record(model_path: Path, scalar: str, work: Path) -> tuple[Variant, Model, np.ndarray, int]:
     """The generated variant, the model, the recorded states and the ticks of one reference period."""
-    model, system, unit, c_file = fw_report.generate_system(model_path, scalar, work / "generated")
-    period = worstcase.reference_period(model, system).ticks
-    rec = fw_report.record_loop(model, unit, c_file, work / "record", ticks=max(TICKS, period))
-    return Variant("generated", unit.name, [c_file]), model, rec.x, period
+    g = fw_report.generate_system(load_model(model_path), scalar, work / "generated")
+    period = worstcase.reference_period(g.model, g.system).ticks
+    rec = fw_report.record_loop(g, work / "record", ticks=max(TICKS, period))
+    return Variant("generated", g.unit.name, [g.c_file]), g.model, rec.x, period
 
 
 def prepare_generated_with(model: Model, work: Path, key: str, **options: Any) -> Variant:
     """The generated controller with code-generation options changed (e.g. spow=Spow.FAST)."""
     variant = dataclasses.replace(model, codegen=dataclasses.replace(model.codegen, **options))
-    _, unit, files = generate_sources(variant)
-    out = work / key
-    out.mkdir(parents=True, exist_ok=True)
-    for name, text in files.items():
-        (out / name).write_text(text, encoding="utf-8")
-    return Variant(key, unit.name, [out / f"{unit.name}.c"])
+    emission = emit(variant)
+    write_scratch(work / key, emission.files)
+    return Variant(key, emission.unit.name, [work / key / emission.c_file])
 
 
 PREPARE: dict[str, Callable[[Model, str, Path], Variant]] = {

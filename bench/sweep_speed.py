@@ -49,7 +49,7 @@ from ftcgen.sim.closedloop import run
 from ftcgen.model import Model
 from ftcgen.pipeline import load_model
 from ftcgen.sim.stiffness import resolved
-from ftcgen.pipeline import generate_sources
+from ftcgen.pipeline import HOST_BENCH, emit
 from ftcgen.sim.simulate import trace_metrics
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -155,8 +155,7 @@ def main(argv: list[str] | None = None) -> int:
     smooth_goal = resolved(load_model(args.model, ["sensors=null", "simulation.disturbance=null",
                                                    f"simulation.substeps={GOAL_SUBSTEPS}"]))
     with tempfile.TemporaryDirectory(prefix="ftcgen-sweep-speed-") as tmp:
-        _, unit, files = generate_sources(model)
-        module = compile_unit(unit, files, Path(tmp) / "ctrl")
+        module = compile_unit(emit(model, HOST_BENCH), Path(tmp) / "ctrl")
         ivp = {"friction": solve_ivp_loop(model, module.new()),
                "no_friction": solve_ivp_loop(model, module.new(), friction_nm=0.0)}
         c = c_batch({"friction": model, "no_friction": smooth, "friction_goal_substeps": goal,

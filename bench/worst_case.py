@@ -27,6 +27,7 @@ from typing import Any, Sequence
 from ftcgen.firmware import footprint, toolchain, worstcase
 from ftcgen.firmware.clock import DEFAULT_CLOCK_MHZ
 from ftcgen.firmware.report import generate_system, record_loop
+from ftcgen.pipeline import load_model
 
 ROOT = Path(__file__).resolve().parent.parent
 VARIANTS = {  # key -> (label, overrides)
@@ -45,9 +46,10 @@ PREVIOUS = {"fast": (640, 642), "lean": (572, 576)}
 
 def measure(model_path: Path, scalar: str, key: str, work: Path) -> dict[str, Any]:
     _, overrides = VARIANTS[key]
-    model, system, unit, c_file = generate_system(model_path, scalar, work / "src", overrides)
+    g = generate_system(load_model(model_path, overrides), scalar, work / "src")  # a bench: reads its file here
+    model, system, unit, c_file = g.model, g.system, g.unit, g.c_file
     period = worstcase.reference_period(model, system)
-    rec = record_loop(model, unit, c_file, work / "host", ticks=period.ticks)
+    rec = record_loop(g, work / "host", ticks=period.ticks)
     wc = worstcase.measure_worst(c_file, unit.name, model.n, period, rec.x, work / "trace")
     obj = toolchain.compile_object(c_file, work / "obj")
     own = footprint.defined_symbols(obj)

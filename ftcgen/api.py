@@ -28,7 +28,7 @@ from ftcgen.frontend.parse import apply_override
 from ftcgen.frontend.yamlload import load_yaml
 from ftcgen.loopcheck import checked
 from ftcgen.model import Model
-from ftcgen.pipeline import generate_sources, load_model, model_from_tree
+from ftcgen.pipeline import emit, load_model, model_from_tree
 from ftcgen.sim.simulate import run_judgement, simulate_model, trace_metrics
 from ftcgen.sim.verdict import Verdict
 from ftcgen.sim.sweep_run import SweepResult
@@ -78,7 +78,7 @@ def generate(model: Model, directory: str | Path = "generated") -> list[Path]:
     list of Path
         The files written (all or nothing).
     """
-    return write_files(Path(directory), generate_sources(model)[2])
+    return write_files(Path(directory), emit(model).files)
 
 
 def check(model: Model, run: bool = True) -> DesignReport:

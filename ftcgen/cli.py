@@ -231,7 +231,9 @@ def _report(args: argparse.Namespace) -> int:
     if args.html is not None:
         from ftcgen.htmlreport import html_report_command
 
-        lines, banner = html_report_command(args.file, args.html, clock_mhz=args.clock_mhz)
+        check_target(args.html, "--html")  # a bad target or clock before the file is read
+        checked_clock(args.clock_mhz)
+        lines, banner = html_report_command(load_model(args.file), args.file, args.html, clock_mhz=args.clock_mhz)
         print(lines)
         if not banner["ok"]:  # the page is written, its first line in red; exit 1 with one line
             raise CheckFailed("report", banner["text"])
@@ -239,7 +241,7 @@ def _report(args: argparse.Namespace) -> int:
     clock = checked_clock(args.clock_mhz)
     model = load_model(args.file)  # bad input is reported as such before any tool runs
     try:
-        text = report_text(str(args.file), clock)
+        text = report_text(model, str(args.file), clock)
     except FirmwareError as exc:
         raise InputError("report", str(exc).splitlines()[0]) from None
     return _print_with_verdict(model, text, str(args.file))

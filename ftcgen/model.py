@@ -207,6 +207,9 @@ class VerdictThresholds:
     swings: int = 4  # limit-cycle: at least this many reversals of e by more than 2 x tolerance in the tail
 
 
+MAX_DELAY_TICKS = 64  # simulation.delay_ticks at most: the C plant twin holds a fixed ring of computed u per run (heap-free)
+
+
 @dataclass(frozen=True)
 class Simulation:
     """The true plant and its sensors, for the bench only (docs/model-format.md)."""

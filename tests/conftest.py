@@ -11,8 +11,7 @@ import pytest
 
 from ftcgen.sim.cbuild import CompiledModule, compile_unit
 from ftcgen.model import Model
-from ftcgen.pipeline import load_model
-from ftcgen.pipeline import generate_sources
+from ftcgen.pipeline import HOST_BENCH, emit, load_model
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = [ROOT / "sea.yaml", *sorted((ROOT / "examples").glob("*.yaml"))]
@@ -68,10 +67,9 @@ def build(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., tuple[Model
         key = (str(path), tuple(overrides), opt)
         if key not in cache:
             model = load_model(path, overrides)
-            _, unit, files = generate_sources(model)
             tag = hashlib.sha256(repr(key).encode()).hexdigest()[:10]
             workdir = tmp_path_factory.mktemp(f"{model.name}_{tag}")
-            cache[key] = (model, compile_unit(unit, files, workdir, opt))
+            cache[key] = (model, compile_unit(emit(model, HOST_BENCH), workdir, opt))
         return cache[key]
 
     return _build

@@ -20,18 +20,17 @@ VARIANTS: dict[str, dict[str, object]] = yaml.safe_load((GOLDEN / "variants.yaml
 
 
 def emitted(variant: dict[str, object]) -> dict[str, str]:
-    """Every file the pipeline emits for one variant: the controller, and its true plant if it has one."""
+    """Every file ``ftcgen.pipeline.emit`` yields for one variant: the controller, and its true plant if it has one."""
     from ftcgen.errors import InputError
-    from ftcgen.pipeline import generate_sources, load_model
-    from ftcgen.sim.batch import plant_sources
+    from ftcgen.pipeline import Artefact, EmitOptions, check_plant, emit, load_model
+    from ftcgen.sim.stiffness import resolved
 
     model = load_model(ROOT / str(variant["model"]), [str(s) for s in variant["set"]])  # type: ignore[attr-defined]
-    files = dict(generate_sources(model)[2])
     try:
-        files.update(plant_sources(model)[1])
-    except InputError:
-        pass  # reference: external has no closed-loop run, hence no plant
-    return files
+        check_plant(model)
+    except InputError:  # reference: external has no closed-loop run, hence no plant
+        return dict(emit(model).files)
+    return dict(emit(resolved(model), EmitOptions(frozenset({Artefact.CONTROLLER, Artefact.PLANT}))).files)
 
 
 def fastpow_literals(variant: str) -> dict[str, list[str]]:

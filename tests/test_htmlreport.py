@@ -23,6 +23,7 @@ from ftcgen.firmware import toolchain
 from ftcgen.htmlreport import build_page
 from ftcgen.htmlreport.firmware_table import firmware_section
 from ftcgen.htmlreport.sections import c_api
+from ftcgen.pipeline import load_model
 
 HOSTILE = "</title><script>window.pwned = 1</script><img src=\"http://192.0.2.1/x.png\" onerror=\"alert(1)\"> & co"
 FIGURES = 3  # pole maps, ZOH radius against rate, closed loop
@@ -155,15 +156,15 @@ def test_firmware_section_says_when_the_tools_are_missing(monkeypatch: pytest.Mo
         raise toolchain.ToolMissing(["gcc-arm-none-eabi", "qemu-system-arm"])
 
     monkeypatch.setattr(toolchain, "require", missing)
-    section = firmware_section(ROOT / "sea.yaml", "sea", 1000)
+    section = firmware_section(load_model(ROOT / "sea.yaml"))
     assert section["rows"] == []
     assert section["notes"] == ["Not measured: the Cortex-M4F toolchain or QEMU is not installed "
                                 "(apt-get install -y gcc-arm-none-eabi qemu-system-arm)."]
 
 
 def test_page_without_firmware_and_with_overrides() -> None:
-    html, context = build_page(ROOT / "examples" / "double_integrator.yaml", ["simulation.input_bias=0.1"],
-                               firmware=False)
+    source, sets = ROOT / "examples" / "double_integrator.yaml", ["simulation.input_bias=0.1"]
+    html, context = build_page(load_model(source, sets), source, sets, firmware=False)
     assert context["overrides"] == ["simulation.input_bias=0.1"]
     assert "--set simulation.input_bias=0.1" in html
     assert context["firmware"]["notes"] == ["Not measured (firmware=False)."]
@@ -219,7 +220,8 @@ def _biased(tmp_path: Path) -> Path:
 
 
 def test_a_run_that_is_not_ok_is_red_and_first(tmp_path: Path) -> None:
-    html, context = build_page(_biased(tmp_path), firmware=False)  # the firmware section is not what this checks
+    biased = _biased(tmp_path)
+    html, context = build_page(load_model(biased), biased, firmware=False)  # the firmware section is not what this checks
     assert context["run_verdict"]["ok"] is False
     first = _first_in_body(html)
     assert first.startswith('<p id="run-verdict" class="banner bad">closed-loop verdict: nominal: ok (')

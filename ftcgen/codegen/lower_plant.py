@@ -42,8 +42,7 @@ from ftcgen.codegen.cunit import CUnit
 from ftcgen.codegen.lane_form import lane_block
 from ftcgen.codegen.plant_row import plant_row, row_values
 from ftcgen.codegen.printer import ExactPrinter, ScalarCPrinter, statements
-from ftcgen.frontend.simulation import MAX_DELAY_TICKS
-from ftcgen.model import Model, Scalar, symbol
+from ftcgen.model import MAX_DELAY_TICKS, Model, Scalar, symbol
 from ftcgen.symbolic.plant import true_dynamics, true_plant
 from ftcgen.symbolic.schedule import Schedule, schedule
 

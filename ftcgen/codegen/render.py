@@ -1,11 +1,30 @@
-"""Render a :class:`~ftcgen.codegen.cunit.CUnit` through the Jinja2 templates (no SymPy here)."""
+"""Render lowered units through the Jinja2 templates (no SymPy here).
+
+``ftcgen.pipeline.emit`` is the only caller: every file and build fragment a model
+yields is rendered here, once, from the :class:`~ftcgen.codegen.cunit.CUnit` (and the
+plant twin's :class:`~ftcgen.codegen.lower_plant.PlantUnit`) it was lowered to.
+"""
 
 from __future__ import annotations
+
+from typing import Protocol
 
 import jinja2
 
 from ftcgen.codegen.cunit import CUnit
 from ftcgen.codegen.resources import template_dir
+
+
+class PlantTwin(Protocol):
+    """What the renderer needs to name the plant twin's files (``lower_plant.PlantUnit``; that module
+    imports SymPy, which the renderer must not, not even for a type)."""
+
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def sim_header(self) -> str: ...
+
 OUTPUTS = {
     "controller.h.jinja": "{name}.h",
     "controller.c.jinja": "{name}.c",
@@ -32,8 +51,18 @@ def render(unit: CUnit) -> dict[str, str]:
     return {out.format(name=unit.name): env.get_template(tpl).render(context) for tpl, out in OUTPUTS.items()}
 
 
-def render_template(template: str, **context: object) -> str:
-    """Render one auxiliary template (bench cdef, firmware fragments)."""
-    return environment().get_template(template).render(context)
+def render_plant(plant: PlantTwin) -> dict[str, str]:
+    """File name -> text of the plant twin: ``<name>_sim.h`` and ``<name>_sim.c``."""
+    env = environment()
+    return {plant.sim_header: env.get_template("plant.h.jinja").render(plant=plant),
+            f"{plant.name}_sim.c": env.get_template("plant.c.jinja").render(plant=plant)}
 
 
+def render_cdef(unit: CUnit) -> str:
+    """The controller's declarations for cffi (the host bench's build fragment)."""
+    return environment().get_template("cffi_cdef.h.jinja").render(unit=unit)
+
+
+def render_plant_cdef(plant: PlantTwin) -> str:
+    """The plant twin's declarations for cffi (the batch module's build fragment)."""
+    return environment().get_template("plant_cdef.h.jinja").render(plant=plant)

@@ -323,3 +323,25 @@ def _copy(source: Path, backup: Path) -> None:
         os.write(fd, data)
     finally:
         os.close(fd)
+
+
+def write_scratch(directory: Path, files: Mapping[str, str | bytes]) -> list[Path]:
+    """Write ``files`` into a build directory the caller owns (a compiler's scratch, created if absent).
+
+    Each file is written to a temporary beside it and renamed into place, so a reader
+    (a compiler, another worker) never sees half a file. Unlike :func:`commit_files` there
+    is no transaction and no signal handling: the directory is throw-away, and the bench
+    writes here inside runs whose own signal handlers must stay in place.
+    """
+    directory.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, text in files.items():
+        target = directory / name
+        tmp = target.with_name(f".{target.name}.{secrets.token_hex(4)}.tmp")
+        try:
+            tmp.write_bytes(text.encode("utf-8") if isinstance(text, str) else text)
+            os.replace(tmp, target)
+        finally:
+            tmp.unlink(missing_ok=True)
+        written.append(target)
+    return written

@@ -21,7 +21,7 @@ from ftcgen.firmware import footprint, pil, toolchain, worstcase
 from ftcgen.firmware.report import generate_system, record_loop
 from ftcgen.firmware.clock import DEFAULT_CLOCK_MHZ
 from ftcgen.firmware.worstcase import markdown_table
-from ftcgen.model import Estimator
+from ftcgen.model import Estimator, Model
 
 GOAL = {Estimator.DIFFERENCE: 60, Estimator.LEVANT: 120}  # instructions added to the float step (issue 11)
 
@@ -56,21 +56,23 @@ def _flash(c_file: Path, workdir: Path) -> int:
     return text + data
 
 
-def measure_meas(model_path: str | Path, scalar: str, workdir: Path, overrides: Sequence[str] = ()) -> MeasCost:
+def measure_meas(model: Model, scalar: str, workdir: Path) -> MeasCost:
     """Record, replay and count one configuration (needs the cross tools and QEMU)."""
     workdir = Path(workdir)
-    model, system, unit, c_file = generate_system(model_path, scalar, workdir / "src", overrides)
     if model.sensors is None:
-        raise toolchain.FirmwareError(f"{model_path} has no sensors: section")
-    period = worstcase.reference_period(model, system)
-    rec = record_loop(model, unit, c_file, workdir / "host", ticks=period.ticks, meas=True)
+        raise toolchain.FirmwareError(f"{model.name} has no sensors: section")
+    gen = generate_system(model, scalar, workdir / "src")
+    model, unit, c_file = gen.model, gen.unit, gen.c_file
+    assert model.sensors is not None
+    period = worstcase.reference_period(model, gen.system)
+    rec = record_loop(gen, workdir / "host", ticks=period.ticks, meas=True)
     assert rec.xhat is not None
     check = pil.pil(c_file, unit.name, rec.x, workdir / "check", meas=True, timeout=600.0)
     if not np.array_equal(check.codes, rec.rc):
         raise toolchain.FirmwareError(f"PIL run of {unit.name}_step_meas ({scalar}) disagrees with the host bench")
     meas = pil.step_totals(worstcase.trace(c_file, unit.name, rec.x, workdir / "meas", meas=True))
     step = pil.step_totals(worstcase.trace(c_file, unit.name, rec.xhat, workdir / "step"))
-    _, _, _, full_c = generate_system(model_path, scalar, workdir / "full", [*overrides, "sensors=null"])
+    full_c = generate_system(model, scalar, workdir / "full", estimator=False).c_file
     return MeasCost(scalar, model.sensors.estimator, period.ticks, meas, step,
                     _flash(c_file, workdir / "obj"), _flash(full_c, workdir / "obj_full"))
 

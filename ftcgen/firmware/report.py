@@ -1,6 +1,6 @@
 """Cortex-M4F resource report of a model's generated controller, in float and double.
 
-``report_text("sea.yaml")`` cross-compiles the generated C (ftcgen.firmware flags),
+``report_text(model, "sea.yaml")`` cross-compiles the generated C (ftcgen.firmware flags),
 reads section sizes, per-function stack (``-fstack-usage``, ``-fcallgraph-info``),
 the libm functions it needs and what linking them costs, measures the peak stack
 and counts the instructions of every ``_step`` on QEMU while replaying one full
@@ -28,9 +28,9 @@ from ftcgen.codegen.cunit import CUnit
 from ftcgen.firmware import footprint, pil, toolchain, worstcase
 from ftcgen.firmware.clock import DEFAULT_CLOCK_MHZ
 from ftcgen.firmware.worstcase import WorstCase, markdown_table as _table
-from ftcgen.model import Model
-from ftcgen.pipeline import load_model
-from ftcgen.pipeline import generate_sources
+from ftcgen.codegen.writer import commit_files, write_scratch
+from ftcgen.model import Model, Scalar
+from ftcgen.pipeline import HOST_BENCH, EmitOptions, Emission, emit, load_model
 from ftcgen.symbolic.derive import SymbolicSystem
 
 if TYPE_CHECKING:
@@ -41,23 +41,38 @@ LOOP_TICKS = 200          # closed loop recorded on the host (PIL tests, bench b
 PROFILE_ROWS = 10
 
 
-def generate_c(model_path: str | Path, scalar: str, out_dir: Path,
-               overrides: Sequence[str] = ()) -> tuple[Model, CUnit, Path]:
-    """Generate the model's files in ``scalar`` into ``out_dir``; returns the .c path too."""
-    model, _, unit, c_file = generate_system(model_path, scalar, out_dir, overrides)
-    return model, unit, c_file
+@dataclass(frozen=True)
+class Generated:
+    """One scalar type of a model emitted into a build directory: the emission and its C file there."""
+
+    emission: Emission
+    c_file: Path
+
+    @property
+    def model(self) -> Model:
+        return self.emission.model
+
+    @property
+    def unit(self) -> CUnit:
+        return self.emission.unit
+
+    @property
+    def system(self) -> SymbolicSystem:
+        return self.emission.system
 
 
-def generate_system(model_path: str | Path, scalar: str, out_dir: Path,
-                    overrides: Sequence[str] = ()) -> tuple[Model, SymbolicSystem, CUnit, Path]:
-    """``generate_c`` that also returns the derived system (for the reference period)."""
-    model = load_model(model_path, [*overrides, f"controller.scalar={scalar}"])
-    system, unit, files = generate_sources(model)
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    for name, text in files.items():
-        (out_dir / name).write_text(text, encoding="utf-8")
-    return model, system, unit, out_dir / f"{unit.name}.c"
+def generate_system(model: Model, scalar: str, out_dir: Path, estimator: bool = True) -> Generated:
+    """Emit ``model`` in ``scalar`` ("float" or "double") into ``out_dir`` (``estimator=False``: without
+    ``sensors:``); the emission carries the cffi declarations for :func:`record_loop`."""
+    emission = emit(model, EmitOptions(HOST_BENCH.artefacts, Scalar(scalar), estimator))
+    write_scratch(Path(out_dir), emission.files)
+    return Generated(emission, Path(out_dir) / emission.c_file)
+
+
+def generate_c(model: Model, scalar: str, out_dir: Path) -> tuple[Model, CUnit, Path]:
+    """:func:`generate_system` as (model as emitted, unit, .c path)."""
+    g = generate_system(model, scalar, out_dir)
+    return g.model, g.unit, g.c_file
 
 
 @dataclass(frozen=True)
@@ -72,7 +87,7 @@ class Recording:
     xhat: np.ndarray | None = None  # meas: the estimate of each _step_meas (what _step would be given)
 
 
-def record_loop(model: Model, unit: CUnit, c_file: Path, workdir: Path, ticks: int = LOOP_TICKS,
+def record_loop(generated: Generated, workdir: Path, ticks: int = LOOP_TICKS,
                 start_tick: int = 0, step_ref: bool = False, meas: bool = False) -> Recording:
     """Run the model's closed loop on the host bench with the C compiled by cffi.
 
@@ -83,9 +98,8 @@ def record_loop(model: Model, unit: CUnit, c_file: Path, workdir: Path, ticks: i
     from ftcgen.sim.estimators import MeasuredController
     from ftcgen.sim.reference import ReferenceLaw
 
-    c_file = Path(c_file)
-    files = {p.name: p.read_text(encoding="utf-8") for p in (c_file.with_suffix(".h"), c_file)}
-    module = compile_unit(unit, files, Path(workdir))
+    model = generated.model
+    module = compile_unit(generated.emission, Path(workdir))
     raw = module.new()
     raw.set_tick(start_tick)
     ctrl = MeasuredController(raw) if meas else raw
@@ -124,10 +138,11 @@ class ScalarReport:
         return self.worst.worst
 
 
-def measure(model_path: str | Path, scalar: str, workdir: Path, overrides: Sequence[str] = ()) -> ScalarReport:
+def measure(model: Model, scalar: str, workdir: Path) -> ScalarReport:
     """Build, link, run and trace one scalar type of the model's controller."""
     workdir = Path(workdir)
-    model, system, unit, c_file = generate_system(model_path, scalar, workdir / "src", overrides)
+    gen = generate_system(model, scalar, workdir / "src")
+    model, system, unit, c_file = gen.model, gen.system, gen.unit, gen.c_file
     obj = toolchain.compile_object(c_file, workdir / "obj", extra_flags=("-fcallgraph-info=su",))
     res = footprint.resource_report(obj)
     chain, external = footprint.call_graph_stack(obj.with_suffix(".ci"))
@@ -135,7 +150,7 @@ def measure(model_path: str | Path, scalar: str, workdir: Path, overrides: Seque
     ctrl_size = footprint.target_sizeof(c_file.with_suffix(".h"), [ctrl_type])[ctrl_type]
     linked = footprint.link_footprint(obj, c_file.parent, unit.name, workdir / "footprint")
     period = worstcase.reference_period(model, system)
-    rec = record_loop(model, unit, c_file, workdir / "host", ticks=period.ticks)
+    rec = record_loop(gen, workdir / "host", ticks=period.ticks)
     probe = pil.pil(c_file, unit.name, rec.x, workdir / "probe", defines=("PIL_STACK_PROBE",),
                     timeout=600.0)
     if not (np.array_equal(probe.codes, rec.rc) and probe.stack_peak is not None):
@@ -150,7 +165,7 @@ def _versions() -> str:
                      for tool in ("arm-none-eabi-gcc", "qemu-system-arm"))
 
 
-def render_markdown(name: str, model_path: str, reports: Sequence[ScalarReport],
+def render_markdown(name: str, source: str, reports: Sequence[ScalarReport],
                     clock_mhz: float = DEFAULT_CLOCK_MHZ, rate_hz: int = 1000, chosen: str = "",
                     meas: Sequence["meas_cost.MeasCost"] = ()) -> str:
     """The report as markdown, one column per scalar type (``chosen``: the model's own scalar).
@@ -176,7 +191,7 @@ def render_markdown(name: str, model_path: str, reports: Sequence[ScalarReport],
         """Instructions of the median step spent in controller | libm | libgcc."""
         return sum(v for f, v in r.profile.items() if footprint.symbol_origin(f, r.res.stack) == origin)
 
-    lines = [f"# Cortex-M4F resource report: `{name}` ({Path(model_path).name})", "",
+    lines = [f"# Cortex-M4F resource report: `{name}` ({Path(source).name})", "",
              f"Generated by `ftcgen report` (ftcgen {__version__}). Target flags: "
              f"`{' '.join(toolchain.TARGET_FLAGS)}`; toolchain: {_versions()}.", "",
              "## Summary", ""]
@@ -246,28 +261,26 @@ def render_markdown(name: str, model_path: str, reports: Sequence[ScalarReport],
     return "\n".join(lines)
 
 
-def report_text(model_path: str, clock_mhz: float = DEFAULT_CLOCK_MHZ) -> str:
-    """Markdown resource report for ``model_path`` in float and double (needs the cross tools)."""
+def report_text(model: Model, source: str, clock_mhz: float = DEFAULT_CLOCK_MHZ) -> str:
+    """Markdown resource report of ``model`` (read from the file ``source``) in float and double
+    (needs the cross tools)."""
     if not (clock_mhz > 0 and clock_mhz < 1e4):
         raise ValueError(f"clock must be in (0, 10000) MHz, got {clock_mhz}")
     toolchain.require()
     from ftcgen.firmware import meas_cost
 
-    model = load_model(model_path)
     with tempfile.TemporaryDirectory(prefix="ftcgen-report-") as tmp:
-        reports = [measure(model_path, s, Path(tmp) / s) for s in SCALARS]
-        costs = [meas_cost.measure_meas(model_path, s, Path(tmp) / f"meas_{s}") for s in SCALARS] \
+        reports = [measure(model, s, Path(tmp) / s) for s in SCALARS]
+        costs = [meas_cost.measure_meas(model, s, Path(tmp) / f"meas_{s}") for s in SCALARS] \
             if model.sensors is not None else []
-    return render_markdown(model.name, str(model_path), reports, clock_mhz, model.controller.rate_hz,
+    return render_markdown(model.name, source, reports, clock_mhz, model.controller.rate_hz,
                            model.codegen.scalar.value, costs)
 
 
-def write_report(model_path: str, out_path: str | Path, clock_mhz: float = DEFAULT_CLOCK_MHZ) -> Path:
-    """Write ``report_text(model_path)`` to ``out_path`` (parent directories created)."""
+def write_report(model: Model, source: str, out_path: Path, clock_mhz: float = DEFAULT_CLOCK_MHZ) -> Path:
+    """Write ``report_text(model, source)`` to ``out_path`` (the atomic writer; parent directories created)."""
     out = Path(out_path)
-    text = report_text(model_path, clock_mhz)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(text, encoding="utf-8")
+    commit_files({out: report_text(model, source, clock_mhz)}, "-o")
     return out
 
 
@@ -278,10 +291,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--clock-mhz", type=float, default=DEFAULT_CLOCK_MHZ,
                         help=f"core clock for the time per step (default {DEFAULT_CLOCK_MHZ:g})")
     args = parser.parse_args(argv)
+    model = load_model(args.model)  # the edge: the file is read once, here
     if args.output:
-        print(write_report(args.model, args.output, args.clock_mhz))
+        print(write_report(model, args.model, Path(args.output), args.clock_mhz))
     else:
-        sys.stdout.write(report_text(args.model, args.clock_mhz))
+        sys.stdout.write(report_text(model, args.model, args.clock_mhz))
     return 0
 
 

@@ -8,11 +8,10 @@ import sympy as sp
 
 from ftcgen.errors import InputError, raise_all, shown
 from ftcgen.frontend.expr import parse_expression
-from ftcgen.model import Simulation, VelocityEstimate, VerdictThresholds
+from ftcgen.model import MAX_DELAY_TICKS, Simulation, VelocityEstimate, VerdictThresholds
 from ftcgen.frontend.readers import join, key_problems, kind, mapping, number_list, real_number, whole_number
 
 MAX_SUBSTEPS = 10_000
-MAX_DELAY_TICKS = 64  # the C plant twin holds a fixed ring of computed u per run (heap-free)
 MAX_SWINGS = 1_000_000
 VERDICT_KEYS = ("tolerance", "tolerance_pct", "diverge_factor", "limit_fraction", "swings")  # VerdictThresholds
 SIMULATION_KEYS = (

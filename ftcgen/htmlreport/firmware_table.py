@@ -17,6 +17,7 @@ from ftcgen.firmware import toolchain
 
 from ftcgen.firmware import worstcase
 from ftcgen.firmware.clock import checked_clock as clock
+from ftcgen.model import Model
 
 
 def _row(label: str, reports: Sequence[Any], fn: Any) -> tuple[str, list[str]]:
@@ -55,8 +56,7 @@ def table(reports: Sequence[fw.ScalarReport], name: str, clock_mhz: float, rate_
     return {"header": ["", *(r.scalar for r in reports)], "rows": rows}
 
 
-def firmware_section(model_path: str | Path, name: str, rate_hz: int, clock_mhz: float | None = None,
-                     enabled: bool = True) -> dict[str, Any]:
+def firmware_section(model: Model, clock_mhz: float | None = None, enabled: bool = True) -> dict[str, Any]:
     """Measure the model's controller on Cortex-M4F; the section says why when it cannot."""
     mhz = clock(clock_mhz)
     base = {"rows": [], "header": [], "notes": [],
@@ -73,8 +73,8 @@ def firmware_section(model_path: str | Path, name: str, rate_hz: int, clock_mhz:
                                   f"(apt-get install -y {' '.join(exc.packages)})."]}
     try:
         with tempfile.TemporaryDirectory(prefix="ftcgen-html-fw-") as tmp:
-            reports = [fw.measure(model_path, scalar, Path(tmp) / scalar) for scalar in fw.SCALARS]
+            reports = [fw.measure(model, scalar, Path(tmp) / scalar) for scalar in fw.SCALARS]
     except toolchain.FirmwareError as exc:
         first = (str(exc).splitlines() or [type(exc).__name__])[0]
         return {**base, "notes": [f"The measurement failed: {first}"]}
-    return {**base, **table(reports, name, mhz, rate_hz)}
+    return {**base, **table(reports, model.name, mhz, model.controller.rate_hz)}

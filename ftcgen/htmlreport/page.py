@@ -16,7 +16,8 @@ from ftcgen.codegen.writer import check_target, commit_files
 from ftcgen.errors import MAX_SOURCE_CHARS, InputError, clean
 from ftcgen.htmlreport import sections
 from ftcgen.htmlreport.firmware_table import clock as firmware_clock, firmware_section
-from ftcgen.pipeline import generate_sources, load_model
+from ftcgen.model import Model
+from ftcgen.pipeline import emit
 from ftcgen.version import __version__
 
 TEMPLATE = "report.html.jinja"
@@ -39,26 +40,26 @@ def _require_matplotlib() -> None:
         raise InputError("--html", "needs matplotlib: pip install 'ftcgen[plot]'") from None
 
 
-def build_page(model_path: str | Path, overrides: Sequence[str] = (), firmware: bool = True,
+def build_page(model: Model, source: str | Path, overrides: Sequence[str] = (), firmware: bool = True,
                clock_mhz: float | None = None) -> tuple[str, dict[str, Any]]:
-    """(HTML text, the context it was rendered from) for the model file at ``model_path``.
+    """(HTML text, the context it was rendered from) for ``model``, read from the file ``source``.
 
-    ``firmware=False`` leaves out the Cortex-M4F measurements (the slowest part); the
-    firmware section measures the file as written (``overrides`` apply to the rest).
+    ``overrides``: the ``--set`` items already applied to ``model``, shown on the page.
+    ``firmware=False`` leaves out the Cortex-M4F measurements (the slowest part).
     """
     _require_matplotlib()
-    model = load_model(model_path, overrides)
-    system, _, files = generate_sources(model)
+    emission = emit(model)
+    system, files = emission.system, dict(emission.files)
     design = sections.design_section(model)
     simulation = sections.simulation_section(model)
-    fw = firmware_section(model_path, model.name, model.controller.rate_hz, clock_mhz, enabled=firmware)
+    fw = firmware_section(model, clock_mhz, enabled=firmware)
     images = {"poles": data_uri(design.pop("pole_png")), "radius": data_uri(design.pop("radius_png")),
               "simulation": data_uri(simulation.pop("png"))}
     context: dict[str, Any] = {
         "title": f"{model.name}: ftcgen report",
         "name": model.name,
         "description": model.description,
-        "source": display_path(model_path),
+        "source": display_path(source),
         "overrides": list(overrides),
         "generated": f"ftcgen {__version__}",
         "verdict": sections.stability_badge(design["ok"]),
@@ -113,21 +114,23 @@ PAGE_SCRIPT = """
 """
 
 
-def write_html_report(model_path: str | Path, out: str | Path, overrides: Sequence[str] = (), firmware: bool = True,
-                      clock_mhz: float | None = None) -> tuple[Path, dict[str, Any]]:
-    """Build the page and write it to ``out`` (staged and renamed into place)."""
+def write_html_report(model: Model, source: str | Path, out: str | Path, overrides: Sequence[str] = (),
+                      firmware: bool = True, clock_mhz: float | None = None) -> tuple[Path, dict[str, Any]]:
+    """Build the page and write it to ``out`` (the atomic writer: staged and renamed into place)."""
     out = Path(out)
     check_target(out, "--html")
     firmware_clock(clock_mhz)  # a bad --clock-mhz before any work
-    text, context = build_page(model_path, overrides, firmware, clock_mhz)
+    text, context = build_page(model, source, overrides, firmware, clock_mhz)
     commit_files({out: text}, "--html")
     return out, context
 
 
-def html_report_command(model_path: Path, out: Path, clock_mhz: float | None = None) -> tuple[str, dict[str, Any]]:
-    """``ftcgen report FILE --html OUT``: write the page; the lines to print (the path, the closed-loop
-    verdict and any firmware problem) and the verdict banner (``ok``, ``text``: exit 1 unless ok)."""
-    path, context = write_html_report(model_path, out, clock_mhz=clock_mhz)
+def html_report_command(model: Model, source: Path, out: Path,
+                        clock_mhz: float | None = None) -> tuple[str, dict[str, Any]]:
+    """``ftcgen report FILE --html OUT``: write the page of ``model`` (read from ``source``); the lines to
+    print (the path, the closed-loop verdict and any firmware problem) and the verdict banner (``ok``,
+    ``text``: exit 1 unless ok)."""
+    path, context = write_html_report(model, source, out, clock_mhz=clock_mhz)
     lines = [clean(display_path(path), MAX_SOURCE_CHARS), context["run_verdict"]["text"]]  # printable, encodable
     lines += [f"note: firmware section: {note}" for note in context["firmware"]["notes"]]
     return "\n".join(lines), context["run_verdict"]

@@ -22,13 +22,11 @@ import numpy as np
 import sympy as sp
 from numpy.typing import NDArray
 
-from ftcgen.codegen.printer import NotCError
-from ftcgen.codegen.lower_plant import SIM_METRICS, SIM_STATUS, PlantUnit, exact_slots, lower_plant
+from ftcgen.codegen.lower_plant import SIM_METRICS, SIM_STATUS, exact_slots
 from ftcgen.codegen.plant_row import row_values
-from ftcgen.codegen.render import render_template
 from ftcgen.errors import InputError
-from ftcgen.model import T, Law, Model, ReferenceKind
-from ftcgen.pipeline import generate_sources
+from ftcgen.model import T, Model, ReferenceKind
+from ftcgen.pipeline import Artefact, EmitOptions, Emission, check_plant, emit
 from ftcgen.sim import metrics
 from ftcgen.sim.excursion import StateBounds, loop_speed, nominal_generators, state_bounds
 from ftcgen.sim.cbuild import build_module, load_module, strict_check, write_sources
@@ -277,36 +275,23 @@ def default_rows(model: Model) -> tuple[NDArray[np.float64], NDArray[np.float64]
     return gains, np.array(row_values(model), dtype=np.float64), model.simulation.seed
 
 
-def plant_sources(model: Model) -> tuple[PlantUnit, dict[str, str]]:
-    """File name -> text of the controller and its true plant (the same pipeline, one more stage)."""
-    if model.baseline.law is not Law.FTC:
-        raise InputError("controller.law", f"the C batch runs the generated FTC; law: {model.baseline.law.value} is NumPy-only")
-    if model.reference.kind is ReferenceKind.EXTERNAL:
-        raise InputError("reference", "a closed-loop run needs the reference in the file, not external")
-    model = resolved(model)
-    _, unit, files = generate_sources(model)
-    try:
-        plant = lower_plant(model, unit)
-    except NotCError as exc:  # the printer's net behind admission's value check
-        raise InputError("simulation", f"the C plant cannot express a value: {exc}") from None
-    sources = {
-        unit.header: files[unit.header],
-        f"{unit.name}.c": files[f"{unit.name}.c"],
-        plant.sim_header: render_template("plant.h.jinja", plant=plant),
-        f"{unit.name}_sim.c": render_template("plant.c.jinja", plant=plant),
-    }
-    return plant, sources
+def plant_emission(model: Model) -> Emission:
+    """The controller, its true plant and their cffi declarations (:func:`ftcgen.pipeline.emit`)."""
+    check_plant(model)  # before the stiffness resolution, which would integrate an external reference
+    return emit(resolved(model), EmitOptions(frozenset(Artefact), None))
 
 
 def batch_source(model: Model, opt: str = "-O2") -> BatchSource:
     """The C of controller + true plant and how to compile it, not yet checked or compiled."""
-    plant, files = plant_sources(model)
+    e = plant_emission(model)
+    plant = e.plant
+    assert plant is not None and e.plant_cdef is not None
+    files = {**e.controller_sources(), **{n: e.files[n] for n in (plant.sim_header, f"{plant.name}_sim.c")}}
     spec = BatchSpec("", "", plant.name, plant.n, plant.p_stride, plant.n_slots_alloc, plant.param_names,
                      plant.n_folded, plant.default_params, plant.exact_template, plant.nominal_slots,
                      plant.n_gains - plant.n - 4)
-    return BatchSource(files, (f"{plant.name}.c", f"{plant.name}_sim.c"),
-                       render_template("plant_cdef.h.jinja", plant=plant), f'#include "{plant.sim_header}"',
-                       (opt, *COMPILE_FLAGS), spec)
+    return BatchSource(files, (f"{plant.name}.c", f"{plant.name}_sim.c"), e.plant_cdef,
+                       f'#include "{plant.sim_header}"', (opt, *COMPILE_FLAGS), spec)
 
 
 def compile_batch(source: BatchSource, workdir: Path) -> Batch:

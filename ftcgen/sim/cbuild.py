@@ -15,7 +15,8 @@ from numpy.typing import ArrayLike
 
 from ftcgen.codegen.cflags import STRICT_FLAGS
 from ftcgen.codegen.cunit import CUnit
-from ftcgen.codegen.render import render_template
+from ftcgen.codegen.writer import write_scratch
+from ftcgen.pipeline import Emission
 from ftcgen.sim.compiler import compiler_argv
 
 
@@ -36,9 +37,8 @@ class CompiledModule:
 
 
 def write_sources(files: Mapping[str, str], workdir: Path) -> None:
-    workdir.mkdir(parents=True, exist_ok=True)
-    for name, text in files.items():
-        (workdir / name).write_text(text, encoding="utf-8")
+    """Put emitted files into a build directory (the one writer's scratch form)."""
+    write_scratch(workdir, files)
 
 
 def build_module(prefix: str, cdef: str, preamble: str, files: Mapping[str, str], sources: Sequence[str],
@@ -68,12 +68,19 @@ def load_module(modname: str, so_path: str) -> Any:
     return module
 
 
-def compile_unit(unit: CUnit, files: Mapping[str, str], workdir: Path, opt: str = "-O2") -> CompiledModule:
-    """Build the controller of ``files`` as a Python extension, after a strict-flag compile of it alone."""
-    source = f"{unit.name}.c"
+def compile_unit(emission: Emission, workdir: Path, opt: str = "-O2") -> CompiledModule:
+    """Build the emitted controller as a Python extension, after a strict-flag compile of it alone.
+
+    ``emission`` must hold the cffi declarations (``Artefact.CFFI``).
+    """
+    unit = emission.unit
+    if emission.cdef is None:
+        raise ValueError("compile_unit needs the cffi declarations: emit with Artefact.CFFI")
+    files = emission.controller_sources()
+    source = emission.c_file
     write_sources(files, workdir)
     strict_check(workdir / source, workdir, opt)
-    modname, so_path = build_module(f"_ftcbench_{unit.name}", render_template("cffi_cdef.h.jinja", unit=unit),
+    modname, so_path = build_module(f"_ftcbench_{unit.name}", emission.cdef,
                                     f'#include "{unit.header}"', files, [source], workdir, [opt, "-std=c99"])
     module = load_module(modname, so_path)
     return CompiledModule(unit, module.ffi, module.lib)

@@ -16,7 +16,7 @@ import numpy as np
 
 from ftcgen.errors import CheckFailed, InputError, limit, over_limit
 from ftcgen.model import Law, Model, ReferenceKind
-from ftcgen.pipeline import generate_sources
+from ftcgen.pipeline import HOST_BENCH, emit
 from ftcgen.sim import metrics
 from ftcgen.sim.baselines import BASELINES
 from ftcgen.sim.cbuild import compile_unit
@@ -78,9 +78,9 @@ def simulate_run(model: Model, progress: bool = False) -> tuple[Trace, str | Non
         if model.baseline.law is not Law.FTC:
             trace = run(model, BASELINES[model.baseline.law](model), ticks=ticks, on_tick=bar)
         else:
-            _, unit, files = generate_sources(model)
+            emission = emit(model, HOST_BENCH)
             with tempfile.TemporaryDirectory(prefix="ftcgen-sim-") as tmp:
-                module = compile_unit(unit, files, Path(tmp))
+                module = compile_unit(emission, Path(tmp))
                 trace = run(model, firmware_controller(model, module.new()), ticks=ticks, on_tick=bar)
     finally:
         if bar is not None:

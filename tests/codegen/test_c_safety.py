@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from conftest import EXAMPLES
-from ftcgen.codegen.render import render
-from ftcgen.pipeline import generate_sources, load_model
+from ftcgen.codegen.render import render, render_cdef
+from ftcgen.pipeline import HOST_BENCH, emit, generate_sources, load_model
 from ftcgen.sim.cbuild import compile_unit
 
 OK, EPARAM, EINPUT = 0, 1, 2
@@ -117,7 +117,9 @@ def _refusing_defaults(sea, tmp_path: Path, change: str):
     """The sea controller with one default changed so that _init refuses it (generate never emits that)."""
     model, module = sea
     unit = dataclasses.replace(module.unit, **{change: "-0.5" + ("f" if module.unit.real == "float" else "")})
-    return compile_unit(unit, render(unit), tmp_path)
+    # a unit no model lowers to, so rendered here rather than by emit (the one place the package renders)
+    emission = dataclasses.replace(emit(model, HOST_BENCH), unit=unit, files=render(unit), cdef=render_cdef(unit))
+    return compile_unit(emission, tmp_path)
 
 
 @pytest.mark.parametrize("change", ["default_tau", "default_ell"])

@@ -21,9 +21,8 @@ import pytest
 
 from conftest import EXAMPLES, ROOT, assert_matches_reference
 from ftcgen.codegen.cflags import STRICT_FLAGS
-from ftcgen.codegen.render import render_template
 from ftcgen.model import Model
-from ftcgen.pipeline import generate_sources, load_model
+from ftcgen.pipeline import HOST_BENCH, emit, load_model
 from ftcgen.sim.cbuild import CompiledModule, build_module, load_module, write_sources
 from ftcgen.sim.closedloop import run
 from ftcgen.sim.reference import ReferenceLaw
@@ -50,7 +49,9 @@ def _compiler(cc: str) -> str:
 def _build(path: Path, overrides: tuple[str, ...], cc: str, flags: list[str], tmp: Path,
            monkeypatch: pytest.MonkeyPatch) -> tuple[Model, CompiledModule]:
     model = load_model(path, list(overrides))
-    _, unit, files = generate_sources(model)
+    emission = emit(model, HOST_BENCH)
+    unit, files = emission.unit, emission.controller_sources()
+    assert emission.cdef is not None
     write_sources(files, tmp)
     source = tmp / f"{unit.name}.c"
     strict = subprocess.run([cc, *STRICT_FLAGS, *flags, "-c", str(source), "-o", str(tmp / "strict.o")],
@@ -58,7 +59,7 @@ def _build(path: Path, overrides: tuple[str, ...], cc: str, flags: list[str], tm
     assert strict.returncode == 0 and strict.stderr == "", strict.stderr
     monkeypatch.setenv("CC", cc)  # cffi's build takes the compiler from CC
     tag = hashlib.sha256(f"{cc} {flags}".encode()).hexdigest()[:6]
-    modname, so_path = build_module(f"_ftcfm{tag}_{unit.name}", render_template("cffi_cdef.h.jinja", unit=unit),
+    modname, so_path = build_module(f"_ftcfm{tag}_{unit.name}", emission.cdef,
                                     f'#include "{unit.header}"', files, [source.name], tmp, [*flags, "-std=c99"])
     # the compiler really was cc: clang stamps its version into the object's .comment section
     assert (b"clang version" in Path(so_path).read_bytes()) == ("clang" in Path(cc).name)

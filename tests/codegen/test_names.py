@@ -16,12 +16,11 @@ from pathlib import Path
 import pytest
 
 from conftest import EXAMPLES, ROOT
-from ftcgen.codegen.lower_plant import lower_plant
 from ftcgen.sim.stiffness import resolved
-from ftcgen.codegen.render import render_template
 from ftcgen.errors import InputError
 from ftcgen.frontend import cnames
-from ftcgen.pipeline import generate_sources, load_model
+from ftcgen.model import ReferenceKind
+from ftcgen.pipeline import Artefact, EmitOptions, emit, generate_sources, load_model
 
 SEA = EXAMPLES[0]
 VARIANTS = [(SEA, ()), (SEA, ("controller.scalar=float", "controller.spow=fast", "controller.trig=recurrence")),
@@ -63,11 +62,9 @@ def test_accepted_model_names(name: str) -> None:
 
 def _emitted(path: Path, overrides: tuple[str, ...]) -> tuple[str, dict[str, str]]:
     model = resolved(load_model(path, overrides))  # the plant is lowered with its substeps resolved (auto)
-    _, unit, files = generate_sources(model)
-    plant = lower_plant(model, unit)
-    files = {**files, plant.sim_header: render_template("plant.h.jinja", plant=plant),
-             f"{unit.name}_sim.c": render_template("plant.c.jinja", plant=plant)}
-    return model.name, files
+    external = model.reference.kind is ReferenceKind.EXTERNAL  # no closed-loop run, so emit yields no plant
+    artefacts = {Artefact.CONTROLLER} if external else {Artefact.CONTROLLER, Artefact.PLANT}
+    return model.name, dict(emit(model, EmitOptions(frozenset(artefacts))).files)
 
 
 def _identifiers(name: str, files: dict[str, str]) -> set[str]:

@@ -85,6 +85,6 @@ def test_page_of_a_surrogate_description_and_a_non_utf8_file_name(tmp_path: Path
     text = re.sub(r"^description: .*$", lambda _: 'description: "lone \\ud800 and \\u00e9"', text, flags=re.M)
     src = Path(os.fsdecode(bytes(tmp_path) + b"/m\xff\xfe.yaml"))
     src.write_text(text)
-    html, _ = build_page(src, firmware=False)
+    html, _ = build_page(load_model(src), src, firmware=False)
     html.encode("utf-8")
     assert "lone \\ud800 and \u00e9" in html and "m\\xff\\xfe.yaml" in html

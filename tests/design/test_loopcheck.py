@@ -55,7 +55,7 @@ def test_check_judges_the_loop_with_the_files_estimators(capsys: pytest.CaptureF
 
 
 def test_html_report_does_not_say_passed_over_a_loop_that_is_not_ok() -> None:
-    html, context = build_page(PENDULUM, [FASTEST], firmware=False)
+    html, context = build_page(load_model(PENDULUM, [FASTEST]), PENDULUM, [FASTEST], firmware=False)
     assert context["design"]["ok"] is False
     assert "design check passed" not in html and "design check FAILED" in html
     assert '<span class="bad">FAILED</span>' in html and '<span class="ok">passed</span>' not in html

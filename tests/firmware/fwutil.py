@@ -12,7 +12,8 @@ import pytest
 from ftcgen.firmware import toolchain
 from ftcgen.codegen.cunit import CUnit
 from ftcgen.model import Model
-from ftcgen.firmware.report import generate_c
+from ftcgen.firmware.report import Generated, generate_system
+from ftcgen.pipeline import load_model
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = [ROOT / "sea.yaml", *sorted((ROOT / "examples").glob("*.yaml"))]
@@ -66,12 +67,18 @@ def host_cc() -> str:
     return cc
 
 
-_cache: dict[tuple[str, str, tuple[str, ...]], tuple[Model, CUnit, Path]] = {}
+_cache: dict[tuple[str, str, tuple[str, ...]], Generated] = {}
+
+
+def generated(path: Path, scalar: str, overrides: Sequence[str], base: Path) -> Generated:
+    """One configuration emitted under ``base``, once per session."""
+    key = (str(path), scalar, tuple(overrides))
+    if key not in _cache:
+        _cache[key] = generate_system(load_model(path, overrides), scalar, base / config_id(path, scalar, overrides))
+    return _cache[key]
 
 
 def sources(path: Path, scalar: str, overrides: Sequence[str], base: Path) -> tuple[Model, CUnit, Path]:
-    """Generated files of one configuration under ``base``, generated once per session."""
-    key = (str(path), scalar, tuple(overrides))
-    if key not in _cache:
-        _cache[key] = generate_c(path, scalar, base / config_id(path, scalar, overrides), overrides)
-    return _cache[key]
+    """(model as emitted, unit, .c path) of :func:`generated`."""
+    g = generated(path, scalar, overrides, base)
+    return g.model, g.unit, g.c_file

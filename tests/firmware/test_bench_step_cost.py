@@ -45,8 +45,9 @@ def recordings(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Any,
     out = {}
     for scalar in ("double", "float"):
         work = tmp_path_factory.mktemp(f"stepcost_{scalar}")
-        gen, model, unit, c_file = sc.prepare_generated(ROOT / "sea.yaml", scalar, work)
-        rec = record_loop(model, unit, c_file, work / "record", ticks=TICKS)
+        gen, generated = sc.prepare_generated(ROOT / "sea.yaml", scalar, work)
+        model = generated.model
+        rec = record_loop(generated, work / "record", ticks=TICKS)
         u = _replay(gen, rec.x, work / "gen_run")
         assert np.array_equal(u, rec.u), "the native harness disagrees with the cffi bench"
         out[scalar] = (gen, model, rec.x, u, work)

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fwutil import FAST, QEMU, RECURRENCE, ROOT, host_cc, need, sources
+from fwutil import FAST, QEMU, RECURRENCE, ROOT, generated, host_cc, need, sources
 from ftcgen.firmware import pil, worstcase
 from ftcgen.firmware.report import record_loop
 
@@ -61,7 +61,7 @@ def test_pil_matches_host(model_path: Path, scalar: str, start: int, step_ref: b
     need(QEMU, newlib=True)
     host_cc()
     model, unit, c_file = sources(model_path, scalar, (), gen)
-    rec = record_loop(model, unit, c_file, tmp_path / "host", TICKS, start, step_ref)
+    rec = record_loop(generated(model_path, scalar, (), gen), tmp_path / "host", TICKS, start, step_ref)
     assert np.all(np.isfinite(rec.u)) and np.max(np.abs(rec.u)) > 0
     res = pil.pil(c_file, unit.name, rec.x, tmp_path / "pil", r=rec.r,
                  start_tick=start if start else None)
@@ -83,7 +83,7 @@ def test_block_count_equals_instruction_count(gen: Path, tmp_path: Path) -> None
     need(QEMU, newlib=True)
     host_cc()
     model, unit, c_file = sources(SEA, "float", (FAST, RECURRENCE), gen)
-    rec = record_loop(model, unit, c_file, tmp_path / "host", 40)
+    rec = record_loop(generated(SEA, "float", (FAST, RECURRENCE), gen), tmp_path / "host", 40)
     kinds, x_adv, rel = worstcase.adversarial_rows(model.n, np.float32)
     for tag, x, flags in (("loop", rec.x, None), ("adversarial", x_adv, rel)):
         (tmp_path / tag).mkdir()
@@ -136,7 +136,7 @@ def test_pil_step_meas_matches_host(model_path: Path, scalar: str, overrides: tu
     need(QEMU, newlib=True)
     host_cc()
     model, unit, c_file = sources(model_path, scalar, overrides, gen)
-    rec = record_loop(model, unit, c_file, tmp_path / "host", TICKS, 0, step_ref, meas=True)
+    rec = record_loop(generated(model_path, scalar, overrides, gen), tmp_path / "host", TICKS, 0, step_ref, meas=True)
     assert model.sensors is not None and rec.x.shape == (TICKS, len(model.sensors.measured))
     assert np.all(np.isfinite(rec.u)) and np.max(np.abs(rec.u)) > 0
     res = pil.pil(c_file, unit.name, rec.x, tmp_path / "pil", r=rec.r, meas=True)

@@ -23,9 +23,9 @@ def texts(tmp_path_factory: pytest.TempPathFactory) -> dict[float, str]:
     need(QEMU, newlib=True)
     host_cc()
     tmp = tmp_path_factory.mktemp("report")
-    reports = [measure(SEA, s, tmp / s) for s in SCALARS]
-    costs = [meas_cost.measure_meas(SEA, s, tmp / f"meas_{s}") for s in SCALARS]  # sea.yaml has sensors:
     model = load_model(SEA)
+    reports = [measure(model, s, tmp / s) for s in SCALARS]
+    costs = [meas_cost.measure_meas(model, s, tmp / f"meas_{s}") for s in SCALARS]  # sea.yaml has sensors:
     return {clock: render_markdown(model.name, str(SEA), reports, clock, model.controller.rate_hz,
                                    model.codegen.scalar.value, costs)
             for clock in (DEFAULT_CLOCK_MHZ, CLOCK)}
