@@ -69,12 +69,6 @@ def generate_system(model: Model, scalar: str, out_dir: Path, estimator: bool = 
     return Generated(emission, Path(out_dir) / emission.c_file)
 
 
-def generate_c(model: Model, scalar: str, out_dir: Path) -> tuple[Model, CUnit, Path]:
-    """:func:`generate_system` as (model as emitted, unit, .c path)."""
-    g = generate_system(model, scalar, out_dir)
-    return g.model, g.unit, g.c_file
-
-
 @dataclass(frozen=True)
 class Recording:
     """A host closed loop: what the C was given and what it returned, per tick."""

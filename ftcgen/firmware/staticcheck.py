@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Sequence
 
 from ftcgen.codegen.resources import misra_doc
+from ftcgen.codegen.writer import write_scratch
 from ftcgen.firmware.toolchain import run
 
 MISRA_DOC = misra_doc()
@@ -163,12 +164,11 @@ def analyse(sources: Sequence[Path], include_dirs: Sequence[Path] = (), *,
         copies, probe_line = [], {}
         for i, (src, text) in enumerate(zip(sources, texts)):
             copy = Path(tmp) / str(i) / src.name
-            copy.parent.mkdir()
             if probe:
                 text = text.rstrip("\n") + "\n"
                 probe_line[str(copy)] = (text.count("\n") + 1, str(src))
                 text += _probe(src.stem)
-            copy.write_text(text, encoding="utf-8")
+            write_scratch(copy.parent, {copy.name: text})  # emitted C, copied: through the one writer
             copies.append(copy)
         cmd = ["cppcheck", *CPPCHECK_FLAGS, f"--template={TEMPLATE}", *(f"-D{d}" for d in defines),
                *(f"-I{d}" for d in dirs), *map(str, copies)]
