@@ -12,7 +12,9 @@ on first use, so that ``import ftcgen.codegen.render`` stays free of SymPy.
 
 from __future__ import annotations
 
-from typing import Any
+TYPE_CHECKING = False  # typing costs ~30 ms at start-up, in which a signal would still be Python's (ftcgen.entry)
+if TYPE_CHECKING:
+    from typing import Any
 
 from ftcgen.version import __version__
 

@@ -450,7 +450,8 @@ _SIGNAL_EXITS = {128 + signal.SIGINT, 128 + signal.SIGTERM}
 
 
 def _interrupted(exc: KeyboardInterrupt, run: _Run) -> tuple[int, list[str]]:
-    signum = exc.signum if isinstance(exc, Interrupted) else signal.SIGINT
+    # Interrupted, or entry.EarlyInterrupt when a signal lands while these handlers are being installed
+    signum = exc.signum if isinstance(exc, Interrupted) else getattr(exc, "signum", signal.SIGINT)
     return 128 + signum, [_interrupted_line(run, signum)]
 
 

@@ -8,6 +8,7 @@ The exit codes and their lines are the ones docs/cli.md promises.
 
 from __future__ import annotations
 
+import ast
 import os
 import re
 import shutil
@@ -335,8 +336,54 @@ def test_signals_in_a_sweep_keep_what_finished_or_nothing(delay: float, gap: flo
         assert rows == [], rows
 
 
+def _frames_of_ftcgen(err: str) -> list[str]:
+    """Files of ftcgen in a traceback, but for the package's own ``__init__`` (and its version), which
+    ``python -m`` imports before any entry point can run."""
+    files = re.findall(r'File "([^"]+)"', err)
+    return [f for f in files if "/ftcgen/" in f and Path(f).name not in ("__init__.py", "version.py")]
+
+
+@pytest.mark.parametrize("start", ["spawn", "entry"])
+@pytest.mark.parametrize("delay", [0.0, 0.01, 0.03, 0.1])
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_at_start_up_is_the_line_or_the_interpreters_default_never_ftcgens_traceback(
+        start: str, delay: float, sig: int) -> None:
+    """``delay`` s after the spawn, or after ftcgen.entry installed its handlers (the first thing it does).
+
+    From the entry point on, a signal is exit 128 + its number with one line (it used to be
+    a traceback or a silent death during the tenth of a second of importing the command line).
+    Before it, in the interpreter's own start-up (site, runpy), Python's default action is
+    all there can be: killed by the signal, or for SIGINT Python's KeyboardInterrupt, never
+    in a module of ftcgen (docs/cli.md, "Signals").
+    """
+    child = _child(["check", str(SEA)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=_env())
+    if start == "entry":
+        _handlers_installed(child.pid)
+    time.sleep(delay)
+    child.send_signal(sig)
+    _, stderr = child.communicate(timeout=300)
+    err, name = stderr.decode(), _SIGNAL_NAMES[sig]
+    assert not _frames_of_ftcgen(err), err
+    if child.returncode == 128 + sig:
+        assert err.splitlines() in ([f"ftcgen: interrupted ({name})"], [f"{SEA}: interrupted ({name})"]), err
+        return
+    assert start == "spawn", (child.returncode, err)  # ftcgen's handlers were in place: it must have said so
+    if sig == signal.SIGTERM:
+        assert child.returncode == -sig and err == "", (child.returncode, err)
+    else:  # Python's KeyboardInterrupt during site or runpy (exit 1 when site's import fails), or killed
+        assert child.returncode in (-sig, 1) and (err == "" or err.rstrip().endswith("KeyboardInterrupt")), err
+
+
+def test_the_entry_point_imports_nothing_before_its_handlers() -> None:
+    """The handlers come before anything slow: importing ftcgen.entry loads the package, its version and itself."""
+    code = "import sys; before = set(sys.modules); import ftcgen.entry; print(sorted(set(sys.modules) - before))"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=_env())
+    assert done.returncode == 0, done.stderr
+    assert set(ast.literal_eval(done.stdout)) <= {"__future__", "ftcgen", "ftcgen.version", "ftcgen.entry", "_signal"}, done.stdout
+
+
 def test_a_montecarlo_stopped_by_two_signals_says_so_once() -> None:
-    """SIGINT, then SIGTERM while the finished runs are written: exit 130 with the one line (there was none)."""
+    """SIGINT, then SIGTERM 0.3 s later: the first decides, wherever it lands (exit 130, SIGINT's one line)."""
     with tempfile.TemporaryDirectory() as tmp:
         model, csv = Path(tmp, "di.yaml"), Path(tmp, "r.csv")
         model.write_text(DEGREES, encoding="utf-8")
@@ -351,11 +398,74 @@ def test_a_montecarlo_stopped_by_two_signals_says_so_once() -> None:
         stdout, stderr = child.communicate(timeout=300)
     err = stderr.decode()
     _no_traceback(err)
-    # 130 with SIGINT's line; 143 with SIGTERM's when the SIGINT fell in the Dask cluster's start-up, which
-    # swallows it (a known gap, in the stop's note). Either way the code and the one line agree.
-    assert child.returncode in (130, 143), (child.returncode, err)
-    name = {130: "SIGINT", 143: "SIGTERM"}[child.returncode]
-    assert err.splitlines()[-1] == f"{model}: interrupted ({name})", err
+    assert child.returncode == 130, (child.returncode, err)
+    assert _said(err) == [f"{model}: interrupted (SIGINT)"], err
+
+
+def _said(err: str) -> list[str]:
+    """The lines of stderr without the progress bar's frames (tqdm redraws its line with carriage returns)."""
+    lines = [part.split("\r")[-1] for part in err.split("\n")]
+    return [line for line in lines if line.strip() and not re.match(r"\s*runs:\s+\d+%\|", line)]
+
+
+def _children(pid: int) -> list[int]:
+    found = []
+    for task in Path(f"/proc/{pid}/task").glob("*"):
+        try:
+            found += [int(k) for k in (task / "children").read_text().split()]
+        except OSError:  # the thread has ended
+            pass
+    return found
+
+
+def _cluster_starting(child: subprocess.Popen[bytes], timeout: float = 240.0) -> None:
+    """Wait until ``child`` begins to start its Dask LocalCluster.
+
+    Its first child process is multiprocessing's resource tracker, which ftcgen starts as
+    the first step of the cluster's start-up (the worker processes follow).
+    """
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        assert child.poll() is None, "exited before starting the cluster"
+        for pid in _children(child.pid):
+            try:
+                if b"resource_tracker" in Path(f"/proc/{pid}/cmdline").read_bytes():
+                    return
+            except OSError:
+                pass
+        time.sleep(0.01)
+    raise AssertionError("the Dask cluster never started")
+
+
+MC_ARGV = ["--samples", "4000", "--workers", "1", "--vary", "controller.tau=uniform(-0.1, 0)"]
+
+
+@pytest.mark.parametrize("command, delay", [("montecarlo", 0.0), ("montecarlo", 0.4), ("montecarlo", 1.5),
+                                            ("montecarlo", 3.0), ("sweep", 0.2)])
+def test_a_signal_during_the_dask_clusters_start_up_decides_the_outcome(command: str, delay: float) -> None:
+    """SIGINT at ``delay`` s into the LocalCluster's start-up (worker spawn, connect, compile, the runs),
+    SIGTERM 0.3 s later: exit 130 with SIGINT's line alone. It used to be ignored while the
+    cluster started (so that the workers inherited the ignore), and SIGTERM decided."""
+    with tempfile.TemporaryDirectory() as tmp:
+        model, csv = Path(tmp, "di.yaml"), Path(tmp, "r.csv")
+        model.write_text(DEGREES, encoding="utf-8")
+        argv = [*MC_ARGV, "--out", str(csv)] if command == "montecarlo" else \
+            ["--grid", "controller.tau=-0.1:0:0.001", "--scheduler", "local", "--jobs", "1", "--out", str(csv)]
+        child = _child([command, str(model), *argv], stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=_env())
+        _cluster_starting(child)
+        time.sleep(delay)
+        child.send_signal(signal.SIGINT)
+        time.sleep(0.3)
+        child.send_signal(signal.SIGTERM)
+        stdout, stderr = child.communicate(timeout=120)
+        left = set(os.listdir(tmp))
+        rows = csv.read_text().splitlines() if csv.exists() else []
+    err = stderr.decode()
+    _no_traceback(err)
+    assert child.returncode == 130, (delay, child.returncode, err)
+    assert _said(err) == [f"{model}: interrupted (SIGINT)"], err
+    assert left <= {"di.yaml", "r.csv"}, left  # no temporary file
+    assert len({row.count(",") for row in rows}) <= 1, rows  # the CSV, if any, is whole: the runs that finished
 
 
 @pytest.mark.parametrize("backend", ["nope", "TkAgg", "qtagg"])

@@ -157,7 +157,7 @@ def _client(stack: ExitStack, scheduler: str, workers: int) -> tuple[Any, str, i
         scratch = stack.enter_context(scratch_directory())  # removed after the cluster has closed
         # the scheduler (in this process) puts its own dask-scratch-space/ under temporary-directory
         stack.enter_context(dask.config.set({"temporary-directory": str(scratch)}))
-        with _sigint_ignored():  # inherited by the worker processes: Ctrl-C is the client's to handle
+        with _sigint_held():  # inherited by the worker processes: Ctrl-C is the client's to handle
             cluster = stack.enter_context(LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                                        dashboard_address=":0", silence_logs=logging.CRITICAL,
                                                        local_directory=str(scratch)))
@@ -207,17 +207,39 @@ def _quiet_teardown(quiet: bool = False) -> None:
 
 
 @contextmanager
-def _sigint_ignored() -> Iterator[None]:
-    """SIGINT ignored inside (a process started meanwhile keeps ignoring it: Python leaves an ignored SIGINT be)."""
+def _sigint_held() -> Iterator[None]:
+    """SIGINT blocked in this thread inside; a SIGINT sent meanwhile stays pending and is handled after.
+
+    Threads started inside (the cluster's event loop, which spawns the worker processes)
+    inherit the blocked mask, and so do the workers (a mask survives fork and exec, and
+    Python does not unblock it): a Ctrl-C to the whole process group is the client's to
+    handle, never a worker's traceback. Ignoring SIGINT instead (SIG_IGN) would do the same
+    for the workers but discard a SIGINT sent to us then: the run went on, and a later
+    signal decided the outcome.
+    """
     try:
-        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    except ValueError:  # not the main thread
+        previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    except (AttributeError, OSError):  # no POSIX signal masks here
         yield
         return
     try:
+        _start_resource_tracker()
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)  # a pending SIGINT reaches the handler now
+
+
+def _start_resource_tracker() -> None:
+    """multiprocessing's resource tracker, started now, in this thread, with SIGINT blocked again after.
+
+    Started on first need, it unblocks SIGINT in the thread that starts it (it blocks it
+    around its own spawn, then unblocks rather than restores): in the cluster's event-loop
+    thread that undid the block for every worker process spawned after.
+    """
+    from multiprocessing import resource_tracker
+
+    resource_tracker.ensure_running()
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
 
 
 def check_scheduler(scheduler: str, reach: bool = False) -> None:
@@ -267,9 +289,11 @@ def run_distributed(source: BatchSource, config: SimConfig, model: Model, runs: 
             else:
                 count = max(1, sum(w.get("nthreads", 1) for w in client.scheduler_info().get("workers", {}).values()))
                 engine = f"dask scheduler {client.scheduler.address}, {count} worker thread(s)"
-            _warm_all(client)(warm, source)  # every worker compiles now (timed as start-up, not as runs)
+            if stop.signum is None:  # a signal during the start-up: straight to the shutdown, nothing run
+                _warm_all(client)(warm, source)  # every worker compiles now (timed as start-up, not as runs)
             chunks = _chunks(runs, chunk_size(runs, count, steps, chunk))
-            results = _dask_results(client, source, config, model, rows, exact_all, chunks)
+            results = _dask_results(client, source, config, model, rows, exact_all, chunks) \
+                if stop.signum is None else _no_results()
         startup = time.perf_counter() - start
         bar = progress_bar(runs, progress, what="runs")
         finished = 0
@@ -352,6 +376,10 @@ def _dask_results(client: Any, source: BatchSource, config: SimConfig, model: Mo
     finally:
         client.cancel(futures, force=True)
         client.cancel([src, mdl], force=True)
+
+
+def _no_results() -> Generator[tuple[int, NDArray[np.float64]] | None, None, None]:
+    yield from ()
 
 
 def _pool_results(stack: ExitStack, source: BatchSource, config: SimConfig, model: Model, rows: RowSource,
