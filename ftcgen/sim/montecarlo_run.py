@@ -43,8 +43,8 @@ from ftcgen.codegen.writer import SignalRecord, signals_to
 from ftcgen.errors import InputError, shown
 from ftcgen.model import Model
 from ftcgen.sim.batch import Batch, BatchSource, Cases, SimConfig, compile_batch, make_cases
-from ftcgen.sim.parallel import (CONNECT_S, WORKERS_S, cap_workers, check_address, reach_scheduler,
-                                 scratch_directory, usable_cores)
+from ftcgen.sim.parallel import (CLOSE_S, CONNECT_S, WORKERS_S, SchedulerWatch, cap_workers, check_address,
+                                 reach_scheduler, scratch_directory, usable_cores)
 from ftcgen.sim.progress import advance, bar as progress_bar
 
 STEPS_PER_CHUNK = 20_000_000  # RK4 steps (runs x ticks x substeps) a chunk aims at: about a second of C
@@ -146,8 +146,9 @@ def have_dask() -> bool:
     return True
 
 
-def _client(stack: ExitStack, scheduler: str, workers: int) -> tuple[Any, str, int]:
-    """A dask Client (and its LocalCluster) entered on ``stack``; the engine's name and worker count."""
+def _client(stack: ExitStack, scheduler: str, workers: int) -> tuple[Any, str, int, SchedulerWatch | None]:
+    """A dask Client (and its LocalCluster) entered on ``stack``; the engine's name, worker count and,
+    for a remote scheduler, the watch of its answers."""
     from distributed import Client, LocalCluster
 
     stack.callback(_quiet_teardown)  # runs last: after the client and the cluster are closed
@@ -163,17 +164,30 @@ def _client(stack: ExitStack, scheduler: str, workers: int) -> tuple[Any, str, i
                                                        local_directory=str(scratch)))
         client = stack.enter_context(Client(cluster))
         stack.callback(_quiet_teardown, True)  # runs first
-        return client, f"dask LocalCluster, {workers} worker process(es)", workers
+        return client, f"dask LocalCluster, {workers} worker process(es)", workers, None
     identity = reach_scheduler(scheduler)  # bounded: Client() itself waits on a silent server forever
+    watch = stack.enter_context(SchedulerWatch(scheduler))  # closed last: the client's close is watched too
     try:
-        client = stack.enter_context(Client(scheduler, timeout=f"{CONNECT_S:g}s"))
+        client = Client(scheduler, timeout=f"{CONNECT_S:g}s")
     except (OSError, TimeoutError) as exc:
         raise InputError("--scheduler", f"cannot connect to {shown(scheduler)}: {exc}") from None
+    stack.callback(_close_client, client, watch)
     stack.callback(_quiet_teardown, True)
     if not identity.get("n_workers"):
         _wait_for_workers(client, scheduler)
     count = max(1, sum(w.get("nthreads", 1) for w in client.scheduler_info().get("workers", {}).values()))
-    return client, f"dask scheduler {scheduler}, {count} worker thread(s)", count
+    return client, f"dask scheduler {scheduler}, {count} worker thread(s)", count, watch
+
+
+def _close_client(client: Any, watch: SchedulerWatch) -> None:
+    """Close the client; of a scheduler that stopped answering, within CLOSE_S and whatever happens."""
+    if not watch.silent:
+        client.close()
+        return
+    try:
+        client.close(timeout=CLOSE_S)
+    except Exception:  # it did not answer: that is already the run's one line
+        pass
 
 
 def _wait_for_workers(client: Any, scheduler: str) -> None:
@@ -284,15 +298,11 @@ def run_distributed(source: BatchSource, config: SimConfig, model: Model, runs: 
             chunks = _chunks(runs, chunk_size(runs, count, steps, chunk))
             results = _pool_results(stack, source, config, model, rows, exact_all, chunks, workers)
         else:
-            if client is None:
-                client, engine, count = _client(stack, scheduler, workers)
-            else:
-                count = max(1, sum(w.get("nthreads", 1) for w in client.scheduler_info().get("workers", {}).values()))
-                engine = f"dask scheduler {client.scheduler.address}, {count} worker thread(s)"
+            client, engine, count, watch = _dask_engine(stack, client, scheduler, workers)
             if stop.signum is None:  # a signal during the start-up: straight to the shutdown, nothing run
                 _warm_all(client)(warm, source)  # every worker compiles now (timed as start-up, not as runs)
             chunks = _chunks(runs, chunk_size(runs, count, steps, chunk))
-            results = _dask_results(client, source, config, model, rows, exact_all, chunks) \
+            results = _dask_results(client, source, config, model, rows, exact_all, chunks, watch) \
                 if stop.signum is None else _no_results()
         startup = time.perf_counter() - start
         bar = progress_bar(runs, progress, what="runs")
@@ -320,6 +330,14 @@ def run_distributed(source: BatchSource, config: SimConfig, model: Model, runs: 
     return Outcome(metrics, done, stop.signum is not None, stop.signum, seconds, startup, engine, count)
 
 
+def _dask_engine(stack: ExitStack, client: Any, scheduler: str, workers: int) -> tuple[Any, str, int, SchedulerWatch | None]:
+    """``_client``'s, or for a given client (not ours to watch or close) its engine's name and worker threads."""
+    if client is None:
+        return _client(stack, scheduler, workers)
+    count = max(1, sum(w.get("nthreads", 1) for w in client.scheduler_info().get("workers", {}).values()))
+    return client, f"dask scheduler {client.scheduler.address}, {count} worker thread(s)", count, None
+
+
 def _worker_count(workers: int | None, local: bool, option: str) -> int:
     """Local worker processes: the usable cores by default, else ``workers`` capped (``parallel.cap_workers``).
 
@@ -340,6 +358,8 @@ def _warm_all(client: Any) -> Callable[..., Any]:
     def run(fn: Callable[..., Any], *args: Any) -> Any:
         try:
             return client.run(fn, *args)
+        except InputError:  # the scheduler stopped answering (SchedulerWatch)
+            raise
         except Exception as exc:  # raised on a worker, re-raised here by dask
             first = (str(exc).strip().splitlines() or [""])[0]
             raise InputError("--scheduler", f"a worker could not build the batch module "
@@ -352,9 +372,10 @@ def _chunks(runs: int, size: int) -> list[tuple[int, int]]:
 
 
 def _dask_results(client: Any, source: BatchSource, config: SimConfig, model: Model, rows: RowSource,
-                  exact_all: bool, chunks: list[tuple[int, int]]) -> Generator[tuple[int, NDArray[np.float64]] | None, None, None]:
+                  exact_all: bool, chunks: list[tuple[int, int]],
+                  watch: SchedulerWatch | None = None) -> Generator[tuple[int, NDArray[np.float64]] | None, None, None]:
     """Submit every chunk, yield (first run, metrics) as they complete (None: none within POLL_S);
-    closing cancels the rest."""
+    closing cancels the rest (unless ``watch`` found the scheduler silent: it would not answer)."""
     from distributed import as_completed
 
     src, mdl = client.scatter([source, model], broadcast=True, hash=False)
@@ -366,6 +387,8 @@ def _dask_results(client: Any, source: BatchSource, config: SimConfig, model: Mo
     pending = as_completed(futures)
     try:
         while not pending.is_empty():
+            if watch is not None:
+                watch.check()
             if not pending.has_ready():
                 time.sleep(POLL_S)
                 yield None
@@ -374,8 +397,9 @@ def _dask_results(client: Any, source: BatchSource, config: SimConfig, model: Mo
                 yield future.result()
                 future.release()
     finally:
-        client.cancel(futures, force=True)
-        client.cancel([src, mdl], force=True)
+        if watch is None or not watch.silent:
+            client.cancel(futures, force=True)
+            client.cancel([src, mdl], force=True)
 
 
 def _no_results() -> Generator[tuple[int, NDArray[np.float64]] | None, None, None]:

@@ -9,7 +9,11 @@ A remote scheduler is reached with a deadline on the whole exchange (TCP connect
 handshake, one ``identity`` request), because Dask's own connect waits for the
 handshake without a timeout: a server that accepts and never answers would hang the run,
 one that answers garbage raises whatever its bytes decode to (a 3 EiB frame length is a
-MemoryError). Either is bad input at ``--scheduler``.
+MemoryError). Either is bad input at ``--scheduler``. After that first answer, every wait
+on the scheduler (the client's start, compiling on the workers, the runs, gathering,
+cancelling, closing) is watched by :class:`SchedulerWatch`: a scheduler that stops
+answering, or trickles, is bad input too, within :data:`SILENT_S` + :data:`PROBE_S` +
+:data:`PROBE_TIMEOUT_S` + :data:`CLOSE_S` seconds of its last answer.
 """
 
 from __future__ import annotations
@@ -19,8 +23,12 @@ import ipaddress
 import os
 import re
 import shutil
+import signal
 import sys
 import tempfile
+import threading
+import time
+from types import FrameType, TracebackType
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Iterator
@@ -30,6 +38,10 @@ from ftcgen.errors import InputError, shown
 WORKER_BYTES = 256 * 2**20
 CONNECT_S = 10.0  # connect + handshake + identity of a remote scheduler, in all
 WORKERS_S = 15.0  # how long a scheduler without workers is given for one to join
+PROBE_S = 2.0  # pause between two identity requests of the watch
+PROBE_TIMEOUT_S = 5.0  # one identity request: connect, handshake, reply
+SILENT_S = 20.0  # no answer for this long: the scheduler has stopped answering
+CLOSE_S = 2.0  # closing the client of a scheduler that has stopped answering
 ADDRESS_FORM = "expected local or tcp://HOST:PORT"
 _LABEL = re.compile(r"[A-Za-z0-9](?:[A-Za-z0-9-]{0,61}[A-Za-z0-9])?")
 
@@ -159,6 +171,81 @@ async def _identity(address: str, timeout: float) -> Any:
         return await comm.read()
     finally:
         comm.abort()
+
+
+class SchedulerWatch:
+    """While a run uses a remote scheduler: is it still answering? Bad input at ``option`` when not.
+
+    A thread asks the scheduler for its identity over a connection of its own every
+    :data:`PROBE_S` s, each request due within :data:`PROBE_TIMEOUT_S` s. A scheduler
+    only routes messages, so a healthy one answers within milliseconds however long its
+    workers compute: a slow run is never cut. When no answer has come for :data:`SILENT_S`
+    s, :attr:`silent` is set and the main thread, wherever it waits on the scheduler (Dask
+    gives most of those waits no deadline), is interrupted by a SIGALRM whose handler
+    raises the one line (:meth:`raise_silent`). Callers then skip what would ask the
+    scheduler again (cancelling) and close the client within :data:`CLOSE_S` s.
+    """
+
+    def __init__(self, address: str, option: str = "--scheduler", silent_s: float = SILENT_S) -> None:
+        self.address, self.option, self.silent_s = address, option, silent_s
+        self.silent = False
+        self._stop = threading.Event()
+        self._main = threading.main_thread().ident
+        self._thread = threading.Thread(target=self._watch, name="ftcgen scheduler watch", daemon=True)
+        self._previous: Any = None
+        self._alarm = False  # SIGALRM is ours: the main thread can be interrupted
+
+    def __enter__(self) -> "SchedulerWatch":
+        if threading.current_thread() is threading.main_thread():  # else: only polled (``check``)
+            self._previous = signal.signal(signal.SIGALRM, self._on_alarm)
+            self._alarm = True
+        self._thread.start()
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self._stop.set()
+        self._thread.join(PROBE_TIMEOUT_S + 1.0)
+        if self._alarm:
+            signal.signal(signal.SIGALRM, self._previous)
+
+    def check(self) -> None:
+        """Raise the one line if the scheduler has stopped answering (for loops that poll)."""
+        if self.silent:
+            self.raise_silent()
+
+    def raise_silent(self) -> None:
+        raise InputError(self.option, f"{shown(self.address)} stopped answering (no reply to a request of "
+                                      f"its identity for {self.silent_s:g} s)")
+
+    def _on_alarm(self, signum: int, frame: FrameType | None) -> None:
+        if self.silent and not self._stop.is_set():
+            self._stop.set()  # once: the clean-up that follows must not be interrupted again
+            self.raise_silent()
+
+    def _watch(self) -> None:
+        loop = asyncio.new_event_loop()
+        last = time.monotonic()  # the answer of reach_scheduler, just before
+        try:
+            while not self._stop.wait(PROBE_S):
+                if _answers(loop, self.address):
+                    last = time.monotonic()
+                elif time.monotonic() - last > self.silent_s and not self._stop.is_set():
+                    self.silent = True
+                    if self._alarm and self._main is not None:
+                        signal.pthread_kill(self._main, signal.SIGALRM)
+                    return
+        finally:
+            _close(loop)
+
+
+def _answers(loop: asyncio.AbstractEventLoop, address: str) -> bool:
+    """Whether the scheduler answered one identity request within PROBE_TIMEOUT_S."""
+    try:
+        reply = loop.run_until_complete(asyncio.wait_for(_identity(address, PROBE_TIMEOUT_S), PROBE_TIMEOUT_S))
+    except Exception:  # refused, timed out, garbage: not an answer
+        return False
+    return isinstance(reply, dict) and reply.get("type") == "Scheduler"
 
 
 def _close(loop: asyncio.AbstractEventLoop) -> None:

@@ -325,3 +325,151 @@ def test_an_affinity_mask_of_one_core_caps_jobs_to_one() -> None:
     lines = [line for line in proc.stderr.splitlines() if line.startswith("ftcgen: --jobs")]
     assert lines == ["ftcgen: --jobs 2: using 1 worker process(es) (1 usable CPU core(s))"]
     assert "1 job(s)" in proc.stderr
+
+
+# ------------------------------------------------------------------ a scheduler that stops answering later
+
+DI = """name: di
+states: [x1, x2]
+input: u
+dynamics: {x1: x2, x2: u}
+reference: 0.5*sin(2*t)
+controller: {poles: [-5, -5], tau: -0.1, ell: 4, rate_hz: 1000, u_limits: [-1000, 1000]}
+simulation: {duration: 0.2}
+"""
+
+
+class Freezing:
+    """A TCP proxy in front of a real scheduler: from the ``after``-th connection on (+ ``delay`` s)
+    it stops forwarding anything ("stall") or passes the scheduler's bytes one a second ("trickle").
+
+    The handshake and the identity request of the first connections are the real scheduler's,
+    so ftcgen's check before the run passes and the failure comes after it.
+    """
+
+    def __init__(self, target: str, mode: str, after: int, delay: float) -> None:
+        import asyncio
+
+        host, _, port = target[len("tcp://"):].rpartition(":")
+        self.target, self.mode, self.after, self.delay = (host, int(port)), mode, after, delay
+        self.connections = 0
+        self.frozen_at: float | None = None
+        self.loop = asyncio.new_event_loop()
+        ready = threading.Event()
+
+        def run() -> None:
+            asyncio.set_event_loop(self.loop)
+            server = self.loop.run_until_complete(asyncio.start_server(self._handle, "127.0.0.1", 0))
+            self.address = f"tcp://127.0.0.1:{server.sockets[0].getsockname()[1]}"
+            ready.set()
+            self.loop.run_forever()
+
+        threading.Thread(target=run, daemon=True).start()
+        assert ready.wait(10)
+
+    def _freeze(self) -> None:
+        if self.frozen_at is None:
+            self.frozen_at = time.monotonic()
+
+    async def _handle(self, reader: object, writer: object) -> None:
+        import asyncio
+
+        self.connections += 1
+        if self.connections >= self.after:
+            self.loop.call_later(self.delay, self._freeze)
+        with contextlib.suppress(OSError):
+            up_reader, up_writer = await asyncio.open_connection(*self.target)
+            await asyncio.gather(self._pump(reader, up_writer, False), self._pump(up_reader, writer, True),
+                                 return_exceptions=True)
+
+    async def _pump(self, source: object, sink: object, down: bool) -> None:
+        import asyncio
+
+        while data := await source.read(65536):  # type: ignore[attr-defined]
+            if self.frozen_at is not None and self.mode == "stall":
+                await asyncio.sleep(3600)
+            step = 1 if self.frozen_at is not None and down else len(data)
+            for k in range(0, len(data), step):
+                sink.write(data[k:k + step])  # type: ignore[attr-defined]
+                await sink.drain()  # type: ignore[attr-defined]
+                if step == 1:
+                    await asyncio.sleep(1.0)
+
+    def close(self) -> None:
+        import asyncio
+
+        async def shut() -> None:  # cancel the held connections first: no "Task was destroyed" at exit
+            tasks = [t for t in asyncio.all_tasks() if t is not asyncio.current_task()]
+            for task in tasks:
+                task.cancel()
+            await asyncio.gather(*tasks, return_exceptions=True)
+
+        asyncio.run_coroutine_threadsafe(shut(), self.loop).result(10)
+        self.loop.call_soon_threadsafe(self.loop.stop)
+
+
+@pytest.fixture(scope="module")
+def real_scheduler() -> Iterator[str]:
+    """A real scheduler with one worker thread in this process, on TCP."""
+    import logging
+
+    cluster = distributed.LocalCluster(n_workers=1, processes=False, threads_per_worker=1, protocol="tcp",
+                                       host="127.0.0.1", dashboard_address=":0", silence_logs=logging.CRITICAL)
+    try:
+        yield cluster.scheduler_address
+    finally:
+        cluster.close()
+
+
+def _lines(err: str) -> list[str]:
+    """stderr without the progress bar's frames."""
+    lines = [part.split("\r")[-1] for part in err.split("\n")]
+    return [line for line in lines if line.strip() and not line.lstrip().startswith("runs:")]
+
+
+@pytest.mark.parametrize("command, mode, after, delay", [
+    ("montecarlo", "stall", 5, 0.0),  # during the client's start (its connect waits for the handshake forever)
+    ("montecarlo", "stall", 3, 1.0),  # later: compiling on the workers, scattering, the runs
+    ("montecarlo", "trickle", 5, 0.0),
+    ("sweep", "stall", 5, 0.0),
+    ("sweep", "trickle", 3, 1.0),
+])
+def test_a_scheduler_that_stops_answering_after_the_check_is_exit_2_within_30_s(
+        command: str, mode: str, after: int, delay: float, real_scheduler: str, tmp_path: Path) -> None:
+    model = tmp_path / "di.yaml"
+    model.write_text(DI, encoding="utf-8")
+    proxy = Freezing(real_scheduler, mode, after, delay)
+    try:
+        # seconds of runs (the worker may have the batch module built already): the freeze comes first
+        argv = ["montecarlo", str(model), "--samples", "4000", "--vary", VARY] if command == "montecarlo" else \
+            ["sweep", str(model), "--grid", "controller.tau=-0.1:0:0.0005", "--grid", "controller.ell=2:20:2"]
+        argv += ["--set", "simulation.duration=2"]
+        proc = subprocess.run([sys.executable, "-m", "ftcgen", *argv, "--scheduler", proxy.address],
+                              capture_output=True, text=True, timeout=240)
+        ended = time.monotonic()
+    finally:
+        proxy.close()
+    assert proxy.frozen_at is not None, "the run ended before the scheduler stopped answering"
+    lines = _lines(proc.stderr)
+    assert proc.returncode == 2 and len(lines) == 1, (proc.returncode, proc.stderr)
+    assert "--scheduler" in lines[0] and proxy.address in lines[0], lines[0]
+    assert "stopped answering" in lines[0] or "did not answer" in lines[0], lines[0]
+    assert ended - proxy.frozen_at < BOUND_S + 5, ended - proxy.frozen_at  # the promise, and a margin for a busy machine
+
+
+def test_the_watch_interrupts_a_wait_on_a_silent_scheduler_and_leaves_a_healthy_one_alone(real_scheduler: str) -> None:
+    with parallel.SchedulerWatch(real_scheduler, silent_s=1.0) as watch:
+        time.sleep(3 * parallel.PROBE_S)  # several probes, each answered
+        watch.check()
+    assert not watch.silent
+    proxy = Freezing(real_scheduler, "stall", 1, 0.0)
+    try:
+        start = time.monotonic()
+        with pytest.raises(InputError, match="stopped answering") as info:
+            with parallel.SchedulerWatch(proxy.address, silent_s=1.0):
+                time.sleep(60)  # a wait with no deadline of its own, in the main thread: the watch ends it
+        elapsed = time.monotonic() - start
+    finally:
+        proxy.close()
+    assert info.value.path == "--scheduler"
+    assert elapsed < 1.0 + parallel.PROBE_S + parallel.PROBE_TIMEOUT_S + 2, elapsed
