@@ -408,7 +408,8 @@ def _no_results() -> Generator[tuple[int, NDArray[np.float64]] | None, None, Non
 
 def _pool_results(stack: ExitStack, source: BatchSource, config: SimConfig, model: Model, rows: RowSource,
                   exact_all: bool, chunks: list[tuple[int, int]], workers: int) -> Generator[tuple[int, NDArray[np.float64]] | None, None, None]:
-    pool = multiprocessing.get_context("spawn").Pool(workers, initializer=_pool_init, initargs=(source,))
+    with _sigint_held():  # the workers start with SIGINT blocked, not only once _pool_init has run
+        pool = multiprocessing.get_context("spawn").Pool(workers, initializer=_pool_init, initargs=(source,))
     stack.callback(pool.terminate)
     tasks = ((source, config, model, a, rows(a, b), exact_all) for a, b in chunks)
     results = pool.imap_unordered(_pool_task, tasks)
