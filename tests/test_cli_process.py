@@ -440,21 +440,30 @@ def _cluster_starting(child: subprocess.Popen[bytes], timeout: float = 240.0) ->
 MC_ARGV = ["--samples", "4000", "--workers", "1", "--vary", "controller.tau=uniform(-0.1, 0)"]
 
 
-@pytest.mark.parametrize("command, delay", [("montecarlo", 0.0), ("montecarlo", 0.4), ("montecarlo", 1.5),
-                                            ("montecarlo", 3.0), ("sweep", 0.2)])
-def test_a_signal_during_the_dask_clusters_start_up_decides_the_outcome(command: str, delay: float) -> None:
+@pytest.mark.parametrize("command, delay, group", [("montecarlo", 0.0, False), ("montecarlo", 0.4, False),
+                                                   ("montecarlo", 1.5, False), ("montecarlo", 3.0, False),
+                                                   ("sweep", 0.2, False), ("montecarlo", 0.4, True),
+                                                   ("montecarlo", 1.5, True)])
+def test_a_signal_during_the_dask_clusters_start_up_decides_the_outcome(command: str, delay: float,
+                                                                         group: bool) -> None:
     """SIGINT at ``delay`` s into the LocalCluster's start-up (worker spawn, connect, compile, the runs),
     SIGTERM 0.3 s later: exit 130 with SIGINT's line alone. It used to be ignored while the
-    cluster started (so that the workers inherited the ignore), and SIGTERM decided."""
+    cluster started (so that the workers inherited the ignore), and SIGTERM decided.
+    ``group``: the SIGINT goes to the whole process group, as a terminal's Ctrl-C does: the
+    worker processes, started meanwhile, must not answer it with tracebacks of their own."""
     with tempfile.TemporaryDirectory() as tmp:
         model, csv = Path(tmp, "di.yaml"), Path(tmp, "r.csv")
         model.write_text(DEGREES, encoding="utf-8")
         argv = [*MC_ARGV, "--out", str(csv)] if command == "montecarlo" else \
             ["--grid", "controller.tau=-0.1:0:0.001", "--scheduler", "local", "--jobs", "1", "--out", str(csv)]
-        child = _child([command, str(model), *argv], stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=_env())
+        child = _child([command, str(model), *argv], stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=_env(),
+                       start_new_session=group)
         _cluster_starting(child)
         time.sleep(delay)
-        child.send_signal(signal.SIGINT)
+        if group:
+            os.killpg(child.pid, signal.SIGINT)
+        else:
+            child.send_signal(signal.SIGINT)
         time.sleep(0.3)
         child.send_signal(signal.SIGTERM)
         stdout, stderr = child.communicate(timeout=120)
