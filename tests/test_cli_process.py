@@ -375,7 +375,10 @@ def test_a_signal_at_start_up_is_the_line_or_the_interpreters_default_never_ftcg
 
 
 def test_the_entry_point_imports_nothing_before_its_handlers() -> None:
-    """The handlers come before anything slow: importing ftcgen.entry loads the package, its version and itself."""
+    """The handlers come before anything slow: importing ftcgen.entry loads the package, its version and itself.
+    The console script and ``python -m ftcgen`` both start there."""
+    assert 'ftcgen = "ftcgen.entry:main"' in (ROOT / "pyproject.toml").read_text(encoding="utf-8")
+    assert "from ftcgen.entry import main" in (ROOT / "ftcgen" / "__main__.py").read_text(encoding="utf-8")
     code = "import sys; before = set(sys.modules); import ftcgen.entry; print(sorted(set(sys.modules) - before))"
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=_env())
     assert done.returncode == 0, done.stderr

@@ -13,7 +13,8 @@ retried), so the result is still complete and the same.
 ``scheduler="local"`` starts a ``LocalCluster`` of ``workers`` processes (one thread
 each, no more than the cores and the memory allow, its scratch space in a temporary
 directory removed after the run: ``parallel``); ``tcp://host:port`` connects to a running
-``dask scheduler``, under a deadline (``parallel.reach_scheduler``). Without dask
+``dask scheduler``, under a deadline (``parallel.reach_scheduler``), and every wait on it
+after is watched (``parallel.SchedulerWatch``: one that stops answering is exit 2). Without dask
 installed, ``local`` falls back to a ``multiprocessing`` pool running the same tasks
 (the same results), and says so once on stderr.
 """
