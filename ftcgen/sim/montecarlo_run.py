@@ -13,7 +13,8 @@ retried), so the result is still complete and the same.
 ``scheduler="local"`` starts a ``LocalCluster`` of ``workers`` processes (one thread
 each, no more than the cores and the memory allow, its scratch space in a temporary
 directory removed after the run: ``parallel``); ``tcp://host:port`` connects to a running
-``dask scheduler``, under a deadline (``parallel.reach_scheduler``). Without dask
+``dask scheduler``, under a deadline (``parallel.reach_scheduler``), and every wait on it
+after is watched (``parallel.SchedulerWatch``: one that stops answering is exit 2). Without dask
 installed, ``local`` falls back to a ``multiprocessing`` pool running the same tasks
 (the same results), and says so once on stderr.
 """
@@ -43,8 +44,8 @@ from ftcgen.codegen.writer import SignalRecord, signals_to
 from ftcgen.errors import InputError, shown
 from ftcgen.model import Model
 from ftcgen.sim.batch import Batch, BatchSource, Cases, SimConfig, compile_batch, make_cases
-from ftcgen.sim.parallel import (CONNECT_S, WORKERS_S, cap_workers, check_address, reach_scheduler,
-                                 scratch_directory, usable_cores)
+from ftcgen.sim.parallel import (CLOSE_S, CONNECT_S, WORKERS_S, SchedulerWatch, cap_workers, check_address,
+                                 reach_scheduler, scratch_directory, usable_cores)
 from ftcgen.sim.progress import advance, bar as progress_bar
 
 STEPS_PER_CHUNK = 20_000_000  # RK4 steps (runs x ticks x substeps) a chunk aims at: about a second of C
@@ -146,8 +147,9 @@ def have_dask() -> bool:
     return True
 
 
-def _client(stack: ExitStack, scheduler: str, workers: int) -> tuple[Any, str, int]:
-    """A dask Client (and its LocalCluster) entered on ``stack``; the engine's name and worker count."""
+def _client(stack: ExitStack, scheduler: str, workers: int) -> tuple[Any, str, int, SchedulerWatch | None]:
+    """A dask Client (and its LocalCluster) entered on ``stack``; the engine's name, worker count and,
+    for a remote scheduler, the watch of its answers."""
     from distributed import Client, LocalCluster
 
     stack.callback(_quiet_teardown)  # runs last: after the client and the cluster are closed
@@ -157,23 +159,36 @@ def _client(stack: ExitStack, scheduler: str, workers: int) -> tuple[Any, str, i
         scratch = stack.enter_context(scratch_directory())  # removed after the cluster has closed
         # the scheduler (in this process) puts its own dask-scratch-space/ under temporary-directory
         stack.enter_context(dask.config.set({"temporary-directory": str(scratch)}))
-        with _sigint_ignored():  # inherited by the worker processes: Ctrl-C is the client's to handle
+        with _sigint_held():  # inherited by the worker processes: Ctrl-C is the client's to handle
             cluster = stack.enter_context(LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                                        dashboard_address=":0", silence_logs=logging.CRITICAL,
                                                        local_directory=str(scratch)))
         client = stack.enter_context(Client(cluster))
         stack.callback(_quiet_teardown, True)  # runs first
-        return client, f"dask LocalCluster, {workers} worker process(es)", workers
+        return client, f"dask LocalCluster, {workers} worker process(es)", workers, None
     identity = reach_scheduler(scheduler)  # bounded: Client() itself waits on a silent server forever
+    watch = stack.enter_context(SchedulerWatch(scheduler))  # closed last: the client's close is watched too
     try:
-        client = stack.enter_context(Client(scheduler, timeout=f"{CONNECT_S:g}s"))
+        client = Client(scheduler, timeout=f"{CONNECT_S:g}s")
     except (OSError, TimeoutError) as exc:
         raise InputError("--scheduler", f"cannot connect to {shown(scheduler)}: {exc}") from None
+    stack.callback(_close_client, client, watch)
     stack.callback(_quiet_teardown, True)
     if not identity.get("n_workers"):
         _wait_for_workers(client, scheduler)
     count = max(1, sum(w.get("nthreads", 1) for w in client.scheduler_info().get("workers", {}).values()))
-    return client, f"dask scheduler {scheduler}, {count} worker thread(s)", count
+    return client, f"dask scheduler {scheduler}, {count} worker thread(s)", count, watch
+
+
+def _close_client(client: Any, watch: SchedulerWatch) -> None:
+    """Close the client; of a scheduler that stopped answering, within CLOSE_S and whatever happens."""
+    if not watch.silent:
+        client.close()
+        return
+    try:
+        client.close(timeout=CLOSE_S)
+    except Exception:  # it did not answer: that is already the run's one line
+        pass
 
 
 def _wait_for_workers(client: Any, scheduler: str) -> None:
@@ -207,17 +222,39 @@ def _quiet_teardown(quiet: bool = False) -> None:
 
 
 @contextmanager
-def _sigint_ignored() -> Iterator[None]:
-    """SIGINT ignored inside (a process started meanwhile keeps ignoring it: Python leaves an ignored SIGINT be)."""
+def _sigint_held() -> Iterator[None]:
+    """SIGINT blocked in this thread inside; a SIGINT sent meanwhile stays pending and is handled after.
+
+    Threads started inside (the cluster's event loop, which spawns the worker processes)
+    inherit the blocked mask, and so do the workers (a mask survives fork and exec, and
+    Python does not unblock it): a Ctrl-C to the whole process group is the client's to
+    handle, never a worker's traceback. Ignoring SIGINT instead (SIG_IGN) would do the same
+    for the workers but discard a SIGINT sent to us then: the run went on, and a later
+    signal decided the outcome.
+    """
     try:
-        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    except ValueError:  # not the main thread
+        previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    except (AttributeError, OSError):  # no POSIX signal masks here
         yield
         return
     try:
+        _start_resource_tracker()
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)  # a pending SIGINT reaches the handler now
+
+
+def _start_resource_tracker() -> None:
+    """multiprocessing's resource tracker, started now, in this thread, with SIGINT blocked again after.
+
+    Started on first need, it unblocks SIGINT in the thread that starts it (it blocks it
+    around its own spawn, then unblocks rather than restores): in the cluster's event-loop
+    thread that undid the block for every worker process spawned after.
+    """
+    from multiprocessing import resource_tracker
+
+    resource_tracker.ensure_running()
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
 
 
 def check_scheduler(scheduler: str, reach: bool = False) -> None:
@@ -262,14 +299,12 @@ def run_distributed(source: BatchSource, config: SimConfig, model: Model, runs: 
             chunks = _chunks(runs, chunk_size(runs, count, steps, chunk))
             results = _pool_results(stack, source, config, model, rows, exact_all, chunks, workers)
         else:
-            if client is None:
-                client, engine, count = _client(stack, scheduler, workers)
-            else:
-                count = max(1, sum(w.get("nthreads", 1) for w in client.scheduler_info().get("workers", {}).values()))
-                engine = f"dask scheduler {client.scheduler.address}, {count} worker thread(s)"
-            _warm_all(client)(warm, source)  # every worker compiles now (timed as start-up, not as runs)
+            client, engine, count, watch = _dask_engine(stack, client, scheduler, workers)
+            if stop.signum is None:  # a signal during the start-up: straight to the shutdown, nothing run
+                _warm_all(client)(warm, source)  # every worker compiles now (timed as start-up, not as runs)
             chunks = _chunks(runs, chunk_size(runs, count, steps, chunk))
-            results = _dask_results(client, source, config, model, rows, exact_all, chunks)
+            results = _dask_results(client, source, config, model, rows, exact_all, chunks, watch) \
+                if stop.signum is None else _no_results()
         startup = time.perf_counter() - start
         bar = progress_bar(runs, progress, what="runs")
         finished = 0
@@ -296,6 +331,14 @@ def run_distributed(source: BatchSource, config: SimConfig, model: Model, runs: 
     return Outcome(metrics, done, stop.signum is not None, stop.signum, seconds, startup, engine, count)
 
 
+def _dask_engine(stack: ExitStack, client: Any, scheduler: str, workers: int) -> tuple[Any, str, int, SchedulerWatch | None]:
+    """``_client``'s, or for a given client (not ours to watch or close) its engine's name and worker threads."""
+    if client is None:
+        return _client(stack, scheduler, workers)
+    count = max(1, sum(w.get("nthreads", 1) for w in client.scheduler_info().get("workers", {}).values()))
+    return client, f"dask scheduler {client.scheduler.address}, {count} worker thread(s)", count, None
+
+
 def _worker_count(workers: int | None, local: bool, option: str) -> int:
     """Local worker processes: the usable cores by default, else ``workers`` capped (``parallel.cap_workers``).
 
@@ -316,6 +359,8 @@ def _warm_all(client: Any) -> Callable[..., Any]:
     def run(fn: Callable[..., Any], *args: Any) -> Any:
         try:
             return client.run(fn, *args)
+        except InputError:  # the scheduler stopped answering (SchedulerWatch)
+            raise
         except Exception as exc:  # raised on a worker, re-raised here by dask
             first = (str(exc).strip().splitlines() or [""])[0]
             raise InputError("--scheduler", f"a worker could not build the batch module "
@@ -328,9 +373,10 @@ def _chunks(runs: int, size: int) -> list[tuple[int, int]]:
 
 
 def _dask_results(client: Any, source: BatchSource, config: SimConfig, model: Model, rows: RowSource,
-                  exact_all: bool, chunks: list[tuple[int, int]]) -> Generator[tuple[int, NDArray[np.float64]] | None, None, None]:
+                  exact_all: bool, chunks: list[tuple[int, int]],
+                  watch: SchedulerWatch | None = None) -> Generator[tuple[int, NDArray[np.float64]] | None, None, None]:
     """Submit every chunk, yield (first run, metrics) as they complete (None: none within POLL_S);
-    closing cancels the rest."""
+    closing cancels the rest (unless ``watch`` found the scheduler silent: it would not answer)."""
     from distributed import as_completed
 
     src, mdl = client.scatter([source, model], broadcast=True, hash=False)
@@ -342,6 +388,8 @@ def _dask_results(client: Any, source: BatchSource, config: SimConfig, model: Mo
     pending = as_completed(futures)
     try:
         while not pending.is_empty():
+            if watch is not None:
+                watch.check()
             if not pending.has_ready():
                 time.sleep(POLL_S)
                 yield None
@@ -350,13 +398,19 @@ def _dask_results(client: Any, source: BatchSource, config: SimConfig, model: Mo
                 yield future.result()
                 future.release()
     finally:
-        client.cancel(futures, force=True)
-        client.cancel([src, mdl], force=True)
+        if watch is None or not watch.silent:
+            client.cancel(futures, force=True)
+            client.cancel([src, mdl], force=True)
+
+
+def _no_results() -> Generator[tuple[int, NDArray[np.float64]] | None, None, None]:
+    yield from ()
 
 
 def _pool_results(stack: ExitStack, source: BatchSource, config: SimConfig, model: Model, rows: RowSource,
                   exact_all: bool, chunks: list[tuple[int, int]], workers: int) -> Generator[tuple[int, NDArray[np.float64]] | None, None, None]:
-    pool = multiprocessing.get_context("spawn").Pool(workers, initializer=_pool_init, initargs=(source,))
+    with _sigint_held():  # the workers start with SIGINT blocked, not only once _pool_init has run
+        pool = multiprocessing.get_context("spawn").Pool(workers, initializer=_pool_init, initargs=(source,))
     stack.callback(pool.terminate)
     tasks = ((source, config, model, a, rows(a, b), exact_all) for a, b in chunks)
     results = pool.imap_unordered(_pool_task, tasks)
