@@ -38,9 +38,9 @@ firmware-check: $(STAMP)
 # file and the golden records of every variant under tests/golden/ (tests fail while any of them is stale).
 regen: $(STAMP)
 	$(BIN)/ftcgen sea.yaml -o generated
-	$(BIN)/python -m ftcgen.frontend.schema -o ftcgen/frontend/model.schema.json
+	$(BIN)/ftcgen schema -o ftcgen/frontend/model.schema.json
 	$(BIN)/python -m pytest -q tests/codegen/test_golden.py --update-golden
-	$(BIN)/python -m ftcgen.firmware.report sea.yaml -o generated/REPORT.md
+	$(BIN)/ftcgen report sea.yaml --markdown generated/REPORT.md
 
 # The paper's Sec. IV-D/E experiments in simulation: paper/README.md, figures, paper/robustness.json.
 # The published tables use 10^4 Monte Carlo samples per controller (12 to 21 min here); PAPER_SAMPLES=1000 is quicker.

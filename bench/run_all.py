@@ -321,7 +321,7 @@ def render(sc: dict[str, Any], sc_cmd: str, rows: list[dict[str, Any]], sl_cmd: 
           "The SEA law of `sea.yaml` (chain coordinates, poles -1, tau -0.1, ell 200, 1 kHz, "
           "u in [-1, 1], reference 0.5 sin(5 t)) written four ways, each driven by the same "
           "harness (`firmware/pil_main.c`) over states recorded from the generated controller's "
-          "closed loop on the host bench (`ftcgen.firmware.report.record_loop`).", "",
+          "closed loop on the host bench (`ftcgen.firmware.host.record_loop`).", "",
           f"- **x86-64**: `gcc -O2 -std=c99`, glibc libm, `valgrind --tool=callgrind "
           f"--toggle-collect=<name>_step`; per step = (Ir({sc['ticks']} ticks) - Ir({sc['x86_t1']} "
           f"ticks)) / {sc['ticks'] - sc['x86_t1']}, i.e. the mean over ticks {sc['x86_t1']}-"

@@ -18,7 +18,7 @@ and ``<name>_step`` so that one harness (``firmware/pil_main.c``) drives them al
 Targets:
 
 * ``x86``: gcc -O2 -std=c99, glibc libm. The harness (``ftcgen.firmware.pil.build_host``)
-  replays a recorded closed loop (``ftcgen.firmware.report.record_loop``, the generated
+  replays a recorded closed loop (``ftcgen.firmware.host.record_loop``, the generated
   controller on the host bench) and ``valgrind --tool=callgrind --toggle-collect=<name>_step``
   counts the instructions executed inside the step and its callees. Per step =
   (Ir(T2 ticks) - Ir(T1 ticks)) / (T2 - T1): one-time costs (lazy PLT binding of libm) cancel.
@@ -51,7 +51,7 @@ import numpy as np
 import sympy as sp
 
 from ftcgen.firmware import footprint, pil, toolchain, worstcase
-from ftcgen.firmware import report as fw_report
+from ftcgen.firmware import host as fw_host
 from ftcgen.model import Model, ReferenceKind, Spow, Trig
 from ftcgen.pipeline import generate_sources
 from ftcgen.sim.reference import Gains, chain_weights, naive_generators, reference_derivatives
@@ -147,7 +147,7 @@ def _check_model(model: Model) -> None:
 
 
 def prepare_generated(model_path: Path, scalar: str, work: Path) -> tuple[Variant, Model, Any, Path]:
-    model, unit, c_file = fw_report.generate_c(model_path, scalar, work / "generated")
+    model, unit, c_file = fw_host.generate_c(model_path, scalar, work / "generated")
     return Variant("generated", unit.name, [c_file]), model, unit, c_file
 
 
@@ -427,9 +427,9 @@ def measure_m4f(v: Variant, x: np.ndarray, work: Path) -> dict[str, Any]:
 
 def record(model_path: Path, scalar: str, work: Path) -> tuple[Variant, Model, np.ndarray, int]:
     """The generated variant, the model, the recorded states and the ticks of one reference period."""
-    model, system, unit, c_file = fw_report.generate_system(model_path, scalar, work / "generated")
+    model, system, unit, c_file = fw_host.generate_system(model_path, scalar, work / "generated")
     period = worstcase.reference_period(model, system).ticks
-    rec = fw_report.record_loop(model, unit, c_file, work / "record", ticks=max(TICKS, period))
+    rec = fw_host.record_loop(model, unit, c_file, work / "record", ticks=max(TICKS, period))
     return Variant("generated", unit.name, [c_file]), model, rec.x, period
 
 

@@ -26,7 +26,7 @@ from typing import Any, Sequence
 
 from ftcgen.firmware import footprint, toolchain, worstcase
 from ftcgen.firmware.clock import DEFAULT_CLOCK_MHZ
-from ftcgen.firmware.report import generate_system, record_loop
+from ftcgen.firmware.host import generate_system, record_loop
 
 ROOT = Path(__file__).resolve().parent.parent
 VARIANTS = {  # key -> (label, overrides)

@@ -1,13 +1,13 @@
 """``check`` and ``design`` judge the loop that runs: the linear check plus a short closed-loop run.
 
-The linear check of :mod:`ftcgen.design.check` analyses the sampled loop as it runs
+The linear check of :mod:`ftcgen.designs.check` analyses the sampled loop as it runs
 (estimators, delay, input gain), but it cannot see what is not linear: the output
 limits, quantisation, noise, friction, the finite-time law's fractional powers away
 from the origin. So "design check passed" also needs one closed-loop run of the file
 (the generated C against the true plant of ``simulation:``, exactly what ``ftcgen
 simulate`` runs) whose verdict (:mod:`ftcgen.sim.verdict`) is ``ok``.
 
-This sits above ``ftcgen.design`` and ``ftcgen.sim`` (which may not import each
+This sits above ``ftcgen.designs`` and ``ftcgen.sim`` (which may not import each
 other): ``design`` takes the run as a callable (:func:`run_judgement`), the CLI, the
 API and the HTML report assemble the two here. docs/checks.md explains it for users.
 """
@@ -17,7 +17,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-from ftcgen.design.check import DesignReport, check_design
+from ftcgen.designs.check import DesignReport, check_design
 from ftcgen.model import Law, Model, ReferenceKind
 from ftcgen.sim.simulate import run_judgement as judged_trace, simulate_model
 

@@ -17,8 +17,8 @@ from typing import Sequence
 
 import numpy as np
 
-from ftcgen.design.input_gain import max_stable_input_gain, true_loop
-from ftcgen.design.linear import zoh_spectral_radius
+from ftcgen.designs.input_gain import max_stable_input_gain, true_loop
+from ftcgen.designs.linear import zoh_spectral_radius
 from ftcgen.model import Model
 from ftcgen.pipeline import load_model
 from ftcgen.sim.baselines import Predictive

@@ -15,7 +15,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ftcgen.design.input_gain import max_stable_input_gain, radius_at_gain, true_loop
+from ftcgen.designs.input_gain import max_stable_input_gain, radius_at_gain, true_loop
 from ftcgen.pipeline import load_model
 from ftcgen.sim.reference import ReferenceLaw
 

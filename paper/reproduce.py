@@ -16,7 +16,7 @@ import sys
 import time
 from typing import Sequence
 
-from ftcgen.design.input_gain import radius_at_gain
+from ftcgen.designs.input_gain import radius_at_gain
 from ftcgen.pipeline import load_model
 
 from paper import figures, rates, robustness
@@ -111,7 +111,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     mc = robustness.run(g_s, iii[1].horizon, args.samples, OUT / "robustness.json")
     sections = [f"Input gain of the stable-gain blocks: g_s = {g_s:g}, half (a 6 dB gain margin) of the smallest "
                 f"largest-stable input gain over every row of Tables II-III at 1 kHz ({g_min:.4g}, "
-                "`ftcgen.design.input_gain`, PD and predictive rows through their feedback rows).", "", UNITS_NOTE, ""]
+                "`ftcgen.designs.input_gain`, PD and predictive rows through their feedback rows).", "", UNITS_NOTE, ""]
     sections += paper_section("The printed gains on the nominal plant", nominal, runs, literal_ii, iii)
     sections += paper_section(f"The printed gains at input gain {g_s:g}", at_gain, runs, literal_ii, iii)
     sections += delay_section(runs, at_gain, delayed, key)

@@ -90,7 +90,7 @@ def test_largest_stable_gains_bracket_the_unit_circle_and_g_s_halves_the_smalles
     assert g_min == min(gains)
     assert 0.9 * g_min / 2 <= g_s <= g_min / 2
     A, B, rows = D.feedback_rows(rows_)
-    from ftcgen.design.linear import zoh_spectral_radius
+    from ftcgen.designs.linear import zoh_spectral_radius
     for F, g in zip(rows, gains):
         assert zoh_spectral_radius(A, 0.999 * g * B, F, 1000.0) < 1.0 < zoh_spectral_radius(A, 1.001 * g * B, F, 1000.0)
 

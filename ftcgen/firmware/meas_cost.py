@@ -10,7 +10,6 @@ without ``sensors:``.
 
 from __future__ import annotations
 
-import statistics
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
@@ -18,9 +17,9 @@ from typing import Sequence
 import numpy as np
 
 from ftcgen.firmware import footprint, pil, toolchain, worstcase
-from ftcgen.firmware.report import generate_system, record_loop
 from ftcgen.firmware.clock import DEFAULT_CLOCK_MHZ
-from ftcgen.firmware.worstcase import markdown_table
+from ftcgen.firmware.host import generate_system, record_loop
+from ftcgen.firmware.worstcase import markdown_table, median_insns
 from ftcgen.model import Estimator
 
 GOAL = {Estimator.DIFFERENCE: 60, Estimator.LEVANT: 120}  # instructions added to the float step (issue 11)
@@ -40,15 +39,8 @@ class MeasCost:
 
     @property
     def added(self) -> list[int]:
+        """What the estimator adds to the step, tick by tick (instructions)."""
         return [a - b for a, b in zip(self.meas, self.step)]
-
-    @property
-    def median_added(self) -> int:
-        return int(statistics.median_low(self.added))
-
-    @property
-    def worst_added(self) -> int:
-        return max(self.added)
 
 
 def _flash(c_file: Path, workdir: Path) -> int:
@@ -79,15 +71,15 @@ def render(name: str, costs: Sequence[MeasCost], clock_mhz: float = DEFAULT_CLOC
     """The report's section on ``_step_meas`` (markdown lines), one column per cost."""
     cols = [f"{c.estimator.value} {c.scalar}" for c in costs]
     rows: list[list[object]] = [
-        ["median `_step_meas` (instructions)", *(int(statistics.median_low(c.meas)) for c in costs)],
+        ["median `_step_meas` (instructions)", *(median_insns(c.meas) for c in costs)],
         ["worst `_step_meas` over the period (instructions)", *(max(c.meas) for c in costs)],
-        ["median `_step` on the same estimate", *(int(statistics.median_low(c.step)) for c in costs)],
-        ["**estimator: median added per step**", *(f"**{c.median_added}**" for c in costs)],
-        ["estimator: worst added per step", *(c.worst_added for c in costs)],
+        ["median `_step` on the same estimate", *(median_insns(c.step) for c in costs)],
+        ["**estimator: median added per step**", *(f"**{median_insns(c.added)}**" for c in costs)],
+        ["estimator: worst added per step", *(max(c.added) for c in costs)],
         ["goal for the float step (added, instructions)",
-         *(f"{GOAL[c.estimator]} ({'met' if c.worst_added <= GOAL[c.estimator] else 'missed'})"
+         *(f"{GOAL[c.estimator]} ({'met' if max(c.added) <= GOAL[c.estimator] else 'missed'})"
            if c.scalar == "float" else "-" for c in costs)],
-        [f"median `_step_meas` at {clock_mhz:g} MHz, us", *(f"{worstcase.micros(int(statistics.median_low(c.meas)), clock_mhz):.2f}" for c in costs)],
+        [f"median `_step_meas` at {clock_mhz:g} MHz, us", *(f"{worstcase.micros(median_insns(c.meas), clock_mhz):.2f}" for c in costs)],
         ["controller `.text + .data` (B)", *(c.flash for c in costs)],
         ["the same without `sensors:` (B)", *(c.flash_full for c in costs)],
         ["**flash of the estimator (B)**", *(f"**{c.flash - c.flash_full}**" for c in costs)],

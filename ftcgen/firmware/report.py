@@ -8,99 +8,28 @@ reference period of a closed loop recorded on the host bench, then of adversaria
 inputs (``ftcgen.firmware.worstcase``): median and worst case, in instructions and in
 microseconds at a stated clock. The text is deterministic for a given toolchain.
 
-    python -m ftcgen.firmware.report sea.yaml [-o generated/REPORT.md] [--clock-mhz 168]
+``ftcgen report sea.yaml [--markdown generated/REPORT.md] [--clock-mhz 168]`` prints or writes it.
 """
 
 from __future__ import annotations
 
-import argparse
-import sys
 import tempfile
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable, Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
 from ftcgen.version import __version__
-from ftcgen.codegen.cunit import CUnit
-from ftcgen.firmware import footprint, pil, toolchain, worstcase
+from ftcgen.firmware import footprint, meas_cost, pil, toolchain, worstcase
 from ftcgen.firmware.clock import DEFAULT_CLOCK_MHZ
+from ftcgen.firmware.host import generate_system, record_loop
 from ftcgen.firmware.worstcase import WorstCase, markdown_table as _table
-from ftcgen.model import Model
 from ftcgen.pipeline import load_model
-from ftcgen.pipeline import generate_sources
-from ftcgen.symbolic.derive import SymbolicSystem
-
-if TYPE_CHECKING:
-    from ftcgen.firmware import meas_cost
 
 SCALARS = ("float", "double")
-LOOP_TICKS = 200          # closed loop recorded on the host (PIL tests, bench baselines)
 PROFILE_ROWS = 10
-
-
-def generate_c(model_path: str | Path, scalar: str, out_dir: Path,
-               overrides: Sequence[str] = ()) -> tuple[Model, CUnit, Path]:
-    """Generate the model's files in ``scalar`` into ``out_dir``; returns the .c path too."""
-    model, _, unit, c_file = generate_system(model_path, scalar, out_dir, overrides)
-    return model, unit, c_file
-
-
-def generate_system(model_path: str | Path, scalar: str, out_dir: Path,
-                    overrides: Sequence[str] = ()) -> tuple[Model, SymbolicSystem, CUnit, Path]:
-    """``generate_c`` that also returns the derived system (for the reference period)."""
-    model = load_model(model_path, [*overrides, f"controller.scalar={scalar}"])
-    system, unit, files = generate_sources(model)
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    for name, text in files.items():
-        (out_dir / name).write_text(text, encoding="utf-8")
-    return model, system, unit, out_dir / f"{unit.name}.c"
-
-
-@dataclass(frozen=True)
-class Recording:
-    """A host closed loop: what the C was given and what it returned, per tick."""
-
-    start_tick: int
-    x: np.ndarray         # measured states, in the controller's scalar type
-    r: np.ndarray | None  # reference jets passed to _step_ref (None: _step was used)
-    u: np.ndarray
-    rc: np.ndarray
-    xhat: np.ndarray | None = None  # meas: the estimate of each _step_meas (what _step would be given)
-
-
-def record_loop(model: Model, unit: CUnit, c_file: Path, workdir: Path, ticks: int = LOOP_TICKS,
-                start_tick: int = 0, step_ref: bool = False, meas: bool = False) -> Recording:
-    """Run the model's closed loop on the host bench with the C compiled by cffi.
-
-    ``meas`` runs it encoder-only (``_step_meas``): the recording holds the measured states y.
-    """
-    from ftcgen.sim import closedloop
-    from ftcgen.sim.cbuild import compile_unit
-    from ftcgen.sim.estimators import MeasuredController
-    from ftcgen.sim.reference import ReferenceLaw
-
-    c_file = Path(c_file)
-    files = {p.name: p.read_text(encoding="utf-8") for p in (c_file.with_suffix(".h"), c_file)}
-    module = compile_unit(unit, files, Path(workdir))
-    raw = module.new()
-    raw.set_tick(start_tick)
-    ctrl = MeasuredController(raw) if meas else raw
-    law = ReferenceLaw(model) if step_ref else None
-    trace = closedloop.run(model, ctrl, law, ticks=ticks, use_step_ref=step_ref)
-    dtype = module.dtype
-    r = None
-    if law is not None:
-        r = np.array([law.reference_jet(start_tick + k, exact_time=True) for k in range(ticks)])
-        r = r.astype(dtype)
-    x: np.ndarray = trace.measured.astype(dtype)
-    xhat: np.ndarray | None = None
-    if isinstance(ctrl, MeasuredController):
-        x, xhat = np.array(ctrl.samples).astype(dtype), np.array(ctrl.estimates).astype(dtype)
-    return Recording(start_tick, x, r, trace.u.astype(dtype), trace.rc.astype(int), xhat)
 
 
 @dataclass
@@ -152,16 +81,28 @@ def _versions() -> str:
 
 def render_markdown(name: str, model_path: str, reports: Sequence[ScalarReport],
                     clock_mhz: float = DEFAULT_CLOCK_MHZ, rate_hz: int = 1000, chosen: str = "",
-                    meas: Sequence["meas_cost.MeasCost"] = ()) -> str:
+                    meas: Sequence[meas_cost.MeasCost] = ()) -> str:
     """The report as markdown, one column per scalar type (``chosen``: the model's own scalar).
 
     ``meas``: the cost of ``_step_meas`` (``ftcgen.firmware.meas_cost``) of a model with ``sensors:``.
     """
-    from ftcgen.firmware import meas_cost
-
-    step = f"{name}_step"
     cols = [r.scalar for r in reports]
-    period = reports[0].worst.period
+    lines = [f"# Cortex-M4F resource report: `{name}` ({Path(model_path).name})", "",
+             f"Generated by `ftcgen report` (ftcgen {__version__}). Target flags: "
+             f"`{' '.join(toolchain.TARGET_FLAGS)}`; toolchain: {_versions()}.", "",
+             "## Summary", ""]
+    lines += _summary(name, reports, clock_mhz, rate_hz)
+    lines += [""] + worstcase.render(name, cols, [r.worst for r in reports], clock_mhz, rate_hz, chosen)
+    lines += _stack_section(name, reports)
+    lines += _profile_section(name, reports)
+    if meas:
+        lines += [*meas_cost.render(name, meas, clock_mhz), ""]
+    return "\n".join(lines)
+
+
+def _summary(name: str, reports: Sequence[ScalarReport], clock_mhz: float, rate_hz: int) -> list[str]:
+    """The summary table: sizes, RAM, stack, instructions and time per step."""
+    step, period = f"{name}_step", reports[0].worst.period
 
     def row(label: str, fn: Callable[[ScalarReport], object]) -> list[object]:
         return [label, *(fn(r) for r in reports)]
@@ -169,18 +110,7 @@ def render_markdown(name: str, model_path: str, reports: Sequence[ScalarReport],
     def lib(r: ScalarReport, key: str) -> int:
         return r.footprint.get(key, 0)
 
-    def micro(v: int) -> str:
-        return f"{worstcase.micros(v, clock_mhz):.2f}"
-
-    def total(r: ScalarReport, origin: str) -> int:
-        """Instructions of the median step spent in controller | libm | libgcc."""
-        return sum(v for f, v in r.profile.items() if footprint.symbol_origin(f, r.res.stack) == origin)
-
-    lines = [f"# Cortex-M4F resource report: `{name}` ({Path(model_path).name})", "",
-             f"Generated by `ftcgen report` (ftcgen {__version__}). Target flags: "
-             f"`{' '.join(toolchain.TARGET_FLAGS)}`; toolchain: {_versions()}.", "",
-             "## Summary", ""]
-    lines += _table(["", *cols], [
+    return _table(["", *(r.scalar for r in reports)], [
         row("controller `.text` (B)", lambda r: r.res.text),
         row("controller `.data` (B)", lambda r: r.res.data),
         row("controller `.bss` (B)", lambda r: r.res.bss),
@@ -195,22 +125,25 @@ def render_markdown(name: str, model_path: str, reports: Sequence[ScalarReport],
         row(f"instructions per `{step}`, median over {period.ticks} ticks", lambda r: r.worst.median),
         row(f"instructions per `{step}`, worst case (period and adversarial inputs)", lambda r: r.worst.worst),
         row(f"worst case at {clock_mhz:g} MHz, us (lower bound: 1 instruction per cycle)",
-            lambda r: micro(r.worst.worst)),
+            lambda r: f"{worstcase.micros(r.worst.worst, clock_mhz):.2f}"),
         row(f"worst case, % of the {1e3 / rate_hz:g} ms tick at {clock_mhz:g} MHz",
             lambda r: f"{worstcase.percent_of_tick(r.worst.worst, clock_mhz, rate_hz):.2f}"),
         row("libm functions", lambda r: ", ".join(r.res.libm) or "none"),
         row("runtime helpers (libgcc)", lambda r: ", ".join(r.res.runtime) or "none"),
         row("other symbols (libc)", lambda r: ", ".join(r.res.other) or "none"),
     ])
-    lines += [""] + worstcase.render(name, cols, [r.worst for r in reports], clock_mhz, rate_hz, chosen)
-    lines += ["", "## Stack per function", "",
-              "Own frame from `-fstack-usage`; worst chain adds the deepest path through the "
-              "controller's own callees (`-fcallgraph-info`), without the libm functions listed "
-              "(float / double).", ""]
+
+
+def _stack_section(name: str, reports: Sequence[ScalarReport]) -> list[str]:
+    """Own frame and worst chain of every function, the libm functions each calls."""
+    lines = ["", "## Stack per function", "",
+             "Own frame from `-fstack-usage`; worst chain adds the deepest path through the "
+             "controller's own callees (`-fcallgraph-info`), without the libm functions listed "
+             "(float / double).", ""]
     funcs = sorted({f for r in reports for f in r.res.stack}, key=lambda f: (not f.startswith(name), f))
     header = ["function"]
-    for c in cols:
-        header += [f"{c} frame", f"{c} worst chain"]
+    for r in reports:
+        header += [f"{r.scalar} frame", f"{r.scalar} worst chain"]
     body = []
     for f in funcs:
         calls = [", ".join(e for e in r.external.get(f, []) if e in r.res.libm) for r in reports]
@@ -219,11 +152,16 @@ def render_markdown(name: str, model_path: str, reports: Sequence[ScalarReport],
         for r in reports:
             cells += [r.res.stack.get(f, "-"), r.chain.get(f, "-")]
         body.append(cells)
-    lines += _table(header, body)
-    lines += ["", f"## Where the instructions of one `{step}` go", "",
-              "QEMU `-d in_asm,exec,nochain` (every translation block's size once, every run of it), "
-              f"the median and the most expensive tick of the {period.ticks}-tick period, per function "
-              "(median / worst).", ""]
+    return lines + _table(header, body)
+
+
+def _profile_section(name: str, reports: Sequence[ScalarReport]) -> list[str]:
+    """Where the instructions of the median and the worst tick go, per function and per origin."""
+    period = reports[0].worst.period
+    lines = ["", f"## Where the instructions of one `{name}_step` go", "",
+             "QEMU `-d in_asm,exec,nochain` (every translation block's size once, every run of it), "
+             f"the median and the most expensive tick of the {period.ticks}-tick period, per function "
+             "(median / worst).", ""]
     profiles = [(r.profile, r.worst.worst_profile) for r in reports]
     top = sorted({f for pair in profiles for p in pair for f in p},
                  key=lambda f: (-max(p.get(f, 0) for pair in profiles for p in pair), f))
@@ -231,19 +169,20 @@ def render_markdown(name: str, model_path: str, reports: Sequence[ScalarReport],
     def cell(f: str | None) -> list[str]:
         return [" / ".join(str(p.get(f, 0) if f else sum(p.get(g, 0) for g in top[PROFILE_ROWS:]))
                            for p in pair) for pair in profiles]
-    body = [[f"`{f}`", *cell(f)] for f in top[:PROFILE_ROWS]]
+
+    def total(r: ScalarReport, origin: str) -> int:
+        """Instructions of the median step spent in controller | libm | libgcc."""
+        return sum(v for f, v in r.profile.items() if footprint.symbol_origin(f, r.res.stack) == origin)
+    body: list[list[object]] = [[f"`{f}`", *cell(f)] for f in top[:PROFILE_ROWS]]
     if len(top) > PROFILE_ROWS:
         body.append([f"{len(top) - PROFILE_ROWS} other functions", *cell(None)])
     for origin in ("controller", "libm", "libgcc"):
         body.append([f"**median step in {origin}**", *(total(r, origin) for r in reports)])
-    lines += _table(["function", *cols], body)
-    lines += ["", "Measured peak stack: the harness paints 8 KiB below `main`'s frame before each "
-              f"of the {period.ticks} steps and finds the deepest word written. Flash linked: the "
-              "controller object plus the libm/libgcc input sections a program calling every entry "
-              "point keeps after `--gc-sections` (GNU ld map).", ""]
-    if meas:
-        lines += [*meas_cost.render(name, meas, clock_mhz), ""]
-    return "\n".join(lines)
+    return lines + _table(["function", *(r.scalar for r in reports)], body) + [
+        "", "Measured peak stack: the harness paints 8 KiB below `main`'s frame before each "
+        f"of the {period.ticks} steps and finds the deepest word written. Flash linked: the "
+        "controller object plus the libm/libgcc input sections a program calling every entry "
+        "point keeps after `--gc-sections` (GNU ld map).", ""]
 
 
 def report_text(model_path: str, clock_mhz: float = DEFAULT_CLOCK_MHZ) -> str:
@@ -251,8 +190,6 @@ def report_text(model_path: str, clock_mhz: float = DEFAULT_CLOCK_MHZ) -> str:
     if not (clock_mhz > 0 and clock_mhz < 1e4):
         raise ValueError(f"clock must be in (0, 10000) MHz, got {clock_mhz}")
     toolchain.require()
-    from ftcgen.firmware import meas_cost
-
     model = load_model(model_path)
     with tempfile.TemporaryDirectory(prefix="ftcgen-report-") as tmp:
         reports = [measure(model_path, s, Path(tmp) / s) for s in SCALARS]
@@ -260,30 +197,3 @@ def report_text(model_path: str, clock_mhz: float = DEFAULT_CLOCK_MHZ) -> str:
             if model.sensors is not None else []
     return render_markdown(model.name, str(model_path), reports, clock_mhz, model.controller.rate_hz,
                            model.codegen.scalar.value, costs)
-
-
-def write_report(model_path: str, out_path: str | Path, clock_mhz: float = DEFAULT_CLOCK_MHZ) -> Path:
-    """Write ``report_text(model_path)`` to ``out_path`` (parent directories created)."""
-    out = Path(out_path)
-    text = report_text(model_path, clock_mhz)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(text, encoding="utf-8")
-    return out
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m ftcgen.firmware.report", description=__doc__.splitlines()[0])
-    parser.add_argument("model", help="model YAML file")
-    parser.add_argument("-o", "--output", help="write the markdown here instead of stdout")
-    parser.add_argument("--clock-mhz", type=float, default=DEFAULT_CLOCK_MHZ,
-                        help=f"core clock for the time per step (default {DEFAULT_CLOCK_MHZ:g})")
-    args = parser.parse_args(argv)
-    if args.output:
-        print(write_report(args.model, args.output, args.clock_mhz))
-    else:
-        sys.stdout.write(report_text(args.model, args.clock_mhz))
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

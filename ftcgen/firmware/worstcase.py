@@ -113,6 +113,11 @@ def adversarial_rows(n: int, dtype: np.dtype | type) -> tuple[list[str], np.ndar
 
 # ------------------------------------------------------------------ measuring
 
+def median_insns(insns: Sequence[int]) -> int:
+    """The median tick's instructions: ``median_low``, a tick that ran, never a mean of two."""
+    return int(statistics.median_low(insns))
+
+
 @dataclass
 class WorstCase:
     """Instructions per step over the period and the adversarial inputs, one scalar type."""
@@ -125,7 +130,7 @@ class WorstCase:
 
     @property
     def median(self) -> int:
-        return int(statistics.median_low(self.period_insns))
+        return median_insns(self.period_insns)
 
     @property
     def period_max(self) -> int:

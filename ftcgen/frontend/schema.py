@@ -12,15 +12,14 @@ and everything the schema cannot express: names declared before use, the model c
 of docs/mathematics.md, the Hurwitz rule). A value the parser accepts is never refused by the
 schema: numbers may be written as constant expressions (``"1e-3"``, ``"sqrt(2)/2"``).
 
-    python -m ftcgen.frontend.schema [-o ftcgen/frontend/model.schema.json]   # make regen
+``ftcgen schema -o ftcgen/frontend/model.schema.json`` (``make regen``) refreshes the shipped copy.
 """
 
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 from ftcgen.frontend.controller import MAX_TABLE_ROWS
 from ftcgen.model import Coordinates, Estimator, Law, Scalar, Spow, Trig
@@ -236,20 +235,3 @@ def schema_text() -> str:
 def schema_path() -> Path:
     """The shipped copy of the schema (inside the package, so also in the wheel)."""
     return SCHEMA_FILE
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    import argparse
-
-    parser = argparse.ArgumentParser(prog="python -m ftcgen.frontend.schema", description=__doc__.splitlines()[0])
-    parser.add_argument("-o", "--output", type=Path, help="write the schema here instead of stdout")
-    args = parser.parse_args(argv)
-    if args.output:
-        args.output.write_text(schema_text(), encoding="utf-8")
-    else:
-        sys.stdout.write(schema_text())
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

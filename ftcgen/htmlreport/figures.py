@@ -8,8 +8,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ftcgen.design.check import DesignReport
-from ftcgen.design.linear import zoh_closed_loop_matrix
+from ftcgen.designs.check import DesignReport
+from ftcgen.designs.linear import zoh_closed_loop_matrix
 from ftcgen.sim.closedloop import Trace
 from ftcgen.model import Model
 from ftcgen.sim.plots import closed_loop_figure, pyplot

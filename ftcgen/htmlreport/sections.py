@@ -12,7 +12,7 @@ from typing import Any
 
 from markupsafe import Markup
 
-from ftcgen.design.check import DesignReport, loop_matrices
+from ftcgen.designs.check import DesignReport, loop_matrices
 from ftcgen.errors import CheckFailed
 from ftcgen.htmlreport import figures, mathml
 from ftcgen.loopcheck import checked

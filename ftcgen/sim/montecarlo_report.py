@@ -19,7 +19,6 @@ import csv
 import io
 import math
 import tempfile
-import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
@@ -28,14 +27,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ftcgen.codegen.lower_plant import SIM_METRICS, SIM_STATUS
-from ftcgen.codegen.writer import check_target, commit_files
-from ftcgen.errors import CheckFailed, InputError
+from ftcgen.errors import InputError
 from ftcgen.sim.batch import SimConfig, build_batch, make_cases, summarize
 from ftcgen.sim.metric_table import metric_label, metric_unit
 from ftcgen.sim.montecarlo_run import Outcome, check_scheduler, run_distributed
 from ftcgen.sim.stiffness import tell
 from ftcgen.sim.montecarlo_spec import FAIL_METRICS, Plan, plan
-from ftcgen.sim.simulate import json_text
 from ftcgen.sim.sweep_grid import point_label
 from ftcgen.sim.verdict import Verdict
 
@@ -214,7 +211,7 @@ def parquet_bytes(cols: dict[str, list[Any]]) -> bytes:
     return buf.getvalue()
 
 
-def _plots(result: Result, out: Path, tmp: Path) -> dict[Path, bytes]:
+def plot_files(result: Result, out: Path, tmp: Path) -> dict[Path, bytes]:
     """Histograms of every metric; with a 2-D grid also the failure fraction per design (``<out>_failures``)."""
     from ftcgen.sim.plots import plot_heatmap, plot_histograms
     from ftcgen.sim.sweep_run import SweepResult
@@ -274,48 +271,11 @@ def montecarlo(path: Path, vary: Sequence[str], samples: int, seed: int = 0, set
     return collect(p, outcome, exact)
 
 
-def montecarlo_main(args: Any) -> int:
-    """The CLI: outputs checked first, then the runs, then every file at once and the summary on stdout."""
-    out, js, plot = args.out, args.json, args.plot
-    heat = plot.with_name(f"{plot.stem}_failures{plot.suffix}") if plot is not None and len(args.grid) == 2 else None
-    for flag, target in (("--out", out), ("--json", js), ("--plot", plot), ("--plot", heat)):
-        if target is not None:
-            check_target(target, flag)
-    if out is not None and out.suffix not in (".csv", ".parquet"):
-        raise InputError("--out", f"must end in .csv or .parquet, got {out.name}")
-    if out is not None and out.suffix == ".parquet":
-        try:
-            import pyarrow.parquet  # noqa: F401
-        except ImportError:
-            raise InputError("--out", "Parquet needs pyarrow: pip install 'ftcgen[distributed]'") from None
-    if plot is not None:
-        from ftcgen.sim.plots import check_plot_target
-
-        check_plot_target(plot)  # a missing matplotlib or an unknown format: bad input before, not after, the runs
-    start = time.perf_counter()
-    result = montecarlo(args.file, args.vary, args.samples, args.seed, args.set, args.grid, args.fail_if,
-                        args.scheduler, args.workers, args.chunk, args.exact_plant)
-    s = summary(result)
-    s["seconds_total"] = time.perf_counter() - start
-    outputs: dict[Path, str | bytes] = {}
-    if out is not None:
-        cols = columns(result)
-        outputs[out] = parquet_bytes(cols) if out.suffix == ".parquet" else csv_text(cols)
-    if js is not None:
-        outputs[js] = json_text(s, indent=1)
-    with tempfile.TemporaryDirectory(prefix="ftcgen-mc-plot-") as tmp:
-        if plot is not None:
-            outputs.update(_plots(result, plot, Path(tmp)))
-        if outputs:
-            commit_files(outputs, "--out" if out is not None else "--json" if js is not None else "--plot")
-    print(summary_text(s))
-    for target in outputs:
-        print(target)
-    if result.outcome.partial:
-        return 128 + (result.outcome.signum or 2)
+def failure_line(result: Result) -> str | None:
+    """The one line of a Monte Carlo whose runs failed (their counts per verdict), None when none did."""
     failures = int(result.failed.sum())
-    if failures:  # exit 1, one line: the counts are in the summary above
-        counts = _counts(result, np.nonzero(result.outcome.done)[0])
-        raise CheckFailed("montecarlo", f"{failures} of {int(result.outcome.done.sum())} runs failed ("
-                                        + ", ".join(f"{n} {k}" for k, n in counts.items()) + ")")
-    return 0
+    if not failures:
+        return None
+    counts = _counts(result, np.nonzero(result.outcome.done)[0])
+    return (f"{failures} of {int(result.outcome.done.sum())} runs failed ("
+            + ", ".join(f"{n} {k}" for k, n in counts.items()) + ")")

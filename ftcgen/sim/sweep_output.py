@@ -1,4 +1,4 @@
-"""`ftcgen sweep`: closed-loop runs over a grid of gains and plant mismatch, entirely in C.
+"""What `ftcgen sweep` writes (the command is ``ftcgen.cli.sweep``): closed-loop runs over a grid of gains and plant mismatch, entirely in C.
 
     ftcgen sweep sea.yaml --grid controller.tau=-0.15:0:0.05 --grid controller.ell=100,200,300
                  [--jobs N] [--out results.csv] [--plot heatmap.png] [--metric ise] [--set key=value ...]
@@ -22,18 +22,12 @@ from __future__ import annotations
 import csv
 import io
 import signal
-import sys
-import tempfile
-from pathlib import Path
 from typing import Mapping, Sequence
 
-from ftcgen.codegen.writer import check_target, commit_files
-from ftcgen.errors import CheckFailed, InputError, check_limit, clean, shown
-from ftcgen.sim.batch import METRIC_COLUMNS, SUMMARY_COLUMNS
+from ftcgen.sim.batch import SUMMARY_COLUMNS
 from ftcgen.sim.metric_table import metric_unit
-from ftcgen.sim.plots import check_plot_target, plot_heatmap
-from ftcgen.sim.sweep_grid import parse_grid, point_label
-from ftcgen.sim.sweep_run import SweepResult, sweep
+from ftcgen.sim.sweep_grid import point_label
+from ftcgen.sim.sweep_run import SweepResult
 from ftcgen.sim.verdict import Verdict
 
 
@@ -81,47 +75,3 @@ def summary_line(result: SweepResult, metric: str) -> str:
     name = signal.Signals(result.signum).name if result.signum else "a signal"
     return (f"PARTIAL: interrupted by {name}: {runs} of {result.planned} runs finished; "
             f"the other {result.planned - runs} are not in the results. {line}")
-
-
-def sweep_main(path: Path, grid: Sequence[str], sets: Sequence[str], jobs: int, out: Path | None,
-               plot: Path | None, metric: str, scheduler: str | None = None) -> int:
-    """The CLI; the exit code (0, or 128 + signal when interrupted: the finished rows are written)."""
-    # Outputs are checked first, then the runs, then the CSV (file or stdout) and the heatmap as one transaction.
-    if metric not in METRIC_COLUMNS:
-        raise InputError("--metric", f"must be one of {', '.join(METRIC_COLUMNS)}, got {shown(metric)}")
-    for flag, target in (("--out", out), ("--plot", plot)):
-        if target is not None:
-            check_target(target, flag)
-    if plot is not None:
-        check_plot_target(plot)  # a missing matplotlib or an unknown format: bad input before, not after, the runs
-        if len(grid) != 2:
-            raise InputError("--plot", f"a heatmap needs exactly two --grid keys, got {len(grid)}")
-        for item in grid:
-            check_limit("plot_values", len(parse_grid(item)[1]), "--plot")
-    result = sweep(path, grid, sets, jobs, scheduler=scheduler)
-    text = csv_text(result)
-    summary = summary_line(result, metric)
-    outputs: dict[Path, str | bytes] = {}
-    if out is not None:
-        outputs[out] = text
-    if plot is not None:
-        with tempfile.TemporaryDirectory(prefix="ftcgen-plot-") as tmp:
-            staged = Path(tmp) / plot.name  # the same suffix: matplotlib picks the format from it
-            plot_heatmap(result, metric, staged)
-            outputs[plot] = staged.read_bytes()
-    commit_files(outputs, "--out" if out is not None else "--plot")
-    failing = not result.partial and any(r["verdict"] != Verdict.OK.value for r in result.rows)
-    if out is not None:
-        print(clean(str(out), 4096))
-        print(summary)
-    else:
-        sys.stdout.write(text)
-        if not failing:  # else the summary is the failure's one line
-            print(summary, file=sys.stderr)
-    if plot is not None:
-        print(clean(str(plot), 4096))
-    if result.partial and result.signum:
-        return 128 + result.signum
-    if failing:  # exit 1: some point ran, but not ok
-        raise CheckFailed("sweep", f"not every point is ok: {summary}")
-    return 0

@@ -1,4 +1,4 @@
-"""ftcgen.design.linear and .finite_time, and the K <-> poles tools of ftcgen.symbolic.poly, against
+"""ftcgen.designs.linear and .finite_time, and the K <-> poles tools of ftcgen.symbolic.poly, against
 closed forms: ZOH, sampled-loop stability, homogeneous rays, Routh-Hurwitz."""
 
 from __future__ import annotations
@@ -11,8 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import brentq
 
-from ftcgen.design.finite_time import finite_time_converges, finite_time_settling
-from ftcgen.design.linear import (
+from ftcgen.designs.finite_time import finite_time_converges, finite_time_settling
+from ftcgen.designs.linear import (
     continuous_closed_loop,
     min_stable_rate_hz,
     zoh_closed_loop_matrix,

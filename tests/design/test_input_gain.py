@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
-from ftcgen.design.check import check_design
-from ftcgen.design.input_gain import max_stable_input_gain, true_loop
+from ftcgen.designs.check import check_design
+from ftcgen.designs.input_gain import max_stable_input_gain, true_loop
 from ftcgen.pipeline import load_model
 
 control = pytest.importorskip("control")

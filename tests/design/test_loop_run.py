@@ -1,4 +1,4 @@
-"""ftcgen.design.loop: the sampled loop as the bench and the firmware run it (estimators, delay, input gain)."""
+"""ftcgen.designs.loop: the sampled loop as the bench and the firmware run it (estimators, delay, input gain)."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from conftest import ROOT
-from ftcgen.design.linear import zoh_discretize, zoh_spectral_radius
-from ftcgen.design.loop import RunLoop, Velocity, min_stable_rate, run_loop
+from ftcgen.designs.linear import zoh_discretize, zoh_spectral_radius
+from ftcgen.designs.loop import RunLoop, Velocity, min_stable_rate, run_loop
 from ftcgen.pipeline import load_model
 
 PAPER = ROOT / "examples" / "sea_paper.yaml"

@@ -17,7 +17,7 @@ import pytest
 
 import ftcgen
 from conftest import EXAMPLES, ROOT
-from ftcgen.design.synthesis import Pattern, fastest_design, pattern_poles
+from ftcgen.designs.synthesis import Pattern, fastest_design, pattern_poles
 
 RTOL = 1e-6
 

@@ -12,7 +12,7 @@ import pytest
 from ftcgen.firmware import toolchain
 from ftcgen.codegen.cunit import CUnit
 from ftcgen.model import Model
-from ftcgen.firmware.report import generate_c
+from ftcgen.firmware.host import generate_c
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = [ROOT / "sea.yaml", *sorted((ROOT / "examples").glob("*.yaml"))]

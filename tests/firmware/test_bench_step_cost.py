@@ -20,7 +20,7 @@ import pytest
 from conftest import ROOT
 
 from ftcgen.firmware import pil
-from ftcgen.firmware.report import record_loop
+from ftcgen.firmware.host import record_loop
 
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
 

@@ -15,7 +15,7 @@ import pytest
 
 from fwutil import FAST, QEMU, RECURRENCE, ROOT, host_cc, need, sources
 from ftcgen.firmware import pil, worstcase
-from ftcgen.firmware.report import record_loop
+from ftcgen.firmware.host import record_loop
 
 SEA = ROOT / "sea.yaml"
 FLEX = ROOT / "examples" / "flexible_joint.yaml"

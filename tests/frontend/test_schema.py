@@ -32,7 +32,7 @@ def test_schema_is_a_valid_draft_2020_12_schema() -> None:
 
 
 def test_shipped_schema_file_is_the_python_definition() -> None:
-    """`make regen` (python -m ftcgen.frontend.schema -o ...) refreshes it."""
+    """`make regen` (ftcgen schema -o ...) refreshes it."""
     assert schema_path().read_text(encoding="utf-8") == schema_text()
     assert schema_path().is_relative_to(Path(__import__("ftcgen").__file__).parent)  # inside the package: in the wheel
 

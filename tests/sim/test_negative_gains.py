@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, assert_matches_reference
-from ftcgen.design.check import check_design
+from ftcgen.designs.check import check_design
 from ftcgen.errors import InputError
 from ftcgen.pipeline import generate_file, load_model
 from ftcgen.sim.closedloop import run

@@ -193,7 +193,7 @@ def test_a_kink_before_the_last_equation_is_refused_by_every_command(x1: str, co
 
 def test_coulomb_friction_linearises_with_slope_zero_and_simulates_with_the_jump(tmp_path: Path,
                                                                                 capsys: pytest.CaptureFixture[str]) -> None:
-    from ftcgen.design.check import loop_matrices
+    from ftcgen.designs.check import loop_matrices
     from ftcgen.pipeline import load_model
 
     smooth, coulomb = model(tmp_path, "x2", 0.5, "u/m - 0.2*x2"), model(tmp_path, "x2", 0.5, "u/m - 0.2*x2 - 0.1*sign(x2)")

@@ -1,10 +1,10 @@
-"""`ftcgen design`: gains from closed-loop poles, a pole pattern, or the fastest pattern the rate allows.
+"""Pole placement for `ftcgen design`: gains from closed-loop poles, a pole pattern, or the fastest pattern the rate allows.
 
 A pattern of bandwidth W puts the n closed-loop poles at W times the normalised
 poles of a prototype: ``repeated`` (all at -1), ``butterworth`` (on the unit
 circle) or ``bessel`` (scipy's ``besselap`` with ``norm='mag'``: -3 dB at 1 rad/s).
 ``--bandwidth max`` searches the largest W whose loop as run at ``rate_hz``
-(``ftcgen.design.loop``: estimators, delay, input gain) has a spectral radius at
+(``ftcgen.designs.loop``: estimators, delay, input gain) has a spectral radius at
 or below ``max_radius`` (and whose K passes the Hurwitz rule): a geometric scan
 finds the feasible interval, bisection its upper end.
 
@@ -24,19 +24,13 @@ import dataclasses
 import enum
 import math
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Callable, Sequence, cast
 
 import numpy as np
-import yaml
 from scipy.signal import besselap, buttap
 
-from ftcgen.codegen.writer import write_files
-from ftcgen.frontend.parse import read_tree
-from ftcgen.pipeline import load_model
-
-from ftcgen.design.linear import zoh_spectral_radius
-from ftcgen.design.loop import run_loop
+from ftcgen.designs.linear import zoh_spectral_radius
+from ftcgen.designs.loop import run_loop
 from ftcgen.errors import CheckFailed, InputError
 from ftcgen.model import GainSource, Model
 from ftcgen.symbolic.linearize import feedback_row, linearize
@@ -69,7 +63,7 @@ class Design:
     ell: float
     zoh_spectral_radius: float  # the ideal sampled loop (exact states, no delay, the nominal actuator)
     rate_hz: int
-    run_spectral_radius: float = math.nan  # the loop as run (ftcgen.design.loop): what --max-radius bounds
+    run_spectral_radius: float = math.nan  # the loop as run (ftcgen.designs.loop): what --max-radius bounds
     notes: tuple[str, ...] = ()  # what the closed-loop runs of the search said, one comment line each
 
     def controller_yaml(self) -> str:
@@ -128,7 +122,7 @@ def _feasible(model: Model, pattern: Pattern, bandwidth: float, max_radius: floa
 def fastest_design(model: Model, pattern: Pattern, max_radius: float = DEFAULT_MAX_RADIUS,
                    judge: RunJudge | None = None) -> Design:
     """The largest bandwidth of ``pattern`` whose loop as run has a spectral radius of at most ``max_radius``
-    (``ftcgen.design.loop``: the file's estimators, delay and input gain) and, with ``judge``, whose closed-loop run is ok: :func:`runs_ok`)."""
+    (``ftcgen.designs.loop``: the file's estimators, delay and input gain) and, with ``judge``, whose closed-loop run is ok: :func:`runs_ok`)."""
     bandwidth, best = _linear_fastest(model, pattern, max_radius)
     if judge is None:
         return best
@@ -257,53 +251,3 @@ def judged_poles(d: Design, judge: RunJudge | None) -> Design:
         raise CheckFailed("--closed-loop-poles", f"the closed-loop run of the file with these poles is {said}: "
                                                  "choose slower poles, or --pattern with --bandwidth max")
     return dataclasses.replace(d, notes=(f"closed-loop run of the file: {said}",))
-
-
-def design_command(path: Path, sets: Sequence[str], closed_loop_poles: str | None, pattern: str | None,
-                   bandwidth: str | None, max_radius: float, output: Path | None,
-                   judge: RunJudge | None = None) -> str:
-    """What ``ftcgen design`` prints (and, with ``output``, the model file it writes)."""
-    if (closed_loop_poles is None) == (pattern is None):
-        raise InputError("design", "give exactly one of --closed-loop-poles or --pattern (with --bandwidth)")
-    if closed_loop_poles is not None:
-        overrides = [*sets, "controller.K=null", "controller.poles=null",
-                     f"controller.closed_loop_poles={closed_loop_poles}"]
-        try:
-            model = load_model(path, overrides)
-        except InputError as exc:  # name the option the user typed, not the override it became
-            for typed in ("--set controller.closed_loop_poles", "controller.closed_loop_poles"):
-                if exc.path.startswith(typed):
-                    raise InputError("--closed-loop-poles" + exc.path[len(typed):], exc.problem) from None
-            raise
-        result = judged_poles(design(model, model.controller.poles), judge)
-    else:
-        if bandwidth is None:
-            raise InputError("--bandwidth", "needed with --pattern: a number of rad/s or max")
-        model = load_model(path, sets)
-        shape = Pattern(pattern)
-        if bandwidth == "max":
-            result = fastest_design(model, shape, max_radius, judge)
-        else:
-            result = at_bandwidth(model, shape, _bandwidth(bandwidth), judge)
-    if output is not None:
-        _write_model(path, sets, result, output)
-    return result.controller_yaml()
-
-
-def _bandwidth(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise InputError("--bandwidth", f"expected a number of rad/s or max, got {text!r}") from None
-    if not (value > 0 and math.isfinite(value)):
-        raise InputError("--bandwidth", f"must be a positive finite number, got {text!r}")
-    return value
-
-
-def _write_model(path: Path, sets: Sequence[str], result: Design, output: Path) -> None:
-    tree = read_tree(path, sets)
-    controller = {k: v for k, v in tree["controller"].items() if k not in ("K", "poles", "closed_loop_poles")}
-    tree["controller"] = {"K": [float(k) for k in result.K], **controller}
-    header = (f"# Written by ftcgen design from {path.name}: K places the closed-loop poles "
-              f"{[_pole_text(p) for p in result.poles]} (rad/s). Comments of the input are not kept.\n")
-    write_files(output.parent, {output.name: header + yaml.safe_dump(tree, sort_keys=False)})

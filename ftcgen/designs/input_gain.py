@@ -25,7 +25,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ftcgen.design.linear import bisect_geometric, zoh_spectral_radius
+from ftcgen.designs.linear import bisect_geometric, zoh_spectral_radius
 from ftcgen.model import Model
 from ftcgen.symbolic.linearize import feedback_row, linearize
 from ftcgen.symbolic.operating import operating_point

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ftcgen.design.linear import bisect_geometric, zoh_discretize
+from ftcgen.designs.linear import bisect_geometric, zoh_discretize
 from ftcgen.model import Estimator, Model
 from ftcgen.symbolic.linearize import feedback_row, linearize
 from ftcgen.symbolic.operating import operating_point

@@ -7,7 +7,7 @@ nominal chain with the pair (K, tau), since a Hurwitz K alone does not guarantee
 it (docs/mathematics.md, stability). Poles are closed-loop poles in rad/s, as ``control.poles`` of
 ``feedback(ss(A, B, I, 0), Kx)`` gives them.
 
-Stability at the rate is judged on the loop as it runs (``ftcgen.design.loop``: the
+Stability at the rate is judged on the loop as it runs (``ftcgen.designs.loop``: the
 file's estimators, measurement delay and input gain); the ideal ZOH loop's radius is
 reported beside it. ``ftcgen.loopcheck`` adds the closed-loop run that "passed" also
 needs (docs/checks.md).
@@ -21,9 +21,9 @@ from typing import Any
 
 import numpy as np
 
-from ftcgen.design.finite_time import finite_time_converges
-from ftcgen.design.linear import continuous_closed_loop, min_stable_rate_hz, zoh_closed_loop_matrix, zoh_discretize
-from ftcgen.design.loop import min_stable_rate, run_loop
+from ftcgen.designs.finite_time import finite_time_converges
+from ftcgen.designs.linear import continuous_closed_loop, min_stable_rate_hz, zoh_closed_loop_matrix, zoh_discretize
+from ftcgen.designs.loop import min_stable_rate, run_loop
 from ftcgen.model import Model
 from ftcgen.symbolic.linearize import feedback_row, linearize
 from ftcgen.symbolic.operating import operating_point
@@ -68,7 +68,7 @@ class DesignReport:
     Ad: list[list[float]]
     Bd: list[list[float]]
     messages: list[str] = field(default_factory=list)
-    # the sampled loop as the bench and the firmware run it (ftcgen.design.loop): estimators, delay, input gain
+    # the sampled loop as the bench and the firmware run it (ftcgen.designs.loop): estimators, delay, input gain
     run_loop: str = ""
     run_spectral_radius: float = math.nan
     run_min_stable_rate_hz: float = math.nan
