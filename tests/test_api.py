@@ -95,3 +95,71 @@ def test_cli_design_refuses_slow_poles_in_one_line(capsys: pytest.CaptureFixture
                  "--closed-loop-poles", "[-10, -15, -20, -25]"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and ": --closed-loop-poles:" in err and "faster poles" in err
+
+
+def test_dir_shows_the_public_names_each_documented() -> None:
+    """``dir(ftcgen)`` is the API (no ``Any``, ``annotations``); every function has numpydoc sections."""
+    import inspect
+
+    names = dir(ftcgen)
+    assert set(names) == set(ftcgen.__all__) and "Any" not in names and "annotations" not in names
+    for name in ("generate", "check", "design", "simulate", "linearize", "sweep", "montecarlo", "report",
+                 "html_report", "init", "schema"):
+        assert name in names, name
+        function = getattr(ftcgen, name)
+        assert inspect.isfunction(function), name
+        doc = inspect.getdoc(function) or ""
+        assert "Returns\n-------" in doc or name == "schema", name
+
+
+def test_help_of_design_is_the_function_s_and_the_package_is_a_plain_module() -> None:
+    """No module-class swap: ``ftcgen.design`` is a function, the analysis package ``ftcgen.designs`` a module."""
+    import pydoc
+    import types
+
+    import ftcgen.designs.check  # noqa: F401 - importing the package must not rebind ftcgen.design
+
+    text = pydoc.render_doc(ftcgen.design, renderer=pydoc.plaintext)
+    assert "closed_loop_poles" in text and "Returns" in text and "Design" in text
+    assert type(sys.modules["ftcgen.designs"]) is types.ModuleType and callable(ftcgen.design)
+    assert not callable(sys.modules["ftcgen.designs"])
+
+
+def test_statespace_carries_the_model_s_names() -> None:
+    model = ftcgen.load(ROOT / "sea.yaml")
+    system = ftcgen.linearize(ROOT / "sea.yaml").to_statespace()  # a path works as the model does
+    assert system.state_labels == list(model.states)
+    assert system.input_labels == [model.input] and system.output_labels == ["y"]
+    assert np.allclose(system.A, ftcgen.linearize(model).A)
+
+
+def test_init_and_schema_are_the_cli_s(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    from ftcgen.frontend.schema import schema_text
+
+    cli_file = tmp_path / "cli.yaml"
+    assert main(["init", "plant", "--states", "x,v", "--input", "u", "-o", str(cli_file)]) == 0
+    api_file = tmp_path / "api.yaml"
+    text = ftcgen.init("plant", ["x", "v"], "u", output=api_file)
+    assert text == api_file.read_text(encoding="utf-8")
+    assert text.replace("api.yaml", "cli.yaml") == cli_file.read_text(encoding="utf-8")
+    with pytest.raises(ftcgen.InputError):
+        ftcgen.init("plant", ["x", "v"], "u", output=api_file)  # exists: force=True replaces it
+    assert ftcgen.init("plant", ["x", "v"], "u", output=api_file, force=True) == text
+    assert ftcgen.schema() == json.loads(schema_text())
+    assert ftcgen.loads(text).states == ("x", "v")  # the starter file is a model
+
+
+def test_montecarlo_returns_the_cli_s_rows(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    model = ROOT / "examples" / "double_integrator.yaml"
+    args = ["--samples", "3", "--vary", "controller.tau=uniform(-0.1, 0)", "--seed", "7", "--workers", "1"]
+    out = tmp_path / "runs.csv"
+    code = main(["montecarlo", str(model), *args, "--out", str(out)])
+    result = ftcgen.montecarlo(model, ["controller.tau=uniform(-0.1, 0)"], 3, seed=7, workers=1)
+    assert code == (0 if result.ok else 1)
+    header, *rows = [line.split(",") for line in out.read_text().splitlines()]
+    assert len(rows) == 3 == len(result.columns["sample"]) and not result.partial
+    tau = header.index("controller.tau")
+    assert [float(r[tau]) for r in rows] == pytest.approx(result.columns["controller.tau"], rel=1e-12)
+    assert result.summary["runs"] == 3 and result.failures == sum(r[header.index("verdict")] != "ok" for r in rows)
