@@ -126,6 +126,19 @@ def test_checked_in_report_is_fresh(texts: dict[float, str]) -> None:
         "generated/REPORT.md is stale: run `make regen`"
 
 
+def test_markdown_option_writes_the_report_make_regen_checks_in(texts: dict[float, str], tmp_path,
+                                                                capsys: pytest.CaptureFixture[str]) -> None:
+    """`ftcgen report FILE --markdown OUT.md` (make regen's last step) writes the report's text, nothing else."""
+    from ftcgen.cli import main
+
+    def body(t: str) -> list[str]:
+        return [re.sub(r"toolchain: .*", "", line) for line in t.splitlines()]
+    out = tmp_path / "REPORT.md"
+    assert main(["report", str(SEA), "--markdown", str(out)]) == 0
+    assert capsys.readouterr().out.strip() == str(out)
+    assert body(out.read_text(encoding="utf-8")) == body(texts[DEFAULT_CLOCK_MHZ])
+
+
 @pytest.mark.parametrize("clock", ["0", "-168", "nan", "inf", "1e5"])
 def test_bad_clock_is_bad_input(clock: str, capsys: pytest.CaptureFixture[str]) -> None:
     """`ftcgen report --clock-mhz` outside (0, 10000): exit 2, one line naming the flag, no tool run."""
