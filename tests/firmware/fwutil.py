@@ -12,7 +12,7 @@ import pytest
 from ftcgen.firmware import toolchain
 from ftcgen.codegen.cunit import CUnit
 from ftcgen.model import Model
-from ftcgen.firmware.report import Generated, generate_system
+from ftcgen.firmware.host import Generated, generate_system
 from ftcgen.pipeline import load_model
 
 ROOT = Path(__file__).resolve().parents[2]
