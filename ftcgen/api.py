@@ -22,11 +22,11 @@ import numpy as np
 
 from ftcgen.codegen.writer import check_target, commit_files, write_files
 from ftcgen.designs.check import DesignReport, check_design, loop_matrices
-from ftcgen.designs.synthesis import Design, design_gains as design
+from ftcgen.designs.synthesis import DEFAULT_MAX_RADIUS, Design, design_gains
 from ftcgen.errors import CheckFailed, InputError
 from ftcgen.frontend.parse import apply_override
 from ftcgen.frontend.yamlload import load_yaml
-from ftcgen.loopcheck import checked
+from ftcgen.loopcheck import checked, run_judgement as loop_judgement
 from ftcgen.model import Model
 from ftcgen.pipeline import emit, load_model, model_from_tree
 from ftcgen.sim.simulate import run_judgement, simulate_model, trace_metrics
@@ -156,6 +156,51 @@ class Simulation:
     @property
     def ok(self) -> bool:
         return self.verdict is Verdict.OK
+
+
+def design(model: Model, closed_loop_poles: Sequence[complex | Sequence[float]] | None = None,
+           pattern: str | None = None, bandwidth: float | str | None = None,
+           max_radius: float = DEFAULT_MAX_RADIUS, judged: bool = True) -> Design:
+    """Gains K that place the closed-loop poles of the tau = 0 law, judged by a closed-loop run as ``ftcgen design``.
+
+    Parameters
+    ----------
+    model : Model
+        The plant, reference and controller settings (its ell and rate are kept).
+    closed_loop_poles : sequence, optional
+        n poles in rad/s, the roots of the closed loop's characteristic polynomial (as
+        ``control.poles`` of the linearised loop): a complex pole as a complex number or
+        [re, im], conjugates included.
+    pattern : {'repeated', 'butterworth', 'bessel'}, optional
+        Instead of explicit poles: a prototype scaled to ``bandwidth``.
+    bandwidth : float or 'max', optional
+        rad/s, or ``'max'``: the fastest pattern whose ZOH spectral radius at the
+        model's rate is at most ``max_radius``.
+    max_radius : float, optional
+        The largest ZOH spectral radius ``bandwidth='max'`` accepts (default 0.9).
+    judged : bool, optional
+        True (default): every candidate also runs the file's closed loop (the generated C
+        against the true plant of ``simulation:``, with its limits, sensors and friction),
+        as ``ftcgen design`` does: a pattern's bandwidth is the fastest at or below the
+        chosen one whose run's verdict is ``ok``, and explicit poles whose run is not ok
+        raise ``CheckFailed``. False: the linear design alone, which can pick a loop
+        faster than the actuator (a limit cycle in the run).
+
+    Returns
+    -------
+    Design
+        ``K``, ``ell``, ``poles``, ``zoh_spectral_radius``, ``notes`` (the run's verdict) and
+        ``model`` (the input with the new K).
+
+    Raises
+    ------
+    InputError
+        Bad poles or options, or a plant that is not controllable at the operating point.
+    CheckFailed
+        ``judged`` and no candidate's closed-loop run is ok.
+    """
+    return design_gains(model, closed_loop_poles, pattern, bandwidth, max_radius,
+                        judge=loop_judgement if judged else None)
 
 
 def simulate(model: ModelLike) -> Simulation:
