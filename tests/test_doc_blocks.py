@@ -43,10 +43,11 @@ import ftcgen
 from ftcgen.codegen.cflags import STRICT_FLAGS
 
 ROOT = Path(__file__).resolve().parent.parent
-PAGES = [ROOT / "README.md", *sorted(p for p in (ROOT / "docs").rglob("*.md") if "_" not in p.parts[-2][:1])]
+PAGES = [ROOT / "README.md", *sorted(p for p in (ROOT / "docs").rglob("*.md")  # not _build/, _generated/
+                                     if not any(part.startswith("_") for part in p.relative_to(ROOT / "docs").parts))]
 SHORT_RUN = 0.3
 MAX_SAMPLES = 8
-MAX_NO_RUN = 5
+MAX_NO_RUN = 4
 BIN = Path(sys.executable).parent
 
 
