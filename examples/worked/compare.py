@@ -7,7 +7,6 @@ the generated C compiled in closed loop, and drawn on one figure.
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -47,10 +46,9 @@ def plot(result: Comparison, title: str, units: tuple[str, str], png: Path) -> P
 
     ``units`` are those of the output and of the input, for the axis labels.
     """
-    os.environ["MPLBACKEND"] = "Agg"  # no display needed, whatever the caller's environment says
     import matplotlib
 
-    matplotlib.use("Agg")
+    matplotlib.use("Agg")  # no display needed, whatever MPLBACKEND says
     import matplotlib.pyplot as plt
 
     fig, (top, mid, low) = plt.subplots(3, 1, sharex=True, figsize=(7.0, 6.5))
