@@ -113,8 +113,14 @@ def _workdir(tmp: Path) -> Path:
     return tmp
 
 
-def _env() -> dict[str, str]:
-    return {**os.environ, "PATH": f"{BIN}{os.pathsep}{os.environ['PATH']}", "PYTHONPATH": str(ROOT),
+def _env(cwd: Path) -> dict[str, str]:
+    """``ftcgen`` on PATH is ``python -m ftcgen`` of this tree (an installed entry point may be another's)."""
+    shim = cwd / ".bin"
+    if not (shim / "ftcgen").is_file():
+        shim.mkdir(exist_ok=True)
+        (shim / "ftcgen").write_text(f'#!/bin/sh\nexec "{sys.executable}" -m ftcgen "$@"\n', encoding="utf-8")
+        (shim / "ftcgen").chmod(0o755)
+    return {**os.environ, "PATH": os.pathsep.join([str(shim), str(BIN), os.environ["PATH"]]), "PYTHONPATH": str(ROOT),
             "MPLBACKEND": "Agg"}
 
 
@@ -172,7 +178,7 @@ def _synopsis(block: Block, cwd: Path) -> None:
             continue
         sub = words[1] if len(words) > 1 and not words[1].startswith("-") and "." not in words[1] else ""
         if sub not in helps:
-            done = subprocess.run(["ftcgen", *([sub] if sub else []), "--help"], cwd=cwd, env=_env(),
+            done = subprocess.run(["ftcgen", *([sub] if sub else []), "--help"], cwd=cwd, env=_env(cwd),
                                   capture_output=True, text=True, timeout=120)
             helps[sub] = done.stdout
         for option in re.findall(r"(?<![\w-])--[a-z][\w-]*", line.split("#")[0]):
@@ -187,9 +193,10 @@ def _run_shell(block: Block, cwd: Path) -> None:
     # Exit 1 is a verdict (a sweep point or a run that is not ok), a documented outcome; 2 (bad
     # input), 3 (internal defect) or a missing command stop the block and fail the test.
     guard = "trap 'rc=$?; [ $rc -le 1 ] || exit $rc' ERR\n"
-    done = subprocess.run(["bash", "-o", "pipefail", "-c", guard + script], cwd=cwd, env=_env(),
+    done = subprocess.run(["bash", "-o", "pipefail", "-c", guard + script], cwd=cwd, env=_env(cwd),
                           capture_output=True, text=True, timeout=120)
-    assert done.returncode in (0, 1), f"{block.where}: exit {done.returncode}\n{done.stdout[-3000:]}{done.stderr[-3000:]}"
+    shown = f"{block.where}: exit {done.returncode}\n{done.stdout[-3000:]}{done.stderr[-3000:]}"
+    assert done.returncode in (0, 1) and "Traceback" not in done.stderr, shown  # a crash also exits 1
 
 
 def _run_python(block: Block, cwd: Path, monkeypatch: pytest.MonkeyPatch) -> None:
