@@ -22,14 +22,13 @@ import numpy as np
 import sympy as sp
 from numpy.typing import NDArray
 
-from ftcgen.codegen.printer import NotCError
-from ftcgen.codegen.lower_plant import SIM_METRICS, SIM_STATUS, PlantUnit, exact_slots, lower_plant
+from ftcgen.codegen.lower_plant import SIM_METRICS, SIM_STATUS, exact_slots
 from ftcgen.codegen.plant_row import row_values
-from ftcgen.codegen.render import render_template
 from ftcgen.errors import InputError
-from ftcgen.model import T, Law, Model, ReferenceKind
-from ftcgen.pipeline import generate_sources
+from ftcgen.model import T, Model, ReferenceKind
+from ftcgen.pipeline import Artefact, EmitOptions, Emission, check_plant, emit
 from ftcgen.sim import metrics
+from ftcgen.sim.excursion import StateBounds, loop_speed, nominal_generators, state_bounds
 from ftcgen.sim.cbuild import build_module, load_module, strict_check, write_sources
 from ftcgen.sim.stiffness import resolved
 from ftcgen.sim.verdict import LIMIT_SLACK, Judgement, RunSummary, classify, reference_size, tolerance_of
@@ -55,6 +54,7 @@ class SimConfig:
     tolerance: float = math.nan
     stopped: str | None = None  # the reference itself is not finite at a tick: every run is diverged
     slack: float = LIMIT_SLACK
+    bounds: StateBounds = StateBounds()  # every state over the whole run (ftcgen.sim.excursion)
 
     @property
     def swing(self) -> float:
@@ -62,8 +62,12 @@ class SimConfig:
         return 2 * self.tolerance if math.isfinite(self.tolerance) else 0.0
 
 
-def sim_config(model: Model) -> SimConfig:
-    """The windows ``ftcgen.sim.metrics`` uses for this model's run (ISE period or last second, last 10 %)."""
+def sim_config(model: Model, gains: NDArray[np.float64] | None = None) -> SimConfig:
+    """The windows ``ftcgen.sim.metrics`` uses for this model's run (ISE period or last second, last 10 %).
+
+    ``gains``: the rows (k1..kn, tau, ell, ...) the runs will use, for the state bounds'
+    loop speed (the fastest of them); the file's own gains without.
+    """
     rate = model.controller.rate_hz
     ticks = int(round(model.simulation.duration * rate))
     if ticks < 2:
@@ -78,8 +82,22 @@ def sim_config(model: Model) -> SimConfig:
     size = reference_size(r, float(r[0]) - (x0[0] if x0 is not None else 0.0))
     bad = np.nonzero(~np.isfinite(r))[0]
     stopped = f"the reference is not finite at tick {int(bad[0])}" if bad.size else None
+    tolerance = tolerance_of(model.simulation.verdict, size)
     return SimConfig(ticks, r_from, ise_ticks, tail_ticks, ise_from_band=setpoint, size=size,
-                     tolerance=tolerance_of(model.simulation.verdict, size), stopped=stopped)
+                     tolerance=tolerance, stopped=stopped, bounds=run_bounds(model, ticks, size, tolerance, gains))
+
+
+def run_bounds(model: Model, ticks: int, size: float, tolerance: float,
+               gains: NDArray[np.float64] | None = None) -> StateBounds:
+    """The state bounds (``ftcgen.sim.excursion``) of runs of ``model`` with these gains rows (the file's without)."""
+    n = model.n
+    if gains is None:
+        pairs = [(model.controller.K, model.controller.ell)]
+    else:
+        distinct = np.unique(np.asarray(gains, dtype=np.float64).reshape(len(gains), -1)[:, [*range(n), n + 1]], axis=0)
+        pairs = [(tuple(row[:n]), float(row[n])) for row in distinct]
+    x0 = model.simulation.x0 if model.simulation.x0 is not None else (0.0,) * n
+    return state_bounds(nominal_generators(model, ticks), x0, max(size, tolerance), loop_speed(model, pairs))
 
 
 def reference_samples(model: Model, ticks: int) -> NDArray[np.float64]:
@@ -217,6 +235,8 @@ class Batch:
             config.ticks, config.r_from, config.ise_ticks, config.tail_ticks, config.band)
         cfg.ise_from_band = int(config.ise_from_band)
         cfg.swing, cfg.slack = config.swing, config.slack
+        for i, (peak, inverse) in enumerate(zip(config.bounds.peak, config.bounds.inverse)):
+            cfg.x_peak[i], cfg.x_inverse[i] = peak, inverse  # absent (no bound): 0 and 0, no state is bounded
         if count:
             buf = self.ffi.from_buffer
             self._batch(cfg, count, buf("double[]", cases.gains), buf("double[]", cases.plant),
@@ -255,36 +275,23 @@ def default_rows(model: Model) -> tuple[NDArray[np.float64], NDArray[np.float64]
     return gains, np.array(row_values(model), dtype=np.float64), model.simulation.seed
 
 
-def plant_sources(model: Model) -> tuple[PlantUnit, dict[str, str]]:
-    """File name -> text of the controller and its true plant (the same pipeline, one more stage)."""
-    if model.baseline.law is not Law.FTC:
-        raise InputError("controller.law", f"the C batch runs the generated FTC; law: {model.baseline.law.value} is NumPy-only")
-    if model.reference.kind is ReferenceKind.EXTERNAL:
-        raise InputError("reference", "a closed-loop run needs the reference in the file, not external")
-    model = resolved(model)
-    _, unit, files = generate_sources(model)
-    try:
-        plant = lower_plant(model, unit)
-    except NotCError as exc:  # the printer's net behind admission's value check
-        raise InputError("simulation", f"the C plant cannot express a value: {exc}") from None
-    sources = {
-        unit.header: files[unit.header],
-        f"{unit.name}.c": files[f"{unit.name}.c"],
-        plant.sim_header: render_template("plant.h.jinja", plant=plant),
-        f"{unit.name}_sim.c": render_template("plant.c.jinja", plant=plant),
-    }
-    return plant, sources
+def plant_emission(model: Model) -> Emission:
+    """The controller, its true plant and their cffi declarations (:func:`ftcgen.pipeline.emit`)."""
+    check_plant(model)  # before the stiffness resolution, which would integrate an external reference
+    return emit(resolved(model), EmitOptions(frozenset(Artefact), None))
 
 
 def batch_source(model: Model, opt: str = "-O2") -> BatchSource:
     """The C of controller + true plant and how to compile it, not yet checked or compiled."""
-    plant, files = plant_sources(model)
+    e = plant_emission(model)
+    plant = e.plant
+    assert plant is not None and e.plant_cdef is not None
+    files = {**e.controller_sources(), **{n: e.files[n] for n in (plant.sim_header, f"{plant.name}_sim.c")}}
     spec = BatchSpec("", "", plant.name, plant.n, plant.p_stride, plant.n_slots_alloc, plant.param_names,
                      plant.n_folded, plant.default_params, plant.exact_template, plant.nominal_slots,
                      plant.n_gains - plant.n - 4)
-    return BatchSource(files, (f"{plant.name}.c", f"{plant.name}_sim.c"),
-                       render_template("plant_cdef.h.jinja", plant=plant), f'#include "{plant.sim_header}"',
-                       (opt, *COMPILE_FLAGS), spec)
+    return BatchSource(files, (f"{plant.name}.c", f"{plant.name}_sim.c"), e.plant_cdef,
+                       f'#include "{plant.sim_header}"', (opt, *COMPILE_FLAGS), spec)
 
 
 def compile_batch(source: BatchSource, workdir: Path) -> Batch:
@@ -337,8 +344,9 @@ def row_judgement(model: Model, config: SimConfig, row: NDArray[np.float64]) -> 
     if stopped is not None:
         return classify(RunSummary(stopped, math.nan, math.nan, math.nan, 0.0, 0), model.simulation.verdict)
     tail = config.tail_ticks
+    excess_state = model.states[int(m["x_excess_state"])] if 0 <= m["x_excess_state"] < model.n else ""
     return classify(RunSummary(None, config.size, config.tolerance, m["e_tail_max"], m["at_limit"] / tail,
-                               int(m["swings"])), model.simulation.verdict)
+                               int(m["swings"]), m["x_excess"], excess_state), model.simulation.verdict)
 
 
 METRIC_COLUMNS = ("ise", "offset", "offset_pct", "e_final", "e_tail_max", "u_peak",
