@@ -1,5 +1,5 @@
 """The command line's shape: one module per subcommand in ftcgen/cli/, no option parsing below it,
-no function of cli/, api.py or firmware/ over 60 lines, and the options make regen relies on (schema -o, report --markdown)."""
+no function of the package over 60 lines, and the options make regen relies on (schema -o, report --markdown)."""
 
 from __future__ import annotations
 
@@ -44,9 +44,9 @@ def test_no_argparse_below_the_cli_package() -> None:
     assert users == []
 
 
-def test_no_function_of_the_edges_and_the_firmware_is_longer_than_60_lines() -> None:
-    """build_parser (66 lines once) and the firmware report's render_markdown (94) included."""
-    paths = [*(PACKAGE / "cli").glob("*.py"), *(PACKAGE / "firmware").glob("*.py"), PACKAGE / "api.py"]
+def test_no_function_of_the_package_is_longer_than_60_lines() -> None:
+    """build_parser (66 lines once), render_markdown (94), lower_plant (100), finite_time_settling (79) included."""
+    paths = sorted(PACKAGE.rglob("*.py"))
     long = [f"{path.relative_to(ROOT)}:{name} ({lines})" for path in paths
             for name, lines in _functions(path) if lines > LONGEST]
     assert long == []

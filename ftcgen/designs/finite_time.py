@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -65,32 +65,8 @@ def _to_sphere(v: FloatArray, r: FloatArray) -> FloatArray:
     return out
 
 
-def _settle_time(
-    k: FloatArray,
-    tau: float,
-    w0: FloatArray,
-    tol: float,
-    horizon: float,
-    dtheta: float,
-    rtol: float,
-    atol: float,
-) -> float:
-    """Time from w0 (on the unit sphere) until max|z_i| < tol; inf past horizon.
-
-    Integrating z directly does not work for tau < 0: near the origin z_1 is
-    orders of magnitude smaller than z_n (|z_i| ~ rho^r_i) and any fixed
-    absolute tolerance destroys the small components. Homogeneity gives exact
-    "polar" coordinates instead: z = Delta_rho w with rho(w) = 1, s = ln rho.
-    With the time change d theta = rho^tau dt (f has degree tau),
-
-        dw/dtheta = f(w) - (r * w) g(w),   ds/dtheta = g(w),   dt/dtheta = exp(-tau s),
-
-    where g is the radial rate (plus a term that holds w on the sphere against
-    rounding). w stays of order one all the way down, so
-    rtol/atol mean the same thing at every scale and the stop test
-    max_i exp(r_i s)|w_i| < tol is exact arithmetic on s. Returns nan when the
-    solver reports failure.
-    """
+def _polar_field(k: FloatArray, tau: float) -> tuple[FloatArray, Callable[[float, FloatArray], FloatArray]]:
+    """(r, the right-hand side in theta of y = (w, s, t)) of :func:`_settle_time`'s polar coordinates."""
     n = k.size
     r = 1.0 + tau * np.arange(n, dtype=np.float64)  # dilation weights r_i
     p = (1.0 + n * tau) / r  # controller exponents p_i (r_i p_i = 1 + n tau)
@@ -119,6 +95,37 @@ def _settle_time(
         dy[n + 1] = math.exp(-tau * y[n])
         return dy
 
+    return r, rhs
+
+
+def _settle_time(
+    k: FloatArray,
+    tau: float,
+    w0: FloatArray,
+    tol: float,
+    horizon: float,
+    dtheta: float,
+    rtol: float,
+    atol: float,
+) -> float:
+    """Time from w0 (on the unit sphere) until max|z_i| < tol; inf past horizon.
+
+    Integrating z directly does not work for tau < 0: near the origin z_1 is
+    orders of magnitude smaller than z_n (|z_i| ~ rho^r_i) and any fixed
+    absolute tolerance destroys the small components. Homogeneity gives exact
+    "polar" coordinates instead: z = Delta_rho w with rho(w) = 1, s = ln rho.
+    With the time change d theta = rho^tau dt (f has degree tau),
+
+        dw/dtheta = f(w) - (r * w) g(w),   ds/dtheta = g(w),   dt/dtheta = exp(-tau s),
+
+    where g is the radial rate (plus a term that holds w on the sphere against
+    rounding). w stays of order one all the way down, so
+    rtol/atol mean the same thing at every scale and the stop test
+    max_i exp(r_i s)|w_i| < tol is exact arithmetic on s. Returns nan when the
+    solver reports failure.
+    """
+    n = k.size
+    r, rhs = _polar_field(k, tau)
     log_tol = math.log(tol)
 
     def margin(y: FloatArray) -> float:
@@ -145,6 +152,16 @@ def _settle_time(
     return math.inf
 
 
+def _initial_points(points: ArrayLike | None, n: int, n_random: int, seed: int) -> FloatArray:
+    """``points`` as an (m, n) array, or the default ones of :func:`finite_time_settling`."""
+    if points is None:
+        return _default_points(n, n_random, seed)
+    raw: FloatArray = np.atleast_2d(np.asarray(points, dtype=float))
+    if raw.shape[1] != n:
+        raise ValueError(f"points must have {n} columns, got shape {raw.shape}")
+    return raw
+
+
 def finite_time_settling(
     K: ArrayLike,
     tau: float,
@@ -165,12 +182,9 @@ def finite_time_settling(
     from points on the unit homogeneous sphere ``sum |z_i|^(2/r_i) = 1``
     (weights ``r_i = 1 + (i-1) tau``) and returns the largest time at which a
     trajectory first reaches ``max |z_i| < tol``. The vector field is
-    homogeneous of degree tau, so the sphere stands for every initial state:
-    a trajectory from ``Delta_lambda z0`` is the one from z0 with time scaled
-    by ``lambda^-tau``. With the bandwidth factor ell real time is this
-    divided by ell (ell only rescales time in the chain coordinates).
-
-    See :func:`finite_time_converges` for what the number means for (K, tau).
+    homogeneous of degree tau, so the sphere stands for every initial state
+    (from ``Delta_lambda z0`` time scales by ``lambda^-tau``); with ell, real time
+    is this divided by ell.
 
     Parameters
     ----------
@@ -196,7 +210,8 @@ def finite_time_settling(
     t_settle : float
         Worst time over the points, or ``inf`` if a trajectory does not reach
         ``tol`` within ``horizon``, diverges, or cannot be integrated, and
-        also when K is not Hurwitz (the design theory of the paper needs it).
+        also when K is not Hurwitz (the design theory of the paper needs it);
+        :func:`finite_time_converges` says what it means for (K, tau).
     """
     k = _check_k_tau(K, tau)
     n = k.size
@@ -206,13 +221,12 @@ def finite_time_settling(
         return math.inf
     sigma = float(np.min(-np.roots(np.concatenate([[1.0], k[::-1]])).real))
     t_max = 1000.0 / sigma if horizon is None else float(horizon)
-    r = 1.0 + tau * np.arange(n, dtype=np.float64)
-    if points is None:
-        raw = _default_points(n, n_random, seed)
-    else:
-        raw = np.atleast_2d(np.asarray(points, dtype=float))
-        if raw.shape[1] != n:
-            raise ValueError(f"points must have {n} columns, got shape {raw.shape}")
+    return _worst_time(k, tau, _initial_points(points, n, n_random, seed), tol, t_max, sigma)
+
+
+def _worst_time(k: FloatArray, tau: float, raw: FloatArray, tol: float, t_max: float, sigma: float) -> float:
+    """The largest settling time from the points ``raw`` (dilated onto the sphere), inf past ``t_max``."""
+    r = 1.0 + tau * np.arange(k.size, dtype=np.float64)
     worst = 0.0
     for w0 in _to_sphere(raw, r):
         # Output every 2/sigma of theta: short enough to stop near the horizon,

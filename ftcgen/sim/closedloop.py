@@ -6,6 +6,8 @@ to the C scalar type), so the two can be compared exactly where they should agre
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -38,6 +40,17 @@ class Trace:
     @property
     def y(self) -> np.ndarray:
         return self.x[:, 0]
+
+
+def _reference_law(law: ReferenceLaw | None, tick: int, r: np.ndarray | None, measured: np.ndarray, gains: Gains,
+                   n: int) -> tuple[np.ndarray, float, float]:
+    """(x*, u, scale) of the NumPy law at ``tick`` on what the C was given; NaN without a law."""
+    if law is None:
+        return np.full(n + 1, np.nan), math.nan, math.nan
+    r_ref = r if r is not None else law.reference_jet(tick, exact_time=True)
+    xs_ref = law.generators(r_ref)
+    u_ref, scale = law.control(measured, xs_ref, gains)
+    return xs_ref, u_ref, scale
 
 
 def run(
@@ -81,12 +94,7 @@ def run(
         r = law.reference_jet(start + k, exact_time=True) if (law is not None and use_step_ref) else None
         xstar = ctrl.reference()
         rc, u = ctrl.step_ref(measured, r) if r is not None else ctrl.step(measured)
-        if law is not None:
-            r_ref = r if r is not None else law.reference_jet(start + k, exact_time=True)
-            xs_ref = law.generators(r_ref)
-            u_ref, scale = law.control(measured, xs_ref, gains)
-        else:
-            xs_ref, u_ref, scale = np.full(n + 1, np.nan), np.nan, np.nan
+        xs_ref, u_ref, scale = _reference_law(law, start + k, r, measured, gains, n)
         for key, value in (("x", x), ("measured", measured), ("u", u), ("rc", rc), ("xstar", xstar),
                            ("u_ref", u_ref), ("u_scale", scale), ("xstar_ref", xs_ref)):
             out[key].append(value)
