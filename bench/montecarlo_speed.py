@@ -42,6 +42,7 @@ import numpy as np
 from ftcgen.codegen.lower_plant import SIM_METRICS
 from ftcgen.sim.batch import build_batch, make_cases
 from ftcgen.sim.montecarlo_run import run_distributed, warm
+from ftcgen.pipeline import read_file
 from ftcgen.sim.montecarlo_spec import plan
 from ftcgen.sim.parallel import scratch_directory
 from mdsection import put_section
@@ -87,7 +88,7 @@ def measure(samples: int, model: Path, rounds: int) -> dict[str, Any]:
     import dask
     from distributed import Client, LocalCluster
 
-    p = plan(model, VARY, samples, 0)
+    p = plan(read_file(model), VARY, samples, 0)
     load0 = os.getloadavg()
     paths = {"in_process": _Path("in_process", 1, p.runs), "dask_1": _Path("dask_1", 1, p.runs),
              "dask_2": _Path("dask_2", 2, p.runs)}

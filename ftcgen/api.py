@@ -28,7 +28,7 @@ from ftcgen.frontend.parse import apply_override
 from ftcgen.frontend.yamlload import load_yaml
 from ftcgen.loopcheck import checked, run_judgement as loop_judgement
 from ftcgen.model import Model
-from ftcgen.pipeline import emit, load_model, model_from_tree
+from ftcgen.pipeline import emit, load_model, model_from_tree, read_file
 from ftcgen.sim.simulate import run_judgement, simulate_model, trace_metrics
 from ftcgen.sim.verdict import Verdict
 from ftcgen.sim.sweep_run import SweepResult
@@ -299,7 +299,7 @@ def sweep(path: str | Path, grid: Sequence[str], set: Sequence[str] = (), jobs: 
     SweepResult
         ``axes``, ``points`` and one ``rows`` dict of metrics and verdict per point.
     """
-    return _sweep(Path(path), grid, set, jobs)
+    return _sweep(read_file(path), grid, set, jobs)
 
 
 @dataclass(frozen=True)
@@ -361,7 +361,7 @@ def montecarlo(path: str | Path, vary: Sequence[str], samples: int, seed: int = 
     """
     from ftcgen.sim.montecarlo_report import columns, montecarlo as _montecarlo, summary
 
-    result = _montecarlo(Path(path), vary, samples, seed, set, grid, fail_if, scheduler, workers, None,
+    result = _montecarlo(read_file(path), vary, samples, seed, set, grid, fail_if, scheduler, workers, None,
                          exact_plant, progress=False)
     return MonteCarlo(columns(result), summary(result), int(result.failed.sum()), bool(result.outcome.partial))
 

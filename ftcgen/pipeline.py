@@ -21,7 +21,7 @@ from ftcgen.codegen.lower_plant import PlantUnit, lower_plant
 from ftcgen.codegen.printer import NotCError
 from ftcgen.codegen.render import render, render_cdef, render_plant, render_plant_cdef
 from ftcgen.errors import Budget, InputError, stage
-from ftcgen.frontend.parse import parse_model, read_tree
+from ftcgen.frontend.parse import apply_overrides, parse_model, read_tree
 from ftcgen.model import Law, Model, ReferenceKind, Scalar
 from ftcgen.symbolic.acceptance import admit_c
 from ftcgen.symbolic.admission import admit
@@ -31,6 +31,28 @@ from ftcgen.symbolic.derive import SymbolicSystem, derive
 def load_model(path: str | Path, overrides: Sequence[str] = ()) -> Model:
     """Read, override (``key.path=value``), validate and admit a model file."""
     return model_from_tree(read_tree(path, overrides), str(path))
+
+
+@dataclass(frozen=True)
+class ModelFile:
+    """A model file read once, at the edge (``cli/``, ``api.py``): its YAML tree and the name errors carry.
+
+    Sweeps and Monte Carlo runs vary keys of the file (``--grid``, ``--vary`` are YAML key
+    paths), so they take the tree, never the path: each variant is the tree with its
+    overrides, validated again, and the file is not read twice.
+    """
+
+    tree: Any
+    source: str
+
+    def model(self, overrides: Sequence[str] = ()) -> Model:
+        """The tree with ``overrides`` (``key.path=value``) applied, validated and admitted."""
+        return model_from_tree(apply_overrides(self.tree, overrides), self.source)
+
+
+def read_file(path: str | Path) -> ModelFile:
+    """The edge's one read of a model file (YAML only; validation comes with :meth:`ModelFile.model`)."""
+    return ModelFile(read_tree(path), str(path))
 
 
 def model_from_tree(raw: Any, source: str = "") -> Model:

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
 
+from ftcgen.pipeline import read_file
 from ftcgen.sim.montecarlo_report import montecarlo, summary
 
 from paper.conditions import DURATION, FILES, QUANTIZE, SETPOINT, U_LIMIT, VELOCITY, sensor_overrides
@@ -68,7 +69,7 @@ def run(gain: float, oc2_horizon: float, samples: int, out_json: Path) -> list[d
     results = []
     for d in designs(gain, oc2_horizon):
         sets = [*base_sets(), *d.overrides]
-        r = montecarlo(FILES["literal"], VARY, samples, seed=SEED, sets=sets, fail_if=FAIL_IF, workers=2,
+        r = montecarlo(read_file(FILES["literal"]), VARY, samples, seed=SEED, sets=sets, fail_if=FAIL_IF, workers=2,
                        progress=False)
         s = summary(r)
         s["label"] = d.label

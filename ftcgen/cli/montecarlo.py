@@ -72,7 +72,9 @@ def run(args: argparse.Namespace) -> int:
     require_compiler("montecarlo")
     _check_outputs(args)
     start = time.perf_counter()
-    result = montecarlo(args.file, args.vary, args.samples, args.seed, args.set, args.grid, args.fail_if,
+    from ftcgen.pipeline import read_file
+
+    result = montecarlo(read_file(args.file), args.vary, args.samples, args.seed, args.set, args.grid, args.fail_if,
                         args.scheduler, args.workers, args.chunk, args.exact_plant)
     s = summary(result)
     s["seconds_total"] = time.perf_counter() - start

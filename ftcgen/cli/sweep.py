@@ -82,7 +82,9 @@ def sweep_main(path: Path, grid: Sequence[str], sets: Sequence[str], jobs: int, 
     from ftcgen.sim.verdict import Verdict
 
     _check_outputs(grid, out, plot, metric)
-    result = sweep(path, grid, sets, jobs, scheduler=scheduler)
+    from ftcgen.pipeline import read_file
+
+    result = sweep(read_file(path), grid, sets, jobs, scheduler=scheduler)
     text = csv_text(result)
     summary = summary_line(result, metric)
     _write(result, text, out, plot, metric)

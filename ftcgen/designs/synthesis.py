@@ -200,27 +200,11 @@ def design_gains(model: Model, closed_loop_poles: Sequence[complex | Sequence[fl
            max_radius: float = DEFAULT_MAX_RADIUS, judge: RunJudge | None = None) -> Design:
     """Gains K that place the closed-loop poles of the tau = 0 law (docs/design-and-checks.md, pole placement).
 
-    Parameters
-    ----------
-    model : Model
-        The plant, reference and controller settings (its ell and rate are kept).
-    closed_loop_poles : sequence, optional
-        n poles in rad/s; a complex pole as a complex number or [re, im], conjugates included.
-    pattern : {'repeated', 'butterworth', 'bessel'}, optional
-        Instead of explicit poles: a prototype scaled to ``bandwidth``.
-    bandwidth : float or 'max', optional
-        rad/s, or ``'max'``: the fastest pattern whose ZOH spectral radius at the
-        model's rate is at most ``max_radius``.
-    judge : callable, optional
-        ``judge(model) -> (ok, text)``, the closed-loop run of a candidate
-        (``ftcgen.loopcheck.run_judgement``): a pattern's bandwidth is then the fastest
-        at or below the chosen one whose run is ok, and explicit poles whose run is not
-        ok are CheckFailed. None: the linear design alone.
-
-    Returns
-    -------
-    Design
-        ``K``, ``ell``, ``poles``, ``zoh_spectral_radius`` and ``model`` (the input with the new K).
+    The parameters are those of the public :func:`ftcgen.api.design`, which documents them;
+    ``judge(model) -> (ok, text)`` is the closed-loop run of a candidate
+    (``ftcgen.loopcheck.run_judgement``, which this package may not import): a pattern's
+    bandwidth is then the fastest at or below the chosen one whose run is ok, and explicit
+    poles whose run is not ok are ``CheckFailed``. None: the linear design alone.
     """
     if (closed_loop_poles is None) == (pattern is None):
         raise InputError("design", "give exactly one of closed_loop_poles or pattern (with bandwidth)")

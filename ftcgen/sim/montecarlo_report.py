@@ -32,6 +32,7 @@ from ftcgen.sim.batch import SimConfig, build_batch, make_cases, summarize
 from ftcgen.sim.metric_table import metric_label, metric_unit
 from ftcgen.sim.montecarlo_run import Outcome, check_scheduler, run_distributed
 from ftcgen.sim.stiffness import tell
+from ftcgen.pipeline import ModelFile
 from ftcgen.sim.montecarlo_spec import FAIL_METRICS, Plan, plan
 from ftcgen.sim.sweep_grid import point_label
 from ftcgen.sim.verdict import Verdict
@@ -247,7 +248,7 @@ def _probe(p: Plan, batch: Any) -> None:
                                        f"(K, tau, ell and u_limits not admissible together): {p.reproduce(run)}")
 
 
-def montecarlo(path: Path, vary: Sequence[str], samples: int, seed: int = 0, sets: Sequence[str] = (),
+def montecarlo(file: ModelFile, vary: Sequence[str], samples: int, seed: int = 0, sets: Sequence[str] = (),
                grid: Sequence[str] = (), fail_if: Sequence[str] = (), scheduler: str = "local",
                workers: int | None = None, chunk: int | None = None, exact_plant: bool = False,
                progress: bool = True, client: Any = None, on_chunk: Any = None) -> Result:
@@ -257,11 +258,11 @@ def montecarlo(path: Path, vary: Sequence[str], samples: int, seed: int = 0, set
         raise InputError("--workers", f"must be >= 1, got {workers}")
     if chunk is not None and chunk < 1:
         raise InputError("--chunk", f"must be >= 1, got {chunk}")
-    p = plan(path, vary, samples, seed, sets, grid, fail_if)
+    p = plan(file, vary, samples, seed, sets, grid, fail_if)
     with tempfile.TemporaryDirectory(prefix="ftcgen-mc-") as tmp:
         batch = build_batch(p.model, Path(tmp))
         _probe(p, batch)
-    tell(p.note, str(path))
+    tell(p.note, file.source)
     assert batch.source is not None
     # Without a varied folded value (true parameter, disturbance scale) the distinct plants are the
     # designs': fold them exactly (cheap).

@@ -36,14 +36,13 @@ from numpy.typing import NDArray
 
 from ftcgen.codegen.plant_row import plant_row
 from ftcgen.errors import InputError, check_limit, limit, over_limit, shown, stage
-from ftcgen.frontend.parse import apply_overrides, read_tree
 from ftcgen.frontend.readers import real_number
 from ftcgen.model import Model, ReferenceKind
-from ftcgen.pipeline import model_from_tree
+from ftcgen.pipeline import ModelFile
 from ftcgen.sim.batch import METRIC_COLUMNS, SimConfig, default_rows, sim_config
 from ftcgen.sim.simulate import run_ticks
 from ftcgen.sim.stiffness import resolve, resolve_runs
-from ftcgen.sim.sweep_grid import Binding, Grid, bind_key, build_grid, plant_key
+from ftcgen.sim.sweep_grid import Binding, Grid, bind_key, build_grid, plant_key, swept_base
 
 DISTRIBUTIONS = {"normal": ("mu", "sd"), "uniform": ("lo", "hi"), "loguniform": ("lo", "hi"), "rel": ("p",)}
 _DIST = re.compile(r"\s*([a-z]+)\s*\((.*)\)\s*\Z", re.S)
@@ -314,10 +313,10 @@ def _varied(items: Sequence[str], base: Model, grid: Grid | None) -> tuple[Varie
     return tuple(out)
 
 
-def _validate(path: Path, tree: object, sets: Sequence[str], v: Varied, value: float, why: str) -> None:
+def _validate(file: ModelFile, sets: Sequence[str], v: Varied, value: float, why: str) -> None:
     """``value`` for key ``v`` as the file would take it; the error names the key, the DIST and why."""
     try:
-        model = model_from_tree(apply_overrides(tree, [*sets, *v.binding.overrides(yaml_number(value))]), str(path))
+        model = file.model([*sets, *v.binding.overrides(yaml_number(value))])
     except InputError as exc:
         raise InputError(f"--vary {v.key}", f"{v.dist.text}: {why} {value!r}, which the file refuses "
                                             f"({exc.path}: {exc.problem})") from None
@@ -326,7 +325,7 @@ def _validate(path: Path, tree: object, sets: Sequence[str], v: Varied, value: f
         raise InputError(f"--vary {v.key}", f"{value!r} reads back as {got!r}")
 
 
-def plan(path: Path, vary: Sequence[str], samples: int, seed: int = 0, sets: Sequence[str] = (),
+def plan(file: ModelFile, vary: Sequence[str], samples: int, seed: int = 0, sets: Sequence[str] = (),
          grid: Sequence[str] = (), fail_if: Sequence[str] = ()) -> Plan:
     """Validate everything a Monte Carlo takes and draw its samples; nothing is compiled or run."""
     if not vary:
@@ -335,11 +334,7 @@ def plan(path: Path, vary: Sequence[str], samples: int, seed: int = 0, sets: Seq
         raise InputError("--samples", f"must be >= 1, got {samples}")
     if not 0 <= seed < 2**64:
         raise InputError("--seed", f"must be a whole number in 0..2^64-1, got {seed}")
-    tree = read_tree(path)
-    raw = model_from_tree(apply_overrides(tree, sets), str(path))
-    with stage("", str(path)):
-        run_ticks(raw)  # a run too long for the budget never reaches the stiffness guard
-    base, note = resolve(raw)
+    raw, base, note = swept_base(file, sets)
 
     def budget(points: int) -> None:  # before any grid value is validated
         runs = points * samples
@@ -348,14 +343,14 @@ def plan(path: Path, vary: Sequence[str], samples: int, seed: int = 0, sets: Seq
         if steps > limit("sweep_steps"):
             raise over_limit("sweep_steps", "--samples", steps)
 
-    built = build_grid(path, sets, base, grid, tree, budget=budget) if grid else None
+    built = build_grid(file, sets, base, grid, budget=budget) if grid else None
     if built is None:
         budget(1)
     varied = _varied(vary, base, built)
     rules = tuple(parse_fail_if(r, base) for r in fail_if)
     for v in varied:
         for end in v.dist.support(v.nominal) or ():
-            _validate(path, tree, sets, v, end, "its support reaches")
+            _validate(file, sets, v, end, "its support reaches")
     values, seeds = draw(varied, seed, 0, samples)
     for j, v in enumerate(varied):
         column = values[:, j]
@@ -365,8 +360,8 @@ def plan(path: Path, vary: Sequence[str], samples: int, seed: int = 0, sets: Seq
         ends = v.dist.support(v.nominal)
         for k in (int(np.argmin(column)), int(np.argmax(column))):
             if ends is None or not ends[0] <= column[k] <= ends[1]:
-                _validate(path, tree, sets, v, float(column[k]), f"sample {k} draws")
-    first = Plan(Path(path), tuple(sets), base, sim_config(base), built, varied, samples, seed, rules, values, seeds)
+                _validate(file, sets, v, float(column[k]), f"sample {k} draws")
+    first = Plan(Path(file.source), tuple(sets), base, sim_config(base), built, varied, samples, seed, rules, values, seeds)
     # one substep count for every run: the stiffest sampled plant's (a lighter motor, more friction)
     base, note = resolve_runs(raw, first.rows()[1][:, :len(plant_row(base).folded)])
     budget(first.points)

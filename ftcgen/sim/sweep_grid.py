@@ -19,19 +19,19 @@ import math
 import re
 from dataclasses import dataclass
 from decimal import ROUND_FLOOR, Decimal, DecimalException
-from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ftcgen.codegen.plant_row import NOISE, plant_row
-from ftcgen.errors import InputError, check_limit, shown
-from ftcgen.frontend.parse import apply_overrides, read_tree
+from ftcgen.errors import InputError, check_limit, shown, stage
 from ftcgen.frontend.yamlload import load_yaml
 from ftcgen.model import Model
-from ftcgen.pipeline import model_from_tree
+from ftcgen.pipeline import ModelFile
 from ftcgen.sim.batch import default_rows
+from ftcgen.sim.simulate import run_ticks
+from ftcgen.sim.stiffness import resolve
 from ftcgen.symbolic.plant import SCALE
 
 MAX_VALUES = 10_000  # per axis: a mistyped step should fail, not run for a day
@@ -339,13 +339,13 @@ def bind_key(key: str, base: Model) -> Binding:
 # ------------------------------------------------------------------ validation
 
 
-def build_axis(path: Path, tree: object, sets: Sequence[str], binding: Binding, key: str, items: Sequence[str]) -> Axis:
+def build_axis(file: ModelFile, sets: Sequence[str], binding: Binding, key: str, items: Sequence[str]) -> Axis:
     """Validate every distinct value of one key (the file's ``tree`` with it set) and read back its numbers."""
     checked: dict[str, tuple[tuple[float, ...], str]] = {}
     for item in items:
         if item not in checked:
             try:
-                model = model_from_tree(apply_overrides(tree, [*sets, *binding.overrides(item)]), str(path))
+                model = file.model([*sets, *binding.overrides(item)])
             except InputError as exc:  # the value's own --set: name it as the grid key it came from
                 if exc.path.startswith(f"--set {key}") or exc.path.startswith("--set controller."):
                     raise InputError(f"--grid {key}", exc.problem, exc.source) from None
@@ -356,7 +356,17 @@ def build_axis(path: Path, tree: object, sets: Sequence[str], binding: Binding, 
                 tuple(checked[i][0] for i in items))
 
 
-def build_grid(path: Path, sets: Sequence[str], base: Model, grid: Sequence[str], tree: object = None,
+def swept_base(file: ModelFile, sets: Sequence[str]) -> tuple[Model, Model, str | None]:
+    """(the file's model with ``sets``, that model with ``substeps: auto`` resolved, the stiffness note): what
+    every point or sample of a sweep or Monte Carlo varies. A run too long for the budget is refused before the
+    stiffness guard is reached."""
+    raw = file.model(sets)
+    with stage("", file.source):
+        run_ticks(raw)
+    return (raw, *resolve(raw))
+
+
+def build_grid(file: ModelFile, sets: Sequence[str], base: Model, grid: Sequence[str],
                budget: Callable[[int], None] | None = None) -> Grid:
     """Every ``--grid`` item as an axis (each key once, no two writing one column) and their product.
 
@@ -379,6 +389,5 @@ def build_grid(path: Path, sets: Sequence[str], base: Model, grid: Sequence[str]
             if (b.target, c) in seen:
                 raise InputError(f"--grid {k}", f"overlaps --grid {seen[(b.target, c)]}")
             seen[(b.target, c)] = k
-    tree = read_tree(path) if tree is None else tree
-    axes = tuple(build_axis(path, tree, sets, b, k, values) for b, (k, values) in zip(bindings, parsed))
+    axes = tuple(build_axis(file, sets, b, k, values) for b, (k, values) in zip(bindings, parsed))
     return Grid(axes, tuple(itertools.product(*(range(len(a.values)) for a in axes))))

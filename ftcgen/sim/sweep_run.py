@@ -25,16 +25,15 @@ from ftcgen.codegen.lower_plant import LANES, SIM_METRICS, SIM_STATUS
 from ftcgen.codegen.plant_row import plant_row
 from ftcgen.codegen.writer import SignalRecord, signals_to
 from ftcgen.errors import InputError, stage
-from ftcgen.frontend.parse import apply_overrides, read_tree
 from ftcgen.model import Model
-from ftcgen.pipeline import model_from_tree
+from ftcgen.pipeline import ModelFile
 from ftcgen.sim.progress import Progress
 from ftcgen.sim.batch import Batch, BatchSpec, Cases, SimConfig, build_batch, make_cases, sim_config, summarize
 from ftcgen.sim.montecarlo_run import POLL_S, check_scheduler
 from ftcgen.sim.parallel import cap_workers
 from ftcgen.sim.simulate import run_ticks
 from ftcgen.sim.stiffness import resolve, resolve_runs, tell
-from ftcgen.sim.sweep_grid import Axis, Grid, build_grid, point_label
+from ftcgen.sim.sweep_grid import Axis, Grid, build_grid, point_label, swept_base
 
 
 @dataclass(frozen=True)
@@ -108,11 +107,11 @@ def worker_count(jobs: int, points: int, say: bool = True) -> int:
     return cap_workers(jobs, "--jobs", work=points, say=say)
 
 
-def sweep(path: Path, grid: Sequence[str], sets: Sequence[str] = (), jobs: int = 1,
+def sweep(file: ModelFile, grid: Sequence[str], sets: Sequence[str] = (), jobs: int = 1,
           progress: bool = True, workdir: Path | None = None, scheduler: str | None = None) -> SweepResult:
     """Validate the grid, build controller + plant once, run every point in C.
 
-    The file is read once; the grid's size and the whole sweep's RK4 steps are checked
+    The file was read once, by the caller (``file``); the grid's size and the whole sweep's RK4 steps are checked
     against their budgets before any value is validated or anything compiled.
     """
     if jobs < 1:
@@ -121,28 +120,24 @@ def sweep(path: Path, grid: Sequence[str], sets: Sequence[str] = (), jobs: int =
         raise InputError("--grid", "give at least one --grid key=values")
     if scheduler is not None:
         check_scheduler(scheduler, reach=True)  # a wrong or dead scheduler: exit 2 before any compile
-    tree = read_tree(path)
-    raw = model_from_tree(apply_overrides(tree, sets), str(path))
-    with stage("", str(path)):
-        run_ticks(raw)  # a run too long for the budget never reaches the stiffness guard
-    base, note = resolve(raw)
+    raw, base, note = swept_base(file, sets)
 
     def budget(points: int) -> None:  # before any grid value is validated
         run_ticks(base, runs=points)
 
-    built = build_grid(path, sets, base, grid, tree, budget=budget)
+    built = build_grid(file, sets, base, grid, budget=budget)
     gains, plant, seeds = built.rows(base)
     # one substep count for every point: the stiffest point's (a grid over the plant can stiffen it)
     base, note = resolve_runs(raw, plant[:, :len(plant_row(base).folded)], "grid point")
     budget(len(built.points))
-    with stage("", str(path)):
+    with stage("", file.source):
         config = sim_config(base, gains)  # the state bounds' loop speed: the fastest point's
     jobs = worker_count(jobs, len(built.points), say=scheduler in (None, "local"))
     with tempfile.TemporaryDirectory(prefix="ftcgen-sweep-") as tmp:
         batch = build_batch(base, workdir or Path(tmp))
         cases = make_cases(base, batch.spec, gains, plant, seeds)
         _check_admissible(batch, cases, built)
-        tell(note, str(path))
+        tell(note, file.source)
         bar = Progress(len(cases)) if progress and scheduler is None else None
         start = time.perf_counter()
         stop = SignalRecord()

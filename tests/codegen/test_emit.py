@@ -118,3 +118,23 @@ def test_only_emit_renders_and_only_the_edges_take_a_model_path() -> None:
     assert templates == {"ftcgen/codegen/render.py", "ftcgen/htmlreport/page.py"}
     assert paths == set()
     assert strings == set()
+
+
+def test_only_the_edges_read_a_model_file() -> None:
+    """A model file is read by ``cli/`` and ``api.py`` alone (``pipeline`` defines the readers they call);
+    sweeps and Monte Carlo take the file's tree (``pipeline.ModelFile``), never a path."""
+    readers = {"load_model", "read_tree", "read_file", "generate_file"}
+    found = []
+    for path in sorted((ROOT / "ftcgen").rglob("*.py")):
+        name = path.relative_to(ROOT).as_posix()
+        if name.startswith(("ftcgen/cli/", "ftcgen/api.py")):
+            continue
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Call):
+                called = node.func.id if isinstance(node.func, ast.Name) else \
+                    node.func.attr if isinstance(node.func, ast.Attribute) else ""
+                if called in readers:
+                    found.append(f"{name}:{node.lineno} {called}")
+    # the pipeline's own readers call one another; nothing else below the edges reads a file
+    assert [f for f in found if not f.startswith("ftcgen/pipeline.py")] == []
+    assert len(found) == 3, found

@@ -29,6 +29,7 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
+from ftcgen.pipeline import read_file
 from ftcgen.cli import main
 from ftcgen.codegen.lower_plant import SIM_METRICS
 from ftcgen.errors import InputError
@@ -93,7 +94,7 @@ def cluster(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
 def _in_process(vary: list[str], sets: list[str], samples: int, seed: int, tmp: Path,
                 exact_all: bool = False) -> np.ndarray:
     """The reference: the same plan's rows through one Batch.run in this process."""
-    p = plan(SEA, vary, samples, seed, sets)
+    p = plan(read_file(SEA), vary, samples, seed, sets)
     batch = build_batch(p.model, tmp)
     return batch.run(p.config, make_cases(p.model, batch.spec, *p.rows(), exact_all=exact_all)).metrics
 
@@ -110,17 +111,17 @@ def test_tcp_cluster_matches_local_pool_and_in_process(cluster: str, tmp_path: P
                                                         capsys: pytest.CaptureFixture[str]) -> None:
     ref = _in_process(VARY, NOISY, SAMPLES, 7, tmp_path / "ref")
     assert np.all(ref[:, SIM_METRICS.index("status")] == 0)
-    remote = montecarlo(SEA, VARY, SAMPLES, 7, NOISY, scheduler=cluster, chunk=5, progress=False)
+    remote = montecarlo(read_file(SEA), VARY, SAMPLES, 7, NOISY, scheduler=cluster, chunk=5, progress=False)
     assert remote.outcome.done.all() and not remote.outcome.partial
     assert _same(remote.outcome.metrics, ref)
-    local = montecarlo(SEA, VARY, SAMPLES, 7, NOISY, scheduler="local", workers=1, progress=False)
+    local = montecarlo(read_file(SEA), VARY, SAMPLES, 7, NOISY, scheduler="local", workers=1, progress=False)
     assert _same(local.outcome.metrics, ref)
-    rerun = montecarlo(SEA, VARY, SAMPLES, 7, NOISY, scheduler=cluster, chunk=SAMPLES, progress=False)
+    rerun = montecarlo(read_file(SEA), VARY, SAMPLES, 7, NOISY, scheduler=cluster, chunk=SAMPLES, progress=False)
     assert _same(rerun.outcome.metrics, ref)
     # Without dask, --scheduler local runs the same tasks on a process pool, saying so once.
     monkeypatch.setattr(montecarlo_run, "have_dask", lambda: False)
     capsys.readouterr()
-    pool = montecarlo(SEA, VARY, SAMPLES, 7, NOISY, scheduler="local", workers=2, chunk=7, progress=False)
+    pool = montecarlo(read_file(SEA), VARY, SAMPLES, 7, NOISY, scheduler="local", workers=2, chunk=7, progress=False)
     assert _same(pool.outcome.metrics, ref)
     # sea.yaml's 10 substeps are below the stiffness guard's bound: its own warning line (test_stiffness.py)
     err = [line for line in capsys.readouterr().err.strip().splitlines() if "simulation.substeps" not in line]
@@ -149,7 +150,7 @@ def test_killed_worker_is_recomputed(tmp_path: Path) -> None:
                 victim.send_signal(signal.SIGKILL)
                 victim.wait(timeout=20)
 
-        result = montecarlo(SEA, VARY, samples, 3, sets, scheduler=address, chunk=2, progress=False,
+        result = montecarlo(read_file(SEA), VARY, samples, 3, sets, scheduler=address, chunk=2, progress=False,
                             on_chunk=kill_while_busy)
         assert victim.returncode == -signal.SIGKILL and held and held[0] >= 1
         assert [w["name"] for w in watcher.scheduler_info()["workers"].values()] == ["w1"]
@@ -160,7 +161,7 @@ def test_killed_worker_is_recomputed(tmp_path: Path) -> None:
 def test_exact_plant_reproduces_with_simulate(cluster: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """--exact-plant: the worst run's --set line under `ftcgen simulate` gives the same ISE (to summation order)."""
     vary = ["simulation.parameters.k=rel(0.2)", "controller.tau=uniform(-0.15, 0)"]
-    result = montecarlo(SEA, vary, 6, 1, SHORT, scheduler=cluster, exact_plant=True, progress=False)
+    result = montecarlo(read_file(SEA), vary, 6, 1, SHORT, scheduler=cluster, exact_plant=True, progress=False)
     assert _same(result.outcome.metrics, _in_process(vary, SHORT, 6, 1, tmp_path, exact_all=True))
     worst = summary(result)["designs"][0]["metrics"]["ise"]["worst"]
     argv = worst["reproduce"].split()
@@ -176,7 +177,7 @@ def test_interrupt_keeps_what_finished(cluster: str) -> None:
     def interrupt(done: int) -> None:
         raise KeyboardInterrupt
 
-    result = montecarlo(SEA, VARY, 40, 0, SHORT, scheduler=cluster, chunk=4, progress=False, on_chunk=interrupt)
+    result = montecarlo(read_file(SEA), VARY, 40, 0, SHORT, scheduler=cluster, chunk=4, progress=False, on_chunk=interrupt)
     o = result.outcome
     assert o.partial and o.signum == signal.SIGINT and 0 < o.done.sum() < 40
     assert summary(result)["partial"] is True
@@ -245,8 +246,8 @@ def test_bench_keys_vary_per_run_and_match_numpy(cluster: str, tmp_path: Path, b
     vary = ["simulation.input_gain=uniform(0.7, 1.3)", "simulation.input_bias=normal(0, 1e-3)",
             "simulation.disturbance_scale.dq_m=uniform(0, 2)"]
     grid = ["simulation.delay_ticks=0,2"]
-    result = montecarlo(SEA, vary, 3, 4, SHORT, grid=grid, scheduler=cluster, exact_plant=True, progress=False)
-    p = plan(SEA, vary, 3, 4, SHORT, grid)
+    result = montecarlo(read_file(SEA), vary, 3, 4, SHORT, grid=grid, scheduler=cluster, exact_plant=True, progress=False)
+    p = plan(read_file(SEA), vary, 3, 4, SHORT, grid)
     batch = build_batch(p.model, tmp_path)
     assert _same(result.outcome.metrics, batch.run(p.config, make_cases(p.model, batch.spec, *p.rows(),
                                                                          exact_all=True)).metrics)
@@ -266,14 +267,14 @@ def test_bench_keys_vary_per_run_and_match_numpy(cluster: str, tmp_path: Path, b
 def test_noise_level_varies_per_run(cluster: str, tmp_path: Path) -> None:
     """A noise level drawn per sample on a noise-free file: bit-identical to the in-process runner, and it matters."""
     vary = ["simulation.noise.q_l=uniform(0, 2e-4)", "simulation.noise.q_m=loguniform(1e-6, 1e-4)"]
-    remote = montecarlo(SEA, vary, 8, 2, SHORT, scheduler=cluster, chunk=3, progress=False)
+    remote = montecarlo(read_file(SEA), vary, 8, 2, SHORT, scheduler=cluster, chunk=3, progress=False)
     ref = _in_process(vary, SHORT, 8, 2, tmp_path)
     assert _same(remote.outcome.metrics, ref)
     quiet = _in_process(["controller.tau=normal(-0.1, 0)"], SHORT, 1, 0, tmp_path / "q")
     ise = ref[:, SIM_METRICS.index("ise")]
     assert len(set(ise.tolist())) == 8 and not np.any(ise == quiet[0, SIM_METRICS.index("ise")])
-    assert "simulation.seed=" in plan(SEA, vary, 8, 2, SHORT).reproduce(0)
-    assert columns(remote)["noise_seed"] == [int(s) for s in plan(SEA, vary, 8, 2, SHORT).noise_seeds]
+    assert "simulation.seed=" in plan(read_file(SEA), vary, 8, 2, SHORT).reproduce(0)
+    assert columns(remote)["noise_seed"] == [int(s) for s in plan(read_file(SEA), vary, 8, 2, SHORT).noise_seeds]
 
 
 # ------------------------------------------------------------------ the parts
@@ -292,7 +293,7 @@ def test_dist_parser() -> None:
 
 
 def test_samples_do_not_depend_on_partitioning() -> None:
-    p = plan(SEA, VARY, 50, 11, SHORT)
+    p = plan(read_file(SEA), VARY, 50, 11, SHORT)
     values, seeds = draw(p.varied, 11, 0, 50)
     assert np.array_equal(values, p.values) and np.array_equal(seeds, p.noise_seeds)
     for a, b in ((0, 1), (17, 33), (49, 50)):
@@ -317,7 +318,7 @@ def test_wilson_interval() -> None:
 
 def test_reproduce_line_and_yaml_numbers() -> None:
     assert yaml_number(1e-06) == "1.0e-06" and yaml_number(0.1) == "0.1" and yaml_number(-math.inf) == "-.inf"
-    p = plan(SEA, ["controller.K[1]=rel(0.01)", "simulation.parameters.k=rel(0.1)"], 3, 2, SHORT)
+    p = plan(read_file(SEA), ["controller.K[1]=rel(0.01)", "simulation.parameters.k=rel(0.1)"], 3, 2, SHORT)
     line = p.reproduce(2)
     assert line.startswith(f"ftcgen simulate {SEA} --set simulation.duration=0.2 --set 'controller.K=[")
     assert "controller.poles=null" in line and f"simulation.parameters.k={yaml_number(p.values[2, 1])}" in line
@@ -355,7 +356,7 @@ def test_bad_input_is_one_line_exit_2(args: list[str], message: str, capsys: pyt
 
 def test_no_worker_ever_gets_a_shared_object(tmp_path: Path) -> None:
     """A task carries the C source; the worker compiles it once per process (cache by digest)."""
-    p = plan(SEA, ["controller.tau=uniform(-0.1, 0)"], 4, 0, SHORT)
+    p = plan(read_file(SEA), ["controller.tau=uniform(-0.1, 0)"], 4, 0, SHORT)
     source = build_batch(p.model, tmp_path).source
     assert source is not None and not source.spec.so_path
     montecarlo_run._BUILT.clear()
@@ -380,7 +381,7 @@ def test_estimator_settings_vary_per_run_and_match_numpy(sets: list[str], vary: 
                                                          tmp_path: Path, build) -> None:
     """cutoff_hz / lipschitz drawn per sample (and on a --grid): one build, _set_params per run; each run is
     bit for bit the NumPy loop of the controller its reproduce line generates."""
-    p = plan(SEA, vary, 3, 7, sets, grid)
+    p = plan(read_file(SEA), vary, 3, 7, sets, grid)
     batch = build_batch(p.model, tmp_path)
     gains, plant, seeds = p.rows()
     result = batch.run(p.config, make_cases(p.model, batch.spec, gains, plant, seeds), record=True)

@@ -24,6 +24,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 from conftest import ROOT
+from ftcgen.pipeline import read_file
 from ftcgen.cli import main
 from ftcgen.errors import InputError
 from ftcgen.sim import parallel
@@ -295,7 +296,7 @@ def test_huge_workers_run_capped_and_leave_no_scratch(isolated: tuple[Path, Path
     cores = parallel.usable_cores()
     me = psutil.Process()
     seen: list[int] = []
-    result = montecarlo(SEA, [VARY], 4, 0, [SHORT], workers=10**9, chunk=1, progress=False,
+    result = montecarlo(read_file(SEA), [VARY], 4, 0, [SHORT], workers=10**9, chunk=1, progress=False,
                         on_chunk=lambda _: seen.append(len(me.children(recursive=True))))
     assert bool(result.outcome.done.all()) and result.outcome.workers == cores
     assert seen and max(seen) <= 2 * cores + 2  # workers (each may be compiling: one cc child) + the resource tracker
@@ -311,7 +312,7 @@ def test_failed_run_leaves_no_scratch(isolated: tuple[Path, Path]) -> None:
         raise RuntimeError("stop here")
 
     with pytest.raises(RuntimeError, match="stop here"):
-        montecarlo(SEA, [VARY], 4, 0, [SHORT], workers=1, chunk=1, progress=False, on_chunk=fail)
+        montecarlo(read_file(SEA), [VARY], 4, 0, [SHORT], workers=1, chunk=1, progress=False, on_chunk=fail)
     assert _scratch_left(*isolated) == []
 
 

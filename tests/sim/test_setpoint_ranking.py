@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 import ftcgen
+from ftcgen.pipeline import read_file
 from ftcgen.sim import metrics
 from ftcgen.sim.simulate import simulate_model
 from ftcgen.sim.sweep_run import sweep
@@ -18,7 +19,7 @@ ELLS = (120.0, 200.0, 320.0)
 
 
 def test_set_point_ise_separates_designs_and_agrees_with_simulate() -> None:
-    result = sweep(SEA, [f"controller.ell={','.join(str(e) for e in ELLS)}"], SETPOINT, progress=False)
+    result = sweep(read_file(SEA), [f"controller.ell={','.join(str(e) for e in ELLS)}"], SETPOINT, progress=False)
     swept = [row["ise"] for row in result.rows]
     assert all(isinstance(v, float) for v in swept)
     for ell, value in zip(ELLS, swept):

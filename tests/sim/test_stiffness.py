@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
+from ftcgen.pipeline import read_file
 from ftcgen.cli import main
 from ftcgen.model import Model
 from ftcgen.pipeline import load_model
@@ -188,11 +189,11 @@ def test_past_the_checked_count_the_extremes_are_still_checked(monkeypatch: pyte
 def test_sweep_and_montecarlo_run_at_the_stiffest_runs_count(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     from ftcgen.sim.montecarlo_spec import plan
     from ftcgen.sim.sweep_run import sweep
-    result = sweep(SEA, ["simulation.disturbance_scale.dq_m=0,1,3"], ["sensors=null", "simulation.duration=0.2"],
+    result = sweep(read_file(SEA), ["simulation.disturbance_scale.dq_m=0,1,3"], ["sensors=null", "simulation.duration=0.2"],
                    progress=False, workdir=tmp_path)
     needed = resolve(load_model(SEA, ["sensors=null", "simulation.disturbance_scale={dq_m: 3.0}"]))[0].simulation.substeps
     assert result.model.simulation.substeps == needed == 64
     assert "grid point 2," in capsys.readouterr().err
-    p = plan(SEA, ["simulation.disturbance_scale.dq_m=uniform(1.5, 2)"], 20, sets=["sensors=null"])
+    p = plan(read_file(SEA), ["simulation.disturbance_scale.dq_m=uniform(1.5, 2)"], 20, sets=["sensors=null"])
     assert p.model.simulation.substeps == 32 and p.note is not None
     assert "--set simulation.substeps=32" in p.reproduce(0)

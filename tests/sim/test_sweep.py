@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
+from ftcgen.pipeline import read_file
 from ftcgen.sim.batch import Batch, build_batch, default_rows, make_cases, sim_config, summarize
 from ftcgen.sim.closedloop import Trace, run
 from ftcgen.sim.estimators import firmware_controller
@@ -302,7 +303,7 @@ def test_hostile_grids_fail_before_any_value_is_validated(grid: list[str], messa
     import ftcgen.sim.sweep_grid as sweep_grid
 
     if "points" in message or "at most" in message:
-        monkeypatch.setattr(sweep_grid, "model_from_tree", lambda *a: pytest.fail("a value was validated"))
+        monkeypatch.setattr(sweep_grid, "build_axis", lambda *a: pytest.fail("a value was validated"))
     start = time.process_time()  # CPU time: not flaky on a loaded machine
     rc = main(["sweep", str(SEA), *[x for g in grid for x in ("--grid", g)]])
     err = capsys.readouterr().err
@@ -311,15 +312,14 @@ def test_hostile_grids_fail_before_any_value_is_validated(grid: list[str], messa
 
 
 def test_each_distinct_value_is_validated_once(monkeypatch) -> None:
+    import ftcgen.pipeline as pipeline
     import ftcgen.sim.sweep_grid as sweep_grid
-    from ftcgen.frontend.parse import read_tree
 
+    base, file = load_model(SEA), read_file(SEA)
     calls: list[object] = []
-    real = sweep_grid.model_from_tree
-    monkeypatch.setattr(sweep_grid, "model_from_tree", lambda *a: calls.append(a) or real(*a))
-    base = load_model(SEA)
-    grid = sweep_grid.build_grid(SEA, [], base, ["controller.tau=-0.1,-0.1,0,-0.1,0", "controller.ell=100,100"],
-                                 read_tree(SEA))
+    real = pipeline.model_from_tree
+    monkeypatch.setattr(pipeline, "model_from_tree", lambda *a: calls.append(a) or real(*a))
+    grid = sweep_grid.build_grid(file, [], base, ["controller.tau=-0.1,-0.1,0,-0.1,0", "controller.ell=100,100"])
     assert len(calls) == 3 and len(grid.points) == 10
     assert grid.axes[0].labels == ("-0.1", "-0.1", "0.0", "-0.1", "0.0")
 
@@ -357,7 +357,7 @@ def test_sweep_over_the_actuator_and_friction_scale(build: Callable) -> None:
     reset_limits()  # a --limit of an earlier main() call stays set until the next one
     sets = ["simulation.duration=0.3", "simulation.substeps=16"]  # auto would resolve per point in the NumPy runs
     grid = ["simulation.input_gain=0.7,1", "simulation.delay_ticks=0,1", "simulation.disturbance_scale.dq_m=0.5,2"]
-    result = sweep(SEA, grid, sets, progress=False)
+    result = sweep(read_file(SEA), grid, sets, progress=False)
     _, module = build(SEA, sets)
     ise = [row["ise"] for row in result.rows]
     assert len(set(ise)) == 8
@@ -382,7 +382,7 @@ def test_estimator_settings_sweep_is_the_numpy_loop_with_the_same_set(overrides:
     from ftcgen.sim.sweep_grid import build_grid, point_label
 
     model, b, _ = batch(SEA, overrides)
-    g = build_grid(SEA, overrides, model, grid)
+    g = build_grid(read_file(SEA), overrides, model, grid)
     assert b.spec.n_gains == model.n + 4 + 2
     gains, plant, seeds = g.rows(model)
     cases = make_cases(model, b.spec, gains, plant, seeds)

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from ftcgen.pipeline import read_file
 from ftcgen.sim.sweep_output import csv_text
 from ftcgen.sim.sweep_run import sweep
 
@@ -47,5 +48,5 @@ def test_sigint_writes_the_finished_rows_marked_partial(jobs: int, tmp_path: Pat
     assert [float(r[0]) for r in rows[1:]] == [100.0 + k for k in range(finished)]  # the grid's first points
     # The finished rows are the very results of an uninterrupted sweep of the same points.
     head = min(finished, 6)
-    whole = sweep(SEA, [f"controller.ell=100:{99 + head}:1"], progress=False)
+    whole = sweep(read_file(SEA), [f"controller.ell=100:{99 + head}:1"], progress=False)
     assert csv_text(whole).splitlines()[1:] == out.read_text().splitlines()[1:head + 1]
