@@ -173,6 +173,9 @@ def _client(stack: ExitStack, scheduler: str, workers: int) -> tuple[Any, str, i
     except (OSError, TimeoutError) as exc:
         raise InputError("--scheduler", f"cannot connect to {shown(scheduler)}: {exc}") from None
     stack.callback(_close_client, client, watch)
+    # the run's client is the current one, as entering it would make it (a caller's own client, e.g. a
+    # watcher, must not become the default of these futures); closing stays _close_client's, bounded
+    stack.enter_context(client.as_current())
     stack.callback(_quiet_teardown, True)
     if not identity.get("n_workers"):
         _wait_for_workers(client, scheduler)
