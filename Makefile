@@ -25,14 +25,17 @@ demo: $(STAMP)
 	@echo "  ftcgen init my_plant --states x,v --input u  # your own model, then fill in its dynamics"
 
 # The firmware tests first (they install the Cortex-M4F toolchain, QEMU and cppcheck
-# when run as root), then everything else.
+# when run as root), then everything else. Both run on one pytest-xdist worker per core
+# (at most 4: each test also starts compilers and child processes); TEST_JOBS=0 runs serially.
+TEST_JOBS ?= auto
+PYTEST_JOBS = -n $(TEST_JOBS) --maxprocesses=4 --dist loadfile
 test: firmware-check
 	$(BIN)/lint-imports
 	$(BIN)/mypy
-	$(BIN)/python -m pytest --ignore=tests/firmware
+	$(BIN)/python -m pytest $(PYTEST_JOBS) --ignore=tests/firmware
 
 firmware-check: $(STAMP)
-	$(BIN)/python tools/firmware_check.py
+	$(BIN)/python tools/firmware_check.py $(PYTEST_JOBS)
 
 # Refresh the checked-in output: generated/ for sea.yaml, the shipped JSON Schema of the model
 # file and the golden records of every variant under tests/golden/ (tests fail while any of them is stale).
