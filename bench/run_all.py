@@ -51,6 +51,17 @@ COLUMNS = (("x86", "double", "x86-64 double"), ("x86", "float", "x86-64 float"),
            ("m4f", "float", "Cortex-M4F float"), ("m4f", "double", "Cortex-M4F double"))
 
 
+SUITE_BEGIN, SUITE_END = "<!-- test_suite_time: begin -->", "<!-- test_suite_time: end -->"
+
+
+def kept_suite_time(path: Path) -> str:
+    """The "Test suite time" section of ``path``, kept as it is: a whole test run is too long for make bench."""
+    old = path.read_text(encoding="utf-8") if path.exists() else ""
+    if SUITE_BEGIN not in old or SUITE_END not in old:
+        return ""
+    return "\n" + SUITE_BEGIN + old.split(SUITE_BEGIN, 1)[1].split(SUITE_END, 1)[0] + SUITE_END + "\n"
+
+
 def run(cmd: Sequence[str], echo: bool = True) -> subprocess.CompletedProcess[str]:
     shown = " ".join(cmd)
     if echo:
@@ -544,7 +555,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     sim_cmd = sim_cmd.replace(f"--json {rel(json_dir / 'sweep_speed.json')}", "--json sweep_speed.json")
     text = render(sc, sc_cmd, rows, sl_cmd, cli, args.plot, args.max_n, sim) + simulation_section(sim, sim_cmd) \
         + worst["markdown"]
-    args.out.write_text(text, encoding="utf-8")
+    args.out.write_text(text + kept_suite_time(args.out), encoding="utf-8")
     print(f"wrote {rel(args.out)} and {rel(args.plot)}")
     return 0
 
