@@ -17,15 +17,20 @@ from ftcgen.sim.sweep_run import sweep
 
 ROOT = Path(__file__).resolve().parents[2]
 SEA = ROOT / "sea.yaml"
-POINTS = 4901  # controller.ell=100:5000:1, ~20 s of runs on one core: long enough to interrupt
+# 401 points of 12 times sea.yaml's 4 s: ~20 s of runs on one core, long enough to interrupt. Few
+# long points rather than many short ones: the grid is built (each point's model read and
+# checked) before the first run: 4901 points of 4 s spent ~40 CPU seconds there, more than the runs.
+POINTS = 401
+GRID = "controller.ell=100:500:1"
+LONG = "simulation.duration=48"
 
 
 @pytest.mark.parametrize("jobs", [1, 2])
 def test_sigint_writes_the_finished_rows_marked_partial(jobs: int, tmp_path: Path) -> None:
     out, err_file = tmp_path / "rows.csv", tmp_path / "err.txt"
     with open(err_file, "wb") as stderr:
-        proc = subprocess.Popen([str(Path(sys.executable).parent / "ftcgen"), "sweep", str(SEA), "--grid",
-                                 "controller.ell=100:5000:1", "--jobs", str(jobs), "--out", str(out)],
+        proc = subprocess.Popen([str(Path(sys.executable).parent / "ftcgen"), "sweep", str(SEA), "--grid", GRID,
+                                 "--set", LONG, "--jobs", str(jobs), "--out", str(out)],
                                 stdout=subprocess.PIPE, stderr=stderr, start_new_session=True, cwd=ROOT)
         deadline = time.monotonic() + 240
         while b"runs/s" not in err_file.read_bytes() and proc.poll() is None and time.monotonic() < deadline:
@@ -47,5 +52,5 @@ def test_sigint_writes_the_finished_rows_marked_partial(jobs: int, tmp_path: Pat
     assert [float(r[0]) for r in rows[1:]] == [100.0 + k for k in range(finished)]  # the grid's first points
     # The finished rows are the very results of an uninterrupted sweep of the same points.
     head = min(finished, 6)
-    whole = sweep(SEA, [f"controller.ell=100:{99 + head}:1"], progress=False)
+    whole = sweep(SEA, [f"controller.ell=100:{99 + head}:1"], [LONG], progress=False)
     assert csv_text(whole).splitlines()[1:] == out.read_text().splitlines()[1:head + 1]
