@@ -26,9 +26,10 @@ demo: $(STAMP)
 
 # The firmware tests first (they install the Cortex-M4F toolchain, QEMU and cppcheck
 # when run as root), then everything else. Both run on one pytest-xdist worker per core
-# (at most 4: each test also starts compilers and child processes); TEST_JOBS=0 runs serially.
+# (at most 4: each test also starts compilers and child processes), whole files in collection
+# order (tests/conftest.py puts the slowest first); TEST_JOBS=0 runs serially.
 TEST_JOBS ?= auto
-PYTEST_JOBS = -n $(TEST_JOBS) --maxprocesses=4 --dist loadfile
+PYTEST_JOBS = -n $(TEST_JOBS) --maxprocesses=4 --dist loadfile --no-loadscope-reorder
 test: firmware-check
 	$(BIN)/lint-imports
 	$(BIN)/mypy

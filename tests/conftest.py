@@ -18,6 +18,22 @@ ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = [ROOT / "sea.yaml", *sorted((ROOT / "examples").glob("*.yaml"))]
 
 
+# The files that take longest (CPU seconds measured with bench/suite_time.py), run first: on
+# pytest-xdist workers (make test) whole files are handed out in collection order, and one of
+# these at the end would keep one worker busy alone. The order within each file is kept.
+SLOWEST_FIRST = ("tests/firmware/test_static.py", "tests/firmware/test_report.py",
+                 "tests/codegen/test_machine_independence.py", "tests/codegen/test_torn_free.py",
+                 "tests/sim/test_montecarlo.py", "tests/test_cli_process.py", "tests/sim/test_sweep.py",
+                 "tests/sim/test_closed_loop.py")
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    def rank(item: pytest.Item) -> int:
+        path = item.nodeid.split("::", 1)[0]
+        return SLOWEST_FIRST.index(path) if path in SLOWEST_FIRST else len(SLOWEST_FIRST)
+    items.sort(key=rank)  # stable: every other file, and every file's own tests, keep their order
+
+
 def pytest_addoption(parser: pytest.Parser) -> None:
     parser.addoption("--update-golden", action="store_true",
                      help="rewrite tests/golden/ from the current pipeline (make regen) instead of comparing")
