@@ -21,6 +21,8 @@ class Parser(argparse.ArgumentParser):
     """argparse's usage errors become one :class:`InputError` line (exit 2), not argparse's own exit."""
 
     def error(self, message: str) -> NoReturn:
+        if message.endswith(": expected one argument"):  # e.g. --schema -x: argparse reads -x as an option
+            message += " (a value that begins with '-' is written --option=VALUE)"
         raise InputError("usage", message)
 
 

@@ -37,7 +37,8 @@ def plain(tmp_path_factory: pytest.TempPathFactory) -> object:
 @given(_schema)
 def test_schema_never_becomes_yaml(tmp_path_factory: pytest.TempPathFactory, plain: object, schema: str) -> None:
     out = tmp_path_factory.mktemp("init") / "m.yaml"
-    outcome = run(["init", "plant", "--states", "a,b", "--input", "u", "-o", str(out), "--schema", schema])
+    # --schema=VALUE: a value that begins with '-' (hypothesis found "-:") is an option to argparse otherwise
+    outcome = run(["init", "plant", "--states", "a,b", "--input", "u", "-o", str(out), f"--schema={schema}"])
     if outcome.rc == 2:
         assert_one_line(outcome, None, 2, "--schema")
         assert not out.exists()
@@ -83,3 +84,9 @@ def test_unbounded_u_is_one_warning_line(tmp_path_factory: pytest.TempPathFactor
         assert outcome.err.count("\n") == 1 and outcome.err.startswith(f"ftcgen: {src}: controller.u_limits: warning: "
                                                                       "u is unbounded"), outcome.err
     assert (directory / "g" / "plant.c").exists()
+
+
+def test_a_value_that_begins_with_a_dash_is_one_line_that_says_how_to_write_it(tmp_path: Path) -> None:
+    outcome = run(["init", "plant", "--states", "a,b", "--input", "u", "-o", str(tmp_path / "m.yaml"), "--schema", "-:"])
+    assert_one_line(outcome, None, 2, "--schema")
+    assert "--option=VALUE" in outcome.err and not (tmp_path / "m.yaml").exists()
