@@ -370,6 +370,8 @@ def test_a_signal_at_start_up_is_the_line_or_the_interpreters_default_never_ftcg
     assert start == "spawn", (child.returncode, err)  # ftcgen's handlers were in place: it must have said so
     if sig == signal.SIGTERM:
         assert child.returncode == -sig and err == "", (child.returncode, err)
+    elif "Exception ignored in" in err:  # Python dropped a KeyboardInterrupt raised in an import callback
+        assert child.returncode in (0, 1) and "KeyboardInterrupt" in err, (child.returncode, err)  # the run went on
     else:  # Python's KeyboardInterrupt during site or runpy (exit 1 when site's import fails), or killed
         assert child.returncode in (-sig, 1) and (err == "" or err.rstrip().endswith("KeyboardInterrupt")), err
 

@@ -444,7 +444,8 @@ def test_a_scheduler_that_stops_answering_after_the_check_is_exit_2_within_30_s(
         # seconds of runs (the worker may have the batch module built already): the freeze comes first
         argv = ["montecarlo", str(model), "--samples", "4000", "--vary", VARY] if command == "montecarlo" else \
             ["sweep", str(model), "--grid", "controller.tau=-0.1:0:0.0005", "--grid", "controller.ell=2:20:2"]
-        argv += ["--set", "simulation.duration=2"]
+        # a sweep's results come back as they finish: 2010 runs of 2 s could all be back before a freeze at 3 s
+        argv += ["--set", "simulation.duration=2" if command == "montecarlo" else "simulation.duration=20"]
         proc = subprocess.run([sys.executable, "-m", "ftcgen", *argv, "--scheduler", proxy.address],
                               capture_output=True, text=True, timeout=240)
         ended = time.monotonic()
