@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
-CFLAGS_STRICT = $(shell $(BIN)/python -m ftcgen.codegen.cflags) -O2
+CFLAGS_STRICT = $(shell $(BIN)/python -m ftcgen.util.cflags) -O2
 
 .PHONY: demo test firmware-check regen paper bench docs clean
 

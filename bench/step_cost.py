@@ -53,7 +53,7 @@ import sympy as sp
 from ftcgen.firmware import footprint, pil, toolchain, worstcase
 from ftcgen.firmware import host as fw_host
 from ftcgen.model import Model, ReferenceKind, Spow, Trig
-from ftcgen.codegen.writer import write_scratch
+from ftcgen.util.writer import write_scratch
 from ftcgen.pipeline import emit, load_model
 from ftcgen.sim.reference import Gains, chain_weights, naive_generators, reference_derivatives
 

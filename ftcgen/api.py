@@ -20,7 +20,7 @@ from typing import Any, Mapping, Sequence, Union
 
 import numpy as np
 
-from ftcgen.codegen.writer import check_target, commit_files, write_files
+from ftcgen.util.writer import check_target, commit_files, write_files
 from ftcgen.designs.check import DesignReport, check_design, loop_matrices
 from ftcgen.designs.synthesis import DEFAULT_MAX_RADIUS, Design, design_gains
 from ftcgen.errors import CheckFailed, InputError

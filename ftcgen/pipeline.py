@@ -3,7 +3,7 @@
 :func:`emit` is the one way from a :class:`~ftcgen.model.Model` to C: every file and
 build fragment a model yields (the controller, its estimator, the plant twin of the
 bench, the cffi declarations) comes out of it as data, chosen by typed
-:class:`EmitOptions`; ``ftcgen.codegen.writer`` is the one way onto disk.
+:class:`EmitOptions`; ``ftcgen.util.writer`` is the one way onto disk.
 :func:`load_model` is the edge that reads a file (called by the CLI and the API).
 """
 

@@ -40,7 +40,7 @@ import yaml
 from markdown_it import MarkdownIt
 
 import ftcgen
-from ftcgen.codegen.cflags import STRICT_FLAGS
+from ftcgen.util.cflags import STRICT_FLAGS
 
 ROOT = Path(__file__).resolve().parent.parent
 PAGES = [ROOT / "README.md", *sorted(p for p in (ROOT / "docs").rglob("*.md")  # not _build/, _generated/

@@ -15,7 +15,7 @@ from typing import Any
 import pytest
 
 import ftcgen
-from ftcgen.codegen.cflags import STRICT_FLAGS
+from ftcgen.util.cflags import STRICT_FLAGS
 
 ROOT = Path(__file__).resolve().parent.parent
 SCHEMA = ROOT / "ftcgen" / "frontend" / "model.schema.json"

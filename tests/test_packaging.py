@@ -21,12 +21,12 @@ def test_wheel_ships_and_finds_templates_harness_and_misra_doc(tmp_path: Path) -
     (wheel,) = tmp_path.glob("ftcgen-*.whl")
     names = set(zipfile.ZipFile(wheel).namelist())
     for needed in ("ftcgen/templates/controller.c.jinja", "ftcgen/firmware_harness/startup.c",
-                   "ftcgen/docs/misra.md", "ftcgen/codegen/resources.py", "ftcgen/templates/report.html.jinja",
+                   "ftcgen/docs/misra.md", "ftcgen/util/resources.py", "ftcgen/templates/report.html.jinja",
                    "ftcgen/frontend/model.schema.json"):
         assert needed in names, f"{needed} missing from {wheel.name}"
     site = tmp_path / "site"
     zipfile.ZipFile(wheel).extractall(site)
-    probe = ("import ftcgen.codegen.resources as r, sys; "
+    probe = ("import ftcgen.util.resources as r, sys; "
              "print(r.template_dir()); print(r.firmware_dir()); print(r.misra_doc())")
     env = {k: v for k, v in os.environ.items() if k != "FTCGEN_FIRMWARE_DIR"}
     env["PYTHONPATH"] = str(site)

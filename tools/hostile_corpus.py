@@ -28,7 +28,7 @@ temporary directory, with a timeout. The oracle of every case: the exit code is 
 allowed for it (3, an internal error, is never allowed), no Python traceback or "internal
 error" on stderr, a bounded number of stderr lines, no half-written or temporary files and
 no ``dask-scratch-space`` left behind, and every C file produced compiles with the strict
-flags of ``python -m ftcgen.codegen.cflags`` under gcc and (when installed) clang.
+flags of ``python -m ftcgen.util.cflags`` under gcc and (when installed) clang.
 
 Run (at most two processes, as the machine is shared)::
 
@@ -689,7 +689,7 @@ def make_target(root: Path) -> Target:
     venv = root / ".venv" / "bin" / "python"
     python = str(venv) if venv.exists() else sys.executable
     env = dict(os.environ, PYTHONPATH=str(root))
-    out = subprocess.run([python, "-m", "ftcgen.codegen.cflags"], capture_output=True, text=True, env=env,
+    out = subprocess.run([python, "-m", "ftcgen.util.cflags"], capture_output=True, text=True, env=env,
                          cwd=root, timeout=120)
     if out.returncode != 0:
         sys.exit(f"hostile_corpus: cannot read the strict flags of {root}: {out.stderr.strip()}")

@@ -87,7 +87,7 @@ def _bandwidth(text: str) -> float:
 def _write_model(path: Path, sets: Sequence[str], result: Design, output: Path) -> None:
     import yaml
 
-    from ftcgen.codegen.writer import write_files
+    from ftcgen.util.writer import write_files
     from ftcgen.designs.synthesis import _pole_text  # the poles as the controller: block prints them
     from ftcgen.frontend.parse import read_tree
 

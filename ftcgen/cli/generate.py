@@ -18,7 +18,7 @@ def add_parser(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ftcgen.codegen.writer import check_directory, write_files
+    from ftcgen.util.writer import check_directory, write_files
     from ftcgen.pipeline import generate_file
 
     check_directory(args.output, "-o")

@@ -21,7 +21,7 @@ def add_parser(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ftcgen.codegen.writer import check_target, commit_files
+    from ftcgen.util.writer import check_target, commit_files
     from ftcgen.frontend.scaffold import init_text, next_steps
 
     target = args.output if args.output is not None else Path(f"{args.name}.yaml")

@@ -98,7 +98,7 @@ def _heatmap(args: argparse.Namespace) -> Path | None:
 
 def _check_outputs(args: argparse.Namespace) -> None:
     """Every target writable and its format available before any run."""
-    from ftcgen.codegen.writer import check_target
+    from ftcgen.util.writer import check_target
 
     out = args.out
     for flag, target in (("--out", out), ("--json", args.json), ("--plot", args.plot), ("--plot", _heatmap(args))):
@@ -119,7 +119,7 @@ def _check_outputs(args: argparse.Namespace) -> None:
 
 def _write_outputs(args: argparse.Namespace, result: Result, s: dict[str, Any]) -> list[Path]:
     """--out, --json and the plots as one transaction; the paths written."""
-    from ftcgen.codegen.writer import commit_files
+    from ftcgen.util.writer import commit_files
     from ftcgen.sim.montecarlo_report import columns, csv_text, parquet_bytes, plot_files
     from ftcgen.sim.simulate import json_text
 

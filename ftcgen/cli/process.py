@@ -20,7 +20,7 @@ from typing import Any, Sequence, TextIO, cast
 
 from ftcgen.cli.common import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_INTERNAL, EXIT_OK, say as _say
 from ftcgen.cli.parser import COMMANDS, HANDLERS, build_parser, unknown_options as _unknown_options
-from ftcgen.codegen.writer import Interrupted, disarm_signals, signals_raise
+from ftcgen.util.writer import Interrupted, disarm_signals, signals_raise
 from ftcgen.errors import MAX_SOURCE_CHARS, CheckFailed, InputError, clean, reset_limits, resource_error, set_limit
 
 _SIGNAL_EXITS = {128 + signal.SIGINT, 128 + signal.SIGTERM}

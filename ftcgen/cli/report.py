@@ -34,14 +34,14 @@ def run(args: argparse.Namespace) -> int:
         return _html(args)
     clock = checked_clock(args.clock_mhz)
     if args.markdown is not None:
-        from ftcgen.codegen.writer import check_target
+        from ftcgen.util.writer import check_target
 
         check_target(args.markdown, "--markdown")
     model = load_model(args.file)  # bad input is reported as such before any tool runs
     text = _firmware_text(model, args.file, clock)
     if args.markdown is None:
         return _print_with_verdict(model, text, str(args.file))
-    from ftcgen.codegen.writer import commit_files
+    from ftcgen.util.writer import commit_files
 
     commit_files({args.markdown: text}, "--markdown")
     print(clean(str(args.markdown), PRINTED_PATH_CHARS))
@@ -49,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _html(args: argparse.Namespace) -> int:
-    from ftcgen.codegen.writer import check_target
+    from ftcgen.util.writer import check_target
     from ftcgen.htmlreport import html_report_command
     from ftcgen.pipeline import load_model
 

@@ -18,7 +18,7 @@ def add_parser(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ftcgen.codegen.writer import check_target, commit_files
+    from ftcgen.util.writer import check_target, commit_files
     from ftcgen.frontend.schema import schema_path, schema_text
 
     if args.path:

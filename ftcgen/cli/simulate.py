@@ -23,7 +23,7 @@ def add_parser(sub: Any) -> None:
 
 def _check_outputs(args: argparse.Namespace) -> None:
     """Targets writable, the plot's format known: bad input before, not after, the run."""
-    from ftcgen.codegen.writer import check_target
+    from ftcgen.util.writer import check_target
 
     for flag, target in (("--json", args.json), ("--plot", args.plot)):
         if target is not None:
@@ -37,7 +37,7 @@ def _check_outputs(args: argparse.Namespace) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ftcgen.codegen.writer import commit_files
+    from ftcgen.util.writer import commit_files
     from ftcgen.model import Law
     from ftcgen.pipeline import load_model
     from ftcgen.sim.metric_table import metric_table

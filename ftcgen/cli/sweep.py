@@ -40,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _check_outputs(grid: Sequence[str], out: Path | None, plot: Path | None, metric: str) -> None:
-    from ftcgen.codegen.writer import check_target
+    from ftcgen.util.writer import check_target
     from ftcgen.sim.batch import METRIC_COLUMNS
     from ftcgen.sim.plots import check_plot_target
     from ftcgen.sim.sweep_grid import parse_grid
@@ -60,7 +60,7 @@ def _check_outputs(grid: Sequence[str], out: Path | None, plot: Path | None, met
 
 def _write(result: SweepResult, text: str, out: Path | None, plot: Path | None, metric: str) -> None:
     """The CSV file and the heatmap, all or nothing."""
-    from ftcgen.codegen.writer import commit_files
+    from ftcgen.util.writer import commit_files
     from ftcgen.sim.plots import plot_heatmap
 
     outputs: dict[Path, str | bytes] = {}

@@ -13,7 +13,7 @@ from dataclasses import replace
 
 from ftcgen.codegen.cunit import PowerFragments
 from ftcgen.codegen.printer import Assign, Declare, Eval, For, Function, If, Return, ScalarCPrinter, Stmt
-from ftcgen.codegen.resources import template_dir
+from ftcgen.util.resources import template_dir
 from ftcgen.model import Model, Scalar, Spow
 
 FRAGMENT_PREFIX = "ftc_fast_spow"  # the fragment's own function prefix, renamed after the model

@@ -12,7 +12,7 @@ from typing import Protocol
 import jinja2
 
 from ftcgen.codegen.cunit import CUnit
-from ftcgen.codegen.resources import template_dir
+from ftcgen.util.resources import template_dir
 
 
 class PlantTwin(Protocol):

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ftcgen.codegen.cunit import CUnit
-from ftcgen.codegen.writer import write_scratch
+from ftcgen.util.writer import write_scratch
 from ftcgen.model import Model, Scalar
 from ftcgen.pipeline import HOST_BENCH, EmitOptions, Emission, emit
 from ftcgen.symbolic.derive import SymbolicSystem

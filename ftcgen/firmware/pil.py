@@ -17,7 +17,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ftcgen.codegen.cflags import STRICT_FLAGS
+from ftcgen.util.cflags import STRICT_FLAGS
 from ftcgen.codegen.printer import hex_literal
 from ftcgen.model import Scalar
 from ftcgen.firmware.toolchain import (FIRMWARE_DIR, HARNESS_FLAGS, LINK_FLAGS, LINKER_SCRIPT,

@@ -24,8 +24,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
 
-from ftcgen.codegen.resources import misra_doc
-from ftcgen.codegen.writer import write_scratch
+from ftcgen.util.resources import misra_doc
+from ftcgen.util.writer import write_scratch
 from ftcgen.firmware.toolchain import run
 
 MISRA_DOC = misra_doc()

@@ -2,7 +2,7 @@
 
 The bare-metal harness lives in ``firmware/`` at the repository root (override with
 ``FTCGEN_FIRMWARE_DIR``). ``compile_object`` cross-compiles one C file with the strict
-warning set of ``ftcgen.codegen.cflags`` on top of the CPU flags. The other stages sit
+warning set of ``ftcgen.util.cflags`` on top of the CPU flags. The other stages sit
 on this module: ``footprint`` (sizes, stack, linked flash), ``pil`` (processor-in-the-loop
 runs and instruction counts in QEMU) and ``fuzz`` (sanitised host fuzzing).
 """
@@ -17,8 +17,8 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterable, Iterator, Sequence
 
-from ftcgen.codegen.cflags import STRICT_FLAGS
-from ftcgen.codegen.resources import firmware_dir
+from ftcgen.util.cflags import STRICT_FLAGS
+from ftcgen.util.resources import firmware_dir
 
 FIRMWARE_DIR = firmware_dir()
 

@@ -11,8 +11,8 @@ from typing import Any, Sequence
 import jinja2
 from markupsafe import Markup
 
-from ftcgen.codegen.resources import template_dir
-from ftcgen.codegen.writer import check_target, commit_files
+from ftcgen.util.resources import template_dir
+from ftcgen.util.writer import check_target, commit_files
 from ftcgen.errors import MAX_SOURCE_CHARS, InputError, clean
 from ftcgen.htmlreport import sections
 from ftcgen.htmlreport.firmware_table import clock as firmware_clock, firmware_section

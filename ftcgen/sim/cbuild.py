@@ -13,9 +13,9 @@ import cffi
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ftcgen.codegen.cflags import STRICT_FLAGS
+from ftcgen.util.cflags import STRICT_FLAGS
 from ftcgen.codegen.cunit import CUnit
-from ftcgen.codegen.writer import write_scratch
+from ftcgen.util.writer import write_scratch
 from ftcgen.pipeline import Emission
 from ftcgen.sim.compiler import compiler_argv
 

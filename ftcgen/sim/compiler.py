@@ -17,7 +17,7 @@ import subprocess
 import tempfile
 from pathlib import Path
 
-from ftcgen.codegen.cflags import STRICT_FLAGS
+from ftcgen.util.cflags import STRICT_FLAGS
 
 PROBE_C = "int ftcgen_probe(int x);\nint ftcgen_probe(int x) { return x + 1; }\n"
 PROBE_SECONDS = 120  # a compiler that hangs on one line is not one to wait for

@@ -40,7 +40,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ftcgen.codegen.lower_plant import SIM_METRICS
-from ftcgen.codegen.writer import SignalRecord, signals_to
+from ftcgen.util.writer import SignalRecord, signals_to
 from ftcgen.errors import InputError, shown
 from ftcgen.model import Model
 from ftcgen.sim.batch import Batch, BatchSource, Cases, SimConfig, compile_batch, make_cases

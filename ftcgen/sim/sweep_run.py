@@ -23,7 +23,7 @@ import numpy as np
 
 from ftcgen.codegen.lower_plant import LANES, SIM_METRICS, SIM_STATUS
 from ftcgen.codegen.plant_row import plant_row
-from ftcgen.codegen.writer import SignalRecord, signals_to
+from ftcgen.util.writer import SignalRecord, signals_to
 from ftcgen.errors import InputError, stage
 from ftcgen.model import Model
 from ftcgen.pipeline import ModelFile

@@ -21,7 +21,7 @@ from hypothesis import strategies as st
 
 from conftest import ROOT
 from ftcgen.cli import main
-from ftcgen.codegen.cflags import STRICT_FLAGS
+from ftcgen.util.cflags import STRICT_FLAGS
 from ftcgen.codegen.printer import NotCError, ScalarCPrinter, rounded_once
 from ftcgen.model import Scalar
 

@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from conftest import EXAMPLES, ROOT, assert_matches_reference
-from ftcgen.codegen.cflags import STRICT_FLAGS
+from ftcgen.util.cflags import STRICT_FLAGS
 from ftcgen.model import Model
 from ftcgen.pipeline import HOST_BENCH, emit, load_model
 from ftcgen.sim.cbuild import CompiledModule, build_module, load_module, write_sources

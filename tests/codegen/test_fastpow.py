@@ -37,7 +37,7 @@ from typing import Sequence
 import numpy as np
 import pytest
 
-from ftcgen.codegen.cflags import STRICT_FLAGS
+from ftcgen.util.cflags import STRICT_FLAGS
 from ftcgen.sim.cbuild import build_module, load_module, write_sources
 from goldens import fastpow_literals
 

@@ -13,7 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from conftest import ROOT
-from ftcgen.codegen.cflags import STRICT_FLAGS
+from ftcgen.util.cflags import STRICT_FLAGS
 from ftcgen.codegen.printer import comment_text
 from ftcgen.htmlreport.page import display_path, unicode_safe
 from ftcgen.pipeline import generate_sources, load_model

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from ftcgen.codegen import writer
+from ftcgen.util import writer
 from hostile import ROOT, SEA, SEA_TEXT, assert_one_line, model_file, replace_once, run, snapshot
 
 SEA_FILES = {"sea.h", "sea.c", "sea.cmake", "sea.mk"}
@@ -171,7 +171,7 @@ def test_replacing_keeps_unrelated_files_and_leaves_no_temporaries(existing: Pat
 
 _SIGNAL_CHILD = """
 import os, signal, sys
-from ftcgen.codegen import writer
+from ftcgen.util import writer
 from ftcgen.cli import main
 real = writer._Transaction.{method}
 count = {{"n": 0}}

@@ -20,7 +20,7 @@ from hypothesis import strategies as st
 
 from conftest import ROOT
 from ftcgen.cli import main
-from ftcgen.codegen.cflags import STRICT_FLAGS
+from ftcgen.util.cflags import STRICT_FLAGS
 
 BASE: dict[str, Any] = yaml.safe_load((ROOT / "examples" / "double_integrator.yaml").read_text())
 COMMANDS = {

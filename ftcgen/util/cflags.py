@@ -2,7 +2,7 @@
 
 The one definition: the host bench (``ftcgen.sim.cbuild``), the Cortex-M4F build
 (``ftcgen.firmware.toolchain``, with its CPU flags on top), the tests and the
-Makefile's ``CFLAGS_STRICT`` (``python -m ftcgen.codegen.cflags`` prints it) all use it.
+Makefile's ``CFLAGS_STRICT`` (``python -m ftcgen.util.cflags`` prints it) all use it.
 """
 
 from __future__ import annotations
