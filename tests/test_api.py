@@ -165,31 +165,11 @@ def test_montecarlo_returns_the_cli_s_rows(tmp_path: Path, capsys: pytest.Captur
     assert result.summary["runs"] == 3 and result.failures == sum(r[header.index("verdict")] != "ok" for r in rows)
 
 
-WEAK_PENDULUM = """\
-name: pendulum
-description: a pendulum whose actuator is weak
-parameters: {g: 9.81, L: 0.5, b: 0.1, m: 1.0}
-states: [th, om]
-input: u
-dynamics:
-  th: om
-  om: -g/L*sin(th) - b*om + u/(m*L**2)
-reference: 0.2
-controller:
-  coordinates: chain
-  closed_loop_poles: [-10, -10]
-  tau: -0.1
-  ell: 1
-  rate_hz: 1000
-  u_limits: [-2, 2]
-simulation:
-  duration: 1.0
-"""
 
 
 def test_design_judges_the_loop_that_runs_unless_told_not_to() -> None:
-    # the linear check alone allows ~1400 rad/s on a +-2 actuator: a bang-bang limit cycle in the run
-    model = ftcgen.loads(WEAK_PENDULUM)
+    # the linear check alone allows poles near -966 +- 558j on a +-2 actuator: a bang-bang limit cycle in the run
+    model = ftcgen.load(ROOT / "tests" / "models" / "pendulum_limits.yaml")
     linear = ftcgen.design(model, pattern="butterworth", bandwidth="max", judged=False)
     assert ftcgen.simulate(linear.model).verdict is ftcgen.Verdict.LIMIT_CYCLE
     judged = ftcgen.design(model, pattern="butterworth", bandwidth="max")

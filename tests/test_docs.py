@@ -15,7 +15,6 @@ from typing import Any
 import pytest
 
 import ftcgen
-from ftcgen.util.cflags import STRICT_FLAGS
 
 ROOT = Path(__file__).resolve().parent.parent
 SCHEMA = ROOT / "ftcgen" / "frontend" / "model.schema.json"
@@ -102,31 +101,5 @@ def test_annotated_model_file_loads() -> None:
     assert model.name == "sea"
 
 
-# What the main loops of the pages leave to the user's board support (prototypes only: the
-# loops are compiled, so a wrong call into the controller's API fails, not the HAL).
-HAL = """#include "sea.h"
-void fault_halt(void);
-void timer_start_hz(int hz);
-void wait_for_tick(void);
-void TIM2_IRQHandler(void);
-sea_real encoder_link_rad(void);
-sea_real encoder_motor_rad(void);
-void read_encoders_and_velocities(sea_real x[SEA_N]);
-int encoder_fault_cleared(void);
-void motor_torque(sea_real u);
-"""
-
-
-@pytest.mark.parametrize("page", ["README.md", "docs/c-api.md"])
-def test_main_loops_compile_against_the_generated_header(page: str, tmp_path: Path) -> None:
-    """Every C main loop of a page compiles warning-free (strict flags) against generated/sea.h."""
-    loops = [block for block in _blocks(ROOT / page, "c") if "int main(void)" in block]
-    assert loops, f"{page} shows no main loop"
-    (tmp_path / "hal.h").write_text(HAL, encoding="utf-8")
-    for i, loop in enumerate(loops):
-        source = tmp_path / f"loop{i}.c"
-        source.write_text(loop, encoding="utf-8")
-        done = subprocess.run(["gcc", *STRICT_FLAGS, "-O2", f"-I{ROOT / 'generated'}", "-include",
-                               str(tmp_path / "hal.h"), "-c", str(source), "-o", str(tmp_path / f"loop{i}.o")],
-                              capture_output=True, text=True, timeout=120)
-        assert done.returncode == 0, f"{page}, main loop {i + 1}:\n{done.stderr}"
+# The C main loops of the pages are compiled against the generated header by tests/test_doc_blocks.py
+# (every c block, with the board-support prototypes of tests/hal.h).
