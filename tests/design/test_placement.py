@@ -142,7 +142,9 @@ def test_bandwidth_max_is_stable_at_the_rate_with_the_stated_radius(pattern: Pat
     closed = np.real(np.poly(lin.A - lin.B @ lin.Kx[None, :]))
     assert np.allclose(closed, np.real(np.poly(best.poles)), rtol=1e-8)  # repeated poles: compare polynomials
     faster = [p * 1.05 for p in best.poles]
-    assert ftcgen.check(ftcgen.design(model, closed_loop_poles=faster).model, run=False).run_spectral_radius > 0.9
+    # the linear design alone (judged=False): 5 % faster than the boundary is past it (its run is not the point here)
+    assert ftcgen.check(ftcgen.design(model, closed_loop_poles=faster, judged=False).model,
+                        run=False).run_spectral_radius > 0.9
 
 
 def test_patterns_are_what_their_names_say() -> None:

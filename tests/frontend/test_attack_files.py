@@ -82,7 +82,7 @@ def test_simulate_targets_are_checked_before_the_run(flag: str, kind: str, tmp_p
 def test_sweep_targets_are_checked_before_the_runs(flag: str, kind: str, tmp_path: Path,
                                                    monkeypatch: pytest.MonkeyPatch) -> None:
     target = {"directory": tmp_path, "devnull": Path("/dev/null"), "missing-dir": tmp_path / "no" / "r.csv"}[kind]
-    monkeypatch.setattr("ftcgen.sim.sweep_output.sweep", lambda *a, **k: pytest.fail("sweep ran"))
+    monkeypatch.setattr("ftcgen.sim.sweep_run.sweep", lambda *a, **k: pytest.fail("sweep ran"))
     argv = ["sweep", str(SEA), "--grid", "controller.tau=-0.1,0", "--grid", "controller.ell=100,200", flag, str(target)]
     assert_one_line(run(argv), SEA, 2, f": {flag}: ")
 
