@@ -442,7 +442,9 @@ def _cluster_starting(child: subprocess.Popen[bytes], timeout: float = 240.0) ->
     raise AssertionError("the Dask cluster never started")
 
 
-MC_ARGV = ["--samples", "4000", "--workers", "1", "--vary", "controller.tau=uniform(-0.1, 0)"]
+# 4000 runs of 2 s: the runs outlast the latest signal (3.3 s in), on an idle machine too
+MC_ARGV = ["--samples", "4000", "--workers", "1", "--vary", "controller.tau=uniform(-0.1, 0)",
+           "--set", "simulation.duration=2"]
 
 
 @pytest.mark.parametrize("command, delay, group", [("montecarlo", 0.0, False), ("montecarlo", 0.4, False),
