@@ -1,5 +1,5 @@
 import sys
 
-from ftcgen.entry import main  # catches SIGINT and SIGTERM before the command line is imported
+from ftcgen.entry import main  # catches SIGINT, SIGTERM and SIGHUP before the command line is imported
 
 sys.exit(main())

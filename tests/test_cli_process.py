@@ -268,12 +268,13 @@ def _handlers_installed(pid: int, timeout: float = 120.0) -> None:
     raise AssertionError("ftcgen never installed its signal handlers")
 
 
-_SIGNAL_NAMES = {signal.SIGINT: "SIGINT", signal.SIGTERM: "SIGTERM"}
+_SIGNAL_NAMES = {signal.SIGINT: "SIGINT", signal.SIGTERM: "SIGTERM", signal.SIGHUP: "SIGHUP"}
+_HANDLED = sorted(_SIGNAL_NAMES)
 
 
 @settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(after_output=st.booleans(), delay=st.floats(0.0, 4.0), gaps=st.lists(st.floats(0.0, 0.15), max_size=2),
-       sigs=st.lists(st.sampled_from([signal.SIGINT, signal.SIGTERM]), min_size=1, max_size=3))
+       sigs=st.lists(st.sampled_from(_HANDLED), min_size=1, max_size=3))
 def test_a_signal_at_any_moment_gives_the_promised_line_and_code(after_output: bool, delay: float,
                                                                   gaps: list[float], sigs: list[int]) -> None:
     with tempfile.TemporaryDirectory() as tmp:
@@ -303,7 +304,7 @@ def test_a_signal_at_any_moment_gives_the_promised_line_and_code(after_output: b
 
 
 @settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(delay=st.floats(0.0, 6.0), gap=st.floats(0.0, 0.3), sigs=st.lists(st.sampled_from([signal.SIGINT, signal.SIGTERM]),
+@given(delay=st.floats(0.0, 6.0), gap=st.floats(0.0, 0.3), sigs=st.lists(st.sampled_from(_HANDLED),
                                                                             min_size=1, max_size=3))
 def test_signals_in_a_sweep_keep_what_finished_or_nothing(delay: float, gap: float, sigs: list[int]) -> None:
     with tempfile.TemporaryDirectory() as tmp:
@@ -345,7 +346,7 @@ def _frames_of_ftcgen(err: str) -> list[str]:
 
 @pytest.mark.parametrize("start", ["spawn", "entry"])
 @pytest.mark.parametrize("delay", [0.0, 0.01, 0.03, 0.1])
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+@pytest.mark.parametrize("sig", _HANDLED)
 def test_a_signal_at_start_up_is_the_line_or_the_interpreters_default_never_ftcgens_traceback(
         start: str, delay: float, sig: int) -> None:
     """``delay`` s after the spawn, or after ftcgen.entry installed its handlers (the first thing it does).
@@ -368,12 +369,50 @@ def test_a_signal_at_start_up_is_the_line_or_the_interpreters_default_never_ftcg
         assert err.splitlines() in ([f"ftcgen: interrupted ({name})"], [f"{SEA}: interrupted ({name})"]), err
         return
     assert start == "spawn", (child.returncode, err)  # ftcgen's handlers were in place: it must have said so
-    if sig == signal.SIGTERM:
+    if sig != signal.SIGINT:
         assert child.returncode == -sig and err == "", (child.returncode, err)
     elif "Exception ignored in" in err:  # Python dropped a KeyboardInterrupt raised in an import callback
         assert child.returncode in (0, 1) and "KeyboardInterrupt" in err, (child.returncode, err)  # the run went on
     else:  # Python's KeyboardInterrupt during site or runpy (exit 1 when site's import fails), or killed
         assert child.returncode in (-sig, 1) and (err == "" or err.rstrip().endswith("KeyboardInterrupt")), err
+
+
+_TRIP_CHILD = """
+import ctypes, importlib.abc, os, sys
+
+class Trip(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path, target=None):
+        if name == os.environ["TRIP_MODULE"]:
+            sys.meta_path.remove(self)
+            ctypes.pythonapi.PyCapsule_Import.restype = ctypes.c_void_p
+            ctypes.pythonapi.PyCapsule_Import(b"_ftcgen_trip.capsule", 0)
+        return None
+
+sys.meta_path.insert(0, Trip())
+sys.path.insert(0, os.environ["TRIP_DIR"])
+from ftcgen.entry import main
+sys.argv = ["ftcgen", *sys.argv[1:]]
+sys.exit(main())
+"""
+
+
+@pytest.mark.parametrize("module", ["argparse", "numpy"])
+@pytest.mark.parametrize("sig", _HANDLED)
+def test_a_signal_that_c_code_turns_into_an_import_error_is_still_the_interruption(
+        module: str, sig: int, tmp_path: Path) -> None:
+    """The signal lands while C code imports a module (NumPy's extensions do, through CPython's
+    ``PyCapsule_Import``), which replaces the KeyboardInterrupt by an ImportError. Here that is made
+    to happen on purpose: the real ``PyCapsule_Import`` imports a module that signals its own process,
+    just before ``argparse`` (imported with the command line, the entry point's handlers in place) or
+    ``numpy`` (imported by the command, under the command line's handlers). It used to be exit 3,
+    "internal error (ImportError ...)", in a CI run where a SIGTERM hit NumPy's import.
+    """
+    (tmp_path / "_ftcgen_trip.py").write_text("import os\nos.kill(os.getpid(), int(os.environ['TRIP_SIGNAL']))\n")
+    done = subprocess.run([sys.executable, "-c", _TRIP_CHILD, "check", str(SEA)], capture_output=True, text=True,
+                          timeout=300, env=_env(TRIP_MODULE=module, TRIP_SIGNAL=str(sig), TRIP_DIR=str(tmp_path)))
+    name = _SIGNAL_NAMES[sig]
+    assert done.returncode == 128 + sig, (done.returncode, done.stderr)
+    assert done.stderr.splitlines() in ([f"ftcgen: interrupted ({name})"], [f"{SEA}: interrupted ({name})"]), done.stderr
 
 
 def test_the_entry_point_imports_nothing_before_its_handlers() -> None:

@@ -3,7 +3,7 @@
 Exit codes: 0 success, 1 a design check failed or a run diverged, 2 bad input, a missing
 tool or an exhausted budget (one line on stderr: ``<file>: <key path>: <problem>``; one
 such line per missing or unknown key, all of a file's at once),
-3 an internal defect (one line too), 128 + signal number when interrupted (130, 143), 141 quietly
+3 an internal defect (one line too), 128 + signal number when interrupted (130, 143, 129), 141 quietly
 when stdout is a pipe whose reader has gone. docs/cli.md has the table, the environment
 (compiler, TMPDIR, encodings), failed stdout writes and when a signal is acted on.
 """
@@ -20,10 +20,10 @@ from typing import Any, Sequence, TextIO, cast
 
 from ftcgen.cli.common import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_INTERNAL, EXIT_OK, say as _say
 from ftcgen.cli.parser import COMMANDS, HANDLERS, build_parser, unknown_options as _unknown_options
-from ftcgen.util.writer import Interrupted, disarm_signals, signals_raise
+from ftcgen.util.writer import HANDLED_SIGNALS, Interrupted, disarm_signals, signal_fired, signals_raise
 from ftcgen.errors import MAX_SOURCE_CHARS, CheckFailed, InputError, clean, reset_limits, resource_error, set_limit
 
-_SIGNAL_EXITS = {128 + signal.SIGINT, 128 + signal.SIGTERM}
+_SIGNAL_EXITS = {128 + sig for sig in HANDLED_SIGNALS}
 
 
 class OutputFailed(Exception):
@@ -80,7 +80,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run one command; every outcome is an exit code and, unless 0, exactly one line on stderr.
 
     Without ``argv`` this is the process itself (the console script, ``python -m ftcgen``):
-    from the moment it starts to the exit, SIGINT and SIGTERM give the promised line and
+    from the moment it starts to the exit, SIGINT, SIGTERM and SIGHUP give the promised line and
     128 + the signal, or, once the outcome is decided, are ignored (see docs/cli.md).
     """
     process = argv is None
@@ -117,7 +117,7 @@ def _guarded(args_list: list[str], run: _Run, stdout: TextIO | None, process: bo
     except KeyboardInterrupt as exc:  # in the instant between installing the handlers and the work
         code, lines = _interrupted(exc, run)
         if process:  # the interpreter's exit would put the default handlers back: no line, or a traceback
-            for sig in (signal.SIGINT, signal.SIGTERM):
+            for sig in HANDLED_SIGNALS:
                 signal.signal(sig, signal.SIG_IGN)
         for line in lines:
             _say(line)
@@ -157,6 +157,9 @@ def _outcome(args_list: list[str], run: _Run) -> tuple[int, list[str]]:
     except KeyboardInterrupt as exc:
         return _interrupted(exc, run)
     except Exception as exc:
+        fired = signal_fired()
+        if fired is not None:  # the Interrupted came out as another exception (an ImportError from C code)
+            return 128 + fired, [_interrupted_line(run, fired)]
         mapped = environment_error(exc, run.command)
         if mapped is not None:
             return EXIT_BAD_INPUT, [mapped.at(run.source).line() if run.source else f"ftcgen: {mapped.line()}"]

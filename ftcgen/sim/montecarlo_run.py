@@ -99,6 +99,7 @@ def _pool_init(source: BatchSource) -> None:
     # Only the parent handles an interrupt (it ends the pool); a worker that raised too would print a traceback.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGHUP, signal.SIG_DFL)
     warm(source)
 
 
@@ -281,8 +282,8 @@ def run_distributed(source: BatchSource, config: SimConfig, model: Model, runs: 
                     on_chunk: Callable[[int], None] | None = None, option: str = "--workers") -> Outcome:
     """Every run's metrics, in run order; ``rows(start, stop)`` gives a chunk's rows (see :data:`Rows`).
 
-    ``client``: an existing dask Client to use (the benchmark, tests). SIGINT (Ctrl-C) or
-    SIGTERM cancels the tasks and returns what finished with ``partial`` set. The signal
+    ``client``: an existing dask Client to use (the benchmark, tests). SIGINT (Ctrl-C), SIGTERM or
+    SIGHUP cancels the tasks and returns what finished with ``partial`` set. The signal
     is only recorded by the handler and acted on between results (polled every
     :data:`POLL_S`): an exception raised from a handler can land in a callback that
     swallows it (dask runs some from the garbage collector), and the interrupt would be lost.

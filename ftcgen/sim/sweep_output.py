@@ -12,7 +12,7 @@ there, peak |u|, and overshoot / settling time for a set-point; the definitions 
 the points of each verdict and names the ok point with the lowest ``--metric``, and
 ``--plot`` draws it over a 2-D grid. Exit 1 when a point's verdict is not ok.
 
-Interrupted (Ctrl-C, SIGTERM), the runs that finished are written as on success (the
+Interrupted (Ctrl-C, SIGTERM, SIGHUP), the runs that finished are written as on success (the
 CSV holds their rows only, the heatmap shows the rest as not run) and the summary line
 starts with ``PARTIAL``; the exit code is 128 + the signal, as ``montecarlo`` does.
 """

@@ -57,6 +57,7 @@ def _worker_init(spec: BatchSpec) -> None:
     # Only the parent handles an interrupt (it ends the pool); a worker that raised too would print a traceback.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGHUP, signal.SIG_DFL)
     _WORKER = Batch(spec)  # load the compiled module once per worker process
 
 
@@ -69,7 +70,7 @@ def run_cases(batch: Batch, config: SimConfig, cases: Cases, jobs: int = 1,
               progress: Callable[[int], None] | None = None, stop: SignalRecord | None = None) -> np.ndarray:
     """Metrics rows of the cases, in order; ``jobs`` worker processes when > 1.
 
-    ``stop``: once it records a signal (SIGINT, SIGTERM), no further chunk is started or
+    ``stop``: once it records a signal (SIGINT, SIGTERM, SIGHUP), no further chunk is started or
     awaited and the rows of the chunks finished so far are returned: a prefix of the cases
     (``imap`` keeps their order), shorter than ``cases`` when interrupted.
     """

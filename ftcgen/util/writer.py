@@ -5,7 +5,7 @@ What a run promises (docs/cli.md, "Nothing half-written" and "Limits"):
 * Only a regular file, or nothing, is ever replaced: a directory, FIFO, device or
   symbolic link at a target is refused (``os.lstat``) before anything is written.
 * Nothing is left behind by a failed run: every temporary file is registered before
-  it is created and removed on any exception, on SIGINT and on SIGTERM (handlers are
+  it is created and removed on any exception, on SIGINT, SIGTERM and SIGHUP (handlers are
   installed while writing, the previous ones restored after); directories the run
   created are removed again, so a failed run creates no directory.
 * Files that existed are kept until every new file is staged; each is then swapped
@@ -32,11 +32,12 @@ from typing import ContextManager, Iterator, Mapping
 
 from ftcgen.errors import InputError
 
-_SIGNALS = (signal.SIGINT, signal.SIGTERM)  # what a run turns into Interrupted (Ctrl-C, kill)
+# What a run turns into Interrupted: Ctrl-C, kill, and the terminal closing under it.
+HANDLED_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 class Interrupted(KeyboardInterrupt):
-    """SIGINT or SIGTERM arrived; ``signum`` says which (the CLI exits 128 + signum)."""
+    """SIGINT, SIGTERM or SIGHUP arrived; ``signum`` says which (the CLI exits 128 + signum)."""
 
     def __init__(self, signum: int) -> None:
         super().__init__(signum)
@@ -45,10 +46,10 @@ class Interrupted(KeyboardInterrupt):
 
 @contextmanager
 def signals_to(handler: object) -> Iterator[None]:
-    """SIGINT and SIGTERM go to ``handler`` inside; the previous handlers are restored after."""
+    """The handled signals (:data:`HANDLED_SIGNALS`) go to ``handler`` inside; the previous ones are restored after."""
     previous = {}
     try:
-        for sig in _SIGNALS:
+        for sig in HANDLED_SIGNALS:
             previous[sig] = signal.signal(sig, handler)  # type: ignore[arg-type]
     except ValueError:  # not the main thread: signals cannot be handled here
         pass
@@ -70,18 +71,30 @@ class _RaiseOnce:
     def __init__(self) -> None:
         self.armed = True
         self.depth = 0  # nested signals_raise: only the outermost arms it again
+        self.fired: int | None = None  # the signal raised: see :func:`signal_fired`
 
     def __call__(self, signum: int, frame: FrameType | None) -> None:
         if self.armed:
             self.armed = False
+            self.fired = signum
             raise Interrupted(signum)
 
 
 _RAISE = _RaiseOnce()
 
 
+def signal_fired() -> int | None:
+    """The signal :func:`signals_raise` raised as :class:`Interrupted` in this run, or None.
+
+    The exception does not always arrive as itself: raised while C code imports a module
+    (NumPy's extension modules do, through ``PyCapsule_Import``) it comes out as an
+    ``ImportError``. Whatever then reaches the top, the run was interrupted.
+    """
+    return _RAISE.fired
+
+
 def disarm_signals() -> None:
-    """From now on, inside :func:`signals_raise`, SIGINT and SIGTERM are ignored (the outcome is decided)."""
+    """From now on, inside :func:`signals_raise`, the handled signals are ignored (the outcome is decided)."""
     _RAISE.armed = False
 
 
@@ -103,29 +116,29 @@ class SignalRecord:
 
 @contextmanager
 def signals_raise(for_process: bool = False) -> Iterator[None]:
-    """Inside: the first SIGINT or SIGTERM raises :class:`Interrupted` (so ``finally`` blocks run), later ones
+    """Inside: the first handled signal (SIGINT, SIGTERM, SIGHUP) raises :class:`Interrupted` (so ``finally`` blocks run), later ones
     are ignored; the previous handlers are restored after.
 
-    ``for_process``: the command line's own run. Nothing is restored after: both signals
+    ``for_process``: the command line's own run. Nothing is restored after: the signals
     stay ignored until the process exits, because the interpreter's handlers would end
     it with a traceback (SIGINT) or with no line at all (SIGTERM) after the outcome and
     its line are decided.
     """
     if _RAISE.depth == 0:
-        _RAISE.armed = True
+        _RAISE.armed, _RAISE.fired = True, None
     _RAISE.depth += 1
     try:
         if not for_process:
             with signals_to(_RAISE):
                 yield
             return
-        for sig in _SIGNALS:
+        for sig in HANDLED_SIGNALS:
             signal.signal(sig, _RAISE)
         try:
             yield
         finally:
             _RAISE.armed = False
-            for sig in _SIGNALS:
+            for sig in HANDLED_SIGNALS:
                 signal.signal(sig, signal.SIG_IGN)
     finally:
         _RAISE.depth -= 1
@@ -312,7 +325,7 @@ class _Transaction:
 
 
 def _signals_ignored() -> ContextManager[None]:
-    """Inside: SIGINT and SIGTERM are ignored (undoing a write must not itself be interrupted)."""
+    """Inside: the handled signals are ignored (undoing a write must not itself be interrupted)."""
     return signals_to(signal.SIG_IGN)
 
 
