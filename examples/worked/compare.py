@@ -31,6 +31,13 @@ class Comparison:
         """|y - y_r| at every tick of a run."""
         return np.abs(run.y - run.r)
 
+    def require_ok(self, name: str) -> None:
+        """Print the design check and both verdicts; SystemExit naming ``name`` unless all are ok."""
+        print(f"design check: {'ok' if self.report.ok else 'FAILED'}; verdicts: finite-time "
+              f"{self.ftc.verdict.value}, linear {self.lsf.verdict.value}")
+        if not (self.report.ok and self.ftc.ok and self.lsf.ok):
+            raise SystemExit(f"{name}: a check or a verdict failed: {self.ftc.reason}; {self.lsf.reason}")
+
 
 def compare(path: Path, out: Path, set: tuple[str, ...] = ()) -> Comparison:  # noqa: A002 - the CLI's --set
     """Check the model, generate its C into ``out``, run the C with the file's tau and with tau = 0."""

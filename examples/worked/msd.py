@@ -26,11 +26,8 @@ def main(out: Path, png: Path = IMAGES / "msd.png") -> Comparison:
     ftc = settle_time(result.ftc.t, result.error(result.ftc), BAND)
     lsf = settle_time(result.lsf.t, result.error(result.lsf), BAND)
     plot(result, "mass-spring-damper: set-point 0.1 m from rest", ("m", "N"), png)
-    print(f"design check: {'ok' if result.report.ok else 'FAILED'}; verdicts: finite-time "
-          f"{result.ftc.verdict.value}, linear {result.lsf.verdict.value}")
+    result.require_ok("msd")
     print(f"|error| < {BAND:g} m from t = {ftc:.3f} s (finite-time) and {lsf:.3f} s (linear)")
-    if not (result.report.ok and result.ftc.ok and result.lsf.ok):
-        raise SystemExit(f"msd: a check or a verdict failed: {result.ftc.reason}; {result.lsf.reason}")
     if not ftc * SPEEDUP <= lsf:
         raise SystemExit(f"msd: finite-time settles at {ftc:.3f} s, not {SPEEDUP}x sooner than {lsf:.3f} s")
     return result

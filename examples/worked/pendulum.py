@@ -36,11 +36,8 @@ def main(out: Path, png: Path = IMAGES / "pendulum.png") -> Comparison:
     result = compare(MODEL, out)
     ftc, lsf = tail_error(result.ftc), tail_error(result.lsf)
     plot(result, "pendulum: 0.3 + 0.2 sin(3t) rad, current estimated", ("rad", "V"), png)
-    print(f"design check: {'ok' if result.report.ok else 'FAILED'}; verdicts: finite-time "
-          f"{result.ftc.verdict.value}, linear {result.lsf.verdict.value}")
+    result.require_ok("pendulum")
     print(f"max |error| over the second half: {ftc:.3g} rad (finite-time), {lsf:.3g} rad (linear)")
-    if not (result.report.ok and result.ftc.ok and result.lsf.ok):
-        raise SystemExit(f"pendulum: a check or a verdict failed: {result.ftc.reason}; {result.lsf.reason}")
     if not (ftc < BOUND and ftc * RATIO <= lsf):
         raise SystemExit(f"pendulum: finite-time error {ftc:.3g} rad is not below {BOUND:g} and {RATIO:g}x "
                          f"below the linear {lsf:.3g} rad")

@@ -31,12 +31,9 @@ def main(out: Path, png: Path = IMAGES / "sea_encoders.png") -> Comparison:
     tail = float(e[e.size // 2:].max())
     ftc, lsf = result.ftc.metrics["ise"], result.lsf.metrics["ise"]
     plot(result, "SEA: 0.5 sin(5t) rad from two encoders, with friction", ("rad", "N m"), png)
-    print(f"design check: {'ok' if result.report.ok else 'FAILED'}; verdicts: finite-time "
-          f"{result.ftc.verdict.value}, linear {result.lsf.verdict.value}")
+    result.require_ok("sea_encoders")
     print(f"ISE {ftc:.3g} rad^2 s (finite-time), {lsf:.3g} rad^2 s (linear); "
           f"finite-time max |error| over the second half {tail:.3g} rad")
-    if not (result.report.ok and result.ftc.ok and result.lsf.ok):
-        raise SystemExit(f"sea_encoders: a check or a verdict failed: {result.ftc.reason}; {result.lsf.reason}")
     if not (tail < BOUND and np.isfinite(lsf) and ftc * RATIO <= lsf):
         raise SystemExit(f"sea_encoders: tail error {tail:.3g} rad (bound {BOUND:g}), ISE {ftc:.3g} "
                          f"not {RATIO:g}x below {lsf:.3g}")
