@@ -139,3 +139,54 @@ def test_describing_gains_are_the_first_harmonic_of_the_signed_power() -> None:
         s = np.sin(theta)
         first = np.trapezoid(np.sign(s) * np.abs(a * s) ** p * s, theta) / np.pi  # first sine harmonic
         assert g == pytest.approx(first / a, rel=1e-6)
+
+
+# ------------------------------------------------------------------ facts without simulation (paper/critical.py)
+
+def test_the_critical_rate_has_a_closed_form_that_the_full_loop_confirms() -> None:
+    """f* = a / ln((r+1)/(r-1)) of the motor-velocity loop alone, against ftcgen's bisection on the whole
+    4-state ZOH loop of the printed gains at tau = 0: within 0.1 %, and the pole is -1 exactly there."""
+    from ftcgen.designs.linear import min_stable_rate_hz
+    from paper import critical
+
+    rate = critical.critical_rate_hz()
+    assert critical.velocity_loop_pole(1.0 / rate) == pytest.approx(-1.0, abs=1e-12)
+    assert critical.velocity_loop_pole(1.001 / rate) < -1.0 < critical.velocity_loop_pole(0.999 / rate)
+    A, B, (F,) = D.feedback_rows([D.ftc("tau", "", D.K_PAPER, 1.0, 0.0)])
+    assert abs(min_stable_rate_hz(A, B, F) / rate - 1.0) < 1e-3
+    assert critical.critical_rate_hz(k4=0.5e-3) == 0.0  # r < 1: the velocity loop alone never goes unstable
+
+
+def test_the_pd_rows_are_unstable_in_continuous_time_at_every_printed_kp() -> None:
+    """The independent (A, B) is the literal model's, and the rightmost PD pole pair is in the right half-plane."""
+    from ftcgen.designs.linear import continuous_closed_loop
+    from paper import critical
+
+    A_ours, B_ours = critical.SeaParameters().matrices()
+    A, B, rows = D.feedback_rows([D.pd(kp) for kp in (0.3, 0.5, 0.7, 0.9)])
+    np.testing.assert_allclose(A_ours, A, rtol=1e-12)
+    np.testing.assert_allclose(B_ours, B, rtol=1e-12)
+    for kp, F in zip((0.3, 0.5, 0.7, 0.9), rows):
+        poles = critical.pd_poles(kp)
+        np.testing.assert_allclose(np.sort_complex(poles), np.sort_complex(continuous_closed_loop(A, B, F)), rtol=1e-9)
+        assert poles[0].real > 30.0 and abs(poles[0].imag) > 400.0, poles
+        g = critical.pd_max_stable_gain(kp)  # a smaller actuator gain does rescue it
+        assert 0.3 < g < 1.0 and critical.pd_poles(kp, gain=0.99 * g)[0].real < 0.0 < critical.pd_poles(kp, gain=1.01 * g)[0].real
+
+
+def test_the_printed_K_is_not_hurwitz_as_a_chain_polynomial() -> None:
+    from ftcgen.symbolic.poly import is_hurwitz
+    from paper import critical
+
+    column = critical.routh_first_column(critical.chain_polynomial())
+    assert column[2] == pytest.approx(-0.9)
+    assert not is_hurwitz(D.K_PAPER) and np.roots(critical.chain_polynomial()).real.max() > 0.0
+    assert min(critical.routh_first_column(critical.chain_polynomial(D.K_CHAIN))) > 0.0  # (s + 1)^4 is
+
+
+def test_the_discussion_states_the_computed_facts() -> None:
+    from paper import critical
+
+    text = (ROOT / "paper" / "discussion.md").read_text(encoding="utf-8")
+    for line in critical.summary().splitlines():
+        assert line in text, line
