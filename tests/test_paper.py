@@ -190,3 +190,19 @@ def test_the_discussion_states_the_computed_facts() -> None:
     text = (ROOT / "paper" / "discussion.md").read_text(encoding="utf-8")
     for line in critical.summary().splitlines():
         assert line in text, line
+
+
+def test_the_as_run_page_is_current_and_restates_the_margin_on_the_simulated_loop() -> None:
+    """paper/as_run.md is what paper/as_run.py computes now; the printed FTC's loop as run has radius 1.31 at
+    input gain 1 (3.03 ideal) and a larger stable gain than the ideal loop, the PD rows a smaller one."""
+    from paper import as_run
+
+    found = as_run.rows()
+    assert (ROOT / "paper" / "as_run.md").read_text(encoding="utf-8") == as_run.page_of(found)
+    by_label = {r.design.label: r for r in found}
+    ftc = by_label["τ = 0"]
+    assert abs(ftc.run_radius - 1.306) < 5e-3 and ftc.run_gain > ftc.ideal_gain
+    assert all(r.run_gain < r.ideal_gain for r in found if r.design.pd_gains is not None)
+    worst = min(r.run_gain for r in found)
+    discussion = (ROOT / "paper" / "discussion.md").read_text(encoding="utf-8")
+    assert f"{20 * np.log10(worst / 0.19):.1f} to" in discussion
