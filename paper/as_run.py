@@ -56,6 +56,13 @@ def largest_stable(stable: Callable[[float], bool]) -> float:
     return bisect_geometric(stable, float(GRID[last]), float(GRID[last + 1]), 1e-9)
 
 
+def _stable_at_gain(loop: RunLoop, rate_hz: float) -> Callable[[float], bool]:
+    def stable(gain: float) -> bool:
+        return dataclasses.replace(loop, input_gain=gain).radius(rate_hz) < 1.0
+
+    return stable
+
+
 def as_run_loop(design: Design, F: np.ndarray, rate_hz: float = 1000.0) -> RunLoop:
     """The linear loop of the tables' runs of ``design`` (tau = 0 counterpart, feedback row F)."""
     condition = Condition("literal", rate_hz=rate_hz)
@@ -71,8 +78,7 @@ def rows(designs: Sequence[Design] | None = None, rate_hz: float = 1000.0) -> li
     out = []
     for d, F, g in zip(designs, F_rows, ideal):
         loop = as_run_loop(d, F, rate_hz)
-        gain = largest_stable(lambda x, loop=loop: dataclasses.replace(loop, input_gain=x).radius(rate_hz) < 1.0)
-        out.append(Row(d, g, gain, loop.radius(rate_hz)))
+        out.append(Row(d, g, largest_stable(_stable_at_gain(loop, rate_hz)), loop.radius(rate_hz)))
     return out
 
 

@@ -86,9 +86,9 @@ def cycle_hz(run: Run, window_s: float = 0.5) -> float:
 
 
 def _poles(ev: np.ndarray) -> str:
-    ev = sorted(ev, key=lambda v: (v.real, abs(v.imag)))
+    ordered = sorted(ev, key=lambda v: (v.real, abs(v.imag)))
     return ", ".join(f"{v.real:.4g}" + (f" ± {abs(v.imag):.4g}j" if abs(v.imag) > 1e-9 else "")
-                     for v in ev if v.imag >= -1e-9)
+                     for v in ordered if v.imag >= -1e-9)
 
 
 def cycle_text(runs: dict[Task, Run], setpoint: str) -> str:

@@ -41,7 +41,7 @@ class McDesign:
     overrides: tuple[str, ...]  # gains, limits and input gain
 
 
-def _k(K: Sequence[float]) -> str:
+def _k(K: Sequence[float] | np.ndarray) -> str:
     return f"controller.K=[{', '.join(repr(float(k)) for k in K)}]"
 
 
