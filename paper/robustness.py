@@ -21,6 +21,7 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
+from numpy.typing import NDArray
 
 from ftcgen.pipeline import read_file
 from ftcgen.sim.montecarlo_report import montecarlo, summary
@@ -41,7 +42,7 @@ class McDesign:
     overrides: tuple[str, ...]  # gains, limits and input gain
 
 
-def _k(K: Sequence[float] | np.ndarray) -> str:
+def _k(K: "Sequence[float] | NDArray[Any]") -> str:
     return f"controller.K=[{', '.join(repr(float(k)) for k in K)}]"
 
 
