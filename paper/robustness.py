@@ -21,6 +21,7 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
+
 from numpy.typing import NDArray
 
 from ftcgen.pipeline import read_file
