@@ -206,3 +206,21 @@ def test_the_as_run_page_is_current_and_restates_the_margin_on_the_simulated_loo
     worst = min(r.run_gain for r in found)
     discussion = (ROOT / "paper" / "discussion.md").read_text(encoding="utf-8")
     assert f"{20 * np.log10(worst / 0.19):.1f} to" in discussion
+
+
+def test_the_negative_tau_limit_cycle_is_the_laws_not_the_sensors() -> None:
+    """tau = -0.15 at g_s, 1 kHz, set-point: without friction and with exact states the ripple is larger than
+    with friction and encoders (45.8 against 16 mrad), so quantisation does not cause it; both runs are the
+    ones paper/clean.md prints, and the discussion no longer says "Quantisation limits a negative τ"."""
+    from paper import clean
+    from paper.runs import execute
+
+    full, bare = execute(clean.task(-0.15, 1000.0, True)), execute(clean.task(-0.15, 1000.0, False))
+    assert not full.diverged and not bare.diverged
+    assert bare.metrics["ripple"] > 2.0 * full.metrics["ripple"] > 0.02, (bare.metrics["ripple"], full.metrics["ripple"])
+    page = (ROOT / "paper" / "clean.md").read_text(encoding="utf-8")
+    row = f"| τ = −0.15 | 1000 | {full.metrics['ripple'] * 1e3:.3g} | {bare.metrics['ripple'] * 1e3:.3g} |"
+    assert row in page, row
+    discussion = (ROOT / "paper" / "discussion.md").read_text(encoding="utf-8")
+    assert "Quantisation limits a negative τ" not in discussion
+    assert f"{bare.metrics['ripple'] * 1e3:.1f} mrad at 1 kHz" in discussion
