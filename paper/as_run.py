@@ -21,15 +21,12 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from ftcgen.designs.linear import bisect_geometric
+from ftcgen.designs.input_gain import largest_stable_gain
 from ftcgen.designs.loop import RunLoop, run_loop
 
 from paper.conditions import Condition
 from paper.designs import Design, all_literal, feedback_rows, largest_stable_gains, literal_model, stable_gain
 from paper.tables import plain_table
-
-GRID = np.logspace(-4, 4, 161)  # as designs._bisect_gain and ftcgen.designs.input_gain scan
-
 
 @dataclass(frozen=True)
 class Row:
@@ -43,17 +40,6 @@ class Row:
     def margin_db(self, gain: float, as_run: bool) -> float:
         """The gain margin at input gain ``gain``, in dB, on one of the two loops."""
         return 20.0 * math.log10((self.run_gain if as_run else self.ideal_gain) / gain)
-
-
-def largest_stable(stable: Callable[[float], bool]) -> float:
-    """The largest g on the scan with ``stable(g)``, refined by bisection; 0 if none, inf if all."""
-    flags = [stable(float(g)) for g in GRID]
-    if flags[-1]:
-        return math.inf
-    last = max((i for i, ok in enumerate(flags) if ok), default=None)
-    if last is None:
-        return 0.0
-    return bisect_geometric(stable, float(GRID[last]), float(GRID[last + 1]), 1e-9)
 
 
 def _stable_at_gain(loop: RunLoop, rate_hz: float) -> Callable[[float], bool]:
@@ -78,7 +64,7 @@ def rows(designs: Sequence[Design] | None = None, rate_hz: float = 1000.0) -> li
     out = []
     for d, F, g in zip(designs, F_rows, ideal):
         loop = as_run_loop(d, F, rate_hz)
-        out.append(Row(d, g, largest_stable(_stable_at_gain(loop, rate_hz)), loop.radius(rate_hz)))
+        out.append(Row(d, g, largest_stable_gain(_stable_at_gain(loop, rate_hz)), loop.radius(rate_hz)))
     return out
 
 

@@ -17,7 +17,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ftcgen.designs.input_gain import max_stable_input_gain, true_loop
+from ftcgen.designs.input_gain import largest_stable_gain, max_stable_input_gain, true_loop
 from ftcgen.designs.linear import zoh_spectral_radius
 from ftcgen.model import Model
 from ftcgen.pipeline import load_model
@@ -172,16 +172,7 @@ def largest_stable_gains(designs: Sequence[Design], rate_hz: float = 1000.0) -> 
 
 def _bisect_gain(A: np.ndarray, B: np.ndarray, F: np.ndarray, rate_hz: float) -> float:
     """The largest g < 1e4 with ZOH radius < 1 for (A, g B, F), as design.input_gain scans then bisects."""
-    grid = np.logspace(-4, 4, 161)
-    flags = [zoh_spectral_radius(A, g * B, F, rate_hz) < 1.0 for g in grid]
-    last = max((i for i, ok in enumerate(flags) if ok), default=None)
-    if last is None or last == len(grid) - 1:
-        return 0.0 if last is None else math.inf
-    lo, hi = float(grid[last]), float(grid[last + 1])
-    while hi > lo * (1 + 1e-9):
-        mid = math.sqrt(lo * hi)
-        lo, hi = (mid, hi) if zoh_spectral_radius(A, mid * B, F, rate_hz) < 1.0 else (lo, mid)
-    return lo
+    return largest_stable_gain(lambda g: zoh_spectral_radius(A, g * B, F, rate_hz) < 1.0)
 
 
 GAIN_MARGIN = 2.0  # 6 dB, the textbook minimum

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -61,6 +61,14 @@ def max_stable_input_gain(model: Model, rate_hz: float | None = None, K: Sequenc
     def stable(g: float) -> bool:
         return zoh_spectral_radius(A, g * B, F, rate) < 1.0
 
+    return largest_stable_gain(stable, rtol)
+
+
+def largest_stable_gain(stable: Callable[[float], bool], rtol: float = 1e-9) -> float:
+    """The largest gain on :data:`GRID` for which ``stable(gain)``, refined by bisection up to the next one.
+
+    0.0 if none is stable, ``inf`` if the largest is (any loop, e.g. ``loop.RunLoop`` with its ``input_gain``).
+    """
     flags = [stable(float(g)) for g in GRID]
     if flags[-1]:
         return math.inf
