@@ -65,7 +65,7 @@ def _to_sphere(v: FloatArray, r: FloatArray) -> FloatArray:
     return out
 
 
-def _polar_field(k: FloatArray, tau: float) -> tuple[FloatArray, Callable[[float, FloatArray], FloatArray]]:
+def _polar_field(k: FloatArray, tau: float) -> tuple[FloatArray, Callable[[float, FloatArray], list[float]]]:
     """(r, the right-hand side in theta of y = (w, s, t)) of :func:`_settle_time`'s polar coordinates."""
     n = k.size
     r = 1.0 + tau * np.arange(n, dtype=np.float64)  # dilation weights r_i
@@ -74,26 +74,37 @@ def _polar_field(k: FloatArray, tau: float) -> tuple[FloatArray, Callable[[float
     two_r = 2.0 / r  # rho(w)^2 = sum |w_i|^(2/r_i)
     inv_r = 1.0 / r
     eps2 = _EPS * _EPS
-    f = np.empty(n)
-    dy = np.empty(n + 2)
+    # Plain floats: called about a million times per trajectory on stiff loops, and for the
+    # handful of states a chain has, Python arithmetic costs a third of what NumPy's
+    # dispatch on tiny arrays does. The sums run in state order, so nothing depends on
+    # the BLAS kernel a dot product would pick.
+    ks, rs, halves, two_rs, inv_rs = (v.tolist() for v in (k, r, half, two_r, inv_r))
+    ms, mlast = tuple(zip(rs, ks, halves, two_rs, inv_rs)), n - 1
+    pow_, copysign, exp = math.pow, math.copysign, math.exp
 
-    # Called a few thousand times per trajectory: plain ufuncs and dot products
-    # only (np.sum's dispatch alone would cost a third of the time).
-    def rhs(_theta: float, y: FloatArray) -> FloatArray:
-        w = y[:n]
-        f[:-1] = w[1:]
+    def rhs(_theta: float, y: FloatArray) -> list[float]:
+        w = y.tolist()
         # sig(w)^p ~ w (w^2 + eps^2)^((p-1)/2): equal to it for |w| >> eps, smooth at 0.
-        f[-1] = -(k @ (w * (w * w + eps2) ** half))
-        a = np.abs(w)
-        big_p = (a**two_r).sum()
-        # g = <grad(rho^2)/2, f> / rho^2, the rate of ln(rho).
-        g = ((np.sign(w) * a ** (two_r - 1.0)) @ (f * inv_r)) / big_p
+        v = 0.0
+        big_p = 0.0
+        for wi, (_, ki, hi, tri, _) in zip(w, ms):
+            v -= ki * wi * pow_(wi * wi + eps2, hi)
+            big_p += pow_(abs(wi), tri)
+        # g = <grad(rho^2)/2, f> / rho^2, the rate of ln(rho); f_i = w_(i+1), f_n = v.
+        g = 0.0
+        for i, (_, _, _, tri, iri) in enumerate(ms):
+            wi = w[i]
+            if wi != 0.0:
+                fi = w[i + 1] if i < mlast else v
+                g += copysign(pow_(abs(wi), tri - 1.0), wi) * fi * iri
+        g /= big_p
         # The extra (P - 1) term makes the sphere P = 1 attracting; without it
         # rounding drift off the sphere grows whenever g < 0.
-        dy[:n] = f - r * w * (g + big_p - 1.0)
-        dy[n] = g
-        dy[n + 1] = math.exp(-tau * y[n])
-        return dy
+        pull = g + big_p - 1.0
+        out = [(w[i + 1] if i < mlast else v) - ri * w[i] * pull for i, (ri, _, _, _, _) in enumerate(ms)]
+        out.append(g)
+        out.append(exp(-tau * w[n]))
+        return out
 
     return r, rhs
 
