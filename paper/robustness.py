@@ -17,6 +17,7 @@ against the NumPy baselines.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,7 +28,7 @@ from numpy.typing import NDArray
 from ftcgen.pipeline import read_file
 from ftcgen.sim.montecarlo_report import montecarlo, summary
 
-from paper.conditions import DURATION, FILES, QUANTIZE, SETPOINT, U_LIMIT, VELOCITY, sensor_overrides
+from paper.conditions import DURATION, FILES, ROOT, QUANTIZE, SETPOINT, U_LIMIT, VELOCITY, sensor_overrides
 from paper.designs import K_PAPER, ftc, predictive_row
 from paper.tables import fmt, plain_table
 
@@ -69,10 +70,12 @@ def base_sets() -> list[str]:
 def run(gain: float, oc2_horizon: float, samples: int, out_json: Path) -> list[dict[str, Any]]:
     """One Monte Carlo per design; the summaries (with the reproduce lines of the worst runs) go to ``out_json``."""
     results = []
+    # The reproduce lines name the file as the repository does (run them from its root), not the
+    # absolute path of the checkout that made them.
+    file = dataclasses.replace(read_file(FILES["literal"]), source=FILES["literal"].relative_to(ROOT).as_posix())
     for d in designs(gain, oc2_horizon):
         sets = [*base_sets(), *d.overrides]
-        r = montecarlo(read_file(FILES["literal"]), VARY, samples, seed=SEED, sets=sets, fail_if=FAIL_IF, workers=2,
-                       progress=False)
+        r = montecarlo(file, VARY, samples, seed=SEED, sets=sets, fail_if=FAIL_IF, workers=2, progress=False)
         s = summary(r)
         s["label"] = d.label
         print(f"montecarlo {d.label}: {s['finished']} runs in {s['seconds']:.1f} s", flush=True)
