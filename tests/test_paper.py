@@ -224,3 +224,21 @@ def test_the_negative_tau_limit_cycle_is_the_laws_not_the_sensors() -> None:
     discussion = (ROOT / "paper" / "discussion.md").read_text(encoding="utf-8")
     assert "Quantisation limits a negative τ" not in discussion
     assert f"{bare.metrics['ripple'] * 1e3:.1f} mrad at 1 kHz" in discussion
+
+
+def test_the_equal_torque_horizons_cannot_give_the_papers_oc1_oc2_difference() -> None:
+    """paper/horizons.md: the rule's horizons are under 1 % apart and give OC2 the larger ISE (the page's ratio is
+    recomputed from the two runs), where the paper prints OC2 32 % below OC1; the interpolation finds the horizon
+    nearest OC1's on an exact power law."""
+    from paper import horizons
+    from paper.runs import run_all
+
+    t1, t2 = horizons.rule_horizons_ms()
+    assert 0.0 < t2 / t1 - 1.0 < 0.01
+    runs = run_all([horizons.task(t1), horizons.task(t2)])
+    ratio = runs[horizons.task(t2)].metrics["ise"] / runs[horizons.task(t1)].metrics["ise"]
+    assert ratio > 1.0 > horizons.paper_ratio()
+    page = (ROOT / "paper" / "horizons.md").read_text(encoding="utf-8")
+    assert f"an OC2/OC1 ISE ratio of {ratio:.3f}" in page
+    law = {t: t ** 10 for t in (4.0, 6.0, 7.0, 7.5, 8.0, 12.0)}
+    assert horizons.horizon_for_ratio(law, 7.5, 0.5) == pytest.approx(7.5 * 0.5 ** 0.1, rel=1e-3)
