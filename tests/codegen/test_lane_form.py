@@ -15,7 +15,7 @@ from ftcgen.codegen.lane_form import lane_block
 from ftcgen.codegen.printer import LaneItem, LanePrinter, ScalarCPrinter, Temp
 from ftcgen.model import Scalar
 
-x0, x1, s0, s1, u = sp.symbols("x0 x1 s0 s1 u")
+x0, x1, s0, s1, u = sp.symbols("x0 x1 s0 s1 u", real=True)  # as the front end declares them
 NAMES = {x0: "x->v[0][l]", x1: "x->v[1][l]", s0: "g->s[0][l]", s1: "g->s[1][l]", u: "g->u[l]"}
 
 
