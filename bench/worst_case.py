@@ -141,15 +141,17 @@ def notes(res: dict[str, Any]) -> list[str]:
     lean, fast = f.get("lean"), f.get("fast")
     if lean:
         p = lean["median_profile"]
-        law = sum(v for k, v in p.items() if k.endswith("_law"))
+        law = sum(v for k, v in p.items() if k.endswith("_step_finish"))
         rest = lean["median"] - law
         out.append(f"- `spow: fast` + `trig: recurrence`, float: {law} of the {lean['median']} instructions are "
-                   "the law: its four terms in one loop with the fast power inlined (each exponent prepared "
-                   "by `_set_params`: its exact 12-bit split and the bound of the fast path; the power's "
-                   f"constants loaded once per step), about {law / 4:.0f} a term with the saturation of u; "
-                   f"the other {rest} are the step around it: the pending-set check, one bit-pattern test of "
-                   "all of x, the reference (96-bit phase advance, table row and remainder polynomials, angle "
-                   "addition), the generators, the tick and `_status`. A <= 4 ulp log2/exp2 power takes about "
+                   "`_step_finish`: x* straight from the phase (table row, remainder polynomials and angle "
+                   "addition, then one short sum of sin and cos per x*_i: the reference jet composed into the "
+                   "generators at generation time), the law's four terms in one loop with the fast power "
+                   "inlined (each exponent prepared by `_set_params`: its exact 12-bit split and the bound of "
+                   "the fast path; the power's constants loaded once per step), the saturation of u, the test "
+                   "of x (only when the result is not finite), the status, the tick and the 96-bit phase "
+                   f"advance; the other {rest} are `_step`: the pending-set check and the jump. "
+                   "A <= 4 ulp log2/exp2 power takes about "
                    "64 instructions on this FPU (table row, degree-2 log2, the exact product with p, the "
                    "rounding trick, degree-6 2^f, the exponent bits), so four of them are about 256 of the "
                    f"{GOALS['lean']}-instruction goal, leaving about {GOALS['lean'] - 256} for the rest of the "
@@ -167,7 +169,7 @@ def notes(res: dict[str, Any]) -> list[str]:
                "`trig: recurrence` are gone (the table is read every tick), and newlib's argument reduction "
                "is no longer reached. Adversarial inputs cost less than the period's worst tick except a "
                "subnormal spow argument, which takes the fast power's rare path (+~45 instructions per "
-               "term); non-finite inputs return after the finiteness test.")
+               "term); non-finite x costs a finite step plus the test of x.")
     return out
 
 

@@ -15,7 +15,6 @@ class EstimatorUnit:
     restart_body: tuple[str, ...]  # the next sample is k = 0
     check_body: tuple[str, ...]  # status bits of non-finite y[k]
     observe_body: tuple[str, ...]  # derivative estimates, xhat, finiteness checks
-    advance_call: tuple[str, ...]  # the reference state one tick on, as in _step
     store_r: tuple[str, ...]  # keep a finite r (external reference), as in _step_ref
 
 
@@ -95,7 +94,7 @@ class CUnit:
     sign_mask: str  # IEEE 754 masks of that pattern, as C constants
     exp_mask: str
     mant_mask: str
-    check_all: tuple[str, ...]  # body of _check_all(x): one test of all x[i], unrolled
+    xstar_body: tuple[str, ...]  # body of _xstar(c, xs): x* from the instance's reference
     support: tuple[str, ...]  # static helper functions (fast power, 128-bit phase), may be empty
     state_fields: tuple[str, ...]  # extra members of <name>_ctrl (external r, rotation state)
     state_functions: tuple[str, ...]  # static anchor/advance of a stateful reference, else empty
@@ -103,7 +102,7 @@ class CUnit:
     advance_call: tuple[str, ...]  # moves it one tick on (after each step), may be empty
     init_r: tuple[str, ...]  # _init: r = 0 (external reference only)
     store_r: tuple[str, ...]  # _step_ref: keep the finite r (external reference only)
-    reference_body: tuple[str, ...]  # statements filling r[0..n] at c->tick
+    reference_function: tuple[str, ...]  # static _reference_jet(c, r) filling r[0..n] at c->tick, or () when unused
     generator_body: tuple[str, ...]  # statements filling xs[0..n] from r[0..n]
     admissible_body: tuple[str, ...]  # statements filling poly[0..n-1], which must be Hurwitz
     power: PowerFragments

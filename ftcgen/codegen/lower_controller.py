@@ -63,7 +63,7 @@ def lower(system: SymbolicSystem) -> CUnit:
         zero=lit(0.0),
         includes=tuple(dict.fromkeys(("<string.h>", *power.includes))),
         **_bit_masks(scalar),
-        check_all=printer.lines(_check_all(scalar, n)),
+        xstar_body=ref.xstar or printer.lines(_xstar_body(name, NAME)),
         support=power.support + ref.support,
         state_fields=printer.lines(_r_field(name) if external else ()) + ref.fields,
         state_functions=printer.lines(_state_functions(name, ref.anchor, ref.advance) if rotating else ()),
@@ -71,12 +71,12 @@ def lower(system: SymbolicSystem) -> CUnit:
         advance_call=advance_call,
         init_r=printer.lines([_init_r(NAME, lit(0.0))] if external else []),
         store_r=store_r,
-        reference_body=ref.body,
+        reference_function=() if ref.xstar else printer.lines([_reference_function(name, NAME, ref.body)]),
         generator_body=gen_body,
         admissible_body=printer.lines(_admissible_body(model, printer)),
         power=power,
         tuning=lower_tuning(model, printer),
-        estimator=lower_estimator(model, printer, advance_call, store_r),
+        estimator=lower_estimator(model, printer, store_r),
         operation_count=gen.operation_count() + ref.operation_count,
     )
 
@@ -94,7 +94,7 @@ def _schedules(system: SymbolicSystem) -> tuple[Schedule, tuple[str, ...], Refer
         raise InputError("parameters", f"a constant of the steady-state generators, {exc.value:.9g}, does not fit "
                                        f"{scalar.value} (overflow, or below the normal range); rescale the units") from None
     try:
-        ref = lower_reference(system, values)
+        ref = lower_reference(system, values, gen.operation_count())
     except LiteralRangeError as exc:
         raise InputError("reference", f"a constant of the reference, {exc.value:.9g}, does not fit {scalar.value}") from None
     return gen, gen_body, ref
@@ -134,18 +134,16 @@ def _bit_masks(scalar: Scalar) -> dict[str, str]:
             "exp_mask": wrap(((1 << (width - 1 - mant)) - 1) << mant), "mant_mask": wrap((1 << mant) - 1)}
 
 
-def _check_all(scalar: Scalar, n: int) -> tuple[Stmt, ...]:
-    """Statements returning nonzero iff some x[i] is inf or NaN: the OR over i of
-    (exp_mask & ~bits(x[i])) - 1 has its sign bit set exactly then.
+def _reference_function(name: str, NAME: str, body: tuple[Stmt, ...]) -> Stmt:
+    """The static function filling r[0..n] at c->tick (when x* is not composed from the phase directly)."""
+    return Function(f"static inline void {name}_reference_jet(const {name}_ctrl *c, {name}_real r[{NAME}_N + 1])",
+                    body, comment="r[j] = d^j y_r / dt^j at c->tick.")
 
-    Written out over i, in scalars, rather than looped over an array: gcc -O2 neither
-    unrolls the loop nor keeps a copied array in registers."""
-    masks = _bit_masks(scalar)
-    exp, sign, utype = masks["exp_mask"], masks["sign_mask"], masks["bits_type"]
-    names = tuple(f"b{i}" for i in range(n))
-    acc = " | ".join(f"(({exp} & ~{b}) - 1u)" for b in names)
-    return (Declare(utype, names), *(Eval(f"(void)memcpy(&{b}, &x[{i}], sizeof {b})") for i, b in enumerate(names)),
-            Return(f"(({acc}) & {sign}) != 0u"))
+
+def _xstar_body(name: str, NAME: str) -> tuple[Stmt, ...]:
+    """x* at c->tick: the reference jet, then the generators."""
+    return (Declare(f"{name}_real", (f"r[{NAME}_N + 1]",)), Eval(f"{name}_reference_jet(c, r)"),
+            Eval(f"{name}_generators(r, xs)"))
 
 
 def _state_functions(name: str, anchor: tuple[Stmt, ...], advance: tuple[Stmt, ...]) -> tuple[Stmt, ...]:

@@ -22,8 +22,7 @@ from ftcgen.codegen.lower_tuning import LEVANT_FIELDS, tuning_field
 from ftcgen.model import Estimator, Model
 
 
-def lower_estimator(model: Model, printer: ScalarCPrinter, advance_call: tuple[str, ...],
-                    store_r: tuple[str, ...]) -> EstimatorFragments:
+def lower_estimator(model: Model, printer: ScalarCPrinter, store_r: tuple[str, ...]) -> EstimatorFragments:
     """The fragments of ``model.sensors`` (empty without one) in the printer's scalar type."""
     spec = model.sensors
     if spec is None:
@@ -45,7 +44,6 @@ def lower_estimator(model: Model, printer: ScalarCPrinter, advance_call: tuple[s
         check_body=printer.lines([If(f"!{name}_finite(y[{k}])", (Assign("status", f"{NAME}_S_X{i}", "|="),))
                                   for k, i in enumerate(measured)]),
         observe_body=observe,
-        advance_call=advance_call,
         store_r=store_r,
     )
     zero = printer.literal(0.0)

@@ -32,25 +32,28 @@ from ftcgen.codegen.printer import (Assign, Comment, Declare, Eval, Function, Re
                                     hex_literal, schedule_nodes)
 from ftcgen.symbolic.derive import Phase, SymbolicSystem
 from ftcgen.model import T, ReferenceKind, Scalar, Trig
-from ftcgen.symbolic.schedule import schedule
+from ftcgen.symbolic.schedule import Schedule, schedule
 
 EIGHTH = 1 << 61  # 1/8 turn in 2^-64 turns
 
 
 @dataclass(frozen=True)
 class ReferenceC:
-    body: tuple[str, ...]  # fills r[0..n] from c (tick and phase state)
+    body: tuple[Stmt, ...]  # fills r[0..n] from c (tick and phase state)
     support: tuple[str, ...]  # static helpers and tables the phase needs
     fields: tuple[str, ...]  # extra members of <name>_ctrl (the phase state)
     anchor: tuple[Stmt, ...]  # sets the phase state from c->tick exactly
     advance: tuple[Stmt, ...]  # moves the phase state one tick on
     operation_count: int
+    xstar: tuple[str, ...] = ()  # fills xs[0..n] (x* and u*) from c directly, when cheaper than r then the generators
 
 
 _UNUSED_C = (Eval("(void)c"),)
 
 
-def lower_reference(system: SymbolicSystem, values: dict[sp.Symbol, sp.Float]) -> ReferenceC:
+def lower_reference(system: SymbolicSystem, values: dict[sp.Symbol, sp.Float], generator_ops: int = 0) -> ReferenceC:
+    """The reference jet's C; and, when it takes fewer operations than the jet's plus the generators'
+    (``generator_ops``), x* straight from the phase, the jet composed into the generators."""
     model = system.model
     options = model.codegen
     scalar, name, n = options.scalar, model.name, model.n
@@ -58,20 +61,43 @@ def lower_reference(system: SymbolicSystem, values: dict[sp.Symbol, sp.Float]) -
     targets = [f"r[{j}]" for j in range(n + 1)]
     printer = ScalarCPrinter(scalar, {T: "t"})
     if model.reference.kind is ReferenceKind.EXTERNAL:
-        body = printer.lines([Assign(t, f"c->r[{j}]") for j, t in enumerate(targets)])
+        body: tuple[Stmt, ...] = tuple(Assign(t, f"c->r[{j}]") for j, t in enumerate(targets))
         return ReferenceC(body, (), (), _UNUSED_C, _UNUSED_C, 0)
-    carried = {}
+    carried: dict[sp.Expr, sp.Symbol] = {}
+    names: dict[sp.Symbol, str] = {T: "t"}
     for k, ph in enumerate(system.phases):
         s_k, c_k = sp.Symbol(f"ref_s{k}"), sp.Symbol(f"ref_c{k}")
         carried[sp.sin(ph.symbol)], carried[sp.cos(ph.symbol)] = s_k, c_k
-        printer.names[s_k], printer.names[c_k] = f"sn{k}", f"cs{k}"
+        names[s_k], names[c_k] = f"sn{k}", f"cs{k}"
+    printer.names.update(names)
     defs = tuple((s, e.xreplace(carried)) for s, e in system.reference_defs)
     outputs = tuple(e.xreplace(carried) for e in system.reference)
     sched = schedule(defs, outputs, values, options.cse)
-    used = set().union(*(e.free_symbols for _, e in sched.assignments), *(e.free_symbols for e in sched.outputs))
+    body = _jet_nodes(system, sched, printer, targets, ctype)
+    composed = _composed(system, defs, outputs, values, options.cse)
+    xstar: tuple[str, ...] = ()
+    if composed.operation_count() <= sched.operation_count() + generator_ops:
+        xs_printer = ScalarCPrinter(scalar, dict(names))
+        xstar = xs_printer.lines(_jet_nodes(system, composed, xs_printer, [f"xs[{i}]" for i in range(n + 1)], ctype))
     phases = system.phases
+    if not phases:
+        return ReferenceC(body, (), (), _UNUSED_C, _UNUSED_C, sched.operation_count(), xstar)
+    table = options.trig is Trig.RECURRENCE
+    fields, anchor, advance = _phase_state(phases, values, model.controller.rate_hz, name, scalar)
+    support = (*(_mulhi64(name) if scalar is Scalar.DOUBLE else ()),
+               *(_sine_table(name, options.reanchor_ticks, scalar, ctype) if table else ()))
+    return ReferenceC(body, printer.lines(support), printer.lines(fields), anchor, advance, sched.operation_count(),
+                      xstar)
+
+
+def _jet_nodes(system: SymbolicSystem, sched: Schedule, printer: ScalarCPrinter, targets: list[str],
+               ctype: str) -> tuple[Stmt, ...]:
+    """t and the phases' sin/cos that ``sched`` uses, from c, then its statements into ``targets``."""
+    model, phases = system.model, system.phases
+    options, name = model.codegen, model.name
+    used = set().union(*(e.free_symbols for _, e in sched.assignments), *(e.free_symbols for e in sched.outputs))
     nodes: list[Stmt] = _time_nodes(model.controller.rate_hz, printer, ctype) if T in used else []
-    if not phases and T not in used:
+    if not any(sp.Symbol(f"ref_{v}{k}") in used for k in range(len(phases)) for v in "sc") and T not in used:
         nodes.append(Eval("(void)c", comment="constant reference", align=9))
     table = options.trig is Trig.RECURRENCE
     for k in range(len(phases)):
@@ -82,13 +108,58 @@ def lower_reference(system: SymbolicSystem, values: dict[sp.Symbol, sp.Float]) -
             _quadrant_nodes(k, printer, ctype)
         nodes += [Eval(f"(void){var}{k}", comment="unused by this reference") for var, u in zip(("sn", "cs"), pair)
                   if not u]
-    body = printer.lines(nodes) + printer.lines(schedule_nodes(sched, printer, targets, ctype))
-    if not phases:
-        return ReferenceC(body, (), (), _UNUSED_C, _UNUSED_C, sched.operation_count())
-    fields, anchor, advance = _phase_state(phases, values, model.controller.rate_hz, name, scalar)
-    support = (*(_mulhi64(name) if scalar is Scalar.DOUBLE else ()),
-               *(_sine_table(name, options.reanchor_ticks, scalar, ctype) if table else ()))
-    return ReferenceC(body, printer.lines(support), printer.lines(fields), anchor, advance, sched.operation_count())
+    return (*nodes, *schedule_nodes(sched, printer, targets, ctype))
+
+
+def _composed(system: SymbolicSystem, defs: tuple[tuple[sp.Symbol, sp.Expr], ...], outputs: tuple[sp.Expr, ...],
+              values: dict[sp.Symbol, sp.Float], cse: bool) -> Schedule:
+    """x* and u* in the phases' sin/cos and t: the jet ``outputs`` put in for r in the generators.
+
+    Generators affine in r (phi linear in the state, as the SEA's) are expanded into one sum
+    per x*_i over the jet's terms (a sin/cos pair for a sinusoid), whose coefficients are
+    the products of the model's constants folded once at generation time, so a step
+    computes each x*_i as a short dot product and never forms r; other generators keep
+    their shape, with the jet's expressions in place of r."""
+    rmap = dict(zip(system.r, outputs))
+    gen_defs = tuple((w, e.xreplace(rmap)) for w, e in system.generator_defs)
+    xstar = tuple(e.xreplace(rmap) for e in system.xstar)
+    if not _affine(system.generator_defs, system.xstar, system.r, values):
+        return schedule(defs + gen_defs, xstar, values, cse)
+    table = {sym: e.xreplace(values) for sym, e in defs + gen_defs}
+
+    def inline(e: sp.Expr) -> sp.Expr:
+        while True:
+            nxt = e.xreplace(table)
+            if nxt == e:
+                return e
+            e = nxt
+
+    return schedule((), tuple(sp.expand(inline(e.xreplace(values))) for e in xstar), values, cse)
+
+
+def _affine(defs: tuple[tuple[sp.Symbol, sp.Expr], ...], outputs: tuple[sp.Expr, ...], inputs: tuple[sp.Symbol, ...],
+            values: dict[sp.Symbol, sp.Float]) -> bool:
+    """Whether every output is a polynomial of degree <= 1 in ``inputs`` (through the named ``defs``)."""
+    degree: dict[sp.Expr, int | None] = {s: 1 for s in inputs}
+
+    def deg(e: sp.Expr) -> int | None:
+        if e in degree:
+            return degree[e]
+        parts = [deg(a) for a in e.args]
+        if any(d is None for d in parts):
+            return None
+        ds = [d for d in parts if d is not None]
+        if e.is_Add:
+            return max(ds, default=0)
+        if e.is_Mul:
+            return sum(ds)
+        if e.is_Pow and ds[1] == 0 and e.exp.is_Integer and int(e.exp) >= 0:
+            return ds[0] * int(e.exp)
+        return 0 if not any(ds) else None
+
+    for sym, e in defs:
+        degree[sym] = deg(e.xreplace(values))
+    return all(deg(e.xreplace(values)) in (0, 1) for e in outputs)
 
 
 def _time_nodes(rate: int, printer: ScalarCPrinter, ctype: str) -> list[Stmt]:
@@ -194,8 +265,10 @@ def _quadrant_nodes(k: int, printer: ScalarCPrinter, ctype: str) -> list[Stmt]:
     """sn<k>, cs<k> = sin, cos of phase k: nearest quarter turn, libm on |angle| <= pi/4, quadrant fix-up.
 
     float reads the top 32 bits of the phase (2^-32 turn: below float resolution), double
-    all 64 (2^-64 turn); the angle's magnitude m is the distance from 1/8 turn in the
-    quarter, so m is converted from an unsigned integer and the sign kept apart.
+    all 64 (2^-64 turn); the angle is the signed distance from the quarter turn, an exact
+    integer below 2^29 (2^61) turned into the type once. sin is odd and cos even in libm
+    as in exact arithmetic (each a polynomial in x times x, or in x*x), so the angle's sign
+    needs no separate handling; the quarter turn swaps sin and cos and sets the signs.
     """
     sin_f, cos_f = printer.func("sin"), printer.func("cos")
     if printer.scalar is Scalar.FLOAT:
@@ -204,28 +277,23 @@ def _quadrant_nodes(k: int, printer: ScalarCPrinter, ctype: str) -> list[Stmt]:
             _let("uint32_t", f"h{k}", f"(uint32_t)(c->ph[{k}] >> 32) + 0x20000000u", "+ 1/8 turn"),
             _let("uint32_t", f"q{k}", f"h{k} >> 30", "nearest quarter turn"),
             _let("uint32_t", f"w{k}", f"h{k} & 0x3fffffffu", "1/8 turn + the angle from it"),
-            _let("uint32_t", f"n{k}", f"(w{k} >> 29) ^ 1u", "1: the angle is negative"),
-            _let("uint32_t", f"m{k}", f"(n{k} != 0u) ? (0x20000000u - w{k}) : (w{k} - 0x20000000u)")]
+            _let("int32_t", f"a{k}", f"(int32_t)w{k} - 0x20000000", "the angle, in [-2^29, 2^29)")]
     else:
         lit = printer.literal(2 * math.pi / 2**64)
-        e = _u64(EIGHTH)
-        nodes = [_let("uint64_t", f"h{k}", f"c->ph[{k}] + {e}", "+ 1/8 turn"),
+        nodes = [_let("uint64_t", f"h{k}", f"c->ph[{k}] + {_u64(EIGHTH)}", "+ 1/8 turn"),
                  _let("uint32_t", f"q{k}", f"(uint32_t)(h{k} >> 62)", "nearest quarter turn"),
                  _let("uint64_t", f"w{k}", f"h{k} & {_u64(2**62 - 1)}", "1/8 turn + the angle from it"),
-                 _let("uint32_t", f"n{k}", f"(uint32_t)(w{k} >> 61) ^ 1u", "1: the angle is negative"),
-                 _let("uint64_t", f"m{k}", f"(n{k} != 0u) ? ({e} - w{k}) : (w{k} - {e})")]
+                 _let("int64_t", f"a{k}", f"(int64_t)w{k} - INT64_C(0x2000000000000000)",
+                      "the angle, in [-2^61, 2^61)")]
     return nodes + [
-        _let(ctype, f"x{k}", f"({ctype})m{k} * {lit}", "|angle| in [0, pi/4]"),
+        _let(ctype, f"x{k}", f"({ctype})a{k} * {lit}", "angle in [-pi/4, pi/4)"),
         _let(ctype, f"sa{k}", f"{sin_f}(x{k})"),
         _let(ctype, f"ca{k}", f"{cos_f}(x{k})"),
         _let(ctype, f"sv{k}", f"((q{k} & 1u) != 0u) ? ca{k} : sa{k}"),
         _let(ctype, f"cv{k}", f"((q{k} & 1u) != 0u) ? sa{k} : ca{k}"),
-        # sin < 0: quadrant 2 or 3, xor a negative angle in an even quadrant;
-        # cos < 0: quadrant 1 or 2, xor a negative angle in an odd quadrant.
-        _let("uint32_t", f"ns{k}", f"((q{k} >> 1) ^ (n{k} & ~q{k})) & 1u"),
-        _let("uint32_t", f"nc{k}", f"(((q{k} + 1u) >> 1) ^ (n{k} & q{k})) & 1u"),
-        _let(ctype, f"sn{k}", f"(ns{k} != 0u) ? -sv{k} : sv{k}"),
-        _let(ctype, f"cs{k}", f"(nc{k} != 0u) ? -cv{k} : cv{k}"),
+        # sin < 0 in quadrants 2 and 3, cos < 0 in quadrants 1 and 2.
+        _let(ctype, f"sn{k}", f"((q{k} & 2u) != 0u) ? -sv{k} : sv{k}"),
+        _let(ctype, f"cs{k}", f"(((q{k} + 1u) & 2u) != 0u) ? -cv{k} : cv{k}"),
     ]
 
 

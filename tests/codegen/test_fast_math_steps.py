@@ -70,7 +70,7 @@ def _build(path: Path, overrides: tuple[str, ...], cc: str, flags: list[str], tm
 def _check(path: Path, scalar: str, cc: str, flags: list[str], tmp: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     model, module = _build(path, (*LEAN, f"controller.scalar={scalar}"), _compiler(cc), flags, tmp, monkeypatch)
     assert any("fast_spow_prepared" in line for line in module.unit.power.law_body)
-    assert "_sine_table[" in "\n".join(module.unit.reference_body)
+    assert "_sine_table[" in "\n".join((*module.unit.reference_function, *module.unit.xstar_body))
     law = ReferenceLaw(model)
     trace = run(model, module.new(), law, ticks=TICKS)
     assert np.all(trace.rc == 0) and np.all(np.isfinite(trace.u))

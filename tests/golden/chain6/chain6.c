@@ -235,52 +235,6 @@ static inline void chain6_advance(chain6_ctrl *c)
     c->ph[1] += UINT64_C(0x001f4a87d3a487f3) + ((low1 < UINT64_C(0xadf2f937c602060e)) ? UINT64_C(1) : UINT64_C(0));
 }
 
-/* r[j] = d^j y_r / dt^j at c->tick. */
-static inline void chain6_reference_jet(const chain6_ctrl *c, chain6_real r[CHAIN6_N + 1])
-{
-    const uint64_t h0 = c->ph[0] + UINT64_C(0x2000000000000000); /* + 1/8 turn */
-    const uint32_t q0 = (uint32_t)(h0 >> 62); /* nearest quarter turn */
-    const uint64_t w0 = h0 & UINT64_C(0x3fffffffffffffff); /* 1/8 turn + the angle from it */
-    const uint32_t n0 = (uint32_t)(w0 >> 61) ^ 1u; /* 1: the angle is negative */
-    const uint64_t m0 = (n0 != 0u) ? (UINT64_C(0x2000000000000000) - w0) : (w0 - UINT64_C(0x2000000000000000));
-    const chain6_real x0 = (chain6_real)m0 * 3.4061215800865545e-19; /* |angle| in [0, pi/4] */
-    const chain6_real sa0 = sin(x0);
-    const chain6_real ca0 = cos(x0);
-    const chain6_real sv0 = ((q0 & 1u) != 0u) ? ca0 : sa0;
-    const chain6_real cv0 = ((q0 & 1u) != 0u) ? sa0 : ca0;
-    const uint32_t ns0 = ((q0 >> 1) ^ (n0 & ~q0)) & 1u;
-    const uint32_t nc0 = (((q0 + 1u) >> 1) ^ (n0 & q0)) & 1u;
-    const chain6_real sn0 = (ns0 != 0u) ? -sv0 : sv0;
-    const chain6_real cs0 = (nc0 != 0u) ? -cv0 : cv0;
-    const uint64_t h1 = c->ph[1] + UINT64_C(0x2000000000000000); /* + 1/8 turn */
-    const uint32_t q1 = (uint32_t)(h1 >> 62); /* nearest quarter turn */
-    const uint64_t w1 = h1 & UINT64_C(0x3fffffffffffffff); /* 1/8 turn + the angle from it */
-    const uint32_t n1 = (uint32_t)(w1 >> 61) ^ 1u; /* 1: the angle is negative */
-    const uint64_t m1 = (n1 != 0u) ? (UINT64_C(0x2000000000000000) - w1) : (w1 - UINT64_C(0x2000000000000000));
-    const chain6_real x1 = (chain6_real)m1 * 3.4061215800865545e-19; /* |angle| in [0, pi/4] */
-    const chain6_real sa1 = sin(x1);
-    const chain6_real ca1 = cos(x1);
-    const chain6_real sv1 = ((q1 & 1u) != 0u) ? ca1 : sa1;
-    const chain6_real cv1 = ((q1 & 1u) != 0u) ? sa1 : ca1;
-    const uint32_t ns1 = ((q1 >> 1) ^ (n1 & ~q1)) & 1u;
-    const uint32_t nc1 = (((q1 + 1u) >> 1) ^ (n1 & q1)) & 1u;
-    const chain6_real sn1 = (ns1 != 0u) ? -sv1 : sv1;
-    const chain6_real cs1 = (nc1 != 0u) ? -cv1 : cv1;
-    const chain6_real t0 = 0.1*cs1 + 0.3*sn0;
-    const chain6_real t1 = 0.6*cs0 - 0.30000000000000004*sn1;
-    const chain6_real t2 = -0.9*cs1 - 1.2*sn0;
-    const chain6_real t3 = -2.4*cs0 + 2.7*sn1;
-    const chain6_real t4 = 8.1*cs1 + 4.8*sn0;
-    const chain6_real t5 = 9.6*cs0 - 24.3*sn1;
-    const chain6_real t6 = -72.9*cs1 - 19.2*sn0;
-    r[0] = t0;
-    r[1] = t1;
-    r[2] = t2;
-    r[3] = t3;
-    r[4] = t4;
-    r[5] = t5;
-    r[6] = t6;
-}
 
 /* Steady-state generators: xs[0..n-1] = x*_1..x*_n, xs[n] = u*. */
 static inline void chain6_generators(const chain6_real r[CHAIN6_N + 1], chain6_real xs[CHAIN6_N + 1])
@@ -392,18 +346,142 @@ static inline void chain6_generators(const chain6_real r[CHAIN6_N + 1], chain6_r
     xs[6] = t97;
 }
 
-/* Nonzero iff some x[i] is not finite, in one test for all of them: exp_mask & ~bits is 0
- * exactly for inf and NaN, so subtracting 1 sets the sign bit for those only. */
-static inline int chain6_check_all(const chain6_real x[CHAIN6_N])
+/* x*: xs[0..n-1] = x*_1..x*_n, xs[n] = u* at c->tick from the instance's reference. */
+static inline void chain6_reference_xstar(const chain6_ctrl *c, chain6_real xs[CHAIN6_N + 1])
 {
-    uint64_t b0, b1, b2, b3, b4, b5;
-    (void)memcpy(&b0, &x[0], sizeof b0);
-    (void)memcpy(&b1, &x[1], sizeof b1);
-    (void)memcpy(&b2, &x[2], sizeof b2);
-    (void)memcpy(&b3, &x[3], sizeof b3);
-    (void)memcpy(&b4, &x[4], sizeof b4);
-    (void)memcpy(&b5, &x[5], sizeof b5);
-    return ((((UINT64_C(0x7ff0000000000000) & ~b0) - 1u) | ((UINT64_C(0x7ff0000000000000) & ~b1) - 1u) | ((UINT64_C(0x7ff0000000000000) & ~b2) - 1u) | ((UINT64_C(0x7ff0000000000000) & ~b3) - 1u) | ((UINT64_C(0x7ff0000000000000) & ~b4) - 1u) | ((UINT64_C(0x7ff0000000000000) & ~b5) - 1u)) & UINT64_C(0x8000000000000000)) != 0u;
+    const uint64_t h0 = c->ph[0] + UINT64_C(0x2000000000000000); /* + 1/8 turn */
+    const uint32_t q0 = (uint32_t)(h0 >> 62); /* nearest quarter turn */
+    const uint64_t w0 = h0 & UINT64_C(0x3fffffffffffffff); /* 1/8 turn + the angle from it */
+    const int64_t a0 = (int64_t)w0 - INT64_C(0x2000000000000000); /* the angle, in [-2^61, 2^61) */
+    const chain6_real x0 = (chain6_real)a0 * 3.4061215800865545e-19; /* angle in [-pi/4, pi/4) */
+    const chain6_real sa0 = sin(x0);
+    const chain6_real ca0 = cos(x0);
+    const chain6_real sv0 = ((q0 & 1u) != 0u) ? ca0 : sa0;
+    const chain6_real cv0 = ((q0 & 1u) != 0u) ? sa0 : ca0;
+    const chain6_real sn0 = ((q0 & 2u) != 0u) ? -sv0 : sv0;
+    const chain6_real cs0 = (((q0 + 1u) & 2u) != 0u) ? -cv0 : cv0;
+    const uint64_t h1 = c->ph[1] + UINT64_C(0x2000000000000000); /* + 1/8 turn */
+    const uint32_t q1 = (uint32_t)(h1 >> 62); /* nearest quarter turn */
+    const uint64_t w1 = h1 & UINT64_C(0x3fffffffffffffff); /* 1/8 turn + the angle from it */
+    const int64_t a1 = (int64_t)w1 - INT64_C(0x2000000000000000); /* the angle, in [-2^61, 2^61) */
+    const chain6_real x1 = (chain6_real)a1 * 3.4061215800865545e-19; /* angle in [-pi/4, pi/4) */
+    const chain6_real sa1 = sin(x1);
+    const chain6_real ca1 = cos(x1);
+    const chain6_real sv1 = ((q1 & 1u) != 0u) ? ca1 : sa1;
+    const chain6_real cv1 = ((q1 & 1u) != 0u) ? sa1 : ca1;
+    const chain6_real sn1 = ((q1 & 2u) != 0u) ? -sv1 : sv1;
+    const chain6_real cs1 = (((q1 + 1u) & 2u) != 0u) ? -cv1 : cv1;
+    const chain6_real t0 = 0.1*cs1 + 0.3*sn0;
+    const chain6_real t1 = sin(t0);
+    const chain6_real t2 = 0.5*t1;
+    const chain6_real t3 = 0.6*cs0 - 0.30000000000000004*sn1;
+    const chain6_real t4 = -t2 + t3;
+    const chain6_real t5 = cos(t0);
+    const chain6_real t6 = t3*t5;
+    const chain6_real t7 = 0.5*t6;
+    const chain6_real t8 = -0.9*cs1 - 1.2*sn0;
+    const chain6_real t9 = -t7 + t8;
+    const chain6_real t10 = 0.5*t9;
+    const chain6_real t11 = (t0*t0);
+    const chain6_real t12 = tanh(t4);
+    const chain6_real t13 = t10 - 0.1*t11 + 0.15*t12;
+    const chain6_real t14 = 0.5*t4;
+    const chain6_real t15 = exp(-t11);
+    const chain6_real t16 = t14*t15;
+    const chain6_real t17 = -t3*t1;
+    const chain6_real t18 = t3*t17 + t8*t5;
+    const chain6_real t19 = 0.5*t18;
+    const chain6_real t20 = -2.4*cs0 + 2.7*sn1;
+    const chain6_real t21 = -t19 + t20;
+    const chain6_real t22 = 0.5*t21;
+    const chain6_real t23 = 2.0*t0;
+    const chain6_real t24 = t23*t3;
+    const chain6_real t25 = (t12*t12);
+    const chain6_real t26 = 1.0 - t25;
+    const chain6_real t27 = t9*t26;
+    const chain6_real t28 = t22 - 0.1*t24 + 0.15*t27;
+    const chain6_real t29 = -t16 + t28;
+    const chain6_real t30 = (t13*t13);
+    const chain6_real t31 = 0.2*t30;
+    const chain6_real t32 = 0.3*t5;
+    const chain6_real t33 = sin(t13);
+    const chain6_real t34 = t32*t33;
+    const chain6_real t35 = t31 + t34;
+    const chain6_real t36 = -t24*t15;
+    const chain6_real t37 = t10*t15 + t14*t36;
+    const chain6_real t38 = 2.0*t8;
+    const chain6_real t39 = -t3*t6 - t8*t1;
+    const chain6_real t40 = t38*t17 + t3*t39 + t20*t5;
+    const chain6_real t41 = 0.5*t40;
+    const chain6_real t42 = 8.1*cs1 + 4.8*sn0;
+    const chain6_real t43 = -t41 + t42;
+    const chain6_real t44 = 0.5*t43;
+    const chain6_real t45 = t38*t0 + 2.0*(t3*t3);
+    const chain6_real t46 = 2.0*t12;
+    const chain6_real t47 = t46*t27;
+    const chain6_real t48 = -t9*t47 + t21*t26;
+    const chain6_real t49 = t44 - 0.1*t45 + 0.15*t48;
+    const chain6_real t50 = -t37 + t49;
+    const chain6_real t51 = -t50;
+    const chain6_real t52 = -t35 - t51;
+    const chain6_real t53 = t23*t20 + 6.0*t3*t8;
+    const chain6_real t54 = 0.2*t53;
+    const chain6_real t55 = t46*t48 + 2.0*(t27*t27);
+    const chain6_real t56 = -t9*t55 - 2.0*t21*t47 + t43*t26;
+    const chain6_real t57 = -0.3*t56;
+    const chain6_real t58 = t54 + t57;
+    const chain6_real t59 = t9*t36;
+    const chain6_real t60 = cos(t13);
+    const chain6_real t61 = t28*t60;
+    const chain6_real t62 = 0.6*t61;
+    const chain6_real t63 = 1.0*t4;
+    const chain6_real t64 = 1.0*t15;
+    const chain6_real t65 = 0.8*t13;
+    const chain6_real t66 = 0.6*t33;
+    const chain6_real t67 = -t38*t6 - t3*t18 - t20*t1;
+    const chain6_real t68 = t3*t67;
+    const chain6_real t69 = t42*t5;
+    const chain6_real t70 = 0.5*t68 + 0.5*t69 + 1.5*t8*t39 + 1.5*t20*t17;
+    const chain6_real t71 = 9.6*cs0 - 24.3*sn1;
+    const chain6_real t72 = -t70 + t71;
+    const chain6_real t73 = -t24*t36 - t45*t15;
+    const chain6_real t74 = t4 - t29;
+    const chain6_real t75 = tanh(t74);
+    const chain6_real t76 = -t58 - 2.0*t59 - t62*t5 - t63*t73 - t64*t21 - t65*t28 - t66*t17 + 1.0*t72 + 0.4*t75;
+    const chain6_real t77 = t42*t17;
+    const chain6_real t78 = 3.0*t8;
+    const chain6_real t79 = 3.0*t20;
+    const chain6_real t80 = -t78*t18 - t79*t6 - t3*t40 - t42*t1;
+    const chain6_real t81 = t80*t3;
+    const chain6_real t82 = t3*t20;
+    const chain6_real t83 = (t8*t8);
+    const chain6_real t84 = t0*t42;
+    const chain6_real t85 = t21*t55;
+    const chain6_real t86 = t43*t47;
+    const chain6_real t87 = t46*t56 + 6.0*t27*t48;
+    const chain6_real t88 = t87*t9;
+    const chain6_real t89 = -t24*t73 - 2.0*t45*t36 - t53*t15;
+    const chain6_real t90 = t9*t73;
+    const chain6_real t91 = t21*t36;
+    const chain6_real t92 = (t28*t28);
+    const chain6_real t93 = t71*t5;
+    const chain6_real t94 = t51 + t9;
+    const chain6_real t95 = (t75*t75);
+    const chain6_real t96 = 1.0 - t95;
+    const chain6_real t97 = t8*t67;
+    const chain6_real t98 = -t92*t33 + t49*t60;
+    const chain6_real t99 = t98*t5;
+    const chain6_real t100 = t17*t61;
+    const chain6_real t101 = sin(t76);
+    const chain6_real t102 = t20*t39;
+    const chain6_real t103 = -0.6666666666666666*t77 - 0.16666666666666666*t81 - 0.5333333333333333*t82 - 0.4*t83 - 0.13333333333333333*t84 - 0.29999999999999993*t85 - 0.29999999999999993*t86 - 0.09999999999999999*t88 - 0.3333333333333333*t89*t4 - 1.0*t90 - 1.0*t91 - 0.26666666666666666*t92 - 0.16666666666666666*t93 + 0.13333333333333333*t94*t96 - 0.6666666666666666*t97 - 0.19999999999999998*t99 - 0.39999999999999997*t100 - 0.16666666666666666*t101 - 1.0*t102 - 24.3*cs1 - 6.3999999999999995*sn0 - 0.09999999999999999*t0*t52 - 0.3333333333333333*t43*t15 + 0.09999999999999999*t72*t26 - 0.19999999999999998*t39*t33 - 0.26666666666666666*t13*t49;
+    xs[0] = t0;
+    xs[1] = t4;
+    xs[2] = t13;
+    xs[3] = t29;
+    xs[4] = t52;
+    xs[5] = t76;
+    xs[6] = t103;
 }
 
 /* Status bits of the non-finite entries of x: bit i for x[i]. */
@@ -420,37 +498,69 @@ static inline uint32_t chain6_check(const chain6_real x[CHAIN6_N])
     return status;
 }
 
-/* u from finite x and xs with the set d: saturated into [u_min, u_max]; a result that
- * overflowed saturates toward its sign when that limit is finite, else EINPUT. */
-static inline int chain6_law(const chain6_derived *d, const chain6_real x[CHAIN6_N],
-               const chain6_real xs[CHAIN6_N + 1], chain6_real *u, uint32_t *status)
+/* The rest of every step once its inputs are checked (c->status: their bits, 0 when usable;
+ * x itself is tested here): u from x and x* (from r, or from the instance's own reference
+ * when r is NULL) with the set in use, or u_safe; the status; the tick one on. One function
+ * for every step, the law written out in it, so that x* and the status stay in registers;
+ * four arguments, so that a step can end in a jump to it.
+ * u is saturated into [u_min, u_max]; a result that overflowed from finite x saturates toward
+ * its sign when that limit is finite, else EINPUT. x is tested only when the result is not
+ * finite: each x[i] enters the result through k_i sig(scale_i (x[i] - xs[i]))^p_i with
+ * scale_i nonzero and p_i > 0 (_derive), so a non-finite x[i] always gives a non-finite
+ * result (inf or NaN, never cancelled to a finite value); then the status is x's bits alone,
+ * u is u_safe and the result EINPUT, as if x had been tested first, and a step with finite
+ * x pays no test. */
+static int chain6_step_finish(chain6_ctrl *c, const chain6_real x[CHAIN6_N],
+                      const chain6_real *r, chain6_real *u)
 {
-    chain6_real v = 0.0;
-    chain6_real out;
-    int kind, rc = CHAIN6_OK;
-    v -= d->k[0] * chain6_spow(d->scale[0] * (x[0] - xs[0]), d->expo[0]);
-    v -= d->k[1] * chain6_spow(d->scale[1] * (x[1] - xs[1]), d->expo[1]);
-    v -= d->k[2] * chain6_spow(d->scale[2] * (x[2] - xs[2]), d->expo[2]);
-    v -= d->k[3] * chain6_spow(d->scale[3] * (x[3] - xs[3]), d->expo[3]);
-    v -= d->k[4] * chain6_spow(d->scale[4] * (x[4] - xs[4]), d->expo[4]);
-    v -= d->k[5] * chain6_spow(d->scale[5] * (x[5] - xs[5]), d->expo[5]);
-    out = d->gain * v + xs[CHAIN6_N];
-    kind = chain6_kind(out);
-    if (kind != 0) {
-        *status |= CHAIN6_S_OVERFLOW;
-    }
-    if (kind == 2 || (kind == 1 && !chain6_finite(d->u_max)) || (kind == -1 && !chain6_finite(d->u_min))) {
+    const chain6_derived *d = &c->act;
+    uint32_t status = c->status;
+    int rc = CHAIN6_OK;
+    if (status == 0u) {
+        chain6_real xs[CHAIN6_N + 1];
+        chain6_real v = 0.0;
+        chain6_real out;
+        int kind;
+        if (r != NULL) {
+            chain6_generators(r, xs);
+        } else {
+            chain6_reference_xstar(c, xs);
+        }
+        v -= d->k[0] * chain6_spow(d->scale[0] * (x[0] - xs[0]), d->expo[0]);
+        v -= d->k[1] * chain6_spow(d->scale[1] * (x[1] - xs[1]), d->expo[1]);
+        v -= d->k[2] * chain6_spow(d->scale[2] * (x[2] - xs[2]), d->expo[2]);
+        v -= d->k[3] * chain6_spow(d->scale[3] * (x[3] - xs[3]), d->expo[3]);
+        v -= d->k[4] * chain6_spow(d->scale[4] * (x[4] - xs[4]), d->expo[4]);
+        v -= d->k[5] * chain6_spow(d->scale[5] * (x[5] - xs[5]), d->expo[5]);
+        out = d->gain * v + xs[CHAIN6_N];
+        kind = chain6_kind(out);
+        if (kind != 0) {
+            status = chain6_check(x);
+            if (status != 0u) {
+                kind = 2; /* a non-finite x: u_safe */
+            } else {
+                status = CHAIN6_S_OVERFLOW;
+            }
+        }
+        if (kind == 2 || (kind == 1 && !chain6_finite(d->u_max)) || (kind == -1 && !chain6_finite(d->u_min))) {
+            *u = d->u_safe;
+            rc = CHAIN6_EINPUT;
+        } else if (kind == -1 || (kind == 0 && out < d->u_min)) {
+            *u = d->u_min;
+            status |= CHAIN6_S_SAT_LOW;
+        } else if (kind == 1 || (kind == 0 && out > d->u_max)) {
+            *u = d->u_max;
+            status |= CHAIN6_S_SAT_HIGH;
+        } else {
+            *u = out;
+        }
+    } else {
         *u = d->u_safe;
         rc = CHAIN6_EINPUT;
-    } else if (kind == -1 || (kind == 0 && out < d->u_min)) {
-        *u = d->u_min;
-        *status |= CHAIN6_S_SAT_LOW;
-    } else if (kind == 1 || (kind == 0 && out > d->u_max)) {
-        *u = d->u_max;
-        *status |= CHAIN6_S_SAT_HIGH;
-    } else {
-        *u = out;
     }
+    c->status = status;
+    c->tick += 1u;
+    chain6_advance(c);
     return rc;
 }
 
@@ -524,31 +634,28 @@ uint64_t chain6_tick(const chain6_ctrl *c)
 
 void chain6_reference(const chain6_ctrl *c, chain6_real xstar[CHAIN6_N + 1])
 {
-    chain6_real r[CHAIN6_N + 1];
-    chain6_reference_jet(c, r);
-    chain6_generators(r, xstar);
+    chain6_reference_xstar(c, xstar);
+}
+
+/* _step when a pending set may be adopted, or none is in use: out of line, so that the
+ * usual step needs no stack frame before its jump to _step_finish. */
+static int chain6_step_adopt(chain6_ctrl *c, const chain6_real x[CHAIN6_N], chain6_real *u)
+{
+    if (chain6_ready(c) == 0) {
+        *u = 0.0;
+        return CHAIN6_EPARAM;
+    }
+    c->status = 0u; /* x is tested by _step_finish */
+    return chain6_step_finish(c, x, NULL, u);
 }
 
 int chain6_step(chain6_ctrl *c, const chain6_real x[CHAIN6_N], chain6_real *u)
 {
-    int rc = CHAIN6_EPARAM;
-    *u = 0.0;
-    if (chain6_ready(c) != 0) {
-        uint32_t status = (chain6_check_all(x) != 0) ? chain6_check(x) : 0u;
-        if (status == 0u) {
-            chain6_real r[CHAIN6_N + 1], xs[CHAIN6_N + 1];
-            chain6_reference_jet(c, r);
-            chain6_generators(r, xs);
-            rc = chain6_law(&c->act, x, xs, u, &status);
-        } else {
-            *u = c->act.u_safe;
-            rc = CHAIN6_EINPUT;
-        }
-        c->status = status;
-        c->tick += 1u;
-        chain6_advance(c);
+    if (c->seq != c->seen || c->valid != CHAIN6_READY) {
+        return chain6_step_adopt(c, x, u);
     }
-    return rc;
+    c->status = 0u; /* x is tested by _step_finish */
+    return chain6_step_finish(c, x, NULL, u); /* which sets *u */
 }
 
 int chain6_step_ref(chain6_ctrl *c, const chain6_real x[CHAIN6_N],
@@ -564,17 +671,8 @@ int chain6_step_ref(chain6_ctrl *c, const chain6_real x[CHAIN6_N],
                 status |= CHAIN6_S_R;
             }
         }
-        if (status == 0u) {
-            chain6_real xs[CHAIN6_N + 1];
-            chain6_generators(r, xs);
-            rc = chain6_law(&c->act, x, xs, u, &status);
-        } else {
-            *u = c->act.u_safe;
-            rc = CHAIN6_EINPUT;
-        }
         c->status = status;
-        c->tick += 1u;
-        chain6_advance(c);
+        rc = chain6_step_finish(c, x, r, u);
     }
     return rc;
 }

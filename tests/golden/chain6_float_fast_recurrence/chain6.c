@@ -571,46 +571,6 @@ static inline void chain6_advance(chain6_ctrl *c)
     c->ph[1] += UINT64_C(0x001f4a87d3a487f3) + (low1 >> 32);
 }
 
-/* r[j] = d^j y_r / dt^j at c->tick. */
-static inline void chain6_reference_jet(const chain6_ctrl *c, chain6_real r[CHAIN6_N + 1])
-{
-    const uint32_t h0 = (uint32_t)(c->ph[0] >> 32) + 0x02000000u; /* + half a row: the nearest row */
-    const uint32_t i0 = h0 >> 26; /* the row */
-    const uint32_t w0 = h0 & 0x03ffffffu;
-    const chain6_real x0 = ((chain6_real)w0 - 3.3554432e+07f) * 1.4629181e-09f; /* |x| <= pi/64 */
-    const chain6_real xx0 = x0 * x0;
-    const chain6_real sx0 = x0 - x0 * xx0 * (0.16666667f - xx0 * 0.008333334f);
-    const chain6_real cm0 = xx0 * (0.5f - xx0 * 0.041666668f);
-    const chain6_real ts0 = chain6_sine_table[i0][0];
-    const chain6_real tc0 = chain6_sine_table[i0][1];
-    const chain6_real sn0 = ts0 + (tc0 * sx0 - ts0 * cm0);
-    const chain6_real cs0 = tc0 - (ts0 * sx0 + tc0 * cm0);
-    const uint32_t h1 = (uint32_t)(c->ph[1] >> 32) + 0x02000000u; /* + half a row: the nearest row */
-    const uint32_t i1 = h1 >> 26; /* the row */
-    const uint32_t w1 = h1 & 0x03ffffffu;
-    const chain6_real x1 = ((chain6_real)w1 - 3.3554432e+07f) * 1.4629181e-09f; /* |x| <= pi/64 */
-    const chain6_real xx1 = x1 * x1;
-    const chain6_real sx1 = x1 - x1 * xx1 * (0.16666667f - xx1 * 0.008333334f);
-    const chain6_real cm1 = xx1 * (0.5f - xx1 * 0.041666668f);
-    const chain6_real ts1 = chain6_sine_table[i1][0];
-    const chain6_real tc1 = chain6_sine_table[i1][1];
-    const chain6_real sn1 = ts1 + (tc1 * sx1 - ts1 * cm1);
-    const chain6_real cs1 = tc1 - (ts1 * sx1 + tc1 * cm1);
-    const chain6_real t0 = 0.1f*cs1 + 0.3f*sn0;
-    const chain6_real t1 = 0.6f*cs0 - 0.3f*sn1;
-    const chain6_real t2 = -0.9f*cs1 - 1.2f*sn0;
-    const chain6_real t3 = -2.4f*cs0 + 2.7f*sn1;
-    const chain6_real t4 = 8.1f*cs1 + 4.8f*sn0;
-    const chain6_real t5 = 9.6f*cs0 - 24.3f*sn1;
-    const chain6_real t6 = -72.9f*cs1 - 19.2f*sn0;
-    r[0] = t0;
-    r[1] = t1;
-    r[2] = t2;
-    r[3] = t3;
-    r[4] = t4;
-    r[5] = t5;
-    r[6] = t6;
-}
 
 /* Steady-state generators: xs[0..n-1] = x*_1..x*_n, xs[n] = u*. */
 static inline void chain6_generators(const chain6_real r[CHAIN6_N + 1], chain6_real xs[CHAIN6_N + 1])
@@ -722,18 +682,142 @@ static inline void chain6_generators(const chain6_real r[CHAIN6_N + 1], chain6_r
     xs[6] = t97;
 }
 
-/* Nonzero iff some x[i] is not finite, in one test for all of them: exp_mask & ~bits is 0
- * exactly for inf and NaN, so subtracting 1 sets the sign bit for those only. */
-static inline int chain6_check_all(const chain6_real x[CHAIN6_N])
+/* x*: xs[0..n-1] = x*_1..x*_n, xs[n] = u* at c->tick from the instance's reference. */
+static inline void chain6_reference_xstar(const chain6_ctrl *c, chain6_real xs[CHAIN6_N + 1])
 {
-    uint32_t b0, b1, b2, b3, b4, b5;
-    (void)memcpy(&b0, &x[0], sizeof b0);
-    (void)memcpy(&b1, &x[1], sizeof b1);
-    (void)memcpy(&b2, &x[2], sizeof b2);
-    (void)memcpy(&b3, &x[3], sizeof b3);
-    (void)memcpy(&b4, &x[4], sizeof b4);
-    (void)memcpy(&b5, &x[5], sizeof b5);
-    return ((((0x7f800000u & ~b0) - 1u) | ((0x7f800000u & ~b1) - 1u) | ((0x7f800000u & ~b2) - 1u) | ((0x7f800000u & ~b3) - 1u) | ((0x7f800000u & ~b4) - 1u) | ((0x7f800000u & ~b5) - 1u)) & 0x80000000u) != 0u;
+    const uint32_t h0 = (uint32_t)(c->ph[0] >> 32) + 0x02000000u; /* + half a row: the nearest row */
+    const uint32_t i0 = h0 >> 26; /* the row */
+    const uint32_t w0 = h0 & 0x03ffffffu;
+    const chain6_real x0 = ((chain6_real)w0 - 3.3554432e+07f) * 1.4629181e-09f; /* |x| <= pi/64 */
+    const chain6_real xx0 = x0 * x0;
+    const chain6_real sx0 = x0 - x0 * xx0 * (0.16666667f - xx0 * 0.008333334f);
+    const chain6_real cm0 = xx0 * (0.5f - xx0 * 0.041666668f);
+    const chain6_real ts0 = chain6_sine_table[i0][0];
+    const chain6_real tc0 = chain6_sine_table[i0][1];
+    const chain6_real sn0 = ts0 + (tc0 * sx0 - ts0 * cm0);
+    const chain6_real cs0 = tc0 - (ts0 * sx0 + tc0 * cm0);
+    const uint32_t h1 = (uint32_t)(c->ph[1] >> 32) + 0x02000000u; /* + half a row: the nearest row */
+    const uint32_t i1 = h1 >> 26; /* the row */
+    const uint32_t w1 = h1 & 0x03ffffffu;
+    const chain6_real x1 = ((chain6_real)w1 - 3.3554432e+07f) * 1.4629181e-09f; /* |x| <= pi/64 */
+    const chain6_real xx1 = x1 * x1;
+    const chain6_real sx1 = x1 - x1 * xx1 * (0.16666667f - xx1 * 0.008333334f);
+    const chain6_real cm1 = xx1 * (0.5f - xx1 * 0.041666668f);
+    const chain6_real ts1 = chain6_sine_table[i1][0];
+    const chain6_real tc1 = chain6_sine_table[i1][1];
+    const chain6_real sn1 = ts1 + (tc1 * sx1 - ts1 * cm1);
+    const chain6_real cs1 = tc1 - (ts1 * sx1 + tc1 * cm1);
+    const chain6_real t0 = 0.1f*cs1 + 0.3f*sn0;
+    const chain6_real t1 = sinf(t0);
+    const chain6_real t2 = 0.5f*t1;
+    const chain6_real t3 = 0.6f*cs0 - 0.3f*sn1;
+    const chain6_real t4 = -t2 + t3;
+    const chain6_real t5 = cosf(t0);
+    const chain6_real t6 = t3*t5;
+    const chain6_real t7 = 0.5f*t6;
+    const chain6_real t8 = -0.9f*cs1 - 1.2f*sn0;
+    const chain6_real t9 = -t7 + t8;
+    const chain6_real t10 = 0.5f*t9;
+    const chain6_real t11 = (t0*t0);
+    const chain6_real t12 = tanhf(t4);
+    const chain6_real t13 = t10 - 0.1f*t11 + 0.15f*t12;
+    const chain6_real t14 = 0.5f*t4;
+    const chain6_real t15 = expf(-t11);
+    const chain6_real t16 = t14*t15;
+    const chain6_real t17 = -t3*t1;
+    const chain6_real t18 = t3*t17 + t8*t5;
+    const chain6_real t19 = 0.5f*t18;
+    const chain6_real t20 = -2.4f*cs0 + 2.7f*sn1;
+    const chain6_real t21 = -t19 + t20;
+    const chain6_real t22 = 0.5f*t21;
+    const chain6_real t23 = 2.0f*t0;
+    const chain6_real t24 = t23*t3;
+    const chain6_real t25 = (t12*t12);
+    const chain6_real t26 = 1.0f - t25;
+    const chain6_real t27 = t9*t26;
+    const chain6_real t28 = t22 - 0.1f*t24 + 0.15f*t27;
+    const chain6_real t29 = -t16 + t28;
+    const chain6_real t30 = (t13*t13);
+    const chain6_real t31 = 0.2f*t30;
+    const chain6_real t32 = 0.3f*t5;
+    const chain6_real t33 = sinf(t13);
+    const chain6_real t34 = t32*t33;
+    const chain6_real t35 = t31 + t34;
+    const chain6_real t36 = -t24*t15;
+    const chain6_real t37 = t10*t15 + t14*t36;
+    const chain6_real t38 = 2.0f*t8;
+    const chain6_real t39 = -t3*t6 - t8*t1;
+    const chain6_real t40 = t38*t17 + t3*t39 + t20*t5;
+    const chain6_real t41 = 0.5f*t40;
+    const chain6_real t42 = 8.1f*cs1 + 4.8f*sn0;
+    const chain6_real t43 = -t41 + t42;
+    const chain6_real t44 = 0.5f*t43;
+    const chain6_real t45 = t38*t0 + 2.0f*(t3*t3);
+    const chain6_real t46 = 2.0f*t12;
+    const chain6_real t47 = t46*t27;
+    const chain6_real t48 = -t9*t47 + t21*t26;
+    const chain6_real t49 = t44 - 0.1f*t45 + 0.15f*t48;
+    const chain6_real t50 = -t37 + t49;
+    const chain6_real t51 = -t50;
+    const chain6_real t52 = -t35 - t51;
+    const chain6_real t53 = t23*t20 + 6.0f*t3*t8;
+    const chain6_real t54 = 0.2f*t53;
+    const chain6_real t55 = t46*t48 + 2.0f*(t27*t27);
+    const chain6_real t56 = -t9*t55 - 2.0f*t21*t47 + t43*t26;
+    const chain6_real t57 = -0.3f*t56;
+    const chain6_real t58 = t54 + t57;
+    const chain6_real t59 = t9*t36;
+    const chain6_real t60 = cosf(t13);
+    const chain6_real t61 = t28*t60;
+    const chain6_real t62 = 0.6f*t61;
+    const chain6_real t63 = 1.0f*t4;
+    const chain6_real t64 = 1.0f*t15;
+    const chain6_real t65 = 0.8f*t13;
+    const chain6_real t66 = 0.6f*t33;
+    const chain6_real t67 = -t38*t6 - t3*t18 - t20*t1;
+    const chain6_real t68 = t3*t67;
+    const chain6_real t69 = t42*t5;
+    const chain6_real t70 = 0.5f*t68 + 0.5f*t69 + 1.5f*t8*t39 + 1.5f*t20*t17;
+    const chain6_real t71 = 9.6f*cs0 - 24.3f*sn1;
+    const chain6_real t72 = -t70 + t71;
+    const chain6_real t73 = -t24*t36 - t45*t15;
+    const chain6_real t74 = t4 - t29;
+    const chain6_real t75 = tanhf(t74);
+    const chain6_real t76 = -t58 - 2.0f*t59 - t62*t5 - t63*t73 - t64*t21 - t65*t28 - t66*t17 + 1.0f*t72 + 0.4f*t75;
+    const chain6_real t77 = t42*t17;
+    const chain6_real t78 = 3.0f*t8;
+    const chain6_real t79 = 3.0f*t20;
+    const chain6_real t80 = -t78*t18 - t79*t6 - t3*t40 - t42*t1;
+    const chain6_real t81 = t80*t3;
+    const chain6_real t82 = t3*t20;
+    const chain6_real t83 = (t8*t8);
+    const chain6_real t84 = t0*t42;
+    const chain6_real t85 = t21*t55;
+    const chain6_real t86 = t43*t47;
+    const chain6_real t87 = t46*t56 + 6.0f*t27*t48;
+    const chain6_real t88 = t87*t9;
+    const chain6_real t89 = -t24*t73 - 2.0f*t45*t36 - t53*t15;
+    const chain6_real t90 = t9*t73;
+    const chain6_real t91 = t21*t36;
+    const chain6_real t92 = (t28*t28);
+    const chain6_real t93 = t71*t5;
+    const chain6_real t94 = t51 + t9;
+    const chain6_real t95 = (t75*t75);
+    const chain6_real t96 = 1.0f - t95;
+    const chain6_real t97 = t8*t67;
+    const chain6_real t98 = -t92*t33 + t49*t60;
+    const chain6_real t99 = t98*t5;
+    const chain6_real t100 = t17*t61;
+    const chain6_real t101 = sinf(t76);
+    const chain6_real t102 = t20*t39;
+    const chain6_real t103 = -0.6666667f*t77 - 0.16666667f*t81 - 0.53333336f*t82 - 0.4f*t83 - 0.13333334f*t84 - 0.3f*t85 - 0.3f*t86 - 0.1f*t88 - 0.33333334f*t89*t4 - 1.0f*t90 - 1.0f*t91 - 0.26666668f*t92 - 0.16666667f*t93 + 0.13333334f*t94*t96 - 0.6666667f*t97 - 0.2f*t99 - 0.4f*t100 - 0.16666667f*t101 - 1.0f*t102 - 24.3f*cs1 - 6.4f*sn0 - 0.1f*t0*t52 - 0.33333334f*t43*t15 + 0.1f*t72*t26 - 0.2f*t39*t33 - 0.26666668f*t13*t49;
+    xs[0] = t0;
+    xs[1] = t4;
+    xs[2] = t13;
+    xs[3] = t29;
+    xs[4] = t52;
+    xs[5] = t76;
+    xs[6] = t103;
 }
 
 /* Status bits of the non-finite entries of x: bit i for x[i]. */
@@ -750,35 +834,67 @@ static inline uint32_t chain6_check(const chain6_real x[CHAIN6_N])
     return status;
 }
 
-/* u from finite x and xs with the set d: saturated into [u_min, u_max]; a result that
- * overflowed saturates toward its sign when that limit is finite, else EINPUT. */
-static inline int chain6_law(const chain6_derived *d, const chain6_real x[CHAIN6_N],
-               const chain6_real xs[CHAIN6_N + 1], chain6_real *u, uint32_t *status)
+/* The rest of every step once its inputs are checked (c->status: their bits, 0 when usable;
+ * x itself is tested here): u from x and x* (from r, or from the instance's own reference
+ * when r is NULL) with the set in use, or u_safe; the status; the tick one on. One function
+ * for every step, the law written out in it, so that x* and the status stay in registers;
+ * four arguments, so that a step can end in a jump to it.
+ * u is saturated into [u_min, u_max]; a result that overflowed from finite x saturates toward
+ * its sign when that limit is finite, else EINPUT. x is tested only when the result is not
+ * finite: each x[i] enters the result through k_i sig(scale_i (x[i] - xs[i]))^p_i with
+ * scale_i nonzero and p_i > 0 (_derive), so a non-finite x[i] always gives a non-finite
+ * result (inf or NaN, never cancelled to a finite value); then the status is x's bits alone,
+ * u is u_safe and the result EINPUT, as if x had been tested first, and a step with finite
+ * x pays no test. */
+static int chain6_step_finish(chain6_ctrl *c, const chain6_real x[CHAIN6_N],
+                      const chain6_real *r, chain6_real *u)
 {
-    chain6_real v = 0.0f;
-    chain6_real out;
-    int kind, rc = CHAIN6_OK;
-    int i;
-    for (i = 0; i < CHAIN6_N; ++i) {
-        v -= d->k[i] * chain6_fast_spow_prepared(d->scale[i] * (x[i] - xs[i]), d->expo[i], d->expo_hi[i], d->expo_lo[i], d->expo_lim[i]);
-    }
-    out = d->gain * v + xs[CHAIN6_N];
-    kind = chain6_kind(out);
-    if (kind != 0) {
-        *status |= CHAIN6_S_OVERFLOW;
-    }
-    if (kind == 2 || (kind == 1 && !chain6_finite(d->u_max)) || (kind == -1 && !chain6_finite(d->u_min))) {
+    const chain6_derived *d = &c->act;
+    uint32_t status = c->status;
+    int rc = CHAIN6_OK;
+    if (status == 0u) {
+        chain6_real xs[CHAIN6_N + 1];
+        chain6_real v = 0.0f;
+        chain6_real out;
+        int kind;
+        int i;
+        if (r != NULL) {
+            chain6_generators(r, xs);
+        } else {
+            chain6_reference_xstar(c, xs);
+        }
+        for (i = 0; i < CHAIN6_N; ++i) {
+            v -= d->k[i] * chain6_fast_spow_prepared(d->scale[i] * (x[i] - xs[i]), d->expo[i], d->expo_hi[i], d->expo_lo[i], d->expo_lim[i]);
+        }
+        out = d->gain * v + xs[CHAIN6_N];
+        kind = chain6_kind(out);
+        if (kind != 0) {
+            status = chain6_check(x);
+            if (status != 0u) {
+                kind = 2; /* a non-finite x: u_safe */
+            } else {
+                status = CHAIN6_S_OVERFLOW;
+            }
+        }
+        if (kind == 2 || (kind == 1 && !chain6_finite(d->u_max)) || (kind == -1 && !chain6_finite(d->u_min))) {
+            *u = d->u_safe;
+            rc = CHAIN6_EINPUT;
+        } else if (kind == -1 || (kind == 0 && out < d->u_min)) {
+            *u = d->u_min;
+            status |= CHAIN6_S_SAT_LOW;
+        } else if (kind == 1 || (kind == 0 && out > d->u_max)) {
+            *u = d->u_max;
+            status |= CHAIN6_S_SAT_HIGH;
+        } else {
+            *u = out;
+        }
+    } else {
         *u = d->u_safe;
         rc = CHAIN6_EINPUT;
-    } else if (kind == -1 || (kind == 0 && out < d->u_min)) {
-        *u = d->u_min;
-        *status |= CHAIN6_S_SAT_LOW;
-    } else if (kind == 1 || (kind == 0 && out > d->u_max)) {
-        *u = d->u_max;
-        *status |= CHAIN6_S_SAT_HIGH;
-    } else {
-        *u = out;
     }
+    c->status = status;
+    c->tick += 1u;
+    chain6_advance(c);
     return rc;
 }
 
@@ -852,31 +968,28 @@ uint64_t chain6_tick(const chain6_ctrl *c)
 
 void chain6_reference(const chain6_ctrl *c, chain6_real xstar[CHAIN6_N + 1])
 {
-    chain6_real r[CHAIN6_N + 1];
-    chain6_reference_jet(c, r);
-    chain6_generators(r, xstar);
+    chain6_reference_xstar(c, xstar);
+}
+
+/* _step when a pending set may be adopted, or none is in use: out of line, so that the
+ * usual step needs no stack frame before its jump to _step_finish. */
+static int chain6_step_adopt(chain6_ctrl *c, const chain6_real x[CHAIN6_N], chain6_real *u)
+{
+    if (chain6_ready(c) == 0) {
+        *u = 0.0f;
+        return CHAIN6_EPARAM;
+    }
+    c->status = 0u; /* x is tested by _step_finish */
+    return chain6_step_finish(c, x, NULL, u);
 }
 
 int chain6_step(chain6_ctrl *c, const chain6_real x[CHAIN6_N], chain6_real *u)
 {
-    int rc = CHAIN6_EPARAM;
-    *u = 0.0f;
-    if (chain6_ready(c) != 0) {
-        uint32_t status = (chain6_check_all(x) != 0) ? chain6_check(x) : 0u;
-        if (status == 0u) {
-            chain6_real r[CHAIN6_N + 1], xs[CHAIN6_N + 1];
-            chain6_reference_jet(c, r);
-            chain6_generators(r, xs);
-            rc = chain6_law(&c->act, x, xs, u, &status);
-        } else {
-            *u = c->act.u_safe;
-            rc = CHAIN6_EINPUT;
-        }
-        c->status = status;
-        c->tick += 1u;
-        chain6_advance(c);
+    if (c->seq != c->seen || c->valid != CHAIN6_READY) {
+        return chain6_step_adopt(c, x, u);
     }
-    return rc;
+    c->status = 0u; /* x is tested by _step_finish */
+    return chain6_step_finish(c, x, NULL, u); /* which sets *u */
 }
 
 int chain6_step_ref(chain6_ctrl *c, const chain6_real x[CHAIN6_N],
@@ -892,17 +1005,8 @@ int chain6_step_ref(chain6_ctrl *c, const chain6_real x[CHAIN6_N],
                 status |= CHAIN6_S_R;
             }
         }
-        if (status == 0u) {
-            chain6_real xs[CHAIN6_N + 1];
-            chain6_generators(r, xs);
-            rc = chain6_law(&c->act, x, xs, u, &status);
-        } else {
-            *u = c->act.u_safe;
-            rc = CHAIN6_EINPUT;
-        }
         c->status = status;
-        c->tick += 1u;
-        chain6_advance(c);
+        rc = chain6_step_finish(c, x, r, u);
     }
     return rc;
 }

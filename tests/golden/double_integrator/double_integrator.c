@@ -195,14 +195,6 @@ static inline int double_integrator_ready(double_integrator_ctrl *c)
 }
 
 
-/* r[j] = d^j y_r / dt^j at c->tick. */
-static inline void double_integrator_reference_jet(const double_integrator_ctrl *c, double_integrator_real r[DOUBLE_INTEGRATOR_N + 1])
-{
-    (void)c;  /* constant reference */
-    r[0] = 1.0;
-    r[1] = 0.0;
-    r[2] = 0.0;
-}
 
 /* Steady-state generators: xs[0..n-1] = x*_1..x*_n, xs[n] = u*. */
 static inline void double_integrator_generators(const double_integrator_real r[DOUBLE_INTEGRATOR_N + 1], double_integrator_real xs[DOUBLE_INTEGRATOR_N + 1])
@@ -213,14 +205,13 @@ static inline void double_integrator_generators(const double_integrator_real r[D
     xs[2] = t0;
 }
 
-/* Nonzero iff some x[i] is not finite, in one test for all of them: exp_mask & ~bits is 0
- * exactly for inf and NaN, so subtracting 1 sets the sign bit for those only. */
-static inline int double_integrator_check_all(const double_integrator_real x[DOUBLE_INTEGRATOR_N])
+/* x*: xs[0..n-1] = x*_1..x*_n, xs[n] = u* at c->tick from the instance's reference. */
+static inline void double_integrator_reference_xstar(const double_integrator_ctrl *c, double_integrator_real xs[DOUBLE_INTEGRATOR_N + 1])
 {
-    uint64_t b0, b1;
-    (void)memcpy(&b0, &x[0], sizeof b0);
-    (void)memcpy(&b1, &x[1], sizeof b1);
-    return ((((UINT64_C(0x7ff0000000000000) & ~b0) - 1u) | ((UINT64_C(0x7ff0000000000000) & ~b1) - 1u)) & UINT64_C(0x8000000000000000)) != 0u;
+    (void)c;  /* constant reference */
+    xs[0] = 1.0;
+    xs[1] = 0.0;
+    xs[2] = 0.0;
 }
 
 /* Status bits of the non-finite entries of x: bit i for x[i]. */
@@ -237,33 +228,64 @@ static inline uint32_t double_integrator_check(const double_integrator_real x[DO
     return status;
 }
 
-/* u from finite x and xs with the set d: saturated into [u_min, u_max]; a result that
- * overflowed saturates toward its sign when that limit is finite, else EINPUT. */
-static inline int double_integrator_law(const double_integrator_derived *d, const double_integrator_real x[DOUBLE_INTEGRATOR_N],
-               const double_integrator_real xs[DOUBLE_INTEGRATOR_N + 1], double_integrator_real *u, uint32_t *status)
+/* The rest of every step once its inputs are checked (c->status: their bits, 0 when usable;
+ * x itself is tested here): u from x and x* (from r, or from the instance's own reference
+ * when r is NULL) with the set in use, or u_safe; the status; the tick one on. One function
+ * for every step, the law written out in it, so that x* and the status stay in registers;
+ * four arguments, so that a step can end in a jump to it.
+ * u is saturated into [u_min, u_max]; a result that overflowed from finite x saturates toward
+ * its sign when that limit is finite, else EINPUT. x is tested only when the result is not
+ * finite: each x[i] enters the result through k_i sig(scale_i (x[i] - xs[i]))^p_i with
+ * scale_i nonzero and p_i > 0 (_derive), so a non-finite x[i] always gives a non-finite
+ * result (inf or NaN, never cancelled to a finite value); then the status is x's bits alone,
+ * u is u_safe and the result EINPUT, as if x had been tested first, and a step with finite
+ * x pays no test. */
+static int double_integrator_step_finish(double_integrator_ctrl *c, const double_integrator_real x[DOUBLE_INTEGRATOR_N],
+                      const double_integrator_real *r, double_integrator_real *u)
 {
-    double_integrator_real v = 0.0;
-    double_integrator_real out;
-    int kind, rc = DOUBLE_INTEGRATOR_OK;
-    v -= d->k[0] * double_integrator_spow(d->scale[0] * (x[0] - xs[0]), d->expo[0]);
-    v -= d->k[1] * double_integrator_spow(d->scale[1] * (x[1] - xs[1]), d->expo[1]);
-    out = d->gain * v + xs[DOUBLE_INTEGRATOR_N];
-    kind = double_integrator_kind(out);
-    if (kind != 0) {
-        *status |= DOUBLE_INTEGRATOR_S_OVERFLOW;
-    }
-    if (kind == 2 || (kind == 1 && !double_integrator_finite(d->u_max)) || (kind == -1 && !double_integrator_finite(d->u_min))) {
+    const double_integrator_derived *d = &c->act;
+    uint32_t status = c->status;
+    int rc = DOUBLE_INTEGRATOR_OK;
+    if (status == 0u) {
+        double_integrator_real xs[DOUBLE_INTEGRATOR_N + 1];
+        double_integrator_real v = 0.0;
+        double_integrator_real out;
+        int kind;
+        if (r != NULL) {
+            double_integrator_generators(r, xs);
+        } else {
+            double_integrator_reference_xstar(c, xs);
+        }
+        v -= d->k[0] * double_integrator_spow(d->scale[0] * (x[0] - xs[0]), d->expo[0]);
+        v -= d->k[1] * double_integrator_spow(d->scale[1] * (x[1] - xs[1]), d->expo[1]);
+        out = d->gain * v + xs[DOUBLE_INTEGRATOR_N];
+        kind = double_integrator_kind(out);
+        if (kind != 0) {
+            status = double_integrator_check(x);
+            if (status != 0u) {
+                kind = 2; /* a non-finite x: u_safe */
+            } else {
+                status = DOUBLE_INTEGRATOR_S_OVERFLOW;
+            }
+        }
+        if (kind == 2 || (kind == 1 && !double_integrator_finite(d->u_max)) || (kind == -1 && !double_integrator_finite(d->u_min))) {
+            *u = d->u_safe;
+            rc = DOUBLE_INTEGRATOR_EINPUT;
+        } else if (kind == -1 || (kind == 0 && out < d->u_min)) {
+            *u = d->u_min;
+            status |= DOUBLE_INTEGRATOR_S_SAT_LOW;
+        } else if (kind == 1 || (kind == 0 && out > d->u_max)) {
+            *u = d->u_max;
+            status |= DOUBLE_INTEGRATOR_S_SAT_HIGH;
+        } else {
+            *u = out;
+        }
+    } else {
         *u = d->u_safe;
         rc = DOUBLE_INTEGRATOR_EINPUT;
-    } else if (kind == -1 || (kind == 0 && out < d->u_min)) {
-        *u = d->u_min;
-        *status |= DOUBLE_INTEGRATOR_S_SAT_LOW;
-    } else if (kind == 1 || (kind == 0 && out > d->u_max)) {
-        *u = d->u_max;
-        *status |= DOUBLE_INTEGRATOR_S_SAT_HIGH;
-    } else {
-        *u = out;
     }
+    c->status = status;
+    c->tick += 1u;
     return rc;
 }
 
@@ -335,30 +357,28 @@ uint64_t double_integrator_tick(const double_integrator_ctrl *c)
 
 void double_integrator_reference(const double_integrator_ctrl *c, double_integrator_real xstar[DOUBLE_INTEGRATOR_N + 1])
 {
-    double_integrator_real r[DOUBLE_INTEGRATOR_N + 1];
-    double_integrator_reference_jet(c, r);
-    double_integrator_generators(r, xstar);
+    double_integrator_reference_xstar(c, xstar);
+}
+
+/* _step when a pending set may be adopted, or none is in use: out of line, so that the
+ * usual step needs no stack frame before its jump to _step_finish. */
+static int double_integrator_step_adopt(double_integrator_ctrl *c, const double_integrator_real x[DOUBLE_INTEGRATOR_N], double_integrator_real *u)
+{
+    if (double_integrator_ready(c) == 0) {
+        *u = 0.0;
+        return DOUBLE_INTEGRATOR_EPARAM;
+    }
+    c->status = 0u; /* x is tested by _step_finish */
+    return double_integrator_step_finish(c, x, NULL, u);
 }
 
 int double_integrator_step(double_integrator_ctrl *c, const double_integrator_real x[DOUBLE_INTEGRATOR_N], double_integrator_real *u)
 {
-    int rc = DOUBLE_INTEGRATOR_EPARAM;
-    *u = 0.0;
-    if (double_integrator_ready(c) != 0) {
-        uint32_t status = (double_integrator_check_all(x) != 0) ? double_integrator_check(x) : 0u;
-        if (status == 0u) {
-            double_integrator_real r[DOUBLE_INTEGRATOR_N + 1], xs[DOUBLE_INTEGRATOR_N + 1];
-            double_integrator_reference_jet(c, r);
-            double_integrator_generators(r, xs);
-            rc = double_integrator_law(&c->act, x, xs, u, &status);
-        } else {
-            *u = c->act.u_safe;
-            rc = DOUBLE_INTEGRATOR_EINPUT;
-        }
-        c->status = status;
-        c->tick += 1u;
+    if (c->seq != c->seen || c->valid != DOUBLE_INTEGRATOR_READY) {
+        return double_integrator_step_adopt(c, x, u);
     }
-    return rc;
+    c->status = 0u; /* x is tested by _step_finish */
+    return double_integrator_step_finish(c, x, NULL, u); /* which sets *u */
 }
 
 int double_integrator_step_ref(double_integrator_ctrl *c, const double_integrator_real x[DOUBLE_INTEGRATOR_N],
@@ -374,16 +394,8 @@ int double_integrator_step_ref(double_integrator_ctrl *c, const double_integrato
                 status |= DOUBLE_INTEGRATOR_S_R;
             }
         }
-        if (status == 0u) {
-            double_integrator_real xs[DOUBLE_INTEGRATOR_N + 1];
-            double_integrator_generators(r, xs);
-            rc = double_integrator_law(&c->act, x, xs, u, &status);
-        } else {
-            *u = c->act.u_safe;
-            rc = DOUBLE_INTEGRATOR_EINPUT;
-        }
         c->status = status;
-        c->tick += 1u;
+        rc = double_integrator_step_finish(c, x, r, u);
     }
     return rc;
 }

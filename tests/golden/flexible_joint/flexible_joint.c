@@ -224,30 +224,6 @@ static inline void flexible_joint_advance(flexible_joint_ctrl *c)
     c->ph[0] += UINT64_C(0x0014dc5a8d185aa2) + ((low0 < UINT64_C(0x73f750cfd956aeb4)) ? UINT64_C(1) : UINT64_C(0));
 }
 
-/* r[j] = d^j y_r / dt^j at c->tick. */
-static inline void flexible_joint_reference_jet(const flexible_joint_ctrl *c, flexible_joint_real r[FLEXIBLE_JOINT_N + 1])
-{
-    const uint64_t h0 = c->ph[0] + UINT64_C(0x2000000000000000); /* + 1/8 turn */
-    const uint32_t q0 = (uint32_t)(h0 >> 62); /* nearest quarter turn */
-    const uint64_t w0 = h0 & UINT64_C(0x3fffffffffffffff); /* 1/8 turn + the angle from it */
-    const uint32_t n0 = (uint32_t)(w0 >> 61) ^ 1u; /* 1: the angle is negative */
-    const uint64_t m0 = (n0 != 0u) ? (UINT64_C(0x2000000000000000) - w0) : (w0 - UINT64_C(0x2000000000000000));
-    const flexible_joint_real x0 = (flexible_joint_real)m0 * 3.4061215800865545e-19; /* |angle| in [0, pi/4] */
-    const flexible_joint_real sa0 = sin(x0);
-    const flexible_joint_real ca0 = cos(x0);
-    const flexible_joint_real sv0 = ((q0 & 1u) != 0u) ? ca0 : sa0;
-    const flexible_joint_real cv0 = ((q0 & 1u) != 0u) ? sa0 : ca0;
-    const uint32_t ns0 = ((q0 >> 1) ^ (n0 & ~q0)) & 1u;
-    const uint32_t nc0 = (((q0 + 1u) >> 1) ^ (n0 & q0)) & 1u;
-    const flexible_joint_real sn0 = (ns0 != 0u) ? -sv0 : sv0;
-    const flexible_joint_real cs0 = (nc0 != 0u) ? -cv0 : cv0;
-    const flexible_joint_real t0 = 0.3*sn0 + 0.5;
-    r[0] = t0;
-    r[1] = 0.6*cs0;
-    r[2] = -1.2*sn0;
-    r[3] = -2.4*cs0;
-    r[4] = 4.8*sn0;
-}
 
 /* Steady-state generators: xs[0..n-1] = x*_1..x*_n, xs[n] = u*. */
 static inline void flexible_joint_generators(const flexible_joint_real r[FLEXIBLE_JOINT_N + 1], flexible_joint_real xs[FLEXIBLE_JOINT_N + 1])
@@ -269,16 +245,36 @@ static inline void flexible_joint_generators(const flexible_joint_real r[FLEXIBL
     xs[4] = t9;
 }
 
-/* Nonzero iff some x[i] is not finite, in one test for all of them: exp_mask & ~bits is 0
- * exactly for inf and NaN, so subtracting 1 sets the sign bit for those only. */
-static inline int flexible_joint_check_all(const flexible_joint_real x[FLEXIBLE_JOINT_N])
+/* x*: xs[0..n-1] = x*_1..x*_n, xs[n] = u* at c->tick from the instance's reference. */
+static inline void flexible_joint_reference_xstar(const flexible_joint_ctrl *c, flexible_joint_real xs[FLEXIBLE_JOINT_N + 1])
 {
-    uint64_t b0, b1, b2, b3;
-    (void)memcpy(&b0, &x[0], sizeof b0);
-    (void)memcpy(&b1, &x[1], sizeof b1);
-    (void)memcpy(&b2, &x[2], sizeof b2);
-    (void)memcpy(&b3, &x[3], sizeof b3);
-    return ((((UINT64_C(0x7ff0000000000000) & ~b0) - 1u) | ((UINT64_C(0x7ff0000000000000) & ~b1) - 1u) | ((UINT64_C(0x7ff0000000000000) & ~b2) - 1u) | ((UINT64_C(0x7ff0000000000000) & ~b3) - 1u)) & UINT64_C(0x8000000000000000)) != 0u;
+    const uint64_t h0 = c->ph[0] + UINT64_C(0x2000000000000000); /* + 1/8 turn */
+    const uint32_t q0 = (uint32_t)(h0 >> 62); /* nearest quarter turn */
+    const uint64_t w0 = h0 & UINT64_C(0x3fffffffffffffff); /* 1/8 turn + the angle from it */
+    const int64_t a0 = (int64_t)w0 - INT64_C(0x2000000000000000); /* the angle, in [-2^61, 2^61) */
+    const flexible_joint_real x0 = (flexible_joint_real)a0 * 3.4061215800865545e-19; /* angle in [-pi/4, pi/4) */
+    const flexible_joint_real sa0 = sin(x0);
+    const flexible_joint_real ca0 = cos(x0);
+    const flexible_joint_real sv0 = ((q0 & 1u) != 0u) ? ca0 : sa0;
+    const flexible_joint_real cv0 = ((q0 & 1u) != 0u) ? sa0 : ca0;
+    const flexible_joint_real sn0 = ((q0 & 2u) != 0u) ? -sv0 : sv0;
+    const flexible_joint_real cs0 = (((q0 + 1u) & 2u) != 0u) ? -cv0 : cv0;
+    const flexible_joint_real t0 = 0.3*sn0 + 0.5;
+    const flexible_joint_real t1 = 0.6*cs0;
+    const flexible_joint_real t2 = sin(t0);
+    const flexible_joint_real t3 = -0.0012*sn0 + 1.0*t0 + 0.073575*t2;
+    const flexible_joint_real t4 = cos(t0);
+    const flexible_joint_real t5 = cs0*t4;
+    const flexible_joint_real t6 = 0.044145000000000004*t5 + 0.5976*cs0;
+    const flexible_joint_real t7 = 20.0*t0;
+    const flexible_joint_real t8 = sn0*t4;
+    const flexible_joint_real t9 = (cs0*cs0)*t2;
+    const flexible_joint_real t10 = -t7 - 0.00044145*t8 - 0.000132435*t9 - 0.005976*sn0 + 20.0*t3;
+    xs[0] = t0;
+    xs[1] = t1;
+    xs[2] = t3;
+    xs[3] = t6;
+    xs[4] = t10;
 }
 
 /* Status bits of the non-finite entries of x: bit i for x[i]. */
@@ -295,35 +291,67 @@ static inline uint32_t flexible_joint_check(const flexible_joint_real x[FLEXIBLE
     return status;
 }
 
-/* u from finite x and xs with the set d: saturated into [u_min, u_max]; a result that
- * overflowed saturates toward its sign when that limit is finite, else EINPUT. */
-static inline int flexible_joint_law(const flexible_joint_derived *d, const flexible_joint_real x[FLEXIBLE_JOINT_N],
-               const flexible_joint_real xs[FLEXIBLE_JOINT_N + 1], flexible_joint_real *u, uint32_t *status)
+/* The rest of every step once its inputs are checked (c->status: their bits, 0 when usable;
+ * x itself is tested here): u from x and x* (from r, or from the instance's own reference
+ * when r is NULL) with the set in use, or u_safe; the status; the tick one on. One function
+ * for every step, the law written out in it, so that x* and the status stay in registers;
+ * four arguments, so that a step can end in a jump to it.
+ * u is saturated into [u_min, u_max]; a result that overflowed from finite x saturates toward
+ * its sign when that limit is finite, else EINPUT. x is tested only when the result is not
+ * finite: each x[i] enters the result through k_i sig(scale_i (x[i] - xs[i]))^p_i with
+ * scale_i nonzero and p_i > 0 (_derive), so a non-finite x[i] always gives a non-finite
+ * result (inf or NaN, never cancelled to a finite value); then the status is x's bits alone,
+ * u is u_safe and the result EINPUT, as if x had been tested first, and a step with finite
+ * x pays no test. */
+static int flexible_joint_step_finish(flexible_joint_ctrl *c, const flexible_joint_real x[FLEXIBLE_JOINT_N],
+                      const flexible_joint_real *r, flexible_joint_real *u)
 {
-    flexible_joint_real v = 0.0;
-    flexible_joint_real out;
-    int kind, rc = FLEXIBLE_JOINT_OK;
-    v -= d->k[0] * flexible_joint_spow(d->scale[0] * (x[0] - xs[0]), d->expo[0]);
-    v -= d->k[1] * flexible_joint_spow(d->scale[1] * (x[1] - xs[1]), d->expo[1]);
-    v -= d->k[2] * flexible_joint_spow(d->scale[2] * (x[2] - xs[2]), d->expo[2]);
-    v -= d->k[3] * flexible_joint_spow(d->scale[3] * (x[3] - xs[3]), d->expo[3]);
-    out = d->gain * v + xs[FLEXIBLE_JOINT_N];
-    kind = flexible_joint_kind(out);
-    if (kind != 0) {
-        *status |= FLEXIBLE_JOINT_S_OVERFLOW;
-    }
-    if (kind == 2 || (kind == 1 && !flexible_joint_finite(d->u_max)) || (kind == -1 && !flexible_joint_finite(d->u_min))) {
+    const flexible_joint_derived *d = &c->act;
+    uint32_t status = c->status;
+    int rc = FLEXIBLE_JOINT_OK;
+    if (status == 0u) {
+        flexible_joint_real xs[FLEXIBLE_JOINT_N + 1];
+        flexible_joint_real v = 0.0;
+        flexible_joint_real out;
+        int kind;
+        if (r != NULL) {
+            flexible_joint_generators(r, xs);
+        } else {
+            flexible_joint_reference_xstar(c, xs);
+        }
+        v -= d->k[0] * flexible_joint_spow(d->scale[0] * (x[0] - xs[0]), d->expo[0]);
+        v -= d->k[1] * flexible_joint_spow(d->scale[1] * (x[1] - xs[1]), d->expo[1]);
+        v -= d->k[2] * flexible_joint_spow(d->scale[2] * (x[2] - xs[2]), d->expo[2]);
+        v -= d->k[3] * flexible_joint_spow(d->scale[3] * (x[3] - xs[3]), d->expo[3]);
+        out = d->gain * v + xs[FLEXIBLE_JOINT_N];
+        kind = flexible_joint_kind(out);
+        if (kind != 0) {
+            status = flexible_joint_check(x);
+            if (status != 0u) {
+                kind = 2; /* a non-finite x: u_safe */
+            } else {
+                status = FLEXIBLE_JOINT_S_OVERFLOW;
+            }
+        }
+        if (kind == 2 || (kind == 1 && !flexible_joint_finite(d->u_max)) || (kind == -1 && !flexible_joint_finite(d->u_min))) {
+            *u = d->u_safe;
+            rc = FLEXIBLE_JOINT_EINPUT;
+        } else if (kind == -1 || (kind == 0 && out < d->u_min)) {
+            *u = d->u_min;
+            status |= FLEXIBLE_JOINT_S_SAT_LOW;
+        } else if (kind == 1 || (kind == 0 && out > d->u_max)) {
+            *u = d->u_max;
+            status |= FLEXIBLE_JOINT_S_SAT_HIGH;
+        } else {
+            *u = out;
+        }
+    } else {
         *u = d->u_safe;
         rc = FLEXIBLE_JOINT_EINPUT;
-    } else if (kind == -1 || (kind == 0 && out < d->u_min)) {
-        *u = d->u_min;
-        *status |= FLEXIBLE_JOINT_S_SAT_LOW;
-    } else if (kind == 1 || (kind == 0 && out > d->u_max)) {
-        *u = d->u_max;
-        *status |= FLEXIBLE_JOINT_S_SAT_HIGH;
-    } else {
-        *u = out;
     }
+    c->status = status;
+    c->tick += 1u;
+    flexible_joint_advance(c);
     return rc;
 }
 
@@ -397,31 +425,28 @@ uint64_t flexible_joint_tick(const flexible_joint_ctrl *c)
 
 void flexible_joint_reference(const flexible_joint_ctrl *c, flexible_joint_real xstar[FLEXIBLE_JOINT_N + 1])
 {
-    flexible_joint_real r[FLEXIBLE_JOINT_N + 1];
-    flexible_joint_reference_jet(c, r);
-    flexible_joint_generators(r, xstar);
+    flexible_joint_reference_xstar(c, xstar);
+}
+
+/* _step when a pending set may be adopted, or none is in use: out of line, so that the
+ * usual step needs no stack frame before its jump to _step_finish. */
+static int flexible_joint_step_adopt(flexible_joint_ctrl *c, const flexible_joint_real x[FLEXIBLE_JOINT_N], flexible_joint_real *u)
+{
+    if (flexible_joint_ready(c) == 0) {
+        *u = 0.0;
+        return FLEXIBLE_JOINT_EPARAM;
+    }
+    c->status = 0u; /* x is tested by _step_finish */
+    return flexible_joint_step_finish(c, x, NULL, u);
 }
 
 int flexible_joint_step(flexible_joint_ctrl *c, const flexible_joint_real x[FLEXIBLE_JOINT_N], flexible_joint_real *u)
 {
-    int rc = FLEXIBLE_JOINT_EPARAM;
-    *u = 0.0;
-    if (flexible_joint_ready(c) != 0) {
-        uint32_t status = (flexible_joint_check_all(x) != 0) ? flexible_joint_check(x) : 0u;
-        if (status == 0u) {
-            flexible_joint_real r[FLEXIBLE_JOINT_N + 1], xs[FLEXIBLE_JOINT_N + 1];
-            flexible_joint_reference_jet(c, r);
-            flexible_joint_generators(r, xs);
-            rc = flexible_joint_law(&c->act, x, xs, u, &status);
-        } else {
-            *u = c->act.u_safe;
-            rc = FLEXIBLE_JOINT_EINPUT;
-        }
-        c->status = status;
-        c->tick += 1u;
-        flexible_joint_advance(c);
+    if (c->seq != c->seen || c->valid != FLEXIBLE_JOINT_READY) {
+        return flexible_joint_step_adopt(c, x, u);
     }
-    return rc;
+    c->status = 0u; /* x is tested by _step_finish */
+    return flexible_joint_step_finish(c, x, NULL, u); /* which sets *u */
 }
 
 int flexible_joint_step_ref(flexible_joint_ctrl *c, const flexible_joint_real x[FLEXIBLE_JOINT_N],
@@ -437,17 +462,8 @@ int flexible_joint_step_ref(flexible_joint_ctrl *c, const flexible_joint_real x[
                 status |= FLEXIBLE_JOINT_S_R;
             }
         }
-        if (status == 0u) {
-            flexible_joint_real xs[FLEXIBLE_JOINT_N + 1];
-            flexible_joint_generators(r, xs);
-            rc = flexible_joint_law(&c->act, x, xs, u, &status);
-        } else {
-            *u = c->act.u_safe;
-            rc = FLEXIBLE_JOINT_EINPUT;
-        }
         c->status = status;
-        c->tick += 1u;
-        flexible_joint_advance(c);
+        rc = flexible_joint_step_finish(c, x, r, u);
     }
     return rc;
 }

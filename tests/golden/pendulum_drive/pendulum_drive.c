@@ -247,29 +247,6 @@ static inline void pendulum_drive_advance(pendulum_drive_ctrl *c)
     c->ph[0] += UINT64_C(0x001f4a87d3a487f3) + ((low0 < UINT64_C(0xadf2f937c602060e)) ? UINT64_C(1) : UINT64_C(0));
 }
 
-/* r[j] = d^j y_r / dt^j at c->tick. */
-static inline void pendulum_drive_reference_jet(const pendulum_drive_ctrl *c, pendulum_drive_real r[PENDULUM_DRIVE_N + 1])
-{
-    const uint64_t h0 = c->ph[0] + UINT64_C(0x2000000000000000); /* + 1/8 turn */
-    const uint32_t q0 = (uint32_t)(h0 >> 62); /* nearest quarter turn */
-    const uint64_t w0 = h0 & UINT64_C(0x3fffffffffffffff); /* 1/8 turn + the angle from it */
-    const uint32_t n0 = (uint32_t)(w0 >> 61) ^ 1u; /* 1: the angle is negative */
-    const uint64_t m0 = (n0 != 0u) ? (UINT64_C(0x2000000000000000) - w0) : (w0 - UINT64_C(0x2000000000000000));
-    const pendulum_drive_real x0 = (pendulum_drive_real)m0 * 3.4061215800865545e-19; /* |angle| in [0, pi/4] */
-    const pendulum_drive_real sa0 = sin(x0);
-    const pendulum_drive_real ca0 = cos(x0);
-    const pendulum_drive_real sv0 = ((q0 & 1u) != 0u) ? ca0 : sa0;
-    const pendulum_drive_real cv0 = ((q0 & 1u) != 0u) ? sa0 : ca0;
-    const uint32_t ns0 = ((q0 >> 1) ^ (n0 & ~q0)) & 1u;
-    const uint32_t nc0 = (((q0 + 1u) >> 1) ^ (n0 & q0)) & 1u;
-    const pendulum_drive_real sn0 = (ns0 != 0u) ? -sv0 : sv0;
-    const pendulum_drive_real cs0 = (nc0 != 0u) ? -cv0 : cv0;
-    const pendulum_drive_real t0 = 0.2*sn0 + 0.3;
-    r[0] = t0;
-    r[1] = 0.6000000000000001*cs0;
-    r[2] = -1.8*sn0;
-    r[3] = -5.4*cs0;
-}
 
 /* Steady-state generators: xs[0..n-1] = x*_1..x*_n, xs[n] = u*. */
 static inline void pendulum_drive_generators(const pendulum_drive_real r[PENDULUM_DRIVE_N + 1], pendulum_drive_real xs[PENDULUM_DRIVE_N + 1])
@@ -288,15 +265,32 @@ static inline void pendulum_drive_generators(const pendulum_drive_real r[PENDULU
     xs[3] = t7;
 }
 
-/* Nonzero iff some x[i] is not finite, in one test for all of them: exp_mask & ~bits is 0
- * exactly for inf and NaN, so subtracting 1 sets the sign bit for those only. */
-static inline int pendulum_drive_check_all(const pendulum_drive_real x[PENDULUM_DRIVE_N])
+/* x*: xs[0..n-1] = x*_1..x*_n, xs[n] = u* at c->tick from the instance's reference. */
+static inline void pendulum_drive_reference_xstar(const pendulum_drive_ctrl *c, pendulum_drive_real xs[PENDULUM_DRIVE_N + 1])
 {
-    uint64_t b0, b1, b2;
-    (void)memcpy(&b0, &x[0], sizeof b0);
-    (void)memcpy(&b1, &x[1], sizeof b1);
-    (void)memcpy(&b2, &x[2], sizeof b2);
-    return ((((UINT64_C(0x7ff0000000000000) & ~b0) - 1u) | ((UINT64_C(0x7ff0000000000000) & ~b1) - 1u) | ((UINT64_C(0x7ff0000000000000) & ~b2) - 1u)) & UINT64_C(0x8000000000000000)) != 0u;
+    const uint64_t h0 = c->ph[0] + UINT64_C(0x2000000000000000); /* + 1/8 turn */
+    const uint32_t q0 = (uint32_t)(h0 >> 62); /* nearest quarter turn */
+    const uint64_t w0 = h0 & UINT64_C(0x3fffffffffffffff); /* 1/8 turn + the angle from it */
+    const int64_t a0 = (int64_t)w0 - INT64_C(0x2000000000000000); /* the angle, in [-2^61, 2^61) */
+    const pendulum_drive_real x0 = (pendulum_drive_real)a0 * 3.4061215800865545e-19; /* angle in [-pi/4, pi/4) */
+    const pendulum_drive_real sa0 = sin(x0);
+    const pendulum_drive_real ca0 = cos(x0);
+    const pendulum_drive_real sv0 = ((q0 & 1u) != 0u) ? ca0 : sa0;
+    const pendulum_drive_real cv0 = ((q0 & 1u) != 0u) ? sa0 : ca0;
+    const pendulum_drive_real sn0 = ((q0 & 2u) != 0u) ? -sv0 : sv0;
+    const pendulum_drive_real cs0 = (((q0 + 1u) & 2u) != 0u) ? -cv0 : cv0;
+    const pendulum_drive_real t0 = 0.2*sn0 + 0.3;
+    const pendulum_drive_real t1 = 0.6000000000000001*cs0;
+    const pendulum_drive_real t2 = sin(t0);
+    const pendulum_drive_real t3 = 19.62*t2 + 0.12000000000000002*cs0 - 0.36000000000000004*sn0;
+    const pendulum_drive_real t4 = cos(t0);
+    const pendulum_drive_real t5 = t4*cs0;
+    const pendulum_drive_real t6 = 1.0*t3;
+    const pendulum_drive_real t7 = 0.11772000000000002*t5 + t6 + 0.019200000000000005*cs0 - 0.003600000000000001*sn0;
+    xs[0] = t0;
+    xs[1] = t1;
+    xs[2] = t3;
+    xs[3] = t7;
 }
 
 /* Status bits of the non-finite entries of x: bit i for x[i]. */
@@ -313,34 +307,66 @@ static inline uint32_t pendulum_drive_check(const pendulum_drive_real x[PENDULUM
     return status;
 }
 
-/* u from finite x and xs with the set d: saturated into [u_min, u_max]; a result that
- * overflowed saturates toward its sign when that limit is finite, else EINPUT. */
-static inline int pendulum_drive_law(const pendulum_drive_derived *d, const pendulum_drive_real x[PENDULUM_DRIVE_N],
-               const pendulum_drive_real xs[PENDULUM_DRIVE_N + 1], pendulum_drive_real *u, uint32_t *status)
+/* The rest of every step once its inputs are checked (c->status: their bits, 0 when usable;
+ * x itself is tested here): u from x and x* (from r, or from the instance's own reference
+ * when r is NULL) with the set in use, or u_safe; the status; the tick one on. One function
+ * for every step, the law written out in it, so that x* and the status stay in registers;
+ * four arguments, so that a step can end in a jump to it.
+ * u is saturated into [u_min, u_max]; a result that overflowed from finite x saturates toward
+ * its sign when that limit is finite, else EINPUT. x is tested only when the result is not
+ * finite: each x[i] enters the result through k_i sig(scale_i (x[i] - xs[i]))^p_i with
+ * scale_i nonzero and p_i > 0 (_derive), so a non-finite x[i] always gives a non-finite
+ * result (inf or NaN, never cancelled to a finite value); then the status is x's bits alone,
+ * u is u_safe and the result EINPUT, as if x had been tested first, and a step with finite
+ * x pays no test. */
+static int pendulum_drive_step_finish(pendulum_drive_ctrl *c, const pendulum_drive_real x[PENDULUM_DRIVE_N],
+                      const pendulum_drive_real *r, pendulum_drive_real *u)
 {
-    pendulum_drive_real v = 0.0;
-    pendulum_drive_real out;
-    int kind, rc = PENDULUM_DRIVE_OK;
-    v -= d->k[0] * pendulum_drive_spow(d->scale[0] * (x[0] - xs[0]), d->expo[0]);
-    v -= d->k[1] * pendulum_drive_spow(d->scale[1] * (x[1] - xs[1]), d->expo[1]);
-    v -= d->k[2] * pendulum_drive_spow(d->scale[2] * (x[2] - xs[2]), d->expo[2]);
-    out = d->gain * v + xs[PENDULUM_DRIVE_N];
-    kind = pendulum_drive_kind(out);
-    if (kind != 0) {
-        *status |= PENDULUM_DRIVE_S_OVERFLOW;
-    }
-    if (kind == 2 || (kind == 1 && !pendulum_drive_finite(d->u_max)) || (kind == -1 && !pendulum_drive_finite(d->u_min))) {
+    const pendulum_drive_derived *d = &c->act;
+    uint32_t status = c->status;
+    int rc = PENDULUM_DRIVE_OK;
+    if (status == 0u) {
+        pendulum_drive_real xs[PENDULUM_DRIVE_N + 1];
+        pendulum_drive_real v = 0.0;
+        pendulum_drive_real out;
+        int kind;
+        if (r != NULL) {
+            pendulum_drive_generators(r, xs);
+        } else {
+            pendulum_drive_reference_xstar(c, xs);
+        }
+        v -= d->k[0] * pendulum_drive_spow(d->scale[0] * (x[0] - xs[0]), d->expo[0]);
+        v -= d->k[1] * pendulum_drive_spow(d->scale[1] * (x[1] - xs[1]), d->expo[1]);
+        v -= d->k[2] * pendulum_drive_spow(d->scale[2] * (x[2] - xs[2]), d->expo[2]);
+        out = d->gain * v + xs[PENDULUM_DRIVE_N];
+        kind = pendulum_drive_kind(out);
+        if (kind != 0) {
+            status = pendulum_drive_check(x);
+            if (status != 0u) {
+                kind = 2; /* a non-finite x: u_safe */
+            } else {
+                status = PENDULUM_DRIVE_S_OVERFLOW;
+            }
+        }
+        if (kind == 2 || (kind == 1 && !pendulum_drive_finite(d->u_max)) || (kind == -1 && !pendulum_drive_finite(d->u_min))) {
+            *u = d->u_safe;
+            rc = PENDULUM_DRIVE_EINPUT;
+        } else if (kind == -1 || (kind == 0 && out < d->u_min)) {
+            *u = d->u_min;
+            status |= PENDULUM_DRIVE_S_SAT_LOW;
+        } else if (kind == 1 || (kind == 0 && out > d->u_max)) {
+            *u = d->u_max;
+            status |= PENDULUM_DRIVE_S_SAT_HIGH;
+        } else {
+            *u = out;
+        }
+    } else {
         *u = d->u_safe;
         rc = PENDULUM_DRIVE_EINPUT;
-    } else if (kind == -1 || (kind == 0 && out < d->u_min)) {
-        *u = d->u_min;
-        *status |= PENDULUM_DRIVE_S_SAT_LOW;
-    } else if (kind == 1 || (kind == 0 && out > d->u_max)) {
-        *u = d->u_max;
-        *status |= PENDULUM_DRIVE_S_SAT_HIGH;
-    } else {
-        *u = out;
     }
+    c->status = status;
+    c->tick += 1u;
+    pendulum_drive_advance(c);
     return rc;
 }
 
@@ -424,19 +450,8 @@ int pendulum_drive_step_meas(pendulum_drive_ctrl *c, const pendulum_drive_real y
     int rc = PENDULUM_DRIVE_EPARAM;
     *u = 0.0;
     if (pendulum_drive_ready(c) != 0) {
-        uint32_t status = pendulum_drive_estimator_take(c, y);
-        if (status == 0u) {
-            pendulum_drive_real r[PENDULUM_DRIVE_N + 1], xs[PENDULUM_DRIVE_N + 1];
-            pendulum_drive_reference_jet(c, r);
-            pendulum_drive_generators(r, xs);
-            rc = pendulum_drive_law(&c->act, c->est.xhat, xs, u, &status);
-        } else {
-            *u = c->act.u_safe;
-            rc = PENDULUM_DRIVE_EINPUT;
-        }
-        c->status = status;
-        c->tick += 1u;
-        pendulum_drive_advance(c);
+        c->status = pendulum_drive_estimator_take(c, y);
+        rc = pendulum_drive_step_finish(c, c->est.xhat, NULL, u);
     }
     return rc;
 }
@@ -454,17 +469,8 @@ int pendulum_drive_step_meas_ref(pendulum_drive_ctrl *c, const pendulum_drive_re
                 status |= PENDULUM_DRIVE_S_R;
             }
         }
-        if (status == 0u) {
-            pendulum_drive_real xs[PENDULUM_DRIVE_N + 1];
-            pendulum_drive_generators(r, xs);
-            rc = pendulum_drive_law(&c->act, c->est.xhat, xs, u, &status);
-        } else {
-            *u = c->act.u_safe;
-            rc = PENDULUM_DRIVE_EINPUT;
-        }
         c->status = status;
-        c->tick += 1u;
-        pendulum_drive_advance(c);
+        rc = pendulum_drive_step_finish(c, c->est.xhat, r, u);
     }
     return rc;
 }
@@ -562,31 +568,28 @@ uint64_t pendulum_drive_tick(const pendulum_drive_ctrl *c)
 
 void pendulum_drive_reference(const pendulum_drive_ctrl *c, pendulum_drive_real xstar[PENDULUM_DRIVE_N + 1])
 {
-    pendulum_drive_real r[PENDULUM_DRIVE_N + 1];
-    pendulum_drive_reference_jet(c, r);
-    pendulum_drive_generators(r, xstar);
+    pendulum_drive_reference_xstar(c, xstar);
+}
+
+/* _step when a pending set may be adopted, or none is in use: out of line, so that the
+ * usual step needs no stack frame before its jump to _step_finish. */
+static int pendulum_drive_step_adopt(pendulum_drive_ctrl *c, const pendulum_drive_real x[PENDULUM_DRIVE_N], pendulum_drive_real *u)
+{
+    if (pendulum_drive_ready(c) == 0) {
+        *u = 0.0;
+        return PENDULUM_DRIVE_EPARAM;
+    }
+    c->status = 0u; /* x is tested by _step_finish */
+    return pendulum_drive_step_finish(c, x, NULL, u);
 }
 
 int pendulum_drive_step(pendulum_drive_ctrl *c, const pendulum_drive_real x[PENDULUM_DRIVE_N], pendulum_drive_real *u)
 {
-    int rc = PENDULUM_DRIVE_EPARAM;
-    *u = 0.0;
-    if (pendulum_drive_ready(c) != 0) {
-        uint32_t status = (pendulum_drive_check_all(x) != 0) ? pendulum_drive_check(x) : 0u;
-        if (status == 0u) {
-            pendulum_drive_real r[PENDULUM_DRIVE_N + 1], xs[PENDULUM_DRIVE_N + 1];
-            pendulum_drive_reference_jet(c, r);
-            pendulum_drive_generators(r, xs);
-            rc = pendulum_drive_law(&c->act, x, xs, u, &status);
-        } else {
-            *u = c->act.u_safe;
-            rc = PENDULUM_DRIVE_EINPUT;
-        }
-        c->status = status;
-        c->tick += 1u;
-        pendulum_drive_advance(c);
+    if (c->seq != c->seen || c->valid != PENDULUM_DRIVE_READY) {
+        return pendulum_drive_step_adopt(c, x, u);
     }
-    return rc;
+    c->status = 0u; /* x is tested by _step_finish */
+    return pendulum_drive_step_finish(c, x, NULL, u); /* which sets *u */
 }
 
 int pendulum_drive_step_ref(pendulum_drive_ctrl *c, const pendulum_drive_real x[PENDULUM_DRIVE_N],
@@ -602,17 +605,8 @@ int pendulum_drive_step_ref(pendulum_drive_ctrl *c, const pendulum_drive_real x[
                 status |= PENDULUM_DRIVE_S_R;
             }
         }
-        if (status == 0u) {
-            pendulum_drive_real xs[PENDULUM_DRIVE_N + 1];
-            pendulum_drive_generators(r, xs);
-            rc = pendulum_drive_law(&c->act, x, xs, u, &status);
-        } else {
-            *u = c->act.u_safe;
-            rc = PENDULUM_DRIVE_EINPUT;
-        }
         c->status = status;
-        c->tick += 1u;
-        pendulum_drive_advance(c);
+        rc = pendulum_drive_step_finish(c, x, r, u);
     }
     return rc;
 }

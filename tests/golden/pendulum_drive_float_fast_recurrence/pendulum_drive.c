@@ -582,26 +582,6 @@ static inline void pendulum_drive_advance(pendulum_drive_ctrl *c)
     c->ph[0] += UINT64_C(0x001f4a87d3a487f3) + (low0 >> 32);
 }
 
-/* r[j] = d^j y_r / dt^j at c->tick. */
-static inline void pendulum_drive_reference_jet(const pendulum_drive_ctrl *c, pendulum_drive_real r[PENDULUM_DRIVE_N + 1])
-{
-    const uint32_t h0 = (uint32_t)(c->ph[0] >> 32) + 0x02000000u; /* + half a row: the nearest row */
-    const uint32_t i0 = h0 >> 26; /* the row */
-    const uint32_t w0 = h0 & 0x03ffffffu;
-    const pendulum_drive_real x0 = ((pendulum_drive_real)w0 - 3.3554432e+07f) * 1.4629181e-09f; /* |x| <= pi/64 */
-    const pendulum_drive_real xx0 = x0 * x0;
-    const pendulum_drive_real sx0 = x0 - x0 * xx0 * (0.16666667f - xx0 * 0.008333334f);
-    const pendulum_drive_real cm0 = xx0 * (0.5f - xx0 * 0.041666668f);
-    const pendulum_drive_real ts0 = pendulum_drive_sine_table[i0][0];
-    const pendulum_drive_real tc0 = pendulum_drive_sine_table[i0][1];
-    const pendulum_drive_real sn0 = ts0 + (tc0 * sx0 - ts0 * cm0);
-    const pendulum_drive_real cs0 = tc0 - (ts0 * sx0 + tc0 * cm0);
-    const pendulum_drive_real t0 = 0.2f*sn0 + 0.3f;
-    r[0] = t0;
-    r[1] = 0.6f*cs0;
-    r[2] = -1.8f*sn0;
-    r[3] = -5.4f*cs0;
-}
 
 /* Steady-state generators: xs[0..n-1] = x*_1..x*_n, xs[n] = u*. */
 static inline void pendulum_drive_generators(const pendulum_drive_real r[PENDULUM_DRIVE_N + 1], pendulum_drive_real xs[PENDULUM_DRIVE_N + 1])
@@ -620,15 +600,32 @@ static inline void pendulum_drive_generators(const pendulum_drive_real r[PENDULU
     xs[3] = t7;
 }
 
-/* Nonzero iff some x[i] is not finite, in one test for all of them: exp_mask & ~bits is 0
- * exactly for inf and NaN, so subtracting 1 sets the sign bit for those only. */
-static inline int pendulum_drive_check_all(const pendulum_drive_real x[PENDULUM_DRIVE_N])
+/* x*: xs[0..n-1] = x*_1..x*_n, xs[n] = u* at c->tick from the instance's reference. */
+static inline void pendulum_drive_reference_xstar(const pendulum_drive_ctrl *c, pendulum_drive_real xs[PENDULUM_DRIVE_N + 1])
 {
-    uint32_t b0, b1, b2;
-    (void)memcpy(&b0, &x[0], sizeof b0);
-    (void)memcpy(&b1, &x[1], sizeof b1);
-    (void)memcpy(&b2, &x[2], sizeof b2);
-    return ((((0x7f800000u & ~b0) - 1u) | ((0x7f800000u & ~b1) - 1u) | ((0x7f800000u & ~b2) - 1u)) & 0x80000000u) != 0u;
+    const uint32_t h0 = (uint32_t)(c->ph[0] >> 32) + 0x02000000u; /* + half a row: the nearest row */
+    const uint32_t i0 = h0 >> 26; /* the row */
+    const uint32_t w0 = h0 & 0x03ffffffu;
+    const pendulum_drive_real x0 = ((pendulum_drive_real)w0 - 3.3554432e+07f) * 1.4629181e-09f; /* |x| <= pi/64 */
+    const pendulum_drive_real xx0 = x0 * x0;
+    const pendulum_drive_real sx0 = x0 - x0 * xx0 * (0.16666667f - xx0 * 0.008333334f);
+    const pendulum_drive_real cm0 = xx0 * (0.5f - xx0 * 0.041666668f);
+    const pendulum_drive_real ts0 = pendulum_drive_sine_table[i0][0];
+    const pendulum_drive_real tc0 = pendulum_drive_sine_table[i0][1];
+    const pendulum_drive_real sn0 = ts0 + (tc0 * sx0 - ts0 * cm0);
+    const pendulum_drive_real cs0 = tc0 - (ts0 * sx0 + tc0 * cm0);
+    const pendulum_drive_real t0 = 0.2f*sn0 + 0.3f;
+    const pendulum_drive_real t1 = 0.6f*cs0;
+    const pendulum_drive_real t2 = sinf(t0);
+    const pendulum_drive_real t3 = 19.62f*t2 + 0.12f*cs0 - 0.36f*sn0;
+    const pendulum_drive_real t4 = cosf(t0);
+    const pendulum_drive_real t5 = t4*cs0;
+    const pendulum_drive_real t6 = 1.0f*t3;
+    const pendulum_drive_real t7 = 0.11772f*t5 + t6 + 0.0192f*cs0 - 0.0036f*sn0;
+    xs[0] = t0;
+    xs[1] = t1;
+    xs[2] = t3;
+    xs[3] = t7;
 }
 
 /* Status bits of the non-finite entries of x: bit i for x[i]. */
@@ -645,35 +642,67 @@ static inline uint32_t pendulum_drive_check(const pendulum_drive_real x[PENDULUM
     return status;
 }
 
-/* u from finite x and xs with the set d: saturated into [u_min, u_max]; a result that
- * overflowed saturates toward its sign when that limit is finite, else EINPUT. */
-static inline int pendulum_drive_law(const pendulum_drive_derived *d, const pendulum_drive_real x[PENDULUM_DRIVE_N],
-               const pendulum_drive_real xs[PENDULUM_DRIVE_N + 1], pendulum_drive_real *u, uint32_t *status)
+/* The rest of every step once its inputs are checked (c->status: their bits, 0 when usable;
+ * x itself is tested here): u from x and x* (from r, or from the instance's own reference
+ * when r is NULL) with the set in use, or u_safe; the status; the tick one on. One function
+ * for every step, the law written out in it, so that x* and the status stay in registers;
+ * four arguments, so that a step can end in a jump to it.
+ * u is saturated into [u_min, u_max]; a result that overflowed from finite x saturates toward
+ * its sign when that limit is finite, else EINPUT. x is tested only when the result is not
+ * finite: each x[i] enters the result through k_i sig(scale_i (x[i] - xs[i]))^p_i with
+ * scale_i nonzero and p_i > 0 (_derive), so a non-finite x[i] always gives a non-finite
+ * result (inf or NaN, never cancelled to a finite value); then the status is x's bits alone,
+ * u is u_safe and the result EINPUT, as if x had been tested first, and a step with finite
+ * x pays no test. */
+static int pendulum_drive_step_finish(pendulum_drive_ctrl *c, const pendulum_drive_real x[PENDULUM_DRIVE_N],
+                      const pendulum_drive_real *r, pendulum_drive_real *u)
 {
-    pendulum_drive_real v = 0.0f;
-    pendulum_drive_real out;
-    int kind, rc = PENDULUM_DRIVE_OK;
-    int i;
-    for (i = 0; i < PENDULUM_DRIVE_N; ++i) {
-        v -= d->k[i] * pendulum_drive_fast_spow_prepared(d->scale[i] * (x[i] - xs[i]), d->expo[i], d->expo_hi[i], d->expo_lo[i], d->expo_lim[i]);
-    }
-    out = d->gain * v + xs[PENDULUM_DRIVE_N];
-    kind = pendulum_drive_kind(out);
-    if (kind != 0) {
-        *status |= PENDULUM_DRIVE_S_OVERFLOW;
-    }
-    if (kind == 2 || (kind == 1 && !pendulum_drive_finite(d->u_max)) || (kind == -1 && !pendulum_drive_finite(d->u_min))) {
+    const pendulum_drive_derived *d = &c->act;
+    uint32_t status = c->status;
+    int rc = PENDULUM_DRIVE_OK;
+    if (status == 0u) {
+        pendulum_drive_real xs[PENDULUM_DRIVE_N + 1];
+        pendulum_drive_real v = 0.0f;
+        pendulum_drive_real out;
+        int kind;
+        int i;
+        if (r != NULL) {
+            pendulum_drive_generators(r, xs);
+        } else {
+            pendulum_drive_reference_xstar(c, xs);
+        }
+        for (i = 0; i < PENDULUM_DRIVE_N; ++i) {
+            v -= d->k[i] * pendulum_drive_fast_spow_prepared(d->scale[i] * (x[i] - xs[i]), d->expo[i], d->expo_hi[i], d->expo_lo[i], d->expo_lim[i]);
+        }
+        out = d->gain * v + xs[PENDULUM_DRIVE_N];
+        kind = pendulum_drive_kind(out);
+        if (kind != 0) {
+            status = pendulum_drive_check(x);
+            if (status != 0u) {
+                kind = 2; /* a non-finite x: u_safe */
+            } else {
+                status = PENDULUM_DRIVE_S_OVERFLOW;
+            }
+        }
+        if (kind == 2 || (kind == 1 && !pendulum_drive_finite(d->u_max)) || (kind == -1 && !pendulum_drive_finite(d->u_min))) {
+            *u = d->u_safe;
+            rc = PENDULUM_DRIVE_EINPUT;
+        } else if (kind == -1 || (kind == 0 && out < d->u_min)) {
+            *u = d->u_min;
+            status |= PENDULUM_DRIVE_S_SAT_LOW;
+        } else if (kind == 1 || (kind == 0 && out > d->u_max)) {
+            *u = d->u_max;
+            status |= PENDULUM_DRIVE_S_SAT_HIGH;
+        } else {
+            *u = out;
+        }
+    } else {
         *u = d->u_safe;
         rc = PENDULUM_DRIVE_EINPUT;
-    } else if (kind == -1 || (kind == 0 && out < d->u_min)) {
-        *u = d->u_min;
-        *status |= PENDULUM_DRIVE_S_SAT_LOW;
-    } else if (kind == 1 || (kind == 0 && out > d->u_max)) {
-        *u = d->u_max;
-        *status |= PENDULUM_DRIVE_S_SAT_HIGH;
-    } else {
-        *u = out;
     }
+    c->status = status;
+    c->tick += 1u;
+    pendulum_drive_advance(c);
     return rc;
 }
 
@@ -757,19 +786,8 @@ int pendulum_drive_step_meas(pendulum_drive_ctrl *c, const pendulum_drive_real y
     int rc = PENDULUM_DRIVE_EPARAM;
     *u = 0.0f;
     if (pendulum_drive_ready(c) != 0) {
-        uint32_t status = pendulum_drive_estimator_take(c, y);
-        if (status == 0u) {
-            pendulum_drive_real r[PENDULUM_DRIVE_N + 1], xs[PENDULUM_DRIVE_N + 1];
-            pendulum_drive_reference_jet(c, r);
-            pendulum_drive_generators(r, xs);
-            rc = pendulum_drive_law(&c->act, c->est.xhat, xs, u, &status);
-        } else {
-            *u = c->act.u_safe;
-            rc = PENDULUM_DRIVE_EINPUT;
-        }
-        c->status = status;
-        c->tick += 1u;
-        pendulum_drive_advance(c);
+        c->status = pendulum_drive_estimator_take(c, y);
+        rc = pendulum_drive_step_finish(c, c->est.xhat, NULL, u);
     }
     return rc;
 }
@@ -787,17 +805,8 @@ int pendulum_drive_step_meas_ref(pendulum_drive_ctrl *c, const pendulum_drive_re
                 status |= PENDULUM_DRIVE_S_R;
             }
         }
-        if (status == 0u) {
-            pendulum_drive_real xs[PENDULUM_DRIVE_N + 1];
-            pendulum_drive_generators(r, xs);
-            rc = pendulum_drive_law(&c->act, c->est.xhat, xs, u, &status);
-        } else {
-            *u = c->act.u_safe;
-            rc = PENDULUM_DRIVE_EINPUT;
-        }
         c->status = status;
-        c->tick += 1u;
-        pendulum_drive_advance(c);
+        rc = pendulum_drive_step_finish(c, c->est.xhat, r, u);
     }
     return rc;
 }
@@ -895,31 +904,28 @@ uint64_t pendulum_drive_tick(const pendulum_drive_ctrl *c)
 
 void pendulum_drive_reference(const pendulum_drive_ctrl *c, pendulum_drive_real xstar[PENDULUM_DRIVE_N + 1])
 {
-    pendulum_drive_real r[PENDULUM_DRIVE_N + 1];
-    pendulum_drive_reference_jet(c, r);
-    pendulum_drive_generators(r, xstar);
+    pendulum_drive_reference_xstar(c, xstar);
+}
+
+/* _step when a pending set may be adopted, or none is in use: out of line, so that the
+ * usual step needs no stack frame before its jump to _step_finish. */
+static int pendulum_drive_step_adopt(pendulum_drive_ctrl *c, const pendulum_drive_real x[PENDULUM_DRIVE_N], pendulum_drive_real *u)
+{
+    if (pendulum_drive_ready(c) == 0) {
+        *u = 0.0f;
+        return PENDULUM_DRIVE_EPARAM;
+    }
+    c->status = 0u; /* x is tested by _step_finish */
+    return pendulum_drive_step_finish(c, x, NULL, u);
 }
 
 int pendulum_drive_step(pendulum_drive_ctrl *c, const pendulum_drive_real x[PENDULUM_DRIVE_N], pendulum_drive_real *u)
 {
-    int rc = PENDULUM_DRIVE_EPARAM;
-    *u = 0.0f;
-    if (pendulum_drive_ready(c) != 0) {
-        uint32_t status = (pendulum_drive_check_all(x) != 0) ? pendulum_drive_check(x) : 0u;
-        if (status == 0u) {
-            pendulum_drive_real r[PENDULUM_DRIVE_N + 1], xs[PENDULUM_DRIVE_N + 1];
-            pendulum_drive_reference_jet(c, r);
-            pendulum_drive_generators(r, xs);
-            rc = pendulum_drive_law(&c->act, x, xs, u, &status);
-        } else {
-            *u = c->act.u_safe;
-            rc = PENDULUM_DRIVE_EINPUT;
-        }
-        c->status = status;
-        c->tick += 1u;
-        pendulum_drive_advance(c);
+    if (c->seq != c->seen || c->valid != PENDULUM_DRIVE_READY) {
+        return pendulum_drive_step_adopt(c, x, u);
     }
-    return rc;
+    c->status = 0u; /* x is tested by _step_finish */
+    return pendulum_drive_step_finish(c, x, NULL, u); /* which sets *u */
 }
 
 int pendulum_drive_step_ref(pendulum_drive_ctrl *c, const pendulum_drive_real x[PENDULUM_DRIVE_N],
@@ -935,17 +941,8 @@ int pendulum_drive_step_ref(pendulum_drive_ctrl *c, const pendulum_drive_real x[
                 status |= PENDULUM_DRIVE_S_R;
             }
         }
-        if (status == 0u) {
-            pendulum_drive_real xs[PENDULUM_DRIVE_N + 1];
-            pendulum_drive_generators(r, xs);
-            rc = pendulum_drive_law(&c->act, x, xs, u, &status);
-        } else {
-            *u = c->act.u_safe;
-            rc = PENDULUM_DRIVE_EINPUT;
-        }
         c->status = status;
-        c->tick += 1u;
-        pendulum_drive_advance(c);
+        rc = pendulum_drive_step_finish(c, x, r, u);
     }
     return rc;
 }

@@ -196,15 +196,6 @@ static inline int pure_chain3_ready(pure_chain3_ctrl *c)
 }
 
 
-/* r[j] = d^j y_r / dt^j at c->tick. */
-static inline void pure_chain3_reference_jet(const pure_chain3_ctrl *c, pure_chain3_real r[PURE_CHAIN3_N + 1])
-{
-    (void)c;  /* constant reference */
-    r[0] = 0.0;
-    r[1] = 0.0;
-    r[2] = 0.0;
-    r[3] = 0.0;
-}
 
 /* Steady-state generators: xs[0..n-1] = x*_1..x*_n, xs[n] = u*. */
 static inline void pure_chain3_generators(const pure_chain3_real r[PURE_CHAIN3_N + 1], pure_chain3_real xs[PURE_CHAIN3_N + 1])
@@ -218,15 +209,14 @@ static inline void pure_chain3_generators(const pure_chain3_real r[PURE_CHAIN3_N
     xs[3] = t2;
 }
 
-/* Nonzero iff some x[i] is not finite, in one test for all of them: exp_mask & ~bits is 0
- * exactly for inf and NaN, so subtracting 1 sets the sign bit for those only. */
-static inline int pure_chain3_check_all(const pure_chain3_real x[PURE_CHAIN3_N])
+/* x*: xs[0..n-1] = x*_1..x*_n, xs[n] = u* at c->tick from the instance's reference. */
+static inline void pure_chain3_reference_xstar(const pure_chain3_ctrl *c, pure_chain3_real xs[PURE_CHAIN3_N + 1])
 {
-    uint64_t b0, b1, b2;
-    (void)memcpy(&b0, &x[0], sizeof b0);
-    (void)memcpy(&b1, &x[1], sizeof b1);
-    (void)memcpy(&b2, &x[2], sizeof b2);
-    return ((((UINT64_C(0x7ff0000000000000) & ~b0) - 1u) | ((UINT64_C(0x7ff0000000000000) & ~b1) - 1u) | ((UINT64_C(0x7ff0000000000000) & ~b2) - 1u)) & UINT64_C(0x8000000000000000)) != 0u;
+    (void)c;  /* constant reference */
+    xs[0] = 0.0;
+    xs[1] = 0.0;
+    xs[2] = 0.0;
+    xs[3] = 0.0;
 }
 
 /* Status bits of the non-finite entries of x: bit i for x[i]. */
@@ -243,34 +233,65 @@ static inline uint32_t pure_chain3_check(const pure_chain3_real x[PURE_CHAIN3_N]
     return status;
 }
 
-/* u from finite x and xs with the set d: saturated into [u_min, u_max]; a result that
- * overflowed saturates toward its sign when that limit is finite, else EINPUT. */
-static inline int pure_chain3_law(const pure_chain3_derived *d, const pure_chain3_real x[PURE_CHAIN3_N],
-               const pure_chain3_real xs[PURE_CHAIN3_N + 1], pure_chain3_real *u, uint32_t *status)
+/* The rest of every step once its inputs are checked (c->status: their bits, 0 when usable;
+ * x itself is tested here): u from x and x* (from r, or from the instance's own reference
+ * when r is NULL) with the set in use, or u_safe; the status; the tick one on. One function
+ * for every step, the law written out in it, so that x* and the status stay in registers;
+ * four arguments, so that a step can end in a jump to it.
+ * u is saturated into [u_min, u_max]; a result that overflowed from finite x saturates toward
+ * its sign when that limit is finite, else EINPUT. x is tested only when the result is not
+ * finite: each x[i] enters the result through k_i sig(scale_i (x[i] - xs[i]))^p_i with
+ * scale_i nonzero and p_i > 0 (_derive), so a non-finite x[i] always gives a non-finite
+ * result (inf or NaN, never cancelled to a finite value); then the status is x's bits alone,
+ * u is u_safe and the result EINPUT, as if x had been tested first, and a step with finite
+ * x pays no test. */
+static int pure_chain3_step_finish(pure_chain3_ctrl *c, const pure_chain3_real x[PURE_CHAIN3_N],
+                      const pure_chain3_real *r, pure_chain3_real *u)
 {
-    pure_chain3_real v = 0.0;
-    pure_chain3_real out;
-    int kind, rc = PURE_CHAIN3_OK;
-    v -= d->k[0] * pure_chain3_spow(d->scale[0] * (x[0] - xs[0]), d->expo[0]);
-    v -= d->k[1] * pure_chain3_spow(d->scale[1] * (x[1] - xs[1]), d->expo[1]);
-    v -= d->k[2] * pure_chain3_spow(d->scale[2] * (x[2] - xs[2]), d->expo[2]);
-    out = d->gain * v + xs[PURE_CHAIN3_N];
-    kind = pure_chain3_kind(out);
-    if (kind != 0) {
-        *status |= PURE_CHAIN3_S_OVERFLOW;
-    }
-    if (kind == 2 || (kind == 1 && !pure_chain3_finite(d->u_max)) || (kind == -1 && !pure_chain3_finite(d->u_min))) {
+    const pure_chain3_derived *d = &c->act;
+    uint32_t status = c->status;
+    int rc = PURE_CHAIN3_OK;
+    if (status == 0u) {
+        pure_chain3_real xs[PURE_CHAIN3_N + 1];
+        pure_chain3_real v = 0.0;
+        pure_chain3_real out;
+        int kind;
+        if (r != NULL) {
+            pure_chain3_generators(r, xs);
+        } else {
+            pure_chain3_reference_xstar(c, xs);
+        }
+        v -= d->k[0] * pure_chain3_spow(d->scale[0] * (x[0] - xs[0]), d->expo[0]);
+        v -= d->k[1] * pure_chain3_spow(d->scale[1] * (x[1] - xs[1]), d->expo[1]);
+        v -= d->k[2] * pure_chain3_spow(d->scale[2] * (x[2] - xs[2]), d->expo[2]);
+        out = d->gain * v + xs[PURE_CHAIN3_N];
+        kind = pure_chain3_kind(out);
+        if (kind != 0) {
+            status = pure_chain3_check(x);
+            if (status != 0u) {
+                kind = 2; /* a non-finite x: u_safe */
+            } else {
+                status = PURE_CHAIN3_S_OVERFLOW;
+            }
+        }
+        if (kind == 2 || (kind == 1 && !pure_chain3_finite(d->u_max)) || (kind == -1 && !pure_chain3_finite(d->u_min))) {
+            *u = d->u_safe;
+            rc = PURE_CHAIN3_EINPUT;
+        } else if (kind == -1 || (kind == 0 && out < d->u_min)) {
+            *u = d->u_min;
+            status |= PURE_CHAIN3_S_SAT_LOW;
+        } else if (kind == 1 || (kind == 0 && out > d->u_max)) {
+            *u = d->u_max;
+            status |= PURE_CHAIN3_S_SAT_HIGH;
+        } else {
+            *u = out;
+        }
+    } else {
         *u = d->u_safe;
         rc = PURE_CHAIN3_EINPUT;
-    } else if (kind == -1 || (kind == 0 && out < d->u_min)) {
-        *u = d->u_min;
-        *status |= PURE_CHAIN3_S_SAT_LOW;
-    } else if (kind == 1 || (kind == 0 && out > d->u_max)) {
-        *u = d->u_max;
-        *status |= PURE_CHAIN3_S_SAT_HIGH;
-    } else {
-        *u = out;
     }
+    c->status = status;
+    c->tick += 1u;
     return rc;
 }
 
@@ -342,30 +363,28 @@ uint64_t pure_chain3_tick(const pure_chain3_ctrl *c)
 
 void pure_chain3_reference(const pure_chain3_ctrl *c, pure_chain3_real xstar[PURE_CHAIN3_N + 1])
 {
-    pure_chain3_real r[PURE_CHAIN3_N + 1];
-    pure_chain3_reference_jet(c, r);
-    pure_chain3_generators(r, xstar);
+    pure_chain3_reference_xstar(c, xstar);
+}
+
+/* _step when a pending set may be adopted, or none is in use: out of line, so that the
+ * usual step needs no stack frame before its jump to _step_finish. */
+static int pure_chain3_step_adopt(pure_chain3_ctrl *c, const pure_chain3_real x[PURE_CHAIN3_N], pure_chain3_real *u)
+{
+    if (pure_chain3_ready(c) == 0) {
+        *u = 0.0;
+        return PURE_CHAIN3_EPARAM;
+    }
+    c->status = 0u; /* x is tested by _step_finish */
+    return pure_chain3_step_finish(c, x, NULL, u);
 }
 
 int pure_chain3_step(pure_chain3_ctrl *c, const pure_chain3_real x[PURE_CHAIN3_N], pure_chain3_real *u)
 {
-    int rc = PURE_CHAIN3_EPARAM;
-    *u = 0.0;
-    if (pure_chain3_ready(c) != 0) {
-        uint32_t status = (pure_chain3_check_all(x) != 0) ? pure_chain3_check(x) : 0u;
-        if (status == 0u) {
-            pure_chain3_real r[PURE_CHAIN3_N + 1], xs[PURE_CHAIN3_N + 1];
-            pure_chain3_reference_jet(c, r);
-            pure_chain3_generators(r, xs);
-            rc = pure_chain3_law(&c->act, x, xs, u, &status);
-        } else {
-            *u = c->act.u_safe;
-            rc = PURE_CHAIN3_EINPUT;
-        }
-        c->status = status;
-        c->tick += 1u;
+    if (c->seq != c->seen || c->valid != PURE_CHAIN3_READY) {
+        return pure_chain3_step_adopt(c, x, u);
     }
-    return rc;
+    c->status = 0u; /* x is tested by _step_finish */
+    return pure_chain3_step_finish(c, x, NULL, u); /* which sets *u */
 }
 
 int pure_chain3_step_ref(pure_chain3_ctrl *c, const pure_chain3_real x[PURE_CHAIN3_N],
@@ -381,16 +400,8 @@ int pure_chain3_step_ref(pure_chain3_ctrl *c, const pure_chain3_real x[PURE_CHAI
                 status |= PURE_CHAIN3_S_R;
             }
         }
-        if (status == 0u) {
-            pure_chain3_real xs[PURE_CHAIN3_N + 1];
-            pure_chain3_generators(r, xs);
-            rc = pure_chain3_law(&c->act, x, xs, u, &status);
-        } else {
-            *u = c->act.u_safe;
-            rc = PURE_CHAIN3_EINPUT;
-        }
         c->status = status;
-        c->tick += 1u;
+        rc = pure_chain3_step_finish(c, x, r, u);
     }
     return rc;
 }

@@ -237,16 +237,12 @@ static inline void sea_generators(const sea_real r[SEA_N + 1], sea_real xs[SEA_N
     xs[4] = t6;
 }
 
-/* Nonzero iff some x[i] is not finite, in one test for all of them: exp_mask & ~bits is 0
- * exactly for inf and NaN, so subtracting 1 sets the sign bit for those only. */
-static inline int sea_check_all(const sea_real x[SEA_N])
+/* x*: xs[0..n-1] = x*_1..x*_n, xs[n] = u* at c->tick from the instance's reference. */
+static inline void sea_reference_xstar(const sea_ctrl *c, sea_real xs[SEA_N + 1])
 {
-    uint32_t b0, b1, b2, b3;
-    (void)memcpy(&b0, &x[0], sizeof b0);
-    (void)memcpy(&b1, &x[1], sizeof b1);
-    (void)memcpy(&b2, &x[2], sizeof b2);
-    (void)memcpy(&b3, &x[3], sizeof b3);
-    return ((((0x7f800000u & ~b0) - 1u) | ((0x7f800000u & ~b1) - 1u) | ((0x7f800000u & ~b2) - 1u) | ((0x7f800000u & ~b3) - 1u)) & 0x80000000u) != 0u;
+    sea_real r[SEA_N + 1];
+    sea_reference_jet(c, r);
+    sea_generators(r, xs);
 }
 
 /* Status bits of the non-finite entries of x: bit i for x[i]. */
@@ -263,35 +259,66 @@ static inline uint32_t sea_check(const sea_real x[SEA_N])
     return status;
 }
 
-/* u from finite x and xs with the set d: saturated into [u_min, u_max]; a result that
- * overflowed saturates toward its sign when that limit is finite, else EINPUT. */
-static inline int sea_law(const sea_derived *d, const sea_real x[SEA_N],
-               const sea_real xs[SEA_N + 1], sea_real *u, uint32_t *status)
+/* The rest of every step once its inputs are checked (c->status: their bits, 0 when usable;
+ * x itself is tested here): u from x and x* (from r, or from the instance's own reference
+ * when r is NULL) with the set in use, or u_safe; the status; the tick one on. One function
+ * for every step, the law written out in it, so that x* and the status stay in registers;
+ * four arguments, so that a step can end in a jump to it.
+ * u is saturated into [u_min, u_max]; a result that overflowed from finite x saturates toward
+ * its sign when that limit is finite, else EINPUT. x is tested only when the result is not
+ * finite: each x[i] enters the result through k_i sig(scale_i (x[i] - xs[i]))^p_i with
+ * scale_i nonzero and p_i > 0 (_derive), so a non-finite x[i] always gives a non-finite
+ * result (inf or NaN, never cancelled to a finite value); then the status is x's bits alone,
+ * u is u_safe and the result EINPUT, as if x had been tested first, and a step with finite
+ * x pays no test. */
+static int sea_step_finish(sea_ctrl *c, const sea_real x[SEA_N],
+                      const sea_real *r, sea_real *u)
 {
-    sea_real v = 0.0f;
-    sea_real out;
-    int kind, rc = SEA_OK;
-    v -= d->k[0] * sea_spow(d->scale[0] * (x[0] - xs[0]), d->expo[0]);
-    v -= d->k[1] * sea_spow(d->scale[1] * (x[1] - xs[1]), d->expo[1]);
-    v -= d->k[2] * sea_spow(d->scale[2] * (x[2] - xs[2]), d->expo[2]);
-    v -= d->k[3] * sea_spow(d->scale[3] * (x[3] - xs[3]), d->expo[3]);
-    out = d->gain * v + xs[SEA_N];
-    kind = sea_kind(out);
-    if (kind != 0) {
-        *status |= SEA_S_OVERFLOW;
-    }
-    if (kind == 2 || (kind == 1 && !sea_finite(d->u_max)) || (kind == -1 && !sea_finite(d->u_min))) {
+    const sea_derived *d = &c->act;
+    uint32_t status = c->status;
+    int rc = SEA_OK;
+    if (status == 0u) {
+        sea_real xs[SEA_N + 1];
+        sea_real v = 0.0f;
+        sea_real out;
+        int kind;
+        if (r != NULL) {
+            sea_generators(r, xs);
+        } else {
+            sea_reference_xstar(c, xs);
+        }
+        v -= d->k[0] * sea_spow(d->scale[0] * (x[0] - xs[0]), d->expo[0]);
+        v -= d->k[1] * sea_spow(d->scale[1] * (x[1] - xs[1]), d->expo[1]);
+        v -= d->k[2] * sea_spow(d->scale[2] * (x[2] - xs[2]), d->expo[2]);
+        v -= d->k[3] * sea_spow(d->scale[3] * (x[3] - xs[3]), d->expo[3]);
+        out = d->gain * v + xs[SEA_N];
+        kind = sea_kind(out);
+        if (kind != 0) {
+            status = sea_check(x);
+            if (status != 0u) {
+                kind = 2; /* a non-finite x: u_safe */
+            } else {
+                status = SEA_S_OVERFLOW;
+            }
+        }
+        if (kind == 2 || (kind == 1 && !sea_finite(d->u_max)) || (kind == -1 && !sea_finite(d->u_min))) {
+            *u = d->u_safe;
+            rc = SEA_EINPUT;
+        } else if (kind == -1 || (kind == 0 && out < d->u_min)) {
+            *u = d->u_min;
+            status |= SEA_S_SAT_LOW;
+        } else if (kind == 1 || (kind == 0 && out > d->u_max)) {
+            *u = d->u_max;
+            status |= SEA_S_SAT_HIGH;
+        } else {
+            *u = out;
+        }
+    } else {
         *u = d->u_safe;
         rc = SEA_EINPUT;
-    } else if (kind == -1 || (kind == 0 && out < d->u_min)) {
-        *u = d->u_min;
-        *status |= SEA_S_SAT_LOW;
-    } else if (kind == 1 || (kind == 0 && out > d->u_max)) {
-        *u = d->u_max;
-        *status |= SEA_S_SAT_HIGH;
-    } else {
-        *u = out;
     }
+    c->status = status;
+    c->tick += 1u;
     return rc;
 }
 
@@ -376,18 +403,8 @@ int sea_step_meas(sea_ctrl *c, const sea_real y[SEA_M], sea_real *u)
     int rc = SEA_EPARAM;
     *u = 0.0f;
     if (sea_ready(c) != 0) {
-        uint32_t status = sea_estimator_take(c, y);
-        if (status == 0u) {
-            sea_real r[SEA_N + 1], xs[SEA_N + 1];
-            sea_reference_jet(c, r);
-            sea_generators(r, xs);
-            rc = sea_law(&c->act, c->est.xhat, xs, u, &status);
-        } else {
-            *u = c->act.u_safe;
-            rc = SEA_EINPUT;
-        }
-        c->status = status;
-        c->tick += 1u;
+        c->status = sea_estimator_take(c, y);
+        rc = sea_step_finish(c, c->est.xhat, NULL, u);
     }
     return rc;
 }
@@ -410,16 +427,8 @@ int sea_step_meas_ref(sea_ctrl *c, const sea_real y[SEA_M],
                 c->r[i] = r[i];
             }
         }
-        if (status == 0u) {
-            sea_real xs[SEA_N + 1];
-            sea_generators(r, xs);
-            rc = sea_law(&c->act, c->est.xhat, xs, u, &status);
-        } else {
-            *u = c->act.u_safe;
-            rc = SEA_EINPUT;
-        }
         c->status = status;
-        c->tick += 1u;
+        rc = sea_step_finish(c, c->est.xhat, r, u);
     }
     return rc;
 }
@@ -521,30 +530,28 @@ uint64_t sea_tick(const sea_ctrl *c)
 
 void sea_reference(const sea_ctrl *c, sea_real xstar[SEA_N + 1])
 {
-    sea_real r[SEA_N + 1];
-    sea_reference_jet(c, r);
-    sea_generators(r, xstar);
+    sea_reference_xstar(c, xstar);
+}
+
+/* _step when a pending set may be adopted, or none is in use: out of line, so that the
+ * usual step needs no stack frame before its jump to _step_finish. */
+static int sea_step_adopt(sea_ctrl *c, const sea_real x[SEA_N], sea_real *u)
+{
+    if (sea_ready(c) == 0) {
+        *u = 0.0f;
+        return SEA_EPARAM;
+    }
+    c->status = 0u; /* x is tested by _step_finish */
+    return sea_step_finish(c, x, NULL, u);
 }
 
 int sea_step(sea_ctrl *c, const sea_real x[SEA_N], sea_real *u)
 {
-    int rc = SEA_EPARAM;
-    *u = 0.0f;
-    if (sea_ready(c) != 0) {
-        uint32_t status = (sea_check_all(x) != 0) ? sea_check(x) : 0u;
-        if (status == 0u) {
-            sea_real r[SEA_N + 1], xs[SEA_N + 1];
-            sea_reference_jet(c, r);
-            sea_generators(r, xs);
-            rc = sea_law(&c->act, x, xs, u, &status);
-        } else {
-            *u = c->act.u_safe;
-            rc = SEA_EINPUT;
-        }
-        c->status = status;
-        c->tick += 1u;
+    if (c->seq != c->seen || c->valid != SEA_READY) {
+        return sea_step_adopt(c, x, u);
     }
-    return rc;
+    c->status = 0u; /* x is tested by _step_finish */
+    return sea_step_finish(c, x, NULL, u); /* which sets *u */
 }
 
 int sea_step_ref(sea_ctrl *c, const sea_real x[SEA_N],
@@ -565,16 +572,8 @@ int sea_step_ref(sea_ctrl *c, const sea_real x[SEA_N],
                 c->r[i] = r[i];
             }
         }
-        if (status == 0u) {
-            sea_real xs[SEA_N + 1];
-            sea_generators(r, xs);
-            rc = sea_law(&c->act, x, xs, u, &status);
-        } else {
-            *u = c->act.u_safe;
-            rc = SEA_EINPUT;
-        }
         c->status = status;
-        c->tick += 1u;
+        rc = sea_step_finish(c, x, r, u);
     }
     return rc;
 }

@@ -517,29 +517,6 @@ static inline void sea_advance(sea_ctrl *c)
     c->ph[0] += UINT64_C(0x003426e260bce296) + (low0 >> 32);
 }
 
-/* r[j] = d^j y_r / dt^j at c->tick. */
-static inline void sea_reference_jet(const sea_ctrl *c, sea_real r[SEA_N + 1])
-{
-    const uint32_t h0 = (uint32_t)(c->ph[0] >> 32) + 0x20000000u; /* + 1/8 turn */
-    const uint32_t q0 = h0 >> 30; /* nearest quarter turn */
-    const uint32_t w0 = h0 & 0x3fffffffu; /* 1/8 turn + the angle from it */
-    const uint32_t n0 = (w0 >> 29) ^ 1u; /* 1: the angle is negative */
-    const uint32_t m0 = (n0 != 0u) ? (0x20000000u - w0) : (w0 - 0x20000000u);
-    const sea_real x0 = (sea_real)m0 * 1.4629181e-09f; /* |angle| in [0, pi/4] */
-    const sea_real sa0 = sinf(x0);
-    const sea_real ca0 = cosf(x0);
-    const sea_real sv0 = ((q0 & 1u) != 0u) ? ca0 : sa0;
-    const sea_real cv0 = ((q0 & 1u) != 0u) ? sa0 : ca0;
-    const uint32_t ns0 = ((q0 >> 1) ^ (n0 & ~q0)) & 1u;
-    const uint32_t nc0 = (((q0 + 1u) >> 1) ^ (n0 & q0)) & 1u;
-    const sea_real sn0 = (ns0 != 0u) ? -sv0 : sv0;
-    const sea_real cs0 = (nc0 != 0u) ? -cv0 : cv0;
-    r[0] = 0.5f*sn0;
-    r[1] = 2.5f*cs0;
-    r[2] = -12.5f*sn0;
-    r[3] = -62.5f*cs0;
-    r[4] = 312.5f*sn0;
-}
 
 /* Steady-state generators: xs[0..n-1] = x*_1..x*_n, xs[n] = u*. */
 static inline void sea_generators(const sea_real r[SEA_N + 1], sea_real xs[SEA_N + 1])
@@ -558,16 +535,25 @@ static inline void sea_generators(const sea_real r[SEA_N + 1], sea_real xs[SEA_N
     xs[4] = t6;
 }
 
-/* Nonzero iff some x[i] is not finite, in one test for all of them: exp_mask & ~bits is 0
- * exactly for inf and NaN, so subtracting 1 sets the sign bit for those only. */
-static inline int sea_check_all(const sea_real x[SEA_N])
+/* x*: xs[0..n-1] = x*_1..x*_n, xs[n] = u* at c->tick from the instance's reference. */
+static inline void sea_reference_xstar(const sea_ctrl *c, sea_real xs[SEA_N + 1])
 {
-    uint32_t b0, b1, b2, b3;
-    (void)memcpy(&b0, &x[0], sizeof b0);
-    (void)memcpy(&b1, &x[1], sizeof b1);
-    (void)memcpy(&b2, &x[2], sizeof b2);
-    (void)memcpy(&b3, &x[3], sizeof b3);
-    return ((((0x7f800000u & ~b0) - 1u) | ((0x7f800000u & ~b1) - 1u) | ((0x7f800000u & ~b2) - 1u) | ((0x7f800000u & ~b3) - 1u)) & 0x80000000u) != 0u;
+    const uint32_t h0 = (uint32_t)(c->ph[0] >> 32) + 0x20000000u; /* + 1/8 turn */
+    const uint32_t q0 = h0 >> 30; /* nearest quarter turn */
+    const uint32_t w0 = h0 & 0x3fffffffu; /* 1/8 turn + the angle from it */
+    const int32_t a0 = (int32_t)w0 - 0x20000000; /* the angle, in [-2^29, 2^29) */
+    const sea_real x0 = (sea_real)a0 * 1.4629181e-09f; /* angle in [-pi/4, pi/4) */
+    const sea_real sa0 = sinf(x0);
+    const sea_real ca0 = cosf(x0);
+    const sea_real sv0 = ((q0 & 1u) != 0u) ? ca0 : sa0;
+    const sea_real cv0 = ((q0 & 1u) != 0u) ? sa0 : ca0;
+    const sea_real sn0 = ((q0 & 2u) != 0u) ? -sv0 : sv0;
+    const sea_real cs0 = (((q0 + 1u) & 2u) != 0u) ? -cv0 : cv0;
+    xs[0] = 0.5f*sn0;
+    xs[1] = 2.5f*cs0;
+    xs[2] = 0.017857144f*cs0 + 0.49964285f*sn0;
+    xs[3] = 2.4982142f*cs0 - 0.08928572f*sn0;
+    xs[4] = 0.004997232f*cs0 - 0.00016676607f*sn0;
 }
 
 /* Status bits of the non-finite entries of x: bit i for x[i]. */
@@ -584,35 +570,67 @@ static inline uint32_t sea_check(const sea_real x[SEA_N])
     return status;
 }
 
-/* u from finite x and xs with the set d: saturated into [u_min, u_max]; a result that
- * overflowed saturates toward its sign when that limit is finite, else EINPUT. */
-static inline int sea_law(const sea_derived *d, const sea_real x[SEA_N],
-               const sea_real xs[SEA_N + 1], sea_real *u, uint32_t *status)
+/* The rest of every step once its inputs are checked (c->status: their bits, 0 when usable;
+ * x itself is tested here): u from x and x* (from r, or from the instance's own reference
+ * when r is NULL) with the set in use, or u_safe; the status; the tick one on. One function
+ * for every step, the law written out in it, so that x* and the status stay in registers;
+ * four arguments, so that a step can end in a jump to it.
+ * u is saturated into [u_min, u_max]; a result that overflowed from finite x saturates toward
+ * its sign when that limit is finite, else EINPUT. x is tested only when the result is not
+ * finite: each x[i] enters the result through k_i sig(scale_i (x[i] - xs[i]))^p_i with
+ * scale_i nonzero and p_i > 0 (_derive), so a non-finite x[i] always gives a non-finite
+ * result (inf or NaN, never cancelled to a finite value); then the status is x's bits alone,
+ * u is u_safe and the result EINPUT, as if x had been tested first, and a step with finite
+ * x pays no test. */
+static int sea_step_finish(sea_ctrl *c, const sea_real x[SEA_N],
+                      const sea_real *r, sea_real *u)
 {
-    sea_real v = 0.0f;
-    sea_real out;
-    int kind, rc = SEA_OK;
-    int i;
-    for (i = 0; i < SEA_N; ++i) {
-        v -= d->k[i] * sea_fast_spow_prepared(d->scale[i] * (x[i] - xs[i]), d->expo[i], d->expo_hi[i], d->expo_lo[i], d->expo_lim[i]);
-    }
-    out = d->gain * v + xs[SEA_N];
-    kind = sea_kind(out);
-    if (kind != 0) {
-        *status |= SEA_S_OVERFLOW;
-    }
-    if (kind == 2 || (kind == 1 && !sea_finite(d->u_max)) || (kind == -1 && !sea_finite(d->u_min))) {
+    const sea_derived *d = &c->act;
+    uint32_t status = c->status;
+    int rc = SEA_OK;
+    if (status == 0u) {
+        sea_real xs[SEA_N + 1];
+        sea_real v = 0.0f;
+        sea_real out;
+        int kind;
+        int i;
+        if (r != NULL) {
+            sea_generators(r, xs);
+        } else {
+            sea_reference_xstar(c, xs);
+        }
+        for (i = 0; i < SEA_N; ++i) {
+            v -= d->k[i] * sea_fast_spow_prepared(d->scale[i] * (x[i] - xs[i]), d->expo[i], d->expo_hi[i], d->expo_lo[i], d->expo_lim[i]);
+        }
+        out = d->gain * v + xs[SEA_N];
+        kind = sea_kind(out);
+        if (kind != 0) {
+            status = sea_check(x);
+            if (status != 0u) {
+                kind = 2; /* a non-finite x: u_safe */
+            } else {
+                status = SEA_S_OVERFLOW;
+            }
+        }
+        if (kind == 2 || (kind == 1 && !sea_finite(d->u_max)) || (kind == -1 && !sea_finite(d->u_min))) {
+            *u = d->u_safe;
+            rc = SEA_EINPUT;
+        } else if (kind == -1 || (kind == 0 && out < d->u_min)) {
+            *u = d->u_min;
+            status |= SEA_S_SAT_LOW;
+        } else if (kind == 1 || (kind == 0 && out > d->u_max)) {
+            *u = d->u_max;
+            status |= SEA_S_SAT_HIGH;
+        } else {
+            *u = out;
+        }
+    } else {
         *u = d->u_safe;
         rc = SEA_EINPUT;
-    } else if (kind == -1 || (kind == 0 && out < d->u_min)) {
-        *u = d->u_min;
-        *status |= SEA_S_SAT_LOW;
-    } else if (kind == 1 || (kind == 0 && out > d->u_max)) {
-        *u = d->u_max;
-        *status |= SEA_S_SAT_HIGH;
-    } else {
-        *u = out;
     }
+    c->status = status;
+    c->tick += 1u;
+    sea_advance(c);
     return rc;
 }
 
@@ -719,19 +737,8 @@ int sea_step_meas(sea_ctrl *c, const sea_real y[SEA_M], sea_real *u)
     int rc = SEA_EPARAM;
     *u = 0.0f;
     if (sea_ready(c) != 0) {
-        uint32_t status = sea_estimator_take(c, y);
-        if (status == 0u) {
-            sea_real r[SEA_N + 1], xs[SEA_N + 1];
-            sea_reference_jet(c, r);
-            sea_generators(r, xs);
-            rc = sea_law(&c->act, c->est.xhat, xs, u, &status);
-        } else {
-            *u = c->act.u_safe;
-            rc = SEA_EINPUT;
-        }
-        c->status = status;
-        c->tick += 1u;
-        sea_advance(c);
+        c->status = sea_estimator_take(c, y);
+        rc = sea_step_finish(c, c->est.xhat, NULL, u);
     }
     return rc;
 }
@@ -749,17 +756,8 @@ int sea_step_meas_ref(sea_ctrl *c, const sea_real y[SEA_M],
                 status |= SEA_S_R;
             }
         }
-        if (status == 0u) {
-            sea_real xs[SEA_N + 1];
-            sea_generators(r, xs);
-            rc = sea_law(&c->act, c->est.xhat, xs, u, &status);
-        } else {
-            *u = c->act.u_safe;
-            rc = SEA_EINPUT;
-        }
         c->status = status;
-        c->tick += 1u;
-        sea_advance(c);
+        rc = sea_step_finish(c, c->est.xhat, r, u);
     }
     return rc;
 }
@@ -857,31 +855,28 @@ uint64_t sea_tick(const sea_ctrl *c)
 
 void sea_reference(const sea_ctrl *c, sea_real xstar[SEA_N + 1])
 {
-    sea_real r[SEA_N + 1];
-    sea_reference_jet(c, r);
-    sea_generators(r, xstar);
+    sea_reference_xstar(c, xstar);
+}
+
+/* _step when a pending set may be adopted, or none is in use: out of line, so that the
+ * usual step needs no stack frame before its jump to _step_finish. */
+static int sea_step_adopt(sea_ctrl *c, const sea_real x[SEA_N], sea_real *u)
+{
+    if (sea_ready(c) == 0) {
+        *u = 0.0f;
+        return SEA_EPARAM;
+    }
+    c->status = 0u; /* x is tested by _step_finish */
+    return sea_step_finish(c, x, NULL, u);
 }
 
 int sea_step(sea_ctrl *c, const sea_real x[SEA_N], sea_real *u)
 {
-    int rc = SEA_EPARAM;
-    *u = 0.0f;
-    if (sea_ready(c) != 0) {
-        uint32_t status = (sea_check_all(x) != 0) ? sea_check(x) : 0u;
-        if (status == 0u) {
-            sea_real r[SEA_N + 1], xs[SEA_N + 1];
-            sea_reference_jet(c, r);
-            sea_generators(r, xs);
-            rc = sea_law(&c->act, x, xs, u, &status);
-        } else {
-            *u = c->act.u_safe;
-            rc = SEA_EINPUT;
-        }
-        c->status = status;
-        c->tick += 1u;
-        sea_advance(c);
+    if (c->seq != c->seen || c->valid != SEA_READY) {
+        return sea_step_adopt(c, x, u);
     }
-    return rc;
+    c->status = 0u; /* x is tested by _step_finish */
+    return sea_step_finish(c, x, NULL, u); /* which sets *u */
 }
 
 int sea_step_ref(sea_ctrl *c, const sea_real x[SEA_N],
@@ -897,17 +892,8 @@ int sea_step_ref(sea_ctrl *c, const sea_real x[SEA_N],
                 status |= SEA_S_R;
             }
         }
-        if (status == 0u) {
-            sea_real xs[SEA_N + 1];
-            sea_generators(r, xs);
-            rc = sea_law(&c->act, x, xs, u, &status);
-        } else {
-            *u = c->act.u_safe;
-            rc = SEA_EINPUT;
-        }
         c->status = status;
-        c->tick += 1u;
-        sea_advance(c);
+        rc = sea_step_finish(c, x, r, u);
     }
     return rc;
 }

@@ -199,16 +199,6 @@ static inline int sea_paper_ready(sea_paper_ctrl *c)
 }
 
 
-/* r[j] = d^j y_r / dt^j at c->tick. */
-static inline void sea_paper_reference_jet(const sea_paper_ctrl *c, sea_paper_real r[SEA_PAPER_N + 1])
-{
-    (void)c;  /* constant reference */
-    r[0] = 0.5;
-    r[1] = 0.0;
-    r[2] = 0.0;
-    r[3] = 0.0;
-    r[4] = 0.0;
-}
 
 /* Steady-state generators: xs[0..n-1] = x*_1..x*_n, xs[n] = u*. */
 static inline void sea_paper_generators(const sea_paper_real r[SEA_PAPER_N + 1], sea_paper_real xs[SEA_PAPER_N + 1])
@@ -227,16 +217,15 @@ static inline void sea_paper_generators(const sea_paper_real r[SEA_PAPER_N + 1],
     xs[4] = t6;
 }
 
-/* Nonzero iff some x[i] is not finite, in one test for all of them: exp_mask & ~bits is 0
- * exactly for inf and NaN, so subtracting 1 sets the sign bit for those only. */
-static inline int sea_paper_check_all(const sea_paper_real x[SEA_PAPER_N])
+/* x*: xs[0..n-1] = x*_1..x*_n, xs[n] = u* at c->tick from the instance's reference. */
+static inline void sea_paper_reference_xstar(const sea_paper_ctrl *c, sea_paper_real xs[SEA_PAPER_N + 1])
 {
-    uint64_t b0, b1, b2, b3;
-    (void)memcpy(&b0, &x[0], sizeof b0);
-    (void)memcpy(&b1, &x[1], sizeof b1);
-    (void)memcpy(&b2, &x[2], sizeof b2);
-    (void)memcpy(&b3, &x[3], sizeof b3);
-    return ((((UINT64_C(0x7ff0000000000000) & ~b0) - 1u) | ((UINT64_C(0x7ff0000000000000) & ~b1) - 1u) | ((UINT64_C(0x7ff0000000000000) & ~b2) - 1u) | ((UINT64_C(0x7ff0000000000000) & ~b3) - 1u)) & UINT64_C(0x8000000000000000)) != 0u;
+    (void)c;  /* constant reference */
+    xs[0] = 0.5;
+    xs[1] = 0.0;
+    xs[2] = 0.49999999999999994;
+    xs[3] = 0.0;
+    xs[4] = 0.0;
 }
 
 /* Status bits of the non-finite entries of x: bit i for x[i]. */
@@ -253,35 +242,66 @@ static inline uint32_t sea_paper_check(const sea_paper_real x[SEA_PAPER_N])
     return status;
 }
 
-/* u from finite x and xs with the set d: saturated into [u_min, u_max]; a result that
- * overflowed saturates toward its sign when that limit is finite, else EINPUT. */
-static inline int sea_paper_law(const sea_paper_derived *d, const sea_paper_real x[SEA_PAPER_N],
-               const sea_paper_real xs[SEA_PAPER_N + 1], sea_paper_real *u, uint32_t *status)
+/* The rest of every step once its inputs are checked (c->status: their bits, 0 when usable;
+ * x itself is tested here): u from x and x* (from r, or from the instance's own reference
+ * when r is NULL) with the set in use, or u_safe; the status; the tick one on. One function
+ * for every step, the law written out in it, so that x* and the status stay in registers;
+ * four arguments, so that a step can end in a jump to it.
+ * u is saturated into [u_min, u_max]; a result that overflowed from finite x saturates toward
+ * its sign when that limit is finite, else EINPUT. x is tested only when the result is not
+ * finite: each x[i] enters the result through k_i sig(scale_i (x[i] - xs[i]))^p_i with
+ * scale_i nonzero and p_i > 0 (_derive), so a non-finite x[i] always gives a non-finite
+ * result (inf or NaN, never cancelled to a finite value); then the status is x's bits alone,
+ * u is u_safe and the result EINPUT, as if x had been tested first, and a step with finite
+ * x pays no test. */
+static int sea_paper_step_finish(sea_paper_ctrl *c, const sea_paper_real x[SEA_PAPER_N],
+                      const sea_paper_real *r, sea_paper_real *u)
 {
-    sea_paper_real v = 0.0;
-    sea_paper_real out;
-    int kind, rc = SEA_PAPER_OK;
-    v -= d->k[0] * sea_paper_spow(d->scale[0] * (x[0] - xs[0]), d->expo[0]);
-    v -= d->k[1] * sea_paper_spow(d->scale[1] * (x[1] - xs[1]), d->expo[1]);
-    v -= d->k[2] * sea_paper_spow(d->scale[2] * (x[2] - xs[2]), d->expo[2]);
-    v -= d->k[3] * sea_paper_spow(d->scale[3] * (x[3] - xs[3]), d->expo[3]);
-    out = d->gain * v + xs[SEA_PAPER_N];
-    kind = sea_paper_kind(out);
-    if (kind != 0) {
-        *status |= SEA_PAPER_S_OVERFLOW;
-    }
-    if (kind == 2 || (kind == 1 && !sea_paper_finite(d->u_max)) || (kind == -1 && !sea_paper_finite(d->u_min))) {
+    const sea_paper_derived *d = &c->act;
+    uint32_t status = c->status;
+    int rc = SEA_PAPER_OK;
+    if (status == 0u) {
+        sea_paper_real xs[SEA_PAPER_N + 1];
+        sea_paper_real v = 0.0;
+        sea_paper_real out;
+        int kind;
+        if (r != NULL) {
+            sea_paper_generators(r, xs);
+        } else {
+            sea_paper_reference_xstar(c, xs);
+        }
+        v -= d->k[0] * sea_paper_spow(d->scale[0] * (x[0] - xs[0]), d->expo[0]);
+        v -= d->k[1] * sea_paper_spow(d->scale[1] * (x[1] - xs[1]), d->expo[1]);
+        v -= d->k[2] * sea_paper_spow(d->scale[2] * (x[2] - xs[2]), d->expo[2]);
+        v -= d->k[3] * sea_paper_spow(d->scale[3] * (x[3] - xs[3]), d->expo[3]);
+        out = d->gain * v + xs[SEA_PAPER_N];
+        kind = sea_paper_kind(out);
+        if (kind != 0) {
+            status = sea_paper_check(x);
+            if (status != 0u) {
+                kind = 2; /* a non-finite x: u_safe */
+            } else {
+                status = SEA_PAPER_S_OVERFLOW;
+            }
+        }
+        if (kind == 2 || (kind == 1 && !sea_paper_finite(d->u_max)) || (kind == -1 && !sea_paper_finite(d->u_min))) {
+            *u = d->u_safe;
+            rc = SEA_PAPER_EINPUT;
+        } else if (kind == -1 || (kind == 0 && out < d->u_min)) {
+            *u = d->u_min;
+            status |= SEA_PAPER_S_SAT_LOW;
+        } else if (kind == 1 || (kind == 0 && out > d->u_max)) {
+            *u = d->u_max;
+            status |= SEA_PAPER_S_SAT_HIGH;
+        } else {
+            *u = out;
+        }
+    } else {
         *u = d->u_safe;
         rc = SEA_PAPER_EINPUT;
-    } else if (kind == -1 || (kind == 0 && out < d->u_min)) {
-        *u = d->u_min;
-        *status |= SEA_PAPER_S_SAT_LOW;
-    } else if (kind == 1 || (kind == 0 && out > d->u_max)) {
-        *u = d->u_max;
-        *status |= SEA_PAPER_S_SAT_HIGH;
-    } else {
-        *u = out;
     }
+    c->status = status;
+    c->tick += 1u;
     return rc;
 }
 
@@ -353,30 +373,28 @@ uint64_t sea_paper_tick(const sea_paper_ctrl *c)
 
 void sea_paper_reference(const sea_paper_ctrl *c, sea_paper_real xstar[SEA_PAPER_N + 1])
 {
-    sea_paper_real r[SEA_PAPER_N + 1];
-    sea_paper_reference_jet(c, r);
-    sea_paper_generators(r, xstar);
+    sea_paper_reference_xstar(c, xstar);
+}
+
+/* _step when a pending set may be adopted, or none is in use: out of line, so that the
+ * usual step needs no stack frame before its jump to _step_finish. */
+static int sea_paper_step_adopt(sea_paper_ctrl *c, const sea_paper_real x[SEA_PAPER_N], sea_paper_real *u)
+{
+    if (sea_paper_ready(c) == 0) {
+        *u = 0.0;
+        return SEA_PAPER_EPARAM;
+    }
+    c->status = 0u; /* x is tested by _step_finish */
+    return sea_paper_step_finish(c, x, NULL, u);
 }
 
 int sea_paper_step(sea_paper_ctrl *c, const sea_paper_real x[SEA_PAPER_N], sea_paper_real *u)
 {
-    int rc = SEA_PAPER_EPARAM;
-    *u = 0.0;
-    if (sea_paper_ready(c) != 0) {
-        uint32_t status = (sea_paper_check_all(x) != 0) ? sea_paper_check(x) : 0u;
-        if (status == 0u) {
-            sea_paper_real r[SEA_PAPER_N + 1], xs[SEA_PAPER_N + 1];
-            sea_paper_reference_jet(c, r);
-            sea_paper_generators(r, xs);
-            rc = sea_paper_law(&c->act, x, xs, u, &status);
-        } else {
-            *u = c->act.u_safe;
-            rc = SEA_PAPER_EINPUT;
-        }
-        c->status = status;
-        c->tick += 1u;
+    if (c->seq != c->seen || c->valid != SEA_PAPER_READY) {
+        return sea_paper_step_adopt(c, x, u);
     }
-    return rc;
+    c->status = 0u; /* x is tested by _step_finish */
+    return sea_paper_step_finish(c, x, NULL, u); /* which sets *u */
 }
 
 int sea_paper_step_ref(sea_paper_ctrl *c, const sea_paper_real x[SEA_PAPER_N],
@@ -392,16 +410,8 @@ int sea_paper_step_ref(sea_paper_ctrl *c, const sea_paper_real x[SEA_PAPER_N],
                 status |= SEA_PAPER_S_R;
             }
         }
-        if (status == 0u) {
-            sea_paper_real xs[SEA_PAPER_N + 1];
-            sea_paper_generators(r, xs);
-            rc = sea_paper_law(&c->act, x, xs, u, &status);
-        } else {
-            *u = c->act.u_safe;
-            rc = SEA_PAPER_EINPUT;
-        }
         c->status = status;
-        c->tick += 1u;
+        rc = sea_paper_step_finish(c, x, r, u);
     }
     return rc;
 }
