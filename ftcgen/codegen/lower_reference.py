@@ -142,9 +142,7 @@ def _affine(defs: tuple[tuple[sp.Symbol, sp.Expr], ...], outputs: tuple[sp.Expr,
     """Whether every output is a polynomial of degree <= 1 in ``inputs`` (through the named ``defs``)."""
     degree: dict[sp.Expr, int | None] = {s: 1 for s in inputs}
 
-    def deg(e: sp.Expr) -> int | None:
-        if e in degree:
-            return degree[e]
+    def _deg(e: sp.Expr) -> int | None:
         parts = [deg(a) for a in e.args]
         if any(d is None for d in parts):
             return None
@@ -156,6 +154,11 @@ def _affine(defs: tuple[tuple[sp.Symbol, sp.Expr], ...], outputs: tuple[sp.Expr,
         if e.is_Pow and ds[1] == 0 and e.exp.is_Integer and int(e.exp) >= 0:
             return ds[0] * int(e.exp)
         return 0 if not any(ds) else None
+
+    def deg(e: sp.Expr) -> int | None:  # memoised: expressions share their subtrees
+        if e not in degree:
+            degree[e] = _deg(e)
+        return degree[e]
 
     for sym, e in defs:
         degree[sym] = deg(e.xreplace(values))

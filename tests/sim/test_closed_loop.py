@@ -93,7 +93,7 @@ def test_lean_options_stay_within_tolerance(path: Path, scalar: str, options: li
     model, module = build(path, [f"controller.scalar={scalar}", *options])
     assert any("fast_spow_prepared" in line for line in module.unit.power.law_body) == ("controller.spow=fast" in options)
     # recurrence: sin/cos from the table of the phase's top bits, no libm sin/cos per tick
-    assert ("_sine_table[" in "\n".join(module.unit.reference_body)) == ("controller.trig=recurrence" in options)
+    assert ("_sine_table[" in "\n".join((*module.unit.reference_function, *module.unit.xstar_body))) == ("controller.trig=recurrence" in options)
     law = ReferenceLaw(model)
     trace = run(model, module.new(), law, ticks=TICKS)
     assert np.all(trace.rc == 0)

@@ -534,25 +534,33 @@ static int chain6_step_finish(chain6_ctrl *c, const chain6_real x[CHAIN6_N],
         v -= d->k[5] * chain6_spow(d->scale[5] * (x[5] - xs[5]), d->expo[5]);
         out = d->gain * v + xs[CHAIN6_N];
         kind = chain6_kind(out);
-        if (kind != 0) {
+        if (kind == 0) {
+            if (out < d->u_min) {
+                *u = d->u_min;
+                status = CHAIN6_S_SAT_LOW;
+            } else if (out > d->u_max) {
+                *u = d->u_max;
+                status = CHAIN6_S_SAT_HIGH;
+            } else {
+                *u = out;
+            }
+        } else {
             status = chain6_check(x);
             if (status != 0u) {
                 kind = 2; /* a non-finite x: u_safe */
             } else {
                 status = CHAIN6_S_OVERFLOW;
             }
-        }
-        if (kind == 2 || (kind == 1 && !chain6_finite(d->u_max)) || (kind == -1 && !chain6_finite(d->u_min))) {
-            *u = d->u_safe;
-            rc = CHAIN6_EINPUT;
-        } else if (kind == -1 || (kind == 0 && out < d->u_min)) {
-            *u = d->u_min;
-            status |= CHAIN6_S_SAT_LOW;
-        } else if (kind == 1 || (kind == 0 && out > d->u_max)) {
-            *u = d->u_max;
-            status |= CHAIN6_S_SAT_HIGH;
-        } else {
-            *u = out;
+            if (kind == 2 || (kind == 1 && !chain6_finite(d->u_max)) || (kind == -1 && !chain6_finite(d->u_min))) {
+                *u = d->u_safe;
+                rc = CHAIN6_EINPUT;
+            } else if (kind == -1) {
+                *u = d->u_min;
+                status |= CHAIN6_S_SAT_LOW;
+            } else {
+                *u = d->u_max;
+                status |= CHAIN6_S_SAT_HIGH;
+            }
         }
     } else {
         *u = d->u_safe;

@@ -260,25 +260,33 @@ static int double_integrator_step_finish(double_integrator_ctrl *c, const double
         v -= d->k[1] * double_integrator_spow(d->scale[1] * (x[1] - xs[1]), d->expo[1]);
         out = d->gain * v + xs[DOUBLE_INTEGRATOR_N];
         kind = double_integrator_kind(out);
-        if (kind != 0) {
+        if (kind == 0) {
+            if (out < d->u_min) {
+                *u = d->u_min;
+                status = DOUBLE_INTEGRATOR_S_SAT_LOW;
+            } else if (out > d->u_max) {
+                *u = d->u_max;
+                status = DOUBLE_INTEGRATOR_S_SAT_HIGH;
+            } else {
+                *u = out;
+            }
+        } else {
             status = double_integrator_check(x);
             if (status != 0u) {
                 kind = 2; /* a non-finite x: u_safe */
             } else {
                 status = DOUBLE_INTEGRATOR_S_OVERFLOW;
             }
-        }
-        if (kind == 2 || (kind == 1 && !double_integrator_finite(d->u_max)) || (kind == -1 && !double_integrator_finite(d->u_min))) {
-            *u = d->u_safe;
-            rc = DOUBLE_INTEGRATOR_EINPUT;
-        } else if (kind == -1 || (kind == 0 && out < d->u_min)) {
-            *u = d->u_min;
-            status |= DOUBLE_INTEGRATOR_S_SAT_LOW;
-        } else if (kind == 1 || (kind == 0 && out > d->u_max)) {
-            *u = d->u_max;
-            status |= DOUBLE_INTEGRATOR_S_SAT_HIGH;
-        } else {
-            *u = out;
+            if (kind == 2 || (kind == 1 && !double_integrator_finite(d->u_max)) || (kind == -1 && !double_integrator_finite(d->u_min))) {
+                *u = d->u_safe;
+                rc = DOUBLE_INTEGRATOR_EINPUT;
+            } else if (kind == -1) {
+                *u = d->u_min;
+                status |= DOUBLE_INTEGRATOR_S_SAT_LOW;
+            } else {
+                *u = d->u_max;
+                status |= DOUBLE_INTEGRATOR_S_SAT_HIGH;
+            }
         }
     } else {
         *u = d->u_safe;

@@ -325,25 +325,33 @@ static int flexible_joint_step_finish(flexible_joint_ctrl *c, const flexible_joi
         v -= d->k[3] * flexible_joint_spow(d->scale[3] * (x[3] - xs[3]), d->expo[3]);
         out = d->gain * v + xs[FLEXIBLE_JOINT_N];
         kind = flexible_joint_kind(out);
-        if (kind != 0) {
+        if (kind == 0) {
+            if (out < d->u_min) {
+                *u = d->u_min;
+                status = FLEXIBLE_JOINT_S_SAT_LOW;
+            } else if (out > d->u_max) {
+                *u = d->u_max;
+                status = FLEXIBLE_JOINT_S_SAT_HIGH;
+            } else {
+                *u = out;
+            }
+        } else {
             status = flexible_joint_check(x);
             if (status != 0u) {
                 kind = 2; /* a non-finite x: u_safe */
             } else {
                 status = FLEXIBLE_JOINT_S_OVERFLOW;
             }
-        }
-        if (kind == 2 || (kind == 1 && !flexible_joint_finite(d->u_max)) || (kind == -1 && !flexible_joint_finite(d->u_min))) {
-            *u = d->u_safe;
-            rc = FLEXIBLE_JOINT_EINPUT;
-        } else if (kind == -1 || (kind == 0 && out < d->u_min)) {
-            *u = d->u_min;
-            status |= FLEXIBLE_JOINT_S_SAT_LOW;
-        } else if (kind == 1 || (kind == 0 && out > d->u_max)) {
-            *u = d->u_max;
-            status |= FLEXIBLE_JOINT_S_SAT_HIGH;
-        } else {
-            *u = out;
+            if (kind == 2 || (kind == 1 && !flexible_joint_finite(d->u_max)) || (kind == -1 && !flexible_joint_finite(d->u_min))) {
+                *u = d->u_safe;
+                rc = FLEXIBLE_JOINT_EINPUT;
+            } else if (kind == -1) {
+                *u = d->u_min;
+                status |= FLEXIBLE_JOINT_S_SAT_LOW;
+            } else {
+                *u = d->u_max;
+                status |= FLEXIBLE_JOINT_S_SAT_HIGH;
+            }
         }
     } else {
         *u = d->u_safe;

@@ -340,25 +340,33 @@ static int pendulum_drive_step_finish(pendulum_drive_ctrl *c, const pendulum_dri
         v -= d->k[2] * pendulum_drive_spow(d->scale[2] * (x[2] - xs[2]), d->expo[2]);
         out = d->gain * v + xs[PENDULUM_DRIVE_N];
         kind = pendulum_drive_kind(out);
-        if (kind != 0) {
+        if (kind == 0) {
+            if (out < d->u_min) {
+                *u = d->u_min;
+                status = PENDULUM_DRIVE_S_SAT_LOW;
+            } else if (out > d->u_max) {
+                *u = d->u_max;
+                status = PENDULUM_DRIVE_S_SAT_HIGH;
+            } else {
+                *u = out;
+            }
+        } else {
             status = pendulum_drive_check(x);
             if (status != 0u) {
                 kind = 2; /* a non-finite x: u_safe */
             } else {
                 status = PENDULUM_DRIVE_S_OVERFLOW;
             }
-        }
-        if (kind == 2 || (kind == 1 && !pendulum_drive_finite(d->u_max)) || (kind == -1 && !pendulum_drive_finite(d->u_min))) {
-            *u = d->u_safe;
-            rc = PENDULUM_DRIVE_EINPUT;
-        } else if (kind == -1 || (kind == 0 && out < d->u_min)) {
-            *u = d->u_min;
-            status |= PENDULUM_DRIVE_S_SAT_LOW;
-        } else if (kind == 1 || (kind == 0 && out > d->u_max)) {
-            *u = d->u_max;
-            status |= PENDULUM_DRIVE_S_SAT_HIGH;
-        } else {
-            *u = out;
+            if (kind == 2 || (kind == 1 && !pendulum_drive_finite(d->u_max)) || (kind == -1 && !pendulum_drive_finite(d->u_min))) {
+                *u = d->u_safe;
+                rc = PENDULUM_DRIVE_EINPUT;
+            } else if (kind == -1) {
+                *u = d->u_min;
+                status |= PENDULUM_DRIVE_S_SAT_LOW;
+            } else {
+                *u = d->u_max;
+                status |= PENDULUM_DRIVE_S_SAT_HIGH;
+            }
         }
     } else {
         *u = d->u_safe;

@@ -266,25 +266,33 @@ static int pure_chain3_step_finish(pure_chain3_ctrl *c, const pure_chain3_real x
         v -= d->k[2] * pure_chain3_spow(d->scale[2] * (x[2] - xs[2]), d->expo[2]);
         out = d->gain * v + xs[PURE_CHAIN3_N];
         kind = pure_chain3_kind(out);
-        if (kind != 0) {
+        if (kind == 0) {
+            if (out < d->u_min) {
+                *u = d->u_min;
+                status = PURE_CHAIN3_S_SAT_LOW;
+            } else if (out > d->u_max) {
+                *u = d->u_max;
+                status = PURE_CHAIN3_S_SAT_HIGH;
+            } else {
+                *u = out;
+            }
+        } else {
             status = pure_chain3_check(x);
             if (status != 0u) {
                 kind = 2; /* a non-finite x: u_safe */
             } else {
                 status = PURE_CHAIN3_S_OVERFLOW;
             }
-        }
-        if (kind == 2 || (kind == 1 && !pure_chain3_finite(d->u_max)) || (kind == -1 && !pure_chain3_finite(d->u_min))) {
-            *u = d->u_safe;
-            rc = PURE_CHAIN3_EINPUT;
-        } else if (kind == -1 || (kind == 0 && out < d->u_min)) {
-            *u = d->u_min;
-            status |= PURE_CHAIN3_S_SAT_LOW;
-        } else if (kind == 1 || (kind == 0 && out > d->u_max)) {
-            *u = d->u_max;
-            status |= PURE_CHAIN3_S_SAT_HIGH;
-        } else {
-            *u = out;
+            if (kind == 2 || (kind == 1 && !pure_chain3_finite(d->u_max)) || (kind == -1 && !pure_chain3_finite(d->u_min))) {
+                *u = d->u_safe;
+                rc = PURE_CHAIN3_EINPUT;
+            } else if (kind == -1) {
+                *u = d->u_min;
+                status |= PURE_CHAIN3_S_SAT_LOW;
+            } else {
+                *u = d->u_max;
+                status |= PURE_CHAIN3_S_SAT_HIGH;
+            }
         }
     } else {
         *u = d->u_safe;

@@ -657,25 +657,33 @@ static int sea_step_finish(sea_ctrl *c, const sea_real x[SEA_N],
         }
         out = d->gain * v + xs[SEA_N];
         kind = sea_kind(out);
-        if (kind != 0) {
+        if (kind == 0) {
+            if (out < d->u_min) {
+                *u = d->u_min;
+                status = SEA_S_SAT_LOW;
+            } else if (out > d->u_max) {
+                *u = d->u_max;
+                status = SEA_S_SAT_HIGH;
+            } else {
+                *u = out;
+            }
+        } else {
             status = sea_check(x);
             if (status != 0u) {
                 kind = 2; /* a non-finite x: u_safe */
             } else {
                 status = SEA_S_OVERFLOW;
             }
-        }
-        if (kind == 2 || (kind == 1 && !sea_finite(d->u_max)) || (kind == -1 && !sea_finite(d->u_min))) {
-            *u = d->u_safe;
-            rc = SEA_EINPUT;
-        } else if (kind == -1 || (kind == 0 && out < d->u_min)) {
-            *u = d->u_min;
-            status |= SEA_S_SAT_LOW;
-        } else if (kind == 1 || (kind == 0 && out > d->u_max)) {
-            *u = d->u_max;
-            status |= SEA_S_SAT_HIGH;
-        } else {
-            *u = out;
+            if (kind == 2 || (kind == 1 && !sea_finite(d->u_max)) || (kind == -1 && !sea_finite(d->u_min))) {
+                *u = d->u_safe;
+                rc = SEA_EINPUT;
+            } else if (kind == -1) {
+                *u = d->u_min;
+                status |= SEA_S_SAT_LOW;
+            } else {
+                *u = d->u_max;
+                status |= SEA_S_SAT_HIGH;
+            }
         }
     } else {
         *u = d->u_safe;
