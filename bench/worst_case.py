@@ -1,15 +1,15 @@
 #!/usr/bin/env python3
 """Worst-case instructions per step on Cortex-M4F of every spow x trig variant ("Deployable C" items 8-9).
 
-For the model (default ``sea.yaml``) in float and double, with ``spow`` libm|fast and
+For the model (default ``sea.yaml``) in float and double, with ``spow`` libm|fast|fast16 and
 ``trig`` exact|recurrence, the generated controller is traced on QEMU exactly as
 ``ftcgen report`` traces it (``ftcgen.firmware.worstcase``): every step of one full
 reference period of a closed loop recorded on the host bench, then adversarial inputs
 from a fresh ``_init``. Reported: median, period maximum, adversarial maximum, worst
 case, worst / median, the per-function split of the median and of the worst tick, and
-the item-9 goals (float, ``spow: fast``: worst <= 400 instructions; with ``trig:
-recurrence`` too: <= 330; worst within 10 % of the median). Instruction counts repeat
-exactly; nothing here is timed.
+the issue-22 goals (float, ``spow: fast``: worst <= 380 instructions, with ``trig:
+recurrence`` too <= 310; ``spow: fast16``: <= 350 and <= 280; worst within 5 % of the
+median). Instruction counts repeat exactly; nothing here is timed.
 
     python bench/worst_case.py [--model sea.yaml] [--scalar float|double ...] [--json OUT]
                                [--markdown OUT.md] [--clock-mhz 168]
@@ -35,13 +35,15 @@ VARIANTS = {  # key -> (label, overrides)
     "fast": ("`spow: fast`, `trig: exact`", ("controller.spow=fast",)),
     "recurrence": ("`spow: libm`, `trig: recurrence`", ("controller.trig=recurrence",)),
     "lean": ("`spow: fast`, `trig: recurrence`", ("controller.spow=fast", "controller.trig=recurrence")),
+    "fast16": ("`spow: fast16`, `trig: exact`", ("controller.spow=fast16",)),
+    "lean16": ("`spow: fast16`, `trig: recurrence`", ("controller.spow=fast16", "controller.trig=recurrence")),
 }
-GOALS = {"fast": 400, "lean": 330}  # float worst case, instructions (item 9)
-SPREAD = 1.10  # worst within 10 % of the median
-# Before this work (issue "Deployable C", item 9): median / worst of the float step; and at the
-# previous stop (one called power per term, p split on every call).
-BEFORE = {"fast": (756, 769), "lean": (542, 791)}
-PREVIOUS = {"fast": (640, 642), "lean": (572, 576)}
+GOALS = {"fast": 380, "lean": 310, "fast16": 350, "lean16": 280}  # float worst case, instructions (issue 22)
+SPREAD = 1.05  # worst within 5 % of the median
+# Before issue "Deployable C", item 9: median / worst of the float step; and before issue 22 (the
+# <= 4 ulp float power in floating point, exponents split on the 2^-12 grid: about 64 a term).
+BEFORE = {"fast": (756, 769), "lean": (542, 791), "fast16": (756, 769), "lean16": (542, 791)}
+PREVIOUS = {"fast": (590, 592), "lean": (521, 525), "fast16": (590, 592), "lean16": (521, 525)}
 
 
 def measure(model_path: Path, scalar: str, key: str, work: Path) -> dict[str, Any]:
@@ -95,15 +97,15 @@ def markdown(res: dict[str, Any], cmd: str, clock: float, versions: dict[str, st
          "`-d in_asm,exec,nochain` counts every executed instruction; "
          f"{versions.get('arm-none-eabi-gcc', '')}; {versions.get('qemu', '')}. Time at {clock:g} MHz is a "
          "lower bound (one instruction per cycle; see `ftcgen report`).", ""]
-    L += ["### Goals (item 9, float)", ""]
+    L += ["### Goals (issue 22, float)", ""]
     rows = []
     for g in goals(res):
         label = VARIANTS[g["variant"]][0]
         status = "**met**" if g["met"] else f"**missed** by {g['worst'] - g['limit']} ({g['worst'] / g['limit'] - 1:.0%})"
         rows.append([f"{label}: worst <= {g['limit']}", status,
-                     f"{g['worst']} worst, {g['median']} median (previous stop: {g['previous'][1]} worst, "
+                     f"{g['worst']} worst, {g['median']} median (before issue 22: {g['previous'][1]} worst, "
                      f"{g['previous'][0]} median; before item 9: {g['before'][1]} worst, {g['before'][0]} median)"])
-        rows.append([f"{label}: worst within 10 % of the median",
+        rows.append([f"{label}: worst within {SPREAD - 1:.0%} of the median",
                      "**met**" if g["spread_met"] else "**missed**", f"worst / median = {g['spread']:.3f}"])
     L += _table(["goal", "status", "measured"], rows, "lll")
     for scalar in scalars:
@@ -144,21 +146,12 @@ def notes(res: dict[str, Any]) -> list[str]:
         law = sum(v for k, v in p.items() if k.endswith("_law"))
         rest = lean["median"] - law
         out.append(f"- `spow: fast` + `trig: recurrence`, float: {law} of the {lean['median']} instructions are "
-                   "the law: its four terms in one loop with the fast power inlined (each exponent prepared "
-                   "by `_set_params`: its exact 12-bit split and the bound of the fast path; the power's "
-                   f"constants loaded once per step), about {law / 4:.0f} a term with the saturation of u; "
+                   "the law: its four terms in one loop with the integer-form power inlined (each exponent "
+                   "prepared by `_set_params`: q = p 2^32, c and the bound of the fast path; the tables' "
+                   f"addresses loaded once per step), about {law / 4:.0f} a term with the saturation of u; "
                    f"the other {rest} are the step around it: the pending-set check, one bit-pattern test of "
                    "all of x, the reference (96-bit phase advance, table row and remainder polynomials, angle "
-                   "addition), the generators, the tick and `_status`. A <= 4 ulp log2/exp2 power takes about "
-                   "64 instructions on this FPU (table row, degree-2 log2, the exact product with p, the "
-                   "rounding trick, degree-6 2^f, the exponent bits), so four of them are about 256 of the "
-                   f"{GOALS['lean']}-instruction goal, leaving about {GOALS['lean'] - 256} for the rest of the "
-                   "step, whose reference and generators alone take about 70: the goal is out of reach at "
-                   "the accuracy the fast power must keep (issue 5: <= 4 ulp on every float in [2^-40, 2^40]).")
-        out.append("- This stop's changes, bit-identical u: the prepared exponents and the loop took the "
-                   "float `spow: fast` + `trig: recurrence` median from 572 to 508, the one finiteness test "
-                   "of x and the inline pending-set check (its adoption stays out of line) to 479 "
-                   "(`python bench/step_cost.py --variant generated_lean --scalar float --target m4f`).")
+                   "addition), the generators, the tick and `_status` (docs/fast-power.md).")
     if fast and lean:
         out.append(f"- `trig: exact` costs {fast['median'] - lean['median']} more per step than the table of "
                    "`trig: recurrence`: newlib `sinf` and `cosf` of |x| <= pi/4 (the quarter turn comes from the "

@@ -41,7 +41,14 @@ class Spow(enum.Enum):
     """How the signed power |a|^p is evaluated in the C."""
 
     LIBM = "libm"  # pow / powf
-    FAST = "fast"  # our exponent-bits log2/exp2 with minimax polynomials (templates/fastpow_*.c.inc)
+    FAST = "fast"  # our fixed-point log2/exp2: float <= 2.03 ulp, double <= 1e-12 (templates/fastpow_*.c.inc)
+    FAST16 = "fast16"  # float: relative error <= 2^-16 with smaller polynomials; double: as fast
+
+
+# The least exponent p_i = (1 + n tau) / (1 + (i-1) tau) the float fast powers take (spow: fast
+# and fast16, templates/fastpow*_float.c.inc): for p >= 2^-5, p 2^32 is an exact integer and
+# 2^(p log2|a|) - |a| stays in range; _set_params and generation refuse 1 + n tau below it.
+FAST_POWER_MIN_EXPONENT = 2.0 ** -5
 
 
 class Trig(enum.Enum):

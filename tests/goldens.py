@@ -34,7 +34,7 @@ def emitted(variant: dict[str, object]) -> dict[str, str]:
 
 
 def fastpow_literals(variant: str) -> dict[str, list[str]]:
-    """What tools/derive_fastpow.py derives for one fragment ("float" or "double"): coefficients, table."""
+    """What tools/derive_fastpow.py derives for one fragment ("float", "float16" or "double"): coefficients, tables."""
     spec = importlib.util.spec_from_file_location("derive_fastpow", ROOT / "tools" / "derive_fastpow.py")
     assert spec is not None and spec.loader is not None
     derive = importlib.util.module_from_spec(spec)
@@ -47,7 +47,7 @@ def digest() -> dict[str, str]:
     """sha256 of every emitted file of every variant, and of the derived fast-power literals."""
     out = {f"{name}/{fname}": hashlib.sha256(text.encode("utf-8")).hexdigest()
            for name in sorted(VARIANTS) for fname, text in sorted(emitted(VARIANTS[name]).items())}
-    lits = json.dumps({v: fastpow_literals(v) for v in ("float", "double")}, sort_keys=True, default=str)
+    lits = json.dumps({v: fastpow_literals(v) for v in ("float", "float16", "double")}, sort_keys=True, default=str)
     out["tools/derive_fastpow.py"] = hashlib.sha256(lits.encode("utf-8")).hexdigest()
     return out
 

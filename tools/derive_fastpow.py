@@ -50,6 +50,7 @@ from __future__ import annotations
 
 import sys
 
+import mpmath
 import numpy as np
 
 LD = np.longdouble
@@ -248,45 +249,166 @@ def c_literal(v, dtype) -> str:
     return f"{mant}p{exp}" + ("f" if dtype is np.float32 else "")
 
 
-def _f32(bits: np.ndarray) -> np.ndarray:
-    return np.asarray(bits, dtype=np.uint32).view(np.float32)
+# ---------------------------------------------------------------- float: integer form
+# The float fragments (templates/fastpow_float.c.inc, fastpow16_float.c.inc) compute
+# |a|^p = 2^(p log2|a|) in fixed point; every polynomial is a per-row integer polynomial
+# in u, the bits below the row index read as a fraction in [0, 1) (Q32), evaluated by
+# Horner with the high words of 32x32->64 unsigned products (floor(u c / 2^32)), so that
+# every intermediate is a non-negative uint32:
+#   log:  G = c0 + hi(u (c1 - hi(u (c2 - ...))))   ~ (1 + log2(1 + x)) 2^30 + 2^5, x = m / 2^23
+#         (the signs of log2(1 + x)'s Taylor terms alternate: c1, c2, ... are magnitudes)
+#   exp:  E = c0 + hi(u (c1 + hi(u (c2 + ...))))   ~ 2^(f + 2^-25) 2^30 + 2^6
+# G >> 6 is 1 + log2(1 + x) in Q24, rounded; E >> 7 the 24 significand bits of 2^f (hidden bit
+# included), rounded (f is Y's fraction, Y truncated by the product's high word: the 2^-25
+# re-centres it).  Both tables approximate values in [2^30, 2^31], so no term can wrap.
+INT_VARIANTS = {  # variant -> (log row bits, log degree, exp row bits, exp degree)
+    "float": (7, 2, 6, 2),
+    "float16": (7, 1, 7, 1),
+}
+LOG_BIAS, EXP_BIAS = 1 << 5, 1 << 6  # rounding of G >> 6 and E >> 7
 
 
-def log_table() -> tuple[list[tuple[float, float, float]], LD]:
-    """Rows {c, 1/c, log2 c} (float32 values) of the float log2 table, and the largest |r|."""
-    rows, r_max = [], LD(0)
-    width = 1 << (23 - TABLE_BITS)
-    for i in range(1 << TABLE_BITS):
-        lo = TABLE_OFFSET + i * width
-        hi = lo + width
-        zlo, zhi = LD(_f32(np.array([lo]))[0]), LD(_f32(np.array([hi - 1]))[0])
-        # candidates: the 2048 floats around the middle of the row's values
-        mid = int(np.array([np.float32((zlo + zhi) / 2)], dtype=np.float32).view(np.uint32)[0])
-        cand = np.arange(mid - 1024, mid + 1024, dtype=np.int64)
-        c = _f32(cand).astype(LD)
-        lg = np.log2(c)
-        ulp = np.abs(np.spacing(lg.astype(np.float32))).astype(LD)
-        best = int(cand[int(np.argmin(np.abs(lg - lg.astype(np.float32).astype(LD)) / ulp))])
-        c = LD(_f32(np.array([best]))[0])
-        r_max = max(r_max, abs(zlo - c) / c, abs(zhi - c) / c)
-        rows.append((float(np.float32(c)), float(np.float32(1 / c)), float(np.float32(np.log2(c)))))
-    return rows, r_max
+def _hi(u: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """floor(u c / 2^32) of uint32 values u, c (the high word of the 64-bit product)."""
+    return (u.astype(np.uint64) * c.astype(np.uint64)) >> np.uint64(32)
 
 
-def log_a_target(x):  # A*(r) = log2(1 + r) / r
-    return _safe_div(lambda z: np.log1p(z) / LN2, x)
+def int_horner(coef: np.ndarray, u: np.ndarray, sub: bool) -> np.ndarray:
+    """The C's Horner scheme: coef[:, k] per input (rows looked up), u uint32; uint64 out (< 2^32 asserted)."""
+    d = coef.shape[1] - 1
+    acc = coef[:, d].astype(np.uint64)
+    for k in range(d - 1, 0, -1):
+        h = _hi(u, acc)
+        ck = coef[:, k].astype(np.uint64)
+        assert (not sub) or bool((ck >= h).all()), "an inner Horner value would wrap"
+        acc = ck - h if sub else ck + h
+        assert bool((acc < (1 << 32)).all())
+    out = coef[:, 0].astype(np.uint64) + _hi(u, acc)
+    assert bool((out < (1 << 32)).all()), "a Horner value would wrap"
+    return out
+
+
+def _row_fit(func, row: int, rows: int, deg: int, scale: int, bias: int, sub: bool) -> list[int]:
+    """Integer coefficients (magnitudes) of func((row + u) / rows) * scale + bias, u in [0, 1):
+    interpolation at Chebyshev nodes in mpmath (no LAPACK, reproducible), rounded."""
+    mpmath.mp.prec = 120
+    nodes = [(1 - mpmath.cos(mpmath.pi * (2 * k + 1) / (2 * deg + 2))) / 2 for k in range(deg + 1)]
+    vals = [func((row + u) / rows) * scale + bias for u in nodes]
+    a = mpmath.lu_solve(mpmath.matrix([[u ** j for j in range(deg + 1)] for u in nodes]), mpmath.matrix(vals))
+    coef = [int(mpmath.nint(a[0]))]
+    for j in range(1, deg + 1):
+        v = a[j]
+        sign = -1 if (sub and j % 2 == 0) else 1
+        assert v * sign > 0, (row, j, v)
+        coef.append(int(mpmath.nint(abs(v))))
+    return coef
+
+
+def _inputs(bits: int, rowbits: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every input of a table (`bits` fraction bits): (value as integer, row, u in Q32)."""
+    k = np.arange(1 << bits, dtype=np.uint64)
+    row = (k >> np.uint64(bits - rowbits)).astype(np.int64)
+    u = ((k << np.uint64(32 - bits + rowbits)) & np.uint64(0xFFFFFFFF))
+    return k, row, u
+
+
+def _centre(table: np.ndarray, err: np.ndarray, row: np.ndarray) -> None:
+    """Shift each row's c0 so that its error (in Q31 units) is centred."""
+    for r in range(table.shape[0]):
+        e = err[row == r]
+        table[r, 0] -= int(np.round((e.max() + e.min()) / 2))
+
+
+def log_int_table(variant: str) -> tuple[np.ndarray, dict[str, float]]:
+    """The log table of an integer-form float fragment and its exhaustive error over all 2^23 mantissas."""
+    rowbits, deg, _, _ = INT_VARIANTS[variant]
+    rows = 1 << rowbits
+    table = np.array([_row_fit(lambda x: 1 + mpmath.log(1 + x, 2), r, rows, deg, 2 ** 30, LOG_BIAS, True)
+                      for r in range(rows)], dtype=np.int64)
+    m, row, u = _inputs(23, rowbits)
+    exact = np.log2(1 + m.astype(np.float64) * 2.0 ** -23)  # to 1e-16: 1e-7 units of the Q30 values
+    for _ in range(2):
+        g = int_horner(table[row], u, True)
+        _centre(table, g.astype(np.float64) - ((1 + exact) * 2 ** 30 + LOG_BIAS), row)
+    g = int_horner(table[row], u, True)
+    q24 = (g >> np.uint64(6)).astype(np.int64) - (1 << 24)
+    err = q24 - exact * 2 ** 24
+    # monotone within the binade and into the next one (L' = field + 1 + log2(1 + x))
+    stats = {"err_q24": float(np.max(np.abs(err))),
+             "monotone": bool((np.diff(q24) >= 0).all()) and int(q24[-1]) <= int(q24[0]) + (1 << 24)}
+    return table, stats
+
+
+def exp_int_table(variant: str) -> tuple[np.ndarray, dict[str, float]]:
+    """The 2^f table and its exhaustive error over all 2^24 fractions f (Q24) of Y."""
+    _, _, rowbits, deg = INT_VARIANTS[variant]
+    rows = 1 << rowbits
+    half = mpmath.mpf(2) ** -25
+    table = np.array([_row_fit(lambda f: mpmath.power(2, f + half), r, rows, deg, 2 ** 30, EXP_BIAS, False)
+                      for r in range(rows)], dtype=np.int64)
+    f, row, u = _inputs(24, rowbits)
+    exact = np.exp2(f.astype(np.float64) * 2.0 ** -24 + 2.0 ** -25) - 1
+    for _ in range(2):
+        e = int_horner(table[row], u, False)
+        _centre(table, e.astype(np.float64) - ((1 + exact) * 2 ** 30 + EXP_BIAS), row)
+    e = int_horner(table[row], u, False)
+    mant = (e >> np.uint64(7)).astype(np.int64) - (1 << 23)
+    err = mant - exact * 2 ** 23
+    rel = err / ((1 + exact) * 2 ** 23)
+    stats = {"err_q23": float(np.max(np.abs(err))), "rel": float(np.max(np.abs(rel))),
+             "monotone": bool((np.diff(mant) >= 0).all()) and int(mant[-1]) <= int(mant[0]) + (1 << 23),
+             "at0": int(mant[0])}
+    return table, stats
+
+
+def int_bound(log_err_q24: float, exp_err_q23: float) -> tuple[float, float]:
+    """The error bound for every p in (0, 1) from the two exhaustive sweeps: (ulps, relative).
+
+    Y = p log2|a| is formed as Y^ with |Y^ + 2^-25 - Y| <= p eL 2^-24 + 2^-25 =: D (eL the log
+    table's error in Q24 units; the product's floor loses [0, 1) units, which the 2^-25 of the exp
+    table re-centres), and the result is 2^n (1 + M 2^-23) with |M - (2^(f + 2^-25) - 1) 2^23| <= eE:
+    |y^ - y| <= eE 2^(n-23) + y (2^D - 1), n <= floor(log2 y) + 1, so in ulps of y at most
+    2 eE + 2^24 (2^D - 1), and relative at most eE 2^-23 2^D + 2^D - 1."""
+    d = (LD(log_err_q24) + LD(0.5)) * LD(2) ** -24
+    grow = np.exp2(d) - 1
+    return float(2 * LD(exp_err_q23) + LD(2) ** 24 * grow), float(LD(exp_err_q23) * LD(2) ** -23 * np.exp2(d) + grow)
+
+
+def derive_int(variant: str, verbose: bool = True) -> dict[str, list[str]]:
+    """Both tables of an integer-form float fragment as C initialiser rows, with their exhaustive errors."""
+    lt, ls = log_int_table(variant)
+    et, es = exp_int_table(variant)
+    assert ls["monotone"] and es["monotone"], (ls, es)
+    ulps, rel = int_bound(ls["err_q24"], es["err_q23"])
+    out = {"log": [", ".join(f"{int(c):#010x}u" for c in row) for row in lt],
+           "exp": [", ".join(f"{int(c):#010x}u" for c in row) for row in et],
+           "bound": [f"{ls['err_q24']:.4f}", f"{es['err_q23']:.4f}", f"{ulps:.3f}", f"{rel:.4g}"]}
+    if verbose:
+        print(f"/* ---- {variant} (integer form) ---- */")
+        print(f"/* log2(1 + x), {lt.shape[0]} rows of degree {lt.shape[1] - 1}: |G >> 6 - (1 + log2(1 + x)) 2^24| <= "
+              f"{ls['err_q24']:.4f} (Q24 units, all 2^23 mantissas), monotone */")
+        for row in out["log"]:
+            print(f"    {{{row}}},")
+        print(f"/* 2^f, {et.shape[0]} rows of degree {et.shape[1] - 1}: |E >> 7 - 2^(f + 2^-25) 2^23| <= "
+              f"{es['err_q23']:.4f} (mantissa units, all 2^24 f), relative {es['rel']:.3e}, monotone */")
+        for row in out["exp"]:
+            print(f"    {{{row}}},")
+        print(f"/* every p in (0, 1), every normal a: <= {ulps:.3f} ulp, relative <= {rel:.4g}"
+              f" (2^{np.log2(rel):.2f}) */")
+        print()
+    return out
 
 
 def derive(variant: str, verbose: bool = True) -> dict[str, list[str]]:
     """Fit, round and report both polynomials (and the float table) of one variant; returns
     the C literals: "log" and "exp" coefficients lowest order first, "table" rows of
     "c, 1/c, log2 c" (float only)."""
+    if variant in INT_VARIANTS:
+        return derive_int(variant, verbose)
     dtype = DTYPES[variant]
     deg = DEGREES[variant]
     suffix = "f" if dtype is np.float32 else ""
     out: dict[str, list[str]] = {}
-    if variant == "float":
-        return _derive_float(deg, verbose)
 
     # log2(1 + t) = t + t R(t)
     r = fit_rounded(log_r_target, log_weight, deg["log"], LOG_LO, LOG_HI, dtype)
@@ -333,45 +455,11 @@ def derive(variant: str, verbose: bool = True) -> dict[str, list[str]]:
     return out
 
 
-def _derive_float(deg: dict[str, int], verbose: bool) -> dict[str, list[str]]:
-    dtype = np.float32
-    rows, r_max = log_table()
-    r_fit = r_max * (1 + LD(2) ** -10)
-    a = fit_rounded(log_a_target, log_weight, deg["log"], -r_fit, r_fit, dtype)
-    xs = np.linspace(-r_fit, r_fit, 100001, dtype=LD)
-    approx = np.max(np.abs(np.log1p(xs) / LN2 - xs * poly_ld(a, xs)))
-    table_err = max(abs(float(np.log2(LD(c))) - lc) for c, _, lc in rows)
-    g = fit_rounded(exp_g_target, exp_weight, deg["exp"], EXP_LO, EXP_HI, dtype)
-    xs = np.linspace(EXP_LO, EXP_HI, 100001, dtype=LD)
-    approx_e = np.max(np.abs((1 + xs * poly_ld(g, xs)) / np.exp2(xs) - 1))
-    out = {"log": [c_literal(ck, dtype) for ck in a], "exp": [c_literal(ck, dtype) for ck in g],
-           "table": [", ".join(c_literal(v, dtype) for v in row) for row in rows]}
-    if verbose:
-        print("/* ---- float ---- */")
-        print(f"/* log2 table, {len(rows)} rows {{c, 1/c, log2 c}}: |log2 c - table| <= {table_err:.2e};"
-              f" |r| <= {float(r_max):.4f} */")
-        for row in out["table"]:
-            print(f"    {{{row}}},")
-        print(f"/* log2(1 + r) ~= r*A(r), deg {deg['log']}: approximation |abs err| <= {float(approx):.3e} */")
-        lits = out["log"]
-        print(f"    a = {lits[-1]};")
-        for lit in reversed(lits[:-1]):
-            print(f"    a = a * r + {lit};".replace("+ -", "- "))
-        print(f"/* 2^f ~= 1 + f*G(f), deg {deg['exp']}, f in [-1/2, 1/2] (+2^-14 slack):"
-              f" approximation |rel err| <= {float(approx_e):.3e} */")
-        lits = out["exp"]
-        print(f"    g = {lits[-1]};")
-        for lit in reversed(lits[:-1]):
-            print(f"    g = g * f + {lit};".replace("+ -", "- "))
-        print()
-    return out
-
-
 def main(argv: list[str]) -> int:
-    variants = argv[1:] or ["float", "double"]
+    variants = argv[1:] or ["float", "float16", "double"]
     for v in variants:
-        if v not in DTYPES:
-            print(f"unknown variant {v!r} (float or double)", file=sys.stderr)
+        if v not in INT_VARIANTS and v != "double":
+            print(f"unknown variant {v!r} (float, float16 or double)", file=sys.stderr)
             return 2
         derive(v)
     return 0

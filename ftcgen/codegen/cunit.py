@@ -32,6 +32,7 @@ class PowerFragments:
     cdef_derived: tuple[str, ...]  # the same for the bench's cffi declaration
     fill_body: tuple[str, ...]  # _derive: prepare d->expo[i] (after it is set)
     copy_body: tuple[str, ...]  # _copy: the prepared exponents, member by member
+    min_degree: str = ""  # the least 1 + n tau the power takes (a C literal; "": any > 0)
 
 
 @dataclass(frozen=True)

@@ -93,7 +93,9 @@ CONTROLLER: Schema = {
     "scalar": _enum(Scalar, "the C type <name>_real", "double"),
     "u_limits": {"description": "[u_min, u_max] saturation of u (default: none, -inf..+inf)",
                  "type": "array", "items": {"$ref": "#/$defs/real"}, "minItems": 2, "maxItems": 2},
-    "spow": _enum(Spow, "signed power: libm pow, or our own log2/exp2 (about 3x fewer instructions)", "libm"),
+    "spow": _enum(Spow, "signed power: libm pow; fast: our own fixed-point log2/exp2 (float <= 2.03 ulp, double "
+                        "<= 1e-12); fast16: float relative error <= 2^-16, fewer instructions (double: as fast); "
+                        "float fast and fast16 take exponents >= 2^-5 (1 + n tau >= 1/32)", "libm"),
     "trig": _enum(Trig, "sin/cos of the reference: libm every tick, or a table and short polynomials (no libm)",
                   "exact"),
     "reanchor_ticks": {"description": "recurrence: rows N of the sin/cos table (2 N reals of flash), a power of two "

@@ -21,7 +21,8 @@ from typing import Any, Sequence
 import numpy as np
 
 from ftcgen.errors import InputError
-from ftcgen.model import LEVANT_LAMBDA0, LEVANT_LAMBDA1, Coordinates, Estimator, Model, Scalar, symbol
+from ftcgen.model import FAST_POWER_MIN_EXPONENT, LEVANT_LAMBDA0, LEVANT_LAMBDA1, Coordinates, Estimator, Model, Scalar, Spow, \
+    symbol
 from ftcgen.symbolic.linearize import charpoly_affine, linearize
 from ftcgen.symbolic.weights import chain_weights, nominal_chain_weights
 
@@ -82,6 +83,10 @@ class SetParamsRule:
         self.scalar = model.codegen.scalar
         self.t = DTYPES[self.scalar]
         self.n = model.n
+        # the float fast powers take exponents >= 2^-5: 1 + n tau, the least p_i, must reach it
+        self.min_degree = c_value(FAST_POWER_MIN_EXPONENT, self.scalar) \
+            if self.scalar is Scalar.FLOAT and model.codegen.spow is not Spow.LIBM else None
+        self.spow = model.codegen.spow.value
         weights, inv_G = law_constants(model)
         self.weights = [c_value(w, self.scalar) for w in weights]
         self.inv_G = c_value(inv_G, self.scalar)
@@ -117,6 +122,10 @@ class SetParamsRule:
             if not (np.isfinite(tau_) and tau_ <= zero and deg > zero):
                 return Refusal("tau", f"{self._show(tau_)} is not in (-1/n, 0] in {self.scalar.value} "
                                       f"(1 + n tau = {self._show(deg)})")
+            if self.min_degree is not None and not deg >= self.min_degree:
+                return Refusal("tau", f"{self._show(tau_)} gives the exponent 1 + n tau = {self._show(deg)}, "
+                                      f"below {self._show(self.min_degree)}, the least the float spow: "
+                                      f"{self.spow} power takes")
             if not (np.isfinite(ell_) and ell_ >= one):
                 return Refusal("ell", f"{self._show(ell_)} is not a finite number >= 1 in {self.scalar.value}")
             if not np.isfinite(safe):

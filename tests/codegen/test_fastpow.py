@@ -1,12 +1,21 @@
 """Accuracy and special-value tests of the fast signed power fragments.
 
-templates/fastpow_{float,double}.c.inc each define ``ftc_fast_spow_prepare(p, &hi, &lo,
-&lim)`` and ``ftc_fast_spow_prepared(a, p, hi, lo, lim)`` = sign(a) * |a|^p, the two calls a
-generated controller makes (``fragment`` joins them into ``ftc_fast_spow(a, p)``, the one
-function every test below calls, as ``_derive`` and ``_law`` do).  They are built here with
-cffi together with a thin exported wrapper and, for float, a C sweep over every
-float bit pattern in [2^-40, 2^40) that returns the worst error, so the exhaustive
-check runs at C speed (the sweep is split across threads; cffi releases the GIL).
+templates/fastpow_float.c.inc (``spow: fast``), fastpow16_float.c.inc (``spow: fast16``) and
+fastpow_double.c.inc each define ``ftc_fast_spow_prepare`` and ``ftc_fast_spow_prepared``, the
+two calls a generated controller makes (``fragment`` joins them into ``ftc_fast_spow(a, p)``,
+as ``_derive`` and ``_law`` do).  They are built here with cffi together with thin exported
+wrappers: the float fragments' two integer cores (log2 and exp2), so that each is swept
+exhaustively over every input it can receive, and a C sweep over every float bit pattern in
+[2^-40, 2^40) that returns the worst error, so the end-to-end check runs at C speed (split
+across threads; cffi releases the GIL).
+
+The float bound is compositional, for every exponent at once: the log core's error eL over
+all 2^23 mantissas and the exp core's error eE over all 2^24 fractions (both independent of
+p), the exact preparation of every admissible float p in [2^-5, 1), and the product's
+truncation (analytic, [0, 1) units) give the fragment header's bound
+2 eE + 2^24 (2^((eL + 1/2) 2^-24) - 1) ulp and eE 2^-23 2^D + 2^D - 1 relative
+(``test_float_bound_for_every_p``).  The end-to-end sweeps then confirm it for the law's
+exponents and more.
 
 Float reference: x = M * 2^E with M in [1, 2) gives x^p = M^p * 2^(E p); the C sweep
 computes pow(M, p) once per mantissa and exp2(E p) once per binade, in double
@@ -14,13 +23,10 @@ computes pow(M, p) once per mantissa and exp2(E p) once per binade, in double
 correctly rounded reference.  ``test_sweep_reference_matches_numpy`` checks that
 reference against numpy float64 power of the float input, rounded to float32.
 
-Errors are in float ulps of the correctly rounded reference: the integer distance
-between the bit patterns (asserted <= 4) and the real distance |got - exact| / ulp
-(reported with -s).  By default p in P_EXHAUSTIVE is swept over every float (about
-10 s each on 2 cores: 671M calls), the rest of the p set on every 61st mantissa of
-every binade.  FTCGEN_FASTPOW_FULL=1 sweeps the whole p set exhaustively (~2-3 min)
-and also re-derives the double coefficients; FTCGEN_FASTPOW_QUICK=1 samples every p
-(a few seconds in all).
+By default p in P_EXHAUSTIVE is swept over every float (a few seconds each on 2 cores:
+671M calls), the rest of the p set on every 61st mantissa of every binade.
+FTCGEN_FASTPOW_FULL=1 sweeps the whole p set exhaustively and also re-derives the double
+coefficients; FTCGEN_FASTPOW_QUICK=1 samples every p (a few seconds in all).
 """
 
 from __future__ import annotations
@@ -44,37 +50,55 @@ from goldens import fastpow_literals
 ROOT = Path(__file__).resolve().parents[2]
 TEMPLATES = ROOT / "templates"
 FLOAT_INC = TEMPLATES / "fastpow_float.c.inc"
+FLOAT16_INC = TEMPLATES / "fastpow16_float.c.inc"
 DOUBLE_INC = TEMPLATES / "fastpow_double.c.inc"
+FLOATS = {"fast": FLOAT_INC, "fast16": FLOAT16_INC}
 
-P_SET = [1.0, 0.9, 0.8, 0.75, 0.6, 0.5, 0.4, 0.3, 0.25, 0.1]
-P_EXHAUSTIVE = [0.9, 0.5, 0.1]  # every float in [2^-40, 2^40) by default; all with FULL
+P_MIN = 2.0 ** -5  # the least exponent the float fragments take (ftcgen.model.FAST_POWER_MIN_EXPONENT)
+P_LAW = [0.6, 2.0 / 3.0, 0.75, 6.0 / 7.0]  # the SEA law's exponents (tau = -0.1, n = 4)
+P_SET = [1.0, 0.9, 0.8, 0.75, 0.6, 0.5, 0.4, 0.3, 0.25, 0.1, P_MIN, 6.0 / 7.0, 2.0 / 3.0]
+P_EXHAUSTIVE = {"fast": P_LAW + [0.1, 0.5, 0.9], "fast16": P_LAW}  # every float in [2^-40, 2^40)
 FULL = os.environ.get("FTCGEN_FASTPOW_FULL", "") not in ("", "0")
 QUICK = os.environ.get("FTCGEN_FASTPOW_QUICK", "") not in ("", "0")  # no exhaustive sweep
 MAX_ULP = 4
+# What each header states, and what the tests hold it to: the cores' exhaustive errors (eL in
+# 2^-24, eE in 2^-23 units), the combined bound in ulps and relative.
+CLAIM = {"fast": {"eL": 0.639, "eE": 0.616, "ulp": 2.03, "rel": 1.21e-7},
+         "fast16": {"eL": 92.3, "eE": 31.2, "ulp": 127.0, "rel": 7.6e-6}}
 
-# What a generated controller does with the fragment: prepare p once, then the power.
-ENTRY = r"""
-static {T} ftc_fast_spow({T} a, {T} p)
-{{
-    {T} hi, lo;
-    {U} lim;
+# What a generated controller does with a fragment: prepare p once, then the power.
+ENTRY_F = r"""
+static float ftc_fast_spow(float a, float p)
+{
+    uint32_t q, c, lim;
+    ftc_fast_spow_prepare(p, &q, &c, &lim);
+    return ftc_fast_spow_prepared(a, q, c, lim);
+}
+"""
+ENTRY_D = r"""
+static double ftc_fast_spow(double a, double p)
+{
+    double hi, lo;
+    uint64_t lim;
     ftc_fast_spow_prepare(p, &hi, &lo, &lim);
     return ftc_fast_spow_prepared(a, p, hi, lo, lim);
-}}
+}
 """
 
 
 def fragment(inc: Path) -> str:
     """The fragment's text and ``ftc_fast_spow(a, p)`` made from its two calls."""
-    ctype, utype = ("float", "uint32_t") if inc == FLOAT_INC else ("double", "uint64_t")
-    return inc.read_text() + ENTRY.format(T=ctype, U=utype)
+    return inc.read_text() + (ENTRY_D if inc == DOUBLE_INC else ENTRY_F)
 
 
 CDEF_F = """
 float spow_f(float a, float p);
 void spow_f_vec(const float *a, const float *p, float *out, size_t n);
+void log2_vec(const uint32_t *ax2, uint32_t *out, size_t n);
+void exp2_vec(const uint32_t *y, uint32_t *out, size_t n);
+uint32_t prepare_check(uint32_t b0, uint32_t b1);
 void sweep_f(float p, uint32_t j0, uint32_t j1, uint32_t jstep, int e0, int e1,
-             double *frac_err, uint32_t *frac_bits, uint32_t *int_err, uint32_t *int_bits);
+             double *frac_err, uint32_t *frac_bits, uint32_t *int_err, uint32_t *int_bits, double *rel_err);
 """
 CDEF_D = """
 double spow_d(double a, double p);
@@ -84,8 +108,11 @@ void spow_d_vec(const double *a, const double *p, double *out, size_t n);
 WRAP_F = r"""
 float spow_f(float a, float p);
 void spow_f_vec(const float *a, const float *p, float *out, size_t n);
+void log2_vec(const uint32_t *ax2, uint32_t *out, size_t n);
+void exp2_vec(const uint32_t *y, uint32_t *out, size_t n);
+uint32_t prepare_check(uint32_t b0, uint32_t b1);
 void sweep_f(float p, uint32_t j0, uint32_t j1, uint32_t jstep, int e0, int e1,
-             double *frac_err, uint32_t *frac_bits, uint32_t *int_err, uint32_t *int_bits);
+             double *frac_err, uint32_t *frac_bits, uint32_t *int_err, uint32_t *int_bits, double *rel_err);
 
 float spow_f(float a, float p) { return ftc_fast_spow(a, p); }
 
@@ -96,14 +123,49 @@ void spow_f_vec(const float *a, const float *p, float *out, size_t n)
         out[i] = ftc_fast_spow(a[i], p[i]);
 }
 
-/* Every float M * 2^E with mantissa index j in [j0, j1) (step jstep) and binade
- * E in [e0, e1).  Reference: pow(M, p) * exp2(E p) in double. */
-void sweep_f(float p, uint32_t j0, uint32_t j1, uint32_t jstep, int e0, int e1,
-             double *frac_err, uint32_t *frac_bits, uint32_t *int_err, uint32_t *int_bits)
+/* the fragment's two integer cores, as the fast path calls them */
+void log2_vec(const uint32_t *ax2, uint32_t *out, size_t n)
 {
-    double sc[400], pd = (double)p, worst_frac = 0.0;
-    uint32_t j, worst_int = 0, wf = 0, wi = 0;
+    size_t i;
+    for (i = 0; i < n; i++)
+        out[i] = ftc_fast_spow_log2(ax2[i]);
+}
+
+void exp2_vec(const uint32_t *y, uint32_t *out, size_t n)
+{
+    size_t i;
+    for (i = 0; i < n; i++)
+        out[i] = ftc_fast_spow_exp2(y[i], 0u);
+}
+
+/* Every float p with bits in [b0, b1): the number of them whose prepared q, c differ from
+ * p 2^32 and 126 2^24 - p 2^31 (mod 2^32) computed from p's bits in 64-bit integers, or whose
+ * bound is not the fast path's. */
+uint32_t prepare_check(uint32_t b0, uint32_t b1)
+{
+    uint32_t b, bad = 0, q, c, lim;
+    for (b = b0; b < b1; b++) {
+        float p;
+        uint64_t sig = (uint64_t)((b & 0x7fffffu) | 0x800000u);
+        int e = (int)(b >> 23) - 127;            /* -5 .. -1 */
+        uint64_t qx = sig << (e + 9);            /* p 2^32 = sig 2^(e - 23 + 32) */
+        memcpy(&p, &b, sizeof p);
+        ftc_fast_spow_prepare(p, &q, &c, &lim);
+        if ((uint64_t)q != qx || c != (uint32_t)((126ull << 24) - (qx >> 1)) || lim != 0xfd000000u)
+            bad++;
+    }
+    return bad;
+}
+
+/* Every float M * 2^E with mantissa index j in [j0, j1) (step jstep) and binade
+ * E in [e0, e1), p prepared once.  Reference: pow(M, p) * exp2(E p) in double. */
+void sweep_f(float p, uint32_t j0, uint32_t j1, uint32_t jstep, int e0, int e1,
+             double *frac_err, uint32_t *frac_bits, uint32_t *int_err, uint32_t *int_bits, double *rel_err)
+{
+    double sc[400], pd = (double)p, worst_frac = 0.0, worst_rel = 0.0;
+    uint32_t j, worst_int = 0, wf = 0, wi = 0, q, c, lim;
     int E;
+    ftc_fast_spow_prepare(p, &q, &c, &lim);
     for (E = e0; E < e1; E++)
         sc[E - e0] = exp2((double)E * pd);
     for (j = j0; j < j1; j += jstep) {
@@ -112,9 +174,9 @@ void sweep_f(float p, uint32_t j0, uint32_t j1, uint32_t jstep, int e0, int e1,
             uint32_t xb = ((uint32_t)(E + 127) << 23) | j, gb, rb, d;
             uint64_t ib;
             float x, got, rf;
-            double ref = mp * sc[E - e0], inv_ulp, fr;
+            double ref = mp * sc[E - e0], inv_ulp, fr, rl;
             memcpy(&x, &xb, sizeof x);
-            got = ftc_fast_spow(x, p);
+            got = ftc_fast_spow_prepared(x, q, c, lim);
             rf = (float)ref;
             memcpy(&gb, &got, sizeof gb);
             memcpy(&rb, &rf, sizeof rb);
@@ -125,9 +187,11 @@ void sweep_f(float p, uint32_t j0, uint32_t j1, uint32_t jstep, int e0, int e1,
             memcpy(&inv_ulp, &ib, sizeof inv_ulp);
             fr = fabs((double)got - ref) * inv_ulp;
             if (!(fr <= worst_frac)) { worst_frac = fr; wf = xb; }
+            rl = fabs((double)got - ref) / ref;
+            if (!(rl <= worst_rel)) worst_rel = rl;
         }
     }
-    *frac_err = worst_frac; *frac_bits = wf; *int_err = worst_int; *int_bits = wi;
+    *frac_err = worst_frac; *frac_bits = wf; *int_err = worst_int; *int_bits = wi; *rel_err = worst_rel;
 }
 """
 
@@ -154,9 +218,9 @@ def _gcc() -> str:
     return cc
 
 
-def _build(tmp: Path, name: str, variant: str, opt: str, extra: Sequence[str] = ()):
+def _build(tmp: Path, name: str, inc: Path, opt: str, extra: Sequence[str] = ()):
     """The fragment and its exported wrapper as one C file, through the bench's own cffi build."""
-    cdef, wrap, inc = (CDEF_F, WRAP_F, FLOAT_INC) if variant == "float" else (CDEF_D, WRAP_D, DOUBLE_INC)
+    cdef, wrap = (CDEF_D, WRAP_D) if inc == DOUBLE_INC else (CDEF_F, WRAP_F)
     files = {f"{name}.c": "#include <math.h>\n#include <stddef.h>\n#include <stdint.h>\n" + fragment(inc) + wrap}
     write_sources(files, tmp)
     modname, so_path = build_module(name, cdef, "#include <stddef.h>\n#include <stdint.h>\n" + cdef, files,
@@ -164,14 +228,16 @@ def _build(tmp: Path, name: str, variant: str, opt: str, extra: Sequence[str] = 
     return load_module(modname, so_path)
 
 
+@pytest.fixture(scope="module", params=sorted(FLOATS))
+def fvariant(request, tmp_path_factory):
+    """(variant, its -O2 build) for each float fragment."""
+    v = request.param
+    return v, _build(tmp_path_factory.mktemp(f"fastpow_{v}"), f"_fastpow_{v}_O2", FLOATS[v], "-O2")
+
+
 @pytest.fixture(scope="module")
 def fmod(tmp_path_factory):
-    return _build(tmp_path_factory.mktemp("fastpow_f"), "_fastpow_f_O2", "float", "-O2")
-
-
-@pytest.fixture(scope="module")
-def fmod0(tmp_path_factory):
-    return _build(tmp_path_factory.mktemp("fastpow_f0"), "_fastpow_f_O0", "float", "-O0")
+    return _build(tmp_path_factory.mktemp("fastpow_f"), "_fastpow_f_O2", FLOAT_INC, "-O2")
 
 
 def _fma_flags() -> list[str]:
@@ -186,24 +252,18 @@ def _fma_flags() -> list[str]:
 
 
 @pytest.fixture(scope="module")
-def fmod_fma(tmp_path_factory):
-    """Built with FMA contraction, as e.g. -std=gnu99 on Cortex-M4F (VFMA) would be."""
-    return _build(tmp_path_factory.mktemp("fastpow_ffma"), "_fastpow_f_fma", "float", "-O2", _fma_flags())
-
-
-@pytest.fixture(scope="module")
 def dmod_fma(tmp_path_factory):
-    return _build(tmp_path_factory.mktemp("fastpow_dfma"), "_fastpow_d_fma", "double", "-O2", _fma_flags())
+    return _build(tmp_path_factory.mktemp("fastpow_dfma"), "_fastpow_d_fma", DOUBLE_INC, "-O2", _fma_flags())
 
 
 @pytest.fixture(scope="module")
 def dmod(tmp_path_factory):
-    return _build(tmp_path_factory.mktemp("fastpow_d"), "_fastpow_d_O2", "double", "-O2")
+    return _build(tmp_path_factory.mktemp("fastpow_d"), "_fastpow_d_O2", DOUBLE_INC, "-O2")
 
 
 @pytest.fixture(scope="module")
 def dmod0(tmp_path_factory):
-    return _build(tmp_path_factory.mktemp("fastpow_d0"), "_fastpow_d_O0", "double", "-O0")
+    return _build(tmp_path_factory.mktemp("fastpow_d0"), "_fastpow_d_O0", DOUBLE_INC, "-O0")
 
 
 def fvec(mod, a, p):
@@ -213,6 +273,15 @@ def fvec(mod, a, p):
     ffi = mod.ffi
     mod.lib.spow_f_vec(ffi.cast("float *", a.ctypes.data), ffi.cast("float *", p.ctypes.data),
                        ffi.cast("float *", out.ctypes.data), a.size)
+    return out
+
+
+def uvec(mod, fn: str, x: np.ndarray) -> np.ndarray:
+    """One of the integer cores (log2_vec, exp2_vec) over a uint32 array."""
+    x = np.ascontiguousarray(x, dtype=np.uint32)
+    out = np.empty_like(x)
+    ffi = mod.ffi
+    getattr(mod.lib, fn)(ffi.cast("uint32_t *", x.ctypes.data), ffi.cast("uint32_t *", out.ctypes.data), x.size)
     return out
 
 
@@ -235,9 +304,10 @@ def bits64(x):
 
 
 # ---------------------------------------------------------------- compile hygiene
-@pytest.mark.parametrize("inc,ctype", [(FLOAT_INC, "float"), (DOUBLE_INC, "double")])
+@pytest.mark.parametrize("inc", [FLOAT_INC, FLOAT16_INC, DOUBLE_INC], ids=lambda p: p.name)
 @pytest.mark.parametrize("opt", ["-O0", "-O2"])
-def test_compiles_warning_free(tmp_path, inc, ctype, opt):
+def test_compiles_warning_free(tmp_path, inc, opt):
+    ctype = "double" if inc == DOUBLE_INC else "float"
     c = tmp_path / "unit.c"
     c.write_text(fragment(inc) + f"\n{ctype} use_spow({ctype} a, {ctype} p);\n"
                  f"{ctype} use_spow({ctype} a, {ctype} p) {{ return ftc_fast_spow(a, p); }}\n")
@@ -246,8 +316,9 @@ def test_compiles_warning_free(tmp_path, inc, ctype, opt):
     assert r.returncode == 0 and r.stderr == "", r.stderr
 
 
-def test_float_fragment_has_no_double_arithmetic(tmp_path):
-    src = fragment(FLOAT_INC)
+@pytest.mark.parametrize("inc", [FLOAT_INC, FLOAT16_INC], ids=lambda p: p.name)
+def test_float_fragment_has_no_double_arithmetic(tmp_path, inc):
+    src = fragment(inc)
     code = re.sub(r"/\*.*?\*/", " ", src, flags=re.S)
     code = re.sub(r"^\s*#.*$", " ", code, flags=re.M)
     # every floating literal (decimal with . or exponent, or hex with p) has an f suffix
@@ -273,14 +344,20 @@ def test_float_fragment_has_no_double_arithmetic(tmp_path):
         assert not calls, f"the fragment calls {calls} (no libm/libc calls expected)"
 
 
-def test_float_fragment_cortex_m4f(tmp_path):
-    """Built for Cortex-M4F: no call (no libm, no soft double) and a short fast path."""
+@pytest.mark.parametrize("inc", [FLOAT_INC, FLOAT16_INC], ids=lambda p: p.name)
+def test_float_fragment_cortex_m4f(tmp_path, inc):
+    """Built for Cortex-M4F: no call (no libm, no soft double), integer arithmetic (UMULL for
+    the products) but for the scaling of a subnormal a's result."""
     cc = shutil.which("arm-none-eabi-gcc")
     if cc is None:
         pytest.skip("arm-none-eabi-gcc not installed")
     c = tmp_path / "unit.c"
-    c.write_text(fragment(FLOAT_INC) + "\nfloat use_spow(float a, float p);\n"
-                 "float use_spow(float a, float p) { return ftc_fast_spow(a, p); }\n")
+    c.write_text(inc.read_text() + "\nfloat use_spow(float a, uint32_t q, uint32_t c, uint32_t lim);\n"
+                 "void use_prepare(float p, uint32_t *q, uint32_t *c, uint32_t *lim);\n"
+                 "float use_spow(float a, uint32_t q, uint32_t c, uint32_t lim)"
+                 " { return ftc_fast_spow_prepared(a, q, c, lim); }\n"
+                 "void use_prepare(float p, uint32_t *q, uint32_t *c, uint32_t *lim)"
+                 " { ftc_fast_spow_prepare(p, q, c, lim); }\n")
     r = subprocess.run([cc, "-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard",
                         *STRICT_FLAGS, "-O2", "-S", "-o", "-", str(c)], capture_output=True, text=True)
     assert r.returncode == 0 and r.stderr == "", r.stderr
@@ -288,6 +365,39 @@ def test_float_fragment_cortex_m4f(tmp_path):
     calls = {c for c in calls if not c.startswith((".", "ftc_fast_spow"))}
     assert not calls, f"calls {calls}"
     assert "__aeabi_d" not in r.stdout and ".f64" not in r.stdout
+    body = r.stdout[r.stdout.index("use_spow:"):]
+    body = body[:body.index(".size\tuse_spow")]
+    assert "umull" in body
+    # one floating-point operation in all: the scaling of a subnormal a's result by 2^-64
+    assert len(re.findall(r"^\s+v(add|sub|mul|fma|div|mla|mls)\.f32", body, flags=re.M)) == 1, body
+
+
+def _table_rows(src: str, name: str) -> list[str]:
+    block = src[src.index(f"ftc_fast_spow_{name}_table["):]
+    block = block[block.index("= {"):block.index("};")]
+    return re.findall(r"^\s+\{([^}]*)\},?$", block, flags=re.M)
+
+
+@pytest.mark.parametrize("variant", ["float", "float16", "double"])
+def test_coefficients_reproducible(variant):
+    """tools/derive_fastpow.py prints exactly the coefficients (and float tables) in the fragment."""
+    if np.finfo(np.longdouble).nmant != 63:
+        pytest.skip("derivation is pinned to x87 80-bit longdouble (x86-64)")
+    lits = fastpow_literals(variant)
+    if variant != "double":
+        src = (FLOAT_INC if variant == "float" else FLOAT16_INC).read_text()
+        for name, key in (("log2", "log"), ("exp2", "exp")):
+            rows = [", ".join(c for c in r.split(", ") if c != "0u") for r in _table_rows(src, name)]
+            assert rows == lits[key], name
+        # the header states the tool's bound
+        e_l, e_e, ulps, rel = lits["bound"]
+        claim = CLAIM["fast" if variant == "float" else "fast16"]
+        assert float(e_l) <= claim["eL"] and float(e_e) <= claim["eE"] and float(rel) <= claim["rel"]
+        assert (f"{claim['ulp']} ulp" if variant == "float" else "7.6e-6") in src
+    else:
+        src = DOUBLE_INC.read_text()
+        assert _horner_literals(src, "t", "log2(1 + t) = t + t*R(t)", "l = t + t * r;") == lits["log"][::-1]
+        assert _horner_literals(src, "f", "2^f = 1 + f*G(f), relative", " + f * r;") == lits["exp"][::-1]
 
 
 def _horner_literals(src: str, var: str, start: str, end: str, acc: str = "r") -> list[str]:
@@ -298,30 +408,56 @@ def _horner_literals(src: str, var: str, start: str, end: str, acc: str = "r") -
     return [("-" if sign == "-" else "") + lit if sign else lit for sign, lit in lits]
 
 
-def _table_rows(src: str) -> list[str]:
-    block = src[src.index("log2_table[32][3] = {"):]
-    block = block[:block.index("};")]
-    return re.findall(r"^\s+\{([^}]*)\},?$", block, flags=re.M)
+# ---------------------------------------------------------------- float: the compositional bound
+def _log_error(mod, field: int) -> tuple[float, np.ndarray]:
+    """Max |L - (log2|a| + 128) 2^24| in Q24 units over every mantissa of one binade, and the L's."""
+    m = np.arange(1 << 23, dtype=np.uint32)
+    ax2 = (np.uint32(field) << np.uint32(24)) | (m << np.uint32(1))
+    got = uvec(mod, "log2_vec", ax2).astype(np.float64)
+    exact = (field + 1 + np.log2(1.0 + m * 2.0 ** -23)) * 2.0 ** 24
+    return float(np.max(np.abs(got - exact))), got
 
 
-@pytest.mark.parametrize("variant", ["float", "double"])
-def test_coefficients_reproducible(variant):
-    """tools/derive_fastpow.py prints exactly the coefficients (and float table) in the fragment."""
-    if np.finfo(np.longdouble).nmant != 63:
-        pytest.skip("derivation is pinned to x87 80-bit longdouble (x86-64)")
-    lits = fastpow_literals(variant)
-    if variant == "float":
-        src = FLOAT_INC.read_text()
-        assert _table_rows(src) == lits["table"]
-        assert _horner_literals(src, "r", "log2(1 + r) = r*A(r)", "l = t[2]", "a") == lits["log"][::-1]
-        assert _horner_literals(src, "f", "2^f = 1 + f*G(f), relative", "return 1.0f", "g") == lits["exp"][::-1]
-    else:
-        src = DOUBLE_INC.read_text()
-        assert _horner_literals(src, "t", "log2(1 + t) = t + t*R(t)", "l = t + t * r;") == lits["log"][::-1]
-        assert _horner_literals(src, "f", "2^f = 1 + f*G(f), relative", " + f * r;") == lits["exp"][::-1]
+def _exp_error(mod, field: int) -> tuple[float, np.ndarray]:
+    """Max |bits - 2^(Y + 2^-25)| in units of 2^(n - 23) over every fraction f of y (n = field - 126)."""
+    f = np.arange(1 << 24, dtype=np.uint32)
+    y = (np.uint32(field) << np.uint32(24)) | f
+    bits = uvec(mod, "exp2_vec", y)
+    n = field - 126
+    got = bits.view(np.float32).astype(np.float64) * 2.0 ** (23 - n)
+    exact = np.exp2(f * 2.0 ** -24 + 2.0 ** -25) * 2.0 ** 23
+    return float(np.max(np.abs(got - exact))), bits
 
 
-# ---------------------------------------------------------------- float accuracy
+def test_float_bound_for_every_p(fvariant):
+    """The header's error bound, for every exponent in [2^-5, 1) at once: each core swept over
+    every input it can receive, every admissible p's preparation checked, and the bound
+    combined as the header derives it."""
+    variant, mod = fvariant
+    claim = CLAIM[variant]
+    e_l, logs = _log_error(mod, 127)
+    for field in (1, 252, 253):  # the exponent field is added exactly
+        e, other = _log_error(mod, field)
+        assert abs(e - e_l) < 1e-5 and np.array_equal(other - logs, np.full(logs.shape, (field - 127) * 2.0 ** 24))
+    assert np.all(np.diff(logs) >= 0) and logs[-1] <= logs[0] + 2 ** 24  # monotone, into the next binade
+    e_e, bits = _exp_error(mod, 127)
+    for field in (1, 2, 200, 252):  # (253 only with f < 1 - 2^-17: Y < 128 p)
+        e, other = _exp_error(mod, field)
+        assert abs(e - e_e) < 1e-5
+        assert np.array_equal(other.astype(np.int64) - bits, np.full(bits.shape, (field - 127) << 23))
+    assert np.all(np.diff(bits.astype(np.int64)) >= 0) and int(bits[-1]) <= int(bits[0]) + (1 << 23)
+    # every float p in [2^-5, 1): q = p 2^32 and c exact
+    assert mod.lib.prepare_check(0x3D000000, 0x3F800000) == 0
+    d = (e_l + 0.5) * 2.0 ** -24
+    ulps = 2 * e_e + 2.0 ** 24 * np.expm1(d * np.log(2))
+    rel = e_e * 2.0 ** -23 * 2 ** d + np.expm1(d * np.log(2))
+    print(f"\n[fastpow {variant}] log core {e_l:.4f} (2^-24), exp core {e_e:.4f} (2^-23):"
+          f" every p in [2^-5, 1): <= {ulps:.3f} ulp, relative <= {rel:.3e} (2^{np.log2(rel):.2f})", file=sys.stderr)
+    assert e_l <= claim["eL"] and e_e <= claim["eE"] and ulps <= claim["ulp"] and rel <= claim["rel"]
+    assert ulps <= MAX_ULP if variant == "fast" else rel <= 2.0 ** -16
+
+
+# ---------------------------------------------------------------- float accuracy, end to end
 def _sweep(mod, p, jstep=1, e0=-40, e1=40):
     """Max errors over mantissa index j = 0, jstep, ... and binades [e0, e1), threaded."""
     ffi, lib = mod.ffi, mod.lib
@@ -331,64 +467,72 @@ def _sweep(mod, p, jstep=1, e0=-40, e1=40):
 
     def run(k):
         j0 = int(edges[k]) + (-int(edges[k])) % jstep  # keep one global stride
-        fe = ffi.new("double *")
+        fe, re_ = ffi.new("double *"), ffi.new("double *")
         fb, ie, ib = ffi.new("uint32_t *"), ffi.new("uint32_t *"), ffi.new("uint32_t *")
-        lib.sweep_f(float(p), j0, int(edges[k + 1]), jstep, e0, e1, fe, fb, ie, ib)
-        return fe[0], fb[0], ie[0], ib[0]
+        lib.sweep_f(float(p), j0, int(edges[k + 1]), jstep, e0, e1, fe, fb, ie, ib, re_)
+        return fe[0], fb[0], ie[0], ib[0], re_[0]
 
     with ThreadPoolExecutor(nthreads) as ex:
         res = list(ex.map(run, range(nchunks)))
     fe, fb = max(((r[0], r[1]) for r in res))
     ie, ib = max(((r[2], r[3]) for r in res))
     as_f = lambda b: float(np.array([b], dtype=np.uint32).view(np.float32)[0])  # noqa: E731
-    return fe, as_f(fb), ie, as_f(ib)
+    return fe, as_f(fb), ie, as_f(ib), max(r[4] for r in res)
 
 
 def _report(tag, p, res):
-    fe, fx, ie, ix = res
+    fe, fx, ie, ix, rel = res
     print(f"\n[fastpow float {tag}] p={p:<.9g} max {fe:.3f} ulp (vs exact) at a={fx!r};"
-          f" max {ie} ulp vs correctly rounded at a={ix!r}", file=sys.stderr)
+          f" max {ie} ulp vs correctly rounded at a={ix!r}; relative {rel:.3e}", file=sys.stderr)
+
+
+def _holds(variant, res):
+    """The variant's contract: <= 2.03 ulp (fast), relative <= 2^-16 (fast16)."""
+    claim = CLAIM[variant]
+    return res[0] <= claim["ulp"] and res[4] <= claim["rel"]
 
 
 @pytest.mark.parametrize("p", P_SET)
-def test_float_every_float_in_range(fmod, p):
+def test_float_every_float_in_range(fvariant, p):
     """Every float |a| in [2^-40, 2^40) (80 binades x 2^23), for the p set."""
-    exhaustive = FULL or (p in P_EXHAUSTIVE and not QUICK)
-    res = _sweep(fmod, p, jstep=1 if exhaustive else 61)
-    _report("exhaustive" if exhaustive else "every 61st mantissa", p, res)
-    assert res[2] <= MAX_ULP, res
+    variant, mod = fvariant
+    exhaustive = FULL or (p in P_EXHAUSTIVE[variant] and not QUICK)
+    res = _sweep(mod, p, jstep=1 if exhaustive else 61)
+    _report(f"{variant} " + ("exhaustive" if exhaustive else "every 61st mantissa"), p, res)
+    assert _holds(variant, res), res
     if p == 1.0:
         assert res[2] == 0  # p == 1 is the identity
 
 
-def test_float_random_p_sampled(fmod):
-    """Random p in (0, 1]: every 997th mantissa of every binade in [2^-40, 2^40)."""
+def test_float_random_p_sampled(fvariant):
+    """Random p in [2^-5, 1]: every 997th mantissa of every binade in [2^-40, 2^40)."""
+    variant, mod = fvariant
     rng = np.random.default_rng(20240601)
-    ps = np.concatenate([rng.uniform(0.0, 1.0, 12), [1e-6, 2.0 ** -12, 0.999999, 1 - 2.0 ** -24]])
-    worst = 0
+    ps = np.concatenate([rng.uniform(P_MIN, 1.0, 12), [P_MIN, np.nextafter(np.float32(P_MIN), np.float32(1)),
+                                                      2.0 ** -4, 0.999999, 1 - 2.0 ** -24]])
     for p in ps.astype(np.float32):
-        if p == 0.0:
-            continue
-        res = _sweep(fmod, float(p), jstep=997)
-        worst = max(worst, res[2])
-        assert res[2] <= MAX_ULP, (float(p), res)
-    print(f"\n[fastpow float random p] max {worst} ulp vs correctly rounded", file=sys.stderr)
+        res = _sweep(mod, float(p), jstep=997)
+        assert _holds(variant, res), (float(p), res)
 
 
-def test_float_whole_range_and_subnormals(fmod):
-    """Outside the design range too: every 101st mantissa of all finite nonzero floats."""
-    for p in (0.9, 0.5, 0.1, 1 - 2.0 ** -24):
-        res = _sweep(fmod, p, jstep=101, e0=-126, e1=128)
-        assert res[2] <= MAX_ULP, (p, res)
+def test_float_whole_range_and_subnormals(fvariant):
+    """Outside the design range too: every 101st mantissa of all normal floats, and subnormal a."""
+    variant, mod = fvariant
+    for p in (0.9, 0.5, 0.1, P_MIN, 1 - 2.0 ** -24):
+        res = _sweep(mod, p, jstep=101, e0=-126, e1=128)
+        assert _holds(variant, res), (p, res)
     # subnormal a (not covered by the binade sweep): compare with float64 power
     rng = np.random.default_rng(7)
     sub = (rng.integers(1, 1 << 23, 200000, dtype=np.uint32)).view(np.float32)
-    for p in (0.999, 0.9, 0.5, 0.1, 1 - 2.0 ** -24):
-        got = fvec(fmod, sub, p)
+    for p in (0.999, 0.9, 0.5, 0.1, P_MIN, 1 - 2.0 ** -24):
+        got = fvec(mod, sub, p)
         ref = np.power(sub.astype(np.float64), np.float64(np.float32(p)))
-        rf = ref.astype(np.float32)
-        d = np.abs(bits32(got).astype(np.int64) - bits32(rf).astype(np.int64))
-        assert d.max() <= MAX_ULP, (p, d.max())
+        normal = ref >= 2.0 ** -126
+        rel = np.abs(got.astype(np.float64) - ref) / ref
+        assert (rel[normal] <= CLAIM[variant]["rel"]).all(), p
+        # a subnormal result: the bound, then one rounding to the subnormal grid (2^-149)
+        err = np.abs(got.astype(np.float64) - ref)[~normal]
+        assert (err <= ref[~normal] * CLAIM[variant]["rel"] + 2.0 ** -150).all(), p
 
 
 def test_sweep_reference_matches_numpy(fmod):
@@ -409,72 +553,79 @@ def test_sweep_reference_matches_numpy(fmod):
 
 def _sweep_one(mod, p, j, e):
     ffi = mod.ffi
-    fe, fb = ffi.new("double *"), ffi.new("uint32_t *")
+    fe, fb, re_ = ffi.new("double *"), ffi.new("uint32_t *"), ffi.new("double *")
     ie, ib = ffi.new("uint32_t *"), ffi.new("uint32_t *")
-    mod.lib.sweep_f(float(p), j, j + 1, 1, e, e + 1, fe, fb, ie, ib)
+    mod.lib.sweep_f(float(p), j, j + 1, 1, e, e + 1, fe, fb, ie, ib, re_)
     return fe[0]
 
 
-def test_float_O0_matches_O2(fmod, fmod0):
-    """The -O0 build gives bit-identical results (no contraction, no excess precision)."""
+@pytest.mark.parametrize("flags", [["-O0"], ["-Ofast"], ["-O2", "-ffast-math"], ["-O2", "-fassociative-math",
+                                   "-fno-signed-zeros", "-fno-trapping-math"], "fma"], ids=str)
+def test_float_bit_identical_under_flags(fvariant, tmp_path, flags):
+    """Integer arithmetic: -O0, -Ofast, -ffast-math, -fassociative-math and FMA contraction give
+    the -O2 build's bits (every input class, random p in [2^-5, 1], p == 1 and unadmitted p)."""
+    variant, mod = fvariant
+    extra = ["-O2", *_fma_flags()] if flags == "fma" else list(flags)
+    other = _build(tmp_path, f"_fastpow_{variant}_{abs(hash(str(flags)))}", FLOATS[variant], extra[0], extra[1:])
     rng = np.random.default_rng(11)
     x = rng.integers(0, 1 << 32, 400000, dtype=np.uint64).astype(np.uint32).view(np.float32)
-    p = rng.uniform(0, 1, x.size).astype(np.float32)
-    assert np.array_equal(bits32(fvec(fmod, x, p)), bits32(fvec(fmod0, x, p)))
-
-
-def test_float_with_fma_contraction(fmod_fma):
-    """Accuracy holds when the compiler fuses the Horner steps (-ffp-contract=fast)."""
-    for p in (0.9, 0.5, 0.1, 1 - 2.0 ** -24):
-        res = _sweep(fmod_fma, p, jstep=61)
-        _report("FMA, every 61st mantissa", p, res)
-        assert res[2] <= MAX_ULP, (p, res)
+    p = rng.uniform(P_MIN, 1, x.size).astype(np.float32)
+    p[::97], p[1::97], p[2::97] = 1.0, 0.01, 2.0
+    got, ref = bits32(fvec(other, x, p)), bits32(fvec(mod, x, p))
+    nan = np.isnan(fvec(mod, x, p))
+    assert np.array_equal(got[~nan], ref[~nan]) and np.isnan(fvec(other, x, p)[nan]).all()
 
 
 # ---------------------------------------------------------------- float special values
-def test_float_special_values(fmod):
-    f = fmod.lib.spow_f
+def test_float_special_values(fvariant):
+    variant, mod = fvariant
+    f = mod.lib.spow_f
     inf, nan = float("inf"), float("nan")
-    for p in P_SET + [1e-30, 0.3333333]:
+    for p in P_SET + [0.3333333, 1.0]:
         assert f(0.0, p) == 0.0 and np.signbit(np.float32(f(-0.0, p)))
         assert not np.signbit(np.float32(f(0.0, p)))
         assert f(inf, p) == inf and f(-inf, p) == -inf
         assert np.isnan(f(nan, p)) and np.isnan(f(-nan, p))
-        assert f(1.0, p) == 1.0 and f(-1.0, p) == -1.0
-    for a in (0.0, 1.0, -3.5, inf, -inf, 1e-45, nan):
-        assert np.isnan(f(a, nan))
-    assert f(5.0, 0.0) == 1.0 and f(-5.0, 0.0) == -1.0 and f(0.0, 0.0) == 0.0
-    assert f(inf, -0.5) == 0.0 and f(2.0 ** -149, -1.0) == inf  # outside (0, 1]: saturates
-    assert f(4.0, 2.0) == 16.0 and f(-8.0, 1.0 / 3.0) == pytest.approx(-2.0, rel=1e-6)
-    assert f(3e38, 10.0) == inf and f(-3e38, 10.0) == -inf and f(3e-38, 10.0) == 0.0
-    assert f(2.0, -1.0) == 0.5 and f(0.25, 0.5) == 0.5 and f(2.0 ** -40, 0.5) == 2.0 ** -20
-    assert f(2.0 ** 40, 0.75) == 2.0 ** 30
+        assert abs(f(1.0, p) - 1.0) <= CLAIM[variant]["rel"] and f(-1.0, p) == -f(1.0, p)
+        assert f(1e-45, p) > 0 and f(-1e-45, p) < 0 and f(3.4e38, p) < inf
+    # exponents outside [2^-5, 1] (never admitted: _set_params refuses the tau): NaN for every a
+    for p in (0.0, -0.0, 0.03, 1.0000001, 2.0, -0.5, inf, nan, 1e-30):
+        for a in (0.0, 1.0, -3.5, inf, 1e-45, nan):
+            assert np.isnan(f(a, p)), (a, p)
+    if variant == "fast":  # exact powers of two come out exact
+        assert f(0.25, 0.5) == 0.5 and f(2.0 ** -40, 0.5) == 2.0 ** -20 and f(2.0 ** 40, 0.75) == 2.0 ** 30
+        assert f(4.0, 0.5) == 2.0 and f(-(2.0 ** -120), 0.25) == -(2.0 ** -30)
+        assert all(f(1.0, p) == 1.0 for p in P_SET)
 
 
-def test_float_identity_and_symmetry(fmod):
+def test_float_identity_and_symmetry(fvariant):
+    _, mod = fvariant
     rng = np.random.default_rng(5)
     x = rng.integers(0, 1 << 32, 1_000_000, dtype=np.uint64).astype(np.uint32).view(np.float32)
     finite = np.isfinite(x)
     # p == 1: exactly a, bit for bit (NaN payload aside)
-    got = fvec(fmod, x, 1.0)
+    got = fvec(mod, x, 1.0)
     assert np.array_equal(bits32(got)[finite], bits32(x)[finite])
     assert np.isnan(got[~np.isfinite(x) & np.isnan(x)]).all()
-    for p in (0.9, 0.5, 0.123, 0.1, 1e-3):
-        pos = fvec(fmod, np.abs(x), p)
-        neg = fvec(fmod, -np.abs(x), p)
+    for p in (0.9, 0.5, 0.123, 0.1, P_MIN):
+        pos = fvec(mod, np.abs(x), p)
+        neg = fvec(mod, -np.abs(x), p)
         ok = ~np.isnan(x)
         assert np.array_equal(bits32(neg)[ok], bits32(-pos)[ok])
         assert np.isnan(pos[~ok]).all() and np.isnan(neg[~ok]).all()
         assert (pos[ok] >= 0).all()
 
 
-def test_float_monotone_in_a(fmod):
-    """Non-decreasing in |a| over a dense stretch (a property a controller relies on)."""
-    b = np.arange(0x3F000000, 0x3F000000 + 3_000_000, dtype=np.uint32)
-    x = b.view(np.float32)
-    for p in (0.9, 0.5, 0.1):
-        y = fvec(fmod, x, p)
-        assert (np.diff(y.astype(np.float64)) >= 0).all()
+def test_float_monotone_in_a(fvariant):
+    """Non-decreasing in |a| over dense stretches and across every place the path changes:
+    subnormal to normal, 2^127, and the largest float to inf."""
+    _, mod = fvariant
+    spans = [(0x3F000000, 3_000_000), (0x0, 0x00900000), (0x7EF00000, 0x7F800001 - 0x7EF00000)]
+    for start, count in spans:
+        x = np.arange(start, start + count, dtype=np.uint32).view(np.float32)
+        for p in (0.9, 0.5, 0.1, P_MIN):
+            y = fvec(mod, x, p)
+            assert (np.diff(y.astype(np.float64)) >= 0).all(), (hex(start), p)
 
 
 try:
@@ -486,7 +637,7 @@ if given is not None:
 
     @settings(max_examples=400, deadline=None)
     @given(a=st.floats(width=32, allow_nan=True, allow_infinity=True),
-           p=st.floats(min_value=0.0, max_value=1.0, exclude_min=True, width=32))
+           p=st.floats(min_value=P_MIN, max_value=1.0, width=32))
     def test_float_properties_hypothesis(fmod, a, p):
         f = fmod.lib.spow_f
         y, ym = f(a, p), f(-a, p)

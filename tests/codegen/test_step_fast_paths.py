@@ -1,7 +1,8 @@
 """The step's fast paths on the compiled sea.yaml controller: prepared exponents and one finiteness test.
 
-``spow: fast`` prepares each exponent when a set is accepted (``expo_hi``, ``expo_lo``,
-``expo_lim`` in ``<name>_derived``, lowered by ``codegen/lower_power.py``); ``_step`` tests
+``spow: fast`` (``fast16``) prepares each exponent when a set is accepted (float: ``expo_q``,
+``expo_c``, ``expo_lim``; double: ``expo_hi``, ``expo_lo``, ``expo_lim`` in ``<name>_derived``,
+lowered by ``codegen/lower_power.py``); ``_step`` tests
 all of x for inf and NaN with one OR of ``(exp_mask & ~bits) - 1`` and classifies x_i only
 when that says one is not finite.
 """
@@ -18,9 +19,9 @@ import pytest
 
 from conftest import EXAMPLES
 
-OK, EINPUT = 0, 2
+OK, EINPUT, EPARAM = 0, 2, 1
 GOOD = dict(K=[1.0, 4.0, 6.0, 4.0], ell=200.0, u_min=-1.0, u_max=1.0)
-SPLIT_BITS = {"float": 12, "double": 26}  # expo_hi: on the 2^-bits grid (fastpow_*.c.inc)
+SPLIT_BITS = {"double": 26}  # expo_hi: on the 2^-bits grid (fastpow_double.c.inc)
 S_OVERFLOW = 1 << 5  # SEA_S_OVERFLOW: bit n + 1
 PACK = {"float": ("<f", "<I"), "double": ("<d", "<Q")}
 
@@ -33,10 +34,10 @@ def _significant_bits(v: float, scalar: str) -> int:
     return mant.bit_length() - (mant & -mant).bit_length() + 1
 
 
-@pytest.fixture(params=["double", "float"])
+@pytest.fixture(params=[("double", "fast"), ("float", "fast"), ("float", "fast16")], ids=lambda v: "-".join(v))
 def fast(request: pytest.FixtureRequest, build: Callable):
-    scalar = request.param
-    return scalar, build(EXAMPLES[0], [f"controller.scalar={scalar}", "controller.spow=fast"])[1]
+    scalar, spow = request.param
+    return scalar, build(EXAMPLES[0], [f"controller.scalar={scalar}", f"controller.spow={spow}"])[1]
 
 
 @pytest.mark.parametrize("tau", [-0.1, -0.2, -0.05, 0.0, -1e-9])
@@ -47,6 +48,14 @@ def test_prepared_exponents_are_an_exact_split(fast, tau: float) -> None:
     ctrl.step([0.0] * 4)  # adopts the set
     act = ctrl.c.act
     for i in range(4):
+        if scalar == "float":  # q = p 2^32, c = 126 2^24 - p 2^31 (mod 2^32), exact integers
+            p, q, c, lim = act.expo[i], act.expo_q[i], act.expo_c[i], act.expo_lim[i]
+            if p < 1.0:
+                assert q == int(p * 2 ** 32) and q == p * 2 ** 32 and c == (126 * 2 ** 24 - q // 2) % 2 ** 32
+                assert lim == 0xFD000000
+            else:
+                assert (q, c, lim) == (0, 1, 0)  # p == 1: the identity (rare) path
+            continue
         p, hi, lo, lim = act.expo[i], act.expo_hi[i], act.expo_lo[i], act.expo_lim[i]
         bits = SPLIT_BITS[scalar]
         assert hi + lo == p and _significant_bits(hi, scalar) <= bits
@@ -55,10 +64,10 @@ def test_prepared_exponents_are_an_exact_split(fast, tau: float) -> None:
         assert (lim != 0) == (0.0 < p < 1.0)  # p == 1 takes the identity (rare) path
 
 
-@pytest.mark.parametrize("scalar", ["double", "float"])
-def test_tau_zero_is_the_same_linear_law_with_either_power(scalar: str, build: Callable) -> None:
+@pytest.mark.parametrize("scalar,spow", [("double", "fast"), ("float", "fast"), ("float", "fast16")])
+def test_tau_zero_is_the_same_linear_law_with_either_power(scalar: str, spow: str, build: Callable) -> None:
     """p == 1: the fast power's prepared bound sends every term to its exact identity."""
-    _, fast_mod = build(EXAMPLES[0], [f"controller.scalar={scalar}", "controller.spow=fast"])
+    _, fast_mod = build(EXAMPLES[0], [f"controller.scalar={scalar}", f"controller.spow={spow}"])
     _, libm_mod = build(EXAMPLES[0], [f"controller.scalar={scalar}"])
     a, b = fast_mod.new(), libm_mod.new()
     assert a.set_params(**GOOD, tau=0.0) == OK and b.set_params(**GOOD, tau=0.0) == OK
@@ -133,3 +142,21 @@ def test_every_single_non_finite_entry_in_every_position(fast) -> None:
         words = [0] * 4
         words[i] = w
         assert _step_bits(ctrl, words, scalar) == (EINPUT, 0.0, 1 << i)
+
+
+@pytest.mark.parametrize("spow", ["fast", "fast16"])
+def test_float_fast_power_refuses_exponents_below_its_range(spow: str, build: Callable) -> None:
+    """1 + n tau < 2^-5 (the least exponent the float fast powers take): _set_params refuses the
+    tau and keeps the previous set, as ftcgen.symbolic.acceptance decides; libm takes it."""
+    from ftcgen.model import FAST_POWER_MIN_EXPONENT
+    n = 4
+    edge = (FAST_POWER_MIN_EXPONENT - 1.0) / n  # 1 + n tau = 2^-5 exactly in float
+    _, fast_mod = build(EXAMPLES[0], ["controller.scalar=float", f"controller.spow={spow}"])
+    _, libm_mod = build(EXAMPLES[0], ["controller.scalar=float"])
+    ctrl, libm = fast_mod.new(), libm_mod.new()
+    below = float(np.nextafter(np.float32(edge), np.float32(-1.0)))
+    assert ctrl.set_params(**GOOD, tau=edge) == OK
+    assert ctrl.set_params(**GOOD, tau=below) == EPARAM and ctrl.set_params(**GOOD, tau=-0.24999) == EPARAM
+    assert libm.set_params(**GOOD, tau=below) == OK
+    ctrl.step([1e-3, 0.0, 0.0, 0.0])
+    assert ctrl.c.act.expo[0] == np.float32(FAST_POWER_MIN_EXPONENT)  # the accepted edge set stays

@@ -24,3 +24,6 @@ sea_full_state:     {model: sea.yaml, set: [sensors=null]}
 sea_levant_float_fast: {model: sea.yaml, set: [sensors.estimator=levant, sensors.cutoff_hz=null, "sensors.lipschitz={q_l: 1000, q_m: 10000}", controller.scalar=float, controller.spow=fast]}
 pendulum_drive:     {model: examples/pendulum_drive.yaml, set: []}
 pendulum_drive_float_fast_recurrence: {model: examples/pendulum_drive.yaml, set: [controller.scalar=float, controller.spow=fast, controller.trig=recurrence]}
+# spow: fast16 (the float power at 2^-16), with the recurrence too
+sea_float_fast16:   {model: sea.yaml, set: [controller.scalar=float, controller.spow=fast16]}
+sea_float_fast16_recurrence: {model: sea.yaml, set: [controller.scalar=float, controller.spow=fast16, controller.trig=recurrence]}

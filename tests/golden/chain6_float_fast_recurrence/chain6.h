@@ -82,7 +82,7 @@ typedef struct {
     chain6_real gain;                     /* ell^n / G                           */
     chain6_real u_min, u_max;
     chain6_real u_safe;                   /* clamped into [u_min, u_max]         */
-    chain6_real expo_hi[CHAIN6_N], expo_lo[CHAIN6_N]; /* p_i split for the fast power */
+    uint32_t expo_q[CHAIN6_N], expo_c[CHAIN6_N]; /* p_i 2^32 and c_i for the fast power */
     uint32_t expo_lim[CHAIN6_N];           /* its fast path's bound (0: p_i == 1) */
 } chain6_derived;
 

@@ -81,7 +81,7 @@ typedef struct {
     pendulum_drive_real u_min, u_max;
     pendulum_drive_real u_safe;                   /* clamped into [u_min, u_max]         */
     pendulum_drive_real lc[1], lb[1], lb2[1], lstep[1]; /* levant: h^2 l0 L, h l1 sqrt(L), h^2 l1^2 L, h l0 L */
-    pendulum_drive_real expo_hi[PENDULUM_DRIVE_N], expo_lo[PENDULUM_DRIVE_N]; /* p_i split for the fast power */
+    uint32_t expo_q[PENDULUM_DRIVE_N], expo_c[PENDULUM_DRIVE_N]; /* p_i 2^32 and c_i for the fast power */
     uint32_t expo_lim[PENDULUM_DRIVE_N];           /* its fast path's bound (0: p_i == 1) */
 } pendulum_drive_derived;
 

@@ -82,7 +82,7 @@ typedef struct {
     sea_real u_min, u_max;
     sea_real u_safe;                   /* clamped into [u_min, u_max]         */
     sea_real a[2]; /* difference: 1 - exp(-2 pi cutoff_hz h), 1 without low-pass */
-    sea_real expo_hi[SEA_N], expo_lo[SEA_N]; /* p_i split for the fast power */
+    uint32_t expo_q[SEA_N], expo_c[SEA_N]; /* p_i 2^32 and c_i for the fast power */
     uint32_t expo_lim[SEA_N];           /* its fast path's bound (0: p_i == 1) */
 } sea_derived;
 

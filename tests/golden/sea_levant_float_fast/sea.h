@@ -82,7 +82,7 @@ typedef struct {
     sea_real u_min, u_max;
     sea_real u_safe;                   /* clamped into [u_min, u_max]         */
     sea_real lc[2], lb[2], lb2[2], lstep[2]; /* levant: h^2 l0 L, h l1 sqrt(L), h^2 l1^2 L, h l0 L */
-    sea_real expo_hi[SEA_N], expo_lo[SEA_N]; /* p_i split for the fast power */
+    uint32_t expo_q[SEA_N], expo_c[SEA_N]; /* p_i 2^32 and c_i for the fast power */
     uint32_t expo_lim[SEA_N];           /* its fast path's bound (0: p_i == 1) */
 } sea_derived;
 
