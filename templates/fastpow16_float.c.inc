@@ -1,6 +1,6 @@
 /* ftc_fast_spow, float variant with 2^-16 relative error (controller.spow: fast16): signed
- * power sig(a)^p = sign(a) |a|^p in integer arithmetic, relative error at most 7.6e-6
- * (2^-17.0) for every normal a and every exponent p in [2^-5, 1].
+ * power sig(a)^p = sign(a) |a|^p in integer arithmetic, relative error at most 8.5e-6
+ * (2^-16.8) for every normal a and every exponent p in [2^-5, 1].
  *
  * The same method, interface, special values and monotonicity argument as the `spow: fast`
  * fragment (templates/fastpow_float.c.inc), with degree-1 polynomials (one product each):
@@ -10,13 +10,16 @@
  * Tables: tools/derive_fastpow.py float16 (2 KB of const data).
  *
  * Error bound, for every p in [2^-5, 1) at once (tests/codegen/test_fastpow.py proves each
- * step exhaustively): the log table is within eL = 92.3 units (2^-24) of 1 + log2(1 + x) on
- * all 2^23 mantissas, the exp table's significand within eE = 31.2 units (2^-23) of
- * 2^(f + 2^-25) on all 2^24 values f; with D = (p eL + 1/2) 2^-24 <= 92.7 2^-24 (the product
- * loses [0, 1) units), |y^/y - 1| <= eE 2^-23 2^D + 2^D - 1 = 7.6e-6 < 2^-16.
+ * step exhaustively): the log table is within eL = 114.5 units (2^-24) of 1 + log2(1 + x) on
+ * all 2^23 mantissas (its rows shifted down together so that log2(1 + x) stays below 1 and
+ * the exponent field 254 plus it cannot wrap), the exp table's significand within eE = 31.2
+ * units (2^-23) of 2^(f + 2^-25) on all 2^24 values f; with D = (p eL + 1/2) 2^-24
+ * <= 115 2^-24 (the product loses [0, 1) units), |y^/y - 1| <= eE 2^-23 2^D + 2^D - 1
+ * = 8.5e-6 < 2^-16.  Measured on every float |a| in [2^-40, 2^40) for the law's p = .6, 2/3,
+ * .75, 6/7: 5.9e-6.
  *
- * Domain and special values (the fast path takes every normal |a| < 2^127 with 2^-5 <= p < 1;
- * |a| >= 2^127 takes the same steps on |a| 2^-64, a subnormal a on |a| 2^64):
+ * Domain and special values (the fast path takes every normal a with 2^-5 <= p < 1; a
+ * subnormal a takes the same steps on |a| 2^64):
  *   p == 1              -> a, exactly (also -0, inf, NaN, subnormal)
  *   p outside [2^-5, 1] -> NaN for every a (never admitted: _set_params refuses such a tau)
  *   a NaN               -> a (NaN)
@@ -37,134 +40,134 @@
 /* Per row of the top 7 mantissa bits: c0, |c1|, ... of 1 + log2(1 + x) = G / 2^30 (+ 2^5 to
  * round G >> 6) in u (tools/derive_fastpow.py float16). */
 static const uint32_t ftc_fast_spow_log2_table[128][2] = {
-    {0x40001710u, 0x00b7f267u},
-    {0x40b8093bu, 0x00b686c5u},
-    {0x416e8fc5u, 0x00b520b5u},
-    {0x4223b041u, 0x00b3c018u},
-    {0x42d77021u, 0x00b264cdu},
-    {0x4389d4b7u, 0x00b10eb6u},
-    {0x443ae337u, 0x00afbdb5u},
-    {0x44eaa0b8u, 0x00ae71adu},
-    {0x45991232u, 0x00ad2a83u},
-    {0x46463c83u, 0x00abe81cu},
-    {0x46f2246eu, 0x00aaaa5cu},
-    {0x479cce9au, 0x00a9712au},
-    {0x48463f95u, 0x00a83c6eu},
-    {0x48ee7bd5u, 0x00a70c0fu},
-    {0x499587b7u, 0x00a5dff5u},
-    {0x4a3b6780u, 0x00a4b80au},
-    {0x4ae01f60u, 0x00a39438u},
-    {0x4b83b36du, 0x00a27469u},
-    {0x4c2627adu, 0x00a15887u},
-    {0x4cc7800bu, 0x00a0407fu},
-    {0x4d67c063u, 0x009f2c3cu},
-    {0x4e06ec78u, 0x009e1bacu},
-    {0x4ea507feu, 0x009d0ebbu},
-    {0x4f421693u, 0x009c0556u},
-    {0x4fde1bc5u, 0x009aff6du},
-    {0x50791b0eu, 0x0099fcedu},
-    {0x511317d8u, 0x0098fdc6u},
-    {0x51ac157bu, 0x009801e7u},
-    {0x52441741u, 0x00970940u},
-    {0x52db2060u, 0x009613c2u},
-    {0x53713401u, 0x0095215cu},
-    {0x5406553du, 0x00943201u},
-    {0x549a871fu, 0x009345a1u},
-    {0x552dcca1u, 0x00925c2eu},
-    {0x55c028b1u, 0x0091759bu},
-    {0x56519e2eu, 0x009091dau},
-    {0x56e22fecu, 0x008fb0deu},
-    {0x5771e0adu, 0x008ed29au},
-    {0x5800b32bu, 0x008df702u},
-    {0x588eaa12u, 0x008d1e09u},
-    {0x591bc7ffu, 0x008c47a3u},
-    {0x59a80f87u, 0x008b73c4u},
-    {0x5a338331u, 0x008aa262u},
-    {0x5abe2579u, 0x0089d371u},
-    {0x5b47f8d1u, 0x008906e6u},
-    {0x5bd0ff9eu, 0x00883cb7u},
-    {0x5c593c3cu, 0x008774d9u},
-    {0x5ce0b0fdu, 0x0086af42u},
-    {0x5d676028u, 0x0085ebe8u},
-    {0x5ded4bf9u, 0x00852ac2u},
-    {0x5e7276a4u, 0x00846bc6u},
-    {0x5ef6e253u, 0x0083aeeau},
-    {0x5f7a9128u, 0x0082f427u},
-    {0x5ffd8539u, 0x00823b72u},
-    {0x607fc095u, 0x008184c3u},
-    {0x61014543u, 0x0080d012u},
-    {0x61821541u, 0x00801d57u},
-    {0x62023283u, 0x007f6c88u},
-    {0x62819ef8u, 0x007ebda0u},
-    {0x63005c84u, 0x007e1094u},
-    {0x637e6d05u, 0x007d655fu},
-    {0x63fbd251u, 0x007cbbf9u},
-    {0x64788e37u, 0x007c1459u},
-    {0x64f4a27eu, 0x007b6e7au},
-    {0x657010e6u, 0x007aca54u},
-    {0x65eadb28u, 0x007a27e1u},
-    {0x666502f7u, 0x00798719u},
-    {0x66de89ffu, 0x0078e7f6u},
-    {0x675771e3u, 0x00784a71u},
-    {0x67cfbc44u, 0x0077ae86u},
-    {0x68476ab9u, 0x0077142cu},
-    {0x68be7ed4u, 0x00767b5eu},
-    {0x6934fa22u, 0x0075e417u},
-    {0x69aade29u, 0x00754e50u},
-    {0x6a202c6au, 0x0074ba03u},
-    {0x6a94e65eu, 0x0074272cu},
-    {0x6b090d7bu, 0x007395c5u},
-    {0x6b7ca330u, 0x007305c7u},
-    {0x6befa8e9u, 0x0072772fu},
-    {0x6c62200au, 0x0071e9f7u},
-    {0x6cd409f2u, 0x00715e19u},
-    {0x6d4567fdu, 0x0070d391u},
-    {0x6db63b80u, 0x00704a5au},
-    {0x6e2685cdu, 0x006fc270u},
-    {0x6e96482fu, 0x006f3bccu},
-    {0x6f0583eeu, 0x006eb66cu},
-    {0x6f743a4du, 0x006e324au},
-    {0x6fe26c8au, 0x006daf62u},
-    {0x70501bdfu, 0x006d2db0u},
-    {0x70bd4982u, 0x006cad2eu},
-    {0x7129f6a4u, 0x006c2ddau},
-    {0x71962472u, 0x006bafafu},
-    {0x7201d415u, 0x006b32a9u},
-    {0x726d06b3u, 0x006ab6c4u},
-    {0x72d7bd6bu, 0x006a3bfcu},
-    {0x7341f95cu, 0x0069c24du},
-    {0x73abbb9eu, 0x006949b4u},
-    {0x74150546u, 0x0068d22du},
-    {0x747dd768u, 0x00685bb4u},
-    {0x74e63311u, 0x0067e645u},
-    {0x754e194bu, 0x006771deu},
-    {0x75b58b1eu, 0x0066fe7au},
-    {0x761c898du, 0x00668c17u},
-    {0x7683159au, 0x00661ab0u},
-    {0x76e93040u, 0x0065aa43u},
-    {0x774eda79u, 0x00653acdu},
-    {0x77b4153cu, 0x0064cc4au},
-    {0x7818e17cu, 0x00645eb8u},
-    {0x787d402bu, 0x0063f212u},
-    {0x78e13233u, 0x00638657u},
-    {0x7944b881u, 0x00631b84u},
-    {0x79a7d3fbu, 0x0062b194u},
-    {0x7a0a8586u, 0x00624886u},
-    {0x7a6cce03u, 0x0061e057u},
-    {0x7aceae50u, 0x00617904u},
-    {0x7b30274bu, 0x0061128au},
-    {0x7b9139ccu, 0x0060ace6u},
-    {0x7bf1e6a9u, 0x00604817u},
-    {0x7c522eb7u, 0x005fe419u},
-    {0x7cb212c7u, 0x005f80e9u},
-    {0x7d1193a8u, 0x005f1e87u},
-    {0x7d70b226u, 0x005ebceeu},
-    {0x7dcf6f0cu, 0x005e5c1cu},
-    {0x7e2dcb20u, 0x005dfc10u},
-    {0x7e8bc728u, 0x005d9cc6u},
-    {0x7ee963e6u, 0x005d3e3du},
-    {0x7f46a21bu, 0x005ce072u},
-    {0x7fa38286u, 0x005c8363u}
+    {0x40001183u, 0x00b7f267u},
+    {0x40b803aeu, 0x00b686c5u},
+    {0x416e8a38u, 0x00b520b5u},
+    {0x4223aab4u, 0x00b3c018u},
+    {0x42d76a94u, 0x00b264cdu},
+    {0x4389cf2au, 0x00b10eb6u},
+    {0x443addaau, 0x00afbdb5u},
+    {0x44ea9b2bu, 0x00ae71adu},
+    {0x45990ca5u, 0x00ad2a83u},
+    {0x464636f6u, 0x00abe81cu},
+    {0x46f21ee1u, 0x00aaaa5cu},
+    {0x479cc90du, 0x00a9712au},
+    {0x48463a08u, 0x00a83c6eu},
+    {0x48ee7648u, 0x00a70c0fu},
+    {0x4995822au, 0x00a5dff5u},
+    {0x4a3b61f3u, 0x00a4b80au},
+    {0x4ae019d3u, 0x00a39438u},
+    {0x4b83ade0u, 0x00a27469u},
+    {0x4c262220u, 0x00a15887u},
+    {0x4cc77a7eu, 0x00a0407fu},
+    {0x4d67bad6u, 0x009f2c3cu},
+    {0x4e06e6ebu, 0x009e1bacu},
+    {0x4ea50271u, 0x009d0ebbu},
+    {0x4f421106u, 0x009c0556u},
+    {0x4fde1638u, 0x009aff6du},
+    {0x50791581u, 0x0099fcedu},
+    {0x5113124bu, 0x0098fdc6u},
+    {0x51ac0feeu, 0x009801e7u},
+    {0x524411b4u, 0x00970940u},
+    {0x52db1ad3u, 0x009613c2u},
+    {0x53712e74u, 0x0095215cu},
+    {0x54064fb0u, 0x00943201u},
+    {0x549a8192u, 0x009345a1u},
+    {0x552dc714u, 0x00925c2eu},
+    {0x55c02324u, 0x0091759bu},
+    {0x565198a1u, 0x009091dau},
+    {0x56e22a5fu, 0x008fb0deu},
+    {0x5771db20u, 0x008ed29au},
+    {0x5800ad9eu, 0x008df702u},
+    {0x588ea485u, 0x008d1e09u},
+    {0x591bc272u, 0x008c47a3u},
+    {0x59a809fau, 0x008b73c4u},
+    {0x5a337da4u, 0x008aa262u},
+    {0x5abe1fecu, 0x0089d371u},
+    {0x5b47f344u, 0x008906e6u},
+    {0x5bd0fa11u, 0x00883cb7u},
+    {0x5c5936afu, 0x008774d9u},
+    {0x5ce0ab70u, 0x0086af42u},
+    {0x5d675a9bu, 0x0085ebe8u},
+    {0x5ded466cu, 0x00852ac2u},
+    {0x5e727117u, 0x00846bc6u},
+    {0x5ef6dcc6u, 0x0083aeeau},
+    {0x5f7a8b9bu, 0x0082f427u},
+    {0x5ffd7facu, 0x00823b72u},
+    {0x607fbb08u, 0x008184c3u},
+    {0x61013fb6u, 0x0080d012u},
+    {0x61820fb4u, 0x00801d57u},
+    {0x62022cf6u, 0x007f6c88u},
+    {0x6281996bu, 0x007ebda0u},
+    {0x630056f7u, 0x007e1094u},
+    {0x637e6778u, 0x007d655fu},
+    {0x63fbccc4u, 0x007cbbf9u},
+    {0x647888aau, 0x007c1459u},
+    {0x64f49cf1u, 0x007b6e7au},
+    {0x65700b59u, 0x007aca54u},
+    {0x65ead59bu, 0x007a27e1u},
+    {0x6664fd6au, 0x00798719u},
+    {0x66de8472u, 0x0078e7f6u},
+    {0x67576c56u, 0x00784a71u},
+    {0x67cfb6b7u, 0x0077ae86u},
+    {0x6847652cu, 0x0077142cu},
+    {0x68be7947u, 0x00767b5eu},
+    {0x6934f495u, 0x0075e417u},
+    {0x69aad89cu, 0x00754e50u},
+    {0x6a2026ddu, 0x0074ba03u},
+    {0x6a94e0d1u, 0x0074272cu},
+    {0x6b0907eeu, 0x007395c5u},
+    {0x6b7c9da3u, 0x007305c7u},
+    {0x6befa35cu, 0x0072772fu},
+    {0x6c621a7du, 0x0071e9f7u},
+    {0x6cd40465u, 0x00715e19u},
+    {0x6d456270u, 0x0070d391u},
+    {0x6db635f3u, 0x00704a5au},
+    {0x6e268040u, 0x006fc270u},
+    {0x6e9642a2u, 0x006f3bccu},
+    {0x6f057e61u, 0x006eb66cu},
+    {0x6f7434c0u, 0x006e324au},
+    {0x6fe266fdu, 0x006daf62u},
+    {0x70501652u, 0x006d2db0u},
+    {0x70bd43f5u, 0x006cad2eu},
+    {0x7129f117u, 0x006c2ddau},
+    {0x71961ee5u, 0x006bafafu},
+    {0x7201ce88u, 0x006b32a9u},
+    {0x726d0126u, 0x006ab6c4u},
+    {0x72d7b7deu, 0x006a3bfcu},
+    {0x7341f3cfu, 0x0069c24du},
+    {0x73abb611u, 0x006949b4u},
+    {0x7414ffb9u, 0x0068d22du},
+    {0x747dd1dbu, 0x00685bb4u},
+    {0x74e62d84u, 0x0067e645u},
+    {0x754e13beu, 0x006771deu},
+    {0x75b58591u, 0x0066fe7au},
+    {0x761c8400u, 0x00668c17u},
+    {0x7683100du, 0x00661ab0u},
+    {0x76e92ab3u, 0x0065aa43u},
+    {0x774ed4ecu, 0x00653acdu},
+    {0x77b40fafu, 0x0064cc4au},
+    {0x7818dbefu, 0x00645eb8u},
+    {0x787d3a9eu, 0x0063f212u},
+    {0x78e12ca6u, 0x00638657u},
+    {0x7944b2f4u, 0x00631b84u},
+    {0x79a7ce6eu, 0x0062b194u},
+    {0x7a0a7ff9u, 0x00624886u},
+    {0x7a6cc876u, 0x0061e057u},
+    {0x7acea8c3u, 0x00617904u},
+    {0x7b3021beu, 0x0061128au},
+    {0x7b91343fu, 0x0060ace6u},
+    {0x7bf1e11cu, 0x00604817u},
+    {0x7c52292au, 0x005fe419u},
+    {0x7cb20d3au, 0x005f80e9u},
+    {0x7d118e1bu, 0x005f1e87u},
+    {0x7d70ac99u, 0x005ebceeu},
+    {0x7dcf697fu, 0x005e5c1cu},
+    {0x7e2dc593u, 0x005dfc10u},
+    {0x7e8bc19bu, 0x005d9cc6u},
+    {0x7ee95e59u, 0x005d3e3du},
+    {0x7f469c8eu, 0x005ce072u},
+    {0x7fa37cf9u, 0x005c8363u}
 };
 
 /* Per row of the top 7 bits of f: c0, c1, ... of 2^(f + 2^-25) = E / 2^30 (+ 2^6 to round
@@ -302,7 +305,7 @@ static const uint32_t ftc_fast_spow_exp2_table[128][2] = {
 
 /* The parts of an exponent p that ftc_fast_spow_prepared takes: q = p 2^32 and
  * c = 126 2^24 - p 2^31 (mod 2^32), exact for 2^-5 <= p < 1 (p 2^32 is then an integer below
- * 2^32), and lim = 0xfd000000, the bound of the fast path (normal a below 2^127).  For p == 1: q = 0,
+ * 2^32), and lim = 0xfe000000, the bound of the fast path (normal a).  For p == 1: q = 0,
  * c = 1, lim = 0 (every a takes the rare path, which returns a); for any other p (NaN,
  * p < 2^-5, p > 1): q = c = lim = 0 (the power is NaN). */
 static void ftc_fast_spow_prepare(float p, uint32_t *q, uint32_t *c, uint32_t *lim)
@@ -312,7 +315,7 @@ static void ftc_fast_spow_prepare(float p, uint32_t *q, uint32_t *c, uint32_t *l
     if ((pb >= 0x3d000000u) && (pb < 0x3f800000u)) {
         *q = (uint32_t)(p * 0x1p32f);          /* exact: p * 2^32 is an integer < 2^32 */
         *c = 0x7e000000u - (*q >> 1);
-        *lim = 0xfd000000u;
+        *lim = 0xfe000000u;
     } else {
         *q = 0u;
         *c = (pb == 0x3f800000u) ? 1u : 0u;
@@ -352,7 +355,7 @@ static inline uint32_t ftc_fast_spow_exp2(uint32_t y, uint32_t sgn)
     return (sgn | ((y >> 24) << 23)) + (e >> 7);
 }
 
-/* Everything but a normal a below 2^127 with 2^-5 <= p < 1 (see the special values above). */
+/* Everything but a normal a with 2^-5 <= p < 1 (see the table of special values above). */
 static float ftc_fast_spow_rare(float a, uint32_t q, uint32_t c)
 {
     uint32_t ua, ax, rb, y;
@@ -376,12 +379,6 @@ static float ftc_fast_spow_rare(float a, uint32_t q, uint32_t c)
         rb = ftc_fast_spow_exp2(y + 0x40000000u, ua ^ ax);
         (void)memcpy(&r, &rb, sizeof r);
         r = r * 0x1p-64f;
-    } else if ((ax >= 0x7f000000u) && (ax < 0x7f800000u)) {
-        /* |a| >= 2^127: the log of |a| 2^-64 (less 64 in its exponent field, exact), so that
-         * the Q24 sum cannot wrap; Y = p log2(|a| 2^-64) + 64 p: c plus q / 4 (exact) */
-        y = (c + (q >> 2)) + ftc_fast_spow_hi(q, ftc_fast_spow_log2((ax - 0x20000000u) << 1));
-        rb = ftc_fast_spow_exp2(y, ua ^ ax);
-        (void)memcpy(&r, &rb, sizeof r);
     } else {
         /* +-0, +-inf, NaN: r = a */
     }
@@ -396,8 +393,8 @@ static inline float ftc_fast_spow_prepared(float a, uint32_t q, uint32_t c, uint
 
     (void)memcpy(&ua, &a, sizeof ua);
     ax2 = ua << 1;
-    /* Normal a below 2^127 and 2^-5 <= p < 1 (lim != 0); anything else is rare and out of
-     * line, so that the fast path stays in registers. */
+    /* Normal a and 2^-5 <= p < 1 (lim != 0); anything else is rare and out of line, so that
+     * the fast path stays in registers. */
     if ((ax2 - 0x01000000u) >= lim) {
         return ftc_fast_spow_rare(a, q, c);
     }

@@ -1,14 +1,21 @@
 #!/usr/bin/env python3
-"""Derive the polynomial coefficients of templates/fastpow_{float,double}.c.inc.
+"""Derive the tables and coefficients of templates/fastpow_float.c.inc, fastpow16_float.c.inc
+and fastpow_double.c.inc.
 
 ftc_fast_spow(a, p) = sign(a) * 2^(p * log2|a|) needs log2 of the mantissa and 2^f:
 
-* float: log2 of z = |a| / 2^e in [0.699, 1.398) by an "accurate table" (Gal): 32 rows
-  {c, 1/c, log2 c}, one per 1/32 of z's binade fraction (z's bits less 0x3f330000, top
-  5 fraction bits), c the float nearest the row's middle (within 1024 ulps) whose log2
-  is closest to a float, so that the table's log2 c is good to ~4e-11; then
-  r = (z - c) * (1/c) (z - c exact) and log2(z) = log2 c + r A(r), A of degree 2 fitted
-  for minimax ABSOLUTE error of r A(r) on |r| <= the largest |r| of any row.
+* float (spow: fast) and float16 (spow: fast16): the integer form (docs/fast-power.md).
+  Per-row integer polynomials in u, the mantissa (resp. fraction) bits below the row's,
+  read as a fraction in [0, 1) in Q32, evaluated by Horner with the high words of
+  32x32->64 unsigned products: (1 + log2(1 + x)) 2^30 (+ 2^5, to round G >> 6 to Q24)
+  and 2^(f + 2^-25) 2^30 (+ 2^6, to round E >> 7 to the significand).  Each row is
+  interpolated at Chebyshev nodes in mpmath (exact to 120 bits, no LAPACK), its
+  coefficients rounded to integers, then its constant shifted so that the row's error,
+  measured on every input of the row through the same integer arithmetic as the C,
+  is centred.  Reported: both tables' exhaustive errors (every 2^23 mantissas, every
+  2^24 fractions), their monotonicity, and the bound for every p they give.
+  float: log 128 rows of degree 2, exp 64 rows of degree 2 (<= 2.03 ulp);
+  float16: 128 rows of degree 1 each (relative <= 8.5e-6).
 
 * double: |a| = 2^e * m with m in [sqrt(1/2), sqrt(2)), t = m - 1 (exact), and
 
@@ -37,13 +44,12 @@ fitting t R(t) in {t, t^2, ...} directly is not, and Remez then stalls).
 
 The output is bit-reproducible on x86-64 (tests/codegen/test_fastpow.py checks that the
 fragments hold exactly these literals); with another longdouble the last bits of
-the double coefficients may differ.
+the double coefficients may differ.  (The double's method, above "Method".)
 
-Usage:  python3 tools/derive_fastpow.py            # both variants
-        python3 tools/derive_fastpow.py float      # only one
-Prints C hex-float literals ready to paste, plus the approximation errors of the
-rounded polynomials (evaluated exactly, i.e. in longdouble) and of a float32 /
-float64 Horner evaluation of them.
+Usage:  python3 tools/derive_fastpow.py            # every variant
+        python3 tools/derive_fastpow.py float16    # only one (float, float16, double)
+Prints the C table rows (float variants) or hex-float literals (double) ready to paste,
+with their errors.
 """
 
 from __future__ import annotations
@@ -63,14 +69,9 @@ LOG_HI = np.sqrt(LD(2)) - 1
 EXP_LO = LD(-0.5) - LD(2) ** -14
 EXP_HI = LD(0.5) + LD(2) ** -14
 
-# Degrees (total degree of the polynomial).  float: log 3 (after the table), exp 6;
-# double: log 16, exp 9.
-DEGREES = {
-    "float": {"log": 3, "exp": 6},
-    "double": {"log": 16, "exp": 9},
-}
-TABLE_OFFSET, TABLE_BITS = 0x3F330000, 5  # float: z's bits less the offset pick the row
-DTYPES = {"float": np.float32, "double": np.float64}
+# Degrees (total degree of the polynomial) of the double: log 16, exp 9.
+DEGREES = {"double": {"log": 16, "exp": 9}}
+DTYPES = {"double": np.float64}
 
 
 # ---------------------------------------------------------------- linear algebra
@@ -331,6 +332,12 @@ def log_int_table(variant: str) -> tuple[np.ndarray, dict[str, float]]:
         g = int_horner(table[row], u, True)
         _centre(table, g.astype(np.float64) - ((1 + exact) * 2 ** 30 + LOG_BIAS), row)
     g = int_horner(table[row], u, True)
+    # G >> 6 below 2^25 (log2(1 + x) below 1 in Q24), so that the exponent field 254 plus it
+    # cannot wrap: a uniform shift of every row keeps the table monotone
+    excess = int(g.max()) - (2 ** 31 - 1)
+    if excess > 0:
+        table[:, 0] -= excess
+        g = int_horner(table[row], u, True)
     q24 = (g >> np.uint64(6)).astype(np.int64) - (1 << 24)
     err = q24 - exact * 2 ** 24
     # monotone within the binade and into the next one (L' = field + 1 + log2(1 + x))
@@ -400,9 +407,9 @@ def derive_int(variant: str, verbose: bool = True) -> dict[str, list[str]]:
 
 
 def derive(variant: str, verbose: bool = True) -> dict[str, list[str]]:
-    """Fit, round and report both polynomials (and the float table) of one variant; returns
-    the C literals: "log" and "exp" coefficients lowest order first, "table" rows of
-    "c, 1/c, log2 c" (float only)."""
+    """Fit, round and report both polynomials or tables of one variant; returns the C literals:
+    double: "log" and "exp" coefficients lowest order first; float, float16: "log" and "exp"
+    table rows, "bound" (the two tables' errors, the bound in ulps and relative)."""
     if variant in INT_VARIANTS:
         return derive_int(variant, verbose)
     dtype = DTYPES[variant]

@@ -64,7 +64,7 @@ MAX_ULP = 4
 # What each header states, and what the tests hold it to: the cores' exhaustive errors (eL in
 # 2^-24, eE in 2^-23 units), the combined bound in ulps and relative.
 CLAIM = {"fast": {"eL": 0.639, "eE": 0.616, "ulp": 2.03, "rel": 1.21e-7},
-         "fast16": {"eL": 92.3, "eE": 31.2, "ulp": 127.0, "rel": 7.6e-6}}
+         "fast16": {"eL": 114.5, "eE": 31.2, "ulp": 143.0, "rel": 8.5e-6}}
 
 # What a generated controller does with a fragment: prepare p once, then the power.
 ENTRY_F = r"""
@@ -151,7 +151,7 @@ uint32_t prepare_check(uint32_t b0, uint32_t b1)
         uint64_t qx = sig << (e + 9);            /* p 2^32 = sig 2^(e - 23 + 32) */
         memcpy(&p, &b, sizeof p);
         ftc_fast_spow_prepare(p, &q, &c, &lim);
-        if ((uint64_t)q != qx || c != (uint32_t)((126ull << 24) - (qx >> 1)) || lim != 0xfd000000u)
+        if ((uint64_t)q != qx || c != (uint32_t)((126ull << 24) - (qx >> 1)) || lim != 0xfe000000u)
             bad++;
     }
     return bad;
@@ -393,7 +393,7 @@ def test_coefficients_reproducible(variant):
         e_l, e_e, ulps, rel = lits["bound"]
         claim = CLAIM["fast" if variant == "float" else "fast16"]
         assert float(e_l) <= claim["eL"] and float(e_e) <= claim["eE"] and float(rel) <= claim["rel"]
-        assert (f"{claim['ulp']} ulp" if variant == "float" else "7.6e-6") in src
+        assert (f"{claim['ulp']} ulp" if variant == "float" else f"{claim['rel']:.1e}".replace("e-06", "e-6")) in src
     else:
         src = DOUBLE_INC.read_text()
         assert _horner_literals(src, "t", "log2(1 + t) = t + t*R(t)", "l = t + t * r;") == lits["log"][::-1]
@@ -487,7 +487,7 @@ def _report(tag, p, res):
 
 
 def _holds(variant, res):
-    """The variant's contract: <= 2.03 ulp (fast), relative <= 2^-16 (fast16)."""
+    """The variant's bound: <= 2.03 ulp (fast), relative <= 8.5e-6 < 2^-16 (fast16)."""
     claim = CLAIM[variant]
     return res[0] <= claim["ulp"] and res[4] <= claim["rel"]
 

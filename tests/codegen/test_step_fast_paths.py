@@ -52,7 +52,7 @@ def test_prepared_exponents_are_an_exact_split(fast, tau: float) -> None:
             p, q, c, lim = act.expo[i], act.expo_q[i], act.expo_c[i], act.expo_lim[i]
             if p < 1.0:
                 assert q == int(p * 2 ** 32) and q == p * 2 ** 32 and c == (126 * 2 ** 24 - q // 2) % 2 ** 32
-                assert lim == 0xFD000000
+                assert lim == 0xFE000000
             else:
                 assert (q, c, lim) == (0, 1, 0)  # p == 1: the identity (rare) path
             continue

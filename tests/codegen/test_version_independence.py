@@ -57,7 +57,7 @@ def test_emitted_bytes_do_not_depend_on_library_versions() -> None:
     assert done.returncode == 0, done.stderr[-3000:]
     got: dict[str, str] = json.loads(done.stdout)
     derived = got.pop("tools/derive_fastpow.py")
-    here = hashlib.sha256(json.dumps({v: fastpow_literals(v) for v in ("float", "double")}, sort_keys=True,
+    here = hashlib.sha256(json.dumps({v: fastpow_literals(v) for v in ("float", "float16", "double")}, sort_keys=True,
                                      default=str).encode("utf-8")).hexdigest()
     assert derived == here, f"under {probe.stdout.strip()} tools/derive_fastpow.py derives other coefficients"
     record = _record()

@@ -24,6 +24,7 @@ QEMU = (*CROSS, "qemu-system-arm")
 # with the SEA (whose examples run spow: libm, trig: exact) the other three of spow libm|fast
 # x trig exact|recurrence, so every scalar x spow x trig configuration is built and analysed.
 FAST, RECURRENCE = "controller.spow=fast", "controller.trig=recurrence"
+FAST16 = "controller.spow=fast16"
 # sea.yaml is encoder-only with difference, pendulum_drive.yaml with levant: also sea with levant
 # and the full-state sea.
 LEVANT = ("sensors.estimator=levant", "sensors.cutoff_hz=null", "sensors.lipschitz={q_l: 1000, q_m: 10000}")
@@ -33,6 +34,7 @@ VARIANTS = [(ROOT / "examples" / "flexible_joint.yaml", ("reference=external",))
             (ROOT / "sea.yaml", (FAST,)),
             (ROOT / "sea.yaml", (RECURRENCE,)),
             (ROOT / "sea.yaml", (FAST, RECURRENCE)),
+            (ROOT / "sea.yaml", (FAST16, RECURRENCE)),
             (ROOT / "sea.yaml", (*LEVANT, FAST)),
             (ROOT / "sea.yaml", (FULL_STATE,))]
 
@@ -41,7 +43,7 @@ CONFIGS = [(path, scalar, ()) for path in EXAMPLES for scalar in SCALARS] + \
 
 
 def config_id(path: Path, scalar: str, overrides: Sequence[str] = ()) -> str:
-    tags = {"reference=external": "-external", FAST: "-fastpow", RECURRENCE: "-recurrence",
+    tags = {"reference=external": "-external", FAST: "-fastpow", FAST16: "-fastpow16", RECURRENCE: "-recurrence",
             LEVANT[0]: "-levant", LEVANT[1]: "", LEVANT[2]: "", FULL_STATE: "-full_state"}
     tag = "".join(tags.get(o, "-ref_t") for o in overrides)
     return f"{path.stem}{tag}-{scalar}"

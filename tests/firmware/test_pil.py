@@ -148,3 +148,27 @@ def test_pil_step_meas_refuses_a_full_state_controller(gen: Path, tmp_path: Path
     model, unit, c_file = sources(FLEX, "float", (), gen)
     with pytest.raises(pil.FirmwareError, match="no sensors"):
         pil.pil(c_file, unit.name, np.zeros((2, 2), dtype=np.float32), tmp_path, meas=True)
+
+
+@pytest.mark.parametrize("spow", ["fast", "fast16"])
+def test_integer_power_step_is_bit_identical_on_target(spow: str, gen: Path, tmp_path: Path) -> None:
+    """Float spow: fast / fast16 with trig: recurrence call no libm at all, so the step on the target
+    gives the host's u bit for bit: the integer-form power included, here over 4,000 states whose
+    errors span 2^-40 .. 2^-10 (each of the law's four exponents on every one) and the adversarial rows."""
+    need(QEMU, newlib=True)
+    host_cc()
+    overrides = (f"controller.spow={spow}", RECURRENCE)
+    model, unit, c_file = sources(SEA, "float", overrides, gen)
+    rng = np.random.default_rng(22)
+    x = (np.exp2(rng.uniform(-40, -10, (4000, model.n))) * rng.choice([-1.0, 1.0], (4000, model.n)))
+    x = x.astype(np.float32)
+    target = pil.pil(c_file, unit.name, x, tmp_path / "pil")
+    host = pil.pil(c_file, unit.name, x, tmp_path / "host", host=True)
+    assert target.codes.tolist() == host.codes.tolist() and (target.codes == 0).all()
+    assert np.array_equal(target.u.view(np.uint32), host.u.view(np.uint32))
+    assert np.mean(np.abs(host.u) < 0.99) > 0.5  # mostly unsaturated: u carries the powers' bits
+    kinds, xa, rel = worstcase.adversarial_rows(model.n, np.float32)
+    target = pil.pil(c_file, unit.name, xa, tmp_path / "pil_adv", rel=rel)
+    host = pil.pil(c_file, unit.name, xa, tmp_path / "host_adv", rel=rel, host=True)
+    assert target.codes.tolist() == host.codes.tolist()
+    assert np.array_equal(target.u.view(np.uint32), host.u.view(np.uint32))

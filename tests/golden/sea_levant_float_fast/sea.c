@@ -60,13 +60,14 @@ static const sea_real sea_inv_G = 6.285714e-11f;
  * is within eE 2^(n-23) of 2^(Y^ + 2^-25), which is within y (2^D - 1) of y = |a|^p; n is at
  * most one above y's binade, so |y^ - y| <= 2 eE + 2^24 (2^D - 1) = 2.03 ulp of y (relative
  * 1.2e-7), i.e. at most 2 ulp from the correctly rounded result.  Measured on every float
- * |a| in [2^-40, 2^40) for p = .1, .5, .6, 2/3, .75, 6/7, .9: see the test's output (-s).
+ * |a| in [2^-40, 2^40): 1.27 ulp for the law's p = .6, 2/3, .75, 6/7, 1.29 for p = .1, .5, .9
+ * (at most 1 ulp from the correctly rounded result).
  * Monotone in |a| by construction: each table is non-decreasing over all its inputs (and into
  * the next binade), the product and the sums are non-decreasing, and the result's bits are a
  * non-decreasing function of Y.  Odd bit for bit: the sign is set last.
  *
- * Domain and special values (the fast path takes every normal |a| < 2^127 with 2^-5 <= p < 1;
- * |a| >= 2^127 takes the same steps on |a| 2^-64, a subnormal a on |a| 2^64):
+ * Domain and special values (the fast path takes every normal a with 2^-5 <= p < 1; a
+ * subnormal a takes the same steps on |a| 2^64):
  *   p == 1              -> a, exactly (also -0, inf, NaN, subnormal)
  *   p outside [2^-5, 1] -> NaN for every a (never admitted: _set_params refuses such a tau)
  *   a NaN               -> a (NaN)
@@ -285,7 +286,7 @@ static const uint32_t sea_fast_spow_exp2_table[64][4] = {
 
 /* The parts of an exponent p that sea_fast_spow_prepared takes: q = p 2^32 and
  * c = 126 2^24 - p 2^31 (mod 2^32), exact for 2^-5 <= p < 1 (p 2^32 is then an integer below
- * 2^32), and lim = 0xfd000000, the bound of the fast path (normal a below 2^127).  For p == 1: q = 0,
+ * 2^32), and lim = 0xfe000000, the bound of the fast path (normal a).  For p == 1: q = 0,
  * c = 1, lim = 0 (every a takes the rare path, which returns a); for any other p (NaN,
  * p < 2^-5, p > 1): q = c = lim = 0 (the power is NaN). */
 static void sea_fast_spow_prepare(float p, uint32_t *q, uint32_t *c, uint32_t *lim)
@@ -295,7 +296,7 @@ static void sea_fast_spow_prepare(float p, uint32_t *q, uint32_t *c, uint32_t *l
     if ((pb >= 0x3d000000u) && (pb < 0x3f800000u)) {
         *q = (uint32_t)(p * 0x1p32f);          /* exact: p * 2^32 is an integer < 2^32 */
         *c = 0x7e000000u - (*q >> 1);
-        *lim = 0xfd000000u;
+        *lim = 0xfe000000u;
     } else {
         *q = 0u;
         *c = (pb == 0x3f800000u) ? 1u : 0u;
@@ -337,7 +338,7 @@ static inline uint32_t sea_fast_spow_exp2(uint32_t y, uint32_t sgn)
     return (sgn | ((y >> 24) << 23)) + (e >> 7);
 }
 
-/* Everything but a normal a below 2^127 with 2^-5 <= p < 1 (see the special values above). */
+/* Everything but a normal a with 2^-5 <= p < 1 (see the table of special values above). */
 static float sea_fast_spow_rare(float a, uint32_t q, uint32_t c)
 {
     uint32_t ua, ax, rb, y;
@@ -361,12 +362,6 @@ static float sea_fast_spow_rare(float a, uint32_t q, uint32_t c)
         rb = sea_fast_spow_exp2(y + 0x40000000u, ua ^ ax);
         (void)memcpy(&r, &rb, sizeof r);
         r = r * 0x1p-64f;
-    } else if ((ax >= 0x7f000000u) && (ax < 0x7f800000u)) {
-        /* |a| >= 2^127: the log of |a| 2^-64 (less 64 in its exponent field, exact), so that
-         * the Q24 sum cannot wrap; Y = p log2(|a| 2^-64) + 64 p: c plus q / 4 (exact) */
-        y = (c + (q >> 2)) + sea_fast_spow_hi(q, sea_fast_spow_log2((ax - 0x20000000u) << 1));
-        rb = sea_fast_spow_exp2(y, ua ^ ax);
-        (void)memcpy(&r, &rb, sizeof r);
     } else {
         /* +-0, +-inf, NaN: r = a */
     }
@@ -381,8 +376,8 @@ static inline float sea_fast_spow_prepared(float a, uint32_t q, uint32_t c, uint
 
     (void)memcpy(&ua, &a, sizeof ua);
     ax2 = ua << 1;
-    /* Normal a below 2^127 and 2^-5 <= p < 1 (lim != 0); anything else is rare and out of
-     * line, so that the fast path stays in registers. */
+    /* Normal a and 2^-5 <= p < 1 (lim != 0); anything else is rare and out of line, so that
+     * the fast path stays in registers. */
     if ((ax2 - 0x01000000u) >= lim) {
         return sea_fast_spow_rare(a, q, c);
     }
