@@ -151,10 +151,16 @@ def test_float_fast_power_refuses_exponents_below_its_range(spow: str, build: Ca
     from ftcgen.model import FAST_POWER_MIN_EXPONENT
     n = 4
     edge = (FAST_POWER_MIN_EXPONENT - 1.0) / n  # 1 + n tau = 2^-5 exactly in float
-    _, fast_mod = build(EXAMPLES[0], ["controller.scalar=float", f"controller.spow={spow}"])
-    _, libm_mod = build(EXAMPLES[0], ["controller.scalar=float"])
+    from ftcgen.symbolic.acceptance import SetParamsRule
+    model, fast_mod = build(EXAMPLES[0], ["controller.scalar=float", f"controller.spow={spow}"])
+    libm_model, libm_mod = build(EXAMPLES[0], ["controller.scalar=float"])
     ctrl, libm = fast_mod.new(), libm_mod.new()
     below = float(np.nextafter(np.float32(edge), np.float32(-1.0)))
+    for m, mod in ((model, fast_mod), (libm_model, libm_mod)):  # the Python rule decides as the C does
+        rule = SetParamsRule(m)
+        for tau in (edge, below, -0.24999, -0.1, 0.0):
+            assert rule.accepts(GOOD["K"], tau, GOOD["ell"], GOOD["u_min"], GOOD["u_max"]) == \
+                (mod.new().set_params(**GOOD, tau=tau) == OK), (m.codegen.spow, tau)
     assert ctrl.set_params(**GOOD, tau=edge) == OK
     assert ctrl.set_params(**GOOD, tau=below) == EPARAM and ctrl.set_params(**GOOD, tau=-0.24999) == EPARAM
     assert libm.set_params(**GOOD, tau=below) == OK

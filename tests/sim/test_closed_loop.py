@@ -86,12 +86,14 @@ def test_six_state_nonlinear_chain(scalar: str, build: Callable) -> None:
 @pytest.mark.parametrize("scalar", ["double", "float"])
 @pytest.mark.parametrize("path", [EXAMPLES[0], ROOT / "tests" / "models" / "chain6.yaml"], ids=["sea", "chain6"])
 @pytest.mark.parametrize("options", [["controller.spow=fast"], ["controller.trig=recurrence"],
-                                     ["controller.spow=fast", "controller.trig=recurrence"]],
-                         ids=["fast", "recurrence", "fast+recurrence"])
+                                     ["controller.spow=fast", "controller.trig=recurrence"],
+                                     ["controller.spow=fast16", "controller.trig=recurrence"]],
+                         ids=["fast", "recurrence", "fast+recurrence", "fast16+recurrence"])
 def test_lean_options_stay_within_tolerance(path: Path, scalar: str, options: list[str], build: Callable) -> None:
-    """spow: fast and trig: recurrence keep the closed loop within the core bench tolerance."""
+    """spow: fast (fast16) and trig: recurrence keep the closed loop within the core bench tolerance."""
     model, module = build(path, [f"controller.scalar={scalar}", *options])
-    assert any("fast_spow_prepared" in line for line in module.unit.power.law_body) == ("controller.spow=fast" in options)
+    fast = any(o.startswith("controller.spow=fast") for o in options)
+    assert any("fast_spow_prepared" in line for line in module.unit.power.law_body) == fast
     # recurrence: sin/cos from the table of the phase's top bits, no libm sin/cos per tick
     assert ("_sine_table[" in "\n".join(module.unit.reference_body)) == ("controller.trig=recurrence" in options)
     law = ReferenceLaw(model)

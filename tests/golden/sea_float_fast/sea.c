@@ -299,8 +299,11 @@ static void sea_fast_spow_prepare(float p, uint32_t *q, uint32_t *c, uint32_t *l
         *lim = 0xfe000000u;
     } else {
         *q = 0u;
-        *c = (pb == 0x3f800000u) ? 1u : 0u;
+        *c = 0u;
         *lim = 0u;
+        if (pb == 0x3f800000u) {
+            *c = 1u;                          /* p == 1: the identity */
+        }
     }
 }
 
