@@ -74,7 +74,8 @@ def _fast(model: Model, printer: ScalarCPrinter) -> PowerFragments:
     declared = printer.lines([
         Declare(pair, (f"{fields[0]}[{NAME}_N]", f"{fields[1]}[{NAME}_N]"), comment=what),
         replace(lim_decl, comment="its fast path's bound (0: p_i == 1)", align=len(printer.lines([lim_decl])[0]) + 10)])
-    cdef = printer.lines([Declare(pair, (f"{fields[0]}[{n}]", f"{fields[1]}[{n}]")), Declare(bits, (f"{fields[2]}[{n}]",))])
+    cdef = printer.lines([Declare(pair, (f"{fields[0]}[{n}]", f"{fields[1]}[{n}]")),
+                          Declare(bits, (f"{fields[2]}[{n}]",))])
     fill = loop(Eval(f"{name}_fast_spow_prepare(d->expo[i], &{hi}, &{lo}, &{lim})"))
     copy = loop(*(Assign(f"dst->{f}[i]", f"src->{f}[i]") for f in fields))
     least = printer.literal(FAST_POWER_MIN_EXPONENT) if scalar is Scalar.FLOAT else ""

@@ -21,8 +21,8 @@ from typing import Any, Sequence
 import numpy as np
 
 from ftcgen.errors import InputError
-from ftcgen.model import FAST_POWER_MIN_EXPONENT, LEVANT_LAMBDA0, LEVANT_LAMBDA1, Coordinates, Estimator, Model, Scalar, Spow, \
-    symbol
+from ftcgen.model import (FAST_POWER_MIN_EXPONENT, LEVANT_LAMBDA0, LEVANT_LAMBDA1, Coordinates, Estimator, Model,
+                          Scalar, Spow, symbol)
 from ftcgen.symbolic.linearize import charpoly_affine, linearize
 from ftcgen.symbolic.weights import chain_weights, nominal_chain_weights
 

@@ -46,20 +46,21 @@ static const sea_real sea_inv_G = 6.285714e-11f;
  *       positive) fitted to 2^(f + 2^-25), which re-centres the truncation of the product;
  *       E >> 7 is the rounded significand with its hidden bit, which the exponent field is
  *       added to (a carry into the exponent is 2^f rounded up to 2), and a's sign bit is set.
- * Tables: tools/derive_fastpow.py float (2.3 KB of const data).  No libm, no division, no
- * floating-point arithmetic except in sea_fast_spow_prepare (p 2^32, exact) and for a
- * subnormal a (an integer conversion and a scaling by 2^-64); shifts only of unsigned
- * values; no global mutable state.  Needs IEEE-754 binary32 float.
+ * Tables: tools/derive_fastpow.py float (3 KB of const data, rows padded to 4 words).  No
+ * libm, no division, no floating-point arithmetic except in sea_fast_spow_prepare (p 2^32,
+ * exact) and for a subnormal a (an integer conversion and a scaling by 2^-64); shifts only
+ * of unsigned values; no global mutable state.  Needs IEEE-754 binary32 float.
  *
  * Error bound, for every p in [2^-5, 1) at once (tests/codegen/test_fastpow.py proves each
  * step exhaustively): the log table's Q24 value is within eL = 0.639 units (2^-24) of
  * 1 + log2(1 + x) for every one of the 2^23 mantissas, and the exp table's significand
  * within eE = 0.616 units (2^-23) of 2^(f + 2^-25) for every one of the 2^24 values f.  The
  * product's high word loses [0, 1) units, so the computed Y^ satisfies
- * |Y^ + 2^-25 - p log2|a|| <= (p eL + 1/2) 2^-24 <= D = 1.139 2^-24; the result y^ = 2^n (1 + M 2^-23)
- * is within eE 2^(n-23) of 2^(Y^ + 2^-25), which is within y (2^D - 1) of y = |a|^p; n is at
- * most one above y's binade, so |y^ - y| <= 2 eE + 2^24 (2^D - 1) = 2.03 ulp of y (relative
- * 1.2e-7), i.e. at most 2 ulp from the correctly rounded result.  Measured on every float
+ * |Y^ + 2^-25 - p log2|a|| <= (p eL + 1/2) 2^-24 <= D = 1.139 2^-24; the result
+ * y^ = 2^n (1 + M 2^-23) is within eE 2^(n-23) of 2^(Y^ + 2^-25), which is within
+ * y (2^D - 1) of y = |a|^p; n is at most one above y's binade, so
+ * |y^ - y| <= 2 eE + 2^24 (2^D - 1) = 2.03 ulp of y (relative 1.2e-7), i.e. at most 2 ulp
+ * from the correctly rounded result.  Measured on every float
  * |a| in [2^-40, 2^40): 1.27 ulp for the law's p = .6, 2/3, .75, 6/7, 1.29 for p = .1, .5, .9
  * (at most 1 ulp from the correctly rounded result).
  * Monotone in |a| by construction: each table is non-decreasing over all its inputs (and into
