@@ -116,7 +116,8 @@ void sea_default_params(sea_params *p);
 /* Tick 0 and the defaults: SEA_OK, or SEA_EPARAM if they are refused
  * (ftcgen generate refuses such defaults, so a generated controller starts). */
 int sea_init(sea_ctrl *c);
-/* SEA_EPARAM (and nothing changed) unless tau in (-1/n, 0], ell >= 1, k, tau,
+/* SEA_EPARAM (and nothing changed) unless tau in (-1/n, 0] with 1 + n tau >= 2^-5
+ * (the least exponent the fast power takes), ell >= 1, k, tau,
  * ell and u_safe finite, k Hurwitz (in physical coordinates: the linearised closed loop),
  * u_min <= u_max, and ell^n / G and every c_i / ell^(i-1) normal numbers. An accepted set
  * takes effect at the start of the next step. Also required: the estimator's settings
