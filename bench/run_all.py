@@ -31,7 +31,8 @@ BENCH = Path(__file__).resolve().parent
 ROOT = BENCH.parent
 PY = "python"  # how commands are shown; they run with sys.executable
 
-VARIANT_ORDER = ("generated", "hand", "sympy_plain", "casadi", "generated_fast", "generated_lean")
+VARIANT_ORDER = ("generated", "hand", "sympy_plain", "casadi", "generated_fast", "generated_lean", "generated_fast16",
+                 "generated_lean16")
 VARIANT_LABEL = {
     "generated": "generated (`ftcgen sea.yaml`)",
     "hand": "hand-written (`bench/hand_sea.c`)",
@@ -39,6 +40,8 @@ VARIANT_LABEL = {
     "casadi": "CasADi SX `CodeGenerator`",
     "generated_fast": "generated, `controller.spow: fast`",
     "generated_lean": "generated, `spow: fast` + `trig: recurrence`",
+    "generated_fast16": "generated, `controller.spow: fast16`",
+    "generated_lean16": "generated, `spow: fast16` + `trig: recurrence`",
     "hand_finite": "hand-written + non-finite checks",
     "hand_finite_params": "hand-written + non-finite checks + run-time parameters",
 }

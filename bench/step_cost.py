@@ -59,7 +59,8 @@ from ftcgen.sim.reference import Gains, chain_weights, naive_generators, referen
 
 BENCH = Path(__file__).resolve().parent
 ROOT = BENCH.parent
-VARIANTS = ("generated", "generated_fast", "generated_lean", "hand", "sympy_plain", "casadi", "hand_finite", "hand_finite_params")
+VARIANTS = ("generated", "generated_fast", "generated_lean", "generated_fast16", "generated_lean16", "hand", "sympy_plain",
+            "casadi", "hand_finite", "hand_finite_params")
 SCALARS = ("double", "float")
 TARGETS = ("x86", "m4f")
 TICKS = 1000            # closed loop recorded on the host (1 s of the SEA run)
@@ -446,6 +447,9 @@ PREPARE: dict[str, Callable[[Model, str, Path], Variant]] = {
     "generated_fast": lambda m, s, w: prepare_generated_with(m, w, "generated_fast", spow=Spow.FAST),
     "generated_lean": lambda m, s, w: prepare_generated_with(m, w, "generated_lean", spow=Spow.FAST,
                                                              trig=Trig.RECURRENCE),
+    "generated_fast16": lambda m, s, w: prepare_generated_with(m, w, "generated_fast16", spow=Spow.FAST16),
+    "generated_lean16": lambda m, s, w: prepare_generated_with(m, w, "generated_lean16", spow=Spow.FAST16,
+                                                               trig=Trig.RECURRENCE),
     "hand": prepare_hand, "sympy_plain": prepare_sympy_plain, "casadi": prepare_casadi,
     "hand_finite": lambda m, s, w: prepare_hand(m, s, w, "hand_finite", ["HAND_SEA_CHECK_FINITE"]),
     "hand_finite_params": lambda m, s, w: prepare_hand(
