@@ -25,8 +25,8 @@ reference against numpy float64 power of the float input, rounded to float32.
 
 By default p in P_EXHAUSTIVE is swept over every float (a few seconds each on 2 cores:
 671M calls), the rest of the p set on every 61st mantissa of every binade.
-FTCGEN_FASTPOW_FULL=1 sweeps the whole p set exhaustively and also re-derives the double
-coefficients; FTCGEN_FASTPOW_QUICK=1 samples every p (a few seconds in all).
+FTCGEN_FASTPOW_FULL=1 sweeps the whole p set exhaustively (both float fragments, a few
+minutes); FTCGEN_FASTPOW_QUICK=1 samples every p (a few seconds in all).
 """
 
 from __future__ import annotations
