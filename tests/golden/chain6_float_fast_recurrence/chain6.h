@@ -82,7 +82,7 @@ typedef struct {
     chain6_real gain;                     /* ell^n / G                           */
     chain6_real u_min, u_max;
     chain6_real u_safe;                   /* clamped into [u_min, u_max]         */
-    chain6_real expo_hi[CHAIN6_N], expo_lo[CHAIN6_N]; /* p_i split for the fast power */
+    uint32_t expo_q[CHAIN6_N], expo_c[CHAIN6_N]; /* p_i 2^32 and c_i for the fast power */
     uint32_t expo_lim[CHAIN6_N];           /* its fast path's bound (0: p_i == 1) */
 } chain6_derived;
 
@@ -106,7 +106,8 @@ void chain6_default_params(chain6_params *p);
 /* Tick 0 and the defaults: CHAIN6_OK, or CHAIN6_EPARAM if they are refused
  * (ftcgen generate refuses such defaults, so a generated controller starts). */
 int chain6_init(chain6_ctrl *c);
-/* CHAIN6_EPARAM (and nothing changed) unless tau in (-1/n, 0], ell >= 1, k, tau,
+/* CHAIN6_EPARAM (and nothing changed) unless tau in (-1/n, 0] with 1 + n tau >= 2^-5
+ * (the least exponent the fast power takes), ell >= 1, k, tau,
  * ell and u_safe finite, k Hurwitz (in physical coordinates: the linearised closed loop),
  * u_min <= u_max, and ell^n / G and every c_i / ell^(i-1) normal numbers. An accepted set
  * takes effect at the start of the next step. */

@@ -81,7 +81,7 @@ typedef struct {
     pendulum_drive_real u_min, u_max;
     pendulum_drive_real u_safe;                   /* clamped into [u_min, u_max]         */
     pendulum_drive_real lc[1], lb[1], lb2[1], lstep[1]; /* levant: h^2 l0 L, h l1 sqrt(L), h^2 l1^2 L, h l0 L */
-    pendulum_drive_real expo_hi[PENDULUM_DRIVE_N], expo_lo[PENDULUM_DRIVE_N]; /* p_i split for the fast power */
+    uint32_t expo_q[PENDULUM_DRIVE_N], expo_c[PENDULUM_DRIVE_N]; /* p_i 2^32 and c_i for the fast power */
     uint32_t expo_lim[PENDULUM_DRIVE_N];           /* its fast path's bound (0: p_i == 1) */
 } pendulum_drive_derived;
 
@@ -115,7 +115,8 @@ void pendulum_drive_default_params(pendulum_drive_params *p);
 /* Tick 0 and the defaults: PENDULUM_DRIVE_OK, or PENDULUM_DRIVE_EPARAM if they are refused
  * (ftcgen generate refuses such defaults, so a generated controller starts). */
 int pendulum_drive_init(pendulum_drive_ctrl *c);
-/* PENDULUM_DRIVE_EPARAM (and nothing changed) unless tau in (-1/n, 0], ell >= 1, k, tau,
+/* PENDULUM_DRIVE_EPARAM (and nothing changed) unless tau in (-1/n, 0] with 1 + n tau >= 2^-5
+ * (the least exponent the fast power takes), ell >= 1, k, tau,
  * ell and u_safe finite, k Hurwitz (in physical coordinates: the linearised closed loop),
  * u_min <= u_max, and ell^n / G and every c_i / ell^(i-1) normal numbers. An accepted set
  * takes effect at the start of the next step. Also required: the estimator's settings

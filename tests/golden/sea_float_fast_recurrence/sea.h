@@ -82,7 +82,7 @@ typedef struct {
     sea_real u_min, u_max;
     sea_real u_safe;                   /* clamped into [u_min, u_max]         */
     sea_real a[2]; /* difference: 1 - exp(-2 pi cutoff_hz h), 1 without low-pass */
-    sea_real expo_hi[SEA_N], expo_lo[SEA_N]; /* p_i split for the fast power */
+    uint32_t expo_q[SEA_N], expo_c[SEA_N]; /* p_i 2^32 and c_i for the fast power */
     uint32_t expo_lim[SEA_N];           /* its fast path's bound (0: p_i == 1) */
 } sea_derived;
 
@@ -116,7 +116,8 @@ void sea_default_params(sea_params *p);
 /* Tick 0 and the defaults: SEA_OK, or SEA_EPARAM if they are refused
  * (ftcgen generate refuses such defaults, so a generated controller starts). */
 int sea_init(sea_ctrl *c);
-/* SEA_EPARAM (and nothing changed) unless tau in (-1/n, 0], ell >= 1, k, tau,
+/* SEA_EPARAM (and nothing changed) unless tau in (-1/n, 0] with 1 + n tau >= 2^-5
+ * (the least exponent the fast power takes), ell >= 1, k, tau,
  * ell and u_safe finite, k Hurwitz (in physical coordinates: the linearised closed loop),
  * u_min <= u_max, and ell^n / G and every c_i / ell^(i-1) normal numbers. An accepted set
  * takes effect at the start of the next step. Also required: the estimator's settings
