@@ -44,6 +44,11 @@ SPREAD = 1.05  # worst within 5 % of the median
 # <= 4 ulp float power in floating point, exponents split on the 2^-12 grid: about 64 a term).
 BEFORE = {"fast": (756, 769), "lean": (542, 791), "fast16": (756, 769), "lean16": (542, 791)}
 PREVIOUS = {"fast": (590, 592), "lean": (521, 525), "fast16": (590, 592), "lean16": (521, 525)}
+# Flash (.text of the controller object, bytes; no .data or .bss) before issue 22, commit 520e061, built by
+# toolchain.compile_object as below; fast16 did not exist, so its row shows fast's.
+FLASH_BEFORE = {"float": {"libm": 4700, "fast": 5904, "recurrence": 5224, "lean": 6428, "fast16": 5904, "lean16": 6428},
+                "double": {"libm": 7332, "fast": 8396, "recurrence": 9124, "lean": 10188, "fast16": 8396,
+                           "lean16": 10188}}
 
 
 def measure(model_path: Path, scalar: str, key: str, work: Path) -> dict[str, Any]:
@@ -55,6 +60,7 @@ def measure(model_path: Path, scalar: str, key: str, work: Path) -> dict[str, An
     wc = worstcase.measure_worst(c_file, unit.name, model.n, period, rec.x, work / "trace")
     obj = toolchain.compile_object(c_file, work / "obj")
     own = footprint.defined_symbols(obj)
+    text, data, bss = footprint.section_sizes(obj)
 
     def split(profile: dict[str, int]) -> dict[str, int]:
         out = {"controller": 0, "libm": 0, "libgcc": 0}
@@ -67,7 +73,8 @@ def measure(model_path: Path, scalar: str, key: str, work: Path) -> dict[str, An
             "period_ticks": period.ticks, "period": period.text, "rate_hz": model.controller.rate_hz,
             "median_profile": dict(wc.period_profile.most_common()),
             "worst_profile": dict(wc.worst_profile.most_common()),
-            "median_split": split(wc.period_profile), "worst_split": split(wc.worst_profile)}
+            "median_split": split(wc.period_profile), "worst_split": split(wc.worst_profile),
+            "flash": text + data, "ram": data + bss}
 
 
 def goals(res: dict[str, Any]) -> list[dict[str, Any]]:
@@ -119,9 +126,10 @@ def markdown(res: dict[str, Any], cmd: str, clock: float, versions: dict[str, st
             us = worstcase.micros(r["worst"], clock)
             body.append([label, r["median"], f"{r['period_max']} (tick {r['period_argmax']})", f"{adv} ({kind})",
                          f"**{r['worst']}**", f"{r['worst'] / r['median']:.3f}",
-                         f"{us:.2f} us ({worstcase.percent_of_tick(r['worst'], clock, rate):.2f} %)"])
+                         f"{us:.2f} us ({worstcase.percent_of_tick(r['worst'], clock, rate):.2f} %)",
+                         f"{r['flash']} ({FLASH_BEFORE[scalar][key]})"])
         L += _table(["variant", "median", "period max", "adversarial max", "worst", "worst / median",
-                     f"worst at {clock:g} MHz"], body, "lrrrrrr")
+                     f"worst at {clock:g} MHz", "flash, B (before issue 22)"], body, "lrrrrrrr")
         L += ["", "Where the instructions go, median tick / worst tick (controller / libm / libgcc):", ""]
         body = []
         for key, (label, _) in VARIANTS.items():
@@ -153,6 +161,19 @@ def notes(res: dict[str, Any]) -> list[str]:
                    "fast path; the tables' addresses loaded once per step), the saturation of u, the test of x "
                    "(only when the result is not finite), the status, the tick and the 96-bit phase advance; "
                    f"the other {rest} are `_step`: the pending-set check and the jump (docs/fast-power.md).")
+    worst_nan = [k for k in ("fast", "lean", "fast16", "lean16")
+                 if k in f and f[k]["adversarial_max"][0] == "NaN in x_1 only" and f[k]["worst"] > f[k]["median"]]
+    if worst_nan:
+        out.append("- The worst tick of " + ", ".join(f"`{k}`" for k in worst_nan) + " is a NaN in x_1: `_step` tests x "
+                   "only when the result is not finite, so that tick runs the law (its NaN term through the fast "
+                   "power's out-of-line path) and then classifies x. Testing all of x up front instead (one bit test "
+                   "per state before the law) was measured at 24 more instructions at the median and 2 to 9 more in "
+                   "the worst case, so the spread goal is missed in exchange for a lower worst case.")
+    out.append("- The goals are missed by what the step's own code still costs: `_step_finish` holds the reference "
+               "(96-bit phase, table row, remainder polynomials), x* (one sum of sin and cos per x*_i), four terms "
+               "of the law and the saturation. One term of the law's loop, power included, is about 48 (`fast`) "
+               "or 42 (`fast16`) instructions on the fast path, of which about 16 are the term's own loads, "
+               "accumulation and loop control (counted in the golden `sea.c` at -O2; docs/fast-power.md).")
     if fast and lean:
         out.append(f"- `trig: exact` costs {fast['median'] - lean['median']} more per step than the table of "
                    "`trig: recurrence`: newlib `sinf` and `cosf` of |x| <= pi/4 (the quarter turn comes from the "

@@ -21,8 +21,17 @@ from ftcgen.model import FAST_POWER_MIN_EXPONENT, Model, Scalar, Spow
 
 FRAGMENT_PREFIX = "ftc_fast_spow"  # the fragment's own function prefix, renamed after the model
 _PREPARED = {Scalar.FLOAT: ("expo_q", "expo_c", "expo_lim"), Scalar.DOUBLE: ("expo_hi", "expo_lo", "expo_lim")}
-_TEMPLATE = {(Scalar.FLOAT, Spow.FAST): "fastpow_float.c.inc", (Scalar.FLOAT, Spow.FAST16): "fastpow16_float.c.inc",
-             (Scalar.DOUBLE, Spow.FAST): "fastpow_double.c.inc", (Scalar.DOUBLE, Spow.FAST16): "fastpow_double.c.inc"}
+# The fragment files of each fast power, in order: a float variant's tables and cores, then what both
+# float variants share (the preparation of p, the rare path, the prepared power).
+_TEMPLATES = {(Scalar.FLOAT, Spow.FAST): ("fastpow_float.c.inc", "fastpow_float_common.c.inc"),
+              (Scalar.FLOAT, Spow.FAST16): ("fastpow16_float.c.inc", "fastpow_float_common.c.inc"),
+              (Scalar.DOUBLE, Spow.FAST): ("fastpow_double.c.inc",),
+              (Scalar.DOUBLE, Spow.FAST16): ("fastpow_double.c.inc",)}
+
+
+def fast_power_source(scalar: Scalar, spow: Spow) -> str:
+    """The C of one fast power (functions prefixed ``ftc_fast_spow``), as the controller includes it."""
+    return "\n".join(template_dir().joinpath(f).read_text(encoding="utf-8") for f in _TEMPLATES[scalar, spow])
 
 
 def lower_power(model: Model, printer: ScalarCPrinter) -> PowerFragments:
@@ -55,7 +64,7 @@ def _fast(model: Model, printer: ScalarCPrinter) -> PowerFragments:
     name, NAME, n = model.name, model.name.upper(), model.n
     scalar = model.codegen.scalar
     real, bits = f"{name}_real", ("uint32_t" if scalar is Scalar.FLOAT else "uint64_t")
-    text = (template_dir() / _TEMPLATE[scalar, model.codegen.spow]).read_text(encoding="utf-8")
+    text = fast_power_source(scalar, model.codegen.spow)
     lines = text.replace(FRAGMENT_PREFIX, f"{name}_fast_spow").splitlines()
     includes = tuple(line.split(None, 1)[1] for line in lines if line.startswith("#include"))
     support = tuple(line for line in lines if not line.startswith("#include"))

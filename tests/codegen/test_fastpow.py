@@ -44,6 +44,8 @@ import numpy as np
 import pytest
 
 from ftcgen.util.cflags import STRICT_FLAGS
+from ftcgen.codegen.lower_power import fast_power_source
+from ftcgen.model import Scalar, Spow
 from ftcgen.sim.cbuild import build_module, load_module, write_sources
 from goldens import fastpow_literals
 
@@ -86,9 +88,18 @@ static double ftc_fast_spow(double a, double p)
 """
 
 
+SPOWS = {FLOAT_INC: (Scalar.FLOAT, Spow.FAST), FLOAT16_INC: (Scalar.FLOAT, Spow.FAST16),
+         DOUBLE_INC: (Scalar.DOUBLE, Spow.FAST)}
+
+
+def source(inc: Path) -> str:
+    """The whole fast power of the variant whose tables are in ``inc``, as a controller includes it."""
+    return fast_power_source(*SPOWS[inc])
+
+
 def fragment(inc: Path) -> str:
     """The fragment's text and ``ftc_fast_spow(a, p)`` made from its two calls."""
-    return inc.read_text() + (ENTRY_D if inc == DOUBLE_INC else ENTRY_F)
+    return source(inc) + (ENTRY_D if inc == DOUBLE_INC else ENTRY_F)
 
 
 CDEF_F = """
@@ -352,7 +363,7 @@ def test_float_fragment_cortex_m4f(tmp_path, inc):
     if cc is None:
         pytest.skip("arm-none-eabi-gcc not installed")
     c = tmp_path / "unit.c"
-    c.write_text(inc.read_text() + "\nfloat use_spow(float a, uint32_t q, uint32_t c, uint32_t lim);\n"
+    c.write_text(source(inc) + "\nfloat use_spow(float a, uint32_t q, uint32_t c, uint32_t lim);\n"
                  "void use_prepare(float p, uint32_t *q, uint32_t *c, uint32_t *lim);\n"
                  "float use_spow(float a, uint32_t q, uint32_t c, uint32_t lim)"
                  " { return ftc_fast_spow_prepared(a, q, c, lim); }\n"

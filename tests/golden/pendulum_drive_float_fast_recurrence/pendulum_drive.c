@@ -284,29 +284,6 @@ static const uint32_t pendulum_drive_fast_spow_exp2_table[64][4] = {
     {0x7e9f0681u, 0x015f108au, 0x0001e954u, 0u}
 };
 
-/* The parts of an exponent p that pendulum_drive_fast_spow_prepared takes: q = p 2^32 and
- * c = 126 2^24 - p 2^31 (mod 2^32), exact for 2^-5 <= p < 1 (p 2^32 is then an integer below
- * 2^32), and lim = 0xfe000000, the bound of the fast path (normal a).  For p == 1: q = 0,
- * c = 1, lim = 0 (every a takes the rare path, which returns a); for any other p (NaN,
- * p < 2^-5, p > 1): q = c = lim = 0 (the power is NaN). */
-static void pendulum_drive_fast_spow_prepare(float p, uint32_t *q, uint32_t *c, uint32_t *lim)
-{
-    uint32_t pb;
-    (void)memcpy(&pb, &p, sizeof pb);
-    if ((pb >= 0x3d000000u) && (pb < 0x3f800000u)) {
-        *q = (uint32_t)(p * 0x1p32f);          /* exact: p * 2^32 is an integer < 2^32 */
-        *c = 0x7e000000u - (*q >> 1);
-        *lim = 0xfe000000u;
-    } else {
-        *q = 0u;
-        *c = 0u;
-        *lim = 0u;
-        if (pb == 0x3f800000u) {
-            *c = 1u;                          /* p == 1: the identity */
-        }
-    }
-}
-
 /* floor(u c / 2^32): the high word of the 64-bit product (UMULL). */
 static inline uint32_t pendulum_drive_fast_spow_hi(uint32_t u, uint32_t c)
 {
@@ -339,6 +316,29 @@ static inline uint32_t pendulum_drive_fast_spow_exp2(uint32_t y, uint32_t sgn)
     e = t[1] + pendulum_drive_fast_spow_hi(u, e);
     e = t[0] + pendulum_drive_fast_spow_hi(u, e);
     return (sgn | ((y >> 24) << 23)) + (e >> 7);
+}
+
+/* The parts of an exponent p that pendulum_drive_fast_spow_prepared takes: q = p 2^32 and
+ * c = 126 2^24 - p 2^31 (mod 2^32), exact for 2^-5 <= p < 1 (p 2^32 is then an integer below
+ * 2^32), and lim = 0xfe000000, the bound of the fast path (normal a).  For p == 1: q = 0,
+ * c = 1, lim = 0 (every a takes the rare path, which returns a); for any other p (NaN,
+ * p < 2^-5, p > 1): q = c = lim = 0 (the power is NaN). */
+static void pendulum_drive_fast_spow_prepare(float p, uint32_t *q, uint32_t *c, uint32_t *lim)
+{
+    uint32_t pb;
+    (void)memcpy(&pb, &p, sizeof pb);
+    if ((pb >= 0x3d000000u) && (pb < 0x3f800000u)) {
+        *q = (uint32_t)(p * 0x1p32f);          /* exact: p * 2^32 is an integer < 2^32 */
+        *c = 0x7e000000u - (*q >> 1);
+        *lim = 0xfe000000u;
+    } else {
+        *q = 0u;
+        *c = 0u;
+        *lim = 0u;
+        if (pb == 0x3f800000u) {
+            *c = 1u;                          /* p == 1: the identity */
+        }
+    }
 }
 
 /* Everything but a normal a with 2^-5 <= p < 1 (see the table of special values above). */
