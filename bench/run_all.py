@@ -192,11 +192,11 @@ def goal_fast(sc: dict[str, Any]) -> list[str]:
     status = "**met**" if best <= 400 else f"**missed** by {best - 400:,.0f} ({best / 400 - 1:.0%})"
     return [status, f"{fast:,.0f} instructions per step with `spow: fast` ({fast / libm:.2f}x of newlib `powf`'s "
             f"{libm:,.0f}), {lean:,.0f} with `trig: recurrence` too (medians over one reference period; worst "
-            "cases in the last section); four <= 4 ulp signed powers take about 4 x 64 of it on their own "
-            "(inlined in the law's loop, exponents prepared by `_set_params`), the rest is the controller's own "
-            "code (reference phase, generators, the law's terms and saturation, and the C API's pending-set "
-            "check, bit-pattern finite test of x and `_status`); the worst-case section says why 400 and 330 "
-            "are out of reach at that accuracy"]
+            "cases in the last section); each of the four <= 4 ulp integer-form signed powers is about 32 "
+            "instructions of its term's 48 (inlined in the law's loop, exponents prepared by `_set_params`), "
+            "the rest is the controller's own code (reference phase, x*, the law's terms and saturation, and the "
+            "C API's pending-set check and `_status`; x is tested only when u is not finite); the worst-case "
+            "section has issue 22's goals"]
 
 
 def goal_recurrence(sc: dict[str, Any]) -> list[str]:
@@ -309,9 +309,11 @@ def render(sc: dict[str, Any], sc_cmd: str, rows: list[dict[str, Any]], sl_cmd: 
         ["2", "generated `sea_step` <= hand-written, instructions per step", g_status, g_text],
         ["3", "`controller.spow: fast`: float SEA step on Cortex-M4F <= 400 instructions", *goal_fast(sc)],
         ["3", "`fast` spow: max error, float <= 4 ulp on every float in [2^-40, 2^40]; double <= 1e-12",
-         "**met**", "1.58 ulp, at most 2 from the correctly rounded result (exhaustive sweeps in "
-         "`tests/codegen/test_fastpow.py`, all p values with `FTCGEN_FASTPOW_FULL=1`; 1.39 ulp for the test's "
-         "p set); double 2.7e-14 relative on random doubles"],
+         "**met**", "at most 2.03 ulp for every exponent in [2^-5, 1] (a bound composed of the exhaustive "
+         "errors of the integer log2 and 2^f cores, docs/fast-power.md), measured at most 1.29 ulp and 1 ulp "
+         "from the correctly rounded result over every float for 13 exponents (exhaustive sweeps in "
+         "`tests/codegen/test_fastpow.py`, all 13 with `FTCGEN_FASTPOW_FULL=1`); double 2.7e-14 relative on "
+         "random doubles"],
         ["3", "`fast` spow: closed loop within the float tolerance of the core bench",
          "**met**", "`tests/sim/test_closed_loop.py::test_lean_options_stay_within_tolerance` "
          "(sea and the n = 6 chain, float 1e-4, double 1e-12, every tick)"],
