@@ -123,7 +123,11 @@ def _composed(system: SymbolicSystem, defs: tuple[tuple[sp.Symbol, sp.Expr], ...
     rmap = dict(zip(system.r, outputs))
     gen_defs = tuple((w, e.xreplace(rmap)) for w, e in system.generator_defs)
     xstar = tuple(e.xreplace(rmap) for e in system.xstar)
-    if not _affine(system.generator_defs, system.xstar, system.r, values):
+    # Expanded only when that is a linear combination: generators affine in r, and a jet affine in
+    # t and the phases' sin/cos (a sinusoid, a ramp). Any other jet, (sin t + cos t + 1)^60 say,
+    # would multiply out into thousands of terms per derivative.
+    basis = (T, *(sp.Symbol(f"ref_{v}{k}") for k in range(len(system.phases)) for v in "sc"))
+    if not (_affine(system.generator_defs, system.xstar, system.r, values) and _affine(defs, outputs, basis, values)):
         return schedule(defs + gen_defs, xstar, values, cse)
     table = {sym: e.xreplace(values) for sym, e in defs + gen_defs}
 
