@@ -52,6 +52,8 @@ SAMPLES = 256  # points of the reference over the run
 VISITED = 20_000  # ticks of a finished run re-checked (all of a run up to 20 s at 1 kHz)
 EIG_BATCH = 512  # eigenvalue problems solved at a time
 BOUND_BATCH = 65536  # (run, point) Jacobians evaluated per vectorised call
+REFINED = 8  # steepest ticks whose neighbouring segments a failed re-check searches
+SEGMENT = 64  # points per segment searched
 RUNS_CHECKED = 16384  # distinct plants of a sweep / Monte Carlo checked at most (besides each value's extremes)
 
 
@@ -99,19 +101,24 @@ def _jacobian(model: Model) -> Callable[[np.ndarray, float], Any]:
     return sp.lambdify([xs, u], J, modules="numpy")
 
 
-def _worst(model: Model, points: Sequence[tuple[np.ndarray, float, float | None]]) -> Stiffness:
-    """|lambda|max over ``points`` (x, u, t); non-finite Jacobians are skipped."""
+def _each(model: Model, points: Sequence[tuple[np.ndarray, float, float | None]]) -> list[Stiffness]:
+    """|lambda| max at each of ``points`` (x, u, t); 0 where the Jacobian is not finite."""
     jac = _jacobian(model)
-    best = Stiffness(0.0, model.states[-1], None)
+    out = []
     with np.errstate(all="ignore"):
         for x, uu, t in points:
             m = np.array(jac(x, uu), dtype=np.float64).reshape(model.n, model.n)
             if not np.all(np.isfinite(m)):
+                out.append(Stiffness(0.0, model.states[-1], t))
                 continue
             lam = float(np.max(np.abs(np.linalg.eigvals(m))))
-            if lam > best.lam:
-                best = Stiffness(lam, model.states[int(np.argmax(np.abs(m).sum(axis=1)))], t)
-    return best
+            out.append(Stiffness(lam, model.states[int(np.argmax(np.abs(m).sum(axis=1)))], t))
+    return out
+
+
+def _worst(model: Model, points: Sequence[tuple[np.ndarray, float, float | None]]) -> Stiffness:
+    """|lambda|max over ``points`` (x, u, t); non-finite Jacobians are skipped."""
+    return max(_each(model, points), key=lambda s: s.lam, default=Stiffness(0.0, model.states[-1], None))
 
 
 def stiffness(model: Model) -> Stiffness:
@@ -119,20 +126,38 @@ def stiffness(model: Model) -> Stiffness:
     return _worst(model, _points(model))
 
 
+def _between(x: np.ndarray, acting: np.ndarray, k: int, rate: float) -> list[tuple[np.ndarray, float, float | None]]:
+    """Points on the straight segments from tick k-1 to k and k to k+1 (the input held over each)."""
+    points: list[tuple[np.ndarray, float, float | None]] = []
+    for a in (k - 1, k):
+        if 0 <= a and a + 1 < len(x):
+            for f in np.linspace(0.0, 1.0, SEGMENT + 1)[1:-1]:
+                points.append((x[a] + f * (x[a + 1] - x[a]), float(acting[a]), (a + float(f)) / rate))
+    return points
+
+
 def recheck(model: Model, x: np.ndarray, acting: np.ndarray) -> str | None:
     """After a run: the warning line if the visited states (rows of ``x``, the plant inputs ``acting``
-    over each tick) needed more substeps than the run's, else None. Checks every tick, up to VISITED of them
-    (evenly spread beyond); a steep region crossed between two ticks is not seen."""
+    over each tick) needed more substeps than the run's, else None.
+
+    Checks every tick, up to VISITED of them (evenly spread beyond). When they need more substeps than
+    the run had, the segments between the REFINED steepest ticks and their neighbours are searched
+    too: an unstable run jumps across a narrow steep band (a friction's zero crossing) and its ticks land
+    on the band's flanks, and a count advised from the flanks is too few once the rerun passes the centre.
+    A steep region crossed between two ticks that are themselves flat is not seen."""
     sim = model.simulation
     assert sim.substeps is not None
     if len(x) == 0:
         return None
     rate = model.controller.rate_hz
     ticks = np.unique(np.linspace(0, len(x) - 1, min(VISITED, len(x))).round().astype(int))
-    s = _worst(model, [(x[k], float(acting[k]), int(k) / rate) for k in ticks])
-    needed = s.needed(1.0 / rate)
-    if needed <= sim.substeps:
+    each = _each(model, [(x[k], float(acting[k]), int(k) / rate) for k in ticks])
+    s = max(each, key=lambda e: e.lam)
+    if s.needed(1.0 / rate) <= sim.substeps:
         return None
+    for i in sorted(range(len(each)), key=lambda i: -each[i].lam)[:REFINED]:
+        s = max([s, *_each(model, _between(x, acting, int(ticks[i]), rate))], key=lambda e: e.lam)
+    needed = s.needed(1.0 / rate)
     assert s.t is not None
     return (f"simulation.substeps: warning: on the way the run reached h |lambda|max = "
             f"{s.lam / rate / sim.substeps:.3g} > {BOUND:g} with {sim.substeps} substeps (the {s.state} equation "

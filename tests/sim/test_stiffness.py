@@ -132,11 +132,20 @@ def test_the_run_is_rechecked_along_the_states_it_visited(capsys: pytest.Capture
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and err.startswith("ftcgen: off.yaml: simulation.substeps: warning: on the way")
     lam = 0.002 / 0.002 / model.parameters["m_m"]  # d/d dq_m of the tanh term at its centre, 1/s
-    peak = math.ceil(lam / model.controller.rate_hz / BOUND)  # at the centre; the ticks land near it
+    # The oracle: that term's slope at every visited tick, lam sech^2((dq_m - 0.5)/0.002). With 8 substeps
+    # the run is unstable in the band and jumps across it, so its ticks land on the flanks, where exactly
+    # depends on the run's last bits; the re-check then searches between the steepest ticks.
+    with np.errstate(over="ignore"):
+        slope = lam / np.cosh((trace.x[:, 3] - 0.5) / 0.002) ** 2
+    assert slope.max() > 10 * stiffness(model).lam  # far steeper than anything x0 and x* show
     needed = int(err.split("needs ")[1].split(" substeps")[0])
-    assert peak / 2 < needed <= peak and err.endswith(f"rerun with simulation.substeps={auto_substeps(needed)}")
-    tick = round(float(err.split(" at t = ")[1].split(" s")[0]) * model.controller.rate_hz)
-    assert abs(trace.x[tick, 3] - 0.5) < 0.002  # a visited state inside the steep band (sech^2 > 1/2 there)
+    at_ticks = slope.max() / model.controller.rate_hz / BOUND
+    peak = lam / model.controller.rate_hz / BOUND  # the band's centre
+    assert at_ticks * 0.98 <= needed <= math.ceil(peak) and needed > 0.9 * peak  # the segments cross the centre
+    assert err.endswith(f"rerun with simulation.substeps={auto_substeps(needed)}")
+    t = float(err.split(" at t = ")[1].split(" s")[0])
+    k = int(t * model.controller.rate_hz)
+    assert min(trace.x[k, 3], trace.x[k + 1, 3]) < 0.5 < max(trace.x[k, 3], trace.x[k + 1, 3])  # a crossing
     advised = load_model(SEA, [*OFF_PATH, f"simulation.substeps={auto_substeps(needed)}"])
     simulate_model(advised, "off.yaml")
     assert capsys.readouterr().err == ""  # at the advised count the visited states are fine
