@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import re
+import resource
 from pathlib import Path
 
 import pytest
@@ -315,12 +316,19 @@ def test_derivation_budget_fails_within_seconds(text: str, tmp_path: Path) -> No
     chain(4, extra="(x1 + 1)**64"),
 ], ids=["powers-phi", "power-gain", "expand", "nested-reference", "power-reference", "power-64"])
 def test_symbolic_blowups_finish(text: str, tmp_path: Path) -> None:
-    """Inputs that once ran for minutes (expand, simplify, n-fold diff): now an answer within seconds."""
-    src, outcome = generate(tmp_path, text)
+    """Inputs that once ran for minutes (expand, simplify, n-fold diff): now an answer within seconds.
+
+    In a child with a wall-clock timeout, so that a regression fails here instead of hanging the suite;
+    the budget is the child's CPU time, which a loaded machine does not inflate."""
+    src = model_file(tmp_path, text)
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    outcome = run_subprocess(["generate", str(src), "-o", str(tmp_path / "out")], timeout=300)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
     assert outcome.rc in (0, 2), outcome.err
     if outcome.rc == 2:
         assert_one_line(outcome, src, 2)
-    assert outcome.seconds < 30
+        assert not (tmp_path / "out").exists()
+    assert (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime) < 30
 
 
 def test_derivation_limit_is_raised_by_option_and_environment(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
