@@ -109,6 +109,17 @@ class Reference:
 
 
 @dataclass(frozen=True)
+class FollowingError:
+    """``controller.following_error``: trip when |x_1 - x*_1| > ``limit`` for more than ``time`` s (docs/c-api.md)."""
+
+    limit: float  # > 0, units of the output
+    time: float  # >= 0 s: trips after floor(time * rate_hz) + 1 consecutive ticks over the limit
+
+
+EFAULT = 3  # <NAME>_EFAULT: what a step returns once the following-error trip has latched
+
+
+@dataclass(frozen=True)
 class Controller:
     """The law's own settings: what the C's ``<name>_params`` and tick rate hold (docs/mathematics.md, the law)."""
 
@@ -120,6 +131,8 @@ class Controller:
     u_limits: tuple[float, float] | None
     gain_source: GainSource = GainSource.K
     poles: tuple[complex, ...] = ()  # as given, when gain_source is POLES or CLOSED_LOOP_POLES
+    u_rate_limit: float | None = None  # slew limit of u in units of u per second, after u_limits; None: none
+    following_error: FollowingError | None = None  # the latched trip; None: none
 
 
 @dataclass(frozen=True)

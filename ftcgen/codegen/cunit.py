@@ -66,6 +66,31 @@ class EstimatorFragments:
 
 
 @dataclass(frozen=True)
+class DriveFragments:
+    """The printed C of the drive features (``lower_drive``): by where it goes; all empty when both are off."""
+
+    defines: tuple[str, ...] = ()  # header: <NAME>_EFAULT
+    params_fields: tuple[str, ...] = ()  # members of <name>_params
+    derived_fields: tuple[str, ...] = ()  # members of <name>_derived
+    ctrl_fields: tuple[str, ...] = ()  # members of <name>_ctrl: u_(k-1), the trip's count, latch and request words
+    default_init: str = ""  # appended to the initializer of the defaults
+    derive_locals: tuple[str, ...] = ()
+    check_body: tuple[str, ...] = ()  # _derive: EPARAM unless admissible
+    fill_body: tuple[str, ...] = ()  # _derive: into d
+    copy_body: tuple[str, ...] = ()  # _copy: member by member
+    reset_body: tuple[str, ...] = ()  # _reset_state
+    functions: tuple[str, ...] = ()  # static helpers, before _step_finish
+    law_tail: tuple[str, ...] = ()  # _step_finish, end of the law's branch: count the following error
+    finish_tail: tuple[str, ...] = ()  # _step_finish, u formed: the trip's u_safe, the slew limit
+    api_functions: tuple[str, ...] = ()  # the public functions (_clear_fault)
+    api: tuple[str, ...] = ()  # header prototypes
+    params_doc: tuple[str, ...] = ()  # lines of _set_params' comment
+    cdef_params: tuple[str, ...] = ()
+    cdef_derived: tuple[str, ...] = ()
+    cdef: tuple[str, ...] = ()  # the bench's cffi prototypes
+
+
+@dataclass(frozen=True)
 class CUnit:
     """The generated controller as C fragments (see ``templates/controller.*.jinja``)."""
 
@@ -110,6 +135,7 @@ class CUnit:
     tuning: TuningFragments
     estimator: EstimatorFragments
     operation_count: int
+    drive: DriveFragments = DriveFragments()  # slew limit and following-error trip: empty when off
 
     @property
     def measured(self) -> tuple[int, ...]:

@@ -14,11 +14,12 @@ from ftcgen.codegen.cunit import CUnit
 from ftcgen.errors import InputError
 from ftcgen.symbolic.acceptance import law_constants, physical_polynomial
 from ftcgen.symbolic.derive import SymbolicSystem
-from ftcgen.model import Coordinates, Model, ReferenceKind, Scalar
+from ftcgen.model import Controller, Coordinates, Model, ReferenceKind, Scalar
 from ftcgen.codegen.lower_reference import ReferenceC, lower_reference
 from ftcgen.codegen.lower_estimator import lower_estimator
 from ftcgen.codegen.lower_tuning import lower_tuning
 from ftcgen.codegen.lower_power import lower_power
+from ftcgen.codegen.lower_drive import lower_drive
 from ftcgen.symbolic.schedule import Schedule, schedule
 
 
@@ -47,8 +48,8 @@ def lower(system: SymbolicSystem) -> CUnit:
     store_r = printer.lines([_store_r(NAME)] if external else [])
     return CUnit(
         name=name, NAME=NAME, header=f"{name}.h", banner=_banner(model), real=scalar.value, n=n, rate_hz=c.rate_hz,
-        status_macros=_status_macros(NAME, n),
-        status_defines=printer.lines([Define(m, v, comment=text) for m, v, text in _status_macros(NAME, n)]),
+        status_macros=_status_macros(NAME, n, c),
+        status_defines=printer.lines([Define(m, v, comment=text) for m, v, text in _status_macros(NAME, n, c)]),
         valid_ready=VALID_READY,
         valid_waiting=VALID_WAITING,
         default_k=", ".join(lit(k) for k in c.K),
@@ -78,6 +79,7 @@ def lower(system: SymbolicSystem) -> CUnit:
         tuning=lower_tuning(model, printer),
         estimator=lower_estimator(model, printer, store_r),
         operation_count=gen.operation_count() + ref.operation_count,
+        drive=lower_drive(model, printer),
     )
 
 
@@ -115,14 +117,19 @@ def _init_r(NAME: str, zero: str) -> Stmt:
     return Block((Declare("int", ("i",)), For("i", "0", f"{NAME}_N", (Assign("c->r[i]", zero),), inclusive=True)))
 
 
-def _status_macros(NAME: str, n: int) -> tuple[tuple[str, str, str], ...]:
-    """(macro, value, comment) of every ``_status`` bit (docs/c-api.md): x_i, r, overflow, saturation."""
+def _status_macros(NAME: str, n: int, c: Controller) -> tuple[tuple[str, str, str], ...]:
+    """(macro, value, comment) of every ``_status`` bit (docs/c-api.md): x_i, r, overflow, saturation, and the
+    drive features' (slew limit n + 4, following-error trip n + 5) when the model has them."""
     bits = [(f"{NAME}_S_X{i}", i, f"x[{i}] was not finite") for i in range(n)]
     bits += [(f"{NAME}_S_R", n, "r was not finite (_step_ref)"),
              (f"{NAME}_S_OVERFLOW", n + 1, "the result overflowed from finite inputs"),
              (f"{NAME}_S_SAT_LOW", n + 2, "u saturated at u_min"),
-             (f"{NAME}_S_SAT_HIGH", n + 3, "u saturated at u_max"),
-             (f"{NAME}_S_NO_PARAMS", STATUS_NO_PARAMS_BIT, "no parameter set accepted: the steps return EPARAM")]
+             (f"{NAME}_S_SAT_HIGH", n + 3, "u saturated at u_max")]
+    if c.u_rate_limit is not None:
+        bits.append((f"{NAME}_S_RATE", n + 4, "the slew limit held u within du of the last u"))
+    if c.following_error is not None:
+        bits.append((f"{NAME}_S_FAULT", n + 5, "the following-error trip is latched: u = u_safe, EFAULT"))
+    bits.append((f"{NAME}_S_NO_PARAMS", STATUS_NO_PARAMS_BIT, "no parameter set accepted: the steps return EPARAM"))
     return tuple((macro, f"0x{1 << bit:08x}u", comment) for macro, bit, comment in bits)
 
 

@@ -5,13 +5,15 @@ from __future__ import annotations
 from typing import Any, Mapping
 
 from ftcgen.errors import InputError, raise_all, shown
-from ftcgen.model import Baseline, CodegenOptions, Controller, Coordinates, GainSource, Law, Scalar, Spow, Trig
+from ftcgen.model import (Baseline, CodegenOptions, Controller, Coordinates, FollowingError, GainSource, Law, Scalar,
+                          Spow, Trig)
 from ftcgen.frontend.readers import enum_value, key_problems, kind, number_list, real_number, whole_number
 
 MAX_RATE_HZ = 10_000_000
 
 CONTROLLER_KEYS = (
     "coordinates", "K", "poles", "closed_loop_poles", "tau", "ell", "rate_hz", "scalar", "u_limits", "law", "kp", "kd", "horizon", "spow", "trig", "reanchor_ticks",
+    "u_rate_limit", "following_error",
 )
 MAX_PREDICTIVE_ORDER = 4  # docs/simulation.md, baselines: the r = 0 predictive law is stable only up to rho = 4
 LAW_KEYS = {Law.PD: ("kp", "kd"), Law.PREDICTIVE: ("horizon",), Law.FTC: ()}  # required by that law
@@ -64,6 +66,8 @@ def parse_controller(value: Any, n: int) -> tuple[Controller, CodegenOptions, Ba
         u_limits=limits,
         gain_source=source,
         poles=poles,
+        u_rate_limit=_rate_limit(c.get("u_rate_limit")),
+        following_error=_following_error(c.get("following_error")),
     )
     codegen = CodegenOptions(
         scalar=enum_value(c.get("scalar", "double"), Scalar, "controller.scalar"),
@@ -72,6 +76,33 @@ def parse_controller(value: Any, n: int) -> tuple[Controller, CodegenOptions, Ba
         reanchor_ticks=_reanchor(c.get("reanchor_ticks", 64)),
     )
     return controller, codegen, Baseline(law=law, **_baseline_gains(c, law, n))
+
+
+def _rate_limit(value: Any) -> float | None:
+    """``u_rate_limit``: a positive finite slew rate of u, units of u per second (None: no limit)."""
+    if value is None:
+        return None
+    rate = real_number(value, "controller.u_rate_limit")
+    if not rate > 0:
+        raise InputError("controller.u_rate_limit", f"must be > 0 (units of u per second), got {rate:g}")
+    return rate
+
+
+def _following_error(value: Any) -> FollowingError | None:
+    """``following_error: {limit, time}``: |e| bound (> 0, units of the output) and time (>= 0 s); None: no trip."""
+    if value is None:
+        return None
+    path = "controller.following_error"
+    if not isinstance(value, dict):
+        raise InputError(path, f"expected a mapping with limit and time, got {kind(value)}")
+    raise_all(key_problems(value, path, ("limit", "time"), ()))
+    limit = real_number(value["limit"], f"{path}.limit")
+    if not limit > 0:
+        raise InputError(f"{path}.limit", f"must be > 0 (a bound on |y - y_r|), got {limit:g}")
+    time = real_number(value["time"], f"{path}.time")
+    if not time >= 0:
+        raise InputError(f"{path}.time", f"must be >= 0 s, got {time:g}")
+    return FollowingError(limit, time)
 
 
 MAX_TABLE_ROWS = 4096  # 2 x 4096 reals: 64 KB of flash in double, already more than many parts spare

@@ -93,6 +93,15 @@ CONTROLLER: Schema = {
     "scalar": _enum(Scalar, "the C type <name>_real", "double"),
     "u_limits": {"description": "[u_min, u_max] saturation of u (default: none, -inf..+inf)",
                  "type": "array", "items": {"$ref": "#/$defs/real"}, "minItems": 2, "maxItems": 2},
+    "u_rate_limit": _real("slew limit of u in units of u per second, applied after u_limits: |u_k - u_(k-1)| <= "
+                          "u_rate_limit / rate_hz (default: none; docs/c-api.md, drive features)", exclusiveMinimum=0),
+    "following_error": {"description": "latched trip: |y - y_r| > limit for more than time s makes every step output "
+                                       "u_safe until <name>_clear_fault (default: none; docs/c-api.md, drive features)",
+                        "type": "object", "required": ["limit", "time"], "additionalProperties": False,
+                        "properties": {"limit": _real("bound on |y - y_r|, units of the output, > 0",
+                                                      exclusiveMinimum=0),
+                                       "time": _real("s over the bound before the trip latches, >= 0 (floor(time "
+                                                     "rate_hz) + 1 consecutive ticks)", minimum=0)}},
     "spow": _enum(Spow, "signed power: libm pow; fast: our own fixed-point log2/exp2 (float <= 2.03 ulp, double "
                         "<= 1e-12); fast16: float relative error <= 2^-16, fewer instructions (double: as fast); "
                         "float fast and fast16 take exponents >= 2^-5 (1 + n tau >= 1/32)", "libm"),

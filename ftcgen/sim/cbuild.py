@@ -123,6 +123,9 @@ class Controller:
         p = self.ffi.new(f"{self.name}_params *")
         self.call("default_params", p)
         out = {"K": list(p.k), "tau": p.tau, "ell": p.ell, "u_min": p.u_min, "u_max": p.u_max, "u_safe": p.u_safe}
+        for field in ("u_rate_limit", "fe_limit", "fe_time"):  # the drive features' members, when the model has them
+            if hasattr(p, field):
+                out[field] = getattr(p, field)
         if self.module.unit.tuning_field:
             out["tuning"] = list(getattr(p, self.module.unit.tuning_field))
         return out
@@ -152,6 +155,10 @@ class Controller:
     def status(self) -> int:
         """``_status``: the ``<NAME>_S_...`` bits of the last step."""
         return int(self.call("status", self.c))
+
+    def clear_fault(self) -> int:
+        """``_clear_fault`` (a model with ``controller.following_error``): the next step re-arms the trip."""
+        return int(self.call("clear_fault", self.c))
 
     def set_tick(self, tick: int) -> None:
         self.call("set_tick", self.c, tick)

@@ -16,7 +16,7 @@ import numpy as np
 from ftcgen.model import Model
 from ftcgen.sim.baselines import StepController
 from ftcgen.sim.plant import Sensors, rk4_hold, true_rhs
-from ftcgen.sim.reference import Gains, ReferenceLaw
+from ftcgen.sim.reference import DriveReference, Gains, ReferenceLaw
 from ftcgen.sim.stiffness import resolved
 
 
@@ -60,6 +60,7 @@ def run(
     ticks: int | None = None,
     use_step_ref: bool = False,
     on_tick: Callable[[int], None] | None = None,
+    drive: DriveReference | None = None,
 ) -> Trace:
     """Simulate ``ticks`` control periods (default: the simulation duration).
 
@@ -69,6 +70,9 @@ def run(
     while no computed u has arrived (k < delay_ticks); ``substeps: auto`` is resolved
     here if the caller has not (``ftcgen.sim.stiffness``).
     ``on_tick(k + 1)`` follows every tick k (``simulate``'s progress bar).
+    With ``law``, ``u_ref`` is the law's u through the drive features' mirror when the
+    model has them (``drive``, default a fresh :class:`DriveReference`; pass your own to
+    call its ``clear_fault`` beside the C's).
     """
     model = resolved(model)
     sim = model.simulation
@@ -81,6 +85,9 @@ def run(
     sensors = Sensors(model)
     dtype = ctrl.dtype
     gains = Gains.of(model)
+    c = model.controller
+    if drive is None and law is not None and (c.u_rate_limit is not None or c.following_error is not None):
+        drive = DriveReference(model)
     if use_step_ref and law is None:
         raise ValueError("step_ref needs the reference law for r")
     x = np.array(sim.x0 if sim.x0 is not None else np.zeros(n), dtype=np.float64)
@@ -95,6 +102,9 @@ def run(
         xstar = ctrl.reference()
         rc, u = ctrl.step_ref(measured, r) if r is not None else ctrl.step(measured)
         xs_ref, u_ref, scale = _reference_law(law, start + k, r, measured, gains, n)
+        if drive is not None and law is not None:  # on the state the law saw: NaN e when it is not finite
+            e = float(measured[0] - xs_ref[0]) if np.all(np.isfinite(measured)) else math.nan
+            _, u_ref, _ = drive.step(u_ref, e)
         for key, value in (("x", x), ("measured", measured), ("u", u), ("rc", rc), ("xstar", xstar),
                            ("u_ref", u_ref), ("u_scale", scale), ("xstar_ref", xs_ref)):
             out[key].append(value)

@@ -140,6 +140,12 @@ class MeasuredController:
         self._record(y)
         return result
 
+    def status(self) -> int:
+        return self.ctrl.status()
+
+    def clear_fault(self) -> int:
+        return self.ctrl.clear_fault()
+
     def _record(self, y: np.ndarray) -> None:
         self.samples.append(y)
         self.estimates.append(self.ctrl.estimate())

@@ -9,6 +9,7 @@ evaluated in float64.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -139,3 +140,49 @@ class ReferenceLaw:
         sensitivity = np.abs(gains.K) * p * formed * np.where(base > 0, base, 1.0) ** (p - 1)
         scale = abs(gain) * (np.abs(terms).sum() + sensitivity.sum()) + abs(xstar[n])  # G, so gain, may be negative
         return float(min(max(u, gains.u_min), gains.u_max)), float(scale)
+
+
+class DriveReference:
+    """The drive features of the step after the law (docs/c-api.md, drive features), in float64.
+
+    Written from the documented behaviour, not from the C: the slew limit clamps a law's
+    (saturated) u into [u_(k-1) - R / rate_hz, u_(k-1) + R / rate_hz] with u_(-1) = 0; the
+    following error e = x_1 - x*_1 of a step with a finite x counts consecutive ticks with
+    |e| > limit and latches the trip at floor(time * rate_hz) + 1 of them; a latched trip
+    outputs u_safe with EFAULT (not slewed), and u_safe becomes u_(k-1). ``clear_fault``
+    takes effect in the next step, after its count, as the C's request word does.
+    """
+
+    def __init__(self, model: Model) -> None:
+        c = model.controller
+        rate = c.rate_hz
+        self.du = c.u_rate_limit / rate if c.u_rate_limit is not None else np.inf
+        fe = c.following_error
+        self.limit = fe.limit if fe is not None else np.inf
+        self.trip_ticks = int(np.floor(fe.time * rate)) + 1 if fe is not None else 0
+        lo, hi = c.u_limits if c.u_limits is not None else (-np.inf, np.inf)
+        self.u_safe = float(min(max(0.0, lo), hi))
+        self.u_last, self.count, self.fault, self.clearing = 0.0, 0, False, False
+
+    def clear_fault(self) -> None:
+        self.clearing = True
+
+    def step(self, u: float, e: float) -> tuple[int, float, bool]:
+        """(rc, u, the slew limit acted) of a step whose law gave ``u`` (non-finite: EINPUT) with error ``e``."""
+        rc = 0 if math.isfinite(u) else 2
+        if self.trip_ticks and not self.fault and math.isfinite(e):  # e: NaN for a step with a non-finite x
+            self.count = self.count + 1 if abs(e) > self.limit else 0
+            self.fault = self.count >= self.trip_ticks
+        if self.clearing:
+            self.clearing, self.fault, self.count = False, False, 0
+        acted = False
+        if self.fault:
+            rc, u = 3, self.u_safe
+        elif rc == 2:
+            u = self.u_safe
+        else:
+            lo, hi = self.u_last - self.du, self.u_last + self.du
+            acted = not lo <= u <= hi
+            u = min(max(u, lo), hi)
+        self.u_last = u
+        return rc, u, acted

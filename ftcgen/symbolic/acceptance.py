@@ -101,18 +101,26 @@ class SetParamsRule:
         self.tuning0 = spec.values(model.states) if spec is not None else ()
         self.levant = spec is not None and spec.estimator is Estimator.LEVANT
         self.tuning_consts = {k: c_value(v, self.scalar) for k, v in tuning_constants(model.controller.rate_hz).items()}
+        self.drive = DriveRule(model)
 
     def accepts(self, K: Sequence[float], tau: float, ell: float, u_min: float, u_max: float,
-                u_safe: float = 0.0, tuning: Sequence[float] | None = None) -> bool:
-        return self.refusal(K, tau, ell, u_min, u_max, u_safe, tuning) is None
+                u_safe: float = 0.0, tuning: Sequence[float] | None = None, **drive: float) -> bool:
+        return self.refusal(K, tau, ell, u_min, u_max, u_safe, tuning, **drive) is None
 
     def refusal(self, K: Sequence[float], tau: float, ell: float, u_min: float, u_max: float,
-                u_safe: float = 0.0, tuning: Sequence[float] | None = None) -> Refusal | None:
+                u_safe: float = 0.0, tuning: Sequence[float] | None = None, **drive: float) -> Refusal | None:
         """None when the C accepts the set, else the first check that fails, in the C's order.
 
         ``tuning``: the estimator's settings (``cutoff_hz`` or ``lipschitz`` per differentiated
-        state, the params member's order); None: the file's.
+        state, the params member's order); None: the file's. ``drive``: the drive features'
+        params members (``u_rate_limit``, ``fe_limit``, ``fe_time``) when the model has them;
+        a missing one is the file's (:class:`DriveRule`).
         """
+        refused = self._law_refusal(K, tau, ell, u_min, u_max, u_safe, tuning)
+        return refused if refused is not None else self.drive.refusal(**drive)
+
+    def _law_refusal(self, K: Sequence[float], tau: float, ell: float, u_min: float, u_max: float,
+                     u_safe: float, tuning: Sequence[float] | None) -> Refusal | None:
         t, n = self.t, self.n
         with np.errstate(all="ignore"):
             k = [t(v) for v in K]
@@ -189,6 +197,60 @@ class SetParamsRule:
         return f"{float(v):.9g}"
 
 
+TRIP_TICKS_BOUND = 2147483648.0  # 2^31: time * rate_hz must stay below it (the tick count is a uint32_t)
+
+
+class DriveRule:
+    """The drive features' part of ``_derive`` (``codegen.lower_drive``), after the estimator's, in the C's order.
+
+    ``u_rate_limit``: > 0 (not NaN; +inf: no limit), and the step R / rate_hz a normal number
+    or +inf. ``fe_limit``: > 0 (not NaN; +inf: never trips). ``fe_time``: finite and >= 0 with
+    time * rate_hz < 2^31 in the scalar type. Only the members the model has are checked.
+    """
+
+    def __init__(self, model: Model) -> None:
+        c = model.controller
+        self.t = DTYPES[model.codegen.scalar]
+        self.rate = c_value(float(c.rate_hz), model.codegen.scalar)
+        self.defaults: dict[str, float] = {}
+        if c.u_rate_limit is not None:
+            self.defaults["u_rate_limit"] = c.u_rate_limit
+        if c.following_error is not None:
+            self.defaults["fe_limit"] = c.following_error.limit
+            self.defaults["fe_time"] = c.following_error.time
+
+    def refusal(self, **given: float) -> Refusal | None:
+        unknown = set(given) - set(self.defaults)
+        if unknown:
+            raise ValueError(f"the model's params have no member {', '.join(sorted(unknown))}")
+        v = {k: self.t(given.get(k, d)) for k, d in self.defaults.items()}
+        zero = self.t(0.0)
+        with np.errstate(all="ignore"):
+            if "u_rate_limit" in v:
+                step = v["u_rate_limit"] / self.rate
+                if not v["u_rate_limit"] > zero:
+                    return Refusal("u_rate_limit", f"{float(v['u_rate_limit']):.9g} is not > 0")
+                if np.isfinite(step) and not abs(step) >= np.finfo(self.t).tiny:
+                    return Refusal("u_rate_limit", f"the step per tick, {float(step):.9g}, is below the normal range")
+            if "fe_limit" in v:
+                if not v["fe_limit"] > zero:
+                    return Refusal("fe_limit", f"{float(v['fe_limit']):.9g} is not > 0")
+                ticks = v["fe_time"] * self.rate
+                if not (np.isfinite(v["fe_time"]) and v["fe_time"] >= zero and ticks < self.t(TRIP_TICKS_BOUND)):
+                    return Refusal("fe_time", f"{float(v['fe_time']):.9g} s is not finite, >= 0 and below "
+                                              f"2^31 ticks")
+        return None
+
+    def trip_ticks(self, **given: float) -> int:
+        """Consecutive ticks over the limit that latch the trip: floor(time * rate_hz) + 1 in the scalar type."""
+        time = self.t(given.get("fe_time", self.defaults["fe_time"]))
+        return int(np.floor(time * self.rate)) + 1
+
+    def step(self, **given: float) -> float:
+        """The largest change of u per tick, R / rate_hz in the scalar type (inf without a limit)."""
+        return float(self.t(given.get("u_rate_limit", self.defaults.get("u_rate_limit", np.inf))) / self.rate)
+
+
 def routh_hurwitz(k: Sequence[np.floating], t: type[np.floating]) -> bool:
     """``<name>_is_hurwitz``: s^n + k[n-1] s^(n-1) + ... + k[0] by Routh reduction, in type ``t``."""
     n = len(k)
@@ -205,8 +267,12 @@ def routh_hurwitz(k: Sequence[np.floating], t: type[np.floating]) -> bool:
 
 # ------------------------------------------------------------------ admission
 
-MAX_STATES = 27  # _status: bits 0..n-1 (x), n (r), n+1 (overflow), n+2, n+3 (saturation); bit 31 (no set)
-_FIELD_KEYS = {"tau": "controller.tau", "ell": "controller.ell", "u_limits": "controller.u_limits"}
+# _status: bits 0..n-1 (x), n (r), n+1 (overflow), n+2, n+3 (saturation), n+4 (slew limit), n+5 (following-error
+# trip), n+6 (disturbance); bit 31 (no set)
+MAX_STATES = 24
+_FIELD_KEYS = {"tau": "controller.tau", "ell": "controller.ell", "u_limits": "controller.u_limits",
+               "u_rate_limit": "controller.u_rate_limit", "fe_limit": "controller.following_error.limit",
+               "fe_time": "controller.following_error.time"}
 
 
 def admit_c(model: Model) -> None:
@@ -221,7 +287,7 @@ def admit_c(model: Model) -> None:
     """
     if model.n > MAX_STATES:
         raise InputError("states", f"{model.n} states; the C supports at most {MAX_STATES} "
-                                   "(one _status bit per state, and four more, in a uint32_t)")
+                                   "(one _status bit per state, and seven more, in a uint32_t)")
     scalar, c = model.codegen.scalar, model.controller
     gain_key = f"controller.{c.gain_source.value}"
     lo, hi = c.u_limits if c.u_limits is not None else (-np.inf, np.inf)
