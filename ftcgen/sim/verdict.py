@@ -1,4 +1,4 @@
-"""The verdict of one closed-loop run: ok, diverged, limit-cycle or offset (docs/verdicts.md).
+"""The verdict of one closed-loop run: ok, diverged, limit-cycle, offset or tripped (docs/verdicts.md).
 
 A run is judged on its output error ``e = r - y`` and its control u, with the
 thresholds of ``simulation.verdict:`` (:class:`ftcgen.model.VerdictThresholds`):
@@ -11,10 +11,12 @@ thresholds of ``simulation.verdict:`` (:class:`ftcgen.model.VerdictThresholds`):
 
 In that order, the first that holds decides:
 
-1. ``diverged``: a value of the run is not finite (state, u or reference), a state
-   leaves its bound anywhere in the run (``|x_i| > max |x*_i| + diverge_factor * E_i``,
-   :mod:`ftcgen.sim.excursion`), or the tail's peak ``|e|`` exceeds
-   ``diverge_factor * max(S, tolerance)``;
+1. ``diverged``: a value of the run is not finite (state, u or reference);
+   ``tripped``: else, the controller's following-error trip latched (``controller.following_error``:
+   a step returned ``<NAME>_EFAULT``), whatever the error did after it;
+   ``diverged``: else, a state leaves its bound anywhere in the run
+   (``|x_i| > max |x*_i| + diverge_factor * E_i``, :mod:`ftcgen.sim.excursion`), or the
+   tail's peak ``|e|`` exceeds ``diverge_factor * max(S, tolerance)``;
 2. ``limit-cycle``: u sits at a limit for more than ``limit_fraction`` of the tail,
    or e reverses by more than twice the tolerance at least ``swings`` times in it;
 3. ``offset``: the tail's peak ``|e|`` exceeds the tolerance;
@@ -35,11 +37,11 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ftcgen.model import VerdictThresholds
+from ftcgen.model import EFAULT, VerdictThresholds
 from ftcgen.sim.metrics import tail_samples
 
 __all__ = ["Judgement", "RunSummary", "Verdict", "VerdictThresholds", "at_limit", "classify", "count_swings",
-           "judge", "judge_signals", "reference_size", "tolerance_of"]
+           "judge", "judge_signals", "reference_size", "tolerance_of", "trip_reason"]
 
 LIMIT_SLACK = 1e-6  # u within this relative distance of a limit sits at it (the C clamps to the limit's own rounding)
 
@@ -51,6 +53,7 @@ class Verdict(str, enum.Enum):
     DIVERGED = "diverged"
     LIMIT_CYCLE = "limit-cycle"
     OFFSET = "offset"
+    TRIPPED = "tripped"  # the following-error trip latched (last: the counts' order of earlier versions is kept)
 
 
 @dataclass(frozen=True)
@@ -79,7 +82,8 @@ class RunSummary:
     ``tail_peak``: max |e| over the tail; ``at_limit``: fraction of the tail's ticks with u at a
     limit; ``swings``: reversals of e by more than twice ``tolerance`` in the tail;
     ``excess``: the run's largest ``(|x_i| - max |x*_i|) / E_i`` and ``excess_state`` the state
-    that reached it (:class:`ftcgen.sim.excursion.StateBounds`).
+    that reached it (:class:`ftcgen.sim.excursion.StateBounds`); ``tripped``: where the
+    following-error trip latched, else None.
     """
 
     stopped: str | None
@@ -90,6 +94,7 @@ class RunSummary:
     swings: int
     excess: float = -math.inf
     excess_state: str = ""
+    tripped: str | None = None  # when the following-error trip latched (the reason), else None
 
 
 class Run(Protocol):
@@ -112,6 +117,9 @@ class Run(Protocol):
 
     @property
     def u_limits(self) -> tuple[float, float] | None: ...
+
+    @property
+    def rc(self) -> np.ndarray: ...
 
 
 def reference_size(r: ArrayLike, e0: float) -> float:
@@ -171,6 +179,8 @@ def classify(s: RunSummary, thresholds: VerdictThresholds) -> Judgement:
     """The verdict of a summarised run (the order of the module's docstring)."""
     if s.stopped is not None:
         return Judgement(Verdict.DIVERGED, s.stopped)
+    if s.tripped is not None:
+        return Judgement(Verdict.TRIPPED, s.tripped)
     if not s.excess <= thresholds.diverge_factor and not math.isnan(s.excess):
         return Judgement(Verdict.DIVERGED, f"{s.excess_state or 'a state'} left its bound: (|{s.excess_state}| - max |"
                                            f"{s.excess_state}*|) reached {s.excess:.3g} x its error scale "
@@ -197,8 +207,9 @@ def _first_bad(values: np.ndarray) -> int | None:
 
 def judge_signals(y: ArrayLike, r: ArrayLike, u: ArrayLike, limits: tuple[float, float] | None,
                   thresholds: VerdictThresholds, stopped: str | None = None,
-                  excess: tuple[float, str] = (-math.inf, "")) -> Judgement:
-    """The verdict of sampled y, r and u (one sample per tick); ``stopped`` and ``excess`` as in :class:`RunSummary`."""
+                  excess: tuple[float, str] = (-math.inf, ""), tripped: str | None = None) -> Judgement:
+    """The verdict of sampled y, r and u (one sample per tick); ``stopped``, ``excess`` and ``tripped`` as in
+    :class:`RunSummary`."""
     yy, rr, uu = (np.asarray(a, dtype=float) for a in (y, r, u))
     if not (yy.shape == rr.shape == uu.shape and yy.ndim == 1):
         raise ValueError("y, r and u must be 1-D of one length")
@@ -220,7 +231,7 @@ def judge_signals(y: ArrayLike, r: ArrayLike, u: ArrayLike, limits: tuple[float,
     tail = e[-m:]
     peak = float(np.max(np.abs(tail)))
     return classify(RunSummary(None, size, tol, peak, float(np.mean(at_limit(uu[-m:], limits))),
-                               count_swings(tail, 2 * tol), *excess), thresholds)
+                               count_swings(tail, 2 * tol), *excess, tripped), thresholds)
 
 
 def judge(run: Run, thresholds: VerdictThresholds, excess: tuple[float, str] = (-math.inf, "")) -> Judgement:
@@ -231,4 +242,15 @@ def judge(run: Run, thresholds: VerdictThresholds, excess: tuple[float, str] = (
         dt = float(run.t[1] - run.t[0]) if len(run.t) > 1 else math.nan
         where = f" (t = {k * dt:g} s)" if math.isfinite(dt) else ""
         stopped = f"the true state is not finite at tick {k}{where}"
-    return judge_signals(run.y, run.xstar[:, 0], run.u, run.u_limits, thresholds, stopped, excess)
+    return judge_signals(run.y, run.xstar[:, 0], run.u, run.u_limits, thresholds, stopped, excess, trip_reason(run))
+
+
+def trip_reason(run: Run) -> str | None:
+    """Where the following-error trip latched (the first step that returned ``<NAME>_EFAULT``), else None."""
+    hits = np.nonzero(np.asarray(run.rc) == EFAULT)[0]
+    if not hits.size:
+        return None
+    k = int(hits[0])
+    when = f" (t = {float(run.t[k]):g} s)" if k < len(run.t) else ""
+    return (f"the following-error trip latched at tick {k}{when}: u = u_safe from there on "
+            f"({int(hits.size)} of {len(run.rc)} ticks)")

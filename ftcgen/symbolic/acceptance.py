@@ -223,9 +223,9 @@ class DriveRule:
         unknown = set(given) - set(self.defaults)
         if unknown:
             raise ValueError(f"the model's params have no member {', '.join(sorted(unknown))}")
-        v = {k: self.t(given.get(k, d)) for k, d in self.defaults.items()}
         zero = self.t(0.0)
-        with np.errstate(all="ignore"):
+        with np.errstate(all="ignore"):  # values as the C's members hold them: 1e39 is inf in float
+            v = {k: self.t(given.get(k, d)) for k, d in self.defaults.items()}
             if "u_rate_limit" in v:
                 step = v["u_rate_limit"] / self.rate
                 if not v["u_rate_limit"] > zero:
