@@ -16,6 +16,12 @@
  *   - _status agrees with the return code: EINPUT has an x, r or overflow bit, OK none
  *     of the x and r bits;
  *   - both steps advance the tick by exactly one (mod 2^64), set_tick/tick round-trip.
+ * Built with -DFUZZ_RATE / -DFUZZ_TRIP (controller.u_rate_limit / following_error: the header has
+ * <NAME>_S_RATE / <NAME>_EFAULT), their params members are random and corrupted too and
+ * _clear_fault is called, and: an OK u outside [u_min, u_max] only while the slew limit acts;
+ * with the slew bit u moved by exactly du from the last u, without it by at most du; EFAULT
+ * (a step's only other code) outputs u_safe with the fault bit, and every step returns it
+ * until _clear_fault or _init.
  * Built with -DFUZZ_MEAS (a controller with sensors:), it drives _step_meas, _step_meas_ref
  * and _reset_estimator too, with the same checks, and: a non-finite y leaves the estimator
  * byte-for-byte unchanged; _estimate is always finite.
@@ -45,6 +51,9 @@
 #define RC_OK MACRO(_OK)
 #define RC_EPARAM MACRO(_EPARAM)
 #define RC_EINPUT MACRO(_EINPUT)
+#ifdef FUZZ_TRIP
+#define RC_EFAULT MACRO(_EFAULT)
+#endif
 
 typedef FN(_real) real;
 typedef FN(_ctrl) ctrl_t;
@@ -187,9 +196,31 @@ static void random_params(params_t *p)
 #endif
     }
 #endif
+#ifdef FUZZ_RATE
+    p->u_rate_limit = below(4) == 0 ? (real)INFINITY : (real)ldexp(1.0 + unit(), (int)below(40) - 10);
+#endif
+#ifdef FUZZ_TRIP
+    p->fe_limit = below(4) == 0 ? (real)INFINITY : (real)ldexp(1.0 + unit(), (int)below(30) - 20);
+    p->fe_time = below(4) == 0 ? (real)0.0 : (real)(0.01 * unit());
+#endif
     while (corrupt-- > 0u) {
         unsigned field = below(NX + 5);
         real v = any_real();
+#if defined(FUZZ_RATE) || defined(FUZZ_TRIP)
+        if (below(4) == 0) {
+            switch (below(3)) {
+#ifdef FUZZ_RATE
+            case 0: p->u_rate_limit = v; break;
+#endif
+#ifdef FUZZ_TRIP
+            case 1: p->fe_limit = v; break;
+            case 2: p->fe_time = v; break;
+#endif
+            default: break;
+            }
+            continue;
+        }
+#endif
 #ifdef FUZZ_TUNING
         if (below(4) == 0) {
             p->FUZZ_TUNING[below(FUZZ_TUNING_N)] = v;
@@ -257,6 +288,15 @@ int main(int argc, char **argv)
 #endif
     int j, failed = 0;
     uint32_t status, input_bits = MACRO(_S_R);
+#ifdef FUZZ_RATE
+    real u_last = (real)0.0; /* the last step's u: u_(-1) = 0 after _init */
+#define KEEP_U_LAST(v) (u_last = (v))
+#else
+#define KEEP_U_LAST(v) ((void)(v))
+#endif
+#ifdef FUZZ_TRIP
+    int latched = 0; /* a step returned EFAULT and no _clear_fault or _init followed: the next must too */
+#endif
 
     if (argc != 3 || !c || !before || !p || !x || !r || !xs || !u) {
         fprintf(stderr, "usage: %s SEED CALLS\n", argv[0]);
@@ -304,6 +344,12 @@ int main(int argc, char **argv)
 #endif
                 }
 #endif
+#ifdef FUZZ_RATE
+                valid = valid && p->u_rate_limit > (real)0.0;
+#endif
+#ifdef FUZZ_TRIP
+                valid = valid && p->fe_limit > (real)0.0 && isfinite(p->fe_time) && p->fe_time >= (real)0.0;
+#endif
                 ++n_accepted;
                 if (!valid) {
                     violation(2, i, "tau ell", (double)p->tau, (double)p->ell);
@@ -329,8 +375,21 @@ int main(int argc, char **argv)
         }
         if (op == 4 && below(50) == 0) {
             (void)FN(_init)(c);
+            KEEP_U_LAST((real)0.0);
+#ifdef FUZZ_TRIP
+            latched = 0;
+#endif
             continue;
         }
+#ifdef FUZZ_TRIP
+        if (op == 4 && below(8) == 0) {
+            if (FN(_clear_fault)(c) != RC_OK) {
+                violation(0, i, "clear_fault rc", 0.0, 0.0);
+            }
+            latched = 0;
+            continue;
+        }
+#endif
         for (j = 0; j < NX; ++j) {
             x[j] = state_value();
         }
@@ -383,11 +442,28 @@ int main(int argc, char **argv)
             violation(3, i, what, (double)c->act.u_min, (double)c->act.u_max);
         }
         status = FN(_status)(c);
+#ifdef FUZZ_TRIP
+        if (latched && rc != RC_EFAULT) {
+            violation(0, i, "the latched trip let go: rc", (double)rc, 0.0);
+        }
+        latched = rc == RC_EFAULT;
+#endif
         if (rc == RC_OK) {
             ++n_ok;
+#ifdef FUZZ_RATE
+            if ((status & MACRO(_S_RATE)) != 0u) { /* held at the last u +- du, which may be outside */
+                if (*u != u_last - c->act.du && *u != u_last + c->act.du) {
+                    violation(4, i, "slewed u", (double)*u, (double)u_last);
+                }
+            } else if (!(*u >= c->act.u_min && *u <= c->act.u_max && *u >= u_last - c->act.du
+                         && *u <= u_last + c->act.du)) {
+                violation(4, i, "u", (double)*u, (double)u_last);
+            }
+#else
             if (!(*u >= c->act.u_min && *u <= c->act.u_max)) {
                 violation(4, i, "u", (double)*u, 0.0);
             }
+#endif
             if ((status & input_bits) != 0u) {
                 violation(8, i, "OK with input bits", (double)status, 0.0);
             }
@@ -399,9 +475,20 @@ int main(int argc, char **argv)
             if ((status & (input_bits | MACRO(_S_OVERFLOW))) == 0u) {
                 violation(8, i, "EINPUT without a reason bit", (double)status, 0.0);
             }
+#ifdef FUZZ_TRIP
+        } else if (rc == RC_EFAULT) {
+            ++n_einput;
+            if (*u != c->act.u_safe) {
+                violation(5, i, "u safe (EFAULT)", (double)*u, (double)c->act.u_safe);
+            }
+            if ((status & MACRO(_S_FAULT)) == 0u) {
+                violation(8, i, "EFAULT without the fault bit", (double)status, 0.0);
+            }
+#endif
         } else {
             violation(0, i, "step rc", (double)rc, 0.0);
         }
+        KEEP_U_LAST(*u);
     }
     printf("FUZZ calls=%lu ok=%lu eparam=%lu einput=%lu accepted=%lu\n", n_api, n_ok, n_eparam,
            n_einput, n_accepted);

@@ -39,6 +39,8 @@ def build_fuzz(controller_c: Path, name: str, real: str, out_dir: Path, *,
     header = (Path(controller_c).parent / f"{name}.h").read_text(encoding="utf-8")
     meas = ["-DFUZZ_MEAS"] if f"#define {name.upper()}_M " in header else []  # sensors: _step_meas too
     meas += _tuning_flags(header, name)
+    meas += [flag for flag, macro in (("-DFUZZ_RATE", "_S_RATE "), ("-DFUZZ_TRIP", "_EFAULT "))
+             if f"#define {name.upper()}{macro}" in header]  # the drive features, when the model has them
     run([cc or os.environ.get("CC", "gcc"), *FUZZ_FLAGS,
          *SANITIZE_FLAGS, f'-DFUZZ_HEADER="{name}.h"', f"-DFUZZ_PREFIX={name}",
          f"-DFUZZ_NAME={name.upper()}", *(["-DFUZZ_FLOAT"] if real == "float" else []), *meas,
