@@ -27,3 +27,5 @@ pendulum_drive_float_fast_recurrence: {model: examples/pendulum_drive.yaml, set:
 # spow: fast16 (the float power at 2^-16), with the recurrence too
 sea_float_fast16:   {model: sea.yaml, set: [controller.scalar=float, controller.spow=fast16]}
 sea_float_fast16_recurrence: {model: sea.yaml, set: [controller.scalar=float, controller.spow=fast16, controller.trig=recurrence]}
+# The drive features (docs/c-api.md, drive features): the slew limit and the following-error trip, float
+sea_float_drive:    {model: sea.yaml, set: [controller.scalar=float, controller.u_rate_limit=20, "controller.following_error={limit: 0.05, time: 0.02}"]}
