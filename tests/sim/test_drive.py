@@ -204,15 +204,54 @@ def test_set_params_decides_the_drive_fields_as_the_python_rule(scalar: str, bui
 @given(rate=st.floats(allow_nan=True, allow_infinity=True), limit=st.floats(allow_nan=True, allow_infinity=True),
        time=st.floats(allow_nan=True, allow_infinity=True))
 def test_set_params_property(rate: float, limit: float, time: float, drive_double: tuple[Any, Any]) -> None:
-    ctrl, rule = drive_double
-    rc, ok = _accept(ctrl, rule, u_rate_limit=rate, fe_limit=limit, fe_time=time)
+    model, module = drive_double
+    rc, ok = _accept(module.new(), SetParamsRule(model), u_rate_limit=rate, fe_limit=limit, fe_time=time)
     assert rc == (0 if ok else 1)
 
 
 @pytest.fixture(scope="module")
 def drive_double(build: Callable) -> tuple[Any, Any]:
-    model, module = build(SEA, ["sensors=null", TRIP, f"controller.u_rate_limit={RATE}"])
-    return module.new(), SetParamsRule(model)
+    return build(SEA, ["sensors=null", TRIP, f"controller.u_rate_limit={RATE}"])
+
+
+STEP = st.one_of(st.tuples(st.just("x"), st.floats(-1.0, 1.0), st.integers(-8, 1)),
+                 st.tuples(st.just("nan"), st.integers(0, 3), st.just(0)), st.tuples(st.just("clear"), st.just(0),
+                                                                                      st.just(0)))
+
+
+@settings(max_examples=30, deadline=None)
+@given(rate=st.floats(1e-3, 1e3), limit=st.floats(1e-6, 1.0), time=st.floats(0.0, 0.01), u_safe=st.floats(-2.0, 2.0),
+       steps=st.lists(STEP, min_size=1, max_size=80))
+def test_step_matches_the_mirror_on_random_inputs(rate: float, limit: float, time: float, u_safe: float,
+                                                 steps: list[tuple[str, float, int]],
+                                                 drive_double: tuple[Any, Any]) -> None:
+    """Random settings and a random sequence of steps (x near x*, a NaN entry of x, _clear_fault): rc, u, the
+    rate and fault bits of the C step equal the NumPy law + mirror's, step by step."""
+    model, module = drive_double
+    ctrl, law, gains = module.new(), ReferenceLaw(model), Gains.of(model)
+    assert ctrl.call("set_params", ctrl.c, ctrl.params(u_rate_limit=rate, fe_limit=limit, fe_time=time,
+                                                       u_safe=u_safe)) == 0
+    drive = DriveReference(model)
+    drive.du, drive.limit = rate / model.controller.rate_hz, limit
+    drive.trip_ticks, drive.u_safe = math.floor(time * model.controller.rate_hz) + 1, min(max(u_safe, -1.0), 1.0)
+    b = bits(module)
+    for kind, value, exp in steps:
+        if kind == "clear":
+            assert ctrl.clear_fault() == 0
+            drive.clear_fault()
+            continue
+        xs = ctrl.reference()
+        x = xs[:4] + value * 10.0**exp * np.array([1.0, 10.0, 1.0, 10.0])
+        if kind == "nan":
+            x[int(value)] = math.nan
+        rc, u = ctrl.step(x)
+        u_law, scale = law.control(x, xs, gains)
+        e = float(x[0] - xs[0]) if np.all(np.isfinite(x)) else math.nan  # a step with a non-finite x: no count
+        want_rc, want_u, acted = drive.step(u_law, e)
+        size = max(scale if math.isfinite(scale) else 0.0, abs(want_u), 1.0)  # a NaN x has no scale
+        assert rc == want_rc and abs(u - want_u) <= 1e-12 * size, (kind, rc, u, want_u)
+        status = ctrl.status()
+        assert ((status & b["RATE"]) != 0) == acted and ((status & b["FAULT"]) != 0) == (rc == EFAULT)
 
 
 # ---------------------------------------------------------------- the model file and the verdict
