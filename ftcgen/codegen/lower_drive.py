@@ -19,10 +19,28 @@ value its default), validated by ``_derive`` with the rule of
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
 from ftcgen.codegen.cunit import DriveFragments
 from ftcgen.codegen.printer import Assign, Declare, Define, Eval, Function, If, Return, ScalarCPrinter, Stmt
 from ftcgen.model import EFAULT, Model
 from ftcgen.symbolic.acceptance import TRIP_TICKS_BOUND
+
+
+@dataclass
+class _Parts:
+    """The statements of the features, by destination, before printing."""
+
+    params: list[Stmt] = field(default_factory=list)
+    derived: list[Stmt] = field(default_factory=list)
+    fields: list[Stmt] = field(default_factory=list)
+    locals_: list[Stmt] = field(default_factory=list)
+    check: list[Stmt] = field(default_factory=list)
+    fill: list[Stmt] = field(default_factory=list)
+    copy: list[Stmt] = field(default_factory=list)
+    reset: list[Stmt] = field(default_factory=list)
+    defaults: list[str] = field(default_factory=list)
+    doc: list[str] = field(default_factory=list)
 
 
 def lower_drive(model: Model, printer: ScalarCPrinter) -> DriveFragments:
@@ -31,66 +49,23 @@ def lower_drive(model: Model, printer: ScalarCPrinter) -> DriveFragments:
     rate, trip = c.u_rate_limit is not None, c.following_error is not None
     if not (rate or trip):
         return DriveFragments()
-    name, NAME, real, lit = model.name, model.name.upper(), f"{model.name}_real", printer.literal
-    zero, hz = lit(0.0), f"({real}){NAME}_RATE_HZ"
-    params: list[Stmt] = []
-    derived: list[Stmt] = []
-    fields: list[Stmt] = []
-    locals_: list[Stmt] = []
-    check: list[Stmt] = []
-    fill: list[Stmt] = []
-    copy: list[Stmt] = []
-    reset: list[Stmt] = []
-    defaults: list[str] = []
-    doc: list[str] = []
-    refuse = (Return(f"{NAME}_EPARAM"),)
+    parts = _Parts()
     if rate:
-        assert c.u_rate_limit is not None
-        params.append(Declare(real, ("u_rate_limit",), comment="slew limit of u per second, > 0; HUGE_VAL: none"))
-        derived.append(Declare(real, ("du",), comment="u_rate_limit / RATE_HZ: the largest change of u per tick"))
-        fields.append(Declare(real, ("u_last",), comment="u of the last step that set one (0 after _init)"))
-        locals_.append(Declare(real, ("du",)))
-        check += [If(f"!(p->u_rate_limit > {zero})", refuse, comment="NaN too"),
-                  Assign("du", f"p->u_rate_limit / {hz}"),
-                  If(f"{name}_finite(du) && !{name}_normal(du)", refuse, comment="below the normal range")]
-        fill.append(Assign("d->du", "du"))
-        copy.append(Assign("dst->du", "src->du"))
-        reset.append(Assign("c->u_last", zero))
-        defaults.append(lit(c.u_rate_limit))
-        doc.append("Also required: u_rate_limit > 0 (not NaN; HUGE_VAL: no limit), u_rate_limit / RATE_HZ normal or +inf.")
+        _rate_parts(model, printer, parts)
     if trip:
-        fe = c.following_error
-        assert fe is not None
-        params.append(Declare(real, ("fe_limit", "fe_time"),
-                              comment="following-error trip: |x_1 - x*_1| bound > 0 (HUGE_VAL: never), s >= 0"))
-        derived += [Declare(real, ("fe_limit",)),
-                    Declare("uint32_t", ("fe_ticks",), comment="floor(fe_time * RATE_HZ) + 1: ticks over that trip")]
-        fields += [Declare("uint32_t", ("fe_count",), comment="consecutive ticks with |x_1 - x*_1| > fe_limit"),
-                   Declare("uint32_t", ("fault",), comment="nonzero once the trip latched: u = u_safe, EFAULT"),
-                   Declare("volatile uint32_t", ("clear_seq",), comment="_clear_fault's requests (it alone writes it)"),
-                   Declare("uint32_t", ("clear_seen",), comment="the requests the steps have carried out")]
-        locals_.append(Declare(real, ("ticks",)))
-        check += [If(f"!(p->fe_limit > {zero})", refuse, comment="NaN too"),
-                  Assign("ticks", f"p->fe_time * {hz}"),
-                  If(f"!({name}_finite(p->fe_time) && p->fe_time >= {zero} && ticks < {lit(TRIP_TICKS_BOUND)})", refuse,
-                     comment="the count is a uint32_t")]
-        fill += [Assign("d->fe_limit", "p->fe_limit"), Assign("d->fe_ticks", "(uint32_t)ticks + 1u")]
-        copy += [Assign("dst->fe_limit", "src->fe_limit"), Assign("dst->fe_ticks", "src->fe_ticks")]
-        reset += [Assign(f"c->{f}", "0u") for f in ("fe_count", "fault", "clear_seq", "clear_seen")]
-        defaults += [lit(fe.limit), lit(fe.time)]
-        doc.append("Also required: fe_limit > 0 (not NaN; HUGE_VAL: never trips); fe_time finite, >= 0, below 2^31 ticks.")
+        _trip_parts(model, printer, parts)
+    name, real, p = model.name, f"{model.name}_real", printer.lines
     law_tail, functions = _trip_count(model, printer) if trip else ((), ())
-    p = printer.lines
     return DriveFragments(
-        defines=p([Define(f"{NAME}_EFAULT ", str(EFAULT),
+        defines=p([Define(f"{name.upper()}_EFAULT ", str(EFAULT),
                           comment="the following-error trip latched: u = u_safe until _clear_fault")] if trip else []),
-        params_fields=p(params), derived_fields=p(derived), ctrl_fields=p(fields),
-        default_init="".join(f", {v}" for v in defaults),
-        derive_locals=p(locals_), check_body=p(check), fill_body=p(fill), copy_body=p(copy), reset_body=p(reset),
-        functions=functions, law_tail=law_tail, finish_tail=p(_finish_tail(model, printer)),
+        params_fields=p(parts.params), derived_fields=p(parts.derived), ctrl_fields=p(parts.fields),
+        default_init="".join(f", {v}" for v in parts.defaults),
+        derive_locals=p(parts.locals_), check_body=p(parts.check), fill_body=p(parts.fill), copy_body=p(parts.copy),
+        reset_body=p(parts.reset), functions=functions, law_tail=law_tail, finish_tail=p(_finish_tail(model, printer)),
         api_functions=p([_clear_fault(model)]) if trip else (),
         api=p([_clear_fault_prototype(name)]) if trip else (),
-        params_doc=tuple(doc),
+        params_doc=tuple(parts.doc),
         cdef_params=p([Declare(real, ("u_rate_limit",))] if rate else []) + p([Declare(real, ("fe_limit", "fe_time"))]
                                                                                if trip else []),
         cdef_derived=p([Declare(real, ("du",))] if rate else []) + p([Declare(real, ("fe_limit",)),
@@ -100,18 +75,64 @@ def lower_drive(model: Model, printer: ScalarCPrinter) -> DriveFragments:
     )
 
 
+def _rate_parts(model: Model, printer: ScalarCPrinter, parts: _Parts) -> None:
+    """The slew limit's members, checks (R > 0, du normal or +inf) and reset (u_(-1) = 0)."""
+    name, NAME, real, lit = model.name, model.name.upper(), f"{model.name}_real", printer.literal
+    assert model.controller.u_rate_limit is not None
+    refuse = (Return(f"{NAME}_EPARAM"),)
+    parts.params.append(Declare(real, ("u_rate_limit",), comment="slew limit of u per second, > 0; HUGE_VAL: none"))
+    parts.derived.append(Declare(real, ("du",), comment="u_rate_limit / RATE_HZ: the largest change of u per tick"))
+    parts.fields.append(Declare(real, ("u_last",), comment="u of the last step that set one (0 after _init)"))
+    parts.locals_.append(Declare(real, ("du",)))
+    parts.check += [If(f"!(p->u_rate_limit > {lit(0.0)})", refuse, comment="NaN too"),
+                    Assign("du", f"p->u_rate_limit / ({real}){NAME}_RATE_HZ"),
+                    If(f"{name}_finite(du) && !{name}_normal(du)", refuse, comment="below the normal range")]
+    parts.fill.append(Assign("d->du", "du"))
+    parts.copy.append(Assign("dst->du", "src->du"))
+    parts.reset.append(Assign("c->u_last", lit(0.0)))
+    parts.defaults.append(lit(model.controller.u_rate_limit))
+    parts.doc.append("Also required: u_rate_limit > 0 (not NaN; HUGE_VAL: no limit), u_rate_limit / RATE_HZ normal "
+                     "or +inf.")
+
+
+def _trip_parts(model: Model, printer: ScalarCPrinter, parts: _Parts) -> None:
+    """The trip's members, checks (limit > 0; time finite, >= 0, below 2^31 ticks) and reset (all clear)."""
+    name, NAME, real, lit = model.name, model.name.upper(), f"{model.name}_real", printer.literal
+    fe = model.controller.following_error
+    assert fe is not None
+    refuse = (Return(f"{NAME}_EPARAM"),)
+    parts.params.append(Declare(real, ("fe_limit", "fe_time"),
+                                comment="following-error trip: |x_1 - x*_1| bound > 0 (HUGE_VAL: never), s >= 0"))
+    parts.derived += [Declare(real, ("fe_limit",)),
+                      Declare("uint32_t", ("fe_ticks",), comment="floor(fe_time * RATE_HZ) + 1: ticks over that trip")]
+    parts.fields += [Declare("uint32_t", ("fe_count",), comment="consecutive ticks with |x_1 - x*_1| > fe_limit"),
+                     Declare("uint32_t", ("fault",), comment="nonzero once the trip latched: u = u_safe, EFAULT"),
+                     Declare("volatile uint32_t", ("clear_seq",), comment="_clear_fault's requests (it alone writes it)"),
+                     Declare("uint32_t", ("clear_seen",), comment="the requests the steps have carried out")]
+    parts.locals_.append(Declare(real, ("ticks",)))
+    bounded = f"{name}_finite(p->fe_time) && p->fe_time >= {lit(0.0)} && ticks < {lit(TRIP_TICKS_BOUND)}"
+    parts.check += [If(f"!(p->fe_limit > {lit(0.0)})", refuse, comment="NaN too"),
+                    Assign("ticks", f"p->fe_time * ({real}){NAME}_RATE_HZ"),
+                    If(f"!({bounded})", refuse, comment="the count is a uint32_t")]
+    parts.fill += [Assign("d->fe_limit", "p->fe_limit"), Assign("d->fe_ticks", "(uint32_t)ticks + 1u")]
+    parts.copy += [Assign("dst->fe_limit", "src->fe_limit"), Assign("dst->fe_ticks", "src->fe_ticks")]
+    parts.reset += [Assign(f"c->{f}", "0u") for f in ("fe_count", "fault", "clear_seq", "clear_seen")]
+    parts.defaults += [lit(fe.limit), lit(fe.time)]
+    parts.doc.append("Also required: fe_limit > 0 (not NaN; HUGE_VAL: never trips); fe_time finite, >= 0, below 2^31 "
+                     "ticks.")
+
+
 def _trip_count(model: Model, printer: ScalarCPrinter) -> tuple[tuple[str, ...], tuple[str, ...]]:
     """The law branch's call (x finite: its x bits clear) and the static function counting the following error."""
     name, real = model.name, f"{model.name}_real"
     x_bits = f"0x{(1 << model.n) - 1:08x}u"
     count = (If(f"{printer.func('fabs')}(e) > d->fe_limit",
                 (Assign("c->fe_count", "1u", "+="),
-                 If("c->fe_count >= d->fe_ticks", (Assign("c->fault", "1u"),))),
+                 If("c->fe_count >= d->fe_ticks", (Assign("c->fault", "1u"),), comment="latch")),
                 orelse=(Assign("c->fe_count", "0u"),)),)
     fn = Function(f"static inline void {name}_following({name}_ctrl *c, const {name}_derived *d, {real} e)",
                   (If("c->fault == 0u", count),),
-                  comment="Following error e = x_1 - x*_1 of a step with a finite x: count the consecutive ticks "
-                          "with |e| > fe_limit; latch the trip when they reach fe_ticks.")
+                  comment="e = x_1 - x*_1 of a step with a finite x: count the ticks in a row with |e| > fe_limit.")
     call = If(f"(status & {x_bits}) == 0u", (Eval(f"{name}_following(c, d, x[0] - xs[0])"),),
               comment="x finite: its e counts")
     return printer.lines([call]), printer.lines([fn])
@@ -138,9 +159,7 @@ def _finish_tail(model: Model, printer: ScalarCPrinter) -> list[Stmt]:
 
 def _clear_fault_prototype(name: str) -> Function:
     return Function(f"int {name}_clear_fault({name}_ctrl *c)",
-                    comment="Clear the following-error trip: the next step re-arms it (latch and count cleared) and "
-                            "outputs the law's u again. OK; EPARAM (nothing changed) for an instance never "
-                            "initialised. Safe from the context that calls _set_params.")
+                    comment="The next step clears the latched trip and its count: OK (EPARAM if never initialised).")
 
 
 def _clear_fault(model: Model) -> Function:

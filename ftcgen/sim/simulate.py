@@ -127,7 +127,10 @@ def result_json(model: Model, trace: Trace, overrides: Sequence[str]) -> dict[st
     return {
         "config": {"name": model.name, "law": model.baseline.law.value, "coordinates": c.coordinates.value,
                    "K": list(c.K), "tau": c.tau, "ell": c.ell, "rate_hz": c.rate_hz, "scalar": model.codegen.scalar.value,
-                   "u_limits": list(c.u_limits) if c.u_limits else None, "kp": model.baseline.kp, "kd": model.baseline.kd,
+                   "u_limits": list(c.u_limits) if c.u_limits else None, "u_rate_limit": c.u_rate_limit,
+                   "following_error": None if c.following_error is None else
+                   {"limit": c.following_error.limit, "time": c.following_error.time},
+                   "kp": model.baseline.kp, "kd": model.baseline.kd,
                    "horizon": model.baseline.horizon, "duration": model.simulation.duration, "overrides": list(overrides),
                    "units": {"metrics": {k: metric_unit(k, model) for k in metrics.Metrics.__dataclass_fields__},
                              "t": model.units.time, "y": model.units.unit(model.states[0]),

@@ -288,6 +288,7 @@ def test_a_tripped_simulation_is_exit_1_with_its_verdict(tmp_path: Any, capsys: 
     assert "simulate: verdict tripped: the following-error trip latched at tick " in err
     data = json.loads(out.read_text())
     assert data["verdict"]["verdict"] == "tripped"
+    assert data["config"]["following_error"] == {"limit": 0.02, "time": 0.02} and data["config"]["u_rate_limit"] is None
     tick = int(data["verdict"]["reason"].split("at tick ")[1].split()[0])
     assert data["u"][tick:] == [0.0] * (len(data["u"]) - tick) and data["u"][tick - 1] != 0.0
     # Without the trip the same backwards actuator is judged on its error, never ok.

@@ -248,13 +248,13 @@ static inline void sea_advance(sea_ctrl *c)
     c->ph[0] += UINT64_C(0x003426e260bce296) + (low0 >> 32);
 }
 
-/* Following error e = x_1 - x*_1 of a step with a finite x: count the consecutive ticks with |e| > fe_limit; latch the trip when they reach fe_ticks. */
+/* e = x_1 - x*_1 of a step with a finite x: count the ticks in a row with |e| > fe_limit. */
 static inline void sea_following(sea_ctrl *c, const sea_derived *d, sea_real e)
 {
     if (c->fault == 0u) {
         if (fabsf(e) > d->fe_limit) {
             c->fe_count += 1u;
-            if (c->fe_count >= d->fe_ticks) {
+            if (c->fe_count >= d->fe_ticks) { /* latch */
                 c->fault = 1u;
             }
         } else {

@@ -159,7 +159,7 @@ int sea_step_meas_ref(sea_ctrl *c, const sea_real y[SEA_M],
 void sea_estimate(const sea_ctrl *c, sea_real xhat[SEA_N]);
 /* The next sample is k = 0 again (e.g. after an encoder fault); call it from the steps' context. */
 void sea_reset_estimator(sea_ctrl *c);
-/* Clear the following-error trip: the next step re-arms it (latch and count cleared) and outputs the law's u again. OK; EPARAM (nothing changed) for an instance never initialised. Safe from the context that calls _set_params. */
+/* The next step clears the latched trip and its count: OK (EPARAM if never initialised). */
 int sea_clear_fault(sea_ctrl *c);
 /* The SEA_S_... bits of the last step (SEA_S_NO_PARAMS while no set is in use). */
 uint32_t sea_status(const sea_ctrl *c);
