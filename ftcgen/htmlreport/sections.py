@@ -58,8 +58,21 @@ def model_section(model: Model) -> dict[str, Any]:
             ["rate_hz", str(c.rate_hz)], ["u_limits", limits], ["scalar", g.scalar.value],
             ["spow", g.spow.value], ["trig", g.trig.value + (f" (reanchor every {g.reanchor_ticks} ticks)"
                                                               if g.trig.value == "recurrence" else "")],
+            *_drive_rows(model),
         ],
     }
+
+
+def _drive_rows(model: Model) -> list[list[str]]:
+    """The drive features' rows, only when the model sets them (docs/c-api.md, drive features)."""
+    c, rows = model.controller, []
+    if c.u_rate_limit is not None:
+        rows.append(["u_rate_limit", f"{c.u_rate_limit:g} {model.units.unit(model.input)}/s".replace(" /s", "/s")])
+    if c.following_error is not None:
+        fe = c.following_error
+        rows.append(["following_error", f"|e| > {fe.limit:g} for more than {fe.time:g} s: u = u_safe until "
+                                        f"_clear_fault"])
+    return rows
 
 
 def generator_section(system: SymbolicSystem) -> dict[str, Any]:

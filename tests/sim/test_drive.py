@@ -294,3 +294,13 @@ def test_a_tripped_simulation_is_exit_1_with_its_verdict(tmp_path: Any, capsys: 
     # Without the trip the same backwards actuator is judged on its error, never ok.
     rc = main(["simulate", str(SEA), "--set", "simulation.duration=0.3", "--set", "simulation.input_gain=-1"])
     assert rc == 1 and "verdict: tripped" not in capsys.readouterr().out
+
+
+def test_the_html_report_lists_the_drive_settings_only_when_set() -> None:
+    from ftcgen.htmlreport.sections import model_section
+    from ftcgen.pipeline import load_model
+
+    plain = dict(model_section(load_model(SEA))["controller"])
+    assert "u_rate_limit" not in plain and "following_error" not in plain
+    rows = dict(model_section(load_model(SEA, [f"controller.u_rate_limit={RATE}", TRIP]))["controller"])
+    assert rows["u_rate_limit"] == "2 N m/s" and rows["following_error"].startswith("|e| > 0.02 for more than 0.02 s")
