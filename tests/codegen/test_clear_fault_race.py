@@ -73,7 +73,6 @@ int main(int argc, char **argv)
         return 2;
     }
     usafe = c.act.u_safe;
-
     if (sea_init(&c) != SEA_OK || memcmp(&ulaw, &usafe, sizeof ulaw) == 0) {
         return 2;
     }
