@@ -22,6 +22,13 @@ class Coordinates(enum.Enum):
     CHAIN = "chain"  # chain-of-integrators coordinates of form (1)
 
 
+class Discretisation(enum.Enum):
+    """How the law is sampled (docs/implicit.md)."""
+
+    EXPLICIT = "explicit"  # v from the sampled state, held over the tick
+    IMPLICIT = "implicit"  # v from the implicit Euler step of the nominal chain: a fixed-count solve per tick
+
+
 class Scalar(enum.Enum):
     """The C type of ``<name>_real``."""
 
@@ -49,6 +56,10 @@ class Spow(enum.Enum):
 # and fast16, templates/fastpow*_float.c.inc): for p >= 2^-5, p 2^32 is an exact integer and
 # 2^(p log2|a|) - |a| stays in range; _set_params and generation refuse 1 + n tau below it.
 FAST_POWER_MIN_EXPONENT = 2.0 ** -5
+
+
+# Newton iterations of the implicit law's solve per tick (docs/implicit.md: chosen from its convergence table).
+IMPLICIT_ITERATIONS = 6
 
 
 class Trig(enum.Enum):
@@ -120,6 +131,8 @@ class Controller:
     u_limits: tuple[float, float] | None
     gain_source: GainSource = GainSource.K
     poles: tuple[complex, ...] = ()  # as given, when gain_source is POLES or CLOSED_LOOP_POLES
+    discretisation: Discretisation = Discretisation.EXPLICIT
+    implicit_iterations: int = IMPLICIT_ITERATIONS  # Newton steps per tick (not a YAML key: docs/implicit.md's table)
 
 
 @dataclass(frozen=True)

@@ -14,11 +14,12 @@ from ftcgen.codegen.cunit import CUnit
 from ftcgen.errors import InputError
 from ftcgen.symbolic.acceptance import law_constants, physical_polynomial
 from ftcgen.symbolic.derive import SymbolicSystem
-from ftcgen.model import Coordinates, Model, ReferenceKind, Scalar
+from ftcgen.model import Coordinates, Discretisation, Model, ReferenceKind, Scalar
 from ftcgen.codegen.lower_reference import ReferenceC, lower_reference
 from ftcgen.codegen.lower_estimator import lower_estimator
 from ftcgen.codegen.lower_tuning import lower_tuning
 from ftcgen.codegen.lower_power import lower_power
+from ftcgen.codegen.lower_implicit import lower_implicit
 from ftcgen.symbolic.schedule import Schedule, schedule
 
 
@@ -40,6 +41,8 @@ def lower(system: SymbolicSystem) -> CUnit:
     lo, hi = c.u_limits if c.u_limits is not None else (-math.inf, math.inf)
     huge = "HUGE_VALF" if scalar is Scalar.FLOAT else "HUGE_VAL"
     power = lower_power(model, printer)
+    if c.discretisation is Discretisation.IMPLICIT:
+        power = lower_implicit(model, printer, power)
     weights, inv_G = law_constants(model)
     external = model.reference.kind is ReferenceKind.EXTERNAL
     rotating = bool(ref.fields)  # the reference keeps state (trig: recurrence): anchor and advance it

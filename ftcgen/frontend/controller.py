@@ -5,13 +5,14 @@ from __future__ import annotations
 from typing import Any, Mapping
 
 from ftcgen.errors import InputError, raise_all, shown
-from ftcgen.model import Baseline, CodegenOptions, Controller, Coordinates, GainSource, Law, Scalar, Spow, Trig
+from ftcgen.model import Baseline, CodegenOptions, Controller, Coordinates, Discretisation, GainSource, Law, Scalar, Spow, Trig
 from ftcgen.frontend.readers import enum_value, key_problems, kind, number_list, real_number, whole_number
 
 MAX_RATE_HZ = 10_000_000
 
 CONTROLLER_KEYS = (
     "coordinates", "K", "poles", "closed_loop_poles", "tau", "ell", "rate_hz", "scalar", "u_limits", "law", "kp", "kd", "horizon", "spow", "trig", "reanchor_ticks",
+    "discretisation",
 )
 MAX_PREDICTIVE_ORDER = 4  # docs/simulation.md, baselines: the r = 0 predictive law is stable only up to rho = 4
 LAW_KEYS = {Law.PD: ("kp", "kd"), Law.PREDICTIVE: ("horizon",), Law.FTC: ()}  # required by that law
@@ -64,6 +65,7 @@ def parse_controller(value: Any, n: int) -> tuple[Controller, CodegenOptions, Ba
         u_limits=limits,
         gain_source=source,
         poles=poles,
+        discretisation=enum_value(c.get("discretisation", "explicit"), Discretisation, "controller.discretisation"),
     )
     codegen = CodegenOptions(
         scalar=enum_value(c.get("scalar", "double"), Scalar, "controller.scalar"),

@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from ftcgen.frontend.controller import MAX_TABLE_ROWS
-from ftcgen.model import Coordinates, Estimator, Law, Scalar, Spow, Trig
+from ftcgen.model import Coordinates, Discretisation, Estimator, Law, Scalar, Spow, Trig
 
 SCHEMA_FILE = Path(__file__).with_name("model.schema.json")
 SCHEMA_ID = "urn:ftcgen:model-file"
@@ -101,6 +101,10 @@ CONTROLLER: Schema = {
     "reanchor_ticks": {"description": "recurrence: rows N of the sin/cos table (2 N reals of flash), a power of two "
                                       f"in 1..{MAX_TABLE_ROWS}",
                        "enum": [2**i for i in range(MAX_TABLE_ROWS.bit_length())], "default": 64},
+    "discretisation": _enum(Discretisation, "explicit: the law of the sampled state, held over the tick; implicit: "
+                                            "v solved each tick (a fixed-count Newton solve) from the implicit Euler "
+                                            "step of the nominal chain, which removes the sampling chatter "
+                                            "(docs/implicit.md)", "explicit"),
     "law": _enum(Law, "what `ftcgen simulate` runs: the generated C, or a NumPy baseline "
                       "(bench only)", "ftc"),
     "kp": _real("pd: u = kp (y_r - x1) + kd (y_r' - x2); kp > 0", exclusiveMinimum=0),

@@ -18,7 +18,9 @@ from numpy.typing import ArrayLike
 import sympy as sp
 
 from ftcgen.errors import InputError
-from ftcgen.model import T, Model, ReferenceKind
+from ftcgen.model import T, Discretisation, Model, ReferenceKind
+from ftcgen.sim.implicit_law import implicit_v
+from ftcgen.symbolic.weights import implicit_steps
 from ftcgen.symbolic.weights import nominal_chain_weights as chain_weights  # c_i, G of docs/mathematics.md, the law
 
 
@@ -98,6 +100,8 @@ class ReferenceLaw:
         self._generators: Callable[..., list[float]] = sp.lambdify([r], xs, modules="numpy")
         self.weights, self.G = chain_weights(model)
         self.rate = model.controller.rate_hz
+        implicit = model.controller.discretisation is Discretisation.IMPLICIT
+        self.steps = implicit_steps(model) if implicit else None  # h_i / ell of docs/implicit.md
         self._ref_np: Callable[..., list[Any]] | None = None
         self._ref_mp: Callable[..., list[Any]] | None = None
         if model.reference.kind is not ReferenceKind.EXTERNAL:
@@ -133,9 +137,11 @@ class ReferenceLaw:
         z = self.weights * (xv - xstar[:n]) / gains.ell**i
         terms = np.asarray(gains.K) * np.sign(z) * np.abs(z) ** p
         gain = gains.ell**n / self.G
-        u = -gain * terms.sum() + xstar[n]
+        v = -terms.sum() if self.steps is None else \
+            implicit_v(z, gains.ell * self.steps, np.asarray(gains.K, dtype=np.float64), p, self.model.controller.implicit_iterations)
+        u = gain * v + xstar[n]
         formed = np.abs(self.weights) * (np.abs(xv) + np.abs(xstar[:n])) / gains.ell**i
         base = np.maximum(np.abs(z), formed)
         sensitivity = np.abs(gains.K) * p * formed * np.where(base > 0, base, 1.0) ** (p - 1)
-        scale = abs(gain) * (np.abs(terms).sum() + sensitivity.sum()) + abs(xstar[n])  # G, so gain, may be negative
+        scale = abs(gain) * (np.abs(terms).sum() + sensitivity.sum() + (0.0 if self.steps is None else abs(v))) + abs(xstar[n])  # G, so gain, may be negative
         return float(min(max(u, gains.u_min), gains.u_max)), float(scale)

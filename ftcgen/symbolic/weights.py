@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 import sympy as sp
 
+from ftcgen.errors import InputError
 from ftcgen.model import Coordinates, Model
 
 
@@ -28,3 +29,28 @@ def nominal_chain_weights(model: Model) -> tuple[np.ndarray, float]:
     weights, G = chain_weights(model)
     values = model.parameter_values
     return np.array([float(w.xreplace(values)) for w in weights], dtype=np.float64), float(G.xreplace(values))
+
+
+def implicit_steps(model: Model) -> np.ndarray:
+    """h_i / ell of the implicit Euler step of the nominal chain in the law's coordinates z (docs/implicit.md).
+
+    z_i = c_i (x_i - x*_i) / ell^(i-1) moves, nominally, as z_i' = ell g_i c_i / c_{i+1} z_{i+1} and
+    z_n' = ell g_n c_n / G v (c_{n+1} = G): each link is 1 / rate in chain coordinates, g_i / rate in
+    physical ones, rounded once to a double; the C multiplies by ell when a set is accepted. The
+    solve is well posed only when every link is positive, so physical coordinates with a g_i <= 0
+    are refused.
+    """
+    weights, G = chain_weights(model)
+    values = model.parameter_values
+    c = [*weights, G]
+    rate = sp.Integer(model.controller.rate_hz)
+    steps = []
+    for i, g in enumerate(model.gains):
+        link = (g * c[i] / c[i + 1]).xreplace(values)
+        value = float(sp.N(link / rate, 30))
+        if not value > 0.0:
+            raise InputError("controller.discretisation", f"implicit needs every g_i > 0 in physical coordinates, "
+                                                          f"but g_{i + 1} = {float(sp.N(g.xreplace(values))):g}; "
+                                                          f"use controller.coordinates: chain")
+        steps.append(value)
+    return np.array(steps, dtype=np.float64)
