@@ -59,7 +59,7 @@ FAST_POWER_MIN_EXPONENT = 2.0 ** -5
 
 
 # Newton iterations of the implicit law's solve per tick (docs/implicit.md: chosen from its convergence table).
-IMPLICIT_ITERATIONS = 6
+IMPLICIT_ITERATIONS = 2
 
 
 class Trig(enum.Enum):

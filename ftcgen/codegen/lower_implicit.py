@@ -40,7 +40,7 @@ def lower_implicit(model: Model, printer: ScalarCPrinter, power: PowerFragments)
     fields, cdef, fill, copy = _members(model, printer, fast)
     if fast:
         support = (*support, *printer.lines([_fast_inverse(model, printer)]))
-    return replace(power, support=support, law_locals=printer.lines(_locals(real, NAME)),
+    return replace(power, support=support, law_locals=printer.lines(_locals(real, NAME, model.controller.implicit_iterations)),
                    law_body=printer.lines(_law(model, printer, fast)),
                    derived_fields=(*power.derived_fields, *fields), cdef_derived=(*power.cdef_derived, *cdef),
                    fill_body=(*power.fill_body, *fill), copy_body=(*power.copy_body, *copy))
@@ -104,33 +104,45 @@ def _calls(model: Model, fast: bool) -> tuple[str, str]:
             f"{name}_inverse_power({{}}, d->iexpo[i], d->{q}[i], d->{c}[i], d->{lim}[i])")
 
 
-def _locals(real: str, NAME: str) -> tuple[Stmt, ...]:
+def _locals(real: str, NAME: str, iterations: int) -> tuple[Stmt, ...]:
     return (Declare(real, tuple(f"{a}[{NAME}_N]" for a in ("a", "s", "t", "res", "e")),
                     comment="z+ = a + s v; the terms; Newton's residuals and inverse slopes"),
-            Declare(real, ("g", "sum", "num", "den", "s0")), Declare("int", ("i", "it")))
+            Declare(real, ("g", "sum", "num", "den", "s0")), Declare("int", ("i", "it") if iterations >= 2 else ("i",)))
+
+
+def _newton(model: Model, printer: ScalarCPrinter, inverse: str | None) -> tuple[Stmt, ...]:
+    """One Newton step on g_i(t_i) = a_i - s_i sum t; ``inverse`` None: the first, from the terms at v = 0
+    (g_i(t_i) = a_i, so no power)."""
+    NAME = model.name.upper()
+    zero, one = printer.literal(0.0), printer.literal(1.0)
+    slope = "(d->expo[i] * t[i]) / {g}"
+    if inverse is None:
+        term: tuple[Stmt, ...] = (Assign("res[i]", "s[i] * sum"),
+                                  Assign("e[i]", f"(a[i] != {zero}) ? {slope.format(g='a[i]')} : {zero}"))
+    else:
+        term = (Assign("g", inverse.format("t[i] / d->k[i]")), Assign("res[i]", "(g - a[i]) + s[i] * sum"),
+                Assign("e[i]", f"(g != {zero}) ? {slope.format(g='g')} : {zero}", comment="1 / g_i'(t_i)"))
+    return (Assign("num", zero), Assign("den", one),
+            For("i", "0", f"{NAME}_N", (*term, Assign("num", "res[i] * e[i]", "+="), Assign("den", "s[i] * e[i]", "+="))),
+            Assign("g", "-num / den", comment="the change of sum t"),
+            Assign("sum", zero),
+            For("i", "0", f"{NAME}_N", (Assign("t[i]", "(res[i] + s[i] * g) * e[i]", "-="), Assign("sum", "t[i]", "+="))))
 
 
 def _law(model: Model, printer: ScalarCPrinter, fast: bool) -> tuple[Stmt, ...]:
     """The solve: the prediction, the terms at v = 0, the Newton steps, the projection onto the bracket."""
     name, NAME = model.name, model.name.upper()
-    zero, one, last = printer.literal(0.0), printer.literal(1.0), f"{NAME}_N - 1"
+    zero, last = printer.literal(0.0), f"{NAME}_N - 1"
     forward, inverse = _calls(model, fast)
     iterations = model.controller.implicit_iterations
-    newton_term = (
-        Assign("g", inverse.format("t[i] / d->k[i]")),
-        Assign("res[i]", "(g - a[i]) + s[i] * sum"),
-        Assign("e[i]", f"(g != {zero}) ? (d->expo[i] * t[i]) / g : {zero}", comment="1 / g_i'(t_i)"),
-        Assign("num", "res[i] * e[i]", "+="),
-        Assign("den", "s[i] * e[i]", "+="))
-    newton = For("it", "0", str(iterations), (
-        Assign("sum", zero), For("i", "0", f"{NAME}_N", (Assign("sum", "t[i]", "+="),)),
-        Assign("num", zero), Assign("den", one),
-        For("i", "0", f"{NAME}_N", newton_term),
-        Assign("g", "-num / den", comment="the change of sum t"),
-        For("i", "0", f"{NAME}_N", (Assign("t[i]", "(res[i] + s[i] * g) * e[i]", "-="),))),
-        comment="Newton on g_i(t_i) = a_i - s_i sum t: diagonal plus rank one")
+    steps: list[Stmt] = [Assign("sum", "s0")]
+    if iterations >= 1:
+        steps += _newton(model, printer, None)
+    if iterations >= 2:
+        steps.append(For("it", "1", str(iterations), _newton(model, printer, inverse),
+                         comment="Newton on g_i(t_i) = a_i - s_i sum t: diagonal plus rank one"))
     project = (
-        Assign("v", zero), For("i", "0", f"{NAME}_N", (Assign("v", "t[i]", "-="),)),
+        Assign("v", "-sum"),
         If(f"s0 > {zero}", (If("!(v >= -s0)", (Assign("v", "-s0"),)), If(f"v > {zero}", (Assign("v", zero),))),
            (If(f"!(v >= {zero})", (Assign("v", zero),)), If("v > -s0", (Assign("v", "-s0"),)))))
     return (
@@ -140,7 +152,7 @@ def _law(model: Model, printer: ScalarCPrinter, fast: bool) -> tuple[Stmt, ...]:
         Assign("s0", zero),
         For("i", "0", f"{NAME}_N", (Assign("t[i]", f"d->k[i] * {forward.format('a[i]')}"), Assign("s0", "t[i]", "+="))),
         If(f"{name}_kind(s0) != 0", (Assign("v", "-s0", comment="not finite: as the explicit law, for the tail"),),
-           (newton, *project)))
+           (*steps, *project)))
 
 
 def _backward(NAME: str) -> Stmt:

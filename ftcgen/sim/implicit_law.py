@@ -33,23 +33,29 @@ def prediction(z: Sequence[float], h: Sequence[float]) -> tuple[list[float], lis
     return a, s
 
 
-def newton(t: list[float], a: list[float], s: list[float], k: Sequence[float], p: Sequence[float]) -> list[float]:
-    """One Newton step on g_i(t_i) - a_i + s_i sum t = 0 (Sherman-Morrison for the rank-one part), summed as the C sums."""
+def newton(t: list[float], total: float, a: list[float], s: list[float], k: Sequence[float], p: Sequence[float],
+           first: bool) -> tuple[list[float], float]:
+    """One Newton step on g_i(t_i) - a_i + s_i sum t = 0 (Sherman-Morrison for the rank-one part): (t, sum t).
+
+    ``first``: t is the terms at v = 0, so g_i(t_i) = a_i and no inverse power is needed.
+    Summed in the C's order.
+    """
     n = len(t)
-    total = 0.0
-    for ti in t:
-        total += ti
     num, den = 0.0, 1.0
     res, e = [0.0] * n, [0.0] * n
     with np.errstate(all="ignore"):
         for i in range(n):
-            g = spow(float(np.float64(t[i]) / np.float64(k[i])), 1.0 / float(p[i]))
-            res[i] = (g - a[i]) + s[i] * total
+            g = a[i] if first else spow(float(np.float64(t[i]) / np.float64(k[i])), 1.0 / float(p[i]))
+            res[i] = s[i] * total if first else (g - a[i]) + s[i] * total
             e[i] = float(np.float64(p[i] * t[i]) / np.float64(g)) if g != 0.0 else 0.0  # 1 / g_i'(t_i)
             num += res[i] * e[i]
             den += s[i] * e[i]
         change = float(-np.float64(num) / np.float64(den))
-    return [t[i] - (res[i] + s[i] * change) * e[i] for i in range(n)]
+    out, total = [0.0] * n, 0.0
+    for i in range(n):
+        out[i] = t[i] - (res[i] + s[i] * change) * e[i]
+        total += out[i]
+    return out, total
 
 
 def implicit_v(z: Sequence[float], h: Sequence[float], k: Sequence[float], p: Sequence[float], iterations: int) -> float:
@@ -61,10 +67,9 @@ def implicit_v(z: Sequence[float], h: Sequence[float], k: Sequence[float], p: Se
         s0 += ti
     if not math.isfinite(s0):
         return -s0  # as the explicit law: the tail of the step classifies it
-    for _ in range(iterations):
-        t = newton(t, a, s, k, p)
-    v = 0.0
-    for ti in t:
-        v -= ti
+    total = s0
+    for it in range(iterations):
+        t, total = newton(t, total, a, s, k, p, it == 0)
+    v = -total
     lo, hi = (-s0, 0.0) if s0 > 0.0 else (0.0, -s0)
     return lo if not v >= lo else (hi if v > hi else v)
