@@ -66,7 +66,9 @@ def _members(model: Model, printer: ScalarCPrinter,
     cdef = printer.lines([Declare(t, (f"{m}[{n}]",)) for m, t, _ in members])
     one = printer.literal(1.0)
     inverse = f"{one} / ({printer.literal(32.0)} * d->expo[i])" if fast else f"{one} / d->expo[i]"
-    body: list[Stmt] = [Assign("d->hstep[i]", f"p->ell * {name}_link[i]"), Assign("d->iexpo[i]", inverse)]
+    body: list[Stmt] = [If(f"!(p->k[i] > {printer.literal(0.0)})", (Return(f"{NAME}_EPARAM"),),
+                           comment="the solve needs every term increasing in v (docs/implicit.md)"),
+                        Assign("d->hstep[i]", f"p->ell * {name}_link[i]"), Assign("d->iexpo[i]", inverse)]
     if fast:
         q, c, lim = _prepared_names(scalar)
         body.append(Eval(f"{name}_fast_spow_prepare(d->iexpo[i], &d->{q}[i], &d->{c}[i], &d->{lim}[i])"))

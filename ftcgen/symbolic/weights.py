@@ -37,9 +37,13 @@ def implicit_steps(model: Model) -> np.ndarray:
     z_i = c_i (x_i - x*_i) / ell^(i-1) moves, nominally, as z_i' = ell g_i c_i / c_{i+1} z_{i+1} and
     z_n' = ell g_n c_n / G v (c_{n+1} = G): each link is 1 / rate in chain coordinates, g_i / rate in
     physical ones, rounded once to a double; the C multiplies by ell when a set is accepted. The
-    solve is well posed only when every link is positive, so physical coordinates with a g_i <= 0
-    are refused.
+    solve is well posed only when every link and every k_i is positive: physical coordinates with a
+    g_i <= 0, or a K with a k_i <= 0 (which chain coordinates' Hurwitz rule already excludes), are refused.
     """
+    bad = [i for i, k in enumerate(model.controller.K) if not k > 0.0]
+    if bad:
+        raise InputError("controller.discretisation", f"implicit needs every k_i > 0 (each term of the solve must "
+                                                      f"grow with v), but k_{bad[0] + 1} = {model.controller.K[bad[0]]:g}")
     weights, G = chain_weights(model)
     values = model.parameter_values
     c = [*weights, G]

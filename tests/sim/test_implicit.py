@@ -17,7 +17,10 @@ import numpy as np
 import pytest
 
 from conftest import EXAMPLES, ROOT, assert_matches_reference, within
+from ftcgen.designs.check import loop_matrices
+from ftcgen.designs.linear import zoh_spectral_radius
 from ftcgen.errors import InputError
+from ftcgen.model import Model
 from ftcgen.pipeline import HOST_BENCH, emit, load_model
 from ftcgen.sim import metrics
 from ftcgen.sim.closedloop import run
@@ -161,3 +164,27 @@ def test_physical_coordinates_with_a_negative_gain_are_refused(tmp_path: Path) -
     with pytest.raises(InputError) as info:
         emit(load_model(src, [*sets, IMPLICIT]), HOST_BENCH)
     assert info.value.path == "controller.discretisation" and "g_2 = -1" in info.value.problem
+
+
+def _law_row(model: Model, delta: float = 1e-6) -> np.ndarray:
+    """The NumPy law's u - u* per unit error of each state, at tau = 0 (a linear law, so exact columns)."""
+    law, gains = ReferenceLaw(model), Gains.of(model)
+    xs = law.generators(law.reference_jet(0, exact_time=True))
+    base = xs[:model.n].copy()
+    return np.array([-(law.control(base + delta * np.eye(model.n)[j], xs, gains)[0] - xs[model.n]) / delta
+                     for j in range(model.n)])
+
+
+def test_paper_literal_gains_at_1khz_are_stable_only_implicit() -> None:
+    """The paper's printed gains (sea_paper.yaml, tau = 0 linearisation, 1 kHz, input gain 1): the explicit ZOH loop
+    has spectral radius about 3 (docs/mathematics.md); the implicit law's linear feedback gives a stable loop."""
+    radii = {}
+    for disc in ("explicit", "implicit"):
+        model = load_model(PAPER, ["controller.tau=0", "controller.u_limits=null", f"controller.discretisation={disc}"])
+        A, B, Kx = loop_matrices(model)
+        row = _law_row(model)
+        if disc == "explicit":
+            np.testing.assert_allclose(row, Kx, rtol=1e-6)  # the check's feedback row is the NumPy law's
+        radii[disc] = zoh_spectral_radius(A, B, row[None, :], model.controller.rate_hz)
+    assert radii["explicit"] > 2.5, radii
+    assert radii["implicit"] < 1.0, radii
