@@ -40,7 +40,7 @@ def lower_implicit(model: Model, printer: ScalarCPrinter, power: PowerFragments)
     fields, cdef, fill, copy = _members(model, printer, fast)
     if fast:
         support = (*support, *printer.lines([_fast_inverse(model, printer)]))
-    return replace(power, support=support, law_locals=printer.lines(_locals(real, NAME, model.controller.implicit_iterations)),
+    return replace(power, support=support, law_locals=printer.lines(_locals(real, NAME)),
                    law_body=printer.lines(_law(model, printer, fast)),
                    derived_fields=(*power.derived_fields, *fields), cdef_derived=(*power.cdef_derived, *cdef),
                    fill_body=(*power.fill_body, *fill), copy_body=(*power.copy_body, *copy))
@@ -106,10 +106,20 @@ def _calls(model: Model, fast: bool) -> tuple[str, str]:
             f"{name}_inverse_power({{}}, d->iexpo[i], d->{q}[i], d->{c}[i], d->{lim}[i])")
 
 
-def _locals(real: str, NAME: str, iterations: int) -> tuple[Stmt, ...]:
-    return (Declare(real, tuple(f"{a}[{NAME}_N]" for a in ("a", "s", "t", "res", "e")),
-                    comment="z+ = a + s v; the terms; Newton's residuals and inverse slopes"),
-            Declare(real, ("g", "sum", "num", "den", "s0")), Declare("int", ("i", "it") if iterations >= 2 else ("i",)))
+def _locals(real: str, NAME: str) -> tuple[Stmt, ...]:
+    return (Declare(real, tuple(f"{a}[{NAME}_N]" for a in ("a", "s", "t")), comment="z+ = a + s v; the terms"),
+            Declare(real, ("s0",)), Declare("int", ("i",)))
+
+
+def _solve_locals(real: str, NAME: str, iterations: int) -> tuple[Stmt, ...]:
+    """The Newton steps' own variables, declared in the branch that uses them."""
+    names = ("g", "sum", "num", "den") if iterations >= 1 else ("sum",)
+    out: list[Stmt] = [Declare(real, names)]
+    if iterations >= 1:
+        out.insert(0, Declare(real, (f"res[{NAME}_N]", f"e[{NAME}_N]"), comment="Newton's residuals, 1 / g_i'"))
+    if iterations >= 2:
+        out.append(Declare("int", ("it",)))
+    return tuple(out)
 
 
 def _newton(model: Model, printer: ScalarCPrinter, inverse: str | None) -> tuple[Stmt, ...]:
@@ -137,7 +147,7 @@ def _law(model: Model, printer: ScalarCPrinter, fast: bool) -> tuple[Stmt, ...]:
     zero, last = printer.literal(0.0), f"{NAME}_N - 1"
     forward, inverse = _calls(model, fast)
     iterations = model.controller.implicit_iterations
-    steps: list[Stmt] = [Assign("sum", "s0")]
+    steps: list[Stmt] = [*_solve_locals(f"{name}_real", NAME, iterations), Assign("sum", "s0")]
     if iterations >= 1:
         steps += _newton(model, printer, None)
     if iterations >= 2:

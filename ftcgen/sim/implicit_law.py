@@ -11,9 +11,11 @@ the proven bracket [min(0, -S0), max(0, -S0)], S0 the terms' sum at v = 0.
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from typing import Sequence, Union
 
 import numpy as np
+
+Reals = Union[Sequence[float], np.ndarray]  # a state-sized vector, as the caller has it
 
 
 def spow(a: float, p: float) -> float:
@@ -22,7 +24,7 @@ def spow(a: float, p: float) -> float:
         return float(np.sign(a) * np.abs(np.float64(a)) ** np.float64(p))
 
 
-def prediction(z: Sequence[float], h: Sequence[float]) -> tuple[list[float], list[float]]:
+def prediction(z: Reals, h: Reals) -> tuple[list[float], list[float]]:
     """(a, s) with z+ = a + s v: a_n = z_n, a_i = z_i + h_i a_(i+1); s_n = h_n, s_i = h_i s_(i+1)."""
     n = len(z)
     a, s = [0.0] * n, [0.0] * n
@@ -33,7 +35,7 @@ def prediction(z: Sequence[float], h: Sequence[float]) -> tuple[list[float], lis
     return a, s
 
 
-def newton(t: list[float], total: float, a: list[float], s: list[float], k: Sequence[float], p: Sequence[float],
+def newton(t: list[float], total: float, a: list[float], s: list[float], k: Reals, p: Reals,
            first: bool) -> tuple[list[float], float]:
     """One Newton step on g_i(t_i) - a_i + s_i sum t = 0 (Sherman-Morrison for the rank-one part): (t, sum t).
 
@@ -58,7 +60,7 @@ def newton(t: list[float], total: float, a: list[float], s: list[float], k: Sequ
     return out, total
 
 
-def implicit_v(z: Sequence[float], h: Sequence[float], k: Sequence[float], p: Sequence[float], iterations: int) -> float:
+def implicit_v(z: Reals, h: Reals, k: Reals, p: Reals, iterations: int) -> float:
     """v of the implicit law for the errors z (z_i = c_i (x_i - x*_i) / ell^(i-1)) and the links h_i = ell step_i."""
     a, s = prediction(z, h)
     t = [float(k[i]) * spow(a[i], float(p[i])) for i in range(len(a))]

@@ -40,10 +40,6 @@ def implicit_steps(model: Model) -> np.ndarray:
     solve is well posed only when every link and every k_i is positive: physical coordinates with a
     g_i <= 0, or a K with a k_i <= 0 (which chain coordinates' Hurwitz rule already excludes), are refused.
     """
-    bad = [i for i, k in enumerate(model.controller.K) if not k > 0.0]
-    if bad:
-        raise InputError("controller.discretisation", f"implicit needs every k_i > 0 (each term of the solve must "
-                                                      f"grow with v), but k_{bad[0] + 1} = {model.controller.K[bad[0]]:g}")
     weights, G = chain_weights(model)
     values = model.parameter_values
     c = [*weights, G]
@@ -57,4 +53,8 @@ def implicit_steps(model: Model) -> np.ndarray:
                                                           f"but g_{i + 1} = {float(sp.N(g.xreplace(values))):g}; "
                                                           f"use controller.coordinates: chain")
         steps.append(value)
+    bad = [i for i, k in enumerate(model.controller.K) if not k > 0.0]
+    if bad:
+        raise InputError("controller.discretisation", f"implicit needs every k_i > 0 (each term of the solve must "
+                                                      f"grow with v), but k_{bad[0] + 1} = {model.controller.K[bad[0]]:g}")
     return np.array(steps, dtype=np.float64)

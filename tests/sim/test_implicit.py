@@ -188,3 +188,22 @@ def test_paper_literal_gains_at_1khz_are_stable_only_implicit() -> None:
         radii[disc] = zoh_spectral_radius(A, B, row[None, :], model.controller.rate_hz)
     assert radii["explicit"] > 2.5, radii
     assert radii["implicit"] < 1.0, radii
+
+
+def test_a_negative_k_is_refused_at_generation_and_by_set_params(build: Callable) -> None:
+    """Physical coordinates admit K = [0.5, -0.001, 0.1, 0.01] (a stable explicit loop), not the implicit solve,
+    whose terms must all grow with v: generation names the key, and the C's _set_params returns EPARAM."""
+    bad = [0.5, -0.001, 0.1, 0.01]
+    emit(load_model(PAPER, [f"controller.K={bad}"]), HOST_BENCH)  # explicit: generated
+    with pytest.raises(InputError) as info:
+        emit(load_model(PAPER, [f"controller.K={bad}", IMPLICIT]), HOST_BENCH)
+    assert info.value.path == "controller.discretisation" and "k_2 = -0.001" in info.value.problem
+    lib_rc = {}
+    for disc in ("explicit", "implicit"):
+        model, module = build(PAPER, [f"controller.discretisation={disc}"])
+        ctrl = module.new()
+        c = model.controller
+        lib_rc[disc] = ctrl.set_params(bad, c.tau, c.ell, -0.5, 0.5)
+        assert ctrl.set_params(list(c.K), c.tau, c.ell, -0.5, 0.5) == 0
+    ok = 0
+    assert lib_rc["explicit"] == ok and lib_rc["implicit"] != ok, lib_rc
