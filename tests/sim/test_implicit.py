@@ -15,6 +15,8 @@ from typing import Callable
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from conftest import EXAMPLES, ROOT, assert_matches_reference, within
 from ftcgen.designs.check import loop_matrices
@@ -80,21 +82,30 @@ def test_explicit_is_the_default_and_unchanged(build: Callable) -> None:
     assert not any("_link" in line for line in (*module.unit.support, *module.unit.power.fill_body))
 
 
-def test_the_solve_finds_the_root_of_the_implicit_step() -> None:
-    """Enough Newton steps give v with F(v) = v + sum k_i sig(a_i + s_i v)^p_i = 0 (to rounding), in the bracket."""
-    model = load_model(PAPER, [IMPLICIT, "controller.tau=-0.15"])
+_MAGNITUDE = st.floats(min_value=-10.0, max_value=1.0)  # log10 |z_i|
+_SIGN = st.sampled_from([-1.0, 1.0])
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.tuples(_MAGNITUDE, _SIGN), min_size=4, max_size=4))
+def test_the_solve_finds_the_root_of_the_implicit_step(z_parts: list[tuple[float, float]]) -> None:
+    """Enough Newton steps give v with F(v) = v + sum k_i sig(a_i + s_i v)^p_i = 0 (to rounding), and the shipped
+    count's v always lies in the proven bracket between 0 and -S0 (sea_paper, tau = -0.15: slopes up to 454)."""
+    model = _PAPER_IMPLICIT
     gains, n = Gains.of(model), model.n
     h = gains.ell * implicit_steps(model)
     k, p = np.asarray(gains.K), (1 + n * gains.tau) / (1 + np.arange(n) * gains.tau)
-    rng = np.random.default_rng(26)
-    for _ in range(200):
-        z = 10.0 ** rng.uniform(-10, 1, n) * rng.choice([-1.0, 1.0], n)
-        v = implicit_v(z, h, k, p, 40)
-        a, s = prediction(z, h)
-        terms = [k[i] * spow(a[i] + s[i] * v, p[i]) for i in range(n)]
-        s0 = sum(k[i] * spow(a[i], p[i]) for i in range(n))
+    z = np.array([sign * 10.0 ** m for m, sign in z_parts])
+    a, s = prediction(z, h)
+    s0 = sum(k[i] * spow(a[i], p[i]) for i in range(n))
+    for steps in (model.controller.implicit_iterations, 40):
+        v = implicit_v(z, h, k, p, steps)
         assert min(0.0, -s0) <= v <= max(0.0, -s0)
-        assert abs(v + sum(terms)) <= 1e-9 * (abs(v) + sum(abs(t) for t in terms))
+    terms = [k[i] * spow(a[i] + s[i] * v, p[i]) for i in range(n)]
+    assert abs(v + sum(terms)) <= 1e-9 * (abs(v) + sum(abs(t) for t in terms))
+
+
+_PAPER_IMPLICIT = load_model(PAPER, [IMPLICIT, "controller.tau=-0.15"])
 
 
 def _error(path: Path, discretisation: str, x0: list[float], extra: list[str], build: Callable) -> np.ndarray:
