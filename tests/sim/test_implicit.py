@@ -29,6 +29,7 @@ from ftcgen.sim.closedloop import run
 from ftcgen.sim.estimators import EstimatorReference, MeasuredController
 from ftcgen.sim.implicit_law import implicit_v, prediction, spow
 from ftcgen.sim.reference import Gains, ReferenceLaw
+from ftcgen.sim.simulate import run_judgement, simulate_run
 from ftcgen.symbolic.weights import implicit_steps
 
 from paper.clean import task
@@ -218,3 +219,15 @@ def test_a_negative_k_is_refused_at_generation_and_by_set_params(build: Callable
         assert ctrl.set_params(list(c.K), c.tau, c.ell, -0.5, 0.5) == 0
     ok = 0
     assert lib_rc["explicit"] == ok and lib_rc["implicit"] != ok, lib_rc
+
+
+@pytest.mark.parametrize("tau", [-0.1, -0.15])
+def test_sea_with_encoders_ok_at_a_rate_where_explicit_cycles(tau: float) -> None:
+    """sea.yaml (encoders, friction) at 400 Hz: the implicit law's verdict is ok where the explicit law's is a
+    limit cycle (docs/implicit.md, the lowest rates per tau)."""
+    verdicts = {}
+    for disc in ("explicit", "implicit"):
+        model = load_model(SEA, [f"controller.tau={tau}", "controller.rate_hz=400", f"controller.discretisation={disc}"])
+        trace, _ = simulate_run(model)
+        verdicts[disc] = run_judgement(model, trace).verdict.value
+    assert verdicts == {"explicit": "limit-cycle", "implicit": "ok"}, verdicts
