@@ -57,6 +57,16 @@ def test_step_matches_reference(path: Path, scalar: str, spow: str, build: Calla
 
 
 @pytest.mark.parametrize("scalar", ["double", "float"])
+def test_fast16_matches_reference(scalar: str, build: Callable) -> None:
+    """spow: fast16 (float: the 2^-16 power, whose inverse power is 32 times coarser) within the bench tolerance."""
+    model, module = build(SEA, [IMPLICIT, f"controller.scalar={scalar}", "controller.spow=fast16", "sensors=null"])
+    law = ReferenceLaw(model)
+    trace = run(model, module.new(), law, ticks=TICKS)
+    assert np.all(trace.rc == 0)
+    assert_matches_reference(trace, model, law, RTOL[scalar])
+
+
+@pytest.mark.parametrize("scalar", ["double", "float"])
 def test_step_meas_matches_reference(scalar: str, build: Callable) -> None:
     """Encoder-only _step_meas on sea.yaml: u is the NumPy implicit law on the C's estimate and x*."""
     model, module = build(SEA, [IMPLICIT, f"controller.scalar={scalar}", "controller.spow=fast"])
