@@ -13,7 +13,7 @@ The error of a step count is max |v - v*| / max(|v*|, sum_i |k_i sig(z+_i(v*))^p
 from the C and v* the NumPy twin (``ftcgen.sim.implicit_law``) with 40 steps in float64 on the same x
 (after rounding to the C's type) and x*, where it has converged.
 
-    python bench/implicit_convergence.py [--markdown OUT.md]      # about 5 min on 2 cores
+    python bench/implicit_convergence.py [--markdown OUT.md]      # about 15 min on 2 busy cores
 """
 
 from __future__ import annotations
