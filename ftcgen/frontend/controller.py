@@ -5,15 +5,15 @@ from __future__ import annotations
 from typing import Any, Mapping
 
 from ftcgen.errors import InputError, raise_all, shown
-from ftcgen.model import (Baseline, CodegenOptions, Controller, Coordinates, FollowingError, GainSource, Law, Scalar,
-                          Spow, Trig)
+from ftcgen.model import (Baseline, CodegenOptions, Controller, Coordinates, Discretisation, FollowingError,
+                          GainSource, Law, Scalar, Spow, Trig)
 from ftcgen.frontend.readers import enum_value, key_problems, kind, number_list, real_number, whole_number
 
 MAX_RATE_HZ = 10_000_000
 
 CONTROLLER_KEYS = (
     "coordinates", "K", "poles", "closed_loop_poles", "tau", "ell", "rate_hz", "scalar", "u_limits", "law", "kp", "kd", "horizon", "spow", "trig", "reanchor_ticks",
-    "u_rate_limit", "following_error",
+    "u_rate_limit", "following_error", "discretisation",
 )
 MAX_PREDICTIVE_ORDER = 4  # docs/simulation.md, baselines: the r = 0 predictive law is stable only up to rho = 4
 LAW_KEYS = {Law.PD: ("kp", "kd"), Law.PREDICTIVE: ("horizon",), Law.FTC: ()}  # required by that law
@@ -68,6 +68,7 @@ def parse_controller(value: Any, n: int) -> tuple[Controller, CodegenOptions, Ba
         poles=poles,
         u_rate_limit=_rate_limit(c.get("u_rate_limit")),
         following_error=_following_error(c.get("following_error")),
+        discretisation=enum_value(c.get("discretisation", "explicit"), Discretisation, "controller.discretisation"),
     )
     codegen = CodegenOptions(
         scalar=enum_value(c.get("scalar", "double"), Scalar, "controller.scalar"),
