@@ -180,6 +180,8 @@ class SensorSpec:
     measured: tuple[str, ...]  # in the order of y[] of _step_meas
     estimator: Estimator
     tuning: Mapping[str, float]
+    # Integer encoders: per measured state, counts per unit of the state (empty: the sensors are reals).
+    counts_per_unit: Mapping[str, float] = field(default_factory=dict)
 
     def measured_index(self, states: tuple[str, ...]) -> tuple[int, ...]:
         """Index in x of each y[k]."""
@@ -189,6 +191,10 @@ class SensorSpec:
         """Indices i of the measured x_i whose successor x_{i+1} is estimated, in state order."""
         m = set(self.measured)
         return tuple(i for i in range(len(states) - 1) if states[i] in m and states[i + 1] not in m)
+
+    def counts(self) -> tuple[float, ...]:
+        """Counts per unit of each y[k], in the order of ``measured``; () when the sensors are reals."""
+        return tuple(float(self.counts_per_unit[s]) for s in self.measured) if self.counts_per_unit else ()
 
     @property
     def field(self) -> str:

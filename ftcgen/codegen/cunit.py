@@ -16,6 +16,7 @@ class EstimatorUnit:
     check_body: tuple[str, ...]  # status bits of non-finite y[k]
     observe_body: tuple[str, ...]  # derivative estimates, xhat, finiteness checks
     store_r: tuple[str, ...]  # keep a finite r (external reference), as in _step_ref
+    counts: bool = False  # integer encoders: _estimator_update takes counts, check_body converts y to counts
 
 
 @dataclass(frozen=True)
@@ -57,6 +58,7 @@ class EstimatorFragments:
     """The estimator's C, by where it goes in the controller's files (``lower_estimator``)."""
 
     measured: tuple[int, ...] = ()  # index in x of each y[k]; () without sensors
+    counts_per_unit: tuple[float, ...] = ()  # integer encoders: per y[k] (_step_counts); () for real sensors
     types: tuple[str, ...] = ()  # header: <NAME>_M and the estimator's state struct
     fields: tuple[str, ...] = ()  # members of <name>_ctrl
     init: tuple[str, ...] = ()  # statements of _init
@@ -115,6 +117,11 @@ class CUnit:
     def measured(self) -> tuple[int, ...]:
         """Sensors: the index in x of each y[k] of _step_meas; () without sensors."""
         return self.estimator.measured
+
+    @property
+    def counts_per_unit(self) -> tuple[float, ...]:
+        """Integer encoders: counts per unit of each y[k] of _step_counts; () without them."""
+        return self.estimator.counts_per_unit
 
     @property
     def tuning_field(self) -> str:

@@ -22,7 +22,7 @@ from ftcgen.model import T, Model, Reference, ReferenceKind
 from ftcgen.frontend.controller import parse_controller
 from ftcgen.frontend.keys import check_keys
 from ftcgen.frontend.simulation import parse_simulation
-from ftcgen.frontend.sensors import check_simulation, parse_sensors
+from ftcgen.frontend.sensors import check_simulation, parse_sensors, with_counts
 from ftcgen.frontend.reference_check import check_reference
 from ftcgen.frontend.units import parse_units, unit_names
 from ftcgen.frontend.readers import identifier, join, kind, mapping, model_name, real_number
@@ -100,6 +100,7 @@ def parse_model(raw: Any) -> Model:
     sensors = parse_sensors(top["sensors"], states, controller.rate_hz) if "sensors" in top else None
     if sensors is not None:
         check_simulation(sensors, simulation)
+        simulation = with_counts(sensors, simulation)
     return Model(name=name, description=description, parameters=parameters, states=states, input=input_name,
                  dynamics=dynamics, gains=gains, phis=phis, reference=reference, controller=controller,
                  codegen=codegen, baseline=baseline, simulation=simulation, units=units, sensors=sensors)

@@ -7,14 +7,17 @@ unmeasured states may follow each other (the second would need a second derivati
 
 from __future__ import annotations
 
+import math
+from dataclasses import replace
 from typing import Any, Mapping, Sequence
 
 from ftcgen.errors import InputError, shown
 from ftcgen.frontend.readers import enum_value, join, kind, mapping, real_number
 from ftcgen.model import Estimator, SensorSpec, Simulation
 
-SENSOR_KEYS = ("measured", "estimator", "cutoff_hz", "lipschitz")
+SENSOR_KEYS = ("measured", "estimator", "cutoff_hz", "lipschitz", "counts_per_unit")
 TUNING_KEY = {Estimator.DIFFERENCE: "cutoff_hz", Estimator.LEVANT: "lipschitz"}
+COUNT_AGREEMENT = 1e-9  # relative: simulation.quantize of a counted state is 1 / counts_per_unit within this
 DEFAULT_CUTOFF_HZ = 0.0  # no low-pass: the backward difference alone, as the bench's estimate_velocity
 
 
@@ -38,7 +41,34 @@ def parse_sensors(value: Any, states: Sequence[str], rate_hz: int) -> SensorSpec
     for state, number in tuning.items():
         where = join(path, key) if not isinstance(raw, dict) else join(join(path, key), state)
         _check_tuning(estimator, number, where, rate_hz)
-    return SensorSpec(measured=measured, estimator=estimator, tuning=tuning)
+    counts = _counts_per_unit(s["counts_per_unit"], measured) if "counts_per_unit" in s else {}
+    return SensorSpec(measured=measured, estimator=estimator, tuning=tuning, counts_per_unit=counts)
+
+
+def _counts_per_unit(value: Any, measured: Sequence[str]) -> dict[str, float]:
+    """Integer encoders: counts per unit of every measured state (one number, or {state: number} naming each).
+
+    A mix of counted and real sensors is refused: ``_step_counts`` takes every y[k] as a count.
+    """
+    path = join("sensors", "counts_per_unit")
+    if isinstance(value, dict):
+        for state in value:
+            if state not in measured:
+                raise InputError(join(path, state) if isinstance(state, str) else path,
+                                 f"is not a measured state (measured: {', '.join(measured)})")
+        for state in measured:
+            if state not in value:
+                raise InputError(join(path, state), "missing (every measured state is counted, or none: "
+                                                    "_step_counts takes every y[k] as an integer count)")
+        counts = {s: real_number(value[s], join(path, s)) for s in measured}
+    else:
+        number = real_number(value, path)
+        counts = {s: number for s in measured}
+    for state, number in counts.items():
+        if number <= 0:
+            where = join(path, state) if isinstance(value, dict) else path
+            raise InputError(where, f"must be > 0 (counts per unit of {state}), got {number:g}")
+    return counts
 
 
 def _measured(value: Any, states: Sequence[str]) -> tuple[str, ...]:
@@ -95,6 +125,23 @@ def check_simulation(spec: SensorSpec, sim: Simulation) -> None:
     for section, entries in (("quantize", sim.quantize), ("noise", sim.noise)):
         for state in _unmeasured(entries, spec.measured):
             raise InputError(f"simulation.{section}.{state}", f"{state} is not in sensors.measured")
+    for state, counts in spec.counts_per_unit.items():
+        step = sim.quantize.get(state)
+        if step is not None and not math.isclose(step * counts, 1.0, rel_tol=COUNT_AGREEMENT):
+            raise InputError(f"simulation.quantize.{state}",
+                             f"must be one count, 1 / sensors.counts_per_unit.{state} = {1.0 / counts:.9g}, "
+                             f"got {step:.9g} (or leave it out: the counts set it)")
+
+
+def with_counts(spec: SensorSpec, sim: Simulation) -> Simulation:
+    """The bench's sensors of an integer encoder quantise to its count: quantize = 1 / counts_per_unit.
+
+    A ``simulation.quantize`` the file gives for a counted state agrees with it (``check_simulation``); the
+    count itself is what the bench quantises by, so the counts fed to ``_step_counts`` are whole numbers.
+    """
+    if not spec.counts_per_unit:
+        return sim
+    return replace(sim, quantize={**sim.quantize, **{s: 1.0 / c for s, c in spec.counts_per_unit.items()}})
 
 
 def _unmeasured(entries: Mapping[str, float], measured: Sequence[str]) -> list[str]:

@@ -109,6 +109,7 @@ class Controller:
         self._u = self.ffi.new(f"{self.name}_real *")
         self.measured = module.unit.measured  # index in x of each y[k] (sensors:), else ()
         self._y = self.ffi.new(f"{self.name}_real[{max(1, len(self.measured))}]")
+        self._counts = self.ffi.new(f"int32_t[{max(1, len(self.measured))}]")
         self.init_rc = self.init()
 
     def call(self, fn: str, *args: Any) -> Any:
@@ -193,6 +194,23 @@ class Controller:
             self._r[i] = float(v)
         rc = self.call("step_meas_ref", self.c, self._y, self._r, self._u)
         return int(rc), float(self._u[0])
+
+    def step_counts(self, counts: ArrayLike) -> tuple[int, float]:
+        """``_step_counts`` (integer encoders) with counts[k] the int32 count of the k-th state of ``sensors.measured``."""
+        self._fill_counts(counts)
+        rc = self.call("step_counts", self.c, self._counts, self._u)
+        return int(rc), float(self._u[0])
+
+    def step_counts_ref(self, counts: ArrayLike, r: ArrayLike) -> tuple[int, float]:
+        self._fill_counts(counts)
+        for i, v in enumerate(np.asarray(r, dtype=np.float64)):
+            self._r[i] = float(v)
+        rc = self.call("step_counts_ref", self.c, self._counts, self._r, self._u)
+        return int(rc), float(self._u[0])
+
+    def _fill_counts(self, counts: ArrayLike) -> None:
+        for i, v in enumerate(np.asarray(counts, dtype=np.int64)):
+            self._counts[i] = int(v)  # cffi refuses a value outside int32: the caller wraps (estimators.wrap_int32)
 
     def estimate(self) -> np.ndarray:
         """``_estimate``: the xhat the last measured step used."""

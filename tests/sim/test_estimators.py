@@ -33,6 +33,7 @@ WITH_SENSORS = [p for p in EXAMPLES if load_model(p).sensors is not None]
 CUTOFF_HZ = 50.0  # exercises the low-pass (a < 1)
 # L of the examples that ship difference, as a levant file would give it (bounds on |x_i''|).
 LEVANT_L = {"sea": {"q_l": 1000.0, "q_m": 10000.0}}
+COUNTS = {"q_l": 4096 / (2 * np.pi), "q_m": 8192 / (2 * np.pi)}  # sea's encoders: 1024 and 2048 lines, x4
 LEVANT_SCALE = 0.1  # L below the file's: the differentiator leaves its boundary layer, yet contracts
 
 
@@ -46,6 +47,12 @@ def _estimator_sets(model: Model, estimator: str) -> list[str]:
     base = dict(model.sensors.tuning) if model.sensors.estimator.value == "levant" else LEVANT_L[model.name]
     L = {s: LEVANT_SCALE * base[s] for s in model.sensors.tuning}
     return [*common, "sensors.cutoff_hz=null", "sensors.lipschitz={" + ", ".join(f"{s}: {v!r}" for s, v in L.items()) + "}"]
+
+
+def _counts_sets(model: Model, estimator: str) -> list[str]:
+    """As ``_estimator_sets``, with sea's two encoders as integer counts (the counts set the bench's quantisation)."""
+    sets = [s for s in _estimator_sets(model, estimator) if not s.startswith("simulation.quantize=")]
+    return [*sets, "sensors.counts_per_unit={" + ", ".join(f"{s}: {c!r}" for s, c in COUNTS.items()) + "}"]
 
 
 def test_examples_include_sensors_and_a_nonlinear_estimate() -> None:
@@ -74,7 +81,7 @@ def test_step_meas_matches_numpy_estimator(path: Path, estimator: str, scalar: s
     assert np.all(trace.rc == 0)
     xhat = np.array(ctrl.estimates)
     reference = EstimatorReference(model)
-    xr, scale = map(np.array, zip(*(reference.observe(y) for y in ctrl.samples)))
+    xr, scale = map(np.array, zip(*(reference.observe(y) for y in ctrl.observed)))
     ok, worst = within(xhat, xr, RTOL[scalar], scale)
     assert ok, f"_estimate differs from the NumPy estimator by {worst:.3g} (relative)"
     if estimator == "levant":
@@ -92,16 +99,47 @@ def test_step_meas_matches_numpy_estimator(path: Path, estimator: str, scalar: s
 
 
 @pytest.mark.parametrize("scalar", ["double", "float"])
-def test_step_meas_ref_matches_numpy_estimator(scalar: str, build: Callable) -> None:
+@pytest.mark.parametrize("estimator", ["difference", "levant"])
+def test_step_counts_matches_numpy_estimator(estimator: str, scalar: str, build: Callable) -> None:
+    """Integer encoders (sensors.counts_per_unit): the bench quantises to whole counts and feeds _step_counts."""
     path = WITH_SENSORS[0]
-    model, module = build(path, [*_estimator_sets(load_model(path), "levant"), f"controller.scalar={scalar}"])
+    model, module = build(path, [*_counts_sets(load_model(path), estimator), f"controller.scalar={scalar}"])
+    assert model.sensors is not None and model.simulation.quantize == {s: 1.0 / c for s, c in COUNTS.items()}
+    law = ReferenceLaw(model)
+    ctrl = MeasuredController(module.new())
+    trace = run(model, ctrl, law, ticks=TICKS)
+    assert np.all(trace.rc == 0)
+    counts = np.array(ctrl.counts)
+    assert counts.dtype.kind == "i" and np.ptp(counts[:, 0]) > 100  # whole counts, and the link moved
+    # the bench's quantised y is whole counts (its quantisation is the count; float y rounds it by <= 1 ulp)
+    assert np.max(np.abs(np.array(ctrl.samples) * np.array(model.sensors.counts()) - counts)) < 1e-3
+    xhat = np.array(ctrl.estimates)
+    reference = EstimatorReference(model)
+    xr, scale = map(np.array, zip(*(reference.observe(c) for c in ctrl.observed)))
+    ok, worst = within(xhat, xr, RTOL[scalar], scale)
+    assert ok, f"_estimate differs from the NumPy estimator by {worst:.3g} (relative)"
+    if estimator == "levant":
+        assert 0 < reference.outside < TICKS * len(reference.sources)
+    gains = Gains.of(model)
+    u_ref, u_scale = np.array([law.control(x, xs, gains) for x, xs in zip(xhat, trace.xstar)]).T
+    ok, worst = within(trace.u, u_ref, RTOL[scalar], u_scale)
+    assert ok, f"u differs from the NumPy law on the estimate by {worst:.3g}"
+    assert np.ptp(trace.u) > 0
+
+
+@pytest.mark.parametrize("counts", [False, True], ids=["real", "counts"])
+@pytest.mark.parametrize("scalar", ["double", "float"])
+def test_step_meas_ref_matches_numpy_estimator(scalar: str, counts: bool, build: Callable) -> None:
+    path = WITH_SENSORS[0]
+    sets = _counts_sets(load_model(path), "levant") if counts else _estimator_sets(load_model(path), "levant")
+    model, module = build(path, [*sets, f"controller.scalar={scalar}"])
     law = ReferenceLaw(model)
     ctrl = MeasuredController(module.new())
     trace = run(model, ctrl, law, ticks=TICKS, use_step_ref=True)
     assert np.all(trace.rc == 0)
     xhat = np.array(ctrl.estimates)
     reference = EstimatorReference(model)
-    xr, scale = map(np.array, zip(*(reference.observe(y) for y in ctrl.samples)))
+    xr, scale = map(np.array, zip(*(reference.observe(y) for y in ctrl.observed)))
     ok, worst = within(xhat, xr, RTOL[scalar], scale)
     assert ok, worst
     gains = Gains.of(model)
