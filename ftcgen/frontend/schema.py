@@ -166,6 +166,10 @@ SENSORS: Schema = {
                                       "0: none (number or {state: Hz})", _real("Hz", minimum=0)),
     "lipschitz": _scalar_or_per_state("levant only: L > 0, a bound on |x_i''| of each differentiated state "
                                       "(number or {state: L})", _real("L", exclusiveMinimum=0)),
+    "counts_per_unit": _scalar_or_per_state("integer encoders: counts per unit of each measured state, > 0 "
+                                            "(number, or {state: counts} naming every measured state); the C gains "
+                                            "_step_counts taking int32 counts, the bench quantises to one count",
+                                            _real("counts per unit", exclusiveMinimum=0)),
 }
 
 # The top level, in the order of docs/model-format.md.
