@@ -44,6 +44,10 @@ CONFIGS = {
     "sea_encoders_levant_float": (SEA, ["simulation.quantize={q_l: 1.534e-3, q_m: 7.67e-4}", "controller.scalar=float",
                                         "sensors.estimator=levant", "sensors.cutoff_hz=null",
                                         "sensors.lipschitz={q_l: 1000, q_m: 10000}", "simulation.duration=2.0"]),
+    # integer encoders: the NumPy bench feeds _step_counts, the C plant _step_meas (which rounds y to the same counts)
+    "sea_counts_float": (SEA, ["sensors.counts_per_unit={q_l: 651.8986469044033, q_m: 1303.7972938088067}",
+                               "controller.scalar=float", "simulation.duration=2.0"]),
+    "sea_counts_levant": (SEA, ["sensors.counts_per_unit=1303.7972938088067", *LEVANT, "simulation.duration=2.0"]),
     "pendulum_drive": (ROOT / "examples" / "pendulum_drive.yaml", ["simulation.quantize={th: 1.534e-3}"]),
     "sea_sensors_float": (SEA, [*SENSORS_SEA, "controller.scalar=float", "simulation.input_bias=0.002",
                                 "simulation.x0=[0.1, 0, 0.1, 0]", "simulation.duration=2.0"]),
