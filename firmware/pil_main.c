@@ -14,6 +14,9 @@
  *                   errors exactly, for the adversarial instruction counts
  *   PIL_MEAS        with PIL_M=<NAME>_M: the rows are the measured states y of a controller
  *                   with sensors:, stepped with _step_meas (_step_meas_ref with PIL_HAVE_REF)
+ *   PIL_COUNTS      with PIL_MEAS, integer encoders (sensors.counts_per_unit): the rows are whole
+ *                   counts, converted to int32_t before the marks and stepped with _step_counts
+ *                   (_step_counts_ref with PIL_HAVE_REF)
  *   PIL_STACK_PROBE (target only: paint the stack below main's frame before each
  *                    step and print "STACK <peak bytes>" after PIL END)
  *
@@ -41,6 +44,9 @@ typedef PIL_FN(_ctrl) pil_ctrl;
 #include "pil_data.h"
 
 /* Compile-time checks (C99 has no _Static_assert). */
+#if defined(PIL_COUNTS) && !defined(PIL_MEAS)
+#error "PIL_COUNTS needs PIL_MEAS and PIL_M"
+#endif
 #ifdef PIL_MEAS
 #ifdef PIL_HAVE_REL
 #error "PIL_HAVE_REL steps x* + x: not for measured-state rows"
@@ -183,8 +189,21 @@ int main(void)
 #else
         const pil_real *x = pil_x[k];
 #endif
+#ifdef PIL_COUNTS
+        int32_t counts[PIL_M];
+        {
+            unsigned int i;
+            for (i = 0; i < (unsigned int)PIL_M; ++i) {
+                counts[i] = (int32_t)x[i];
+            }
+        }
+#endif
         pil_mark_begin();
-#if defined(PIL_MEAS) && defined(PIL_HAVE_REF)
+#if defined(PIL_COUNTS) && defined(PIL_HAVE_REF)
+        rc = PIL_FN(_step_counts_ref)(&ctrl, counts, pil_r[k], &u);
+#elif defined(PIL_COUNTS)
+        rc = PIL_FN(_step_counts)(&ctrl, counts, &u);
+#elif defined(PIL_MEAS) && defined(PIL_HAVE_REF)
         rc = PIL_FN(_step_meas_ref)(&ctrl, x, pil_r[k], &u);
 #elif defined(PIL_MEAS)
         rc = PIL_FN(_step_meas)(&ctrl, x, &u);

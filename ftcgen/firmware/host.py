@@ -60,6 +60,7 @@ class Recording:
     u: np.ndarray
     rc: np.ndarray
     xhat: np.ndarray | None = None  # meas: the estimate of each _step_meas (what _step would be given)
+    counts: np.ndarray | None = None  # meas with integer encoders: the int32 counts _step_counts was given
 
 
 def record_loop(generated: Generated, workdir: Path, ticks: int = LOOP_TICKS,
@@ -87,6 +88,8 @@ def record_loop(generated: Generated, workdir: Path, ticks: int = LOOP_TICKS,
         r = r.astype(dtype)
     x: np.ndarray = trace.measured.astype(dtype)
     xhat: np.ndarray | None = None
+    counts: np.ndarray | None = None
     if isinstance(ctrl, MeasuredController):
         x, xhat = np.array(ctrl.samples).astype(dtype), np.array(ctrl.estimates).astype(dtype)
-    return Recording(start_tick, x, r, trace.u.astype(dtype), trace.rc.astype(int), xhat)
+        counts = np.array(ctrl.counts, dtype=np.int64) if ctrl.counts else None
+    return Recording(start_tick, x, r, trace.u.astype(dtype), trace.rc.astype(int), xhat, counts)

@@ -10,7 +10,7 @@ without ``sensors:``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
 
@@ -18,7 +18,7 @@ import numpy as np
 
 from ftcgen.firmware import footprint, pil, toolchain, worstcase
 from ftcgen.firmware.clock import DEFAULT_CLOCK_MHZ
-from ftcgen.firmware.host import generate_system, record_loop
+from ftcgen.firmware.host import Recording, generate_system, record_loop
 from ftcgen.firmware.worstcase import markdown_table, median_insns
 from ftcgen.model import Estimator, Model
 
@@ -36,6 +36,7 @@ class MeasCost:
     step: list[int]  # of _step on the estimate _step_meas used, same ticks
     flash: int  # controller .text + .data with sensors:
     flash_full: int  # the same without sensors:
+    counts: list[int] = field(default_factory=list)  # integer encoders: _step_counts on the counts, same ticks
 
     @property
     def added(self) -> list[int]:
@@ -66,7 +67,21 @@ def measure_meas(model: Model, scalar: str, workdir: Path) -> MeasCost:
     step = pil.step_totals(worstcase.trace(c_file, unit.name, rec.xhat, workdir / "step"))
     full_c = generate_system(model, scalar, workdir / "full", estimator=False).c_file
     return MeasCost(scalar, model.sensors.estimator, period.ticks, meas, step,
-                    _flash(c_file, workdir / "obj"), _flash(full_c, workdir / "obj_full"))
+                    _flash(c_file, workdir / "obj"), _flash(full_c, workdir / "obj_full"),
+                    _counts_cost(c_file, unit.name, rec, scalar, workdir))
+
+
+def _counts_cost(c_file: Path, name: str, rec: Recording, scalar: str, workdir: Path) -> list[int]:
+    """Integer encoders: the recorded counts replayed through ``_step_counts`` (checked against the host first)."""
+    if rec.counts is None:
+        return []
+    rows = rec.counts.astype(rec.x.dtype)
+    if not np.array_equal(rows.astype(np.int64), rec.counts):
+        raise toolchain.FirmwareError(f"the counts of {name} do not fit {scalar} exactly: no PIL rows for them")
+    check = pil.pil(c_file, name, rows, workdir / "check_counts", meas=True, defines=["PIL_COUNTS"], timeout=600.0)
+    if not np.array_equal(check.codes, rec.rc):
+        raise toolchain.FirmwareError(f"PIL run of {name}_step_counts ({scalar}) disagrees with the host bench")
+    return pil.step_totals(worstcase.trace(c_file, name, rows, workdir / "counts", meas=True, defines=["PIL_COUNTS"]))
 
 
 def render(name: str, costs: Sequence[MeasCost], clock_mhz: float = DEFAULT_CLOCK_MHZ) -> list[str]:
@@ -75,6 +90,9 @@ def render(name: str, costs: Sequence[MeasCost], clock_mhz: float = DEFAULT_CLOC
     rows: list[list[object]] = [
         ["median `_step_meas` (instructions)", *(median_insns(c.meas) for c in costs)],
         ["worst `_step_meas` over the period (instructions)", *(max(c.meas) for c in costs)],
+        *([["median `_step_counts` (instructions)", *(median_insns(c.counts) if c.counts else "-" for c in costs)],
+           ["worst `_step_counts` over the period (instructions)", *(max(c.counts) if c.counts else "-" for c in costs)]]
+          if any(c.counts for c in costs) else []),
         ["median `_step` on the same estimate", *(median_insns(c.step) for c in costs)],
         ["**estimator: median added per step**", *(f"**{median_insns(c.added)}**" for c in costs)],
         ["estimator: worst added per step", *(max(c.added) for c in costs)],

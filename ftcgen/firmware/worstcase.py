@@ -151,15 +151,16 @@ class WorstCase:
 
 
 def trace(c_file: Path, name: str, x: np.ndarray, workdir: Path, rel: np.ndarray | None = None,
-          start_tick: int | None = None, meas: bool = False) -> list[Counter[str]]:
+          start_tick: int | None = None, meas: bool = False, defines: Sequence[str] = ()) -> list[Counter[str]]:
     """Build a PIL ELF for the rows ``x`` and trace every step on QEMU (per function).
 
-    With ``meas`` the rows are measured states and the step is ``_step_meas``.
+    With ``meas`` the rows are measured states and the step is ``_step_meas`` (``defines`` PIL_COUNTS:
+    the rows are integer counts and the step is ``_step_counts``).
     """
     workdir = Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
     data = pil.write_pil_data(workdir / "pil_data.h", x, start_tick=start_tick, rel=rel)
-    elf = pil.build_pil(c_file, name, data, workdir, defines=pil.meas_defines(c_file, name, meas))
+    elf = pil.build_pil(c_file, name, data, workdir, defines=[*pil.meas_defines(c_file, name, meas), *defines])
     steps = pil.trace_steps(elf, workdir / "exec.log")
     (workdir / "exec.log").unlink()  # hundreds of MB for a double period
     return steps

@@ -113,6 +113,7 @@ def test_adversarial_inputs_on_target_match_host(scalar: str, gen: Path, tmp_pat
 
 PENDULUM = ROOT / "examples" / "pendulum_drive.yaml"
 LEVANT = ("sensors.estimator=levant", "sensors.cutoff_hz=null", "sensors.lipschitz={q_l: 1000, q_m: 10000}")
+COUNTS = "sensors.counts_per_unit={q_l: 651.8986469044033, q_m: 1303.7972938088067}"  # 4096, 8192 counts a turn
 MEAS_CASES = [
     # (model, scalar, overrides, use _step_meas_ref): encoder-only, the rows are y (docs/mathematics.md, the estimator)
     (SEA, "float", (), False),
@@ -124,8 +125,10 @@ MEAS_CASES = [
     # float u at 2e-5 relative, past the float tolerance; sea covers the float build.
     (PENDULUM, "double", (), False),
     (PENDULUM, "double", ("controller.spow=fast",), True),
+    # integer encoders: _step_meas rounds y to counts on the target as the host's _step_counts was given them
+    (SEA, "float", (COUNTS,), False),
 ]
-MEAS_IDS = [f"{m.stem}-{s}" + ("-levant" if ov == LEVANT else "-fastpow" if ov else "")
+MEAS_IDS = [f"{m.stem}-{s}" + ("-levant" if ov == LEVANT else "-counts" if ov == (COUNTS,) else "-fastpow" if ov else "")
             + ("-step_meas_ref" if ref else "") for m, s, ov, ref in MEAS_CASES]
 
 
@@ -140,6 +143,22 @@ def test_pil_step_meas_matches_host(model_path: Path, scalar: str, overrides: tu
     assert model.sensors is not None and rec.x.shape == (TICKS, len(model.sensors.measured))
     assert np.all(np.isfinite(rec.u)) and np.max(np.abs(rec.u)) > 0
     res = pil.pil(c_file, unit.name, rec.x, tmp_path / "pil", r=rec.r, meas=True)
+    assert res.codes.tolist() == rec.rc.tolist()
+    assert_close(res.u, rec.u, RTOL[scalar])
+
+
+@pytest.mark.parametrize("scalar, step_ref", [("float", False), ("double", True)])
+def test_pil_step_counts_matches_host(scalar: str, step_ref: bool, gen: Path, tmp_path: Path) -> None:
+    """Integer encoders: the host's int32 counts replayed through _step_counts (_ref) on the target give its u."""
+    need(QEMU, newlib=True)
+    host_cc()
+    overrides = (COUNTS, *LEVANT) if step_ref else (COUNTS,)
+    model, unit, c_file = sources(SEA, scalar, overrides, gen)
+    rec = record_loop(generated(SEA, scalar, overrides, gen), tmp_path / "host", TICKS, 0, step_ref, meas=True)
+    assert rec.counts is not None and rec.counts.shape == (TICKS, 2) and np.ptp(rec.counts[:, 0]) > 0
+    rows = rec.counts.astype(rec.x.dtype)
+    assert np.array_equal(rows.astype(np.int64), rec.counts)  # whole counts, exactly representable
+    res = pil.pil(c_file, unit.name, rows, tmp_path / "pil", r=rec.r, meas=True, defines=["PIL_COUNTS"])
     assert res.codes.tolist() == rec.rc.tolist()
     assert_close(res.u, rec.u, RTOL[scalar])
 
