@@ -282,7 +282,7 @@ def _xhat_lines(model: Model, printer: ScalarCPrinter, source: dict[int, int], d
     for i in range(model.n):
         if i in source:
             k = source[i]
-            nodes.append(Assign(f"e->xhat[{i}]", f"({model.name}_real)e->pos[{k}] * {local.literal(1.0 / counts[k])}"
+            nodes.append(Assign(f"e->xhat[{i}]", f"{model.name}_count_real(e->pos[{k}]) * {local.literal(1.0 / counts[k])}"
                                 if counts else f"y[{k}]"))
             continue
         j = diffs.index(i - 1)

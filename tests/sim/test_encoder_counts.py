@@ -14,7 +14,7 @@ from typing import Callable
 import numpy as np
 import pytest
 
-from conftest import ROOT
+from conftest import ROOT, within
 from ftcgen.cli import main
 from ftcgen.errors import InputError
 from ftcgen.pipeline import load_model
@@ -129,3 +129,94 @@ def test_bench_quantisation_must_be_the_count() -> None:
     assert "simulation.quantize.q_l" in str(err.value) and "one count" in str(err.value)
     model = load_model(SEA, [COUNTS, f"simulation.quantize={{q_l: {2 * np.pi / 4096!r}}}"])
     assert model.simulation.quantize["q_m"] == 1.0 / (8192 / (2 * np.pi))
+
+
+OK, EINPUT = 0, 2
+API = {"levant_float": [COUNTS, *LEVANT, "controller.scalar=float"], "difference_double": [COUNTS]}
+
+
+def _kicked(ticks: int, seed: int) -> np.ndarray:
+    """Counts no closed loop would give: a drift, random kicks of up to 2^30 counts, starting near the wrap."""
+    rng = np.random.default_rng(seed)
+    steps = rng.integers(-40, 40, size=(ticks, 2))
+    steps[rng.random(ticks) < 0.05] = rng.integers(-2**30, 2**30, size=2)
+    raw = 2**31 - 500 + np.cumsum(steps, axis=0)
+    return np.array([[wrap_int32(int(v)) for v in row] for row in raw])
+
+
+@pytest.mark.parametrize("variant", list(API))
+def test_step_counts_is_step_on_the_estimate_and_matches_numpy(variant: str, build: Callable) -> None:
+    """_step_counts forms xhat, then is _step on it bit for bit; the estimate follows the NumPy mirror."""
+    model, module = build(SEA, API[variant])
+    counted, full = module.new(), module.new()
+    reference = EstimatorReference(model)
+    got, want, scale = [], [], []
+    for c in _kicked(400, seed=5):
+        rc, u = counted.step_counts(c)
+        xhat = counted.estimate()
+        assert (rc, u, counted.status()) == (*full.step(xhat), full.status())
+        xr, sc = reference.observe(c)
+        got.append(xhat), want.append(xr), scale.append(sc)
+    rtol = 1e-4 if "float" in variant else 1e-12
+    ok, worst = within(np.array(got), np.array(want), rtol, np.array(scale))
+    assert ok, worst
+
+
+@pytest.mark.parametrize("variant", list(API))
+def test_step_meas_rounds_y_to_counts(variant: str, build: Callable) -> None:
+    """_step_meas of a counted model is _step_counts on rint(y * counts_per_unit), bit for bit (_ref too)."""
+    model, module = build(SEA, API[variant])
+    assert model.sensors is not None
+    per_unit = model.sensors.counts()
+    dtype = np.float32 if "float" in variant else np.float64
+    meas, counted = module.new(), module.new()
+    rng = np.random.default_rng(2)
+    for k, q in enumerate(_motion()[:300]):
+        y = (q + rng.normal(0.0, 1e-3, 2)).astype(dtype)  # between counts: the rounding matters
+        c = np.rint(y * np.array(per_unit, dtype=dtype)).astype(np.int64)  # the product in the C's type
+        r = np.full(model.n + 1, 0.01 * k)
+        a = meas.step_meas(y) if k % 2 else meas.step_meas_ref(y, r)
+        b = counted.step_counts(c) if k % 2 else counted.step_counts_ref(c, r)
+        assert a == b and np.array_equal(meas.estimate(), counted.estimate())
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, 1e12, -1e12])
+def test_unusable_y_gives_einput_and_leaves_the_estimator(bad: float, build: Callable) -> None:
+    """A y that is not finite or whose count is outside int32: its state's bit, EINPUT, the estimator as it was."""
+    model, module = build(SEA, API["levant_float"])
+    hit, clean = module.new(), module.new()
+    for k, q in enumerate(_motion()[:60]):
+        if k == 30:
+            for j in range(2):
+                before, tick = hit.estimate(), hit.tick
+                y_bad = q.copy()
+                y_bad[j] = bad
+                rc, u = hit.step_meas(y_bad)
+                assert rc == EINPUT and hit.status() == 1 << hit.measured[j] and hit.tick == tick + 1
+                assert np.array_equal(hit.estimate(), before)
+                rc, u = hit.step_meas_ref(y_bad, np.zeros(model.n + 1))
+                assert rc == EINPUT and np.array_equal(hit.estimate(), before)
+        hit.step_meas(q)
+        clean.step_meas(q)
+        assert np.array_equal(hit.estimate(), clean.estimate())
+
+
+def test_non_finite_r_still_advances_the_estimator_and_reset_restarts_the_position(build: Callable) -> None:
+    model, module = build(SEA, API["difference_double"])
+    hit, clean = module.new(), module.new()
+    counts = _counts(2**19)
+    for k, c in enumerate(counts[:40]):
+        r = np.zeros(model.n + 1)
+        r[1] = np.nan if k == 20 else 0.0
+        rc, _ = hit.step_counts_ref(c, r)
+        assert rc == (EINPUT if k == 20 else OK) and (k != 20 or hit.status() & (1 << model.n))
+        clean.step_counts_ref(c, np.zeros(model.n + 1))
+        assert np.array_equal(hit.estimate(), clean.estimate())
+    per_unit = np.array(model.sensors.counts())  # type: ignore[union-attr]
+    for c in counts[40:]:
+        hit.step_counts(c)
+    assert hit.estimate()[0] * per_unit[0] > 2**31  # q_l's position counted past the int32 range
+    hit.reset_estimator()
+    hit.step_counts(counts[-1])
+    assert np.array_equal(hit.estimate()[[0, 2]], counts[-1] / per_unit)  # the int32 value again, D = 0
+    assert np.array_equal(hit.estimate()[[1, 3]], np.zeros(2))
