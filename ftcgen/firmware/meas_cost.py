@@ -84,15 +84,21 @@ def _counts_cost(c_file: Path, name: str, rec: Recording, scalar: str, workdir: 
     return pil.step_totals(worstcase.trace(c_file, name, rows, workdir / "counts", meas=True, defines=["PIL_COUNTS"]))
 
 
+def _counts_rows(costs: Sequence[MeasCost]) -> list[list[object]]:
+    """Integer encoders: the rows of ``_step_counts`` (none when no configuration has counts)."""
+    if not any(c.counts for c in costs):
+        return []
+    return [["median `_step_counts` (instructions)", *(median_insns(c.counts) if c.counts else "-" for c in costs)],
+            ["worst `_step_counts` over the period (instructions)", *(max(c.counts) if c.counts else "-" for c in costs)]]
+
+
 def render(name: str, costs: Sequence[MeasCost], clock_mhz: float = DEFAULT_CLOCK_MHZ) -> list[str]:
     """The report's section on ``_step_meas`` (markdown lines), one column per cost."""
     cols = [f"{c.estimator.value} {c.scalar}" for c in costs]
     rows: list[list[object]] = [
         ["median `_step_meas` (instructions)", *(median_insns(c.meas) for c in costs)],
         ["worst `_step_meas` over the period (instructions)", *(max(c.meas) for c in costs)],
-        *([["median `_step_counts` (instructions)", *(median_insns(c.counts) if c.counts else "-" for c in costs)],
-           ["worst `_step_counts` over the period (instructions)", *(max(c.counts) if c.counts else "-" for c in costs)]]
-          if any(c.counts for c in costs) else []),
+        *_counts_rows(costs),
         ["median `_step` on the same estimate", *(median_insns(c.step) for c in costs)],
         ["**estimator: median added per step**", *(f"**{median_insns(c.added)}**" for c in costs)],
         ["estimator: worst added per step", *(max(c.added) for c in costs)],

@@ -87,7 +87,7 @@ SUFFIX_WORDS = frozenset(
     "weight inv spow fast hurwitz kind finite normal derive copy ready check law anchor advance generators "
     "mulhi64 rot sine cosine "
     # controller: the estimator of sensors: (docs/mathematics.md, the estimator), its macro <NAME>_M and entry points
-    "m estimator estimate reset counts count "
+    "m estimator estimate reset count "
     # sim plant (bench), Make fragment variables
     "sim dir srcs hdrs objs inc cppflags cflags ldlibs".split()
 )

@@ -25,8 +25,11 @@ from ftcgen.pipeline import Artefact, EmitOptions, emit, generate_sources, load_
 SEA = EXAMPLES[0]
 VARIANTS = [(SEA, ()), (SEA, ("controller.scalar=float", "controller.spow=fast", "controller.trig=recurrence")),
             (SEA, ("reference=external",)), (SEA, ("reference=0.5",)), (ROOT / "examples" / "sea_paper.yaml", ()),
-            (ROOT / "tests" / "models" / "chain6.yaml", ("controller.trig=recurrence",))]
-VARIANT_IDS = ["sea", "sea-float-fast-recurrence", "sea-external", "sea-setpoint", "sea_paper", "chain6-recurrence"]
+            (ROOT / "tests" / "models" / "chain6.yaml", ("controller.trig=recurrence",)),
+            (SEA, ("sensors.counts_per_unit=1303.7972938088067", "sensors.estimator=levant", "sensors.cutoff_hz=null",
+                   "sensors.lipschitz=1000"))]
+VARIANT_IDS = ["sea", "sea-float-fast-recurrence", "sea-external", "sea-setpoint", "sea_paper", "chain6-recurrence",
+               "sea-counts-levant"]
 
 REFUSED = {
     "keyword": ["int", "static", "bool", "inline", "restrict", "true"],
