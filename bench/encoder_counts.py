@@ -2,6 +2,7 @@
 """Issue 21 item 2: Cortex-M4F cost of the integer-encoder step against the real-valued one.
 
     python bench/encoder_counts.py [--json OUT]
+    python bench/encoder_counts.py --accuracy
 
 sea.yaml's closed loop recorded on the host for one reference period, for each estimator
 (sea.yaml's difference at 50 Hz, levant at L = 1000 / 10000) and scalar type, twice: with
@@ -10,6 +11,11 @@ real positions (``_step_meas``), and with sea's encoders as integer counts
 through ``_step_counts`` and whose y through ``_step_meas`` (it rounds y to counts first).
 Instructions per step from QEMU's trace (``ftcgen.firmware.meas_cost``), median and worst
 over the period; ``_step`` on the same estimate is the law alone.
+
+``--accuracy`` (host only, seconds): the float link-velocity estimate of a 2 rad/s ramp from
+0, 159, 1592 and 15,915 turns, fed as whole counts to ``_step_counts`` and as the same
+counts in radians to ``_step_meas`` of the model without counts; the largest error over the
+second half of a 1 s run, raw difference and sea.yaml's 50 Hz low-pass.
 """
 
 from __future__ import annotations
@@ -27,6 +33,8 @@ from ftcgen.pipeline import load_model
 ROOT = Path(__file__).resolve().parent.parent
 SEA = ROOT / "sea.yaml"
 COUNTS = "sensors.counts_per_unit={q_l: 651.8986469044033, q_m: 1303.7972938088067}"  # 4096, 8192 a turn
+TURNS = (0, 159, 1592, 15915)
+SPEED = 2.0  # rad/s
 ESTIMATORS = {"difference": (), "levant": ("sensors.estimator=levant", "sensors.cutoff_hz=null",
                                            "sensors.lipschitz={q_l: 1000, q_m: 10000}")}
 
@@ -50,6 +58,37 @@ def measure() -> list[dict[str, object]]:
     return rows
 
 
+def accuracy() -> list[str]:
+    """The velocity error against the distance from 0, real positions against counts (markdown lines)."""
+    import numpy as np
+
+    from ftcgen.pipeline import HOST_BENCH, emit
+    from ftcgen.sim.cbuild import compile_unit
+    from ftcgen.sim.estimators import wrap_int32
+
+    per_unit = (4096 / (2 * np.pi), 8192 / (2 * np.pi))
+    body = []
+    with tempfile.TemporaryDirectory(prefix="ftcgen-counts-") as tmp:
+        for cutoff in (0, 50):
+            errors: dict[str, list[str]] = {}
+            for label, extra in (("real", []), ("counts", [COUNTS])):
+                model = load_model(SEA, ["controller.scalar=float", f"sensors.cutoff_hz={cutoff}", *extra])
+                module = compile_unit(emit(model, HOST_BENCH), Path(tmp) / f"{label}_{cutoff}")
+                for turns in TURNS:
+                    ctrl, worst = module.new(), 0.0
+                    for k in range(1000):
+                        q = SPEED * k / 1000 + turns * 2 * np.pi
+                        counts = [round(q * p) for p in per_unit]
+                        if extra:
+                            ctrl.step_counts([wrap_int32(c) for c in counts])
+                        else:
+                            ctrl.step_meas([c / p for c, p in zip(counts, per_unit)])
+                        worst = max(worst, abs(ctrl.estimate()[1] - SPEED)) if k >= 500 else worst
+                    errors.setdefault(label, []).append(f"{worst:.3g}")
+            body += [[f"cutoff_hz {cutoff}, {label}", *v] for label, v in errors.items()]
+    return markdown_table(["float, 2 rad/s, max abs error (rad/s)", *(f"{t} turns" for t in TURNS)], body)
+
+
 def markdown(rows: list[dict[str, object]]) -> list[str]:
     def cell(v: object) -> str:
         median, worst = v  # type: ignore[misc]
@@ -64,7 +103,11 @@ def markdown(rows: list[dict[str, object]]) -> list[str]:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", type=Path)
+    parser.add_argument("--accuracy", action="store_true", help="the velocity error against the turns (host only)")
     args = parser.parse_args()
+    if args.accuracy:
+        print("\n".join(accuracy()))
+        return 0
     rows = measure()
     print("\n".join(["Instructions per step on Cortex-M4F, median / worst over one period:", "", *markdown(rows)]))
     if args.json:
