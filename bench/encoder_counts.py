@@ -25,6 +25,7 @@ import json
 import sys
 import tempfile
 from pathlib import Path
+from typing import Any
 
 from ftcgen.firmware import meas_cost
 from ftcgen.firmware.worstcase import markdown_table, median_insns
@@ -39,8 +40,8 @@ ESTIMATORS = {"difference": (), "levant": ("sensors.estimator=levant", "sensors.
                                            "sensors.lipschitz={q_l: 1000, q_m: 10000}")}
 
 
-def measure() -> list[dict[str, object]]:
-    rows = []
+def measure() -> list[dict[str, Any]]:
+    rows: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory(prefix="ftcgen-counts-") as tmp:
         for name, overrides in ESTIMATORS.items():
             for scalar in ("float", "double"):
@@ -89,10 +90,9 @@ def accuracy() -> list[str]:
     return markdown_table(["float, 2 rad/s, max abs error (rad/s)", *(f"{t} turns" for t in TURNS)], body)
 
 
-def markdown(rows: list[dict[str, object]]) -> list[str]:
-    def cell(v: object) -> str:
-        median, worst = v  # type: ignore[misc]
-        return f"{median} / {worst}"
+def markdown(rows: list[dict[str, Any]]) -> list[str]:
+    def cell(v: list[int]) -> str:
+        return f"{v[0]} / {v[1]}"
 
     body = [[f"{r['estimator']} {r['scalar']}", cell(r["step_meas_real"]), cell(r["step_counts"]),
              cell(r["step_meas_counts"]), cell(r["step"]), f"{r['flash_real']} / {r['flash_counts']}"] for r in rows]

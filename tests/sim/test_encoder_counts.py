@@ -156,7 +156,9 @@ def test_step_counts_is_step_on_the_estimate_and_matches_numpy(variant: str, bui
         xhat = counted.estimate()
         assert (rc, u, counted.status()) == (*full.step(xhat), full.status())
         xr, sc = reference.observe(c)
-        got.append(xhat), want.append(xr), scale.append(sc)
+        got.append(xhat)
+        want.append(xr)
+        scale.append(sc)
     rtol = 1e-4 if "float" in variant else 1e-12
     ok, worst = within(np.array(got), np.array(want), rtol, np.array(scale))
     assert ok, worst
