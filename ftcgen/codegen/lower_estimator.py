@@ -28,7 +28,6 @@ def lower_estimator(model: Model, printer: ScalarCPrinter, store_r: tuple[str, .
     if spec is None:
         return EstimatorFragments()
     name, NAME, n = model.name, model.name.upper(), model.n
-    real = f"{name}_real"
     measured = spec.measured_index(model.states)
     diffs = spec.differentiated(model.states)
     counts = spec.counts()
@@ -50,8 +49,26 @@ def lower_estimator(model: Model, printer: ScalarCPrinter, store_r: tuple[str, .
         store_r=store_r,
         counts=bool(counts),
     )
-    zero = printer.literal(0.0)
-    levant = spec.estimator is Estimator.LEVANT
+    types, init = _state(model, printer, len(measured), nd, arrays, bool(counts))
+    cdef = _cdef(name, len(measured), n, bool(counts))
+    return EstimatorFragments(
+        measured=measured,
+        counts_per_unit=counts,
+        types=printer.lines(types),
+        fields=printer.lines([Declare(f"{name}_estimator", ("est",))]),
+        init=printer.lines([init]),
+        units=(est,),
+        api=printer.lines(_api(name, NAME) + (_counts_api(name, NAME) if counts else ())),
+        cdef=printer.lines(cdef),
+    )
+
+
+def _state(model: Model, printer: ScalarCPrinter, m: int, nd: int, arrays: tuple[str, ...],
+           counts: bool) -> tuple[tuple[Stmt, ...], Block]:
+    """The header's <NAME>_M and estimator struct, and the statements of _init that clear it."""
+    name, NAME = model.name, model.name.upper()
+    real, zero = f"{name}_real", printer.literal(0.0)
+    levant = model.sensors is not None and model.sensors.estimator is Estimator.LEVANT
     what = "Levant differentiator (z0, z1)" if levant else "last sample, filtered difference"
     if counts:
         what = "Levant differentiator (z0 - the last sample, z1)" if levant else "filtered difference"
@@ -59,7 +76,7 @@ def lower_estimator(model: Model, printer: ScalarCPrinter, store_r: tuple[str, .
     count_fields = (Declare("int32_t", (f"cnt[{NAME}_M]",), comment="the last counts given"),
                     Declare("int64_t", (f"pos[{NAME}_M]",), comment="counts: the first sample since a restart, "
                                                                      "plus every increment since")) if counts else ()
-    types = (Define(f"{NAME}_M", str(len(measured)), comment="measured states: the length of y[] of _step_meas"),
+    types = (Define(f"{NAME}_M", str(m), comment="measured states: the length of y[] of _step_meas"),
              Blank(),
              Comment(("Estimator state (internal): per differentiated state, " + what + ".",)),
              Struct(f"{name}_estimator", (
@@ -75,8 +92,13 @@ def lower_estimator(model: Model, printer: ScalarCPrinter, store_r: tuple[str, .
                   *count_init,
                   For("i", "0", f"{NAME}_N", (Assign("c->est.xhat[i]", zero),)),
                   Assign("c->est.started", "0u")))
-    m = len(measured)
-    cdef = (Function(f"int {name}_step_meas({name}_ctrl *c, const {real} y[{m}], {real} *u)"),
+    return types, init
+
+
+def _cdef(name: str, m: int, n: int, counts: bool) -> tuple[Function, ...]:
+    """The bench's cffi declarations of the estimator's functions."""
+    real = f"{name}_real"
+    return (Function(f"int {name}_step_meas({name}_ctrl *c, const {real} y[{m}], {real} *u)"),
             Function(f"int {name}_step_meas_ref({name}_ctrl *c, const {real} y[{m}], const {real} r[{n + 1}], "
                      f"{real} *u)"),
             *((Function(f"int {name}_step_counts({name}_ctrl *c, const int32_t counts[{m}], {real} *u)"),
@@ -84,16 +106,6 @@ def lower_estimator(model: Model, printer: ScalarCPrinter, store_r: tuple[str, .
                         f"const {real} r[{n + 1}], {real} *u)")) if counts else ()),
             Function(f"void {name}_estimate(const {name}_ctrl *c, {real} xhat[{n}])"),
             Function(f"void {name}_reset_estimator({name}_ctrl *c)"))
-    return EstimatorFragments(
-        measured=measured,
-        counts_per_unit=counts,
-        types=printer.lines(types),
-        fields=printer.lines([Declare(f"{name}_estimator", ("est",))]),
-        init=printer.lines([init]),
-        units=(est,),
-        api=printer.lines(_api(name, NAME) + (_counts_api(name, NAME) if counts else ())),
-        cdef=printer.lines(cdef),
-    )
 
 
 def _arrays(estimator: Estimator, counts: bool) -> tuple[str, ...]:
