@@ -31,7 +31,7 @@ def wrap_int32(n: int) -> int:
 
 
 def to_counts(y: ArrayLike, counts_per_unit: tuple[float, ...]) -> np.ndarray:
-    """The int32 counts of the samples y, as ``_step_meas`` of integer encoders forms them (nearest count), wrapped."""
+    """The int32 counts of the samples y (the nearest count, in float64), wrapped as a counter reads them."""
     n = np.rint(np.asarray(y, dtype=np.float64) * np.asarray(counts_per_unit))
     return np.array([wrap_int32(int(v)) for v in n], dtype=np.int64)
 
@@ -192,7 +192,7 @@ class MeasuredController:
         self.index = list(ctrl.measured)
         self.counts_per_unit = ctrl.module.unit.counts_per_unit  # () without integer encoders
         self.samples: list[np.ndarray] = []  # y as the bench's sensors gave it
-        self.counts: list[np.ndarray] = []  # integer encoders: what _step_counts was given
+        self.counts: list[np.ndarray] = []  # integer encoders: what _step_counts was given (every tick with a count)
         self.estimates: list[np.ndarray] = []
 
     @property
@@ -204,19 +204,15 @@ class MeasuredController:
 
     def step(self, x: ArrayLike) -> tuple[int, float]:
         y = np.asarray(x, dtype=np.float64)[self.index]
-        if self.counts_per_unit:
-            result = self.ctrl.step_counts(self._counts(y))
-        else:
-            result = self.ctrl.step_meas(y)
+        counts = self._counts(y)
+        result = self.ctrl.step_counts(counts) if counts is not None else self.ctrl.step_meas(y)
         self._record(y)
         return result
 
     def step_ref(self, x: ArrayLike, r: ArrayLike) -> tuple[int, float]:
         y = np.asarray(x, dtype=np.float64)[self.index]
-        if self.counts_per_unit:
-            result = self.ctrl.step_counts_ref(self._counts(y), r)
-        else:
-            result = self.ctrl.step_meas_ref(y, r)
+        counts = self._counts(y)
+        result = self.ctrl.step_counts_ref(counts, r) if counts is not None else self.ctrl.step_meas_ref(y, r)
         self._record(y)
         return result
 
@@ -225,8 +221,18 @@ class MeasuredController:
         """What the C's estimator was given, tick by tick: the counts with integer encoders, else y."""
         return self.counts if self.counts_per_unit else self.samples
 
-    def _counts(self, y: np.ndarray) -> np.ndarray:
-        """The bench quantised y to whole counts (``sensors.with_counts``): the firmware reads those counts."""
+    def _counts(self, y: np.ndarray) -> np.ndarray | None:
+        """The counts of y for ``_step_counts``, or None: no integer encoders, or a y without an int32 count.
+
+        The bench quantised y to whole counts (``sensors.with_counts``): the firmware reads those counts.
+        A y that is not finite or past the int32 range (a run that diverged) goes to ``_step_meas``,
+        which refuses it (EINPUT, the state's bit) as it does in the C plant twin: the two stay identical.
+        """
+        if not self.counts_per_unit:
+            return None
+        n = y * np.asarray(self.counts_per_unit)
+        if not np.all(np.isfinite(n)) or np.any(np.abs(np.rint(n)) >= 2.0**31):
+            return None
         counts = to_counts(y, self.counts_per_unit)
         self.counts.append(counts)
         return counts

@@ -222,3 +222,18 @@ def test_non_finite_r_still_advances_the_estimator_and_reset_restarts_the_positi
     hit.step_counts(counts[-1])
     assert np.array_equal(hit.estimate()[[0, 2]], counts[-1] / per_unit)  # the int32 value again, D = 0
     assert np.array_equal(hit.estimate()[[1, 3]], np.zeros(2))
+
+
+def test_bench_hands_a_y_without_a_count_to_step_meas(build: Callable) -> None:
+    """A diverged bench (y not finite, or past the int32 counts) is refused by the C, not a Python error."""
+    from ftcgen.sim.estimators import MeasuredController
+
+    model, module = build(SEA, [COUNTS, "controller.scalar=double"])
+    ctrl = MeasuredController(module.new())
+    x = np.zeros(model.n)
+    assert ctrl.step(x)[0] == OK and len(ctrl.counts) == 1
+    for bad in (np.nan, np.inf, 2.0**31 / (4096 / (2 * np.pi))):
+        x[0] = bad
+        assert ctrl.step(x)[0] == EINPUT and ctrl.ctrl.status() == 1  # SEA_S_X0: q_l
+        assert ctrl.step_ref(x, np.zeros(model.n + 1))[0] == EINPUT
+    assert len(ctrl.counts) == 1  # only the tick with a count went to _step_counts
