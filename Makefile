@@ -66,6 +66,7 @@ bench: $(STAMP)
 	$(BIN)/python bench/run_all.py
 	$(BIN)/python bench/montecarlo_speed.py --markdown BENCHMARKS.md  # its own section, after run_all's
 	$(BIN)/python bench/estimators.py --markdown BENCHMARKS.md        # issue 11: estimator table and cost
+	$(BIN)/python bench/drive_features.py --markdown BENCHMARKS.md    # drive features, implicit law, encoder counts
 
 # The documentation site (Sphinx + myst-parser), warnings as errors; open docs/_build/html/index.html.
 docs: $(STAMP)

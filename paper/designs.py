@@ -55,6 +55,14 @@ def ftc(block: str, label: str, K: Sequence[float], ell: float, tau: float) -> D
                                  f"controller.ell={ell!r}", f"controller.tau={tau!r}"))
 
 
+IMPLICIT = "controller.discretisation=implicit"
+
+
+def implicit(design: Design) -> Design:
+    """The same row with the implicit discretisation of the law (docs/implicit.md)."""
+    return Design(design.block, design.label, (*design.overrides, IMPLICIT), design.pd_gains, design.horizon)
+
+
 def pd(kp: float, kd: float = 0.01) -> Design:
     return Design("PD", f"kp = {_num(kp)}", ("controller.law=pd", f"controller.kp={kp!r}", f"controller.kd={kd!r}"),
                   pd_gains=(kp, kd))

@@ -1,4 +1,5 @@
-"""Rate sensitivity: the chain design and the printed gains at 500 Hz, 1, 2 and 5 kHz (tau = 0 and -0.15).
+"""Rate sensitivity: the chain design and the printed gains at 500 Hz, 1, 2 and 5 kHz (tau = 0 and -0.15),
+with the law discretised explicitly (sample and hold) and implicitly (docs/implicit.md).
 
 The linear check (ZOH radius of the tau = 0 counterpart, largest stable input gain)
 says what sampling does to the linear loop; the runs say what the homogeneous law
@@ -20,7 +21,7 @@ from ftcgen.pipeline import load_model
 from ftcgen.sim.reference import ReferenceLaw
 
 from paper.conditions import Condition
-from paper.designs import ELL_CHAIN, K_CHAIN, K_PAPER, Design, ftc
+from paper.designs import ELL_CHAIN, K_CHAIN, K_PAPER, Design, ftc, implicit
 from paper.runs import Run, Task
 from paper.tables import fmt, plain_table
 
@@ -43,7 +44,8 @@ def clean_condition() -> Condition:
 
 
 def tasks(setpoint: str, trajectory: str) -> list[Task]:
-    out = [Task(c, design(c.setting, tau), ref) for c in conditions() for tau in TAUS for ref in (setpoint, trajectory)]
+    out = [Task(c, d, ref) for c in conditions() for tau in TAUS for d in (design(c.setting, tau), implicit(design(c.setting, tau)))
+           for ref in (setpoint, trajectory)]
     out += [Task(clean_condition(), design("literal", -0.15), ref) for ref in (setpoint, trajectory)]
     return out
 
@@ -112,22 +114,31 @@ def cycle_text(runs: dict[Task, Run], setpoint: str) -> str:
             "for τ close enough to 0 (docs/mathematics.md, stability).")
 
 
+def _cells(step: Run, traj: Run) -> list[str]:
+    """Overshoot (%), offset and ripple (mrad) of the set-point run, ISE (rad² s) of the trajectory run."""
+    m, q = step.metrics, traj.metrics
+    return ["diverged" if step.diverged else fmt(m.get("overshoot_pct")),
+            fmt(None if step.diverged else 1e3 * float(m["offset"])),
+            fmt(None if step.diverged else 1e3 * float(m["ripple"])),
+            "diverged" if traj.diverged else fmt(q.get("ise"))]
+
+
 def table(runs: dict[Task, Run], setpoint: str, trajectory: str) -> list[str]:
     rows = []
     for c in [*conditions(), clean_condition()]:
         radius, gmax = linear(c)
         for tau in TAUS if c.sensors else (-0.15,):
-            step, traj = runs[Task(c, design(c.setting, tau), setpoint)], runs[Task(c, design(c.setting, tau), trajectory)]
-            m, q = step.metrics, traj.metrics
+            d = design(c.setting, tau)
+            step, traj = runs[Task(c, d, setpoint)], runs[Task(c, d, trajectory)]
+            implicit_cells = (_cells(runs[Task(c, implicit(d), setpoint)], runs[Task(c, implicit(d), trajectory)])
+                              if c.sensors else ["", "", "", ""])
             rows.append([c.setting + ("" if c.sensors else " (clean)"), f"{c.rate_hz:g}", fmt(radius), fmt(gmax),
-                         f"{tau:g}".replace("-", "−"), "diverged" if step.diverged else fmt(m.get("overshoot_pct")),
-                         fmt(None if step.diverged else 1e3 * float(m["offset"])),
-                         fmt(None if step.diverged else 1e3 * float(m["ripple"])),
-                         "diverged" if traj.diverged else fmt(q.get("ise")),
+                         f"{tau:g}".replace("-", "−"), *_cells(step, traj),
                          fmt(max((float(r.metrics["u_peak"]) for r in (step, traj) if r.metrics), default=None)),
-                         str(step.substeps)])
+                         str(step.substeps), *implicit_cells])
     header = ["setting", "rate (Hz)", "ZOH radius, τ = 0", "largest stable input gain", "τ", "overshoot (%)",
-              "offset (mrad)", "ripple p-p (mrad)", "trajectory ISE (rad² s)", "peak \\|u\\| (N m)", "substeps"]
+              "offset (mrad)", "ripple p-p (mrad)", "trajectory ISE (rad² s)", "peak \\|u\\| (N m)", "substeps",
+              "implicit: overshoot (%)", "offset (mrad)", "ripple p-p (mrad)", "trajectory ISE (rad² s)"]
     return plain_table(header, rows)
 
 

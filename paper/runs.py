@@ -76,7 +76,8 @@ _TMP = tempfile.TemporaryDirectory(prefix="ftcgen-paper-")
 
 def _batch(task: Task, model: Model) -> Batch:
     c = task.condition
-    key = (c.setting, c.rate_hz, c.sensors, task.reference, model.simulation.substeps)
+    # what is compiled in: the file, rate, sensors, reference, substeps and the law's discretisation
+    key = (c.setting, c.rate_hz, c.sensors, task.reference, model.simulation.substeps, model.controller.discretisation)
     if key not in _BATCHES:
         work = Path(_TMP.name) / f"{os.getpid()}-{len(_BATCHES)}"  # forked workers share _TMP
         work.mkdir()
