@@ -58,6 +58,14 @@ class Trig(enum.Enum):
     RECURRENCE = "recurrence"  # rotate the stored pair each tick, re-anchor every reanchor_ticks
 
 
+class Disturbance(enum.Enum):
+    """How the law rejects a constant input-channel disturbance (docs/disturbance.md)."""
+
+    NONE = "none"  # the law as derived: no estimate
+    INTEGRAL = "integral"  # plain integral action on the tracking error, conditional integration
+    OBSERVER = "observer"  # extended-state observer on x_n with the nominal phi_n + g_n u
+
+
 class GainSource(enum.Enum):
     """Which key of ``controller:`` gave K (docs/mathematics.md, the law)."""
 
@@ -120,6 +128,8 @@ class Controller:
     u_limits: tuple[float, float] | None
     gain_source: GainSource = GainSource.K
     poles: tuple[complex, ...] = ()  # as given, when gain_source is POLES or CLOSED_LOOP_POLES
+    disturbance: Disturbance = Disturbance.NONE
+    disturbance_bandwidth: float | None = None  # rad/s; None: the documented default (symbolic.disturbance)
 
 
 @dataclass(frozen=True)

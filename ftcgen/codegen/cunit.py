@@ -110,6 +110,7 @@ class CUnit:
     tuning: TuningFragments
     estimator: EstimatorFragments
     operation_count: int
+    disturbance: "DisturbanceFragments"
 
     @property
     def measured(self) -> tuple[int, ...]:
@@ -125,3 +126,17 @@ class CUnit:
     def tuning_count(self) -> int:
         """Its entries (one per differentiated state)."""
         return self.tuning.count
+
+
+@dataclass(frozen=True)
+class DisturbanceFragments:
+    """The C of ``controller.disturbance`` (``lower_disturbance``); all empty for ``none``."""
+
+    fields: tuple[str, ...] = ()  # members of <name>_ctrl: the estimate's state
+    init: tuple[str, ...] = ()  # _reset_state: the estimate's reset
+    functions: tuple[str, ...] = ()  # the static update, before _step_finish
+    correct: tuple[str, ...] = ()  # _step_finish, after out is formed: out -= d_hat / g_n
+    update: tuple[str, ...] = ()  # _step_finish, after the saturation of a finite out: the update
+    api_functions: tuple[str, ...] = ()  # the public getter and reset
+    api: tuple[str, ...] = ()  # their header prototypes
+    cdef: tuple[str, ...] = ()  # the bench's cffi declarations

@@ -19,6 +19,7 @@ from ftcgen.codegen.lower_reference import ReferenceC, lower_reference
 from ftcgen.codegen.lower_estimator import lower_estimator
 from ftcgen.codegen.lower_tuning import lower_tuning
 from ftcgen.codegen.lower_power import lower_power
+from ftcgen.codegen.lower_disturbance import hold_macro, lower_disturbance
 from ftcgen.symbolic.schedule import Schedule, schedule
 
 
@@ -47,8 +48,8 @@ def lower(system: SymbolicSystem) -> CUnit:
     store_r = printer.lines([_store_r(NAME)] if external else [])
     return CUnit(
         name=name, NAME=NAME, header=f"{name}.h", banner=_banner(model), real=scalar.value, n=n, rate_hz=c.rate_hz,
-        status_macros=_status_macros(NAME, n),
-        status_defines=printer.lines([Define(m, v, comment=text) for m, v, text in _status_macros(NAME, n)]),
+        status_macros=_status_macros(model),
+        status_defines=printer.lines([Define(m, v, comment=text) for m, v, text in _status_macros(model)]),
         valid_ready=VALID_READY,
         valid_waiting=VALID_WAITING,
         default_k=", ".join(lit(k) for k in c.K),
@@ -78,6 +79,7 @@ def lower(system: SymbolicSystem) -> CUnit:
         tuning=lower_tuning(model, printer),
         estimator=lower_estimator(model, printer, store_r),
         operation_count=gen.operation_count() + ref.operation_count,
+        disturbance=lower_disturbance(model, printer),
     )
 
 
@@ -115,13 +117,16 @@ def _init_r(NAME: str, zero: str) -> Stmt:
     return Block((Declare("int", ("i",)), For("i", "0", f"{NAME}_N", (Assign("c->r[i]", zero),), inclusive=True)))
 
 
-def _status_macros(NAME: str, n: int) -> tuple[tuple[str, str, str], ...]:
-    """(macro, value, comment) of every ``_status`` bit (docs/c-api.md): x_i, r, overflow, saturation."""
+def _status_macros(model: Model) -> tuple[tuple[str, str, str], ...]:
+    """(macro, value, comment) of every ``_status`` bit (docs/c-api.md): x_i, r, overflow, saturation, held estimate."""
+    NAME, n = model.name.upper(), model.n
+    hold = hold_macro(model)
     bits = [(f"{NAME}_S_X{i}", i, f"x[{i}] was not finite") for i in range(n)]
     bits += [(f"{NAME}_S_R", n, "r was not finite (_step_ref)"),
              (f"{NAME}_S_OVERFLOW", n + 1, "the result overflowed from finite inputs"),
              (f"{NAME}_S_SAT_LOW", n + 2, "u saturated at u_min"),
              (f"{NAME}_S_SAT_HIGH", n + 3, "u saturated at u_max"),
+             *([hold] if hold is not None else []),
              (f"{NAME}_S_NO_PARAMS", STATUS_NO_PARAMS_BIT, "no parameter set accepted: the steps return EPARAM")]
     return tuple((macro, f"0x{1 << bit:08x}u", comment) for macro, bit, comment in bits)
 

@@ -2,16 +2,18 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any, Mapping
 
 from ftcgen.errors import InputError, raise_all, shown
-from ftcgen.model import Baseline, CodegenOptions, Controller, Coordinates, GainSource, Law, Scalar, Spow, Trig
+from ftcgen.model import Baseline, CodegenOptions, Controller, Coordinates, Disturbance, GainSource, Law, Scalar, Spow, Trig
 from ftcgen.frontend.readers import enum_value, key_problems, kind, number_list, real_number, whole_number
 
 MAX_RATE_HZ = 10_000_000
 
 CONTROLLER_KEYS = (
     "coordinates", "K", "poles", "closed_loop_poles", "tau", "ell", "rate_hz", "scalar", "u_limits", "law", "kp", "kd", "horizon", "spow", "trig", "reanchor_ticks",
+    "disturbance", "disturbance_bandwidth",
 )
 MAX_PREDICTIVE_ORDER = 4  # docs/simulation.md, baselines: the r = 0 predictive law is stable only up to rho = 4
 LAW_KEYS = {Law.PD: ("kp", "kd"), Law.PREDICTIVE: ("horizon",), Law.FTC: ()}  # required by that law
@@ -55,8 +57,10 @@ def parse_controller(value: Any, n: int) -> tuple[Controller, CodegenOptions, Ba
             raise InputError("controller.u_limits", f"lower limit {lo:g} is above upper limit {hi:g}")
         limits = (lo, hi)
     law = enum_value(c.get("law", "ftc"), Law, "controller.law")
+    coordinates = enum_value(c.get("coordinates", "chain"), Coordinates, "controller.coordinates")
+    disturbance, bandwidth = _disturbance(c, coordinates)
     controller = Controller(
-        coordinates=enum_value(c.get("coordinates", "chain"), Coordinates, "controller.coordinates"),
+        coordinates=coordinates,
         K=K,
         tau=tau,
         ell=ell,
@@ -64,6 +68,8 @@ def parse_controller(value: Any, n: int) -> tuple[Controller, CodegenOptions, Ba
         u_limits=limits,
         gain_source=source,
         poles=poles,
+        disturbance=disturbance,
+        disturbance_bandwidth=bandwidth,
     )
     codegen = CodegenOptions(
         scalar=enum_value(c.get("scalar", "double"), Scalar, "controller.scalar"),
@@ -72,6 +78,22 @@ def parse_controller(value: Any, n: int) -> tuple[Controller, CodegenOptions, Ba
         reanchor_ticks=_reanchor(c.get("reanchor_ticks", 64)),
     )
     return controller, codegen, Baseline(law=law, **_baseline_gains(c, law, n))
+
+
+def _disturbance(c: Mapping[str, Any], coordinates: Coordinates) -> tuple[Disturbance, float | None]:
+    """``disturbance`` and its optional ``disturbance_bandwidth`` (rad/s, > 0); chain coordinates only."""
+    disturbance = enum_value(c.get("disturbance", "none"), Disturbance, "controller.disturbance")
+    bandwidth = None
+    if "disturbance_bandwidth" in c:
+        if disturbance is Disturbance.NONE:
+            raise InputError("controller.disturbance_bandwidth", "needs controller.disturbance: integral or observer")
+        bandwidth = real_number(c["disturbance_bandwidth"], "controller.disturbance_bandwidth")
+        if not (math.isfinite(bandwidth) and bandwidth > 0):
+            raise InputError("controller.disturbance_bandwidth", f"must be a finite number of rad/s > 0, got {bandwidth:g}")
+    if disturbance is not Disturbance.NONE and coordinates is not Coordinates.CHAIN:
+        # the gains are derived in the chain's scaled coordinates (docs/disturbance.md)
+        raise InputError("controller.disturbance", f"{disturbance.value} needs coordinates: chain")
+    return disturbance, bandwidth
 
 
 MAX_TABLE_ROWS = 4096  # 2 x 4096 reals: 64 KB of flash in double, already more than many parts spare

@@ -200,5 +200,12 @@ class Controller:
         self.call("estimate", self.c, out)
         return np.array(list(out), dtype=np.float64)
 
+    def disturbance(self) -> float:
+        """``_disturbance``: d_hat after the last step (controller.disturbance: integral or observer)."""
+        return float(self.call("disturbance", self.c))
+
+    def reset_disturbance(self) -> None:
+        self.call("reset_disturbance", self.c)
+
     def reset_estimator(self) -> None:
         self.call("reset_estimator", self.c)

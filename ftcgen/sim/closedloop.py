@@ -13,10 +13,10 @@ from typing import Any, Callable
 
 import numpy as np
 
-from ftcgen.model import Model
+from ftcgen.model import Disturbance, Model
 from ftcgen.sim.baselines import StepController
 from ftcgen.sim.plant import Sensors, rk4_hold, true_rhs
-from ftcgen.sim.reference import Gains, ReferenceLaw
+from ftcgen.sim.reference import DisturbanceReference, Gains, ReferenceLaw
 from ftcgen.sim.stiffness import resolved
 
 
@@ -43,13 +43,21 @@ class Trace:
 
 
 def _reference_law(law: ReferenceLaw | None, tick: int, r: np.ndarray | None, measured: np.ndarray, gains: Gains,
-                   n: int) -> tuple[np.ndarray, float, float]:
-    """(x*, u, scale) of the NumPy law at ``tick`` on what the C was given; NaN without a law."""
+                   n: int, estimate: DisturbanceReference | None = None) -> tuple[np.ndarray, float, float]:
+    """(x*, u, scale) of the NumPy law at ``tick`` on what the C was given; NaN without a law.
+
+    With ``estimate`` (controller.disturbance) u is the law's minus d_hat / g_n, saturated, and
+    the estimate moves one tick on, as the C's step does."""
     if law is None:
         return np.full(n + 1, np.nan), math.nan, math.nan
     r_ref = r if r is not None else law.reference_jet(tick, exact_time=True)
     xs_ref = law.generators(r_ref)
-    u_ref, scale = law.control(measured, xs_ref, gains)
+    if estimate is None:
+        u_ref, scale = law.control(measured, xs_ref, gains)
+        return xs_ref, u_ref, scale
+    out, scale = law.output(measured, xs_ref, gains)
+    scale += abs(estimate.d * estimate.design.inv_g_n)
+    u_ref, _ = estimate.step(measured, xs_ref, out, gains)
     return xs_ref, u_ref, scale
 
 
@@ -88,13 +96,14 @@ def run(
                                                  "acting")}
     start = ctrl.tick
     diverged_at = None
+    estimate = DisturbanceReference(model) if model.controller.disturbance is not Disturbance.NONE else None
     computed: list[float] = []  # u of every tick so far: the delay line
     for k in range(count):
         measured = sensors.measure(x).astype(dtype).astype(np.float64)
         r = law.reference_jet(start + k, exact_time=True) if (law is not None and use_step_ref) else None
         xstar = ctrl.reference()
         rc, u = ctrl.step_ref(measured, r) if r is not None else ctrl.step(measured)
-        xs_ref, u_ref, scale = _reference_law(law, start + k, r, measured, gains, n)
+        xs_ref, u_ref, scale = _reference_law(law, start + k, r, measured, gains, n, estimate)
         for key, value in (("x", x), ("measured", measured), ("u", u), ("rc", rc), ("xstar", xstar),
                            ("u_ref", u_ref), ("u_scale", scale), ("xstar_ref", xs_ref)):
             out[key].append(value)

@@ -9,6 +9,7 @@ evaluated in float64.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -18,7 +19,8 @@ from numpy.typing import ArrayLike
 import sympy as sp
 
 from ftcgen.errors import InputError
-from ftcgen.model import T, Model, ReferenceKind
+from ftcgen.model import T, Disturbance, Model, ReferenceKind
+from ftcgen.symbolic.disturbance import disturbance_design
 from ftcgen.symbolic.weights import nominal_chain_weights as chain_weights  # c_i, G of docs/mathematics.md, the law
 
 
@@ -117,8 +119,8 @@ class ReferenceLaw:
     def generators(self, r: ArrayLike) -> np.ndarray:
         return np.array(self._generators(np.asarray(r, dtype=np.float64)), dtype=np.float64)
 
-    def control(self, x: ArrayLike, xstar: np.ndarray, gains: Gains) -> tuple[float, float]:
-        """(u, scale): the law's output and the sum of the magnitudes it adds up.
+    def output(self, x: ArrayLike, xstar: np.ndarray, gains: Gains) -> tuple[float, float]:
+        """(u, scale): the law's output before the saturation and the sum of the magnitudes it adds up.
 
         ``scale`` = |ell^n / G| times the |terms| of v + |u*| bounds the rounding error of any
         evaluation order, so comparisons are relative to it. Each term counts at least at
@@ -138,4 +140,67 @@ class ReferenceLaw:
         base = np.maximum(np.abs(z), formed)
         sensitivity = np.abs(gains.K) * p * formed * np.where(base > 0, base, 1.0) ** (p - 1)
         scale = abs(gain) * (np.abs(terms).sum() + sensitivity.sum()) + abs(xstar[n])  # G, so gain, may be negative
-        return float(min(max(u, gains.u_min), gains.u_max)), float(scale)
+        return float(u), float(scale)
+
+    def control(self, x: ArrayLike, xstar: np.ndarray, gains: Gains) -> tuple[float, float]:
+        """(u, scale): :meth:`output` saturated into [u_min, u_max] (the law without a disturbance estimate)."""
+        u, scale = self.output(x, xstar, gains)
+        return float(min(max(u, gains.u_min), gains.u_max)), scale
+
+    def disturbed_run(self, xs: ArrayLike, xstars: ArrayLike, gains: Gains) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(u, scale, d_hat after each tick) of the law with ``controller.disturbance`` over a run.
+
+        Row k: the x the C's step got at tick k and the x* it used; the estimate starts from
+        its reset. ``scale`` adds |d_hat / g_n| to the law's (the subtraction rounds at it).
+        """
+        est = DisturbanceReference(self.model)
+        u, scale, d = [], [], []
+        for x, xstar in zip(np.asarray(xs, dtype=np.float64), np.asarray(xstars, dtype=np.float64)):
+            out, s = self.output(x, xstar, gains)
+            correction = abs(est.d * est.design.inv_g_n)
+            value, _ = est.step(x, xstar, out, gains)
+            u.append(value)
+            scale.append(s + correction)
+            d.append(est.d)
+        return np.array(u), np.array(scale), np.array(d)
+
+
+class DisturbanceReference:
+    """The estimate of ``controller.disturbance`` tick by tick, as docs/disturbance.md states it, in float64.
+
+    ``step(x, xstar, out)`` takes the law's unsaturated output ``out`` (u_law) on the x the C's
+    step got, returns (u, held): u = sat(u_law - d_hat / g_n) and whether anti-windup froze the
+    estimate; then the estimate moves one tick (unless frozen). The gains are the design's
+    (``ftcgen.symbolic.disturbance``), the update is written here from the equations.
+    """
+
+    def __init__(self, model: Model) -> None:
+        self.design = disturbance_design(model)
+        self.n = model.n
+        self._phi: Callable[..., float] = sp.lambdify([model.state_symbols], self.design.phi_n, modules="numpy")
+        self.reset()
+
+    def reset(self) -> None:
+        self.d = 0.0
+        self.xhat: float | None = None  # observer: primed with x_n by the first step
+
+    def step(self, x: np.ndarray, xstar: np.ndarray, out: float, gains: Gains) -> tuple[float, bool]:
+        de = self.design
+        out = out - self.d * de.inv_g_n
+        high, low = out > gains.u_max, out < gains.u_min
+        u = min(max(out, gains.u_min), gains.u_max)
+        if de.kind is Disturbance.INTEGRAL:
+            delta = de.ki_h * (x[0] - xstar[0])
+        else:
+            if self.xhat is None:
+                self.xhat = float(x[self.n - 1])
+            e = x[self.n - 1] - self.xhat
+            xnext = self.xhat + de.h * (float(self._phi(x)) + de.g_n * u + self.d) + de.l1_h * e
+            if math.isfinite(xnext):
+                self.xhat = xnext
+            delta = de.l2_h * e
+        grows = -delta * de.inv_g_n  # the change of u the update would make
+        held = (high and grows > 0) or (low and grows < 0) or not math.isfinite(self.d + delta)
+        if not held:
+            self.d += delta
+        return u, held
