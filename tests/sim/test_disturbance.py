@@ -17,7 +17,7 @@ import pytest
 from conftest import EXAMPLES, within
 from ftcgen.model import Model
 from ftcgen.sim.closedloop import Trace, run
-from ftcgen.sim.estimators import MeasuredController
+from ftcgen.sim.estimators import MeasuredController, firmware_controller
 from ftcgen.sim.reference import Gains, ReferenceLaw
 
 SEA = EXAMPLES[0]
@@ -53,7 +53,8 @@ class Recording:
         return self._after(getattr(self.ctrl, "step_ref")(x, r))
 
     def _after(self, result: tuple[int, float]) -> tuple[int, float]:
-        self.d.append(getattr(self.raw, "disturbance")())
+        estimated = hasattr(getattr(self.raw, "lib"), f"{getattr(self.raw, 'name')}_disturbance")
+        self.d.append(getattr(self.raw, "disturbance")() if estimated else 0.0)
         self.status.append(getattr(self.raw, "status")())
         return result
 
@@ -120,3 +121,73 @@ def test_reset_restarts_the_estimate(option: str, build: Callable) -> None:
     assert ctrl.disturbance() == 0.0
     ctrl.init()
     assert ctrl.disturbance() == 0.0
+
+
+def _tail_error(model: Model, module: object) -> float:
+    """max |y - y_r| over the last second of the file's run, with the firmware's own step (_step_meas on sea)."""
+    trace = run(model, firmware_controller(model, getattr(module, "new")()), None)
+    assert np.all(trace.rc == 0)
+    e = trace.y - trace.xstar[:, 0]
+    return float(np.max(np.abs(e[-model.controller.rate_hz:])))
+
+
+@pytest.fixture(scope="module")
+def baselines(build: Callable) -> dict[str, float]:
+    """The runs without an estimate: sea.yaml as it is, and loaded with the mismatched plant."""
+    plain = _tail_error(*build(SEA))
+    loaded = _tail_error(*build(SEA, [LOAD, MISMATCH]))
+    assert loaded > 50 * plain  # the load really leaves an offset the law cannot remove
+    return {"plain": plain, "loaded": loaded}
+
+
+@pytest.mark.parametrize("option", OPTIONS)
+def test_load_is_rejected_on_the_encoder_loop(option: str, baselines: dict[str, float], build: Callable) -> None:
+    """0.2 N m on the motor shaft: tail max |e| at most 1/50 of the loaded run without the option, and (the
+    matched plant for the observer, see docs/disturbance.md) at most 1.5 times the unloaded run's."""
+    mismatched = _tail_error(*build(SEA, [LOAD, MISMATCH, f"controller.disturbance={option}"]))
+    assert mismatched <= baselines["loaded"] / 50
+    matched = _tail_error(*build(SEA, [LOAD, f"controller.disturbance={option}"]))
+    assert matched <= 1.5 * baselines["plain"]
+    if option == "integral":
+        assert mismatched <= 1.5 * baselines["plain"]
+
+
+STEP = 400.0  # rad: the loaded loop saturates u for about a second on its way there
+STEP_SETS = [f"reference={STEP}", "simulation.duration=2.0"]
+
+
+def _step_run(build: Callable, sets: list[str]) -> tuple[Trace, Recording, Model]:
+    model, module = build(SEA, [*STEP_SETS, *sets])
+    raw = module.new()
+    rec = Recording(firmware_controller(model, raw), raw)
+    trace = run(model, rec, None)
+    assert np.all(trace.rc == 0)
+    return trace, rec, model
+
+
+@pytest.mark.parametrize("option", OPTIONS)
+def test_saturated_step_does_not_wind_up(option: str, build: Callable) -> None:
+    """A step that saturates u for about 1 s under the load: the overshoot stays within 10 % of the unloaded
+    run's without an estimate (plus 0.1 % of the step: that run's is ~1e-8 %), the estimate is held while u
+    sits at the limit, and u leaves the limit as the unloaded run's does."""
+    plain, _, _ = _step_run(build, [])
+    loaded, rec, model = _step_run(build, [LOAD, f"controller.disturbance={option}"])
+    saturated = np.abs(loaded.u) >= 1.0
+    assert 0.9 * model.controller.rate_hz <= np.count_nonzero(saturated) <= 1.2 * model.controller.rate_hz
+
+    def overshoot_pct(trace: Trace) -> float:
+        return float(100.0 * max(np.max(trace.y) - STEP, 0.0) / STEP)
+
+    assert overshoot_pct(loaded) <= 1.1 * overshoot_pct(plain) + 0.1
+    held = (np.array(rec.status) & _hold_bit(model)) != 0
+    assert np.count_nonzero(held & saturated) >= 0.9 * np.count_nonzero(saturated)
+    assert not np.any(held & ~saturated)  # only anti-windup holds it here: every update is finite
+    leave = int(np.max(np.nonzero(saturated)[0]))
+    first = int(np.min(np.nonzero(saturated)[0]))
+    d = np.array(rec.d)
+    assert np.all(d[first:leave] == d[first])  # no wind-up: the load's estimate would push u further up
+    assert np.max(np.abs(d)) <= 3 * LOAD_NM / 2.2e-6  # bounded after the hand-over too
+    assert abs(d[-1] * 2.2e-6 + LOAD_NM) <= 0.1 * LOAD_NM  # and it found the load
+    plain_leave = int(np.max(np.nonzero(np.abs(plain.u) >= 1.0)[0]))
+    jump, plain_jump = abs(loaded.u[leave + 1] - loaded.u[leave]), abs(plain.u[plain_leave + 1] - plain.u[plain_leave])
+    assert jump <= 1.5 * plain_jump
