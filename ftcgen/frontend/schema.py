@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from ftcgen.frontend.controller import MAX_TABLE_ROWS
-from ftcgen.model import Coordinates, Estimator, Law, Scalar, Spow, Trig
+from ftcgen.model import Coordinates, Disturbance, Estimator, Law, Scalar, Spow, Trig
 
 SCHEMA_FILE = Path(__file__).with_name("model.schema.json")
 SCHEMA_ID = "urn:ftcgen:model-file"
@@ -101,6 +101,13 @@ CONTROLLER: Schema = {
     "reanchor_ticks": {"description": "recurrence: rows N of the sin/cos table (2 N reals of flash), a power of two "
                                       f"in 1..{MAX_TABLE_ROWS}",
                        "enum": [2**i for i in range(MAX_TABLE_ROWS.bit_length())], "default": 64},
+    "disturbance": _enum(Disturbance, "rejection of a constant input-channel disturbance d (docs/disturbance.md): "
+                                      "u = u_law - d_hat / g_n with d_hat from integral action on y - y_r or from an "
+                                      "extended-state observer of x_n; held while u is saturated (chain coordinates)",
+                         "none"),
+    "disturbance_bandwidth": _real("rad/s: integral, the extra closed-loop root (default a quarter of the slowest "
+                                   "closed-loop pole); observer, its double error pole (default 2.5 times the "
+                                   "fastest, at most 0.8 rate_hz)", exclusiveMinimum=0),
     "law": _enum(Law, "what `ftcgen simulate` runs: the generated C, or a NumPy baseline "
                       "(bench only)", "ftc"),
     "kp": _real("pd: u = kp (y_r - x1) + kd (y_r' - x2); kp > 0", exclusiveMinimum=0),

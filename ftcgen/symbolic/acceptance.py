@@ -205,7 +205,9 @@ def routh_hurwitz(k: Sequence[np.floating], t: type[np.floating]) -> bool:
 
 # ------------------------------------------------------------------ admission
 
-MAX_STATES = 27  # _status: bits 0..n-1 (x), n (r), n+1 (overflow), n+2, n+3 (saturation); bit 31 (no set)
+# _status: bits 0..n-1 (x), n (r), n+1 (overflow), n+2, n+3 (saturation), n+4, n+5 (the drive's), n+6 (the
+# disturbance estimate held); bit 31 (no set)
+MAX_STATES = 24
 _FIELD_KEYS = {"tau": "controller.tau", "ell": "controller.ell", "u_limits": "controller.u_limits"}
 
 
@@ -221,7 +223,7 @@ def admit_c(model: Model) -> None:
     """
     if model.n > MAX_STATES:
         raise InputError("states", f"{model.n} states; the C supports at most {MAX_STATES} "
-                                   "(one _status bit per state, and four more, in a uint32_t)")
+                                   "(one _status bit per state, and seven more, in a uint32_t)")
     scalar, c = model.codegen.scalar, model.controller
     gain_key = f"controller.{c.gain_source.value}"
     lo, hi = c.u_limits if c.u_limits is not None else (-np.inf, np.inf)

@@ -27,3 +27,6 @@ pendulum_drive_float_fast_recurrence: {model: examples/pendulum_drive.yaml, set:
 # spow: fast16 (the float power at 2^-16), with the recurrence too
 sea_float_fast16:   {model: sea.yaml, set: [controller.scalar=float, controller.spow=fast16]}
 sea_float_fast16_recurrence: {model: sea.yaml, set: [controller.scalar=float, controller.spow=fast16, controller.trig=recurrence]}
+# controller.disturbance (docs/disturbance.md): integral action, and the observer in float
+sea_integral:       {model: sea.yaml, set: [controller.disturbance=integral]}
+sea_float_observer: {model: sea.yaml, set: [controller.scalar=float, controller.disturbance=observer]}
