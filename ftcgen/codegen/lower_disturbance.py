@@ -104,7 +104,7 @@ def _update(model: Model, design: DisturbanceDesign, printer: ScalarCPrinter) ->
         Assign("e", f"{last} - c->dist_x"),
         Assign("xnext", f"c->dist_x + {lit(design.h)} * (({phi}) + {lit(design.g_n)} * u + c->dist_d) + "
                         f"{lit(design.l1_h)} * e", comment="the nominal x_n' plus d_hat, corrected by 2 w e"),
-        If(f"{name}_finite(xnext)", (Assign("c->dist_x", "xnext"),)),
+        If(f"{name}_finite(xnext) != 0", (Assign("c->dist_x", "xnext"),)),
         Assign("delta", f"{lit(design.l2_h)} * e", comment="d_hat' = w^2 e"),
         *tail,
     ]

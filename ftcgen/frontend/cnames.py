@@ -88,6 +88,8 @@ SUFFIX_WORDS = frozenset(
     "mulhi64 rot sine cosine "
     # controller: the estimator of sensors: (docs/mathematics.md, the estimator), its macro <NAME>_M and entry points
     "m estimator estimate reset "
+    # controller.disturbance (docs/disturbance.md): _disturbance, _reset_disturbance, _disturbance_update
+    "disturbance "
     # sim plant (bench), Make fragment variables
     "sim dir srcs hdrs objs inc cppflags cflags ldlibs".split()
 )

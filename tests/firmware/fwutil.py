@@ -29,6 +29,7 @@ FAST16 = "controller.spow=fast16"
 # and the full-state sea.
 LEVANT = ("sensors.estimator=levant", "sensors.cutoff_hz=null", "sensors.lipschitz={q_l: 1000, q_m: 10000}")
 FULL_STATE = "sensors=null"
+INTEGRAL, OBSERVER = "controller.disturbance=integral", "controller.disturbance=observer"  # docs/disturbance.md
 VARIANTS = [(ROOT / "examples" / "flexible_joint.yaml", ("reference=external",)),
             (ROOT / "examples" / "flexible_joint.yaml", ("reference=0.1*t**2 + sin(3*t)",)),
             (ROOT / "sea.yaml", (FAST,)),
@@ -36,7 +37,9 @@ VARIANTS = [(ROOT / "examples" / "flexible_joint.yaml", ("reference=external",))
             (ROOT / "sea.yaml", (FAST, RECURRENCE)),
             (ROOT / "sea.yaml", (FAST16, RECURRENCE)),
             (ROOT / "sea.yaml", (*LEVANT, FAST)),
-            (ROOT / "sea.yaml", (FULL_STATE,))]
+            (ROOT / "sea.yaml", (FULL_STATE,)),
+            (ROOT / "sea.yaml", (INTEGRAL,)),
+            (ROOT / "sea.yaml", (OBSERVER, FAST))]
 
 CONFIGS = [(path, scalar, ()) for path in EXAMPLES for scalar in SCALARS] + \
           [(path, scalar, ov) for path, ov in VARIANTS for scalar in SCALARS]
@@ -44,7 +47,8 @@ CONFIGS = [(path, scalar, ()) for path in EXAMPLES for scalar in SCALARS] + \
 
 def config_id(path: Path, scalar: str, overrides: Sequence[str] = ()) -> str:
     tags = {"reference=external": "-external", FAST: "-fastpow", FAST16: "-fastpow16", RECURRENCE: "-recurrence",
-            LEVANT[0]: "-levant", LEVANT[1]: "", LEVANT[2]: "", FULL_STATE: "-full_state"}
+            LEVANT[0]: "-levant", LEVANT[1]: "", LEVANT[2]: "", FULL_STATE: "-full_state",
+            INTEGRAL: "-integral", OBSERVER: "-observer"}
     tag = "".join(tags.get(o, "-ref_t") for o in overrides)
     return f"{path.stem}{tag}-{scalar}"
 
