@@ -70,7 +70,7 @@ def starter_values(states: Sequence[str], input_name: str) -> dict[str, dict[str
         "controller": {"K": ([1.0] * n, True), "poles": ([-1] * n, False),
                        "closed_loop_poles": ([-10] * n, True), "tau": (tau, False), "ell": (10, False),
                        "u_limits": ([-u_max, u_max], False), "kp": (100.0, True), "kd": (20.0, True),
-                       "horizon": (0.1, True)},
+                       "horizon": (0.1, True), "disturbance_bandwidth": (100.0, True)},
         "simulation": {"x0": ([0] * n, False),
                        "estimate_velocity": ({states[1]: {"of": states[0], "cutoff_hz": 0}} if n > 1 else {}, True),
                        "quantize": ({states[0]: 1.0e-3}, True), "noise": ({states[0]: 1.0e-4}, True),

@@ -23,6 +23,7 @@ import numpy as np
 from ftcgen.errors import InputError
 from ftcgen.model import (FAST_POWER_MIN_EXPONENT, LEVANT_LAMBDA0, LEVANT_LAMBDA1, Coordinates, Estimator, Model,
                           Scalar, Spow, symbol)
+from ftcgen.symbolic.disturbance import disturbance_design
 from ftcgen.symbolic.linearize import charpoly_affine, linearize
 from ftcgen.symbolic.weights import chain_weights, nominal_chain_weights
 
@@ -233,6 +234,7 @@ def admit_c(model: Model) -> None:
             if not fits(v, scalar):
                 raise InputError(key, _misfit(v, scalar, "the value"))
     _check_derived_constants(model)
+    _check_disturbance(model)
     rule = SetParamsRule(model)
     refused = rule.refusal(c.K, c.tau, c.ell, lo, hi)
     if refused is not None:
@@ -241,6 +243,14 @@ def admit_c(model: Model) -> None:
         if refused.entry is not None:
             key = _sensor_key(model, refused.entry)
         raise InputError(key, f"the C's _set_params would refuse the defaults: {refused.why}")
+
+
+def _check_disturbance(model: Model) -> None:
+    """The design of controller.disturbance (its InputErrors) and its literals in the scalar type."""
+    design = disturbance_design(model)
+    for v in (design.inv_g_n, design.g_n, design.ki_h, design.l1_h, design.l2_h, design.h):
+        if design.active and v != 0 and not fits(v, model.codegen.scalar):
+            raise InputError("controller.disturbance", _misfit(v, model.codegen.scalar, "a gain of the estimate"))
 
 
 def _sensor_key(model: Model, entry: int) -> str:

@@ -106,6 +106,21 @@ CASES: list[tuple[str, Callable[[dict[str, Any]], None], str, str]] = [
     ("simulation unknown", setter("simulation.speed", 2), "simulation.speed", "unknown key"),
     ("simulation x0 length", setter("simulation.x0", [0, 0]), "simulation.x0", "expected 4 values"),
     ("non-smooth phi", setter("dynamics.dq_l", "k/m_l*(q_m - q_l) - b_l/m_l*abs(dq_l)"), "dynamics.dq_l", "smooth"),
+    # controller.disturbance (docs/disturbance.md)
+    ("disturbance value", setter("controller.disturbance", "pid"), "controller.disturbance", "none | integral | observer"),
+    ("disturbance bandwidth without one", setter("controller.disturbance_bandwidth", 10),
+     "controller.disturbance_bandwidth", "needs controller.disturbance"),
+    ("disturbance bandwidth negative", both(setter("controller.disturbance", "integral"),
+                                            setter("controller.disturbance_bandwidth", -5)),
+     "controller.disturbance_bandwidth", "> 0"),
+    ("disturbance physical", both(setter("controller.disturbance", "observer"), setter("controller.coordinates", "physical")),
+     "controller.disturbance", "needs coordinates: chain"),
+    ("observer above the rate", both(setter("controller.disturbance", "observer"),
+                                     setter("controller.disturbance_bandwidth", 5000)),
+     "controller.disturbance_bandwidth", "bandwidth / rate_hz <= 1"),
+    ("integral destabilises", both(setter("controller.disturbance", "integral"),
+                                   setter("controller.disturbance_bandwidth", 2000)),
+     "controller.disturbance_bandwidth", "not Hurwitz"),
 ]
 
 
