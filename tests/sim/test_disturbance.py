@@ -191,3 +191,32 @@ def test_saturated_step_does_not_wind_up(option: str, build: Callable) -> None:
     plain_leave = int(np.max(np.nonzero(np.abs(plain.u) >= 1.0)[0]))
     jump, plain_jump = abs(loaded.u[leave + 1] - loaded.u[leave]), abs(plain.u[plain_leave + 1] - plain.u[plain_leave])
     assert jump <= 1.5 * plain_jump
+
+
+@pytest.mark.parametrize("option", OPTIONS)
+def test_step_ref_matches_reference(option: str, build: Callable) -> None:
+    """_step_ref (r passed in) moves the estimate as _step does."""
+    model, module = build(SEA, ["sensors=null", LOAD, MISMATCH, SATURATE, f"controller.disturbance={option}"])
+    law = ReferenceLaw(model)
+    raw = module.new()
+    rec = Recording(raw, raw)
+    trace = run(model, rec, law, ticks=800, use_step_ref=True)
+    assert np.all(trace.rc == 0)
+    _compare(model, law, trace.measured, trace, rec, RTOL["double"])
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf")])
+@pytest.mark.parametrize("option", OPTIONS)
+def test_non_finite_input_leaves_the_estimate(option: str, bad: float, build: Callable) -> None:
+    """A step that returns EINPUT (u_safe) does not move d_hat, and the next finite step carries on from it."""
+    model, module = build(SEA, ["sensors=null", LOAD, f"controller.disturbance={option}"])
+    ctrl = module.new()
+    run(model, ctrl, None, ticks=200)
+    before = ctrl.disturbance()
+    assert before != 0.0
+    rc, u = ctrl.step(np.array([bad, 0.0, 0.0, 0.0]))
+    assert rc == 2 and u == 0.0
+    assert ctrl.disturbance() == before
+    assert ctrl.status() & _hold_bit(model) == 0
+    rc, _ = ctrl.step(np.zeros(model.n))
+    assert rc == 0 and ctrl.disturbance() != before
