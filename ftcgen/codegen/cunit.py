@@ -134,9 +134,9 @@ class DisturbanceFragments:
 
     fields: tuple[str, ...] = ()  # members of <name>_ctrl: the estimate's state
     init: tuple[str, ...] = ()  # _reset_state: the estimate's reset
-    functions: tuple[str, ...] = ()  # the static update, before _step_finish
+    functions: tuple[str, ...] = ()  # the static update and a blank line, before _step_finish
     correct: tuple[str, ...] = ()  # _step_finish, after out is formed: out -= d_hat / g_n
     update: tuple[str, ...] = ()  # _step_finish, after the saturation of a finite out: the update
-    api_functions: tuple[str, ...] = ()  # the public getter and reset
+    api_functions: tuple[str, ...] = ()  # the public getter and reset, each after a blank line
     api: tuple[str, ...] = ()  # their header prototypes
     cdef: tuple[str, ...] = ()  # the bench's cffi declarations

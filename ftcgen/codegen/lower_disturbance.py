@@ -63,11 +63,11 @@ def _fragments(model: Model, design: DisturbanceDesign, printer: ScalarCPrinter)
     return DisturbanceFragments(
         fields=printer.lines(fields),
         init=printer.lines(reset),
-        functions=printer.lines([_update(model, design, printer)]),
+        functions=(*printer.lines([_update(model, design, printer)]), ""),  # a blank line before _step_finish
         correct=printer.lines([Assign("out", f"out - c->dist_d * {lit(design.inv_g_n)}",
                                       comment="u = u_law - d_hat / g_n")]),
         update=printer.lines([Eval(call)]),
-        api_functions=(*printer.lines([getter]), "", *printer.lines([resetter])),
+        api_functions=("", *printer.lines([getter]), "", *printer.lines([resetter])),  # after _status
         api=printer.lines(api),
         cdef=cdef,
     )
