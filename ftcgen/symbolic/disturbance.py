@@ -9,10 +9,11 @@ tau = 0 loop is the chain closed by v = -sum k_i z_i, and d enters as w = c_n d 
 beside v. Hence the two designs:
 
 - ``integral``: w_hat' = kI z_1 (scaled time) adds one root to the loop polynomial,
-  s^(n+1) + k_n s^n + ... + k_1 s + kI. With kI = k_1 b / ell the extra root is near -b
-  (real time) when b is slow against the loop's poles: b is ``disturbance_bandwidth``,
-  default a quarter of the slowest closed-loop pole. In real time and units of d:
-  d_hat' = k_1 ell^n b / c_n (x_1 - x*_1); generation refuses a b whose augmented
+  s^(n+1) + k_n s^n + ... + k_1 s + kI. kI = k_1 b / ell puts the integral's corner
+  (where kI / s equals the proportional k_1) at b in real time: b is
+  ``disturbance_bandwidth``, default a quarter of the slowest closed-loop pole (the
+  augmented roots are not placed one by one: K is the file's). In real time and units of
+  d: d_hat' = k_1 ell^n b / c_n (x_1 - x*_1); generation refuses a b whose augmented
   polynomial is not Hurwitz.
 - ``observer``: a linear extended-state observer of x_n and d from the state the step
   gets and the applied u, on the nominal model: with e = x_n - xhat_n,
