@@ -64,12 +64,16 @@ def assert_matches_reference(trace, model: Model, law, rtol: float) -> None:
     tracks so closely that some z_i is within ~1e-12 of 0, sig(z)^p (p < 1) has an
     unbounded slope and turns the 1e-16 differences of x* into 1e-10 differences of u.
     """
+    from ftcgen.model import Disturbance
     from ftcgen.sim.reference import Gains
 
     ok, worst = within(trace.xstar, trace.xstar_ref, rtol)
     assert ok, f"_reference differs from the NumPy generators by {worst:.3g} (relative)"
     gains = Gains.of(model)
-    u_ref, scale = np.array([law.control(x, xs, gains) for x, xs in zip(trace.measured, trace.xstar)]).T
+    if model.controller.disturbance is not Disturbance.NONE:  # the estimate's state: run on, tick by tick
+        u_ref, scale, _ = law.disturbed_run(trace.measured, trace.xstar, gains)
+    else:
+        u_ref, scale = np.array([law.control(x, xs, gains) for x, xs in zip(trace.measured, trace.xstar)]).T
     ok, worst = within(trace.u, u_ref, rtol, scale)
     assert ok, f"u differs from the NumPy law by {worst:.3g} (relative)"
 

@@ -84,6 +84,22 @@ def test_six_state_nonlinear_chain(scalar: str, build: Callable) -> None:
 
 
 @pytest.mark.parametrize("scalar", ["double", "float"])
+@pytest.mark.parametrize("option", ["integral", "observer"])
+def test_disturbance_estimate_on_a_nonlinear_chain(option: str, scalar: str, build: Callable) -> None:
+    """controller.disturbance on n = 6 with a nonlinear phi_n (the observer prints it): the C against the NumPy
+    law with its estimate, under an input disturbance the true plant adds (docs/disturbance.md)."""
+    path = ROOT / "tests" / "models" / "chain6.yaml"
+    model, module = build(path, [f"controller.scalar={scalar}", f"controller.disturbance={option}",
+                                 "simulation.disturbance={x6: -0.5}"])
+    law = ReferenceLaw(model)
+    ctrl = module.new()
+    trace = run(model, ctrl, law, ticks=800)
+    assert np.all(trace.rc == 0)
+    assert_matches_reference(trace, model, law, RTOL[scalar])
+    assert ctrl.disturbance() < -0.05  # it moved toward the -0.5 the plant adds
+
+
+@pytest.mark.parametrize("scalar", ["double", "float"])
 @pytest.mark.parametrize("path", [EXAMPLES[0], ROOT / "tests" / "models" / "chain6.yaml"], ids=["sea", "chain6"])
 @pytest.mark.parametrize("options", [["controller.spow=fast"], ["controller.trig=recurrence"],
                                      ["controller.spow=fast", "controller.trig=recurrence"],
