@@ -106,8 +106,8 @@ CONTROLLER: Schema = {
                                       "extended-state observer of x_n; held while u is saturated (chain coordinates)",
                          "none"),
     "disturbance_bandwidth": _real("rad/s: integral, the corner b of its action, kI = k1 b / ell (default a "
-                                   "quarter of the slowest closed-loop pole); observer, its double error pole "
-                                   "(default 2.5 times the fastest, at most 0.8 rate_hz)", exclusiveMinimum=0),
+                                   "quarter of the loop bandwidth ell k1^(1/n)); observer, its double error pole "
+                                   "(default 2.5 times the loop bandwidth, at most 0.8 rate_hz)", exclusiveMinimum=0),
     "law": _enum(Law, "what `ftcgen simulate` runs: the generated C, or a NumPy baseline "
                       "(bench only)", "ftc"),
     "kp": _real("pd: u = kp (y_r - x1) + kd (y_r' - x2); kp > 0", exclusiveMinimum=0),

@@ -11,14 +11,15 @@ beside v. Hence the two designs:
 - ``integral``: w_hat' = kI z_1 (scaled time) adds one root to the loop polynomial,
   s^(n+1) + k_n s^n + ... + k_1 s + kI. kI = k_1 b / ell puts the integral's corner
   (where kI / s equals the proportional k_1) at b in real time: b is
-  ``disturbance_bandwidth``, default a quarter of the slowest closed-loop pole (the
-  augmented roots are not placed one by one: K is the file's). In real time and units of
+  ``disturbance_bandwidth``, default a quarter of the loop bandwidth ell k_1^(1/n) (the
+  closed-loop poles' geometric mean magnitude; K is the file's, so the augmented roots
+  are not placed one by one). In real time and units of
   d: d_hat' = k_1 ell^n b / c_n (x_1 - x*_1); generation refuses a b whose augmented
   polynomial is not Hurwitz.
 - ``observer``: a linear extended-state observer of x_n and d from the state the step
   gets and the applied u, on the nominal model: with e = x_n - xhat_n,
   xhat_n' = phi_n(x) + g_n u + d_hat + 2 w e, d_hat' = w^2 e (both error poles at -w,
-  w = ``disturbance_bandwidth``, default 2.5 times the fastest closed-loop pole, at most
+  w = ``disturbance_bandwidth``, default 2.5 times the loop bandwidth, at most
   0.8 rate_hz). Forward Euler at the tick: the error map has the double eigenvalue 1 - h w,
   so generation refuses h w > 1.
 
@@ -35,10 +36,11 @@ import sympy as sp
 
 from ftcgen.errors import InputError
 from ftcgen.model import Disturbance, Model
+from ftcgen.symbolic.poly import is_hurwitz
 from ftcgen.symbolic.weights import nominal_chain_weights
 
-INTEGRAL_RATIO = 0.25  # default b: this fraction of the slowest closed-loop pole's magnitude
-OBSERVER_RATIO = 2.5  # default w: this multiple of the fastest closed-loop pole's magnitude
+INTEGRAL_RATIO = 0.25  # default b: this fraction of the loop bandwidth ell k_1^(1/n)
+OBSERVER_RATIO = 2.5  # default w: this multiple of it
 OBSERVER_MAX_HW = 0.8  # default w at most this fraction of the rate (the Euler map's eigenvalue 1 - h w >= 0.2)
 KEY = "controller.disturbance_bandwidth"
 
@@ -62,18 +64,20 @@ class DisturbanceDesign:
         return self.kind is not Disturbance.NONE
 
 
-def loop_pole_magnitudes(model: Model) -> np.ndarray:
-    """|poles| of the tau = 0 chain loop in real time: ell times the roots of K's polynomial."""
-    K = np.asarray(model.controller.K, dtype=np.float64)
-    return model.controller.ell * np.abs(np.roots(np.concatenate(([1.0], K[::-1]))))
+def loop_bandwidth(model: Model) -> float:
+    """The tau = 0 chain loop's poles' geometric mean magnitude in real time: ell k_1^(1/n).
+
+    The product of the roots of s^n + k_n s^(n-1) + ... + k_1 is k_1 (up to sign), so this
+    needs no root finding: it is exact and the same on every machine (np.roots of a repeated
+    root such as (s + 1)^4 is off by 1e-4 and depends on the LAPACK kernel)."""
+    return float(model.controller.ell * model.controller.K[0] ** (1.0 / model.n))
 
 
 def _integral_gain(model: Model, b: float, c_n: float) -> float:
     """k_1 ell^n b / c_n after checking that s^(n+1) + k_n s^n + ... + k_1 s + k_1 b / ell is Hurwitz."""
     c = model.controller
     K = np.asarray(c.K, dtype=np.float64)
-    augmented = np.concatenate(([1.0], K[::-1], [K[0] * b / c.ell]))
-    if not np.all(np.roots(augmented).real < 0):
+    if not is_hurwitz(np.concatenate(([K[0] * b / c.ell], K))):  # s^(n+1) + ... + k_1 s + kI, Routh
         raise InputError(KEY, f"{b:g} rad/s destabilises the loop with integral action "
                               f"(s^{model.n + 1} + ... + k1 s + k1 b/ell is not Hurwitz); choose a smaller one")
     return float(K[0] * c.ell ** model.n * b / c_n)
@@ -86,14 +90,14 @@ def disturbance_design(model: Model) -> DisturbanceDesign:
     values = model.parameter_values
     g_n = float(model.gains[n - 1].xreplace(values))
     weights, _ = nominal_chain_weights(model)
-    poles = loop_pole_magnitudes(model)
+    bandwidth = loop_bandwidth(model)
     ki_h = l1_h = l2_h = 0.0
     b = 0.0
     if c.disturbance is Disturbance.INTEGRAL:
-        b = c.disturbance_bandwidth if c.disturbance_bandwidth is not None else INTEGRAL_RATIO * float(poles.min())
+        b = c.disturbance_bandwidth if c.disturbance_bandwidth is not None else INTEGRAL_RATIO * bandwidth
         ki_h = h * _integral_gain(model, b, float(weights[n - 1]))
     elif c.disturbance is Disturbance.OBSERVER:
-        default = min(OBSERVER_RATIO * float(poles.max()), OBSERVER_MAX_HW * c.rate_hz)
+        default = min(OBSERVER_RATIO * bandwidth, OBSERVER_MAX_HW * c.rate_hz)
         b = c.disturbance_bandwidth if c.disturbance_bandwidth is not None else default
         if h * b > 1.0:
             raise InputError(KEY, f"{b:g} rad/s is above rate_hz = {c.rate_hz}: the observer's Euler step needs "

@@ -289,11 +289,11 @@ static uint32_t sea_disturbance_update(sea_ctrl *c, const sea_real x[SEA_N], sea
         c->dist_primed = 1u;
     }
     e = x[3] - c->dist_x;
-    xnext = c->dist_x + 0.001f * ((-454.54544f*x[3] + 63636.363f*x[0] - 63636.363f*x[2]) + 454545.47f * u + c->dist_d) + 1.0002191f * e; /* the nominal x_n' plus d_hat, corrected by 2 w e */
+    xnext = c->dist_x + 0.001f * ((-454.54544f*x[3] + 63636.363f*x[0] - 63636.363f*x[2]) + 454545.47f * u + c->dist_d) + 1.0f * e; /* the nominal x_n' plus d_hat, corrected by 2 w e */
     if (sea_finite(xnext) != 0) {
         c->dist_x = xnext;
     }
-    delta = 250.10959f * e; /* d_hat' = w^2 e */
+    delta = 250.0f * e; /* d_hat' = w^2 e */
     next = c->dist_d + delta;
     if (((status & SEA_S_SAT_HIGH) != 0u && delta < 0.0f) || ((status & SEA_S_SAT_LOW) != 0u && delta > 0.0f) || !sea_finite(next)) {
         held |= SEA_S_DIST_HOLD;

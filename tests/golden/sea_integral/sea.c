@@ -291,7 +291,7 @@ static inline uint32_t sea_check(const sea_real x[SEA_N])
 /* Integral action: d_hat += ki h (x_1 - x*_1), held by anti-windup. */
 static uint32_t sea_disturbance_update(sea_ctrl *c, sea_real e1, uint32_t status)
 {
-    const sea_real delta = 2285.2134442827733 * e1;
+    const sea_real delta = 2285.714285714286 * e1;
     sea_real next;
     uint32_t held = status;
     next = c->dist_d + delta;
