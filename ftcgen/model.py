@@ -22,6 +22,13 @@ class Coordinates(enum.Enum):
     CHAIN = "chain"  # chain-of-integrators coordinates of form (1)
 
 
+class Discretisation(enum.Enum):
+    """How the law is sampled (docs/implicit.md)."""
+
+    EXPLICIT = "explicit"  # v from the sampled state, held over the tick
+    IMPLICIT = "implicit"  # v from the implicit Euler step of the nominal chain: a fixed-count solve per tick
+
+
 class Scalar(enum.Enum):
     """The C type of ``<name>_real``."""
 
@@ -49,6 +56,10 @@ class Spow(enum.Enum):
 # and fast16, templates/fastpow*_float.c.inc): for p >= 2^-5, p 2^32 is an exact integer and
 # 2^(p log2|a|) - |a| stays in range; _set_params and generation refuse 1 + n tau below it.
 FAST_POWER_MIN_EXPONENT = 2.0 ** -5
+
+
+# Newton iterations of the implicit law's solve per tick (docs/implicit.md: chosen from its convergence table).
+IMPLICIT_ITERATIONS = 2
 
 
 class Trig(enum.Enum):
@@ -117,6 +128,17 @@ class Reference:
 
 
 @dataclass(frozen=True)
+class FollowingError:
+    """``controller.following_error``: trip when |x_1 - x*_1| > ``limit`` for more than ``time`` s (docs/c-api.md)."""
+
+    limit: float  # > 0, units of the output
+    time: float  # >= 0 s: trips after floor(time * rate_hz) + 1 consecutive ticks over the limit
+
+
+EFAULT = 3  # <NAME>_EFAULT: what a step returns once the following-error trip has latched
+
+
+@dataclass(frozen=True)
 class Controller:
     """The law's own settings: what the C's ``<name>_params`` and tick rate hold (docs/mathematics.md, the law)."""
 
@@ -128,6 +150,10 @@ class Controller:
     u_limits: tuple[float, float] | None
     gain_source: GainSource = GainSource.K
     poles: tuple[complex, ...] = ()  # as given, when gain_source is POLES or CLOSED_LOOP_POLES
+    u_rate_limit: float | None = None  # slew limit of u in units of u per second, after u_limits; None: none
+    following_error: FollowingError | None = None  # the latched trip; None: none
+    discretisation: Discretisation = Discretisation.EXPLICIT
+    implicit_iterations: int = IMPLICIT_ITERATIONS  # Newton steps per tick (not a YAML key: docs/implicit.md's table)
     disturbance: Disturbance = Disturbance.NONE
     disturbance_bandwidth: float | None = None  # rad/s; None: the documented default (symbolic.disturbance)
 
@@ -190,6 +216,8 @@ class SensorSpec:
     measured: tuple[str, ...]  # in the order of y[] of _step_meas
     estimator: Estimator
     tuning: Mapping[str, float]
+    # Integer encoders: per measured state, counts per unit of the state (empty: the sensors are reals).
+    counts_per_unit: Mapping[str, float] = field(default_factory=dict)
 
     def measured_index(self, states: tuple[str, ...]) -> tuple[int, ...]:
         """Index in x of each y[k]."""
@@ -199,6 +227,10 @@ class SensorSpec:
         """Indices i of the measured x_i whose successor x_{i+1} is estimated, in state order."""
         m = set(self.measured)
         return tuple(i for i in range(len(states) - 1) if states[i] in m and states[i + 1] not in m)
+
+    def counts(self) -> tuple[float, ...]:
+        """Counts per unit of each y[k], in the order of ``measured``; () when the sensors are reals."""
+        return tuple(float(self.counts_per_unit[s]) for s in self.measured) if self.counts_per_unit else ()
 
     @property
     def field(self) -> str:

@@ -16,6 +16,7 @@ class EstimatorUnit:
     check_body: tuple[str, ...]  # status bits of non-finite y[k]
     observe_body: tuple[str, ...]  # derivative estimates, xhat, finiteness checks
     store_r: tuple[str, ...]  # keep a finite r (external reference), as in _step_ref
+    counts: bool = False  # integer encoders: _estimator_update takes counts, check_body converts y to counts
 
 
 @dataclass(frozen=True)
@@ -57,12 +58,38 @@ class EstimatorFragments:
     """The estimator's C, by where it goes in the controller's files (``lower_estimator``)."""
 
     measured: tuple[int, ...] = ()  # index in x of each y[k]; () without sensors
+    counts_per_unit: tuple[float, ...] = ()  # integer encoders: per y[k] (_step_counts); () for real sensors
     types: tuple[str, ...] = ()  # header: <NAME>_M and the estimator's state struct
     fields: tuple[str, ...] = ()  # members of <name>_ctrl
     init: tuple[str, ...] = ()  # statements of _init
     units: tuple[EstimatorUnit, ...] = ()  # what templates/estimator.c.jinja renders: () or one
     api: tuple[str, ...] = ()  # header prototypes
     cdef: tuple[str, ...] = ()  # the bench's cffi declarations
+
+
+@dataclass(frozen=True)
+class DriveFragments:
+    """The printed C of the drive features (``lower_drive``): by where it goes; all empty when both are off."""
+
+    defines: tuple[str, ...] = ()  # header: <NAME>_EFAULT
+    params_fields: tuple[str, ...] = ()  # members of <name>_params
+    derived_fields: tuple[str, ...] = ()  # members of <name>_derived
+    ctrl_fields: tuple[str, ...] = ()  # members of <name>_ctrl: u_(k-1), the trip's count, latch and request words
+    default_init: str = ""  # appended to the initializer of the defaults
+    derive_locals: tuple[str, ...] = ()
+    check_body: tuple[str, ...] = ()  # _derive: EPARAM unless admissible
+    fill_body: tuple[str, ...] = ()  # _derive: into d
+    copy_body: tuple[str, ...] = ()  # _copy: member by member
+    reset_body: tuple[str, ...] = ()  # _reset_state
+    functions: tuple[str, ...] = ()  # static helpers, before _step_finish
+    law_tail: tuple[str, ...] = ()  # _step_finish, end of the law's branch: count the following error
+    finish_tail: tuple[str, ...] = ()  # _step_finish, u formed: the trip's u_safe, the slew limit
+    api_functions: tuple[str, ...] = ()  # the public functions (_clear_fault)
+    api: tuple[str, ...] = ()  # header prototypes
+    params_doc: tuple[str, ...] = ()  # lines of _set_params' comment
+    cdef_params: tuple[str, ...] = ()
+    cdef_derived: tuple[str, ...] = ()
+    cdef: tuple[str, ...] = ()  # the bench's cffi prototypes
 
 
 @dataclass(frozen=True)
@@ -111,11 +138,17 @@ class CUnit:
     estimator: EstimatorFragments
     operation_count: int
     disturbance: "DisturbanceFragments"
+    drive: DriveFragments = DriveFragments()  # slew limit and following-error trip: empty when off
 
     @property
     def measured(self) -> tuple[int, ...]:
         """Sensors: the index in x of each y[k] of _step_meas; () without sensors."""
         return self.estimator.measured
+
+    @property
+    def counts_per_unit(self) -> tuple[float, ...]:
+        """Integer encoders: counts per unit of each y[k] of _step_counts; () without them."""
+        return self.estimator.counts_per_unit
 
     @property
     def tuning_field(self) -> str:

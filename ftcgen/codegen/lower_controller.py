@@ -14,12 +14,14 @@ from ftcgen.codegen.cunit import CUnit
 from ftcgen.errors import InputError
 from ftcgen.symbolic.acceptance import law_constants, physical_polynomial
 from ftcgen.symbolic.derive import SymbolicSystem
-from ftcgen.model import Coordinates, Model, ReferenceKind, Scalar
+from ftcgen.model import Controller, Coordinates, Discretisation, Model, ReferenceKind, Scalar
 from ftcgen.codegen.lower_reference import ReferenceC, lower_reference
 from ftcgen.codegen.lower_estimator import lower_estimator
 from ftcgen.codegen.lower_tuning import lower_tuning
 from ftcgen.codegen.lower_power import lower_power
 from ftcgen.codegen.lower_disturbance import hold_macro, lower_disturbance
+from ftcgen.codegen.lower_drive import lower_drive
+from ftcgen.codegen.lower_implicit import lower_implicit
 from ftcgen.symbolic.schedule import Schedule, schedule
 
 
@@ -41,6 +43,8 @@ def lower(system: SymbolicSystem) -> CUnit:
     lo, hi = c.u_limits if c.u_limits is not None else (-math.inf, math.inf)
     huge = "HUGE_VALF" if scalar is Scalar.FLOAT else "HUGE_VAL"
     power = lower_power(model, printer)
+    if c.discretisation is Discretisation.IMPLICIT:
+        power = lower_implicit(model, printer, power)
     weights, inv_G = law_constants(model)
     external = model.reference.kind is ReferenceKind.EXTERNAL
     rotating = bool(ref.fields)  # the reference keeps state (trig: recurrence): anchor and advance it
@@ -80,6 +84,7 @@ def lower(system: SymbolicSystem) -> CUnit:
         estimator=lower_estimator(model, printer, store_r),
         operation_count=gen.operation_count() + ref.operation_count,
         disturbance=lower_disturbance(model, printer),
+        drive=lower_drive(model, printer),
     )
 
 
@@ -118,16 +123,23 @@ def _init_r(NAME: str, zero: str) -> Stmt:
 
 
 def _status_macros(model: Model) -> tuple[tuple[str, str, str], ...]:
-    """(macro, value, comment) of every ``_status`` bit (docs/c-api.md): x_i, r, overflow, saturation, held estimate."""
-    NAME, n = model.name.upper(), model.n
+    """(macro, value, comment) of every ``_status`` bit (docs/c-api.md): x_i, r, overflow, saturation, and when
+    the model has them the drive features' (slew limit n + 4, following-error trip n + 5) and the held
+    disturbance estimate (n + 6)."""
+    NAME, n, c = model.name.upper(), model.n, model.controller
     hold = hold_macro(model)
     bits = [(f"{NAME}_S_X{i}", i, f"x[{i}] was not finite") for i in range(n)]
     bits += [(f"{NAME}_S_R", n, "r was not finite (_step_ref)"),
              (f"{NAME}_S_OVERFLOW", n + 1, "the result overflowed from finite inputs"),
              (f"{NAME}_S_SAT_LOW", n + 2, "u saturated at u_min"),
-             (f"{NAME}_S_SAT_HIGH", n + 3, "u saturated at u_max"),
-             *([hold] if hold is not None else []),
-             (f"{NAME}_S_NO_PARAMS", STATUS_NO_PARAMS_BIT, "no parameter set accepted: the steps return EPARAM")]
+             (f"{NAME}_S_SAT_HIGH", n + 3, "u saturated at u_max")]
+    if c.u_rate_limit is not None:
+        bits.append((f"{NAME}_S_RATE", n + 4, "the slew limit held u within du of the last u"))
+    if c.following_error is not None:
+        bits.append((f"{NAME}_S_FAULT", n + 5, "the following-error trip is latched: u = u_safe, EFAULT"))
+    if hold is not None:
+        bits.append(hold)
+    bits.append((f"{NAME}_S_NO_PARAMS", STATUS_NO_PARAMS_BIT, "no parameter set accepted: the steps return EPARAM"))
     return tuple((macro, f"0x{1 << bit:08x}u", comment) for macro, bit, comment in bits)
 
 

@@ -6,14 +6,15 @@ import math
 from typing import Any, Mapping
 
 from ftcgen.errors import InputError, raise_all, shown
-from ftcgen.model import Baseline, CodegenOptions, Controller, Coordinates, Disturbance, GainSource, Law, Scalar, Spow, Trig
+from ftcgen.model import (Baseline, CodegenOptions, Controller, Coordinates, Discretisation, Disturbance,
+                          FollowingError, GainSource, Law, Scalar, Spow, Trig)
 from ftcgen.frontend.readers import enum_value, key_problems, kind, number_list, real_number, whole_number
 
 MAX_RATE_HZ = 10_000_000
 
 CONTROLLER_KEYS = (
     "coordinates", "K", "poles", "closed_loop_poles", "tau", "ell", "rate_hz", "scalar", "u_limits", "law", "kp", "kd", "horizon", "spow", "trig", "reanchor_ticks",
-    "disturbance", "disturbance_bandwidth",
+    "u_rate_limit", "following_error", "discretisation", "disturbance", "disturbance_bandwidth",
 )
 MAX_PREDICTIVE_ORDER = 4  # docs/simulation.md, baselines: the r = 0 predictive law is stable only up to rho = 4
 LAW_KEYS = {Law.PD: ("kp", "kd"), Law.PREDICTIVE: ("horizon",), Law.FTC: ()}  # required by that law
@@ -68,6 +69,9 @@ def parse_controller(value: Any, n: int) -> tuple[Controller, CodegenOptions, Ba
         u_limits=limits,
         gain_source=source,
         poles=poles,
+        u_rate_limit=_rate_limit(c.get("u_rate_limit")),
+        following_error=_following_error(c.get("following_error")),
+        discretisation=enum_value(c.get("discretisation", "explicit"), Discretisation, "controller.discretisation"),
         disturbance=disturbance,
         disturbance_bandwidth=bandwidth,
     )
@@ -93,7 +97,39 @@ def _disturbance(c: Mapping[str, Any], coordinates: Coordinates) -> tuple[Distur
     if disturbance is not Disturbance.NONE and coordinates is not Coordinates.CHAIN:
         # the gains are derived in the chain's scaled coordinates (docs/disturbance.md)
         raise InputError("controller.disturbance", f"{disturbance.value} needs coordinates: chain")
+    drive = [k for k in ("u_rate_limit", "following_error") if c.get(k) is not None]
+    if disturbance is not Disturbance.NONE and drive:
+        # the estimate moves with the law's saturated u, while these change the u applied after it
+        raise InputError("controller.disturbance", f"{disturbance.value} cannot be combined with "
+                                                   f"controller.{drive[0]} yet (docs/disturbance.md, limits)")
     return disturbance, bandwidth
+
+
+def _rate_limit(value: Any) -> float | None:
+    """``u_rate_limit``: a positive finite slew rate of u, units of u per second (None: no limit)."""
+    if value is None:
+        return None
+    rate = real_number(value, "controller.u_rate_limit")
+    if not rate > 0:
+        raise InputError("controller.u_rate_limit", f"must be > 0 (units of u per second), got {rate:g}")
+    return rate
+
+
+def _following_error(value: Any) -> FollowingError | None:
+    """``following_error: {limit, time}``: |e| bound (> 0, units of the output) and time (>= 0 s); None: no trip."""
+    if value is None:
+        return None
+    path = "controller.following_error"
+    if not isinstance(value, dict):
+        raise InputError(path, f"expected a mapping with limit and time, got {kind(value)}")
+    raise_all(key_problems(value, path, ("limit", "time"), ()))
+    limit = real_number(value["limit"], f"{path}.limit")
+    if not limit > 0:
+        raise InputError(f"{path}.limit", f"must be > 0 (a bound on |y - y_r|), got {limit:g}")
+    time = real_number(value["time"], f"{path}.time")
+    if not time >= 0:
+        raise InputError(f"{path}.time", f"must be >= 0 s, got {time:g}")
+    return FollowingError(limit, time)
 
 
 MAX_TABLE_ROWS = 4096  # 2 x 4096 reals: 64 KB of flash in double, already more than many parts spare

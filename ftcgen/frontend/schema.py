@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from ftcgen.frontend.controller import MAX_TABLE_ROWS
-from ftcgen.model import Coordinates, Disturbance, Estimator, Law, Scalar, Spow, Trig
+from ftcgen.model import Coordinates, Discretisation, Disturbance, Estimator, Law, Scalar, Spow, Trig
 
 SCHEMA_FILE = Path(__file__).with_name("model.schema.json")
 SCHEMA_ID = "urn:ftcgen:model-file"
@@ -93,6 +93,15 @@ CONTROLLER: Schema = {
     "scalar": _enum(Scalar, "the C type <name>_real", "double"),
     "u_limits": {"description": "[u_min, u_max] saturation of u (default: none, -inf..+inf)",
                  "type": "array", "items": {"$ref": "#/$defs/real"}, "minItems": 2, "maxItems": 2},
+    "u_rate_limit": _real("slew limit of u in units of u per second, applied after u_limits: |u_k - u_(k-1)| <= "
+                          "u_rate_limit / rate_hz (default: none; docs/c-api.md, drive features)", exclusiveMinimum=0),
+    "following_error": {"description": "latched trip: |y - y_r| > limit for more than time s makes every step output "
+                                       "u_safe until <name>_clear_fault (default: none; docs/c-api.md, drive features)",
+                        "type": "object", "required": ["limit", "time"], "additionalProperties": False,
+                        "properties": {"limit": _real("bound on |y - y_r|, units of the output, > 0",
+                                                      exclusiveMinimum=0),
+                                       "time": _real("s over the bound before the trip latches, >= 0 (floor(time "
+                                                     "rate_hz) + 1 consecutive ticks)", minimum=0)}},
     "spow": _enum(Spow, "signed power: libm pow; fast: our own fixed-point log2/exp2 (float <= 2.03 ulp, double "
                         "<= 1e-12); fast16: float relative error <= 2^-16, fewer instructions (double: as fast); "
                         "float fast and fast16 take exponents >= 2^-5 (1 + n tau >= 1/32)", "libm"),
@@ -101,6 +110,10 @@ CONTROLLER: Schema = {
     "reanchor_ticks": {"description": "recurrence: rows N of the sin/cos table (2 N reals of flash), a power of two "
                                       f"in 1..{MAX_TABLE_ROWS}",
                        "enum": [2**i for i in range(MAX_TABLE_ROWS.bit_length())], "default": 64},
+    "discretisation": _enum(Discretisation, "explicit: the law of the sampled state, held over the tick; implicit: "
+                                            "v solved each tick (a fixed-count Newton solve) from the implicit Euler "
+                                            "step of the nominal chain, which removes the sampling chatter "
+                                            "(docs/implicit.md)", "explicit"),
     "disturbance": _enum(Disturbance, "rejection of a constant input-channel disturbance d (docs/disturbance.md): "
                                       "u = u_law - d_hat / g_n with d_hat from integral action on y - y_r or from an "
                                       "extended-state observer of x_n; held while u is saturated (chain coordinates)",
@@ -173,6 +186,10 @@ SENSORS: Schema = {
                                       "0: none (number or {state: Hz})", _real("Hz", minimum=0)),
     "lipschitz": _scalar_or_per_state("levant only: L > 0, a bound on |x_i''| of each differentiated state "
                                       "(number or {state: L})", _real("L", exclusiveMinimum=0)),
+    "counts_per_unit": _scalar_or_per_state("integer encoders: counts per unit of each measured state, > 0 "
+                                            "(number, or {state: counts} naming every measured state); the C gains "
+                                            "_step_counts taking int32 counts, the bench quantises to one count",
+                                            _real("counts per unit", exclusiveMinimum=0)),
 }
 
 # The top level, in the order of docs/model-format.md.

@@ -19,8 +19,10 @@ from numpy.typing import ArrayLike
 import sympy as sp
 
 from ftcgen.errors import InputError
-from ftcgen.model import T, Disturbance, Model, ReferenceKind
+from ftcgen.model import T, Discretisation, Disturbance, Model, ReferenceKind
+from ftcgen.sim.implicit_law import implicit_v
 from ftcgen.symbolic.disturbance import disturbance_design
+from ftcgen.symbolic.weights import implicit_steps
 from ftcgen.symbolic.weights import nominal_chain_weights as chain_weights  # c_i, G of docs/mathematics.md, the law
 
 
@@ -100,6 +102,8 @@ class ReferenceLaw:
         self._generators: Callable[..., list[float]] = sp.lambdify([r], xs, modules="numpy")
         self.weights, self.G = chain_weights(model)
         self.rate = model.controller.rate_hz
+        implicit = model.controller.discretisation is Discretisation.IMPLICIT
+        self.steps = implicit_steps(model) if implicit else None  # h_i / ell of docs/implicit.md
         self._ref_np: Callable[..., list[Any]] | None = None
         self._ref_mp: Callable[..., list[Any]] | None = None
         if model.reference.kind is not ReferenceKind.EXTERNAL:
@@ -135,11 +139,13 @@ class ReferenceLaw:
         z = self.weights * (xv - xstar[:n]) / gains.ell**i
         terms = np.asarray(gains.K) * np.sign(z) * np.abs(z) ** p
         gain = gains.ell**n / self.G
-        u = -gain * terms.sum() + xstar[n]
+        v = -terms.sum() if self.steps is None else \
+            implicit_v(z, gains.ell * self.steps, np.asarray(gains.K, dtype=np.float64), p, self.model.controller.implicit_iterations)
+        u = gain * v + xstar[n]
         formed = np.abs(self.weights) * (np.abs(xv) + np.abs(xstar[:n])) / gains.ell**i
         base = np.maximum(np.abs(z), formed)
         sensitivity = np.abs(gains.K) * p * formed * np.where(base > 0, base, 1.0) ** (p - 1)
-        scale = abs(gain) * (np.abs(terms).sum() + sensitivity.sum()) + abs(xstar[n])  # G, so gain, may be negative
+        scale = abs(gain) * (np.abs(terms).sum() + sensitivity.sum() + (0.0 if self.steps is None else abs(v))) + abs(xstar[n])  # G, so gain, may be negative
         return float(u), float(scale)
 
     def control(self, x: ArrayLike, xstar: np.ndarray, gains: Gains) -> tuple[float, float]:
@@ -204,3 +210,49 @@ class DisturbanceReference:
         if not held:
             self.d += delta
         return u, held
+
+
+class DriveReference:
+    """The drive features of the step after the law (docs/c-api.md, drive features), in float64.
+
+    Written from the documented behaviour, not from the C: the slew limit clamps a law's
+    (saturated) u into [u_(k-1) - R / rate_hz, u_(k-1) + R / rate_hz] with u_(-1) = 0; the
+    following error e = x_1 - x*_1 of a step with a finite x counts consecutive ticks with
+    |e| > limit and latches the trip at floor(time * rate_hz) + 1 of them; a latched trip
+    outputs u_safe with EFAULT (not slewed), and u_safe becomes u_(k-1). ``clear_fault``
+    takes effect in the next step, after its count, as the C's request word does.
+    """
+
+    def __init__(self, model: Model) -> None:
+        c = model.controller
+        rate = c.rate_hz
+        self.du = c.u_rate_limit / rate if c.u_rate_limit is not None else np.inf
+        fe = c.following_error
+        self.limit = fe.limit if fe is not None else np.inf
+        self.trip_ticks = int(np.floor(fe.time * rate)) + 1 if fe is not None else 0
+        lo, hi = c.u_limits if c.u_limits is not None else (-np.inf, np.inf)
+        self.u_safe = float(min(max(0.0, lo), hi))
+        self.u_last, self.count, self.fault, self.clearing = 0.0, 0, False, False
+
+    def clear_fault(self) -> None:
+        self.clearing = True
+
+    def step(self, u: float, e: float) -> tuple[int, float, bool]:
+        """(rc, u, the slew limit acted) of a step whose law gave ``u`` (non-finite: EINPUT) with error ``e``."""
+        rc = 0 if math.isfinite(u) else 2
+        if self.trip_ticks and not self.fault and math.isfinite(e):  # e: NaN for a step with a non-finite x
+            self.count = self.count + 1 if abs(e) > self.limit else 0
+            self.fault = self.count >= self.trip_ticks
+        if self.clearing:
+            self.clearing, self.fault, self.count = False, False, 0
+        acted = False
+        if self.fault:
+            rc, u = 3, self.u_safe
+        elif rc == 2:
+            u = self.u_safe
+        else:
+            lo, hi = self.u_last - self.du, self.u_last + self.du
+            acted = not lo <= u <= hi
+            u = min(max(u, lo), hi)
+        self.u_last = u
+        return rc, u, acted

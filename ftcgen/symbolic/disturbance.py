@@ -90,7 +90,8 @@ def disturbance_design(model: Model) -> DisturbanceDesign:
     values = model.parameter_values
     g_n = float(model.gains[n - 1].xreplace(values))
     weights, _ = nominal_chain_weights(model)
-    bandwidth = loop_bandwidth(model)
+    # only an active design needs the loop's bandwidth: with none, any K (physical ones may be negative)
+    bandwidth = loop_bandwidth(model) if c.disturbance is not Disturbance.NONE else 0.0
     ki_h = l1_h = l2_h = 0.0
     b = 0.0
     if c.disturbance is Disturbance.INTEGRAL:

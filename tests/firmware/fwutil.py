@@ -30,6 +30,10 @@ FAST16 = "controller.spow=fast16"
 LEVANT = ("sensors.estimator=levant", "sensors.cutoff_hz=null", "sensors.lipschitz={q_l: 1000, q_m: 10000}")
 FULL_STATE = "sensors=null"
 INTEGRAL, OBSERVER = "controller.disturbance=integral", "controller.disturbance=observer"  # docs/disturbance.md
+# The drive features (docs/c-api.md, drive features), both on: the slew limit and the following-error trip.
+DRIVE = ("controller.u_rate_limit=20", "controller.following_error={limit: 0.05, time: 0.02}")
+IMPLICIT = "controller.discretisation=implicit"  # the law's v from the fixed-count solve (docs/implicit.md)
+COUNTS = "sensors.counts_per_unit={q_l: 651.8986469044033, q_m: 1303.7972938088067}"  # integer encoders
 VARIANTS = [(ROOT / "examples" / "flexible_joint.yaml", ("reference=external",)),
             (ROOT / "examples" / "flexible_joint.yaml", ("reference=0.1*t**2 + sin(3*t)",)),
             (ROOT / "sea.yaml", (FAST,)),
@@ -40,6 +44,11 @@ VARIANTS = [(ROOT / "examples" / "flexible_joint.yaml", ("reference=external",))
             (ROOT / "sea.yaml", (FULL_STATE,)),
             (ROOT / "sea.yaml", (INTEGRAL,)),
             (ROOT / "sea.yaml", (OBSERVER, FAST))]
+            (ROOT / "sea.yaml", DRIVE),
+            (ROOT / "sea.yaml", (IMPLICIT,)),
+            (ROOT / "sea.yaml", (IMPLICIT, FAST)),
+            (ROOT / "sea.yaml", (COUNTS,)),
+            (ROOT / "sea.yaml", (*LEVANT, COUNTS))]
 
 CONFIGS = [(path, scalar, ()) for path in EXAMPLES for scalar in SCALARS] + \
           [(path, scalar, ov) for path, ov in VARIANTS for scalar in SCALARS]
@@ -49,6 +58,8 @@ def config_id(path: Path, scalar: str, overrides: Sequence[str] = ()) -> str:
     tags = {"reference=external": "-external", FAST: "-fastpow", FAST16: "-fastpow16", RECURRENCE: "-recurrence",
             LEVANT[0]: "-levant", LEVANT[1]: "", LEVANT[2]: "", FULL_STATE: "-full_state",
             INTEGRAL: "-integral", OBSERVER: "-observer"}
+            DRIVE[0]: "-drive", DRIVE[1]: "",
+            IMPLICIT: "-implicit", COUNTS: "-counts"}
     tag = "".join(tags.get(o, "-ref_t") for o in overrides)
     return f"{path.stem}{tag}-{scalar}"
 

@@ -30,3 +30,5 @@ sea_float_fast16_recurrence: {model: sea.yaml, set: [controller.scalar=float, co
 # controller.disturbance (docs/disturbance.md): integral action, and the observer in float
 sea_integral:       {model: sea.yaml, set: [controller.disturbance=integral]}
 sea_float_observer: {model: sea.yaml, set: [controller.scalar=float, controller.disturbance=observer]}
+# The drive features (docs/c-api.md, drive features): the slew limit and the following-error trip, float
+sea_float_drive:    {model: sea.yaml, set: [controller.scalar=float, controller.u_rate_limit=20, "controller.following_error={limit: 0.05, time: 0.02}"]}

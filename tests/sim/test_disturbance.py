@@ -220,3 +220,20 @@ def test_non_finite_input_leaves_the_estimate(option: str, bad: float, build: Ca
     assert ctrl.status() & _hold_bit(model) == 0
     rc, _ = ctrl.step(np.zeros(model.n))
     assert rc == 0 and ctrl.disturbance() != before
+
+
+@pytest.mark.parametrize("option", ["integral", "observer"])
+@pytest.mark.parametrize("drive", ["controller.u_rate_limit=20", "controller.following_error={limit: 0.05, time: 0.02}"])
+def test_the_estimate_is_refused_with_a_drive_feature(option: str, drive: str) -> None:
+    """The estimate moves with the law's saturated u; a slew limit or a trip changes the u applied after it,
+    so the combination is refused at the edge (one line naming controller.disturbance) until it is mirrored."""
+    from ftcgen.cli import main
+    import contextlib
+    import io
+
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        rc = main(["check", str(SEA), "--set", f"controller.disturbance={option}", "--set", drive])
+    lines = err.getvalue().strip().splitlines()
+    assert rc == 2 and len(lines) == 1 and "controller.disturbance" in lines[0], lines
+    assert drive.split("=")[0] in lines[0]
