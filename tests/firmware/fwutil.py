@@ -29,6 +29,7 @@ FAST16 = "controller.spow=fast16"
 # and the full-state sea.
 LEVANT = ("sensors.estimator=levant", "sensors.cutoff_hz=null", "sensors.lipschitz={q_l: 1000, q_m: 10000}")
 FULL_STATE = "sensors=null"
+INTEGRAL, OBSERVER = "controller.disturbance=integral", "controller.disturbance=observer"  # docs/disturbance.md
 # The drive features (docs/c-api.md, drive features), both on: the slew limit and the following-error trip.
 DRIVE = ("controller.u_rate_limit=20", "controller.following_error={limit: 0.05, time: 0.02}")
 IMPLICIT = "controller.discretisation=implicit"  # the law's v from the fixed-count solve (docs/implicit.md)
@@ -41,6 +42,8 @@ VARIANTS = [(ROOT / "examples" / "flexible_joint.yaml", ("reference=external",))
             (ROOT / "sea.yaml", (FAST16, RECURRENCE)),
             (ROOT / "sea.yaml", (*LEVANT, FAST)),
             (ROOT / "sea.yaml", (FULL_STATE,)),
+            (ROOT / "sea.yaml", (INTEGRAL,)),
+            (ROOT / "sea.yaml", (OBSERVER, FAST))]
             (ROOT / "sea.yaml", DRIVE),
             (ROOT / "sea.yaml", (IMPLICIT,)),
             (ROOT / "sea.yaml", (IMPLICIT, FAST)),
@@ -54,6 +57,7 @@ CONFIGS = [(path, scalar, ()) for path in EXAMPLES for scalar in SCALARS] + \
 def config_id(path: Path, scalar: str, overrides: Sequence[str] = ()) -> str:
     tags = {"reference=external": "-external", FAST: "-fastpow", FAST16: "-fastpow16", RECURRENCE: "-recurrence",
             LEVANT[0]: "-levant", LEVANT[1]: "", LEVANT[2]: "", FULL_STATE: "-full_state",
+            INTEGRAL: "-integral", OBSERVER: "-observer"}
             DRIVE[0]: "-drive", DRIVE[1]: "",
             IMPLICIT: "-implicit", COUNTS: "-counts"}
     tag = "".join(tags.get(o, "-ref_t") for o in overrides)
