@@ -3,8 +3,8 @@
 
 Every row is sea.yaml's float step traced on QEMU exactly as ``bench/worst_case.py``
 traces it (``ftcgen.firmware.worstcase``: one reference period of the host closed loop,
-then the adversarial inputs), on two bases: the defaults (``spow: libm``) and the lean
-variant (``spow: fast``, ``trig: recurrence``). Each feature is switched on alone, with
+then the adversarial inputs), on three bases: the defaults (``spow: libm``), ``spow: fast``
+and the lean variant (``spow: fast``, ``trig: recurrence``). Each feature is switched on alone, with
 the settings below; the recorded loop never trips and never saturates, so these are the
 costs of a running loop. The integer-encoder step is ``bench/encoder_counts.py``'s
 measurement (``_step_counts`` against ``_step_meas`` over the recorded period).
@@ -29,7 +29,7 @@ from mdsection import put_section  # noqa: E402
 
 from ftcgen.firmware.worstcase import markdown_table  # noqa: E402
 
-BASES = {"libm": (), "lean": ("controller.spow=fast", "controller.trig=recurrence")}
+BASES = {"libm": (), "fast": ("controller.spow=fast",), "lean": ("controller.spow=fast", "controller.trig=recurrence")}
 FEATURES = {
     "none": (),
     "u_rate_limit: 20": ("controller.u_rate_limit=20",),
@@ -66,8 +66,8 @@ def section(rows: dict[str, dict[str, Any]], counts: list[dict[str, Any]]) -> st
                          str(r["flash"])])
     lines = ["## Drive features and the implicit law: instructions per step", "",
              f"Reproduce: `{COMMAND}`. sea.yaml, `scalar: float`, Cortex-M4F on QEMU, as the worst-case table "
-             "above measures it; each feature alone on the defaults (`libm`) and on the lean variant "
-             "(`spow: fast`, `trig: recurrence`). The ratio is the worst case against the same base without "
+             "above measures it; each feature alone on the defaults (`libm`), on `spow: fast` "
+             "and on the lean variant (`spow: fast`, `trig: recurrence`). The ratio is the worst case against the same base without "
              "the feature.", "",
              *markdown_table(["base", "feature", "median", "worst", "worst / none", "flash (B)"], body), "",
              "Integer encoder counts (`sensors.counts_per_unit`, docs/c-api.md): the encoder step over one "

@@ -43,7 +43,7 @@ VARIANTS = [(ROOT / "examples" / "flexible_joint.yaml", ("reference=external",))
             (ROOT / "sea.yaml", (*LEVANT, FAST)),
             (ROOT / "sea.yaml", (FULL_STATE,)),
             (ROOT / "sea.yaml", (INTEGRAL,)),
-            (ROOT / "sea.yaml", (OBSERVER, FAST))]
+            (ROOT / "sea.yaml", (OBSERVER, FAST)),
             (ROOT / "sea.yaml", DRIVE),
             (ROOT / "sea.yaml", (IMPLICIT,)),
             (ROOT / "sea.yaml", (IMPLICIT, FAST)),
@@ -57,7 +57,7 @@ CONFIGS = [(path, scalar, ()) for path in EXAMPLES for scalar in SCALARS] + \
 def config_id(path: Path, scalar: str, overrides: Sequence[str] = ()) -> str:
     tags = {"reference=external": "-external", FAST: "-fastpow", FAST16: "-fastpow16", RECURRENCE: "-recurrence",
             LEVANT[0]: "-levant", LEVANT[1]: "", LEVANT[2]: "", FULL_STATE: "-full_state",
-            INTEGRAL: "-integral", OBSERVER: "-observer"}
+            INTEGRAL: "-integral", OBSERVER: "-observer",
             DRIVE[0]: "-drive", DRIVE[1]: "",
             IMPLICIT: "-implicit", COUNTS: "-counts"}
     tag = "".join(tags.get(o, "-ref_t") for o in overrides)
