@@ -38,6 +38,7 @@ FUNCTIONS: Mapping[str, Callable[[sp.Expr], sp.Expr]] = {
 }
 
 MAX_LENGTH = 4000
+ASCII_SPACE = " \t\n\r\f\v"  # what an expression may be padded with
 MAX_DEPTH = 60
 # Larger numeric exponents only ever overflow or hang exact arithmetic.
 MAX_NUMERIC_EXPONENT = 64
@@ -95,7 +96,7 @@ def parse_expression(text: object, names: Mapping[str, sp.Expr], path: str) -> s
         return _number(text, path)
     if not isinstance(text, str):
         raise InputError(path, f"expected an expression, got {type(text).__name__}")
-    source = text.strip()
+    source = text.strip(ASCII_SPACE)  # only ASCII: a leading U+00A0 or U+2028 is refused below, not dropped
     if not source:
         raise InputError(path, "empty expression")
     if len(source) > MAX_LENGTH:

@@ -61,3 +61,10 @@ def test_a_vary_error_names_vary(key: str) -> None:
     outcome = run(["montecarlo", str(SEA), "--samples", "2", "--vary", f"{key}=uniform(0, 1)"])
     line = assert_one_line(outcome, SEA, 2, "--vary")
     assert "--grid" not in line.split(": ")[1], line
+
+
+@pytest.mark.parametrize("text", ["\xa0x2 + sin(k)", "x2 + sin(k)\xa0", "\u2003x2", "\u2028x2", "x2\u3000"])
+def test_non_ascii_space_at_either_end_is_refused_not_stripped(text: str) -> None:
+    """Hypothesis found U+00A0 at the start accepted: str.strip() dropped it before the ASCII check."""
+    with pytest.raises(InputError, match="non-ASCII character"):
+        parse_expression(text, NAMES, "dynamics.x1")
