@@ -78,6 +78,26 @@ def assert_matches_reference(trace, model: Model, law, rtol: float) -> None:
     assert ok, f"u differs from the NumPy law by {worst:.3g} (relative)"
 
 
+def assert_estimated_loop_matches(model: Model, ctrl, law, trace, rtol: float):
+    """An encoder-only closed loop (``ctrl`` a ``MeasuredController``) against the NumPy reference:
+    the C's estimate against the NumPy estimator fed what the C was given (counts or y), then u
+    against the NumPy law on the C's estimate and x*. Returns the NumPy estimator (its counters)."""
+    from ftcgen.sim.estimators import EstimatorReference
+    from ftcgen.sim.reference import Gains
+
+    assert np.all(trace.rc == 0)
+    xhat = np.array(ctrl.estimates)
+    reference = EstimatorReference(model)
+    xr, scale = map(np.array, zip(*(reference.observe(y) for y in ctrl.observed)))
+    ok, worst = within(xhat, xr, rtol, scale)
+    assert ok, f"_estimate differs from the NumPy estimator by {worst:.3g} (relative)"
+    gains = Gains.of(model)
+    u_ref, u_scale = np.array([law.control(x, xs, gains) for x, xs in zip(xhat, trace.xstar)]).T
+    ok, worst = within(trace.u, u_ref, rtol, u_scale)
+    assert ok, f"u differs from the NumPy law on the estimate by {worst:.3g}"
+    return reference
+
+
 @pytest.fixture(scope="session")
 def build(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., tuple[Model, CompiledModule]]:
     """build(path, overrides=()) -> (model, compiled module), compiled once per session."""

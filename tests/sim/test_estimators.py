@@ -20,7 +20,7 @@ from typing import Callable
 import numpy as np
 import pytest
 
-from conftest import EXAMPLES, within
+from conftest import EXAMPLES, assert_estimated_loop_matches, within
 from ftcgen.model import Model
 from ftcgen.pipeline import load_model
 from ftcgen.sim.closedloop import run
@@ -78,20 +78,12 @@ def test_step_meas_matches_numpy_estimator(path: Path, estimator: str, scalar: s
     law = ReferenceLaw(model)
     ctrl = MeasuredController(module.new())
     trace = run(model, ctrl, law, ticks=TICKS)
-    assert np.all(trace.rc == 0)
+    reference = assert_estimated_loop_matches(model, ctrl, law, trace, RTOL[scalar])
     xhat = np.array(ctrl.estimates)
-    reference = EstimatorReference(model)
-    xr, scale = map(np.array, zip(*(reference.observe(y) for y in ctrl.observed)))
-    ok, worst = within(xhat, xr, RTOL[scalar], scale)
-    assert ok, f"_estimate differs from the NumPy estimator by {worst:.3g} (relative)"
     if estimator == "levant":
         assert 0 < reference.outside < TICKS * len(reference.sources)  # both branches of the update ran
     ok, worst = within(trace.xstar, trace.xstar_ref, RTOL[scalar])
     assert ok, f"_reference differs from the NumPy generators by {worst:.3g}"
-    gains = Gains.of(model)
-    u_ref, u_scale = np.array([law.control(x, xs, gains) for x, xs in zip(xhat, trace.xstar)]).T
-    ok, worst = within(trace.u, u_ref, RTOL[scalar], u_scale)
-    assert ok, f"u differs from the NumPy law on the estimate by {worst:.3g}"
     # Only the measured states reached the C, and the estimated ones are not the truth.
     unmeasured = [i for i in range(model.n) if i not in ctrl.index]
     assert np.max(np.abs(xhat[1:, unmeasured] - trace.x[1:, unmeasured])) > 0
@@ -108,22 +100,13 @@ def test_step_counts_matches_numpy_estimator(estimator: str, scalar: str, build:
     law = ReferenceLaw(model)
     ctrl = MeasuredController(module.new())
     trace = run(model, ctrl, law, ticks=TICKS)
-    assert np.all(trace.rc == 0)
     counts = np.array(ctrl.counts)
     assert counts.dtype.kind == "i" and np.ptp(counts[:, 0]) > 100  # whole counts, and the link moved
     # the bench's quantised y is whole counts (its quantisation is the count; float y rounds it by <= 1 ulp)
     assert np.max(np.abs(np.array(ctrl.samples) * np.array(model.sensors.counts()) - counts)) < 1e-3
-    xhat = np.array(ctrl.estimates)
-    reference = EstimatorReference(model)
-    xr, scale = map(np.array, zip(*(reference.observe(c) for c in ctrl.observed)))
-    ok, worst = within(xhat, xr, RTOL[scalar], scale)
-    assert ok, f"_estimate differs from the NumPy estimator by {worst:.3g} (relative)"
+    reference = assert_estimated_loop_matches(model, ctrl, law, trace, RTOL[scalar])
     if estimator == "levant":
         assert 0 < reference.outside < TICKS * len(reference.sources)
-    gains = Gains.of(model)
-    u_ref, u_scale = np.array([law.control(x, xs, gains) for x, xs in zip(xhat, trace.xstar)]).T
-    ok, worst = within(trace.u, u_ref, RTOL[scalar], u_scale)
-    assert ok, f"u differs from the NumPy law on the estimate by {worst:.3g}"
     assert np.ptp(trace.u) > 0
 
 

@@ -18,7 +18,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from conftest import EXAMPLES, ROOT, assert_matches_reference, within
+from conftest import ROOT, assert_estimated_loop_matches, assert_matches_reference
 from ftcgen.designs.check import loop_matrices
 from ftcgen.designs.linear import zoh_spectral_radius
 from ftcgen.errors import InputError
@@ -26,7 +26,7 @@ from ftcgen.model import Model
 from ftcgen.pipeline import HOST_BENCH, emit, load_model
 from ftcgen.sim import metrics
 from ftcgen.sim.closedloop import run
-from ftcgen.sim.estimators import EstimatorReference, MeasuredController
+from ftcgen.sim.estimators import MeasuredController
 from ftcgen.sim.implicit_law import implicit_v, prediction, spow
 from ftcgen.sim.reference import Gains, ReferenceLaw
 from ftcgen.sim.simulate import run_judgement, simulate_run
@@ -74,16 +74,7 @@ def test_step_meas_matches_reference(scalar: str, build: Callable) -> None:
     law = ReferenceLaw(model)
     ctrl = MeasuredController(module.new())
     trace = run(model, ctrl, law, ticks=TICKS)
-    assert np.all(trace.rc == 0)
-    xhat = np.array(ctrl.estimates)
-    reference = EstimatorReference(model)
-    xr, scale = map(np.array, zip(*(reference.observe(y) for y in ctrl.samples)))
-    ok, worst = within(xhat, xr, RTOL[scalar], scale)
-    assert ok, worst
-    gains = Gains.of(model)
-    u_ref, u_scale = np.array([law.control(x, xs, gains) for x, xs in zip(xhat, trace.xstar)]).T
-    ok, worst = within(trace.u, u_ref, RTOL[scalar], u_scale)
-    assert ok, f"u differs from the NumPy implicit law on the estimate by {worst:.3g}"
+    assert_estimated_loop_matches(model, ctrl, law, trace, RTOL[scalar])
 
 
 def test_explicit_is_the_default_and_unchanged(build: Callable) -> None:
