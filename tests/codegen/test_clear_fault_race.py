@@ -31,6 +31,7 @@ DRIVER = r"""
 #include <string.h>
 #include <sys/time.h>
 #include "sea.h"
+#include "timer_interrupt.h"
 
 static sea_ctrl c;
 static const sea_real X[SEA_N] = { 0.25, 0.0, 0.25, 0.0 };
@@ -57,8 +58,6 @@ static void on_tick(int sig)
 int main(int argc, char **argv)
 {
     const unsigned long target = strtoul(argv[1], NULL, 10);
-    struct sigaction sa;
-    struct itimerval every;
     unsigned long clears = 0;
     sigset_t block;
     sea_params p;
@@ -76,15 +75,7 @@ int main(int argc, char **argv)
     if (sea_init(&c) != SEA_OK || memcmp(&ulaw, &usafe, sizeof ulaw) == 0) {
         return 2;
     }
-    memset(&sa, 0, sizeof sa);
-    sa.sa_handler = on_tick;
-    sa.sa_flags = SA_RESTART;
-    sigemptyset(&sa.sa_mask);
-    sigaction(SIGALRM, &sa, NULL);
-    every.it_interval.tv_sec = 0;
-    every.it_interval.tv_usec = 20;
-    every.it_value = every.it_interval;
-    setitimer(ITIMER_REAL, &every, NULL);
+    start_timer_interrupt(on_tick);
     while (steps < target) {
         if (sea_clear_fault(&c) != SEA_OK) {
             return 3;
@@ -117,7 +108,8 @@ def test_clear_fault_races_the_steps_cleanly(tmp_path: Path) -> None:
         (tmp_path / name).write_text(text)
     (tmp_path / "driver.c").write_text(DRIVER)
     exe = tmp_path / "driver"
-    subprocess.run([cc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-I", str(tmp_path), str(tmp_path / "driver.c"),
+    subprocess.run([cc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-I", str(tmp_path),
+                    "-I", str(Path(__file__).parent), str(tmp_path / "driver.c"),
                     str(tmp_path / "sea.c"), "-lm", "-o", str(exe)], check=True, capture_output=True, text=True)
     done = subprocess.run([str(exe), str(STEPS)], capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stdout + done.stderr

@@ -42,6 +42,7 @@ DRIVER = r"""
 #include <sys/prctl.h>
 #endif
 #include "sea.h"
+#include "timer_interrupt.h"
 
 static sea_ctrl c;
 static sea_params pa, pb;
@@ -86,8 +87,6 @@ static sea_real alone(const sea_params *p)
 int main(int argc, char **argv)
 {
     const unsigned long target = argc > 1 ? strtoul(argv[1], NULL, 10) : 1000000ul;
-    struct sigaction sa;
-    struct itimerval every;
     unsigned long writes = 0;
     sigset_t block;
     sea_default_params(&pa);
@@ -98,18 +97,7 @@ int main(int argc, char **argv)
     if (sea_init(&c) != SEA_OK) {
         return 2;
     }
-#ifdef __linux__
-    prctl(PR_SET_TIMERSLACK, 1ul); /* expire on time, not up to 50 us late */
-#endif
-    memset(&sa, 0, sizeof sa);
-    sa.sa_handler = on_tick;
-    sa.sa_flags = SA_RESTART;
-    sigemptyset(&sa.sa_mask);
-    sigaction(SIGALRM, &sa, NULL);
-    every.it_interval.tv_sec = 0;
-    every.it_interval.tv_usec = 20;
-    every.it_value = every.it_interval;
-    setitimer(ITIMER_REAL, &every, NULL);
+    start_timer_interrupt(on_tick);
     while (steps < target) {
         if (sea_set_params(&c, (writes & 1u) ? &pb : &pa) != SEA_OK) {
             return 3;
@@ -166,7 +154,8 @@ def _run(tmp_path: Path, x: list[float], torn: bool, steps: int) -> dict[str, fl
     params = _params_c("pa", A) + "\n" + _params_c("pb", B)
     (tmp_path / "driver.c").write_text(DRIVER % {"x": ", ".join(repr(float(v)) for v in x), "params": params})
     exe = tmp_path / "driver"
-    subprocess.run([cc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-I", str(tmp_path), str(tmp_path / "driver.c"),
+    subprocess.run([cc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-I", str(tmp_path),
+                    "-I", str(Path(__file__).parent), str(tmp_path / "driver.c"),
                     str(tmp_path / "sea.c"), "-lm", "-o", str(exe)], check=True, capture_output=True, text=True)
     done = subprocess.run([str(exe), str(steps)], capture_output=True, text=True, timeout=900)
     assert done.returncode == 0, done.stdout + done.stderr
