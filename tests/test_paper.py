@@ -221,6 +221,11 @@ def test_the_negative_tau_limit_cycle_is_the_laws_not_the_sensors() -> None:
     page = (ROOT / "paper" / "clean.md").read_text(encoding="utf-8")
     row = f"| τ = −0.15 | 1000 | {full.metrics['ripple'] * 1e3:.3g} | {bare.metrics['ripple'] * 1e3:.3g} |"
     assert row in page, row
+    # the implicit columns (docs/implicit.md): the same rows with the implicit law, at least 10x less ripple clean
+    full_i, bare_i = execute(clean.task(-0.15, 1000.0, True, True)), execute(clean.task(-0.15, 1000.0, False, True))
+    assert 10 * bare_i.metrics["ripple"] < bare.metrics["ripple"] and bare_i.metrics["ise"] <= bare.metrics["ise"]
+    row += f" {full_i.metrics['ripple'] * 1e3:.3g} | {bare_i.metrics['ripple'] * 1e3:.3g} |"
+    assert row in page, row
     discussion = (ROOT / "paper" / "discussion.md").read_text(encoding="utf-8")
     assert "Quantisation limits a negative τ" not in discussion
     assert f"{bare.metrics['ripple'] * 1e3:.1f} mrad at 1 kHz" in discussion
@@ -242,3 +247,21 @@ def test_the_equal_torque_horizons_cannot_give_the_papers_oc1_oc2_difference() -
     assert f"an OC2/OC1 ISE ratio of {ratio:.3f}" in page
     law = {t: t ** 10 for t in (4.0, 6.0, 7.0, 7.5, 8.0, 12.0)}
     assert horizons.horizon_for_ratio(law, 7.5, 0.5) == pytest.approx(7.5 * 0.5 ** 0.1, rel=1e-3)
+
+
+def test_the_rate_table_has_the_implicit_law_and_it_is_current() -> None:
+    """paper/results.md's rate table: the printed gains at input gain 1 and 1 kHz, tau = 0, whose explicit loop
+    is unstable (ZOH radius 3.03), run with the implicit law: its row ends with those runs' cells, and the
+    implicit loop settles (no overshoot, sub-mrad ripple)."""
+    from paper import rates
+    from paper.conditions import Condition, SETPOINT, TRAJECTORY
+    from paper.designs import implicit
+    from paper.runs import Task, execute
+
+    c, d = Condition("literal", rate_hz=1000.0), implicit(rates.design("literal", 0.0))
+    step, traj = execute(Task(c, d, SETPOINT)), execute(Task(c, d, TRAJECTORY))
+    assert not step.diverged and step.metrics["overshoot_pct"] < 1 and step.metrics["ripple"] < 1e-3
+    cells = " | ".join(rates._cells(step, traj))
+    rows = [x for x in (ROOT / "paper" / "results.md").read_text(encoding="utf-8").splitlines() if x.startswith("| literal |")]
+    line = next(x for x in rows if [c.strip() for c in x.split("|")][1:6:4] == ["literal", "0"] and "| 1000 | 3.03 |" in x)
+    assert line.endswith(f"| {cells} |"), (line, cells)
