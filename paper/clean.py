@@ -43,7 +43,8 @@ def tasks(taus: Sequence[float] = TAUS, rates: Sequence[float] = RATES) -> list[
 def _cell(run: Run) -> tuple[str, str]:
     if run.diverged:
         return "diverged", "diverged"
-    return f"{run.metrics['ripple'] * 1e3:.3g}", f"{run.metrics['ise'] * 1e6:.3g}"
+    ise = run.metrics["ise"]  # None: never inside the settling band (a stall against friction), so no ISE from it
+    return f"{run.metrics['ripple'] * 1e3:.3g}", "never in band" if ise is None else f"{ise * 1e6:.3g}"
 
 
 def table(runs: dict[Task, Run], taus: Sequence[float] = TAUS, rates: Sequence[float] = RATES) -> list[str]:

@@ -128,12 +128,15 @@ def _newton(model: Model, printer: ScalarCPrinter, inverse: str | None) -> tuple
     NAME = model.name.upper()
     zero, one = printer.literal(0.0), printer.literal(1.0)
     slope = "(d->expo[i] * t[i]) / {g}"
+    # a term at exactly 0: a linear one (p_i = 1, tau = 0) has 1 / g_i' = k_i there; one with p_i < 1 has an
+    # infinite 1 / g_i' and stays at 0 for this tick's steps (docs/implicit.md, the solve)
+    at_zero = f"((d->expo[i] == {one}) ? d->k[i] : {zero})"
     if inverse is None:
         term: tuple[Stmt, ...] = (Assign("res[i]", "s[i] * sum"),
-                                  Assign("e[i]", f"(a[i] != {zero}) ? {slope.format(g='a[i]')} : {zero}"))
+                                  Assign("e[i]", f"(a[i] != {zero}) ? {slope.format(g='a[i]')} : {at_zero}"))
     else:
         term = (Assign("g", inverse.format("t[i] / d->k[i]")), Assign("res[i]", "(g - a[i]) + s[i] * sum"),
-                Assign("e[i]", f"(g != {zero}) ? {slope.format(g='g')} : {zero}", comment="1 / g_i'(t_i)"))
+                Assign("e[i]", f"(g != {zero}) ? {slope.format(g='g')} : {at_zero}", comment="1 / g_i'(t_i)"))
     return (Assign("num", zero), Assign("den", one),
             For("i", "0", f"{NAME}_N", (*term, Assign("num", "res[i] * e[i]", "+="), Assign("den", "s[i] * e[i]", "+="))),
             Assign("g", "-num / den", comment="the change of sum t"),

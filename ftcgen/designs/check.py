@@ -25,7 +25,7 @@ from ftcgen.designs.finite_time import finite_time_converges
 from ftcgen.designs.linear import continuous_closed_loop, min_stable_rate_hz, zoh_closed_loop_matrix, zoh_discretize
 from ftcgen.designs.loop import min_stable_rate, run_loop
 from ftcgen.model import Model
-from ftcgen.symbolic.linearize import feedback_row, linearize
+from ftcgen.symbolic.linearize import law_row, linearize
 from ftcgen.symbolic.operating import operating_point
 from ftcgen.symbolic.poly import is_hurwitz
 
@@ -127,7 +127,7 @@ def loop_matrices(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(A, B, Kx) of the tau = 0 loop at check's operating point."""
     c = model.controller
     A, B = linearize(model, operating_point(model))
-    return A, B, feedback_row(model, c.K, c.ell)
+    return A, B, law_row(model, c.K, c.ell)
 
 
 def check_design(model: Model) -> DesignReport:

@@ -27,7 +27,7 @@ import numpy as np
 
 from ftcgen.designs.linear import bisect_geometric, zoh_spectral_radius
 from ftcgen.model import Model
-from ftcgen.symbolic.linearize import feedback_row, linearize
+from ftcgen.symbolic.linearize import law_row, linearize
 from ftcgen.symbolic.operating import operating_point
 
 GRID = np.logspace(-4, 4, 161)  # gains scanned before the bisection (20 points per decade)
@@ -39,7 +39,7 @@ def true_loop(model: Model, K: Sequence[float] | None = None,
     c = model.controller
     true_model = dataclasses.replace(model, parameters=model.true_parameters)
     A, B = linearize(true_model, operating_point(model))
-    return A, B, feedback_row(model, c.K if K is None else K, c.ell if ell is None else ell)
+    return A, B, law_row(model, c.K if K is None else K, c.ell if ell is None else ell)
 
 
 def radius_at_gain(model: Model, gain: float, rate_hz: float | None = None, K: Sequence[float] | None = None,

@@ -36,7 +36,7 @@ from numpy.typing import NDArray
 
 from ftcgen.designs.linear import bisect_geometric, zoh_discretize
 from ftcgen.model import Estimator, Model
-from ftcgen.symbolic.linearize import feedback_row, linearize
+from ftcgen.symbolic.linearize import law_row, linearize
 from ftcgen.symbolic.operating import operating_point
 
 FloatArray = NDArray[np.float64]
@@ -164,7 +164,7 @@ def run_loop(model: Model) -> RunLoop:
     A, B = linearize(dataclasses.replace(model, parameters=model.true_parameters), point)
     A_est, _ = linearize(model, point)
     velocities, name = _velocities(model)
-    return RunLoop(A=A, B=B.reshape(-1, 1), A_est=A_est, Kx=feedback_row(model, c.K, c.ell),
+    return RunLoop(A=A, B=B.reshape(-1, 1), A_est=A_est, Kx=law_row(model, c.K, c.ell),
                    velocities=velocities, delay_ticks=sim.delay_ticks, input_gain=float(sim.input_gain),
                    estimator=name)
 

@@ -33,7 +33,7 @@ from ftcgen.designs.linear import zoh_spectral_radius
 from ftcgen.designs.loop import run_loop
 from ftcgen.errors import CheckFailed, InputError
 from ftcgen.model import GainSource, Model
-from ftcgen.symbolic.linearize import feedback_row, linearize
+from ftcgen.symbolic.linearize import law_row, linearize
 from ftcgen.symbolic.operating import operating_point
 from ftcgen.symbolic.placement import gains_for_closed_loop_poles
 
@@ -108,7 +108,7 @@ def design(model: Model, poles: Sequence[complex]) -> Design:
 def _radius(model: Model) -> float:
     c = model.controller
     A, B = linearize(model, operating_point(model))
-    return float(zoh_spectral_radius(A, B, feedback_row(model, c.K, c.ell)[None, :], c.rate_hz))
+    return float(zoh_spectral_radius(A, B, law_row(model, c.K, c.ell)[None, :], c.rate_hz))
 
 
 def _feasible(model: Model, pattern: Pattern, bandwidth: float, max_radius: float) -> Design | None:

@@ -49,7 +49,7 @@ def newton(t: list[float], total: float, a: list[float], s: list[float], k: Real
         for i in range(n):
             g = a[i] if first else spow(float(np.float64(t[i]) / np.float64(k[i])), 1.0 / float(p[i]))
             res[i] = s[i] * total if first else (g - a[i]) + s[i] * total
-            e[i] = float(np.float64(p[i] * t[i]) / np.float64(g)) if g != 0.0 else 0.0  # 1 / g_i'(t_i)
+            e[i] = float(np.float64(p[i] * t[i]) / np.float64(g)) if g != 0.0 else (float(k[i]) if p[i] == 1.0 else 0.0)  # 1 / g_i'(t_i)
             num += res[i] * e[i]
             den += s[i] * e[i]
         change = float(-np.float64(num) / np.float64(den))

@@ -13,9 +13,9 @@ import numpy as np
 import sympy as sp
 
 from ftcgen.errors import InputError
-from ftcgen.model import Coordinates, Model
+from ftcgen.model import Coordinates, Discretisation, Model
 from ftcgen.symbolic.values import why_not_c
-from ftcgen.symbolic.weights import nominal_chain_weights
+from ftcgen.symbolic.weights import implicit_steps, nominal_chain_weights
 
 
 def linearize(model: Model, point: Sequence[float] | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -83,6 +83,35 @@ def feedback_row(model: Model, K: Sequence[float], ell: float) -> np.ndarray:
     c, G = nominal_chain_weights(model)
     i = np.arange(n)
     return ell**n / G * np.asarray(K, dtype=np.float64) * c / ell**i
+
+
+def implicit_gains(model: Model, K: Sequence[float], ell: float) -> np.ndarray:
+    """The K of the explicit law that equals the implicit law at tau = 0 (docs/implicit.md).
+
+    At tau = 0 every term is linear, so the solve is exact: with z+ = M z + s v (M_ij the product
+    h_i .. h_(j-1) for j >= i, s_i = h_i .. h_n, h_i = ell steps_i), v = -sum k_i z+_i gives
+    v = -(k^T M z) / (1 + k . s), the explicit law with k_j' = (sum_(i<=j) k_i M_ij) / (1 + k . s).
+    """
+    k = np.asarray(K, dtype=np.float64)
+    h = ell * implicit_steps(model)
+    n = len(k)
+    M = np.zeros((n, n))
+    for i in range(n):
+        M[i, i] = 1.0
+        for j in range(i + 1, n):
+            M[i, j] = M[i, j - 1] * h[j - 1]
+    s = np.array([np.prod(h[i:]) for i in range(n)])
+    return (k @ M) / (1.0 + k @ s)
+
+
+def law_row(model: Model, K: Sequence[float], ell: float) -> np.ndarray:
+    """F of u = u* - F (x - x*) of the tau = 0 law as the C computes it: :func:`feedback_row`, or with
+    ``discretisation: implicit`` the row of its (then linear, exactly solved) implicit step, so that the
+    linear checks describe the loop that runs. (The acceptance rule keeps :func:`feedback_row`: it is
+    the C's ``_set_params`` test of K.)"""
+    if model.controller.discretisation is Discretisation.IMPLICIT:
+        return feedback_row(model, [float(k) for k in implicit_gains(model, K, ell)], ell)
+    return feedback_row(model, K, ell)
 
 
 def admissibility_polynomial(model: Model, K: Sequence[float], ell: float) -> np.ndarray:

@@ -19,7 +19,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from conftest import ROOT, assert_estimated_loop_matches, assert_matches_reference
-from ftcgen.designs.check import loop_matrices
+from ftcgen.designs.check import check_design, loop_matrices
 from ftcgen.designs.linear import zoh_spectral_radius
 from ftcgen.errors import InputError
 from ftcgen.model import Model
@@ -196,11 +196,20 @@ def test_paper_literal_gains_at_1khz_are_stable_only_implicit() -> None:
         model = load_model(PAPER, ["controller.tau=0", "controller.u_limits=null", f"controller.discretisation={disc}"])
         A, B, Kx = loop_matrices(model)
         row = _law_row(model)
-        if disc == "explicit":
-            np.testing.assert_allclose(row, Kx, rtol=1e-6)  # the check's feedback row is the NumPy law's
+        np.testing.assert_allclose(row, Kx, rtol=1e-6)  # the check's feedback row is the NumPy law's, either way
         radii[disc] = zoh_spectral_radius(A, B, row[None, :], model.controller.rate_hz)
     assert radii["explicit"] > 2.5, radii
     assert radii["implicit"] < 1.0, radii
+    # and ftcgen check judges the loop that runs: the implicit one's radius, not the explicit law's
+    model = load_model(PAPER, ["controller.tau=0", "controller.u_limits=null", IMPLICIT])
+    assert check_design(model).zoh_spectral_radius == pytest.approx(radii["implicit"], rel=1e-6)
+
+
+@pytest.mark.parametrize("path", [SEA, DINT], ids=["sea", "double_integrator"])
+def test_the_checks_row_is_the_implicit_laws_in_chain_coordinates(path: Path) -> None:
+    """linearize.law_row (what check, design and the as-run loop use) against the NumPy implicit law at tau = 0."""
+    model = load_model(path, ["controller.tau=0", "controller.u_limits=null", IMPLICIT])
+    np.testing.assert_allclose(_law_row(model), loop_matrices(model)[2], rtol=1e-6)
 
 
 def test_a_negative_k_is_refused_at_generation_and_by_set_params(build: Callable) -> None:
