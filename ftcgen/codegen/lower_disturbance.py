@@ -59,7 +59,8 @@ def _fragments(model: Model, design: DisturbanceDesign, printer: ScalarCPrinter)
                     comment="The disturbance estimate d_hat (units of x_n'): u = u_law - d_hat / g_n."),
            Function(f"void {name}_reset_disturbance({name}_ctrl *c)",
                     comment="d_hat = 0 (and the observer restarts from the next x): as after _init."))
-    cdef = (f"{real} {name}_disturbance(const {name}_ctrl *c);", f"void {name}_reset_disturbance({name}_ctrl *c);")
+    cdef = printer.lines([Function(f"{real} {name}_disturbance(const {name}_ctrl *c)"),
+                          Function(f"void {name}_reset_disturbance({name}_ctrl *c)")])
     return DisturbanceFragments(
         fields=printer.lines(fields),
         init=printer.lines(reset),

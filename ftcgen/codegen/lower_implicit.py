@@ -34,7 +34,7 @@ def lower_implicit(model: Model, printer: ScalarCPrinter, power: PowerFragments)
     fast = model.codegen.spow is not Spow.LIBM
     steps = implicit_steps(model)
     table = Declare(f"static const {real}", (f"{name}_link[{NAME}_N]",),
-                    value="{ " + ", ".join(printer.literal(float(h)) for h in steps) + " }",
+                    value=printer.initializer([printer.literal(float(h)) for h in steps]),
                     comment="h_i / ell of the implicit Euler step of the nominal chain (docs/implicit.md)")
     support = (*power.support, *printer.lines([table]))
     fields, cdef, fill, copy = _members(model, printer, fast)

@@ -294,6 +294,11 @@ class StatementPrinter:
     def doprint(self, expr: Any, assign_to: Any = None) -> str:
         raise NotImplementedError
 
+    @staticmethod
+    def initializer(items: Sequence[str]) -> str:
+        """``{ a, b, ... }``: the initializer of a one-dimensional array (a Declare's value)."""
+        return "{ " + ", ".join(items) + " }"
+
     def lines(self, nodes: Sequence[Stmt]) -> tuple[str, ...]:
         """The C lines of ``nodes``, at the outermost indent (the templates indent them further)."""
         return tuple(line for node in nodes for line in self.stmt(node))

@@ -61,6 +61,30 @@ def _reference_law(law: ReferenceLaw | None, tick: int, r: np.ndarray | None, me
     return xs_ref, u_ref, scale
 
 
+TRACED = ("x", "measured", "u", "rc", "xstar", "u_ref", "u_scale", "xstar_ref", "acting")  # Trace's per-tick rows
+
+
+def _mirrors(model: Model, law: ReferenceLaw | None,
+             drive: DriveReference | None) -> tuple[DriveReference | None, DisturbanceReference | None]:
+    """The NumPy mirrors of the features after the law: the drive's (when the model has one and there
+    is a law to mirror; ``drive`` if given) and the disturbance estimate's."""
+    c = model.controller
+    if drive is None and law is not None and (c.u_rate_limit is not None or c.following_error is not None):
+        drive = DriveReference(model)
+    return drive, (DisturbanceReference(model) if c.disturbance is not Disturbance.NONE else None)
+
+
+def _expected(law: ReferenceLaw | None, tick: int, r: np.ndarray | None, measured: np.ndarray, gains: Gains, n: int,
+              estimate: DisturbanceReference | None,
+              drive: DriveReference | None) -> tuple[np.ndarray, float, float]:
+    """x*, u and its scale of the NumPy reference for one tick: the law (with the estimate), then the drive."""
+    xs_ref, u_ref, scale = _reference_law(law, tick, r, measured, gains, n, estimate)
+    if drive is not None and law is not None:  # on the state the law saw: NaN e when it is not finite
+        e = float(measured[0] - xs_ref[0]) if np.all(np.isfinite(measured)) else math.nan
+        _, u_ref, _ = drive.step(u_ref, e)
+    return xs_ref, u_ref, scale
+
+
 def run(
     model: Model,
     ctrl: StepController,
@@ -77,10 +101,9 @@ def run(
     input over tick k is ``input_gain * u_(k - delay_ticks) + input_bias``, and 0
     while no computed u has arrived (k < delay_ticks); ``substeps: auto`` is resolved
     here if the caller has not (``ftcgen.sim.stiffness``).
-    ``on_tick(k + 1)`` follows every tick k (``simulate``'s progress bar).
-    With ``law``, ``u_ref`` is the law's u through the drive features' mirror when the
-    model has them (``drive``, default a fresh :class:`DriveReference`; pass your own to
-    call its ``clear_fault`` beside the C's).
+    ``on_tick(k + 1)`` follows every tick k (``simulate``'s progress bar). With ``law``,
+    ``u_ref`` is the law's u through the mirrors of the estimate and the drive features
+    (``drive``: pass your own :class:`DriveReference` to call its ``clear_fault`` beside the C's).
     """
     model = resolved(model)
     sim = model.simulation
@@ -91,29 +114,21 @@ def run(
     count = ticks if ticks is not None else int(round(sim.duration * rate))
     rhs = true_rhs(model)
     sensors = Sensors(model)
-    dtype = ctrl.dtype
     gains = Gains.of(model)
-    c = model.controller
-    if drive is None and law is not None and (c.u_rate_limit is not None or c.following_error is not None):
-        drive = DriveReference(model)
+    drive, estimate = _mirrors(model, law, drive)
     if use_step_ref and law is None:
         raise ValueError("step_ref needs the reference law for r")
     x = np.array(sim.x0 if sim.x0 is not None else np.zeros(n), dtype=np.float64)
-    out: dict[str, list[object]] = {k: [] for k in ("x", "measured", "u", "rc", "xstar", "u_ref", "u_scale", "xstar_ref",
-                                                 "acting")}
+    out: dict[str, list[object]] = {k: [] for k in TRACED}
     start = ctrl.tick
     diverged_at = None
-    estimate = DisturbanceReference(model) if model.controller.disturbance is not Disturbance.NONE else None
     computed: list[float] = []  # u of every tick so far: the delay line
     for k in range(count):
-        measured = sensors.measure(x).astype(dtype).astype(np.float64)
+        measured = sensors.measure(x).astype(ctrl.dtype).astype(np.float64)
         r = law.reference_jet(start + k, exact_time=True) if (law is not None and use_step_ref) else None
         xstar = ctrl.reference()
         rc, u = ctrl.step_ref(measured, r) if r is not None else ctrl.step(measured)
-        xs_ref, u_ref, scale = _reference_law(law, start + k, r, measured, gains, n, estimate)
-        if drive is not None and law is not None:  # on the state the law saw: NaN e when it is not finite
-            e = float(measured[0] - xs_ref[0]) if np.all(np.isfinite(measured)) else math.nan
-            _, u_ref, _ = drive.step(u_ref, e)
+        xs_ref, u_ref, scale = _expected(law, start + k, r, measured, gains, n, estimate, drive)
         for key, value in (("x", x), ("measured", measured), ("u", u), ("rc", rc), ("xstar", xstar),
                            ("u_ref", u_ref), ("u_scale", scale), ("xstar_ref", xs_ref)):
             out[key].append(value)
