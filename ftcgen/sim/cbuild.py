@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import importlib.util
+import os
 import subprocess
+import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Iterator, Mapping, Sequence
 
 import cffi
 import numpy as np
@@ -55,7 +58,31 @@ def build_module(prefix: str, cdef: str, preamble: str, files: Mapping[str, str]
     ffi.cdef(cdef)
     ffi.set_source(modname, preamble, sources=[str(workdir / s) for s in sources], include_dirs=[str(workdir)],
                    extra_compile_args=list(flags), libraries=["m"])
-    return modname, str(ffi.compile(tmpdir=str(workdir), verbose=False))
+    with _compiler_output(workdir / "compiler.log"):
+        return modname, str(ffi.compile(tmpdir=str(workdir), verbose=False))
+
+
+@contextlib.contextmanager
+def _compiler_output(log: Path) -> Iterator[None]:
+    """File descriptor 2 goes to ``log`` while cffi runs the compiler, whose children inherit it: a gcc
+    still running when a signal ends the run then cannot write after the interrupted line. A failed
+    build's messages are replayed on the real stderr; an interruption's are not."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    fd = os.open(log, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    os.dup2(fd, 2)
+    failed = False
+    try:
+        yield
+    except Exception:
+        failed = True
+        raise
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(fd)
+        if failed:
+            sys.stderr.write(log.read_text(encoding="utf-8", errors="replace"))
 
 
 def load_module(modname: str, so_path: str) -> Any:
